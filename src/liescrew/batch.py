@@ -1,0 +1,44 @@
+"""Leading batch axes: check shapes, flatten to ``(B, n)``, run a kernel in cache-sized chunks, reshape back."""
+
+from __future__ import annotations
+
+from typing import Callable, Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+Array = NDArray[np.float64]
+
+CHUNK = 256  # configurations per kernel call; see benchmarks/ for how it was chosen
+
+
+def as_states(n: int, **arrays: ArrayLike) -> tuple[tuple[int, ...], list[Array]]:
+    """Checks that each array is ``(..., n)`` and that their leading axes broadcast together.
+
+    Returns the common leading shape and the arrays broadcast to it and flattened to ``(B, n)``.
+    """
+    out = {}
+    for name, a in arrays.items():
+        x = np.asarray(a, dtype=float)
+        if x.ndim == 0 or x.shape[-1] != n:
+            raise ValueError(f"{name} must have shape (..., {n}) (one value per joint), got {x.shape}")
+        out[name] = x
+    try:
+        lead = np.broadcast_shapes(*(x.shape[:-1] for x in out.values()))
+    except ValueError:
+        shapes = ", ".join(f"{k}{v.shape}" for k, v in out.items())
+        raise ValueError(f"leading batch axes disagree: {shapes}; expected the same (..., {n})") from None
+    flat = [np.ascontiguousarray(np.broadcast_to(x, lead + (n,)).reshape(-1, n)) for x in out.values()]
+    return lead, flat
+
+
+def run(kernel: Callable[..., Array], lead: tuple[int, ...], flat: Sequence[Array], tail: tuple[int, ...],
+        chunk: int = CHUNK) -> Array:
+    """``kernel(*chunks) -> (b, *tail)`` over chunks of the flattened batch; result ``lead + tail``."""
+    B = flat[0].shape[0] if flat else 1
+    if B <= chunk:
+        return kernel(*flat).reshape(lead + tail)
+    out = np.empty((B,) + tail)
+    for s in range(0, B, chunk):
+        out[s : s + chunk] = kernel(*(x[s : s + chunk] for x in flat))
+    return out.reshape(lead + tail)

@@ -1,0 +1,248 @@
+"""The robot: an immutable model built once from a URDF, and the terms of its equation of motion
+``M(q) q̈ + C(q, q̇) q̇ + N(q) = τ``.
+
+Every method takes leading batch axes: ``q`` of shape ``(..., n)`` gives ``M`` of shape ``(..., n, n)``.
+``q`` has one coordinate per moving joint, in the order of :attr:`Robot.joint_names` (depth-first over
+the URDF tree, as Pinocchio orders them); a continuous joint's coordinate is its angle.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from . import aba as _aba
+from . import batch, lagrange
+from . import coriolis as _coriolis
+from . import crba as _crba
+from . import rnea as _rnea
+
+Array = NDArray[np.float64]
+Method = Literal["recursive", "lagrange"]
+
+
+def _frozen(a: ArrayLike, dtype=float) -> np.ndarray:
+    x = np.array(a, dtype=dtype)
+    x.setflags(write=False)
+    return x
+
+
+@dataclass(frozen=True, eq=False)
+class Robot:
+    """A fixed-base kinematic tree of 1-DoF joints (revolute, continuous, prismatic).
+
+    Arrays (read-only), ``n = dof``:
+        parent ``(n,)``: parent joint of each joint, ``-1`` for the fixed base;
+        screw ``(n, 6)``: unit screw ``s_i = (ω, v)`` of each joint in its own frame;
+        origin ``(n, 4, 4)``: ``H_i^{λ(i)}(0)``, joint frame seen from the parent body's frame;
+        inertia ``(n, 6, 6)``: each body's inertia in its own frame (fixed children merged);
+        gravity ``(3,)``: the gravity vector ``g⃗``.
+    """
+
+    name: str
+    joint_names: tuple[str, ...]
+    joint_types: tuple[str, ...]
+    body_names: tuple[str, ...]
+    parent: np.ndarray
+    screw: np.ndarray
+    origin: np.ndarray
+    inertia: np.ndarray
+    gravity: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    velocity_limit: np.ndarray
+    effort_limit: np.ndarray
+    damping: np.ndarray
+    friction: np.ndarray
+    root: str = "base"
+    urdf_path: str | None = None
+    mimic_joints: tuple[str, ...] = ()
+    frames: dict = field(default_factory=dict, repr=False)
+    link_inertias: dict = field(default_factory=dict, repr=False)
+    # derived topology
+    ancestor: np.ndarray = field(init=False, repr=False)  # (n, n) bool, ancestor[j, i] = j ⪯ i
+    ancestors: tuple = field(init=False, repr=False)  # ancestors[i] = indices j ⪯ i (root first)
+    deeper: np.ndarray = field(init=False, repr=False)  # (n, n) the deeper of (a, b), -1 off a branch
+
+    def __post_init__(self) -> None:
+        n = len(self.joint_names)
+        for name, shape in (("parent", (n,)), ("screw", (n, 6)), ("origin", (n, 4, 4)), ("inertia", (n, 6, 6))):
+            if np.shape(getattr(self, name)) != shape:
+                raise ValueError(f"Robot.{name} must have shape {shape}, got {np.shape(getattr(self, name))}")
+        par = np.asarray(self.parent)
+        if np.any(par >= np.arange(n)) or np.any(par < -1):
+            raise ValueError("Robot.parent must list each joint after its parent (parent[i] < i, -1 = base)")
+        anc = np.zeros((n, n), dtype=bool)
+        chains = []
+        for i in range(n):
+            p = int(par[i])
+            chain = (chains[p] if p >= 0 else []) + [i]
+            chains.append(chain)
+            anc[chain, i] = True
+        deep = np.where(anc, np.arange(n)[None, :], np.where(anc.T, np.arange(n)[:, None], -1))
+        g = np.asarray(self.gravity, dtype=float)
+        if g.shape != (3,):
+            raise ValueError(f"gravity must have shape (3,), got {g.shape}")
+        set_ = object.__setattr__
+        set_(self, "parent", _frozen(par, np.int64))
+        for name in ("screw", "origin", "inertia", "lower", "upper", "velocity_limit", "effort_limit",
+                     "damping", "friction"):
+            set_(self, name, _frozen(getattr(self, name)))
+        set_(self, "gravity", _frozen(g))
+        set_(self, "ancestor", _frozen(anc, bool))
+        set_(self, "ancestors", tuple(_frozen(c, np.int64) for c in chains))
+        set_(self, "deeper", _frozen(deep, np.int64))
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_urdf(cls, path: str | os.PathLike, gravity: ArrayLike = (0.0, 0.0, -9.81)) -> "Robot":
+        """Loads a URDF (meshes are never read). Raises ``FileNotFoundError`` or :class:`liescrew.URDFError`."""
+        from . import urdf
+
+        p = urdf.load(path)
+        return cls(
+            name=p.name, joint_names=p.joint_names, joint_types=p.joint_types, body_names=p.body_names,
+            parent=p.parent, screw=p.screw, origin=p.origin, inertia=p.inertia,
+            gravity=np.asarray(gravity, dtype=float), lower=p.lower, upper=p.upper,
+            velocity_limit=p.velocity_limit, effort_limit=p.effort_limit, damping=p.damping,
+            friction=p.friction, root=p.root, urdf_path=p.path, mimic_joints=p.mimic_joints,
+            frames=p.frames, link_inertias=p.link_inertias,
+        )
+
+    def with_gravity(self, gravity: ArrayLike) -> "Robot":
+        """The same robot under another gravity vector."""
+        from dataclasses import replace
+
+        return replace(self, gravity=np.asarray(gravity, dtype=float))
+
+    @property
+    def dof(self) -> int:
+        """Number of moving joints ``n``."""
+        return len(self.joint_names)
+
+    @property
+    def total_mass(self) -> float:
+        """Mass of the moving bodies (what is welded to the fixed base is not counted)."""
+        return float(self.inertia[:, 5, 5].sum())
+
+    def __repr__(self) -> str:
+        return f"Robot({self.name!r}, dof={self.dof}, joints={list(self.joint_names)})"
+
+    # ------------------------------------------------------------------ the terms of the equation of motion
+    def _states(self, **arrays: ArrayLike):
+        return batch.as_states(self.dof, **arrays)
+
+    def mass_matrix(self, q: ArrayLike, method: Method = "recursive") -> Array:
+        """``M(q)``, ``(..., n) -> (..., n, n)``: CRBA, or eq. 6.9 with ``method="lagrange"``."""
+        lead, flat = self._states(q=q)
+        kernel = _check(method, recursive=_crba.crba, lagrange=lagrange.mass_matrix)
+        return batch.run(lambda q: kernel(self, q), lead, flat, (self.dof, self.dof))
+
+    def christoffel_symbols(self, q: ArrayLike) -> Array:
+        """``Γ_ijk = ½(∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i)``, ``(..., n) -> (..., n, n, n)``."""
+        lead, flat = self._states(q=q)
+        n = self.dof
+        return batch.run(lambda q: lagrange.christoffel_symbols(self, q), lead, flat, (n, n, n), chunk=64)
+
+    def mass_matrix_derivative(self, q: ArrayLike) -> Array:
+        """``dM[..., a, b, k] = ∂M_ab/∂q_k`` from Lie brackets, ``(..., n) -> (..., n, n, n)``."""
+        lead, flat = self._states(q=q)
+        n = self.dof
+        return batch.run(lambda q: lagrange.mass_matrix_derivative(self, q), lead, flat, (n, n, n), chunk=64)
+
+    def coriolis_matrix(self, q: ArrayLike, qd: ArrayLike, method: Method = "recursive") -> Array:
+        """``C(q, q̇)`` with ``C_ij = Σ_k Γ_ijk q̇_k`` (so ``Ṁ − 2C`` is skew), ``(..., n) -> (..., n, n)``."""
+        lead, flat = self._states(q=q, qd=qd)
+        kernel = _check(method, recursive=_coriolis.coriolis, lagrange=lagrange.coriolis_matrix)
+        chunk = batch.CHUNK if method == "recursive" else 64
+        return batch.run(lambda q, qd: kernel(self, q, qd), lead, flat, (self.dof, self.dof), chunk=chunk)
+
+    def gravity_vector(self, q: ArrayLike, method: Method = "recursive") -> Array:
+        """``N(q) = ∂P/∂q``, ``(..., n) -> (..., n)``: RNEA at rest, or the analytic gradient of ``P``."""
+        lead, flat = self._states(q=q)
+        if _check(method, recursive=True, lagrange=False):
+            kernel = lambda q: _rnea.rnea(self, q, np.zeros_like(q), np.zeros_like(q))  # noqa: E731
+        else:
+            kernel = lambda q: lagrange.gravity_vector(self, q)  # noqa: E731
+        return batch.run(kernel, lead, flat, (self.dof,))
+
+    def kinetic_energy(self, q: ArrayLike, qd: ArrayLike, method: Method = "recursive") -> Array:
+        """``K = ½ q̇ᵀ M(q) q̇``, ``(..., n) -> (...)``."""
+        M = self.mass_matrix(q, method=method)
+        qd = np.asarray(qd, dtype=float)
+        return 0.5 * np.einsum("...i,...ij,...j->...", qd, M, qd)
+
+    def potential_energy(self, q: ArrayLike) -> Array:
+        """``P(q) = −Σ_i m_i g⃗ · p_{c_i}^0(q)`` (the fixed base's constant share left out), ``(..., n) -> (...)``."""
+        lead, flat = self._states(q=q)
+        return batch.run(lambda q: lagrange.potential_energy(self, q), lead, flat, ())
+
+    def inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, method: Method = "recursive") -> Array:
+        """``τ = M q̈ + C q̇ + N``, ``(..., n) -> (..., n)``: RNEA, or the Lagrangian terms."""
+        lead, flat = self._states(q=q, qd=qd, qdd=qdd)
+        if _check(method, recursive=True, lagrange=False):
+            kernel = lambda q, qd, qdd: _rnea.rnea(self, q, qd, qdd)  # noqa: E731
+            chunk = batch.CHUNK
+        else:
+            def kernel(q, qd, qdd):
+                M = lagrange.mass_matrix(self, q)
+                C = lagrange.coriolis_matrix(self, q, qd)
+                N = lagrange.gravity_vector(self, q)
+                return np.einsum("bij,bj->bi", M, qdd) + np.einsum("bij,bj->bi", C, qd) + N
+            chunk = 64
+        return batch.run(kernel, lead, flat, (self.dof,), chunk=chunk)
+
+    def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, method: Method = "recursive") -> Array:
+        """``q̈ = M⁻¹(τ − C q̇ − N)``, ``(..., n) -> (..., n)``: ABA, or a Cholesky solve of the Lagrangian terms.
+
+        Raises ``numpy.linalg.LinAlgError`` naming the joint when ``M`` is singular (a joint moving no mass).
+        """
+        lead, flat = self._states(q=q, qd=qd, tau=tau)
+        if _check(method, recursive=True, lagrange=False):
+            kernel = lambda q, qd, tau: _aba.aba(self, q, qd, tau)  # noqa: E731
+            chunk = batch.CHUNK
+        else:
+            def kernel(q, qd, tau):
+                M = lagrange.mass_matrix(self, q)
+                rhs = tau - np.einsum("bij,bj->bi", lagrange.coriolis_matrix(self, q, qd), qd)
+                rhs = rhs - lagrange.gravity_vector(self, q)
+                return _cholesky_solve(self, M, rhs)
+            chunk = 64
+        return batch.run(kernel, lead, flat, (self.dof,), chunk=chunk)
+
+
+def _check(method: str, **choices):
+    if method not in choices:
+        raise ValueError(f"method must be one of {', '.join(map(repr, choices))}, got {method!r}")
+    return choices[method]
+
+
+def _cholesky_solve(robot: Robot, M: Array, rhs: Array) -> Array:
+    """Solves ``M x = rhs`` by a batched Cholesky factorisation ``M = L Lᵀ``, ``(B, n, n), (B, n) -> (B, n)``.
+
+    A pivot that vanishes (to rounding) belongs to a joint that moves no mass: that joint is named.
+    """
+    B, n = rhs.shape
+    L = np.zeros_like(M)
+    scale = np.maximum(1.0, np.abs(M).max(axis=(-1, -2), initial=0.0))
+    for j in range(n):
+        d = M[:, j, j] - np.einsum("bk,bk->b", L[:, j, :j], L[:, j, :j])
+        if np.any(d <= 1e-12 * scale):
+            raise np.linalg.LinAlgError(
+                f"M(q) is singular: joint '{robot.joint_names[j]}' moves no mass (pivot {d.min():.3g})"
+            )
+        L[:, j, j] = np.sqrt(d)
+        L[:, j + 1 :, j] = (M[:, j + 1 :, j] - np.einsum("bik,bk->bi", L[:, j + 1 :, :j], L[:, j, :j])) / L[
+            :, j, j, None
+        ]
+    y = np.empty_like(rhs)
+    for i in range(n):  # L y = rhs
+        y[:, i] = (rhs[:, i] - np.einsum("bk,bk->b", L[:, i, :i], y[:, :i])) / L[:, i, i]
+    x = np.empty_like(rhs)
+    for i in reversed(range(n)):  # Lᵀ x = y
+        x[:, i] = (y[:, i] - np.einsum("bk,bk->b", L[:, i + 1 :, i], x[:, i + 1 :])) / L[:, i, i]
+    return x

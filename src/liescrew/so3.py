@@ -1,0 +1,85 @@
+"""SO(3): rotations as ``(..., 3, 3)`` arrays, angular velocities / rotation vectors as ``(..., 3)``.
+
+Every function takes leading batch axes and never squeezes them. Small angles (near identity) and angles
+near pi are handled with ``np.where`` and safe denominators, so nothing divides by a tiny angle.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+Array = NDArray[np.float64]
+
+_SMALL = 1e-4  # below this angle the Taylor series (to the term shown) are exact to rounding
+
+
+def hat(w: ArrayLike) -> Array:
+    """``(..., 3) -> (..., 3, 3)``: the skew matrix ``w̃`` with ``w̃ y = w × y``."""
+    w = np.asarray(w, dtype=float)
+    W = np.zeros(w.shape[:-1] + (3, 3))
+    W[..., 0, 1], W[..., 0, 2] = -w[..., 2], w[..., 1]
+    W[..., 1, 0], W[..., 1, 2] = w[..., 2], -w[..., 0]
+    W[..., 2, 0], W[..., 2, 1] = -w[..., 1], w[..., 0]
+    return W
+
+
+def vee(W: ArrayLike) -> Array:
+    """``(..., 3, 3) -> (..., 3)``: inverse of :func:`hat` (of the skew part of ``W``)."""
+    W = np.asarray(W, dtype=float)
+    return 0.5 * np.stack(
+        [W[..., 2, 1] - W[..., 1, 2], W[..., 0, 2] - W[..., 2, 0], W[..., 1, 0] - W[..., 0, 1]], axis=-1
+    )
+
+
+def _angle(w: Array) -> tuple[Array, Array]:
+    """Rotation angle ``θ = |w|`` and ``θ²``, shape ``(...,)``."""
+    t2 = np.einsum("...i,...i->...", w, w)
+    return np.sqrt(t2), t2
+
+
+def exp_coefficients(theta: Array, t2: Array) -> tuple[Array, Array, Array]:
+    """``A = sin θ/θ``, ``B = (1 − cos θ)/θ²``, ``C = (θ − sin θ)/θ³``, each exact near ``θ = 0``."""
+    small = theta < _SMALL
+    ts = np.where(small, 1.0, theta)
+    A = np.where(small, 1.0 - t2 / 6.0, np.sin(ts) / ts)
+    B = np.where(small, 0.5 - t2 / 24.0, (1.0 - np.cos(ts)) / ts**2)
+    C = np.where(small, 1.0 / 6.0 - t2 / 120.0, (ts - np.sin(ts)) / ts**3)
+    return A, B, C
+
+
+def exp(w: ArrayLike) -> Array:
+    """``(..., 3) -> (..., 3, 3)``: Rodrigues' formula ``R = 1 + A w̃ + B w̃²``."""
+    w = np.asarray(w, dtype=float)
+    theta, t2 = _angle(w)
+    A, B, _ = exp_coefficients(theta, t2)
+    W = hat(w)
+    return np.eye(3) + A[..., None, None] * W + B[..., None, None] * (W @ W)
+
+
+def log(R: ArrayLike) -> Array:
+    """``(..., 3, 3) -> (..., 3)``: the rotation vector ``w`` with ``exp(w) = R`` and ``|w| ≤ π``.
+
+    The angle comes from ``atan2(sin θ, cos θ)``. For ``θ ≤ π/2`` the axis is read off the skew part
+    (``vee(R − Rᵀ) = 2 sin θ a``); beyond, where ``sin θ`` vanishes towards ``π``, it is read off the symmetric
+    part ``(R + Rᵀ)/2 = cos θ 1 + (1 − cos θ) a aᵀ`` (its largest column), with the sign of the skew part.
+    """
+    R = np.asarray(R, dtype=float)
+    s_vec = vee(R)  # sin θ · a
+    sin_t = np.linalg.norm(s_vec, axis=-1)
+    cos_t = np.clip(0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0), -1.0, 1.0)
+    theta = np.arctan2(sin_t, cos_t)
+    # θ ≤ π/2: w = θ / sin θ · vee(R), with θ/sin θ = 1 + θ²/6 near 0.
+    small = theta < _SMALL
+    ss = np.where(small, 1.0, sin_t)
+    factor = np.where(small, 1.0 + theta**2 / 6.0, theta / ss)
+    w_skew = factor[..., None] * s_vec
+    # θ > π/2: a aᵀ = (sym(R) − cos θ 1) / (1 − cos θ); take the column with the largest diagonal.
+    S = 0.5 * (R + np.swapaxes(R, -1, -2)) - cos_t[..., None, None] * np.eye(3)
+    S = S / (1.0 - cos_t)[..., None, None]
+    k = np.argmax(np.diagonal(S, axis1=-2, axis2=-1), axis=-1)
+    col = np.take_along_axis(S, k[..., None, None], axis=-1)[..., 0]
+    axis = col / np.sqrt(np.maximum(np.take_along_axis(col, k[..., None], axis=-1), 1e-300))
+    sign = np.where(np.einsum("...i,...i->...", axis, s_vec) < 0.0, -1.0, 1.0)
+    w_sym = (sign * theta)[..., None] * axis
+    return np.where((cos_t < 0.0)[..., None], w_sym, w_skew)
