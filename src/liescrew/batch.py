@@ -28,14 +28,15 @@ def as_states(n: int, **arrays: ArrayLike) -> tuple[tuple[int, ...], list[Array]
     except ValueError:
         shapes = ", ".join(f"{k}{v.shape}" for k, v in out.items())
         raise ValueError(f"leading batch axes disagree: {shapes}; expected the same (..., {n})") from None
-    flat = [np.ascontiguousarray(np.broadcast_to(x, lead + (n,)).reshape(-1, n)) for x in out.values()]
+    B = int(np.prod(lead, dtype=np.int64))
+    flat = [np.ascontiguousarray(np.broadcast_to(x, lead + (n,)).reshape(B, n)) for x in out.values()]
     return lead, flat
 
 
 def run(kernel: Callable[..., Array], lead: tuple[int, ...], flat: Sequence[Array], tail: tuple[int, ...],
         chunk: int = CHUNK) -> Array:
     """``kernel(*chunks) -> (b, *tail)`` over chunks of the flattened batch; result ``lead + tail``."""
-    B = flat[0].shape[0] if flat else 1
+    B = flat[0].shape[0]
     if B <= chunk:
         return kernel(*flat).reshape(lead + tail)
     out = np.empty((B,) + tail)

@@ -61,7 +61,9 @@ def random_urdf(n: int, seed: int = 0, tree: bool = False, fixed_fraction: float
         if jtype != "fixed":
             moving += 1
     leaves = {c for c, v in children.items() if v == 0}
-    for child, parent, jtype, xyz, rpy, axis in specs:
+    # joint names in a random order, unrelated to the links' (so name-sorted and file order differ)
+    tags = rng.permutation(len(specs))
+    for (child, parent, jtype, xyz, rpy, axis), tag in zip(specs, tags):
         massless = child not in leaves and rng.random() < massless_fraction
         lines.append(f'  <link name="{child}">')
         if not massless:
@@ -78,7 +80,7 @@ def random_urdf(n: int, seed: int = 0, tree: bool = False, fixed_fraction: float
             ]
         lines.append("  </link>")
         lines += [
-            f'  <joint name="j_{child}" type="{jtype}">',
+            f'  <joint name="j{tag}_{child}" type="{jtype}">',
             f'    <parent link="{parent}"/>',
             f'    <child link="{child}"/>',
             f'    <origin xyz="{xyz[0]:.17g} {xyz[1]:.17g} {xyz[2]:.17g}" rpy="{rpy[0]:.17g} {rpy[1]:.17g} {rpy[2]:.17g}"/>',

@@ -14,7 +14,9 @@ from . import so3
 
 Array = NDArray[np.float64]
 
-_SMALL = 1e-4
+# D(θ) = (1 − (θ/2) cot(θ/2)) / θ² = −Σ_{n≥1} (−1)^n B_{2n} θ^{2n−2} / (2n)!  (B_{2n}: Bernoulli numbers)
+_D_SERIES = np.array([1 / 12, 1 / 720, 1 / 30240, 1 / 1209600, 1 / 47900160, 691 / 1307674368000,
+                      1 / 74724249600])
 
 
 def from_rp(R: ArrayLike, p: ArrayLike) -> Array:
@@ -60,14 +62,15 @@ def exp(T: ArrayLike) -> Array:
 def log(H: ArrayLike) -> Array:
     """``(..., 4, 4) -> (..., 6)``: the twist ``(ω, v)`` with ``exp(T̂) = H``, ``|ω| ≤ π``.
 
-    ``v = V⁻¹ p`` with ``V⁻¹ = 1 − ½ ω̃ + D ω̃²``, ``D = (1 − A / (2B)) / θ²`` (``1/12 + θ²/720`` near 0).
+    ``v = V⁻¹ p`` with ``V⁻¹ = 1 − ½ ω̃ + D ω̃²``, ``D = (1 − A / (2B)) / θ²`` (its series below 0.5 rad).
     """
     H = np.asarray(H, dtype=float)
     w = so3.log(H[..., :3, :3])
     theta, t2 = so3._angle(w)
     A, B, _ = so3.exp_coefficients(theta, t2)
-    small = theta < _SMALL
-    D = np.where(small, 1.0 / 12.0 + t2 / 720.0, (1.0 - A / (2.0 * B)) / np.where(small, 1.0, t2))
+    series = theta < so3._SERIES
+    tl = np.where(series, 1.0, t2)
+    D = np.where(series, np.polynomial.polynomial.polyval(t2, _D_SERIES), (1.0 - A / (2.0 * B)) / tl)
     W = so3.hat(w)
     Vinv = np.eye(3) - 0.5 * W + D[..., None, None] * (W @ W)
     return np.concatenate([w, np.einsum("...ij,...j->...i", Vinv, H[..., :3, 3])], axis=-1)

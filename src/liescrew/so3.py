@@ -38,13 +38,25 @@ def _angle(w: Array) -> tuple[Array, Array]:
     return np.sqrt(t2), t2
 
 
+_SERIES = 0.5  # below this angle C (and se3's D) come from their Taylor series, which cancel nothing
+
+# C(θ) = (θ − sin θ)/θ³ = Σ_k (−1)^k θ^{2k} / (2k + 3)!, to θ¹² (truncation < 1e-18 at θ = 0.5)
+_C_SERIES = np.array([(-1.0) ** k / float(np.prod(np.arange(1, 2 * k + 4))) for k in range(7)])
+
+
 def exp_coefficients(theta: Array, t2: Array) -> tuple[Array, Array, Array]:
-    """``A = sin θ/θ``, ``B = (1 − cos θ)/θ²``, ``C = (θ − sin θ)/θ³``, each exact near ``θ = 0``."""
+    """``A = sin θ/θ``, ``B = (1 − cos θ)/θ²``, ``C = (θ − sin θ)/θ³``, each exact to rounding at every angle.
+
+    ``B`` is computed as ``½ (sin(θ/2)/(θ/2))²`` (no cancellation), ``C`` by its series below 0.5 rad.
+    """
     small = theta < _SMALL
     ts = np.where(small, 1.0, theta)
     A = np.where(small, 1.0 - t2 / 6.0, np.sin(ts) / ts)
-    B = np.where(small, 0.5 - t2 / 24.0, (1.0 - np.cos(ts)) / ts**2)
-    C = np.where(small, 1.0 / 6.0 - t2 / 120.0, (ts - np.sin(ts)) / ts**3)
+    half = np.where(small, 1.0 - t2 / 24.0, np.sin(0.5 * ts) / (0.5 * ts))  # sin(θ/2)/(θ/2)
+    B = 0.5 * half * half
+    series = theta < _SERIES
+    tl = np.where(series, 1.0, theta)
+    C = np.where(series, np.polynomial.polynomial.polyval(t2, _C_SERIES), (tl - np.sin(tl)) / tl**3)
     return A, B, C
 
 
@@ -76,7 +88,7 @@ def log(R: ArrayLike) -> Array:
     w_skew = factor[..., None] * s_vec
     # θ > π/2: a aᵀ = (sym(R) − cos θ 1) / (1 − cos θ); take the column with the largest diagonal.
     S = 0.5 * (R + np.swapaxes(R, -1, -2)) - cos_t[..., None, None] * np.eye(3)
-    S = S / (1.0 - cos_t)[..., None, None]
+    S = S / np.where(cos_t < 0.0, 1.0 - cos_t, 1.0)[..., None, None]  # only used where cos θ < 0
     k = np.argmax(np.diagonal(S, axis1=-2, axis2=-1), axis=-1)
     col = np.take_along_axis(S, k[..., None, None], axis=-1)[..., 0]
     axis = col / np.sqrt(np.maximum(np.take_along_axis(col, k[..., None], axis=-1), 1e-300))

@@ -187,7 +187,10 @@ def load(path: str | os.PathLike) -> ParsedURDF:
             inertias[body] = inertias[body] + spatial_inertia.transform(I_link, se3.inv(H))
 
     add_inertia(root)
-    # depth-first order of the joints, children in file order (no recursion: deep chains are fine)
+    # depth-first order of the joints, a link's children in the order of their joint names: urdfdom keeps
+    # joints in a name-sorted map, so this is Pinocchio's order too (no recursion: deep chains are fine)
+    for kids in children.values():
+        kids.sort(key=lambda j: j.name)
     order: list = []
     stack = list(reversed(children[root]))
     while stack:

@@ -1,0 +1,60 @@
+"""The command line, driven as a user would: in a subprocess."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+from liescrew import robots
+
+
+def run(*args: str, check_rc: int | None = 0) -> subprocess.CompletedProcess:
+    p = subprocess.run([sys.executable, "-m", "liescrew", *args], capture_output=True, text=True, timeout=300)
+    if check_rc is not None:
+        assert p.returncode == check_rc, p.stdout + p.stderr
+    return p
+
+
+def test_help_documents_validate():
+    out = run("--help").stdout
+    assert "validate" in out
+    out = run("validate", "--help").stdout
+    assert "--samples" in out and "Pinocchio" in out
+
+
+def test_validate_standard_robots():
+    out = run("validate", "--samples", "3").stdout
+    for label, _ in robots.STANDARD:
+        assert label in out
+    assert "4 of 4 robots pass" in out and "FAIL" not in out
+
+
+def test_validate_given_files(random_files):
+    path = random_files(5, 600, tree=True)
+    out = run("validate", str(robots.find("3r")), path, "--samples", "2").stdout
+    assert "2 of 2 robots pass" in out
+
+
+def test_validate_fails_on_a_bad_file_without_traceback(tmp_path):
+    bad = tmp_path / "bad.urdf"
+    bad.write_text("<robot name='x'><link name='a'/><joint name='j' type='planar'><parent link='a'/>"
+                   "<child link='b'/></joint><link name='b'/></robot>")
+    p = run("validate", str(bad), str(tmp_path / "missing.urdf"), check_rc=1)
+    assert "Traceback" not in p.stdout + p.stderr
+    assert "'j'" in p.stdout and "planar" in p.stdout and "missing.urdf" in p.stdout
+    assert "0 of 2 robots pass" in p.stdout
+
+
+def test_validate_fails_when_a_term_is_off(random_files):
+    """An impossible tolerance makes every robot fail: the exit status says so."""
+    p = run("validate", str(robots.find("3r")), "--samples", "2", "--tolerance", "1e-30", check_rc=1)
+    assert "FAIL" in p.stdout
+
+
+def test_console_script_is_installed():
+    import shutil
+
+    exe = shutil.which("liescrew")
+    assert exe, "the liescrew console script is not on PATH"
+    p = subprocess.run([exe, "--help"], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0 and "validate" in p.stdout

@@ -1,0 +1,95 @@
+"""Layer 3: every term against Pinocchio, on the standard robots, real trees and random chains and trees.
+
+Relative error per term: ``max|ours − pin| / max(1, max|pin|) ≤ 1e-9``, for the recursive (default) and
+the Lagrangian methods. The comparison itself is :func:`liescrew.validate.compare`, the same code that
+``liescrew validate`` runs.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from liescrew import Robot, robots, validate
+
+TOL = validate.TOLERANCE
+
+
+def check(report: validate.Report, expect_terms: int = 13) -> None:
+    bad = {k: v for k, v in report.errors.items() if not v <= TOL}
+    assert not bad, f"{report.name}: terms off against Pinocchio: {bad}"
+    assert len(report.errors) == expect_terms  # every term of both methods was compared
+    assert report.passed
+
+
+@pytest.mark.parametrize("label", [label for label, _ in robots.STANDARD])
+def test_standard_robots(label):
+    check(validate.compare(robots.find(dict(robots.STANDARD)[label]), samples=10, seed=1))
+
+
+@pytest.mark.parametrize("name", ["panda", "talos_full_v2"])
+def test_trees(name):
+    methods = ("recursive", "lagrange") if name == "panda" else ("recursive",)
+    rep = validate.compare(robots.find(name), samples=4, seed=2, methods=methods)
+    check(rep, expect_terms=13 if len(methods) == 2 else 7)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_random_chains(random_files, seed):
+    n = [3, 6, 10, 15, 8, 20][seed]
+    check(validate.compare(random_files(n, 100 + seed), samples=4, seed=seed))
+
+
+def test_random_aligned_chain(random_files):
+    check(validate.compare(random_files(8, 7, aligned=True), samples=4))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_random_trees(random_files, seed):
+    n = [4, 7, 12, 16, 9, 25][seed]
+    check(validate.compare(random_files(n, 200 + seed, tree=True), samples=4, seed=seed))
+
+
+def test_gravity_vector_is_passed_on(random_files):
+    check(validate.compare(random_files(6, 300), samples=3, gravity=(1.0, 2.0, -3.0)))
+
+
+def test_joint_order_matches_pinocchio(random_files):
+    for seed in range(5):
+        path = random_files(14, 400 + seed, tree=True)
+        assert list(Robot.from_urdf(path).joint_names) == list(pin.buildModelFromUrdf(path).names[1:])
+
+
+@pytest.mark.parametrize("which", ["3r", "kinova", "random"])
+def test_mass_matrix_derivative_against_finite_differences_of_pinocchio_crba(which, random_files):
+    path = random_files(7, 500, tree=True) if which == "random" else robots.find(dict(robots.STANDARD)[which])
+    robot = Robot.from_urdf(path)
+    ref = validate.PinocchioModel(robot, path)
+    rng = np.random.default_rng(3)
+    q = rng.uniform(-np.pi, np.pi, robot.dof)
+    n, h = robot.dof, 1e-6
+
+    def M_pin(x):
+        M = pin.crba(ref.model, ref.data, ref.q(x)).copy()
+        M = np.triu(M) + np.triu(M, 1).T
+        return M[np.ix_(ref.idx_v, ref.idx_v)]
+
+    dM = np.stack([(M_pin(q + h * e) - M_pin(q - h * e)) / (2 * h) for e in np.eye(n)], axis=-1)
+    assert validate.relative_error(robot.mass_matrix_derivative(q), dM) < 1e-7
+    G = 0.5 * (dM + np.swapaxes(dM, 1, 2) - np.transpose(dM, (2, 0, 1)))
+    assert validate.relative_error(robot.christoffel_symbols(q), G) < 1e-7
+
+
+def test_a_wrong_model_is_caught(tmp_path):
+    """The comparison can fail: a robot whose inertia differs from its URDF is reported off."""
+    path = robots.find("3r")
+    robot = Robot.from_urdf(path)
+    ref = validate.PinocchioModel(robot, path)
+    from dataclasses import replace
+
+    heavier = replace(robot, inertia=robot.inertia * 1.001)
+    q = np.array([0.1, 0.2, 0.3])
+    M_pin = ref.terms(q, q, q, q)["M"]
+    assert validate.relative_error(robot.mass_matrix(q), M_pin) < TOL
+    assert validate.relative_error(heavier.mass_matrix(q), M_pin) > TOL
