@@ -162,13 +162,13 @@ def test_batched_equals_looped(any_robot, method):
 
 
 def test_broadcasting_and_chunks(arm3r):
-    q, qd, qdd = states(arm3r, (1000,), seed=11)
-    # a batch larger than the chunk equals the same batch done in one piece
     from liescrew import batch, crba
 
+    q, qd, qdd = states(arm3r, (2 * batch.CHUNK + 7,), seed=11)  # two chunks and a remainder
+    # a batch larger than the chunk equals the same batch done in one piece
+
     M = arm3r.mass_matrix(q)
-    np.testing.assert_allclose(M, crba.crba(arm3r, q), atol=1e-14)
-    assert 1000 > batch.CHUNK
+    np.testing.assert_allclose(M, np.moveaxis(crba.crba(arm3r, np.ascontiguousarray(q.T)), -1, 0), atol=1e-14)
     # one q̇ broadcast against many q
     tau = arm3r.inverse_dynamics(q, qd[0], qdd[0])
     np.testing.assert_allclose(tau[7], arm3r.inverse_dynamics(q[7], qd[0], qdd[0]), atol=1e-12)

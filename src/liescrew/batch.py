@@ -9,7 +9,7 @@ from numpy.typing import ArrayLike, NDArray
 
 Array = NDArray[np.float64]
 
-CHUNK = 256  # configurations per kernel call; see benchmarks/ for how it was chosen
+CHUNK = 2048
 
 
 def as_states(n: int, **arrays: ArrayLike) -> tuple[tuple[int, ...], list[Array]]:

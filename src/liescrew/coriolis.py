@@ -9,7 +9,7 @@ and composite momenta ``hC_i = Σ_{subtree} I v``, for every ancestor j ⪯ i:
     C_ij = Ṡ_jᵀ IC_i S_i + ½ S_jᵀ (İC_i S_i + ad_{S_i}ᵀ hC_i)
     C_ji = S_jᵀ IC_i Ṡ_i + ½ S_jᵀ (İC_i S_i − ad_{S_i}ᵀ hC_i)
 
-(zero for joints on different branches). Shapes: ``q``, ``qd`` ``(B, n)`` → ``(B, n, n)``.
+(zero for joints on different branches). Shapes: ``q``, ``qd`` ``(n, B)`` batch last → ``(n, n, B)``.
 """
 
 from __future__ import annotations
@@ -17,39 +17,46 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from . import kinematics, se3
+from . import kinematics
+from .soa import bracket, bracket_dual, inertia_apply, inertia_rate
 
 Array = NDArray[np.float64]
 
 
 def coriolis(robot, q: Array, qd: Array) -> Array:
-    B, n = q.shape
-    kin = kinematics.forward(robot, q)
-    S, I = kin.S, kin.I
-    v = np.zeros((B, n, 6))
-    Sd = np.empty((B, n, 6))
-    for i in range(n):  # forward pass: v_i = v_λ + S_i q̇_i, Ṡ_i = ad_{v_i} S_i
+    n, B = q.shape
+    kin = kinematics.world(robot, q)
+    S = kin.S
+    mC, hC, JC = kin.m.copy(), kin.h, kin.J
+    v = np.empty((n, 6, B))
+    Sd = np.empty((n, 6, B))
+    dh = np.empty((n, 3, B))
+    dJ = np.empty((n, 3, 3, B))
+    P = np.empty((n, 6, B))
+    for i in range(n):  # forward pass
         p = robot.parent[i]
-        v[:, i] = (0.0 if p < 0 else v[:, p]) + S[:, i] * qd[:, i : i + 1]
-        Sd[:, i] = se3.bracket(v[:, i], S[:, i])
-    adv = se3.ad(v)  # (B, n, 6, 6)
-    IC = I.copy()
-    dIC = -(np.swapaxes(adv, -1, -2) @ I + I @ adv)  # İ_i = −(ad_{v_i}ᵀ I_i + I_i ad_{v_i})
-    hC = np.einsum("bnij,bnj->bni", I, v)  # h_i = I_i v_i
-    for i in reversed(range(n)):  # backward pass: accumulate over subtrees
+        v[i] = (0.0 if p < 0 else v[p]) + S[i] * qd[i]  # v_i = v_λ + S_i q̇_i
+        Sd[i] = bracket(v[i], S[i])  # Ṡ_i = ad_{v_i} S_i
+        dh[i], dJ[i] = inertia_rate(kin.m[i], kin.h[i], kin.J[i], v[i])  # İ_i = −(ad_vᵀ I + I ad_v)
+        P[i] = inertia_apply(kin.m[i], kin.h[i], kin.J[i], v[i])  # momentum I_i v_i
+    for i in reversed(range(n)):  # backward pass: IC, İC and hC over subtrees
         p = robot.parent[i]
         if p >= 0:
-            IC[:, p] += IC[:, i]
-            dIC[:, p] += dIC[:, i]
-            hC[:, p] += hC[:, i]
-    F1 = np.einsum("bnij,bnj->bni", IC, S)  # IC_i S_i
-    F2 = np.einsum("bnij,bnj->bni", IC, Sd)  # IC_i Ṡ_i
-    G = np.einsum("bnij,bnj->bni", dIC, S)  # İC_i S_i
-    K = se3.bracket_dual(S, hC)  # ad_{S_i}ᵀ hC_i
-    F3, F4 = 0.5 * (G + K), F2 + 0.5 * (G - K)
-    C = np.zeros((B, n, n))
+            mC[p] += mC[i]
+            hC[p] += hC[i]
+            JC[p] += JC[i]
+            dh[p] += dh[i]
+            dJ[p] += dJ[i]
+            P[p] += P[i]
+    C = np.empty((n, n, B))
     for i in range(n):
-        j = robot.ancestors[i]  # j ⪯ i
-        C[:, i, j] = np.einsum("bjk,bk->bj", Sd[:, j], F1[:, i]) + np.einsum("bjk,bk->bj", S[:, j], F3[:, i])
-        C[:, j, i] = np.einsum("bjk,bk->bj", S[:, j], F4[:, i])
+        F1 = inertia_apply(mC[i], hC[i], JC[i], S[i])  # IC_i S_i
+        F2 = inertia_apply(mC[i], hC[i], JC[i], Sd[i])  # IC_i Ṡ_i
+        G = inertia_apply(0.0, dh[i], dJ[i], S[i])  # İC_i S_i  (the mass does not change)
+        K = bracket_dual(S[i], P[i])  # ad_{S_i}ᵀ hC_i
+        j = robot.ancestors[i]
+        C[i] = 0.0
+        C[:, i] = 0.0
+        C[i, j] = (Sd[j] * F1[None]).sum(axis=1) + (S[j] * (0.5 * (G + K))[None]).sum(axis=1)
+        C[j, i] = (S[j] * (F2 + 0.5 * (G - K))[None]).sum(axis=1)
     return C

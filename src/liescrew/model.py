@@ -67,6 +67,7 @@ class Robot:
     ancestor: np.ndarray = field(init=False, repr=False)  # (n, n) bool, ancestor[j, i] = j ⪯ i
     ancestors: tuple = field(init=False, repr=False)  # ancestors[i] = indices j ⪯ i (root first)
     deeper: np.ndarray = field(init=False, repr=False)  # (n, n) the deeper of (a, b), -1 off a branch
+    constants: object = field(init=False, repr=False)  # kinematics.JointConstants, what q does not change
 
     def __post_init__(self) -> None:
         n = len(self.joint_names)
@@ -96,6 +97,9 @@ class Robot:
         set_(self, "ancestor", _frozen(anc, bool))
         set_(self, "ancestors", tuple(_frozen(c, np.int64) for c in chains))
         set_(self, "deeper", _frozen(deep, np.int64))
+        from .kinematics import joint_constants
+
+        set_(self, "constants", joint_constants(self))
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -139,8 +143,11 @@ class Robot:
     def mass_matrix(self, q: ArrayLike, method: Method = "recursive") -> Array:
         """``M(q)``, ``(..., n) -> (..., n, n)``: CRBA, or eq. 6.9 with ``method="lagrange"``."""
         lead, flat = self._states(q=q)
-        kernel = _check(method, recursive=_crba.crba, lagrange=lagrange.mass_matrix)
-        return batch.run(lambda q: kernel(self, q), lead, flat, (self.dof, self.dof))
+        if _check(method, recursive=True, lagrange=False):
+            kernel = _batch_last(_crba.crba, self)
+        else:
+            kernel = lambda q: lagrange.mass_matrix(self, q)  # noqa: E731
+        return batch.run(kernel, lead, flat, (self.dof, self.dof))
 
     def christoffel_symbols(self, q: ArrayLike) -> Array:
         """``Γ_ijk = ½(∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i)``, ``(..., n) -> (..., n, n, n)``."""
@@ -157,15 +164,17 @@ class Robot:
     def coriolis_matrix(self, q: ArrayLike, qd: ArrayLike, method: Method = "recursive") -> Array:
         """``C(q, q̇)`` with ``C_ij = Σ_k Γ_ijk q̇_k`` (so ``Ṁ − 2C`` is skew), ``(..., n) -> (..., n, n)``."""
         lead, flat = self._states(q=q, qd=qd)
-        kernel = _check(method, recursive=_coriolis.coriolis, lagrange=lagrange.coriolis_matrix)
-        chunk = batch.CHUNK if method == "recursive" else 64
-        return batch.run(lambda q, qd: kernel(self, q, qd), lead, flat, (self.dof, self.dof), chunk=chunk)
+        if _check(method, recursive=True, lagrange=False):
+            kernel, chunk = _batch_last(_coriolis.coriolis, self), batch.CHUNK
+        else:
+            kernel, chunk = (lambda q, qd: lagrange.coriolis_matrix(self, q, qd)), 64
+        return batch.run(kernel, lead, flat, (self.dof, self.dof), chunk=chunk)
 
     def gravity_vector(self, q: ArrayLike, method: Method = "recursive") -> Array:
         """``N(q) = ∂P/∂q``, ``(..., n) -> (..., n)``: RNEA at rest, or the analytic gradient of ``P``."""
         lead, flat = self._states(q=q)
         if _check(method, recursive=True, lagrange=False):
-            kernel = lambda q: _rnea.rnea(self, q, np.zeros_like(q), np.zeros_like(q))  # noqa: E731
+            kernel = _batch_last(_rnea.gravity, self)
         else:
             kernel = lambda q: lagrange.gravity_vector(self, q)  # noqa: E731
         return batch.run(kernel, lead, flat, (self.dof,))
@@ -185,7 +194,7 @@ class Robot:
         """``τ = M q̈ + C q̇ + N``, ``(..., n) -> (..., n)``: RNEA, or the Lagrangian terms."""
         lead, flat = self._states(q=q, qd=qd, qdd=qdd)
         if _check(method, recursive=True, lagrange=False):
-            kernel = lambda q, qd, qdd: _rnea.rnea(self, q, qd, qdd)  # noqa: E731
+            kernel = _batch_last(_rnea.rnea, self)
             chunk = batch.CHUNK
         else:
             def kernel(q, qd, qdd):
@@ -203,7 +212,7 @@ class Robot:
         """
         lead, flat = self._states(q=q, qd=qd, tau=tau)
         if _check(method, recursive=True, lagrange=False):
-            kernel = lambda q, qd, tau: _aba.aba(self, q, qd, tau)  # noqa: E731
+            kernel = _batch_last(_aba.aba, self)
             chunk = batch.CHUNK
         else:
             def kernel(q, qd, tau):
@@ -213,6 +222,16 @@ class Robot:
                 return _cholesky_solve(self, M, rhs)
             chunk = 64
         return batch.run(kernel, lead, flat, (self.dof,), chunk=chunk)
+
+
+def _batch_last(kernel, robot):
+    """Wraps a batch-last kernel ``(n, B) ... -> (n, B)`` or ``(n, n, B)`` as ``(B, n) ... -> (B, ...)``."""
+
+    def run(*xs: Array) -> Array:
+        out = kernel(robot, *(np.ascontiguousarray(x.T) for x in xs))
+        return np.moveaxis(out, -1, 0)
+
+    return run
 
 
 def _check(method: str, **choices):
