@@ -164,7 +164,7 @@ def test_batched_equals_looped(any_robot, method):
 def test_broadcasting_and_chunks(arm3r):
     from liescrew import batch, crba
 
-    q, qd, qdd = states(arm3r, (2 * batch.CHUNK + 7,), seed=11)  # two chunks and a remainder
+    q, qd, qdd = states(arm3r, (2 * batch.chunk_for(arm3r.dof) + 7,), seed=11)  # two chunks and a remainder
     # a batch larger than the chunk equals the same batch done in one piece
 
     M = arm3r.mass_matrix(q)

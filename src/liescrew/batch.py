@@ -9,7 +9,14 @@ from numpy.typing import ArrayLike, NDArray
 
 Array = NDArray[np.float64]
 
-CHUNK = 2048
+# joints × configurations per kernel call: a chunk holds WORK // n configurations. Smaller chunks drown in
+# the per-joint loops' Python overhead, larger ones fall out of the cache; benchmarks/RESULTS.md shows the sweep.
+WORK = 16384
+
+
+def chunk_for(n: int) -> int:
+    """Configurations per chunk for a robot with ``n`` joints."""
+    return max(64, WORK // max(n, 1))
 
 
 def as_states(n: int, **arrays: ArrayLike) -> tuple[tuple[int, ...], list[Array]]:
@@ -34,7 +41,7 @@ def as_states(n: int, **arrays: ArrayLike) -> tuple[tuple[int, ...], list[Array]
 
 
 def run(kernel: Callable[..., Array], lead: tuple[int, ...], flat: Sequence[Array], tail: tuple[int, ...],
-        chunk: int = CHUNK) -> Array:
+        chunk: int) -> Array:
     """``kernel(*chunks) -> (b, *tail)`` over chunks of the flattened batch; result ``lead + tail``."""
     B = flat[0].shape[0]
     if B <= chunk:

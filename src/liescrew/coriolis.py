@@ -26,37 +26,33 @@ Array = NDArray[np.float64]
 def coriolis(robot, q: Array, qd: Array) -> Array:
     n, B = q.shape
     kin = kinematics.world(robot, q)
-    S = kin.S
-    mC, hC, JC = kin.m.copy(), kin.h, kin.J
+    S, m = kin.S, kin.m
     v = np.empty((n, 6, B))
-    Sd = np.empty((n, 6, B))
-    dh = np.empty((n, 3, B))
-    dJ = np.empty((n, 3, 3, B))
-    P = np.empty((n, 6, B))
-    for i in range(n):  # forward pass
-        p = robot.parent[i]
-        v[i] = (0.0 if p < 0 else v[p]) + S[i] * qd[i]  # v_i = v_λ + S_i q̇_i
-        Sd[i] = bracket(v[i], S[i])  # Ṡ_i = ad_{v_i} S_i
-        dh[i], dJ[i] = inertia_rate(kin.m[i], kin.h[i], kin.J[i], v[i])  # İ_i = −(ad_vᵀ I + I ad_v)
-        P[i] = inertia_apply(kin.m[i], kin.h[i], kin.J[i], v[i])  # momentum I_i v_i
-    for i in reversed(range(n)):  # backward pass: IC, İC and hC over subtrees
-        p = robot.parent[i]
-        if p >= 0:
-            mC[p] += mC[i]
-            hC[p] += hC[i]
-            JC[p] += JC[i]
-            dh[p] += dh[i]
-            dJ[p] += dJ[i]
-            P[p] += P[i]
-    C = np.empty((n, n, B))
+    for i in range(n):  # forward: v_i = v_λ + S_i q̇_i
+        lam = robot.parent[i]
+        v[i] = S[i] * qd[i] if lam < 0 else v[lam] + S[i] * qd[i]
+    Sd = bracket(v, S)  # Ṡ_i = ad_{v_i} S_i
+    dh, dJ = inertia_rate(m, kin.h, kin.J, v)  # İ_i = −(ad_vᵀ I + I ad_v), as (0, ḣ, J̇)
+    P = inertia_apply(m, kin.h, kin.J, v)  # momenta I_i v_i
+    hC, JC = kin.h, kin.J
+    for i in reversed(range(n)):  # backward: IC, İC and hC over subtrees
+        lam = robot.parent[i]
+        if lam >= 0:
+            hC[lam] += hC[i]
+            JC[lam] += JC[i]
+            dh[lam] += dh[i]
+            dJ[lam] += dJ[i]
+            P[lam] += P[i]
+    mC = robot.constants.m_sub
+    F1 = inertia_apply(mC, hC, JC, S)  # IC_i S_i
+    F2 = inertia_apply(mC, hC, JC, Sd)  # IC_i Ṡ_i
+    G = inertia_apply(0.0, dh, dJ, S)  # İC_i S_i  (the mass does not change)
+    K = bracket_dual(S, P)  # ad_{S_i}ᵀ hC_i
+    H3, H4 = 0.5 * (G + K), F2 + 0.5 * (G - K)
+    C = np.zeros((n, n, B))
     for i in range(n):
-        F1 = inertia_apply(mC[i], hC[i], JC[i], S[i])  # IC_i S_i
-        F2 = inertia_apply(mC[i], hC[i], JC[i], Sd[i])  # IC_i Ṡ_i
-        G = inertia_apply(0.0, dh[i], dJ[i], S[i])  # İC_i S_i  (the mass does not change)
-        K = bracket_dual(S[i], P[i])  # ad_{S_i}ᵀ hC_i
+        # for j ⪯ i:  C_ij = Ṡ_jᵀ F1_i + S_jᵀ ½(G + K)_i  and  C_ji = S_jᵀ (F2 + ½(G − K))_i
         j = robot.ancestors[i]
-        C[i] = 0.0
-        C[:, i] = 0.0
-        C[i, j] = (Sd[j] * F1[None]).sum(axis=1) + (S[j] * (0.5 * (G + K))[None]).sum(axis=1)
-        C[j, i] = (S[j] * (F2 + 0.5 * (G - K))[None]).sum(axis=1)
+        C[i, j] = np.einsum("jxb,xb->jb", Sd[j], F1[i]) + np.einsum("jxb,xb->jb", S[j], H3[i])
+        C[j, i] = np.einsum("jxb,xb->jb", S[j], H4[i])
     return C

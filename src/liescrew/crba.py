@@ -17,24 +17,21 @@ Array = NDArray[np.float64]
 
 
 def crba(robot, q: Array) -> Array:
-    """The joint-space inertia matrix, full and symmetric, batch last."""
+    """The joint-space inertia matrix, full and symmetric, ``(n, n, B)``."""
     n, B = q.shape
     kin = kinematics.world(robot, q)
-    S = kin.S
-    mC, hC, JC = kin.m.copy(), kin.h, kin.J  # kin's arrays are ours to overwrite
-    for i in reversed(range(n)):  # backward pass: IC_λ += IC_i
-        p = robot.parent[i]
-        if p >= 0:
-            mC[p] += mC[i]
-            hC[p] += hC[i]
-            JC[p] += JC[i]
-    M = np.empty((n, n, B))
+    S, hC, JC = kin.S, kin.h, kin.J  # kin's arrays are ours to accumulate into
+    for i in reversed(range(n)):  # backward pass: IC_λ += IC_i (the composite masses are constants)
+        lam = robot.parent[i]
+        if lam >= 0:
+            hC[lam] += hC[i]
+            JC[lam] += JC[i]
+    # F_i = IC_i S_i, the momentum the subtree of i takes per unit q̇_i
+    F = inertia_apply(robot.constants.m_sub, hC, JC, S)
+    M = np.zeros((n, n, B))
     for i in range(n):
-        # F = IC_i S_i, the momentum the subtree of i takes per unit q̇_i
-        F = inertia_apply(mC[i], hC[i], JC[i], S[i])
-        # M_ji = S_jᵀ F for j = i and each ancestor of i; zero for joints on other branches
+        # M_ji = S_jᵀ F_i for j = i and each ancestor of i (and symmetric); zero across branches
         j = robot.ancestors[i]
-        M[i] = 0.0
-        M[j, i] = (S[j] * F[None]).sum(axis=1)
+        M[j, i] = np.einsum("jxb,xb->jb", S[j], F[i])
         M[i, j] = M[j, i]
     return M

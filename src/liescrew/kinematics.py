@@ -55,18 +55,23 @@ def forward(robot, q: Array) -> Kinematics:
 
 
 class JointConstants(NamedTuple):
-    """What does not depend on ``q``, computed once per robot (shapes with ``n`` joints first)."""
+    """What does not depend on ``q``, computed once per robot, shaped ``(n, ...)`` to broadcast against the
+    kernels' ``(n, ..., B)`` arrays."""
 
-    prismatic: Array  # (n,) bool
-    R0: Array  # (n, 3, 3) rotation of H_i^{λ(i)}(0)
+    prismatic: Array  # (n, 1, 1) 1.0 for a prismatic joint, else 0.0
+    R0: Array  # (n, 3, 3, 1) rotation of H_i^{λ(i)}(0)
     p0: Array  # (n, 3, 1) its translation
     R0a: Array  # (n, 3, 1) the joint axis in the parent body's axes, R0 a
-    K1: Array  # (n, 3, 3, 1) R0 â   (Rodrigues: R0 exp(â q) = R0 + sin q R0 â + (1 − cos q) R0 â²)
+    K1: Array  # (n, 3, 3, 1) R0 â   (Rodrigues: R0 exp(â q) = R0 + sin q R0 â + (1 − cos q) R0 â²); 0 if prismatic
     K2: Array  # (n, 3, 3, 1) R0 â²
-    m: Array  # (n,) body masses
-    h: Array  # (n, 3, 1) first moments m c in the body frame
+    m: Array  # (n, 1, 1) body masses
+    m_inv: Array  # (n, 1, 1) 1/m, 0 for a massless body
+    m_sub: Array  # (n, 1, 1) mass of each joint's subtree
+    h: Array  # (n, 3) first moments m c in the body frame
     lam: Array  # (n, 3) eigenvalues of the body's rotational inertia J_c about its centre of mass
-    U: Array  # (n, 3, 3, 1) its eigenvectors (columns), in the body's axes
+    U: Array  # (n, 3, 3) its eigenvectors (columns), in the body's axes
+    screw: Array  # (n, 6, 1) joint screws in their own frames
+    inertia: Array  # (n, 6, 6) body inertias in their own frames
 
 
 def joint_constants(robot) -> JointConstants:
@@ -86,16 +91,23 @@ def joint_constants(robot) -> JointConstants:
     C = so3.hat(c)
     Jc = robot.inertia[:, :3, :3] + m[:, None, None] * (C @ C)  # J_c = J_o + m c̃ c̃ (J_o for a massless body)
     lam, U = np.linalg.eigh(0.5 * (Jc + np.swapaxes(Jc, -1, -2))) if n else (np.zeros((0, 3)), np.zeros((0, 3, 3)))
-    lam = np.where(np.abs(lam) <= 1e-300, 0.0, lam)
+    m_sub = m.copy()
+    for i in reversed(range(n)):
+        if robot.parent[i] >= 0:
+            m_sub[robot.parent[i]] += m_sub[i]
+    m_inv = np.where(m > 0.0, 1.0 / np.where(m > 0.0, m, 1.0), 0.0)
+    col = lambda x: np.ascontiguousarray(x)[..., None]  # noqa: E731  (add the batch axis)
     return JointConstants(
-        prismatic, R0, p0[..., None], np.einsum("nij,nj->ni", R0, a)[..., None],
-        K1[..., None], K2[..., None], m, h[..., None], lam, U[..., None],
+        prismatic=col(prismatic.astype(float)[:, None]), R0=col(R0), p0=col(p0),
+        R0a=col(np.einsum("nij,nj->ni", R0, a)), K1=col(K1), K2=col(K2), m=col(m[:, None]),
+        m_inv=col(m_inv[:, None]), m_sub=col(m_sub[:, None]), h=h, lam=lam, U=U, screw=col(robot.screw),
+        inertia=np.ascontiguousarray(robot.inertia),
     )
 
 
 class WorldKinematics(NamedTuple):
     """Batch-last world quantities: ``R`` (n, 3, 3, B) and ``p`` (n, 3, B) body poses, ``S`` (n, 6, B) joint
-    twists ``(ω, v)``, and body inertias ``(m (n,), h (n, 3, B), J (n, 3, 3, B))`` about the world origin
+    twists ``(ω, v)``, and body inertias ``(m (n, 1, 1), h (n, 3, B), J (n, 3, 3, B))`` about the world origin
     (``J`` is ``None`` when not asked for)."""
 
     R: Array
@@ -106,61 +118,51 @@ class WorldKinematics(NamedTuple):
     J: Array | None
 
 
+def local(robot, q: Array) -> tuple[Array, Array]:
+    """Each joint's pose in its parent body, ``H_i^λ(q) = H_i^λ(0) exp(ŝ_i q_i) = (R, p)``, for ``q`` of shape
+    ``(n, B)``: ``R`` (n, 3, 3, B) by Rodrigues with the constant parts precomputed, ``p`` (n, 3, B)."""
+    k = robot.constants
+    R = k.K1 * np.sin(q)[:, None, None]
+    R += k.K2 * (1.0 - np.cos(q))[:, None, None]
+    R += k.R0
+    if not robot.has_prismatic:
+        return R, np.broadcast_to(k.p0, k.p0.shape[:-1] + q.shape[-1:])
+    p = k.p0 + k.R0a * (k.prismatic * q[:, None])  # a prismatic joint translates along its axis
+    return R, p
+
+
 def world(robot, q: Array, inertia: bool = True) -> WorldKinematics:
-    """Forward kinematics for ``q`` of shape ``(n, B)`` (batch last). ``H_i^0 = H_λ^0 · H_i^λ(0) · exp(ŝ_i q_i)``."""
-    from .soa import cross, dot, matmul, matvec, outer
+    """Forward kinematics for ``q`` of shape ``(n, B)`` (batch last): ``H_i^0 = H_λ^0 H_i^λ(q)``."""
+    from .soa import cross, diagonal, dot, matmul
 
     k = robot.constants
     n, B = q.shape
+    Rl, pl = local(robot, q)
     R = np.empty((n, 3, 3, B))
     p = np.empty((n, 3, B))
-    S = np.empty((n, 6, B))
-    h = np.empty((n, 3, B))
-    J = np.empty((n, 3, 3, B)) if inertia else None
-    for i in range(n):
+    axis = np.empty((n, 3, B))  # each joint's axis in world axes (exp(â q) leaves it where it is)
+    for i in range(n):  # the only recursion: compose the poses down the tree
         lam = robot.parent[i]
-        # local rotation R0 exp(â q) (Rodrigues, with the constant parts precomputed); prismatic: R0
-        if k.prismatic[i]:
-            Rl = k.R0[i][..., None]
-        else:
-            Rl = k.R0[i][..., None] + k.K1[i] * np.sin(q[i]) + k.K2[i] * (1.0 - np.cos(q[i]))
         if lam < 0:
-            R[i] = Rl
-            p[i] = k.p0[i]
-            axis = np.broadcast_to(k.R0a[i], (3, B))
+            R[i], p[i], axis[i] = Rl[i], pl[i], k.R0a[i]
         else:
-            R[i] = matmul(R[lam], Rl)
-            p[i] = p[lam] + matvec(R[lam], k.p0[i])
-            axis = matvec(R[lam], k.R0a[i])  # the joint axis in world axes (exp(â q) leaves it fixed)
-        if k.prismatic[i]:
-            p[i] += axis * q[i]
-            S[i, :3] = 0.0
-            S[i, 3:] = axis  # T_i = (0, a)
-        else:
-            S[i, :3] = axis
-            S[i, 3:] = cross(p[i], axis)  # T_i = (ω, p × ω): a line through the joint origin
-        # the body's inertia about the world origin, from the rotational inertia J_c at its centre of mass c:
-        # h = m c,  J = R J_c Rᵀ + m (|c|² 1 − c cᵀ),  R J_c Rᵀ = Σ λ_k (R u_k)(R u_k)ᵀ (J_c's eigen-axes)
-        h[i] = matvec(R[i], k.h[i]) + k.m[i] * p[i]
-        if inertia:
-            e = [matvec(R[i], k.U[i][:, c]) for c in range(3)]
-            Ji = sum(k.lam[i, c] * outer(e[c], e[c]) for c in range(3) if k.lam[i, c] != 0.0)
-            if k.m[i] > 0.0:
-                Ji = Ji + (dot(h[i], h[i]) / k.m[i]) * np.eye(3)[..., None] - outer(h[i], h[i] / k.m[i])
-            J[i] = Ji
+            R[i] = matmul(R[lam], Rl[i])
+            p[i] = p[lam] + np.einsum("ijb,jb->ib", R[lam], pl[i])
+            axis[i] = np.einsum("ijb,j->ib", R[lam], k.R0a[i, :, 0])
+    # joint twists T_i: revolute (ω, p × ω), a line through the joint origin; prismatic (0, a)
+    if robot.has_prismatic:
+        rev = 1.0 - k.prismatic
+        S = np.concatenate([axis * rev, cross(p, axis) * rev + axis * k.prismatic], axis=1)
+    else:
+        S = np.concatenate([axis, cross(p, axis)], axis=1)
+    # the bodies' inertias about the world origin, from the rotational inertia J_c at the centre of mass c:
+    # h = m c,  J = R J_c Rᵀ + m (|c|² 1 − c cᵀ),  R J_c Rᵀ = Σ_k λ_k (R u_k)(R u_k)ᵀ  (J_c's eigen-axes)
+    h = np.einsum("nijb,nj->nib", R, k.h) + k.m * p
+    J = None
+    if inertia:
+        E = np.einsum("nijb,njc->nicb", R, k.U)  # R u_k, the eigen-axes in world axes
+        J = np.einsum("nicb,njcb->nijb", E * k.lam[:, None, :, None], E)
+        hs = h * np.sqrt(k.m_inv)  # m (|c|² 1 − c cᵀ) = |hs|² 1 − hs hsᵀ with hs = h / √m
+        J -= np.einsum("nib,njb->nijb", hs, hs)
+        diagonal(J)[...] += dot(hs, hs)[:, None, :]
     return WorldKinematics(R, p, S, k.m, h, J)
-
-
-def local(robot, q: Array) -> tuple[list[Array], list[Array]]:
-    """Each joint's pose in its parent body, ``H_i^λ(q) = H_i^λ(0) exp(ŝ_i q_i) = (R_i, p_i)``, for ``q`` of shape
-    ``(n, B)``: lists of ``(3, 3, B)`` rotations (``(3, 3, 1)`` when constant) and ``(3, B)`` or ``(3, 1)`` translations."""
-    k = robot.constants
-    Rs, ps = [], []
-    for i in range(robot.dof):
-        if k.prismatic[i]:
-            Rs.append(k.R0[i][..., None])
-            ps.append(k.p0[i] + k.R0a[i] * q[i])  # translation along the axis
-        else:
-            Rs.append(k.R0[i][..., None] + k.K1[i] * np.sin(q[i]) + k.K2[i] * (1.0 - np.cos(q[i])))
-            ps.append(k.p0[i])
-    return Rs, ps

@@ -124,6 +124,11 @@ class Robot:
         return replace(self, gravity=np.asarray(gravity, dtype=float))
 
     @property
+    def has_prismatic(self) -> bool:
+        """Whether any joint is prismatic (the kernels skip the prismatic terms otherwise)."""
+        return "prismatic" in self.joint_types
+
+    @property
     def dof(self) -> int:
         """Number of moving joints ``n``."""
         return len(self.joint_names)
@@ -140,6 +145,10 @@ class Robot:
     def _states(self, **arrays: ArrayLike):
         return batch.as_states(self.dof, **arrays)
 
+    def _chunk(self, method: str) -> int:
+        # the Lagrangian path holds (n, n, n) arrays per configuration: small chunks
+        return batch.chunk_for(self.dof) if method == "recursive" else 64
+
     def mass_matrix(self, q: ArrayLike, method: Method = "recursive") -> Array:
         """``M(q)``, ``(..., n) -> (..., n, n)``: CRBA, or eq. 6.9 with ``method="lagrange"``."""
         lead, flat = self._states(q=q)
@@ -147,7 +156,7 @@ class Robot:
             kernel = _batch_last(_crba.crba, self)
         else:
             kernel = lambda q: lagrange.mass_matrix(self, q)  # noqa: E731
-        return batch.run(kernel, lead, flat, (self.dof, self.dof))
+        return batch.run(kernel, lead, flat, (self.dof, self.dof), chunk=self._chunk(method))
 
     def christoffel_symbols(self, q: ArrayLike) -> Array:
         """``Γ_ijk = ½(∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i)``, ``(..., n) -> (..., n, n, n)``."""
@@ -165,10 +174,10 @@ class Robot:
         """``C(q, q̇)`` with ``C_ij = Σ_k Γ_ijk q̇_k`` (so ``Ṁ − 2C`` is skew), ``(..., n) -> (..., n, n)``."""
         lead, flat = self._states(q=q, qd=qd)
         if _check(method, recursive=True, lagrange=False):
-            kernel, chunk = _batch_last(_coriolis.coriolis, self), batch.CHUNK
+            kernel = _batch_last(_coriolis.coriolis, self)
         else:
-            kernel, chunk = (lambda q, qd: lagrange.coriolis_matrix(self, q, qd)), 64
-        return batch.run(kernel, lead, flat, (self.dof, self.dof), chunk=chunk)
+            kernel = lambda q, qd: lagrange.coriolis_matrix(self, q, qd)  # noqa: E731
+        return batch.run(kernel, lead, flat, (self.dof, self.dof), chunk=self._chunk(method))
 
     def gravity_vector(self, q: ArrayLike, method: Method = "recursive") -> Array:
         """``N(q) = ∂P/∂q``, ``(..., n) -> (..., n)``: RNEA at rest, or the analytic gradient of ``P``."""
@@ -177,7 +186,7 @@ class Robot:
             kernel = _batch_last(_rnea.gravity, self)
         else:
             kernel = lambda q: lagrange.gravity_vector(self, q)  # noqa: E731
-        return batch.run(kernel, lead, flat, (self.dof,))
+        return batch.run(kernel, lead, flat, (self.dof,), chunk=self._chunk(method))
 
     def kinetic_energy(self, q: ArrayLike, qd: ArrayLike, method: Method = "recursive") -> Array:
         """``K = ½ q̇ᵀ M(q) q̇``, ``(..., n) -> (...)``."""
@@ -188,22 +197,20 @@ class Robot:
     def potential_energy(self, q: ArrayLike) -> Array:
         """``P(q) = −Σ_i m_i g⃗ · p_{c_i}^0(q)`` (the fixed base's constant share left out), ``(..., n) -> (...)``."""
         lead, flat = self._states(q=q)
-        return batch.run(lambda q: lagrange.potential_energy(self, q), lead, flat, ())
+        return batch.run(lambda q: lagrange.potential_energy(self, q), lead, flat, (), chunk=batch.chunk_for(self.dof))
 
     def inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, method: Method = "recursive") -> Array:
         """``τ = M q̈ + C q̇ + N``, ``(..., n) -> (..., n)``: RNEA, or the Lagrangian terms."""
         lead, flat = self._states(q=q, qd=qd, qdd=qdd)
         if _check(method, recursive=True, lagrange=False):
             kernel = _batch_last(_rnea.rnea, self)
-            chunk = batch.CHUNK
         else:
             def kernel(q, qd, qdd):
                 M = lagrange.mass_matrix(self, q)
                 C = lagrange.coriolis_matrix(self, q, qd)
                 N = lagrange.gravity_vector(self, q)
                 return np.einsum("bij,bj->bi", M, qdd) + np.einsum("bij,bj->bi", C, qd) + N
-            chunk = 64
-        return batch.run(kernel, lead, flat, (self.dof,), chunk=chunk)
+        return batch.run(kernel, lead, flat, (self.dof,), chunk=self._chunk(method))
 
     def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, method: Method = "recursive") -> Array:
         """``q̈ = M⁻¹(τ − C q̇ − N)``, ``(..., n) -> (..., n)``: ABA, or a Cholesky solve of the Lagrangian terms.
@@ -213,15 +220,13 @@ class Robot:
         lead, flat = self._states(q=q, qd=qd, tau=tau)
         if _check(method, recursive=True, lagrange=False):
             kernel = _batch_last(_aba.aba, self)
-            chunk = batch.CHUNK
         else:
             def kernel(q, qd, tau):
                 M = lagrange.mass_matrix(self, q)
                 rhs = tau - np.einsum("bij,bj->bi", lagrange.coriolis_matrix(self, q, qd), qd)
                 rhs = rhs - lagrange.gravity_vector(self, q)
                 return _cholesky_solve(self, M, rhs)
-            chunk = 64
-        return batch.run(kernel, lead, flat, (self.dof,), chunk=chunk)
+        return batch.run(kernel, lead, flat, (self.dof,), chunk=self._chunk(method))
 
 
 def _batch_last(kernel, robot):

@@ -1,9 +1,10 @@
 """Spatial algebra with the batch axis **last**, for the recursive kernels.
 
-Inside the algorithms every quantity keeps its components first and the B configurations last, so that each
-component is one contiguous array of length B: a 3-vector is ``(3, B)``, a 3x3 matrix ``(3, 3, B)``, a twist
-``(ω, v)`` or a wrench ``(m, f)`` is ``(6, B)``. The public API stays batch-first; :mod:`liescrew.batch`
-transposes at the boundary.
+Inside the algorithms every quantity ends in its components and then the B configurations: a 3-vector is
+``(..., 3, B)``, a 3x3 matrix ``(..., 3, 3, B)``, a twist ``(ω, v)`` or a wrench ``(m, f)`` ``(..., 6, B)``, where
+``...`` is empty for one joint and ``(n,)`` for all joints at once. Each component of each joint is then one
+contiguous array of length B, and the same function serves one joint inside a recursion or every joint
+outside it. The public API stays batch-first; :mod:`liescrew.model` transposes at the boundary.
 
 A rigid body's inertia in world coordinates is kept as ``(m, h, J)`` — mass, first moment ``h = m c`` (``c`` the
 centre of mass) and rotational inertia ``J`` about the world origin — which is the 6x6
@@ -19,62 +20,75 @@ Array = NDArray[np.float64]
 
 
 def cross(a: Array, b: Array) -> Array:
-    """``a × b`` for ``(3, ...)`` arrays."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    out[0] = a[1] * b[2] - a[2] * b[1]
-    out[1] = a[2] * b[0] - a[0] * b[2]
-    out[2] = a[0] * b[1] - a[1] * b[0]
+    """``a × b`` for ``(..., 3, B)`` arrays (leading axes broadcast)."""
+    out = np.empty(a.shape if a.shape == b.shape else np.broadcast_shapes(a.shape, b.shape))
+    a0, a1, a2 = a[..., 0, :], a[..., 1, :], a[..., 2, :]
+    b0, b1, b2 = b[..., 0, :], b[..., 1, :], b[..., 2, :]
+    out[..., 0, :] = a1 * b2 - a2 * b1
+    out[..., 1, :] = a2 * b0 - a0 * b2
+    out[..., 2, :] = a0 * b1 - a1 * b0
     return out
 
 
 def dot(a: Array, b: Array) -> Array:
-    """``aᵀ b`` over the first axis: ``(k, ...), (k, ...) -> (...)``."""
-    return (a * b).sum(axis=0)
+    """``aᵀ b`` over the component axis: ``(..., k, B), (..., k, B) -> (..., B)``."""
+    return np.einsum("...ib,...ib->...b", a, b)
 
 
 def matvec(A: Array, x: Array) -> Array:
-    """``A x``: ``(k, l, B), (l, B) -> (k, B)`` (either may lack the B axis)."""
-    return (A * x[None]).sum(axis=1)
+    """``A x``: ``(..., k, l, B), (..., l, B) -> (..., k, B)``."""
+    return np.einsum("...klb,...lb->...kb", A, x)
 
 
 def matmul(A: Array, C: Array) -> Array:
-    """``A C``: ``(3, 3, B), (3, 3, B) -> (3, 3, B)``."""
-    return (A[:, :, None] * C[None, :, :]).sum(axis=1)
+    """``A C``: ``(..., 3, 3, B), (..., 3, 3, B) -> (..., 3, 3, B)``."""
+    return np.einsum("...ijb,...jkb->...ikb", A, C)
 
 
 def outer(a: Array, b: Array) -> Array:
-    """``a bᵀ``: ``(k, B), (l, B) -> (k, l, B)``."""
-    return a[:, None] * b[None, :]
+    """``a bᵀ``: ``(..., k, B), (..., l, B) -> (..., k, l, B)``."""
+    return a[..., :, None, :] * b[..., None, :, :]
+
+
+def hat(w: Array) -> Array:
+    """``(..., 3, B) -> (..., 3, 3, B)``: the skew matrix ``w̃``."""
+    W = np.zeros(w.shape[:-2] + (3, 3, w.shape[-1]))
+    W[..., 0, 1, :], W[..., 0, 2, :], W[..., 1, 2, :] = -w[..., 2, :], w[..., 1, :], -w[..., 0, :]
+    W[..., 1, 0, :], W[..., 2, 0, :], W[..., 2, 1, :] = w[..., 2, :], -w[..., 1, :], w[..., 0, :]
+    return W
+
+
+def diagonal(A: Array) -> Array:
+    """A writeable view ``(..., k, B)`` of the diagonal of ``(..., k, k, B)``."""
+    return np.einsum("...iib->...ib", A)
 
 
 def bracket(T: Array, S: Array) -> Array:
-    """``ad_T S = (ω × ω', ω × v' + v × ω')`` for twists ``(6, B)``."""
-    return np.concatenate([cross(T[:3], S[:3]), cross(T[:3], S[3:]) + cross(T[3:], S[:3])])
+    """``ad_T S = (ω × ω', ω × v' + v × ω')`` for twists ``(..., 6, B)``."""
+    w, v, ws, vs = T[..., :3, :], T[..., 3:, :], S[..., :3, :], S[..., 3:, :]
+    return np.concatenate([cross(w, ws), cross(w, vs) + cross(v, ws)], axis=-2)
 
 
 def bracket_dual(T: Array, W: Array) -> Array:
     """``ad_Tᵀ W = (−ω × m − v × f, −ω × f)`` for a twist ``T`` and a wrench ``W = (m, f)``."""
-    return -np.concatenate([cross(T[:3], W[:3]) + cross(T[3:], W[3:]), cross(T[:3], W[3:])])
+    w, v, m, f = T[..., :3, :], T[..., 3:, :], W[..., :3, :], W[..., 3:, :]
+    return -np.concatenate([cross(w, m) + cross(v, f), cross(w, f)], axis=-2)
 
 
 def inertia_apply(m, h: Array, J: Array, T: Array) -> Array:
     """``I T = (J ω + h × v, m v − h × ω)`` for ``I = (m, h, J)`` and a twist ``T = (ω, v)``."""
-    w, v = T[:3], T[3:]
-    return np.concatenate([matvec(J, w) + cross(h, v), m * v - cross(h, w)])
+    w, v = T[..., :3, :], T[..., 3:, :]
+    return np.concatenate([matvec(J, w) + cross(h, v), m * v - cross(h, w)], axis=-2)
 
 
 def inertia_matrix(m, h: Array, J: Array) -> Array:
-    """The 6x6 ``[[J, h̃], [h̃ᵀ, m 1]]`` as ``(6, 6, B)``."""
-    B = h.shape[-1]
-    I = np.zeros((6, 6, B))
-    I[:3, :3] = J
-    hx = np.zeros((3, 3, B))
-    hx[0, 1], hx[0, 2], hx[1, 2] = -h[2], h[1], -h[0]
-    hx[1, 0], hx[2, 0], hx[2, 1] = h[2], -h[1], h[0]
-    I[:3, 3:] = hx
-    I[3:, :3] = -hx
-    for k in range(3):
-        I[3 + k, 3 + k] = m
+    """The 6x6 ``[[J, h̃], [h̃ᵀ, m 1]]`` as ``(..., 6, 6, B)``."""
+    I = np.zeros(h.shape[:-2] + (6, 6, h.shape[-1]))
+    I[..., :3, :3, :] = J
+    hx = hat(h)
+    I[..., :3, 3:, :] = hx
+    I[..., 3:, :3, :] = -hx
+    diagonal(I[..., 3:, 3:, :])[...] = m
     return I
 
 
@@ -82,34 +96,23 @@ def inertia_rate(m, h: Array, J: Array, V: Array) -> tuple[Array, Array]:
     """``İ = −(ad_Vᵀ I + I ad_V)`` of a body moving with world twist ``V = (ω, v)``, again as ``(ṁ = 0, ḣ, J̇)``:
     ``ḣ = ω × h + m v`` (the centre of mass moves at ``ω × c + v``) and
     ``J̇ = ω̃ J − J ω̃ − (ṽ h̃ + h̃ ṽ)`` with ``ṽ h̃ + h̃ ṽ = h vᵀ + v hᵀ − 2 (v·h) 1``."""
-    w, v = V[:3], V[3:]
+    w, v = V[..., :3, :], V[..., 3:, :]
     hd = cross(w, h) + m * v
-    X = np.stack([cross(w, J[:, k]) for k in range(3)], axis=1)  # ω̃ J, column by column
-    Jd = X + X.transpose(1, 0, 2) - outer(h, v) - outer(v, h)
-    vh = 2.0 * dot(v, h)
-    for k in range(3):
-        Jd[k, k] += vh
+    X = matmul(hat(w), J)  # ω̃ J;  −J ω̃ = (ω̃ J)ᵀ since J is symmetric
+    Jd = X + np.swapaxes(X, -3, -2) - outer(h, v) - outer(v, h)
+    diagonal(Jd)[...] += 2.0 * dot(v, h)[..., None, :]
     return hd, Jd
 
 
-def rotate_t(R: Array, X: Array) -> Array:
-    """``Rᵀ x`` for a stack of 3-vectors: ``(3, 3, B), (k, 3, B) -> (k, 3, B)``."""
-    return (X[:, :, None] * R[None]).sum(axis=1)
-
-
-def rotate(R: Array, X: Array) -> Array:
-    """``R x`` for a stack of 3-vectors: ``(3, 3, B), (k, 3, B) -> (k, 3, B)``."""
-    return (R[None] * X[:, None]).sum(axis=2)
-
-
 def twist_to_child(R: Array, p: Array, T: Array) -> Array:
-    """``Ad_{H_λ^i} T`` for a twist ``(6, B)`` of the parent, with ``H_i^λ = (R, p)``:
+    """``Ad_{H_λ^i} T`` for a parent's twist ``(6, B)``, with ``H_i^λ = (R, p)`` (``(3, 3, B)``, ``(3, B)``):
     ``(Rᵀ ω, Rᵀ (v + ω × p))``."""
     w, v = T[:3], T[3:]
-    return rotate_t(R, np.stack([w, v + cross(w, p)])).reshape(6, -1)
+    X = np.stack([w, v + cross(w, p)])  # (2, 3, B)
+    return np.einsum("kjb,jib->kib", X, R).reshape(6, -1)
 
 
 def wrench_to_parent(R: Array, p: Array, W: Array) -> Array:
-    """``Ad_{H_λ^i}ᵀ W`` for a wrench ``(m, f)`` ``(6, B)`` of the child: ``(R m + p × R f, R f)``."""
-    Rm, Rf = rotate(R, W.reshape(2, 3, -1))
+    """``Ad_{H_λ^i}ᵀ W`` for a child's wrench ``(m, f)`` ``(6, B)``: ``(R m + p × R f, R f)``."""
+    Rm, Rf = np.einsum("ijb,kjb->kib", R, W.reshape(2, 3, -1))
     return np.concatenate([Rm + cross(p, Rf), Rf])
