@@ -58,3 +58,31 @@ def test_console_script_is_installed():
     assert exe, "the liescrew console script is not on PATH"
     p = subprocess.run([exe, "--help"], capture_output=True, text=True, timeout=60)
     assert p.returncode == 0 and "validate" in p.stdout
+
+
+def test_simulate_prints_energy_and_plots(tmp_path):
+    png = tmp_path / "sim.png"
+    p = run("simulate", str(robots.find("3r")), "--t", "0.3", "--q0", "joint2=0.5", "--qd0", "0.1,0,0",
+            "--plot", str(png))
+    assert "energy K + P" in p.stdout and "q[joint2]" in p.stdout
+    assert png.stat().st_size > 10_000 and png.read_bytes()[:4] == b"\x89PNG"
+    assert "simulating [" in p.stderr  # the progress bar
+
+
+def test_simulate_with_friction_and_degrees():
+    p = run("simulate", str(robots.find("3r")), "--t", "0.2", "--q0", "10,20,30", "--deg", "--friction", "--quiet")
+    assert "friction on" in p.stdout and p.stderr == ""
+
+
+def test_simulate_rejects_bad_states():
+    p = run("simulate", str(robots.find("3r")), "--q0", "1,2", check_rc=2)
+    assert "expected 3 values" in p.stderr and "joint1" in p.stderr and "Traceback" not in p.stderr
+    p = run("simulate", str(robots.find("3r")), "--q0", "elbow=1", check_rc=2)
+    assert "no moving joint named 'elbow'" in p.stderr
+
+
+def test_dzhanibekov_measures_the_flip_and_plots(tmp_path):
+    png = tmp_path / "flip.png"
+    p = run("dzhanibekov", "--t", "14", "--dt", "4e-3", "--perturbation", "1e-2", "--plot", str(png))
+    assert "closed form" in p.stdout and "relative difference" in p.stdout
+    assert png.stat().st_size > 10_000

@@ -9,14 +9,19 @@ from numpy.typing import ArrayLike, NDArray
 
 Array = NDArray[np.float64]
 
-# joints × configurations per kernel call: a chunk holds WORK // n configurations. Smaller chunks drown in
-# the per-joint loops' Python overhead, larger ones fall out of the cache; benchmarks/RESULTS.md shows the sweep.
-WORK = 16384
+# A chunk holds WORK // n configurations (joints × configurations ≈ WORK), so that a chunk's arrays stay in
+# the cache, but never fewer than MIN_CHUNK: the per-joint loops cost a fixed Python overhead per chunk, and
+# fewer configurations would make that overhead per configuration grow with n. benchmarks/RESULTS.md has the sweep.
+# Kernels that return an n x n matrix (M, C) also keep that output below MATRIX_WORK numbers per chunk.
+WORK = 32768
+MIN_CHUNK = 2048
+MATRIX_WORK = 2**19
 
 
-def chunk_for(n: int) -> int:
-    """Configurations per chunk for a robot with ``n`` joints."""
-    return max(64, WORK // max(n, 1))
+def chunk_for(n: int, matrix: bool = False) -> int:
+    """Configurations per chunk for a robot with ``n`` joints (``matrix``: the kernel returns ``(n, n)``)."""
+    chunk = max(MIN_CHUNK, WORK // max(n, 1))
+    return min(chunk, max(64, MATRIX_WORK // max(n * n, 1))) if matrix else chunk
 
 
 def as_states(n: int, **arrays: ArrayLike) -> tuple[tuple[int, ...], list[Array]]:

@@ -1,4 +1,4 @@
-"""``liescrew`` command line: ``liescrew validate [URDF ...]`` (also ``python -m liescrew``)."""
+"""``liescrew`` command line (also ``python -m liescrew``): ``validate``, ``simulate``, ``dzhanibekov``."""
 
 from __future__ import annotations
 
@@ -57,6 +57,128 @@ def _validate(args: argparse.Namespace) -> int:
     return 1 if failed else 0
 
 
+def _vector(text: str | None, names: tuple[str, ...], what: str) -> "np.ndarray":
+    """``"0.1,0.2,0.3"`` (joint order) or ``"j1=0.1,j2=0.2"`` (the rest zero) → an array in joint order."""
+    import numpy as np
+
+    n = len(names)
+    out = np.zeros(n)
+    if not text:
+        return out
+    items = [x.strip() for x in text.split(",") if x.strip()]
+    if all("=" in x for x in items):
+        for item in items:
+            name, value = item.split("=", 1)
+            if name.strip() not in names:
+                raise ValueError(f"{what}: no moving joint named {name.strip()!r} (joints: {', '.join(names)})")
+            out[names.index(name.strip())] = float(value)
+        return out
+    if any("=" in x for x in items):
+        raise ValueError(f"{what}: give either {n} values or name=value pairs, not a mix")
+    if len(items) != n:
+        raise ValueError(f"{what}: expected {n} values (one per joint: {', '.join(names)}), got {len(items)}")
+    return np.array([float(x) for x in items])
+
+
+def _pyplot():
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        raise SystemExit('liescrew: --plot needs matplotlib: pip install -e ".[plot]"') from None
+    return plt
+
+
+def _save(fig, path: str) -> None:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    print(f"plot written to {path}")
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from . import Robot
+    from .simulate import simulate
+
+    try:
+        robot = Robot.from_urdf(args.urdf)
+        q0 = _vector(args.q0, robot.joint_names, "--q0")
+        qd0 = _vector(args.qd0, robot.joint_names, "--qd0")
+        if args.deg:
+            q0, qd0 = np.radians(q0), np.radians(qd0)
+    except (FileNotFoundError, URDFError, ValueError) as e:
+        print(f"liescrew simulate: {e}", file=sys.stderr)
+        return 2
+    traj = simulate(robot, q0, qd0, args.t, args.dt, method=args.method, progress=not args.quiet,
+                    friction=args.friction)
+    E = traj.energy
+    drift = float(np.abs(E - E[0]).max() / max(1.0, abs(E[0]), float(np.abs(traj.kinetic).max())))
+    print(f"{robot.name}: {robot.dof} dof, {len(traj.t) - 1} steps of {args.dt:g} s ({args.method}), "
+          f"friction {'on' if args.friction else 'off'}")
+    print(f"energy K + P: start {E[0]:.6g} J, end {E[-1]:.6g} J, largest relative change {drift:.2e}")
+    for name, qk in zip(robot.joint_names, traj.q[-1]):
+        print(f"  q[{name}] at t = {traj.t[-1]:g} s: {qk:.6g}")
+    if args.plot:
+        plt = _pyplot()
+        fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+        for k, name in enumerate(robot.joint_names):
+            ax1.plot(traj.t, traj.q[:, k], label=name)
+        ax1.set_ylabel("q (rad or m)")
+        ax1.legend(loc="upper right", fontsize="small", ncol=min(4, robot.dof))
+        ax1.set_title(f"{robot.name}: free motion ({args.method}, dt = {args.dt:g} s)")
+        ax2.plot(traj.t, traj.kinetic, label="K")
+        ax2.plot(traj.t, traj.potential, label="P")
+        ax2.plot(traj.t, E, "k--", label="K + P")
+        ax2.set_xlabel("t (s)")
+        ax2.set_ylabel("energy (J)")
+        ax2.legend(loc="upper right", fontsize="small")
+        _save(fig, args.plot)
+    return 0
+
+
+def _dzhanibekov(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from . import rigid_body
+
+    moments = np.array([1.0, 2.0, 3.0]) * 0.01  # a T-handle-like body: J1 < J2 < J3 (kg m²)
+    body = rigid_body.RigidBody.from_principal(0.2, moments)
+    omega = np.array([args.perturbation, args.spin, args.perturbation])
+    traj = rigid_body.simulate(body, np.eye(4), np.concatenate([omega, np.zeros(3)]), args.t, args.dt,
+                               progress=not args.quiet)
+    w2 = traj.T[:, 1]
+    s = np.signbit(w2)
+    idx = np.nonzero(s[1:] != s[:-1])[0]
+    crossings = traj.t[idx] - w2[idx] * (traj.t[idx + 1] - traj.t[idx]) / (w2[idx + 1] - w2[idx])
+    closed = rigid_body.intermediate_axis_period(moments, omega)
+    print(f"torque-free body, principal moments {moments.tolist()} kg m², ω0 = {omega.tolist()} rad/s about the "
+          f"intermediate axis, {len(traj.t) - 1} RKMK4 steps of {args.dt:g} s")
+    if len(crossings) >= 3:
+        measured = 2.0 * float(np.mean(np.diff(crossings)))
+        print(f"ω2 flips sign {len(crossings)} times; period {measured:.6g} s, closed form 4K(k²)/p = {closed:.6g} s "
+              f"(relative difference {abs(measured - closed) / closed:.2e})")
+    else:
+        print(f"ω2 flipped {len(crossings)} times in {args.t:g} s (closed-form period {closed:.6g} s): run longer")
+    K = traj.kinetic
+    Pw = traj.momentum_world
+    print(f"drift over the run: kinetic energy {abs(K - K[0]).max() / K[0]:.2e}, spatial momentum in the inertial "
+          f"frame {np.abs(Pw - Pw[0]).max() / np.abs(Pw[0]).max():.2e} (relative)")
+    if args.plot:
+        plt = _pyplot()
+        fig, ax = plt.subplots(figsize=(8, 4))
+        for k in range(3):
+            ax.plot(traj.t, traj.T[:, k], label=f"ω{k + 1} (J{k + 1} = {moments[k]:g})")
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel("body angular velocity (rad/s)")
+        ax.set_title("Dzhanibekov effect: spin about the intermediate axis flips")
+        ax.legend(loc="upper right", fontsize="small")
+        _save(fig, args.plot)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="liescrew",
@@ -75,6 +197,32 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--tolerance", type=float, default=V.TOLERANCE, help="relative tolerance (default 1e-9)")
     p.set_defaults(func=_validate)
+
+    p = sub.add_parser("simulate", help="integrate a robot's free motion (optionally with friction) and check energy",
+                       description="Integrates M q̈ + C q̇ + N = τ_f from (q0, q̇0) with no actuation, prints the "
+                       "energy balance and the final state, and can plot joints and energies.")
+    p.add_argument("urdf", help="URDF file")
+    p.add_argument("--t", type=float, default=5.0, help="duration in seconds (default 5)")
+    p.add_argument("--dt", type=float, default=1e-3, help="time step (default 1e-3)")
+    p.add_argument("--method", choices=("rk4", "symplectic_euler"), default="rk4")
+    p.add_argument("--q0", help="initial q: 'a,b,c' in joint order or 'joint=value,…' (default zero)")
+    p.add_argument("--qd0", help="initial q̇, same forms (default zero)")
+    p.add_argument("--deg", action="store_true", help="angles in degrees")
+    p.add_argument("--friction", action="store_true", help="apply the URDF's damping and Coulomb friction")
+    p.add_argument("--plot", metavar="FILE.png", help="write a figure (needs matplotlib)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_simulate)
+
+    p = sub.add_parser("dzhanibekov", help="the intermediate-axis flip of a free rigid body (section 6.1)",
+                       description="Spins a free rigid body about its intermediate principal axis with a tiny "
+                       "perturbation, measures the flip period and compares it with the closed form.")
+    p.add_argument("--t", type=float, default=30.0, help="duration in seconds (default 30)")
+    p.add_argument("--dt", type=float, default=1e-3, help="time step (default 1e-3)")
+    p.add_argument("--spin", type=float, default=5.0, help="spin about the intermediate axis, rad/s (default 5)")
+    p.add_argument("--perturbation", type=float, default=1e-3, help="about the other axes, rad/s (default 1e-3)")
+    p.add_argument("--plot", metavar="FILE.png", help="write a figure (needs matplotlib)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_dzhanibekov)
     return parser
 
 

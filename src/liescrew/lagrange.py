@@ -109,5 +109,5 @@ def gravity_vector(robot, q: Array) -> Array:
     kin = kinematics.forward(robot, q)
     m, mc = _first_moments(robot, kin)
     w, v = kin.S[..., :3], kin.S[..., 3:]
-    dp = np.cross(w, mc) + m[..., None] * v
+    dp = se3.so3.cross(w, mc) + m[..., None] * v
     return -np.einsum("zni,i->zn", dp, robot.gravity)

@@ -10,13 +10,14 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Callable, Literal, Mapping, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import aba as _aba
 from . import batch, lagrange
+from . import jacobian as _jacobian
 from . import coriolis as _coriolis
 from . import crba as _crba
 from . import rnea as _rnea
@@ -123,6 +124,30 @@ class Robot:
 
         return replace(self, gravity=np.asarray(gravity, dtype=float))
 
+    def with_friction(self, damping: Mapping[str, float] | Sequence[float] | None = None,
+                      friction: Mapping[str, float] | Sequence[float] | None = None) -> "Robot":
+        """The same robot with other viscous (``damping``, N·m·s/rad) or Coulomb (``friction``, N·m) coefficients:
+        a ``{joint name: value}`` mapping (the other joints keep theirs) or one value per joint."""
+        from dataclasses import replace
+
+        def merged(current: np.ndarray, new, what: str) -> np.ndarray:
+            if new is None:
+                return current
+            out = np.array(current, dtype=float)
+            if isinstance(new, Mapping):
+                for name, value in new.items():
+                    if name not in self.joint_names:
+                        raise ValueError(f"{what}: robot {self.name!r} has no moving joint named {name!r}")
+                    out[self.joint_names.index(name)] = float(value)
+                return out
+            new = np.asarray(new, dtype=float)
+            if new.shape != (self.dof,):
+                raise ValueError(f"{what} must have shape ({self.dof},) (one value per joint), got {new.shape}")
+            return new
+
+        return replace(self, damping=merged(self.damping, damping, "damping"),
+                       friction=merged(self.friction, friction, "friction"))
+
     @property
     def has_prismatic(self) -> bool:
         """Whether any joint is prismatic (the kernels skip the prismatic terms otherwise)."""
@@ -145,9 +170,10 @@ class Robot:
     def _states(self, **arrays: ArrayLike):
         return batch.as_states(self.dof, **arrays)
 
-    def _chunk(self, method: str) -> int:
+    def _chunk(self, method: str, matrix: bool = False) -> int:
         # the Lagrangian path holds (n, n, n) arrays per configuration: small chunks
-        return batch.chunk_for(self.dof) if method == "recursive" else 64
+        return 64 if method == "lagrange" else batch.chunk_for(self.dof, matrix)
+
 
     def mass_matrix(self, q: ArrayLike, method: Method = "recursive") -> Array:
         """``M(q)``, ``(..., n) -> (..., n, n)``: CRBA, or eq. 6.9 with ``method="lagrange"``."""
@@ -156,7 +182,7 @@ class Robot:
             kernel = _batch_last(_crba.crba, self)
         else:
             kernel = lambda q: lagrange.mass_matrix(self, q)  # noqa: E731
-        return batch.run(kernel, lead, flat, (self.dof, self.dof), chunk=self._chunk(method))
+        return batch.run(kernel, lead, flat, (self.dof, self.dof), chunk=self._chunk(method, matrix=True))
 
     def christoffel_symbols(self, q: ArrayLike) -> Array:
         """``Γ_ijk = ½(∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i)``, ``(..., n) -> (..., n, n, n)``."""
@@ -177,7 +203,7 @@ class Robot:
             kernel = _batch_last(_coriolis.coriolis, self)
         else:
             kernel = lambda q, qd: lagrange.coriolis_matrix(self, q, qd)  # noqa: E731
-        return batch.run(kernel, lead, flat, (self.dof, self.dof), chunk=self._chunk(method))
+        return batch.run(kernel, lead, flat, (self.dof, self.dof), chunk=self._chunk(method, matrix=True))
 
     def gravity_vector(self, q: ArrayLike, method: Method = "recursive") -> Array:
         """``N(q) = ∂P/∂q``, ``(..., n) -> (..., n)``: RNEA at rest, or the analytic gradient of ``P``."""
@@ -199,8 +225,72 @@ class Robot:
         lead, flat = self._states(q=q)
         return batch.run(lambda q: lagrange.potential_energy(self, q), lead, flat, (), chunk=batch.chunk_for(self.dof))
 
-    def inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, method: Method = "recursive") -> Array:
-        """``τ = M q̈ + C q̇ + N``, ``(..., n) -> (..., n)``: RNEA, or the Lagrangian terms."""
+    # ------------------------------------------------------------------ Jacobians and the parts of τ
+    def link_pose(self, q: ArrayLike, link: str) -> Array:
+        """``H_link^0(q)`` of any URDF link, ``(..., n) -> (..., 4, 4)``."""
+        lead, flat = self._states(q=q)
+        return batch.run(lambda q: _jacobian.link_pose(self, q, link), lead, flat, (4, 4), chunk=batch.chunk_for(self.dof))
+
+    def jacobian(self, q: ArrayLike, link: str, frame: str = "world") -> Array:
+        """The geometric Jacobian of any URDF link, ``(..., n) -> (..., 6, n)``, rows ``(ω, v)``:
+
+        - ``frame="world"``: space twist (eq. 6.8), ``v`` is the velocity of the body point at the world origin;
+        - ``"local"``: body twist in the link's frame;
+        - ``"local_world_aligned"``: ``ω`` and the velocity of the link's origin, in world axes.
+        """
+        lead, flat = self._states(q=q)
+        kernel = lambda q: _jacobian.jacobian(self, q, link, frame)  # noqa: E731
+        return batch.run(kernel, lead, flat, (6, self.dof), chunk=batch.chunk_for(self.dof))
+
+    def friction_torque(self, qd: ArrayLike, smoothing: float | None = None) -> Array:
+        """``τ_f = −b q̇ − f_c sign(q̇)`` from the URDF's ``<dynamics damping friction>`` (see :meth:`with_friction`);
+        with ``smoothing = ε``, the Coulomb part is ``−f_c tanh(q̇/ε)`` (smooth, for integrators)."""
+        self._states(qd=qd)  # checks the shape
+        qd = np.asarray(qd, dtype=float)
+        coulomb = np.sign(qd) if smoothing is None else np.tanh(qd / float(smoothing))
+        return -self.damping * qd - self.friction * coulomb
+
+    def external_torque(self, q: ArrayLike, qd: ArrayLike, t: float = 0.0, *, wrenches: Mapping[str, ArrayLike] | None = None,
+                        wrench_frame: str = "local", friction: bool = False, friction_smoothing: float | None = None,
+                        torque_other: Callable | None = None) -> Array:
+        """``τ_f + τ_i + τ_o``, ``(..., n)``: friction (if asked), the generalised force ``Σ J_linkᵀ W_link`` of
+        external wrenches (``{link: W}``, ``W = (m, f)`` of shape ``(..., 6)`` in ``wrench_frame``, see
+        :meth:`jacobian`), and ``torque_other(t, q, qd)``."""
+        lead, (qf, _) = self._states(q=q, qd=qd)
+        tau = np.zeros(lead + (self.dof,))
+        if friction:
+            tau = tau + self.friction_torque(np.broadcast_to(np.asarray(qd, dtype=float), lead + (self.dof,)),
+                                             friction_smoothing)
+        if wrenches:
+            Bn = qf.shape[0]
+            Ws = []
+            for link, W in wrenches.items():
+                W = np.asarray(W, dtype=float)
+                try:
+                    Ws.append(np.broadcast_to(W, lead + (6,)).reshape(Bn, 6))
+                except ValueError:
+                    raise ValueError(f"the wrench on {link!r} must have shape (..., 6) broadcasting to "
+                                     f"{lead + (6,)}, got {W.shape}") from None
+            names = list(wrenches)
+            kernel = lambda q, *W: _jacobian.wrench_torque(self, q, dict(zip(names, W)), wrench_frame)  # noqa: E731
+            tau = tau + batch.run(kernel, lead, [qf] + Ws, (self.dof,), chunk=batch.chunk_for(self.dof))
+        if torque_other is not None:
+            extra = np.asarray(torque_other(t, np.asarray(q, dtype=float), np.asarray(qd, dtype=float)), dtype=float)
+            try:
+                tau = tau + np.broadcast_to(extra, lead + (self.dof,))
+            except ValueError:
+                raise ValueError(f"torque_other must return shape {lead + (self.dof,)}, got {extra.shape}") from None
+        return tau
+
+    def inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, method: Method = "recursive",
+                         **parts) -> Array:
+        """The actuation ``τ_q`` that gives ``q̈``: ``M q̈ + C q̇ + N − (τ_f + τ_i + τ_o)``, ``(..., n) -> (..., n)``,
+        by RNEA or the Lagrangian terms. Keyword ``parts`` as :meth:`external_torque` (``wrenches``,
+        ``wrench_frame``, ``friction``, ``friction_smoothing``, ``torque_other``, ``t``); without them, τ."""
+        tau = self._inverse_dynamics(q, qd, qdd, method)
+        return tau - self.external_torque(q, qd, **parts) if parts else tau
+
+    def _inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, method: Method) -> Array:
         lead, flat = self._states(q=q, qd=qd, qdd=qdd)
         if _check(method, recursive=True, lagrange=False):
             kernel = _batch_last(_rnea.rnea, self)
@@ -212,11 +302,15 @@ class Robot:
                 return np.einsum("bij,bj->bi", M, qdd) + np.einsum("bij,bj->bi", C, qd) + N
         return batch.run(kernel, lead, flat, (self.dof,), chunk=self._chunk(method))
 
-    def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, method: Method = "recursive") -> Array:
-        """``q̈ = M⁻¹(τ − C q̇ − N)``, ``(..., n) -> (..., n)``: ABA, or a Cholesky solve of the Lagrangian terms.
+    def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, method: Method = "recursive",
+                         **parts) -> Array:
+        """``q̈ = M⁻¹(τ_q + τ_f + τ_i + τ_o − C q̇ − N)``, ``(..., n) -> (..., n)``: ABA, or a Cholesky solve of the
+        Lagrangian terms. ``tau`` is the actuation; keyword ``parts`` as :meth:`external_torque` add the rest.
 
         Raises ``numpy.linalg.LinAlgError`` naming the joint when ``M`` is singular (a joint moving no mass).
         """
+        if parts:
+            tau = np.asarray(tau, dtype=float) + self.external_torque(q, qd, **parts)
         lead, flat = self._states(q=q, qd=qd, tau=tau)
         if _check(method, recursive=True, lagrange=False):
             kernel = _batch_last(_aba.aba, self)

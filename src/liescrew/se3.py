@@ -122,7 +122,7 @@ def bracket(T: ArrayLike, S: ArrayLike) -> Array:
     S = np.asarray(S, dtype=float)
     w, v = T[..., :3], T[..., 3:]
     ws, vs = S[..., :3], S[..., 3:]
-    return np.concatenate([np.cross(w, ws), np.cross(w, vs) + np.cross(v, ws)], axis=-1)
+    return np.concatenate([so3.cross(w, ws), so3.cross(w, vs) + so3.cross(v, ws)], axis=-1)
 
 
 def bracket_dual(T: ArrayLike, W: ArrayLike) -> Array:
@@ -132,4 +132,4 @@ def bracket_dual(T: ArrayLike, W: ArrayLike) -> Array:
     W = np.asarray(W, dtype=float)
     w, v = T[..., :3], T[..., 3:]
     m, f = W[..., :3], W[..., 3:]
-    return np.concatenate([-np.cross(w, m) - np.cross(v, f), -np.cross(w, f)], axis=-1)
+    return np.concatenate([-so3.cross(w, m) - so3.cross(v, f), -so3.cross(w, f)], axis=-1)

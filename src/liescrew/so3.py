@@ -24,6 +24,15 @@ def hat(w: ArrayLike) -> Array:
     return W
 
 
+def cross(a: ArrayLike, b: ArrayLike) -> Array:
+    """``(..., 3), (..., 3) -> (..., 3)``: ``a × b`` (component-wise: ``np.cross`` is slow on small arrays)."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 def vee(W: ArrayLike) -> Array:
     """``(..., 3, 3) -> (..., 3)``: inverse of :func:`hat` (of the skew part of ``W``)."""
     W = np.asarray(W, dtype=float)

@@ -1,0 +1,125 @@
+"""Integrating the equation of motion ``M q̈ + C q̇ + N = τ_q + τ_f + τ_i + τ_o`` in time.
+
+Arrays of a trajectory have time along the first axis: ``q`` is ``(T, ..., n)`` for initial states of shape
+``(..., n)`` (a batch of initial states is integrated together).
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+Array = NDArray[np.float64]
+METHODS = ("rk4", "symplectic_euler")
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """``t`` (T,); ``q``, ``qd``, ``qdd``, ``tau`` (T, ..., n) — ``tau`` is the actuation τ_q applied —;
+    ``kinetic``, ``potential`` (T, ...)."""
+
+    t: Array
+    q: Array
+    qd: Array
+    qdd: Array
+    tau: Array
+    kinetic: Array
+    potential: Array
+
+    @property
+    def energy(self) -> Array:
+        """``K + P`` along the trajectory."""
+        return self.kinetic + self.potential
+
+
+class _Progress:
+    """A plain progress bar on stderr (no dependency), drawn at most every 2 %."""
+
+    def __init__(self, total: int, enabled: bool, label: str = "simulating"):
+        self.total, self.enabled, self.label, self.shown = total, enabled and total > 0, label, -1
+
+    def __call__(self, k: int) -> None:
+        if not self.enabled:
+            return
+        pct = 100 * k // self.total
+        if pct // 2 != self.shown // 2 or k == self.total:
+            self.shown = pct
+            bar = "#" * (pct // 4) + "-" * (25 - pct // 4)
+            sys.stderr.write(f"\r{self.label} [{bar}] {pct:3d}%")
+            if k == self.total:
+                sys.stderr.write("\n")
+            sys.stderr.flush()
+
+
+def integrate(acceleration: Callable[[float, Array, Array], Array], q0: ArrayLike, qd0: ArrayLike, t_final: float,
+              dt: float, method: str = "rk4", progress: bool = False) -> tuple[Array, Array, Array]:
+    """Integrates ``q̈ = acceleration(t, q, q̇)`` from ``(q0, q̇0)``; returns ``t`` (T,), ``q``, ``q̇`` (T, ..., n).
+
+    ``method="rk4"``: classical Runge–Kutta 4 on ``(q, q̇)``. ``"symplectic_euler"``: semi-implicit Euler,
+    ``q̇_{k+1} = q̇_k + h q̈(q_k, q̇_k)``, ``q_{k+1} = q_k + h q̇_{k+1}`` (first order, bounded energy error).
+    """
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    if not dt > 0 or not t_final >= 0:
+        raise ValueError(f"need dt > 0 and t_final >= 0, got dt={dt}, t_final={t_final}")
+    steps = int(round(t_final / dt))
+    q = np.array(q0, dtype=float)
+    qd = np.array(qd0, dtype=float)
+    Q = np.empty((steps + 1,) + q.shape)
+    QD = np.empty((steps + 1,) + qd.shape)
+    Q[0], QD[0] = q, qd
+    h = float(dt)
+    bar = _Progress(steps, progress)
+    for k in range(steps):
+        t = k * h
+        if method == "rk4":
+            a1 = acceleration(t, q, qd)
+            v2 = qd + 0.5 * h * a1
+            a2 = acceleration(t + 0.5 * h, q + 0.5 * h * qd, v2)
+            v3 = qd + 0.5 * h * a2
+            a3 = acceleration(t + 0.5 * h, q + 0.5 * h * v2, v3)
+            v4 = qd + h * a3
+            a4 = acceleration(t + h, q + h * v3, v4)
+            q = q + (h / 6.0) * (qd + 2.0 * v2 + 2.0 * v3 + v4)
+            qd = qd + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        else:
+            qd = qd + h * acceleration(t, q, qd)
+            q = q + h * qd
+        Q[k + 1], QD[k + 1] = q, qd
+        bar(k + 1)
+    return h * np.arange(steps + 1), Q, QD
+
+
+def simulate(robot, q0: ArrayLike, qd0: ArrayLike, t_final: float, dt: float,
+             torque: ArrayLike | Callable[[float, Array, Array], ArrayLike] | None = None, method: str = "rk4",
+             progress: bool = False, **parts) -> Trajectory:
+    """Simulates ``robot`` from ``(q0, q̇0)`` for ``t_final`` seconds with step ``dt``.
+
+    ``torque`` is the actuation τ_q: ``None`` (zero), a constant ``(n,)`` array, or ``torque(t, q, q̇)``.
+    Keyword ``parts`` as :meth:`Robot.external_torque` (``friction=True``, ``friction_smoothing``,
+    ``wrenches``, ``wrench_frame``, ``torque_other``) add τ_f, τ_i, τ_o.
+    """
+    n = robot.dof
+    if callable(torque):
+        actuation = lambda t, q, qd: np.asarray(torque(t, q, qd), dtype=float)  # noqa: E731
+    else:
+        const = np.zeros(n) if torque is None else np.asarray(torque, dtype=float)
+        actuation = lambda t, q, qd: np.broadcast_to(const, q.shape)  # noqa: E731
+
+    def acceleration(t, q, qd):
+        return robot.forward_dynamics(q, qd, actuation(t, q, qd), t=t, **parts) if parts else \
+            robot.forward_dynamics(q, qd, actuation(t, q, qd))
+
+    t, Q, QD = integrate(acceleration, q0, qd0, t_final, dt, method, progress)
+    # the recorded terms, batched over all samples at once
+    tau = np.stack([actuation(tk, Q[k], QD[k]) for k, tk in enumerate(t)]) if callable(torque) else \
+        np.broadcast_to(actuation(0.0, Q, QD), Q.shape).copy()
+    if parts and parts.get("torque_other") is None:
+        qdd = robot.forward_dynamics(Q, QD, tau, **parts)
+    else:
+        qdd = np.stack([acceleration(tk, Q[k], QD[k]) for k, tk in enumerate(t)])
+    return Trajectory(t, Q, QD, qdd, tau, robot.kinetic_energy(Q, QD), robot.potential_energy(Q))
