@@ -164,6 +164,39 @@ def bench_chunks(cases, works, B, repeats, out):
     out.append("")
 
 
+def bench_symbolic(repeats, inner, B, folder, out):
+    """The module that `liescrew symbolic --python` writes for the 3R arm, against the numeric path."""
+    import importlib.util
+
+    from liescrew import symbolic
+
+    robot = Robot.from_urdf(robots.find("3r"))
+    t0 = time.perf_counter()
+    dyn = symbolic.dynamics(robot)
+    derive = time.perf_counter() - t0
+    path = Path(folder) / "arm3r_symbolic.py"
+    path.write_text(symbolic.python_module(dyn))
+    spec = importlib.util.spec_from_file_location("arm3r_symbolic", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    out.append(f"## Generated symbolic module (3R arm)\n\n`liescrew symbolic robots/3r.urdf --python …` derived M, C, N "
+               f"in {derive:.1f} s. µs per call (single) and per configuration (B={B:,}); ratio = generated / numeric:\n")
+    out.append("| term | single: generated | single: numeric | ratio | batch: generated | batch: numeric | ratio |")
+    out.append("|---|---|---|---|---|---|---|")
+    q1, qd1, _ = (x[0] for x in states(robot, 1))
+    q, qd, _ = states(robot, B)
+    pairs = {"M": (lambda x, y: mod.mass_matrix(x), lambda x, y: robot.mass_matrix(x)),
+             "C": (mod.coriolis_matrix, robot.coriolis_matrix),
+             "N": (lambda x, y: mod.gravity_vector(x), lambda x, y: robot.gravity_vector(x))}
+    for term, (gen, num) in pairs.items():
+        sg = timed(lambda: gen(q1, qd1), repeats, inner)[0] * 1e6
+        sn = timed(lambda: num(q1, qd1), repeats, inner)[0] * 1e6
+        bg = timed(lambda: gen(q, qd), repeats)[0] / B * 1e6
+        bn = timed(lambda: num(q, qd), repeats)[0] / B * 1e6
+        out.append(f"| {NAMES[term]} | {fmt(sg)} | {fmt(sn)} | {sg / sn:.2f} | {fmt(bg)} | {fmt(bn)} | {bg / bn:.2f} |")
+    out.append("")
+
+
 def machine() -> list[str]:
     cpu = platform.processor() or "unknown"
     try:
@@ -207,6 +240,7 @@ def main(argv=None) -> int:
     exps = bench_scaling(dofs, sB, max(3, repeats // 2), folder, out)
     bench_chunks([cases[1], cases[2], cases[-1]] if not args.quick else cases[1:2], works, cB,
                  max(3, repeats // 2), out)
+    bench_symbolic(repeats, inner, batches[-1], folder, out)
     # targets of issue 3
     Bbig = batches[-1]
     out.append("## Targets\n")

@@ -15,6 +15,7 @@ def test_benchmark_quick_run_writes_its_tables(tmp_path):
                        capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stderr
     text = out.read_text()
-    for heading in ("## Per configuration, side by side", "## Scaling with dof", "## Chunk size", "## Targets"):
+    for heading in ("## Per configuration, side by side", "## Scaling with dof", "## Chunk size", "## Targets",
+                    "## Generated symbolic module"):
         assert heading in text
     assert "Pinocchio" in text and "UR5" in text and "NumPy" in text

@@ -1,4 +1,5 @@
-"""``liescrew`` command line (also ``python -m liescrew``): ``validate``, ``simulate``, ``dzhanibekov``."""
+"""``liescrew`` command line (also ``python -m liescrew``): ``validate``, ``simulate``, ``dzhanibekov``,
+``symbolic``."""
 
 from __future__ import annotations
 
@@ -179,6 +180,36 @@ def _dzhanibekov(args: argparse.Namespace) -> int:
     return 0
 
 
+def _symbolic(args: argparse.Namespace) -> int:
+    from . import Robot
+
+    try:
+        from . import symbolic
+    except ImportError as e:
+        print(f"liescrew symbolic: {e}", file=sys.stderr)
+        return 2
+    try:
+        robot = Robot.from_urdf(args.urdf)
+        names = tuple(x.strip() for x in args.symbols.split(",") if x.strip()) if args.symbols else ()
+        if names == ("all",):
+            names = symbolic.SYMBOLS
+        dyn = symbolic.dynamics(robot, symbols=names, exact=not args.fast)
+    except (FileNotFoundError, URDFError, ValueError) as e:
+        print(f"liescrew symbolic: {e}", file=sys.stderr)
+        return 2
+    if args.python:
+        with open(args.python, "w") as f:
+            f.write(symbolic.python_module(dyn))
+        print(f"wrote {args.python}: mass_matrix(q), coriolis_matrix(q, qd), gravity_vector(q) for {robot.name!r} "
+              f"(joints {', '.join(robot.joint_names)}), derived in {dyn.seconds:.2f} s")
+    elif args.latex:
+        print(symbolic.to_latex(dyn))
+    else:
+        print(symbolic.to_text(dyn))
+        print(f"# derived in {dyn.seconds:.2f} s")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="liescrew",
@@ -223,6 +254,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", metavar="FILE.png", help="write a figure (needs matplotlib)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_dzhanibekov)
+
+    p = sub.add_parser("symbolic", help="M, C, N in closed form (SymPy), as text, LaTeX or a NumPy module",
+                       description="Derives M(q), C(q, q̇), N(q) symbolically with the same screw construction as "
+                       "the numeric path and prints them (entries of M's upper triangle, C, N), as LaTeX, or "
+                       "writes a standalone NumPy module.")
+    p.add_argument("urdf", help="URDF file")
+    out = p.add_mutually_exclusive_group()
+    out.add_argument("--latex", action="store_true", help="print LaTeX")
+    out.add_argument("--python", metavar="OUT.py", help="write a standalone module (NumPy only)")
+    p.add_argument("--symbols", help="parameters kept as symbols: any of mass,com,inertia,lengths,gravity, or all")
+    p.add_argument("--fast", action="store_true", help="use the numbers from the start (for 6+ joints; "
+                   "coefficients exact up to rounding)")
+    p.set_defaults(func=_symbolic)
     return parser
 
 
