@@ -39,3 +39,54 @@ def states(robot: Robot, batch: tuple[int, ...] = (), seed: int = 0):
     rng = np.random.default_rng(seed)
     shape = batch + (robot.dof,)
     return rng.uniform(-np.pi, np.pi, shape), rng.normal(size=shape), rng.normal(size=shape)
+
+
+# ---------------------------------------------------------------------------- the validation report
+# The Pinocchio comparisons record each Report here before asserting on it; at the end of the session the
+# same reports are written to reports/ (or $LIESCREW_REPORT_DIR) and summarised in the terminal.
+def pytest_configure(config):
+    config._liescrew_reports = []
+
+
+@pytest.fixture(scope="session")
+def validation_log(request):
+    return request.config._liescrew_reports
+
+
+def pytest_sessionfinish(session, exitstatus):
+    import json
+    import os
+    from pathlib import Path
+
+    from liescrew import validate
+
+    reports = getattr(session.config, "_liescrew_reports", [])
+    if not reports:
+        return
+    out = Path(os.environ.get("LIESCREW_REPORT_DIR", Path(__file__).resolve().parents[1] / "reports"))
+    out.mkdir(parents=True, exist_ok=True)
+    env = validate.environment()
+    (out / "validation.md").write_text(validate.markdown(reports, env, title="liescrew validation report (pytest)"))
+    (out / "validation.json").write_text(json.dumps({"environment": env, "robots": [r.as_dict() for r in reports]},
+                                                    indent=1))
+    validate.figure(reports, out / "validation.png")
+    session.config._liescrew_report_dir = out
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus, config):
+    reports = getattr(config, "_liescrew_reports", [])
+    if not reports:
+        return
+    tr = terminalreporter
+    tr.section("liescrew vs Pinocchio")
+    tr.write_line(f"{'robot':<28} {'dof':>4} {'worst term':<14} {'error':>9} {'states':>6}  verdict")
+    for r in reports:
+        if r.reason is not None:
+            tr.write_line(f"{r.name:<28} {r.dof:>4} {'—':<14} {'—':>9} {0:>6}  not checked: {r.reason}")
+            continue
+        term, err = max(r.errors.items(), key=lambda kv: kv[1])
+        tr.write_line(f"{r.name:<28} {r.dof:>4} {term:<14} {err:>9.1e} {r.samples:>6}  "
+                      f"{'pass' if r.passed else 'FAIL'} (tolerance {r.tolerance:g})")
+    where = getattr(config, "_liescrew_report_dir", None)
+    if where is not None:
+        tr.write_line(f"report: {where}/validation.md, validation.json, validation.png")

@@ -26,13 +26,13 @@ def test_validate_standard_robots():
     out = run("validate", "--samples", "3").stdout
     for label, _ in robots.STANDARD:
         assert label in out
-    assert "4 of 4 robots pass" in out and "FAIL" not in out
+    assert "4 robots: 4 pass, 0 fail, 0 not checked" in out and "FAIL" not in out
 
 
 def test_validate_given_files(random_files):
     path = random_files(5, 600, tree=True)
     out = run("validate", str(robots.find("3r")), path, "--samples", "2").stdout
-    assert "2 of 2 robots pass" in out
+    assert "2 robots: 2 pass, 0 fail" in out
 
 
 def test_validate_fails_on_a_bad_file_without_traceback(tmp_path):
@@ -42,7 +42,7 @@ def test_validate_fails_on_a_bad_file_without_traceback(tmp_path):
     p = run("validate", str(bad), str(tmp_path / "missing.urdf"), check_rc=1)
     assert "Traceback" not in p.stdout + p.stderr
     assert "'j'" in p.stdout and "planar" in p.stdout and "missing.urdf" in p.stdout
-    assert "0 of 2 robots pass" in p.stdout
+    assert "2 robots: 0 pass, 0 fail, 2 not checked" in p.stdout
 
 
 def test_validate_fails_when_a_term_is_off(random_files):

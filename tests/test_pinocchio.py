@@ -16,7 +16,9 @@ from liescrew import Robot, robots, validate
 TOL = validate.TOLERANCE
 
 
-def check(report: validate.Report, expect_terms: int = 13) -> None:
+def check(report: validate.Report, log: list, expect_terms: int = 15) -> None:
+    log.append(report)  # the validation report shows exactly what is asserted here
+    # every term is held to 1e-9 here, even q̈ where the validator would allow n κ(M) ε (Talos: 1e-8)
     bad = {k: v for k, v in report.errors.items() if not v <= TOL}
     assert not bad, f"{report.name}: terms off against Pinocchio: {bad}"
     assert len(report.errors) == expect_terms  # every term of both methods was compared
@@ -24,35 +26,36 @@ def check(report: validate.Report, expect_terms: int = 13) -> None:
 
 
 @pytest.mark.parametrize("label", [label for label, _ in robots.STANDARD])
-def test_standard_robots(label):
-    check(validate.compare(robots.find(dict(robots.STANDARD)[label]), samples=10, seed=1))
+def test_standard_robots(label, validation_log):
+    check(validate.compare(robots.find(dict(robots.STANDARD)[label]), samples=10, seed=1, name=label), validation_log)
 
 
 @pytest.mark.parametrize("name", ["panda", "talos_full_v2"])
-def test_trees(name):
+def test_trees(name, validation_log):
     methods = ("recursive", "lagrange") if name == "panda" else ("recursive",)
     rep = validate.compare(robots.find(name), samples=4, seed=2, methods=methods)
-    check(rep, expect_terms=13 if len(methods) == 2 else 7)
+    check(rep, validation_log, expect_terms=15 if len(methods) == 2 else 8)
 
 
 @pytest.mark.parametrize("seed", range(6))
-def test_random_chains(random_files, seed):
+def test_random_chains(random_files, seed, validation_log):
     n = [3, 6, 10, 15, 8, 20][seed]
-    check(validate.compare(random_files(n, 100 + seed), samples=4, seed=seed))
+    check(validate.compare(random_files(n, 100 + seed), samples=4, seed=seed), validation_log)
 
 
-def test_random_aligned_chain(random_files):
-    check(validate.compare(random_files(8, 7, aligned=True), samples=4))
+def test_random_aligned_chain(random_files, validation_log):
+    check(validate.compare(random_files(8, 7, aligned=True), samples=4), validation_log)
 
 
 @pytest.mark.parametrize("seed", range(6))
-def test_random_trees(random_files, seed):
+def test_random_trees(random_files, seed, validation_log):
     n = [4, 7, 12, 16, 9, 25][seed]
-    check(validate.compare(random_files(n, 200 + seed, tree=True), samples=4, seed=seed))
+    check(validate.compare(random_files(n, 200 + seed, tree=True), samples=4, seed=seed), validation_log)
 
 
-def test_gravity_vector_is_passed_on(random_files):
-    check(validate.compare(random_files(6, 300), samples=3, gravity=(1.0, 2.0, -3.0)))
+def test_gravity_vector_is_passed_on(random_files, validation_log):
+    rep = validate.compare(random_files(6, 300), samples=3, gravity=(1.0, 2.0, -3.0), name="random_chain_6 g=(1,2,-3)")
+    check(rep, validation_log)
 
 
 def test_joint_order_matches_pinocchio(random_files):

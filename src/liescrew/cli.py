@@ -1,5 +1,5 @@
 """``liescrew`` command line (also ``python -m liescrew``): ``validate``, ``simulate``, ``dzhanibekov``,
-``symbolic``."""
+``symbolic``, ``info``, ``dynamics``."""
 
 from __future__ import annotations
 
@@ -11,51 +11,166 @@ from . import robots as robot_files
 from . import validate as V
 from .errors import URDFError
 
-_ABBREV = {"tau": "τ (rnea)", "qdd": "q̈ (aba)"}
+_ABBREV = {"tau": "τ (rnea)", "qdd": "q̈ (aba)", "qdd_residual": "residual"}
 
 
 def _targets(args: argparse.Namespace) -> list[tuple[str, Path]]:
+    if args.all:
+        return [(name, path) for name, path in robot_files.example_robots().items()]
     if args.urdf:
         return [(Path(p).stem, Path(p)) for p in args.urdf]
     return [(label, robot_files.find(name)) for label, name in robot_files.STANDARD]
 
 
 def _validate(args: argparse.Namespace) -> int:
+    import json
+
+    from .simulate import _Progress
+
     try:
         V.import_pinocchio()
-    except V.PinocchioMissing as e:
-        print(f"liescrew validate: {e}", file=sys.stderr)
-        return 2
-    try:
         targets = _targets(args)
-    except FileNotFoundError as e:
+    except (V.PinocchioMissing, FileNotFoundError) as e:
         print(f"liescrew validate: {e}", file=sys.stderr)
         return 2
-    failed = 0
-    print(f"liescrew vs Pinocchio: worst relative error max|ours − pin| / max(1, max|pin|) over {args.samples} "
-          f"random states (tolerance {args.tolerance:g})")
-    for label, path in targets:
-        try:
-            rep = V.compare(path, samples=args.samples, seed=args.seed, tolerance=args.tolerance, name=label)
-        except (FileNotFoundError, URDFError, ValueError) as e:
-            failed += 1
-            print(f"\n{label}: NOT CHECKED — {e}")
+    methods = ("recursive", "lagrange") if (args.lagrange or not args.all) else ("recursive",)
+    quiet = args.json
+    if not quiet:
+        print(f"liescrew vs Pinocchio: worst relative error max|ours − pin| / max(1, max|pin|) over {args.samples} "
+              f"random states (tolerance {args.tolerance:g}), methods: {', '.join(methods)}")
+    bar = _Progress(len(targets), args.all and not quiet, "validating")
+    reports = []
+    for k, (label, path) in enumerate(targets):
+        rep = V.check(label, path, samples=args.samples, seed=args.seed, tolerance=args.tolerance, methods=methods)
+        reports.append(rep)
+        bar(k + 1)
+        if quiet:
             continue
-        except Exception as e:  # Pinocchio refusing a file, say: report it, never a traceback
-            failed += 1
-            print(f"\n{label}: NOT CHECKED — {type(e).__name__}: {e}")
+        if rep.reason is not None:
+            print(f"\n{label}: NOT CHECKED — {rep.reason}")
             continue
-        verdict = "PASS" if rep.passed else "FAIL"
-        failed += not rep.passed
-        print(f"\n{label}  ({rep.dof} dof, {Path(path).name})  {verdict}  [{rep.seconds:.2f} s]")
-        for method in V.METHODS:
+        print(f"\n{label}  ({rep.dof} dof, {Path(path).name})  {'PASS' if rep.passed else 'FAIL'}  [{rep.seconds:.2f} s]")
+        for method in methods:
             suffix = "" if method == "recursive" else f":{method}"
             row = [(t, rep.errors[t + suffix]) for t in V.TERMS if t + suffix in rep.errors]
-            cells = "  ".join(f"{_ABBREV.get(t, t)} {e:.1e}{'' if e <= rep.tolerance else ' !'}" for t, e in row)
+            cells = "  ".join(f"{_ABBREV.get(t, t)} {e:.1e}{'' if e <= rep.tolerance_of(t + suffix) else ' !'}"
+                              for t, e in row)
             print(f"  {method:<9}  {cells}")
-    n = len(targets)
-    print(f"\n{n - failed} of {n} robots pass" + ("" if not failed else f"; {failed} fail"))
-    return 1 if failed else 0
+        if rep.term_tolerance:
+            print("  (q̈ held to n κ(M) ε = " + ", ".join(f"{v:.1e}" for v in rep.term_tolerance.values())
+                  + ": M is ill-conditioned; the residual is held to the tolerance)")
+        if rep.note:
+            print(f"  note: {rep.note}")
+    checked = [r for r in reports if r.reason is None]
+    failed = [r for r in checked if not r.passed]
+    skipped = len(reports) - len(checked)
+    if args.markdown:
+        Path(args.markdown).write_text(V.markdown(reports))
+    if quiet:
+        print(json.dumps([r.as_dict() for r in reports], indent=1))
+    else:
+        print(f"\n{len(reports)} robots: {len(checked) - len(failed)} pass, {len(failed)} fail, {skipped} not checked")
+        if args.markdown:
+            print(f"report written to {args.markdown}")
+    # --all lists robots it cannot handle with their reason; robots asked for by name must be checked
+    return 1 if failed or (skipped and not args.all) else 0
+
+
+def _info(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from . import Robot
+
+    try:
+        robot = Robot.from_urdf(args.urdf)
+    except (FileNotFoundError, URDFError) as e:
+        print(f"liescrew info: {e}", file=sys.stderr)
+        return 2
+    fmt = lambda x: "—" if x is None else f"{x:.4g}"  # noqa: E731
+    print(f"{robot.name}: {robot.dof} dof, root link {robot.root!r}, {len(robot.urdf_joints)} joints, "
+          f"{len(robot.link_inertias)} links")
+    print(f"total mass {sum(m for m, _, _ in robot.link_inertias.values()):.6g} kg "
+          f"(moving: {robot.total_mass:.6g} kg); gravity {robot.gravity.tolist()}")
+    print("\njoints (depth-first; q follows the moving ones in this order):")
+    print(f"  {'name':<24} {'type':<10} {'axis':<22} {'parent':<20} {'child':<20} {'lower':>8} {'upper':>8} "
+          f"{'velocity':>8} {'effort':>8} {'damping':>8} {'friction':>8}")
+    for j in robot.urdf_joints:
+        axis = "—" if j["axis"] is None else "(" + ", ".join(f"{a:.3g}" for a in j["axis"]) + ")"
+        kind = j["type"] + (" mimic" if j["mimic"] else "")
+        print(f"  {j['name']:<24} {kind:<10} {axis:<22} {j['parent']:<20} {j['child']:<20} {fmt(j['lower']):>8} "
+              f"{fmt(j['upper']):>8} {fmt(j['velocity']):>8} {fmt(j['effort']):>8} {fmt(j['damping']):>8} "
+              f"{fmt(j['friction']):>8}")
+    print("\nlinks (centre of mass in the link frame; rotational inertia at the centre of mass, link axes):")
+    print(f"  {'name':<24} {'mass':>10}  {'centre of mass':<28} inertia (ixx iyy izz ixy ixz iyz)")
+    for name, (m, c, J) in robot.link_inertias.items():
+        com = "(" + ", ".join(f"{x:.4g}" for x in np.asarray(c)) + ")"
+        J = np.asarray(J)
+        inert = " ".join(f"{x:.4g}" for x in (J[0, 0], J[1, 1], J[2, 2], J[0, 1], J[0, 2], J[1, 2]))
+        print(f"  {name:<24} {m:>10.4g}  {com:<28} {inert}")
+    if robot.mimic_joints:
+        print(f"\n<mimic> is ignored: {', '.join(robot.mimic_joints)} are independent coordinates (as Pinocchio)")
+    return 0
+
+
+def _dynamics(args: argparse.Namespace) -> int:
+    import json
+
+    import numpy as np
+
+    from . import Robot
+
+    try:
+        robot = Robot.from_urdf(args.urdf)
+        names = robot.joint_names
+        q = _vector(args.q, names, "--q")
+        qd = _vector(args.qd, names, "--qd")
+        qdd = _vector(args.qdd, names, "--qdd")
+        tau = _vector(args.tau, names, "--tau") if args.tau is not None else None
+        if args.tau is not None and args.qdd is not None:
+            raise ValueError("give either --qdd (for τ) or --tau (for q̈), not both")
+        if args.deg:  # angles in degrees; prismatic coordinates stay in metres
+            angular = np.array([t != "prismatic" for t in robot.joint_types])
+            q, qd, qdd = (np.where(angular, np.radians(x), x) for x in (q, qd, qdd))
+        M = robot.mass_matrix(q)
+        C = robot.coriolis_matrix(q, qd)
+        N = robot.gravity_vector(q)
+        if tau is None:
+            tau = robot.inverse_dynamics(q, qd, qdd)
+            result = {"joint_names": list(names), "M": M.tolist(), "C": C.tolist(), "N": N.tolist(),
+                      "tau": tau.tolist()}
+        else:
+            qdd = robot.forward_dynamics(q, qd, tau)
+            result = {"joint_names": list(names), "M": M.tolist(), "C": C.tolist(), "N": N.tolist(),
+                      "tau": tau.tolist(), "qdd": qdd.tolist()}
+    except (FileNotFoundError, URDFError, ValueError, np.linalg.LinAlgError) as e:
+        print(f"liescrew dynamics: {e}", file=sys.stderr)
+        return 2
+    if args.json:
+        print(json.dumps(result, indent=1))
+        return 0
+    width = max(12, max((len(n) for n in names), default=0) + 2)
+
+    def table(title, A):
+        print(f"\n{title}")
+        print(" " * width + "".join(f"{n:>{width}}" for n in names))
+        for n, row in zip(names, A):
+            print(f"{n:<{width}}" + "".join(f" {x:>{width - 1}.5g}" for x in row))
+
+    def column(title, values):
+        print(f"\n{title}")
+        for n, x in zip(names, values):
+            print(f"{n:<{width}} {x:>{width - 1}.6g}")
+
+    print(f"{robot.name}: {robot.dof} dof, q = {np.round(q, 6).tolist()} (rad or m)")
+    table("M(q)", M)
+    table("C(q, q̇)", C)
+    column("N(q)", N)
+    if "qdd" in result:
+        column("τ (given)", tau)
+        column("q̈ = M⁻¹(τ − C q̇ − N)", result["qdd"])
+    else:
+        column("τ = M q̈ + C q̇ + N", tau)
+    return 0
 
 
 def _vector(text: str | None, names: tuple[str, ...], what: str) -> "np.ndarray":
@@ -224,10 +339,34 @@ def build_parser() -> argparse.ArgumentParser:
         "term is off. With no URDF: the 3R arm, UR5, Kinova and the double pendulum.",
     )
     p.add_argument("urdf", nargs="*", help="URDF files (default: the standard robots)")
+    p.add_argument("--all", action="store_true", help="every URDF of example-robot-data (recursive methods; "
+                   "robots that cannot be handled are listed with the reason)")
+    p.add_argument("--lagrange", action="store_true", help="with --all: also the Lagrangian path")
+    p.add_argument("--json", action="store_true", help="print a JSON list (name, urdf, dof, errors, passed, reason)")
+    p.add_argument("--markdown", metavar="FILE", help="also write a Markdown report")
     p.add_argument("--samples", type=int, default=20, help="random states per robot (default 20)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--tolerance", type=float, default=V.TOLERANCE, help="relative tolerance (default 1e-9)")
     p.set_defaults(func=_validate)
+
+    p = sub.add_parser("info", help="a URDF's joints, links, masses and dof",
+                       description="Lists the joints (name, type, axis, parent, child, limits, damping, friction), "
+                       "the links (mass, centre of mass, inertia), the total mass and the dof.")
+    p.add_argument("urdf", help="URDF file")
+    p.set_defaults(func=_info)
+
+    p = sub.add_parser("dynamics", help="M, C, N and τ (or q̈ for a given τ) at one state",
+                       description="Prints M, C, N and τ = M q̈ + C q̇ + N at a state (or q̈ for a given τ) as "
+                       "tables labelled by joint, or JSON. Values: 'a,b,c' in joint order or 'joint=value,…' "
+                       "(the rest zero).")
+    p.add_argument("urdf", help="URDF file")
+    p.add_argument("--q", help="joint positions")
+    p.add_argument("--qd", help="joint velocities (default zero)")
+    p.add_argument("--qdd", help="joint accelerations, for τ (default zero)")
+    p.add_argument("--tau", help="joint torques: print q̈ instead")
+    p.add_argument("--deg", action="store_true", help="angles (and their rates) in degrees")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=_dynamics)
 
     p = sub.add_parser("simulate", help="integrate a robot's free motion (optionally with friction) and check energy",
                        description="Integrates M q̈ + C q̇ + N = τ_f from (q0, q̇0) with no actuation, prints the "
@@ -278,7 +417,13 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if getattr(args, "samples", 1) < 1:
         parser.error("--samples must be at least 1")
-    return args.func(args)
+    try:
+        return args.func(args)
+    except BrokenPipeError:  # `liescrew info robot.urdf | head`: stop quietly
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":

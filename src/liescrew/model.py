@@ -64,6 +64,7 @@ class Robot:
     mimic_joints: tuple[str, ...] = ()
     frames: dict = field(default_factory=dict, repr=False)
     link_inertias: dict = field(default_factory=dict, repr=False)
+    urdf_joints: tuple = field(default=(), repr=False)  # every URDF joint, fixed ones too (see `liescrew info`)
     # derived topology
     ancestor: np.ndarray = field(init=False, repr=False)  # (n, n) bool, ancestor[j, i] = j ⪯ i
     ancestors: tuple = field(init=False, repr=False)  # ancestors[i] = indices j ⪯ i (root first)
@@ -115,7 +116,7 @@ class Robot:
             gravity=np.asarray(gravity, dtype=float), lower=p.lower, upper=p.upper,
             velocity_limit=p.velocity_limit, effort_limit=p.effort_limit, damping=p.damping,
             friction=p.friction, root=p.root, urdf_path=p.path, mimic_joints=p.mimic_joints,
-            frames=p.frames, link_inertias=p.link_inertias,
+            frames=p.frames, link_inertias=p.link_inertias, urdf_joints=p.joints,
         )
 
     def with_gravity(self, gravity: ArrayLike) -> "Robot":

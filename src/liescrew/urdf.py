@@ -46,6 +46,7 @@ class ParsedURDF:
     frames: dict[str, tuple[int, np.ndarray]]  # every link: (body index or -1, H_link^body)
     mimic_joints: tuple[str, ...]  # joints with <mimic>, treated as independent coordinates
     link_inertias: dict[str, tuple[float, np.ndarray, np.ndarray]]  # link: (mass, com, rot. inertia at com)
+    joints: tuple[dict, ...]  # every URDF joint (fixed ones too), depth-first: name, type, parent, child, …
 
 
 def _fail(path: str, what: str) -> URDFError:
@@ -200,7 +201,21 @@ def load(path: str | os.PathLike) -> ParsedURDF:
     if len(order) != len(joints):
         loose = sorted(set(links) - {root} - {j.child for j in order})
         raise _fail(path, f"links {', '.join(loose)} are not connected to the root '{root}' (a loop)")
+    records = []
     for j in order:
+        lim, dyn = j.limit, j.dynamics
+        axis = None if j.type == "fixed" else (np.array([1.0, 0.0, 0.0]) if j.axis is None else np.asarray(j.axis, float))
+        records.append({
+            "name": j.name, "type": j.type, "parent": j.parent, "child": j.child,
+            "axis": None if axis is None else (axis / max(float(np.linalg.norm(axis)), 1e-300)).tolist(),
+            "lower": None if lim is None or lim.lower is None or j.type == "continuous" else float(lim.lower),
+            "upper": None if lim is None or lim.upper is None or j.type == "continuous" else float(lim.upper),
+            "velocity": None if lim is None or lim.velocity is None else float(lim.velocity),
+            "effort": None if lim is None or lim.effort is None else float(lim.effort),
+            "damping": float(dyn.damping) if dyn is not None and dyn.damping is not None else 0.0,
+            "friction": float(dyn.friction) if dyn is not None and dyn.friction is not None else 0.0,
+            "mimic": j.mimic is not None,
+        })
         body, H_parent = frames[j.parent]
         X = np.eye(4) if j.origin is None else np.asarray(j.origin, dtype=float)
         H = H_parent @ X  # joint frame seen from the parent body frame
@@ -262,4 +277,5 @@ def load(path: str | os.PathLike) -> ParsedURDF:
         frames=frames,
         mimic_joints=tuple(mimic),
         link_inertias=link_inertias,
+        joints=tuple(records),
     )

@@ -17,7 +17,7 @@ import numpy as np
 from .model import Robot
 
 TOLERANCE = 1e-9
-TERMS = ("M", "C", "N", "K", "P", "tau", "qdd")
+TERMS = ("M", "C", "N", "K", "P", "tau", "qdd", "qdd_residual")
 METHODS = ("recursive", "lagrange")
 
 
@@ -123,11 +123,16 @@ class Report:
     errors: dict[str, float] = field(default_factory=dict)
     tolerance: float = TOLERANCE
     seconds: float = 0.0
-    reason: str | None = None
+    reason: str | None = None  # why the robot was not checked at all
+    note: str | None = None  # what was left out of an otherwise checked robot
+    term_tolerance: dict[str, float] = field(default_factory=dict)  # where a term's bound is wider (see compare)
+
+    def tolerance_of(self, term: str) -> float:
+        return max(self.tolerance, self.term_tolerance.get(term, 0.0))
 
     @property
     def passed(self) -> bool:
-        return self.reason is None and all(e <= self.tolerance for e in self.errors.values())
+        return self.reason is None and all(e <= self.tolerance_of(t) for t, e in self.errors.items())
 
     def as_dict(self) -> dict:
         d = {"name": self.name, "urdf": self.urdf, "dof": self.dof, "errors": self.errors,
@@ -135,6 +140,10 @@ class Report:
              "seconds": round(self.seconds, 3)}
         if self.reason is not None:
             d["reason"] = self.reason
+        if self.note is not None:
+            d["note"] = self.note
+        if self.term_tolerance:
+            d["term_tolerance"] = self.term_tolerance
         return d
 
 
@@ -143,20 +152,31 @@ def compare(path: str | Path, samples: int = 20, seed: int = 0, tolerance: float
             gravity=(0.0, 0.0, -9.81)) -> Report:
     """Compares every term of every method with Pinocchio on ``samples`` random states of a URDF.
 
-    Keys of ``Report.errors``: ``"M"``, ``"C"``, ``"N"``, ``"K"``, ``"P"``, ``"tau"`` (RNEA), ``"qdd"`` (ABA) for
-    the default (recursive) methods, and the same with ``":lagrange"`` for the text's path.
+    Keys of ``Report.errors``: ``"M"``, ``"C"``, ``"N"``, ``"K"``, ``"P"``, ``"tau"`` (RNEA), ``"qdd"`` (ABA) and
+    ``"qdd_residual"`` for the default (recursive) methods, and the same with ``":lagrange"`` for the text's path.
+
+    Forward dynamics solves with ``M``, so no double-precision implementation can match another's ``q̈``
+    better than about ``n κ(M) ε``: ``"qdd"`` is held to ``max(tolerance, n κ(M) ε)`` (``term_tolerance``; the
+    same as ``tolerance`` for well-conditioned robots), and ``"qdd_residual"`` — Pinocchio's own equation of
+    motion at our ``q̈``, ``|M_pin q̈ + b_pin − τ| / max(1, |τ|)`` — is held to ``tolerance`` whatever ``κ``.
+    A robot whose ``M`` is singular (a joint that moves no mass) is compared on everything but ``q̈``.
     """
     t0 = time.perf_counter()
     robot = Robot.from_urdf(path, gravity=gravity)
     ref = PinocchioModel(robot, path)
     q, qd, qdd = random_states(robot, samples, seed)
     # τ for the forward-dynamics check comes from Pinocchio, so q̈ has the size of real accelerations
-    pins = []
+    pin_, model, data = ref.pin, ref.model, ref.data
+    pins, bias, kappa = [], [], 0.0
     taus = np.empty_like(q)
     for s in range(samples):
-        taus[s] = ref.pin.rnea(ref.model, ref.data, ref.q(q[s]), ref.v(qd[s]), ref.v(qdd[s]))[ref.idx_v]
+        pq, pv = ref.q(q[s]), ref.v(qd[s])
+        taus[s] = pin_.rnea(model, data, pq, pv, ref.v(qdd[s]))[ref.idx_v]
         pins.append(ref.terms(q[s], qd[s], qdd[s], taus[s]))
+        bias.append(pin_.rnea(model, data, pq, pv, np.zeros(model.nv))[ref.idx_v])  # C q̇ + N
+        kappa = max(kappa, float(np.linalg.cond(pins[-1]["M"])) if robot.dof else 1.0)
     report = Report(name or robot.name, str(path), robot.dof, samples, tolerance=tolerance)
+    bound = robot.dof * kappa * np.finfo(float).eps
     for method in methods:
         suffix = "" if method == "recursive" else f":{method}"
         ours = {
@@ -166,11 +186,119 @@ def compare(path: str | Path, samples: int = 20, seed: int = 0, tolerance: float
             "K": robot.kinetic_energy(q, qd, method=method),
             "P": robot.potential_energy(q),
             "tau": robot.inverse_dynamics(q, qd, qdd, method=method),
-            "qdd": robot.forward_dynamics(q, qd, taus, method=method),
         }
+        try:
+            ours["qdd"] = robot.forward_dynamics(q, qd, taus, method=method)
+        except np.linalg.LinAlgError as e:
+            report.note = f"q̈ not compared: {e}"
         for term in TERMS:
-            if term == "P" and suffix:
+            if (term == "P" and suffix) or (term.startswith("qdd") and "qdd" not in ours):
                 continue
-            report.errors[term + suffix] = max(relative_error(ours[term][s], pins[s][term]) for s in range(samples))
+            if term == "qdd_residual":
+                res = [pins[s]["M"] @ ours["qdd"][s] + bias[s] - taus[s] for s in range(samples)]
+                err = max(float(np.abs(r).max(initial=0.0)) / max(1.0, float(np.abs(t).max(initial=0.0)))
+                          for r, t in zip(res, taus))
+            else:
+                err = max(relative_error(ours[term][s], pins[s][term]) for s in range(samples))
+            report.errors[term + suffix] = err
+            if term == "qdd" and bound > tolerance:
+                report.term_tolerance[term + suffix] = bound
     report.seconds = time.perf_counter() - t0
     return report
+
+
+def check(name: str, path: str | Path, samples: int = 20, seed: int = 0, tolerance: float = TOLERANCE,
+          methods: tuple[str, ...] = METHODS) -> Report:
+    """:func:`compare`, but a robot that cannot be checked comes back with its ``reason`` instead of raising."""
+    from .errors import URDFError
+
+    t0 = time.perf_counter()
+    try:
+        return compare(path, samples=samples, seed=seed, tolerance=tolerance, methods=methods, name=name)
+    except PinocchioMissing:
+        raise
+    except (FileNotFoundError, URDFError, ValueError, np.linalg.LinAlgError) as e:
+        reason = str(e)
+    except Exception as e:  # Pinocchio refusing a file, say: a reason, never a crash
+        reason = f"{type(e).__name__}: {e}"
+    dof = 0
+    try:
+        dof = Robot.from_urdf(path).dof
+    except Exception:
+        pass
+    return Report(name, str(path), dof, 0, tolerance=tolerance, seconds=time.perf_counter() - t0, reason=reason)
+
+
+def environment() -> dict:
+    """Versions, machine and date, for reports."""
+    import datetime
+    import platform
+
+    import liescrew
+
+    try:
+        pin_version = import_pinocchio().__version__
+    except PinocchioMissing:
+        pin_version = "not installed"
+    return {"liescrew": liescrew.__version__, "pinocchio": pin_version, "numpy": np.__version__,
+            "python": platform.python_version(), "machine": f"{platform.machine()} {platform.system()} "
+            f"{platform.release()}", "date": datetime.datetime.now().strftime("%Y-%m-%d %H:%M:%S")}
+
+
+def markdown(reports: list[Report], env: dict | None = None, title: str = "liescrew vs Pinocchio") -> str:
+    """A Markdown table: per robot, the worst relative error of each term, the verdict, states tried, time."""
+    env = environment() if env is None else env
+    terms = []
+    for r in reports:
+        terms += [t for t in r.errors if t not in terms]
+    lines = [f"# {title}", "",
+             "Worst relative error `max|ours − pin| / max(1, max|pin|)` per term over random states; "
+             "`:lagrange` marks the text's path, the others are the default recursive algorithms.", "",
+             ", ".join(f"{k} {v}" for k, v in env.items()), "",
+             "| robot | dof | " + " | ".join(terms) + " | tolerance | states | time (s) | verdict |",
+             "|---|---|" + "---|" * len(terms) + "---|---|---|---|"]
+    for r in reports:
+        if r.reason is not None:
+            lines.append(f"| {r.name} | {r.dof} | " + " | ".join("–" for _ in terms)
+                         + f" | {r.tolerance:g} | 0 | {r.seconds:.2f} | not checked: {r.reason.replace('|', '/')} |")
+            continue
+        cells = [f"{r.errors[t]:.1e}" if t in r.errors else "–" for t in terms]
+        verdict = "pass" if r.passed else "FAIL"
+        if r.term_tolerance:
+            verdict += " (q̈ held to n κ(M) ε = " + ", ".join(f"{v:.1e}" for v in r.term_tolerance.values()) + ")"
+        if r.note:
+            verdict += f"; {r.note}"
+        lines.append(f"| {r.name} | {r.dof} | " + " | ".join(cells) + f" | {r.tolerance:g} | {r.samples} | "
+                     f"{r.seconds:.2f} | {verdict.replace('|', '/')} |")
+    checked = [r for r in reports if r.reason is None]
+    lines += ["", f"{len(reports)} robots: {sum(r.passed for r in checked)} pass, "
+              f"{sum(not r.passed for r in checked)} fail, {len(reports) - len(checked)} not checked."]
+    return "\n".join(lines) + "\n"
+
+
+def figure(reports: list[Report], path: str | Path) -> None:
+    """Error per robot and term on a log axis (matplotlib)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    checked = [r for r in reports if r.reason is None and r.errors]
+    terms = []
+    for r in checked:
+        terms += [t for t in r.errors if t not in terms]
+    fig, ax = plt.subplots(figsize=(max(6.0, 0.45 * len(checked) + 2), 4.5))
+    for k, t in enumerate(terms):
+        xs = [i + (k - len(terms) / 2) * 0.6 / max(1, len(terms)) for i, r in enumerate(checked) if t in r.errors]
+        ys = [max(r.errors[t], 1e-20) for r in checked if t in r.errors]
+        ax.scatter(xs, ys, s=14, label=t, marker="o" if ":" not in t else "x")
+    if checked:
+        ax.axhline(checked[0].tolerance, color="k", ls="--", lw=1, label="tolerance")
+    ax.set_yscale("log")
+    ax.set_xticks(range(len(checked)))
+    ax.set_xticklabels([r.name for r in checked], rotation=60, ha="right", fontsize=7)
+    ax.set_ylabel("worst relative error vs Pinocchio")
+    ax.legend(fontsize=6, ncol=2, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
