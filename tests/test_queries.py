@@ -124,3 +124,14 @@ def test_the_test_suite_writes_a_validation_report(tmp_path):
     assert all(r["passed"] and r["samples"] == 10 and r["tolerance"] == 1e-9 for r in report["robots"])
     assert "| ur5 | 6 |" in (tmp_path / "validation.md").read_text()
     assert (tmp_path / "validation.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_degrees_leave_prismatic_joints_in_metres(tmp_path):
+    path = tmp_path / "mixed.urdf"
+    path.write_text(random_robot.random_urdf(3, 9, kinds=("revolute", "prismatic"), fixed_fraction=0.0))
+    robot = Robot.from_urdf(path)
+    assert "prismatic" in robot.joint_types and "revolute" in robot.joint_types
+    data = json.loads(run("dynamics", str(path), "--q", "30,0.2,45", "--deg", "--json").stdout)
+    q = np.array([30.0, 0.2, 45.0])
+    q = np.where([t != "prismatic" for t in robot.joint_types], np.radians(q), q)
+    np.testing.assert_allclose(data["N"], robot.gravity_vector(q), atol=1e-12)

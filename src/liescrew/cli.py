@@ -128,9 +128,8 @@ def _dynamics(args: argparse.Namespace) -> int:
         tau = _vector(args.tau, names, "--tau") if args.tau is not None else None
         if args.tau is not None and args.qdd is not None:
             raise ValueError("give either --qdd (for τ) or --tau (for q̈), not both")
-        if args.deg:  # angles in degrees; prismatic coordinates stay in metres
-            angular = np.array([t != "prismatic" for t in robot.joint_types])
-            q, qd, qdd = (np.where(angular, np.radians(x), x) for x in (q, qd, qdd))
+        if args.deg:
+            q, qd, qdd = _radians(robot, q, qd, qdd)
         M = robot.mass_matrix(q)
         C = robot.coriolis_matrix(q, qd)
         N = robot.gravity_vector(q)
@@ -196,6 +195,14 @@ def _vector(text: str | None, names: tuple[str, ...], what: str) -> "np.ndarray"
     return np.array([float(x) for x in items])
 
 
+def _radians(robot, *values):
+    """Degrees to radians for angular coordinates (and their rates); prismatic ones stay in metres."""
+    import numpy as np
+
+    angular = np.array([t != "prismatic" for t in robot.joint_types], dtype=bool)
+    return tuple(np.where(angular, np.radians(x), x) for x in values)
+
+
 def _pyplot():
     try:
         import matplotlib
@@ -224,7 +231,7 @@ def _simulate(args: argparse.Namespace) -> int:
         q0 = _vector(args.q0, robot.joint_names, "--q0")
         qd0 = _vector(args.qd0, robot.joint_names, "--qd0")
         if args.deg:
-            q0, qd0 = np.radians(q0), np.radians(qd0)
+            q0, qd0 = _radians(robot, q0, qd0)
     except (FileNotFoundError, URDFError, ValueError) as e:
         print(f"liescrew simulate: {e}", file=sys.stderr)
         return 2
@@ -377,7 +384,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--method", choices=("rk4", "symplectic_euler"), default="rk4")
     p.add_argument("--q0", help="initial q: 'a,b,c' in joint order or 'joint=value,…' (default zero)")
     p.add_argument("--qd0", help="initial q̇, same forms (default zero)")
-    p.add_argument("--deg", action="store_true", help="angles in degrees")
+    p.add_argument("--deg", action="store_true", help="angles in degrees (prismatic joints stay in metres)")
     p.add_argument("--friction", action="store_true", help="apply the URDF's damping and Coulomb friction")
     p.add_argument("--plot", metavar="FILE.png", help="write a figure (needs matplotlib)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
