@@ -6,10 +6,14 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from . import robots as robot_files
 from . import validate as V
 from .errors import URDFError
+
+if TYPE_CHECKING:
+    import numpy
 
 _ABBREV = {"tau": "τ (rnea)", "qdd": "q̈ (aba)", "qdd_residual": "residual"}
 
@@ -172,7 +176,7 @@ def _dynamics(args: argparse.Namespace) -> int:
     return 0
 
 
-def _vector(text: str | None, names: tuple[str, ...], what: str) -> "np.ndarray":
+def _vector(text: str | None, names: tuple[str, ...], what: str) -> numpy.ndarray:
     """``"0.1,0.2,0.3"`` (joint order) or ``"j1=0.1,j2=0.2"`` (the rest zero) → an array in joint order."""
     import numpy as np
 

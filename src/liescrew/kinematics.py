@@ -71,7 +71,6 @@ class JointConstants(NamedTuple):
     lam: Array  # (n, 3) eigenvalues of the body's rotational inertia J_c about its centre of mass
     U: Array  # (n, 3, 3) its eigenvectors (columns), in the body's axes
     screw: Array  # (n, 6, 1) joint screws in their own frames
-    inertia: Array  # (n, 6, 6) body inertias in their own frames
 
 
 def joint_constants(robot) -> JointConstants:
@@ -101,7 +100,6 @@ def joint_constants(robot) -> JointConstants:
         prismatic=col(prismatic.astype(float)[:, None]), R0=col(R0), p0=col(p0),
         R0a=col(np.einsum("nij,nj->ni", R0, a)), K1=col(K1), K2=col(K2), m=col(m[:, None]),
         m_inv=col(m_inv[:, None]), m_sub=col(m_sub[:, None]), h=h, lam=lam, U=U, screw=col(robot.screw),
-        inertia=np.ascontiguousarray(robot.inertia),
     )
 
 

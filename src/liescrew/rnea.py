@@ -24,7 +24,7 @@ def rnea(robot, q: Array, qd: Array, qdd: Array) -> Array:
     n, B = q.shape
     k = robot.constants
     R, p = kinematics.local(robot, q)  # Xup_i = H_i^λ(q)
-    S, I = k.screw, k.inertia
+    S, I = k.screw, robot.inertia  # I_i: constant in body i's frame
     v = np.empty((n, 6, B))
     a = np.empty((n, 6, B))
     for i in range(n):  # forward: v_i = Xup_i v_λ + S_i q̇_i

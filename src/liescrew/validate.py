@@ -58,7 +58,7 @@ class PinocchioModel:
         if self.model.nv != robot.dof:
             raise ValueError(f"Pinocchio sees {self.model.nv} degrees of freedom, liescrew {robot.dof}")
         self.idx_q, self.idx_v, self.continuous = [], [], []
-        for name, kind in zip(robot.joint_names, robot.joint_types):
+        for name in robot.joint_names:
             jid = self.model.getJointId(name)
             if jid >= self.model.njoints:
                 raise ValueError(f"Pinocchio has no joint named {name!r}")
