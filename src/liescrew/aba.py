@@ -18,21 +18,30 @@ Array = NDArray[np.float64]
 
 def aba(robot, q: Array, qd: Array, tau: Array) -> Array:
     """``q̈ = M⁻¹(τ − C q̇ − N)``; raises ``LinAlgError`` naming a joint that moves no mass."""
+    qdd, D, scale = articulated(robot, q, qd, tau)
+    check_pivots(robot, D, scale)
+    return qdd
+
+
+def articulated(robot, q: Array, qd: Array, tau: Array) -> tuple[Array, Array, Array]:
+    """The recursion itself: ``(q̈, D, scale)``, each ``(n, B)``. ``D_i = S_iᵀ IA_i S_i`` is the articulated
+    inertia along joint i and ``scale_i = tr IA_i ≥ max|IA_i|`` (IA_i is PSD) its scale, for :func:`check_pivots`.
+    Straight-line in the values (no test on them), so that it can be traced (:mod:`liescrew.codegen`)."""
     n, B = q.shape
     kin = kinematics.world(robot, q)
     S = kin.S
-    v = np.empty((n, 6, B))
+    v = np.empty((n, 6, B), dtype=q.dtype)
     for i in range(n):  # forward: v_i = v_λ + S_i q̇_i
         lam = robot.parent[i]
         v[i] = S[i] * qd[i] if lam < 0 else v[lam] + S[i] * qd[i]
     c = bracket(v, S) * qd[:, None]  # c_i = Ṡ_i q̇_i = ad_{v_i} S_i q̇_i
     pA = -bracket_dual(v, inertia_apply(kin.m, kin.h, kin.J, v))  # pA_i = −ad_{v_i}ᵀ I_i v_i
     IA = inertia_matrix(kin.m, kin.h, kin.J)  # IA_i = I_i
-    U = np.empty((n, 6, B))
-    D = np.empty((n, B))
-    u = np.empty((n, B))
-    scale = np.empty((n, B))
-    with np.errstate(divide="ignore", invalid="ignore"):  # a zero D_i is reported below, by joint
+    U = np.empty((n, 6, B), dtype=q.dtype)
+    D = np.empty((n, B), dtype=q.dtype)
+    u = np.empty((n, B), dtype=q.dtype)
+    scale = np.empty((n, B), dtype=q.dtype)
+    with np.errstate(divide="ignore", invalid="ignore"):  # a zero D_i is reported by check_pivots, by joint
         for i in reversed(range(n)):  # backward: articulated inertias
             U[i] = np.einsum("ijb,jb->ib", IA[i], S[i])  # U_i = IA_i S_i
             D[i] = dot(S[i], U[i])  # D_i = S_iᵀ U_i
@@ -44,6 +53,19 @@ def aba(robot, q: Array, qd: Array, tau: Array) -> Array:
                 Ia = IA[i] - outer(U[i], U[i] / D[i])
                 IA[lam] += Ia
                 pA[lam] += pA[i] + np.einsum("ijb,jb->ib", Ia, c[i]) + U[i] * (u[i] / D[i])
+        a0 = np.concatenate([np.zeros(3), -robot.gravity])[:, None]  # a_0 = (0, −g⃗)
+        a = np.empty((n, 6, B), dtype=q.dtype)
+        qdd = np.empty((n, B), dtype=q.dtype)
+        for i in range(n):  # forward: accelerations
+            lam = robot.parent[i]
+            ap = (a0 if lam < 0 else a[lam]) + c[i]  # a' = a_λ + c_i
+            qdd[i] = (u[i] - dot(U[i], ap)) / D[i]  # q̈_i = (u_i − U_iᵀ a') / D_i
+            a[i] = ap + S[i] * qdd[i]
+    return qdd, D, scale
+
+
+def check_pivots(robot, D: Array, scale: Array) -> None:
+    """Raises ``LinAlgError`` naming the joint whose articulated inertia vanishes (to rounding), ``(n, B)``."""
     bad = ~(D > 1e-12 * np.maximum(1.0, scale))
     if bad.any():
         i = int(np.nonzero(bad.any(axis=1))[0].max())  # the deepest: the one the others inherit from
@@ -51,12 +73,3 @@ def aba(robot, q: Array, qd: Array, tau: Array) -> Array:
             f"M(q) is singular: joint '{robot.joint_names[i]}' moves no mass (articulated inertia "
             f"{np.nanmin(D[i]):.3g} along its axis)"
         )
-    a0 = np.concatenate([np.zeros(3), -robot.gravity])[:, None]  # a_0 = (0, −g⃗)
-    a = np.empty((n, 6, B))
-    qdd = np.empty((n, B))
-    for i in range(n):  # forward: accelerations
-        lam = robot.parent[i]
-        ap = (a0 if lam < 0 else a[lam]) + c[i]  # a' = a_λ + c_i
-        qdd[i] = (u[i] - dot(U[i], ap)) / D[i]  # q̈_i = (u_i − U_iᵀ a') / D_i
-        a[i] = ap + S[i] * qdd[i]
-    return qdd

@@ -27,7 +27,7 @@ def coriolis(robot, q: Array, qd: Array) -> Array:
     n, B = q.shape
     kin = kinematics.world(robot, q)
     S, m = kin.S, kin.m
-    v = np.empty((n, 6, B))
+    v = np.empty((n, 6, B), dtype=q.dtype)
     for i in range(n):  # forward: v_i = v_λ + S_i q̇_i
         lam = robot.parent[i]
         v[i] = S[i] * qd[i] if lam < 0 else v[lam] + S[i] * qd[i]
@@ -49,7 +49,7 @@ def coriolis(robot, q: Array, qd: Array) -> Array:
     G = inertia_apply(0.0, dh, dJ, S)  # İC_i S_i  (the mass does not change)
     K = bracket_dual(S, P)  # ad_{S_i}ᵀ hC_i
     H3, H4 = 0.5 * (G + K), F2 + 0.5 * (G - K)
-    C = np.zeros((n, n, B))
+    C = np.zeros((n, n, B), dtype=q.dtype)
     for i in range(n):
         # for j ⪯ i:  C_ij = Ṡ_jᵀ F1_i + S_jᵀ ½(G + K)_i  and  C_ji = S_jᵀ (F2 + ½(G − K))_i
         j = robot.ancestors[i]

@@ -28,7 +28,7 @@ def crba(robot, q: Array) -> Array:
             JC[lam] += JC[i]
     # F_i = IC_i S_i, the momentum the subtree of i takes per unit q̇_i
     F = inertia_apply(robot.constants.m_sub, hC, JC, S)
-    M = np.zeros((n, n, B))
+    M = np.zeros((n, n, B), dtype=q.dtype)
     for i in range(n):
         # M_ji = S_jᵀ F_i for j = i and each ancestor of i (and symmetric); zero across branches
         j = robot.ancestors[i]

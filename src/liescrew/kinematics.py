@@ -136,9 +136,9 @@ def world(robot, q: Array, inertia: bool = True) -> WorldKinematics:
     k = robot.constants
     n, B = q.shape
     Rl, pl = local(robot, q)
-    R = np.empty((n, 3, 3, B))
-    p = np.empty((n, 3, B))
-    axis = np.empty((n, 3, B))  # each joint's axis in world axes (exp(â q) leaves it where it is)
+    R = np.empty((n, 3, 3, B), dtype=q.dtype)
+    p = np.empty((n, 3, B), dtype=q.dtype)
+    axis = np.empty((n, 3, B), dtype=q.dtype)  # each joint's axis in world axes (exp(â q) leaves it where it is)
     for i in range(n):  # the only recursion: compose the poses down the tree
         lam = robot.parent[i]
         if lam < 0:

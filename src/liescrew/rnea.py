@@ -25,8 +25,8 @@ def rnea(robot, q: Array, qd: Array, qdd: Array) -> Array:
     k = robot.constants
     R, p = kinematics.local(robot, q)  # Xup_i = H_i^λ(q)
     S, I = k.screw, robot.inertia  # I_i: constant in body i's frame
-    v = np.empty((n, 6, B))
-    a = np.empty((n, 6, B))
+    v = np.empty((n, 6, B), dtype=q.dtype)
+    a = np.empty((n, 6, B), dtype=q.dtype)
     for i in range(n):  # forward: v_i = Xup_i v_λ + S_i q̇_i
         lam = robot.parent[i]
         v[i] = S[i] * qd[i] if lam < 0 else twist_to_child(R[i], p[i], v[lam]) + S[i] * qd[i]

@@ -21,7 +21,7 @@ Array = NDArray[np.float64]
 
 def cross(a: Array, b: Array) -> Array:
     """``a × b`` for ``(..., 3, B)`` arrays (leading axes broadcast)."""
-    out = np.empty(a.shape if a.shape == b.shape else np.broadcast_shapes(a.shape, b.shape))
+    out = np.empty(a.shape if a.shape == b.shape else np.broadcast_shapes(a.shape, b.shape), dtype=np.result_type(a, b))
     a0, a1, a2 = a[..., 0, :], a[..., 1, :], a[..., 2, :]
     b0, b1, b2 = b[..., 0, :], b[..., 1, :], b[..., 2, :]
     out[..., 0, :] = a1 * b2 - a2 * b1
@@ -52,7 +52,7 @@ def outer(a: Array, b: Array) -> Array:
 
 def hat(w: Array) -> Array:
     """``(..., 3, B) -> (..., 3, 3, B)``: the skew matrix ``w̃``."""
-    W = np.zeros(w.shape[:-2] + (3, 3, w.shape[-1]))
+    W = np.zeros(w.shape[:-2] + (3, 3, w.shape[-1]), dtype=w.dtype)
     W[..., 0, 1, :], W[..., 0, 2, :], W[..., 1, 2, :] = -w[..., 2, :], w[..., 1, :], -w[..., 0, :]
     W[..., 1, 0, :], W[..., 2, 0, :], W[..., 2, 1, :] = w[..., 2, :], -w[..., 1, :], w[..., 0, :]
     return W
@@ -83,7 +83,7 @@ def inertia_apply(m, h: Array, J: Array, T: Array) -> Array:
 
 def inertia_matrix(m, h: Array, J: Array) -> Array:
     """The 6x6 ``[[J, h̃], [h̃ᵀ, m 1]]`` as ``(..., 6, 6, B)``."""
-    I = np.zeros(h.shape[:-2] + (6, 6, h.shape[-1]))
+    I = np.zeros(h.shape[:-2] + (6, 6, h.shape[-1]), dtype=np.result_type(h, J))
     I[..., :3, :3, :] = J
     hx = hat(h)
     I[..., :3, 3:, :] = hx
