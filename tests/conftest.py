@@ -9,6 +9,7 @@ from liescrew import Robot, random_robot, robots
 
 # Pinocchio is part of the test extra: a missing one is an install error, never a skip.
 import pinocchio  # noqa: F401
+import numba  # noqa: F401  (the numba backend is tested too: part of the test extra)
 
 STANDARD = dict(robots.STANDARD)  # label -> lookup name
 

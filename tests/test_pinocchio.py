@@ -14,6 +14,15 @@ import pytest
 from liescrew import Robot, robots, validate
 
 TOL = validate.TOLERANCE
+# The comparisons run on each backend. numba (installed by the test extra) compiles each robot's kernels at
+# 1-3 ms per generated line (a minute for Kinova's five kernels on a loaded 2-core machine), so it takes the two
+# smallest standard robots here; it runs the very source that "compiled" runs, which every robot below checks,
+# and test_compiled.py holds it to the generic kernels on random chains and trees, single and batched.
+BACKENDS = ["generic", "compiled"]
+
+
+def backends(label: str) -> list[str]:
+    return BACKENDS + (["numba"] if label in ("3r", "double_pendulum") else [])
 
 
 def check(report: validate.Report, log: list, expect_terms: int = 15) -> None:
@@ -25,32 +34,43 @@ def check(report: validate.Report, log: list, expect_terms: int = 15) -> None:
     assert report.passed
 
 
-@pytest.mark.parametrize("label", [label for label, _ in robots.STANDARD])
-def test_standard_robots(label, validation_log):
-    check(validate.compare(robots.find(dict(robots.STANDARD)[label]), samples=10, seed=1, name=label), validation_log)
+def named(label: str, backend: str) -> str:
+    return label if backend == "compiled" else f"{label} [{backend}]"
 
 
+@pytest.mark.parametrize("label,backend", [(label, b) for label, _ in robots.STANDARD for b in backends(label)])
+def test_standard_robots(label, backend, validation_log):
+    rep = validate.compare(robots.find(dict(robots.STANDARD)[label]), samples=10, seed=1, name=named(label, backend),
+                           backend=backend)
+    check(rep, validation_log)
+
+
+@pytest.mark.parametrize("backend", ["generic", "compiled"])
 @pytest.mark.parametrize("name", ["panda", "talos_full_v2"])
-def test_trees(name, validation_log):
-    methods = ("recursive", "lagrange") if name == "panda" else ("recursive",)
-    rep = validate.compare(robots.find(name), samples=4, seed=2, methods=methods)
+def test_trees(name, backend, validation_log):
+    methods = ("recursive", "lagrange") if name == "panda" and backend == "compiled" else ("recursive",)
+    rep = validate.compare(robots.find(name), samples=4, seed=2, methods=methods, name=named(name, backend),
+                           backend=backend)
     check(rep, validation_log, expect_terms=15 if len(methods) == 2 else 8)
 
 
+@pytest.mark.parametrize("backend", ["generic", "compiled"])
 @pytest.mark.parametrize("seed", range(6))
-def test_random_chains(random_files, seed, validation_log):
+def test_random_chains(random_files, seed, backend, validation_log):
     n = [3, 6, 10, 15, 8, 20][seed]
-    check(validate.compare(random_files(n, 100 + seed), samples=4, seed=seed), validation_log)
+    check(validate.compare(random_files(n, 100 + seed), samples=4, seed=seed, backend=backend), validation_log)
 
 
 def test_random_aligned_chain(random_files, validation_log):
     check(validate.compare(random_files(8, 7, aligned=True), samples=4), validation_log)
 
 
+@pytest.mark.parametrize("backend", ["generic", "compiled"])
 @pytest.mark.parametrize("seed", range(6))
-def test_random_trees(random_files, seed, validation_log):
+def test_random_trees(random_files, seed, backend, validation_log):
     n = [4, 7, 12, 16, 9, 25][seed]
-    check(validate.compare(random_files(n, 200 + seed, tree=True), samples=4, seed=seed), validation_log)
+    check(validate.compare(random_files(n, 200 + seed, tree=True), samples=4, seed=seed, backend=backend),
+          validation_log)
 
 
 def test_gravity_vector_is_passed_on(random_files, validation_log):

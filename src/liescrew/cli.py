@@ -45,7 +45,8 @@ def _validate(args: argparse.Namespace) -> int:
     bar = _Progress(len(targets), args.all and not quiet, "validating")
     reports = []
     for k, (label, path) in enumerate(targets):
-        rep = V.check(label, path, samples=args.samples, seed=args.seed, tolerance=args.tolerance, methods=methods)
+        rep = V.check(label, path, samples=args.samples, seed=args.seed, tolerance=args.tolerance, methods=methods,
+                      backend=args.backend)
         reports.append(rep)
         bar(k + 1)
         if quiet:
@@ -113,6 +114,39 @@ def _info(args: argparse.Namespace) -> int:
         print(f"  {name:<24} {m:>10.4g}  {com:<28} {inert}")
     if robot.mimic_joints:
         print(f"\n<mimic> is ignored: {', '.join(robot.mimic_joints)} are independent coordinates (as Pinocchio)")
+    status = robot._compiled.status(robot)
+    cached = [k for k, v in status.items() if k != "folder" and v]
+    print(f"\nbackend {robot.backend!r} (LIESCREW_BACKEND or from_urdf(backend=...)); generated code cached for "
+          f"{', '.join(cached) if cached else 'no kernel yet'} in {status['folder']}")
+    return 0
+
+
+def _compile(args: argparse.Namespace) -> int:
+    import time
+
+    from . import Robot, compiled
+
+    try:
+        robot = Robot.from_urdf(args.urdf, backend=args.backend or "")
+    except (FileNotFoundError, URDFError, ValueError) as e:
+        print(f"liescrew compile: {e}", file=sys.stderr)
+        return 2
+    if args.python:
+        try:
+            Path(args.python).write_text(compiled.standalone_module(robot))
+        except (OSError, ValueError) as e:
+            print(f"liescrew compile: {e}", file=sys.stderr)
+            return 2
+        print(f"wrote {args.python}: mass_matrix, coriolis_matrix, gravity_vector, inverse_dynamics, "
+              f"forward_dynamics of {robot.name} ({robot.dof} dof), NumPy and math only")
+        return 0
+    print(f"{robot.name}: {robot.dof} dof, backend {robot.backend!r}")
+    for name in compiled.KERNELS:
+        t0 = time.perf_counter()
+        k = robot._kernel(name)
+        dt = time.perf_counter() - t0
+        what = "generic kernels (too large to generate)" if k is None else f"{k.ops} operations, {k.how}"
+        print(f"  {name:<9} {what:<36} {dt:6.2f} s  {'' if k is None else k.path}")
     return 0
 
 
@@ -358,6 +392,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--samples", type=int, default=20, help="random states per robot (default 20)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--tolerance", type=float, default=V.TOLERANCE, help="relative tolerance (default 1e-9)")
+    p.add_argument("--backend", choices=("generic", "compiled", "numba"), default="compiled",
+                   help="what runs the recursive terms (default compiled: generated code, no numba compile wait)")
     p.set_defaults(func=_validate)
 
     p = sub.add_parser("info", help="a URDF's joints, links, masses and dof",
@@ -365,6 +401,16 @@ def build_parser() -> argparse.ArgumentParser:
                        "the links (mass, centre of mass, inertia), the total mass and the dof.")
     p.add_argument("urdf", help="URDF file")
     p.set_defaults(func=_info)
+
+    p = sub.add_parser("compile", help="generate (and with numba compile) a robot's kernels ahead of time",
+                       description="Generates the straight-line code of RNEA, N, CRBA, C and ABA for a URDF into "
+                       "the cache ($LIESCREW_CACHE_DIR, default ~/.cache/liescrew) and, with the numba backend, "
+                       "compiles it, so that the first call does not wait. --python writes one standalone module "
+                       "instead (NumPy and math only). Example: liescrew compile robots/3r.urdf --python arm.py")
+    p.add_argument("urdf", help="URDF file")
+    p.add_argument("--backend", choices=("compiled", "numba"), help="default: numba where installed")
+    p.add_argument("--python", metavar="OUT.py", help="write a standalone module instead")
+    p.set_defaults(func=_compile)
 
     p = sub.add_parser("dynamics", help="M, C, N and τ (or q̈ for a given τ) at one state",
                        description="Prints M, C, N and τ = M q̈ + C q̇ + N at a state (or q̈ for a given τ) as "

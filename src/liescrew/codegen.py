@@ -56,19 +56,34 @@ class Program:
     def op(self, op: str, *args) -> "Sym | float":
         return _FOLD[op](self, *args)
 
-    def source(self, name: str, args: Sequence[str], outputs: Iterable, mode: str) -> str:
-        """Python source of ``def name(*args)`` computing ``outputs`` (Syms or floats, flattened).
+    def source(self, name: str, args: Sequence[str], outputs: Iterable, mode: str, reuse: bool = False) -> str:
+        """Python source of ``def name(*args)`` computing ``outputs`` (Syms or floats, flattened). Input
+        ``(a, i)`` is read as ``a[i]``; ``sin``, ``cos``, ``sqrt`` are the module's globals.
 
         ``mode="tuple"``: returns the outputs as a tuple (one configuration, Python floats).
         ``mode="out"``: the last argument is an output array ``out`` whose ``out[k]`` receives output k — a
         ``(k,)`` array for one configuration (numba), or ``(k, B)`` for a batch (NumPy arrays per component).
+        ``reuse``: name temporaries by liveness (``r0``, ``r1``, … reassigned once their value is dead), so that a
+        batch holds only the values still needed, not one array per line.
         """
         outs = list(outputs)
-        need = self._live(outs)
+        need = sorted(self._live(outs))
+        uses = self._uses(set(need), outs)
+        last = {}  # node -> position of its last use (outputs count as used at the end)
+        for pos, i in enumerate(need):
+            key = self.ops[i]
+            if key[0] != "in":
+                for a in key[1:]:
+                    if type(a) is int:
+                        last[a] = pos
+        for o in outs:
+            if isinstance(o, Sym):
+                last[o.i] = len(need)
         lines = [f"def {name}({', '.join(args)}):"]
         names: dict[int, str] = {}
-        uses = self._uses(need, outs)
-        for i in sorted(need):
+        free: list[str] = []
+        nreg = 0
+        for pos, i in enumerate(need):
             key = self.ops[i]
             if key[0] == "in":
                 names[i] = f"{key[1]}[{key[2]}]"
@@ -76,8 +91,18 @@ class Program:
                     lines.append(f"    {key[1]}{key[2]} = {key[1]}[{key[2]}]")
                     names[i] = f"{key[1]}{key[2]}"
                 continue
-            lines.append(f"    t{i} = {self._expr(key, names)}")
-            names[i] = f"t{i}"
+            expr = self._expr(key, names)
+            if reuse:
+                for a in {a for a in key[1:] if type(a) is int}:  # operands last used here free their register
+                    if last.get(a) == pos and names[a].startswith("r"):
+                        free.append(names[a])
+                reg = free.pop() if free else f"r{nreg}"
+                if reg == f"r{nreg}":
+                    nreg += 1
+                names[i] = reg
+            else:
+                names[i] = f"t{i}"
+            lines.append(f"    {names[i]} = {expr}")
         ref = lambda o: names[o.i] if isinstance(o, Sym) else repr(float(o))  # noqa: E731
         if mode == "tuple":
             body = ", ".join(ref(o) for o in outs)

@@ -17,6 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import aba as _aba
 from . import batch, lagrange
+from . import compiled as _compiled
 from . import jacobian as _jacobian
 from . import coriolis as _coriolis
 from . import crba as _crba
@@ -65,11 +66,13 @@ class Robot:
     frames: dict = field(default_factory=dict, repr=False)
     link_inertias: dict = field(default_factory=dict, repr=False)
     urdf_joints: tuple = field(default=(), repr=False)  # every URDF joint, fixed ones too (see `liescrew info`)
+    backend: str = ""  # "generic", "compiled" or "numba" ("" = compiled.default_backend())
     # derived topology
     ancestor: np.ndarray = field(init=False, repr=False)  # (n, n) bool, ancestor[j, i] = j ⪯ i
     ancestors: tuple = field(init=False, repr=False)  # ancestors[i] = indices j ⪯ i (root first)
     deeper: np.ndarray = field(init=False, repr=False)  # (n, n) the deeper of (a, b), -1 off a branch
     constants: object = field(init=False, repr=False)  # kinematics.JointConstants, what q does not change
+    _compiled: _compiled.Compiled = field(init=False, repr=False)  # generated kernels, built lazily
 
     def __post_init__(self) -> None:
         n = len(self.joint_names)
@@ -102,11 +105,17 @@ class Robot:
         from .kinematics import joint_constants
 
         set_(self, "constants", joint_constants(self))
+        set_(self, "backend", _compiled.check_backend(self.backend) if self.backend else _compiled.default_backend())
+        set_(self, "_compiled", _compiled.Compiled())
 
     # ------------------------------------------------------------------ construction
     @classmethod
-    def from_urdf(cls, path: str | os.PathLike, gravity: ArrayLike = (0.0, 0.0, -9.81)) -> "Robot":
-        """Loads a URDF (meshes are never read). Raises ``FileNotFoundError`` or :class:`liescrew.URDFError`."""
+    def from_urdf(cls, path: str | os.PathLike, gravity: ArrayLike = (0.0, 0.0, -9.81), backend: str = "") -> "Robot":
+        """Loads a URDF (meshes are never read). Raises ``FileNotFoundError`` or :class:`liescrew.URDFError`.
+
+        ``backend``: ``"generic"`` (the kernels on NumPy arrays), ``"compiled"`` (straight-line code generated for
+        this robot, on Python floats or NumPy rows) or ``"numba"`` (the same code compiled); default
+        ``$LIESCREW_BACKEND``, else ``"numba"`` where numba is installed, else ``"compiled"``."""
         from . import urdf
 
         p = urdf.load(path)
@@ -116,8 +125,14 @@ class Robot:
             gravity=np.asarray(gravity, dtype=float), lower=p.lower, upper=p.upper,
             velocity_limit=p.velocity_limit, effort_limit=p.effort_limit, damping=p.damping,
             friction=p.friction, root=p.root, urdf_path=p.path, mimic_joints=p.mimic_joints,
-            frames=p.frames, link_inertias=p.link_inertias, urdf_joints=p.joints,
+            frames=p.frames, link_inertias=p.link_inertias, urdf_joints=p.joints, backend=backend,
         )
+
+    def with_backend(self, backend: str) -> "Robot":
+        """The same robot on another backend (``"generic"``, ``"compiled"``, ``"numba"``)."""
+        from dataclasses import replace
+
+        return replace(self, backend=_compiled.check_backend(backend))
 
     def with_gravity(self, gravity: ArrayLike) -> "Robot":
         """The same robot under another gravity vector."""
@@ -178,11 +193,10 @@ class Robot:
 
     def mass_matrix(self, q: ArrayLike, method: Method = "recursive") -> Array:
         """``M(q)``, ``(..., n) -> (..., n, n)``: CRBA, or eq. 6.9 with ``method="lagrange"``."""
-        lead, flat = self._states(q=q)
         if _check(method, recursive=True, lagrange=False):
-            kernel = _batch_last(_crba.crba, self)
-        else:
-            kernel = lambda q: lagrange.mass_matrix(self, q)  # noqa: E731
+            return self._run("crba", (self.dof, self.dof), True, q=q)
+        lead, flat = self._states(q=q)
+        kernel = lambda q: lagrange.mass_matrix(self, q)  # noqa: E731
         return batch.run(kernel, lead, flat, (self.dof, self.dof), chunk=self._chunk(method, matrix=True))
 
     def christoffel_symbols(self, q: ArrayLike) -> Array:
@@ -199,20 +213,18 @@ class Robot:
 
     def coriolis_matrix(self, q: ArrayLike, qd: ArrayLike, method: Method = "recursive") -> Array:
         """``C(q, q̇)`` with ``C_ij = Σ_k Γ_ijk q̇_k`` (so ``Ṁ − 2C`` is skew), ``(..., n) -> (..., n, n)``."""
-        lead, flat = self._states(q=q, qd=qd)
         if _check(method, recursive=True, lagrange=False):
-            kernel = _batch_last(_coriolis.coriolis, self)
-        else:
-            kernel = lambda q, qd: lagrange.coriolis_matrix(self, q, qd)  # noqa: E731
+            return self._run("coriolis", (self.dof, self.dof), True, q=q, qd=qd)
+        lead, flat = self._states(q=q, qd=qd)
+        kernel = lambda q, qd: lagrange.coriolis_matrix(self, q, qd)  # noqa: E731
         return batch.run(kernel, lead, flat, (self.dof, self.dof), chunk=self._chunk(method, matrix=True))
 
     def gravity_vector(self, q: ArrayLike, method: Method = "recursive") -> Array:
         """``N(q) = ∂P/∂q``, ``(..., n) -> (..., n)``: RNEA at rest, or the analytic gradient of ``P``."""
-        lead, flat = self._states(q=q)
         if _check(method, recursive=True, lagrange=False):
-            kernel = _batch_last(_rnea.gravity, self)
-        else:
-            kernel = lambda q: lagrange.gravity_vector(self, q)  # noqa: E731
+            return self._run("gravity", (self.dof,), False, q=q)
+        lead, flat = self._states(q=q)
+        kernel = lambda q: lagrange.gravity_vector(self, q)  # noqa: E731
         return batch.run(kernel, lead, flat, (self.dof,), chunk=self._chunk(method))
 
     def kinetic_energy(self, q: ArrayLike, qd: ArrayLike, method: Method = "recursive") -> Array:
@@ -292,15 +304,15 @@ class Robot:
         return tau - self.external_torque(q, qd, **parts) if parts else tau
 
     def _inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, method: Method) -> Array:
-        lead, flat = self._states(q=q, qd=qd, qdd=qdd)
         if _check(method, recursive=True, lagrange=False):
-            kernel = _batch_last(_rnea.rnea, self)
-        else:
-            def kernel(q, qd, qdd):
-                M = lagrange.mass_matrix(self, q)
-                C = lagrange.coriolis_matrix(self, q, qd)
-                N = lagrange.gravity_vector(self, q)
-                return np.einsum("bij,bj->bi", M, qdd) + np.einsum("bij,bj->bi", C, qd) + N
+            return self._run("rnea", (self.dof,), False, q=q, qd=qd, qdd=qdd)
+        lead, flat = self._states(q=q, qd=qd, qdd=qdd)
+
+        def kernel(q, qd, qdd):
+            M = lagrange.mass_matrix(self, q)
+            C = lagrange.coriolis_matrix(self, q, qd)
+            N = lagrange.gravity_vector(self, q)
+            return np.einsum("bij,bj->bi", M, qdd) + np.einsum("bij,bj->bi", C, qd) + N
         return batch.run(kernel, lead, flat, (self.dof,), chunk=self._chunk(method))
 
     def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, method: Method = "recursive",
@@ -312,16 +324,58 @@ class Robot:
         """
         if parts:
             tau = np.asarray(tau, dtype=float) + self.external_torque(q, qd, **parts)
-        lead, flat = self._states(q=q, qd=qd, tau=tau)
         if _check(method, recursive=True, lagrange=False):
-            kernel = _batch_last(_aba.aba, self)
-        else:
-            def kernel(q, qd, tau):
-                M = lagrange.mass_matrix(self, q)
-                rhs = tau - np.einsum("bij,bj->bi", lagrange.coriolis_matrix(self, q, qd), qd)
-                rhs = rhs - lagrange.gravity_vector(self, q)
-                return _cholesky_solve(self, M, rhs)
+            return self._run("aba", (self.dof,), False, q=q, qd=qd, tau=tau)
+        lead, flat = self._states(q=q, qd=qd, tau=tau)
+
+        def kernel(q, qd, tau):
+            M = lagrange.mass_matrix(self, q)
+            rhs = tau - np.einsum("bij,bj->bi", lagrange.coriolis_matrix(self, q, qd), qd)
+            rhs = rhs - lagrange.gravity_vector(self, q)
+            return _cholesky_solve(self, M, rhs)
         return batch.run(kernel, lead, flat, (self.dof,), chunk=self._chunk(method))
+
+
+    # ------------------------------------------------------------------ the recursive kernels, on every backend
+    def _kernel(self, name: str) -> "_compiled.Kernel | None":
+        """The generated kernel for this robot's backend, or ``None`` for the generic path (also where the robot
+        is too large to generate: numba falls back to the compiled code, that to the generic kernels)."""
+        if self.backend == "generic":
+            return None
+        k = self._compiled.get(self, name, self.backend)
+        if k is None and self.backend == "numba":
+            k = self._compiled.get(self, name, "compiled")
+        return k
+
+    def _run(self, name: str, tail: tuple[int, ...], matrix: bool, **arrays: ArrayLike) -> Array:
+        """Kernel ``name`` (see :data:`liescrew.compiled.KERNELS`) over leading batch axes: ``lead + tail``."""
+        k = self._kernel(name)
+        n = self.dof
+        if k is not None:
+            xs = [np.asarray(a, dtype=float) for a in arrays.values()]
+            if all(x.shape == (n,) for x in xs):  # one configuration: straight to the generated code
+                out = k.single(*xs)
+                if name == "aba":
+                    _aba.check_pivots(self, out[n : 2 * n, None], out[2 * n :, None])
+                    return out[:n]
+                return out.reshape(tail)
+        lead, flat = self._states(**arrays)
+        if k is None:
+            kernel = _batch_last(_aba.articulated if name == "aba" else _GENERIC[name], self)
+            n_out = 3 * n if name == "aba" else int(np.prod(tail, dtype=np.int64))
+            chunk = batch.chunk_for(n, matrix)
+        else:
+            kernel, n_out = k.batch, k.n_out
+            chunk = (1 << 16) if k.how == "numba" else batch.COMPILED_CHUNK
+        if name == "aba":
+            out = batch.run(lambda *x: kernel(*x).reshape(x[0].shape[0], 3 * n), lead, flat, (3 * n,), chunk=chunk)
+            out = out.reshape(-1, 3 * n)
+            _aba.check_pivots(self, out[:, n : 2 * n].T, out[:, 2 * n :].T)
+            return out[:, :n].reshape(lead + (n,))
+        return batch.run(lambda *x: kernel(*x).reshape((x[0].shape[0],) + tail), lead, flat, tail, chunk=chunk)
+
+
+_GENERIC = {"crba": _crba.crba, "coriolis": _coriolis.coriolis, "gravity": _rnea.gravity, "rnea": _rnea.rnea}
 
 
 def _batch_last(kernel, robot):
@@ -329,6 +383,8 @@ def _batch_last(kernel, robot):
 
     def run(*xs: Array) -> Array:
         out = kernel(robot, *(np.ascontiguousarray(x.T) for x in xs))
+        if isinstance(out, tuple):  # aba.articulated: (q̈, D, scale), each (n, B) -> (B, 3n)
+            return np.concatenate([np.moveaxis(o, -1, 0) for o in out], axis=1)
         return np.moveaxis(out, -1, 0)
 
     return run

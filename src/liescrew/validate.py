@@ -149,7 +149,7 @@ class Report:
 
 def compare(path: str | Path, samples: int = 20, seed: int = 0, tolerance: float = TOLERANCE,
             methods: tuple[str, ...] = METHODS, name: str | None = None,
-            gravity=(0.0, 0.0, -9.81)) -> Report:
+            gravity=(0.0, 0.0, -9.81), backend: str = "compiled") -> Report:
     """Compares every term of every method with Pinocchio on ``samples`` random states of a URDF.
 
     Keys of ``Report.errors``: ``"M"``, ``"C"``, ``"N"``, ``"K"``, ``"P"``, ``"tau"`` (RNEA), ``"qdd"`` (ABA) and
@@ -160,9 +160,13 @@ def compare(path: str | Path, samples: int = 20, seed: int = 0, tolerance: float
     same as ``tolerance`` for well-conditioned robots), and ``"qdd_residual"`` — Pinocchio's own equation of
     motion at our ``q̈``, ``|M_pin q̈ + b_pin − τ| / max(1, |τ|)`` — is held to ``tolerance`` whatever ``κ``.
     A robot whose ``M`` is singular (a joint that moves no mass) is compared on everything but ``q̈``.
+
+    ``backend`` (see :mod:`liescrew.compiled`) runs the recursive terms; each is computed both for the whole
+    batch of states at once and one configuration at a time (the two paths of every backend), and the worse
+    of the two errors is reported.
     """
     t0 = time.perf_counter()
-    robot = Robot.from_urdf(path, gravity=gravity)
+    robot = Robot.from_urdf(path, gravity=gravity, backend=backend)
     ref = PinocchioModel(robot, path)
     q, qd, qdd = random_states(robot, samples, seed)
     # τ for the forward-dynamics check comes from Pinocchio, so q̈ has the size of real accelerations
@@ -179,18 +183,29 @@ def compare(path: str | Path, samples: int = 20, seed: int = 0, tolerance: float
     bound = robot.dof * kappa * np.finfo(float).eps
     for method in methods:
         suffix = "" if method == "recursive" else f":{method}"
-        ours = {
-            "M": robot.mass_matrix(q, method=method),
-            "C": robot.coriolis_matrix(q, qd, method=method),
-            "N": robot.gravity_vector(q, method=method),
-            "K": robot.kinetic_energy(q, qd, method=method),
-            "P": robot.potential_energy(q),
-            "tau": robot.inverse_dynamics(q, qd, qdd, method=method),
-        }
-        try:
-            ours["qdd"] = robot.forward_dynamics(q, qd, taus, method=method)
-        except np.linalg.LinAlgError as e:
-            report.note = f"q̈ not compared: {e}"
+        def terms(q, qd, qdd, taus, report=report, method=method):
+            out = {
+                "M": robot.mass_matrix(q, method=method),
+                "C": robot.coriolis_matrix(q, qd, method=method),
+                "N": robot.gravity_vector(q, method=method),
+                "K": robot.kinetic_energy(q, qd, method=method),
+                "P": robot.potential_energy(q),
+                "tau": robot.inverse_dynamics(q, qd, qdd, method=method),
+            }
+            try:
+                out["qdd"] = robot.forward_dynamics(q, qd, taus, method=method)
+            except np.linalg.LinAlgError as e:
+                report.note = f"q̈ not compared: {e}"
+            return out
+
+        ours = terms(q, qd, qdd, taus)
+        if method == "recursive":  # the single-configuration path: keep, per state, the entry further from Pinocchio
+            one = [terms(q[s], qd[s], qdd[s], taus[s]) for s in range(samples)]
+            for term in list(ours):
+                for s in range(samples):
+                    if term in one[s] and (relative_error(one[s][term], pins[s][term])
+                                           > relative_error(ours[term][s], pins[s][term])):
+                        ours[term][s] = one[s][term]
         for term in TERMS:
             if (term == "P" and suffix) or (term.startswith("qdd") and "qdd" not in ours):
                 continue
@@ -208,13 +223,14 @@ def compare(path: str | Path, samples: int = 20, seed: int = 0, tolerance: float
 
 
 def check(name: str, path: str | Path, samples: int = 20, seed: int = 0, tolerance: float = TOLERANCE,
-          methods: tuple[str, ...] = METHODS) -> Report:
+          methods: tuple[str, ...] = METHODS, backend: str = "compiled") -> Report:
     """:func:`compare`, but a robot that cannot be checked comes back with its ``reason`` instead of raising."""
     from .errors import URDFError
 
     t0 = time.perf_counter()
     try:
-        return compare(path, samples=samples, seed=seed, tolerance=tolerance, methods=methods, name=name)
+        return compare(path, samples=samples, seed=seed, tolerance=tolerance, methods=methods, name=name,
+                       backend=backend)
     except PinocchioMissing:
         raise
     except (FileNotFoundError, URDFError, ValueError, np.linalg.LinAlgError) as e:

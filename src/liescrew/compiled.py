@@ -1,0 +1,343 @@
+"""Compiled robots: each kernel traced once per robot (:mod:`liescrew.codegen`), written to a module on disk,
+and run three ways from that one source.
+
+- ``"compiled"``: one configuration runs the straight-line code on Python floats with :mod:`math` (no NumPy
+  call inside); a batch runs the same code on one NumPy array of shape ``(B,)`` per component, in chunks.
+- ``"numba"``: the same code compiled by numba (an optional extra, ``pip install -e ".[fast]"``), for one
+  configuration and for a parallel loop over the configurations of a batch (``prange``), with numba's
+  on-disk cache.
+- ``"generic"``: no generated code; the kernels run eagerly on NumPy arrays (:mod:`liescrew.model`).
+
+The cache is a folder per robot under ``$LIESCREW_CACHE_DIR`` (default ``~/.cache/liescrew``, or
+``$XDG_CACHE_HOME/liescrew``), named by a hash of the model and of liescrew's version. Each file starts with a
+line holding the SHA-256 of the rest; a file whose hash does not match is regenerated, never trusted. Files are
+written to a temporary name and renamed into place, so two processes compiling the same robot at once each see
+either no file or a whole one.
+
+Generation is bounded: a kernel whose program has more than :data:`MAX_OPS` assignments (or, for numba,
+:data:`MAX_NUMBA_OPS`) falls back to the next path (numba → compiled → generic); ``benchmarks/RESULTS.md`` has
+the measurements these limits come from.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import math
+import os
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from . import aba, codegen, coriolis, crba, rnea
+
+BACKENDS = ("generic", "compiled", "numba")
+FORMAT = 1  # bump when the generated code changes shape: old cache entries are then never read
+MAX_OPS = 400_000  # above this, tracing and Python's compiler take longer than the generic path saves
+MAX_NUMBA_OPS = 5_000  # numba compiles 1-3 ms per generated line here: above this the first call waits too long
+SLOW_COMPILE = 2.0  # seconds: a first call that compiles for longer says so once on stderr
+
+# kernel name -> (batch-last kernel, its arguments, what it returns)
+KERNELS: dict[str, tuple[Callable, tuple[str, ...]]] = {
+    "rnea": (rnea.rnea, ("q", "qd", "qdd")),
+    "gravity": (rnea.gravity, ("q",)),
+    "crba": (crba.crba, ("q",)),
+    "coriolis": (coriolis.coriolis, ("q", "qd")),
+    "aba": (aba.articulated, ("q", "qd", "tau")),
+}
+
+
+def numba_available() -> bool:
+    return importlib.util.find_spec("numba") is not None
+
+
+def default_backend() -> str:
+    """``$LIESCREW_BACKEND`` if set, else ``"numba"`` where numba is installed, else ``"compiled"``."""
+    env = os.environ.get("LIESCREW_BACKEND")
+    if env:
+        return check_backend(env, "LIESCREW_BACKEND")
+    return "numba" if numba_available() else "compiled"
+
+
+def check_backend(backend: str, what: str = "backend") -> str:
+    if backend not in BACKENDS:
+        raise ValueError(f"{what} must be one of {', '.join(map(repr, BACKENDS))}, got {backend!r}")
+    if backend == "numba" and not numba_available():
+        raise ValueError(f'{what}="numba" needs numba: pip install -e ".[fast]" (or use "compiled")')
+    return backend
+
+
+def cache_dir() -> Path:
+    env = os.environ.get("LIESCREW_CACHE_DIR")
+    if env:
+        return Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "liescrew"
+
+
+def model_hash(robot) -> str:
+    """A hash of everything the generated code depends on: the model's arrays and names, and liescrew's version."""
+    from . import __version__
+
+    h = hashlib.sha256(f"liescrew {__version__} format {FORMAT}\n".encode())
+    h.update(repr((robot.joint_names, robot.joint_types)).encode())
+    for a in (robot.parent, robot.screw, robot.origin, robot.inertia, robot.gravity):
+        h.update(np.ascontiguousarray(a).tobytes())
+    return h.hexdigest()[:24]
+
+
+class Kernel:
+    """One kernel of one robot: ``single(*xs)`` on ``(n,)`` arrays, ``batch(*xs)`` on ``(B, n)`` arrays.
+    ``path`` is the module's file, ``ops`` the number of assignments, ``how`` what runs (``"python"`` or
+    ``"numba"``)."""
+
+    def __init__(self, name: str, n_out: int, single: Callable, batch: Callable, path: Path, ops: int, how: str):
+        self.name, self.n_out, self.single, self.batch, self.path, self.ops, self.how = (
+            name, n_out, single, batch, path, ops, how)
+
+
+class Compiled:
+    """The kernels of one robot, generated lazily (only those a call needs) and kept for the robot's life.
+
+    Held by :class:`liescrew.Robot`; pickling drops the compiled functions (they are rebuilt from the cache)."""
+
+    def __init__(self) -> None:
+        self._kernels: dict[tuple[str, str], Kernel | None] = {}
+        self._lock = threading.Lock()
+        self.told = False
+
+    def __reduce__(self):
+        return (Compiled, ())
+
+    def get(self, robot, name: str, backend: str) -> Kernel | None:
+        """The compiled kernel, or ``None`` where the robot is too large for ``backend`` (use the next one)."""
+        key = (name, backend)
+        if key not in self._kernels:
+            with self._lock:
+                if key not in self._kernels:
+                    self._kernels[key] = self._build(robot, name, backend)
+        return self._kernels[key]
+
+    def status(self, robot) -> dict:
+        """What is cached on disk for this robot: ``{kernel: bool}``, and where."""
+        folder = cache_dir() / f"{_safe(robot.name)}-{model_hash(robot)}"
+        return {"folder": str(folder), **{k: _read(folder / f"{k}.py") is not None for k in KERNELS}}
+
+    def _build(self, robot, name: str, backend: str) -> Kernel | None:
+        t0 = time.perf_counter()
+        try:
+            path, ops, n_out = module_file(robot, name)
+        except ArithmeticError:  # a constant division by zero (a body that moves no mass): the generic path reports it
+            return None
+        if ops > MAX_OPS or (backend == "numba" and ops > MAX_NUMBA_OPS):
+            return None
+        mod = _import(path)
+        if backend == "numba":
+            single, batch = _numba(mod, name, n_out)
+            how = "numba"
+        else:
+            single, batch = _python(mod, name, n_out)
+            how = "python"
+        k = Kernel(name, n_out, single, batch, path, ops, how)
+        if backend == "numba":  # compile now (numba compiles at the first call), from its cache where it has one
+            n = robot.dof
+            k.single(*[np.zeros(n)] * len(KERNELS[name][1]))
+        dt = time.perf_counter() - t0
+        if dt > SLOW_COMPILE and not self.told:
+            self.told = True
+            print(f"liescrew: compiled {name} for {robot.name} ({ops} operations, {backend}) in {dt:.1f} s; "
+                  f"it is cached in {path.parent} (`liescrew compile` does this ahead of time)", file=sys.stderr)
+        return k
+
+
+# ---------------------------------------------------------------------------------------------------------
+# generation and the cache
+
+
+def trace(robot, name: str) -> tuple[codegen.Program, list]:
+    """Runs kernel ``name`` on tracer scalars: the program and its flattened outputs."""
+    kernel, args = KERNELS[name]
+    p = codegen.Program()
+    arrays = [p.inputs_array(a, (robot.dof,)) for a in args]
+    return p, codegen.flatten(kernel(robot, *arrays))
+
+
+def module_source(robot, name: str) -> tuple[str, int, int]:
+    """The generated module of kernel ``name``: ``(source, assignments, outputs)``. It defines
+    ``{name}_tuple(*args)`` (one configuration, Python floats), ``{name}_out(*args, out)`` (the same with an
+    output array, for numba) and ``{name}_rows(*args, out)`` (NumPy rows ``(B,)`` per component, registers
+    reused by liveness); ``sin``, ``cos``, ``sqrt`` come from :mod:`math` and ``np_*`` from NumPy."""
+    p, outs = trace(robot, name)
+    args = list(KERNELS[name][1])
+    ops = p.count(outs)
+    head = (f"# liescrew generated code: kernel {name!r} of robot {robot.name!r} ({robot.dof} dof), "
+            f"{ops} assignments. Regenerated from the model; do not edit.\n"
+            "from math import sin, cos, sqrt\n"
+            "from numpy import sin as np_sin, cos as np_cos, sqrt as np_sqrt\n\n")
+    if ops > MAX_OPS:
+        return head + f"TOO_LARGE = {ops}\n", ops, len(outs)
+    rows = p.source(f"{name}_rows", args + ["out"], outs, "out", reuse=True)
+    for f in ("sin", "cos", "sqrt"):
+        rows = rows.replace(f"{f}(", f"np_{f}(")
+    src = (head + p.source(f"{name}_tuple", args, outs, "tuple") + "\n\n"
+           + p.source(f"{name}_out", args + ["out"], outs, "out") + "\n\n" + rows)
+    return src, ops, len(outs)
+
+
+def module_file(robot, name: str) -> tuple[Path, int, int]:
+    """The cached module of kernel ``name`` (generated and written if missing, stale or corrupt)."""
+    folder = cache_dir() / f"{_safe(robot.name)}-{model_hash(robot)}"
+    path = folder / f"{name}.py"
+    text = _read(path)
+    if text is not None:
+        ops, n_out = _header_numbers(text)
+        if ops is not None:
+            return path, ops, n_out
+    src, ops, n_out = module_source(robot, name)
+    _write(path, src, f"# ops={ops} outputs={n_out}\n")
+    return path, ops, n_out
+
+
+def _safe(name: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_" else "_" for c in name)[:40] or "robot"
+
+
+def _digest(body: str) -> str:
+    return hashlib.sha256(body.encode()).hexdigest()
+
+
+def _read(path: Path) -> str | None:
+    """The file's body if its first line is the SHA-256 of the rest, else ``None`` (missing or corrupt)."""
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError):
+        return None
+    first, _, body = text.partition("\n")
+    return body if first == f"# sha256 {_digest(body)}" else None
+
+
+def _header_numbers(body: str) -> tuple[int | None, int]:
+    first = body.partition("\n")[0]
+    try:
+        fields = dict(kv.split("=") for kv in first[2:].split())
+        return int(fields["ops"]), int(fields["outputs"])
+    except (KeyError, ValueError):
+        return None, 0
+
+
+def _write(path: Path, src: str, header: str) -> None:
+    body = header + src
+    text = f"# sha256 {_digest(body)}\n{body}"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}-", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+        os.replace(tmp, path)  # atomic: a reader sees the old file, or the whole new one
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _import(path: Path):
+    name = f"liescrew_generated_{path.parent.name.replace('-', '_')}_{path.stem}"
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod  # numba's cache finds a function's module by name
+    spec.loader.exec_module(mod)
+    return mod
+
+
+# ---------------------------------------------------------------------------------------------------------
+# the two ways to run a module
+
+
+def _python(mod, name: str, n_out: int):
+    f_tuple, f_rows = getattr(mod, f"{name}_tuple"), getattr(mod, f"{name}_rows")
+
+    def single(*xs: np.ndarray) -> np.ndarray:
+        return np.array(f_tuple(*(x.tolist() for x in xs)))
+
+    def batch(*xs: np.ndarray) -> np.ndarray:  # (B, n) each -> (B, n_out)
+        out = np.empty((n_out, xs[0].shape[0]))
+        f_rows(*(np.ascontiguousarray(x.T) for x in xs), out)
+        return out.T
+
+    return single, batch
+
+
+def _numba(mod, name: str, n_out: int):
+    import numba
+
+    f_out = numba.njit(cache=True, error_model="numpy")(getattr(mod, f"{name}_out"))
+    nargs = len(KERNELS[name][1])
+    # a parallel loop over the configurations, one call of the straight-line kernel each
+    src = (f"def loop({', '.join(f'x{k}' for k in range(nargs))}, out):\n"
+           f"    for b in prange(x0.shape[0]):\n"
+           f"        kernel({', '.join(f'x{k}[b]' for k in range(nargs))}, out[b])\n")
+    ns = {"prange": numba.prange, "kernel": f_out, "__name__": mod.__name__}
+    exec(compile(src, f"<liescrew {name} loop>", "exec"), ns)
+    loop = numba.njit(parallel=True, error_model="numpy")(ns["loop"])
+
+    def single(*xs: np.ndarray) -> np.ndarray:
+        return f_out(*xs, np.empty(n_out))
+
+    def batch(*xs: np.ndarray) -> np.ndarray:
+        out = np.empty((xs[0].shape[0], n_out))
+        loop(*(np.ascontiguousarray(x) for x in xs), out)
+        return out
+
+    return single, batch
+
+
+def compile_all(robot, backend: str, kernels=tuple(KERNELS)) -> dict[str, Kernel | None]:
+    """Generates (and for numba compiles) every kernel now: ``liescrew compile``."""
+    return {k: robot._compiled.get(robot, k, backend) for k in kernels}
+
+
+def standalone_module(robot) -> str:
+    """One module with every kernel, NumPy and :mod:`math` only: ``liescrew compile URDF --python OUT.py``.
+
+    Functions ``mass_matrix(q)``, ``coriolis_matrix(q, qd)``, ``gravity_vector(q)``,
+    ``inverse_dynamics(q, qd, qdd)`` and ``forward_dynamics(q, qd, tau)`` take ``(n,)`` arrays (or ``(n, B)``
+    arrays, batch last, for the ``_rows`` forms) — the names of ``liescrew symbolic --python``."""
+    n = robot.dof
+    parts = [f'"""Dynamics of {robot.name} ({n} dof), generated by liescrew from its URDF: joints in the order\n'
+             f'{list(robot.joint_names)}; twists (ω, v), wrenches (m, f). NumPy and math only."""\n\n'
+             "import numpy as np\nfrom math import sin, cos, sqrt\n"
+             "from numpy import sin as np_sin, cos as np_cos, sqrt as np_sqrt\n\n"]
+    for name in KERNELS:
+        src, ops, n_out = module_source(robot, name)
+        if ops > MAX_OPS:
+            raise ValueError(f"{robot.name}: kernel {name} has {ops} operations, above the limit {MAX_OPS}")
+        parts.append(src.split("\n\n", 1)[1] + "\n")
+    parts.append(f'''
+def mass_matrix(q):
+    return np.array(crba_tuple(q)).reshape({n}, {n})
+
+
+def coriolis_matrix(q, qd):
+    return np.array(coriolis_tuple(q, qd)).reshape({n}, {n})
+
+
+def gravity_vector(q):
+    return np.array(gravity_tuple(q))
+
+
+def inverse_dynamics(q, qd, qdd):
+    return np.array(rnea_tuple(q, qd, qdd))
+
+
+def forward_dynamics(q, qd, tau):
+    return np.array(aba_tuple(q, qd, tau)[:{n}])
+''')
+    return "".join(parts)
+
+
+_ = math  # the generated modules import math themselves

@@ -1,0 +1,232 @@
+"""The compiled backends: tracing, constant folding, the three ways the generated code runs, and the cache.
+
+Every backend must give the generic kernels' numbers (1e-12 relative), single and batched; the comparisons
+with Pinocchio on every backend are in test_pinocchio.py.
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+import numba  # noqa: F401  (part of the test extra: a missing numba is an install error, never a skip)
+
+from liescrew import Robot, codegen, compiled, random_robot, robots
+
+BACKENDS = ("generic", "compiled", "numba")
+
+
+@pytest.fixture(autouse=True)
+def cache(tmp_path_factory, monkeypatch):
+    """One cache for the whole module (numba compiles each small robot once), never the user's."""
+    folder = tmp_path_factory.getbasetemp() / "liescrew-cache"
+    monkeypatch.setenv("LIESCREW_CACHE_DIR", str(folder))
+    return folder
+
+
+def terms(robot: Robot, q, qd, qdd):
+    return {
+        "M": robot.mass_matrix(q), "C": robot.coriolis_matrix(q, qd), "N": robot.gravity_vector(q),
+        "tau": robot.inverse_dynamics(q, qd, qdd), "qdd": robot.forward_dynamics(q, qd, qdd),
+    }
+
+
+def rel(a, b) -> float:
+    return float(np.abs(a - b).max(initial=0.0) / max(1.0, np.abs(b).max(initial=0.0)))
+
+
+# ------------------------------------------------------------------ the tracer
+def test_folding_removes_what_constants_cancel():
+    p = codegen.Program()
+    x, y = p.input("q", 0), p.input("q", 1)
+    assert 0.0 * x == 0.0 and (0.0 + x).i == x.i and (0 + x).i == x.i
+    assert (1.0 * x).i == x.i and (x * 1).i == x.i and (x - 0.0).i == x.i
+    assert (-(-x)).i == x.i and (x - x) == 0.0
+    assert (2.0 * (3.0 * x)).i == (6.0 * x).i  # constants are multiplied once
+    assert (x * y).i == (y * x).i and (x + y).i == (y + x).i  # commutative: recorded once
+    assert p.count([x * y + 2.0 * x]) == 3
+    with pytest.raises(TypeError, match="straight-line"):
+        bool(x)
+
+
+def test_zero_components_vanish(random_files):
+    """An axis along z and origins with zeros give far fewer operations than a general robot of the same size."""
+    aligned = Robot.from_urdf(random_files(6, 11, aligned=True), backend="compiled")
+    general = Robot.from_urdf(random_files(6, 11), backend="compiled")
+    for name in ("rnea", "crba"):
+        pa, oa = compiled.trace(aligned, name)
+        pg, og = compiled.trace(general, name)
+        assert pa.count(oa) < 0.8 * pg.count(og), name
+
+
+def test_generated_source_is_plain_python(arm3r):
+    src, ops, n_out = compiled.module_source(arm3r, "crba")
+    assert n_out == 9 and ops > 0
+    assert "import numpy" not in src.split("def ")[0].replace("from numpy import", "")  # only sin/cos/sqrt
+    ns: dict = {}
+    exec(compile(src, "crba", "exec"), ns)
+    q = [0.3, -0.5, 0.8]
+    M = np.array(ns["crba_tuple"](q)).reshape(3, 3)
+    assert rel(M, arm3r.with_backend("generic").mass_matrix(np.array(q))) < 1e-12
+
+
+# ------------------------------------------------------------------ every backend gives the generic numbers
+@pytest.mark.parametrize("backend", ["compiled", "numba"])
+@pytest.mark.parametrize("kind", ["chain", "tree"])
+def test_backends_agree_with_generic(random_files, backend, kind):
+    path = random_files(5, 39 if kind == "chain" else 30, tree=kind == "tree", massless_fraction=0.25)
+    ref = Robot.from_urdf(path, backend="generic")
+    robot = Robot.from_urdf(path, backend=backend)
+    assert {"prismatic", "continuous", "revolute"} <= set(robot.joint_types) and "fixed" in open(path).read()
+    rng = np.random.default_rng(4)
+    q, qd, qdd = (rng.normal(size=(2, 3, robot.dof)) for _ in range(3))
+    want = terms(ref, q, qd, qdd)
+    got = terms(robot, q, qd, qdd)  # batched, leading axes (2, 3)
+    for k in want:
+        assert got[k].shape == want[k].shape, k
+        assert rel(got[k], want[k]) < 1e-12, k
+    one = terms(robot, q[1, 2], qd[1, 2], qdd[1, 2])  # one configuration: the single path
+    for k in want:
+        assert one[k].shape == want[k][1, 2].shape, k
+        assert rel(one[k], want[k][1, 2]) < 1e-12, k
+    # broadcasting: one q against many q̇
+    assert rel(robot.coriolis_matrix(q[0, 0], qd), ref.coriolis_matrix(q[0, 0], qd)) < 1e-12
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_shape_errors_are_the_same_on_every_backend(arm3r, backend):
+    robot = arm3r.with_backend(backend)
+    with pytest.raises(ValueError, match=r"q must have shape \(\.\.\., 3\)"):
+        robot.mass_matrix(np.zeros(4))
+    with pytest.raises(ValueError, match="leading batch axes disagree"):
+        robot.inverse_dynamics(np.zeros((2, 3)), np.zeros((5, 3)), np.zeros(3))
+    with pytest.raises(ValueError, match="tau must have shape"):
+        robot.forward_dynamics(np.zeros(3), np.zeros(3), np.zeros(2))
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_singular_mass_matrix_names_the_joint_on_every_backend(tmp_path, backend):
+    urdf = random_robot.random_urdf(3, 5, massless_fraction=0.0, name="tip_massless")
+    path = tmp_path / "tip.urdf"
+    path.write_text(urdf)
+    base = Robot.from_urdf(path)
+    from dataclasses import replace
+
+    inertia = np.array(base.inertia)
+    inertia[-1] = 0.0  # the last body moves no mass
+    robot = replace(base, inertia=inertia, backend=backend)
+    for q in (np.zeros(3), np.zeros((4, 3))):
+        with pytest.raises(np.linalg.LinAlgError, match=f"joint '{robot.joint_names[-1]}' moves no mass"):
+            robot.forward_dynamics(q, q, q)
+
+
+def test_too_large_robots_use_the_generic_kernels(random_files, monkeypatch):
+    robot = Robot.from_urdf(random_files(6, 12), backend="compiled")
+    monkeypatch.setattr(compiled, "MAX_OPS", 50)
+    assert robot._kernel("crba") is None
+    q = np.linspace(-1, 1, 6)
+    assert rel(robot.mass_matrix(q), robot.with_backend("generic").mass_matrix(q)) < 1e-15
+
+
+def test_a_robot_pickles_without_its_compiled_functions(arm3r):
+    robot = arm3r.with_backend("compiled")
+    q = np.array([0.1, 0.2, 0.3])
+    M = robot.mass_matrix(q)
+    other = pickle.loads(pickle.dumps(robot))
+    assert other._compiled is not robot._compiled and rel(other.mass_matrix(q), M) < 1e-15
+
+
+def test_the_standalone_module_runs_with_numpy_alone(arm3r, tmp_path):
+    out = tmp_path / "arm.py"
+    out.write_text(compiled.standalone_module(arm3r))
+    ns: dict = {}
+    exec(compile(out.read_text(), str(out), "exec"), ns)
+    rng = np.random.default_rng(2)
+    q, qd, qdd = rng.normal(size=(3, 3))
+    ref = arm3r.with_backend("generic")
+    assert rel(ns["mass_matrix"](q.tolist()), ref.mass_matrix(q)) < 1e-12
+    assert rel(ns["coriolis_matrix"](q.tolist(), qd.tolist()), ref.coriolis_matrix(q, qd)) < 1e-12
+    assert rel(ns["gravity_vector"](q.tolist()), ref.gravity_vector(q)) < 1e-12
+    assert rel(ns["inverse_dynamics"](q, qd, qdd), ref.inverse_dynamics(q, qd, qdd)) < 1e-12
+    assert rel(ns["forward_dynamics"](q, qd, qdd), ref.forward_dynamics(q, qd, qdd)) < 1e-12
+
+
+# ------------------------------------------------------------------ the cache
+def _run(code: str, cache) -> str:
+    env = dict(os.environ, LIESCREW_CACHE_DIR=str(cache))
+    res = subprocess.run([sys.executable, "-c", textwrap.dedent(code)], env=env, capture_output=True, text=True,
+                         timeout=300)
+    assert res.returncode == 0, res.stderr
+    return res.stdout
+
+
+def test_a_second_process_loads_without_regenerating(tmp_path):
+    cache = tmp_path / "cache"
+    path = robots.find("3r")
+    first = _run(f"""
+        from liescrew import Robot
+        r = Robot.from_urdf({str(path)!r}, backend="compiled")
+        print(r.mass_matrix([0.1, 0.2, 0.3]).sum())
+    """, cache)
+    files = sorted(cache.rglob("crba.py"))
+    assert len(files) == 1
+    stamp = files[0].stat().st_mtime_ns
+    second = _run(f"""
+        from liescrew import Robot, compiled
+        def refuse(*a, **k):
+            raise AssertionError("regenerated")
+        compiled.module_source = refuse
+        r = Robot.from_urdf({str(path)!r}, backend="compiled")
+        print(r.mass_matrix([0.1, 0.2, 0.3]).sum())
+    """, cache)
+    assert first == second and files[0].stat().st_mtime_ns == stamp
+
+
+def test_a_corrupt_cache_file_is_rebuilt(tmp_path, monkeypatch):
+    monkeypatch.setenv("LIESCREW_CACHE_DIR", str(tmp_path))
+    q = np.array([0.4, -0.2, 1.0])
+    want = Robot.from_urdf(robots.find("3r"), backend="generic").mass_matrix(q)
+    Robot.from_urdf(robots.find("3r"), backend="compiled").mass_matrix(q)
+    (f,) = tmp_path.rglob("crba.py")
+    good = f.read_text()
+    f.write_text(good.replace("+", "-", 5))  # a damaged body: its hash no longer matches
+    assert rel(Robot.from_urdf(robots.find("3r"), backend="compiled").mass_matrix(q), want) < 1e-12
+    assert f.read_text() == good
+    f.write_text("garbage")
+    assert rel(Robot.from_urdf(robots.find("3r"), backend="compiled").mass_matrix(q), want) < 1e-12
+
+
+def test_a_changed_robot_gets_new_code(tmp_path, monkeypatch):
+    monkeypatch.setenv("LIESCREW_CACHE_DIR", str(tmp_path / "cache"))
+    text = open(robots.find("3r")).read()
+    a, b = tmp_path / "a.urdf", tmp_path / "b.urdf"
+    a.write_text(text)
+    heavier = text.replace('<mass value="', '<mass value="2', 1)
+    assert heavier != text
+    b.write_text(heavier)
+    q = np.array([0.4, -0.2, 1.0])
+    ra, rb = Robot.from_urdf(a, backend="compiled"), Robot.from_urdf(b, backend="compiled")
+    assert compiled.model_hash(ra) != compiled.model_hash(rb)
+    assert rel(rb.mass_matrix(q), rb.with_backend("generic").mass_matrix(q)) < 1e-12
+    assert rel(ra.mass_matrix(q), rb.mass_matrix(q)) > 1e-6
+    assert len(list((tmp_path / "cache").rglob("crba.py"))) == 2
+    # gravity is folded into the code too
+    assert compiled.model_hash(ra) != compiled.model_hash(ra.with_gravity([0, 0, -1.62]))
+
+
+def test_backend_selection(monkeypatch, arm3r):
+    monkeypatch.setenv("LIESCREW_BACKEND", "generic")
+    assert Robot.from_urdf(robots.find("3r")).backend == "generic"
+    monkeypatch.delenv("LIESCREW_BACKEND")
+    assert Robot.from_urdf(robots.find("3r")).backend == "numba"  # numba is installed by the test extra
+    with pytest.raises(ValueError, match="backend must be one of"):
+        Robot.from_urdf(robots.find("3r"), backend="fast")
+    monkeypatch.setenv("LIESCREW_BACKEND", "gpu")
+    with pytest.raises(ValueError, match="LIESCREW_BACKEND must be one of"):
+        Robot.from_urdf(robots.find("3r"))
