@@ -76,58 +76,137 @@ def fmt(x: float) -> str:
     return f"{x:.3g}" if x < 100 else f"{x:.0f}"
 
 
+BACKENDS = ("generic", "compiled", "numba")
+
+
 def bench_robots(cases, batches, repeats, single_inner, out):
     out.append("## Per configuration, side by side\n")
-    out.append("µs per configuration: liescrew per batch / B, Pinocchio per call in a Python loop (the same "
-               "configurations). Ratio = liescrew / Pinocchio; spread = min–max of liescrew over the repeats.\n")
+    out.append("µs per call (one configuration) and per configuration (a batch of B, liescrew per batch / B), for "
+               "every backend, and Pinocchio called per configuration from a Python loop on the same "
+               "configurations. Ratio = liescrew / Pinocchio (below 1: liescrew is faster). `numba` batches use "
+               "both cores (`prange`); a kernel above `compiled.MAX_NUMBA_OPS` runs the `compiled` code instead "
+               "(marked *).\n")
     ratios = {}
     for label, path in cases:
-        robot = Robot.from_urdf(path)
-        ref = validate.PinocchioModel(robot, path)
-        out.append(f"### {label} ({robot.dof} dof)\n")
-        header = "| term | single call: liescrew µs | Pinocchio µs | ratio |"
-        sep = "|---|---|---|---|"
-        for B in batches:
-            header += f" B={B:,}: liescrew µs/conf (spread) | Pinocchio µs/call | ratio |"
-            sep += "---|---|---|"
-        out += [header, sep]
-        for term in TERMS:
-            q1, qd1, tau1 = (x[0] for x in states(robot, 1, seed=1))
-            if term != "FD":
-                tau1 = np.random.default_rng(2).normal(size=robot.dof)
-            s_ours = timed(ours(robot, term, q1, qd1, tau1), repeats, single_inner)[0]
-            s_pin = timed(theirs(ref, term, q1, qd1, tau1), repeats, single_inner)[0]
-            row = f"| {NAMES[term]} | {fmt(s_ours * 1e6)} | {fmt(s_pin * 1e6)} | {s_ours / s_pin:.1f} |"
-            ratios[(label, term, 1)] = s_ours / s_pin
-            for B in batches:
-                q, qd, tau = states(robot, B)
+        robots_ = {b: Robot.from_urdf(path, backend=b) for b in BACKENDS}
+        ref = validate.PinocchioModel(robots_["generic"], path)
+        n = robots_["generic"].dof
+        out.append(f"### {label} ({n} dof)\n")
+        for B in (1,) + tuple(batches):
+            what = "single call, µs" if B == 1 else f"B={B:,}, µs per configuration"
+            out.append(f"{what}:\n")
+            out.append("| term | " + " | ".join(BACKENDS) + " | Pinocchio | " +
+                       " | ".join(f"{b} / Pinocchio" for b in BACKENDS) + " |")
+            out.append("|---|" + "---|" * (2 * len(BACKENDS) + 1))
+            for term in TERMS:
+                if B == 1:
+                    q, qd, tau = (x[0] for x in states(robots_["generic"], 1, seed=1))
+                else:
+                    q, qd, tau = states(robots_["generic"], B)
                 if term != "FD":
                     tau = np.random.default_rng(2).normal(size=q.shape)
-                med, lo, hi = timed(ours(robot, term, q, qd, tau), repeats)
-                pmed = timed(theirs(ref, term, q, qd, tau), max(3, repeats // 2))[0]
-                r = med / pmed
-                ratios[(label, term, B)] = r
-                row += (f" {fmt(med / B * 1e6)} ({fmt(lo / B * 1e6)}–{fmt(hi / B * 1e6)}) | {fmt(pmed / B * 1e6)} |"
-                        f" {r:.2f} |")
-            out.append(row)
-        out.append("")
+                inner = single_inner if B == 1 else 1
+                pmed = timed(theirs(ref, term, q, qd, tau), max(3, repeats // 2), inner)[0] / B
+                cells, rs = [], []
+                for b in BACKENDS:
+                    med = timed(ours(robots_[b], term, q, qd, tau), repeats, inner)[0] / B
+                    r = med / pmed
+                    ratios[(label, term, B, b)] = r
+                    k = robots_[b]._kernel(KERNEL[term]) if b != "generic" else None
+                    star = "*" if b == "numba" and (k is None or k.how != "numba") else ""
+                    cells.append(fmt(med * 1e6) + star)
+                    rs.append(f"{r:.2f}")
+                out.append(f"| {NAMES[term]} | " + " | ".join(cells) + f" | {fmt(pmed * 1e6)} | " + " | ".join(rs) + " |")
+            out.append("")
     return ratios
 
 
-def bench_scaling(dofs, B, repeats, folder, out):
-    out.append(f"## Scaling with dof\n\nRandom serial chains (random axes, all joint kinds), batch of {B:,}; "
-               "µs per configuration, and the exponent p of a least-squares fit time ∝ dofᵖ.\n")
+KERNEL = {"M": "crba", "C": "coriolis", "N": "gravity", "ID": "rnea", "FD": "aba"}
+
+
+def bench_first_call(cases, out):
+    """Generation (tracing, writing, Python's compiler) plus the first call, from an empty cache."""
+    from liescrew import compiled
+
+    out.append("## Generation and first call, from an empty cache\n")
+    out.append("Seconds from an empty cache to the first result of each kernel (`compiled`: tracing, writing "
+               "the module, Python's compiler; `numba`: the same plus numba's compiler), and the size of the "
+               f"generated code. Above {compiled.MAX_NUMBA_OPS:,} assignments numba is not used (—), above "
+               f"{compiled.MAX_OPS:,} neither is the generated code.\n")
+    out.append("| robot | kernel | assignments | compiled, s | numba, s | numba, from its cache, s |")
+    out.append("|---|---|---|---|---|---|")
+    saved = os.environ.get("LIESCREW_CACHE_DIR")
+    try:
+        for label, path in cases:
+            os.environ["LIESCREW_CACHE_DIR"] = tempfile.mkdtemp()
+            for name in compiled.KERNELS:
+                cells = []
+                for b in ("compiled", "numba", "numba"):
+                    robot = Robot.from_urdf(path, backend=b)
+                    t = time.perf_counter()
+                    k = robot._compiled.get(robot, name, b)
+                    cells.append("—" if k is None else f"{time.perf_counter() - t:.2f}")
+                ops = compiled.module_file(robot, name)[1]
+                out.append(f"| {label} | {name} | {ops:,} | " + " | ".join(cells) + " |")
+    finally:
+        if saved is None:
+            os.environ.pop("LIESCREW_CACHE_DIR", None)
+        else:
+            os.environ["LIESCREW_CACHE_DIR"] = saved
+    out.append("")
+
+
+def bench_simulate(out):
+    from liescrew import simulate
+
+    out.append("## Simulation\n")
+    out.append("Wall time of `simulate` (RK4, dt = 1e-3, no actuation) with the default backend, after a first "
+               "call has compiled the kernels.\n")
+    out.append("| robot | simulated | backend | wall time, s |")
+    out.append("|---|---|---|---|")
+    res = {}
+    for label, name in (("3R arm", "3r"), ("Panda", "panda")):
+        robot = Robot.from_urdf(robots.find(name))
+        q0 = np.full(robot.dof, 0.3)
+        simulate.simulate(robot, q0, np.zeros(robot.dof), 0.01, 1e-3)  # compile
+        t = time.perf_counter()
+        simulate.simulate(robot, q0, np.zeros(robot.dof), 10.0, 1e-3)
+        res[label] = time.perf_counter() - t
+        out.append(f"| {label} | 10 s | {robot.backend} | {res[label]:.2f} |")
+    out.append("")
+    return res
+
+
+def bench_scaling(dofs, B, repeats, folder, out, figure=None):
+    out.append(f"## Scaling with dof\n\nRandom serial chains (random axes, all joint kinds). µs per configuration "
+               f"at B = {B:,} with the `compiled` backend (numba would stop at `MAX_NUMBA_OPS`), the exponent p of a "
+               "least-squares fit time ∝ dofᵖ, and Pinocchio's.\n")
     times = {t: [] for t in TERMS}
     ptimes = {t: [] for t in TERMS}
+    single = {(b, t): [] for b in BACKENDS + ("pinocchio",) for t in ("ID", "M")}
+    per_conf = {(b, t): [] for b in BACKENDS + ("pinocchio",) for t in ("ID", "M")}
     for n in dofs:
         path = Path(folder) / f"chain_{n}.urdf"
         path.write_text(random_robot.random_urdf(n, seed=n, massless_fraction=0.0))
-        robot = Robot.from_urdf(path)
+        robot = Robot.from_urdf(path, backend="compiled")
         ref = validate.PinocchioModel(robot, path)
         q, qd, tau = states(robot, B)
         for term in TERMS:
             times[term].append(timed(ours(robot, term, q, qd, tau), repeats)[0] / B * 1e6)
             ptimes[term].append(timed(theirs(ref, term, q[:200], qd[:200], tau[:200]), 3)[0] / 200 * 1e6)
+        if figure is not None:
+            for b in BACKENDS:
+                rb = Robot.from_urdf(path, backend=b)
+                for term in ("ID", "M"):
+                    k = rb._kernel(KERNEL[term]) if b != "generic" else None
+                    fallback = b == "numba" and (k is None or k.how != "numba")
+                    one = timed(ours(rb, term, q[0], qd[0], tau[0]), 3, 50)[0] * 1e6
+                    many = timed(ours(rb, term, q, qd, tau), 3)[0] / B * 1e6
+                    single[(b, term)].append(np.nan if fallback else one)
+                    per_conf[(b, term)].append(np.nan if fallback else many)
+            for term in ("ID", "M"):
+                single[("pinocchio", term)].append(timed(theirs(ref, term, q[0], qd[0], tau[0]), 3, 50)[0] * 1e6)
+                per_conf[("pinocchio", term)].append(ptimes[term][-1])
     out.append("| term | " + " | ".join(f"n={n}" for n in dofs) + " | exponent | Pinocchio's exponent |")
     out.append("|---|" + "---|" * (len(dofs) + 2))
     exps = {}
@@ -137,7 +216,32 @@ def bench_scaling(dofs, B, repeats, folder, out):
         exps[term] = p
         out.append(f"| {NAMES[term]} | " + " | ".join(fmt(t) for t in times[term]) + f" | {p:.2f} | {pp:.2f} |")
     out.append("")
+    if figure is not None:
+        speed_figure(dofs, single, per_conf, B, figure)
+        out.append(f"![speed]({Path(figure).name}): `docs/speed.png`, the same chains, every backend and Pinocchio.\n")
     return exps
+
+
+def speed_figure(dofs, single, per_conf, B, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    styles = {"generic": "C0", "compiled": "C1", "numba": "C2", "pinocchio": "k"}
+    for ax, data, title in ((axes[0], single, "one configuration: µs per call"),
+                            (axes[1], per_conf, f"batch of {B:,}: µs per configuration")):
+        for (b, term), ys in data.items():
+            ax.loglog(dofs, ys, marker="o" if term == "ID" else "s", ls="-" if term == "ID" else "--",
+                      color=styles[b], label=f"{b} {'inverse dyn.' if term == 'ID' else 'M'}")
+        ax.set_xlabel("dof (random chains)")
+        ax.set_title(title)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].legend(fontsize=7, ncol=2)
+    fig.suptitle("liescrew backends and Pinocchio (Python loop), " + machine()[1].split(": ", 1)[1])
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
 
 
 def bench_chunks(cases, works, B, repeats, out):
@@ -219,41 +323,56 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="small batches, few repeats (a smoke run)")
     ap.add_argument("--out", default=str(Path(__file__).with_name("RESULTS.md")), help="where to write")
+    ap.add_argument("--figure", default=None, help="where to draw docs/speed.png (full run: docs/speed.png)")
     args = ap.parse_args(argv)
     folder = tempfile.mkdtemp()
+    os.environ.setdefault("LIESCREW_CACHE_DIR", str(Path(folder) / "cache"))
     chain30 = Path(folder) / "random_chain_30.urdf"
     chain30.write_text(random_robot.random_urdf(30, seed=30, massless_fraction=0.0))
     cases = [("3R arm", robots.find("3r")), ("UR5", robots.find("ur5_robot")), ("Panda", robots.find("panda")),
              ("Talos (talos_full_v2)", robots.find("talos_full_v2")), ("random 30-joint chain", chain30)]
+    figure = args.figure
     if args.quick:
-        batches, repeats, inner, dofs, sB, works, cB = (10, 100), 2, 20, (5, 10, 20), 100, (4096, 16384), 1000
+        batches, repeats, inner, dofs, sB, works, cB = (100,), 2, 20, (3, 5), 100, (4096,), 1000
         cases = cases[:2]
     else:
-        batches, repeats, inner, dofs, sB, works, cB = (100, 10_000), 7, 200, (5, 10, 20, 40, 70, 100), 2000, \
-            (2048, 4096, 8192, 16384, 32768, 65536), 20_000
+        batches, repeats, inner, dofs, sB, works, cB = (10_000,), 7, 200, (5, 10, 20, 40, 70, 100), 2000, \
+            (8192, 32768), 20_000
+        figure = figure or str(Path(__file__).resolve().parents[1] / "docs" / "speed.png")
     t0 = time.perf_counter()
     out = ["# liescrew vs Pinocchio: benchmark results", "",
            f"Produced by `python benchmarks/run.py{' --quick' if args.quick else ''}`; the machines are shared "
            "and noisy, so every figure is a median of repeats.", ""]
     out += machine() + [""]
     ratios = bench_robots(cases, batches, repeats, inner, out)
-    exps = bench_scaling(dofs, sB, max(3, repeats // 2), folder, out)
-    bench_chunks([cases[1], cases[2], cases[-1]] if not args.quick else cases[1:2], works, cB,
-                 max(3, repeats // 2), out)
+    bench_first_call(cases[1:2] if args.quick else [cases[1], cases[2], cases[3]], out)
+    sim = bench_simulate(out) if not args.quick else {}
+    exps = bench_scaling(dofs, sB, max(3, repeats // 2), folder, out, figure=figure)
+    bench_chunks([cases[1]] if args.quick else [cases[1], cases[2]], works, cB, max(3, repeats // 2), out)
     bench_symbolic(repeats, inner, batches[-1], folder, out)
-    # targets of issue 3
+    # targets of issue 9
     Bbig = batches[-1]
     out.append("## Targets\n")
     out.append("| target | measured | met |")
     out.append("|---|---|---|")
+    single_bound = {"ID": 15, "N": 15, "M": 20, "C": 25, "FD": 25}
     for label in ("UR5", "Panda"):
         for term in TERMS:
-            if (label, term, Bbig) in ratios:
-                r = ratios[(label, term, Bbig)]
-                out.append(f"| {label} {NAMES[term]}, B={Bbig:,}: ratio ≤ 1 | {r:.2f} | {'yes' if r <= 1 else 'no'} |")
-    for term in ("ID", "M"):
-        r = ratios[("UR5", term, 1)]
-        out.append(f"| UR5 {NAMES[term]}, single call: ratio ≤ 25 | {r:.0f} | {'yes' if r <= 25 else 'no'} |")
+            if (label, term, 1, "compiled") not in ratios:
+                continue
+            r = ratios[(label, term, 1, "compiled")]
+            out.append(f"| {label} {NAMES[term]}, single call, compiled: ≤ {single_bound[term]}× Pinocchio | {r:.1f} | "
+                       f"{'yes' if r <= single_bound[term] else 'no'} |")
+            r = ratios[(label, term, 1, "numba")]
+            out.append(f"| {label} {NAMES[term]}, single call, numba: ≤ 2× | {r:.2f} | {'yes' if r <= 2 else 'no'} |")
+            r = ratios[(label, term, Bbig, "compiled")]
+            out.append(f"| {label} {NAMES[term]}, B={Bbig:,}, compiled: ≤ 1.0× | {r:.2f} | {'yes' if r <= 1 else 'no'} |")
+            r = ratios[(label, term, Bbig, "numba")]
+            out.append(f"| {label} {NAMES[term]}, B={Bbig:,}, numba (2 cores): ≤ 0.3× | {r:.2f} | "
+                       f"{'yes' if r <= 0.3 else 'no'} |")
+    for label, bound in (("3R arm", 1.0), ("Panda", 3.0)):
+        if label in sim:
+            out.append(f"| simulate {label}, 10 s: ≤ {bound:g} s wall | {sim[label]:.2f} | {'yes' if sim[label] <= bound else 'no'} |")
     for term, bound in (("ID", 1.1), ("FD", 1.1), ("M", 2.1), ("C", 2.1)):
         out.append(f"| {NAMES[term]} grows as dofᵖ, p ≤ {bound} | {exps[term]:.2f} | {'yes' if exps[term] <= bound else 'no'} |")
     out.append(f"\nTotal benchmark time: {time.perf_counter() - t0:.0f} s.\n")

@@ -77,8 +77,8 @@ def test_generated_source_is_plain_python(arm3r):
 
 
 # ------------------------------------------------------------------ every backend gives the generic numbers
-@pytest.mark.parametrize("backend", ["compiled", "numba"])
-@pytest.mark.parametrize("kind", ["chain", "tree"])
+# numba compiles 1-3 ms per generated line: it takes the tree (branches, and every joint kind), "compiled" both
+@pytest.mark.parametrize("backend,kind", [("compiled", "chain"), ("compiled", "tree"), ("numba", "tree")])
 def test_backends_agree_with_generic(random_files, backend, kind):
     path = random_files(5, 39 if kind == "chain" else 30, tree=kind == "tree", massless_fraction=0.25)
     ref = Robot.from_urdf(path, backend="generic")

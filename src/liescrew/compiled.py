@@ -40,6 +40,7 @@ BACKENDS = ("generic", "compiled", "numba")
 FORMAT = 1  # bump when the generated code changes shape: old cache entries are then never read
 MAX_OPS = 400_000  # above this, tracing and Python's compiler take longer than the generic path saves
 MAX_NUMBA_OPS = 5_000  # numba compiles 1-3 ms per generated line here: above this the first call waits too long
+PARALLEL_MIN = 4096  # numba batches of at least this many configurations use every core
 SLOW_COMPILE = 2.0  # seconds: a first call that compiles for longer says so once on stderr
 
 # kernel name -> (batch-last kernel, its arguments, what it returns)
@@ -184,8 +185,14 @@ def module_source(robot, name: str) -> tuple[str, int, int]:
     rows = p.source(f"{name}_rows", args + ["out"], outs, "out", reuse=True)
     for f in ("sin", "cos", "sqrt"):
         rows = rows.replace(f"{f}(", f"np_{f}(")
-    src = (head + p.source(f"{name}_tuple", args, outs, "tuple") + "\n\n"
-           + p.source(f"{name}_out", args + ["out"], outs, "out") + "\n\n" + rows)
+    xs = ", ".join(args)
+    each = ", ".join(f"{a}[b]" for a in args)
+    loops = "".join(  # for numba: a loop over the configurations, one call of the straight-line kernel each
+        f"\n\ndef {name}_{kind}({xs}, out):\n    for b in {rng}({args[0]}.shape[0]):\n"
+        f"        {name}_out({each}, out[b])\n    return out\n" for kind, rng in (("loop", "range"), ("ploop", "prange")))
+    src = (head + "try:\n    from numba import prange\nexcept ImportError:  # the loops are for numba only\n"
+           "    prange = range\n\n\n" + p.source(f"{name}_tuple", args, outs, "tuple") + "\n\n"
+           + p.source(f"{name}_out", args + ["out"], outs, "out") + "\n\n" + rows + loops)
     return src, ops, len(outs)
 
 
@@ -275,22 +282,20 @@ def _python(mod, name: str, n_out: int):
 def _numba(mod, name: str, n_out: int):
     import numba
 
-    f_out = numba.njit(cache=True, error_model="numpy")(getattr(mod, f"{name}_out"))
-    nargs = len(KERNELS[name][1])
-    # a parallel loop over the configurations, one call of the straight-line kernel each
-    src = (f"def loop({', '.join(f'x{k}' for k in range(nargs))}, out):\n"
-           f"    for b in prange(x0.shape[0]):\n"
-           f"        kernel({', '.join(f'x{k}[b]' for k in range(nargs))}, out[b])\n")
-    ns = {"prange": numba.prange, "kernel": f_out, "__name__": mod.__name__}
-    exec(compile(src, f"<liescrew {name} loop>", "exec"), ns)
-    loop = numba.njit(parallel=True, error_model="numpy")(ns["loop"])
+    jit = dict(cache=True, error_model="numpy")
+    f_out = numba.njit(**jit)(getattr(mod, f"{name}_out"))
+    setattr(mod, f"{name}_out", f_out)  # the loops call the compiled kernel
+    loop = numba.njit(**jit)(getattr(mod, f"{name}_loop"))
+    ploop = numba.njit(parallel=True, **jit)(getattr(mod, f"{name}_ploop"))
 
     def single(*xs: np.ndarray) -> np.ndarray:
         return f_out(*xs, np.empty(n_out))
 
     def batch(*xs: np.ndarray) -> np.ndarray:
-        out = np.empty((xs[0].shape[0], n_out))
-        loop(*(np.ascontiguousarray(x) for x in xs), out)
+        B = xs[0].shape[0]
+        out = np.empty((B, n_out))
+        # threads pay off only for large batches (and a loaded machine stalls them at every barrier)
+        (ploop if B >= PARALLEL_MIN else loop)(*(np.ascontiguousarray(x) for x in xs), out)
         return out
 
     return single, batch
