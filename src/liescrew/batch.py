@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Callable, Sequence
+from typing import Callable, Mapping, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -24,24 +24,28 @@ def chunk_for(n: int, matrix: bool = False) -> int:
     return min(chunk, max(64, MATRIX_WORK // max(n * n, 1))) if matrix else chunk
 
 
-def as_states(n: int, **arrays: ArrayLike) -> tuple[tuple[int, ...], list[Array]]:
-    """Checks that each array is ``(..., n)`` and that their leading axes broadcast together.
+def as_states(n: int | Mapping[str, int], describe: Callable[[str, int], str] | None = None,
+              **arrays: ArrayLike) -> tuple[tuple[int, ...], list[Array]]:
+    """Checks that each array is ``(..., n)`` (``n`` one size, or a size per array name) and that their leading
+    axes broadcast together; ``describe(name, n)`` says what the size is made of, for the error.
 
     Returns the common leading shape and the arrays broadcast to it and flattened to ``(B, n)``.
     """
     out = {}
     for name, a in arrays.items():
         x = np.asarray(a, dtype=float)
-        if x.ndim == 0 or x.shape[-1] != n:
-            raise ValueError(f"{name} must have shape (..., {n}) (one value per joint), got {x.shape}")
+        size = n[name] if isinstance(n, Mapping) else n
+        if x.ndim == 0 or x.shape[-1] != size:
+            what = describe(name, size) if describe else "one value per joint"
+            raise ValueError(f"{name} must have shape (..., {size}) ({what}), got {x.shape}")
         out[name] = x
     try:
         lead = np.broadcast_shapes(*(x.shape[:-1] for x in out.values()))
     except ValueError:
         shapes = ", ".join(f"{k}{v.shape}" for k, v in out.items())
-        raise ValueError(f"leading batch axes disagree: {shapes}; expected the same (..., {n})") from None
+        raise ValueError(f"leading batch axes disagree: {shapes}; expected the same leading axes") from None
     B = int(np.prod(lead, dtype=np.int64))
-    flat = [np.ascontiguousarray(np.broadcast_to(x, lead + (n,)).reshape(B, n)) for x in out.values()]
+    flat = [np.ascontiguousarray(np.broadcast_to(x, lead + x.shape[-1:]).reshape(B, x.shape[-1])) for x in out.values()]
     return lead, flat
 
 

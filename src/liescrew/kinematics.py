@@ -29,21 +29,35 @@ class Kinematics(NamedTuple):
     I: Array
 
 
+def base_pose(robot, q: Array) -> Array | None:
+    """``(B, nq) -> (B, 4, 4)``: the free base's pose ``H_b^0`` from ``q = (p, quaternion wxyz, …)``; ``None`` for
+    a fixed-base robot."""
+    if not robot.floating:
+        return None
+    from . import floating
+
+    return floating.base_pose(q[:, :7])
+
+
 def body_poses(robot, q: Array) -> Array:
-    """``(B, n) -> (B, n, 4, 4)``: ``H_i^0(q) = H_{λ(i)}^0(q) · H_i^{λ(i)}(0) · exp(ŝ_i q_i)``."""
+    """``(B, nq) -> (B, n, 4, 4)``: ``H_i^0(q) = H_{λ(i)}^0(q) · H_i^{λ(i)}(0) · exp(ŝ_i q_i)``, where the root's
+    ``H_λ^0`` is the free base's pose ``H_b^0`` for a floating robot (the identity for a fixed one)."""
+    Hb = base_pose(robot, q)
+    q = q if Hb is None else q[:, 7:]
     B, n = q.shape
     H = np.empty((B, n, 4, 4))
     # exp(ŝ_i q_i) for all joints at once
     E = se3.exp(robot.screw[None, :, :] * q[:, :, None])
     for i in range(n):
         p = robot.parent[i]
-        base = robot.origin[i] if p < 0 else H[:, p] @ robot.origin[i]
+        base = (robot.origin[i] if Hb is None else Hb @ robot.origin[i]) if p < 0 else H[:, p] @ robot.origin[i]
         H[:, i] = base @ E[:, i]
     return H
 
 
 def forward(robot, q: Array) -> Kinematics:
-    """Poses, world joint twists and world inertias for ``q`` of shape ``(B, n)``."""
+    """Poses, world joint twists and world inertias for ``q`` of shape ``(B, nq)`` (joints only: the free
+    base's own columns are ``Ad_{H_b^0}``, see :func:`base_pose`)."""
     H = body_poses(robot, q)
     S = np.einsum("bnij,nj->bni", se3.Ad(H), robot.screw)  # T_i = Ad_{H_i^0} s_i
     I = inertia.transform(robot.inertia[None], se3.inv(H))  # I_i^0 = Ad_{H_0^i}ᵀ I_i Ad_{H_0^i}
@@ -71,6 +85,38 @@ class JointConstants(NamedTuple):
     lam: Array  # (n, 3) eigenvalues of the body's rotational inertia J_c about its centre of mass
     U: Array  # (n, 3, 3) its eigenvectors (columns), in the body's axes
     screw: Array  # (n, 6, 1) joint screws in their own frames
+    roots: Array = np.zeros(0, dtype=np.int64)  # joints whose parent is the base (fixed or free)
+    base: "BaseConstants | None" = None  # the free base's, for a floating robot
+
+
+class BaseConstants(NamedTuple):
+    """The free base's inertia (what is welded to the root link, in its frame) as the kernels use it."""
+
+    m: Array  # (1, 1) its mass
+    m_inv: Array  # (1, 1) 1/m (0 if massless)
+    h: Array  # (3,) first moment m c in the base frame
+    lam: Array  # (3,) eigenvalues of its rotational inertia about its centre of mass
+    U: Array  # (3, 3) their eigenvectors
+    m_tot: Array  # (1, 1) the whole robot's mass (the composite mass at the base)
+    inertia: Array  # (6, 6) the base's inertia in its own frame
+
+
+def _mass_data(I: Array) -> tuple[Array, Array, Array, Array, Array]:
+    """``(m, m_inv, h, lam, U)`` of 6x6 body inertias ``(..., 6, 6)``: mass, 1/m, first moment, and the eigen-
+    decomposition of the rotational inertia about the centre of mass."""
+    from . import so3
+
+    m = I[..., 5, 5].copy()
+    h = so3.vee(I[..., :3, 3:])  # m c in the body frame
+    c = h / np.where(m > 0.0, m, 1.0)[..., None]
+    C = so3.hat(c)
+    Jc = I[..., :3, :3] + m[..., None, None] * (C @ C)  # J_c = J_o + m c̃ c̃ (J_o for a massless body)
+    if Jc.size:
+        lam, U = np.linalg.eigh(0.5 * (Jc + np.swapaxes(Jc, -1, -2)))
+    else:
+        lam, U = np.zeros(Jc.shape[:-1]), np.zeros(Jc.shape)
+    m_inv = np.where(m > 0.0, 1.0 / np.where(m > 0.0, m, 1.0), 0.0)
+    return m, m_inv, h, lam, U
 
 
 def joint_constants(robot) -> JointConstants:
@@ -84,22 +130,23 @@ def joint_constants(robot) -> JointConstants:
     A = so3.hat(a)
     K1 = np.where(prismatic[:, None, None], 0.0, R0 @ A)
     K2 = np.where(prismatic[:, None, None], 0.0, R0 @ A @ A)
-    m = robot.inertia[:, 5, 5].copy()
-    h = so3.vee(robot.inertia[:, :3, 3:])  # m c in the body frame
-    c = h / np.where(m > 0.0, m, 1.0)[:, None]
-    C = so3.hat(c)
-    Jc = robot.inertia[:, :3, :3] + m[:, None, None] * (C @ C)  # J_c = J_o + m c̃ c̃ (J_o for a massless body)
-    lam, U = np.linalg.eigh(0.5 * (Jc + np.swapaxes(Jc, -1, -2))) if n else (np.zeros((0, 3)), np.zeros((0, 3, 3)))
+    m, m_inv, h, lam, U = _mass_data(robot.inertia)
     m_sub = m.copy()
     for i in reversed(range(n)):
         if robot.parent[i] >= 0:
             m_sub[robot.parent[i]] += m_sub[i]
-    m_inv = np.where(m > 0.0, 1.0 / np.where(m > 0.0, m, 1.0), 0.0)
     col = lambda x: np.ascontiguousarray(x)[..., None]  # noqa: E731  (add the batch axis)
+    roots = np.nonzero(np.asarray(robot.parent) < 0)[0]
+    base = None
+    if robot.floating:
+        mb, mb_inv, hb, lamb, Ub = _mass_data(np.asarray(robot.base_inertia))
+        base = BaseConstants(m=np.full((1, 1), mb), m_inv=np.full((1, 1), mb_inv), h=hb, lam=lamb, U=Ub,
+                             m_tot=np.full((1, 1), mb + m_sub[roots].sum()), inertia=np.asarray(robot.base_inertia))
     return JointConstants(
         prismatic=col(prismatic.astype(float)[:, None]), R0=col(R0), p0=col(p0),
         R0a=col(np.einsum("nij,nj->ni", R0, a)), K1=col(K1), K2=col(K2), m=col(m[:, None]),
         m_inv=col(m_inv[:, None]), m_sub=col(m_sub[:, None]), h=h, lam=lam, U=U, screw=col(robot.screw),
+        roots=roots, base=base,
     )
 
 
@@ -114,6 +161,74 @@ class WorldKinematics(NamedTuple):
     m: Array
     h: Array
     J: Array | None
+    base: "BaseKinematics | None" = None
+
+
+class BaseKinematics(NamedTuple):
+    """The free base, batch last: pose ``R`` (3, 3, B), ``p`` (3, B); ``S`` (6, 6, B) its six world screws, the
+    columns of ``Ad_{H_b^0}`` (``S[k]`` is the world twist of the unit body twist ``e_k``); its inertia about the
+    world origin ``(m (1, 1), h (3, B), J (3, 3, B))``."""
+
+    R: Array
+    p: Array
+    S: Array
+    m: Array
+    h: Array
+    J: Array | None
+
+
+def split(robot, x: Array, velocity: bool = False) -> tuple[Array | None, Array]:
+    """``(base part, joint part)`` of a batch-last ``(nq, B)`` configuration (base ``(7, B)``: ``p``, quaternion
+    ``wxyz``) or, with ``velocity``, of an ``(nv, B)`` velocity-like array (base ``(6, B)``: ``(ω, v)`` or
+    ``(m, f)``). ``(None, x)`` for a fixed-base robot: the structure decides, not the values."""
+    if not robot.floating:
+        return None, x
+    k = 6 if velocity else 7
+    return x[:k], x[k:]
+
+
+def quaternion_rotation(quat: Array) -> Array:
+    """``(4, B) -> (3, 3, B)``: the rotation of the quaternion ``(w, x, y, z)``, of ``quat / |quat|`` (the
+    quadratic form divided by ``|quat|²``, so polynomial but for one division: traceable)."""
+    w, x, y, z = quat[0], quat[1], quat[2], quat[3]
+    s = 2.0 / (w * w + x * x + y * y + z * z)
+    R = np.empty((3, 3) + quat.shape[1:], dtype=quat.dtype)
+    R[0, 0], R[0, 1], R[0, 2] = 1.0 - s * (y * y + z * z), s * (x * y - w * z), s * (x * z + w * y)
+    R[1, 0], R[1, 1], R[1, 2] = s * (x * y + w * z), 1.0 - s * (x * x + z * z), s * (y * z - w * x)
+    R[2, 0], R[2, 1], R[2, 2] = s * (x * z - w * y), s * (y * z + w * x), 1.0 - s * (x * x + y * y)
+    return R
+
+
+def _world_inertia(R: Array, p: Array, m: Array, m_inv: Array, h_body: Array, lam: Array, U: Array):
+    """A body's ``h = m c`` and ``J`` about the world origin from its pose ``(R, p)`` (``(..., 3, 3, B)``,
+    ``(..., 3, B)``): ``h = R h_body + m p``, ``J = R J_c Rᵀ + m (|c|² 1 − c cᵀ)``, ``R J_c Rᵀ = Σ_k λ_k (R u_k)(R u_k)ᵀ``."""
+    from .soa import diagonal, dot
+
+    h = np.einsum("...ijb,...j->...ib", R, h_body) + m * p
+    E = np.einsum("...ijb,...jc->...icb", R, U)  # R u_k, the eigen-axes in world axes
+    J = np.einsum("...icb,...jcb->...ijb", E * lam[..., None, :, None], E)
+    hs = h * np.sqrt(m_inv)  # m (|c|² 1 − c cᵀ) = |hs|² 1 − hs hsᵀ with hs = h / √m
+    J -= np.einsum("...ib,...jb->...ijb", hs, hs)
+    diagonal(J)[...] += dot(hs, hs)[..., None, :]
+    return h, J
+
+
+def base_kinematics(robot, qb: Array, inertia: bool = True) -> BaseKinematics:
+    """The free base at ``qb = (p, quaternion wxyz)`` ``(7, B)`` (batch last)."""
+    from .soa import cross
+
+    k = robot.constants.base
+    R = quaternion_rotation(qb[3:7])
+    p = qb[:3]
+    cols = np.swapaxes(R, 0, 1)  # cols[k] = R e_k
+    S = np.zeros((6, 6) + qb.shape[1:], dtype=qb.dtype)
+    S[:3, :3] = cols  # Ad_{H_b} (e_k, 0) = (R e_k, p × R e_k)
+    S[:3, 3:] = cross(p[None], cols)
+    S[3:, 3:] = cols  # Ad_{H_b} (0, e_k) = (0, R e_k)
+    if not inertia:
+        return BaseKinematics(R, p, S, k.m, np.einsum("ijb,j->ib", R, k.h) + k.m * p, None)
+    h, J = _world_inertia(R, p, k.m, k.m_inv, k.h, k.lam, k.U)
+    return BaseKinematics(R, p, S, k.m, h, J)
 
 
 def local(robot, q: Array) -> tuple[Array, Array]:
@@ -130,10 +245,13 @@ def local(robot, q: Array) -> tuple[Array, Array]:
 
 
 def world(robot, q: Array, inertia: bool = True) -> WorldKinematics:
-    """Forward kinematics for ``q`` of shape ``(n, B)`` (batch last): ``H_i^0 = H_λ^0 H_i^λ(q)``."""
-    from .soa import cross, diagonal, dot, matmul
+    """Forward kinematics for ``q`` of shape ``(nq, B)`` (batch last): ``H_i^0 = H_λ^0 H_i^λ(q)``, the root's
+    ``H_λ^0`` being the free base's pose for a floating robot (then ``base`` holds the base's quantities)."""
+    from .soa import cross, matmul
 
     k = robot.constants
+    qb, q = split(robot, q)
+    base = None if qb is None else base_kinematics(robot, qb, inertia)
     n, B = q.shape
     Rl, pl = local(robot, q)
     R = np.empty((n, 3, 3, B), dtype=q.dtype)
@@ -141,26 +259,22 @@ def world(robot, q: Array, inertia: bool = True) -> WorldKinematics:
     axis = np.empty((n, 3, B), dtype=q.dtype)  # each joint's axis in world axes (exp(â q) leaves it where it is)
     for i in range(n):  # the only recursion: compose the poses down the tree
         lam = robot.parent[i]
-        if lam < 0:
+        if lam < 0 and base is None:
             R[i], p[i], axis[i] = Rl[i], pl[i], k.R0a[i]
         else:
-            R[i] = matmul(R[lam], Rl[i])
-            p[i] = p[lam] + np.einsum("ijb,jb->ib", R[lam], pl[i])
-            axis[i] = np.einsum("ijb,j->ib", R[lam], k.R0a[i, :, 0])
+            Rp, pp = (base.R, base.p) if lam < 0 else (R[lam], p[lam])  # the free base is the root's parent
+            R[i] = matmul(Rp, Rl[i])
+            p[i] = pp + np.einsum("ijb,jb->ib", Rp, pl[i])
+            axis[i] = np.einsum("ijb,j->ib", Rp, k.R0a[i, :, 0])
     # joint twists T_i: revolute (ω, p × ω), a line through the joint origin; prismatic (0, a)
     if robot.has_prismatic:
         rev = 1.0 - k.prismatic
         S = np.concatenate([axis * rev, cross(p, axis) * rev + axis * k.prismatic], axis=1)
     else:
         S = np.concatenate([axis, cross(p, axis)], axis=1)
-    # the bodies' inertias about the world origin, from the rotational inertia J_c at the centre of mass c:
-    # h = m c,  J = R J_c Rᵀ + m (|c|² 1 − c cᵀ),  R J_c Rᵀ = Σ_k λ_k (R u_k)(R u_k)ᵀ  (J_c's eigen-axes)
-    h = np.einsum("nijb,nj->nib", R, k.h) + k.m * p
-    J = None
+    # the bodies' inertias about the world origin, from the rotational inertia J_c at the centre of mass c
     if inertia:
-        E = np.einsum("nijb,njc->nicb", R, k.U)  # R u_k, the eigen-axes in world axes
-        J = np.einsum("nicb,njcb->nijb", E * k.lam[:, None, :, None], E)
-        hs = h * np.sqrt(k.m_inv)  # m (|c|² 1 − c cᵀ) = |hs|² 1 − hs hsᵀ with hs = h / √m
-        J -= np.einsum("nib,njb->nijb", hs, hs)
-        diagonal(J)[...] += dot(hs, hs)[:, None, :]
-    return WorldKinematics(R, p, S, k.m, h, J)
+        h, J = _world_inertia(R, p, k.m, k.m_inv, k.h, k.lam, k.U)
+    else:
+        h, J = np.einsum("nijb,nj->nib", R, k.h) + k.m * p, None
+    return WorldKinematics(R, p, S, k.m, h, J, base)

@@ -98,7 +98,12 @@ def potential_energy(robot, q: Array) -> Array:
     """
     kin = kinematics.forward(robot, q)
     mc = se3.so3.vee(kin.I[..., :3, 3:])
-    return -np.einsum("zni,i->z", mc, robot.gravity)
+    P = -np.einsum("zni,i->z", mc, robot.gravity)
+    if robot.floating:  # the free base moves too: its own m_b c_b = R_b h_b + m_b p_b
+        Hb, k = kinematics.base_pose(robot, q), robot.constants.base
+        mcb = np.einsum("zij,j->zi", Hb[:, :3, :3], k.h) + k.m[0, 0] * Hb[:, :3, 3]
+        P = P - mcb @ robot.gravity
+    return P
 
 
 def gravity_vector(robot, q: Array) -> Array:

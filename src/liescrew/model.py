@@ -4,6 +4,10 @@
 Every method takes leading batch axes: ``q`` of shape ``(..., n)`` gives ``M`` of shape ``(..., n, n)``.
 ``q`` has one coordinate per moving joint, in the order of :attr:`Robot.joint_names` (depth-first over
 the URDF tree, as Pinocchio orders them); a continuous joint's coordinate is its angle.
+
+A floating robot (``Robot.from_urdf(path, floating=True)``, see :mod:`liescrew.floating`) has ``q`` of size
+``nq = 7 + n`` — base position, base quaternion ``(w, x, y, z)``, joints — and velocities, accelerations and
+generalized forces of size ``nv = 6 + n`` — the base's body twist ``(ω, v)`` (its wrench ``(m, f)``) first.
 """
 
 from __future__ import annotations
@@ -65,6 +69,9 @@ class Robot:
     frames: dict = field(default_factory=dict, repr=False)
     link_inertias: dict = field(default_factory=dict, repr=False)
     urdf_joints: tuple = field(default=(), repr=False)  # every URDF joint, fixed ones too (see `liescrew info`)
+    floating: bool = False  # the root link is a free body (q: 7 + n, v: 6 + n), see liescrew.floating
+    base_inertia: np.ndarray | None = field(default=None, repr=False)  # (6, 6) the free base's, in its frame
+    base_joint: str | None = None  # the URDF's own root `floating` joint, when it had one
     # derived topology
     ancestor: np.ndarray = field(init=False, repr=False)  # (n, n) bool, ancestor[j, i] = j ⪯ i
     ancestors: tuple = field(init=False, repr=False)  # ancestors[i] = indices j ⪯ i (root first)
@@ -96,6 +103,11 @@ class Robot:
                      "damping", "friction"):
             set_(self, name, _frozen(getattr(self, name)))
         set_(self, "gravity", _frozen(g))
+        if self.floating:
+            Ib = np.zeros((6, 6)) if self.base_inertia is None else np.asarray(self.base_inertia, dtype=float)
+            if Ib.shape != (6, 6):
+                raise ValueError(f"Robot.base_inertia must have shape (6, 6), got {Ib.shape}")
+            set_(self, "base_inertia", _frozen(Ib))
         set_(self, "ancestor", _frozen(anc, bool))
         set_(self, "ancestors", tuple(_frozen(c, np.int64) for c in chains))
         set_(self, "deeper", _frozen(deep, np.int64))
@@ -105,12 +117,21 @@ class Robot:
 
     # ------------------------------------------------------------------ construction
     @classmethod
-    def from_urdf(cls, path: str | os.PathLike, gravity: ArrayLike = (0.0, 0.0, -9.81)) -> "Robot":
-        """Loads a URDF (meshes are never read). Raises ``FileNotFoundError`` or :class:`liescrew.URDFError`."""
+    def from_urdf(cls, path: str | os.PathLike, gravity: ArrayLike = (0.0, 0.0, -9.81),
+                  floating: bool = False) -> "Robot":
+        """Loads a URDF (meshes are never read). Raises ``FileNotFoundError`` or :class:`liescrew.URDFError`.
+
+        ``floating=True``: the URDF's root link (with what is welded to it) becomes a free body, the robot's
+        base; a root ``floating`` joint from a ``world`` link is that free base (the joint and ``world`` are
+        dropped, :attr:`base_joint` keeps its name). See :mod:`liescrew.floating` for the coordinates."""
         from . import urdf
 
-        p = urdf.load(path)
-        return cls(
+        p = urdf.load(path, floating=floating) if floating else urdf.load(path)
+        extra = {}
+        if floating:
+            extra = dict(floating=True, base_inertia=_base_inertia(p.frames, p.link_inertias),
+                         base_joint=p.floating_joint)
+        return cls(**extra, 
             name=p.name, joint_names=p.joint_names, joint_types=p.joint_types, body_names=p.body_names,
             parent=p.parent, screw=p.screw, origin=p.origin, inertia=p.inertia,
             gravity=np.asarray(gravity, dtype=float), lower=p.lower, upper=p.upper,
@@ -160,6 +181,57 @@ class Robot:
         return len(self.joint_names)
 
     @property
+    def nq(self) -> int:
+        """Size of ``q``: ``n``, or ``7 + n`` for a floating robot."""
+        return self.dof + (7 if self.floating else 0)
+
+    @property
+    def nv(self) -> int:
+        """Size of ``q̇``, ``q̈`` and ``τ``: ``n``, or ``6 + n`` for a floating robot."""
+        return self.dof + (6 if self.floating else 0)
+
+    # ------------------------------------------------------------------ the configuration group (liescrew.floating)
+    def neutral(self) -> Array:
+        """``(nq,)``: joints at 0 and, for a floating robot, the base at the origin, unrotated ``(1, 0, 0, 0)``."""
+        base = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0] if self.floating else []
+        return np.concatenate([base, np.zeros(self.dof)])
+
+    def random_configuration(self, rng: np.random.Generator | int | None = None, shape: tuple[int, ...] = (),
+                             position_range: float = 1.0) -> Array:
+        """``shape + (nq,)`` random configurations: joints uniform within finite limits (else ±π); a floating
+        base uniform in ``[−position_range, position_range]³`` with a uniformly random orientation."""
+        from . import floating
+
+        rng = np.random.default_rng(rng)
+        lo = np.where(np.isfinite(self.lower), self.lower, -np.pi)
+        hi = np.where(np.isfinite(self.upper), self.upper, np.pi)
+        q = rng.uniform(lo, hi, size=tuple(shape) + (self.dof,))
+        if not self.floating:
+            return q
+        p = rng.uniform(-position_range, position_range, size=tuple(shape) + (3,))
+        return np.concatenate([p, floating.random_quaternions(rng, tuple(shape)), q], axis=-1)
+
+    def integrate(self, q: ArrayLike, v: ArrayLike, dt: ArrayLike = 1.0) -> Array:
+        """``q ⊕ v dt``, ``(..., nq), (..., nv) -> (..., nq)``: joints ``q + q̇ dt``; a floating base moves on SE(3),
+        ``H_b exp(T̂_b dt)`` (quaternions are never added)."""
+        from . import floating
+
+        lead, (qf, vf) = self._states(q=q, qd=v)
+        dt = np.broadcast_to(np.asarray(dt, dtype=float), lead).reshape(-1)
+        if not self.floating:
+            return (qf + vf * dt[:, None]).reshape(lead + (self.nq,))
+        return floating.integrate(qf, vf, dt).reshape(lead + (self.nq,))
+
+    def difference(self, q0: ArrayLike, q1: ArrayLike) -> Array:
+        """``v`` with ``integrate(q0, v, 1) = q1``, ``(..., nq), (..., nq) -> (..., nv)``: the base's
+        ``log(H_0⁻¹ H_1)`` (rotation angle ≤ π), the joints' ``q1 − q0``."""
+        from . import floating
+
+        lead, (a, b) = self._states(q=q0, q1=q1)
+        out = floating.difference(a, b) if self.floating else b - a
+        return out.reshape(lead + (self.nv,))
+
+    @property
     def total_mass(self) -> float:
         """Mass of the moving bodies (what is welded to the fixed base is not counted)."""
         return float(self.inertia[:, 5, 5].sum())
@@ -169,11 +241,30 @@ class Robot:
 
     # ------------------------------------------------------------------ the terms of the equation of motion
     def _states(self, **arrays: ArrayLike):
-        return batch.as_states(self.dof, **arrays)
+        """Checks and flattens ``q`` (and ``q1``: size ``nq``) and velocity-like arrays (size ``nv``); a floating
+        robot's base quaternions must have norm 1 (:func:`liescrew.floating.check_quaternions`)."""
+        sizes = {name: self.nq if name in ("q", "q1") else self.nv for name in arrays}
+        lead, flat = batch.as_states(sizes, describe=self._describe, **arrays)
+        if self.floating:
+            from .floating import check_quaternions
+
+            for name, x in zip(arrays, flat):
+                if name in ("q", "q1"):
+                    check_quaternions(x, name)
+        return lead, flat
+
+    def _describe(self, name: str, size: int) -> str:
+        n = self.dof
+        if not self.floating:
+            extra = 7 if name in ("q", "q1") else 6
+            return (f"one value per joint: {n} joints, fixed base; a floating base would make it {extra} + {n} = "
+                    f"{extra + n}, with Robot.from_urdf(path, floating=True)")
+        what = "7 base coordinates (p, quaternion wxyz)" if name in ("q", "q1") else "6 base components (ω, v)"
+        return f"{what} + {n} joints, floating base"
 
     def _chunk(self, method: str, matrix: bool = False) -> int:
         # the Lagrangian path holds (n, n, n) arrays per configuration: small chunks
-        return 64 if method == "lagrange" else batch.chunk_for(self.dof, matrix)
+        return 64 if method == "lagrange" else batch.chunk_for(self.nv, matrix)
 
 
     def mass_matrix(self, q: ArrayLike, method: Method = "recursive") -> Array:
@@ -183,7 +274,7 @@ class Robot:
             kernel = _batch_last(_crba.crba, self)
         else:
             kernel = lambda q: lagrange.mass_matrix(self, q)  # noqa: E731
-        return batch.run(kernel, lead, flat, (self.dof, self.dof), chunk=self._chunk(method, matrix=True))
+        return batch.run(kernel, lead, flat, (self.nv, self.nv), chunk=self._chunk(method, matrix=True))
 
     def christoffel_symbols(self, q: ArrayLike) -> Array:
         """``Γ_ijk = ½(∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i)``, ``(..., n) -> (..., n, n, n)``."""
@@ -204,7 +295,7 @@ class Robot:
             kernel = _batch_last(_coriolis.coriolis, self)
         else:
             kernel = lambda q, qd: lagrange.coriolis_matrix(self, q, qd)  # noqa: E731
-        return batch.run(kernel, lead, flat, (self.dof, self.dof), chunk=self._chunk(method, matrix=True))
+        return batch.run(kernel, lead, flat, (self.nv, self.nv), chunk=self._chunk(method, matrix=True))
 
     def gravity_vector(self, q: ArrayLike, method: Method = "recursive") -> Array:
         """``N(q) = ∂P/∂q``, ``(..., n) -> (..., n)``: RNEA at rest, or the analytic gradient of ``P``."""
@@ -213,7 +304,7 @@ class Robot:
             kernel = _batch_last(_rnea.gravity, self)
         else:
             kernel = lambda q: lagrange.gravity_vector(self, q)  # noqa: E731
-        return batch.run(kernel, lead, flat, (self.dof,), chunk=self._chunk(method))
+        return batch.run(kernel, lead, flat, (self.nv,), chunk=self._chunk(method))
 
     def kinetic_energy(self, q: ArrayLike, qd: ArrayLike, method: Method = "recursive") -> Array:
         """``K = ½ q̇ᵀ M(q) q̇``, ``(..., n) -> (...)``."""
@@ -224,13 +315,13 @@ class Robot:
     def potential_energy(self, q: ArrayLike) -> Array:
         """``P(q) = −Σ_i m_i g⃗ · p_{c_i}^0(q)`` (the fixed base's constant share left out), ``(..., n) -> (...)``."""
         lead, flat = self._states(q=q)
-        return batch.run(lambda q: lagrange.potential_energy(self, q), lead, flat, (), chunk=batch.chunk_for(self.dof))
+        return batch.run(lambda q: lagrange.potential_energy(self, q), lead, flat, (), chunk=batch.chunk_for(self.nv))
 
     # ------------------------------------------------------------------ Jacobians and the parts of τ
     def link_pose(self, q: ArrayLike, link: str) -> Array:
         """``H_link^0(q)`` of any URDF link, ``(..., n) -> (..., 4, 4)``."""
         lead, flat = self._states(q=q)
-        return batch.run(lambda q: _jacobian.link_pose(self, q, link), lead, flat, (4, 4), chunk=batch.chunk_for(self.dof))
+        return batch.run(lambda q: _jacobian.link_pose(self, q, link), lead, flat, (4, 4), chunk=batch.chunk_for(self.nv))
 
     def jacobian(self, q: ArrayLike, link: str, frame: str = "world") -> Array:
         """The geometric Jacobian of any URDF link, ``(..., n) -> (..., 6, n)``, rows ``(ω, v)``:
@@ -241,7 +332,7 @@ class Robot:
         """
         lead, flat = self._states(q=q)
         kernel = lambda q: _jacobian.jacobian(self, q, link, frame)  # noqa: E731
-        return batch.run(kernel, lead, flat, (6, self.dof), chunk=batch.chunk_for(self.dof))
+        return batch.run(kernel, lead, flat, (6, self.nv), chunk=batch.chunk_for(self.nv))
 
     def friction_torque(self, qd: ArrayLike, smoothing: float | None = None) -> Array:
         """``τ_f = −b q̇ − f_c sign(q̇)`` from the URDF's ``<dynamics damping friction>`` (see :meth:`with_friction`);
@@ -249,7 +340,10 @@ class Robot:
         self._states(qd=qd)  # checks the shape
         qd = np.asarray(qd, dtype=float)
         coulomb = np.sign(qd) if smoothing is None else np.tanh(qd / float(smoothing))
-        return -self.damping * qd - self.friction * coulomb
+        b, f = self.damping, self.friction
+        if self.floating:  # friction acts on the joints only, never on the free base
+            b, f = np.concatenate([np.zeros(6), b]), np.concatenate([np.zeros(6), f])
+        return -b * qd - f * coulomb
 
     def external_torque(self, q: ArrayLike, qd: ArrayLike, t: float = 0.0, *, wrenches: Mapping[str, ArrayLike] | None = None,
                         wrench_frame: str = "local", friction: bool = False, friction_smoothing: float | None = None,
@@ -258,9 +352,9 @@ class Robot:
         external wrenches (``{link: W}``, ``W = (m, f)`` of shape ``(..., 6)`` in ``wrench_frame``, see
         :meth:`jacobian`), and ``torque_other(t, q, qd)``."""
         lead, (qf, _) = self._states(q=q, qd=qd)
-        tau = np.zeros(lead + (self.dof,))
+        tau = np.zeros(lead + (self.nv,))
         if friction:
-            tau = tau + self.friction_torque(np.broadcast_to(np.asarray(qd, dtype=float), lead + (self.dof,)),
+            tau = tau + self.friction_torque(np.broadcast_to(np.asarray(qd, dtype=float), lead + (self.nv,)),
                                              friction_smoothing)
         if wrenches:
             Bn = qf.shape[0]
@@ -274,13 +368,13 @@ class Robot:
                                      f"{lead + (6,)}, got {W.shape}") from None
             names = list(wrenches)
             kernel = lambda q, *W: _jacobian.wrench_torque(self, q, dict(zip(names, W)), wrench_frame)  # noqa: E731
-            tau = tau + batch.run(kernel, lead, [qf] + Ws, (self.dof,), chunk=batch.chunk_for(self.dof))
+            tau = tau + batch.run(kernel, lead, [qf] + Ws, (self.nv,), chunk=batch.chunk_for(self.nv))
         if torque_other is not None:
             extra = np.asarray(torque_other(t, np.asarray(q, dtype=float), np.asarray(qd, dtype=float)), dtype=float)
             try:
-                tau = tau + np.broadcast_to(extra, lead + (self.dof,))
+                tau = tau + np.broadcast_to(extra, lead + (self.nv,))
             except ValueError:
-                raise ValueError(f"torque_other must return shape {lead + (self.dof,)}, got {extra.shape}") from None
+                raise ValueError(f"torque_other must return shape {lead + (self.nv,)}, got {extra.shape}") from None
         return tau
 
     def inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, method: Method = "recursive",
@@ -301,7 +395,7 @@ class Robot:
                 C = lagrange.coriolis_matrix(self, q, qd)
                 N = lagrange.gravity_vector(self, q)
                 return np.einsum("bij,bj->bi", M, qdd) + np.einsum("bij,bj->bi", C, qd) + N
-        return batch.run(kernel, lead, flat, (self.dof,), chunk=self._chunk(method))
+        return batch.run(kernel, lead, flat, (self.nv,), chunk=self._chunk(method))
 
     def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, method: Method = "recursive",
                          **parts) -> Array:
@@ -321,7 +415,21 @@ class Robot:
                 rhs = tau - np.einsum("bij,bj->bi", lagrange.coriolis_matrix(self, q, qd), qd)
                 rhs = rhs - lagrange.gravity_vector(self, q)
                 return _cholesky_solve(self, M, rhs)
-        return batch.run(kernel, lead, flat, (self.dof,), chunk=self._chunk(method))
+        return batch.run(kernel, lead, flat, (self.nv,), chunk=self._chunk(method))
+
+
+def _base_inertia(frames: dict, link_inertias: dict) -> Array:
+    """The free base's 6x6 inertia in the root link's frame: every link welded to it (``frames[link]`` of body
+    ``-1``), moved there as ``Ad_{H_root^link}ᵀ I^link Ad_{H_root^link}``."""
+    from . import inertia as spatial_inertia
+    from . import se3
+
+    I = np.zeros((6, 6))
+    for link, (body, H) in frames.items():
+        if body < 0 and link in link_inertias:
+            m, c, J = link_inertias[link]
+            I = I + spatial_inertia.transform(spatial_inertia.spatial(m, c, J), se3.inv(H))
+    return I
 
 
 def _batch_last(kernel, robot):

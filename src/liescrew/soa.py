@@ -116,3 +116,24 @@ def wrench_to_parent(R: Array, p: Array, W: Array) -> Array:
     """``Ad_{H_λ^i}ᵀ W`` for a child's wrench ``(m, f)`` ``(6, B)``: ``(R m + p × R f, R f)``."""
     Rm, Rf = np.einsum("ijb,kjb->kib", R, W.reshape(2, 3, -1))
     return np.concatenate([Rm + cross(p, Rf), Rf])
+
+
+def solve_spd(A: Array, b: Array) -> tuple[Array, Array]:
+    """``x`` with ``A x = b`` for a small symmetric positive-definite ``A`` ``(k, k, B)``, ``b`` ``(k, B)``, by an
+    unrolled ``L D Lᵀ`` factorisation (no square root, no pivoting: straight-line, so traceable). Returns
+    ``(x, d)``, ``d`` ``(k, B)`` the pivots ``D`` (checked by the caller, as ABA's)."""
+    k = b.shape[0]
+    L: dict = {}
+    d: list = []
+    for j in range(k):
+        # d_j = A_jj − Σ_m L_jm² d_m,  L_ij = (A_ij − Σ_m L_im L_jm d_m) / d_j
+        d.append(A[j, j] - sum((L[j, m] * L[j, m] * d[m] for m in range(j)), 0.0))
+        for i in range(j + 1, k):
+            L[i, j] = (A[i, j] - sum((L[i, m] * L[j, m] * d[m] for m in range(j)), 0.0)) / d[j]
+    y: list = []
+    for i in range(k):  # L y = b
+        y.append(b[i] - sum((L[i, m] * y[m] for m in range(i)), 0.0))
+    x: list = [None] * k
+    for i in reversed(range(k)):  # D Lᵀ x = y
+        x[i] = y[i] / d[i] - sum((L[m, i] * x[m] for m in range(i + 1, k)), 0.0)
+    return np.stack(x), np.stack(d)

@@ -47,6 +47,7 @@ class ParsedURDF:
     mimic_joints: tuple[str, ...]  # joints with <mimic>, treated as independent coordinates
     link_inertias: dict[str, tuple[float, np.ndarray, np.ndarray]]  # link: (mass, com, rot. inertia at com)
     joints: tuple[dict, ...]  # every URDF joint (fixed ones too), depth-first: name, type, parent, child, …
+    floating_joint: str | None = None  # a root `floating` joint from a `world` link, loaded as the free base
 
 
 def _fail(path: str, what: str) -> URDFError:
@@ -142,13 +143,36 @@ def _link_inertia(path: str, link) -> tuple[float, np.ndarray, np.ndarray, np.nd
     return m, c.copy(), J_link, spatial_inertia.spatial(m, c, J_link)
 
 
-def load(path: str | os.PathLike) -> ParsedURDF:
-    """Parses and checks a URDF file. Raises ``FileNotFoundError`` or :class:`URDFError`."""
+def _free_root(path: str, links: dict, joints: list, floating: bool) -> tuple[list, str | None]:
+    """A `floating` joint whose parent is the root link (e.g. `world`) is the free base of a floating robot:
+    with ``floating=True`` the joint and that root link are dropped (the joint's child becomes the root and
+    :class:`~liescrew.model.Robot` makes it the free body); without it, a clear error."""
+    free = [j for j in joints if j.type == "floating"]
+    if not free:
+        return joints, None
+    children = {j.child for j in joints}
+    j = free[0]
+    at_root = len(free) == 1 and j.parent not in children and sum(k.parent == j.parent for k in joints) == 1
+    if not at_root:
+        raise _fail(path, f"joint '{j.name}' is a floating joint inside the tree (only a floating joint from "
+                          f"the root link, e.g. 'world', is supported, and it becomes the free base)")
+    if not floating:
+        raise _fail(path, f"joint '{j.name}' is a floating joint from the root link '{j.parent}': load the robot "
+                          f"with floating=True (CLI: --floating) to make '{j.child}' its free base")
+    del links[j.parent]
+    return [k for k in joints if k is not j], j.name
+
+
+def load(path: str | os.PathLike, floating: bool = False) -> ParsedURDF:
+    """Parses and checks a URDF file. Raises ``FileNotFoundError`` or :class:`URDFError`.
+
+    ``floating``: the caller makes the root link a free body; a root ``floating`` joint from a ``world`` link is
+    then accepted and dropped (its child is the root), see :func:`_free_root`."""
     path = os.fspath(path)
     urdf, name = _read(path)
     robot = urdf.robot
     links = {l.name: l for l in robot.links}
-    joints = list(robot.joints)
+    joints, floating_joint = _free_root(path, links, list(robot.joints), floating)
     # --- the tree: every joint's links exist, one parent per link, one root, no loop
     parent_joint: dict[str, object] = {}
     children: dict[str, list] = {l: [] for l in links}
@@ -278,4 +302,5 @@ def load(path: str | os.PathLike) -> ParsedURDF:
         mimic_joints=tuple(mimic),
         link_inertias=link_inertias,
         joints=tuple(records),
+        floating_joint=floating_joint,
     )

@@ -45,18 +45,26 @@ def relative_error(ours: np.ndarray, ref: np.ndarray) -> float:
 
 
 class PinocchioModel:
-    """A Pinocchio model of the same URDF, with ``q``/``v`` index maps to our joint order."""
+    """A Pinocchio model of the same URDF, with ``q``/``v`` index maps to our joint order.
+
+    A floating robot is compared with ``buildModelFromUrdf(path, JointModelFreeFlyer())``: Pinocchio's free flyer
+    has ``q = (p, quaternion xyzw)`` and the base's body twist **linear first** ``(v, ω)`` (its wrench ``(f, m)``);
+    ours is ``(p, quaternion wxyz)`` and ``(ω, v)``, so only the orders differ (:meth:`q`, :meth:`v`, :meth:`back`).
+    """
 
     def __init__(self, robot: Robot, path: str | Path | None = None):
         pin = import_pinocchio()
         self.pin = pin
         path = str(path or robot.urdf_path)
-        self.model = pin.buildModelFromUrdf(path)
+        if robot.floating:
+            self.model = pin.buildModelFromUrdf(path, pin.JointModelFreeFlyer())
+        else:
+            self.model = pin.buildModelFromUrdf(path)
         self.model.gravity.linear = np.asarray(robot.gravity, dtype=float)
         self.data = self.model.createData()
         self.robot = robot
-        if self.model.nv != robot.dof:
-            raise ValueError(f"Pinocchio sees {self.model.nv} degrees of freedom, liescrew {robot.dof}")
+        if self.model.nv != robot.nv:
+            raise ValueError(f"Pinocchio sees {self.model.nv} degrees of freedom, liescrew {robot.nv}")
         self.idx_q, self.idx_v, self.continuous = [], [], []
         for name in robot.joint_names:
             jid = self.model.getJointId(name)
@@ -66,23 +74,48 @@ class PinocchioModel:
             self.idx_q.append(j.idx_q)
             self.idx_v.append(j.idx_v)
             self.continuous.append(j.nq == 2)
-        self.idx_v = np.array(self.idx_v, dtype=int)
+        o = 6 if robot.floating else 0
+        # our velocity index k -> Pinocchio's: the base (ω, v) -> Pinocchio's (v, ω) at 3, 4, 5, 0, 1, 2
+        self.idx_v = np.array(([3, 4, 5, 0, 1, 2] if o else []) + self.idx_v, dtype=int)
+        self.idx_q = np.array(self.idx_q, dtype=int)
+        self.continuous = np.array(self.continuous, dtype=bool)
 
     def q(self, q: np.ndarray) -> np.ndarray:
-        """Our ``q`` (n,) → Pinocchio's ``q`` (nq,)."""
-        out = np.zeros(self.model.nq)
-        for k, (iq, cont) in enumerate(zip(self.idx_q, self.continuous)):
-            if cont:
-                out[iq], out[iq + 1] = np.cos(q[k]), np.sin(q[k])
-            else:
-                out[iq] = q[k]
+        """Our ``q`` (..., nq) → Pinocchio's ``q`` (..., nq_pin)."""
+        q = np.asarray(q, dtype=float)
+        out = np.zeros(q.shape[:-1] + (self.model.nq,))
+        o = 0
+        if self.robot.floating:  # (p, w, x, y, z) -> (p, x, y, z, w)
+            out[..., :3], out[..., 3:6], out[..., 6] = q[..., :3], q[..., 4:7], q[..., 3]
+            o = 7
+        qj = q[..., o:]
+        c, iq = self.continuous, self.idx_q
+        out[..., iq[~c]] = qj[..., ~c]
+        out[..., iq[c]], out[..., iq[c] + 1] = np.cos(qj[..., c]), np.sin(qj[..., c])
         return out
 
     def v(self, x: np.ndarray) -> np.ndarray:
-        """A vector in our joint order → Pinocchio's velocity order."""
-        out = np.zeros(self.model.nv)
-        out[self.idx_v] = x
+        """A velocity-like vector (..., nv) in our order → Pinocchio's (base linear first, its joint order)."""
+        x = np.asarray(x, dtype=float)
+        out = np.zeros(x.shape[:-1] + (self.model.nv,))
+        out[..., self.idx_v] = x
         return out
+
+    def back(self, x: np.ndarray) -> np.ndarray:
+        """Pinocchio's velocity-like vector (..., nv) → ours (inverse of :meth:`v`)."""
+        return np.asarray(x, dtype=float)[..., self.idx_v]
+
+    def q_back(self, q_pin: np.ndarray) -> np.ndarray:
+        """Pinocchio's ``q`` → ours (a continuous joint's angle is ``atan2(sin, cos)``; quaternions as given)."""
+        q_pin = np.asarray(q_pin, dtype=float)
+        qj = np.empty(q_pin.shape[:-1] + (self.robot.dof,))
+        c, iq = self.continuous, self.idx_q
+        qj[..., ~c] = q_pin[..., iq[~c]]
+        qj[..., c] = np.arctan2(q_pin[..., iq[c] + 1], q_pin[..., iq[c]])
+        if not self.robot.floating:
+            return qj
+        base = np.concatenate([q_pin[..., :3], q_pin[..., 6:7], q_pin[..., 3:6]], axis=-1)
+        return np.concatenate([base, qj], axis=-1)
 
     def terms(self, q, qd, qdd, tau) -> dict[str, np.ndarray]:
         """Every term at one state, in our joint order."""
@@ -100,6 +133,22 @@ class PinocchioModel:
             "tau": pin.rnea(model, data, pq, pv, pa).copy()[iv],
             "qdd": pin.aba(model, data, pq, pv, pt).copy()[iv],
         }
+
+
+def to_pinocchio(robot: Robot, q, v=None, path: str | Path | None = None):
+    """Our ``(q, v)`` → Pinocchio's ``(q_pin, v_pin)`` for the model ``buildModelFromUrdf(path)`` (fixed base) or
+    ``buildModelFromUrdf(path, JointModelFreeFlyer())`` (floating): quaternion ``wxyz → xyzw``, base twist
+    ``(ω, v) → (v, ω)`` (both local), continuous joints ``θ → (cos θ, sin θ)``, joints in Pinocchio's order.
+    Leading batch axes are kept; ``v_pin`` is ``None`` when ``v`` is. (Any velocity-like vector — ``q̈``, ``τ`` —
+    maps as ``v``.)"""
+    ref = PinocchioModel(robot, path)
+    return ref.q(q), (None if v is None else ref.v(v))
+
+
+def from_pinocchio(robot: Robot, q_pin, v_pin=None, path: str | Path | None = None):
+    """Pinocchio's ``(q_pin, v_pin)`` → our ``(q, v)``, the inverse of :func:`to_pinocchio`."""
+    ref = PinocchioModel(robot, path)
+    return ref.q_back(q_pin), (None if v_pin is None else ref.back(v_pin))
 
 
 def random_states(robot: Robot, samples: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
