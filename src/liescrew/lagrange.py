@@ -4,6 +4,15 @@ Christoffel symbols (6.11), the potential ``P`` and ``N = ∂P/∂q``.
 All functions take ``q``, ``qd`` of shape ``(B, n)``; twists ``(ω, v)`` in world coordinates. Nothing here
 differentiates numerically: the derivative of a joint twist is a bracket, ``∂T_j/∂q_k = ad_{T_k} T_j`` for
 an ancestor k of j, and of a world inertia ``∂I_i^0/∂q_k = −(ad_{T_k}ᵀ I_i^0 + I_i^0 ad_{T_k})``.
+
+A floating robot adds the free base: six more columns at the front of every ``J_i`` — the base's world screws
+``S_b``, the columns of ``Ad_{H_b^0}`` — and one more body, the base, moved by those six only. A base column is an
+"ancestor" of every column, the other base columns included: moving the base by ``exp(ε e_k)`` on the right
+moves every world screw (its own five others too) by ``ad_{S_k}``. ``∂/∂q_k`` of a base column is that right
+derivative, so ``Ṁ = Σ_k ∂_k M v_k`` still holds. The base velocity is a quasi-velocity (no coordinates), so the
+Christoffel symbols are those of ``M`` in the exponential coordinates ``H_b exp(ξ)`` at ``ξ = 0``, where
+``T_b = ξ̇ − ½ ad_ξ ξ̇ + …``: ``∂_k M̃ = ∂_k M − ½ (ad_kᵀ M + M ad_k)``, and ``C = C̃ + ½ M ad_{T_b}`` (ad on the
+base block) — the ``C`` with ``C q̇`` the bias and ``Ṁ = C + Cᵀ``.
 """
 
 from __future__ import annotations
@@ -11,30 +20,55 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from . import kinematics, se3
+from . import inertia, kinematics, se3
 
 Array = NDArray[np.float64]
 
 
+class Columns:
+    """The columns of the ``J_i`` and the bodies they move: ``T`` (B, nv, 6) world twists (a floating base's six
+    first), ``I`` (B, nb, 6, 6) world inertias of the moving bodies (the base first), ``moves`` (nv, nb) which
+    column moves which body, ``anc`` (nv, nv) column a ⪯ column c (a moves all that c moves), ``deep`` (nv, nv)
+    the column whose subtree is the intersection (−1 if none), ``IC`` (B, nv, 6, 6) each column's composite."""
+
+    def __init__(self, robot, q: Array):
+        kin = kinematics.forward(robot, q)
+        if not robot.floating:
+            self.T, self.I, self.moves, self.anc, self.deep = kin.S, kin.I, robot.ancestor, robot.ancestor, robot.deeper
+            IC = kin.I.copy()
+            for i in reversed(range(robot.dof)):  # IC_j = Σ_{i in subtree(j)} I_i (world frame: a plain sum)
+                p = robot.parent[i]
+                if p >= 0:
+                    IC[:, p] += IC[:, i]
+            self.IC = IC
+            return
+        n = robot.dof
+        Hb = kinematics.base_pose(robot, q)
+        Sb = np.swapaxes(se3.Ad(Hb), -1, -2)  # rows: the columns of Ad_{H_b}
+        Ib = inertia.transform(robot.base_inertia, se3.inv(Hb))  # I_b^0
+        self.T = np.concatenate([Sb, kin.S], axis=1)
+        self.I = np.concatenate([Ib[:, None], kin.I], axis=1)
+        moves = np.zeros((6 + n, 1 + n), dtype=bool)
+        moves[:6] = True  # the base columns move every body; a joint moves its subtree
+        moves[6:, 1:] = robot.ancestor
+        anc = np.zeros((6 + n, 6 + n), dtype=bool)
+        anc[:6] = True
+        anc[6:, 6:] = robot.ancestor
+        self.moves, self.anc = moves, anc
+        idx = np.arange(6 + n)
+        self.deep = np.where(anc, idx[None, :], np.where(anc.T, idx[:, None], -1))
+        self.IC = np.einsum("cm,bmij->bcij", moves.astype(float), self.I)
+
+
 def mass_matrix(robot, q: Array) -> Array:
-    """``(B, n) -> (B, n, n)``: ``M(q) = Σ_i J_iᵀ Ad_{H_0^i}ᵀ I_i Ad_{H_0^i} J_i`` (eq. 6.9)."""
-    kin = kinematics.forward(robot, q)
-    M = np.zeros(q.shape + (q.shape[-1],))
-    for i in range(robot.dof):
+    """``(B, nq) -> (B, nv, nv)``: ``M(q) = Σ_i J_iᵀ Ad_{H_0^i}ᵀ I_i Ad_{H_0^i} J_i`` (eq. 6.9)."""
+    cols = Columns(robot, q)
+    M = np.zeros(cols.T.shape[:2] + cols.T.shape[1:2])
+    for i in range(cols.I.shape[1]):
         # J_i = (T_1 … T_i 0 … 0): the twists of the joints that move body i (its ancestors and itself)
-        J = kin.S * robot.ancestor[:, i][None, :, None]  # (B, n, 6), rows are columns of J_i
-        M += J @ kin.I[:, i] @ np.swapaxes(J, -1, -2)
+        J = cols.T * cols.moves[:, i][None, :, None]  # (B, nv, 6), rows are columns of J_i
+        M += J @ cols.I[:, i] @ np.swapaxes(J, -1, -2)
     return M
-
-
-def _composite(robot, I: Array) -> Array:
-    """``IC_j = Σ_{i in subtree(j)} I_i`` (world frame, so a plain sum), ``(B, n, 6, 6)``."""
-    IC = I.copy()
-    for i in reversed(range(robot.dof)):
-        p = robot.parent[i]
-        if p >= 0:
-            IC[:, p] += IC[:, i]
-    return IC
 
 
 def mass_matrix_derivative(robot, q: Array) -> Array:
@@ -45,11 +79,11 @@ def mass_matrix_derivative(robot, q: Array) -> Array:
     ``Q = IC_k`` if c ≺ k:
     ``∂M_ab/∂q_k = (ad_k T_a)ᵀ ([k ⪯ a] IC_c − Q) T_b + T_aᵀ ([k ⪯ b] IC_c − Q) (ad_k T_b)``.
     """
-    n = robot.dof
-    kin = kinematics.forward(robot, q)
-    T, IC = kin.S, _composite(robot, kin.I)
-    anc = robot.ancestor  # anc[j, i]: j ⪯ i
-    deep = robot.deeper  # (n, n) index of the deeper of a, b, or -1 off a branch
+    cols = Columns(robot, q)
+    T, IC = cols.T, cols.IC
+    n = T.shape[1]
+    anc = cols.anc  # anc[j, i]: j ⪯ i
+    deep = cols.deep  # (n, n) index of the deeper of a, b, or -1 off a branch
     on_branch = (deep >= 0)[None, :, :, None, None]
     ICab = np.where(on_branch, IC[:, np.maximum(deep, 0)], 0.0)  # (B, n, n, 6, 6)
     dM = np.zeros(q.shape[:1] + (n, n, n))
@@ -57,7 +91,7 @@ def mass_matrix_derivative(robot, q: Array) -> Array:
         adT = se3.bracket(T[:, k : k + 1], T)  # ad_{T_k} T_a for every a, (B, n, 6)
         # Q_k[c]: the part of IC_c that joint k moves
         below = anc[k][None, :, None, None]  # k ⪯ c
-        above = (anc[:, k] & (np.arange(n) != k))[None, :, None, None]  # c ≺ k
+        above = (anc[:, k] & ~anc[k])[None, :, None, None]  # c ≺ k
         Q = np.where(below, IC, 0.0) + np.where(above, IC[:, k : k + 1], 0.0)
         Qab = np.where(on_branch, Q[:, np.maximum(deep, 0)], 0.0)
         La = anc[k][None, :, None, None, None] * ICab - Qab  # [k ⪯ a] IC_c − Q
@@ -69,9 +103,20 @@ def mass_matrix_derivative(robot, q: Array) -> Array:
 
 
 def christoffel_symbols(robot, q: Array) -> Array:
-    """``(B, n) -> (B, n, n, n)``: ``Γ_ijk = ½(∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i)`` (eq. 6.11)."""
+    """``(B, n) -> (B, n, n, n)``: ``Γ_ijk = ½(∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i)`` (eq. 6.11); for a floating
+    robot, those of ``M̃`` (exponential coordinates of the base, see the module doc) plus ``½ (M ad_k)_ij`` for a
+    base velocity k, so that ``C_ij = Σ_k Γ_ijk q̇_k`` still."""
     dM = mass_matrix_derivative(robot, q)
-    return 0.5 * (dM + np.swapaxes(dM, -1, -2) - np.transpose(dM, (0, 3, 1, 2)))
+    if not robot.floating:
+        return 0.5 * (dM + np.swapaxes(dM, -1, -2) - np.transpose(dM, (0, 3, 1, 2)))
+    M = mass_matrix(robot, q)
+    ad = np.zeros((6, robot.nv, robot.nv))  # ad_{e_k} on the base block
+    ad[:, :6, :6] = se3.ad(np.eye(6))
+    MA = np.einsum("zil,klj->zijk", M, ad)  # (M ad_k)_ij
+    dM[..., :6] -= 0.5 * (np.swapaxes(MA[..., :6], 1, 2) + MA[..., :6])  # ∂_k M̃ = ∂_k M − ½(ad_kᵀ M + M ad_k)
+    G = 0.5 * (dM + np.swapaxes(dM, -1, -2) - np.transpose(dM, (0, 3, 1, 2)))
+    G[..., :6] += 0.5 * MA[..., :6]
+    return G
 
 
 def coriolis_matrix(robot, q: Array, qd: Array) -> Array:
@@ -113,6 +158,14 @@ def gravity_vector(robot, q: Array) -> Array:
     """
     kin = kinematics.forward(robot, q)
     m, mc = _first_moments(robot, kin)
-    w, v = kin.S[..., :3], kin.S[..., 3:]
+    T = kin.S
+    if robot.floating:  # the base's six columns move the whole robot, base included
+        cols = Columns(robot, q)
+        mt = cols.I[:, :, 5, 5].sum(axis=1)
+        mct = se3.so3.vee(cols.I[..., :3, 3:]).sum(axis=1)
+        T = cols.T
+        m = np.concatenate([np.repeat(mt[:, None], 6, axis=1), m], axis=1)
+        mc = np.concatenate([np.repeat(mct[:, None], 6, axis=1), mc], axis=1)
+    w, v = T[..., :3], T[..., 3:]
     dp = se3.so3.cross(w, mc) + m[..., None] * v
     return -np.einsum("zni,i->zn", dp, robot.gravity)

@@ -279,13 +279,13 @@ class Robot:
     def christoffel_symbols(self, q: ArrayLike) -> Array:
         """``Γ_ijk = ½(∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i)``, ``(..., n) -> (..., n, n, n)``."""
         lead, flat = self._states(q=q)
-        n = self.dof
+        n = self.nv
         return batch.run(lambda q: lagrange.christoffel_symbols(self, q), lead, flat, (n, n, n), chunk=64)
 
     def mass_matrix_derivative(self, q: ArrayLike) -> Array:
         """``dM[..., a, b, k] = ∂M_ab/∂q_k`` from Lie brackets, ``(..., n) -> (..., n, n, n)``."""
         lead, flat = self._states(q=q)
-        n = self.dof
+        n = self.nv
         return batch.run(lambda q: lagrange.mass_matrix_derivative(self, q), lead, flat, (n, n, n), chunk=64)
 
     def coriolis_matrix(self, q: ArrayLike, qd: ArrayLike, method: Method = "recursive") -> Array:

@@ -152,13 +152,17 @@ def from_pinocchio(robot: Robot, q_pin, v_pin=None, path: str | Path | None = No
 
 
 def random_states(robot: Robot, samples: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``samples`` random ``(q, q̇, q̈)``, each ``(samples, n)``: ``q`` within finite limits (else ±π)."""
+    """``samples`` random ``(q, q̇, q̈)``, ``(samples, nq)``, ``(samples, nv)`` twice: joints within finite limits
+    (else ±π), a floating base anywhere in the unit cube, any orientation (``Robot.random_configuration``)."""
     rng = np.random.default_rng(seed)
-    n = robot.dof
-    lo = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)
-    hi = np.where(np.isfinite(robot.upper), robot.upper, np.pi)
-    q = rng.uniform(lo, hi, size=(samples, n))
-    return q, rng.normal(size=(samples, n)), rng.normal(size=(samples, n))
+    if not robot.floating:  # as before, so that fixed-base reports keep their states
+        n = robot.dof
+        lo = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)
+        hi = np.where(np.isfinite(robot.upper), robot.upper, np.pi)
+        q = rng.uniform(lo, hi, size=(samples, n))
+        return q, rng.normal(size=(samples, n)), rng.normal(size=(samples, n))
+    q = robot.random_configuration(rng, (samples,))
+    return q, rng.normal(size=(samples, robot.nv)), rng.normal(size=(samples, robot.nv))
 
 
 @dataclass
@@ -198,7 +202,7 @@ class Report:
 
 def compare(path: str | Path, samples: int = 20, seed: int = 0, tolerance: float = TOLERANCE,
             methods: tuple[str, ...] = METHODS, name: str | None = None,
-            gravity=(0.0, 0.0, -9.81)) -> Report:
+            gravity=(0.0, 0.0, -9.81), floating: bool = False) -> Report:
     """Compares every term of every method with Pinocchio on ``samples`` random states of a URDF.
 
     Keys of ``Report.errors``: ``"M"``, ``"C"``, ``"N"``, ``"K"``, ``"P"``, ``"tau"`` (RNEA), ``"qdd"`` (ABA) and
@@ -209,23 +213,26 @@ def compare(path: str | Path, samples: int = 20, seed: int = 0, tolerance: float
     same as ``tolerance`` for well-conditioned robots), and ``"qdd_residual"`` — Pinocchio's own equation of
     motion at our ``q̈``, ``|M_pin q̈ + b_pin − τ| / max(1, |τ|)`` — is held to ``tolerance`` whatever ``κ``.
     A robot whose ``M`` is singular (a joint that moves no mass) is compared on everything but ``q̈``.
+
+    ``floating=True`` loads the robot with a free base and compares with Pinocchio's free-flyer model (all the
+    terms, base block included, after the mapping of :class:`PinocchioModel`).
     """
     t0 = time.perf_counter()
-    robot = Robot.from_urdf(path, gravity=gravity)
+    robot = Robot.from_urdf(path, gravity=gravity, floating=floating)
     ref = PinocchioModel(robot, path)
     q, qd, qdd = random_states(robot, samples, seed)
     # τ for the forward-dynamics check comes from Pinocchio, so q̈ has the size of real accelerations
     pin_, model, data = ref.pin, ref.model, ref.data
     pins, bias, kappa = [], [], 0.0
-    taus = np.empty_like(q)
+    taus = np.empty_like(qd)
     for s in range(samples):
         pq, pv = ref.q(q[s]), ref.v(qd[s])
         taus[s] = pin_.rnea(model, data, pq, pv, ref.v(qdd[s]))[ref.idx_v]
         pins.append(ref.terms(q[s], qd[s], qdd[s], taus[s]))
         bias.append(pin_.rnea(model, data, pq, pv, np.zeros(model.nv))[ref.idx_v])  # C q̇ + N
-        kappa = max(kappa, float(np.linalg.cond(pins[-1]["M"])) if robot.dof else 1.0)
-    report = Report(name or robot.name, str(path), robot.dof, samples, tolerance=tolerance)
-    bound = robot.dof * kappa * np.finfo(float).eps
+        kappa = max(kappa, float(np.linalg.cond(pins[-1]["M"])) if robot.nv else 1.0)
+    report = Report(name or robot.name, str(path), robot.nv, samples, tolerance=tolerance)
+    bound = robot.nv * kappa * np.finfo(float).eps
     for method in methods:
         suffix = "" if method == "recursive" else f":{method}"
         ours = {
@@ -257,13 +264,14 @@ def compare(path: str | Path, samples: int = 20, seed: int = 0, tolerance: float
 
 
 def check(name: str, path: str | Path, samples: int = 20, seed: int = 0, tolerance: float = TOLERANCE,
-          methods: tuple[str, ...] = METHODS) -> Report:
+          methods: tuple[str, ...] = METHODS, floating: bool = False) -> Report:
     """:func:`compare`, but a robot that cannot be checked comes back with its ``reason`` instead of raising."""
     from .errors import URDFError
 
     t0 = time.perf_counter()
     try:
-        return compare(path, samples=samples, seed=seed, tolerance=tolerance, methods=methods, name=name)
+        return compare(path, samples=samples, seed=seed, tolerance=tolerance, methods=methods, name=name,
+                       floating=floating)
     except PinocchioMissing:
         raise
     except (FileNotFoundError, URDFError, ValueError, np.linalg.LinAlgError) as e:
@@ -272,7 +280,7 @@ def check(name: str, path: str | Path, samples: int = 20, seed: int = 0, toleran
         reason = f"{type(e).__name__}: {e}"
     dof = 0
     try:
-        dof = Robot.from_urdf(path).dof
+        dof = Robot.from_urdf(path, floating=floating).nv
     except Exception:
         pass
     return Report(name, str(path), dof, 0, tolerance=tolerance, seconds=time.perf_counter() - t0, reason=reason)
