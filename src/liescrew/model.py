@@ -190,6 +190,12 @@ class Robot:
         """Size of ``q̇``, ``q̈`` and ``τ``: ``n``, or ``6 + n`` for a floating robot."""
         return self.dof + (6 if self.floating else 0)
 
+    def coordinate_name(self, k: int) -> str:
+        """What velocity coordinate ``k`` is, for messages: ``"joint 'name'"`` or ``"the floating base (ω_x)"``."""
+        if self.floating and k < 6:
+            return f"the floating base ({('ω_x', 'ω_y', 'ω_z', 'v_x', 'v_y', 'v_z')[k]})"
+        return f"joint '{self.joint_names[k - (6 if self.floating else 0)]}'"
+
     # ------------------------------------------------------------------ the configuration group (liescrew.floating)
     def neutral(self) -> Array:
         """``(nq,)``: joints at 0 and, for a floating robot, the base at the origin, unrotated ``(1, 0, 0, 0)``."""
@@ -460,7 +466,7 @@ def _cholesky_solve(robot: Robot, M: Array, rhs: Array) -> Array:
         d = M[:, j, j] - np.einsum("bk,bk->b", L[:, j, :j], L[:, j, :j])
         if np.any(d <= 1e-12 * scale):
             raise np.linalg.LinAlgError(
-                f"M(q) is singular: joint '{robot.joint_names[j]}' moves no mass (pivot {d.min():.3g})"
+                f"M(q) is singular: {robot.coordinate_name(j)} moves no mass (pivot {d.min():.3g})"
             )
         L[:, j, j] = np.sqrt(d)
         L[:, j + 1 :, j] = (M[:, j + 1 :, j] - np.einsum("bik,bk->bi", L[:, j + 1 :, :j], L[:, j, :j])) / L[

@@ -22,7 +22,7 @@ def _inertia(rng: np.random.Generator) -> tuple[float, np.ndarray]:
 
 def random_urdf(n: int, seed: int = 0, tree: bool = False, fixed_fraction: float = 0.15,
                 massless_fraction: float = 0.1, kinds: tuple[str, ...] = ("revolute", "continuous", "prismatic"),
-                aligned: bool = False, name: str | None = None) -> str:
+                aligned: bool = False, name: str | None = None, base_inertial: bool = False) -> str:
     """A URDF string with ``n`` moving joints (plus some fixed ones).
 
     Args:
@@ -33,10 +33,17 @@ def random_urdf(n: int, seed: int = 0, tree: bool = False, fixed_fraction: float
         massless_fraction: share of links without ``<inertial>`` (never a leaf, so ``M`` stays regular).
         kinds: joint types to draw moving joints from.
         aligned: axes along x, y or z (as most real robots) instead of random directions.
+        base_inertial: give the root link a random inertia too (it matters once the root is a free body:
+            a massless free base under a single joint would make ``M`` singular).
     """
     rng = np.random.default_rng(seed)
     label = name or f"random_{'tree' if tree else 'chain'}_{n}_{seed}"
     lines = [f'<robot name="{label}">', '  <link name="base"/>']
+    if base_inertial:
+        m, J = _inertia(np.random.default_rng([seed, 1]))
+        lines[-1] = ('  <link name="base"><inertial><origin xyz="0.01 -0.02 0.03" rpy="0.1 0.2 0.3"/>'
+                     f'<mass value="{m:.17g}"/><inertia ixx="{J[0, 0]:.17g}" ixy="{J[0, 1]:.17g}" ixz="{J[0, 2]:.17g}" '
+                     f'iyy="{J[1, 1]:.17g}" iyz="{J[1, 2]:.17g}" izz="{J[2, 2]:.17g}"/></inertial></link>')
     links = ["base"]
     moving = 0
     k = 0

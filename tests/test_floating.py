@@ -1,0 +1,231 @@
+"""Floating base: the free body of section 6.1 at the root of the tree.
+
+Layer 3 (Pinocchio's ``JointModelFreeFlyer``) on the legged robots and humanoids of example-robot-data, a
+quadrotor and random floating trees; layer 1 (the configuration group) and layer 2 (identities) beside it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from liescrew import Robot, URDFError, floating, robots, se3, validate
+
+TOL = validate.TOLERANCE
+LEGGED = ["solo12", "anymal", "go2", "talos_full_v2", "g1_29dof_with_hand_rev_1_0", "icub", "romeo_small",
+          "quadrotor_base"]
+
+
+def check(report: validate.Report, log: list) -> None:
+    """Every term ≤ 1e-9, and so is Pinocchio's own equation of motion at our q̈ (``qdd_residual``); only q̈
+    itself may be held to ``n κ(M) ε`` where M is that ill-conditioned (icub: κ ≈ 10¹⁰, tiny eye links) — no
+    double-precision solver can do better there, Pinocchio's included."""
+    log.append(report)
+    bad = {k: v for k, v in report.errors.items()
+           if not v <= (report.tolerance_of(k) if k.split(":")[0] == "qdd" else TOL)}
+    assert not bad, f"{report.name}: terms off against Pinocchio's free flyer: {bad}"
+    assert len(report.errors) == 15  # M, C, N, K, P, τ, q̈, q̈ residual, both methods (P once)
+    assert report.passed
+
+
+@pytest.mark.parametrize("name", LEGGED)
+def test_legged_robots_and_humanoids_against_the_free_flyer(name, validation_log):
+    samples = 2 if name in ("talos_full_v2", "g1_29dof_with_hand_rev_1_0") else 3
+    check(validate.compare(robots.find(name), samples=samples, seed=3, name=f"{name} (floating)", floating=True),
+          validation_log)
+
+
+@pytest.mark.parametrize("n, seed", [(1, 0), (7, 1), (18, 2), (40, 3)])
+def test_random_floating_trees(random_files, n, seed, validation_log):
+    path = random_files(n, 700 + seed, tree=True, base_inertial=True)
+    check(validate.compare(path, samples=2 if n > 20 else 3, seed=seed, name=f"random_tree_{n} (floating)",
+                           floating=True), validation_log)
+
+
+def test_a_fixed_arm_loads_floating_too(validation_log):
+    check(validate.compare(robots.find("ur5_robot"), samples=3, name="ur5 (floating)", floating=True), validation_log)
+
+
+def test_quadrotor_reduces_to_the_rigid_body_of_section_6_1():
+    """One free body: ``M`` is its 6x6 inertia, ``C T = −ad_Tᵀ (I T)``, and forward dynamics is section 6.1's
+    ``I Ṫ = ad_Tᵀ I T + W`` with gravity as a wrench in body axes."""
+    from liescrew.rigid_body import RigidBody
+
+    robot = Robot.from_urdf(robots.find("quadrotor_base"), floating=True)
+    assert robot.dof == 0 and robot.nq == 7 and robot.nv == 6
+    body = RigidBody(robot.base_inertia)
+    rng = np.random.default_rng(0)
+    q, T, W = robot.random_configuration(rng), rng.normal(size=6), rng.normal(size=6)
+    np.testing.assert_allclose(robot.mass_matrix(q), robot.base_inertia, atol=1e-14)
+    np.testing.assert_allclose(robot.coriolis_matrix(q, T) @ T, -body.gyroscopic(T), atol=1e-13)
+    R = floating.quaternion_to_rotation(q[3:7])
+    m, c = body.inertia[5, 5], se3.so3.vee(body.inertia[:3, 3:]) / body.inertia[5, 5]
+    g_body = R.T @ robot.gravity
+    W_gravity = np.concatenate([np.cross(c, m * g_body), m * g_body])  # m g at the centre of mass, base axes
+    Td = np.linalg.solve(body.inertia, body.gyroscopic(T) + W + W_gravity)
+    np.testing.assert_allclose(robot.forward_dynamics(q, T, W), Td, rtol=1e-12, atol=1e-12)
+
+
+# ------------------------------------------------------------------------------------ the configuration group
+@pytest.fixture(scope="module")
+def solo():
+    return Robot.from_urdf(robots.find("solo12"), floating=True)
+
+
+def test_sizes_and_coordinates(solo):
+    assert (solo.dof, solo.nq, solo.nv) == (12, 19, 18)
+    q0 = solo.neutral()
+    assert q0.shape == (19,) and np.array_equal(q0[:7], [0, 0, 0, 1, 0, 0, 0])
+    q = solo.random_configuration(0, (5, 2))
+    assert q.shape == (5, 2, 19)
+    np.testing.assert_allclose(np.linalg.norm(q[..., 3:7], axis=-1), 1.0, atol=1e-15)
+
+
+def test_integrate_is_the_exponential_on_se3_and_difference_its_inverse(solo):
+    rng = np.random.default_rng(1)
+    q0 = solo.random_configuration(rng, (4,))
+    v = rng.normal(size=(4, 18))
+    q1 = solo.integrate(q0, v, 0.3)
+    H = floating.base_pose(q0[:, :7]) @ se3.exp(0.3 * v[:, :6])  # H exp(T dt)
+    np.testing.assert_allclose(floating.base_pose(q1[:, :7]), H, atol=1e-14)
+    np.testing.assert_allclose(q1[:, 7:], q0[:, 7:] + 0.3 * v[:, 6:], atol=1e-15)
+    np.testing.assert_allclose(np.linalg.norm(q1[:, 3:7], axis=-1), 1.0, atol=1e-15)
+    np.testing.assert_allclose(solo.difference(q0, q1), 0.3 * v, atol=1e-12)
+    np.testing.assert_allclose(solo.integrate(q0, solo.difference(q0, q1)), q1 * np.sign(q1[:, 3:4] * 0 + 1),
+                               atol=1e-12)
+
+
+def test_quaternion_round_trip():
+    rng = np.random.default_rng(2)
+    quat = floating.random_quaternions(rng, (200,))
+    quat *= np.sign(quat[:, :1])
+    R = floating.quaternion_to_rotation(quat)
+    np.testing.assert_allclose(R @ np.swapaxes(R, -1, -2), np.broadcast_to(np.eye(3), R.shape), atol=1e-14)
+    np.testing.assert_allclose(floating.rotation_to_quaternion(R), quat, atol=1e-14)
+    # near the four branches of Shepperd's method
+    for axis in np.eye(3):
+        Rp = se3.so3.exp(np.pi * axis * (1 - 1e-12))
+        np.testing.assert_allclose(floating.quaternion_to_rotation(floating.rotation_to_quaternion(Rp)), Rp,
+                                   atol=1e-12)
+
+
+def test_a_non_unit_quaternion_is_rejected(solo):
+    q = solo.neutral()
+    q[3] = 1.1
+    with pytest.raises(ValueError, match=r"quaternion \(w, x, y, z\) and must have norm 1"):
+        solo.mass_matrix(q)
+    q[3] = 1.0 + 1e-9  # rounding drift is fine: the rotation of quat/|quat| is used
+    assert np.isfinite(solo.mass_matrix(q)).all()
+
+
+def test_wrong_sizes_name_both_and_the_base(solo):
+    with pytest.raises(ValueError, match=r"q must have shape \(\.\.\., 19\) \(7 base coordinates .* \+ 12 joints, "
+                                         r"floating base\), got \(12,\)"):
+        solo.mass_matrix(np.zeros(12))
+    with pytest.raises(ValueError, match=r"qd must have shape \(\.\.\., 18\) \(6 base .* floating base\)"):
+        solo.coriolis_matrix(solo.neutral(), np.zeros(12))
+    fixed = Robot.from_urdf(robots.find("solo12"))
+    with pytest.raises(ValueError, match=r"\(\.\.\., 12\) \(one value per joint: 12 joints, fixed base; a floating "
+                                         r"base would make it 7 \+ 12 = 19"):
+        fixed.mass_matrix(np.zeros(19))
+
+
+def test_pinocchio_conversions_round_trip(solo):
+    rng = np.random.default_rng(3)
+    q = solo.random_configuration(rng, (3,))
+    v = rng.normal(size=(3, 18))
+    qp, vp = validate.to_pinocchio(solo, q, v)
+    assert qp.shape == (3, 19) and vp.shape == (3, 18)
+    np.testing.assert_allclose(qp[:, 3:7], np.concatenate([q[:, 4:7], q[:, 3:4]], axis=1))  # xyzw
+    np.testing.assert_allclose(vp[:, :3], v[:, 3:6])  # linear first
+    q2, v2 = validate.from_pinocchio(solo, qp, vp)
+    np.testing.assert_allclose(q2, q, atol=1e-15)
+    np.testing.assert_allclose(v2, v)
+    # Pinocchio's own integrate agrees with ours (the same group, the same body twist)
+    model = pin.buildModelFromUrdf(str(solo.urdf_path), pin.JointModelFreeFlyer())
+    q1 = pin.integrate(model, qp[0], 0.7 * vp[0])
+    ours = validate.from_pinocchio(solo, q1)[0]
+    np.testing.assert_allclose(solo.integrate(q[0], v[0], 0.7), ours, atol=1e-12)
+
+
+def test_continuous_joints_map_to_cos_sin(random_files):
+    path = random_files(6, 750, tree=True, kinds=("continuous",))
+    robot = Robot.from_urdf(path, floating=True)
+    q = robot.random_configuration(4)
+    qp, _ = validate.to_pinocchio(robot, q)
+    assert qp.shape == (7 + 2 * robot.dof,)
+    np.testing.assert_allclose(validate.from_pinocchio(robot, qp)[0], q, atol=1e-14)
+
+
+# ------------------------------------------------------------------------------------ identities
+def test_mdot_minus_2c_is_skew_and_c_qd_is_the_bias(random_files):
+    robot = Robot.from_urdf(random_files(9, 760, tree=True), floating=True, gravity=(0, 0, 0))
+    rng = np.random.default_rng(5)
+    q, v = robot.random_configuration(rng), rng.normal(size=robot.nv)
+    C = robot.coriolis_matrix(q, v)
+    h = 1e-6  # finite differences along the motion, on the group (a test may differentiate)
+    Md = (robot.mass_matrix(robot.integrate(q, v, h)) - robot.mass_matrix(robot.integrate(q, v, -h))) / (2 * h)
+    np.testing.assert_allclose(Md, C + C.T, atol=1e-7)
+    np.testing.assert_allclose(C @ v, robot.inverse_dynamics(q, v, np.zeros(robot.nv)), atol=1e-12)
+    np.testing.assert_allclose(robot.mass_matrix_derivative(q) @ v, Md, atol=1e-7)
+
+
+def test_gravity_is_the_gradient_of_the_potential_on_the_group(random_files):
+    robot = Robot.from_urdf(random_files(5, 770, tree=True), floating=True, gravity=(0.3, -1.0, -9.81))
+    q = robot.random_configuration(6)
+    h, N = 1e-6, np.empty(robot.nv)
+    for k in range(robot.nv):
+        e = np.zeros(robot.nv)
+        e[k] = h
+        N[k] = (robot.potential_energy(robot.integrate(q, e)) - robot.potential_energy(robot.integrate(q, -e))) / (2 * h)
+    np.testing.assert_allclose(robot.gravity_vector(q), N, atol=1e-7)
+
+
+def test_a_massless_base_under_one_joint_is_singular_and_named(random_files):
+    robot = Robot.from_urdf(random_files(1, 790), floating=True)  # the root link 'base' has no inertia
+    q = robot.random_configuration(0)
+    for method in ("recursive", "lagrange"):
+        with pytest.raises(np.linalg.LinAlgError, match="M\\(q\\) is singular: (the floating base|joint)"):
+            robot.forward_dynamics(q, np.zeros(robot.nv), np.zeros(robot.nv), method=method)
+
+
+def test_batches_and_a_fixed_robot_unchanged(random_files):
+    path = random_files(6, 780, tree=True)
+    robot = Robot.from_urdf(path, floating=True)
+    rng = np.random.default_rng(7)
+    q, v, a = robot.random_configuration(rng, (2, 3)), rng.normal(size=(2, 3, robot.nv)), rng.normal(size=(2, 3, robot.nv))
+    tau = robot.inverse_dynamics(q, v, a)
+    assert tau.shape == (2, 3, robot.nv)
+    np.testing.assert_allclose(robot.forward_dynamics(q, v, tau), a, atol=1e-9)
+    np.testing.assert_allclose(tau[1, 2], robot.inverse_dynamics(q[1, 2], v[1, 2], a[1, 2]), atol=1e-13)
+    fixed = Robot.from_urdf(path)
+    assert not fixed.floating and fixed.nq == fixed.nv == fixed.dof == robot.dof
+
+
+# ------------------------------------------------------------------------------------ URDF
+def test_a_root_floating_joint_from_world_is_the_free_base(tmp_path):
+    text = robots.find("solo12").read_text()
+    head, rest = text.split(">", 1) if text.lstrip().startswith("<robot") else text.split("<robot", 1)
+    i = text.index("<link")
+    world = ('<link name="world"/><joint name="root_joint" type="floating"><parent link="world"/>'
+             '<child link="base_link"/></joint>\n')
+    path = tmp_path / "solo_world.urdf"
+    path.write_text(text[:i] + world + text[i:])
+    robot = Robot.from_urdf(path, floating=True)
+    assert robot.base_joint == "root_joint" and robot.root == "base_link" and robot.dof == 12
+    ref = Robot.from_urdf(robots.find("solo12"), floating=True)
+    q = ref.random_configuration(0)
+    np.testing.assert_allclose(robot.mass_matrix(q), ref.mass_matrix(q), atol=1e-14)
+    with pytest.raises(URDFError, match=r"'root_joint' is a floating joint from the root link 'world': load the "
+                                        r"robot with floating=True"):
+        Robot.from_urdf(path)
+
+
+def test_a_planar_root_joint_is_still_an_error(tmp_path):
+    path = tmp_path / "planar.urdf"
+    path.write_text('<robot name="p"><link name="world"/><link name="b"><inertial><mass value="1"/>'
+                    '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>'
+                    '<joint name="j" type="planar"><parent link="world"/><child link="b"/></joint></robot>')
+    with pytest.raises(URDFError, match=r"joint 'j' has unsupported type 'planar'"):
+        Robot.from_urdf(path, floating=True)
