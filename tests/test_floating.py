@@ -229,3 +229,56 @@ def test_a_planar_root_joint_is_still_an_error(tmp_path):
                     '<joint name="j" type="planar"><parent link="world"/><child link="b"/></joint></robot>')
     with pytest.raises(URDFError, match=r"joint 'j' has unsupported type 'planar'"):
         Robot.from_urdf(path, floating=True)
+
+
+# ------------------------------------------------------------------------------------ Jacobians, momentum, CoM
+PIN_FRAMES = {"world": pin.WORLD, "local": pin.LOCAL, "local_world_aligned": pin.LOCAL_WORLD_ALIGNED}
+
+
+@pytest.mark.parametrize("name", ["solo12", "talos_full_v2", "quadrotor_base", "random"])
+def test_jacobians_com_and_centroidal_momentum_against_pinocchio(name, random_files):
+    path = random_files(12, 800, tree=True, base_inertial=True) if name == "random" else robots.find(name)
+    robot = Robot.from_urdf(path, floating=True)
+    ref = validate.PinocchioModel(robot, path)
+    model, data, iv = ref.model, ref.data, ref.idx_v
+    rng = np.random.default_rng(8)
+    q, v = robot.random_configuration(rng, (2,)), rng.normal(size=(2, robot.nv))
+    swap = lambda X: np.concatenate([X[3:], X[:3]])  # noqa: E731  (Pinocchio: linear first)
+    links = sorted(robot.frames)
+    links = [robot.root] + [links[k] for k in np.random.default_rng(0).choice(len(links), 3)]
+    AG, dAG = robot.centroidal_momentum_matrix(q), robot.centroidal_momentum_bias(q, v)
+    com, Jc = robot.center_of_mass(q), robot.com_jacobian(q)
+    J = {(link, f): robot.jacobian(q, link, f) for link in links for f in PIN_FRAMES}
+    for s in range(2):
+        pq, pv = ref.q(q[s]), ref.v(v[s])
+        assert validate.relative_error(AG[s], swap(pin.ccrba(model, data, pq, pv))[:, iv]) <= TOL
+        pin.computeCentroidalMomentumTimeVariation(model, data, pq, pv, np.zeros(model.nv))
+        assert validate.relative_error(dAG[s], swap(data.dhg.vector)) <= TOL
+        assert validate.relative_error(com[s], pin.centerOfMass(model, data, pq)) <= TOL
+        assert validate.relative_error(Jc[s], pin.jacobianCenterOfMass(model, data, pq)[:, iv]) <= TOL
+        for (link, f), Js in J.items():
+            assert Js.shape == (2, 6, robot.nv)
+            Jp = swap(pin.computeFrameJacobian(model, data, pq, model.getFrameId(link), PIN_FRAMES[f]))[:, iv]
+            assert validate.relative_error(Js[s], Jp) <= TOL, (link, f)
+
+
+def test_an_external_wrench_is_the_rate_of_the_total_momentum(random_files):
+    """In zero gravity, at any velocity: ``ḣ_0 = A_0 q̈ + Ȧ_0 q̇ = W`` (world wrench about the origin), whatever
+    link the wrench is applied to — the whole robot's ``Ṗ = W``."""
+    robot = Robot.from_urdf(random_files(10, 810, tree=True, base_inertial=True), floating=True, gravity=(0, 0, 0))
+    rng = np.random.default_rng(9)
+    q, v = robot.random_configuration(rng), rng.normal(size=robot.nv)
+    W = rng.normal(size=6)
+    for link in (robot.root, robot.body_names[-1]):
+        qdd = robot.forward_dynamics(q, v, np.zeros(robot.nv), wrenches={link: W}, wrench_frame="world")
+        A0 = robot.centroidal_momentum_matrix(q)  # about the CoM: move W there too
+        c = robot.center_of_mass(q)
+        WG = np.concatenate([W[:3] - np.cross(c, W[3:]), W[3:]])
+        np.testing.assert_allclose(A0 @ qdd + robot.centroidal_momentum_bias(q, v), WG, atol=1e-10)
+
+
+def test_friction_acts_on_the_joints_only(solo):
+    robot = solo.with_friction(damping=np.full(12, 0.5))
+    v = np.arange(18.0)
+    tau = robot.friction_torque(v)
+    assert np.array_equal(tau[:6], np.zeros(6)) and np.allclose(tau[6:], -0.5 * v[6:])

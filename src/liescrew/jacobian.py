@@ -6,6 +6,9 @@ Twists are ``(ω, v)``, wrenches ``(m, f)``; shapes: ``q`` ``(B, n)`` → ``J`` 
   body that is at the world origin, in world axes. Its dual wrench is a moment about the world origin.
 - ``"local"``: the body twist ``T^{i,0}`` in the link's own frame, ``Ad_{H_0^i} J_world``.
 - ``"local_world_aligned"``: ``ω`` and the velocity of the link's origin, both in world axes.
+
+A floating robot's Jacobians have ``nv = 6 + n`` columns, the base's six first: in the world frame they are the
+columns of ``Ad_{H_b^0}`` (the base's body twist seen in world coordinates), for every link.
 """
 
 from __future__ import annotations
@@ -29,27 +32,33 @@ def link_frame(robot, link: str) -> tuple[int, Array]:
 
 
 def link_pose(robot, q: Array, link: str) -> Array:
-    """``(B, n) -> (B, 4, 4)``: ``H_link^0(q)``."""
+    """``(B, nq) -> (B, 4, 4)``: ``H_link^0(q)``."""
     body, H = link_frame(robot, link)
-    if body < 0:
-        return np.broadcast_to(H, (q.shape[0], 4, 4)).copy()
-    return kinematics.body_poses(robot, q)[:, body] @ H
+    if body >= 0:
+        return kinematics.body_poses(robot, q)[:, body] @ H
+    if robot.floating:  # welded to the free base
+        return kinematics.base_pose(robot, q) @ H
+    return np.broadcast_to(H, (q.shape[0], 4, 4)).copy()
 
 
 def jacobian(robot, q: Array, link: str, frame: str = "world") -> Array:
-    """``(B, n) -> (B, 6, n)``: the geometric Jacobian of ``link`` in ``frame`` (see the module doc)."""
+    """``(B, nq) -> (B, 6, nv)``: the geometric Jacobian of ``link`` in ``frame`` (see the module doc)."""
     if frame not in FRAMES:
         raise ValueError(f"frame must be one of {', '.join(FRAMES)}, got {frame!r}")
     body, H_link_body = link_frame(robot, link)
-    B, n = q.shape
-    if body < 0:  # welded to the fixed base: nothing moves it
-        return np.zeros((B, 6, n))
+    B = q.shape[0]
+    if body < 0 and not robot.floating:  # welded to the fixed base: nothing moves it
+        return np.zeros((B, 6, robot.nv))
     kin = kinematics.forward(robot, q)
     # J_world = (T_1 … T_i 0 … 0): the world twists of the joints that move the body (eq. 6.8)
-    J = np.swapaxes(kin.S * robot.ancestor[:, body][None, :, None], -1, -2)
+    moves = robot.ancestor[:, body] if body >= 0 else np.zeros(robot.dof, dtype=bool)
+    J = np.swapaxes(kin.S * moves[None, :, None], -1, -2)
+    Hb = kinematics.base_pose(robot, q)
+    if Hb is not None:  # the free base moves every link: its world screws Ad_{H_b} first
+        J = np.concatenate([se3.Ad(Hb), J], axis=-1)
     if frame == "world":
         return J
-    H = kin.H[:, body] @ H_link_body  # H_link^0
+    H = (kin.H[:, body] if body >= 0 else Hb) @ H_link_body  # H_link^0
     if frame == "local":
         return se3.Ad(se3.inv(H)) @ J  # T^i = Ad_{H_0^i} T^0
     # velocity of the link origin p: v + ω × p = v − p̃ ω
@@ -62,7 +71,7 @@ def wrench_torque(robot, q: Array, wrenches: dict, frame: str = "local") -> Arra
     """``τ_i = Σ_links J_linkᵀ W_link``, ``(B, n)``, for wrenches ``W = (m, f)`` given in ``frame``:
     ``"local"`` (link frame, about the link origin), ``"world"`` (world axes, moment about the world origin) or
     ``"local_world_aligned"`` (world axes, about the link origin). Each ``W`` is ``(6,)`` or ``(B, 6)``."""
-    tau = np.zeros(q.shape)
+    tau = np.zeros((q.shape[0], robot.nv))
     for link, W in wrenches.items():
         W = np.asarray(W, dtype=float)
         if W.shape[-1:] != (6,):

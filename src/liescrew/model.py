@@ -340,6 +340,46 @@ class Robot:
         kernel = lambda q: _jacobian.jacobian(self, q, link, frame)  # noqa: E731
         return batch.run(kernel, lead, flat, (6, self.nv), chunk=batch.chunk_for(self.nv))
 
+    # ------------------------------------------------------------------ momentum and the centre of mass
+    def center_of_mass(self, q: ArrayLike) -> Array:
+        """The moving bodies' centre of mass (a free base included), world coordinates, ``(..., nq) -> (..., 3)``."""
+        from . import centroidal
+
+        lead, flat = self._states(q=q)
+        return batch.run(lambda q: centroidal.center_of_mass(self, q), lead, flat, (3,), chunk=256)
+
+    def com_jacobian(self, q: ArrayLike) -> Array:
+        """``J_c`` with ``ċ = J_c q̇``, ``(..., nq) -> (..., 3, nv)``."""
+        from . import centroidal
+
+        lead, flat = self._states(q=q)
+        return batch.run(lambda q: centroidal.com_jacobian(self, q), lead, flat, (3, self.nv), chunk=256)
+
+    def spatial_momentum(self, q: ArrayLike, qd: ArrayLike) -> Array:
+        """``h_0 = Σ_i I_i^0 V_i``, the robot's momentum about the world origin in world coordinates, moment first
+        ``(..., 6)``; conserved in free flight without gravity (section 6.1's ``Ṗ = ad_Tᵀ P`` for the whole robot)."""
+        from . import centroidal
+
+        lead, flat = self._states(q=q, qd=qd)
+        kernel = lambda q, v: np.einsum("bij,bj->bi", centroidal.momentum_matrix(self, q), v)  # noqa: E731
+        return batch.run(kernel, lead, flat, (6,), chunk=256)
+
+    def centroidal_momentum_matrix(self, q: ArrayLike) -> Array:
+        """``A_G``, ``(..., nq) -> (..., 6, nv)``: ``h_G = A_G q̇`` with rows (angular momentum about the centre of
+        mass, linear momentum), world axes (Pinocchio's ``ccrba`` with its two row blocks swapped)."""
+        from . import centroidal
+
+        lead, flat = self._states(q=q)
+        return batch.run(lambda q: centroidal.centroidal_momentum_matrix(self, q), lead, flat, (6, self.nv),
+                         chunk=256)
+
+    def centroidal_momentum_bias(self, q: ArrayLike, qd: ArrayLike) -> Array:
+        """``Ȧ_G q̇``, ``(..., 6)``: ``ḣ_G = A_G q̈ + Ȧ_G q̇``."""
+        from . import centroidal
+
+        lead, flat = self._states(q=q, qd=qd)
+        return batch.run(lambda q, v: centroidal.centroidal_momentum_bias(self, q, v), lead, flat, (6,), chunk=256)
+
     def friction_torque(self, qd: ArrayLike, smoothing: float | None = None) -> Array:
         """``τ_f = −b q̇ − f_c sign(q̇)`` from the URDF's ``<dynamics damping friction>`` (see :meth:`with_friction`);
         with ``smoothing = ε``, the Coulomb part is ``−f_c tanh(q̇/ε)`` (smooth, for integrators)."""
