@@ -282,3 +282,55 @@ def test_friction_acts_on_the_joints_only(solo):
     v = np.arange(18.0)
     tau = robot.friction_torque(v)
     assert np.array_equal(tau[:6], np.zeros(6)) and np.allclose(tau[6:], -0.5 * v[6:])
+
+
+# ------------------------------------------------------------------------------------ simulation on SE(3)
+@pytest.fixture(scope="module")
+def flyer(tmp_path_factory):
+    from liescrew import random_robot
+
+    path = tmp_path_factory.mktemp("flyer") / "flyer.urdf"
+    path.write_text(random_robot.random_urdf(3, 21, tree=True, base_inertial=True, kinds=("revolute", "continuous")))
+    return path
+
+
+def test_free_flight_keeps_energy_and_all_six_momentum_components(flyer):
+    """No gravity, no contact, RK4 (RKMK4 on the base) at dt = 1e-3 for 1 s (the README's 5 s run of solo12 keeps
+    them to the same order): K and h_0 = Σ I_i V_i are constant to ≤ 1e-8 relative."""
+    from liescrew.simulate import simulate
+
+    robot = Robot.from_urdf(flyer, floating=True, gravity=(0, 0, 0))
+    rng = np.random.default_rng(11)
+    q0, v0 = robot.random_configuration(rng), rng.normal(size=robot.nv)
+    traj = simulate(robot, q0, v0, 1.0, 1e-3)
+    assert traj.q.shape == (1001, robot.nq) and traj.qd.shape == (1001, robot.nv)
+    np.testing.assert_allclose(np.linalg.norm(traj.q[:, 3:7], axis=-1), 1.0, atol=1e-14)  # never a sum of quaternions
+    E = traj.energy
+    assert np.abs(E - E[0]).max() <= 1e-8 * abs(E[0])
+    h = robot.spatial_momentum(traj.q, traj.qd)
+    assert np.abs(h - h[0]).max() <= 1e-8 * np.abs(h[0]).max()
+    assert np.abs(traj.qd[-1] - v0).max() > 1e-2  # the robot did move: its twist is not constant
+
+
+def test_with_gravity_the_centre_of_mass_follows_the_parabola(flyer):
+    from liescrew.simulate import simulate
+
+    g = np.array([0.5, -1.0, -9.81])
+    robot = Robot.from_urdf(flyer, floating=True, gravity=g)
+    rng = np.random.default_rng(12)
+    q0, v0 = robot.random_configuration(rng), rng.normal(size=robot.nv)
+    traj = simulate(robot, q0, v0, 0.5, 1e-3)
+    c = robot.center_of_mass(traj.q)
+    cd0 = robot.com_jacobian(q0) @ v0
+    t = traj.t[:, None]
+    expect = c[0] + cd0 * t + 0.5 * g * t**2
+    assert np.abs(c - expect).max() <= 1e-8 * max(1.0, np.abs(c).max())
+
+
+def test_symplectic_euler_stays_on_the_group(flyer):
+    from liescrew.simulate import simulate
+
+    robot = Robot.from_urdf(flyer, floating=True)
+    traj = simulate(robot, robot.random_configuration(3), np.ones(robot.nv), 0.05, 1e-3, method="symplectic_euler")
+    np.testing.assert_allclose(np.linalg.norm(traj.q[:, 3:7], axis=-1), 1.0, atol=1e-14)
+    assert traj.qdd.shape == (51, robot.nv) and np.isfinite(traj.qdd).all()
