@@ -41,11 +41,13 @@ def _validate(args: argparse.Namespace) -> int:
     quiet = args.json
     if not quiet:
         print(f"liescrew vs Pinocchio: worst relative error max|ours − pin| / max(1, max|pin|) over {args.samples} "
-              f"random states (tolerance {args.tolerance:g}), methods: {', '.join(methods)}")
+              f"random states (tolerance {args.tolerance:g}), methods: {', '.join(methods)}"
+              + (", floating base (Pinocchio's JointModelFreeFlyer)" if args.floating else ""))
     bar = _Progress(len(targets), args.all and not quiet, "validating")
     reports = []
     for k, (label, path) in enumerate(targets):
-        rep = V.check(label, path, samples=args.samples, seed=args.seed, tolerance=args.tolerance, methods=methods)
+        rep = V.check(label, path, samples=args.samples, seed=args.seed, tolerance=args.tolerance, methods=methods,
+                      floating=args.floating)
         reports.append(rep)
         bar(k + 1)
         if quiet:
@@ -86,13 +88,19 @@ def _info(args: argparse.Namespace) -> int:
     from . import Robot
 
     try:
-        robot = Robot.from_urdf(args.urdf)
+        robot = Robot.from_urdf(args.urdf, floating=args.floating)
     except (FileNotFoundError, URDFError) as e:
         print(f"liescrew info: {e}", file=sys.stderr)
         return 2
     fmt = lambda x: "—" if x is None else f"{x:.4g}"  # noqa: E731
     print(f"{robot.name}: {robot.dof} dof, root link {robot.root!r}, {len(robot.urdf_joints)} joints, "
           f"{len(robot.link_inertias)} links")
+    if robot.floating:
+        print(f"floating base: the root link {robot.root!r} is a free body of mass "
+              f"{robot.base_inertia[5, 5]:.6g} kg"
+              + (f" (the URDF's floating joint {robot.base_joint!r} from 'world')" if robot.base_joint else "")
+              + f"; q has 7 + {robot.dof} = {robot.nq} values (p, quaternion w x y z, joints), velocities "
+              f"6 + {robot.dof} = {robot.nv} (base body twist ω, v, joint rates)")
     print(f"total mass {sum(m for m, _, _ in robot.link_inertias.values()):.6g} kg "
           f"(moving: {robot.total_mass:.6g} kg); gravity {robot.gravity.tolist()}")
     print("\njoints (depth-first; q follows the moving ones in this order):")
@@ -124,7 +132,7 @@ def _dynamics(args: argparse.Namespace) -> int:
     from . import Robot
 
     try:
-        robot = Robot.from_urdf(args.urdf)
+        robot = Robot.from_urdf(args.urdf, floating=args.floating)
         names = robot.joint_names
         q = _vector(args.q, names, "--q")
         qd = _vector(args.qd, names, "--qd")
@@ -134,6 +142,10 @@ def _dynamics(args: argparse.Namespace) -> int:
             raise ValueError("give either --qdd (for τ) or --tau (for q̈), not both")
         if args.deg:
             q, qd, qdd = _radians(robot, q, qd, qdd)
+        q, qd, qdd = _with_base(robot, args, q, qd, qdd)
+        if tau is not None and robot.floating:
+            tau = np.concatenate([_numbers(args.base_wrench, 6, "--base-wrench", np.zeros(6)), tau])
+        names = _coordinates(robot)
         M = robot.mass_matrix(q)
         C = robot.coriolis_matrix(q, qd)
         N = robot.gravity_vector(q)
@@ -164,7 +176,8 @@ def _dynamics(args: argparse.Namespace) -> int:
         for n, x in zip(names, values):
             print(f"{n:<{width}} {x:>{width - 1}.6g}")
 
-    print(f"{robot.name}: {robot.dof} dof, q = {np.round(q, 6).tolist()} (rad or m)")
+    print(f"{robot.name}: {robot.dof} dof{', floating base' if robot.floating else ''}, "
+          f"q = {np.round(q, 6).tolist()} (rad or m)")
     table("M(q)", M)
     table("C(q, q̇)", C)
     column("N(q)", N)
@@ -199,6 +212,43 @@ def _vector(text: str | None, names: tuple[str, ...], what: str) -> numpy.ndarra
     return np.array([float(x) for x in items])
 
 
+BASE_NAMES = ("base.ωx", "base.ωy", "base.ωz", "base.vx", "base.vy", "base.vz")
+
+
+def _coordinates(robot) -> tuple[str, ...]:
+    """Labels of the velocity coordinates: a floating robot's base body twist (ω, v) first."""
+    return (BASE_NAMES if robot.floating else ()) + tuple(robot.joint_names)
+
+
+def _numbers(text: str | None, n: int, what: str, default):
+    import numpy as np
+
+    if not text:
+        return np.asarray(default, dtype=float)
+    items = [x.strip() for x in text.split(",") if x.strip()]
+    if len(items) != n:
+        raise ValueError(f"{what}: expected {n} comma-separated values, got {len(items)}")
+    return np.array([float(x) for x in items])
+
+
+def _with_base(robot, args, q, qd, qdd=None):
+    """Prepends a floating robot's base: ``--base-pose x,y,z,qw,qx,qy,qz`` (default the origin, unrotated),
+    ``--base-twist ωx,ωy,ωz,vx,vy,vz`` (body twist, default 0) and ``--base-acc`` (its rate, default 0)."""
+    import numpy as np
+
+    if not robot.floating:
+        for flag in ("base_pose", "base_twist", "base_acc", "base_wrench"):
+            if getattr(args, flag, None):
+                raise ValueError(f"--{flag.replace('_', '-')} needs --floating (the robot is fixed to the world)")
+        return q, qd, qdd
+    pose = _numbers(args.base_pose, 7, "--base-pose (x,y,z,qw,qx,qy,qz)", [0, 0, 0, 1, 0, 0, 0])
+    q = np.concatenate([pose, q])
+    qd = np.concatenate([_numbers(args.base_twist, 6, "--base-twist (ωx,ωy,ωz,vx,vy,vz)", np.zeros(6)), qd])
+    if qdd is not None:
+        qdd = np.concatenate([_numbers(getattr(args, "base_acc", None), 6, "--base-acc", np.zeros(6)), qdd])
+    return q, qd, qdd
+
+
 def _radians(robot, *values):
     """Degrees to radians for angular coordinates (and their rates); prismatic ones stay in metres."""
     import numpy as np
@@ -231,11 +281,15 @@ def _simulate(args: argparse.Namespace) -> int:
     from .simulate import simulate
 
     try:
-        robot = Robot.from_urdf(args.urdf)
+        robot = Robot.from_urdf(args.urdf, floating=args.floating)
+        if args.gravity is not None:
+            robot = robot.with_gravity(_numbers(args.gravity, 3, "--gravity", None))
         q0 = _vector(args.q0, robot.joint_names, "--q0")
         qd0 = _vector(args.qd0, robot.joint_names, "--qd0")
         if args.deg:
             q0, qd0 = _radians(robot, q0, qd0)
+        q0, qd0, _ = _with_base(robot, args, q0, qd0)
+        robot._states(q=q0, qd=qd0)  # a non-unit quaternion is an error here, not in the integrator
     except (FileNotFoundError, URDFError, ValueError) as e:
         print(f"liescrew simulate: {e}", file=sys.stderr)
         return 2
@@ -243,12 +297,34 @@ def _simulate(args: argparse.Namespace) -> int:
                     friction=args.friction)
     E = traj.energy
     drift = float(np.abs(E - E[0]).max() / max(1.0, abs(E[0]), float(np.abs(traj.kinetic).max())))
-    print(f"{robot.name}: {robot.dof} dof, {len(traj.t) - 1} steps of {args.dt:g} s ({args.method}), "
-          f"friction {'on' if args.friction else 'off'}")
+    print(f"{robot.name}: {robot.dof} dof{', floating base' if robot.floating else ''}, {len(traj.t) - 1} steps "
+          f"of {args.dt:g} s ({args.method}), friction {'on' if args.friction else 'off'}")
     print(f"energy K + P: start {E[0]:.6g} J, end {E[-1]:.6g} J, largest relative change {drift:.2e}")
-    for name, qk in zip(robot.joint_names, traj.q[-1]):
+    if robot.floating:
+        h = robot.spatial_momentum(traj.q, traj.qd)
+        dh = np.abs(h - h[0]).max(axis=0) / max(1e-300, float(np.abs(h[0]).max()))
+        print("spatial momentum about the world origin (m, f): start "
+              + ", ".join(f"{x:.6g}" for x in h[0]) + "; largest change per component relative to max|h0|: "
+              + ", ".join(f"{x:.1e}" for x in dh))
+        print("  base pose at t = {:g} s: p = ({}), quaternion (w, x, y, z) = ({})".format(
+            traj.t[-1], ", ".join(f"{x:.6g}" for x in traj.q[-1, :3]), ", ".join(f"{x:.6g}" for x in traj.q[-1, 3:7])))
+    for name, qk in zip(robot.joint_names, traj.q[-1, robot.nq - robot.dof:]):
         print(f"  q[{name}] at t = {traj.t[-1]:g} s: {qk:.6g}")
-    if args.plot:
+    if args.plot and robot.floating:
+        plt = _pyplot()
+        fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+        for k, label in enumerate(("ωx", "ωy", "ωz")):
+            ax1.plot(traj.t, traj.qd[:, k], label=label)
+        ax1.set_ylabel("base body ω (rad/s)")
+        ax1.legend(loc="upper right", fontsize="small")
+        ax1.set_title(f"{robot.name}, floating base, g = {robot.gravity.tolist()}: {args.method}, dt = {args.dt:g} s")
+        for k, label in enumerate(("mx", "my", "mz", "fx", "fy", "fz")):
+            ax2.plot(traj.t, h[:, k], label=label, ls="-" if k < 3 else "--")
+        ax2.set_xlabel("t (s)")
+        ax2.set_ylabel("spatial momentum h₀ (world)")
+        ax2.legend(loc="upper right", fontsize="small", ncol=2)
+        _save(fig, args.plot)
+    elif args.plot:
         plt = _pyplot()
         fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
         for k, name in enumerate(robot.joint_names):
@@ -358,12 +434,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--samples", type=int, default=20, help="random states per robot (default 20)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--tolerance", type=float, default=V.TOLERANCE, help="relative tolerance (default 1e-9)")
+    p.add_argument("--floating", action="store_true", help="load the root link as a free body and compare with "
+                   "Pinocchio's JointModelFreeFlyer")
     p.set_defaults(func=_validate)
 
     p = sub.add_parser("info", help="a URDF's joints, links, masses and dof",
                        description="Lists the joints (name, type, axis, parent, child, limits, damping, friction), "
                        "the links (mass, centre of mass, inertia), the total mass and the dof.")
     p.add_argument("urdf", help="URDF file")
+    p.add_argument("--floating", action="store_true", help="the root link is a free body (floating base)")
     p.set_defaults(func=_info)
 
     p = sub.add_parser("dynamics", help="M, C, N and τ (or q̈ for a given τ) at one state",
@@ -377,6 +456,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--tau", help="joint torques: print q̈ instead")
     p.add_argument("--deg", action="store_true", help="angles (and their rates) in degrees")
     p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument("--floating", action="store_true", help="the root link is a free body (floating base)")
+    p.add_argument("--base-pose", help="with --floating: x,y,z,qw,qx,qy,qz (default 0,0,0,1,0,0,0)")
+    p.add_argument("--base-twist", help="with --floating: the base's body twist ωx,ωy,ωz,vx,vy,vz (default 0)")
+    p.add_argument("--base-acc", help="with --floating: the base twist's rate, for τ (default 0)")
+    p.add_argument("--base-wrench", help="with --floating and --tau: the wrench on the base, mx,my,mz,fx,fy,fz in "
+                   "base axes (default 0)")
     p.set_defaults(func=_dynamics)
 
     p = sub.add_parser("simulate", help="integrate a robot's free motion (optionally with friction) and check energy",
@@ -392,6 +477,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--friction", action="store_true", help="apply the URDF's damping and Coulomb friction")
     p.add_argument("--plot", metavar="FILE.png", help="write a figure (needs matplotlib)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--floating", action="store_true", help="the root link is a free body (floating base)")
+    p.add_argument("--base-pose", help="with --floating: x,y,z,qw,qx,qy,qz (default 0,0,0,1,0,0,0)")
+    p.add_argument("--base-twist", help="with --floating: the base's body twist ωx,ωy,ωz,vx,vy,vz (default 0)")
+    p.add_argument("--gravity", help="gx,gy,gz (default 0,0,-9.81); 0,0,0 for free flight")
     p.set_defaults(func=_simulate)
 
     p = sub.add_parser("dzhanibekov", help="the intermediate-axis flip of a free rigid body (section 6.1)",

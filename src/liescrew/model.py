@@ -239,8 +239,8 @@ class Robot:
 
     @property
     def total_mass(self) -> float:
-        """Mass of the moving bodies (what is welded to the fixed base is not counted)."""
-        return float(self.inertia[:, 5, 5].sum())
+        """Mass of the moving bodies (what is welded to a fixed base is not counted; a free base is)."""
+        return float(self.inertia[:, 5, 5].sum()) + (float(self.base_inertia[5, 5]) if self.floating else 0.0)
 
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, dof={self.dof}, joints={list(self.joint_names)})"
