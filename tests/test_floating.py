@@ -334,3 +334,11 @@ def test_symplectic_euler_stays_on_the_group(flyer):
     traj = simulate(robot, robot.random_configuration(3), np.ones(robot.nv), 0.05, 1e-3, method="symplectic_euler")
     np.testing.assert_allclose(np.linalg.norm(traj.q[:, 3:7], axis=-1), 1.0, atol=1e-14)
     assert traj.qdd.shape == (51, robot.nv) and np.isfinite(traj.qdd).all()
+
+
+def test_the_symbolic_path_says_it_is_fixed_base_only(solo):
+    from liescrew import symbolic
+
+    with pytest.raises(ValueError, match="floating base: the symbolic path derives fixed-base robots only"):
+        symbolic.dynamics(solo)
+    assert "floating=True" in repr(solo)

@@ -38,7 +38,8 @@ def _frozen(a: ArrayLike, dtype=float) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class Robot:
-    """A fixed-base kinematic tree of 1-DoF joints (revolute, continuous, prismatic).
+    """A kinematic tree of 1-DoF joints (revolute, continuous, prismatic), fixed to the world at its root link,
+    or, with ``floating=True``, hanging from a free root body (``base_inertia``, see :mod:`liescrew.floating`).
 
     Arrays (read-only), ``n = dof``:
         parent ``(n,)``: parent joint of each joint, ``-1`` for the fixed base;
@@ -243,7 +244,8 @@ class Robot:
         return float(self.inertia[:, 5, 5].sum()) + (float(self.base_inertia[5, 5]) if self.floating else 0.0)
 
     def __repr__(self) -> str:
-        return f"Robot({self.name!r}, dof={self.dof}, joints={list(self.joint_names)})"
+        base = ", floating=True" if self.floating else ""
+        return f"Robot({self.name!r}, dof={self.dof}{base}, joints={list(self.joint_names)})"
 
     # ------------------------------------------------------------------ the terms of the equation of motion
     def _states(self, **arrays: ArrayLike):

@@ -143,6 +143,9 @@ def dynamics(robot, symbols: tuple[str, ...] = (), simplify: bool = True, exact:
     unknown = set(symbols) - set(SYMBOLS)
     if unknown:
         raise ValueError(f"unknown symbols {sorted(unknown)}; choose from {', '.join(SYMBOLS)}")
+    if getattr(robot, "floating", False):
+        raise ValueError(f"robot {robot.name!r} has a floating base: the symbolic path derives fixed-base robots "
+                         f"only (load it without floating=True)")
     t0 = time.perf_counter()
     n = robot.dof
     q = sp.symbols(f"q1:{n + 1}", real=True)
