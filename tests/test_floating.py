@@ -92,8 +92,7 @@ def test_integrate_is_the_exponential_on_se3_and_difference_its_inverse(solo):
     np.testing.assert_allclose(q1[:, 7:], q0[:, 7:] + 0.3 * v[:, 6:], atol=1e-15)
     np.testing.assert_allclose(np.linalg.norm(q1[:, 3:7], axis=-1), 1.0, atol=1e-15)
     np.testing.assert_allclose(solo.difference(q0, q1), 0.3 * v, atol=1e-12)
-    np.testing.assert_allclose(solo.integrate(q0, solo.difference(q0, q1)), q1 * np.sign(q1[:, 3:4] * 0 + 1),
-                               atol=1e-12)
+    np.testing.assert_allclose(solo.integrate(q0, solo.difference(q0, q1)), q1, atol=1e-12)  # both with w ≥ 0
 
 
 def test_quaternion_round_trip():
@@ -206,7 +205,6 @@ def test_batches_and_a_fixed_robot_unchanged(random_files):
 # ------------------------------------------------------------------------------------ URDF
 def test_a_root_floating_joint_from_world_is_the_free_base(tmp_path):
     text = robots.find("solo12").read_text()
-    head, rest = text.split(">", 1) if text.lstrip().startswith("<robot") else text.split("<robot", 1)
     i = text.index("<link")
     world = ('<link name="world"/><joint name="root_joint" type="floating"><parent link="world"/>'
              '<child link="base_link"/></joint>\n')

@@ -38,8 +38,8 @@ def rotation_to_quaternion(R: ArrayLike) -> Array:
     each candidate is computed from the largest of ``1 + tr R``, ``1 + 2 R_ii − tr R``, so none divides by ~0)."""
     R = np.asarray(R, dtype=float)
     tr = np.einsum("...ii->...", R)
-    d = np.stack([tr, R[..., 0, 0], R[..., 1, 1], R[..., 2, 2]], axis=-1)
-    d = np.stack([1.0 + tr, 1.0 + 2.0 * d[..., 1] - tr, 1.0 + 2.0 * d[..., 2] - tr, 1.0 + 2.0 * d[..., 3] - tr], -1)
+    # 4 w², 4 x², 4 y², 4 z²
+    d = np.stack([1.0 + tr] + [1.0 + 2.0 * R[..., i, i] - tr for i in range(3)], axis=-1)
     k = np.argmax(d, axis=-1)
     s = np.sqrt(np.take_along_axis(d, k[..., None], -1)[..., 0]) * 2.0  # 4 |q_k|
     a = R[..., 2, 1] - R[..., 1, 2]
