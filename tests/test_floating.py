@@ -254,6 +254,10 @@ def test_jacobians_com_and_centroidal_momentum_against_pinocchio(name, random_fi
         assert validate.relative_error(dAG[s], swap(data.dhg.vector)) <= TOL
         assert validate.relative_error(com[s], pin.centerOfMass(model, data, pq)) <= TOL
         assert validate.relative_error(Jc[s], pin.jacobianCenterOfMass(model, data, pq)[:, iv]) <= TOL
+        pin.framesForwardKinematics(model, data, pq)
+        for link in links:
+            H = data.oMf[model.getFrameId(link)].homogeneous
+            assert validate.relative_error(robot.link_pose(q[s], link), H) <= TOL, link
         for (link, f), Js in J.items():
             assert Js.shape == (2, 6, robot.nv)
             Jp = swap(pin.computeFrameJacobian(model, data, pq, model.getFrameId(link), PIN_FRAMES[f]))[:, iv]
