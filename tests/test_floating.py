@@ -344,3 +344,28 @@ def test_the_symbolic_path_says_it_is_fixed_base_only(solo):
     with pytest.raises(ValueError, match="floating base: the symbolic path derives fixed-base robots only"):
         symbolic.dynamics(solo)
     assert "floating=True" in repr(solo)
+
+
+def test_group_operations_of_a_fixed_robot_are_plain_sums(arm3r):
+    rng = np.random.default_rng(13)
+    q0 = arm3r.random_configuration(rng, (4,))
+    assert q0.shape == (4, 3) and np.array_equal(arm3r.neutral(), np.zeros(3))
+    v = rng.normal(size=(4, 3))
+    np.testing.assert_allclose(arm3r.integrate(q0, v, 0.5), q0 + 0.5 * v)
+    np.testing.assert_allclose(arm3r.difference(q0, q0 + v), v, atol=1e-15)
+
+
+def test_pinocchio_conversions_of_a_fixed_robot(random_files):
+    path = random_files(7, 820, tree=True)
+    robot = Robot.from_urdf(path)
+    ref = validate.PinocchioModel(robot, path)
+    rng = np.random.default_rng(14)
+    q, v = robot.random_configuration(rng, (3,)), rng.normal(size=(3, robot.nv))
+    qp, vp = validate.to_pinocchio(robot, q, v)
+    assert qp.shape == (3, ref.model.nq) and vp.shape == (3, ref.model.nv)
+    M = pin.crba(ref.model, ref.data, qp[0])
+    M = np.triu(M) + np.triu(M, 1).T
+    np.testing.assert_allclose(vp[0] @ M @ vp[0], v[0] @ robot.mass_matrix(q[0]) @ v[0], rtol=1e-12)
+    q2, v2 = validate.from_pinocchio(robot, qp, vp)
+    np.testing.assert_allclose(np.cos(q2), np.cos(q), atol=1e-14)  # continuous joints come back modulo 2π
+    np.testing.assert_allclose(v2, v)
