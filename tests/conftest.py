@@ -2,8 +2,17 @@
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import numpy as np
 import pytest
+
+# The suite runs the "compiled" backend unless told otherwise (LIESCREW_BACKEND): numba compiles each robot's
+# kernels at 1-3 ms per generated line, so the numba tests name it explicitly, on small robots. Generated code
+# goes to a cache inside the checkout (never the user's), kept between runs like pytest's own.
+os.environ.setdefault("LIESCREW_BACKEND", "compiled")
+os.environ.setdefault("LIESCREW_CACHE_DIR", str(Path(__file__).resolve().parents[1] / ".pytest_cache" / "liescrew"))
 
 from liescrew import Robot, random_robot, robots
 

@@ -120,7 +120,9 @@ def test_the_test_suite_writes_a_validation_report(tmp_path):
     assert "liescrew vs Pinocchio" in p.stdout and "double_pendulum" in p.stdout  # the terminal summary
     report = json.loads((tmp_path / "validation.json").read_text())
     assert {"liescrew", "pinocchio", "numpy", "machine", "date"} <= set(report["environment"])
-    assert [r["name"] for r in report["robots"]] == ["3r", "ur5", "kinova", "double_pendulum"]
+    names = [r["name"] for r in report["robots"]]
+    assert [x for x in names if "[" not in x] == ["3r", "ur5", "kinova", "double_pendulum"]  # the compiled backend
+    assert {"3r [generic]", "3r [numba]", "double_pendulum [numba]", "kinova [generic]"} <= set(names)
     assert all(r["passed"] and r["samples"] == 10 and r["tolerance"] == 1e-9 for r in report["robots"])
     assert "| ur5 | 6 |" in (tmp_path / "validation.md").read_text()
     assert (tmp_path / "validation.png").read_bytes()[:4] == b"\x89PNG"
