@@ -81,6 +81,8 @@ class Program:
                 last[o.i] = len(need)
         lines = [f"def {name}({', '.join(args)}):"]
         names: dict[int, str] = {}
+        depth: dict[int, int] = {}  # how deep the expression written for an inlined node is
+        depth_of = lambda key: max((depth.get(a, 0) for a in key[1:] if type(a) is int), default=0)  # noqa: E731
         free: list[str] = []
         nreg = 0
         for pos, i in enumerate(need):
@@ -100,6 +102,10 @@ class Program:
                 if reg == f"r{nreg}":
                     nreg += 1
                 names[i] = reg
+            elif uses.get(i, 0) == 1 and last.get(i) != len(need) and depth_of(key) < INLINE_DEPTH:
+                names[i] = f"({expr})"  # used once: written into its one use, no name of its own
+                depth[i] = depth_of(key) + 1
+                continue
             else:
                 names[i] = f"t{i}"
             lines.append(f"    {names[i]} = {expr}")
@@ -154,6 +160,7 @@ class Program:
         return sum(1 for i in self._live(list(outputs)) if self.ops[i][0] != "in")
 
 
+INLINE_DEPTH = 16  # a node used once is written into its use, up to this depth of nesting
 _INFIX = {"add": "+", "sub": "-", "mul": "*", "div": "/"}
 
 

@@ -37,7 +37,7 @@ import numpy as np
 from . import aba, codegen, coriolis, crba, rnea
 
 BACKENDS = ("generic", "compiled", "numba")
-FORMAT = 1  # bump when the generated code changes shape: old cache entries are then never read
+FORMAT = 2  # bump when the generated code changes shape: old cache entries are then never read
 MAX_OPS = 400_000  # above this, tracing and Python's compiler take longer than the generic path saves
 MAX_NUMBA_OPS = 5_000  # numba compiles 1-3 ms per generated line here: above this the first call waits too long
 PARALLEL_MIN = 4096  # numba batches of at least this many configurations use every core
