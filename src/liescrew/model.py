@@ -323,6 +323,117 @@ class Robot:
                 return _cholesky_solve(self, M, rhs)
         return batch.run(kernel, lead, flat, (self.dof,), chunk=self._chunk(method))
 
+    # ------------------------------------------------------------------ inertial parameters and the regressor
+    def inertial_parameters(self, friction: bool = False) -> Array:
+        """``π``, ``(10 n,)``: ten numbers per moving body ``(m, m c_x, m c_y, m c_z, I_xx, I_xy, I_yy, I_xz,
+        I_yz, I_zz)`` (Pinocchio's order), the rotational inertia about the body frame's origin in body axes;
+        a body is a moving joint's child link with every link welded to it (see :attr:`body_names`). With
+        ``friction=True`` the viscous and Coulomb coefficients follow, ``(b_1 … b_n, f_1 … f_n)``: ``(12 n,)``."""
+        from .regressor import parameters_of
+
+        pi = parameters_of(self.inertia).reshape(-1)
+        return np.concatenate([pi, self.damping, self.friction]) if friction else pi
+
+    def with_inertial_parameters(self, pi: ArrayLike) -> "Robot":
+        """A new robot with the inertial parameters ``π`` (``(10 n,)``, or ``(12 n,)`` with friction, as
+        :meth:`inertial_parameters`). Raises ``ValueError`` naming the body whose numbers are not physical
+        (negative or non-finite mass, a rotational inertia about the centre of mass that is not positive
+        semidefinite, a first moment on a massless body), as the URDF loader does."""
+        from .regressor import inertia_of, physical_problem
+
+        n = self.dof
+        x = np.asarray(pi, dtype=float)
+        if x.shape not in ((10 * n,), (12 * n,)):
+            raise ValueError(f"the inertial parameters of {self.name!r} must have shape ({10 * n},) (10 per body) "
+                             f"or ({12 * n},) (with friction), got {x.shape}")
+        if not np.all(np.isfinite(x)):
+            raise ValueError("the inertial parameters must be finite, got NaN or inf")
+        body = x[: 10 * n].reshape(n, 10)
+        for i in range(n):
+            problem = physical_problem(body[i])
+            if problem:
+                raise ValueError(f"body {self.body_names[i]!r} (joint {self.joint_names[i]!r}): {problem}")
+        new = self.inertia_with(inertia_of(body))
+        if x.shape == (12 * n,):
+            if np.any(x[10 * n:] < 0):
+                raise ValueError("friction coefficients (damping, Coulomb) must be non-negative")
+            new = new.with_friction(damping=x[10 * n : 11 * n], friction=x[11 * n:])
+        return new
+
+    def inertia_with(self, inertia: ArrayLike) -> "Robot":
+        """The same robot with the bodies' 6x6 inertias ``(n, 6, 6)`` (body frames) replaced. Each body's inertia is
+        put on its own link; links welded to it (merged at loading) get none, so that :attr:`link_inertias`
+        describes the same robot (for writing it back as URDF)."""
+        from dataclasses import replace
+
+        from .inertia import com_of, mass_of
+
+        I = np.asarray(inertia, dtype=float)
+        links = dict(self.link_inertias)
+        for link, (body, _) in self.frames.items():
+            if body >= 0 and link in links:
+                links[link] = (0.0, np.zeros(3), np.zeros((3, 3)))
+        for i, link in enumerate(self.body_names):
+            m, c = float(mass_of(I[i])), com_of(I[i])
+            C = np.array([[0.0, -c[2], c[1]], [c[2], 0.0, -c[0]], [-c[1], c[0], 0.0]])
+            links[link] = (m, c, I[i, :3, :3] + m * (C @ C))  # J_c = J_o + m c̃ c̃
+        return replace(self, inertia=I, link_inertias=links)
+
+    def regressor(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, friction: bool = False) -> Array:
+        """``Y(q, q̇, q̈)`` with ``inverse_dynamics(q, qd, qdd) = Y @ inertial_parameters()``: ``(..., n) ->
+        (..., n, 10 n)``, body ``i``'s columns ``10 i … 10 i + 9``. With ``friction=True`` ``2 n`` columns follow,
+        ``diag(q̇)`` and ``diag(sign q̇)``, so that ``Y @ inertial_parameters(friction=True)`` is
+        ``inverse_dynamics(q, qd, qdd, friction=True)``."""
+        from . import regressor as _regressor
+
+        lead, flat = self._states(q=q, qd=qd, qdd=qdd)
+        n = self.dof
+        chunk = max(64, batch.MATRIX_WORK // max(10 * n * n, 1))
+        Y = batch.run(_batch_last(_regressor.regressor, self), lead, flat, (n, 10 * n), chunk=chunk)
+        if not friction:
+            return Y
+        qd = np.broadcast_to(np.asarray(qd, dtype=float), lead + (n,))
+        eye = np.eye(n)
+        return np.concatenate([Y, qd[..., None, :] * eye, np.sign(qd)[..., None, :] * eye], axis=-1)
+
+    # ------------------------------------------------------------------ derivatives of the dynamics
+    def inverse_dynamics_derivatives(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *, friction: bool = False,
+                                     friction_smoothing: float | None = None) -> tuple[Array, Array]:
+        """``(∂τ/∂q, ∂τ/∂q̇)`` of :meth:`inverse_dynamics`, each ``(..., n) -> (..., n, n)`` (``∂τ/∂q̈ = M``), by
+        analytic recursions (:mod:`liescrew.derivatives`). With ``friction=True`` the derivative of
+        ``−τ_f = b q̇ + f_c sign(q̇)`` is added to ``∂τ/∂q̇``: ``diag(b)``, and with ``friction_smoothing = ε`` the
+        Coulomb part's ``f_c / (ε cosh²(q̇/ε))`` (the sign's derivative is zero wherever it is defined)."""
+        from . import derivatives as _derivatives
+
+        lead, flat = self._states(q=q, qd=qd, qdd=qdd)
+        n = self.dof
+        chunk = max(64, batch.MATRIX_WORK // max(2 * n * n, 1))
+        kernel = _batch_last(_derivatives.rnea_derivatives_stacked, self)
+        both = batch.run(kernel, lead, flat, (2, n, n), chunk=chunk)
+        dq, dv = both[..., 0, :, :], both[..., 1, :, :]
+        if friction:
+            qd = np.broadcast_to(np.asarray(qd, dtype=float), lead + (n,))
+            slope = np.broadcast_to(self.damping, qd.shape)
+            if friction_smoothing is not None:
+                eps = float(friction_smoothing)
+                slope = slope + self.friction / (eps * np.cosh(qd / eps) ** 2)
+            dv = dv + slope[..., None] * np.eye(n)
+        return dq, dv
+
+    def forward_dynamics_derivatives(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *, friction: bool = False,
+                                     friction_smoothing: float | None = None) -> tuple[Array, Array, Array]:
+        """``(∂q̈/∂q, ∂q̈/∂q̇, M⁻¹)`` of :meth:`forward_dynamics`, each ``(..., n) -> (..., n, n)``
+        (``∂q̈/∂τ = M⁻¹``). From ``M(q) q̈ + b(q, q̇) = τ`` at ``q̈ = FD(q, q̇, τ)``: ``∂q̈/∂x = −M⁻¹ ∂τ/∂x`` with
+        :meth:`inverse_dynamics_derivatives` (same ``friction`` options). Raises ``LinAlgError`` naming the joint
+        when ``M`` is singular."""
+        parts = dict(friction=True, friction_smoothing=friction_smoothing) if friction else {}
+        qdd = self.forward_dynamics(q, qd, tau, **parts)
+        dq, dv = self.inverse_dynamics_derivatives(q, qd, qdd, friction=friction, friction_smoothing=friction_smoothing)
+        M = self.mass_matrix(np.broadcast_to(np.asarray(q, dtype=float), qdd.shape))
+        Minv = np.linalg.inv(M)
+        Minv = 0.5 * (Minv + np.swapaxes(Minv, -1, -2))
+        return -Minv @ dq, -Minv @ dv, Minv
+
 
 def _batch_last(kernel, robot):
     """Wraps a batch-last kernel ``(n, B) ... -> (n, B)`` or ``(n, n, B)`` as ``(B, n) ... -> (B, ...)``."""

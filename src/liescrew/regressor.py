@@ -1,0 +1,141 @@
+"""The inertial-parameter regressor ``Y(q, q̇, q̈)``, with ``τ = Y π`` (batch last, as :mod:`liescrew.rnea`).
+
+Each moving body ``i`` has ten numbers ``π_i = (m, h_x, h_y, h_z, J_xx, J_xy, J_yy, J_xz, J_yz, J_zz)`` in its own
+frame: the mass, the first moment ``h = m c`` and the rotational inertia ``J`` about the body frame's origin
+(Pinocchio's ``Inertia.toDynamicParameters`` order). The body's 6x6 inertia ``I = [[J, h̃], [h̃ᵀ, m 1]]`` is linear
+in them, and so is the wrench RNEA asks of it (eq. 6.3 with the base accelerating upwards against gravity):
+
+    f_i = I_i a_i − ad_{v_i}ᵀ (I_i v_i) = A(v_i, a_i) π_i,    v = (ω, u),  a = (ω̇, u̇)  (body coordinates)
+
+Term by term, with ``ā = u̇ + ω × u``: the mass column ``(0, ā)``; the first moment ``(−ā × h, ω̇ × h + ω × (ω × h))``,
+i.e. the 6x3 block ``[−ã ; ω̇̃ + ω̃ ω̃]`` (from ``ω̃ ũ − ũ ω̃ = (ω × u)~``); the rotational inertia
+``(J ω̇ + ω × J ω, 0)``, i.e. ``[L(ω̇) + ω̃ L(ω) ; 0]`` where ``J x = L(x) (J_xx, J_xy, J_yy, J_xz, J_yz, J_zz)``.
+
+Joint ``j`` carries the wrenches of its subtree, so ``τ_j = Σ_{i ⪰ j} S_jᵀ Ad_{H_j^i}ᵀ f_i``. In world coordinates
+(``A_i⁰ = Ad_{H_0^i}ᵀ A_i``, ``S_j⁰`` the joint twists of eq. 6.8) this is ``Y[j, block i] = S_j⁰ᵀ A_i⁰`` for every
+ancestor ``j ⪯ i`` and zero across branches — the regressor's block structure is the one of ``M`` in crba.py.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import kinematics
+from .soa import bracket, cross, twist_to_child
+
+Array = NDArray[np.float64]
+
+PARAMETER_NAMES = ("m", "mc_x", "mc_y", "mc_z", "I_xx", "I_xy", "I_yy", "I_xz", "I_yz", "I_zz")
+
+
+def _hat(w: Array) -> Array:
+    """``(..., 3, B) -> (..., 3, 3, B)``, built by stacking (keeps the input's dtype)."""
+    x, y, z = w[..., 0, :], w[..., 1, :], w[..., 2, :]
+    o = 0 * x
+    return np.stack([np.stack([o, -z, y], axis=-2), np.stack([z, o, -x], axis=-2),
+                     np.stack([-y, x, o], axis=-2)], axis=-3)
+
+
+def _sym_apply(w: Array) -> Array:
+    """``L(w)``, ``(..., 3, B) -> (..., 3, 6, B)``: ``J w = L(w) (J_xx, J_xy, J_yy, J_xz, J_yz, J_zz)``."""
+    x, y, z = w[..., 0, :], w[..., 1, :], w[..., 2, :]
+    o = 0 * x
+    return np.stack([np.stack([x, y, o, z, o, o], axis=-2), np.stack([o, x, y, o, z, o], axis=-2),
+                     np.stack([o, o, o, x, y, z], axis=-2)], axis=-3)
+
+
+def regressor(robot, q: Array, qd: Array, qdd: Array) -> Array:
+    """``Y`` with ``τ = Y π``: ``q``, ``qd``, ``qdd`` ``(n, B)`` → ``(n, 10 n, B)``, body ``i``'s columns
+    ``10 i … 10 i + 9`` in the order of :data:`PARAMETER_NAMES`."""
+    n, B = q.shape
+    k = robot.constants
+    R, p = kinematics.local(robot, q)  # Xup_i = H_i^λ(q)
+    S = k.screw
+    v = np.zeros((n, 6, B), dtype=q.dtype)
+    a = np.zeros((n, 6, B), dtype=q.dtype)
+    a0 = np.concatenate([0 * robot.gravity, -robot.gravity])[:, None] + 0 * q[0]  # a_0 = (0, −g⃗)
+    for i in range(n):  # forward: v_i = Xup_i v_λ + S_i q̇_i,  a_i = Xup_i a_λ + S_i q̈_i + ad_{v_i} S_i q̇_i
+        lam = robot.parent[i]
+        vp = twist_to_child(R[i], p[i], v[lam]) if lam >= 0 else 0 * a0
+        ap = twist_to_child(R[i], p[i], a[lam] if lam >= 0 else a0)
+        v[i] = vp + S[i] * qd[i]
+        a[i] = ap + S[i] * qdd[i] + bracket(v[i], S[i]) * qd[i]
+    w, u, wd, ud = v[:, :3], v[:, 3:], a[:, :3], a[:, 3:]
+    abar = ud + cross(w, u)  # ā = u̇ + ω × u
+    W = _hat(w)
+    zero3 = 0 * _hat(abar)
+    # A_i as (n, 10, 6, B): the parameter axis in front, the wrench components (m, f) at -2
+    top = np.concatenate([0 * abar[:, :, None], -_hat(abar),  # m column: no moment;  h: −ā × h
+                          _sym_apply(wd) + np.einsum("nijb,njcb->nicb", W, _sym_apply(w))], axis=2)
+    bottom = np.concatenate([abar[:, :, None], _hat(wd) + np.einsum("nijb,njcb->nicb", W, W),
+                             np.concatenate([zero3, zero3], axis=2)], axis=2)
+    A = np.swapaxes(np.concatenate([top, bottom], axis=1), 1, 2)  # (n, 10, 6, B)
+    # to world coordinates, A⁰ = Ad_{H_0^i}ᵀ A = (R m + p × R f, R f) with H_i^0 = (R, p)
+    kin = kinematics.world(robot, q, inertia=False)
+    Rm = np.einsum("nijb,ncjb->ncib", kin.R, A[:, :, :3])
+    Rf = np.einsum("nijb,ncjb->ncib", kin.R, A[:, :, 3:])
+    A0 = np.concatenate([Rm + cross(kin.p[:, None], Rf), Rf], axis=2)
+    Y = np.zeros((n, 10 * n, B), dtype=q.dtype)
+    for i in range(n):  # Y[j, block i] = S_jᵀ A_i⁰ for j ⪯ i
+        j = robot.ancestors[i]
+        Y[j, 10 * i : 10 * i + 10] = np.einsum("jxb,cxb->jcb", kin.S[j], A0[i])
+    return Y
+
+
+
+# --------------------------------------------------------------------------- the ten numbers and the 6x6 inertia
+def parameters_of(I: Array) -> Array:
+    """``(..., 6, 6) -> (..., 10)``: ``(m, h, J_xx, J_xy, J_yy, J_xz, J_yz, J_zz)`` of ``[[J, h̃], [h̃ᵀ, m 1]]``."""
+    I = np.asarray(I, dtype=float)
+    J = I[..., :3, :3]
+    h = np.stack([I[..., 2, 4], I[..., 0, 5], I[..., 1, 3]], axis=-1)  # h̃ = I[:3, 3:]
+    return np.concatenate([I[..., 5, 5, None], h, np.stack(
+        [J[..., 0, 0], J[..., 0, 1], J[..., 1, 1], J[..., 0, 2], J[..., 1, 2], J[..., 2, 2]], axis=-1)], axis=-1)
+
+
+def inertia_of(pi: Array) -> Array:
+    """``(..., 10) -> (..., 6, 6)``, the inverse of :func:`parameters_of` (``J`` symmetric)."""
+    pi = np.asarray(pi, dtype=float)
+    m, (hx, hy, hz) = pi[..., 0], (pi[..., 1], pi[..., 2], pi[..., 3])
+    xx, xy, yy, xz, yz, zz = (pi[..., k] for k in range(4, 10))
+    I = np.zeros(pi.shape[:-1] + (6, 6))
+    I[..., :3, :3] = np.stack([np.stack([xx, xy, xz], -1), np.stack([xy, yy, yz], -1), np.stack([xz, yz, zz], -1)], -2)
+    H = np.stack([np.stack([0 * hx, -hz, hy], -1), np.stack([hz, 0 * hx, -hx], -1), np.stack([-hy, hx, 0 * hx], -1)], -2)
+    I[..., :3, 3:] = H
+    I[..., 3:, :3] = -H
+    I[..., 3:, 3:] = m[..., None, None] * np.eye(3)
+    return I
+
+
+def rotational_inertia_at_com(pi: Array) -> Array:
+    """``(10,) -> (3, 3)``: ``J_c = J_o + h̃ h̃ / m`` (``J_o`` for a massless body)."""
+    I = inertia_of(pi)
+    m, H = I[5, 5], I[:3, 3:]
+    return I[:3, :3] + (H @ H / m if m > 0 else 0.0)
+
+
+def physical_problem(pi: Array, rtol: float = 1e-12) -> str | None:
+    """What makes one body's ten numbers unphysical, or ``None``: a negative mass, a first moment without mass,
+    or a rotational inertia about the centre of mass that is not positive semidefinite (the URDF loader's test).
+    The triangle inequality is reported by :func:`triangle_problem`."""
+    pi = np.asarray(pi, dtype=float)
+    m = float(pi[0])
+    scale = max(1.0, float(np.abs(pi).max()))
+    if m < 0:
+        return f"negative mass {m:.6g}"
+    if m <= rtol * scale and np.abs(pi[1:4]).max() > rtol * scale:
+        return f"a first moment {pi[1:4]} without mass"
+    lam = np.linalg.eigvalsh(rotational_inertia_at_com(pi))
+    if lam.min() < -rtol * scale:
+        return f"rotational inertia about the centre of mass is not positive semidefinite (eigenvalues {lam})"
+    return None
+
+
+def triangle_problem(pi: Array, rtol: float = 1e-12) -> str | None:
+    """The triangle inequality of the principal moments ``λ_a + λ_b ≥ λ_c`` (a real body's density is
+    non-negative), or ``None``."""
+    lam = np.sort(np.linalg.eigvalsh(rotational_inertia_at_com(pi)))
+    if lam[0] + lam[1] < lam[2] - rtol * max(1.0, float(np.abs(lam).max())):
+        return f"principal moments {lam} break the triangle inequality"
+    return None
