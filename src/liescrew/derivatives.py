@@ -40,28 +40,24 @@ from .soa import bracket, bracket_dual, inertia_apply, inertia_rate
 Array = NDArray[np.float64]
 
 
-def rnea_derivatives(robot, q: Array, qd: Array, qdd: Array) -> tuple[Array, Array]:
-    """``(∂τ/∂q, ∂τ/∂q̇)``, each ``(n, n, B)``, ``[i, k] = ∂τ_i/∂x_k``."""
+def rnea_derivatives(robot, q: Array, qd: Array, qdd: Array) -> Array:
+    """``(∂τ/∂q, ∂τ/∂q̇)`` as one ``(2, n, n, B)`` array, ``[0, i, k] = ∂τ_i/∂q_k``, ``[1, i, k] = ∂τ_i/∂q̇_k``."""
     n, B = q.shape
     kin = kinematics.world(robot, q)
     S, m = kin.S, kin.m
     a0 = np.concatenate([0 * robot.gravity, -robot.gravity])[:, None] + 0 * q[0]  # a_0 = (0, −g⃗)
     v = np.zeros((n, 6, B), dtype=q.dtype)
-    a = np.zeros((n, 6, B), dtype=q.dtype)
-    Sd = np.zeros((n, 6, B), dtype=q.dtype)
-    psi = np.zeros((n, 6, B), dtype=q.dtype)
-    for i in range(n):  # forward: v_i = v_λ + S_i q̇_i,  Ṡ_i = ad_{v_λ} S_i,  a_i = a_λ + S_i q̈_i + Ṡ_i q̇_i
+    for i in range(n):  # forward: v_i = v_λ + S_i q̇_i
         lam = robot.parent[i]
-        if lam < 0:
-            v[i] = S[i] * qd[i]
-            Sd[i] = 0 * S[i]
-            psi[i] = bracket(a0, S[i])  # ψ_i = ad_{a_0} S_i  (the base does not move)
-            a[i] = a0 + S[i] * qdd[i]
-        else:
-            Sd[i] = bracket(v[lam], S[i])
-            psi[i] = bracket(a[lam], S[i]) + bracket(v[lam], Sd[i])  # ψ_i = ad_{a_λ} S_i + ad_{v_λ} Ṡ_i
-            v[i] = v[lam] + S[i] * qd[i]
-            a[i] = a[lam] + S[i] * qdd[i] + Sd[i] * qd[i]
+        v[i] = S[i] * qd[i] if lam < 0 else v[lam] + S[i] * qd[i]
+    Sd = bracket(v, S)  # Ṡ_i = ad_{v_i} S_i (= ad_{v_λ} S_i, since ad_{S_i} S_i = 0)
+    c = S * qdd[:, None] + Sd * qd[:, None]  # what joint i adds to its body's acceleration
+    a = np.zeros((n, 6, B), dtype=q.dtype)
+    for i in range(n):  # forward: a_i = a_λ + S_i q̈_i + Ṡ_i q̇_i
+        lam = robot.parent[i]
+        a[i] = (a0 if lam < 0 else a[lam]) + c[i]
+    # ψ_i = ad_{a_λ} S_i + ad_{v_λ} Ṡ_i = ad_{a_i} S_i + ad_{v_i} Ṡ_i (the q̇_i, q̈_i parts cancel: ad_X Y = −ad_Y X)
+    psi = bracket(a, S) + bracket(v, Sd)
     P = inertia_apply(m, kin.h, kin.J, v)  # P_i = I_i v_i
     f = inertia_apply(m, kin.h, kin.J, a) - bracket_dual(v, P)  # f_i = I_i a_i − ad_{v_i}ᵀ P_i
     dh, dJ = inertia_rate(m, kin.h, kin.J, v)  # İ_i as (0, ḣ, J̇)
@@ -87,8 +83,8 @@ def rnea_derivatives(robot, q: Array, qd: Array, qdd: Array) -> tuple[Array, Arr
     U2 = inertia_apply(0.0, dh, dJ, S) + bracket_dual(S, P)  # BC_iᵀ S_i = İC_i S_i + ad_{S_i}ᵀ PC_i
     Phi_q = IC(psi) + BC(Sd) - bracket_dual(S, f)  # IC_k ψ_k + BC_k Ṡ_k − ad_{S_k}ᵀ FC_k
     Phi_v = 2.0 * IC(Sd) + BC(S)  # 2 IC_k Ṡ_k + BC_k S_k
-    dq = np.zeros((n, n, B), dtype=q.dtype)
-    dv = np.zeros((n, n, B), dtype=q.dtype)
+    out = np.zeros((2, n, n, B), dtype=q.dtype)
+    dq, dv = out[0], out[1]
     for i in range(n):
         j = robot.ancestors[i]  # j ⪯ i, root first
         # ∂τ_i/∂x_j for the ancestors j of i (and j = i)
@@ -98,10 +94,5 @@ def rnea_derivatives(robot, q: Array, qd: Array, qdd: Array) -> tuple[Array, Arr
         s = j[:-1]
         dq[s, i] = np.einsum("jxb,xb->jb", S[s], Phi_q[i])
         dv[s, i] = np.einsum("jxb,xb->jb", S[s], Phi_v[i])
-    return dq, dv
+    return out
 
-
-def rnea_derivatives_stacked(robot, q: Array, qd: Array, qdd: Array) -> Array:
-    """:func:`rnea_derivatives` as one ``(2, n, n, B)`` array (for :func:`liescrew.batch.run`)."""
-    dq, dv = rnea_derivatives(robot, q, qd, qdd)
-    return np.stack([dq, dv])

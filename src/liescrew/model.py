@@ -408,7 +408,7 @@ class Robot:
         lead, flat = self._states(q=q, qd=qd, qdd=qdd)
         n = self.dof
         chunk = max(64, batch.MATRIX_WORK // max(2 * n * n, 1))
-        kernel = _batch_last(_derivatives.rnea_derivatives_stacked, self)
+        kernel = _batch_last(_derivatives.rnea_derivatives, self)
         both = batch.run(kernel, lead, flat, (2, n, n), chunk=chunk)
         dq, dv = both[..., 0, :, :], both[..., 1, :, :]
         if friction:

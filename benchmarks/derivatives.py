@@ -1,0 +1,116 @@
+"""Speed of the analytic dynamics derivatives, side by side with Pinocchio in one run. Writes
+``benchmarks/DERIVATIVES.md``.
+
+    python benchmarks/derivatives.py            # B = 1000 configurations, 7 repeats
+    python benchmarks/derivatives.py --quick    # a smoke run
+
+Per robot (UR5, Panda), µs per configuration, medians over repeats:
+- one batched inverse-dynamics call (RNEA), and both RNEA derivatives ``(∂τ/∂q, ∂τ/∂q̇)`` in one batched call —
+  their ratio is the target of issue 11 (≤ 4);
+- Pinocchio's ``computeRNEADerivatives`` called once per configuration from a Python loop, as a user would;
+- central differences of liescrew's own batched ``inverse_dynamics`` (what one would do without analytic
+  derivatives): ``4n`` batched calls for both derivatives (``2n`` each; ``2n + 1`` with the unperturbed value);
+- the same for forward dynamics (``forward_dynamics_derivatives`` vs ``computeABADerivatives``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+import liescrew
+from liescrew import Robot, robots, validate
+
+CASES = (("UR5", "ur5_robot"), ("Panda", "panda"))
+
+
+def timed(f, repeats: int) -> float:
+    """Median seconds per call of ``f`` over ``repeats`` runs (after one warm-up)."""
+    f()
+    ts = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        f()
+        ts.append(time.perf_counter() - t)
+    return float(np.median(ts))
+
+
+def central(robot: Robot, q, qd, qdd, h: float = 1e-6):
+    """Both RNEA derivatives by central differences of the batched ``inverse_dynamics``: ``4n`` calls."""
+    n = robot.dof
+    dq, dv = np.empty(q.shape + (n,)), np.empty(q.shape + (n,))
+    for k in range(n):
+        e = np.zeros(n)
+        e[k] = h
+        dq[..., k] = (robot.inverse_dynamics(q + e, qd, qdd) - robot.inverse_dynamics(q - e, qd, qdd)) / (2 * h)
+        dv[..., k] = (robot.inverse_dynamics(q, qd + e, qdd) - robot.inverse_dynamics(q, qd - e, qdd)) / (2 * h)
+    return dq, dv
+
+
+def cpu_name() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="B = 100, 3 repeats")
+    ap.add_argument("--batch", type=int, default=1000)
+    ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--out", type=Path, default=Path(__file__).with_name("DERIVATIVES.md"))
+    args = ap.parse_args(argv)
+    B, repeats = (100, 3) if args.quick else (args.batch, args.repeats)
+    import os
+
+    lines = ["# Analytic derivatives of the dynamics: benchmark", "",
+             f"Produced by `python benchmarks/derivatives.py{' --quick' if args.quick else ''}`; medians of "
+             f"{repeats} repeats, B = {B} configurations, µs per configuration.", "",
+             f"- date: {datetime.datetime.now().strftime('%Y-%m-%d %H:%M')}",
+             f"- CPU: {cpu_name()}, {os.cpu_count()} cores (shared), {platform.system()} {platform.release()}",
+             f"- Python {platform.python_version()}, NumPy {np.__version__}, Pinocchio {pin.__version__}, "
+             f"liescrew {liescrew.__version__}", "",
+             "| robot | dof | ID (RNEA) | both RNEA derivatives | ratio to ID (target ≤ 4) | Pinocchio "
+             "computeRNEADerivatives, Python loop | ratio to Pinocchio | central differences (4n ID calls) | "
+             "analytic speed-up over central differences | FD (ABA) | forward_dynamics_derivatives | "
+             "Pinocchio computeABADerivatives, loop | ratio to Pinocchio |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for label, name in CASES:
+        robot = Robot.from_urdf(robots.find(name))
+        ref = validate.PinocchioModel(robot)
+        q, qd, qdd = validate.random_states(robot, B, seed=0)
+        tau = robot.inverse_dynamics(q, qd, qdd)
+        pq = [ref.q(x) for x in q]
+        pv, pa, pt = [ref.v(x) for x in qd], [ref.v(x) for x in qdd], [ref.v(x) for x in tau]
+        m, d = ref.model, ref.data
+        t_id = timed(lambda: robot.inverse_dynamics(q, qd, qdd), repeats)
+        t_der = timed(lambda: robot.inverse_dynamics_derivatives(q, qd, qdd), repeats)
+        t_pin = timed(lambda: [pin.computeRNEADerivatives(m, d, a, b, c) for a, b, c in zip(pq, pv, pa)], repeats)
+        t_cd = timed(lambda: central(robot, q, qd, qdd), max(1, repeats // 2))
+        t_fd = timed(lambda: robot.forward_dynamics(q, qd, tau), repeats)
+        t_fdd = timed(lambda: robot.forward_dynamics_derivatives(q, qd, tau), repeats)
+        t_pin_fd = timed(lambda: [pin.computeABADerivatives(m, d, a, b, c) for a, b, c in zip(pq, pv, pt)], repeats)
+        us = lambda t: 1e6 * t / B  # noqa: E731
+        lines.append(f"| {label} | {robot.dof} | {us(t_id):.3g} | {us(t_der):.3g} | {t_der / t_id:.2f} | "
+                     f"{us(t_pin):.3g} | {t_der / t_pin:.2f} | {us(t_cd):.3g} | {t_cd / t_der:.1f}× | "
+                     f"{us(t_fd):.3g} | {us(t_fdd):.3g} | {us(t_pin_fd):.3g} | {t_fdd / t_pin_fd:.2f} |")
+        print(lines[-1], flush=True)
+    lines += ["", "Ratios below 1 mean liescrew is faster. Pinocchio is called once per configuration from Python "
+              "(its per-call overhead included, as a Python user meets it); liescrew once per batch."]
+    args.out.write_text("\n".join(lines) + "\n")
+    print(f"written {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
