@@ -1,5 +1,5 @@
 """``liescrew`` command line (also ``python -m liescrew``): ``validate``, ``simulate``, ``dzhanibekov``,
-``symbolic``, ``info``, ``dynamics``."""
+``symbolic``, ``info``, ``dynamics``, ``identify``."""
 
 from __future__ import annotations
 
@@ -336,6 +336,12 @@ def _symbolic(args: argparse.Namespace) -> int:
     return 0
 
 
+def _identify(args: argparse.Namespace) -> int:
+    from . import identify
+
+    return identify.command(args)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="liescrew",
@@ -417,6 +423,30 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fast", action="store_true", help="use the numbers from the start (for 6+ joints; "
                    "coefficients exact up to rounding)")
     p.set_defaults(func=_symbolic)
+
+    p = sub.add_parser("identify", help="identify inertial (and friction) parameters from measured torques",
+                       description="Finds the base parameters (the identifiable combinations of the inertial "
+                       "parameters), fits them to measured data by least squares (standard errors, torque "
+                       "prediction error) and reports whether every body is physically consistent. DATA.csv: a "
+                       "header row and columns q_<joint>, tau_<joint> for every joint, optionally qd_<joint>, "
+                       "qdd_<joint> and t (seconds); missing qd/qdd are filtered from q and t (Savitzky–Golay). "
+                       "--simulate makes its own data from the URDF and reports the error against the truth.")
+    p.add_argument("urdf", help="URDF file (the prior: what the data cannot determine keeps its values)")
+    p.add_argument("data", nargs="?", help="CSV of measurements")
+    p.add_argument("--simulate", action="store_true", help="self-check: Fourier-series excitation, noisy torques")
+    p.add_argument("--noise", type=float, default=0.01, help="with --simulate: torque noise as a fraction of each "
+                   "joint's RMS torque (default 0.01)")
+    p.add_argument("--duration", type=float, default=20.0, help="with --simulate: seconds (default 20)")
+    p.add_argument("--rate", type=float, default=100.0, help="with --simulate: samples per second (default 100)")
+    p.add_argument("--seed", type=int, default=0, help="with --simulate: random seed (default 0)")
+    p.add_argument("--write-csv", metavar="OUT.csv", help="with --simulate: write the data")
+    p.add_argument("--friction", action="store_true", help="also viscous and Coulomb friction per joint")
+    p.add_argument("--physical", action="store_true", help="keep every body physically consistent (log-Cholesky)")
+    p.add_argument("--write-urdf", metavar="OUT.urdf", help="write the URDF with the identified parameters")
+    p.add_argument("--plot", metavar="FIG.png", help="measured vs predicted torque per joint (needs matplotlib)")
+    p.add_argument("--window", type=int, default=11, help="Savitzky–Golay window in samples, odd (default 11)")
+    p.add_argument("--order", type=int, default=3, help="Savitzky–Golay polynomial order (default 3)")
+    p.set_defaults(func=_identify)
     return parser
 
 
