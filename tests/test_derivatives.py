@@ -146,3 +146,25 @@ def test_bad_input(arm3r, tmp_path):
     r = Robot.from_urdf(path)
     with pytest.raises(np.linalg.LinAlgError, match="joint 'j' moves no mass"):
         r.forward_dynamics_derivatives(np.zeros(1), np.zeros(1), np.zeros(1))
+
+
+@pytest.mark.parametrize("frame", ["world", "local", "local_world_aligned"])
+def test_wrench_option(random_files, frame):
+    robot = Robot.from_urdf(random_files(7, 0))  # a chain: its last links are moved by many joints
+    depth = [len(a) for a in robot.ancestors]
+    deepest = robot.body_names[int(np.argmax(depth))]
+    welded = [link for link, (body, _) in robot.frames.items() if body >= 0 and link not in robot.body_names]
+    assert welded, "the chain should hold a link on a fixed joint"
+    links = [deepest, welded[0], robot.body_names[1]]
+    q, qd, qdd = random_states(robot, 3, seed=10)
+    rng = np.random.default_rng(2)
+    W = {links[0]: rng.normal(size=(3, 6)), links[1]: rng.normal(size=6), links[2]: rng.normal(size=(3, 6))}
+    parts = dict(wrenches=W, wrench_frame=frame)
+    dq, dv = robot.inverse_dynamics_derivatives(q, qd, qdd, **parts)
+    dq0, dv0 = robot.inverse_dynamics_derivatives(q, qd, qdd)
+    np.testing.assert_array_equal(dv, dv0)
+    assert np.abs(dq - dq0).max() > 1e-2
+    assert relative_error(dq, central(lambda x: robot.inverse_dynamics(x, qd, qdd, **parts), q)) < 1e-6
+    tau = robot.inverse_dynamics(q, qd, qdd, **parts)
+    ddq, _, _ = robot.forward_dynamics_derivatives(q, qd, tau, **parts)
+    assert relative_error(ddq, central(lambda x: robot.forward_dynamics(x, qd, tau, **parts), q)) < 1e-6

@@ -96,3 +96,56 @@ def rnea_derivatives(robot, q: Array, qd: Array, qdd: Array) -> Array:
         dv[s, i] = np.einsum("jxb,xb->jb", S[s], Phi_v[i])
     return out
 
+
+
+def wrench_torque_derivative(robot, q: Array, wrenches: dict, frame: str = "local") -> Array:
+    """``∂(Σ_links J_linkᵀ W_link)/∂q``, ``(B, n, n)`` (batch first, as :mod:`liescrew.jacobian`), for wrenches
+    ``W = (m, f)`` held constant in ``frame`` (each ``(6,)`` or ``(B, 6)``). With ``W⁰`` the wrench in world
+    coordinates and ``τ_j = S_jᵀ W⁰`` for the joints ``j ⪯ b`` that move the link's body ``b``:
+
+    - ``"world"``: ``W⁰`` is fixed, only ``S_j`` turns: ``∂τ_j/∂q_k = (ad_{S_k} S_j)ᵀ W⁰`` for ``k ⪯ j``;
+    - ``"local"``: ``W⁰ = Ad_{H_0^link}ᵀ W`` turns with the link, ``∂W⁰/∂q_k = −ad_{S_k}ᵀ W⁰``: the two cancel for
+      ``k ⪯ j``, and ``∂τ_j/∂q_k = (ad_{S_j} S_k)ᵀ W⁰`` for ``j ≺ k ⪯ b``;
+    - ``"local_world_aligned"``: ``W⁰ = (m + p × f, f)`` with the link origin ``p`` moving at ``ṗ_k = ω_k × p + v_k``
+      per unit ``q̇_k``: the world case plus ``ω_jᵀ (ṗ_k × f)`` for ``j, k ⪯ b``.
+    """
+    from . import jacobian as _jacobian
+    from . import kinematics
+
+    if frame not in _jacobian.FRAMES:
+        raise ValueError(f"frame must be one of {', '.join(_jacobian.FRAMES)}, got {frame!r}")
+    B, n = q.shape
+    D = np.zeros((B, n, n))
+    if not wrenches:
+        return D
+    kin = kinematics.forward(robot, q)
+    w, v = kin.S[..., :3], kin.S[..., 3:]
+    wk, vk, wj, vj = w[:, None], v[:, None], w[:, :, None], v[:, :, None]
+    AD = np.concatenate([np.cross(wk, wj), np.cross(wk, vj) + np.cross(vk, wj)], axis=-1)  # [b, j, k] = ad_{S_k} S_j
+    anc = robot.ancestor  # anc[a, b] = a ⪯ b
+    for link, W in wrenches.items():
+        W = np.asarray(W, dtype=float)
+        if W.shape[-1:] != (6,):
+            raise ValueError(f"the wrench on {link!r} must have shape (..., 6) (moment first), got {W.shape}")
+        W = np.broadcast_to(W, (B, 6)) if W.ndim == 1 else W.reshape(-1, 6)
+        body, H_lb = _jacobian.link_frame(robot, link)
+        if body < 0:
+            continue  # welded to the base: no joint feels it
+        H = kin.H[:, body] @ H_lb
+        R, p = H[:, :3, :3], H[:, :3, 3]
+        moves = anc[:, body]  # j ⪯ body
+        below = anc.T & moves[:, None]  # [j, k]: k ⪯ j ⪯ body
+        if frame == "local":
+            Rm, Rf = np.einsum("bij,bj->bi", R, W[:, :3]), np.einsum("bij,bj->bi", R, W[:, 3:])
+            W0 = np.concatenate([Rm + np.cross(p, Rf), Rf], axis=-1)
+            above = anc & ~np.eye(n, dtype=bool) & moves[None, :]  # [j, k]: j ≺ k ⪯ body
+            D -= np.einsum("bjkx,bx->bjk", AD, W0) * above
+            continue
+        m, f = W[:, :3], W[:, 3:]
+        W0 = W if frame == "world" else np.concatenate([m + np.cross(p, f), f], axis=-1)
+        D += np.einsum("bjkx,bx->bjk", AD, W0) * below
+        if frame == "local_world_aligned":
+            pd = np.cross(w, p[:, None]) + v  # ṗ_k = ω_k × p + v_k
+            both = moves[:, None] & moves[None, :]
+            D += np.einsum("bjx,bkx->bjk", w, np.cross(pd, f[:, None])) * both
+    return D

@@ -398,11 +398,15 @@ class Robot:
 
     # ------------------------------------------------------------------ derivatives of the dynamics
     def inverse_dynamics_derivatives(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *, friction: bool = False,
-                                     friction_smoothing: float | None = None) -> tuple[Array, Array]:
+                                     friction_smoothing: float | None = None,
+                                     wrenches: Mapping[str, ArrayLike] | None = None,
+                                     wrench_frame: str = "local") -> tuple[Array, Array]:
         """``(∂τ/∂q, ∂τ/∂q̇)`` of :meth:`inverse_dynamics`, each ``(..., n) -> (..., n, n)`` (``∂τ/∂q̈ = M``), by
         analytic recursions (:mod:`liescrew.derivatives`). With ``friction=True`` the derivative of
         ``−τ_f = b q̇ + f_c sign(q̇)`` is added to ``∂τ/∂q̇``: ``diag(b)``, and with ``friction_smoothing = ε`` the
-        Coulomb part's ``f_c / (ε cosh²(q̇/ε))`` (the sign's derivative is zero wherever it is defined)."""
+        Coulomb part's ``f_c / (ε cosh²(q̇/ε))`` (the sign's derivative is zero wherever it is defined). With
+        ``wrenches`` (as :meth:`external_torque`, held constant in ``wrench_frame``) ``−∂(Σ Jᵀ W)/∂q`` is added
+        to ``∂τ/∂q``."""
         from . import derivatives as _derivatives
 
         lead, flat = self._states(q=q, qd=qd, qdd=qdd)
@@ -418,17 +422,34 @@ class Robot:
                 eps = float(friction_smoothing)
                 slope = slope + self.friction / (eps * np.cosh(qd / eps) ** 2)
             dv = dv + slope[..., None] * np.eye(n)
+        if wrenches:
+            Bn = flat[0].shape[0]
+            Ws = {}
+            for link, W in wrenches.items():
+                W = np.asarray(W, dtype=float)
+                try:
+                    Ws[link] = np.broadcast_to(W, lead + (6,)).reshape(Bn, 6)
+                except ValueError:
+                    raise ValueError(f"the wrench on {link!r} must have shape (..., 6) broadcasting to "
+                                     f"{lead + (6,)}, got {W.shape}") from None
+            D = _derivatives.wrench_torque_derivative(self, flat[0], Ws, wrench_frame)
+            dq = dq - D.reshape(lead + (n, n))
         return dq, dv
 
     def forward_dynamics_derivatives(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *, friction: bool = False,
-                                     friction_smoothing: float | None = None) -> tuple[Array, Array, Array]:
+                                     friction_smoothing: float | None = None,
+                                     wrenches: Mapping[str, ArrayLike] | None = None,
+                                     wrench_frame: str = "local") -> tuple[Array, Array, Array]:
         """``(∂q̈/∂q, ∂q̈/∂q̇, M⁻¹)`` of :meth:`forward_dynamics`, each ``(..., n) -> (..., n, n)``
         (``∂q̈/∂τ = M⁻¹``). From ``M(q) q̈ + b(q, q̇) = τ`` at ``q̈ = FD(q, q̇, τ)``: ``∂q̈/∂x = −M⁻¹ ∂τ/∂x`` with
-        :meth:`inverse_dynamics_derivatives` (same ``friction`` options). Raises ``LinAlgError`` naming the joint
-        when ``M`` is singular."""
+        :meth:`inverse_dynamics_derivatives` (same ``friction`` and ``wrenches`` options). Raises ``LinAlgError``
+        naming the joint when ``M`` is singular."""
         parts = dict(friction=True, friction_smoothing=friction_smoothing) if friction else {}
+        if wrenches:
+            parts.update(wrenches=wrenches, wrench_frame=wrench_frame)
         qdd = self.forward_dynamics(q, qd, tau, **parts)
-        dq, dv = self.inverse_dynamics_derivatives(q, qd, qdd, friction=friction, friction_smoothing=friction_smoothing)
+        dq, dv = self.inverse_dynamics_derivatives(q, qd, qdd, friction=friction, friction_smoothing=friction_smoothing,
+                                                   wrenches=wrenches, wrench_frame=wrench_frame)
         M = self.mass_matrix(np.broadcast_to(np.asarray(q, dtype=float), qdd.shape))
         Minv = np.linalg.inv(M)
         Minv = 0.5 * (Minv + np.swapaxes(Minv, -1, -2))
