@@ -11,6 +11,8 @@ Per robot (UR5, Panda), µs per configuration, medians over repeats:
 - central differences of liescrew's own batched ``inverse_dynamics`` (what one would do without analytic
   derivatives): ``4n`` batched calls for both derivatives (``2n`` each; ``2n + 1`` with the unperturbed value);
 - the same for forward dynamics (``forward_dynamics_derivatives`` vs ``computeABADerivatives``).
+The calls of a round run back to back and ratios are medians of per-round ratios, so that the comparisons hold
+on a shared, loaded machine.
 """
 
 from __future__ import annotations
@@ -30,15 +32,23 @@ from liescrew import Robot, robots, validate
 CASES = (("UR5", "ur5_robot"), ("Panda", "panda"))
 
 
-def timed(f, repeats: int) -> float:
-    """Median seconds per call of ``f`` over ``repeats`` runs (after one warm-up)."""
-    f()
-    ts = []
-    for _ in range(repeats):
-        t = time.perf_counter()
+def timed(fs: dict, repeats: int) -> dict[str, list[float]]:
+    """Seconds per call of each function, ``repeats`` rounds, the functions run back to back in each round (so
+    that a ratio compares calls made under the same load of a shared machine); one warm-up round first."""
+    for f in fs.values():
         f()
-        ts.append(time.perf_counter() - t)
-    return float(np.median(ts))
+    out: dict[str, list[float]] = {k: [] for k in fs}
+    for _ in range(repeats):
+        for k, f in fs.items():
+            t = time.perf_counter()
+            f()
+            out[k].append(time.perf_counter() - t)
+    return out
+
+
+def ratio(ts: dict, a: str, b: str) -> float:
+    """The median over rounds of ``a / b``."""
+    return float(np.median(np.array(ts[a]) / np.array(ts[b])))
 
 
 def central(robot: Robot, q, qd, qdd, h: float = 1e-6):
@@ -93,19 +103,24 @@ def main(argv=None) -> int:
         pq = [ref.q(x) for x in q]
         pv, pa, pt = [ref.v(x) for x in qd], [ref.v(x) for x in qdd], [ref.v(x) for x in tau]
         m, d = ref.model, ref.data
-        t_id = timed(lambda: robot.inverse_dynamics(q, qd, qdd), repeats)
-        t_der = timed(lambda: robot.inverse_dynamics_derivatives(q, qd, qdd), repeats)
-        t_pin = timed(lambda: [pin.computeRNEADerivatives(m, d, a, b, c) for a, b, c in zip(pq, pv, pa)], repeats)
-        t_cd = timed(lambda: central(robot, q, qd, qdd), max(1, repeats // 2))
-        t_fd = timed(lambda: robot.forward_dynamics(q, qd, tau), repeats)
-        t_fdd = timed(lambda: robot.forward_dynamics_derivatives(q, qd, tau), repeats)
-        t_pin_fd = timed(lambda: [pin.computeABADerivatives(m, d, a, b, c) for a, b, c in zip(pq, pv, pt)], repeats)
-        us = lambda t: 1e6 * t / B  # noqa: E731
-        lines.append(f"| {label} | {robot.dof} | {us(t_id):.3g} | {us(t_der):.3g} | {t_der / t_id:.2f} | "
-                     f"{us(t_pin):.3g} | {t_der / t_pin:.2f} | {us(t_cd):.3g} | {t_cd / t_der:.1f}× | "
-                     f"{us(t_fd):.3g} | {us(t_fdd):.3g} | {us(t_pin_fd):.3g} | {t_fdd / t_pin_fd:.2f} |")
+        ts = timed({
+            "id": lambda: robot.inverse_dynamics(q, qd, qdd),
+            "der": lambda: robot.inverse_dynamics_derivatives(q, qd, qdd),
+            "pin": lambda: [pin.computeRNEADerivatives(m, d, a, b, c) for a, b, c in zip(pq, pv, pa)],
+            "cd": lambda: central(robot, q, qd, qdd),
+            "fd": lambda: robot.forward_dynamics(q, qd, tau),
+            "fdd": lambda: robot.forward_dynamics_derivatives(q, qd, tau),
+            "pin_fd": lambda: [pin.computeABADerivatives(m, d, a, b, c) for a, b, c in zip(pq, pv, pt)],
+        }, repeats)
+        us = {k: 1e6 * float(np.median(v)) / B for k, v in ts.items()}
+        lines.append(f"| {label} | {robot.dof} | {us['id']:.3g} | {us['der']:.3g} | {ratio(ts, 'der', 'id'):.2f} | "
+                     f"{us['pin']:.3g} | {ratio(ts, 'der', 'pin'):.2f} | {us['cd']:.3g} | "
+                     f"{ratio(ts, 'cd', 'der'):.1f}× | {us['fd']:.3g} | {us['fdd']:.3g} | {us['pin_fd']:.3g} | "
+                     f"{ratio(ts, 'fdd', 'pin_fd'):.2f} |")
         print(lines[-1], flush=True)
-    lines += ["", "Ratios below 1 mean liescrew is faster. Pinocchio is called once per configuration from Python "
+    lines += ["", "Times are medians over rounds; ratios are medians of the per-round ratios (the calls of a round run "
+              "back to back, so a ratio compares calls made under the same machine load). Ratios below 1 mean "
+              "liescrew is faster. Pinocchio is called once per configuration from Python "
               "(its per-call overhead included, as a Python user meets it); liescrew once per batch."]
     args.out.write_text("\n".join(lines) + "\n")
     print(f"written {args.out}")

@@ -168,3 +168,18 @@ def test_wrench_option(random_files, frame):
     tau = robot.inverse_dynamics(q, qd, qdd, **parts)
     ddq, _, _ = robot.forward_dynamics_derivatives(q, qd, tau, **parts)
     assert relative_error(ddq, central(lambda x: robot.forward_dynamics(x, qd, tau, **parts), q)) < 1e-6
+
+
+def test_benchmark_script_runs(tmp_path):
+    """benchmarks/derivatives.py runs and writes its table (a smoke run: nothing here asserts a speed)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[1] / "benchmarks" / "derivatives.py"
+    out = tmp_path / "DERIVATIVES.md"
+    p = subprocess.run([sys.executable, str(script), "--batch", "8", "--repeats", "1", "--out", str(out)],
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    text = out.read_text()
+    assert "| UR5 | 6 |" in text and "| Panda | 9 |" in text and "CPU:" in text and "computeRNEADerivatives" in text
