@@ -183,3 +183,23 @@ def test_benchmark_script_runs(tmp_path):
     assert p.returncode == 0, p.stderr
     text = out.read_text()
     assert "| UR5 | 6 |" in text and "| Panda | 9 |" in text and "CPU:" in text and "computeRNEADerivatives" in text
+
+
+def test_a_big_tree_against_pinocchio():
+    """Talos (44 joints, a tree of legs, arms, grippers and head): RNEA and ABA derivatives against Pinocchio."""
+    robot = Robot.from_urdf(robots.find("talos_full_v2"))
+    ref = PinocchioModel(robot)
+    pin, iv = ref.pin, ref.idx_v
+    q, qd, qdd = random_states(robot, 3, seed=11)
+    dq, dv = robot.inverse_dynamics_derivatives(q, qd, qdd)
+    tau = robot.inverse_dynamics(q, qd, qdd)
+    ddq, ddv, _ = robot.forward_dynamics_derivatives(q, qd, tau)
+    for s in range(len(q)):
+        pin.computeRNEADerivatives(ref.model, ref.data, ref.q(q[s]), ref.v(qd[s]), ref.v(qdd[s]))
+        assert relative_error(dq[s], ref.data.dtau_dq[np.ix_(iv, iv)]) <= 1e-9
+        assert relative_error(dv[s], ref.data.dtau_dv[np.ix_(iv, iv)]) <= 1e-9
+        pin.computeABADerivatives(ref.model, ref.data, ref.q(q[s]), ref.v(qd[s]), ref.v(tau[s]))
+        M = robot.mass_matrix(q[s])
+        tol = max(1e-9, robot.dof * np.linalg.cond(M) * np.finfo(float).eps)
+        assert relative_error(ddq[s], ref.data.ddq_dq[np.ix_(iv, iv)]) <= tol
+        assert relative_error(ddv[s], ref.data.ddq_dv[np.ix_(iv, iv)]) <= tol

@@ -137,6 +137,8 @@ def test_bad_data(arm3r):
         identify.fit(arm3r, d.q, still, still, tau)
     with pytest.raises(ValueError, match="weights must be positive"):
         identify.fit(arm3r, d.q, d.qd, d.qdd, d.tau, weights=[1.0, -1.0, 1.0])
+    with pytest.raises(ValueError, match=r"weights must be .* of shape \(3,\)"):
+        identify.fit(arm3r, d.q, d.qd, d.qdd, d.tau, weights=[1.0, 1.0])
 
 
 def test_weights_change_nothing_on_exact_data_and_are_used(arm3r):

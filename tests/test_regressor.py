@@ -121,3 +121,15 @@ def test_unphysical_parameters_are_refused(arm3r):
     bad[3] = np.nan
     with pytest.raises(ValueError, match="finite"):
         arm3r.with_inertial_parameters(bad)
+
+
+def test_a_big_tree_against_pinocchio():
+    robot = Robot.from_urdf(robots.find("talos_full_v2"))
+    ref = PinocchioModel(robot)
+    cols = np.concatenate([10 * (ref.model.getJointId(name) - 1) + np.arange(10) for name in robot.joint_names])
+    q, qd, qdd = random_states(robot, 3, seed=12)
+    Y = robot.regressor(q, qd, qdd)
+    assert relative_error(Y @ robot.inertial_parameters(), robot.inverse_dynamics(q, qd, qdd)) < 1e-12
+    for s in range(len(q)):
+        Yp = ref.pin.computeJointTorqueRegressor(ref.model, ref.data, ref.q(q[s]), ref.v(qd[s]), ref.v(qdd[s]))
+        assert relative_error(Y[s], Yp[ref.idx_v][:, cols]) <= 1e-9

@@ -241,7 +241,10 @@ def fit(robot: Robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, tau: ArrayLik
     if weights is None:
         w = np.ones((N, n))
     else:
-        w = np.broadcast_to(np.asarray(weights, dtype=float), (N, n)) if np.ndim(weights) <= 2 else None
+        try:
+            w = np.broadcast_to(np.asarray(weights, dtype=float), (N, n))
+        except ValueError:
+            w = None
         if w is None or not np.all(np.isfinite(w)) or np.any(w <= 0):
             raise ValueError(f"weights must be positive and finite, of shape ({n},) or ({N}, {n})")
     Y = robot.regressor(q, qd, qdd, friction=friction)  # (N, n, p)
