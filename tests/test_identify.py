@@ -275,3 +275,12 @@ def test_readme_section_runs_as_written(monkeypatch, capsys):
     monkeypatch.chdir(root)
     exec(compile(code, "README.md", "exec"), {})
     assert capsys.readouterr().out == shown
+
+
+def test_cli_friction(capsys):
+    urdf = str(robots.find("3r"))  # its URDF has damping and Coulomb friction on every joint
+    assert main(["identify", urdf, "--simulate", "--noise", "0", "--duration", "5", "--friction"]) == 0
+    text = capsys.readouterr().out
+    assert "21 base parameters of 36" in text and "with friction" in text
+    assert " fv_1 " in text and " fc_3 " in text
+    assert float(text.split("error against the truth: worst ")[1].split()[0]) < 1e-8
