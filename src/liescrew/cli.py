@@ -337,9 +337,9 @@ def _symbolic(args: argparse.Namespace) -> int:
 
 
 def _identify(args: argparse.Namespace) -> int:
-    from . import identify
+    from . import identify_cli
 
-    return identify.command(args)
+    return identify_cli.command(args)
 
 
 def build_parser() -> argparse.ArgumentParser:

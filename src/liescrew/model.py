@@ -411,7 +411,7 @@ class Robot:
 
         lead, flat = self._states(q=q, qd=qd, qdd=qdd)
         n = self.dof
-        chunk = max(64, batch.MATRIX_WORK // max(2 * n * n, 1))
+        chunk = batch.chunk_for(n, matrix=True)  # as M and C: two (n, n) outputs, per-joint loops
         kernel = _batch_last(_derivatives.rnea_derivatives, self)
         both = batch.run(kernel, lead, flat, (2, n, n), chunk=chunk)
         dq, dv = both[..., 0, :, :], both[..., 1, :, :]
