@@ -73,16 +73,14 @@ def rnea_derivatives(robot, q: Array, qd: Array, qdd: Array) -> Array:
             f[lam] = f[lam] + f[i]
     mC = robot.constants.m_sub
 
-    def IC(X):  # IC_k X for every k
-        return inertia_apply(mC, hC, JC, X)
-
-    def BC(X):  # BC_k X = İC_k X − ad_Xᵀ PC_k
-        return inertia_apply(0.0, dh, dJ, X) - bracket_dual(X, P)
-
+    IC = lambda X: inertia_apply(mC, hC, JC, X)  # noqa: E731  IC_k X for every k
+    G = inertia_apply(0.0, dh, dJ, S)  # İC_i S_i
+    K = bracket_dual(S, P)  # ad_{S_i}ᵀ PC_i
     U1 = IC(S)  # IC_i S_i
-    U2 = inertia_apply(0.0, dh, dJ, S) + bracket_dual(S, P)  # BC_iᵀ S_i = İC_i S_i + ad_{S_i}ᵀ PC_i
-    Phi_q = IC(psi) + BC(Sd) - bracket_dual(S, f)  # IC_k ψ_k + BC_k Ṡ_k − ad_{S_k}ᵀ FC_k
-    Phi_v = 2.0 * IC(Sd) + BC(S)  # 2 IC_k Ṡ_k + BC_k S_k
+    U2 = G + K  # BC_iᵀ S_i = İC_i S_i + ad_{S_i}ᵀ PC_i
+    # with BC_k X = İC_k X − ad_Xᵀ PC_k:
+    Phi_q = IC(psi) + inertia_apply(0.0, dh, dJ, Sd) - bracket_dual(Sd, P) - bracket_dual(S, f)  # IC ψ + BC Ṡ − ad_Sᵀ FC
+    Phi_v = 2.0 * IC(Sd) + G - K  # 2 IC_k Ṡ_k + BC_k S_k
     out = np.zeros((2, n, n, B), dtype=q.dtype)
     dq, dv = out[0], out[1]
     for i in range(n):
