@@ -1,0 +1,149 @@
+"""Analytic derivatives of inverse dynamics, ``∂τ/∂q`` and ``∂τ/∂q̇``, by an O(n·depth) recursion in world
+coordinates. Shapes: ``q``, ``qd``, ``qdd`` ``(n, B)`` batch last → two ``(n, n, B)``.
+
+Derivation (ours, from the chapter's ``∂T_j/∂q_k = ad_{T_k} T_j``; the same structure as Carpentier & Mansard
+2018, "Analytical derivatives of rigid body dynamics algorithms", RSS, whose result Pinocchio's
+``computeRNEADerivatives`` implements). In frame 0 RNEA reads, with world joint twists ``S_i``, body twists
+``v_i = v_λ + S_i q̇_i``, ``Ṡ_i = ad_{v_i} S_i``, accelerations ``a_i = a_λ + S_i q̈_i + Ṡ_i q̇_i`` (``a_0 = (0, −g⃗)``,
+``v_0 = 0``), momenta ``P_i = I_i v_i``:
+
+    f_i = I_i a_i − ad_{v_i}ᵀ P_i,    F_i = Σ_{j ⪰ i} f_j,    τ_i = S_iᵀ F_i.
+
+Moving ``q_k`` turns the whole subtree of ``k`` about the screw ``S_k``: for every ``j ⪰ k`` the attached quantities
+change by the bracket, ``∂S_j = ad_{S_k} S_j``, ``∂I_j = −(ad_{S_k}ᵀ I_j + I_j ad_{S_k})``, and (summing the chain)
+``∂v_j = ad_{S_k}(v_j − v_λk)``, ``∂a_j = ad_{S_k}(a_j − a_λk) − ad_{ad_{S_k} v_λk}(v_j − v_λk)`` (Jacobi identity).
+Were the parent's motion ``v_λk``, ``a_λk`` turned too, ``f_j`` would just turn, ``∂f_j = −ad_{S_k}ᵀ f_j``
+(everything is covariant). What is left is the parent's motion seen from the turned subtree:
+``δv_j = Ṡ_k``, ``δa_j = ψ_k + ad_{Ṡ_k} v_j`` with ``ψ_k = ad_{a_λk} S_k + ad_{v_λk} Ṡ_k`` (``= S̈_k``), so
+
+    ∂f_j/∂q_k = −ad_{S_k}ᵀ f_j + I_j ψ_k + B_j Ṡ_k,     B_j X = İ_j X − ad_Xᵀ P_j,  İ_j = −(ad_{v_j}ᵀ I_j + I_j ad_{v_j}).
+
+In the same way ``∂v_j/∂q̇_k = S_k`` and ``∂a_j/∂q̇_k = ad_{S_k} v_j + 2 Ṡ_k`` give ``∂f_j/∂q̇_k = 2 I_j Ṡ_k + B_j S_k``.
+Summed over subtrees (composites ``IC``, ``BC``, ``FC`` — sums of ``I``, ``B``, ``f``), and with
+``(ad_{S_k} S_i)ᵀ F_i − S_iᵀ ad_{S_k}ᵀ F_i = 0`` for ``k ⪯ i``:
+
+    k ⪯ i:  ∂τ_i/∂q_k = (IC_i S_i)ᵀ ψ_k + (BC_iᵀ S_i)ᵀ Ṡ_k,     ∂τ_i/∂q̇_k = 2 (IC_i S_i)ᵀ Ṡ_k + (BC_iᵀ S_i)ᵀ S_k,
+    i ≺ k:  ∂τ_i/∂q_k = S_iᵀ (IC_k ψ_k + BC_k Ṡ_k − ad_{S_k}ᵀ FC_k),   ∂τ_i/∂q̇_k = S_iᵀ (2 IC_k Ṡ_k + BC_k S_k),
+
+zero across branches, where ``BC_iᵀ S_i = İC_i S_i + ad_{S_i}ᵀ PC_i`` (as in :mod:`liescrew.coriolis`). A prismatic
+joint is a screw like any other (``S = (0, a)``). ``∂τ/∂q̈ = M``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import kinematics
+from .soa import bracket, bracket_dual, inertia_apply, inertia_rate
+
+Array = NDArray[np.float64]
+
+
+def rnea_derivatives(robot, q: Array, qd: Array, qdd: Array) -> Array:
+    """``(∂τ/∂q, ∂τ/∂q̇)`` as one ``(2, n, n, B)`` array, ``[0, i, k] = ∂τ_i/∂q_k``, ``[1, i, k] = ∂τ_i/∂q̇_k``."""
+    n, B = q.shape
+    kin = kinematics.world(robot, q)
+    S, m = kin.S, kin.m
+    a0 = np.concatenate([0 * robot.gravity, -robot.gravity])[:, None] + 0 * q[0]  # a_0 = (0, −g⃗)
+    v = np.zeros((n, 6, B), dtype=q.dtype)
+    for i in range(n):  # forward: v_i = v_λ + S_i q̇_i
+        lam = robot.parent[i]
+        v[i] = S[i] * qd[i] if lam < 0 else v[lam] + S[i] * qd[i]
+    Sd = bracket(v, S)  # Ṡ_i = ad_{v_i} S_i (= ad_{v_λ} S_i, since ad_{S_i} S_i = 0)
+    c = S * qdd[:, None] + Sd * qd[:, None]  # what joint i adds to its body's acceleration
+    a = np.zeros((n, 6, B), dtype=q.dtype)
+    for i in range(n):  # forward: a_i = a_λ + S_i q̈_i + Ṡ_i q̇_i
+        lam = robot.parent[i]
+        a[i] = (a0 if lam < 0 else a[lam]) + c[i]
+    # ψ_i = ad_{a_λ} S_i + ad_{v_λ} Ṡ_i = ad_{a_i} S_i + ad_{v_i} Ṡ_i (the q̇_i, q̈_i parts cancel: ad_X Y = −ad_Y X)
+    psi = bracket(a, S) + bracket(v, Sd)
+    P = inertia_apply(m, kin.h, kin.J, v)  # P_i = I_i v_i
+    f = inertia_apply(m, kin.h, kin.J, a) - bracket_dual(v, P)  # f_i = I_i a_i − ad_{v_i}ᵀ P_i
+    dh, dJ = inertia_rate(m, kin.h, kin.J, v)  # İ_i as (0, ḣ, J̇)
+    hC, JC = kin.h, kin.J
+    for i in reversed(range(n)):  # backward: composites IC, İC, PC, FC over subtrees
+        lam = robot.parent[i]
+        if lam >= 0:
+            hC[lam] = hC[lam] + hC[i]
+            JC[lam] = JC[lam] + JC[i]
+            dh[lam] = dh[lam] + dh[i]
+            dJ[lam] = dJ[lam] + dJ[i]
+            P[lam] = P[lam] + P[i]
+            f[lam] = f[lam] + f[i]
+    mC = robot.constants.m_sub
+
+    IC = lambda X: inertia_apply(mC, hC, JC, X)  # noqa: E731  IC_k X for every k
+    G = inertia_apply(0.0, dh, dJ, S)  # İC_i S_i
+    K = bracket_dual(S, P)  # ad_{S_i}ᵀ PC_i
+    U1 = IC(S)  # IC_i S_i
+    U2 = G + K  # BC_iᵀ S_i = İC_i S_i + ad_{S_i}ᵀ PC_i
+    # with BC_k X = İC_k X − ad_Xᵀ PC_k:
+    Phi_q = IC(psi) + inertia_apply(0.0, dh, dJ, Sd) - bracket_dual(Sd, P) - bracket_dual(S, f)  # IC ψ + BC Ṡ − ad_Sᵀ FC
+    Phi_v = 2.0 * IC(Sd) + G - K  # 2 IC_k Ṡ_k + BC_k S_k
+    out = np.zeros((2, n, n, B), dtype=q.dtype)
+    dq, dv = out[0], out[1]
+    for i in range(n):
+        j = robot.ancestors[i]  # j ⪯ i, root first
+        # ∂τ_i/∂x_j for the ancestors j of i (and j = i)
+        dq[i, j] = np.einsum("xb,jxb->jb", U1[i], psi[j]) + np.einsum("xb,jxb->jb", U2[i], Sd[j])
+        dv[i, j] = 2.0 * np.einsum("xb,jxb->jb", U1[i], Sd[j]) + np.einsum("xb,jxb->jb", U2[i], S[j])
+        # ∂τ_j/∂x_i for the strict ancestors j ≺ i
+        s = j[:-1]
+        dq[s, i] = np.einsum("jxb,xb->jb", S[s], Phi_q[i])
+        dv[s, i] = np.einsum("jxb,xb->jb", S[s], Phi_v[i])
+    return out
+
+
+
+def wrench_torque_derivative(robot, q: Array, wrenches: dict, frame: str = "local") -> Array:
+    """``∂(Σ_links J_linkᵀ W_link)/∂q``, ``(B, n, n)`` (batch first, as :mod:`liescrew.jacobian`), for wrenches
+    ``W = (m, f)`` held constant in ``frame`` (each ``(6,)`` or ``(B, 6)``). With ``W⁰`` the wrench in world
+    coordinates and ``τ_j = S_jᵀ W⁰`` for the joints ``j ⪯ b`` that move the link's body ``b``:
+
+    - ``"world"``: ``W⁰`` is fixed, only ``S_j`` turns: ``∂τ_j/∂q_k = (ad_{S_k} S_j)ᵀ W⁰`` for ``k ⪯ j``;
+    - ``"local"``: ``W⁰ = Ad_{H_0^link}ᵀ W`` turns with the link, ``∂W⁰/∂q_k = −ad_{S_k}ᵀ W⁰``: the two cancel for
+      ``k ⪯ j``, and ``∂τ_j/∂q_k = (ad_{S_j} S_k)ᵀ W⁰`` for ``j ≺ k ⪯ b``;
+    - ``"local_world_aligned"``: ``W⁰ = (m + p × f, f)`` with the link origin ``p`` moving at ``ṗ_k = ω_k × p + v_k``
+      per unit ``q̇_k``: the world case plus ``ω_jᵀ (ṗ_k × f)`` for ``j, k ⪯ b``.
+    """
+    from . import jacobian as _jacobian
+    from . import kinematics
+
+    if frame not in _jacobian.FRAMES:
+        raise ValueError(f"frame must be one of {', '.join(_jacobian.FRAMES)}, got {frame!r}")
+    B, n = q.shape
+    D = np.zeros((B, n, n))
+    if not wrenches:
+        return D
+    kin = kinematics.forward(robot, q)
+    w, v = kin.S[..., :3], kin.S[..., 3:]
+    wk, vk, wj, vj = w[:, None], v[:, None], w[:, :, None], v[:, :, None]
+    AD = np.concatenate([np.cross(wk, wj), np.cross(wk, vj) + np.cross(vk, wj)], axis=-1)  # [b, j, k] = ad_{S_k} S_j
+    anc = robot.ancestor  # anc[a, b] = a ⪯ b
+    for link, W in wrenches.items():
+        W = np.asarray(W, dtype=float)
+        if W.shape[-1:] != (6,):
+            raise ValueError(f"the wrench on {link!r} must have shape (..., 6) (moment first), got {W.shape}")
+        W = np.broadcast_to(W, (B, 6)) if W.ndim == 1 else W.reshape(-1, 6)
+        body, H_lb = _jacobian.link_frame(robot, link)
+        if body < 0:
+            continue  # welded to the base: no joint feels it
+        H = kin.H[:, body] @ H_lb
+        R, p = H[:, :3, :3], H[:, :3, 3]
+        moves = anc[:, body]  # j ⪯ body
+        below = anc.T & moves[:, None]  # [j, k]: k ⪯ j ⪯ body
+        if frame == "local":
+            Rm, Rf = np.einsum("bij,bj->bi", R, W[:, :3]), np.einsum("bij,bj->bi", R, W[:, 3:])
+            W0 = np.concatenate([Rm + np.cross(p, Rf), Rf], axis=-1)
+            above = anc & ~np.eye(n, dtype=bool) & moves[None, :]  # [j, k]: j ≺ k ⪯ body
+            D -= np.einsum("bjkx,bx->bjk", AD, W0) * above
+            continue
+        m, f = W[:, :3], W[:, 3:]
+        W0 = W if frame == "world" else np.concatenate([m + np.cross(p, f), f], axis=-1)
+        D += np.einsum("bjkx,bx->bjk", AD, W0) * below
+        if frame == "local_world_aligned":
+            pd = np.cross(w, p[:, None]) + v  # ṗ_k = ω_k × p + v_k
+            both = moves[:, None] & moves[None, :]
+            D += np.einsum("bjx,bkx->bjk", w, np.cross(pd, f[:, None])) * both
+    return D
