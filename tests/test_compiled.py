@@ -88,13 +88,18 @@ def test_backends_agree_with_generic(random_files, backend, kind):
     q, qd, qdd = (rng.normal(size=(2, 3, robot.dof)) for _ in range(3))
     want = terms(ref, q, qd, qdd)
     got = terms(robot, q, qd, qdd)  # batched, leading axes (2, 3)
+    want["dtau"] = np.stack(ref.inverse_dynamics_derivatives(q, qd, qdd))
+    got["dtau"] = np.stack(robot.inverse_dynamics_derivatives(q, qd, qdd))
     for k in want:
         assert got[k].shape == want[k].shape, k
         assert rel(got[k], want[k]) < 1e-12, k
     one = terms(robot, q[1, 2], qd[1, 2], qdd[1, 2])  # one configuration: the single path
+    one["dtau"] = np.stack(robot.inverse_dynamics_derivatives(q[1, 2], qd[1, 2], qdd[1, 2]))
+    want["dtau"] = want["dtau"][:, :, :, None]  # (2, 2, 3, n, n): put the state axes where the others have them
     for k in want:
-        assert one[k].shape == want[k][1, 2].shape, k
-        assert rel(one[k], want[k][1, 2]) < 1e-12, k
+        w = want[k][:, 1, 2, 0] if k == "dtau" else want[k][1, 2]
+        assert one[k].shape == w.shape, k
+        assert rel(one[k], w) < 1e-12, k
     # broadcasting: one q against many q̇
     assert rel(robot.coriolis_matrix(q[0, 0], qd), ref.coriolis_matrix(q[0, 0], qd)) < 1e-12
 

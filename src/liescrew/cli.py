@@ -148,7 +148,7 @@ def _compile(args: argparse.Namespace) -> int:
               f"forward_dynamics of {robot.name} ({robot.dof} dof), NumPy and math only")
         return 0
     print(f"{robot.name}: {robot.dof} dof, backend {robot.backend!r}")
-    for name in compiled.KERNELS:
+    for name in compiled.kernels_for(robot):
         t0 = time.perf_counter()
         k = robot._kernel(name)
         dt = time.perf_counter() - t0

@@ -34,7 +34,7 @@ from typing import Callable
 
 import numpy as np
 
-from . import aba, codegen, coriolis, crba, rnea
+from . import aba, codegen, coriolis, crba, derivatives, rnea
 
 BACKENDS = ("generic", "compiled", "numba")
 FORMAT = 2  # bump when the generated code changes shape: old cache entries are then never read
@@ -50,7 +50,13 @@ KERNELS: dict[str, tuple[Callable, tuple[str, ...]]] = {
     "crba": (crba.crba, ("q",)),
     "coriolis": (coriolis.coriolis, ("q", "qd")),
     "aba": (aba.articulated, ("q", "qd", "tau")),
+    "rnea_derivatives": (derivatives.rnea_derivatives, ("q", "qd", "qdd")),  # (∂τ/∂q, ∂τ/∂q̇), fixed base
 }
+
+
+def kernels_for(robot) -> tuple[str, ...]:
+    """The kernels a robot has (the derivatives are for fixed-base robots so far)."""
+    return tuple(k for k in KERNELS if not (robot.floating and k == "rnea_derivatives"))
 
 
 def numba_available() -> bool:
@@ -128,7 +134,7 @@ class Compiled:
     def status(self, robot) -> dict:
         """What is cached on disk for this robot: ``{kernel: bool}``, and where."""
         folder = cache_dir() / f"{_safe(robot.name)}-{model_hash(robot)}"
-        return {"folder": str(folder), **{k: _read(folder / f"{k}.py") is not None for k in KERNELS}}
+        return {"folder": str(folder), **{k: _read(folder / f"{k}.py") is not None for k in kernels_for(robot)}}
 
     def _build(self, robot, name: str, backend: str) -> Kernel | None:
         t0 = time.perf_counter()
@@ -268,13 +274,17 @@ def _import(path: Path):
 def _python(mod, name: str, n_out: int):
     f_tuple, f_rows = getattr(mod, f"{name}_tuple"), getattr(mod, f"{name}_rows")
 
-    def single(*xs: np.ndarray) -> np.ndarray:
-        return np.array(f_tuple(*(x.tolist() for x in xs)))
-
     def batch(*xs: np.ndarray) -> np.ndarray:  # (B, n) each -> (B, n_out)
         out = np.empty((n_out, xs[0].shape[0]))
-        f_rows(*(np.ascontiguousarray(x.T) for x in xs), out)
+        with np.errstate(divide="ignore", invalid="ignore"):  # a zero pivot or a NaN state: checked by the caller
+            f_rows(*(np.ascontiguousarray(x.T) for x in xs), out)
         return out.T
+
+    def single(*xs: np.ndarray) -> np.ndarray:
+        try:
+            return np.array(f_tuple(*(x.tolist() for x in xs)))
+        except (ZeroDivisionError, ValueError):  # Python floats raise where NumPy gives inf or NaN: let NumPy say
+            return batch(*(x[None] for x in xs))[0]
 
     return single, batch
 
@@ -301,9 +311,9 @@ def _numba(mod, name: str, n_out: int):
     return single, batch
 
 
-def compile_all(robot, backend: str, kernels=tuple(KERNELS)) -> dict[str, Kernel | None]:
+def compile_all(robot, backend: str) -> dict[str, Kernel | None]:
     """Generates (and for numba compiles) every kernel now: ``liescrew compile``."""
-    return {k: robot._compiled.get(robot, k, backend) for k in kernels}
+    return {k: robot._compiled.get(robot, k, backend) for k in kernels_for(robot)}
 
 
 def standalone_module(robot) -> str:
@@ -317,7 +327,7 @@ def standalone_module(robot) -> str:
              f'{list(robot.joint_names)}; twists (ω, v), wrenches (m, f). NumPy and math only."""\n\n'
              "import numpy as np\nfrom math import sin, cos, sqrt\n"
              "from numpy import sin as np_sin, cos as np_cos, sqrt as np_sqrt\n\n"]
-    for name in KERNELS:
+    for name in ("rnea", "gravity", "crba", "coriolis", "aba"):
         src, ops, n_out = module_source(robot, name)
         if ops > MAX_OPS:
             raise ValueError(f"{robot.name}: kernel {name} has {ops} operations, above the limit {MAX_OPS}")

@@ -478,6 +478,10 @@ class Robot:
         return batch.run(kernel, lead, flat, (self.nv,), chunk=self._chunk(method))
 
 
+    def _fixed_base_only(self, what: str) -> None:
+        if self.floating:
+            raise ValueError(f"{what} is for fixed-base robots so far; {self.name!r} was loaded with floating=True")
+
     # ------------------------------------------------------------------ the recursive kernels, on every backend
     def _kernel(self, name: str) -> "_compiled.Kernel | None":
         """The generated kernel for this robot's backend, or ``None`` for the generic path (also where the robot
@@ -520,24 +524,6 @@ class Robot:
             return out[:, :nv].reshape(lead + (nv,))
         return batch.run(lambda *x: kernel(*x).reshape((x[0].shape[0],) + tail), lead, flat, tail, chunk=chunk)
 
-
-
-
-def _base_inertia(frames: dict, link_inertias: dict) -> Array:
-    """The free base's 6x6 inertia in the root link's frame: every link welded to it (``frames[link]`` of body
-    ``-1``), moved there as ``Ad_{H_root^link}ᵀ I^link Ad_{H_root^link}``."""
-    from . import inertia as spatial_inertia
-    from . import se3
-
-    I = np.zeros((6, 6))
-    for link, (body, H) in frames.items():
-        if body < 0 and link in link_inertias:
-            m, c, J = link_inertias[link]
-            I = I + spatial_inertia.transform(spatial_inertia.spatial(m, c, J), se3.inv(H))
-    return I
-
-
-_GENERIC = {"crba": _crba.crba, "coriolis": _coriolis.coriolis, "gravity": _rnea.gravity, "rnea": _rnea.rnea}
 
     # ------------------------------------------------------------------ inertial parameters and the regressor
     def inertial_parameters(self, friction: bool = False) -> Array:
@@ -602,6 +588,7 @@ _GENERIC = {"crba": _crba.crba, "coriolis": _coriolis.coriolis, "gravity": _rnea
         ``inverse_dynamics(q, qd, qdd, friction=True)``."""
         from . import regressor as _regressor
 
+        self._fixed_base_only("regressor")
         lead, flat = self._states(q=q, qd=qd, qdd=qdd)
         n = self.dof
         chunk = max(64, batch.MATRIX_WORK // max(10 * n * n, 1))
@@ -625,11 +612,10 @@ _GENERIC = {"crba": _crba.crba, "coriolis": _coriolis.coriolis, "gravity": _rnea
         to ``∂τ/∂q``."""
         from . import derivatives as _derivatives
 
-        lead, flat = self._states(q=q, qd=qd, qdd=qdd)
+        self._fixed_base_only("inverse_dynamics_derivatives")
         n = self.dof
-        chunk = batch.chunk_for(n, matrix=True)  # as M and C: two (n, n) outputs, per-joint loops
-        kernel = _batch_last(_derivatives.rnea_derivatives, self)
-        both = batch.run(kernel, lead, flat, (2, n, n), chunk=chunk)
+        both = self._run("rnea_derivatives", (2, n, n), True, q=q, qd=qd, qdd=qdd)
+        lead = both.shape[:-3]
         dq, dv = both[..., 0, :, :], both[..., 1, :, :]
         if friction:
             qd = np.broadcast_to(np.asarray(qd, dtype=float), lead + (n,))
@@ -639,7 +625,7 @@ _GENERIC = {"crba": _crba.crba, "coriolis": _coriolis.coriolis, "gravity": _rnea
                 slope = slope + self.friction / (eps * np.cosh(qd / eps) ** 2)
             dv = dv + slope[..., None] * np.eye(n)
         if wrenches:
-            Bn = flat[0].shape[0]
+            Bn = int(np.prod(lead, dtype=np.int64))
             Ws = {}
             for link, W in wrenches.items():
                 W = np.asarray(W, dtype=float)
@@ -648,7 +634,8 @@ _GENERIC = {"crba": _crba.crba, "coriolis": _coriolis.coriolis, "gravity": _rnea
                 except ValueError:
                     raise ValueError(f"the wrench on {link!r} must have shape (..., 6) broadcasting to "
                                      f"{lead + (6,)}, got {W.shape}") from None
-            D = _derivatives.wrench_torque_derivative(self, flat[0], Ws, wrench_frame)
+            qf = np.broadcast_to(np.asarray(q, dtype=float), lead + (n,)).reshape(Bn, n)
+            D = _derivatives.wrench_torque_derivative(self, qf, Ws, wrench_frame)
             dq = dq - D.reshape(lead + (n, n))
         return dq, dv
 
@@ -670,6 +657,25 @@ _GENERIC = {"crba": _crba.crba, "coriolis": _coriolis.coriolis, "gravity": _rnea
         Minv = np.linalg.inv(M)
         Minv = 0.5 * (Minv + np.swapaxes(Minv, -1, -2))
         return -Minv @ dq, -Minv @ dv, Minv
+
+
+def _base_inertia(frames: dict, link_inertias: dict) -> Array:
+    """The free base's 6x6 inertia in the root link's frame: every link welded to it (``frames[link]`` of body
+    ``-1``), moved there as ``Ad_{H_root^link}ᵀ I^link Ad_{H_root^link}``."""
+    from . import inertia as spatial_inertia
+    from . import se3
+
+    I = np.zeros((6, 6))
+    for link, (body, H) in frames.items():
+        if body < 0 and link in link_inertias:
+            m, c, J = link_inertias[link]
+            I = I + spatial_inertia.transform(spatial_inertia.spatial(m, c, J), se3.inv(H))
+    return I
+
+
+_GENERIC = {"crba": _crba.crba, "coriolis": _coriolis.coriolis, "gravity": _rnea.gravity, "rnea": _rnea.rnea,
+            "rnea_derivatives": _compiled.KERNELS["rnea_derivatives"][0]}
+
 
 
 def _batch_last(kernel, robot):
