@@ -95,7 +95,12 @@ def test_validate_all_lists_every_robot_and_never_crashes():
     assert {"panda", "talos_full_v2", "ur5_robot", "solo"} <= names
     by = {r["name"]: r for r in data}
     assert by["panda"]["passed"] and by["talos_full_v2"]["passed"]
-    assert "positive semidefinite" in by["tiago_dual"]["reason"]  # a real defect in that file, named
+    # exactly one file cannot be checked, for its own reason; tiago's non-PSD antenna (welded to the base) and
+    # romeo_laas_small load with a warning and are checked
+    not_checked = {r["name"]: r["reason"] for r in data if "reason" in r}
+    assert set(not_checked) == {"ur3"} and "has no links" in not_checked["ur3"], not_checked
+    for name in ("tiago", "tiago_dual", "tiago_no_hand", "romeo_laas_small"):
+        assert by[name]["passed"] and by[name]["dof"] > 0, by[name]
     assert all(("reason" in r) != bool(r["errors"]) for r in data)
     failed = [r["name"] for r in data if "reason" not in r and not r["passed"]]
     assert not failed, failed

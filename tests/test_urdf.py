@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from liescrew import Robot, URDFError, inertia, robots, se3, so3
+from liescrew import Robot, URDFError, URDFWarning, inertia, robots, se3, so3
 
 INERTIAL = """<inertial><origin xyz="0.1 0 0" rpy="0 0 0"/><mass value="1.0"/>
       <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>"""
@@ -184,8 +184,20 @@ def test_negative_mass(tmp_path):
 
 
 def test_inertia_not_positive_semidefinite(tmp_path):
-    bad = INERTIAL.replace('ixy="0"', 'ixy="0.5"')
-    raises(tmp_path, two_link(link2=bad), "'b'", "positive semidefinite")
+    # a moving body whose inertia makes M(q) indefinite (negative about its own joint's axis) is refused
+    bad = INERTIAL.replace('iyy="0.01"', 'iyy="-0.5"')
+    raises(tmp_path, two_link(link2=bad), "'b'", "positive semidefinite", "indefinite")
+
+
+def test_inertia_not_positive_semidefinite_that_leaves_M_positive_warns(tmp_path):
+    bad = INERTIAL.replace('ixy="0"', 'ixy="0.5"')  # eigenvalue −0.49 off the joint's axis: M stays PD
+    path = tmp_path / "odd.urdf"
+    path.write_text(two_link(link2=bad))
+    with pytest.warns(URDFWarning, match=r"odd\.urdf.*'b'.*not positive semidefinite.*-0\.49"):
+        r = Robot.from_urdf(path)
+    assert np.linalg.eigvalsh(r.mass_matrix(np.zeros(2))).min() > 0
+    with pytest.raises(URDFError, match="'b'.*not positive semidefinite"):
+        Robot.from_urdf(path, strict=True)
 
 
 @pytest.mark.parametrize("attr", ["ixx", "ixy", "ixz", "iyy", "iyz", "izz"])

@@ -4,8 +4,8 @@ Twists are angular first ``(ω, v)``, wrenches moment first ``(m, f)``, as in th
 """
 
 from . import inertia, se3, so3
-from .errors import URDFError
+from .errors import URDFError, URDFWarning
 from .model import Robot
 
-__all__ = ["Robot", "URDFError", "inertia", "se3", "so3"]
+__all__ = ["Robot", "URDFError", "URDFWarning", "inertia", "se3", "so3"]
 __version__ = "0.1.0"

@@ -23,9 +23,13 @@ def link_frame(robot, link: str) -> tuple[int, Array]:
     """``(body index or -1, H_link^body)`` for any URDF link (fixed-joint links included)."""
     try:
         return robot.frames[link]
-    except KeyError:
+    except (KeyError, TypeError):
+        import difflib
+
+        near = difflib.get_close_matches(str(link), list(robot.frames), n=3, cutoff=0.4)
+        hint = f"; closest: {', '.join(map(repr, near))}" if near else ""
         known = ", ".join(sorted(robot.frames)[:12]) + (" …" if len(robot.frames) > 12 else "")
-        raise ValueError(f"robot {robot.name!r} has no link named {link!r} (links: {known})") from None
+        raise ValueError(f"robot {robot.name!r} has no link named {link!r}{hint} (links: {known})") from None
 
 
 def link_pose(robot, q: Array, link: str) -> Array:
@@ -39,7 +43,7 @@ def link_pose(robot, q: Array, link: str) -> Array:
 def jacobian(robot, q: Array, link: str, frame: str = "world") -> Array:
     """``(B, n) -> (B, 6, n)``: the geometric Jacobian of ``link`` in ``frame`` (see the module doc)."""
     if frame not in FRAMES:
-        raise ValueError(f"frame must be one of {', '.join(FRAMES)}, got {frame!r}")
+        raise ValueError(f"frame must be one of {', '.join(map(repr, FRAMES))}, got {frame!r}")
     body, H_link_body = link_frame(robot, link)
     B, n = q.shape
     if body < 0:  # welded to the fixed base: nothing moves it

@@ -105,25 +105,67 @@ class Robot:
 
     # ------------------------------------------------------------------ construction
     @classmethod
-    def from_urdf(cls, path: str | os.PathLike, gravity: ArrayLike = (0.0, 0.0, -9.81)) -> "Robot":
-        """Loads a URDF (meshes are never read). Raises ``FileNotFoundError`` or :class:`liescrew.URDFError`."""
+    def from_urdf(cls, path: str | os.PathLike, gravity: ArrayLike = (0.0, 0.0, -9.81), *,
+                  strict: bool = False) -> "Robot":
+        """Loads a URDF (meshes are never read; a ``.xacro`` file is expanded if the ``xacro`` package is installed).
+
+        Raises ``FileNotFoundError`` or :class:`liescrew.URDFError`. A physically impossible inertia gives a
+        :class:`liescrew.URDFWarning` naming the link and its numbers (the values are used as written);
+        ``strict=True`` raises :class:`liescrew.URDFError` instead.
+        """
         from . import urdf
 
-        p = urdf.load(path)
-        return cls(
+        return cls._from_parsed(urdf.load(path, strict=strict), gravity)
+
+    @classmethod
+    def from_urdf_string(cls, xml: str | bytes, name: str | None = None, gravity: ArrayLike = (0.0, 0.0, -9.81), *,
+                         strict: bool = False) -> "Robot":
+        """:meth:`from_urdf` for URDF text; ``name`` overrides the ``<robot name>`` (``urdf_path`` is ``None``)."""
+        from . import urdf
+
+        return cls._from_parsed(urdf.load_string(xml, name=name, strict=strict), gravity)
+
+    @classmethod
+    def _from_parsed(cls, p, gravity: ArrayLike) -> "Robot":
+        robot = cls(
             name=p.name, joint_names=p.joint_names, joint_types=p.joint_types, body_names=p.body_names,
             parent=p.parent, screw=p.screw, origin=p.origin, inertia=p.inertia,
-            gravity=np.asarray(gravity, dtype=float), lower=p.lower, upper=p.upper,
+            gravity=_finite_vector(gravity, (3,), "gravity"), lower=p.lower, upper=p.upper,
             velocity_limit=p.velocity_limit, effort_limit=p.effort_limit, damping=p.damping,
             friction=p.friction, root=p.root, urdf_path=p.path, mimic_joints=p.mimic_joints,
             frames=p.frames, link_inertias=p.link_inertias, urdf_joints=p.joints,
         )
+        if p.indefinite:
+            robot._check_indefinite(p.indefinite, p.path or p.name)
+        return robot
+
+    def _check_indefinite(self, bodies, where: str) -> None:
+        """A moving body with a non-PSD inertia is refused if ``M(q)`` has a negative eigenvalue (beyond 1e-9 of
+        ``max|M|``) at ``q = 0`` or at 32 random in-limit configurations (seed 0); else it loads with a
+        :class:`URDFWarning`."""
+        import warnings
+
+        from .errors import URDFError, URDFWarning
+
+        rng = np.random.default_rng(0)
+        lo = np.where(np.isfinite(self.lower), self.lower, -np.pi)
+        hi = np.where(np.isfinite(self.upper), self.upper, np.pi)
+        q = np.concatenate([np.zeros((1, self.dof)), rng.uniform(lo, hi, size=(32, self.dof))])
+        M = self.mass_matrix(q)
+        # negative beyond rounding (a zero eigenvalue is a joint that moves no mass: forward dynamics names it)
+        low = np.linalg.eigvalsh(M)[:, 0] / np.maximum(np.abs(M).max(axis=(1, 2)), 1e-300)
+        msgs = "; ".join(m for _, m in bodies)
+        if np.any(low < -1e-9):
+            k = int(np.argmin(low))
+            raise URDFError(f"{where}: {msgs}, and M(q) is indefinite at q = {np.round(q[k], 4).tolist()}")
+        warnings.warn(f"{where}: {msgs}; M(q) has no negative eigenvalue at q = 0 and 32 random configurations, "
+                      "so the robot loads (strict=True refuses it)", URDFWarning, stacklevel=4)
 
     def with_gravity(self, gravity: ArrayLike) -> "Robot":
-        """The same robot under another gravity vector."""
+        """The same robot under another gravity vector ``(3,)`` (finite)."""
         from dataclasses import replace
 
-        return replace(self, gravity=np.asarray(gravity, dtype=float))
+        return replace(self, gravity=_finite_vector(gravity, (3,), "gravity"))
 
     def with_friction(self, damping: Mapping[str, float] | Sequence[float] | None = None,
                       friction: Mapping[str, float] | Sequence[float] | None = None) -> "Robot":
@@ -134,17 +176,7 @@ class Robot:
         def merged(current: np.ndarray, new, what: str) -> np.ndarray:
             if new is None:
                 return current
-            out = np.array(current, dtype=float)
-            if isinstance(new, Mapping):
-                for name, value in new.items():
-                    if name not in self.joint_names:
-                        raise ValueError(f"{what}: robot {self.name!r} has no moving joint named {name!r}")
-                    out[self.joint_names.index(name)] = float(value)
-                return out
-            new = np.asarray(new, dtype=float)
-            if new.shape != (self.dof,):
-                raise ValueError(f"{what} must have shape ({self.dof},) (one value per joint), got {new.shape}")
-            return new
+            return _per_joint(self, current, new, what, nonnegative=True)
 
         return replace(self, damping=merged(self.damping, damping, "damping"),
                        friction=merged(self.friction, friction, "friction"))
@@ -248,7 +280,9 @@ class Robot:
         with ``smoothing = ε``, the Coulomb part is ``−f_c tanh(q̇/ε)`` (smooth, for integrators)."""
         self._states(qd=qd)  # checks the shape
         qd = np.asarray(qd, dtype=float)
-        coulomb = np.sign(qd) if smoothing is None else np.tanh(qd / float(smoothing))
+        if smoothing is not None:
+            smoothing = _finite_number(smoothing, "smoothing", positive=True)
+        coulomb = np.sign(qd) if smoothing is None else np.tanh(qd / smoothing)
         return -self.damping * qd - self.friction * coulomb
 
     def external_torque(self, q: ArrayLike, qd: ArrayLike, t: float = 0.0, *, wrenches: Mapping[str, ArrayLike] | None = None,
@@ -258,6 +292,20 @@ class Robot:
         external wrenches (``{link: W}``, ``W = (m, f)`` of shape ``(..., 6)`` in ``wrench_frame``, see
         :meth:`jacobian`), and ``torque_other(t, q, qd)``."""
         lead, (qf, _) = self._states(q=q, qd=qd)
+        from .jacobian import FRAMES
+
+        if wrench_frame not in FRAMES:
+            raise ValueError(f"wrench_frame must be one of {', '.join(map(repr, FRAMES))}, got {wrench_frame!r}"
+                             + _closest(wrench_frame, FRAMES))
+        if friction_smoothing is not None:
+            friction_smoothing = _finite_number(friction_smoothing, "friction_smoothing", positive=True)
+        if wrenches is not None and not isinstance(wrenches, Mapping):
+            raise TypeError("wrenches must be a mapping {link name: W} with W = (m, f) of shape (..., 6), got "
+                            f"{type(wrenches).__name__}" + (" (a list of pairs? use dict(...))"
+                                                            if isinstance(wrenches, (list, tuple)) else ""))
+        if torque_other is not None and not callable(torque_other):
+            raise TypeError(f"torque_other must be a function (t, q, qd) -> (..., n), got {type(torque_other).__name__}")
+        t = _finite_number(t, "t")
         tau = np.zeros(lead + (self.dof,))
         if friction:
             tau = tau + self.friction_torque(np.broadcast_to(np.asarray(qd, dtype=float), lead + (self.dof,)),
@@ -266,7 +314,15 @@ class Robot:
             Bn = qf.shape[0]
             Ws = []
             for link, W in wrenches.items():
-                W = np.asarray(W, dtype=float)
+                from .jacobian import link_frame
+
+                link_frame(self, link)  # an unknown link is named with the closest ones
+                try:
+                    W = np.asarray(W, dtype=float)
+                except (TypeError, ValueError):
+                    raise TypeError(f"the wrench on {link!r} must be numbers of shape (..., 6), got {W!r}") from None
+                if not np.all(np.isfinite(W)):
+                    raise ValueError(f"the wrench on {link!r} must be finite, got {W.tolist()}")
                 try:
                     Ws.append(np.broadcast_to(W, lead + (6,)).reshape(Bn, 6))
                 except ValueError:
@@ -276,11 +332,20 @@ class Robot:
             kernel = lambda q, *W: _jacobian.wrench_torque(self, q, dict(zip(names, W)), wrench_frame)  # noqa: E731
             tau = tau + batch.run(kernel, lead, [qf] + Ws, (self.dof,), chunk=batch.chunk_for(self.dof))
         if torque_other is not None:
-            extra = np.asarray(torque_other(t, np.asarray(q, dtype=float), np.asarray(qd, dtype=float)), dtype=float)
+            raw = torque_other(t, np.asarray(q, dtype=float), np.asarray(qd, dtype=float))
+            if raw is None:
+                raise TypeError(f"torque_other returned None; it must return an array of shape {lead + (self.dof,)}")
+            try:
+                extra = np.asarray(raw, dtype=float)
+            except (TypeError, ValueError):
+                raise TypeError(f"torque_other must return numbers of shape {lead + (self.dof,)}, got "
+                                f"{type(raw).__name__}") from None
             try:
                 tau = tau + np.broadcast_to(extra, lead + (self.dof,))
             except ValueError:
                 raise ValueError(f"torque_other must return shape {lead + (self.dof,)}, got {extra.shape}") from None
+            if not np.all(np.isfinite(extra)):
+                raise ValueError("torque_other returned a non-finite value")
         return tau
 
     def inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, method: Method = "recursive",
@@ -365,3 +430,65 @@ def _cholesky_solve(robot: Robot, M: Array, rhs: Array) -> Array:
     for i in reversed(range(n)):  # Lᵀ x = y
         x[:, i] = (y[:, i] - np.einsum("bk,bk->b", L[:, i + 1 :, i], x[:, i + 1 :])) / L[:, i, i]
     return x
+
+
+# ---------------------------------------------------------------------- checks of parameters given through the API
+def _finite_vector(value, shape: tuple[int, ...], what: str) -> np.ndarray:
+    """``value`` as a finite float array of ``shape``, else ``TypeError``/``ValueError`` naming ``what``."""
+    if value is None:
+        raise TypeError(f"{what} must be an array of shape {shape}, got None")
+    try:
+        x = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"{what} must be an array of numbers of shape {shape}, got {value!r}") from None
+    if x.shape != shape:
+        raise ValueError(f"{what} must have shape {shape}, got {x.shape}")
+    if not np.all(np.isfinite(x)):
+        raise ValueError(f"{what} must be finite, got {x.tolist()}")
+    return x
+
+
+def _finite_number(value, what: str, nonnegative: bool = False, positive: bool = False) -> float:
+    """A finite float (``bool`` and ``None`` refused), else ``TypeError``/``ValueError`` naming ``what``."""
+    if value is None or isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
+        raise TypeError(f"{what} must be a number, got {value!r}")
+    x = float(value)
+    if not np.isfinite(x):
+        raise ValueError(f"{what} must be finite, got {x}")
+    if positive and not x > 0.0:
+        raise ValueError(f"{what} must be > 0, got {x:g}")
+    if nonnegative and x < 0.0:
+        raise ValueError(f"{what} must be ≥ 0, got {x:g}")
+    return x
+
+
+def _closest(name: str, choices: Sequence[str]) -> str:
+    near = __import__("difflib").get_close_matches(str(name), list(choices), n=3, cutoff=0.5)
+    return f"; did you mean {', '.join(map(repr, near))}?" if near else ""
+
+
+def _per_joint(robot: "Robot", current: np.ndarray, new, what: str, nonnegative: bool = False) -> np.ndarray:
+    """A ``{joint name: value}`` mapping merged into ``current``, or one value per joint; finite values only."""
+    out = np.array(current, dtype=float)
+    if isinstance(new, Mapping):
+        for name, value in new.items():
+            if name not in robot.joint_names:
+                raise ValueError(f"{what}: robot {robot.name!r} has no moving joint named {name!r}"
+                                 + _closest(name, robot.joint_names))
+            out[robot.joint_names.index(name)] = _finite_number(value, f"{what}[{name!r}]", nonnegative=nonnegative)
+        return out
+    if isinstance(new, (str, bytes)):
+        raise TypeError(f"{what} must be a {{joint name: value}} mapping or one value per joint, got {new!r}")
+    try:
+        arr = np.asarray(new, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"{what} must be a {{joint name: value}} mapping or one value per joint, got {new!r}") from None
+    if arr.shape != (robot.dof,):
+        raise ValueError(f"{what} must have shape ({robot.dof},) (one value per joint: "
+                         f"{', '.join(robot.joint_names)}), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{what} must be finite, got {arr.tolist()}")
+    if nonnegative and np.any(arr < 0):
+        k = int(np.argmax(arr < 0))
+        raise ValueError(f"{what} must be ≥ 0: joint {robot.joint_names[k]!r} has {arr[k]:g}")
+    return arr

@@ -21,8 +21,8 @@ _D_SERIES = np.array([1 / 12, 1 / 720, 1 / 30240, 1 / 1209600, 1 / 47900160, 691
 
 def from_rp(R: ArrayLike, p: ArrayLike) -> Array:
     """``(..., 3, 3), (..., 3) -> (..., 4, 4)``: the pose ``[[R, p], [0, 1]]``."""
-    R = np.asarray(R, dtype=float)
-    p = np.asarray(p, dtype=float)
+    R = so3.as_array(R, (3, 3), "se3.from_rp: R")
+    p = so3.as_array(p, (3,), "se3.from_rp: p")
     shape = np.broadcast_shapes(R.shape[:-2], p.shape[:-1])
     H = np.zeros(shape + (4, 4))
     H[..., :3, :3] = R
@@ -33,7 +33,7 @@ def from_rp(R: ArrayLike, p: ArrayLike) -> Array:
 
 def hat(T: ArrayLike) -> Array:
     """``(..., 6) -> (..., 4, 4)``: the twist ``(ω, v)`` as the matrix ``[[ω̃, v], [0, 0]]`` of se(3)."""
-    T = np.asarray(T, dtype=float)
+    T = so3.as_array(T, (6,), "se3.hat: T")
     X = np.zeros(T.shape[:-1] + (4, 4))
     X[..., :3, :3] = so3.hat(T[..., :3])
     X[..., :3, 3] = T[..., 3:]
@@ -42,13 +42,13 @@ def hat(T: ArrayLike) -> Array:
 
 def vee(X: ArrayLike) -> Array:
     """``(..., 4, 4) -> (..., 6)``: inverse of :func:`hat`, ``(ω, v)``."""
-    X = np.asarray(X, dtype=float)
+    X = so3.as_array(X, (4, 4), "se3.vee: X")
     return np.concatenate([so3.vee(X[..., :3, :3]), X[..., :3, 3]], axis=-1)
 
 
 def exp(T: ArrayLike) -> Array:
     """``(..., 6) -> (..., 4, 4)``: ``exp(T̂) = [[exp(ω̃), V v], [0, 1]]`` with ``V = 1 + B ω̃ + C ω̃²``."""
-    T = np.asarray(T, dtype=float)
+    T = so3.as_array(T, (6,), "se3.exp: T")
     w, v = T[..., :3], T[..., 3:]
     theta, t2 = so3._angle(w)
     A, B, C = so3.exp_coefficients(theta, t2)
@@ -64,7 +64,7 @@ def log(H: ArrayLike) -> Array:
 
     ``v = V⁻¹ p`` with ``V⁻¹ = 1 − ½ ω̃ + D ω̃²``, ``D = (1 − A / (2B)) / θ²`` (its series below 0.5 rad).
     """
-    H = np.asarray(H, dtype=float)
+    H = so3.as_array(H, (4, 4), "se3.log: H")
     w = so3.log(H[..., :3, :3])
     theta, t2 = so3._angle(w)
     A, B, _ = so3.exp_coefficients(theta, t2)
@@ -78,7 +78,7 @@ def log(H: ArrayLike) -> Array:
 
 def inv(H: ArrayLike) -> Array:
     """``(..., 4, 4) -> (..., 4, 4)``: ``H⁻¹ = [[Rᵀ, −Rᵀ p], [0, 1]]`` (so ``H_i^j = inv(H_j^i)``)."""
-    H = np.asarray(H, dtype=float)
+    H = so3.as_array(H, (4, 4), "se3.inv: H")
     Rt = np.swapaxes(H[..., :3, :3], -1, -2)
     return from_rp(Rt, -np.einsum("...ij,...j->...i", Rt, H[..., :3, 3]))
 
@@ -90,13 +90,13 @@ def compose(A: ArrayLike, B: ArrayLike) -> Array:
 
 def act(H: ArrayLike, p: ArrayLike) -> Array:
     """``(..., 4, 4), (..., 3) -> (..., 3)``: the point ``p^i = R p^j + t``."""
-    H = np.asarray(H, dtype=float)
+    H = so3.as_array(H, (4, 4), "se3.act: H")
     return np.einsum("...ij,...j->...i", H[..., :3, :3], np.asarray(p, dtype=float)) + H[..., :3, 3]
 
 
 def Ad(H: ArrayLike) -> Array:
     """``(..., 4, 4) -> (..., 6, 6)``: ``Ad_H = [[R, 0], [p̃ R, R]]`` (twists ``(ω, v)``)."""
-    H = np.asarray(H, dtype=float)
+    H = so3.as_array(H, (4, 4), "se3.Ad: H")
     R, p = H[..., :3, :3], H[..., :3, 3]
     X = np.zeros(H.shape[:-2] + (6, 6))
     X[..., :3, :3] = R
@@ -107,7 +107,7 @@ def Ad(H: ArrayLike) -> Array:
 
 def ad(T: ArrayLike) -> Array:
     """``(..., 6) -> (..., 6, 6)``: ``ad_T = [[ω̃, 0], [ṽ, ω̃]]``, the Lie bracket ``ad_T S = [T, S]``."""
-    T = np.asarray(T, dtype=float)
+    T = so3.as_array(T, (6,), "se3.ad: T")
     X = np.zeros(T.shape[:-1] + (6, 6))
     W = so3.hat(T[..., :3])
     X[..., :3, :3] = W
@@ -118,8 +118,8 @@ def ad(T: ArrayLike) -> Array:
 
 def bracket(T: ArrayLike, S: ArrayLike) -> Array:
     """``(..., 6), (..., 6) -> (..., 6)``: ``ad_T S = (ω × ω', ω × v' + v × ω')`` without forming 6x6."""
-    T = np.asarray(T, dtype=float)
-    S = np.asarray(S, dtype=float)
+    T = so3.as_array(T, (6,), "se3.bracket: T")
+    S = so3.as_array(S, (6,), "se3.bracket: S")
     w, v = T[..., :3], T[..., 3:]
     ws, vs = S[..., :3], S[..., 3:]
     return np.concatenate([so3.cross(w, ws), so3.cross(w, vs) + so3.cross(v, ws)], axis=-1)
@@ -128,8 +128,8 @@ def bracket(T: ArrayLike, S: ArrayLike) -> Array:
 def bracket_dual(T: ArrayLike, W: ArrayLike) -> Array:
     """``(..., 6), (..., 6) -> (..., 6)``: ``ad_Tᵀ W`` for a wrench ``W = (m, f)``:
     ``(−ω × m − v × f, −ω × f)`` (so that ``(ad_Tᵀ W)·S = W·(ad_T S)``)."""
-    T = np.asarray(T, dtype=float)
-    W = np.asarray(W, dtype=float)
+    T = so3.as_array(T, (6,), "se3.bracket_dual: T")
+    W = so3.as_array(W, (6,), "se3.bracket_dual: W")
     w, v = T[..., :3], T[..., 3:]
     m, f = W[..., :3], W[..., 3:]
     return np.concatenate([-so3.cross(w, m) - so3.cross(v, f), -so3.cross(w, f)], axis=-1)

@@ -11,12 +11,21 @@ from numpy.typing import ArrayLike, NDArray
 
 Array = NDArray[np.float64]
 
+def as_array(x: ArrayLike, tail: tuple[int, ...], where: str) -> Array:
+    """``x`` as a float array whose last axes are ``tail``, else a ``ValueError`` naming ``where`` and the shape."""
+    a = np.asarray(x, dtype=float)
+    if a.shape[a.ndim - len(tail):] != tail or a.ndim < len(tail):
+        want = ", ".join(map(str, tail))
+        raise ValueError(f"{where} must have shape (..., {want}), got {a.shape}")
+    return a
+
+
 _SMALL = 1e-4  # below this angle the Taylor series (to the term shown) are exact to rounding
 
 
 def hat(w: ArrayLike) -> Array:
     """``(..., 3) -> (..., 3, 3)``: the skew matrix ``w̃`` with ``w̃ y = w × y``."""
-    w = np.asarray(w, dtype=float)
+    w = as_array(w, (3,), "so3.hat: w")
     W = np.zeros(w.shape[:-1] + (3, 3))
     W[..., 0, 1], W[..., 0, 2] = -w[..., 2], w[..., 1]
     W[..., 1, 0], W[..., 1, 2] = w[..., 2], -w[..., 0]
@@ -26,8 +35,8 @@ def hat(w: ArrayLike) -> Array:
 
 def cross(a: ArrayLike, b: ArrayLike) -> Array:
     """``(..., 3), (..., 3) -> (..., 3)``: ``a × b`` (component-wise: ``np.cross`` is slow on small arrays)."""
-    a = np.asarray(a, dtype=float)
-    b = np.asarray(b, dtype=float)
+    a = as_array(a, (3,), "so3.cross: a")
+    b = as_array(b, (3,), "so3.cross: b")
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
     return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
@@ -35,7 +44,7 @@ def cross(a: ArrayLike, b: ArrayLike) -> Array:
 
 def vee(W: ArrayLike) -> Array:
     """``(..., 3, 3) -> (..., 3)``: inverse of :func:`hat` (of the skew part of ``W``)."""
-    W = np.asarray(W, dtype=float)
+    W = as_array(W, (3, 3), "so3.vee: W")
     return 0.5 * np.stack(
         [W[..., 2, 1] - W[..., 1, 2], W[..., 0, 2] - W[..., 2, 0], W[..., 1, 0] - W[..., 0, 1]], axis=-1
     )
@@ -71,7 +80,7 @@ def exp_coefficients(theta: Array, t2: Array) -> tuple[Array, Array, Array]:
 
 def exp(w: ArrayLike) -> Array:
     """``(..., 3) -> (..., 3, 3)``: Rodrigues' formula ``R = 1 + A w̃ + B w̃²``."""
-    w = np.asarray(w, dtype=float)
+    w = as_array(w, (3,), "so3.exp: w")
     theta, t2 = _angle(w)
     A, B, _ = exp_coefficients(theta, t2)
     W = hat(w)
@@ -85,7 +94,7 @@ def log(R: ArrayLike) -> Array:
     (``vee(R − Rᵀ) = 2 sin θ a``); beyond, where ``sin θ`` vanishes towards ``π``, it is read off the symmetric
     part ``(R + Rᵀ)/2 = cos θ 1 + (1 − cos θ) a aᵀ`` (its largest column), with the sign of the skew part.
     """
-    R = np.asarray(R, dtype=float)
+    R = as_array(R, (3, 3), "so3.log: R")
     s_vec = vee(R)  # sin θ · a
     sin_t = np.linalg.norm(s_vec, axis=-1)
     cos_t = np.clip(0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0), -1.0, 1.0)

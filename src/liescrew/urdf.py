@@ -7,8 +7,10 @@ then yourdfpy parses the same text for the joint and inertial data. Meshes are n
 
 from __future__ import annotations
 
+import difflib
 import io
 import os
+import warnings
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
@@ -17,7 +19,7 @@ import yourdfpy
 
 from . import inertia as spatial_inertia
 from . import se3
-from .errors import URDFError
+from .errors import URDFError, URDFWarning
 
 SUPPORTED = ("revolute", "continuous", "prismatic", "fixed")
 _INERTIA_ATTRS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
@@ -47,24 +49,48 @@ class ParsedURDF:
     mimic_joints: tuple[str, ...]  # joints with <mimic>, treated as independent coordinates
     link_inertias: dict[str, tuple[float, np.ndarray, np.ndarray]]  # link: (mass, com, rot. inertia at com)
     joints: tuple[dict, ...]  # every URDF joint (fixed ones too), depth-first: name, type, parent, child, …
+    indefinite: tuple[tuple[str, str], ...] = ()  # moving bodies whose merged inertia is not PSD: (body, message)
 
 
 def _fail(path: str, what: str) -> URDFError:
     return URDFError(f"{path}: {what}")
 
 
-def _float(path: str, el: ET.Element, attr: str, where: str) -> float:
+def _numbers(path: str, el: ET.Element, attr: str, where: str, count: int = 1,
+             required: bool = True) -> np.ndarray | None:
+    """The ``count`` finite numbers of an attribute, or a :class:`URDFError` naming file, element and attribute."""
     text = el.get(attr)
     if text is None:
-        raise _fail(path, f"{where} is missing its '{attr}' attribute")
+        if required:
+            raise _fail(path, f"{where} is missing its '{attr}' attribute")
+        return None
+    parts = text.split()
     try:
-        return float(text)
+        values = np.array([float(x) for x in parts], dtype=float)
     except ValueError:
         raise _fail(path, f"{where} has a non-numeric {attr}={text!r}") from None
+    if values.size != count:
+        want = "one number" if count == 1 else f"{count} numbers"
+        raise _fail(path, f"{where} has {attr}={text!r}: expected {want}, got {values.size}")
+    if not np.all(np.isfinite(values)):
+        raise _fail(path, f"{where} has a non-finite {attr}={text!r}")
+    return values
+
+
+def _float(path: str, el: ET.Element, attr: str, where: str) -> float:
+    return float(_numbers(path, el, attr, where)[0])
+
+
+def _check_origin(path: str, parent: ET.Element, where: str) -> None:
+    origin = parent.find("origin")
+    if origin is not None:
+        for attr in ("xyz", "rpy"):
+            _numbers(path, origin, attr, f"{where} <origin>", 3, required=False)
 
 
 def _check_raw(path: str, root: ET.Element) -> None:
-    """Checks the raw XML that yourdfpy would silently default."""
+    """Checks the raw XML that yourdfpy would silently default or parse into NaN: names, and every number that
+    enters the dynamics (origins, axes, masses, inertias, limits, damping, friction, mimic)."""
     seen: set[str] = set()
     for link in root.findall("link"):
         name = link.get("name")
@@ -76,12 +102,13 @@ def _check_raw(path: str, root: ET.Element) -> None:
         inertial = link.find("inertial")
         if inertial is None:
             continue
+        _check_origin(path, inertial, f"link '{name}': <inertial>")
         mass = inertial.find("mass")
         if mass is None:
             raise _fail(path, f"link '{name}': <inertial> has no <mass>")
         m = _float(path, mass, "value", f"link '{name}': <mass>")
-        if not np.isfinite(m) or m < 0.0:
-            raise _fail(path, f"link '{name}' has a negative or non-finite mass {m}")
+        if m < 0.0:
+            raise _fail(path, f"link '{name}' has a negative mass {m}")
         tensor = inertial.find("inertia")
         if tensor is None:
             raise _fail(path, f"link '{name}': <inertial> has no <inertia>")
@@ -99,22 +126,89 @@ def _check_raw(path: str, root: ET.Element) -> None:
             el = joint.find(tag)
             if el is None or not el.get("link"):
                 raise _fail(path, f"joint '{name}' has no <{tag} link=...>")
-        if joint.get("type") is None:
+        kind = joint.get("type")
+        if kind is None:
             raise _fail(path, f"joint '{name}' has no type")
+        where = f"joint '{name}'"
+        _check_origin(path, joint, where)
+        axis = joint.find("axis")
+        if axis is not None:
+            _numbers(path, axis, "xyz", f"{where} <axis>", 3, required=False)
+        limit = joint.find("limit")
+        if limit is not None:
+            lo, hi = (_numbers(path, limit, a, f"{where} <limit>", required=False) for a in ("lower", "upper"))
+            for attr in ("effort", "velocity"):
+                _numbers(path, limit, attr, f"{where} <limit>", required=False)
+            if kind in ("revolute", "prismatic") and lo is not None and hi is not None and lo[0] > hi[0]:
+                raise _fail(path, f"{where} <limit> has lower={lo[0]:g} above upper={hi[0]:g}")
+        dynamics = joint.find("dynamics")
+        if dynamics is not None:
+            for attr in ("damping", "friction"):
+                x = _numbers(path, dynamics, attr, f"{where} <dynamics>", required=False)
+                if x is not None and x[0] < 0.0:
+                    raise _fail(path, f"{where} <dynamics> has a negative {attr}={x[0]:g} (a coefficient "
+                                "that adds energy; it must be ≥ 0)")
+        mimic = joint.find("mimic")
+        if mimic is not None:
+            if not mimic.get("joint"):
+                raise _fail(path, f"{where} <mimic> has no joint=... attribute")
+            for attr in ("multiplier", "offset"):
+                _numbers(path, mimic, attr, f"{where} <mimic>", required=False)
+
+
+_XACRO_HOWTO = ("expand it to a URDF first: `pip install xacro` (or liescrew's extra: pip install \"liescrew[xacro]\"), "
+                "then `xacro {f} > {stem}.urdf`, or load it directly with xacro installed")
+
+
+def _is_xacro(root: ET.Element) -> bool:
+    return any(el.tag.startswith("{") and "xacro" in el.tag.split("}")[0] for el in root.iter())
+
+
+def _expand_xacro(path: str) -> str:
+    try:
+        import xacro
+    except ImportError:
+        stem = os.path.splitext(os.path.basename(path))[0]
+        raise _fail(path, "is a xacro file (macros, not a URDF): " + _XACRO_HOWTO.format(f=path, stem=stem)) from None
+    try:
+        return xacro.process_file(path).toxml()
+    except Exception as e:  # xacro raises its own kinds: name the file
+        raise _fail(path, f"xacro could not expand it ({type(e).__name__}: {e})") from None
 
 
 def _read(path: str) -> tuple[yourdfpy.URDF, str]:
     if not os.path.isfile(path):
+        if os.path.isdir(path):
+            raise URDFError(f"{path}: is a folder, not a URDF file")
+        if isinstance(path, str) and path.lstrip().startswith("<"):
+            raise URDFError(f"this looks like URDF text, not a file path ({path.lstrip()[:40]!r}…): use "
+                            "Robot.from_urdf_string(xml)")
         raise FileNotFoundError(f"URDF file not found: {path}")
+    if path.endswith(".xacro"):
+        return _parse(_expand_xacro(path), path, os.path.splitext(os.path.basename(path))[0], path)
     try:
-        tree = ET.parse(path)
+        with open(path, "rb") as f:
+            data = f.read()
+    except OSError as e:
+        raise _fail(path, f"cannot be read ({e.strerror})") from None
+    return _parse(data, path, os.path.splitext(os.path.basename(path))[0], path)
+
+
+def _parse(data: str | bytes, label: str, default_name: str, xacro_path: str | None = None
+           ) -> tuple[yourdfpy.URDF, str]:
+    """Strict XML parse, raw checks, then yourdfpy on the same text. ``label`` names the source in errors."""
+    try:
+        root = ET.fromstring(data)
     except ET.ParseError as e:
-        raise _fail(path, f"malformed XML: {e}") from None
-    root = tree.getroot()
+        raise _fail(label, f"malformed XML: {e}") from None
+    if _is_xacro(root):
+        if xacro_path is None:
+            raise _fail(label, "uses xacro macros (not a URDF): " + _XACRO_HOWTO.format(f="file.xacro", stem="file"))
+        return _parse(_expand_xacro(xacro_path), label, default_name)
     if root.tag != "robot":
-        raise _fail(path, f"the root element is <{root.tag}>, expected <robot>")
-    _check_raw(path, root)
-    name = root.get("name") or os.path.splitext(os.path.basename(path))[0]
+        raise _fail(label, f"the root element is <{root.tag}>, expected <robot>")
+    _check_raw(label, root)
+    name = root.get("name") or default_name
     root.set("name", name)  # a nameless <robot> is named after its file
     data = ET.tostring(root)
     try:
@@ -122,7 +216,7 @@ def _read(path: str) -> tuple[yourdfpy.URDF, str]:
             io.BytesIO(data), load_meshes=False, build_scene_graph=False, load_collision_meshes=False
         )
     except Exception as e:  # yourdfpy raises many kinds; name the file instead of a deep traceback
-        raise _fail(path, f"could not be parsed ({type(e).__name__}: {e})") from None
+        raise _fail(label, f"could not be parsed ({type(e).__name__}: {e})") from None
     return urdf, name
 
 
@@ -134,18 +228,71 @@ def _link_inertia(path: str, link) -> tuple[float, np.ndarray, np.ndarray, np.nd
     H = np.eye(4) if inert.origin is None else np.asarray(inert.origin, dtype=float)
     J = np.asarray(inert.inertia, dtype=float)
     m = float(inert.mass)
-    scale = max(1.0, float(np.abs(J).max()))
-    if np.linalg.eigvalsh(0.5 * (J + J.T)).min() < -1e-12 * scale:
-        raise _fail(path, f"link '{link.name}' has a rotational inertia that is not positive semidefinite")
     R, c = H[:3, :3], H[:3, 3]
     J_link = R @ J @ R.T
     return m, c.copy(), J_link, spatial_inertia.spatial(m, c, J_link)
 
 
-def load(path: str | os.PathLike) -> ParsedURDF:
-    """Parses and checks a URDF file. Raises ``FileNotFoundError`` or :class:`URDFError`."""
+# Principal moments violating the triangle inequality by less than this (relative to the largest) are rounding
+# of the digits written in the file, not a defect. A negative principal moment beyond PSD_RTOL is a defect.
+# Moments below INERTIA_ATOL (kg m², a nanogram at a third of a millimetre) are zero.
+TRIANGLE_RTOL = 1e-6
+PSD_RTOL = 1e-9
+INERTIA_ATOL = 1e-16
+
+
+def inertia_defects(mass: float, J: np.ndarray) -> tuple[list[str], bool]:
+    """What is physically impossible about a body's mass and rotational inertia ``J`` (at the centre of mass):
+    ``(messages, not_psd)``. Checks: ``J`` positive semidefinite, the triangle inequality of the principal
+    moments ``I₁ + I₂ ≥ I₃``, and a zero mass carrying a non-zero inertia."""
+    J = 0.5 * (J + J.T)
+    e = np.linalg.eigvalsh(J)  # ascending: I₁ ≤ I₂ ≤ I₃
+    scale = float(np.abs(e).max(initial=0.0))
+    out, not_psd = [], False
+    moments = "principal moments " + ", ".join(f"{x:.6g}" for x in e) + " kg m²"
+    if e[0] < -(PSD_RTOL * scale + INERTIA_ATOL):
+        out.append(f"a rotational inertia that is not positive semidefinite ({moments})")
+        not_psd = True
+    elif e[0] + e[1] < e[2] - (TRIANGLE_RTOL * scale + INERTIA_ATOL):
+        out.append(f"principal moments that violate the triangle inequality I₁ + I₂ ≥ I₃ ({moments}: "
+                   f"{e[0]:.6g} + {e[1]:.6g} < {e[2]:.6g})")
+    if mass == 0.0 and scale > INERTIA_ATOL:
+        out.append(f"zero mass but a non-zero rotational inertia ({moments})")
+    return out, not_psd
+
+
+def load(path: str | os.PathLike, strict: bool = False) -> ParsedURDF:
+    """Parses and checks a URDF file (a ``.xacro`` file is expanded when the ``xacro`` package is installed).
+
+    Raises ``FileNotFoundError`` or :class:`URDFError`. Physically impossible inertias (see
+    :func:`inertia_defects`) give a :class:`URDFWarning` naming the link and its numbers and are used as
+    written — except a non-PSD inertia on a body that moves, which is an error; ``strict=True`` makes every
+    such warning an error.
+    """
+    if not isinstance(path, (str, os.PathLike)):
+        raise TypeError(f"path must be a str or os.PathLike, got {type(path).__name__}")
     path = os.fspath(path)
-    urdf, name = _read(path)
+    return _build(*_read(path), label=path, source=os.path.abspath(path), strict=strict)
+
+
+def load_string(xml: str | bytes, name: str | None = None, strict: bool = False) -> ParsedURDF:
+    """:func:`load` for URDF text. ``name`` (default: the ``<robot name>``, else ``"robot"``) also labels errors."""
+    if not isinstance(xml, (str, bytes)):
+        raise TypeError(f"xml must be URDF text (str or bytes), got {type(xml).__name__}")
+    label = f"<URDF string{'' if name is None else ' ' + repr(name)}>"
+    data = xml.encode() if isinstance(xml, str) else xml
+    if not data.strip():
+        raise URDFError(f"{label}: the text is empty")
+    if len(data) < 4096 and b"<" not in data and os.path.exists(data.decode(errors="replace").strip()):
+        raise URDFError(f"{label}: this is a file path, not URDF text: use Robot.from_urdf(path)")
+    urdf, parsed_name = _parse(data, label, name or "robot")
+    if name is not None:
+        parsed_name = name
+    return _build(urdf, parsed_name, label=label, source=None, strict=strict)
+
+
+def _build(urdf: yourdfpy.URDF, name: str, label: str, source: str | None, strict: bool) -> ParsedURDF:
+    path = label
     robot = urdf.robot
     links = {l.name: l for l in robot.links}
     joints = list(robot.joints)
@@ -184,6 +331,15 @@ def load(path: str | os.PathLike) -> ParsedURDF:
         m, c, J, I_link = _link_inertia(path, links[link_name])
         link_inertias[link_name] = (m, c, J)
         body, H = frames[link_name]
+        defects, not_psd = inertia_defects(m, J)
+        for what in defects:
+            msg = f"link '{link_name}' (mass {m:.6g} kg) has {what}"
+            if strict:
+                raise _fail(path, msg)
+            where = ("welded to the fixed base, it never enters M, C or N; " if body < 0 else
+                     f"merged into body '{bodies[body]}'; " if links[link_name].name != bodies[body] else "")
+            warnings.warn(f"{path}: {msg} ({where}used as written; strict=True refuses it)", URDFWarning,
+                          stacklevel=5)
         if body >= 0:  # I^body = Ad_{H_body^link}ᵀ I^link Ad_{H_body^link}
             inertias[body] = inertias[body] + spatial_inertia.transform(I_link, se3.inv(H))
 
@@ -249,6 +405,16 @@ def load(path: str | os.PathLike) -> ParsedURDF:
             frames[j.child] = (len(names) - 1, np.eye(4))
         add_inertia(j.child)
     n = len(names)
+    indefinite = []
+    for i, I in enumerate(inertias):  # what enters M: each moving body with its welded children merged
+        e = np.linalg.eigvalsh(0.5 * (I + I.T))
+        if e[0] < -(PSD_RTOL * float(np.abs(e).max(initial=0.0)) + INERTIA_ATOL):
+            merged = [l for l, (b, _) in frames.items() if b == i]
+            msg = (f"body '{bodies[i]}' (moved by joint '{names[i]}'; links {', '.join(merged)}) has a 6x6 inertia "
+                   f"that is not positive semidefinite (smallest eigenvalue {e[0]:.6g})")
+            if strict:
+                raise _fail(path, msg)
+            indefinite.append((bodies[i], msg))
 
     def arr(x, shape):
         a = np.array(x, dtype=float).reshape(shape)
@@ -259,7 +425,7 @@ def load(path: str | os.PathLike) -> ParsedURDF:
     par.setflags(write=False)
     return ParsedURDF(
         name=name,
-        path=os.path.abspath(path),
+        path=source,
         root=root,
         joint_names=tuple(names),
         joint_types=tuple(types),
@@ -278,4 +444,5 @@ def load(path: str | os.PathLike) -> ParsedURDF:
         mimic_joints=tuple(mimic),
         link_inertias=link_inertias,
         joints=tuple(records),
+        indefinite=tuple(indefinite),
     )
