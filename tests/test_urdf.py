@@ -190,12 +190,13 @@ def test_inertia_not_positive_semidefinite(tmp_path):
 
 
 def test_inertia_not_positive_semidefinite_that_leaves_M_positive_warns(tmp_path):
-    bad = INERTIAL.replace('ixy="0"', 'ixy="0.5"')  # eigenvalue −0.49 off the joint's axis: M stays PD
+    # eigenvalue −0.49 along (1, −1, 0)/√2, but 'b' only ever turns about y (ja is fixed): M stays PD
+    bad = INERTIAL.replace('ixy="0"', 'ixy="0.5"')
     path = tmp_path / "odd.urdf"
-    path.write_text(two_link(link2=bad))
+    path.write_text(two_link(link2=bad, type1="fixed"))
     with pytest.warns(URDFWarning, match=r"odd\.urdf.*'b'.*not positive semidefinite.*-0\.49"):
         r = Robot.from_urdf(path)
-    assert np.linalg.eigvalsh(r.mass_matrix(np.zeros(2))).min() > 0
+    assert r.dof == 1 and r.mass_matrix(np.zeros(1))[0, 0] == pytest.approx(0.01 + 1.0 * 0.1**2)
     with pytest.raises(URDFError, match="'b'.*not positive semidefinite"):
         Robot.from_urdf(path, strict=True)
 

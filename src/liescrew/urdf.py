@@ -233,10 +233,11 @@ def _link_inertia(path: str, link) -> tuple[float, np.ndarray, np.ndarray, np.nd
     return m, c.copy(), J_link, spatial_inertia.spatial(m, c, J_link)
 
 
-# Principal moments violating the triangle inequality by less than this (relative to the largest) are rounding
-# of the digits written in the file, not a defect. A negative principal moment beyond PSD_RTOL is a defect.
+# Principal moments violating the triangle inequality by less than TRIANGLE_RTOL (relative to the largest) are
+# rounding of the digits written in the file (six digits round each by up to 5e-7), not a defect. A negative
+# principal moment beyond PSD_RTOL is a defect.
 # Moments below INERTIA_ATOL (kg m², a nanogram at a third of a millimetre) are zero.
-TRIANGLE_RTOL = 1e-6
+TRIANGLE_RTOL = 1e-5
 PSD_RTOL = 1e-9
 INERTIA_ATOL = 1e-16
 
