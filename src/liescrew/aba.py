@@ -17,7 +17,14 @@ Array = NDArray[np.float64]
 
 
 def aba(robot, q: Array, qd: Array, tau: Array) -> Array:
-    """``q̈ = M⁻¹(τ − C q̇ − N)``; raises ``LinAlgError`` naming a joint that moves no mass."""
+    """``q̈ = M⁻¹(τ − C q̇ − N)``. A joint that moves no mass gives ``inf``/``nan``: the wrapper
+    (``Robot.forward_dynamics``) checks the pivots of :func:`aba_pivots` and names it."""
+    return aba_pivots(robot, q, qd, tau)[0]
+
+
+def aba_pivots(robot, q: Array, qd: Array, tau: Array) -> tuple[Array, Array, Array]:
+    """:func:`aba` and its pivots: ``(q̈, D, scale)``, each ``(n, B)``, ``D_i = S_iᵀ IA_i S_i`` and
+    ``scale_i = trace IA_i`` (≥ ``max|IA_i|``, ``IA_i`` being PSD)."""
     n, B = q.shape
     kin = kinematics.world(robot, q)
     S = kin.S
@@ -32,7 +39,7 @@ def aba(robot, q: Array, qd: Array, tau: Array) -> Array:
     D = np.empty((n, B))
     u = np.empty((n, B))
     scale = np.empty((n, B))
-    with np.errstate(divide="ignore", invalid="ignore"):  # a zero D_i is reported below, by joint
+    with np.errstate(divide="ignore", invalid="ignore"):  # a zero D_i is reported by the wrapper, by joint
         for i in reversed(range(n)):  # backward: articulated inertias
             U[i] = np.einsum("ijb,jb->ib", IA[i], S[i])  # U_i = IA_i S_i
             D[i] = dot(S[i], U[i])  # D_i = S_iᵀ U_i
@@ -44,13 +51,6 @@ def aba(robot, q: Array, qd: Array, tau: Array) -> Array:
                 Ia = IA[i] - outer(U[i], U[i] / D[i])
                 IA[lam] += Ia
                 pA[lam] += pA[i] + np.einsum("ijb,jb->ib", Ia, c[i]) + U[i] * (u[i] / D[i])
-    bad = ~(D > 1e-12 * np.maximum(1.0, scale))
-    if bad.any():
-        i = int(np.nonzero(bad.any(axis=1))[0].max())  # the deepest: the one the others inherit from
-        raise np.linalg.LinAlgError(
-            f"M(q) is singular: joint '{robot.joint_names[i]}' moves no mass (articulated inertia "
-            f"{np.nanmin(D[i]):.3g} along its axis)"
-        )
     a0 = np.concatenate([np.zeros(3), -robot.gravity])[:, None]  # a_0 = (0, −g⃗)
     a = np.empty((n, 6, B))
     qdd = np.empty((n, B))
@@ -59,4 +59,4 @@ def aba(robot, q: Array, qd: Array, tau: Array) -> Array:
         ap = (a0 if lam < 0 else a[lam]) + c[i]  # a' = a_λ + c_i
         qdd[i] = (u[i] - dot(U[i], ap)) / D[i]  # q̈_i = (u_i − U_iᵀ a') / D_i
         a[i] = ap + S[i] * qdd[i]
-    return qdd
+    return qdd, D, scale

@@ -32,6 +32,71 @@ def _frozen(a: ArrayLike, dtype=float) -> np.ndarray:
     return x
 
 
+def _nan_rows(*names: str, tail: Callable[["Robot"], tuple[int, ...]]):
+    """The states policy, on every state-taking method: a non-finite entry in a state argument (``names``) gives
+    NaN in that configuration's output only; the other configurations are computed as if it were absent.
+
+    The bad configurations are replaced by a good one before the method runs (so no kernel, and no singularity
+    check, ever sees them), and their outputs are NaN afterwards.
+    """
+    import functools
+    import inspect
+
+    def wrap(method):
+        sig = inspect.signature(method)
+
+        @functools.wraps(method)
+        def run(self, *args, **kwargs):
+            out = checked(self, *args, **kwargs)
+            # one configuration's scalar (K, P) is a NumPy scalar, as NumPy's reductions return
+            return out[()] if isinstance(out, np.ndarray) and out.ndim == 0 else out
+
+        def checked(self, *args, **kwargs):
+            bound = sig.bind(self, *args, **kwargs)
+            states = {}
+            for name in names:
+                if name in bound.arguments:
+                    try:
+                        x = np.asarray(bound.arguments[name], dtype=float)
+                    except (TypeError, ValueError):
+                        return method(self, *args, **kwargs)  # the method names the bad argument
+                    if x.ndim == 0 or x.shape[-1] != self.dof:
+                        return method(self, *args, **kwargs)
+                    states[name] = x
+            try:
+                lead = np.broadcast_shapes(*(x.shape[:-1] for x in states.values()))
+            except ValueError:
+                return method(self, *args, **kwargs)
+            bad = np.zeros(lead, dtype=bool)
+            for x in states.values():
+                bad = bad | ~np.isfinite(x).all(axis=-1)
+            if not bad.any():
+                return method(self, *args, **kwargs)
+            good = np.argwhere(~bad)
+            for name, x in states.items():
+                x = np.array(np.broadcast_to(x, lead + (self.dof,)))
+                x[bad] = x[tuple(good[0])] if len(good) else 0.0
+                bound.arguments[name] = x
+            try:
+                out = np.array(method(*bound.args, **bound.kwargs), dtype=float)
+            except np.linalg.LinAlgError:
+                if len(good):
+                    raise
+                out = np.zeros(lead + tail(self))  # every configuration is bad: q = 0 may be singular
+            out[bad] = np.nan
+            return out
+
+        return run
+
+    return wrap
+
+
+_VECTOR = lambda r: (r.dof,)  # noqa: E731
+_MATRIX = lambda r: (r.dof, r.dof)  # noqa: E731
+_CUBE = lambda r: (r.dof, r.dof, r.dof)  # noqa: E731
+_SCALAR = lambda r: ()  # noqa: E731
+
+
 @dataclass(frozen=True, eq=False)
 class Robot:
     """A fixed-base kinematic tree of 1-DoF joints (revolute, continuous, prismatic).
@@ -208,6 +273,7 @@ class Robot:
         return 64 if method == "lagrange" else batch.chunk_for(self.dof, matrix)
 
 
+    @_nan_rows("q", tail=_MATRIX)
     def mass_matrix(self, q: ArrayLike, method: Method = "recursive") -> Array:
         """``M(q)``, ``(..., n) -> (..., n, n)``: CRBA, or eq. 6.9 with ``method="lagrange"``."""
         lead, flat = self._states(q=q)
@@ -217,18 +283,21 @@ class Robot:
             kernel = lambda q: lagrange.mass_matrix(self, q)  # noqa: E731
         return batch.run(kernel, lead, flat, (self.dof, self.dof), chunk=self._chunk(method, matrix=True))
 
+    @_nan_rows("q", tail=_CUBE)
     def christoffel_symbols(self, q: ArrayLike) -> Array:
         """``Γ_ijk = ½(∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i)``, ``(..., n) -> (..., n, n, n)``."""
         lead, flat = self._states(q=q)
         n = self.dof
         return batch.run(lambda q: lagrange.christoffel_symbols(self, q), lead, flat, (n, n, n), chunk=64)
 
+    @_nan_rows("q", tail=_CUBE)
     def mass_matrix_derivative(self, q: ArrayLike) -> Array:
         """``dM[..., a, b, k] = ∂M_ab/∂q_k`` from Lie brackets, ``(..., n) -> (..., n, n, n)``."""
         lead, flat = self._states(q=q)
         n = self.dof
         return batch.run(lambda q: lagrange.mass_matrix_derivative(self, q), lead, flat, (n, n, n), chunk=64)
 
+    @_nan_rows("q", "qd", tail=_MATRIX)
     def coriolis_matrix(self, q: ArrayLike, qd: ArrayLike, method: Method = "recursive") -> Array:
         """``C(q, q̇)`` with ``C_ij = Σ_k Γ_ijk q̇_k`` (so ``Ṁ − 2C`` is skew), ``(..., n) -> (..., n, n)``."""
         lead, flat = self._states(q=q, qd=qd)
@@ -238,6 +307,7 @@ class Robot:
             kernel = lambda q, qd: lagrange.coriolis_matrix(self, q, qd)  # noqa: E731
         return batch.run(kernel, lead, flat, (self.dof, self.dof), chunk=self._chunk(method, matrix=True))
 
+    @_nan_rows("q", tail=_VECTOR)
     def gravity_vector(self, q: ArrayLike, method: Method = "recursive") -> Array:
         """``N(q) = ∂P/∂q``, ``(..., n) -> (..., n)``: RNEA at rest, or the analytic gradient of ``P``."""
         lead, flat = self._states(q=q)
@@ -247,23 +317,27 @@ class Robot:
             kernel = lambda q: lagrange.gravity_vector(self, q)  # noqa: E731
         return batch.run(kernel, lead, flat, (self.dof,), chunk=self._chunk(method))
 
+    @_nan_rows("q", "qd", tail=_SCALAR)
     def kinetic_energy(self, q: ArrayLike, qd: ArrayLike, method: Method = "recursive") -> Array:
         """``K = ½ q̇ᵀ M(q) q̇``, ``(..., n) -> (...)``."""
         M = self.mass_matrix(q, method=method)
         qd = np.asarray(qd, dtype=float)
         return 0.5 * np.einsum("...i,...ij,...j->...", qd, M, qd)
 
+    @_nan_rows("q", tail=_SCALAR)
     def potential_energy(self, q: ArrayLike) -> Array:
         """``P(q) = −Σ_i m_i g⃗ · p_{c_i}^0(q)`` (the fixed base's constant share left out), ``(..., n) -> (...)``."""
         lead, flat = self._states(q=q)
         return batch.run(lambda q: lagrange.potential_energy(self, q), lead, flat, (), chunk=batch.chunk_for(self.dof))
 
     # ------------------------------------------------------------------ Jacobians and the parts of τ
+    @_nan_rows("q", tail=lambda r: (4, 4))
     def link_pose(self, q: ArrayLike, link: str) -> Array:
         """``H_link^0(q)`` of any URDF link, ``(..., n) -> (..., 4, 4)``."""
         lead, flat = self._states(q=q)
         return batch.run(lambda q: _jacobian.link_pose(self, q, link), lead, flat, (4, 4), chunk=batch.chunk_for(self.dof))
 
+    @_nan_rows("q", tail=lambda r: (6, r.dof))
     def jacobian(self, q: ArrayLike, link: str, frame: str = "world") -> Array:
         """The geometric Jacobian of any URDF link, ``(..., n) -> (..., 6, n)``, rows ``(ω, v)``:
 
@@ -275,6 +349,7 @@ class Robot:
         kernel = lambda q: _jacobian.jacobian(self, q, link, frame)  # noqa: E731
         return batch.run(kernel, lead, flat, (6, self.dof), chunk=batch.chunk_for(self.dof))
 
+    @_nan_rows("qd", tail=_VECTOR)
     def friction_torque(self, qd: ArrayLike, smoothing: float | None = None) -> Array:
         """``τ_f = −b q̇ − f_c sign(q̇)`` from the URDF's ``<dynamics damping friction>`` (see :meth:`with_friction`);
         with ``smoothing = ε``, the Coulomb part is ``−f_c tanh(q̇/ε)`` (smooth, for integrators)."""
@@ -285,6 +360,7 @@ class Robot:
         coulomb = np.sign(qd) if smoothing is None else np.tanh(qd / smoothing)
         return -self.damping * qd - self.friction * coulomb
 
+    @_nan_rows("q", "qd", tail=_VECTOR)
     def external_torque(self, q: ArrayLike, qd: ArrayLike, t: float = 0.0, *, wrenches: Mapping[str, ArrayLike] | None = None,
                         wrench_frame: str = "local", friction: bool = False, friction_smoothing: float | None = None,
                         torque_other: Callable | None = None) -> Array:
@@ -348,6 +424,7 @@ class Robot:
                 raise ValueError("torque_other returned a non-finite value")
         return tau
 
+    @_nan_rows("q", "qd", "qdd", tail=_VECTOR)
     def inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, method: Method = "recursive",
                          **parts) -> Array:
         """The actuation ``τ_q`` that gives ``q̈``: ``M q̈ + C q̇ + N − (τ_f + τ_i + τ_o)``, ``(..., n) -> (..., n)``,
@@ -368,26 +445,33 @@ class Robot:
                 return np.einsum("bij,bj->bi", M, qdd) + np.einsum("bij,bj->bi", C, qd) + N
         return batch.run(kernel, lead, flat, (self.dof,), chunk=self._chunk(method))
 
+    @_nan_rows("q", "qd", "tau", tail=_VECTOR)
     def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, method: Method = "recursive",
                          **parts) -> Array:
         """``q̈ = M⁻¹(τ_q + τ_f + τ_i + τ_o − C q̇ − N)``, ``(..., n) -> (..., n)``: ABA, or a Cholesky solve of the
         Lagrangian terms. ``tau`` is the actuation; keyword ``parts`` as :meth:`external_torque` add the rest.
 
-        Raises ``numpy.linalg.LinAlgError`` naming the joint when ``M`` is singular (a joint moving no mass).
+        Raises ``numpy.linalg.LinAlgError`` naming the joint and the configuration's batch index when ``M`` is
+        singular there: a pivot (ABA's ``D_i = S_iᵀ IA_i S_i``, or Cholesky's) at or below ``PIVOT_RTOL`` of its
+        own scale (``trace IA_i``, or ``M_jj``), so the decision does not depend on the robot's units or size.
         """
         if parts:
             tau = np.asarray(tau, dtype=float) + self.external_torque(q, qd, **parts)
         lead, flat = self._states(q=q, qd=qd, tau=tau)
+        n = self.dof
         if _check(method, recursive=True, lagrange=False):
-            kernel = _batch_last(_aba.aba, self)
+            kernel = _batch_last(lambda robot, *x: np.stack(_aba.aba_pivots(robot, *x), axis=1), self)
         else:
             def kernel(q, qd, tau):
                 M = lagrange.mass_matrix(self, q)
                 rhs = tau - np.einsum("bij,bj->bi", lagrange.coriolis_matrix(self, q, qd), qd)
                 rhs = rhs - lagrange.gravity_vector(self, q)
-                return _cholesky_solve(self, M, rhs)
-        return batch.run(kernel, lead, flat, (self.dof,), chunk=self._chunk(method))
-
+                return np.stack(_cholesky_solve(M, rhs), axis=-1)
+        with np.errstate(divide="ignore", invalid="ignore"):  # a zero pivot is named just below
+            out = batch.run(kernel, lead, flat, (n, 3), chunk=self._chunk(method))
+        _check_pivots(self, out[..., 1], out[..., 2], *(("articulated inertia", True) if method == "recursive"
+                                                         else ("Cholesky pivot", False)))
+        return out[..., 0]
 
 def _batch_last(kernel, robot):
     """Wraps a batch-last kernel ``(n, B) ... -> (n, B)`` or ``(n, n, B)`` as ``(B, n) ... -> (B, ...)``."""
@@ -405,31 +489,51 @@ def _check(method: str, **choices):
     return choices[method]
 
 
-def _cholesky_solve(robot: Robot, M: Array, rhs: Array) -> Array:
-    """Solves ``M x = rhs`` by a batched Cholesky factorisation ``M = L Lᵀ``, ``(B, n, n), (B, n) -> (B, n)``.
+PIVOT_RTOL = 1e-12  # a pivot at or below this fraction of its scale is a joint that moves no mass
 
-    A pivot that vanishes (to rounding) belongs to a joint that moves no mass: that joint is named.
-    """
+
+def _check_pivots(robot: Robot, pivot: Array, scale: Array, what: str, deepest: bool) -> None:
+    """``pivot``, ``scale``: ``(..., n)``. Raises ``LinAlgError`` naming the first singular configuration's batch
+    index and its joint: ABA's deepest (the one the others inherit from, ``deepest``) or the first Cholesky
+    pivot that fails (the later ones follow from it); rows of non-finite input are skipped."""
+    with np.errstate(invalid="ignore"):
+        bad = ~(pivot > PIVOT_RTOL * scale) & np.isfinite(scale)
+    if not bad.any():
+        return
+    rows = np.argwhere(bad.any(axis=-1))
+    idx = tuple(int(x) for x in rows[0])
+    i = int(np.nonzero(bad[idx])[0].max() if deepest else np.nonzero(bad[idx])[0].min())
+    where = f" at configuration {idx if len(idx) != 1 else idx[0]} of the batch" if bad.ndim > 1 else ""
+    more = f" (and {len(rows) - 1} other configuration{'s' if len(rows) > 2 else ''})" if len(rows) > 1 else ""
+    raise np.linalg.LinAlgError(
+        f"M(q) is singular{where}{more}: joint '{robot.joint_names[i]}' moves no mass ({what} "
+        f"{pivot[idx][i]:.3g} along its axis, {pivot[idx][i] / scale[idx][i] if scale[idx][i] else 0.0:.1e} of its "
+        f"scale {scale[idx][i]:.3g})"
+    )
+
+
+def _cholesky_solve(M: Array, rhs: Array) -> tuple[Array, Array, Array]:
+    """Solves ``M x = rhs`` by a batched Cholesky factorisation ``M = L Lᵀ``, ``(B, n, n), (B, n)``; returns
+    ``(x, pivots, diag)``, each ``(B, n)``: the pivots ``d_j`` (``L_jj²``) and ``M_jj`` they are judged against
+    (:func:`_check_pivots`). A non-positive pivot gives ``nan`` in its configuration's row."""
     B, n = rhs.shape
     L = np.zeros_like(M)
-    scale = np.maximum(1.0, np.abs(M).max(axis=(-1, -2), initial=0.0))
-    for j in range(n):
-        d = M[:, j, j] - np.einsum("bk,bk->b", L[:, j, :j], L[:, j, :j])
-        if np.any(d <= 1e-12 * scale):
-            raise np.linalg.LinAlgError(
-                f"M(q) is singular: joint '{robot.joint_names[j]}' moves no mass (pivot {d.min():.3g})"
-            )
-        L[:, j, j] = np.sqrt(d)
-        L[:, j + 1 :, j] = (M[:, j + 1 :, j] - np.einsum("bik,bk->bi", L[:, j + 1 :, :j], L[:, j, :j])) / L[
-            :, j, j, None
-        ]
-    y = np.empty_like(rhs)
-    for i in range(n):  # L y = rhs
-        y[:, i] = (rhs[:, i] - np.einsum("bk,bk->b", L[:, i, :i], y[:, :i])) / L[:, i, i]
-    x = np.empty_like(rhs)
-    for i in reversed(range(n)):  # Lᵀ x = y
-        x[:, i] = (y[:, i] - np.einsum("bk,bk->b", L[:, i + 1 :, i], x[:, i + 1 :])) / L[:, i, i]
-    return x
+    pivots = np.empty_like(rhs)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for j in range(n):
+            d = M[:, j, j] - np.einsum("bk,bk->b", L[:, j, :j], L[:, j, :j])
+            pivots[:, j] = d
+            L[:, j, j] = np.sqrt(np.where(d > 0, d, np.nan))
+            L[:, j + 1 :, j] = (M[:, j + 1 :, j] - np.einsum("bik,bk->bi", L[:, j + 1 :, :j], L[:, j, :j])) / L[
+                :, j, j, None
+            ]
+        y = np.empty_like(rhs)
+        for i in range(n):  # L y = rhs
+            y[:, i] = (rhs[:, i] - np.einsum("bk,bk->b", L[:, i, :i], y[:, :i])) / L[:, i, i]
+        x = np.empty_like(rhs)
+        for i in reversed(range(n)):  # Lᵀ x = y
+            x[:, i] = (y[:, i] - np.einsum("bk,bk->b", L[:, i + 1 :, i], x[:, i + 1 :])) / L[:, i, i]
+    return x, pivots, np.einsum("bii->bi", M)
 
 
 # ---------------------------------------------------------------------- checks of parameters given through the API
