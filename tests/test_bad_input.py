@@ -334,3 +334,19 @@ def test_primitives_still_batch():
     assert so3.hat(w).shape == (2, 5, 3, 3)
     np.testing.assert_allclose(so3.vee(so3.hat(w)), w)
     assert se3.exp(np.zeros((4, 6))).shape == (4, 4, 4)
+
+
+def test_xacro_without_the_package_is_refused_with_a_how_to(tmp_path, monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "xacro", None)  # as if not installed
+    path = tmp_path / "arm.urdf.xacro"
+    path.write_text(XACRO)
+    with pytest.raises(URDFError, match=r"xacro.*pip install xacro.*xacro .*arm\.urdf\.xacro > arm\.urdf"):
+        Robot.from_urdf(path)
+    plain = tmp_path / "arm.urdf"
+    plain.write_text(XACRO)
+    with pytest.raises(URDFError, match="xacro"):
+        Robot.from_urdf(plain)
+    with pytest.raises(URDFError, match="uses xacro macros"):
+        Robot.from_urdf_string(XACRO)

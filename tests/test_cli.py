@@ -66,7 +66,7 @@ def test_simulate_prints_energy_and_plots(tmp_path):
             "--plot", str(png))
     assert "energy K + P" in p.stdout and "q[joint2]" in p.stdout
     assert png.stat().st_size > 10_000 and png.read_bytes()[:4] == b"\x89PNG"
-    assert "simulating [" in p.stderr  # the progress bar
+    assert "\r" not in p.stderr and "simulating" not in p.stderr  # not a terminal: no progress frames
 
 
 def test_simulate_with_friction_and_degrees():

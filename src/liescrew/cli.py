@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -16,6 +17,79 @@ if TYPE_CHECKING:
     import numpy
 
 _ABBREV = {"tau": "τ (rnea)", "qdd": "q̈ (aba)", "qdd_residual": "residual"}
+# the options that take a list of numbers: `--q -0.3,0.5` is a value, not an option
+_VECTOR_OPTIONS = ("--q", "--qd", "--qdd", "--tau", "--q0", "--qd0")
+MAX_STEPS = 10_000_000  # simulate/dzhanibekov refuse more time steps than this without --yes
+
+
+class UsageError(ValueError):
+    """A user error in the arguments: one line naming the argument, exit status 2."""
+
+
+def _json(obj) -> str:
+    """JSON with every non-finite number as ``null`` (JSON has no NaN), and a ``"note"`` saying so."""
+    import math
+
+    count = 0
+
+    def clean(x):
+        nonlocal count
+        if isinstance(x, float) and not math.isfinite(x):
+            count += 1
+            return None
+        if isinstance(x, dict):
+            return {k: clean(v) for k, v in x.items()}
+        if isinstance(x, (list, tuple)):
+            return [clean(v) for v in x]
+        if hasattr(x, "tolist"):
+            return clean(x.tolist())
+        return x
+
+    out = clean(obj)
+    if count:
+        note = f"{count} non-finite number{'s' if count > 1 else ''} (NaN or ±inf) written as null"
+        if isinstance(out, dict):
+            out["note"] = note
+        else:
+            out = {"results": out, "note": note}
+    return json.dumps(out, indent=1, allow_nan=False)
+
+
+def _writable(path: str | None, what: str) -> None:
+    """Checks, before a long run, that ``path`` can be written: its folder exists and is writable."""
+    import os
+
+    if not path:
+        return
+    folder = os.path.dirname(os.path.abspath(path))
+    if os.path.isdir(path):
+        raise UsageError(f"{what}: {path} is a folder; give a file name")
+    if not os.path.isdir(folder):
+        raise UsageError(f"{what}: the folder {folder} does not exist")
+    if not os.access(folder, os.W_OK):
+        raise UsageError(f"{what}: the folder {folder} is not writable")
+
+
+def _finite(value: float, what: str, *, positive: bool = False, nonnegative: bool = False) -> float:
+    import math
+
+    if not math.isfinite(value):
+        raise UsageError(f"{what} must be a finite number, got {value}")
+    if positive and not value > 0:
+        raise UsageError(f"{what} must be > 0, got {value:g}")
+    if nonnegative and value < 0:
+        raise UsageError(f"{what} must be ≥ 0, got {value:g}")
+    return value
+
+
+def _steps(args, what: str = "--t") -> None:
+    """``--t``/``--dt`` checks shared by simulate and dzhanibekov; a run of more than MAX_STEPS needs --yes."""
+    _finite(args.dt, "--dt", positive=True)
+    _finite(args.t, "--t", nonnegative=True)
+    steps = args.t / args.dt
+    if steps > MAX_STEPS and not args.yes:
+        raise UsageError(f"--t {args.t:g} with --dt {args.dt:g} is {steps:.3g} steps (more than {MAX_STEPS:.0e}); "
+                         "add --yes to run it anyway")
 
 
 def _targets(args: argparse.Namespace) -> list[tuple[str, Path]]:
@@ -27,10 +101,12 @@ def _targets(args: argparse.Namespace) -> list[tuple[str, Path]]:
 
 
 def _validate(args: argparse.Namespace) -> int:
-    import json
-
     from .simulate import _Progress
 
+    if args.samples < 1:
+        raise UsageError(f"--samples must be at least 1, got {args.samples}")
+    _finite(args.tolerance, "--tolerance", positive=True)
+    _writable(args.markdown, "--markdown")
     try:
         V.import_pinocchio()
         targets = _targets(args)
@@ -45,13 +121,17 @@ def _validate(args: argparse.Namespace) -> int:
     bar = _Progress(len(targets), args.all and not quiet, "validating")
     reports = []
     for k, (label, path) in enumerate(targets):
-        rep = V.check(label, path, samples=args.samples, seed=args.seed, tolerance=args.tolerance, methods=methods)
+        rep = V.check(label, path, samples=args.samples, seed=args.seed, tolerance=args.tolerance, methods=methods,
+                      lagrange_max_dof=args.lagrange_max_dof)
         reports.append(rep)
         bar(k + 1)
         if quiet:
             continue
         if rep.reason is not None:
             print(f"\n{label}: NOT CHECKED — {rep.reason}")
+            continue
+        if rep.error is not None:
+            print(f"\n{label}: FAIL — {rep.error}")
             continue
         print(f"\n{label}  ({rep.dof} dof, {Path(path).name})  {'PASS' if rep.passed else 'FAIL'}  [{rep.seconds:.2f} s]")
         for method in methods:
@@ -71,7 +151,7 @@ def _validate(args: argparse.Namespace) -> int:
     if args.markdown:
         Path(args.markdown).write_text(V.markdown(reports))
     if quiet:
-        print(json.dumps([r.as_dict() for r in reports], indent=1))
+        print(_json([r.as_dict() for r in reports]))
     else:
         print(f"\n{len(reports)} robots: {len(checked) - len(failed)} pass, {len(failed)} fail, {skipped} not checked")
         if args.markdown:
@@ -117,8 +197,6 @@ def _info(args: argparse.Namespace) -> int:
 
 
 def _dynamics(args: argparse.Namespace) -> int:
-    import json
-
     import numpy as np
 
     from . import Robot
@@ -149,7 +227,7 @@ def _dynamics(args: argparse.Namespace) -> int:
         print(f"liescrew dynamics: {e}", file=sys.stderr)
         return 2
     if args.json:
-        print(json.dumps(result, indent=1))
+        print(_json(result))
         return 0
     width = max(12, max((len(n) for n in names), default=0) + 2)
 
@@ -190,13 +268,25 @@ def _vector(text: str | None, names: tuple[str, ...], what: str) -> numpy.ndarra
             name, value = item.split("=", 1)
             if name.strip() not in names:
                 raise ValueError(f"{what}: no moving joint named {name.strip()!r} (joints: {', '.join(names)})")
-            out[names.index(name.strip())] = float(value)
+            out[names.index(name.strip())] = _number(value, f"{what} {name.strip()}")
         return out
     if any("=" in x for x in items):
         raise ValueError(f"{what}: give either {n} values or name=value pairs, not a mix")
     if len(items) != n:
         raise ValueError(f"{what}: expected {n} values (one per joint: {', '.join(names)}), got {len(items)}")
-    return np.array([float(x) for x in items])
+    return np.array([_number(x, what) for x in items])
+
+
+def _number(text: str, what: str) -> float:
+    import math
+
+    try:
+        x = float(text)
+    except ValueError:
+        raise UsageError(f"{what}: {text.strip()!r} is not a number") from None
+    if not math.isfinite(x):
+        raise UsageError(f"{what}: {text.strip()!r} is not a finite number")
+    return x
 
 
 def _radians(robot, *values):
@@ -230,6 +320,10 @@ def _simulate(args: argparse.Namespace) -> int:
     from . import Robot
     from .simulate import simulate
 
+    _steps(args)
+    _writable(args.plot, "--plot")
+    if args.plot:
+        _pyplot()
     try:
         robot = Robot.from_urdf(args.urdf)
         q0 = _vector(args.q0, robot.joint_names, "--q0")
@@ -271,6 +365,13 @@ def _dzhanibekov(args: argparse.Namespace) -> int:
 
     from . import rigid_body
 
+    _steps(args)
+    if _finite(args.spin, "--spin") == 0.0:
+        raise UsageError("--spin must be non-zero (rad/s about the intermediate axis)")
+    _finite(args.perturbation, "--perturbation")
+    _writable(args.plot, "--plot")
+    if args.plot:
+        _pyplot()
     moments = np.array([1.0, 2.0, 3.0]) * 0.01  # a T-handle-like body: J1 < J2 < J3 (kg m²)
     body = rigid_body.RigidBody.from_principal(0.2, moments)
     omega = np.array([args.perturbation, args.spin, args.perturbation])
@@ -314,6 +415,7 @@ def _symbolic(args: argparse.Namespace) -> int:
     except ImportError as e:
         print(f"liescrew symbolic: {e}", file=sys.stderr)
         return 2
+    _writable(args.python, "--python")
     try:
         robot = Robot.from_urdf(args.urdf)
         names = tuple(x.strip() for x in args.symbols.split(",") if x.strip()) if args.symbols else ()
@@ -336,12 +438,44 @@ def _symbolic(args: argparse.Namespace) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line naming the argument (and where to find help), exit status 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+_EXAMPLES = {
+    "validate": "liescrew validate robots/3r.urdf --samples 20\n  liescrew validate --all --json > report.json",
+    "info": "liescrew info robots/3r.urdf",
+    "dynamics": "liescrew dynamics robots/3r.urdf --q 0.3,-0.5,0.8 --qd 0.5,-1,2\n"
+                "  liescrew dynamics robots/3r.urdf --q joint2=-30 --deg --tau 0,0,0 --json",
+    "simulate": "liescrew simulate robots/double_pendulum.urdf --t 2 --dt 1e-3 --q0 0.5,-0.3 --plot run.png",
+    "dzhanibekov": "liescrew dzhanibekov --t 30 --spin 5 --plot flip.png",
+    "symbolic": "liescrew symbolic robots/3r.urdf --latex\n  liescrew symbolic robots/3r.urdf --python three_r.py",
+}
+_UNITS = ("units: SI — angles in rad (degrees with --deg where offered), lengths in m, velocities in rad/s or "
+          "m/s, accelerations in rad/s² or m/s², torques in N·m (forces in N), time in s.")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    from . import __version__
+
+    parser = _Parser(
         prog="liescrew",
         description="Rigid-body dynamics in screw theory, checked against Pinocchio.",
+        epilog="example: liescrew validate robots/3r.urdf; liescrew <COMMAND> --help for each command.",
     )
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    parser.add_argument("--version", action="version", version=f"liescrew {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    _add = sub.add_parser
+
+    def add_parser(name, **kw):
+        kw.setdefault("formatter_class", argparse.RawDescriptionHelpFormatter)
+        kw["epilog"] = f"example:\n  {_EXAMPLES[name]}\n\n{_UNITS}"
+        return _add(name, **kw)
+
+    sub.add_parser = add_parser
     p = sub.add_parser(
         "validate",
         help="compare M, C, N, K, P, inverse and forward dynamics with Pinocchio",
@@ -358,6 +492,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--samples", type=int, default=20, help="random states per robot (default 20)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--tolerance", type=float, default=V.TOLERANCE, help="relative tolerance (default 1e-9)")
+    p.add_argument("--lagrange-max-dof", type=int, default=V.LAGRANGE_MAX_DOF, metavar="N",
+                   help=f"skip the Lagrangian C (O(n³) memory) and the terms built on it above N dof, with a note "
+                   f"(default {V.LAGRANGE_MAX_DOF}; 0: no limit)")
     p.set_defaults(func=_validate)
 
     p = sub.add_parser("info", help="a URDF's joints, links, masses and dof",
@@ -392,6 +529,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--friction", action="store_true", help="apply the URDF's damping and Coulomb friction")
     p.add_argument("--plot", metavar="FILE.png", help="write a figure (needs matplotlib)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--yes", action="store_true", help=f"run even more than {MAX_STEPS:.0e} steps")
     p.set_defaults(func=_simulate)
 
     p = sub.add_parser("dzhanibekov", help="the intermediate-axis flip of a free rigid body (section 6.1)",
@@ -403,6 +541,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--perturbation", type=float, default=1e-3, help="about the other axes, rad/s (default 1e-3)")
     p.add_argument("--plot", metavar="FILE.png", help="write a figure (needs matplotlib)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--yes", action="store_true", help=f"run even more than {MAX_STEPS:.0e} steps")
     p.set_defaults(func=_dzhanibekov)
 
     p = sub.add_parser("symbolic", help="M, C, N in closed form (SymPy), as text, LaTeX or a NumPy module",
@@ -420,21 +559,59 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _negative_values(argv: list[str]) -> list[str]:
+    """``--q -0.3,0.5`` → ``--q=-0.3,0.5``: argparse would take a value starting with ``-`` for an option."""
+    import re
+
+    out, i = [], 0
+    while i < len(argv):
+        tok = argv[i]
+        if tok in _VECTOR_OPTIONS and i + 1 < len(argv) and re.match(r"^-(\.?\d|inf|nan)", argv[i + 1], re.I):
+            out.append(f"{tok}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(tok)
+        i += 1
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
+    """The ``liescrew`` command. Exit status: 0 done, 1 a check failed (or an internal error, in one line), 2 a
+    user error (one line naming the argument or the file). Never a traceback (``LIESCREW_DEBUG=1`` shows it)."""
+    import os
+
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(_negative_values(list(sys.argv[1:] if argv is None else argv)))
     if not getattr(args, "func", None):
-        parser.print_help()
-        return 0
-    if getattr(args, "samples", 1) < 1:
-        parser.error("--samples must be at least 1")
+        parser.print_help(sys.stderr)
+        return 2
+    import numpy as np
+
     try:
         return args.func(args)
+    except UsageError as e:
+        print(f"liescrew {args.command}: {e}", file=sys.stderr)
+        return 2
+    except (FileNotFoundError, URDFError, ValueError, TypeError, np.linalg.LinAlgError) as e:
+        if os.environ.get("LIESCREW_DEBUG"):
+            raise
+        print(f"liescrew {args.command}: {e}", file=sys.stderr)
+        return 2
     except BrokenPipeError:  # `liescrew info robot.urdf | head`: stop quietly
-        import os
-
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    except KeyboardInterrupt:
+        print(f"\nliescrew {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except OSError as e:  # a file that could not be written after all
+        print(f"liescrew {args.command}: {e}", file=sys.stderr)
+        return 2
+    except Exception as e:  # a bug: one line that says so, never a traceback
+        if os.environ.get("LIESCREW_DEBUG"):
+            raise
+        print(f"liescrew {args.command}: internal error ({type(e).__name__}: {e}); please report it "
+              "(LIESCREW_DEBUG=1 shows the traceback)", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

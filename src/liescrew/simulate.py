@@ -37,22 +37,24 @@ class Trajectory:
 
 
 class _Progress:
-    """A plain progress bar on stderr (no dependency), drawn at most every 2 %."""
+    """A progress bar on stderr (tqdm), drawn only when stderr is a terminal: no ``\\r`` frames in a log file."""
 
     def __init__(self, total: int, enabled: bool, label: str = "simulating"):
-        self.total, self.enabled, self.label, self.shown = total, enabled and total > 0, label, -1
+        self.bar = None
+        if enabled and total > 0 and sys.stderr.isatty():
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, desc=label, file=sys.stderr, mininterval=0.2, leave=True,
+                            bar_format="{desc} [{bar:25}] {percentage:3.0f}% {elapsed}<{remaining}")
+        self.done = 0
 
     def __call__(self, k: int) -> None:
-        if not self.enabled:
+        if self.bar is None:
             return
-        pct = 100 * k // self.total
-        if pct // 2 != self.shown // 2 or k == self.total:
-            self.shown = pct
-            bar = "#" * (pct // 4) + "-" * (25 - pct // 4)
-            sys.stderr.write(f"\r{self.label} [{bar}] {pct:3d}%")
-            if k == self.total:
-                sys.stderr.write("\n")
-            sys.stderr.flush()
+        self.bar.update(k - self.done)
+        self.done = k
+        if k >= self.bar.total:
+            self.bar.close()
 
 
 def integrate(acceleration: Callable[[float, Array, Array], Array], q0: ArrayLike, qd0: ArrayLike, t_final: float,

@@ -17,12 +17,19 @@ import numpy as np
 from .model import Robot
 
 TOLERANCE = 1e-9
+# The Lagrangian C holds (n, n, n) arrays per state (8 n³ bytes: 1.7 MB at 60 dof, 1 GB at 500): above this many
+# dof, compare() leaves out the Lagrangian C and the terms built on it (τ, q̈), with a note, unless asked.
+LAGRANGE_MAX_DOF = 60
 TERMS = ("M", "C", "N", "K", "P", "tau", "qdd", "qdd_residual")
 METHODS = ("recursive", "lagrange")
 
 
 class PinocchioMissing(ImportError):
     pass
+
+
+class PinocchioRefused(RuntimeError):
+    """Pinocchio cannot build a model from the file: the robot is "not checked", with this reason."""
 
 
 def import_pinocchio():
@@ -51,7 +58,10 @@ class PinocchioModel:
         pin = import_pinocchio()
         self.pin = pin
         path = str(path or robot.urdf_path)
-        self.model = pin.buildModelFromUrdf(path)
+        try:
+            self.model = pin.buildModelFromUrdf(path)
+        except Exception as e:  # Pinocchio's own exceptions (RuntimeError, ValueError, …)
+            raise PinocchioRefused(f"Pinocchio cannot load {path}: {type(e).__name__}: {e}") from None
         self.model.gravity.linear = np.asarray(robot.gravity, dtype=float)
         self.data = self.model.createData()
         self.robot = robot
@@ -126,13 +136,16 @@ class Report:
     reason: str | None = None  # why the robot was not checked at all
     note: str | None = None  # what was left out of an otherwise checked robot
     term_tolerance: dict[str, float] = field(default_factory=dict)  # where a term's bound is wider (see compare)
+    warnings: list[str] = field(default_factory=list)  # the URDF's warnings (physically impossible inertias)
+    error: str | None = None  # an unexpected exception: counted as a failure, never as "not checked"
 
     def tolerance_of(self, term: str) -> float:
         return max(self.tolerance, self.term_tolerance.get(term, 0.0))
 
     @property
     def passed(self) -> bool:
-        return self.reason is None and all(e <= self.tolerance_of(t) for t, e in self.errors.items())
+        return self.reason is None and self.error is None and all(e <= self.tolerance_of(t)
+                                                                  for t, e in self.errors.items())
 
     def as_dict(self) -> dict:
         d = {"name": self.name, "urdf": self.urdf, "dof": self.dof, "errors": self.errors,
@@ -144,12 +157,16 @@ class Report:
             d["note"] = self.note
         if self.term_tolerance:
             d["term_tolerance"] = self.term_tolerance
+        if self.warnings:
+            d["warnings"] = self.warnings
+        if self.error is not None:
+            d["error"] = self.error
         return d
 
 
 def compare(path: str | Path, samples: int = 20, seed: int = 0, tolerance: float = TOLERANCE,
             methods: tuple[str, ...] = METHODS, name: str | None = None,
-            gravity=(0.0, 0.0, -9.81)) -> Report:
+            gravity=(0.0, 0.0, -9.81), lagrange_max_dof: int = LAGRANGE_MAX_DOF) -> Report:
     """Compares every term of every method with Pinocchio on ``samples`` random states of a URDF.
 
     Keys of ``Report.errors``: ``"M"``, ``"C"``, ``"N"``, ``"K"``, ``"P"``, ``"tau"`` (RNEA), ``"qdd"`` (ABA) and
@@ -159,10 +176,21 @@ def compare(path: str | Path, samples: int = 20, seed: int = 0, tolerance: float
     better than about ``n κ(M) ε``: ``"qdd"`` is held to ``max(tolerance, n κ(M) ε)`` (``term_tolerance``; the
     same as ``tolerance`` for well-conditioned robots), and ``"qdd_residual"`` — Pinocchio's own equation of
     motion at our ``q̈``, ``|M_pin q̈ + b_pin − τ| / max(1, |τ|)`` — is held to ``tolerance`` whatever ``κ``.
-    A robot whose ``M`` is singular (a joint that moves no mass) is compared on everything but ``q̈``.
+    A robot whose ``M`` is singular (a joint that moves no mass) is compared on everything but ``q̈``. Above
+    ``lagrange_max_dof`` dof (0: no limit) the Lagrangian ``C``, ``τ`` and ``q̈`` are left out, with a note.
+    The URDF's warnings (physically impossible inertias) are kept in ``Report.warnings``.
     """
+    import warnings
+
+    from .errors import URDFWarning
+
     t0 = time.perf_counter()
-    robot = Robot.from_urdf(path, gravity=gravity)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", URDFWarning)
+        robot = Robot.from_urdf(path, gravity=gravity)
+    for w in caught:
+        if not issubclass(w.category, URDFWarning):
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     ref = PinocchioModel(robot, path)
     q, qd, qdd = random_states(robot, samples, seed)
     # τ for the forward-dynamics check comes from Pinocchio, so q̈ has the size of real accelerations
@@ -175,24 +203,37 @@ def compare(path: str | Path, samples: int = 20, seed: int = 0, tolerance: float
         pins.append(ref.terms(q[s], qd[s], qdd[s], taus[s]))
         bias.append(pin_.rnea(model, data, pq, pv, np.zeros(model.nv))[ref.idx_v])  # C q̇ + N
         kappa = max(kappa, float(np.linalg.cond(pins[-1]["M"])) if robot.dof else 1.0)
-    report = Report(name or robot.name, str(path), robot.dof, samples, tolerance=tolerance)
+    report = Report(name or robot.name, str(path), robot.dof, samples, tolerance=tolerance,
+                    warnings=[str(w.message) for w in caught if issubclass(w.category, URDFWarning)])
+    if robot.dof == 0:
+        report.reason = "no moving joint: nothing to compare"
+        report.seconds = time.perf_counter() - t0
+        return report
     bound = robot.dof * kappa * np.finfo(float).eps
+    notes = []
     for method in methods:
         suffix = "" if method == "recursive" else f":{method}"
+        big = method == "lagrange" and 0 < lagrange_max_dof < robot.dof
         ours = {
             "M": robot.mass_matrix(q, method=method),
-            "C": robot.coriolis_matrix(q, qd, method=method),
             "N": robot.gravity_vector(q, method=method),
             "K": robot.kinetic_energy(q, qd, method=method),
             "P": robot.potential_energy(q),
-            "tau": robot.inverse_dynamics(q, qd, qdd, method=method),
         }
-        try:
-            ours["qdd"] = robot.forward_dynamics(q, qd, taus, method=method)
-        except np.linalg.LinAlgError as e:
-            report.note = f"q̈ not compared: {e}"
+        if big:
+            notes.append(f"Lagrangian C, τ, q̈ not compared: {robot.dof} dof > {lagrange_max_dof} "
+                         f"(O(n³) memory; --lagrange-max-dof 0 compares them)")
+        else:
+            ours["C"] = robot.coriolis_matrix(q, qd, method=method)
+            ours["tau"] = robot.inverse_dynamics(q, qd, qdd, method=method)
+            try:
+                ours["qdd"] = robot.forward_dynamics(q, qd, taus, method=method)
+            except np.linalg.LinAlgError as e:
+                if not any(n.startswith("q̈ not compared") for n in notes):
+                    notes.append(f"q̈ not compared: {e}")
         for term in TERMS:
-            if (term == "P" and suffix) or (term.startswith("qdd") and "qdd" not in ours):
+            if (term == "P" and suffix) or (term.startswith("qdd") and "qdd" not in ours) or term not in ours and \
+                    not term.startswith("qdd"):
                 continue
             if term == "qdd_residual":
                 res = [pins[s]["M"] @ ours["qdd"][s] + bias[s] - taus[s] for s in range(samples)]
@@ -203,30 +244,38 @@ def compare(path: str | Path, samples: int = 20, seed: int = 0, tolerance: float
             report.errors[term + suffix] = err
             if term == "qdd" and bound > tolerance:
                 report.term_tolerance[term + suffix] = bound
+    report.note = "; ".join(notes) or None
     report.seconds = time.perf_counter() - t0
     return report
 
 
 def check(name: str, path: str | Path, samples: int = 20, seed: int = 0, tolerance: float = TOLERANCE,
-          methods: tuple[str, ...] = METHODS) -> Report:
+          methods: tuple[str, ...] = METHODS, lagrange_max_dof: int = LAGRANGE_MAX_DOF) -> Report:
     """:func:`compare`, but a robot that cannot be checked comes back with its ``reason`` instead of raising."""
     from .errors import URDFError
 
     t0 = time.perf_counter()
+    error = reason = None
     try:
-        return compare(path, samples=samples, seed=seed, tolerance=tolerance, methods=methods, name=name)
+        return compare(path, samples=samples, seed=seed, tolerance=tolerance, methods=methods, name=name,
+                       lagrange_max_dof=lagrange_max_dof)
     except PinocchioMissing:
         raise
-    except (FileNotFoundError, URDFError, ValueError, np.linalg.LinAlgError) as e:
+    except (FileNotFoundError, URDFError, PinocchioRefused) as e:  # the file's defect, named: not checked
         reason = str(e)
-    except Exception as e:  # Pinocchio refusing a file, say: a reason, never a crash
-        reason = f"{type(e).__name__}: {e}"
+    except Exception as e:  # anything else is a bug or a disagreement: a failure, never "not checked"
+        error = f"{type(e).__name__}: {e}"
     dof = 0
     try:
-        dof = Robot.from_urdf(path).dof
+        import warnings
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            dof = Robot.from_urdf(path).dof
     except Exception:
         pass
-    return Report(name, str(path), dof, 0, tolerance=tolerance, seconds=time.perf_counter() - t0, reason=reason)
+    return Report(name, str(path), dof, 0, tolerance=tolerance, seconds=time.perf_counter() - t0, reason=reason,
+                  error=error)
 
 
 def environment() -> dict:
@@ -263,7 +312,7 @@ def markdown(reports: list[Report], env: dict | None = None, title: str = "liesc
                          + f" | {r.tolerance:g} | 0 | {r.seconds:.2f} | not checked: {r.reason.replace('|', '/')} |")
             continue
         cells = [f"{r.errors[t]:.1e}" if t in r.errors else "–" for t in terms]
-        verdict = "pass" if r.passed else "FAIL"
+        verdict = "pass" if r.passed else "FAIL" + (f": {r.error}" if r.error else "")
         if r.term_tolerance:
             verdict += " (q̈ held to n κ(M) ε = " + ", ".join(f"{v:.1e}" for v in r.term_tolerance.values()) + ")"
         if r.note:

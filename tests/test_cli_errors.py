@@ -1,0 +1,182 @@
+"""The command line never ends in a traceback: user errors are one line naming the argument, exit status 2;
+values are checked against hand-computed numbers (issue 12, sections 3 and 5)."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from liescrew import Robot, robots
+
+R3 = str(robots.find("3r"))
+PENDULUM = str(robots.find("double_pendulum"))
+
+
+def run(*args: str, rc: int | None = 0) -> subprocess.CompletedProcess:
+    p = subprocess.run([sys.executable, "-m", "liescrew", *args], capture_output=True, text=True, timeout=300)
+    assert "Traceback" not in p.stderr, p.stderr
+    if rc is not None:
+        assert p.returncode == rc, (p.returncode, p.stdout, p.stderr)
+    return p
+
+
+def one_line(p: subprocess.CompletedProcess, *fragments: str) -> str:
+    lines = [x for x in p.stderr.splitlines() if x.strip()]
+    assert len(lines) == 1, p.stderr
+    for f in fragments:
+        assert f in lines[0], (f, lines[0])
+    return lines[0]
+
+
+@pytest.mark.parametrize("args, fragments", [
+    (("simulate", R3, "--dt", "0"), ("--dt", "> 0")),
+    (("simulate", R3, "--dt", "-1e-3"), ("--dt",)),
+    (("simulate", R3, "--dt", "nan"), ("--dt", "finite")),
+    (("simulate", R3, "--t", "-1"), ("--t", "≥ 0")),
+    (("simulate", R3, "--t", "inf"), ("--t", "finite")),
+    (("simulate", R3, "--t", "1e9"), ("--t", "--yes")),
+    (("simulate", R3, "--t", "abc"), ("--t", "invalid float")),
+    (("simulate", R3, "--q0", "nan,0,0"), ("--q0", "not a finite number")),
+    (("simulate", R3, "--q0", "1,x,0"), ("--q0", "'x' is not a number")),
+    (("simulate", R3, "--plot", "/no/such/folder/run.png"), ("--plot", "/no/such/folder", "does not exist")),
+    (("simulate", "/no/such.urdf"), ("not found",)),
+    (("dzhanibekov", "--spin", "0"), ("--spin", "non-zero")),
+    (("dzhanibekov", "--spin", "inf"), ("--spin", "finite")),
+    (("dzhanibekov", "--dt", "0"), ("--dt",)),
+    (("dzhanibekov", "--t", "1e12"), ("--t", "--yes")),
+    (("dzhanibekov", "--plot", "/no/such/folder/f.png"), ("--plot",)),
+    (("validate", R3, "--samples", "0"), ("--samples",)),
+    (("validate", R3, "--tolerance", "nan"), ("--tolerance",)),
+    (("validate", R3, "--markdown", "/no/such/folder/r.md"), ("--markdown", "does not exist")),
+    (("symbolic", R3, "--python", "/no/such/folder/m.py"), ("--python", "does not exist")),
+    (("dynamics", R3, "--q", "inf,0,0"), ("--q", "finite")),
+    (("dynamics", R3, "--qd", "1,2"), ("--qd", "expected 3 values")),
+    (("dynamics", R3, "--bogus"), ("unrecognized arguments: --bogus",)),
+    (("frobnicate",), ("invalid choice",)),
+    (("info", str(robots.find("3r").parent)), ("folder",)),
+])
+def test_a_user_error_is_one_line_and_exit_2(args, fragments):
+    one_line(run(*args, rc=2), *fragments)
+
+
+def test_a_folder_given_as_output_file(tmp_path):
+    one_line(run("simulate", R3, "--plot", str(tmp_path), rc=2), "--plot", "is a folder")
+
+
+def test_no_command_prints_help_and_exits_2():
+    p = run(rc=2)
+    assert "usage: liescrew" in p.stderr and "validate" in p.stderr
+
+
+def test_version():
+    import liescrew
+
+    assert run("--version").stdout.strip() == f"liescrew {liescrew.__version__}"
+
+
+@pytest.mark.parametrize("command", ["validate", "info", "dynamics", "simulate", "dzhanibekov", "symbolic"])
+def test_each_help_has_an_example_and_the_units(command):
+    out = run(command, "--help").stdout
+    assert "example:" in out and "liescrew " + command in out and "units:" in out and "N·m" in out
+
+
+def test_negative_values_are_values_not_options(arm3r):
+    p = run("dynamics", R3, "--q", "-0.3,0.5,-0.8", "--qd", "-1,-2,-3", "--json")
+    d = json.loads(p.stdout)
+    q, qd = np.array([-0.3, 0.5, -0.8]), np.array([-1.0, -2.0, -3.0])
+    np.testing.assert_allclose(d["tau"], arm3r.inverse_dynamics(q, qd, np.zeros(3)), rtol=1e-12)
+    p = run("dynamics", R3, "--q", "-.5,0,0", "--json")
+    np.testing.assert_allclose(json.loads(p.stdout)["M"], arm3r.mass_matrix(np.array([-0.5, 0, 0])), rtol=1e-12)
+
+
+def test_dynamics_deg_converts_angles_and_rates_to_radians():
+    # degrees in must equal radians in, for q, q̇ and q̈ alike (a --deg that left rates in degrees fails)
+    rad = json.loads(run("dynamics", PENDULUM, "--q", "0.5,-0.25", "--qd", "1,-2", "--qdd", "0.5,3", "--json").stdout)
+    deg_args = [f"{math.degrees(x)!r}" for x in (0.5, -0.25, 1, -2, 0.5, 3)]
+    deg = json.loads(run("dynamics", PENDULUM, "--deg", "--q", ",".join(deg_args[:2]), "--qd", ",".join(deg_args[2:4]),
+                         "--qdd", ",".join(deg_args[4:]), "--json").stdout)
+    for key in ("M", "C", "N", "tau"):
+        np.testing.assert_allclose(deg[key], rad[key], rtol=1e-12, atol=1e-12)
+
+
+def test_dynamics_values_match_the_closed_form_of_a_point_mass_pendulum(tmp_path):
+    # one revolute joint about y moving a point mass m at distance l: M = m l², C = 0, N = m g l sin q
+    m, l, g = 2.0, 0.7, 9.81
+    path = tmp_path / "pendulum.urdf"
+    path.write_text(f"""<robot name="p"><link name="base"/><link name="bob"><inertial><origin xyz="0 0 {-l}"/>
+      <mass value="{m}"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>
+      <joint name="j" type="continuous"><parent link="base"/><child link="bob"/><axis xyz="0 1 0"/></joint></robot>""")
+    q, qd, qdd = 0.4, -1.3, 0.9
+    d = json.loads(run("dynamics", str(path), "--q", str(q), "--qd", str(qd), "--qdd", str(qdd), "--json").stdout)
+    assert d["M"][0] == pytest.approx([m * l * l], rel=1e-12) and d["C"][0] == pytest.approx([0.0], abs=1e-15)
+    assert d["N"] == pytest.approx([m * g * l * math.sin(q)], rel=1e-12)
+    assert d["tau"] == pytest.approx([m * l * l * qdd + m * g * l * math.sin(q)], rel=1e-12)
+    d = json.loads(run("dynamics", str(path), "--deg", "--q", str(math.degrees(q)), "--tau", "1.5", "--json").stdout)
+    assert d["qdd"] == pytest.approx([(1.5 - m * g * l * math.sin(q)) / (m * l * l)], rel=1e-12)
+
+
+def test_simulate_deg_converts_rates(tmp_path):
+    # the same run given in radians and in degrees ends in the same state
+    a = run("simulate", PENDULUM, "--t", "0.05", "--q0", "0.5,-0.25", "--qd0", "1,-2", "--quiet").stdout
+    degs = lambda xs: ",".join(repr(math.degrees(x)) for x in xs)  # noqa: E731
+    b = run("simulate", PENDULUM, "--t", "0.05", "--deg", "--q0", degs((0.5, -0.25)), "--qd0", degs((1, -2)),
+            "--quiet").stdout
+    finals = lambda out: [float(x.rsplit(":", 1)[1]) for x in out.splitlines() if x.strip().startswith("q[")]  # noqa
+    assert finals(a) and finals(a) == pytest.approx(finals(b), rel=1e-9, abs=1e-12)
+
+
+def test_json_has_null_for_non_finite_numbers():
+    from liescrew.cli import _json
+
+    text = _json({"a": [1.0, float("nan")], "b": float("inf")})
+    assert json.loads(text) == {"a": [1.0, None], "b": None, "note": "2 non-finite numbers (NaN or ±inf) written as null"}
+    json.loads(text, parse_constant=lambda c: pytest.fail(f"bare {c} in JSON"))
+
+
+def test_validate_json_is_strict_json():
+    p = run("validate", R3, "--samples", "2", "--json")
+    json.loads(p.stdout, parse_constant=lambda c: pytest.fail(f"bare {c} in JSON"))
+
+
+def test_a_zero_dof_robot_is_not_silently_passed(tmp_path):
+    path = tmp_path / "still.urdf"
+    path.write_text('<robot name="s"><link name="a"/><link name="b"/><joint name="w" type="fixed"><parent link="a"/>'
+                    '<child link="b"/></joint></robot>')
+    p = run("validate", str(path), "--samples", "2", rc=1)
+    assert "NOT CHECKED" in p.stdout and "nothing to compare" in p.stdout
+
+
+def test_an_internal_error_is_one_line_and_exit_1(monkeypatch, capsys):
+    from liescrew import cli
+
+    def boom(args):
+        raise KeyError("bug")
+
+    monkeypatch.setattr(cli, "_info", boom)
+    parser = cli.build_parser
+    monkeypatch.setattr(cli, "build_parser", lambda: _with(parser(), "info", boom))
+    assert cli.main(["info", R3]) == 1
+    err = capsys.readouterr().err
+    assert "internal error (KeyError" in err and len(err.strip().splitlines()) == 1
+
+
+def _with(parser, command, func):
+    for action in parser._subparsers._group_actions:
+        action.choices[command].set_defaults(func=func)
+    return parser
+
+
+def test_validate_skips_the_lagrangian_C_of_a_large_robot(random_files):
+    from liescrew import validate as V
+
+    path = random_files(12, 7)
+    rep = V.compare(path, samples=2, lagrange_max_dof=10)
+    assert "C:lagrange" not in rep.errors and "M:lagrange" in rep.errors and rep.passed
+    assert "12 dof > 10" in rep.note
+    full = V.compare(path, samples=2, lagrange_max_dof=0)
+    assert "C:lagrange" in full.errors and full.note is None
