@@ -130,6 +130,7 @@ class Robot:
     frames: dict = field(default_factory=dict, repr=False)
     link_inertias: dict = field(default_factory=dict, repr=False)
     urdf_joints: tuple = field(default=(), repr=False)  # every URDF joint, fixed ones too (see `liescrew info`)
+    armature: np.ndarray | None = field(default=None, repr=False)  # (n,) rotor inertia on M's diagonal, 0 if None
     # derived topology
     ancestor: np.ndarray = field(init=False, repr=False)  # (n, n) bool, ancestor[j, i] = j ⪯ i
     ancestors: tuple = field(init=False, repr=False)  # ancestors[i] = indices j ⪯ i (root first)
@@ -161,6 +162,10 @@ class Robot:
                      "damping", "friction"):
             set_(self, name, _frozen(getattr(self, name)))
         set_(self, "gravity", _frozen(g))
+        arm = np.zeros(n) if self.armature is None else np.asarray(self.armature, dtype=float)
+        if arm.shape != (n,):
+            raise ValueError(f"Robot.armature must have shape ({n},), got {arm.shape}")
+        set_(self, "armature", _frozen(arm))
         set_(self, "ancestor", _frozen(anc, bool))
         set_(self, "ancestors", tuple(_frozen(c, np.int64) for c in chains))
         set_(self, "deeper", _frozen(deep, np.int64))
@@ -246,6 +251,21 @@ class Robot:
         return replace(self, damping=merged(self.damping, damping, "damping"),
                        friction=merged(self.friction, friction, "friction"))
 
+    def with_armature(self, armature: Mapping[str, float] | Sequence[float]) -> "Robot":
+        """The same robot with rotor inertias (armature, kg·m² or kg for a prismatic joint) added to the diagonal of
+        ``M``: a ``{joint name: value}`` mapping (the other joints keep theirs) or one value per joint, each ≥ 0.
+        Used by :meth:`mass_matrix`, :meth:`inverse_dynamics` (``+ armature · q̈``), :meth:`forward_dynamics`
+        (then a Cholesky solve of ``M + diag(armature)``, not ABA), energies and simulation; Pinocchio's
+        ``model.armature``. ``C`` and ``N`` do not change."""
+        from dataclasses import replace
+
+        return replace(self, armature=_per_joint(self, self.armature, armature, "armature", nonnegative=True))
+
+    @property
+    def has_armature(self) -> bool:
+        """Whether any joint has a non-zero armature (see :meth:`with_armature`)."""
+        return bool(np.any(self.armature))
+
     @property
     def has_prismatic(self) -> bool:
         """Whether any joint is prismatic (the kernels skip the prismatic terms otherwise)."""
@@ -281,7 +301,8 @@ class Robot:
             kernel = _batch_last(_crba.crba, self)
         else:
             kernel = lambda q: lagrange.mass_matrix(self, q)  # noqa: E731
-        return batch.run(kernel, lead, flat, (self.dof, self.dof), chunk=self._chunk(method, matrix=True))
+        M = batch.run(kernel, lead, flat, (self.dof, self.dof), chunk=self._chunk(method, matrix=True))
+        return M + np.diag(self.armature) if self.has_armature else M
 
     @_nan_rows("q", tail=_CUBE)
     def christoffel_symbols(self, q: ArrayLike) -> Array:
@@ -443,7 +464,8 @@ class Robot:
                 C = lagrange.coriolis_matrix(self, q, qd)
                 N = lagrange.gravity_vector(self, q)
                 return np.einsum("bij,bj->bi", M, qdd) + np.einsum("bij,bj->bi", C, qd) + N
-        return batch.run(kernel, lead, flat, (self.dof,), chunk=self._chunk(method))
+        tau = batch.run(kernel, lead, flat, (self.dof,), chunk=self._chunk(method))
+        return tau + self.armature * flat[2].reshape(lead + (self.dof,)) if self.has_armature else tau
 
     @_nan_rows("q", "qd", "tau", tail=_VECTOR)
     def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, method: Method = "recursive",
@@ -459,7 +481,14 @@ class Robot:
             tau = np.asarray(tau, dtype=float) + self.external_torque(q, qd, **parts)
         lead, flat = self._states(q=q, qd=qd, tau=tau)
         n = self.dof
-        if _check(method, recursive=True, lagrange=False):
+        if self.has_armature:  # (M + diag(armature)) q̈ = τ − C q̇ − N: the terms of `method`, a Cholesky solve
+            _check(method, recursive=True, lagrange=False)
+
+            def kernel(q, qd, tau):
+                M = self.mass_matrix(q, method=method)
+                bias = self._inverse_dynamics(q, qd, np.zeros_like(q), method)  # C q̇ + N
+                return np.stack(_cholesky_solve(M, tau - bias), axis=-1)
+        elif _check(method, recursive=True, lagrange=False):
             kernel = _batch_last(lambda robot, *x: np.stack(_aba.aba_pivots(robot, *x), axis=1), self)
         else:
             def kernel(q, qd, tau):
@@ -469,8 +498,8 @@ class Robot:
                 return np.stack(_cholesky_solve(M, rhs), axis=-1)
         with np.errstate(divide="ignore", invalid="ignore"):  # a zero pivot is named just below
             out = batch.run(kernel, lead, flat, (n, 3), chunk=self._chunk(method))
-        _check_pivots(self, out[..., 1], out[..., 2], *(("articulated inertia", True) if method == "recursive"
-                                                         else ("Cholesky pivot", False)))
+        _check_pivots(self, out[..., 1], out[..., 2], *(("articulated inertia", True) if method == "recursive" and
+                                                         not self.has_armature else ("Cholesky pivot", False)))
         return out[..., 0]
 
 def _batch_last(kernel, robot):

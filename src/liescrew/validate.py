@@ -54,7 +54,9 @@ def relative_error(ours: np.ndarray, ref: np.ndarray) -> float:
 class PinocchioModel:
     """A Pinocchio model of the same URDF, with ``q``/``v`` index maps to our joint order."""
 
-    def __init__(self, robot: Robot, path: str | Path | None = None):
+    def __init__(self, robot: Robot, path: str | Path | None = None, gravity=None):
+        """``gravity``: Pinocchio's own gravity vector (default the robot's); the comparison hands Pinocchio the
+        vector the user asked for, so a robot that ignored it would disagree."""
         pin = import_pinocchio()
         self.pin = pin
         path = str(path or robot.urdf_path)
@@ -62,8 +64,7 @@ class PinocchioModel:
             self.model = pin.buildModelFromUrdf(path)
         except Exception as e:  # Pinocchio's own exceptions (RuntimeError, ValueError, …)
             raise PinocchioRefused(f"Pinocchio cannot load {path}: {type(e).__name__}: {e}") from None
-        self.model.gravity.linear = np.asarray(robot.gravity, dtype=float)
-        self.data = self.model.createData()
+        self.model.gravity.linear = np.asarray(robot.gravity if gravity is None else gravity, dtype=float)
         self.robot = robot
         if self.model.nv != robot.dof:
             raise ValueError(f"Pinocchio sees {self.model.nv} degrees of freedom, liescrew {robot.dof}")
@@ -77,6 +78,8 @@ class PinocchioModel:
             self.idx_v.append(j.idx_v)
             self.continuous.append(j.nq == 2)
         self.idx_v = np.array(self.idx_v, dtype=int)
+        self.model.armature[self.idx_v] = robot.armature  # rotor inertias (see Robot.with_armature)
+        self.data = self.model.createData()
 
     def q(self, q: np.ndarray) -> np.ndarray:
         """Our ``q`` (n,) → Pinocchio's ``q`` (nq,)."""
@@ -191,7 +194,7 @@ def compare(path: str | Path, samples: int = 20, seed: int = 0, tolerance: float
     for w in caught:
         if not issubclass(w.category, URDFWarning):
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-    ref = PinocchioModel(robot, path)
+    ref = PinocchioModel(robot, path, gravity=gravity)
     q, qd, qdd = random_states(robot, samples, seed)
     # τ for the forward-dynamics check comes from Pinocchio, so q̈ has the size of real accelerations
     pin_, model, data = ref.pin, ref.model, ref.data

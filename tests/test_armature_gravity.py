@@ -1,0 +1,101 @@
+"""Rotor inertia (armature) and a user's gravity, each against Pinocchio given its own independent input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from liescrew import Robot, robots, validate
+
+TOL = validate.TOLERANCE
+
+
+def pinocchio_terms(path, names, q, qd, qdd, armature=None, gravity=(0.0, 0.0, -9.81)):
+    """M, N, τ, q̈(τ) straight from Pinocchio, set up here without any liescrew model."""
+    model = pin.buildModelFromUrdf(str(path))
+    model.gravity.linear = np.asarray(gravity, dtype=float)
+    iv = np.array([model.joints[model.getJointId(n)].idx_v for n in names])
+    iq = [model.joints[model.getJointId(n)].idx_q for n in names]
+    cont = [model.joints[model.getJointId(n)].nq == 2 for n in names]
+    if armature is not None:
+        model.armature[iv] = armature
+    data = model.createData()
+    out = []
+    for s in range(len(q)):
+        pq = np.zeros(model.nq)
+        for k, (i, c) in enumerate(zip(iq, cont)):
+            if c:
+                pq[i], pq[i + 1] = np.cos(q[s, k]), np.sin(q[s, k])
+            else:
+                pq[i] = q[s, k]
+        v, a = np.zeros(model.nv), np.zeros(model.nv)
+        v[iv], a[iv] = qd[s], qdd[s]
+        M = pin.crba(model, data, pq).copy()
+        M = np.triu(M) + np.triu(M, 1).T
+        tau = pin.rnea(model, data, pq, v, a).copy()
+        N = pin.computeGeneralizedGravity(model, data, pq).copy()
+        qdd_back = pin.aba(model, data, pq, v, tau).copy()
+        out.append((M[np.ix_(iv, iv)], N[iv], tau[iv], qdd_back[iv]))
+    return [np.array(x) for x in zip(*out)]
+
+
+@pytest.mark.parametrize("name", ["ur5_robot", "panda", "kinova"])
+def test_armature_against_pinocchio(name):
+    path = robots.find(name)
+    base = Robot.from_urdf(path)
+    rng = np.random.default_rng(4)
+    arm = rng.uniform(0.01, 0.5, base.dof)
+    r = base.with_armature(arm)
+    q, qd, qdd = validate.random_states(r, 4, seed=5)
+    M, N, tau, qdd_pin = pinocchio_terms(path, r.joint_names, q, qd, qdd, armature=arm)
+    assert validate.relative_error(r.mass_matrix(q), M) <= TOL
+    assert validate.relative_error(r.mass_matrix(q, method="lagrange"), M) <= TOL
+    for method in ("recursive", "lagrange"):
+        assert validate.relative_error(r.inverse_dynamics(q, qd, qdd, method=method), tau) <= TOL
+        assert validate.relative_error(r.forward_dynamics(q, qd, tau, method=method), qdd_pin) <= 1e-8
+    assert validate.relative_error(base.inverse_dynamics(q, qd, qdd), tau) > 1e-3  # the armature matters here
+    np.testing.assert_allclose(r.gravity_vector(q), N, atol=1e-9)  # N does not change
+
+
+def test_with_armature_by_name_and_checks(arm3r):
+    r = arm3r.with_armature({"joint2": 0.1})
+    assert r.armature.tolist() == [0.0, 0.1, 0.0] and not arm3r.has_armature and r.has_armature
+    q = np.array([0.2, -0.4, 0.9])
+    np.testing.assert_allclose(r.mass_matrix(q) - arm3r.mass_matrix(q), np.diag([0, 0.1, 0]), atol=1e-15)
+    with pytest.raises(ValueError, match="armature.*≥ 0"):
+        arm3r.with_armature({"joint2": -1.0})
+    with pytest.raises(ValueError, match="did you mean 'joint2'"):
+        arm3r.with_armature({"joint_2": 1.0})
+    with pytest.raises(ValueError, match=r"armature must have shape \(3,\)"):
+        arm3r.with_armature([1.0, 2.0])
+    with pytest.raises(ValueError, match="finite"):
+        arm3r.with_armature([0.0, np.nan, 0.0])
+    with pytest.raises(ValueError):
+        r.armature[0] = 1.0  # read-only
+
+
+def test_simulation_uses_the_armature(arm3r):
+    from liescrew.simulate import simulate
+
+    q0, qd0 = np.array([0.0, 0.5, -0.3]), np.zeros(3)
+    a = simulate(arm3r, q0, qd0, 0.2, 1e-3)
+    b = simulate(arm3r.with_armature([0.5, 0.5, 0.5]), q0, qd0, 0.2, 1e-3)
+    assert np.abs(a.q[-1] - b.q[-1]).max() > 1e-3  # heavier rotors move less under the same gravity
+    E = b.energy
+    assert np.abs(E - E[0]).max() / max(1.0, abs(E[0])) < 1e-8  # and the energy with K = ½ q̇ᵀ(M + A)q̇ is kept
+
+
+@pytest.mark.parametrize("g", [(1.0, 2.0, -3.0), (0.0, 0.0, 0.0), (0.0, -9.81, 0.0)])
+def test_from_urdf_gravity_against_pinocchio_with_its_own_gravity(g):
+    # Pinocchio is given g directly, not the robot's gravity: a from_urdf that ignored g fails here
+    path = robots.find("ur5_robot")
+    r = Robot.from_urdf(path, gravity=g)
+    np.testing.assert_array_equal(r.gravity, g)
+    q, qd, qdd = validate.random_states(r, 3, seed=9)
+    M, N, tau, _ = pinocchio_terms(path, r.joint_names, q, qd, qdd, gravity=g)
+    assert validate.relative_error(r.gravity_vector(q), N) <= TOL
+    assert validate.relative_error(r.inverse_dynamics(q, qd, qdd), tau) <= TOL
+    assert validate.relative_error(Robot.from_urdf(path).with_gravity(g).gravity_vector(q), N) <= TOL
+    rep = validate.compare(path, samples=2, gravity=g, methods=("recursive",))
+    assert rep.passed and rep.errors["N"] <= TOL
