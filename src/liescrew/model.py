@@ -176,24 +176,33 @@ class Robot:
     # ------------------------------------------------------------------ construction
     @classmethod
     def from_urdf(cls, path: str | os.PathLike, gravity: ArrayLike = (0.0, 0.0, -9.81), *,
-                  strict: bool = False) -> "Robot":
+                  strict: bool = False, mimic: bool = False) -> "Robot":
         """Loads a URDF (meshes are never read; a ``.xacro`` file is expanded if the ``xacro`` package is installed).
 
         Raises ``FileNotFoundError`` or :class:`liescrew.URDFError`. A physically impossible inertia gives a
         :class:`liescrew.URDFWarning` naming the link and its numbers (the values are used as written);
-        ``strict=True`` raises :class:`liescrew.URDFError` instead.
+        ``strict=True`` raises :class:`liescrew.URDFError` instead. ``mimic=True``: a joint with ``<mimic>``
+        follows its joint (``q_j = multiplier · q_i + offset``) and ``q`` holds the independent coordinates only
+        (a :class:`liescrew.mimic.MimicRobot`, same methods); by default every joint is independent, as Pinocchio.
         """
         from . import urdf
 
-        return cls._from_parsed(urdf.load(path, strict=strict), gravity)
+        robot = cls._from_parsed(urdf.load(path, strict=strict), gravity)
+        return robot._mimicking() if mimic else robot
 
     @classmethod
     def from_urdf_string(cls, xml: str | bytes, name: str | None = None, gravity: ArrayLike = (0.0, 0.0, -9.81), *,
-                         strict: bool = False) -> "Robot":
+                         strict: bool = False, mimic: bool = False) -> "Robot":
         """:meth:`from_urdf` for URDF text; ``name`` overrides the ``<robot name>`` (``urdf_path`` is ``None``)."""
         from . import urdf
 
-        return cls._from_parsed(urdf.load_string(xml, name=name, strict=strict), gravity)
+        robot = cls._from_parsed(urdf.load_string(xml, name=name, strict=strict), gravity)
+        return robot._mimicking() if mimic else robot
+
+    def _mimicking(self):
+        from .mimic import MimicRobot
+
+        return MimicRobot.of(self) if self.mimic_joints else self
 
     @classmethod
     def _from_parsed(cls, p, gravity: ArrayLike) -> "Robot":

@@ -372,6 +372,9 @@ def _build(urdf: yourdfpy.URDF, name: str, label: str, source: str | None, stric
             "damping": float(dyn.damping) if dyn is not None and dyn.damping is not None else 0.0,
             "friction": float(dyn.friction) if dyn is not None and dyn.friction is not None else 0.0,
             "mimic": j.mimic is not None,
+            "mimic_joint": None if j.mimic is None else j.mimic.joint,
+            "mimic_multiplier": None if j.mimic is None else float(1.0 if j.mimic.multiplier is None else j.mimic.multiplier),
+            "mimic_offset": None if j.mimic is None else float(0.0 if j.mimic.offset is None else j.mimic.offset),
         })
         body, H_parent = frames[j.parent]
         X = np.eye(4) if j.origin is None else np.asarray(j.origin, dtype=float)
