@@ -1,0 +1,262 @@
+"""The README stays true: every ```python and ```bash block of README.md is executed, and what it shows as
+printed output is checked to the digits shown.
+
+- A ```python block runs on its own, in a fresh namespace (blocks must be self-contained), from the repository
+  root. An expression statement whose line ends in ``# -> value`` or ``# … -> value``, or that is followed by
+  comment lines ``# [[…]]`` (NumPy's print), or whose comment starts with a tuple ``# (1000, 3, 3)``, is
+  evaluated and compared with the numbers shown.
+- A ```bash block runs as one ``bash -e`` script in a scratch folder (``robots/`` linked in, an empty ``docs/``,
+  so figures never overwrite the repository's), with ``liescrew`` on the PATH; every command must exit 0.
+- A plain ``` block right after a ```bash block is that block's output; a plain block whose first line is
+  ``$ command`` runs the command. Each shown line (``…`` skips any number of lines) must appear in order;
+  numbers agree to the digits shown, except timings (a number followed by ``s``) and rounding-level numbers
+  in e-notation (|shown| < 1e-10, e.g. an error of 1.3e-15: the actual one must be at most 100× it).
+- A block that truly cannot run here (it installs packages, or runs this very suite) is preceded by the line
+  ``<!-- readme-test: skip (reason) -->``; the reason is required, and the test lists every skipped block.
+"""
+
+from __future__ import annotations
+
+import ast
+import contextlib
+import io
+import os
+import re
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+SKIP = re.compile(r"<!--\s*readme-test:\s*skip\s*\((.+?)\)\s*-->")
+NUMBER = re.compile(r"[-+]?(?:\b(?:nan|inf)\b|(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?)")
+
+
+@dataclass
+class Block:
+    lang: str
+    text: str
+    line: int  # 1-based line of the opening fence
+    skip: str | None
+
+
+def blocks() -> list[Block]:
+    lines = README.read_text().splitlines()
+    out, i = [], 0
+    while i < len(lines):
+        m = re.match(r"^```(\w*)\s*$", lines[i])
+        if not m:
+            i += 1
+            continue
+        j = i + 1
+        while j < len(lines) and not lines[j].startswith("```"):
+            j += 1
+        prev = next((lines[k] for k in range(i - 1, -1, -1) if lines[k].strip()), "")
+        s = SKIP.search(prev)
+        out.append(Block(m.group(1), "\n".join(lines[i + 1 : j]), i + 1, s.group(1) if s else None))
+        i = j + 1
+    return out
+
+
+BLOCKS = blocks()
+
+
+def ident(b: Block) -> str:
+    return f"{b.lang or 'output'}@L{b.line}"
+
+
+# ---------------------------------------------------------------------------- comparing shown numbers
+def digits_tolerance(token: str) -> float:
+    mant, _, exp = token.lower().partition("e")
+    if "n" in mant:  # nan, inf
+        return 0.0
+    decimals = len(mant.split(".")[1]) if "." in mant else 0
+    return 0.5 * 10.0 ** (int(exp or 0) - decimals) * (1 + 1e-9) + 1e-300
+
+
+def number_agrees(shown: str, actual: float) -> bool:
+    x = float(shown)
+    if not np.isfinite(x):
+        return bool(np.isnan(x) and np.isnan(actual) or x == actual)
+    if "e" in shown.lower() and abs(x) < 1e-10:  # rounding-level errors, e.g. 1.3e-15: machine-dependent
+        return abs(actual) <= 100 * abs(x)
+    return abs(actual - x) <= digits_tolerance(shown)
+
+
+def line_agrees(shown: str, actual: str) -> bool:
+    a_tok, s_tok = actual.split(), shown.split()
+    if len(a_tok) != len(s_tok):
+        return False
+    for k, (s, a) in enumerate(zip(s_tok, a_tok)):
+        timing = k + 1 < len(s_tok) and s_tok[k + 1].startswith("s")
+        s_nums, a_nums = NUMBER.findall(s), NUMBER.findall(a)
+        if NUMBER.sub("#", s) != NUMBER.sub("#", a) or len(s_nums) != len(a_nums):
+            return False
+        if not timing and not all(number_agrees(x, float(y)) for x, y in zip(s_nums, a_nums)):
+            return False
+    return True
+
+
+def check_output(shown: str, actual: str, where: str) -> None:
+    """Every shown line appears in order; ``…`` lines skip."""
+    out = [x for x in actual.splitlines() if x.strip()]
+    k = 0
+    for line in shown.splitlines():
+        if not line.strip() or line.strip() == "…":
+            continue
+        while k < len(out) and not line_agrees(line, out[k]):
+            k += 1
+        assert k < len(out), f"{where}: README shows {line!r}, not printed (in order) in:\n{actual}"
+        k += 1
+
+
+def numbers_in(text: str) -> list[str]:
+    return NUMBER.findall(text)
+
+
+def check_value(value, shown: str, where: str) -> None:
+    shown = shown.strip()
+    if shown.startswith("(") and not shown.startswith("(["):  # a tuple: its repr, e.g. (1000, 3, 3)
+        depth, end = 0, 0
+        for end, ch in enumerate(shown):
+            depth += ch == "("
+            depth -= ch == ")"
+            if depth == 0:
+                break
+        assert repr(value) == shown[: end + 1], f"{where}: shows {shown[: end + 1]}, got {value!r}"
+        return
+    nums = numbers_in(shown)
+    vals = np.ravel(np.asarray(value, dtype=float))
+    assert len(nums) == vals.size, f"{where}: shows {len(nums)} numbers ({shown!r}), the value has {vals.size}"
+    for s, a in zip(nums, vals):
+        assert number_agrees(s, float(a)), f"{where}: shows {s}, got {a!r}"
+
+
+# ---------------------------------------------------------------------------- running the blocks
+def run_python(block: Block) -> str:
+    src = block.text
+    tree = ast.parse(src)
+    lines = src.splitlines()
+    ns: dict = {"__name__": "__readme__"}
+    buf = io.StringIO()
+    cwd = os.getcwd()
+    os.chdir(ROOT)
+    try:
+        with contextlib.redirect_stdout(buf):
+            for node in tree.body:
+                piece = ast.Module(body=[node], type_ignores=[])
+                if isinstance(node, ast.Expr):
+                    value = eval(compile(ast.Expression(node.value), "<README>", "eval"), ns)
+                    shown = shown_for(lines, node)
+                    if shown is not None:
+                        check_value(value, shown, f"README line {block.line + node.lineno}")
+                else:
+                    exec(compile(piece, "<README>", "exec"), ns)
+    finally:
+        os.chdir(cwd)
+    return buf.getvalue()
+
+
+def shown_for(lines: list[str], node: ast.Expr) -> str | None:
+    last = lines[node.end_lineno - 1]
+    comment = last.split("#", 1)[1] if "#" in last else ""
+    if "->" in comment:
+        return comment.split("->", 1)[1]
+    if comment.strip().startswith("(") and re.match(r"\s*\(\d", comment):
+        return comment
+    follow = []
+    for line in lines[node.end_lineno :]:
+        m = re.match(r"^#\s?(\s*\[.*)$", line)
+        if not m:
+            break
+        follow.append(m.group(1))
+    return " ".join(follow) if follow else None
+
+
+@pytest.fixture(scope="module")
+def scratch(tmp_path_factory):
+    d = tmp_path_factory.mktemp("readme")
+    (d / "robots").symlink_to(ROOT / "robots")
+    (d / "docs").mkdir()
+    return d
+
+
+def shell_env() -> dict:
+    env = dict(os.environ)
+    bindir = str(Path(sys.executable).parent)
+    env["PATH"] = bindir + os.pathsep + env.get("PATH", "")
+    src = str(ROOT / "src")
+    env["PYTHONPATH"] = src + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    env["MPLBACKEND"] = "Agg"
+    return env
+
+
+def run_bash(script: str, cwd: Path, where: str) -> str:
+    p = subprocess.run(["bash", "-e", "-o", "pipefail", "-c", script], cwd=cwd, env=shell_env(),
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, f"{where}: exit {p.returncode}\n{script}\n{p.stdout}\n{p.stderr}"
+    assert "Traceback" not in p.stderr, f"{where}: {p.stderr}"
+    return p.stdout
+
+
+def runnable() -> list[tuple[Block, Block | None]]:
+    """Each python/bash block with the output block that follows it (if any)."""
+    out = []
+    for k, b in enumerate(BLOCKS):
+        if b.lang in ("python", "bash"):
+            nxt = BLOCKS[k + 1] if k + 1 < len(BLOCKS) else None
+            shows = nxt if nxt is not None and nxt.lang == "" and not nxt.text.startswith("$ ") and \
+                nxt.line <= b.line + b.text.count("\n") + 4 else None
+            out.append((b, shows))
+        elif b.lang == "" and b.text.startswith("$ "):
+            out.append((b, None))
+    return out
+
+
+CASES = runnable()
+
+
+@pytest.mark.parametrize("block, shows", CASES, ids=[ident(b) for b, _ in CASES])
+def test_readme_block(block, shows, scratch):
+    if block.skip:
+        pytest.skip(f"marked in the README: {block.skip}")
+    where = f"README {ident(block)}"
+    if block.lang == "python":
+        printed = run_python(block)
+    elif block.lang == "bash":
+        printed = run_bash(block.text, scratch, where)
+    else:  # "$ command" then its output
+        cmd, _, shown = block.text.partition("\n")
+        printed = run_bash(cmd[2:], ROOT, where)
+        check_output(shown, printed, where)
+        return
+    if shows is not None:
+        check_output(shows.text, printed, where)
+
+
+def test_the_readme_has_blocks_and_few_skips():
+    langs = [b.lang for b in BLOCKS]
+    assert langs.count("python") >= 3 and langs.count("bash") >= 4
+    skipped = [(ident(b), b.skip) for b in BLOCKS if b.skip]
+    assert len(skipped) <= 2, skipped  # a skip needs a reason that holds (installs, or runs this suite)
+
+
+def test_the_checker_can_fail():
+    # the comparison itself: a changed digit, a missing line, a wrong shape are caught
+    assert line_agrees("joint2  -14.0448", "joint2  -14.04484")
+    assert not line_agrees("joint2  -14.0448", "joint2  -14.0458")
+    assert line_agrees("PASS  [0.94 s]", "PASS  [3.10 s]")  # timings are not pinned
+    assert line_agrees("M 1.3e-15", "M 9.9e-14") and not line_agrees("M 1.3e-15", "M 2.0e-12")
+    with pytest.raises(AssertionError):
+        check_output("a 1\nb 2", "a 1\nc 2", "x")
+    with pytest.raises(AssertionError):
+        check_value(np.array([1.0, 2.0]), "[1. 2.5]", "x")
+    with pytest.raises(AssertionError):
+        check_value((3, 3), "(1000, 3, 3)", "x")
+    with pytest.raises(AssertionError):
+        check_value(np.array([np.nan, 1.0]), "[1. nan]", "x")
+    check_value(np.array([[0.25471306, 1.0], [np.nan, np.nan]]), "[[ 0.25471306 1. ]  [ nan nan]]", "x")
