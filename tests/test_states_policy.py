@@ -138,3 +138,37 @@ def test_icub_has_a_truly_singular_configuration_that_is_named():
         r.forward_dynamics(q, qd, np.zeros_like(q))
     keep = np.arange(301) != 179
     assert np.isfinite(r.forward_dynamics(q[keep], qd[keep], np.zeros_like(q[keep]))).all()
+
+
+def test_every_array_reachable_from_a_robot_is_read_only(arm3r):
+    before = arm3r.link_pose(np.zeros(3), "tool").copy()
+    with pytest.raises(ValueError):
+        arm3r.frames["tool"][1][0, 3] = 5.0
+    with pytest.raises(TypeError):
+        arm3r.frames["tool"] = (0, np.eye(4))
+    with pytest.raises(ValueError):
+        arm3r.link_inertias["link1"][2][0, 0] = 1.0
+    with pytest.raises(TypeError):
+        arm3r.urdf_joints[0]["name"] = "x"
+    np.testing.assert_array_equal(arm3r.link_pose(np.zeros(3), "tool"), before)
+
+    def walk(x, path, seen):
+        if id(x) in seen:
+            return
+        seen.add(id(x))
+        if isinstance(x, np.ndarray):
+            assert not x.flags.writeable, path
+        elif isinstance(x, (dict, list)):
+            raise AssertionError(f"{path} is a mutable {type(x).__name__}")
+        elif isinstance(x, tuple):
+            for i, v in enumerate(x):
+                walk(v, f"{path}[{i}]", seen)
+        elif hasattr(x, "items"):
+            for k, v in x.items():
+                walk(v, f"{path}[{k!r}]", seen)
+        elif hasattr(x, "__dataclass_fields__"):
+            for f in x.__dataclass_fields__:
+                walk(getattr(x, f), f"{path}.{f}", seen)
+
+    for r in (arm3r, arm3r.with_armature([0.1, 0.0, 0.0]), arm3r.with_gravity((0, 0, -1))):
+        walk(r, "robot", set())

@@ -169,9 +169,21 @@ class Robot:
         set_(self, "ancestor", _frozen(anc, bool))
         set_(self, "ancestors", tuple(_frozen(c, np.int64) for c in chains))
         set_(self, "deeper", _frozen(deep, np.int64))
+        from types import MappingProxyType
+
         from .kinematics import joint_constants
 
-        set_(self, "constants", joint_constants(self))
+        # every array reachable from a Robot is read-only, and its mappings cannot be changed
+        set_(self, "frames", MappingProxyType({k: (int(b), _frozen(H)) for k, (b, H) in dict(self.frames).items()}))
+        set_(self, "link_inertias", MappingProxyType({k: (float(m), _frozen(c), _frozen(J))
+                                                      for k, (m, c, J) in dict(self.link_inertias).items()}))
+        set_(self, "urdf_joints", tuple(MappingProxyType({k: tuple(v) if isinstance(v, list) else v
+                                                          for k, v in dict(j).items()}) for j in self.urdf_joints))
+        constants = joint_constants(self)
+        for a in constants:
+            if isinstance(a, np.ndarray):
+                a.setflags(write=False)
+        set_(self, "constants", constants)
 
     # ------------------------------------------------------------------ construction
     @classmethod
