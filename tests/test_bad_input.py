@@ -350,3 +350,20 @@ def test_xacro_without_the_package_is_refused_with_a_how_to(tmp_path, monkeypatc
         Robot.from_urdf(plain)
     with pytest.raises(URDFError, match="uses xacro macros"):
         Robot.from_urdf_string(XACRO)
+
+
+# ---------------------------------------------------------------------------- the structural checks (each can fail)
+def test_duplicate_link_and_joint_names(tmp_path):
+    text = urdf()
+    refused(tmp_path, text.replace('<link name="b">', '<link name="a">', 1), "link 'a' is defined twice")
+    refused(tmp_path, text.replace('joint name="jb"', 'joint name="ja"'), "joint 'ja' is defined twice")
+
+
+def test_inertial_without_mass_or_inertia(tmp_path):
+    refused(tmp_path, urdf(INERTIAL.replace('<mass value="1.0"/>', "")), "link 'b'", "no <mass>")
+    no_inertia = INERTIAL.split("<inertia ")[0] + "</inertial>"
+    refused(tmp_path, urdf(no_inertia), "link 'b'", "no <inertia>")
+
+
+def test_mass_missing_its_value(tmp_path):
+    refused(tmp_path, urdf(INERTIAL.replace('<mass value="1.0"/>', "<mass/>")), "link 'b'", "<mass>", "'value'")

@@ -180,3 +180,19 @@ def test_validate_skips_the_lagrangian_C_of_a_large_robot(random_files):
     assert "12 dof > 10" in rep.note
     full = V.compare(path, samples=2, lagrange_max_dof=0)
     assert "C:lagrange" in full.errors and full.note is None
+
+
+def test_an_internal_error_in_validate_is_a_failure_never_not_checked(monkeypatch):
+    from liescrew import validate as V
+
+    def crash(*a, **k):
+        raise IndexError("a bug in the loader")
+
+    monkeypatch.setattr(V, "compare", crash)
+    rep = V.check("3r", R3, samples=2)
+    assert rep.reason is None and not rep.passed and "IndexError: a bug in the loader" in rep.error
+    assert rep.as_dict()["passed"] is False and "error" in rep.as_dict()
+    # while the file's own defect is "not checked", with its reason
+    monkeypatch.undo()
+    bad = V.check("x", R3 + ".missing", samples=2)
+    assert bad.reason and "not found" in bad.reason and bad.error is None

@@ -25,6 +25,7 @@ def test_mass_matrix_of_a_million_panda_configurations_needs_little_more_than_it
     output = M.nbytes
     assert M.shape == (B, n, n)
     extra = peak - output
-    # the working set of one chunk, not of the whole batch (which would be ~10x the output)
-    assert extra < 0.1 * output, f"peak {peak / 2**20:.0f} MiB for an output of {output / 2**20:.0f} MiB"
+    print(f"\nM of 10⁶ Panda configurations: {extra / 2**20:.1f} MiB beyond its {output / 2**20:.0f} MiB output")
+    # the README says 18 MiB: the working set of one chunk, not of the whole batch (~10x the output)
+    assert extra < 32 * 2**20, f"peak {peak / 2**20:.0f} MiB for an output of {output / 2**20:.0f} MiB"
     np.testing.assert_allclose(M[123_456], robot.mass_matrix(q[123_456]), atol=1e-13)

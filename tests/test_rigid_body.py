@@ -43,7 +43,7 @@ def test_spin_about_the_intermediate_axis_flips_with_the_closed_form_period():
     measured = 2.0 * np.mean(np.diff(crossings))
     closed = rigid_body.intermediate_axis_period(MOMENTS, w0)
     print(f"\nDzhanibekov: measured period {measured:.6f} s, closed form {closed:.6f} s")
-    assert abs(measured - closed) / closed < 1e-4
+    assert abs(measured - closed) / closed < 1e-9  # measured 9e-11 here; the README's run (dt = 1e-3, 30 s): 9e-10
 
 
 def test_energy_and_inertial_momentum_are_conserved_and_the_pose_stays_in_se3():

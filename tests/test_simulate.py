@@ -21,7 +21,7 @@ def test_rk4_conserves_energy_over_ten_seconds(arm3r):
     print(f"\n3R arm, RK4, dt = 1e-3, 10 s: relative energy drift {drift:.2e} (E0 = {E[0]:.4f} J)")
     assert traj.q.shape == (10001, 3) and traj.kinetic.shape == (10001,)
     assert np.ptp(traj.kinetic) > 1.0  # it really moves: energy flows between K and P
-    assert drift <= 1e-6
+    assert drift <= 2e-8  # the README says 4e-9
 
 
 def test_symplectic_euler_keeps_energy_bounded(arm3r):
@@ -39,9 +39,12 @@ def test_damping_dissipates_exactly_the_friction_power(arm3r):
     traj = simulate(viscous, Q0, QD0, t_final=2.0, dt=1e-3, friction=True)
     E = traj.energy
     assert np.all(np.diff(E) <= 1e-12)  # decreases monotonically
-    power = np.einsum("ti,ti->t", traj.qd, viscous.friction_torque(traj.qd))  # q̇ᵀ τ_f ≤ 0
+    # the reference is written here, not taken from friction_torque: τ_f = −b q̇ with the URDF's damping
+    b = np.array([0.1, 0.1, 0.05])  # robots/3r.urdf: <dynamics damping=...> of joint1..3
+    np.testing.assert_array_equal(viscous.damping, b)
+    power = -np.einsum("i,ti,ti->t", b, traj.qd, traj.qd)  # q̇ᵀ τ_f = −Σ b_i q̇_i² ≤ 0
     dissipated = scipy.integrate.cumulative_simpson(power, x=traj.t, initial=0.0)  # ∫ q̇ᵀ τ_f dt, O(dt⁴)
-    assert np.abs((E - E[0]) - dissipated).max() <= 1e-6 * np.abs(dissipated).max()
+    assert np.abs((E - E[0]) - dissipated).max() <= 1e-7 * np.abs(dissipated).max()  # measured 2e-8
     assert E[-1] < E[0] - 0.1
 
 
