@@ -95,10 +95,14 @@ def test_validate_all_lists_every_robot_and_never_crashes():
     assert {"panda", "talos_full_v2", "ur5_robot", "solo"} <= names
     by = {r["name"]: r for r in data}
     assert by["panda"]["passed"] and by["talos_full_v2"]["passed"]
-    # exactly one file cannot be checked, for its own reason; tiago's non-PSD antenna (welded to the base) and
+    # exactly these files cannot be checked, each for its own reason (ur3 has no links; the two drones have no
+    # moving joint, so nothing would be compared); tiago's non-PSD antenna (welded to the base) and
     # romeo_laas_small load with a warning and are checked
     not_checked = {r["name"]: r["reason"] for r in data if "reason" in r}
-    assert set(not_checked) == {"ur3"} and "has no links" in not_checked["ur3"], not_checked
+    assert set(not_checked) == {"ur3", "quadrotor_base", "iris_simple"}, not_checked
+    assert "has no links" in not_checked["ur3"]
+    assert all(not_checked[n] == "no moving joint: nothing to compare" for n in ("quadrotor_base", "iris_simple"))
+    assert sum(r["passed"] for r in data) == len(data) - 3
     for name in ("tiago", "tiago_dual", "tiago_no_hand", "romeo_laas_small"):
         assert by[name]["passed"] and by[name]["dof"] > 0, by[name]
     assert all(("reason" in r) != bool(r["errors"]) for r in data)
@@ -112,8 +116,30 @@ def test_validate_all_lists_every_robot_and_never_crashes():
 
 def test_validate_all_summary_and_progress():
     p = run("validate", "--all", "--samples", "1")
-    assert "robots:" in p.stdout and "pass" in p.stdout and "not checked" in p.stdout
-    assert "validating [" in p.stderr
+    assert "68 robots: 65 pass, 0 fail, 3 not checked" in p.stdout
+    assert "\r" not in p.stderr and "validating" not in p.stderr  # not a terminal: no progress frames
+
+
+def test_progress_bar_on_a_terminal(monkeypatch):
+    import io
+    import sys
+
+    from liescrew.simulate import _Progress
+
+    class Tty(io.StringIO):
+        def isatty(self):
+            return True
+
+    err = Tty()
+    monkeypatch.setattr(sys, "stderr", err)
+    bar = _Progress(50, True, "simulating")
+    for k in range(1, 51):
+        bar(k)
+    assert "simulating" in err.getvalue() and "100%" in err.getvalue()
+    quiet = Tty()
+    monkeypatch.setattr(sys, "stderr", quiet)
+    _Progress(50, False)(50)
+    assert quiet.getvalue() == ""
 
 
 def test_the_test_suite_writes_a_validation_report(tmp_path):

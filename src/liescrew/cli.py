@@ -192,7 +192,8 @@ def _info(args: argparse.Namespace) -> int:
         inert = " ".join(f"{x:.4g}" for x in (J[0, 0], J[1, 1], J[2, 2], J[0, 1], J[0, 2], J[1, 2]))
         print(f"  {name:<24} {m:>10.4g}  {com:<28} {inert}")
     if robot.mimic_joints:
-        print(f"\n<mimic> is ignored: {', '.join(robot.mimic_joints)} are independent coordinates (as Pinocchio)")
+        print(f"\n<mimic> is ignored: {', '.join(robot.mimic_joints)} are independent coordinates (as Pinocchio's "
+              "default); Robot.from_urdf(path, mimic=True) makes them follow their joint")
     return 0
 
 
