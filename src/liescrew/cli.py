@@ -145,6 +145,9 @@ def _validate(args: argparse.Namespace) -> int:
                   + ": M is ill-conditioned; the residual is held to the tolerance)")
         if rep.note:
             print(f"  note: {rep.note}")
+        if rep.warnings:
+            print(f"  the URDF warns {len(rep.warnings)}× (physically impossible inertias, used as written; --json "
+                  "lists them)")
     checked = [r for r in reports if r.reason is None]
     failed = [r for r in checked if not r.passed]
     skipped = len(reports) - len(checked)
