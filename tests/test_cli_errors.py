@@ -11,7 +11,7 @@ import sys
 import numpy as np
 import pytest
 
-from liescrew import Robot, robots
+from liescrew import robots
 
 R3 = str(robots.find("3r"))
 PENDULUM = str(robots.find("double_pendulum"))

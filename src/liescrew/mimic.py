@@ -14,7 +14,7 @@ by Cholesky (``b = C q̇ + N`` of the full tree, from RNEA at ``q̈ = 0``).
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Callable, Mapping, Sequence
+from typing import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray

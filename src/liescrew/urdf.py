@@ -7,7 +7,6 @@ then yourdfpy parses the same text for the joint and inertial data. Meshes are n
 
 from __future__ import annotations
 
-import difflib
 import io
 import os
 import warnings
