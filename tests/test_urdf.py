@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from liescrew import Robot, URDFError, inertia, robots, se3, so3
+from liescrew import Robot, URDFError, URDFWarning, inertia, robots, se3, so3
 
 INERTIAL = """<inertial><origin xyz="0.1 0 0" rpy="0 0 0"/><mass value="1.0"/>
       <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>"""
@@ -184,8 +184,21 @@ def test_negative_mass(tmp_path):
 
 
 def test_inertia_not_positive_semidefinite(tmp_path):
+    # a moving body whose inertia makes M(q) indefinite (negative about its own joint's axis) is refused
+    bad = INERTIAL.replace('iyy="0.01"', 'iyy="-0.5"')
+    raises(tmp_path, two_link(link2=bad), "'b'", "positive semidefinite", "indefinite")
+
+
+def test_inertia_not_positive_semidefinite_that_leaves_M_positive_warns(tmp_path):
+    # eigenvalue −0.49 along (1, −1, 0)/√2, but 'b' only ever turns about y (ja is fixed): M stays PD
     bad = INERTIAL.replace('ixy="0"', 'ixy="0.5"')
-    raises(tmp_path, two_link(link2=bad), "'b'", "positive semidefinite")
+    path = tmp_path / "odd.urdf"
+    path.write_text(two_link(link2=bad, type1="fixed"))
+    with pytest.warns(URDFWarning, match=r"odd\.urdf.*'b'.*not positive semidefinite.*-0\.49"):
+        r = Robot.from_urdf(path)
+    assert r.dof == 1 and r.mass_matrix(np.zeros(1))[0, 0] == pytest.approx(0.01 + 1.0 * 0.1**2)
+    with pytest.raises(URDFError, match="'b'.*not positive semidefinite"):
+        Robot.from_urdf(path, strict=True)
 
 
 @pytest.mark.parametrize("attr", ["ixx", "ixy", "ixz", "iyy", "iyz", "izz"])
