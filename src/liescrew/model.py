@@ -37,6 +37,22 @@ def _frozen(a: ArrayLike, dtype=float) -> np.ndarray:
     return x
 
 
+def _finite_single(args: tuple, kwargs: dict, where: dict[str, int]) -> bool:
+    """Whether the states are 1-d float arrays (one configuration) with finite entries only: checked on Python
+    floats, which is cheaper than NumPy for a few numbers (a single call is a few microseconds in all)."""
+    import math
+
+    for name, k in where.items():
+        x = args[k] if k < len(args) else kwargs.get(name)
+        if x is None:
+            continue
+        if type(x) is not np.ndarray or x.ndim != 1 or x.dtype != np.float64 or x.size > 256:
+            return False
+        if not all(map(math.isfinite, x.tolist())):
+            return False
+    return True
+
+
 def _nan_rows(*names: str, tail: Callable[["Robot"], tuple[int, ...]]):
     """The states policy, on every state-taking method: a non-finite entry in a state argument (``names``) gives
     NaN in that configuration's output only; the other configurations are computed as if it were absent.
@@ -49,10 +65,14 @@ def _nan_rows(*names: str, tail: Callable[["Robot"], tuple[int, ...]]):
 
     def wrap(method):
         sig = inspect.signature(method)
+        where = {name: list(sig.parameters).index(name) - 1 for name in names}  # positions after self
 
         @functools.wraps(method)
         def run(self, *args, **kwargs):
-            out = checked(self, *args, **kwargs)
+            if _finite_single(args, kwargs, where):  # one finite configuration: nothing to replace (fast)
+                out = method(self, *args, **kwargs)
+            else:
+                out = checked(self, *args, **kwargs)
             # one configuration's scalar (K, P) is a NumPy scalar, as NumPy's reductions return
             return out[()] if isinstance(out, np.ndarray) and out.ndim == 0 else out
 
@@ -182,6 +202,7 @@ class Robot:
         if arm.shape != (n,):
             raise ValueError(f"Robot.armature must have shape ({n},), got {arm.shape}")
         set_(self, "armature", _frozen(arm))
+        set_(self, "_has_armature", bool(np.any(arm)))
         set_(self, "ancestor", _frozen(anc, bool))
         set_(self, "ancestors", tuple(_frozen(c, np.int64) for c in chains))
         set_(self, "deeper", _frozen(deep, np.int64))
@@ -342,7 +363,7 @@ class Robot:
     @property
     def has_armature(self) -> bool:
         """Whether any joint has a non-zero armature (see :meth:`with_armature`)."""
-        return bool(np.any(self.armature))
+        return self._has_armature
 
     @property
     def has_prismatic(self) -> bool:
@@ -923,6 +944,8 @@ def _check_pivots(robot: Robot, pivot: Array, scale: Array, what: str, deepest: 
     """``pivot``, ``scale``: ``(..., n)``. Raises ``LinAlgError`` naming the first singular configuration's batch
     index and its joint: ABA's deepest (the one the others inherit from, ``deepest``) or the first Cholesky
     pivot that fails (the later ones follow from it); rows of non-finite input are skipped."""
+    if pivot.ndim == 1 and all(d > PIVOT_RTOL * c for d, c in zip(pivot.tolist(), scale.tolist())):
+        return  # one configuration, regular: decided on Python floats (cheaper than NumPy for a few numbers)
     with np.errstate(invalid="ignore"):
         bad = ~(pivot > PIVOT_RTOL * scale) & np.isfinite(scale)
     if not bad.any():
