@@ -336,6 +336,62 @@ def _symbolic(args: argparse.Namespace) -> int:
     return 0
 
 
+def _sweep(args: argparse.Namespace) -> int:
+    import json
+
+    import numpy as np
+
+    from . import Robot
+    from .sweep import SweepError, sweep
+
+    def split(text: str | None) -> tuple[str, ...]:
+        return tuple(x.strip() for x in (text or "").split(",") if x.strip())
+
+    try:
+        path = Path(args.urdf)
+        robot = Robot.from_urdf(path if path.exists() or path.suffix == ".urdf" else robot_files.find(args.urdf))
+        if args.out is None and not args.reduce:
+            raise SweepError("nothing to keep: give --out DATA.zarr for the arrays, --reduce for envelopes, or both")
+        res = sweep(robot, args.samples, terms=split(args.terms), chunk=args.chunk, out=args.out,
+                    scheduler=args.scheduler, seed=args.seed, reduce=split(args.reduce),
+                    progress=not (args.quiet or args.json))
+    except (FileNotFoundError, URDFError, ValueError, ConnectionError) as e:
+        print(f"liescrew sweep: {e}", file=sys.stderr)
+        return 2
+    red = res.reductions
+    if args.json:
+        plain = lambda x: x.tolist() if isinstance(x, np.ndarray) else x  # noqa: E731
+        print(json.dumps({"robot": robot.name, "samples": args.samples, "chunks": res.chunks, "computed": res.computed,
+                          "skipped": res.skipped, "seconds": res.seconds, "out": res.store,
+                          "reductions": {k: {a: plain(b) for a, b in v.items()} for k, v in red.items()}}, indent=1))
+        return 0
+    rate = args.samples * res.computed / max(res.chunks, 1) / max(res.seconds, 1e-9)
+    print(f"{robot.name}: {args.samples} states, terms {', '.join(res.attrs['liescrew_sweep']['terms'])}, "
+          f"{res.chunks} chunks of {args.chunk} ({res.computed} computed, {res.skipped} already in the store) "
+          f"in {res.seconds:.2f} s ({rate:.3g} states/s)")
+    if res.store:
+        print(f"wrote {res.store}: " + ", ".join(f"{k}{tuple(v.shape)}" for k, v in res.items()))
+    names = robot.joint_names
+    width = max(12, max(len(n) for n in names) + 2)
+    if "max_abs_tau" in red:
+        m = red["max_abs_tau"]
+        print(f"\nmax |τ| per joint (effort limit from the URDF) and the state where it occurs (index):")
+        for j, n in enumerate(names):
+            lim = robot.effort_limit[j]
+            print(f"  {n:<{width}} {m['value'][j]:>11.5g}  (limit {lim:.4g})  at #{m['index'][j]}: "
+                  f"q = {np.round(m['q'][j], 4).tolist()}")
+    if "quantiles" in red:
+        qs = red["quantiles"]
+        print(f"\nquantiles of τ per joint (relative accuracy {qs['relative_accuracy']:g}):")
+        print(f"  {'':<{width}}" + "".join(f"{f'{x:g}':>11}" for x in qs["levels"]))
+        for j, n in enumerate(names):
+            print(f"  {n:<{width}}" + "".join(f"{x:>11.4g}" for x in qs["tau"][:, j]))
+    if "cond_M" in red:
+        c = red["cond_M"]
+        print(f"\nworst condition number of M: {c['value']:.6g} at #{c['index']}: q = {np.round(c['q'], 4).tolist()}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="liescrew",
@@ -417,6 +473,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fast", action="store_true", help="use the numbers from the start (for 6+ joints; "
                    "coefficients exact up to rounding)")
     p.set_defaults(func=_symbolic)
+
+    p = sub.add_parser("sweep", help="terms over millions of states on Dask: a Zarr dataset, torque envelopes",
+                       description="Draws states uniformly within the joint limits (chunk k from a seed derived from "
+                       "(seed, k)), evaluates the terms on Dask (this machine, or a cluster given its address) and "
+                       "writes them to a Zarr store (resumed if interrupted) and/or reduces them: per-joint max |τ| "
+                       "and quantiles, worst cond(M), each with the state where it occurs.")
+    p.add_argument("urdf", help="URDF file (or the name of a shipped / example-robot-data robot, e.g. panda)")
+    p.add_argument("--samples", type=int, required=True, help="number of states")
+    p.add_argument("--terms", default="ID", help="comma-separated, any of M,C,N,ID,FD,K,P (default ID)")
+    p.add_argument("--out", metavar="DATA.zarr", help="Zarr store to write (resumed if it holds the same sweep)")
+    p.add_argument("--reduce", help="comma-separated, any of max_abs_tau,quantiles,cond_M")
+    p.add_argument("--chunk", type=int, default=10_000, help="states per task (default 10000)")
+    p.add_argument("--scheduler", help="address of a Dask scheduler (tcp://host:8786), or threads / processes "
+                   "(default: this machine)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--json", action="store_true", help="print the summary and reductions as JSON")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_sweep)
     return parser
 
 

@@ -1,0 +1,731 @@
+"""Sweeps over millions of states on Dask: datasets of ``(q, q̇, q̈, τ, M, …)`` and torque envelopes.
+
+A sweep cuts ``samples`` states into chunks of ``chunk`` states; chunk ``k`` is one Dask task that draws its
+states from a seed derived from ``(seed, k)`` (``SeedSequence(seed, spawn_key=(k,))``, the ``k``-th child of
+``SeedSequence(seed).spawn``), calls the batched methods of :class:`~liescrew.Robot` on them, and either returns
+them (a lazy Dask array per term) or writes them into a Zarr store, one array per term and per state, each
+chunk of the sweep one Zarr chunk. The result depends on ``(robot, samples, chunk, seed, ranges)`` only: not on
+the number of workers nor on the order in which chunks finish.
+
+Resuming: the store records, per chunk, a completion flag written (atomically, as every Zarr chunk of a local
+store is) after the chunk's data and its share of the reductions. A sweep started again with the same
+arguments skips the chunks whose flag is set; a chunk whose writing was interrupted has no flag and is
+computed again.
+
+Reductions (``reduce=``) are merged from each chunk's share without keeping the states:
+
+- ``"max_abs_tau"``: per joint, ``max |τ_j|`` over the sweep (τ from ``ID``) and the state where it occurs;
+- ``"quantiles"``: per joint, quantiles of ``τ_j`` from a mergeable log-bucket sketch of relative accuracy
+  :data:`QUANTILE_ACCURACY` for ``1e-6 ≤ |τ| ≤ 1e6`` (smaller values count as 0);
+- ``"cond_M"``: the worst condition number ``λ_max / λ_min`` of ``M(q)`` and the ``q`` where it occurs.
+
+Ties between equal extremes go to the lowest state index, so reductions are deterministic too.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterator, Mapping, Sequence
+
+import numpy as np
+
+from .model import Robot
+
+TERMS = ("M", "C", "N", "ID", "FD", "K", "P")
+STATES = ("q", "qd", "qdd", "tau")
+REDUCTIONS = ("max_abs_tau", "quantiles", "cond_M")
+# the states each term reads
+NEEDS = {"M": ("q",), "C": ("q", "qd"), "N": ("q",), "ID": ("q", "qd", "qdd"), "FD": ("q", "qd", "tau"),
+         "K": ("q", "qd"), "P": ("q",)}
+# the term each reduction reads
+REDUCTION_NEEDS = {"max_abs_tau": "ID", "quantiles": "ID", "cond_M": "M"}
+DEFAULT_CHUNK = 10_000
+DEFAULT_QUANTILES = (0.01, 0.05, 0.5, 0.95, 0.99)
+QDD_RANGE = 10.0  # default |q̈| bound, rad/s² (m/s² for prismatic joints)
+TAU_RANGE = 10.0  # default |τ| bound where the URDF gives no effort limit, N·m (N)
+QD_RANGE = math.pi  # default |q̇| bound where the URDF gives no velocity limit, rad/s (m/s)
+# the local scheduler for scheduler=None: benchmarks/sweep.py measures threads against processes
+LOCAL_SCHEDULER = "processes"
+FORMAT = 1  # version of the store layout
+
+# quantile sketch: bucket i > 0 holds |x| in (X_MIN γ^(i-1), X_MIN γ^i]; its value 2 X_MIN γ^i / (γ + 1) is
+# within QUANTILE_ACCURACY of every |x| in it. Negative values mirror the positive buckets, |x| ≤ X_MIN is 0.
+QUANTILE_ACCURACY = 0.01
+_GAMMA = (1 + QUANTILE_ACCURACY) / (1 - QUANTILE_ACCURACY)
+_X_MIN, _X_MAX = 1e-6, 1e6
+_K = int(math.ceil(math.log(_X_MAX / _X_MIN) / math.log(_GAMMA)))
+_BUCKETS = 2 * _K + 1
+
+
+class SweepError(ValueError):
+    """A sweep's arguments or its store are wrong; the message says what and how to fix it."""
+
+
+# ---------------------------------------------------------------------------------------------- the robot's hash
+def robot_hash(robot: Robot) -> str:
+    """A stable SHA-256 of what the dynamics of ``robot`` depend on: its name, joint and body names, joint types,
+    root, and the arrays ``parent, screw, origin, inertia, gravity, lower, upper, velocity_limit, effort_limit,
+    damping, friction`` (as little-endian float64 / int64 bytes with their shapes). The URDF's path is not part
+    of it: the same model loaded from another folder hashes the same."""
+    h = hashlib.sha256(b"liescrew-robot-1\0")
+
+    def text(*items: str) -> None:
+        for s in items:
+            h.update(s.encode("utf-8") + b"\0")
+        h.update(b"\1")
+
+    text(robot.name, robot.root)
+    text(*robot.joint_names)
+    text(*robot.joint_types)
+    text(*robot.body_names)
+    for name in ("parent", "screw", "origin", "inertia", "gravity", "lower", "upper", "velocity_limit",
+                 "effort_limit", "damping", "friction"):
+        a = np.asarray(getattr(robot, name))
+        a = a.astype("<i8") if a.dtype.kind in "iub" else a.astype("<f8")
+        text(name, repr(a.shape))
+        h.update(np.ascontiguousarray(a).tobytes())
+    return h.hexdigest()
+
+
+# ---------------------------------------------------------------------------------------------- the plan
+@dataclass(frozen=True)
+class _Plan:
+    """What every chunk task needs besides the robot (small, pickled into each task)."""
+
+    dof: int
+    total: int
+    chunk: int
+    seed: int
+    terms: tuple[str, ...]
+    states: tuple[str, ...]  # the states the terms use (stored beside them)
+    reduce: tuple[str, ...]
+    low: dict = field(default_factory=dict)  # state -> (n,) lower bound of the uniform draw
+    high: dict = field(default_factory=dict)
+    given: bool = False
+    out: str | None = None
+
+    @property
+    def chunks(self) -> int:
+        return -(-self.total // self.chunk)
+
+    def bounds(self, k: int) -> tuple[int, int]:
+        return k * self.chunk, min(self.total, (k + 1) * self.chunk)
+
+
+def _tail(term: str, n: int) -> tuple[int, ...]:
+    return {"M": (n, n), "C": (n, n), "K": (), "P": ()}.get(term, (n,))
+
+
+def _partial_shapes(plan: _Plan) -> dict[str, tuple[tuple[int, ...], str]]:
+    """The per-chunk share of each reduction: name -> (shape, dtype)."""
+    n = plan.dof
+    out: dict[str, tuple[tuple[int, ...], str]] = {}
+    if "max_abs_tau" in plan.reduce:
+        out.update({"max_abs_tau.value": ((n,), "f8"), "max_abs_tau.tau": ((n,), "f8"),
+                    "max_abs_tau.index": ((n,), "i8")})
+        out.update({f"max_abs_tau.{s}": ((n, n), "f8") for s in ("q", "qd", "qdd")})
+    if "cond_M" in plan.reduce:
+        out.update({"cond_M.value": ((), "f8"), "cond_M.index": ((), "i8"), "cond_M.q": ((n,), "f8")})
+    if "quantiles" in plan.reduce:
+        out["quantiles.counts"] = ((n, _BUCKETS), "i8")
+    return out
+
+
+# ---------------------------------------------------------------------------------------------- one chunk
+def chunk_states(plan: _Plan, k: int) -> dict[str, np.ndarray]:
+    """The states of chunk ``k``: ``q, qd, qdd, tau`` drawn uniformly in their ranges, always all four and in
+    this order, from ``SeedSequence(seed, spawn_key=(k,))`` (so the terms asked for do not change them)."""
+    s, e = plan.bounds(k)
+    rng = np.random.default_rng(np.random.SeedSequence(plan.seed, spawn_key=(k,)))
+    return {name: rng.uniform(plan.low[name], plan.high[name], (e - s, plan.dof)) for name in STATES}
+
+
+def _terms(robot: Robot, terms: Sequence[str], st: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    calls: dict[str, Callable[[], np.ndarray]] = {
+        "M": lambda: robot.mass_matrix(st["q"]),
+        "C": lambda: robot.coriolis_matrix(st["q"], st["qd"]),
+        "N": lambda: robot.gravity_vector(st["q"]),
+        "ID": lambda: robot.inverse_dynamics(st["q"], st["qd"], st["qdd"]),
+        "FD": lambda: robot.forward_dynamics(st["q"], st["qd"], st["tau"]),
+        "K": lambda: robot.kinetic_energy(st["q"], st["qd"]),
+        "P": lambda: robot.potential_energy(st["q"]),
+    }
+    return {t: calls[t]() for t in terms}
+
+
+def _states_of(plan: _Plan, k: int, given: Mapping[str, np.ndarray] | None) -> dict[str, np.ndarray]:
+    if given is None:
+        return chunk_states(plan, k)
+    return {name: np.asarray(x, dtype=float) for name, x in given.items()}
+
+
+def _shares(plan: _Plan, start: int, st: Mapping[str, np.ndarray], res: Mapping[str, np.ndarray]) -> dict:
+    """This chunk's share of each reduction (see :func:`_merge`)."""
+    p: dict[str, np.ndarray] = {}
+    if "max_abs_tau" in plan.reduce:
+        tau = res["ID"]
+        i = np.abs(tau).argmax(axis=0)  # first occurrence: the lowest index wins a tie
+        j = np.arange(plan.dof)
+        p["max_abs_tau.value"] = np.abs(tau[i, j])
+        p["max_abs_tau.tau"] = tau[i, j]
+        p["max_abs_tau.index"] = (start + i).astype(np.int64)
+        for s in ("q", "qd", "qdd"):
+            p[f"max_abs_tau.{s}"] = st[s][i]
+    if "cond_M" in plan.reduce:
+        ev = np.linalg.eigvalsh(res["M"])  # ascending; M is symmetric
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cond = np.where(ev[:, 0] > 0, ev[:, -1] / ev[:, 0], np.inf)
+        i = int(cond.argmax())
+        p["cond_M.value"] = np.float64(cond[i])
+        p["cond_M.index"] = np.int64(start + i)
+        p["cond_M.q"] = st["q"][i]
+    if "quantiles" in plan.reduce:
+        p["quantiles.counts"] = _sketch(res["ID"])
+    return p
+
+
+def _sketch(x: np.ndarray) -> np.ndarray:
+    """Per-column bucket counts ``(n, _BUCKETS)`` of ``x (B, n)``, buckets in increasing order of value."""
+    a = np.abs(x)
+    with np.errstate(divide="ignore"):
+        i = np.ceil(np.log(np.maximum(a, _X_MIN) / _X_MIN) / math.log(_GAMMA)).astype(np.int64)
+    i = np.clip(i, 0, _K)  # 0: |x| ≤ X_MIN; above X_MAX: the top bucket
+    pos = np.where(x < 0, _K - i, _K + i)
+    n = x.shape[1]
+    flat = pos + _BUCKETS * np.arange(n)[None, :]
+    return np.bincount(flat.ravel(), minlength=n * _BUCKETS).reshape(n, _BUCKETS)
+
+
+def _bucket_value(pos: np.ndarray) -> np.ndarray:
+    i = pos - _K
+    v = _X_MIN * 2.0 * _GAMMA ** np.abs(i) / (_GAMMA + 1.0)
+    return np.where(i == 0, 0.0, np.sign(i) * v)
+
+
+def _quantiles(counts: np.ndarray, levels: Sequence[float]) -> np.ndarray:
+    """``(L, n)`` quantiles from bucket counts ``(n, _BUCKETS)``: the bucket holding the value of rank
+    ``floor(level (N − 1))`` (NumPy's ``method="lower"``)."""
+    cum = np.cumsum(counts, axis=1)
+    total = cum[:, -1]
+    out = np.empty((len(levels), counts.shape[0]))
+    for a, level in enumerate(levels):
+        rank = np.floor(level * (total - 1)).astype(np.int64)
+        pos = np.array([np.searchsorted(cum[j], rank[j], side="right") for j in range(counts.shape[0])])
+        out[a] = _bucket_value(pos)
+    return out
+
+
+def _merge(acc: dict | None, p: Mapping[str, np.ndarray]) -> dict:
+    """Merges a chunk's share ``p`` into ``acc`` (larger extreme wins, equal ones go to the lower index)."""
+    if acc is None:
+        return {k: np.array(v) for k, v in p.items()}
+    if "max_abs_tau.value" in p:
+        v, a = p["max_abs_tau.value"], acc["max_abs_tau.value"]
+        take = (v > a) | ((v == a) & (p["max_abs_tau.index"] < acc["max_abs_tau.index"]))
+        for key in ("value", "tau", "index", "q", "qd", "qdd"):
+            name = f"max_abs_tau.{key}"
+            acc[name] = np.where(take[:, None] if acc[name].ndim == 2 else take, p[name], acc[name])
+    if "cond_M.value" in p:
+        v, a = float(p["cond_M.value"]), float(acc["cond_M.value"])
+        if v > a or (v == a and int(p["cond_M.index"]) < int(acc["cond_M.index"])):
+            for key in ("value", "index", "q"):
+                acc[f"cond_M.{key}"] = np.array(p[f"cond_M.{key}"])
+    if "quantiles.counts" in p:
+        acc["quantiles.counts"] = acc["quantiles.counts"] + p["quantiles.counts"]
+    return acc
+
+
+def _reductions(plan: _Plan, acc: dict | None, levels: Sequence[float], joint_names: Sequence[str]) -> dict:
+    if acc is None or not plan.reduce:
+        return {}
+    out: dict[str, Any] = {}
+    if "max_abs_tau" in plan.reduce:
+        out["max_abs_tau"] = {"joint_names": list(joint_names),
+                              **{k: acc[f"max_abs_tau.{k}"] for k in ("value", "tau", "index", "q", "qd", "qdd")}}
+    if "quantiles" in plan.reduce:
+        out["quantiles"] = {"joint_names": list(joint_names), "levels": np.asarray(levels, dtype=float),
+                            "tau": _quantiles(acc["quantiles.counts"], levels),
+                            "relative_accuracy": QUANTILE_ACCURACY}
+    if "cond_M" in plan.reduce:
+        out["cond_M"] = {k: acc[f"cond_M.{k}"][()] if k != "q" else acc["cond_M.q"] for k in ("value", "index", "q")}
+        out["cond_M"]["index"] = int(out["cond_M"]["index"])
+        out["cond_M"]["value"] = float(out["cond_M"]["value"])
+    return out
+
+
+def _chunk_arrays(robot: Robot, plan: _Plan, k: int, given=None) -> dict[str, np.ndarray]:
+    """Chunk ``k``'s states and terms, for the in-memory result."""
+    st = _states_of(plan, k, given)
+    res = _terms(robot, plan.terms, st)
+    return {**{s: st[s] for s in plan.states}, **res}
+
+
+def _chunk_shares(robot: Robot, plan: _Plan, k: int, given=None) -> dict[str, np.ndarray]:
+    """Chunk ``k``'s share of the reductions only (only the terms they need are computed)."""
+    st = _states_of(plan, k, given)
+    need = tuple(t for t in TERMS if t in {REDUCTION_NEEDS[r] for r in plan.reduce})
+    return _shares(plan, plan.bounds(k)[0], st, _terms(robot, need, st))
+
+
+def _chunk_store(robot: Robot, plan: _Plan, k: int, given=None) -> dict[str, np.ndarray]:
+    """Computes chunk ``k``, writes its states, terms and shares into the store, then its completion flag."""
+    import zarr
+
+    st = _states_of(plan, k, given)
+    res = _terms(robot, plan.terms, st)
+    s, e = plan.bounds(k)
+    shares = _shares(plan, s, st, res)
+    g = zarr.open_group(plan.out, mode="r+")
+    for name in plan.states:
+        g[name][s:e] = st[name]
+    for name in plan.terms:
+        g[name][s:e] = res[name]
+    meta = g["_sweep"]
+    for name, value in shares.items():
+        meta[name][k] = value
+    meta["done"][k] = 1  # last: a chunk without its flag is recomputed on resume
+    return shares
+
+
+# ---------------------------------------------------------------------------------------------- the result
+class SweepResult(Mapping):
+    """A mapping ``name -> Dask array`` of the states used (``q``, ``qd``, ``qdd``, ``tau``) and the terms
+    (``M``, ``ID``, …), leading axis the sample; lazy without ``out=``, read from the store with it.
+
+    ``reductions``: the merged reductions (see the module's docstring); ``store``: the Zarr store's path or
+    ``None``; ``chunks``, ``computed``, ``skipped``: chunks in all, computed by this call, found finished in
+    the store; ``seconds``: wall time of this call; ``attrs``: the store's attributes (or what they would be)."""
+
+    def __init__(self, arrays: dict, reductions: dict, store: str | None, chunks: int, computed: int, skipped: int,
+                 seconds: float, attrs: dict, scheduler: Any) -> None:
+        self._arrays = arrays
+        self.reductions, self.store, self.chunks = reductions, store, chunks
+        self.computed, self.skipped, self.seconds, self.attrs = computed, skipped, seconds, attrs
+        self._scheduler = scheduler
+
+    def __getitem__(self, key: str):
+        return self._arrays[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._arrays)
+
+    def __len__(self) -> int:
+        return len(self._arrays)
+
+    def compute(self) -> dict[str, np.ndarray]:
+        """Every array as NumPy, computed together (each chunk once) on the sweep's scheduler."""
+        import dask
+
+        names = list(self._arrays)
+        with _scheduler(self._scheduler) as (client, local):
+            if client is not None:
+                values = client.compute([self._arrays[k] for k in names], sync=True)
+            else:
+                values = dask.compute(*(self._arrays[k] for k in names), scheduler=local)
+        return dict(zip(names, values))
+
+    def __repr__(self) -> str:
+        where = f"store {self.store!r}" if self.store else "in memory"
+        return (f"SweepResult({', '.join(f'{k}{tuple(v.shape)}' for k, v in self._arrays.items())}; {where}; "
+                f"reductions: {', '.join(self.reductions) or 'none'})")
+
+
+# ---------------------------------------------------------------------------------------------- checks
+def _check_args(robot: Robot, terms, chunk, reduce, quantiles) -> tuple[tuple, tuple, int, tuple]:
+    if not isinstance(robot, Robot):
+        raise SweepError(f"robot must be a liescrew.Robot, got {type(robot).__name__}")
+    terms = (terms,) if isinstance(terms, str) else tuple(terms)
+    bad = [t for t in terms if t not in TERMS]
+    if bad or not terms:
+        raise SweepError(f"unknown term(s) {', '.join(map(repr, bad)) or '(none given)'}: choose from "
+                         f"{', '.join(TERMS)}")
+    terms = tuple(t for t in TERMS if t in terms)  # canonical order, no duplicates
+    reduce = (reduce,) if isinstance(reduce, str) else tuple(reduce or ())
+    bad = [r for r in reduce if r not in REDUCTIONS]
+    if bad:
+        raise SweepError(f"unknown reduction(s) {', '.join(map(repr, bad))}: choose from {', '.join(REDUCTIONS)}")
+    reduce = tuple(r for r in REDUCTIONS if r in reduce)
+    for r in reduce:
+        if REDUCTION_NEEDS[r] not in terms:
+            raise SweepError(f"reduction {r!r} needs the term {REDUCTION_NEEDS[r]!r} in terms (got {', '.join(terms)})")
+    if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
+        raise SweepError(f"chunk must be a positive number of states, got {chunk!r}")
+    levels = tuple(float(x) for x in quantiles)
+    if not levels or any(not 0.0 <= x <= 1.0 for x in levels):
+        raise SweepError(f"quantiles must be levels in [0, 1], got {quantiles!r}")
+    return terms, reduce, int(chunk), levels
+
+
+def _ranges(robot: Robot, ranges: Mapping | None) -> tuple[dict, dict]:
+    """Default ranges of the uniform draw, overridden by ``ranges``."""
+    n = robot.dof
+    lo, hi = np.asarray(robot.lower, float), np.asarray(robot.upper, float)
+    limited = np.isfinite(lo) & np.isfinite(hi) & (hi > lo)
+    vel = np.asarray(robot.velocity_limit, float)
+    eff = np.asarray(robot.effort_limit, float)
+    vel = np.where(np.isfinite(vel) & (vel > 0), vel, QD_RANGE)
+    eff = np.where(np.isfinite(eff) & (eff > 0), eff, TAU_RANGE)
+    low = {"q": np.where(limited, lo, -np.pi), "qd": -vel, "qdd": np.full(n, -QDD_RANGE), "tau": -eff}
+    high = {"q": np.where(limited, hi, np.pi), "qd": vel, "qdd": np.full(n, QDD_RANGE), "tau": eff}
+    for name, value in (ranges or {}).items():
+        if name not in STATES:
+            raise SweepError(f"ranges: unknown state {name!r}: choose from {', '.join(STATES)}")
+        try:
+            if np.ndim(value) == 0 or (np.ndim(value) == 1 and len(value) == n and not isinstance(value, tuple)):
+                a = np.abs(np.broadcast_to(np.asarray(value, float), (n,)))
+                pair = (-a, a)
+            else:
+                a, b = value
+                pair = (np.broadcast_to(np.asarray(a, float), (n,)), np.broadcast_to(np.asarray(b, float), (n,)))
+        except (TypeError, ValueError):
+            raise SweepError(f"ranges[{name!r}] must be a bound a (for [-a, a]) or a pair (low, high), each a number "
+                             f"or {n} values (one per joint), got {value!r}") from None
+        if not (np.all(np.isfinite(pair[0])) and np.all(np.isfinite(pair[1])) and np.all(pair[0] <= pair[1])):
+            raise SweepError(f"ranges[{name!r}] must be finite with low <= high, got {value!r}")
+        low[name], high[name] = np.array(pair[0]), np.array(pair[1])
+    return low, high
+
+
+def _given_states(samples, n: int, need: Sequence[str], chunk: int):
+    """Given states (a mapping of NumPy or Dask arrays, or a Zarr group or its path) as Dask arrays chunked by
+    ``chunk``; returns (count, {name: dask array})."""
+    import dask.array as da
+
+    if isinstance(samples, (str, os.PathLike)):
+        import zarr
+
+        try:
+            samples = zarr.open_group(str(samples), mode="r")
+        except Exception as e:  # noqa: BLE001 - zarr raises several kinds
+            raise SweepError(f"samples: cannot open the Zarr store {str(samples)!r}: {e}") from None
+    if hasattr(samples, "array_keys"):  # a Zarr group
+        samples = {name: samples[name] for name in samples.array_keys() if name in STATES}
+    if not isinstance(samples, Mapping):
+        raise SweepError(f"samples must be a positive count, a mapping of arrays named {', '.join(STATES)}, or a "
+                         f"Zarr store holding them; got {type(samples).__name__}")
+    bad = [k for k in samples if k not in STATES]
+    if bad:
+        raise SweepError(f"samples: unknown state(s) {', '.join(map(repr, bad))}: the names are {', '.join(STATES)}")
+    missing = [s for s in need if s not in samples]
+    if missing:
+        raise SweepError(f"samples: the terms asked for need the state(s) {', '.join(missing)}, which are not given")
+    arrays = {}
+    for name in need:
+        x = samples[name]
+        x = x if isinstance(x, da.Array) else da.from_array(x, chunks=(chunk, n))
+        if x.ndim != 2 or x.shape[1] != n:
+            raise SweepError(f"samples[{name!r}] must have shape (B, {n}) (one value per joint), got {x.shape}")
+        arrays[name] = x.astype(float).rechunk((chunk, n))
+    sizes = {x.shape[0] for x in arrays.values()}
+    if len(sizes) != 1:
+        raise SweepError(f"samples: the states have different lengths: "
+                         f"{', '.join(f'{k}{tuple(v.shape)}' for k, v in arrays.items())}")
+    total = sizes.pop()
+    if total < 1:
+        raise SweepError("samples: the given states are empty (0 rows)")
+    return total, arrays
+
+
+def _fingerprint(arrays: Mapping) -> str:
+    """A hash of the given states' first and last rows (for a resumed sweep: the same inputs, cheaply)."""
+    h = hashlib.sha256()
+    for name in sorted(arrays):
+        x = arrays[name]
+        h.update(name.encode() + repr(tuple(x.shape)).encode())
+        h.update(np.asarray(x[:8], dtype="<f8").tobytes() + np.asarray(x[-8:], dtype="<f8").tobytes())
+    return h.hexdigest()
+
+
+# ---------------------------------------------------------------------------------------------- the store
+def _attrs(robot: Robot, plan: _Plan, levels: Sequence[float], given_print: str | None) -> dict:
+    from . import __version__
+
+    sweep = {"format": FORMAT, "samples": plan.total, "chunk": plan.chunk, "terms": list(plan.terms),
+             "states": list(plan.states), "reduce": list(plan.reduce), "quantiles": list(levels),
+             "quantile_accuracy": QUANTILE_ACCURACY}
+    if given_print is None:
+        sweep.update(seed=plan.seed, ranges={s: [plan.low[s].tolist(), plan.high[s].tolist()] for s in STATES})
+    else:
+        sweep.update(given_states=given_print)
+    return {"robot": robot.name, "joint_names": list(robot.joint_names), "robot_hash": robot_hash(robot),
+            "liescrew_version": __version__, "liescrew_sweep": sweep}
+
+
+def _open_store(out, robot: Robot, plan: _Plan, attrs: dict) -> np.ndarray:
+    """Creates the store, or checks that an existing one was written by the same sweep; returns ``done``."""
+    import zarr
+
+    path = Path(out)
+    try:
+        if path.exists() and not path.is_dir():
+            raise SweepError(f"out={str(out)!r} is a file, not a Zarr store (a directory)")
+        fresh = not path.exists() or not any(path.iterdir())
+        if fresh:
+            path.mkdir(parents=True, exist_ok=True)
+            probe = path / f".write-test-{os.getpid()}"
+            probe.write_bytes(b"")
+            probe.unlink()
+    except OSError as e:
+        raise SweepError(f"out={str(out)!r} is not writable: {e.strerror or e}") from None
+    if not fresh:
+        try:
+            g = zarr.open_group(str(path), mode="r+")
+            have = dict(g.attrs)
+        except Exception:  # noqa: BLE001
+            raise SweepError(f"out={str(out)!r} exists and is not a Zarr store: choose another path or remove it") from None
+        if "liescrew_sweep" not in have:
+            raise SweepError(f"out={str(out)!r} is a Zarr store that no liescrew sweep wrote: refusing to write into "
+                             "it; choose another path or remove it")
+        if have.get("robot_hash") != attrs["robot_hash"]:
+            raise SweepError(f"out={str(out)!r} holds a sweep of another robot ({have.get('robot')!r}, hash "
+                             f"{str(have.get('robot_hash'))[:12]}…) than {robot.name!r} (hash {attrs['robot_hash'][:12]}…):"
+                             " refusing to mix them; choose another out or remove it")
+        if have.get("liescrew_version") != attrs["liescrew_version"]:
+            raise SweepError(f"out={str(out)!r} was written by liescrew {have.get('liescrew_version')}, this is "
+                             f"{attrs['liescrew_version']}: refusing to mix them; choose another out or remove it")
+        old, new = have["liescrew_sweep"], attrs["liescrew_sweep"]
+        diff = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))
+        if diff:
+            raise SweepError(f"out={str(out)!r} holds a sweep with other arguments ({', '.join(diff)} differ): a "
+                             "resumed sweep must be started with the same ones; choose another out or remove it")
+        if "_sweep" in g and "done" in g["_sweep"]:
+            return np.asarray(g["_sweep"]["done"][:], dtype=bool)
+        # the store's creation was interrupted: lay it out again (no chunk can be finished)
+    g = zarr.open_group(str(path), mode="a")
+    g.attrs.update(attrs)
+    N, n, c = plan.total, plan.dof, plan.chunk
+    for name in plan.states:
+        g.create_array(name, shape=(N, n), chunks=(c, n), dtype="f8", fill_value=np.nan, overwrite=True)
+    for name in plan.terms:
+        tail = _tail(name, n)
+        g.create_array(name, shape=(N,) + tail, chunks=(c,) + tail, dtype="f8", fill_value=np.nan, overwrite=True)
+    meta = g.require_group("_sweep")
+    for name, (shape, dtype) in _partial_shapes(plan).items():
+        meta.create_array(name, shape=(plan.chunks,) + shape, chunks=(1,) + shape, dtype=dtype, overwrite=True)
+    meta.create_array("done", shape=(plan.chunks,), chunks=(1,), dtype="u1", fill_value=0, overwrite=True)
+    return np.zeros(plan.chunks, dtype=bool)
+
+
+def _stored_shares(out: str, plan: _Plan, done: np.ndarray, acc: dict | None) -> dict | None:
+    """Merges the shares of the chunks already finished in the store, a block of chunks at a time."""
+    import zarr
+
+    meta = zarr.open_group(out, mode="r")["_sweep"]
+    names = list(_partial_shapes(plan))
+    if not names:
+        return acc
+    idx = np.nonzero(done)[0]
+    for a in range(0, len(idx), 64):
+        ks = idx[a : a + 64]
+        block = {name: meta[name].get_orthogonal_selection((ks,)) for name in names}
+        for r in range(len(ks)):
+            acc = _merge(acc, {name: block[name][r] for name in names})
+    return acc
+
+
+# ---------------------------------------------------------------------------------------------- schedulers
+class _scheduler:
+    """``with _scheduler(spec) as (client, local)``: a ``distributed.Client`` (made from an address, closed at
+    the end) or the name of a local Dask scheduler."""
+
+    LOCAL = ("threads", "processes", "synchronous", "sync", "single-threaded")
+
+    def __init__(self, spec: Any, timeout: float = 5.0) -> None:
+        self.spec, self.timeout, self.own = spec, timeout, None
+
+    def __enter__(self):
+        spec = self.spec
+        if spec is None:
+            return None, LOCAL_SCHEDULER
+        if isinstance(spec, str) and spec in self.LOCAL:
+            return None, spec
+        if isinstance(spec, str):
+            try:
+                from distributed import Client
+            except ImportError:
+                raise SweepError('a scheduler address needs distributed: pip install "liescrew[sweep]"') from None
+            address = spec if "://" in spec else f"tcp://{spec}"
+            try:
+                self.own = Client(address, timeout=self.timeout, set_as_default=False)
+            except (OSError, TimeoutError) as e:
+                raise ConnectionError(f"cannot reach the Dask scheduler at {address} within {self.timeout:g} s "
+                                      f"({type(e).__name__}: {e}); is it running, and is the address right?") from None
+            return self.own, None
+        if hasattr(spec, "submit") and hasattr(spec, "compute"):  # a distributed.Client
+            return spec, None
+        raise SweepError(f"scheduler must be None, one of {', '.join(self.LOCAL)}, an address such as "
+                         f"'tcp://host:8786', or a distributed.Client; got {spec!r}")
+
+    def __exit__(self, *exc) -> None:
+        if self.own is not None:
+            self.own.close()
+
+
+def _progress_callable(progress) -> Callable[[int, int], None] | None:
+    if progress is None or progress is False:
+        return None
+    if progress is True:
+        from .simulate import _Progress
+
+        bar: dict = {}
+
+        def draw(done: int, total: int) -> None:
+            if "bar" not in bar:
+                bar["bar"] = _Progress(total, True, "sweeping")
+            bar["bar"](done)
+
+        return draw
+    if callable(progress):
+        return progress
+    raise SweepError(f"progress must be True, False or a callable (done, total), got {progress!r}")
+
+
+def _run(tasks: list, client, local: str | None, on_share: Callable[[dict], None],
+         tick: Callable[[], None]) -> None:
+    """Computes the chunk tasks (Dask delayed), handing each result to ``on_share`` as it arrives."""
+    import dask
+
+    if not tasks:
+        return
+    if client is not None:
+        from distributed import as_completed
+
+        futures = client.compute(tasks)
+        try:
+            for fut in as_completed(futures):
+                on_share(fut.result())
+                fut.release()
+                tick()
+        except BaseException:
+            client.cancel(futures)
+            raise
+        return
+    from dask.callbacks import Callback
+
+    keys = {t.key for t in tasks}
+
+    class _Tick(Callback):
+        def _posttask(self, key, result, dsk, state, id):  # noqa: A002 - dask's name
+            if key in keys:
+                tick()
+
+    workers = os.cpu_count() or 1
+    wave = 4 * workers  # results are merged a wave at a time: memory bounded by the wave, not the sweep
+    with _Tick():
+        for a in range(0, len(tasks), wave):
+            for share in dask.compute(*tasks[a : a + wave], scheduler=local, num_workers=workers):
+                on_share(share)
+
+
+# ---------------------------------------------------------------------------------------------- the sweep
+def sweep(robot: Robot, samples, terms: Sequence[str] = ("M", "C", "N", "ID"), chunk: int = DEFAULT_CHUNK,
+          out: str | os.PathLike | None = None, scheduler: Any = None, seed: int = 0,
+          reduce: Sequence[str] = (), *, ranges: Mapping | None = None,
+          quantiles: Sequence[float] = DEFAULT_QUANTILES, progress: bool | Callable[[int, int], None] = False,
+          connect_timeout: float = 5.0) -> SweepResult:
+    """Evaluates ``terms`` of ``robot`` over many states, in chunks of ``chunk`` states, on Dask.
+
+    ``samples``: a count ``B`` of states drawn uniformly — ``q`` within the joint limits (``[-π, π]`` without),
+    ``qd`` within ``±velocity limit`` (``±π``), ``qdd`` within ``±10``, ``tau`` within ``±effort limit``
+    (``±10``) — ranges that ``ranges={"qd": 0.5, "tau": (low, high)}`` overrides (a bound ``a`` means
+    ``[-a, a]``; numbers or one value per joint); or given states: a mapping of ``(B, n)`` NumPy or Dask arrays
+    named ``q, qd, qdd, tau`` (those the terms need), or a Zarr store (path or group) holding them.
+
+    ``terms``: any of ``M`` ``(B, n, n)``, ``C`` ``(B, n, n)``, ``N`` ``(B, n)``, ``ID`` (τ from ``q, qd, qdd``,
+    ``(B, n)``), ``FD`` (q̈ from ``q, qd, tau``, ``(B, n)``), ``K``, ``P`` ``(B,)``.
+
+    ``out``: a directory for a Zarr store holding one array per term under its name, the states used under
+    ``q, qd, qdd, tau``, and the attributes ``joint_names``, ``robot_hash`` (:func:`robot_hash`),
+    ``liescrew_version``; a store left by an interrupted sweep with the same arguments is resumed, one written
+    for another robot, version or arguments is refused. Without ``out`` the arrays are lazy Dask arrays.
+
+    ``scheduler``: ``None`` (Dask's local scheduler, :data:`LOCAL_SCHEDULER`), ``"threads"``, ``"processes"``,
+    ``"synchronous"``, an address ``"tcp://host:8786"`` (reached within ``connect_timeout`` seconds or
+    ``ConnectionError``) or a ``distributed.Client``. The robot is one key of the graph: shipped once.
+
+    ``reduce``: any of ``max_abs_tau``, ``quantiles`` (at ``quantiles`` levels), ``cond_M``; computed now
+    (without keeping the states when there is no ``out``) into ``result.reductions``.
+
+    ``progress``: ``True`` for a bar on stderr, or a callable ``(chunks done, chunks) -> None``.
+    Raises :class:`SweepError` (a ``ValueError``) for bad arguments or a store that does not match.
+    """
+    t0 = time.perf_counter()
+    terms, reduce, chunk, levels = _check_args(robot, terms, chunk, reduce, quantiles)
+    n = robot.dof
+    need = tuple(s for s in STATES if any(s in NEEDS[t] for t in terms))
+    given = None
+    if isinstance(samples, (bool, float)) or (isinstance(samples, (int, np.integer)) and samples < 1):
+        raise SweepError(f"samples must be a positive whole number of states (or given states), got {samples!r}")
+    if isinstance(samples, (int, np.integer)):
+        total = int(samples)
+        low, high = _ranges(robot, ranges)
+    else:
+        if ranges:
+            raise SweepError("ranges applies to drawn states only, not to given samples")
+        total, given = _given_states(samples, n, need, chunk)
+        low = high = {}
+    plan = _Plan(dof=n, total=total, chunk=chunk, seed=int(seed), terms=terms, states=need, reduce=reduce,
+                 low=low, high=high, given=given is not None, out=None if out is None else str(out))
+    attrs = _attrs(robot, plan, levels, None if given is None else _fingerprint(given))
+    tick_cb = _progress_callable(progress)
+
+    import dask
+    import dask.array as da
+
+    done = np.zeros(plan.chunks, dtype=bool)
+    if out is not None:
+        done = _open_store(out, robot, plan, attrs)
+    todo = [k for k in range(plan.chunks) if not done[k]]
+    given_blocks = None
+    if given is not None:
+        blocks = {name: x.to_delayed().ravel() for name, x in given.items()}
+        given_blocks = [{name: b[k] for name, b in blocks.items()} for k in range(plan.chunks)]
+    token = attrs["robot_hash"][:16] + "-" + dask.base.tokenize(attrs["liescrew_sweep"], str(out))
+    robot_d = dask.delayed(robot, name=f"liescrew-robot-{attrs['robot_hash'][:16]}", traverse=False)
+
+    def task(fn, k, kind):
+        arg = None if given_blocks is None else given_blocks[k]
+        return dask.delayed(fn, pure=True)(robot_d, plan, k, arg, dask_key_name=f"liescrew-{kind}-{token}-{k}")
+
+    acc: dict | None = None
+    counter = {"done": int(done.sum())}
+
+    def on_share(share: dict) -> None:
+        nonlocal acc
+        acc = _merge(acc, share) if reduce else None
+
+    def tick() -> None:
+        counter["done"] += 1
+        if tick_cb is not None:
+            tick_cb(counter["done"], plan.chunks)
+
+    with _scheduler(scheduler, connect_timeout) as (client, local):
+        if tick_cb is not None and counter["done"]:
+            tick_cb(counter["done"], plan.chunks)
+        if out is not None:
+            if reduce:
+                acc = _stored_shares(str(out), plan, done, acc)
+            _run([task(_chunk_store, k, "store") for k in todo], client, local, on_share, tick)
+            arrays = {name: da.from_zarr(str(out), component=name) for name in need + terms}
+        else:
+            if reduce:
+                _run([task(_chunk_shares, k, "reduce") for k in todo], client, local, on_share, tick)
+            parts = [task(_chunk_arrays, k, "chunk") for k in range(plan.chunks)]
+            arrays = {}
+            for name in need + terms:
+                tail = (n,) if name in STATES else _tail(name, n)
+                blocks = []
+                for k, p in enumerate(parts):
+                    s, e = plan.bounds(k)
+                    blocks.append(da.from_delayed(p[name], shape=(e - s,) + tail, dtype=float))
+                arrays[name] = da.concatenate(blocks, axis=0) if len(blocks) > 1 else blocks[0]
+    reductions = _reductions(plan, acc, levels, robot.joint_names)
+    return SweepResult(arrays, reductions, None if out is None else str(out), plan.chunks,
+                       computed=len(todo) if (out is not None or reduce) else 0, skipped=int(done.sum()),
+                       seconds=time.perf_counter() - t0, attrs=attrs, scheduler=scheduler)
