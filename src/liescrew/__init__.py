@@ -6,6 +6,7 @@ Twists are angular first ``(ω, v)``, wrenches moment first ``(m, f)``, as in th
 from . import inertia, se3, so3
 from .errors import URDFError
 from .model import Robot
+from .sweep import sweep
 
-__all__ = ["Robot", "URDFError", "inertia", "se3", "so3"]
+__all__ = ["Robot", "URDFError", "inertia", "se3", "so3", "sweep"]
 __version__ = "0.1.0"

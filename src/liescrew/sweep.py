@@ -598,7 +598,7 @@ def _run(tasks: list, client, local: str | None, on_share: Callable[[dict], None
 
         futures = client.compute(tasks)
         try:
-            for fut in as_completed(futures):
+            for fut in as_completed(futures, loop=client.loop):
                 on_share(fut.result())
                 fut.release()
                 tick()

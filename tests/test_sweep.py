@@ -1,0 +1,299 @@
+"""liescrew.sweep on Dask: the same arrays on 1 worker, 2 workers and in memory, equal to direct batched calls;
+a worker killed mid-sweep; an interrupted sweep resumed; bad input. Real distributed.LocalClusters on the
+loopback address, started and stopped here."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import time
+
+import numpy as np
+import pytest
+import zarr
+from distributed import Client, LocalCluster
+
+import liescrew
+from liescrew import Robot, cli, robots
+from liescrew.sweep import SweepError, chunk_states, robot_hash, sweep
+
+ALL = ("M", "C", "N", "ID", "FD", "K", "P")
+REDUCE = ("max_abs_tau", "quantiles", "cond_M")
+
+
+def _cluster(n_workers: int, processes: bool = False) -> LocalCluster:
+    return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=processes, host="127.0.0.1", protocol="tcp",
+                        dashboard_address=None, worker_dashboard_address=None)
+
+
+@pytest.fixture(scope="module")
+def client1():
+    with _cluster(1) as cluster, Client(cluster, set_as_default=False) as client:
+        yield client
+
+
+@pytest.fixture(scope="module")
+def client2():
+    with _cluster(2) as cluster, Client(cluster, set_as_default=False) as client:
+        yield client
+
+
+@pytest.fixture(scope="module")
+def tree(tmp_path_factory) -> Robot:
+    """A random 5-joint tree with prismatic joints (not a robot the code was written against)."""
+    from liescrew import random_robot
+
+    path = tmp_path_factory.mktemp("sweep") / "tree.urdf"
+    path.write_text(random_robot.random_urdf(5, 11, tree=True))
+    return Robot.from_urdf(path)
+
+
+def direct(robot: Robot, v: dict) -> dict:
+    """The terms by direct calls of the batched API on all the states at once."""
+    q, qd, qdd, tau = v["q"], v["qd"], v["qdd"], v["tau"]
+    return {"M": robot.mass_matrix(q), "C": robot.coriolis_matrix(q, qd), "N": robot.gravity_vector(q),
+            "ID": robot.inverse_dynamics(q, qd, qdd), "FD": robot.forward_dynamics(q, qd, tau),
+            "K": robot.kinetic_energy(q, qd), "P": robot.potential_energy(q)}
+
+
+def read(path) -> dict:
+    g = zarr.open_group(str(path), mode="r")
+    return {name: g[name][:] for name in g.array_keys()}
+
+
+def test_one_worker_two_workers_and_memory_agree_with_direct_calls(tree, client1, client2, tmp_path):
+    kw = dict(terms=ALL, chunk=300, seed=7, reduce=REDUCE)
+    mem = sweep(tree, 2000, scheduler="threads", **kw)  # 7 chunks, the last one short
+    v = mem.compute()
+    one = sweep(tree, 2000, out=tmp_path / "one.zarr", scheduler=client1, **kw)
+    two = sweep(tree, 2000, out=tmp_path / "two.zarr", scheduler=client2, **kw)
+    two_mem = sweep(tree, 2000, scheduler=client2, **kw).compute()
+    a, b = read(tmp_path / "one.zarr"), read(tmp_path / "two.zarr")
+    assert set(v) == set(two_mem) == set(ALL) | {"q", "qd", "qdd", "tau"} == set(a) == set(b)
+    for name in v:
+        assert v[name].shape[0] == 2000 and np.all(np.isfinite(v[name])), name
+        assert np.array_equal(v[name], a[name]) and np.array_equal(v[name], b[name]), name
+        assert np.array_equal(v[name], two_mem[name]), name
+    ref = direct(tree, v)
+    for name in ALL:
+        np.testing.assert_allclose(v[name], ref[name], rtol=1e-13, atol=1e-12, err_msg=name)
+    # the states: chunk k from the k-th child of SeedSequence(seed).spawn, q within the joint limits
+    children = np.random.SeedSequence(7).spawn(one.chunks)
+    plan_low, plan_high = None, None
+    for k in (0, 3, one.chunks - 1):
+        s, e = k * 300, min(2000, (k + 1) * 300)
+        rng = np.random.default_rng(children[k])
+        lo = np.where(np.isfinite(tree.lower), tree.lower, -np.pi)
+        hi = np.where(np.isfinite(tree.upper), tree.upper, np.pi)
+        assert np.array_equal(v["q"][s:e], rng.uniform(lo, hi, (e - s, tree.dof)))
+        plan_low, plan_high = lo, hi
+    assert np.all(v["q"] >= plan_low) and np.all(v["q"] <= plan_high)
+    # reductions: the same on every scheduler, equal to what the full arrays give
+    for res in (one, two):
+        for name in REDUCE:
+            for key, x in mem.reductions[name].items():
+                assert np.array_equal(np.asarray(x), np.asarray(res.reductions[name][key])), (name, key)
+    m = mem.reductions["max_abs_tau"]
+    absid = np.abs(v["ID"])
+    assert np.array_equal(m["value"], absid.max(axis=0))
+    assert np.array_equal(m["index"], absid.argmax(axis=0))
+    assert np.array_equal(m["q"], v["q"][absid.argmax(axis=0)])
+    ev = np.linalg.eigvalsh(v["M"])
+    assert mem.reductions["cond_M"]["value"] == pytest.approx((ev[:, -1] / ev[:, 0]).max(), rel=1e-12)
+    assert np.array_equal(mem.reductions["cond_M"]["q"], v["q"][(ev[:, -1] / ev[:, 0]).argmax()])
+    qs = mem.reductions["quantiles"]
+    exact = np.quantile(v["ID"], qs["levels"], axis=0, method="lower")
+    big = np.abs(exact) > 1e-6
+    assert np.all(np.abs(qs["tau"] - exact)[big] <= qs["relative_accuracy"] * np.abs(exact)[big] * (1 + 1e-9))
+    # attributes of the store
+    attrs = dict(zarr.open_group(str(tmp_path / "one.zarr"), mode="r").attrs)
+    assert attrs["joint_names"] == list(tree.joint_names)
+    assert attrs["robot_hash"] == robot_hash(tree) and attrs["liescrew_version"] == liescrew.__version__
+
+
+def test_robot_hash_is_stable_and_sees_the_model():
+    path = robots.find("3r")
+    a, b = Robot.from_urdf(path), Robot.from_urdf(path)
+    assert robot_hash(a) == robot_hash(b) and len(robot_hash(a)) == 64
+    assert robot_hash(a.with_gravity((0, 0, -9.8))) != robot_hash(a)
+    assert robot_hash(a.with_friction(damping=[0.1, 0, 0])) != robot_hash(a)
+    import pickle
+
+    c = pickle.loads(pickle.dumps(a))
+    assert robot_hash(c) == robot_hash(a)
+    q = np.random.default_rng(0).uniform(-1, 1, (5, 3))
+    assert np.array_equal(c.mass_matrix(q), a.mass_matrix(q))
+
+
+def test_given_states_numpy_and_zarr(tmp_path):
+    robot = Robot.from_urdf(robots.find("3r"))
+    rng = np.random.default_rng(3)
+    given = {"q": rng.uniform(-2, 2, (700, 3)), "qd": rng.normal(size=(700, 3)), "qdd": rng.normal(size=(700, 3))}
+    res = sweep(robot, given, terms=("ID", "K"), chunk=256, out=tmp_path / "g.zarr", scheduler="synchronous")
+    v = read(tmp_path / "g.zarr")
+    assert np.array_equal(v["q"], given["q"]) and "tau" not in v  # only the states the terms use
+    np.testing.assert_allclose(v["ID"], robot.inverse_dynamics(given["q"], given["qd"], given["qdd"]), rtol=1e-13)
+    assert res.chunks == 3
+    again = sweep(robot, str(tmp_path / "g.zarr"), terms=("M",), chunk=100, scheduler="synchronous").compute()
+    np.testing.assert_allclose(again["M"], robot.mass_matrix(given["q"]), rtol=1e-13)
+
+
+def test_a_worker_killed_mid_sweep_still_completes(tmp_path):
+    robot = Robot.from_urdf(robots.find("panda"))
+    chunks, size = 12, 1500
+    ref = sweep(robot, chunks * size, terms=("M", "ID"), chunk=size, scheduler="synchronous",
+                reduce=("max_abs_tau",))
+    seen = []
+    with _cluster(2, processes=True) as cluster, Client(cluster, set_as_default=False) as client:
+        pids = client.run(os.getpid)
+        killed = []
+
+        def on_progress(done, total):
+            seen.append(done)
+            if done == 2 and not killed:
+                pid = next(iter(pids.values()))
+                os.kill(pid, signal.SIGKILL)
+                killed.append(pid)
+
+        res = sweep(robot, chunks * size, terms=("M", "ID"), chunk=size, out=tmp_path / "k.zarr",
+                    scheduler=client, reduce=("max_abs_tau",), progress=on_progress)
+        assert killed
+        assert killed[0] not in client.run(os.getpid).values()  # that process is gone (the nanny made another)
+    assert seen == list(range(1, chunks + 1))  # each chunk counted once
+    assert res.computed == chunks and res.skipped == 0
+    done = zarr.open_group(str(tmp_path / "k.zarr"), mode="r")["_sweep"]["done"][:]
+    assert np.all(done == 1)
+    v, want = read(tmp_path / "k.zarr"), ref.compute()
+    for name in ("q", "qd", "qdd", "M", "ID"):
+        assert np.array_equal(v[name], want[name]), name  # nothing missing (NaN), nothing out of place
+    assert len(np.unique(v["q"], axis=0)) == chunks * size
+    assert np.array_equal(res.reductions["max_abs_tau"]["value"], ref.reductions["max_abs_tau"]["value"])
+
+
+def test_an_interrupted_sweep_resumes_only_the_missing_chunks(client1, tmp_path):
+    robot = Robot.from_urdf(robots.find("3r"))
+    out = tmp_path / "r.zarr"
+    kw = dict(terms=("M", "ID"), chunk=200, seed=1, reduce=("max_abs_tau", "quantiles"), out=out)
+
+    class Stop(Exception):
+        pass
+
+    def stop_after_3(done, total):
+        if done == 3:
+            raise Stop
+
+    with pytest.raises(Stop):
+        sweep(robot, 2000, scheduler=client1, progress=stop_after_3, **kw)
+    flags = zarr.open_group(str(out), mode="r")["_sweep"]["done"]
+    while True:  # the chunk that was running when the sweep stopped may still finish
+        before = flags[:].copy()
+        time.sleep(0.3)
+        if np.array_equal(before, flags[:]):
+            break
+    finished = np.nonzero(before)[0]
+    missing = np.nonzero(before == 0)[0]
+    assert 3 <= len(finished) < 10
+    # a chunk half written (its data, not its flag) is not taken for a finished one
+    g = zarr.open_group(str(out), mode="r+")
+    half = missing[0]
+    g["M"][half * 200 : half * 200 + 50] = 123.0
+    stamps = {k: os.stat(out / "M" / "c" / str(k) / "0" / "0").st_mtime_ns for k in finished}
+    res = sweep(robot, 2000, scheduler=client1, **kw)
+    assert res.skipped == len(finished) and res.computed == len(missing) == 10 - len(finished)
+    for k in finished:  # finished chunks were not written again
+        assert os.stat(out / "M" / "c" / str(k) / "0" / "0").st_mtime_ns == stamps[k]
+    fresh = sweep(robot, 2000, terms=("M", "ID"), chunk=200, seed=1, reduce=("max_abs_tau", "quantiles"),
+                  scheduler="synchronous")
+    v, want = read(out), fresh.compute()
+    for name in ("q", "qd", "qdd", "M", "ID"):
+        assert np.array_equal(v[name], want[name]), name
+    for name in ("max_abs_tau", "quantiles"):
+        for key, x in fresh.reductions[name].items():
+            assert np.array_equal(np.asarray(x), np.asarray(res.reductions[name][key])), (name, key)
+    # and a third run has nothing left to do
+    again = sweep(robot, 2000, scheduler=client1, **kw)
+    assert again.computed == 0 and again.skipped == 10
+
+
+def test_bad_input_is_refused_with_a_message(tmp_path, monkeypatch):
+    robot = Robot.from_urdf(robots.find("3r"))
+    with pytest.raises(SweepError, match="unknown term.*'X'.*M, C, N, ID, FD, K, P"):
+        sweep(robot, 10, terms=("M", "X"))
+    for bad in (0, -5, 2.5, True):
+        with pytest.raises(SweepError, match="samples must be a positive"):
+            sweep(robot, bad, terms=("M",))
+    for bad in (0, -1, 1.5):
+        with pytest.raises(SweepError, match="chunk must be a positive"):
+            sweep(robot, 10, terms=("M",), chunk=bad)
+    with pytest.raises(SweepError, match="reduction 'cond_M' needs the term 'M'"):
+        sweep(robot, 10, terms=("ID",), reduce=("cond_M",))
+    with pytest.raises(SweepError, match="unknown reduction"):
+        sweep(robot, 10, terms=("ID",), reduce=("mean",))
+    with pytest.raises(SweepError, match=r"ranges\['qd'\]"):
+        sweep(robot, 10, terms=("ID",), ranges={"qd": (1.0, -1.0)})
+    with pytest.raises(SweepError, match="need the state.*qdd"):
+        sweep(robot, {"q": np.zeros((4, 3)), "qd": np.zeros((4, 3))}, terms=("ID",))
+    with pytest.raises(SweepError, match=r"samples\['q'\] must have shape \(B, 3\)"):
+        sweep(robot, {"q": np.zeros((4, 2))}, terms=("M",))
+    blocker = tmp_path / "a_file"
+    blocker.write_text("x")
+    with pytest.raises(SweepError, match="not writable"):
+        sweep(robot, 10, terms=("M",), out=blocker / "data.zarr", scheduler="synchronous")
+    with pytest.raises(SweepError, match="is a file"):
+        sweep(robot, 10, terms=("M",), out=blocker, scheduler="synchronous")
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "notes.txt").write_text("mine")
+    with pytest.raises(SweepError, match="not a Zarr store"):
+        sweep(robot, 10, terms=("M",), out=other, scheduler="synchronous")
+    # a store written for another robot, another version or other arguments: refused, left as it was
+    out = tmp_path / "s.zarr"
+    sweep(robot, 300, terms=("M",), chunk=100, out=out, scheduler="synchronous")
+    before = read(out)
+    with pytest.raises(SweepError, match="another robot.*refusing to mix"):
+        sweep(robot.with_gravity((0, 0, -1.62)), 300, terms=("M",), chunk=100, out=out, scheduler="synchronous")
+    with pytest.raises(SweepError, match="other arguments.*seed"):
+        sweep(robot, 300, terms=("M",), chunk=100, out=out, seed=5, scheduler="synchronous")
+    monkeypatch.setattr(liescrew, "__version__", "99.0")
+    with pytest.raises(SweepError, match="written by liescrew 0.1.0, this is 99.0"):
+        sweep(robot, 300, terms=("M",), chunk=100, out=out, scheduler="synchronous")
+    monkeypatch.undo()
+    after = read(out)
+    assert all(np.array_equal(before[k], after[k]) for k in before)
+    # an unreachable scheduler: a clear error within seconds
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    t0 = time.perf_counter()
+    with pytest.raises(ConnectionError, match=f"cannot reach the Dask scheduler at tcp://127.0.0.1:{port}"):
+        sweep(robot, 10, terms=("M",), scheduler=f"tcp://127.0.0.1:{port}", connect_timeout=2)
+    assert time.perf_counter() - t0 < 10
+    with pytest.raises(SweepError, match="scheduler must be"):
+        sweep(robot, 10, terms=("M",), scheduler=42)
+
+
+def test_cli_sweep_on_a_cluster_and_its_errors(client2, tmp_path, capsys):
+    path = str(robots.find("3r"))
+    out = tmp_path / "cli.zarr"
+    address = client2.scheduler.address
+    rc = cli.main(["sweep", path, "--samples", "900", "--terms", "ID,M", "--out", str(out), "--chunk", "200",
+                   "--scheduler", address, "--reduce", "max_abs_tau,quantiles,cond_M"])
+    text = capsys.readouterr()
+    assert rc == 0, text.err
+    assert "900 states" in text.out and "5 chunks of 200 (5 computed, 0 already in the store)" in text.out
+    assert "max |τ| per joint" in text.out and "worst condition number of M" in text.out
+    assert "sweeping [" in text.err and "100%" in text.err
+    ref = sweep(Robot.from_urdf(path), 900, terms=("ID", "M"), chunk=200, scheduler="synchronous").compute()
+    v = read(out)
+    assert np.array_equal(v["ID"], ref["ID"]) and np.array_equal(v["M"], ref["M"])
+    rc = cli.main(["sweep", path, "--samples", "900", "--terms", "ID,M", "--out", str(out), "--chunk", "200",
+                   "--scheduler", address, "--quiet"])
+    assert rc == 2 and "other arguments (reduce differ)" in capsys.readouterr().err
+    assert cli.main(["sweep", path, "--samples", "10", "--terms", "ID,Q", "--out", str(tmp_path / "x.zarr")]) == 2
+    assert "unknown term(s) 'Q'" in capsys.readouterr().err
+    assert cli.main(["sweep", path, "--samples", "10", "--terms", "ID"]) == 2
+    assert "give --out" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        cli.main(["sweep", path, "--samples", "0", "--out", str(tmp_path / "y.zarr")])
+    assert "--samples must be at least 1" in capsys.readouterr().err
