@@ -24,7 +24,7 @@ REDUCE = ("max_abs_tau", "quantiles", "cond_M")
 
 def _cluster(n_workers: int, processes: bool = False) -> LocalCluster:
     return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=processes, host="127.0.0.1", protocol="tcp",
-                        dashboard_address=None, worker_dashboard_address=None)
+                        dashboard_address=":0", worker_dashboard_address=":0")
 
 
 @pytest.fixture(scope="module")

@@ -51,7 +51,7 @@ QDD_RANGE = 10.0  # default |q̈| bound, rad/s² (m/s² for prismatic joints)
 TAU_RANGE = 10.0  # default |τ| bound where the URDF gives no effort limit, N·m (N)
 QD_RANGE = math.pi  # default |q̇| bound where the URDF gives no velocity limit, rad/s (m/s)
 # the local scheduler for scheduler=None: benchmarks/sweep.py measures threads against processes
-LOCAL_SCHEDULER = "processes"
+LOCAL_SCHEDULER = "threads"
 FORMAT = 1  # version of the store layout
 
 # quantile sketch: bucket i > 0 holds |x| in (X_MIN γ^(i-1), X_MIN γ^i]; its value 2 X_MIN γ^i / (γ + 1) is
@@ -624,6 +624,29 @@ def _run(tasks: list, client, local: str | None, on_share: Callable[[dict], None
 
 
 # ---------------------------------------------------------------------------------------------- the sweep
+def _prepare(robot: Robot, samples, terms, chunk, out, seed, reduce, ranges, quantiles):
+    """Checks the arguments; returns the plan, the given states (Dask arrays) or ``None``, the store's
+    attributes and the quantile levels."""
+    terms, reduce, chunk, levels = _check_args(robot, terms, chunk, reduce, quantiles)
+    n = robot.dof
+    need = tuple(s for s in STATES if any(s in NEEDS[t] for t in terms))
+    given = None
+    if isinstance(samples, (bool, float)) or (isinstance(samples, (int, np.integer)) and samples < 1):
+        raise SweepError(f"samples must be a positive whole number of states (or given states), got {samples!r}")
+    if isinstance(samples, (int, np.integer)):
+        total = int(samples)
+        low, high = _ranges(robot, ranges)
+    else:
+        if ranges:
+            raise SweepError("ranges applies to drawn states only, not to given samples")
+        total, given = _given_states(samples, n, need, chunk)
+        low = high = {}
+    plan = _Plan(dof=n, total=total, chunk=chunk, seed=int(seed), terms=terms, states=need, reduce=reduce,
+                 low=low, high=high, given=given is not None, out=None if out is None else str(out))
+    attrs = _attrs(robot, plan, levels, None if given is None else _fingerprint(given))
+    return plan, given, attrs, levels
+
+
 def sweep(robot: Robot, samples, terms: Sequence[str] = ("M", "C", "N", "ID"), chunk: int = DEFAULT_CHUNK,
           out: str | os.PathLike | None = None, scheduler: Any = None, seed: int = 0,
           reduce: Sequence[str] = (), *, ranges: Mapping | None = None,
@@ -656,23 +679,8 @@ def sweep(robot: Robot, samples, terms: Sequence[str] = ("M", "C", "N", "ID"), c
     Raises :class:`SweepError` (a ``ValueError``) for bad arguments or a store that does not match.
     """
     t0 = time.perf_counter()
-    terms, reduce, chunk, levels = _check_args(robot, terms, chunk, reduce, quantiles)
-    n = robot.dof
-    need = tuple(s for s in STATES if any(s in NEEDS[t] for t in terms))
-    given = None
-    if isinstance(samples, (bool, float)) or (isinstance(samples, (int, np.integer)) and samples < 1):
-        raise SweepError(f"samples must be a positive whole number of states (or given states), got {samples!r}")
-    if isinstance(samples, (int, np.integer)):
-        total = int(samples)
-        low, high = _ranges(robot, ranges)
-    else:
-        if ranges:
-            raise SweepError("ranges applies to drawn states only, not to given samples")
-        total, given = _given_states(samples, n, need, chunk)
-        low = high = {}
-    plan = _Plan(dof=n, total=total, chunk=chunk, seed=int(seed), terms=terms, states=need, reduce=reduce,
-                 low=low, high=high, given=given is not None, out=None if out is None else str(out))
-    attrs = _attrs(robot, plan, levels, None if given is None else _fingerprint(given))
+    plan, given, attrs, levels = _prepare(robot, samples, terms, chunk, out, seed, reduce, ranges, quantiles)
+    terms, reduce, n, need = plan.terms, plan.reduce, plan.dof, plan.states
     tick_cb = _progress_callable(progress)
 
     import dask
@@ -712,7 +720,10 @@ def sweep(robot: Robot, samples, terms: Sequence[str] = ("M", "C", "N", "ID"), c
             if reduce:
                 acc = _stored_shares(str(out), plan, done, acc)
             _run([task(_chunk_store, k, "store") for k in todo], client, local, on_share, tick)
-            arrays = {name: da.from_zarr(str(out), component=name) for name in need + terms}
+            import zarr
+
+            stored = zarr.open_group(str(out), mode="r")
+            arrays = {name: da.from_zarr(stored[name]) for name in need + terms}
         else:
             if reduce:
                 _run([task(_chunk_shares, k, "reduce") for k in todo], client, local, on_share, tick)

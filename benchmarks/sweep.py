@@ -1,0 +1,195 @@
+"""Sweeps on Dask: states per second, 1 against 2 workers, threads against processes, memory per worker, and
+the overhead of Dask against a plain loop over the same chunks. Writes ``benchmarks/SWEEP_RESULTS.md``.
+
+    python benchmarks/sweep.py            # the full run (several minutes; 10^7 states for the memory part)
+    python benchmarks/sweep.py --quick    # a smoke run with small sweeps
+
+Every sweep writes a Zarr store (the dataset use case: states and the term, compressed) into a fresh temporary
+folder; a rate is the median of repeated sweeps (min–max in brackets). The plain loop calls the very function a
+Dask task runs for each chunk (``_chunk_store``: draw, compute, write), one chunk after another, in this process.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import logging
+import os
+import platform
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+import liescrew
+from liescrew import Robot, robots
+from liescrew.sweep import _chunk_store, _open_store, _prepare, sweep
+
+HERE = Path(__file__).resolve().parent
+
+
+def cpu_name() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def cluster(n_workers: int, threads: int = 1, processes: bool = True):
+    from distributed import Client, LocalCluster
+
+    c = LocalCluster(n_workers=n_workers, threads_per_worker=threads, processes=processes, host="127.0.0.1",
+                     protocol="tcp", dashboard_address=":0", worker_dashboard_address=":0",
+                     silence_logs=logging.ERROR)
+    return c, Client(c, set_as_default=False)
+
+
+def plain_loop(robot: Robot, samples: int, term: str, chunk: int, out: str) -> None:
+    plan, _, attrs, _ = _prepare(robot, samples, (term,), chunk, out, 0, (), None, (0.5,))
+    _open_store(out, robot, plan, attrs)
+    for k in range(plan.chunks):
+        _chunk_store(robot, plan, k)
+
+
+def rate(run, samples: int, repeats: int) -> tuple[float, float, float]:
+    """(median, min, max) states per second of ``run(out)``, each run into a fresh store."""
+    rates = []
+    for _ in range(repeats):
+        d = tempfile.mkdtemp(prefix="sweep-bench-")
+        try:
+            t = time.perf_counter()
+            run(os.path.join(d, "data.zarr"))
+            rates.append(samples / (time.perf_counter() - t))
+        finally:
+            shutil.rmtree(d, ignore_errors=True)
+    return float(np.median(rates)), min(rates), max(rates)
+
+
+def reset_peak() -> None:
+    """Resets this process's peak RSS (VmHWM) to its current RSS (Linux: ``echo 5 > /proc/self/clear_refs``)."""
+    with open("/proc/self/clear_refs", "w") as f:
+        f.write("5")
+
+
+def peak_mib() -> float:
+    """This process's peak RSS since the last :func:`reset_peak` (VmHWM), MiB."""
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--memory-samples", type=int, default=10**7, help="states of the memory run (default 1e7)")
+    args = ap.parse_args()
+    samples = 40_000 if args.quick else 300_000
+    repeats = 1 if args.quick else 3
+    chunk = 10_000
+    robot = Robot.from_urdf(robots.find("panda"))
+    lines: list[str] = []
+    say = lambda s="": (print(s, flush=True), lines.append(s))  # noqa: E731
+    load = os.getloadavg()
+    say("# Sweeps on Dask (`benchmarks/sweep.py`)")
+    say()
+    say(f"{datetime.date.today()}, CPU: {cpu_name()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+        f"NumPy {np.__version__}, liescrew {liescrew.__version__}. **The machine was shared with other jobs "
+        f"while this ran (load average {load[0]:.1f} at the start)**: the numbers are noisy and low.")
+    say()
+    say(f"Panda ({robot.dof} dof), {samples:,} states per sweep in chunks of {chunk:,}, each sweep writing a Zarr "
+        f"store (states used + the term); median of {repeats} sweeps, [min–max], states/s.")
+    say()
+
+    configs = [("plain loop, this process", None)]
+    configs += [(f"Dask local scheduler, {s}", s) for s in ("synchronous", "threads", "processes")]
+    configs += [("LocalCluster, 1 worker process", (1, 1, True)), ("LocalCluster, 2 worker processes", (2, 1, True)),
+                ("LocalCluster, 1 worker, 2 threads", (1, 2, True))]
+    clusters = {}
+    for label, spec in configs:
+        if isinstance(spec, tuple):
+            clusters[label] = cluster(*spec)
+            sweep(robot, 2 * chunk, terms=("ID",), chunk=chunk, scheduler=clusters[label][1])  # warm up
+    # the configurations take turns, repeat after repeat, so that a change in the machine's load hits them alike
+    runs: dict = {}
+    for _ in range(repeats):
+        for label, spec in configs:
+            sched = clusters[label][1] if label in clusters else spec
+            for term in ("ID", "M"):
+                if spec is None:
+                    run = lambda out, term=term: plain_loop(robot, samples, term, chunk, out)  # noqa: E731
+                else:
+                    run = lambda out, term=term, sched=sched: sweep(robot, samples, terms=(term,),  # noqa: E731
+                                                                   chunk=chunk, out=out, scheduler=sched)
+                runs.setdefault((label, term), []).append(rate(run, samples, 1)[0])
+                print(f"  {label:<36} {term:<3} {runs[label, term][-1]:>10.4g} states/s", file=sys.stderr, flush=True)
+    for c, client in clusters.values():
+        client.close()
+        c.close()
+    results = {key: (float(np.median(v)), min(v), max(v)) for key, v in runs.items()}
+    say("| how | ID states/s | M states/s |")
+    say("|---|---|---|")
+    for label, _ in configs:
+        cells = [f"{results[label, t][0]:,.0f} [{results[label, t][1]:,.0f}–{results[label, t][2]:,.0f}]"
+                 for t in ("ID", "M")]
+        say(f"| {label} | {cells[0]} | {cells[1]} |")
+    say()
+    for t in ("ID", "M"):
+        one, two = results["LocalCluster, 1 worker process", t][0], results["LocalCluster, 2 worker processes", t][0]
+        loop = results["plain loop, this process", t][0]
+        say(f"- {t}: 2 workers / 1 worker = **{two / one:.2f}×** (target ≥ 1.7); Dask overhead, 1 worker process "
+            f"against the plain loop: **{(loop / one - 1) * 100:+.1f} %** (target ≤ 10 %); synchronous local "
+            f"scheduler against the loop: {(loop / results['Dask local scheduler, synchronous', t][0] - 1) * 100:+.1f} %; "
+            f"local threads / processes: {results['Dask local scheduler, threads', t][0] / results['Dask local scheduler, processes', t][0]:.2f}")
+    say(f"Load average at the end of these runs: {os.getloadavg()[0]:.1f}.")
+    say()
+
+    # memory: bounded by the chunk, not by the sample count (an envelope: ID reduced, no states kept)
+    big = 10**5 if args.quick else args.memory_samples
+    say(f"Memory per worker (peak RSS of each worker process; fresh 2-worker LocalCluster per row), torque "
+        f"envelope of Panda (`terms=ID, reduce=max_abs_tau,quantiles`, nothing stored), and a dataset (`ID`, `M` "
+        f"into a Zarr store):")
+    say()
+    say("| sweep | states | chunk | peak RSS per worker (MiB) | client peak RSS (MiB) | time (s) |")
+    say("|---|---|---|---|---|---|")
+    runs = [("envelope", big // 10, chunk), ("envelope", big, chunk), ("envelope", big // 10, 10 * chunk),
+            ("dataset ID+M", big // 10, chunk)]
+    for kind, n, ch in runs:
+        c, client = cluster(2)
+        client.run(reset_peak)
+        base = client.run(peak_mib)
+        reset_peak()
+        d = tempfile.mkdtemp(prefix="sweep-bench-")
+        try:
+            t = time.perf_counter()
+            if kind == "envelope":
+                sweep(robot, n, terms=("ID",), chunk=ch, scheduler=client, reduce=("max_abs_tau", "quantiles"))
+            else:
+                sweep(robot, n, terms=("ID", "M"), chunk=ch, out=os.path.join(d, "d.zarr"), scheduler=client)
+            secs = time.perf_counter() - t
+        finally:
+            shutil.rmtree(d, ignore_errors=True)
+        peaks = client.run(peak_mib)
+        me = peak_mib()
+        client.close()
+        c.close()
+        say(f"| {kind} | {n:,} | {ch:,} | {', '.join(f'{peaks[w]:.0f}' for w in sorted(peaks))} "
+            f"(idle {', '.join(f'{base[w]:.0f}' for w in sorted(base))}) | {me:.0f} | {secs:.1f} |")
+        print(f"  memory run {kind} {n} {ch}: {secs:.1f} s", file=sys.stderr, flush=True)
+    say()
+    say("Peaks are VmHWM after resetting it (`/proc/self/clear_refs`) just before each sweep; 'idle' is a worker's "
+        "RSS before the sweep (Python, NumPy, Dask, liescrew imported).")
+    out = HERE / ("SWEEP_RESULTS.quick.md" if args.quick else "SWEEP_RESULTS.md")
+    out.write_text("\n".join(lines) + "\n")
+    print(f"written to {out}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
