@@ -2,7 +2,7 @@
 the overhead of Dask against a plain loop over the same chunks. Writes ``benchmarks/SWEEP_RESULTS.md``.
 
     python benchmarks/sweep.py            # the full run (several minutes; 10^7 states for the memory part)
-    python benchmarks/sweep.py --quick    # a smoke run with small sweeps
+    python benchmarks/sweep.py --quick    # a smoke run with small sweeps (prints; writes only with --out)
 
 Every sweep writes a Zarr store (the dataset use case: states and the term, compressed) into a fresh temporary
 folder; a rate is the median of repeated sweeps (min–max in brackets). The plain loop calls the very function a
@@ -57,18 +57,28 @@ def plain_loop(robot: Robot, samples: int, term: str, chunk: int, out: str) -> N
         _chunk_store(robot, plan, k)
 
 
-def rate(run, samples: int, repeats: int) -> tuple[float, float, float]:
-    """(median, min, max) states per second of ``run(out)``, each run into a fresh store."""
-    rates = []
+def cpu_seconds(client=None) -> float:
+    """CPU time used so far by this process (which hosts a LocalCluster's scheduler) and the client's workers."""
+    t = time.process_time()
+    if client is not None:
+        t += sum(client.run(time.process_time).values())
+    return t
+
+
+def rate(run, samples: int, repeats: int, client=None) -> tuple[float, float, float, float]:
+    """(median, min, max) states per second of ``run(out)``, each run into a fresh store, and the median states
+    per CPU-second (this process and the client's workers; not the pool of the local processes scheduler)."""
+    rates, per_cpu = [], []
     for _ in range(repeats):
         d = tempfile.mkdtemp(prefix="sweep-bench-")
         try:
-            t = time.perf_counter()
+            c, t = cpu_seconds(client), time.perf_counter()
             run(os.path.join(d, "data.zarr"))
             rates.append(samples / (time.perf_counter() - t))
+            per_cpu.append(samples / (cpu_seconds(client) - c))
         finally:
             shutil.rmtree(d, ignore_errors=True)
-    return float(np.median(rates)), min(rates), max(rates)
+    return float(np.median(rates)), min(rates), max(rates), float(np.median(per_cpu))
 
 
 def reset_peak() -> None:
@@ -88,6 +98,7 @@ def peak_mib() -> float:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--out", help="where to write the tables (default benchmarks/SWEEP_RESULTS.md; --quick: nowhere)")
     ap.add_argument("--memory-samples", type=int, default=10**7, help="states of the memory run (default 1e7)")
     args = ap.parse_args()
     samples = 40_000 if args.quick else 300_000
@@ -127,18 +138,24 @@ def main() -> int:
                 else:
                     run = lambda out, term=term, sched=sched: sweep(robot, samples, terms=(term,),  # noqa: E731
                                                                    chunk=chunk, out=out, scheduler=sched)
-                runs.setdefault((label, term), []).append(rate(run, samples, 1)[0])
-                print(f"  {label:<36} {term:<3} {runs[label, term][-1]:>10.4g} states/s", file=sys.stderr, flush=True)
+                client = clusters[label][1] if label in clusters else None
+                runs.setdefault((label, term), []).append(rate(run, samples, 1, client))
+                print(f"  {label:<36} {term:<3} {runs[label, term][-1][0]:>10.4g} states/s", file=sys.stderr, flush=True)
     for c, client in clusters.values():
         client.close()
         c.close()
-    results = {key: (float(np.median(v)), min(v), max(v)) for key, v in runs.items()}
-    say("| how | ID states/s | M states/s |")
-    say("|---|---|---|")
+    results = {}
+    for key, v in runs.items():
+        walls = [x[0] for x in v]
+        results[key] = (float(np.median(walls)), min(walls), max(walls), float(np.median([x[3] for x in v])))
+    say("| how | ID states/s | M states/s | ID, M states per CPU-second |")
+    say("|---|---|---|---|")
     for label, _ in configs:
         cells = [f"{results[label, t][0]:,.0f} [{results[label, t][1]:,.0f}–{results[label, t][2]:,.0f}]"
                  for t in ("ID", "M")]
-        say(f"| {label} | {cells[0]} | {cells[1]} |")
+        cpu = "—" if label.endswith("processes") and "local" in label else \
+            f"{results[label, 'ID'][3]:,.0f}, {results[label, 'M'][3]:,.0f}"
+        say(f"| {label} | {cells[0]} | {cells[1]} | {cpu} |")
     say()
     for t in ("ID", "M"):
         one, two = results["LocalCluster, 1 worker process", t][0], results["LocalCluster, 2 worker processes", t][0]
@@ -185,9 +202,10 @@ def main() -> int:
     say()
     say("Peaks are VmHWM after resetting it (`/proc/self/clear_refs`) just before each sweep; 'idle' is a worker's "
         "RSS before the sweep (Python, NumPy, Dask, liescrew imported).")
-    out = HERE / ("SWEEP_RESULTS.quick.md" if args.quick else "SWEEP_RESULTS.md")
-    out.write_text("\n".join(lines) + "\n")
-    print(f"written to {out}", file=sys.stderr)
+    out = args.out or (None if args.quick else HERE / "SWEEP_RESULTS.md")
+    if out is not None:
+        Path(out).write_text("\n".join(lines) + "\n")
+        print(f"written to {out}", file=sys.stderr)
     return 0
 
 
