@@ -617,10 +617,22 @@ def _run(tasks: list, client, local: str | None, on_share: Callable[[dict], None
 
     workers = os.cpu_count() or 1
     wave = 4 * workers  # results are merged a wave at a time: memory bounded by the wave, not the sweep
-    with _Tick():
-        for a in range(0, len(tasks), wave):
-            for share in dask.compute(*tasks[a : a + wave], scheduler=local, num_workers=workers):
-                on_share(share)
+    pool = None
+    if local == "processes":  # one pool for the whole sweep (Dask would start one per compute call)
+        from concurrent.futures import ProcessPoolExecutor
+
+        from dask.multiprocessing import get_context
+
+        pool = ProcessPoolExecutor(workers, mp_context=get_context())
+    try:
+        with _Tick():
+            for a in range(0, len(tasks), wave):
+                extra = {"pool": pool} if pool is not None else {}
+                for share in dask.compute(*tasks[a : a + wave], scheduler=local, num_workers=workers, **extra):
+                    on_share(share)
+    finally:
+        if pool is not None:
+            pool.shutdown(cancel_futures=True)
 
 
 # ---------------------------------------------------------------------------------------------- the sweep
