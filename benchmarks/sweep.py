@@ -41,12 +41,18 @@ def cpu_name() -> str:
     return platform.processor() or platform.machine()
 
 
-def cluster(n_workers: int, threads: int = 1, processes: bool = True):
+def cluster(n_workers: int, threads: int = 1, processes: bool = True, trim: bool = False):
+    """A LocalCluster on the loopback address. ``trim``: keep the ``MALLOC_TRIM_THRESHOLD_=65536`` that Dask's
+    nanny puts in its workers' environment by default (glibc then hands every freed NumPy temporary back to the
+    OS, and the kernels' temporaries cost page faults); without it, the workers run with glibc's defaults."""
+    import dask
     from distributed import Client, LocalCluster
 
-    c = LocalCluster(n_workers=n_workers, threads_per_worker=threads, processes=processes, host="127.0.0.1",
-                     protocol="tcp", dashboard_address=":0", worker_dashboard_address=":0",
-                     silence_logs=logging.ERROR)
+    environ = {} if trim else {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
+    with dask.config.set(environ):
+        c = LocalCluster(n_workers=n_workers, threads_per_worker=threads, processes=processes, host="127.0.0.1",
+                         protocol="tcp", dashboard_address=":0", worker_dashboard_address=":0",
+                         silence_logs=logging.ERROR)
     return c, Client(c, set_as_default=False)
 
 
@@ -121,7 +127,9 @@ def main() -> int:
     configs = [("plain loop, this process", None)]
     configs += [(f"Dask local scheduler, {s}", s) for s in ("synchronous", "threads", "processes")]
     configs += [("LocalCluster, 1 worker process", (1, 1, True)), ("LocalCluster, 2 worker processes", (2, 1, True)),
-                ("LocalCluster, 1 worker, 2 threads", (1, 2, True))]
+                ("LocalCluster, 1 worker, 2 threads", (1, 2, True)),
+                ("LocalCluster, 1 worker process, Dask's MALLOC_TRIM", (1, 1, True, True)),
+                ("LocalCluster, 2 worker processes, Dask's MALLOC_TRIM", (2, 1, True, True))]
     clusters = {}
     for label, spec in configs:
         if isinstance(spec, tuple):
@@ -164,12 +172,18 @@ def main() -> int:
             f"against the plain loop: **{(loop / one - 1) * 100:+.1f} %** (target ≤ 10 %); synchronous local "
             f"scheduler against the loop: {(loop / results['Dask local scheduler, synchronous', t][0] - 1) * 100:+.1f} %; "
             f"local threads / processes: {results['Dask local scheduler, threads', t][0] / results['Dask local scheduler, processes', t][0]:.2f}")
+    for t in ("ID", "M"):
+        a = results["LocalCluster, 1 worker process, Dask's MALLOC_TRIM", t]
+        b = results["LocalCluster, 1 worker process", t]
+        say(f"- {t}, Dask's default worker environment (`MALLOC_TRIM_THRESHOLD_=65536`) against glibc's defaults, "
+            f"1 worker: {a[0] / b[0]:.2f}× the states/s, {a[3] / b[3]:.2f}× the states per CPU-second")
     say(f"Load average at the end of these runs: {os.getloadavg()[0]:.1f}.")
     say()
 
     # memory: bounded by the chunk, not by the sample count (an envelope: ID reduced, no states kept)
     big = 10**5 if args.quick else args.memory_samples
-    say(f"Memory per worker (peak RSS of each worker process; fresh 2-worker LocalCluster per row), torque "
+    say(f"Memory per worker (peak RSS of each worker process; a fresh 2-worker LocalCluster per row, glibc's "
+        f"malloc defaults), torque "
         f"envelope of Panda (`terms=ID, reduce=max_abs_tau,quantiles`, nothing stored), and a dataset (`ID`, `M` "
         f"into a Zarr store):")
     say()

@@ -63,6 +63,7 @@ def read(path) -> dict:
 
 
 def test_one_worker_two_workers_and_memory_agree_with_direct_calls(tree, client1, client2, tmp_path):
+    assert len(client1.scheduler_info()["workers"]) == 1 and len(client2.scheduler_info()["workers"]) == 2
     kw = dict(terms=ALL, chunk=300, seed=7, reduce=REDUCE)
     mem = sweep(tree, 2000, scheduler="threads", **kw)  # 7 chunks, the last one short
     v = mem.compute()

@@ -678,7 +678,8 @@ def sweep(robot: Robot, samples, terms: Sequence[str] = ("M", "C", "N", "ID"), c
     ``out``: a directory for a Zarr store holding one array per term under its name, the states used under
     ``q, qd, qdd, tau``, and the attributes ``joint_names``, ``robot_hash`` (:func:`robot_hash`),
     ``liescrew_version``; a store left by an interrupted sweep with the same arguments is resumed, one written
-    for another robot, version or arguments is refused. Without ``out`` the arrays are lazy Dask arrays.
+    for another robot, version or arguments is refused. On a cluster, the workers write the chunks themselves:
+    ``out`` must be on a file system that every worker sees. Without ``out`` the arrays are lazy Dask arrays.
 
     ``scheduler``: ``None`` (Dask's local scheduler, :data:`LOCAL_SCHEDULER`), ``"threads"``, ``"processes"``,
     ``"synchronous"``, an address ``"tcp://host:8786"`` (reached within ``connect_timeout`` seconds or
