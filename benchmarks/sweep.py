@@ -26,7 +26,7 @@ import numpy as np
 
 import liescrew
 from liescrew import Robot, robots
-from liescrew.sweep import _chunk_store, _open_store, _prepare, sweep
+from liescrew.sweep import _chunk_shares, _chunk_store, _open_store, _prepare, sweep
 
 HERE = Path(__file__).resolve().parent
 
@@ -101,12 +101,55 @@ def peak_mib() -> float:
     return float("nan")
 
 
+def scaling_part(robot: Robot, say, samples: int, chunk: int, repeats: int) -> None:
+    """Compute only (a torque envelope, nothing written): the plain loop, 1 and 2 worker processes, by turns."""
+    c1, one = cluster(1)
+    c2, two = cluster(2)
+    kw = dict(terms=("ID",), chunk=chunk, reduce=("max_abs_tau",))
+    for client in (one, two):
+        sweep(robot, 2 * chunk, scheduler=client, **kw)  # warm up
+
+    def loop(_out):
+        plan, _, _, _ = _prepare(robot, samples, ("ID",), chunk, None, 0, ("max_abs_tau",), None, (0.5,))
+        for k in range(plan.chunks):
+            _chunk_shares(robot, plan, k)
+
+    runs: dict = {"plain loop": [], "1 worker": [], "2 workers": []}
+    load0 = os.getloadavg()[0]
+    for _ in range(repeats):
+        runs["plain loop"].append(rate(loop, samples, 1)[0])
+        runs["1 worker"].append(rate(lambda _o: sweep(robot, samples, scheduler=one, **kw), samples, 1, one)[0])
+        runs["2 workers"].append(rate(lambda _o: sweep(robot, samples, scheduler=two, **kw), samples, 1, two)[0])
+        print("  scaling", {k: f"{v[-1]:.4g}" for k, v in runs.items()}, file=sys.stderr, flush=True)
+    for client, c in ((one, c1), (two, c2)):
+        client.close()
+        c.close()
+    med = {k: float(np.median(v)) for k, v in runs.items()}
+    ratios = [b / a for a, b in zip(runs["1 worker"], runs["2 workers"])]
+    say(f"Compute only (`ID` of Panda reduced to `max_abs_tau`, nothing written), {samples:,} states, chunks of "
+        f"{chunk:,}, {repeats} turns of plain loop / 1 worker / 2 workers (load average {load0:.1f} → "
+        f"{os.getloadavg()[0]:.1f}):")
+    say()
+    say("| | plain loop | 1 worker process | 2 worker processes |")
+    say("|---|---|---|---|")
+    say("| states/s, median [min–max] | " + " | ".join(
+        f"{med[k]:,.0f} [{min(runs[k]):,.0f}–{max(runs[k]):,.0f}]" for k in runs) + " |")
+    say()
+    say(f"- 2 workers / 1 worker: median **{np.median(ratios):.2f}×** (per turn: "
+        f"{', '.join(f'{r:.2f}' for r in ratios)}; target ≥ 1.7); Dask overhead, 1 worker against the loop: "
+        f"**{(med['plain loop'] / med['1 worker'] - 1) * 100:+.1f} %** (target ≤ 10 %)")
+    say()
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--out", help="where to write the tables (default benchmarks/SWEEP_RESULTS.md; --quick: nowhere)")
     ap.add_argument("--memory-samples", type=int, default=10**7, help="states of the memory run (default 1e7)")
+    ap.add_argument("--parts", default="throughput,scaling,memory",
+                    help="comma-separated parts to run (default all three; a subset prints and writes only with --out)")
     args = ap.parse_args()
+    parts = {x.strip() for x in args.parts.split(",")}
     samples = 40_000 if args.quick else 300_000
     repeats = 1 if args.quick else 3
     chunk = 10_000
@@ -120,103 +163,108 @@ def main() -> int:
         f"NumPy {np.__version__}, liescrew {liescrew.__version__}. **The machine was shared with other jobs "
         f"while this ran (load average {load[0]:.1f} at the start)**: the numbers are noisy and low.")
     say()
-    say(f"Panda ({robot.dof} dof), {samples:,} states per sweep in chunks of {chunk:,}, each sweep writing a Zarr "
-        f"store (states used + the term); median of {repeats} sweeps, [min–max], states/s.")
-    say()
-
-    configs = [("plain loop, this process", None)]
-    configs += [(f"Dask local scheduler, {s}", s) for s in ("synchronous", "threads", "processes")]
-    configs += [("LocalCluster, 1 worker process", (1, 1, True)), ("LocalCluster, 2 worker processes", (2, 1, True)),
-                ("LocalCluster, 1 worker, 2 threads", (1, 2, True)),
-                ("LocalCluster, 1 worker process, Dask's MALLOC_TRIM", (1, 1, True, True)),
-                ("LocalCluster, 2 worker processes, Dask's MALLOC_TRIM", (2, 1, True, True))]
-    clusters = {}
-    for label, spec in configs:
-        if isinstance(spec, tuple):
-            clusters[label] = cluster(*spec)
-            sweep(robot, 2 * chunk, terms=("ID",), chunk=chunk, scheduler=clusters[label][1])  # warm up
-    # the configurations take turns, repeat after repeat, so that a change in the machine's load hits them alike
-    runs: dict = {}
-    for _ in range(repeats):
+    if "throughput" in parts:
+        say(f"Panda ({robot.dof} dof), {samples:,} states per sweep in chunks of {chunk:,}, each sweep writing a "
+            f"Zarr store (states used + the term); median of {repeats} sweeps, [min–max], states/s.")
+        say()
+        configs = [("plain loop, this process", None)]
+        configs += [(f"Dask local scheduler, {s}", s) for s in ("synchronous", "threads", "processes")]
+        configs += [("LocalCluster, 1 worker process", (1, 1, True)), ("LocalCluster, 2 worker processes", (2, 1, True)),
+                    ("LocalCluster, 1 worker, 2 threads", (1, 2, True)),
+                    ("LocalCluster, 1 worker process, Dask's MALLOC_TRIM", (1, 1, True, True)),
+                    ("LocalCluster, 2 worker processes, Dask's MALLOC_TRIM", (2, 1, True, True))]
+        clusters = {}
         for label, spec in configs:
-            sched = clusters[label][1] if label in clusters else spec
-            for term in ("ID", "M"):
-                if spec is None:
-                    run = lambda out, term=term: plain_loop(robot, samples, term, chunk, out)  # noqa: E731
-                else:
-                    run = lambda out, term=term, sched=sched: sweep(robot, samples, terms=(term,),  # noqa: E731
-                                                                   chunk=chunk, out=out, scheduler=sched)
-                client = clusters[label][1] if label in clusters else None
-                runs.setdefault((label, term), []).append(rate(run, samples, 1, client))
-                print(f"  {label:<36} {term:<3} {runs[label, term][-1][0]:>10.4g} states/s", file=sys.stderr, flush=True)
-    for c, client in clusters.values():
-        client.close()
-        c.close()
-    results = {}
-    for key, v in runs.items():
-        walls = [x[0] for x in v]
-        results[key] = (float(np.median(walls)), min(walls), max(walls), float(np.median([x[3] for x in v])))
-    say("| how | ID states/s | M states/s | ID, M states per CPU-second |")
-    say("|---|---|---|---|")
-    for label, _ in configs:
-        cells = [f"{results[label, t][0]:,.0f} [{results[label, t][1]:,.0f}–{results[label, t][2]:,.0f}]"
-                 for t in ("ID", "M")]
-        cpu = "—" if label.endswith("processes") and "local" in label else \
-            f"{results[label, 'ID'][3]:,.0f}, {results[label, 'M'][3]:,.0f}"
-        say(f"| {label} | {cells[0]} | {cells[1]} | {cpu} |")
-    say()
-    for t in ("ID", "M"):
-        one, two = results["LocalCluster, 1 worker process", t][0], results["LocalCluster, 2 worker processes", t][0]
-        loop = results["plain loop, this process", t][0]
-        say(f"- {t}: 2 workers / 1 worker = **{two / one:.2f}×** (target ≥ 1.7); Dask overhead, 1 worker process "
-            f"against the plain loop: **{(loop / one - 1) * 100:+.1f} %** (target ≤ 10 %); synchronous local "
-            f"scheduler against the loop: {(loop / results['Dask local scheduler, synchronous', t][0] - 1) * 100:+.1f} %; "
-            f"local threads / processes: {results['Dask local scheduler, threads', t][0] / results['Dask local scheduler, processes', t][0]:.2f}")
-    for t in ("ID", "M"):
-        a = results["LocalCluster, 1 worker process, Dask's MALLOC_TRIM", t]
-        b = results["LocalCluster, 1 worker process", t]
-        say(f"- {t}, Dask's default worker environment (`MALLOC_TRIM_THRESHOLD_=65536`) against glibc's defaults, "
-            f"1 worker: {a[0] / b[0]:.2f}× the states/s, {a[3] / b[3]:.2f}× the states per CPU-second")
-    say(f"Load average at the end of these runs: {os.getloadavg()[0]:.1f}.")
-    say()
+            if isinstance(spec, tuple):
+                clusters[label] = cluster(*spec)
+                sweep(robot, 2 * chunk, terms=("ID",), chunk=chunk, scheduler=clusters[label][1])  # warm up
+        # the configurations take turns, repeat after repeat, so that a change in the machine's load hits them alike
+        runs: dict = {}
+        for _ in range(repeats):
+            for label, spec in configs:
+                sched = clusters[label][1] if label in clusters else spec
+                for term in ("ID", "M"):
+                    if spec is None:
+                        run = lambda out, term=term: plain_loop(robot, samples, term, chunk, out)  # noqa: E731
+                    else:
+                        run = lambda out, term=term, sched=sched: sweep(robot, samples, terms=(term,),  # noqa: E731
+                                                                       chunk=chunk, out=out, scheduler=sched)
+                    client = clusters[label][1] if label in clusters else None
+                    runs.setdefault((label, term), []).append(rate(run, samples, 1, client))
+                    print(f"  {label:<36} {term:<3} {runs[label, term][-1][0]:>10.4g} states/s", file=sys.stderr, flush=True)
+        for c, client in clusters.values():
+            client.close()
+            c.close()
+        results = {}
+        for key, v in runs.items():
+            walls = [x[0] for x in v]
+            results[key] = (float(np.median(walls)), min(walls), max(walls), float(np.median([x[3] for x in v])))
+        say("| how | ID states/s | M states/s | ID, M states per CPU-second |")
+        say("|---|---|---|---|")
+        for label, _ in configs:
+            cells = [f"{results[label, t][0]:,.0f} [{results[label, t][1]:,.0f}–{results[label, t][2]:,.0f}]"
+                     for t in ("ID", "M")]
+            cpu = "—" if label.endswith("processes") and "local" in label else \
+                f"{results[label, 'ID'][3]:,.0f}, {results[label, 'M'][3]:,.0f}"
+            say(f"| {label} | {cells[0]} | {cells[1]} | {cpu} |")
+        say()
+        for t in ("ID", "M"):
+            one, two = results["LocalCluster, 1 worker process", t][0], results["LocalCluster, 2 worker processes", t][0]
+            loop = results["plain loop, this process", t][0]
+            say(f"- {t}: 2 workers / 1 worker = **{two / one:.2f}×** (target ≥ 1.7); Dask overhead, 1 worker process "
+                f"against the plain loop: **{(loop / one - 1) * 100:+.1f} %** (target ≤ 10 %); synchronous local "
+                f"scheduler against the loop: {(loop / results['Dask local scheduler, synchronous', t][0] - 1) * 100:+.1f} %; "
+                f"local threads / processes: {results['Dask local scheduler, threads', t][0] / results['Dask local scheduler, processes', t][0]:.2f}")
+        for t in ("ID", "M"):
+            a = results["LocalCluster, 1 worker process, Dask's MALLOC_TRIM", t]
+            b = results["LocalCluster, 1 worker process", t]
+            say(f"- {t}, Dask's default worker environment (`MALLOC_TRIM_THRESHOLD_=65536`) against glibc's defaults, "
+                f"1 worker: {a[0] / b[0]:.2f}× the states/s, {a[3] / b[3]:.2f}× the states per CPU-second")
+        say(f"Load average at the end of these runs: {os.getloadavg()[0]:.1f}.")
+        say()
 
-    # memory: bounded by the chunk, not by the sample count (an envelope: ID reduced, no states kept)
-    big = 10**5 if args.quick else args.memory_samples
-    say(f"Memory per worker (peak RSS of each worker process; a fresh 2-worker LocalCluster per row, glibc's "
-        f"malloc defaults), torque "
-        f"envelope of Panda (`terms=ID, reduce=max_abs_tau,quantiles`, nothing stored), and a dataset (`ID`, `M` "
-        f"into a Zarr store):")
-    say()
-    say("| sweep | states | chunk | peak RSS per worker (MiB) | client peak RSS (MiB) | time (s) |")
-    say("|---|---|---|---|---|---|")
-    runs = [("envelope", big // 10, chunk), ("envelope", big, chunk), ("envelope", big // 10, 10 * chunk),
-            ("dataset ID+M", big // 10, chunk)]
-    for kind, n, ch in runs:
-        c, client = cluster(2)
-        client.run(reset_peak)
-        base = client.run(peak_mib)
-        reset_peak()
-        d = tempfile.mkdtemp(prefix="sweep-bench-")
-        try:
-            t = time.perf_counter()
-            if kind == "envelope":
-                sweep(robot, n, terms=("ID",), chunk=ch, scheduler=client, reduce=("max_abs_tau", "quantiles"))
-            else:
-                sweep(robot, n, terms=("ID", "M"), chunk=ch, out=os.path.join(d, "d.zarr"), scheduler=client)
-            secs = time.perf_counter() - t
-        finally:
-            shutil.rmtree(d, ignore_errors=True)
-        peaks = client.run(peak_mib)
-        me = peak_mib()
-        client.close()
-        c.close()
-        say(f"| {kind} | {n:,} | {ch:,} | {', '.join(f'{peaks[w]:.0f}' for w in sorted(peaks))} "
-            f"(idle {', '.join(f'{base[w]:.0f}' for w in sorted(base))}) | {me:.0f} | {secs:.1f} |")
-        print(f"  memory run {kind} {n} {ch}: {secs:.1f} s", file=sys.stderr, flush=True)
-    say()
-    say("Peaks are VmHWM after resetting it (`/proc/self/clear_refs`) just before each sweep; 'idle' is a worker's "
-        "RSS before the sweep (Python, NumPy, Dask, liescrew imported).")
-    out = args.out or (None if args.quick else HERE / "SWEEP_RESULTS.md")
+    if "scaling" in parts:
+        scaling_part(robot, say, 20_000 if args.quick else 200_000, chunk, 1 if args.quick else 5)
+
+    if "memory" in parts:
+        # memory: bounded by the chunk, not by the sample count (an envelope: ID reduced, no states kept)
+        big = 10**5 if args.quick else args.memory_samples
+        say(f"Memory per worker (peak RSS of each worker process; a fresh 2-worker LocalCluster per row, glibc's "
+            f"malloc defaults), torque "
+            f"envelope of Panda (`terms=ID, reduce=max_abs_tau,quantiles`, nothing stored), and a dataset (`ID`, `M` "
+            f"into a Zarr store):")
+        say()
+        say("| sweep | states | chunk | peak RSS per worker (MiB) | client peak RSS (MiB) | time (s) |")
+        say("|---|---|---|---|---|---|")
+        runs = [("envelope", big // 10, chunk), ("envelope", big, chunk), ("envelope", big // 10, 10 * chunk),
+                ("dataset ID+M", big // 10, chunk)]
+        for kind, n, ch in runs:
+            c, client = cluster(2)
+            client.run(reset_peak)
+            base = client.run(peak_mib)
+            reset_peak()
+            d = tempfile.mkdtemp(prefix="sweep-bench-")
+            try:
+                t = time.perf_counter()
+                if kind == "envelope":
+                    sweep(robot, n, terms=("ID",), chunk=ch, scheduler=client, reduce=("max_abs_tau", "quantiles"))
+                else:
+                    sweep(robot, n, terms=("ID", "M"), chunk=ch, out=os.path.join(d, "d.zarr"), scheduler=client)
+                secs = time.perf_counter() - t
+            finally:
+                shutil.rmtree(d, ignore_errors=True)
+            peaks = client.run(peak_mib)
+            me = peak_mib()
+            client.close()
+            c.close()
+            say(f"| {kind} | {n:,} | {ch:,} | {', '.join(f'{peaks[w]:.0f}' for w in sorted(peaks))} "
+                f"(idle {', '.join(f'{base[w]:.0f}' for w in sorted(base))}) | {me:.0f} | {secs:.1f} |")
+            print(f"  memory run {kind} {n} {ch}: {secs:.1f} s", file=sys.stderr, flush=True)
+        say()
+        say("Peaks are VmHWM after resetting it (`/proc/self/clear_refs`) just before each sweep; 'idle' is a worker's "
+            "RSS before the sweep (Python, NumPy, Dask, liescrew imported).")
+
+    out = args.out or (None if args.quick or parts != {"throughput", "scaling", "memory"} else HERE / "SWEEP_RESULTS.md")
     if out is not None:
         Path(out).write_text("\n".join(lines) + "\n")
         print(f"written to {out}", file=sys.stderr)
