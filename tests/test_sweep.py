@@ -298,3 +298,12 @@ def test_cli_sweep_on_a_cluster_and_its_errors(client2, tmp_path, capsys):
     with pytest.raises(SystemExit):
         cli.main(["sweep", path, "--samples", "0", "--out", str(tmp_path / "y.zarr")])
     assert "--samples must be at least 1" in capsys.readouterr().err
+
+
+def test_a_missing_dask_or_zarr_is_named(monkeypatch):
+    import sys
+
+    robot = Robot.from_urdf(robots.find("3r"))
+    monkeypatch.setitem(sys.modules, "zarr", None)  # import zarr now raises ImportError
+    with pytest.raises(ImportError, match=r'zarr is missing\): pip install -e "\.\[sweep\]"'):
+        sweep(robot, 10, terms=("M",))

@@ -355,7 +355,7 @@ def _sweep(args: argparse.Namespace) -> int:
         res = sweep(robot, args.samples, terms=split(args.terms), chunk=args.chunk, out=args.out,
                     scheduler=args.scheduler, seed=args.seed, reduce=split(args.reduce),
                     progress=not (args.quiet or args.json))
-    except (FileNotFoundError, URDFError, ValueError, ConnectionError) as e:
+    except (FileNotFoundError, URDFError, ValueError, ConnectionError, ImportError) as e:
         print(f"liescrew sweep: {e}", file=sys.stderr)
         return 2
     red = res.reductions

@@ -636,6 +636,15 @@ def _run(tasks: list, client, local: str | None, on_share: Callable[[dict], None
 
 
 # ---------------------------------------------------------------------------------------------- the sweep
+def _require_dask() -> None:
+    for name in ("dask", "dask.array", "zarr"):
+        try:
+            __import__(name)
+        except ImportError:
+            raise ImportError(f'liescrew.sweep needs dask, distributed and zarr ({name} is missing): '
+                              'pip install -e ".[sweep]"') from None
+
+
 def _prepare(robot: Robot, samples, terms, chunk, out, seed, reduce, ranges, quantiles):
     """Checks the arguments; returns the plan, the given states (Dask arrays) or ``None``, the store's
     attributes and the quantile levels."""
@@ -692,6 +701,7 @@ def sweep(robot: Robot, samples, terms: Sequence[str] = ("M", "C", "N", "ID"), c
     Raises :class:`SweepError` (a ``ValueError``) for bad arguments or a store that does not match.
     """
     t0 = time.perf_counter()
+    _require_dask()
     plan, given, attrs, levels = _prepare(robot, samples, terms, chunk, out, seed, reduce, ranges, quantiles)
     terms, reduce, n, need = plan.terms, plan.reduce, plan.dof, plan.states
     tick_cb = _progress_callable(progress)
