@@ -7,6 +7,7 @@ from __future__ import annotations
 import os
 import signal
 import socket
+import sys
 import time
 
 import numpy as np
@@ -16,7 +17,7 @@ from distributed import Client, LocalCluster
 
 import liescrew
 from liescrew import Robot, cli, robots
-from liescrew.sweep import SweepError, chunk_states, robot_hash, sweep
+from liescrew.sweep import SweepError, robot_hash, sweep
 
 ALL = ("M", "C", "N", "ID", "FD", "K", "P")
 REDUCE = ("max_abs_tau", "quantiles", "cond_M")
@@ -81,15 +82,13 @@ def test_one_worker_two_workers_and_memory_agree_with_direct_calls(tree, client1
         np.testing.assert_allclose(v[name], ref[name], rtol=1e-13, atol=1e-12, err_msg=name)
     # the states: chunk k from the k-th child of SeedSequence(seed).spawn, q within the joint limits
     children = np.random.SeedSequence(7).spawn(one.chunks)
-    plan_low, plan_high = None, None
+    lo = np.where(np.isfinite(tree.lower), tree.lower, -np.pi)
+    hi = np.where(np.isfinite(tree.upper), tree.upper, np.pi)
     for k in (0, 3, one.chunks - 1):
         s, e = k * 300, min(2000, (k + 1) * 300)
         rng = np.random.default_rng(children[k])
-        lo = np.where(np.isfinite(tree.lower), tree.lower, -np.pi)
-        hi = np.where(np.isfinite(tree.upper), tree.upper, np.pi)
         assert np.array_equal(v["q"][s:e], rng.uniform(lo, hi, (e - s, tree.dof)))
-        plan_low, plan_high = lo, hi
-    assert np.all(v["q"] >= plan_low) and np.all(v["q"] <= plan_high)
+    assert np.all(v["q"] >= lo) and np.all(v["q"] <= hi)
     # reductions: the same on every scheduler, equal to what the full arrays give
     for res in (one, two):
         for name in REDUCE:
@@ -301,8 +300,6 @@ def test_cli_sweep_on_a_cluster_and_its_errors(client2, tmp_path, capsys):
 
 
 def test_a_missing_dask_or_zarr_is_named(monkeypatch):
-    import sys
-
     robot = Robot.from_urdf(robots.find("3r"))
     monkeypatch.setitem(sys.modules, "zarr", None)  # import zarr now raises ImportError
     with pytest.raises(ImportError, match=r'zarr is missing\): pip install -e "\.\[sweep\]"'):
