@@ -126,6 +126,17 @@ def test_robot_hash_is_stable_and_sees_the_model():
     assert np.array_equal(c.mass_matrix(q), a.mass_matrix(q))
 
 
+def test_given_states_that_differ_inside_are_not_taken_for_each_other(client1):
+    robot = Robot.from_urdf(robots.find("3r"))
+    a = np.random.default_rng(4).uniform(-1, 1, (64, 3))
+    b = a.copy()
+    b[30] += 0.5  # same first and last rows, same shape: only the content tells them apart
+    ra = sweep(robot, {"q": a}, terms=("M",), chunk=64, scheduler=client1)
+    rb = sweep(robot, {"q": b}, terms=("M",), chunk=64, scheduler=client1)
+    ma, mb = client1.compute([ra["M"], rb["M"]], sync=True)
+    assert np.array_equal(ma, robot.mass_matrix(a)) and np.array_equal(mb, robot.mass_matrix(b))
+
+
 def test_given_states_numpy_and_zarr(tmp_path):
     robot = Robot.from_urdf(robots.find("3r"))
     rng = np.random.default_rng(3)
@@ -267,8 +278,10 @@ def test_bad_input_is_refused_with_a_message(tmp_path, monkeypatch):
         port = s.getsockname()[1]
     t0 = time.perf_counter()
     with pytest.raises(ConnectionError, match=f"cannot reach the Dask scheduler at tcp://127.0.0.1:{port}"):
-        sweep(robot, 10, terms=("M",), scheduler=f"tcp://127.0.0.1:{port}", connect_timeout=2)
+        sweep(robot, 10, terms=("M",), scheduler=f"tcp://127.0.0.1:{port}", connect_timeout=2,
+              out=tmp_path / "never.zarr")
     assert time.perf_counter() - t0 < 10
+    assert not (tmp_path / "never.zarr").exists()  # no store is laid out for a sweep that cannot run
     with pytest.raises(SweepError, match="scheduler must be"):
         sweep(robot, 10, terms=("M",), scheduler=42)
 

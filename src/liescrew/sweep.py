@@ -708,15 +708,13 @@ def sweep(robot: Robot, samples, terms: Sequence[str] = ("M", "C", "N", "ID"), c
     import dask
     import dask.array as da
 
-    done = np.zeros(plan.chunks, dtype=bool)
-    if out is not None:
-        done = _open_store(out, robot, plan, attrs)
-    todo = [k for k in range(plan.chunks) if not done[k]]
     given_blocks = None
     if given is not None:
         blocks = {name: x.to_delayed().ravel() for name, x in given.items()}
         given_blocks = [{name: b[k] for name, b in blocks.items()} for k in range(plan.chunks)]
-    token = attrs["robot_hash"][:16] + "-" + dask.base.tokenize(attrs["liescrew_sweep"], str(out))
+    # task keys name the sweep: its arguments, the store and the given arrays (Dask names them by content)
+    names = sorted(x.name for x in given.values()) if given is not None else []
+    token = attrs["robot_hash"][:16] + "-" + dask.base.tokenize(attrs["liescrew_sweep"], str(out), names)
     robot_d = dask.delayed(robot, name=f"liescrew-robot-{attrs['robot_hash'][:16]}", traverse=False)
 
     def task(fn, k, kind):
@@ -724,7 +722,7 @@ def sweep(robot: Robot, samples, terms: Sequence[str] = ("M", "C", "N", "ID"), c
         return dask.delayed(fn, pure=True)(robot_d, plan, k, arg, dask_key_name=f"liescrew-{kind}-{token}-{k}")
 
     acc: dict | None = None
-    counter = {"done": int(done.sum())}
+    counter = {"done": 0}
 
     def on_share(share: dict) -> None:
         nonlocal acc
@@ -735,7 +733,10 @@ def sweep(robot: Robot, samples, terms: Sequence[str] = ("M", "C", "N", "ID"), c
         if tick_cb is not None:
             tick_cb(counter["done"], plan.chunks)
 
-    with _scheduler(scheduler, connect_timeout) as (client, local):
+    with _scheduler(scheduler, connect_timeout) as (client, local):  # connected first: no store for a dead address
+        done = np.zeros(plan.chunks, dtype=bool) if out is None else _open_store(out, robot, plan, attrs)
+        todo = [k for k in range(plan.chunks) if not done[k]]
+        counter["done"] = int(done.sum())
         if tick_cb is not None and counter["done"]:
             tick_cb(counter["done"], plan.chunks)
         if out is not None:
