@@ -4,6 +4,7 @@ loopback address, started and stopped here."""
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import socket
@@ -305,6 +306,13 @@ def test_cli_sweep_on_a_cluster_and_its_errors(client2, tmp_path, capsys):
     assert rc == 2 and "other arguments (reduce differ)" in capsys.readouterr().err
     assert cli.main(["sweep", path, "--samples", "10", "--terms", "ID,Q", "--out", str(tmp_path / "x.zarr")]) == 2
     assert "unknown term(s) 'Q'" in capsys.readouterr().err
+    assert cli.main(["sweep", path, "--samples", "500", "--terms", "M", "--reduce", "cond_M", "--chunk", "100",
+                     "--scheduler", "synchronous", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    direct_M = sweep(Robot.from_urdf(path), 500, terms=("M",), chunk=100, scheduler="synchronous").compute()["M"]
+    ev = np.linalg.eigvalsh(direct_M)
+    assert data["chunks"] == 5 and data["out"] is None
+    assert data["reductions"]["cond_M"]["value"] == pytest.approx((ev[:, -1] / ev[:, 0]).max(), rel=1e-12)
     assert cli.main(["sweep", path, "--samples", "10", "--terms", "ID"]) == 2
     assert "give --out" in capsys.readouterr().err
     with pytest.raises(SystemExit):
