@@ -325,3 +325,35 @@ def test_a_missing_dask_or_zarr_is_named(monkeypatch):
     monkeypatch.setitem(sys.modules, "zarr", None)  # import zarr now raises ImportError
     with pytest.raises(ImportError, match=r'zarr is missing\): pip install -e "\.\[sweep\]"'):
         sweep(robot, 10, terms=("M",))
+
+
+def test_reductions_merge_in_any_order_to_the_same_result():
+    from liescrew import reductions as R
+
+    rng = np.random.default_rng(8)
+    n, red = 4, ("max_abs_tau", "quantiles", "cond_M")
+    parts = []
+    for k in range(6):
+        st = {s: rng.normal(size=(50, n)) for s in ("q", "qd", "qdd")}
+        tau = np.clip(rng.standard_cauchy((50, n)) * 10.0 ** rng.integers(-3, 4, (50, n)), -1e5, 1e5)  # magnitudes
+        tau[7] = 5.0 if k in (1, 4) else tau[7]  # a tie candidate
+        A = rng.normal(size=(50, n, n))
+        parts.append((st, {"ID": tau, "M": A @ np.swapaxes(A, 1, 2) + np.eye(n)}, 50 * k))
+    shares = [R.shares(red, start, st, res) for st, res, start in parts]
+    levels = (0.0, 0.1, 0.5, 0.9, 1.0)
+    results = []
+    for order in (range(6), (5, 2, 0, 4, 1, 3)):
+        acc = None
+        for i in order:
+            acc = R.merge(acc, shares[i])
+        results.append(R.summary(red, acc, levels, [f"j{i}" for i in range(n)]))
+    for name in red:
+        for key in results[0][name]:
+            assert np.array_equal(np.asarray(results[0][name][key]), np.asarray(results[1][name][key])), (name, key)
+    tau = np.concatenate([res["ID"] for _, res, _ in parts])
+    exact = np.quantile(tau, levels, axis=0, method="lower")
+    got = results[0]["quantiles"]["tau"]
+    big = np.abs(exact) > 1e-6
+    assert np.all(np.abs(got - exact)[big] <= R.QUANTILE_ACCURACY * np.abs(exact)[big] * (1 + 1e-9))
+    m = results[0]["max_abs_tau"]
+    assert np.array_equal(m["value"], np.abs(tau).max(axis=0)) and np.array_equal(m["index"], np.abs(tau).argmax(axis=0))

@@ -12,14 +12,8 @@ store is) after the chunk's data and its share of the reductions. A sweep starte
 arguments skips the chunks whose flag is set; a chunk whose writing was interrupted has no flag and is
 computed again.
 
-Reductions (``reduce=``) are merged from each chunk's share without keeping the states:
-
-- ``"max_abs_tau"``: per joint, ``max |τ_j|`` over the sweep (τ from ``ID``) and the state where it occurs;
-- ``"quantiles"``: per joint, quantiles of ``τ_j`` from a mergeable log-bucket sketch of relative accuracy
-  :data:`QUANTILE_ACCURACY` for ``1e-6 ≤ |τ| ≤ 1e6`` (smaller values count as 0);
-- ``"cond_M"``: the worst condition number ``λ_max / λ_min`` of ``M(q)`` and the ``q`` where it occurs.
-
-Ties between equal extremes go to the lowest state index, so reductions are deterministic too.
+Reductions (``reduce=``: ``max_abs_tau``, ``quantiles``, ``cond_M``) are merged from each chunk's share without
+keeping the states, deterministically: see :mod:`liescrew.reductions`.
 """
 
 from __future__ import annotations
@@ -34,6 +28,7 @@ from typing import Any, Callable, Iterator, Mapping, Sequence
 
 import numpy as np
 
+from . import reductions
 from .model import Robot
 
 TERMS = ("M", "C", "N", "ID", "FD", "K", "P")
@@ -53,13 +48,6 @@ QD_RANGE = math.pi  # default |q̇| bound where the URDF gives no velocity limit
 LOCAL_SCHEDULER = "threads"
 FORMAT = 1  # version of the store layout
 
-# quantile sketch: bucket i > 0 holds |x| in (X_MIN γ^(i-1), X_MIN γ^i]; its value 2 X_MIN γ^i / (γ + 1) is
-# within QUANTILE_ACCURACY of every |x| in it. Negative values mirror the positive buckets, |x| ≤ X_MIN is 0.
-QUANTILE_ACCURACY = 0.01
-_GAMMA = (1 + QUANTILE_ACCURACY) / (1 - QUANTILE_ACCURACY)
-_X_MIN, _X_MAX = 1e-6, 1e6
-_K = int(math.ceil(math.log(_X_MAX / _X_MIN) / math.log(_GAMMA)))
-_BUCKETS = 2 * _K + 1
 
 
 class SweepError(ValueError):
@@ -121,21 +109,6 @@ def _tail(term: str, n: int) -> tuple[int, ...]:
     return {"M": (n, n), "C": (n, n), "K": (), "P": ()}.get(term, (n,))
 
 
-def _partial_shapes(plan: _Plan) -> dict[str, tuple[tuple[int, ...], str]]:
-    """The per-chunk share of each reduction: name -> (shape, dtype)."""
-    n = plan.dof
-    out: dict[str, tuple[tuple[int, ...], str]] = {}
-    if "max_abs_tau" in plan.reduce:
-        out.update({"max_abs_tau.value": ((n,), "f8"), "max_abs_tau.tau": ((n,), "f8"),
-                    "max_abs_tau.index": ((n,), "i8")})
-        out.update({f"max_abs_tau.{s}": ((n, n), "f8") for s in ("q", "qd", "qdd")})
-    if "cond_M" in plan.reduce:
-        out.update({"cond_M.value": ((), "f8"), "cond_M.index": ((), "i8"), "cond_M.q": ((n,), "f8")})
-    if "quantiles" in plan.reduce:
-        out["quantiles.counts"] = ((n, _BUCKETS), "i8")
-    return out
-
-
 # ---------------------------------------------------------------------------------------------- one chunk
 def chunk_states(plan: _Plan, k: int) -> dict[str, np.ndarray]:
     """The states of chunk ``k``: ``q, qd, qdd, tau`` drawn uniformly in their ranges, always all four and in
@@ -164,100 +137,6 @@ def _states_of(plan: _Plan, k: int, given: Mapping[str, np.ndarray] | None) -> d
     return {name: np.asarray(x, dtype=float) for name, x in given.items()}
 
 
-def _shares(plan: _Plan, start: int, st: Mapping[str, np.ndarray], res: Mapping[str, np.ndarray]) -> dict:
-    """This chunk's share of each reduction (see :func:`_merge`)."""
-    p: dict[str, np.ndarray] = {}
-    if "max_abs_tau" in plan.reduce:
-        tau = res["ID"]
-        i = np.abs(tau).argmax(axis=0)  # first occurrence: the lowest index wins a tie
-        j = np.arange(plan.dof)
-        p["max_abs_tau.value"] = np.abs(tau[i, j])
-        p["max_abs_tau.tau"] = tau[i, j]
-        p["max_abs_tau.index"] = (start + i).astype(np.int64)
-        for s in ("q", "qd", "qdd"):
-            p[f"max_abs_tau.{s}"] = st[s][i]
-    if "cond_M" in plan.reduce:
-        ev = np.linalg.eigvalsh(res["M"])  # ascending; M is symmetric
-        with np.errstate(divide="ignore", invalid="ignore"):
-            cond = np.where(ev[:, 0] > 0, ev[:, -1] / ev[:, 0], np.inf)
-        i = int(cond.argmax())
-        p["cond_M.value"] = np.float64(cond[i])
-        p["cond_M.index"] = np.int64(start + i)
-        p["cond_M.q"] = st["q"][i]
-    if "quantiles" in plan.reduce:
-        p["quantiles.counts"] = _sketch(res["ID"])
-    return p
-
-
-def _sketch(x: np.ndarray) -> np.ndarray:
-    """Per-column bucket counts ``(n, _BUCKETS)`` of ``x (B, n)``, buckets in increasing order of value."""
-    a = np.abs(x)
-    with np.errstate(divide="ignore"):
-        i = np.ceil(np.log(np.maximum(a, _X_MIN) / _X_MIN) / math.log(_GAMMA)).astype(np.int64)
-    i = np.clip(i, 0, _K)  # 0: |x| ≤ X_MIN; above X_MAX: the top bucket
-    pos = np.where(x < 0, _K - i, _K + i)
-    n = x.shape[1]
-    flat = pos + _BUCKETS * np.arange(n)[None, :]
-    return np.bincount(flat.ravel(), minlength=n * _BUCKETS).reshape(n, _BUCKETS)
-
-
-def _bucket_value(pos: np.ndarray) -> np.ndarray:
-    i = pos - _K
-    v = _X_MIN * 2.0 * _GAMMA ** np.abs(i) / (_GAMMA + 1.0)
-    return np.where(i == 0, 0.0, np.sign(i) * v)
-
-
-def _quantiles(counts: np.ndarray, levels: Sequence[float]) -> np.ndarray:
-    """``(L, n)`` quantiles from bucket counts ``(n, _BUCKETS)``: the bucket holding the value of rank
-    ``floor(level (N − 1))`` (NumPy's ``method="lower"``)."""
-    cum = np.cumsum(counts, axis=1)
-    total = cum[:, -1]
-    out = np.empty((len(levels), counts.shape[0]))
-    for a, level in enumerate(levels):
-        rank = np.floor(level * (total - 1)).astype(np.int64)
-        pos = np.array([np.searchsorted(cum[j], rank[j], side="right") for j in range(counts.shape[0])])
-        out[a] = _bucket_value(pos)
-    return out
-
-
-def _merge(acc: dict | None, p: Mapping[str, np.ndarray]) -> dict:
-    """Merges a chunk's share ``p`` into ``acc`` (larger extreme wins, equal ones go to the lower index)."""
-    if acc is None:
-        return {k: np.array(v) for k, v in p.items()}
-    if "max_abs_tau.value" in p:
-        v, a = p["max_abs_tau.value"], acc["max_abs_tau.value"]
-        take = (v > a) | ((v == a) & (p["max_abs_tau.index"] < acc["max_abs_tau.index"]))
-        for key in ("value", "tau", "index", "q", "qd", "qdd"):
-            name = f"max_abs_tau.{key}"
-            acc[name] = np.where(take[:, None] if acc[name].ndim == 2 else take, p[name], acc[name])
-    if "cond_M.value" in p:
-        v, a = float(p["cond_M.value"]), float(acc["cond_M.value"])
-        if v > a or (v == a and int(p["cond_M.index"]) < int(acc["cond_M.index"])):
-            for key in ("value", "index", "q"):
-                acc[f"cond_M.{key}"] = np.array(p[f"cond_M.{key}"])
-    if "quantiles.counts" in p:
-        acc["quantiles.counts"] = acc["quantiles.counts"] + p["quantiles.counts"]
-    return acc
-
-
-def _reductions(plan: _Plan, acc: dict | None, levels: Sequence[float], joint_names: Sequence[str]) -> dict:
-    if acc is None or not plan.reduce:
-        return {}
-    out: dict[str, Any] = {}
-    if "max_abs_tau" in plan.reduce:
-        out["max_abs_tau"] = {"joint_names": list(joint_names),
-                              **{k: acc[f"max_abs_tau.{k}"] for k in ("value", "tau", "index", "q", "qd", "qdd")}}
-    if "quantiles" in plan.reduce:
-        out["quantiles"] = {"joint_names": list(joint_names), "levels": np.asarray(levels, dtype=float),
-                            "tau": _quantiles(acc["quantiles.counts"], levels),
-                            "relative_accuracy": QUANTILE_ACCURACY}
-    if "cond_M" in plan.reduce:
-        out["cond_M"] = {k: acc[f"cond_M.{k}"][()] if k != "q" else acc["cond_M.q"] for k in ("value", "index", "q")}
-        out["cond_M"]["index"] = int(out["cond_M"]["index"])
-        out["cond_M"]["value"] = float(out["cond_M"]["value"])
-    return out
-
-
 def _chunk_arrays(robot: Robot, plan: _Plan, k: int, given=None) -> dict[str, np.ndarray]:
     """Chunk ``k``'s states and terms, for the in-memory result."""
     st = _states_of(plan, k, given)
@@ -269,7 +148,7 @@ def _chunk_shares(robot: Robot, plan: _Plan, k: int, given=None) -> dict[str, np
     """Chunk ``k``'s share of the reductions only (only the terms they need are computed)."""
     st = _states_of(plan, k, given)
     need = tuple(t for t in TERMS if t in {REDUCTION_NEEDS[r] for r in plan.reduce})
-    return _shares(plan, plan.bounds(k)[0], st, _terms(robot, need, st))
+    return reductions.shares(plan.reduce, plan.bounds(k)[0], st, _terms(robot, need, st))
 
 
 def _chunk_store(robot: Robot, plan: _Plan, k: int, given=None) -> dict[str, np.ndarray]:
@@ -279,7 +158,7 @@ def _chunk_store(robot: Robot, plan: _Plan, k: int, given=None) -> dict[str, np.
     st = _states_of(plan, k, given)
     res = _terms(robot, plan.terms, st)
     s, e = plan.bounds(k)
-    shares = _shares(plan, s, st, res)
+    shares = reductions.shares(plan.reduce, s, st, res)
     g = zarr.open_group(plan.out, mode="r+")
     for name in plan.states:
         g[name][s:e] = st[name]
@@ -447,7 +326,7 @@ def _attrs(robot: Robot, plan: _Plan, levels: Sequence[float], given_print: str 
 
     sweep = {"format": FORMAT, "samples": plan.total, "chunk": plan.chunk, "terms": list(plan.terms),
              "states": list(plan.states), "reduce": list(plan.reduce), "quantiles": list(levels),
-             "quantile_accuracy": QUANTILE_ACCURACY}
+             "quantile_accuracy": reductions.QUANTILE_ACCURACY}
     if given_print is None:
         sweep.update(seed=plan.seed, ranges={s: [plan.low[s].tolist(), plan.high[s].tolist()] for s in STATES})
     else:
@@ -505,7 +384,7 @@ def _open_store(out, robot: Robot, plan: _Plan, attrs: dict) -> np.ndarray:
         tail = _tail(name, n)
         g.create_array(name, shape=(N,) + tail, chunks=(c,) + tail, dtype="f8", fill_value=np.nan, overwrite=True)
     meta = g.require_group("_sweep")
-    for name, (shape, dtype) in _partial_shapes(plan).items():
+    for name, (shape, dtype) in reductions.partial_shapes(plan.reduce, plan.dof).items():
         meta.create_array(name, shape=(plan.chunks,) + shape, chunks=(1,) + shape, dtype=dtype, overwrite=True)
     meta.create_array("done", shape=(plan.chunks,), chunks=(1,), dtype="u1", fill_value=0, overwrite=True)
     return np.zeros(plan.chunks, dtype=bool)
@@ -516,7 +395,7 @@ def _stored_shares(out: str, plan: _Plan, done: np.ndarray, acc: dict | None) ->
     import zarr
 
     meta = zarr.open_group(out, mode="r")["_sweep"]
-    names = list(_partial_shapes(plan))
+    names = list(reductions.partial_shapes(plan.reduce, plan.dof))
     if not names:
         return acc
     idx = np.nonzero(done)[0]
@@ -524,7 +403,7 @@ def _stored_shares(out: str, plan: _Plan, done: np.ndarray, acc: dict | None) ->
         ks = idx[a : a + 64]
         block = {name: meta[name].get_orthogonal_selection((ks,)) for name in names}
         for r in range(len(ks)):
-            acc = _merge(acc, {name: block[name][r] for name in names})
+            acc = reductions.merge(acc, {name: block[name][r] for name in names})
     return acc
 
 
@@ -726,7 +605,7 @@ def sweep(robot: Robot, samples, terms: Sequence[str] = ("M", "C", "N", "ID"), c
 
     def on_share(share: dict) -> None:
         nonlocal acc
-        acc = _merge(acc, share) if reduce else None
+        acc = reductions.merge(acc, share) if reduce else None
 
     def tick() -> None:
         counter["done"] += 1
@@ -759,7 +638,7 @@ def sweep(robot: Robot, samples, terms: Sequence[str] = ("M", "C", "N", "ID"), c
                     s, e = plan.bounds(k)
                     blocks.append(da.from_delayed(p[name], shape=(e - s,) + tail, dtype=float))
                 arrays[name] = da.concatenate(blocks, axis=0) if len(blocks) > 1 else blocks[0]
-    reductions = _reductions(plan, acc, levels, robot.joint_names)
-    return SweepResult(arrays, reductions, None if out is None else str(out), plan.chunks,
+    merged = reductions.summary(plan.reduce, acc, levels, robot.joint_names)
+    return SweepResult(arrays, merged, None if out is None else str(out), plan.chunks,
                        computed=len(todo) if (out is not None or reduce) else 0, skipped=int(done.sum()),
                        seconds=time.perf_counter() - t0, attrs=attrs, scheduler=scheduler)

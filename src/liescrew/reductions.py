@@ -1,0 +1,135 @@
+"""The reductions of a sweep: each chunk's share, merged without keeping the states.
+
+- ``"max_abs_tau"``: per joint, ``max |τ_j|`` (τ from ``ID``) and the state where it occurs;
+- ``"quantiles"``: per joint, quantiles of ``τ_j`` from a mergeable log-bucket sketch (integer counts: exact to
+  merge in any order) of relative accuracy :data:`QUANTILE_ACCURACY` for ``1e-6 ≤ |τ| ≤ 1e6`` (smaller values
+  count as 0, larger ones fall in the top bucket);
+- ``"cond_M"``: the worst condition number ``λ_max / λ_min`` of ``M(q)`` and the ``q`` where it occurs.
+
+Ties between equal extremes go to the lowest state index, so the merged result does not depend on the order in
+which the shares arrive.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+# quantile sketch: bucket i > 0 holds |x| in (X_MIN γ^(i-1), X_MIN γ^i]; its value 2 X_MIN γ^i / (γ + 1) is
+# within QUANTILE_ACCURACY of every |x| in it. Negative values mirror the positive buckets, |x| ≤ X_MIN is 0.
+QUANTILE_ACCURACY = 0.01
+_GAMMA = (1 + QUANTILE_ACCURACY) / (1 - QUANTILE_ACCURACY)
+_X_MIN, _X_MAX = 1e-6, 1e6
+_K = int(math.ceil(math.log(_X_MAX / _X_MIN) / math.log(_GAMMA)))
+_BUCKETS = 2 * _K + 1
+
+
+def partial_shapes(reduce: Sequence[str], n: int) -> dict[str, tuple[tuple[int, ...], str]]:
+    """The per-chunk share of each reduction: name -> (shape, dtype)."""
+    out: dict[str, tuple[tuple[int, ...], str]] = {}
+    if "max_abs_tau" in reduce:
+        out.update({"max_abs_tau.value": ((n,), "f8"), "max_abs_tau.tau": ((n,), "f8"),
+                    "max_abs_tau.index": ((n,), "i8")})
+        out.update({f"max_abs_tau.{s}": ((n, n), "f8") for s in ("q", "qd", "qdd")})
+    if "cond_M" in reduce:
+        out.update({"cond_M.value": ((), "f8"), "cond_M.index": ((), "i8"), "cond_M.q": ((n,), "f8")})
+    if "quantiles" in reduce:
+        out["quantiles.counts"] = ((n, _BUCKETS), "i8")
+    return out
+
+
+def shares(reduce: Sequence[str], start: int, st: Mapping[str, np.ndarray], res: Mapping[str, np.ndarray]) -> dict:
+    """A chunk's share of each reduction, from its first state's index ``start``, its states ``st`` and terms
+    ``res`` (see :func:`merge`)."""
+    p: dict[str, np.ndarray] = {}
+    if "max_abs_tau" in reduce:
+        tau = res["ID"]
+        i = np.abs(tau).argmax(axis=0)  # first occurrence: the lowest index wins a tie
+        j = np.arange(tau.shape[1])
+        p["max_abs_tau.value"] = np.abs(tau[i, j])
+        p["max_abs_tau.tau"] = tau[i, j]
+        p["max_abs_tau.index"] = (start + i).astype(np.int64)
+        for s in ("q", "qd", "qdd"):
+            p[f"max_abs_tau.{s}"] = st[s][i]
+    if "cond_M" in reduce:
+        ev = np.linalg.eigvalsh(res["M"])  # ascending; M is symmetric
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cond = np.where(ev[:, 0] > 0, ev[:, -1] / ev[:, 0], np.inf)
+        i = int(cond.argmax())
+        p["cond_M.value"] = np.float64(cond[i])
+        p["cond_M.index"] = np.int64(start + i)
+        p["cond_M.q"] = st["q"][i]
+    if "quantiles" in reduce:
+        p["quantiles.counts"] = _sketch(res["ID"])
+    return p
+
+
+def _sketch(x: np.ndarray) -> np.ndarray:
+    """Per-column bucket counts ``(n, _BUCKETS)`` of ``x (B, n)``, buckets in increasing order of value."""
+    a = np.abs(x)
+    with np.errstate(divide="ignore"):
+        i = np.ceil(np.log(np.maximum(a, _X_MIN) / _X_MIN) / math.log(_GAMMA)).astype(np.int64)
+    i = np.clip(i, 0, _K)  # 0: |x| ≤ X_MIN; above X_MAX: the top bucket
+    pos = np.where(x < 0, _K - i, _K + i)
+    n = x.shape[1]
+    flat = pos + _BUCKETS * np.arange(n)[None, :]
+    return np.bincount(flat.ravel(), minlength=n * _BUCKETS).reshape(n, _BUCKETS)
+
+
+def _bucket_value(pos: np.ndarray) -> np.ndarray:
+    i = pos - _K
+    v = _X_MIN * 2.0 * _GAMMA ** np.abs(i) / (_GAMMA + 1.0)
+    return np.where(i == 0, 0.0, np.sign(i) * v)
+
+
+def _quantiles(counts: np.ndarray, levels: Sequence[float]) -> np.ndarray:
+    """``(L, n)`` quantiles from bucket counts ``(n, _BUCKETS)``: the bucket holding the value of rank
+    ``floor(level (N − 1))`` (NumPy's ``method="lower"``)."""
+    cum = np.cumsum(counts, axis=1)
+    total = cum[:, -1]
+    out = np.empty((len(levels), counts.shape[0]))
+    for a, level in enumerate(levels):
+        rank = np.floor(level * (total - 1)).astype(np.int64)
+        pos = np.array([np.searchsorted(cum[j], rank[j], side="right") for j in range(counts.shape[0])])
+        out[a] = _bucket_value(pos)
+    return out
+
+
+def merge(acc: dict | None, p: Mapping[str, np.ndarray]) -> dict:
+    """Merges a chunk's share ``p`` into ``acc`` (larger extreme wins, equal ones go to the lower index)."""
+    if acc is None:
+        return {k: np.array(v) for k, v in p.items()}
+    if "max_abs_tau.value" in p:
+        v, a = p["max_abs_tau.value"], acc["max_abs_tau.value"]
+        take = (v > a) | ((v == a) & (p["max_abs_tau.index"] < acc["max_abs_tau.index"]))
+        for key in ("value", "tau", "index", "q", "qd", "qdd"):
+            name = f"max_abs_tau.{key}"
+            acc[name] = np.where(take[:, None] if acc[name].ndim == 2 else take, p[name], acc[name])
+    if "cond_M.value" in p:
+        v, a = float(p["cond_M.value"]), float(acc["cond_M.value"])
+        if v > a or (v == a and int(p["cond_M.index"]) < int(acc["cond_M.index"])):
+            for key in ("value", "index", "q"):
+                acc[f"cond_M.{key}"] = np.array(p[f"cond_M.{key}"])
+    if "quantiles.counts" in p:
+        acc["quantiles.counts"] = acc["quantiles.counts"] + p["quantiles.counts"]
+    return acc
+
+
+def summary(reduce: Sequence[str], acc: dict | None, levels: Sequence[float], joint_names: Sequence[str]) -> dict:
+    if acc is None or not reduce:
+        return {}
+    out: dict[str, Any] = {}
+    if "max_abs_tau" in reduce:
+        out["max_abs_tau"] = {"joint_names": list(joint_names),
+                              **{k: acc[f"max_abs_tau.{k}"] for k in ("value", "tau", "index", "q", "qd", "qdd")}}
+    if "quantiles" in reduce:
+        out["quantiles"] = {"joint_names": list(joint_names), "levels": np.asarray(levels, dtype=float),
+                            "tau": _quantiles(acc["quantiles.counts"], levels),
+                            "relative_accuracy": QUANTILE_ACCURACY}
+    if "cond_M" in reduce:
+        out["cond_M"] = {k: acc[f"cond_M.{k}"][()] if k != "q" else acc["cond_M.q"] for k in ("value", "index", "q")}
+        out["cond_M"]["index"] = int(out["cond_M"]["index"])
+        out["cond_M"]["value"] = float(out["cond_M"]["value"])
+    return out
