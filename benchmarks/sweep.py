@@ -101,43 +101,60 @@ def peak_mib() -> float:
     return float("nan")
 
 
+def _loop_chunks(args) -> None:
+    robot, plan, ks = args
+    for k in ks:
+        _chunk_shares(robot, plan, k)
+
+
 def scaling_part(robot: Robot, say, samples: int, chunk: int, repeats: int) -> None:
-    """Compute only (a torque envelope, nothing written): the plain loop, 1 and 2 worker processes, by turns."""
+    """Compute only (a torque envelope, nothing written), by turns: the plain loop, 1 and 2 Dask worker
+    processes, and, as the machine's own ceiling, the same chunks split over 1 or 2 plain processes (no Dask)."""
+    from concurrent.futures import ProcessPoolExecutor
+    from multiprocessing import get_context
+
     c1, one = cluster(1)
     c2, two = cluster(2)
     kw = dict(terms=("ID",), chunk=chunk, reduce=("max_abs_tau",))
     for client in (one, two):
         sweep(robot, 2 * chunk, scheduler=client, **kw)  # warm up
+    plan, _, _, _ = _prepare(robot, samples, ("ID",), chunk, None, 0, ("max_abs_tau",), None, (0.5,))
+    pool = ProcessPoolExecutor(2, mp_context=get_context("spawn"))
+    list(pool.map(_loop_chunks, [(robot, plan, [0]), (robot, plan, [1])]))  # warm up
 
-    def loop(_out):
-        plan, _, _, _ = _prepare(robot, samples, ("ID",), chunk, None, 0, ("max_abs_tau",), None, (0.5,))
-        for k in range(plan.chunks):
-            _chunk_shares(robot, plan, k)
+    def split(parts: int):
+        ks = list(range(plan.chunks))
+        return lambda _o: list(pool.map(_loop_chunks, [(robot, plan, ks[i::parts]) for i in range(parts)]))
 
-    runs: dict = {"plain loop": [], "1 worker": [], "2 workers": []}
+    runs: dict = {"plain loop": [], "1 worker": [], "2 workers": [], "1 plain process": [], "2 plain processes": []}
     load0 = os.getloadavg()[0]
     for _ in range(repeats):
-        runs["plain loop"].append(rate(loop, samples, 1)[0])
+        runs["plain loop"].append(rate(lambda _o: _loop_chunks((robot, plan, range(plan.chunks))), samples, 1)[0])
         runs["1 worker"].append(rate(lambda _o: sweep(robot, samples, scheduler=one, **kw), samples, 1, one)[0])
         runs["2 workers"].append(rate(lambda _o: sweep(robot, samples, scheduler=two, **kw), samples, 1, two)[0])
+        runs["1 plain process"].append(rate(split(1), samples, 1)[0])
+        runs["2 plain processes"].append(rate(split(2), samples, 1)[0])
         print("  scaling", {k: f"{v[-1]:.4g}" for k, v in runs.items()}, file=sys.stderr, flush=True)
+    pool.shutdown()
     for client, c in ((one, c1), (two, c2)):
         client.close()
         c.close()
     med = {k: float(np.median(v)) for k, v in runs.items()}
     ratios = [b / a for a, b in zip(runs["1 worker"], runs["2 workers"])]
+    plain = [b / a for a, b in zip(runs["1 plain process"], runs["2 plain processes"])]
     say(f"Compute only (`ID` of Panda reduced to `max_abs_tau`, nothing written), {samples:,} states, chunks of "
-        f"{chunk:,}, {repeats} turns of plain loop / 1 worker / 2 workers (load average {load0:.1f} → "
-        f"{os.getloadavg()[0]:.1f}):")
+        f"{chunk:,}, {repeats} turns (load average {load0:.1f} → {os.getloadavg()[0]:.1f}); the last two columns "
+        "split the same chunks over 1 or 2 plain processes without Dask, the machine's own ceiling:")
     say()
-    say("| | plain loop | 1 worker process | 2 worker processes |")
-    say("|---|---|---|---|")
+    say("| | " + " | ".join(runs) + " |")
+    say("|---|" + "---|" * len(runs))
     say("| states/s, median [min–max] | " + " | ".join(
         f"{med[k]:,.0f} [{min(runs[k]):,.0f}–{max(runs[k]):,.0f}]" for k in runs) + " |")
     say()
     say(f"- 2 workers / 1 worker: median **{np.median(ratios):.2f}×** (per turn: "
-        f"{', '.join(f'{r:.2f}' for r in ratios)}; target ≥ 1.7); Dask overhead, 1 worker against the loop: "
-        f"**{(med['plain loop'] / med['1 worker'] - 1) * 100:+.1f} %** (target ≤ 10 %)")
+        f"{', '.join(f'{r:.2f}' for r in ratios)}; target ≥ 1.7); without Dask, 2 processes / 1 process: "
+        f"**{np.median(plain):.2f}×** (per turn: {', '.join(f'{r:.2f}' for r in plain)}); Dask overhead, 1 worker "
+        f"against the loop: **{(med['plain loop'] / med['1 worker'] - 1) * 100:+.1f} %** (target ≤ 10 %)")
     say()
 
 
