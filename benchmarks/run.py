@@ -324,13 +324,13 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="small batches, few repeats (a smoke run)")
     ap.add_argument("--out", default=str(Path(__file__).with_name("RESULTS.md")), help="where to write")
     ap.add_argument("--figure", default=None, help="where to draw docs/speed.png (full run: docs/speed.png)")
+    ap.add_argument("--previous", metavar="RESULTS.md", help="the results of an earlier commit on the same machine, "
+                    "appended for comparison (the no-regression check)")
     args = ap.parse_args(argv)
     folder = tempfile.mkdtemp()
     os.environ.setdefault("LIESCREW_CACHE_DIR", str(Path(folder) / "cache"))
-    chain30 = Path(folder) / "random_chain_30.urdf"
-    chain30.write_text(random_robot.random_urdf(30, seed=30, massless_fraction=0.0))
     cases = [("3R arm", robots.find("3r")), ("UR5", robots.find("ur5_robot")), ("Panda", robots.find("panda")),
-             ("Talos (talos_full_v2)", robots.find("talos_full_v2")), ("random 30-joint chain", chain30)]
+             ("Talos (talos_full_v2)", robots.find("talos_full_v2"))]
     figure = args.figure
     if args.quick:
         batches, repeats, inner, dofs, sB, works, cB = (100,), 2, 20, (3, 5), 100, (4096,), 1000
@@ -376,6 +376,12 @@ def main(argv=None) -> int:
     for term, bound in (("ID", 1.1), ("FD", 1.1), ("M", 2.1), ("C", 2.1)):
         out.append(f"| {NAMES[term]} grows as dofᵖ, p ≤ {bound} | {exps[term]:.2f} | {'yes' if exps[term] <= bound else 'no'} |")
     out.append(f"\nTotal benchmark time: {time.perf_counter() - t0:.0f} s.\n")
+    if args.previous:
+        prev = Path(args.previous).read_text().splitlines()
+        out.append("## Before: the same benchmark at the last commit before the compiled backends\n")
+        out.append("Run on the same machine just before this one, with that commit's own `benchmarks/run.py` "
+                   "(the `generic` path was then the only one); its tables, headings demoted:\n")
+        out += [("#" + x if x.startswith("#") else x) for x in prev[1:]]
     Path(args.out).write_text("\n".join(out))
     print("\n".join(out))
     return 0

@@ -21,16 +21,9 @@ from .soa import bracket, bracket_dual, dot, inertia_apply, inertia_matrix, oute
 Array = NDArray[np.float64]
 
 
-def aba(robot, q: Array, qd: Array, tau: Array) -> Array:
-    """``q̈ = M⁻¹(τ − C q̇ − N)``; raises ``LinAlgError`` naming a joint that moves no mass."""
-    qdd, D, scale = articulated(robot, q, qd, tau)
-    check_pivots(robot, D, scale)
-    return qdd
-
-
 def articulated(robot, q: Array, qd: Array, tau: Array) -> tuple[Array, Array, Array]:
     """The recursion itself: ``(q̈, D, scale)``, each ``(n, B)``. ``D_i = S_iᵀ IA_i S_i`` is the articulated
-    inertia along joint i and ``scale_i = tr IA_i ≥ max|IA_i|`` (IA_i is PSD) its scale, for :func:`check_pivots`.
+    inertia along joint i and ``scale_i = tr IA_i ≥ max|IA_i|`` (IA_i is PSD) its scale, which ``Robot.forward_dynamics`` checks (naming the joint and the configuration).
     Straight-line in the values (no test on them), so that it can be traced (:mod:`liescrew.codegen`)."""
     kin = kinematics.world(robot, q)
     S, base = kin.S, kin.base
@@ -52,7 +45,7 @@ def articulated(robot, q: Array, qd: Array, tau: Array) -> tuple[Array, Array, A
     if base is not None:  # the free base's own IA_b = I_b, pA_b = −ad_{V_b}ᵀ I_b V_b
         IAb = inertia_matrix(base.m, base.h, base.J)
         pAb = -bracket_dual(Vb, inertia_apply(base.m, base.h, base.J, Vb))
-    with np.errstate(divide="ignore", invalid="ignore"):  # a zero D_i is reported by check_pivots, by joint
+    with np.errstate(divide="ignore", invalid="ignore"):  # a zero D_i is reported by the caller, by joint
         for i in reversed(range(n)):  # backward: articulated inertias
             U[i] = np.einsum("ijb,jb->ib", IA[i], S[i])  # U_i = IA_i S_i
             D[i] = dot(S[i], U[i])  # D_i = S_iᵀ U_i
@@ -86,18 +79,3 @@ def articulated(robot, q: Array, qd: Array, tau: Array) -> tuple[Array, Array, A
     trace = np.broadcast_to(np.einsum("iib->b", IAb), (6, B))  # the base's pivots are checked on its scale
     return np.concatenate([dTb, qdd]), np.concatenate([Db, D]), np.concatenate([trace, scale])
 
-
-def check_pivots(robot, D: Array, scale: Array) -> None:
-    """Raises ``LinAlgError`` naming the joint whose articulated inertia vanishes (to rounding), ``(n, B)``."""
-    bad = ~(D > 1e-12 * np.maximum(1.0, scale))
-    if bad.any():
-        i = int(np.nonzero(bad.any(axis=1))[0].max())  # the deepest: the one the others inherit from
-        o = 6 if robot.floating else 0
-        if i < o:
-            raise np.linalg.LinAlgError(
-                f"M(q) is singular: the floating base of {robot.name!r} has a singular articulated inertia "
-                f"(pivot {np.nanmin(D[i]):.3g} of its 6x6 block): the robot has no mass or no rotational inertia")
-        raise np.linalg.LinAlgError(
-            f"M(q) is singular: joint '{robot.joint_names[i - o]}' moves no mass (articulated inertia "
-            f"{np.nanmin(D[i]):.3g} along its axis)"
-        )
