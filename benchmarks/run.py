@@ -83,9 +83,10 @@ def bench_robots(cases, batches, repeats, single_inner, out):
     out.append("## Per configuration, side by side\n")
     out.append("µs per call (one configuration) and per configuration (a batch of B, liescrew per batch / B), for "
                "every backend, and Pinocchio called per configuration from a Python loop on the same "
-               "configurations. Ratio = liescrew / Pinocchio (below 1: liescrew is faster). `numba` batches use "
-               "both cores (`prange`); a kernel above `compiled.MAX_NUMBA_OPS` runs the `compiled` code instead "
-               "(marked *).\n")
+               "configurations. Ratio = liescrew / Pinocchio (below 1: liescrew is faster). `numba` batches of at least "
+               "`compiled.PARALLEL_MIN` use both cores (`prange`); a kernel above `compiled.MAX_NUMBA_OPS` runs the "
+               "`compiled` code instead (marked *), and a matrix kernel above `compiled.MAX_ROWS_MATRIX_OPS` runs "
+               "its batches on the generic kernels (marked †).\n")
     ratios = {}
     for label, path in cases:
         robots_ = {b: Robot.from_urdf(path, backend=b) for b in BACKENDS}
@@ -114,6 +115,7 @@ def bench_robots(cases, batches, repeats, single_inner, out):
                     ratios[(label, term, B, b)] = r
                     k = robots_[b]._kernel(KERNEL[term]) if b != "generic" else None
                     star = "*" if b == "numba" and (k is None or k.how != "numba") else ""
+                    star += "†" if B > 1 and k is not None and k.batch is None else ""
                     cells.append(fmt(med * 1e6) + star)
                     rs.append(f"{r:.2f}")
                 out.append(f"| {NAMES[term]} | " + " | ".join(cells) + f" | {fmt(pmed * 1e6)} | " + " | ".join(rs) + " |")
@@ -336,7 +338,7 @@ def main(argv=None) -> int:
         batches, repeats, inner, dofs, sB, works, cB = (100,), 2, 20, (3, 5), 100, (4096,), 1000
         cases = cases[:2]
     else:
-        batches, repeats, inner, dofs, sB, works, cB = (10_000,), 7, 200, (5, 10, 20, 40, 70, 100), 2000, \
+        batches, repeats, inner, dofs, sB, works, cB = (100, 10_000), 7, 200, (5, 10, 20, 40, 70, 100), 2000, \
             (8192, 32768), 20_000
         figure = figure or str(Path(__file__).resolve().parents[1] / "docs" / "speed.png")
     t0 = time.perf_counter()

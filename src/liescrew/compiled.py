@@ -40,6 +40,17 @@ BACKENDS = ("generic", "compiled", "numba")
 FORMAT = 2  # bump when the generated code changes shape: old cache entries are then never read
 MAX_OPS = 400_000  # above this, tracing and Python's compiler take longer than the generic path saves
 MAX_NUMBA_OPS = 5_000  # numba compiles 1-3 ms per generated line here: above this the first call waits too long
+# The matrix kernels (CRBA, C, the derivatives) on NumPy rows lose to the generic kernels, which are vectorised
+# over the joints, once their program passes this size (Talos' CRBA, 11,643 lines: 36 vs 23 µs per configuration
+# at B = 10,000; Panda's C, 4,802 lines: 5.3 vs 12.5, see benchmarks/RESULTS.md): above it, batches of such a
+# kernel run the generic path (single calls still run the generated code).
+MAX_ROWS_MATRIX_OPS = 8_000
+MATRIX_KERNELS = ("crba", "coriolis", "rnea_derivatives")
+# On NumPy rows each generated line costs about a microsecond of Python per chunk whatever its length, so a chunk
+# of b configurations runs the generated code only while it has at most ROWS_OPS_PER_CONFIGURATION · b lines
+# (UR5's C, 2,427 lines: 18 vs 16 µs per configuration at B = 100, 2.5 vs 7.9 at B = 10,000); smaller chunks
+# run the generic kernels, whose NumPy calls grow with the joints, not with the lines.
+ROWS_OPS_PER_CONFIGURATION = 10
 PARALLEL_MIN = 4096  # numba batches of at least this many configurations use every core
 SLOW_COMPILE = 2.0  # seconds: a first call that compiles for longer says so once on stderr
 
@@ -100,7 +111,8 @@ def model_hash(robot) -> str:
 
 
 class Kernel:
-    """One kernel of one robot: ``single(*xs)`` on ``(n,)`` arrays, ``batch(*xs)`` on ``(B, n)`` arrays.
+    """One kernel of one robot: ``single(*xs)`` on ``(n,)`` arrays, ``batch(*xs)`` on ``(B, n)`` arrays (``None``:
+    batches run the generic kernels, see :data:`MAX_ROWS_MATRIX_OPS`).
     ``path`` is the module's file, ``ops`` the number of assignments, ``how`` what runs (``"python"`` or
     ``"numba"``)."""
 
@@ -151,6 +163,8 @@ class Compiled:
         else:
             single, batch = _python(mod, name, n_out)
             how = "python"
+            if name in MATRIX_KERNELS and ops > MAX_ROWS_MATRIX_OPS:
+                batch = None  # batches: the generic kernels are faster
         k = Kernel(name, n_out, single, batch, path, ops, how)
         if backend == "numba":  # compile now (numba compiles at the first call), from its cache where it has one
             k.single(*[robot.neutral() if a == "q" else np.zeros(robot.nv) for a in KERNELS[name][1]])

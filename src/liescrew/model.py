@@ -752,7 +752,8 @@ class Robot:
                     check_quaternions(xs[0][None], "q")
                 return k.single(*xs).reshape(tail)
         lead, flat = self._states(**arrays)
-        if k is None:
+        b = min(flat[0].shape[0], batch.COMPILED_CHUNK)  # configurations per chunk
+        if k is None or k.batch is None or (k.how == "python" and k.ops > _compiled.ROWS_OPS_PER_CONFIGURATION * b):
             kernel = _batch_last(_aba.articulated if name == "aba" else _GENERIC[name], self)
             chunk = batch.chunk_for(nv, matrix)
         else:
