@@ -369,3 +369,21 @@ def test_pinocchio_conversions_of_a_fixed_robot(random_files):
     q2, v2 = validate.from_pinocchio(robot, qp, vp)
     np.testing.assert_allclose(np.cos(q2), np.cos(q), atol=1e-14)  # continuous joints come back modulo 2π
     np.testing.assert_allclose(v2, v)
+
+
+def test_a_humanoid_in_free_flight_keeps_energy_and_momentum_for_5_s():
+    """The issue's test as stated: a humanoid (simple_humanoid, 29 joints) thrown into free flight without gravity,
+    5 s at dt = 1e-3 with RK4 (RKMK4 on the base): energy and all six components of the spatial momentum about the
+    world origin constant to ≤ 1e-8 relative (the compiled kernels make it ~15 s of wall time)."""
+    from liescrew.simulate import simulate
+
+    robot = Robot.from_urdf(robots.find("simple_humanoid"), floating=True, gravity=(0, 0, 0), backend="compiled")
+    rng = np.random.default_rng(21)
+    q0, v0 = robot.random_configuration(rng), 0.5 * rng.normal(size=robot.nv)
+    traj = simulate(robot, q0, v0, 5.0, 1e-3)
+    assert traj.q.shape == (5001, robot.nq)
+    E = traj.energy
+    assert np.abs(E - E[0]).max() <= 1e-8 * abs(E[0])
+    h = robot.spatial_momentum(traj.q, traj.qd)
+    assert np.abs(h - h[0]).max() <= 1e-8 * np.abs(h[0]).max()
+    assert np.abs(traj.qd[-1, 6:] - v0[6:]).max() > 1e-2  # the limbs did move
