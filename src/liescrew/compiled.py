@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import hashlib
 import importlib.util
-import math
 import os
 import sys
 import tempfile
@@ -110,6 +109,11 @@ def model_hash(robot) -> str:
     return h.hexdigest()[:24]
 
 
+def robot_folder(robot) -> Path:
+    """The robot's folder in the cache, named by the model's hash."""
+    return cache_dir() / f"{_safe(robot.name)}-{model_hash(robot)}"
+
+
 class Kernel:
     """One kernel of one robot: ``single(*xs)`` on ``(n,)`` arrays, ``batch(*xs)`` on ``(B, n)`` arrays (``None``:
     batches run the generic kernels, see :data:`MAX_ROWS_MATRIX_OPS`).
@@ -145,7 +149,7 @@ class Compiled:
 
     def status(self, robot) -> dict:
         """What is cached on disk for this robot: ``{kernel: bool}``, and where."""
-        folder = cache_dir() / f"{_safe(robot.name)}-{model_hash(robot)}"
+        folder = robot_folder(robot)
         return {"folder": str(folder), **{k: _read(folder / f"{k}.py") is not None for k in kernels_for(robot)}}
 
     def _build(self, robot, name: str, backend: str) -> Kernel | None:
@@ -218,8 +222,7 @@ def module_source(robot, name: str) -> tuple[str, int, int]:
 
 def module_file(robot, name: str) -> tuple[Path, int, int]:
     """The cached module of kernel ``name`` (generated and written if missing, stale or corrupt)."""
-    folder = cache_dir() / f"{_safe(robot.name)}-{model_hash(robot)}"
-    path = folder / f"{name}.py"
+    path = robot_folder(robot) / f"{name}.py"
     text = _read(path)
     if text is not None:
         ops, n_out = _header_numbers(text)
@@ -325,11 +328,6 @@ def _numba(mod, name: str, n_out: int):
     return single, batch
 
 
-def compile_all(robot, backend: str) -> dict[str, Kernel | None]:
-    """Generates (and for numba compiles) every kernel now: ``liescrew compile``."""
-    return {k: robot._compiled.get(robot, k, backend) for k in kernels_for(robot)}
-
-
 def standalone_module(robot) -> str:
     """One module with every kernel, NumPy and :mod:`math` only: ``liescrew compile URDF --python OUT.py``.
 
@@ -368,5 +366,3 @@ def forward_dynamics(q, qd, tau):
 ''')
     return "".join(parts)
 
-
-_ = math  # the generated modules import math themselves

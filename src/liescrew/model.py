@@ -12,6 +12,7 @@ generalized forces of size ``nv = 6 + n`` — the base's body twist ``(ω, v)`` 
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass, field
 from typing import Callable, Literal, Mapping, Sequence
@@ -19,13 +20,9 @@ from typing import Callable, Literal, Mapping, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import aba as _aba
 from . import batch, lagrange
 from . import compiled as _compiled
 from . import jacobian as _jacobian
-from . import coriolis as _coriolis
-from . import crba as _crba
-from . import rnea as _rnea
 
 Array = NDArray[np.float64]
 Method = Literal["recursive", "lagrange"]
@@ -40,8 +37,6 @@ def _frozen(a: ArrayLike, dtype=float) -> np.ndarray:
 def _finite_single(args: tuple, kwargs: dict, where: dict[str, int]) -> bool:
     """Whether the states are 1-d float arrays (one configuration) with finite entries only: checked on Python
     floats, which is cheaper than NumPy for a few numbers (a single call is a few microseconds in all)."""
-    import math
-
     for name, k in where.items():
         x = args[k] if k < len(args) else kwargs.get(name)
         if x is None:
@@ -754,7 +749,7 @@ class Robot:
         lead, flat = self._states(**arrays)
         b = min(flat[0].shape[0], batch.COMPILED_CHUNK)  # configurations per chunk
         if k is None or k.batch is None or (k.how == "python" and k.ops > _compiled.ROWS_OPS_PER_CONFIGURATION * b):
-            kernel = _batch_last(_aba.articulated if name == "aba" else _GENERIC[name], self)
+            kernel = _batch_last(_compiled.KERNELS[name][0], self)  # the kernel the code was generated from
             chunk = batch.chunk_for(nv, matrix)
         else:
             kernel = k.batch
@@ -909,10 +904,6 @@ def _base_inertia(frames: dict, link_inertias: dict) -> Array:
             m, c, J = link_inertias[link]
             I = I + spatial_inertia.transform(spatial_inertia.spatial(m, c, J), se3.inv(H))
     return I
-
-
-_GENERIC = {"crba": _crba.crba, "coriolis": _coriolis.coriolis, "gravity": _rnea.gravity, "rnea": _rnea.rnea,
-            "rnea_derivatives": _compiled.KERNELS["rnea_derivatives"][0]}
 
 
 
