@@ -63,16 +63,6 @@ def central(robot: Robot, q, qd, qdd, h: float = 1e-6):
     return dq, dv
 
 
-def cpu_name() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="B = 100, 3 repeats")
@@ -87,7 +77,7 @@ def main(argv=None) -> int:
              f"Produced by `python benchmarks/derivatives.py{' --quick' if args.quick else ''}`; medians of "
              f"{repeats} repeats, B = {B} configurations, µs per configuration.", "",
              f"- date: {datetime.datetime.now().strftime('%Y-%m-%d %H:%M')}",
-             f"- CPU: {cpu_name()}, {os.cpu_count()} cores (shared), {platform.system()} {platform.release()}",
+             f"- CPU: {validate.cpu_name()}, {os.cpu_count()} cores (shared), {platform.system()} {platform.release()}",
              f"- Python {platform.python_version()}, NumPy {np.__version__}, Pinocchio {pin.__version__}, "
              f"liescrew {liescrew.__version__}", "",
              "| robot | dof | ID (RNEA) | both RNEA derivatives | ratio to ID (target ≤ 4) | Pinocchio "

@@ -304,14 +304,7 @@ def bench_symbolic(repeats, inner, B, folder, out):
 
 
 def machine() -> list[str]:
-    cpu = platform.processor() or "unknown"
-    try:
-        for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
+    cpu = validate.cpu_name()
     return [
         f"- date: {datetime.datetime.now().strftime('%Y-%m-%d %H:%M')}",
         f"- machine: {cpu}, {os.cpu_count()} cores, {platform.system()} {platform.release()}",

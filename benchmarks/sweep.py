@@ -25,20 +25,10 @@ from pathlib import Path
 import numpy as np
 
 import liescrew
-from liescrew import Robot, robots
+from liescrew import Robot, robots, validate
 from liescrew.sweep import _chunk_shares, _chunk_store, _open_store, _prepare, sweep
 
 HERE = Path(__file__).resolve().parent
-
-
-def cpu_name() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def cluster(n_workers: int, threads: int = 1, processes: bool = True, trim: bool = False):
@@ -176,7 +166,7 @@ def main() -> int:
     load = os.getloadavg()
     say("# Sweeps on Dask (`benchmarks/sweep.py`)")
     say()
-    say(f"{datetime.date.today()}, CPU: {cpu_name()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+    say(f"{datetime.date.today()}, CPU: {validate.cpu_name()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
         f"NumPy {np.__version__}, liescrew {liescrew.__version__}. **The machine was shared with other jobs "
         f"while this ran (load average {load[0]:.1f} at the start)**: the numbers are noisy and low.")
     say()

@@ -356,6 +356,19 @@ def check(name: str, path: str | Path, samples: int = 20, seed: int = 0, toleran
                   error=error)
 
 
+def cpu_name() -> str:
+    """The CPU's model name (``/proc/cpuinfo``), for the benchmarks' reports: speed depends on it."""
+    import platform
+
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
 def environment() -> dict:
     """Versions, machine and date, for reports."""
     import datetime
