@@ -60,13 +60,13 @@ KERNELS: dict[str, tuple[Callable, tuple[str, ...]]] = {
     "crba": (crba.crba, ("q",)),
     "coriolis": (coriolis.coriolis, ("q", "qd")),
     "aba": (aba.articulated, ("q", "qd", "tau")),
-    "rnea_derivatives": (derivatives.rnea_derivatives, ("q", "qd", "qdd")),  # (∂τ/∂q, ∂τ/∂q̇), fixed base
+    "rnea_derivatives": (derivatives.rnea_derivatives, ("q", "qd", "qdd")),  # (∂τ/∂q, ∂τ/∂q̇)
 }
 
 
 def kernels_for(robot) -> tuple[str, ...]:
-    """The kernels a robot has (the derivatives are for fixed-base robots so far)."""
-    return tuple(k for k in KERNELS if not (robot.floating and k == "rnea_derivatives"))
+    """The kernels a robot has: every one, fixed base or floating."""
+    return tuple(KERNELS)
 
 
 def numba_available() -> bool:

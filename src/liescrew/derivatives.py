@@ -41,21 +41,27 @@ Array = NDArray[np.float64]
 
 
 def rnea_derivatives(robot, q: Array, qd: Array, qdd: Array) -> Array:
-    """``(∂τ/∂q, ∂τ/∂q̇)`` as one ``(2, n, n, B)`` array, ``[0, i, k] = ∂τ_i/∂q_k``, ``[1, i, k] = ∂τ_i/∂q̇_k``."""
-    n, B = q.shape
+    """``(∂τ/∂q, ∂τ/∂q̇)`` as one ``(2, nv, nv, B)`` array, ``[0, i, k] = ∂τ_i/∂q_k``, ``[1, i, k] = ∂τ_i/∂q̇_k``
+    (``q`` ``(nq, B)``; a floating robot's base block first, ``∂/∂q`` along the base's body twist)."""
     kin = kinematics.world(robot, q)
-    S, m = kin.S, kin.m
+    (vb, qd), (ab, qdd) = kinematics.split(robot, qd, True), kinematics.split(robot, qdd, True)
+    n, B = qd.shape
+    S, m, base = kin.S, kin.m, kin.base
     a0 = np.concatenate([0 * robot.gravity, -robot.gravity])[:, None] + 0 * q[0]  # a_0 = (0, −g⃗)
+    if base is not None:  # the free base: world twist V_b = Σ_k S_bk T_bk, acceleration a_0 + Σ_k S_bk Ṫ_bk
+        Sb = base.S
+        Vb = np.einsum("kxb,kb->xb", Sb, vb)
+        Ab = a0 + np.einsum("kxb,kb->xb", Sb, ab)
     v = np.zeros((n, 6, B), dtype=q.dtype)
     for i in range(n):  # forward: v_i = v_λ + S_i q̇_i
         lam = robot.parent[i]
-        v[i] = S[i] * qd[i] if lam < 0 else v[lam] + S[i] * qd[i]
+        v[i] = (v[lam] if lam >= 0 else 0 if base is None else Vb) + S[i] * qd[i]
     Sd = bracket(v, S)  # Ṡ_i = ad_{v_i} S_i (= ad_{v_λ} S_i, since ad_{S_i} S_i = 0)
     c = S * qdd[:, None] + Sd * qd[:, None]  # what joint i adds to its body's acceleration
     a = np.zeros((n, 6, B), dtype=q.dtype)
     for i in range(n):  # forward: a_i = a_λ + S_i q̈_i + Ṡ_i q̇_i
         lam = robot.parent[i]
-        a[i] = (a0 if lam < 0 else a[lam]) + c[i]
+        a[i] = (a[lam] if lam >= 0 else a0 if base is None else Ab) + c[i]
     # ψ_i = ad_{a_λ} S_i + ad_{v_λ} Ṡ_i = ad_{a_i} S_i + ad_{v_i} Ṡ_i (the q̇_i, q̈_i parts cancel: ad_X Y = −ad_Y X)
     psi = bracket(a, S) + bracket(v, Sd)
     P = inertia_apply(m, kin.h, kin.J, v)  # P_i = I_i v_i
@@ -81,8 +87,9 @@ def rnea_derivatives(robot, q: Array, qd: Array, qdd: Array) -> Array:
     # with BC_k X = İC_k X − ad_Xᵀ PC_k:
     Phi_q = IC(psi) + inertia_apply(0.0, dh, dJ, Sd) - bracket_dual(Sd, P) - bracket_dual(S, f)  # IC ψ + BC Ṡ − ad_Sᵀ FC
     Phi_v = 2.0 * IC(Sd) + G - K  # 2 IC_k Ṡ_k + BC_k S_k
-    out = np.zeros((2, n, n, B), dtype=q.dtype)
-    dq, dv = out[0], out[1]
+    o = 0 if base is None else 6
+    out = np.zeros((2, o + n, o + n, B), dtype=q.dtype)
+    dq, dv = out[0, o:, o:], out[1, o:, o:]
     for i in range(n):
         j = robot.ancestors[i]  # j ⪯ i, root first
         # ∂τ_i/∂x_j for the ancestors j of i (and j = i)
@@ -92,14 +99,50 @@ def rnea_derivatives(robot, q: Array, qd: Array, qdd: Array) -> Array:
         s = j[:-1]
         dq[s, i] = np.einsum("jxb,xb->jb", S[s], Phi_q[i])
         dv[s, i] = np.einsum("jxb,xb->jb", S[s], Phi_v[i])
+    if base is not None:
+        _base_derivatives(robot, out, a0, Sb, Vb, base, U1, U2, Phi_q, Phi_v, hC, JC, dh, dJ, P)
     return out
 
 
+def _base_derivatives(robot, out, a0, Sb, Vb, base, U1, U2, Phi_q, Phi_v, hC, JC, dh, dJ, P) -> None:
+    """The free base's rows and columns of :func:`rnea_derivatives`, written into ``out`` ``(2, 6 + n, 6 + n, B)``.
+
+    The base's six coordinates are six screws ``S_bk`` (the columns of ``Ad_{H_b^0}``) on one body, every body's
+    ancestor and each other's: moving ``q_bk`` (``H_b → H_b exp(ê_k ε)``) turns the whole robot, base included,
+    about ``S_bk``, and leaves only ``a_0`` behind. In the terms of the module's derivation: ``ψ_bk = ad_{a_0} S_bk``
+    and no ``Ṡ`` (the parent, the world, does not move). For ``q̇``, ``∂v_j/∂T_bk = S_bk`` and (the base's own
+    ``Σ_k ad_{V_b} S_bk T_bk = ad_{V_b} V_b`` is zero) ``∂a_j/∂T_bk = ad_{S_bk}(v_j − V_b) = ad_{S_bk} v_j + E_bk``
+    with ``E_bk = ad_{V_b} S_bk`` in place of a joint's ``2 Ṡ_k``. The base's generalized force is ``S_bᵀ F_T``, the
+    whole robot's wrench; ``IC_T``, ``İC_T``, ``PC_T``, ``FC_T`` are the whole robot's composites."""
+    roots = robot.constants.roots
+    Ib = base.m, base.h, base.J
+    Pb = inertia_apply(*Ib, Vb)  # the base's own P_b = I_b V_b and İ_b (its f_b cancels: FC_T only turns)
+    dhb, dJb = inertia_rate(*Ib, Vb)
+    # the whole robot's composites: the base plus the subtrees hanging from it
+    hT, JT = base.h + hC[roots].sum(axis=0), base.J + JC[roots].sum(axis=0)
+    dhT, dJT = dhb + dh[roots].sum(axis=0), dJb + dJ[roots].sum(axis=0)
+    PT = Pb + P[roots].sum(axis=0)
+    psi_b = bracket(a0[None], Sb)  # ψ_bk = ad_{a_0} S_bk
+    E_b = bracket(Vb[None], Sb)  # E_bk = ad_{V_b} S_bk
+    U1T = inertia_apply(robot.constants.base.m_tot, hT, JT, Sb)  # IC_T S_bl
+    U2T = inertia_apply(0.0, dhT, dJT, Sb) + bracket_dual(Sb, PT[None])  # BC_Tᵀ S_bl = İC_T S_bl + ad_{S_bl}ᵀ PC_T
+    dq, dv = out[0], out[1]
+    # joints i below the base (k ⪯ i): ∂τ_i/∂q_bk = (IC_i S_i)ᵀ ψ_bk,  ∂τ_i/∂T_bk = (IC_i S_i)ᵀ E_bk + (BC_iᵀ S_i)ᵀ S_bk
+    dq[6:, :6] = np.einsum("ixb,kxb->ikb", U1, psi_b)
+    dv[6:, :6] = np.einsum("ixb,kxb->ikb", U1, E_b) + np.einsum("ixb,kxb->ikb", U2, Sb)
+    # the base's own block, the same with the whole robot's composites
+    dq[:6, :6] = np.einsum("lxb,kxb->lkb", U1T, psi_b)
+    dv[:6, :6] = np.einsum("lxb,kxb->lkb", U1T, E_b) + np.einsum("lxb,kxb->lkb", U2T, Sb)
+    # the base's rows for the joints k below it (base ≺ k): S_blᵀ Φ_k
+    dq[:6, 6:] = np.einsum("lxb,kxb->lkb", Sb, Phi_q)
+    dv[:6, 6:] = np.einsum("lxb,kxb->lkb", Sb, Phi_v)
+
 
 def wrench_torque_derivative(robot, q: Array, wrenches: dict, frame: str = "local") -> Array:
-    """``∂(Σ_links J_linkᵀ W_link)/∂q``, ``(B, n, n)`` (batch first, as :mod:`liescrew.jacobian`), for wrenches
-    ``W = (m, f)`` held constant in ``frame`` (each ``(6,)`` or ``(B, 6)``). With ``W⁰`` the wrench in world
-    coordinates and ``τ_j = S_jᵀ W⁰`` for the joints ``j ⪯ b`` that move the link's body ``b``:
+    """``∂(Σ_links J_linkᵀ W_link)/∂q``, ``(B, nq) -> (B, nv, nv)`` (batch first, as :mod:`liescrew.jacobian`), for
+    wrenches ``W = (m, f)`` held constant in ``frame`` (each ``(6,)`` or ``(B, 6)``). With ``W⁰`` the wrench in world
+    coordinates and ``τ_j = S_jᵀ W⁰`` for the joints ``j ⪯ b`` that move the link's body ``b`` (a floating robot's
+    base coordinates are six more screws ``S_bk``, ancestors of every body and of each other, never strictly):
 
     - ``"world"``: ``W⁰`` is fixed, only ``S_j`` turns: ``∂τ_j/∂q_k = (ad_{S_k} S_j)ᵀ W⁰`` for ``k ⪯ j``;
     - ``"local"``: ``W⁰ = Ad_{H_0^link}ᵀ W`` turns with the link, ``∂W⁰/∂q_k = −ad_{S_k}ᵀ W⁰``: the two cancel for
@@ -108,35 +151,43 @@ def wrench_torque_derivative(robot, q: Array, wrenches: dict, frame: str = "loca
       per unit ``q̇_k``: the world case plus ``ω_jᵀ (ṗ_k × f)`` for ``j, k ⪯ b``.
     """
     from . import jacobian as _jacobian
-    from . import kinematics
+    from . import se3
 
     if frame not in _jacobian.FRAMES:
         raise ValueError(f"frame must be one of {', '.join(_jacobian.FRAMES)}, got {frame!r}")
-    B, n = q.shape
-    D = np.zeros((B, n, n))
+    B, nv = q.shape[0], robot.nv
+    D = np.zeros((B, nv, nv))
     if not wrenches:
         return D
     kin = kinematics.forward(robot, q)
-    w, v = kin.S[..., :3], kin.S[..., 3:]
+    S, anc = kin.S, robot.ancestor  # anc[a, b] = a ⪯ b
+    strict = anc & ~np.eye(robot.dof, dtype=bool)  # a ≺ b
+    Hb = kinematics.base_pose(robot, q)
+    if Hb is not None:  # the base's six screws first: ancestors of every body and of each other, none strictly
+        S = np.concatenate([np.swapaxes(se3.Ad(Hb), -1, -2), S], axis=1)
+        anc = np.block([[np.ones((6, nv), dtype=bool)], [np.zeros((robot.dof, 6), dtype=bool), anc]])
+        strict = np.block([[np.zeros((6, 6), dtype=bool), np.ones((6, robot.dof), dtype=bool)],
+                           [np.zeros((robot.dof, 6), dtype=bool), strict]])
+    o = nv - robot.dof
+    w, v = S[..., :3], S[..., 3:]
     wk, vk, wj, vj = w[:, None], v[:, None], w[:, :, None], v[:, :, None]
     AD = np.concatenate([np.cross(wk, wj), np.cross(wk, vj) + np.cross(vk, wj)], axis=-1)  # [b, j, k] = ad_{S_k} S_j
-    anc = robot.ancestor  # anc[a, b] = a ⪯ b
     for link, W in wrenches.items():
         W = np.asarray(W, dtype=float)
         if W.shape[-1:] != (6,):
             raise ValueError(f"the wrench on {link!r} must have shape (..., 6) (moment first), got {W.shape}")
         W = np.broadcast_to(W, (B, 6)) if W.ndim == 1 else W.reshape(-1, 6)
         body, H_lb = _jacobian.link_frame(robot, link)
-        if body < 0:
-            continue  # welded to the base: no joint feels it
-        H = kin.H[:, body] @ H_lb
+        if body < 0 and Hb is None:
+            continue  # welded to the fixed base: no joint feels it
+        H = (kin.H[:, body] if body >= 0 else Hb) @ H_lb
         R, p = H[:, :3, :3], H[:, :3, 3]
-        moves = anc[:, body]  # j ⪯ body
+        moves = anc[:, o + body] if body >= 0 else np.arange(nv) < 6  # j ⪯ body (the base's alone: welded to it)
         below = anc.T & moves[:, None]  # [j, k]: k ⪯ j ⪯ body
         if frame == "local":
             Rm, Rf = np.einsum("bij,bj->bi", R, W[:, :3]), np.einsum("bij,bj->bi", R, W[:, 3:])
             W0 = np.concatenate([Rm + np.cross(p, Rf), Rf], axis=-1)
-            above = anc & ~np.eye(n, dtype=bool) & moves[None, :]  # [j, k]: j ≺ k ⪯ body
+            above = strict & moves[None, :]  # [j, k]: j ≺ k ⪯ body
             D -= np.einsum("bjkx,bx->bjk", AD, W0) * above
             continue
         m, f = W[:, :3], W[:, 3:]
