@@ -106,6 +106,7 @@ def base_parameters(robot: Robot, friction: bool = False, samples: int | None = 
     about ten equations per parameter). See the module docstring."""
     import scipy.linalg
 
+    robot._fixed_base_only("identify.base_parameters")
     n = robot.dof
     names = parameter_names(robot, friction)
     p = len(names)
@@ -222,6 +223,7 @@ def fit(robot: Robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, tau: ArrayLik
     Raises ``ValueError`` for NaN rows, wrong shapes, too few samples or data that leave a base parameter
     undetermined (not exciting enough), naming the problem.
     """
+    robot._fixed_base_only("identify.fit")
     arrays = _check_states(robot, q=q, qd=qd, qdd=qdd, tau=tau)
     q, qd, qdd, tau = arrays["q"], arrays["qd"], arrays["qdd"], arrays["tau"]
     N, n = q.shape

@@ -71,6 +71,7 @@ def read_csv(robot: Robot, path: str | Path, window: int = 11, order: int = 3) -
     """Reads a CSV with a header row: ``q_<joint>`` and ``tau_<joint>`` for every joint, optionally ``qd_<joint>``,
     ``qdd_<joint>`` (all joints or none) and ``t``. Missing ``qd``/``qdd`` come from :func:`differentiate`.
     Raises ``ValueError`` naming the file and the problem (missing/unknown columns, non-numbers, NaN rows)."""
+    robot._fixed_base_only("identify.read_csv")
     path = Path(path)
     try:
         with path.open(newline="") as fh:
@@ -153,6 +154,7 @@ def excitation(robot: Robot, duration: float = 20.0, rate: float = 100.0, harmon
     """A periodic Fourier-series trajectory (Swevers et al. 1997) for every joint, ``(t, q, q̇, q̈)``:
     ``q_j(t) = q0_j + Σ_l (a_jl sin(l ω t) − b_jl cos(l ω t)) / (l ω)``, ``ω = 2π base_frequency``, random
     coefficients scaled so that ``q`` stays within 90 % of the joint's range (``±π`` when unlimited)."""
+    robot._fixed_base_only("identify.excitation")
     rng = np.random.default_rng(seed)
     n = robot.dof
     lo = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)

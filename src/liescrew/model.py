@@ -719,7 +719,8 @@ class Robot:
 
     def _fixed_base_only(self, what: str) -> None:
         if self.floating:
-            raise ValueError(f"{what} is for fixed-base robots so far; {self.name!r} was loaded with floating=True")
+            raise ValueError(f"{what} is for fixed-base robots so far; {self.name!r} was loaded with floating=True "
+                             "(its regressor, Robot.regressor, is not: it has the base's rows and ten columns)")
 
     # ------------------------------------------------------------------ the recursive kernels, on every backend
     def _kernel(self, name: str) -> "_compiled.Kernel | None":
@@ -760,76 +761,97 @@ class Robot:
 
     # ------------------------------------------------------------------ inertial parameters and the regressor
     def inertial_parameters(self, friction: bool = False) -> Array:
-        """``π``, ``(10 n,)``: ten numbers per moving body ``(m, m c_x, m c_y, m c_z, I_xx, I_xy, I_yy, I_xz,
-        I_yz, I_zz)`` (Pinocchio's order), the rotational inertia about the body frame's origin in body axes;
-        a body is a moving joint's child link with every link welded to it (see :attr:`body_names`). With
-        ``friction=True`` the viscous and Coulomb coefficients follow, ``(b_1 … b_n, f_1 … f_n)``: ``(12 n,)``."""
+        """``π``, ``(10 b,)``: ten numbers per body ``(m, m c_x, m c_y, m c_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz)``
+        (Pinocchio's order), the rotational inertia about the body frame's origin in body axes; the bodies are a
+        floating robot's free base first (:attr:`root` with every link welded to it), then each moving joint's
+        child link with every link welded to it (see :attr:`body_names`), so ``b = n`` or ``1 + n``. With
+        ``friction=True`` the joints' viscous and Coulomb coefficients follow, ``(b_1 … b_n, f_1 … f_n)``."""
         from .regressor import parameters_of
 
-        pi = parameters_of(self.inertia).reshape(-1)
+        I = np.concatenate([self.base_inertia[None], self.inertia]) if self.floating else self.inertia
+        pi = parameters_of(I).reshape(-1)
         return np.concatenate([pi, self.damping, self.friction]) if friction else pi
 
+    @property
+    def parameter_bodies(self) -> tuple[str, ...]:
+        """The link naming each body of :meth:`inertial_parameters`: ``(root,) + body_names`` for a floating robot."""
+        return ((self.root,) if self.floating else ()) + tuple(self.body_names)
+
     def with_inertial_parameters(self, pi: ArrayLike) -> "Robot":
-        """A new robot with the inertial parameters ``π`` (``(10 n,)``, or ``(12 n,)`` with friction, as
+        """A new robot with the inertial parameters ``π`` (``(10 b,)``, or ``(10 b + 2 n,)`` with friction, as
         :meth:`inertial_parameters`). Raises ``ValueError`` naming the body whose numbers are not physical
         (negative or non-finite mass, a rotational inertia about the centre of mass that is not positive
         semidefinite, a first moment on a massless body), as the URDF loader does."""
         from .regressor import inertia_of, physical_problem
 
-        n = self.dof
+        n, names = self.dof, self.parameter_bodies
+        nb = len(names)
         x = np.asarray(pi, dtype=float)
-        if x.shape not in ((10 * n,), (12 * n,)):
-            raise ValueError(f"the inertial parameters of {self.name!r} must have shape ({10 * n},) (10 per body) "
-                             f"or ({12 * n},) (with friction), got {x.shape}")
+        if x.shape not in ((10 * nb,), (10 * nb + 2 * n,)):
+            base = " (the floating base first)" if self.floating else ""
+            raise ValueError(f"the inertial parameters of {self.name!r} must have shape ({10 * nb},) (10 per body"
+                             f"{base}) or ({10 * nb + 2 * n},) (with friction), got {x.shape}")
         if not np.all(np.isfinite(x)):
             raise ValueError("the inertial parameters must be finite, got NaN or inf")
-        body = x[: 10 * n].reshape(n, 10)
-        for i in range(n):
+        body = x[: 10 * nb].reshape(nb, 10)
+        for i in range(nb):
             problem = physical_problem(body[i])
             if problem:
-                raise ValueError(f"body {self.body_names[i]!r} (joint {self.joint_names[i]!r}): {problem}")
-        new = self.inertia_with(inertia_of(body))
-        if x.shape == (12 * n,):
-            if np.any(x[10 * n:] < 0):
+                what = "the floating base" if self.floating and i == 0 else \
+                    f"joint {self.joint_names[i - nb + n]!r}"
+                raise ValueError(f"body {names[i]!r} ({what}): {problem}")
+        I = inertia_of(body)
+        new = self.inertia_with(I[nb - n:], I[0] if self.floating else None)
+        if x.shape == (10 * nb + 2 * n,):
+            if np.any(x[10 * nb:] < 0):
                 raise ValueError("friction coefficients (damping, Coulomb) must be non-negative")
-            new = new.with_friction(damping=x[10 * n : 11 * n], friction=x[11 * n:])
+            new = new.with_friction(damping=x[10 * nb : 10 * nb + n], friction=x[10 * nb + n:])
         return new
 
-    def inertia_with(self, inertia: ArrayLike) -> "Robot":
-        """The same robot with the bodies' 6x6 inertias ``(n, 6, 6)`` (body frames) replaced. Each body's inertia is
-        put on its own link; links welded to it (merged at loading) get none, so that :attr:`link_inertias`
-        describes the same robot (for writing it back as URDF)."""
+    def inertia_with(self, inertia: ArrayLike, base_inertia: ArrayLike | None = None) -> "Robot":
+        """The same robot with the bodies' 6x6 inertias ``(n, 6, 6)`` (body frames) replaced, and a floating
+        robot's ``base_inertia`` ``(6, 6)`` (base frame) if given. Each body's inertia is put on its own link
+        (the base's on :attr:`root`); links welded to it (merged at loading) get none, so that
+        :attr:`link_inertias` describes the same robot (for writing it back as URDF)."""
         from dataclasses import replace
 
         from .inertia import com_of, mass_of
 
         I = np.asarray(inertia, dtype=float)
+        moved = [(body, link, I[body]) for body, link in enumerate(self.body_names)]
+        extra = {}
+        if base_inertia is not None:
+            if not self.floating:
+                raise ValueError(f"{self.name!r} has a fixed base: it has no base_inertia to set")
+            extra["base_inertia"] = np.asarray(base_inertia, dtype=float)
+            moved.append((-1, self.root, extra["base_inertia"]))
         links = dict(self.link_inertias)
+        bodies = {body for body, _, _ in moved}
         for link, (body, _) in self.frames.items():
-            if body >= 0 and link in links:
+            if body in bodies and link in links:
                 links[link] = (0.0, np.zeros(3), np.zeros((3, 3)))
-        for i, link in enumerate(self.body_names):
-            m, c = float(mass_of(I[i])), com_of(I[i])
+        for _, link, Ii in moved:
+            m, c = float(mass_of(Ii)), com_of(Ii)
             C = np.array([[0.0, -c[2], c[1]], [c[2], 0.0, -c[0]], [-c[1], c[0], 0.0]])
-            links[link] = (m, c, I[i, :3, :3] + m * (C @ C))  # J_c = J_o + m c̃ c̃
-        return replace(self, inertia=I, link_inertias=links)
+            links[link] = (m, c, Ii[:3, :3] + m * (C @ C))  # J_c = J_o + m c̃ c̃
+        return replace(self, inertia=I, link_inertias=links, **extra)
 
     def regressor(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, friction: bool = False) -> Array:
-        """``Y(q, q̇, q̈)`` with ``inverse_dynamics(q, qd, qdd) = Y @ inertial_parameters()``: ``(..., n) ->
-        (..., n, 10 n)``, body ``i``'s columns ``10 i … 10 i + 9``. With ``friction=True`` ``2 n`` columns follow,
-        ``diag(q̇)`` and ``diag(sign q̇)``, so that ``Y @ inertial_parameters(friction=True)`` is
+        """``Y(q, q̇, q̈)`` with ``inverse_dynamics(q, qd, qdd) = Y @ inertial_parameters()``: ``(..., nv) ->
+        (..., nv, 10 b)``, body ``k``'s columns ``10 k … 10 k + 9`` (bodies as :meth:`inertial_parameters`: a
+        floating robot's base first). With ``friction=True`` ``2 n`` columns follow, ``diag(q̇)`` and
+        ``diag(sign q̇)`` on the joints' rows, so that ``Y @ inertial_parameters(friction=True)`` is
         ``inverse_dynamics(q, qd, qdd, friction=True)``."""
         from . import regressor as _regressor
 
-        self._fixed_base_only("regressor")
         lead, flat = self._states(q=q, qd=qd, qdd=qdd)
-        n = self.dof
-        chunk = max(64, batch.MATRIX_WORK // max(10 * n * n, 1))
-        Y = batch.run(_batch_last(_regressor.regressor, self), lead, flat, (n, 10 * n), chunk=chunk)
+        n, nv, p = self.dof, self.nv, 10 * len(self.parameter_bodies)
+        chunk = max(64, batch.MATRIX_WORK // max(p * nv, 1))
+        Y = batch.run(_batch_last(_regressor.regressor, self), lead, flat, (nv, p), chunk=chunk)
         if not friction:
             return Y
-        qd = np.broadcast_to(np.asarray(qd, dtype=float), lead + (n,))
-        eye = np.eye(n)
+        qd = np.broadcast_to(np.asarray(qd, dtype=float), lead + (nv,))[..., nv - n:]
+        eye = np.eye(nv)[:, nv - n:]  # the joints' rows: a free base has no friction
         return np.concatenate([Y, qd[..., None, :] * eye, np.sign(qd)[..., None, :] * eye], axis=-1)
 
     # ------------------------------------------------------------------ derivatives of the dynamics
@@ -845,18 +867,17 @@ class Robot:
         to ``∂τ/∂q``."""
         from . import derivatives as _derivatives
 
-        self._fixed_base_only("inverse_dynamics_derivatives")
-        n = self.dof
-        both = self._run("rnea_derivatives", (2, n, n), True, q=q, qd=qd, qdd=qdd)
+        nv, o = self.nv, self.nv - self.dof
+        both = self._run("rnea_derivatives", (2, nv, nv), True, q=q, qd=qd, qdd=qdd)
         lead = both.shape[:-3]
         dq, dv = both[..., 0, :, :], both[..., 1, :, :]
-        if friction:
-            qd = np.broadcast_to(np.asarray(qd, dtype=float), lead + (n,))
+        if friction:  # on the joints only, never on a free base
+            qd = np.broadcast_to(np.asarray(qd, dtype=float), lead + (nv,))[..., o:]
             slope = np.broadcast_to(self.damping, qd.shape)
             if friction_smoothing is not None:
                 eps = float(friction_smoothing)
                 slope = slope + self.friction / (eps * np.cosh(qd / eps) ** 2)
-            dv = dv + slope[..., None] * np.eye(n)
+            dv = dv + np.concatenate([np.zeros(lead + (o,)), slope], axis=-1)[..., None] * np.eye(nv)
         if wrenches:
             Bn = int(np.prod(lead, dtype=np.int64))
             Ws = {}
@@ -867,9 +888,9 @@ class Robot:
                 except ValueError:
                     raise ValueError(f"the wrench on {link!r} must have shape (..., 6) broadcasting to "
                                      f"{lead + (6,)}, got {W.shape}") from None
-            qf = np.broadcast_to(np.asarray(q, dtype=float), lead + (n,)).reshape(Bn, n)
+            qf = np.broadcast_to(np.asarray(q, dtype=float), lead + (self.nq,)).reshape(Bn, self.nq)
             D = _derivatives.wrench_torque_derivative(self, qf, Ws, wrench_frame)
-            dq = dq - D.reshape(lead + (n, n))
+            dq = dq - D.reshape(lead + (nv, nv))
         return dq, dv
 
     def forward_dynamics_derivatives(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *, friction: bool = False,
@@ -886,7 +907,7 @@ class Robot:
         qdd = self.forward_dynamics(q, qd, tau, **parts)
         dq, dv = self.inverse_dynamics_derivatives(q, qd, qdd, friction=friction, friction_smoothing=friction_smoothing,
                                                    wrenches=wrenches, wrench_frame=wrench_frame)
-        M = self.mass_matrix(np.broadcast_to(np.asarray(q, dtype=float), qdd.shape))
+        M = self.mass_matrix(np.broadcast_to(np.asarray(q, dtype=float), qdd.shape[:-1] + (self.nq,)))
         Minv = np.linalg.inv(M)
         Minv = 0.5 * (Minv + np.swapaxes(Minv, -1, -2))
         return -Minv @ dq, -Minv @ dv, Minv

@@ -46,41 +46,63 @@ def _sym_apply(w: Array) -> Array:
 
 
 def regressor(robot, q: Array, qd: Array, qdd: Array) -> Array:
-    """``Y`` with ``τ = Y π``: ``q``, ``qd``, ``qdd`` ``(n, B)`` → ``(n, 10 n, B)``, body ``i``'s columns
-    ``10 i … 10 i + 9`` in the order of :data:`PARAMETER_NAMES`."""
-    n, B = q.shape
+    """``Y`` with ``τ = Y π``: ``q`` ``(nq, B)``, ``qd``, ``qdd`` ``(nv, B)`` → ``(nv, 10 b, B)``, ``b`` bodies of ten
+    columns each in the order of :data:`PARAMETER_NAMES`: a floating robot's base first, then body ``i`` of joint
+    ``i``. The base's rows are ``S_bᵀ A⁰`` with its six world screws, as any joint's."""
+    qb, qj = kinematics.split(robot, q)
+    (vb, qd), (ab, qdd) = kinematics.split(robot, qd, True), kinematics.split(robot, qdd, True)
+    n, B = qd.shape
     k = robot.constants
-    R, p = kinematics.local(robot, q)  # Xup_i = H_i^λ(q)
+    R, p = kinematics.local(robot, qj)  # Xup_i = H_i^λ(q)
     S = k.screw
+    if qb is None:  # a fixed base at rest "accelerates" upwards, a_0 = (0, −g⃗)
+        a0 = np.concatenate([0 * robot.gravity, -robot.gravity])[:, None] + 0 * q[0]
+        v0 = 0 * a0
+    else:  # a free base moves with its own body twist; a_b = Ṫ_b + (0, −R_bᵀ g⃗) as in rnea.py
+        Rb = kinematics.quaternion_rotation(qb[3:7])
+        v0, a0 = vb, np.concatenate([ab[:3], ab[3:] - np.einsum("jib,j->ib", Rb, robot.gravity)])
     v = np.zeros((n, 6, B), dtype=q.dtype)
     a = np.zeros((n, 6, B), dtype=q.dtype)
-    a0 = np.concatenate([0 * robot.gravity, -robot.gravity])[:, None] + 0 * q[0]  # a_0 = (0, −g⃗)
     for i in range(n):  # forward: v_i = Xup_i v_λ + S_i q̇_i,  a_i = Xup_i a_λ + S_i q̈_i + ad_{v_i} S_i q̇_i
         lam = robot.parent[i]
-        vp = twist_to_child(R[i], p[i], v[lam]) if lam >= 0 else 0 * a0
-        ap = twist_to_child(R[i], p[i], a[lam] if lam >= 0 else a0)
-        v[i] = vp + S[i] * qd[i]
-        a[i] = ap + S[i] * qdd[i] + bracket(v[i], S[i]) * qd[i]
+        v[i] = twist_to_child(R[i], p[i], v[lam] if lam >= 0 else v0) + S[i] * qd[i]
+        a[i] = twist_to_child(R[i], p[i], a[lam] if lam >= 0 else a0) + S[i] * qdd[i] + bracket(v[i], S[i]) * qd[i]
+    # to world coordinates, A⁰ = Ad_{H_0^i}ᵀ A with H_i^0 = (R, p), and each joint's world screw S_j
+    kin = kinematics.world(robot, q, inertia=False)
+    A0 = _to_world(kin.R, kin.p, _wrench_columns(v, a))  # (n, 10, 6, B)
+    o, ob = (0, 0) if qb is None else (6, 10)  # the base's rows and its ten columns
+    Y = np.zeros((o + n, ob + 10 * n, B), dtype=q.dtype)
+    if o:
+        Ab0 = _to_world(kin.base.R[None], kin.base.p[None], _wrench_columns(v0[None], a0[None]))[0]
+        Y[:6, :10] = np.einsum("lxb,cxb->lcb", kin.base.S, Ab0)  # = A_b itself (base coordinates)
+        # the base's rows for every body: S_blᵀ A_i⁰ (it carries the whole robot)
+        Y[:6, 10:] = np.einsum("lxb,icxb->licb", kin.base.S, A0).reshape(6, 10 * n, B)
+    for i in range(n):  # Y[j, block i] = S_jᵀ A_i⁰ for j ⪯ i
+        j = robot.ancestors[i]
+        Y[o + j, ob + 10 * i : ob + 10 * i + 10] = np.einsum("jxb,cxb->jcb", kin.S[j], A0[i])
+    return Y
+
+
+def _wrench_columns(v: Array, a: Array) -> Array:
+    """``A(v, a)`` with ``f = I a − ad_vᵀ (I v) = A π`` for body twists and accelerations ``(m, 6, B)`` (body
+    coordinates): ``(m, 10, 6, B)``, the parameter axis in front of the wrench components ``(m, f)``."""
     w, u, wd, ud = v[:, :3], v[:, 3:], a[:, :3], a[:, 3:]
     abar = ud + cross(w, u)  # ā = u̇ + ω × u
     W = _hat(w)
     zero3 = 0 * _hat(abar)
-    # A_i as (n, 10, 6, B): the parameter axis in front, the wrench components (m, f) at -2
     top = np.concatenate([0 * abar[:, :, None], -_hat(abar),  # m column: no moment;  h: −ā × h
                           _sym_apply(wd) + np.einsum("nijb,njcb->nicb", W, _sym_apply(w))], axis=2)
     bottom = np.concatenate([abar[:, :, None], _hat(wd) + np.einsum("nijb,njcb->nicb", W, W),
                              np.concatenate([zero3, zero3], axis=2)], axis=2)
-    A = np.swapaxes(np.concatenate([top, bottom], axis=1), 1, 2)  # (n, 10, 6, B)
-    # to world coordinates, A⁰ = Ad_{H_0^i}ᵀ A = (R m + p × R f, R f) with H_i^0 = (R, p)
-    kin = kinematics.world(robot, q, inertia=False)
-    Rm = np.einsum("nijb,ncjb->ncib", kin.R, A[:, :, :3])
-    Rf = np.einsum("nijb,ncjb->ncib", kin.R, A[:, :, 3:])
-    A0 = np.concatenate([Rm + cross(kin.p[:, None], Rf), Rf], axis=2)
-    Y = np.zeros((n, 10 * n, B), dtype=q.dtype)
-    for i in range(n):  # Y[j, block i] = S_jᵀ A_i⁰ for j ⪯ i
-        j = robot.ancestors[i]
-        Y[j, 10 * i : 10 * i + 10] = np.einsum("jxb,cxb->jcb", kin.S[j], A0[i])
-    return Y
+    return np.swapaxes(np.concatenate([top, bottom], axis=1), 1, 2)
+
+
+def _to_world(R: Array, p: Array, A: Array) -> Array:
+    """``Ad_{H_0^i}ᵀ A = (R m + p × R f, R f)`` for the columns ``A`` ``(m, 10, 6, B)`` of bodies at ``H_i^0 = (R, p)``
+    (``(m, 3, 3, B)``, ``(m, 3, B)``)."""
+    Rm = np.einsum("nijb,ncjb->ncib", R, A[:, :, :3])
+    Rf = np.einsum("nijb,ncjb->ncib", R, A[:, :, 3:])
+    return np.concatenate([Rm + cross(p[:, None], Rf), Rf], axis=2)
 
 
 
