@@ -387,3 +387,18 @@ def test_a_humanoid_in_free_flight_keeps_energy_and_momentum_for_5_s():
     h = robot.spatial_momentum(traj.q, traj.qd)
     assert np.abs(h - h[0]).max() <= 1e-8 * np.abs(h[0]).max()
     assert np.abs(traj.qd[-1, 6:] - v0[6:]).max() > 1e-2  # the limbs did move
+
+
+def test_a_defective_base_inertia_is_part_of_the_free_base(tmp_path):
+    """The loader's warning says where a defective inertia goes: on a floating robot the root link is the free
+    base, which enters every term (on a fixed one it never does)."""
+    path = tmp_path / "flat_base.urdf"
+    path.write_text('<robot name="f"><link name="base"><inertial><mass value="1"/>'
+                    '<inertia ixx="1" iyy="1" izz="3" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+                    '<link name="a"><inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" '
+                    'iyz="0"/></inertial></link><joint name="j" type="continuous"><parent link="base"/>'
+                    '<child link="a"/><axis xyz="0 0 1"/></joint></robot>')
+    with pytest.warns(UserWarning, match="triangle inequality.*part of the free base; used as written"):
+        Robot.from_urdf(path, floating=True)
+    with pytest.warns(UserWarning, match="welded to the fixed base, it never enters M, C or N"):
+        Robot.from_urdf(path)

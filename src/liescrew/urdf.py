@@ -361,7 +361,8 @@ def _build(urdf: yourdfpy.URDF, name: str, label: str, source: str | None, stric
             msg = f"link '{link_name}' (mass {m:.6g} kg) has {what}"
             if strict:
                 raise _fail(path, msg)
-            where = ("welded to the fixed base, it never enters M, C or N; " if body < 0 else
+            where = ("part of the free base; " if body < 0 and floating else
+                     "welded to the fixed base, it never enters M, C or N; " if body < 0 else
                      f"merged into body '{bodies[body]}'; " if links[link_name].name != bodies[body] else "")
             warnings.warn(f"{path}: {msg} ({where}used as written; strict=True refuses it)", URDFWarning,
                           stacklevel=5)
