@@ -45,6 +45,28 @@ def arm3r() -> Robot:
     return Robot.from_urdf(robots.find("3r"))
 
 
+def central(f, x, h=1e-6):
+    """``∂f/∂x`` by central differences over the last axis, ``(..., n)`` → ``(..., m, n)`` (tests only: the
+    library never differentiates numerically)."""
+    cols = []
+    for k in range(x.shape[-1]):
+        e = np.zeros(x.shape[-1])
+        e[k] = h
+        cols.append((f(x + e) - f(x - e)) / (2 * h))
+    return np.stack(cols, axis=-1)
+
+
+def on_the_group(robot: Robot, f, q, h=1e-6):
+    """``∂f(q ⊕ δ)/∂δ`` at ``δ = 0`` by central differences, ``(..., nq)`` → ``(..., m, nv)``: ``q ⊕ δ`` is
+    ``Robot.integrate`` (a floating base moves along its body twist; joints plainly)."""
+    cols = []
+    for k in range(robot.nv):
+        e = np.zeros(robot.nv)
+        e[k] = h
+        cols.append((f(robot.integrate(q, e)) - f(robot.integrate(q, -e))) / (2 * h))
+    return np.stack(cols, axis=-1)
+
+
 def states(robot: Robot, batch: tuple[int, ...] = (), seed: int = 0):
     rng = np.random.default_rng(seed)
     shape = batch + (robot.dof,)

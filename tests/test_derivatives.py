@@ -6,30 +6,30 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from conftest import central, on_the_group
 from liescrew import Robot, robots
 from liescrew.validate import PinocchioModel, random_states, relative_error
 
 REAL = ["3r", "ur5_robot", "kinova", "double_pendulum", "panda"]
 # chains and trees with revolute, continuous, prismatic and fixed joints and massless links
 RANDOM = [(7, 0, False), (6, 11, True), (9, 3, True), (8, 5, False)]
+# free flyers: legged robots, a lone free body, a floating arm, random floating trees with a massive base
+FLOATING = ["solo12", "anymal", "quadrotor_base", "ur5_robot"]
+RANDOM_FLOATING = [(5, 801), (9, 802)]
+PARAMS = (REAL + [f"random{k}" for k in range(len(RANDOM))] + [f"{name}:floating" for name in FLOATING]
+          + [f"random{k}:floating" for k in range(len(RANDOM_FLOATING))])
 
 
-@pytest.fixture(scope="module", params=REAL + [f"random{k}" for k in range(len(RANDOM))])
+@pytest.fixture(scope="module", params=PARAMS)
 def robot(request, random_files) -> Robot:
-    if request.param in REAL:
-        return Robot.from_urdf(robots.find(request.param))
-    n, seed, tree = RANDOM[int(request.param[6:])]
+    name, floating = request.param.split(":")[0], request.param.endswith(":floating")
+    if not name.startswith("random"):
+        return Robot.from_urdf(robots.find(name), floating=floating)
+    if floating:
+        n, seed = RANDOM_FLOATING[int(name[6:])]
+        return Robot.from_urdf(random_files(n, seed, tree=True, base_inertial=True), floating=True)
+    n, seed, tree = RANDOM[int(name[6:])]
     return Robot.from_urdf(random_files(n, seed, tree=tree))
-
-
-def central(f, x, h=1e-6):
-    """``∂f/∂x`` by central differences over the last axis, ``(..., n)`` → ``(..., m, n)``."""
-    cols = []
-    for k in range(x.shape[-1]):
-        e = np.zeros(x.shape[-1])
-        e[k] = h
-        cols.append((f(x + e) - f(x - e)) / (2 * h))
-    return np.stack(cols, axis=-1)
 
 
 def test_random_robots_cover_every_kind(random_files):
@@ -45,12 +45,19 @@ def test_random_robots_cover_every_kind(random_files):
     assert kinds == {"revolute", "continuous", "prismatic"} and fixed > 0 and massless > 0
 
 
+def test_random_floating_trees_cover_every_kind(random_files):
+    kinds = set()
+    for n, seed in RANDOM_FLOATING:
+        kinds |= set(Robot.from_urdf(random_files(n, seed, tree=True, base_inertial=True), floating=True).joint_types)
+    assert kinds == {"revolute", "continuous", "prismatic"}
+
+
 def test_rnea_derivatives_against_pinocchio(robot):
     ref = PinocchioModel(robot)
     pin, iv = ref.pin, ref.idx_v
     q, qd, qdd = random_states(robot, 8, seed=2)
     dq, dv = robot.inverse_dynamics_derivatives(q, qd, qdd)
-    assert dq.shape == dv.shape == (8, robot.dof, robot.dof)
+    assert dq.shape == dv.shape == (8, robot.nv, robot.nv)
     for s in range(len(q)):
         pin.computeRNEADerivatives(ref.model, ref.data, ref.q(q[s]), ref.v(qd[s]), ref.v(qdd[s]))
         assert relative_error(dq[s], ref.data.dtau_dq[np.ix_(iv, iv)]) <= 1e-9
@@ -68,7 +75,7 @@ def test_aba_derivatives_against_pinocchio(robot):
         Mp = np.triu(ref.data.Minv)
         Mp = (Mp + np.triu(Mp, 1).T)[np.ix_(iv, iv)]
         # q̈ solves with M: no double-precision pair can agree better than about n κ(M) ε
-        tol = max(1e-9, robot.dof * np.linalg.cond(Mp) * np.finfo(float).eps)
+        tol = max(1e-9, robot.nv * np.linalg.cond(Mp) * np.finfo(float).eps)
         assert relative_error(Minv[s], Mp) <= tol
         assert relative_error(ddq[s], ref.data.ddq_dq[np.ix_(iv, iv)]) <= tol
         assert relative_error(ddv[s], ref.data.ddq_dv[np.ix_(iv, iv)]) <= tol
@@ -77,18 +84,19 @@ def test_aba_derivatives_against_pinocchio(robot):
 def test_rnea_derivatives_against_central_differences(robot):
     q, qd, qdd = random_states(robot, 4, seed=4)
     dq, dv = robot.inverse_dynamics_derivatives(q, qd, qdd)
-    assert relative_error(dq, central(lambda x: robot.inverse_dynamics(x, qd, qdd), q)) < 1e-6
-    assert relative_error(dv, central(lambda x: robot.inverse_dynamics(q, x, qdd), qd)) < 1e-6
+    assert relative_error(dq, on_the_group(robot, lambda x: robot.inverse_dynamics(x, qd, qdd), q)) < 1e-6
+    # τ and q̈ are quadratic in q̇: a central difference is exact there but for rounding, so a wide step is best
+    assert relative_error(dv, central(lambda x: robot.inverse_dynamics(q, x, qdd), qd, h=1e-3)) < 1e-6
 
 
 def test_aba_derivatives_against_central_differences(robot):
     q, qd, _ = random_states(robot, 4, seed=5)
-    tau = np.random.default_rng(1).normal(size=q.shape)
+    tau = np.random.default_rng(1).normal(size=qd.shape)
     ddq, ddv, Minv = robot.forward_dynamics_derivatives(q, qd, tau)
-    assert relative_error(ddq, central(lambda x: robot.forward_dynamics(x, qd, tau), q)) < 1e-6
-    assert relative_error(ddv, central(lambda x: robot.forward_dynamics(q, x, tau), qd)) < 1e-6
+    assert relative_error(ddq, on_the_group(robot, lambda x: robot.forward_dynamics(x, qd, tau), q)) < 1e-6
+    assert relative_error(ddv, central(lambda x: robot.forward_dynamics(q, x, tau), qd, h=1e-3)) < 1e-6
     assert relative_error(Minv, central(lambda x: robot.forward_dynamics(q, qd, x), tau)) < 1e-6
-    assert relative_error(Minv @ robot.mass_matrix(q), np.broadcast_to(np.eye(robot.dof), Minv.shape)) < 1e-10
+    assert relative_error(Minv @ robot.mass_matrix(q), np.broadcast_to(np.eye(robot.nv), Minv.shape)) < 1e-10
 
 
 def test_euler_identity_and_nontrivial(robot):
