@@ -29,7 +29,7 @@ import pinocchio as pin
 import liescrew
 from liescrew import Robot, robots, validate
 
-CASES = (("UR5", "ur5_robot"), ("Panda", "panda"))
+CASES = (("UR5", "ur5_robot", False), ("Panda", "panda", False), ("Solo-12 (floating)", "solo12", True))
 
 
 def timed(fs: dict, repeats: int) -> dict[str, list[float]]:
@@ -52,13 +52,15 @@ def ratio(ts: dict, a: str, b: str) -> float:
 
 
 def central(robot: Robot, q, qd, qdd, h: float = 1e-6):
-    """Both RNEA derivatives by central differences of the batched ``inverse_dynamics``: ``4n`` calls."""
-    n = robot.dof
-    dq, dv = np.empty(q.shape + (n,)), np.empty(q.shape + (n,))
+    """Both RNEA derivatives by central differences of the batched ``inverse_dynamics``: ``4 nv`` calls (``q ⊕ h e_k``
+    by ``Robot.integrate``, so a floating base moves on its group)."""
+    n = robot.nv
+    dq, dv = np.empty(qd.shape + (n,)), np.empty(qd.shape + (n,))
     for k in range(n):
         e = np.zeros(n)
         e[k] = h
-        dq[..., k] = (robot.inverse_dynamics(q + e, qd, qdd) - robot.inverse_dynamics(q - e, qd, qdd)) / (2 * h)
+        qp, qm = robot.integrate(q, e), robot.integrate(q, -e)
+        dq[..., k] = (robot.inverse_dynamics(qp, qd, qdd) - robot.inverse_dynamics(qm, qd, qdd)) / (2 * h)
         dv[..., k] = (robot.inverse_dynamics(q, qd + e, qdd) - robot.inverse_dynamics(q, qd - e, qdd)) / (2 * h)
     return dq, dv
 
@@ -81,12 +83,12 @@ def main(argv=None) -> int:
              f"- Python {platform.python_version()}, NumPy {np.__version__}, Pinocchio {pin.__version__}, "
              f"liescrew {liescrew.__version__}", "",
              "| robot | dof | ID (RNEA) | both RNEA derivatives | ratio to ID (target ≤ 4) | Pinocchio "
-             "computeRNEADerivatives, Python loop | ratio to Pinocchio | central differences (4n ID calls) | "
+             "computeRNEADerivatives, Python loop | ratio to Pinocchio | central differences (4 nv ID calls) | "
              "analytic speed-up over central differences | FD (ABA) | forward_dynamics_derivatives | "
              "Pinocchio computeABADerivatives, loop | ratio to Pinocchio |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for label, name in CASES:
-        robot = Robot.from_urdf(robots.find(name))
+    for label, name, floating in CASES:
+        robot = Robot.from_urdf(robots.find(name), floating=floating)
         ref = validate.PinocchioModel(robot)
         q, qd, qdd = validate.random_states(robot, B, seed=0)
         tau = robot.inverse_dynamics(q, qd, qdd)
@@ -103,7 +105,7 @@ def main(argv=None) -> int:
             "pin_fd": lambda: [pin.computeABADerivatives(m, d, a, b, c) for a, b, c in zip(pq, pv, pt)],
         }, repeats)
         us = {k: 1e6 * float(np.median(v)) / B for k, v in ts.items()}
-        lines.append(f"| {label} | {robot.dof} | {us['id']:.3g} | {us['der']:.3g} | {ratio(ts, 'der', 'id'):.2f} | "
+        lines.append(f"| {label} | {robot.nv} | {us['id']:.3g} | {us['der']:.3g} | {ratio(ts, 'der', 'id'):.2f} | "
                      f"{us['pin']:.3g} | {ratio(ts, 'der', 'pin'):.2f} | {us['cd']:.3g} | "
                      f"{ratio(ts, 'cd', 'der'):.1f}× | {us['fd']:.3g} | {us['fdd']:.3g} | {us['pin_fd']:.3g} | "
                      f"{ratio(ts, 'fdd', 'pin_fd'):.2f} |")

@@ -29,14 +29,26 @@ def test_the_base_blocks_are_not_empty(robot):
     assert robot.dof == 0 or np.abs(dv[:, 6:, :6]).max() > 1e-3
 
 
-def test_every_backend_agrees(robot):
+def agree_on_every_backend(robot: Robot, backends: tuple[str, ...]) -> None:
     q, qd, qdd = random_states(robot, 3, seed=7)
     ref = robot.with_backend("generic").inverse_dynamics_derivatives(q, qd, qdd)
-    for backend in ("compiled", "numba"):
+    for backend in backends:
         other = robot.with_backend(backend)
-        for got in (other.inverse_dynamics_derivatives(q, qd, qdd), other.inverse_dynamics_derivatives(q[1], qd[1], qdd[1])):
+        for got in (other.inverse_dynamics_derivatives(q, qd, qdd),
+                    other.inverse_dynamics_derivatives(q[1], qd[1], qdd[1])):
             for a, b in zip(got, ref):
                 assert relative_error(a, b if a.ndim == 3 else b[1]) < 1e-12
+
+
+def test_the_generated_code_agrees(robot):
+    agree_on_every_backend(robot, ("compiled",))
+
+
+def test_numba_agrees(random_files):
+    """numba compiles 1–3 ms per generated line: a small floating tree keeps the suite quick."""
+    small = Robot.from_urdf(random_files(1, 803, tree=True, base_inertial=True), floating=True)  # one prismatic joint
+    assert small.with_backend("numba")._kernel("rnea_derivatives").how == "numba"
+    agree_on_every_backend(small, ("numba",))
 
 
 @pytest.mark.parametrize("frame", ["world", "local", "local_world_aligned"])

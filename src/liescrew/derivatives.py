@@ -1,5 +1,6 @@
 """Analytic derivatives of inverse dynamics, ``∂τ/∂q`` and ``∂τ/∂q̇``, by an O(n·depth) recursion in world
-coordinates. Shapes: ``q``, ``qd``, ``qdd`` ``(n, B)`` batch last → two ``(n, n, B)``.
+coordinates. Shapes: ``q`` ``(nq, B)``, ``qd``, ``qdd`` ``(nv, B)`` batch last → two ``(nv, nv, B)`` (``nq = nv = n``
+for a fixed base; a floating robot's free base, its six coordinates first, is :func:`_base_derivatives`).
 
 Derivation (ours, from the chapter's ``∂T_j/∂q_k = ad_{T_k} T_j``; the same structure as Carpentier & Mansard
 2018, "Analytical derivatives of rigid body dynamics algorithms", RSS, whose result Pinocchio's
