@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from . import floating as _floating
 from . import robots as robot_files
 from . import validate as V
 from .errors import URDFError
@@ -338,12 +339,8 @@ def _number(text: str, what: str) -> float:
     return x
 
 
-BASE_NAMES = ("base.ωx", "base.ωy", "base.ωz", "base.vx", "base.vy", "base.vz")
-
-
-def _coordinates(robot) -> tuple[str, ...]:
-    """Labels of the velocity coordinates: a floating robot's base body twist (ω, v) first."""
-    return (BASE_NAMES if robot.floating else ()) + tuple(robot.joint_names)
+BASE_NAMES = _floating.BASE_VELOCITY_NAMES
+_coordinates = _floating.velocity_names  # labels of the velocity coordinates: a floating base's (ω, v) first
 
 
 def _numbers(text: str | None, n: int, what: str, default):

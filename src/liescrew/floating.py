@@ -23,6 +23,20 @@ from . import se3
 
 Array = NDArray[np.float64]
 QUATERNION_TOLERANCE = 1e-6
+# labels of the base's coordinates, for tables and stored datasets (the joints follow, by name)
+BASE_CONFIGURATION_NAMES = ("base.x", "base.y", "base.z", "base.qw", "base.qx", "base.qy", "base.qz")
+BASE_VELOCITY_NAMES = ("base.ωx", "base.ωy", "base.ωz", "base.vx", "base.vy", "base.vz")
+
+
+def configuration_names(robot) -> tuple[str, ...]:
+    """Labels of ``q``'s ``nq`` entries: a floating robot's :data:`BASE_CONFIGURATION_NAMES`, then the joints."""
+    return (BASE_CONFIGURATION_NAMES if robot.floating else ()) + tuple(robot.joint_names)
+
+
+def velocity_names(robot) -> tuple[str, ...]:
+    """Labels of the ``nv`` entries of ``q̇``, ``q̈``, ``τ`` (and of M's rows): a floating robot's base body twist
+    :data:`BASE_VELOCITY_NAMES` (its wrench ``(m, f)`` for τ), then the joints."""
+    return (BASE_VELOCITY_NAMES if robot.floating else ()) + tuple(robot.joint_names)
 
 
 def quaternion_to_rotation(quat: ArrayLike) -> Array:

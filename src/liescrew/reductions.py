@@ -1,6 +1,6 @@
 """The reductions of a sweep: each chunk's share, merged without keeping the states.
 
-- ``"max_abs_tau"``: per joint, ``max |τ_j|`` (τ from ``ID``) and the state where it occurs;
+- ``"max_abs_tau"``: per coordinate, ``max |τ_j|`` (τ from ``ID``) and the state where it occurs;
 - ``"quantiles"``: per joint, quantiles of ``τ_j`` from a mergeable log-bucket sketch (integer counts: exact to
   merge in any order) of relative accuracy :data:`QUANTILE_ACCURACY` for ``1e-6 ≤ |τ| ≤ 1e6`` (smaller values
   count as 0, larger ones fall in the top bucket);
@@ -8,6 +8,11 @@
 
 Ties between equal extremes go to the lowest state index, so the merged result does not depend on the order in
 which the shares arrive.
+
+Sizes: ``nv`` velocity coordinates (the joints; for a floating robot the base's six first) and ``nq`` values of
+``q`` (``7 + n`` for a floating robot). A floating robot's first six rows of τ are the wrench ``(m, f)`` (base
+axes) that would have to act on the free base for it to have the drawn twist rate: no motor gives it (it is
+what contacts or a support would have to supply), so ``max_abs_tau`` there is the largest such wrench component.
 """
 
 from __future__ import annotations
@@ -26,23 +31,26 @@ _K = int(math.ceil(math.log(_X_MAX / _X_MIN) / math.log(_GAMMA)))
 _BUCKETS = 2 * _K + 1
 
 
-def partial_shapes(reduce: Sequence[str], n: int) -> dict[str, tuple[tuple[int, ...], str]]:
-    """The per-chunk share of each reduction: name -> (shape, dtype)."""
+def partial_shapes(reduce: Sequence[str], n: int, nq: int | None = None) -> dict[str, tuple[tuple[int, ...], str]]:
+    """The per-chunk share of each reduction: name -> (shape, dtype); ``n`` velocity coordinates, ``nq`` values
+    of ``q`` (default ``n``: a fixed robot)."""
+    nq = n if nq is None else nq
     out: dict[str, tuple[tuple[int, ...], str]] = {}
     if "max_abs_tau" in reduce:
         out.update({"max_abs_tau.value": ((n,), "f8"), "max_abs_tau.tau": ((n,), "f8"),
-                    "max_abs_tau.index": ((n,), "i8")})
-        out.update({f"max_abs_tau.{s}": ((n, n), "f8") for s in ("q", "qd", "qdd")})
+                    "max_abs_tau.index": ((n,), "i8"), "max_abs_tau.q": ((n, nq), "f8")})
+        out.update({f"max_abs_tau.{s}": ((n, n), "f8") for s in ("qd", "qdd")})
     if "cond_M" in reduce:
-        out.update({"cond_M.value": ((), "f8"), "cond_M.index": ((), "i8"), "cond_M.q": ((n,), "f8")})
+        out.update({"cond_M.value": ((), "f8"), "cond_M.index": ((), "i8"), "cond_M.q": ((nq,), "f8")})
     if "quantiles" in reduce:
         out["quantiles.counts"] = ((n, _BUCKETS), "i8")
     return out
 
 
 def shares(reduce: Sequence[str], start: int, st: Mapping[str, np.ndarray], res: Mapping[str, np.ndarray]) -> dict:
-    """A chunk's share of each reduction, from its first state's index ``start``, its states ``st`` and terms
-    ``res`` (see :func:`merge`)."""
+    """A chunk's share of each reduction, from its first state's index ``start``, its states ``st`` (``q``
+    ``(b, nq)``, the others ``(b, nv)``) and terms ``res`` (``ID (b, nv)``, ``M (b, nv, nv)``); see :func:`merge`
+    and :func:`partial_shapes` for the shapes."""
     p: dict[str, np.ndarray] = {}
     if "max_abs_tau" in reduce:
         tau = res["ID"]
@@ -117,15 +125,18 @@ def merge(acc: dict | None, p: Mapping[str, np.ndarray]) -> dict:
     return acc
 
 
-def summary(reduce: Sequence[str], acc: dict | None, levels: Sequence[float], joint_names: Sequence[str]) -> dict:
+def summary(reduce: Sequence[str], acc: dict | None, levels: Sequence[float], coordinates: Sequence[str]) -> dict:
+    """The merged reductions: ``max_abs_tau`` (``value, tau, index (nv,)``; ``q (nv, nq)``, ``qd, qdd (nv, nv)``:
+    row ``j`` the state where ``|τ_j|`` is largest), ``quantiles`` (``tau (L, nv)`` at ``levels (L,)``),
+    ``cond_M`` (``value``, ``index``, ``q (nq,)``); ``coordinates`` labels the ``nv`` rows."""
     if acc is None or not reduce:
         return {}
     out: dict[str, Any] = {}
     if "max_abs_tau" in reduce:
-        out["max_abs_tau"] = {"joint_names": list(joint_names),
+        out["max_abs_tau"] = {"coordinates": list(coordinates),
                               **{k: acc[f"max_abs_tau.{k}"] for k in ("value", "tau", "index", "q", "qd", "qdd")}}
     if "quantiles" in reduce:
-        out["quantiles"] = {"joint_names": list(joint_names), "levels": np.asarray(levels, dtype=float),
+        out["quantiles"] = {"coordinates": list(coordinates), "levels": np.asarray(levels, dtype=float),
                             "tau": _quantiles(acc["quantiles.counts"], levels),
                             "relative_accuracy": QUANTILE_ACCURACY}
     if "cond_M" in reduce:

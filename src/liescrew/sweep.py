@@ -14,6 +14,12 @@ computed again.
 
 Reductions (``reduce=``: ``max_abs_tau``, ``quantiles``, ``cond_M``) are merged from each chunk's share without
 keeping the states, deterministically: see :mod:`liescrew.reductions`.
+
+A floating robot (``Robot.from_urdf(path, floating=True)``) sweeps the same way: ``q`` has ``nq = 7 + n``
+columns (base position, base quaternion ``(w, x, y, z)``, joints), ``qd, qdd, tau`` and the terms' rows
+``nv = 6 + n`` (the base's body twist ``(ω, v)``, its rate, its wrench ``(m, f)``, then the joints), ``M`` and
+``C`` are ``(nv, nv)``. Its ``q`` is drawn as :meth:`Robot.random_configuration` draws it: the joints, then the
+base position in the box :data:`BASE_POSITION_RANGE`, then a uniformly random orientation.
 """
 
 from __future__ import annotations
@@ -28,12 +34,13 @@ from typing import Any, Callable, Iterator, Mapping, Sequence
 
 import numpy as np
 
-from . import reductions
+from . import floating, reductions
 from .model import Robot
 
 TERMS = ("M", "C", "N", "ID", "FD", "K", "P")
 STATES = ("q", "qd", "qdd", "tau")
 REDUCTIONS = ("max_abs_tau", "quantiles", "cond_M")
+RANGES = STATES + ("base_position",)  # what ranges= may set ("base_position": floating robots only)
 # the states each term reads
 NEEDS = {"M": ("q",), "C": ("q", "qd"), "N": ("q",), "ID": ("q", "qd", "qdd"), "FD": ("q", "qd", "tau"),
          "K": ("q", "qd"), "P": ("q",)}
@@ -44,6 +51,9 @@ DEFAULT_QUANTILES = (0.01, 0.05, 0.5, 0.95, 0.99)
 QDD_RANGE = 10.0  # default |q̈| bound, rad/s² (m/s² for prismatic joints)
 TAU_RANGE = 10.0  # default |τ| bound where the URDF gives no effort limit, N·m (N)
 QD_RANGE = math.pi  # default |q̇| bound where the URDF gives no velocity limit, rad/s (m/s)
+# a floating base: its position within ±BASE_POSITION_RANGE m per axis (Robot.random_configuration's default box),
+# its body twist (ω, v) within ±QD_RANGE, the twist's rate within ±QDD_RANGE, its wrench (m, f) within ±TAU_RANGE
+BASE_POSITION_RANGE = 1.0
 # the local scheduler for scheduler=None: benchmarks/sweep.py measures threads against processes
 LOCAL_SCHEDULER = "threads"
 FORMAT = 1  # version of the store layout
@@ -58,8 +68,9 @@ class SweepError(ValueError):
 def robot_hash(robot: Robot) -> str:
     """A stable SHA-256 of what the dynamics of ``robot`` depend on: its name, joint and body names, joint types,
     root, and the arrays ``parent, screw, origin, inertia, gravity, lower, upper, velocity_limit, effort_limit,
-    damping, friction`` (as little-endian float64 / int64 bytes with their shapes). The URDF's path is not part
-    of it: the same model loaded from another folder hashes the same."""
+    damping, friction`` (as little-endian float64 / int64 bytes with their shapes), and for a floating robot the
+    word ``floating`` and its ``base_inertia``: the same URDF fixed and floating hashes differently. The URDF's
+    path is not part of it: the same model loaded from another folder hashes the same."""
     h = hashlib.sha256(b"liescrew-robot-1\0")
 
     def text(*items: str) -> None:
@@ -71,8 +82,12 @@ def robot_hash(robot: Robot) -> str:
     text(*robot.joint_names)
     text(*robot.joint_types)
     text(*robot.body_names)
-    for name in ("parent", "screw", "origin", "inertia", "gravity", "lower", "upper", "velocity_limit",
-                 "effort_limit", "damping", "friction"):
+    names = ["parent", "screw", "origin", "inertia", "gravity", "lower", "upper", "velocity_limit",
+             "effort_limit", "damping", "friction"]
+    if robot.floating:  # a fixed robot's hash is what it was before floating robots could sweep
+        text("floating")
+        names.append("base_inertia")
+    for name in names:
         a = np.asarray(getattr(robot, name))
         a = a.astype("<i8") if a.dtype.kind in "iub" else a.astype("<f8")
         text(name, repr(a.shape))
@@ -85,14 +100,16 @@ def robot_hash(robot: Robot) -> str:
 class _Plan:
     """What every chunk task needs besides the robot (small, pickled into each task)."""
 
-    dof: int
+    nq: int  # columns of q (7 + n for a floating robot)
+    nv: int  # columns of qd, qdd, tau and of the terms (6 + n for a floating robot)
+    floating: bool
     total: int
     chunk: int
     seed: int
     terms: tuple[str, ...]
     states: tuple[str, ...]  # the states the terms use (stored beside them)
     reduce: tuple[str, ...]
-    low: dict = field(default_factory=dict)  # state -> (n,) lower bound of the uniform draw
+    low: dict = field(default_factory=dict)  # state -> lower bound of the uniform draw: q (n,) joints, else (nv,)
     high: dict = field(default_factory=dict)
     given: bool = False
     out: str | None = None
@@ -104,18 +121,33 @@ class _Plan:
     def bounds(self, k: int) -> tuple[int, int]:
         return k * self.chunk, min(self.total, (k + 1) * self.chunk)
 
+    def width(self, state: str) -> int:
+        """Columns of a state: ``nq`` for ``q``, ``nv`` for the others."""
+        return self.nq if state == "q" else self.nv
+
 
 def _tail(term: str, n: int) -> tuple[int, ...]:
+    """A term's shape per state, ``n`` the size of the velocity coordinates (``nv``)."""
     return {"M": (n, n), "C": (n, n), "K": (), "P": ()}.get(term, (n,))
 
 
 # ---------------------------------------------------------------------------------------------- one chunk
 def chunk_states(plan: _Plan, k: int) -> dict[str, np.ndarray]:
     """The states of chunk ``k``: ``q, qd, qdd, tau`` drawn uniformly in their ranges, always all four and in
-    this order, from ``SeedSequence(seed, spawn_key=(k,))`` (so the terms asked for do not change them)."""
+    this order, from ``SeedSequence(seed, spawn_key=(k,))`` (so the terms asked for do not change them).
+
+    A floating robot's ``q (b, 7 + n)`` comes from the same stream in :meth:`Robot.random_configuration`'s order:
+    the joints, the base position (uniform in its box), a uniformly random unit quaternion ``(w, x, y, z)``."""
     s, e = plan.bounds(k)
     rng = np.random.default_rng(np.random.SeedSequence(plan.seed, spawn_key=(k,)))
-    return {name: rng.uniform(plan.low[name], plan.high[name], (e - s, plan.dof)) for name in STATES}
+    out = {}
+    for name in STATES:
+        x = rng.uniform(plan.low[name], plan.high[name], (e - s, len(plan.low[name])))
+        if name == "q" and plan.floating:
+            p = rng.uniform(plan.low["base_position"], plan.high["base_position"], (e - s, 3))
+            x = np.concatenate([p, floating.random_quaternions(rng, (e - s,)), x], axis=1)
+        out[name] = x
+    return out
 
 
 def _terms(robot: Robot, terms: Sequence[str], st: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -134,7 +166,19 @@ def _terms(robot: Robot, terms: Sequence[str], st: Mapping[str, np.ndarray]) -> 
 def _states_of(plan: _Plan, k: int, given: Mapping[str, np.ndarray] | None) -> dict[str, np.ndarray]:
     if given is None:
         return chunk_states(plan, k)
-    return {name: np.asarray(x, dtype=float) for name, x in given.items()}
+    st = {name: np.asarray(x, dtype=float) for name, x in given.items()}
+    if plan.floating and "q" in st:  # given lazily (Dask, Zarr): checked here, chunk by chunk
+        s, e = plan.bounds(k)
+        _check_quaternions(st["q"], f"samples['q'] (rows {s} to {e - 1})")
+    return st
+
+
+def _check_quaternions(q: np.ndarray, name: str) -> None:
+    """:func:`liescrew.floating.check_quaternions` as a :class:`SweepError`."""
+    try:
+        floating.check_quaternions(q, name)
+    except ValueError as e:
+        raise SweepError(f"{e} (the robot is floating: q = (p, quaternion wxyz, joints))") from None
 
 
 def _chunk_arrays(robot: Robot, plan: _Plan, k: int, given=None) -> dict[str, np.ndarray]:
@@ -241,7 +285,8 @@ def _check_args(robot: Robot, terms, chunk, reduce, quantiles) -> tuple[tuple, t
 
 
 def _ranges(robot: Robot, ranges: Mapping | None) -> tuple[dict, dict]:
-    """Default ranges of the uniform draw, overridden by ``ranges``."""
+    """Default ranges of the uniform draw, overridden by ``ranges``: ``q`` over the joints ``(n,)``; ``qd, qdd,
+    tau`` over the velocity coordinates ``(nv,)``, a floating base's six first; ``base_position`` ``(3,)``."""
     n = robot.dof
     lo, hi = np.asarray(robot.lower, float), np.asarray(robot.upper, float)
     limited = np.isfinite(lo) & np.isfinite(hi) & (hi > lo)
@@ -249,11 +294,23 @@ def _ranges(robot: Robot, ranges: Mapping | None) -> tuple[dict, dict]:
     eff = np.asarray(robot.effort_limit, float)
     vel = np.where(np.isfinite(vel) & (vel > 0), vel, QD_RANGE)
     eff = np.where(np.isfinite(eff) & (eff > 0), eff, TAU_RANGE)
-    low = {"q": np.where(limited, lo, -np.pi), "qd": -vel, "qdd": np.full(n, -QDD_RANGE), "tau": -eff}
-    high = {"q": np.where(limited, hi, np.pi), "qd": vel, "qdd": np.full(n, QDD_RANGE), "tau": eff}
+    acc = np.full(n, QDD_RANGE)
+    if robot.floating:  # the base's twist, its rate and its wrench first
+        vel, acc, eff = (np.concatenate([np.full(6, b), x]) for b, x in ((QD_RANGE, vel), (QDD_RANGE, acc), (TAU_RANGE, eff)))
+    low = {"q": np.where(limited, lo, -np.pi), "qd": -vel, "qdd": -acc, "tau": -eff}
+    high = {"q": np.where(limited, hi, np.pi), "qd": vel, "qdd": acc, "tau": eff}
+    if robot.floating:
+        low["base_position"], high["base_position"] = np.full(3, -BASE_POSITION_RANGE), np.full(3, BASE_POSITION_RANGE)
     for name, value in (ranges or {}).items():
-        if name not in STATES:
-            raise SweepError(f"ranges: unknown state {name!r}: choose from {', '.join(STATES)}")
+        if name not in RANGES or (name == "base_position" and not robot.floating):
+            extra = "" if robot.floating else " (base_position: for a floating robot only)"
+            raise SweepError(f"ranges: unknown state {name!r}: choose from "
+                             f"{', '.join(RANGES if robot.floating else STATES)}{extra}")
+        n = len(low[name])
+        what = {"q": "one per joint: the base's orientation is always uniformly random"
+                     + (", its position is ranges['base_position']" if robot.floating else ""),
+                "base_position": "x, y, z"}.get(name, "one per joint" if not robot.floating
+                                                 else "6 for the base (ω, v) then one per joint")
         try:
             if np.ndim(value) == 0 or (np.ndim(value) == 1 and len(value) == n and not isinstance(value, tuple)):
                 a = np.abs(np.broadcast_to(np.asarray(value, float), (n,)))
@@ -263,16 +320,17 @@ def _ranges(robot: Robot, ranges: Mapping | None) -> tuple[dict, dict]:
                 pair = (np.broadcast_to(np.asarray(a, float), (n,)), np.broadcast_to(np.asarray(b, float), (n,)))
         except (TypeError, ValueError):
             raise SweepError(f"ranges[{name!r}] must be a bound a (for [-a, a]) or a pair (low, high), each a number "
-                             f"or {n} values (one per joint), got {value!r}") from None
+                             f"or {n} values ({what}), got {value!r}") from None
         if not (np.all(np.isfinite(pair[0])) and np.all(np.isfinite(pair[1])) and np.all(pair[0] <= pair[1])):
             raise SweepError(f"ranges[{name!r}] must be finite with low <= high, got {value!r}")
         low[name], high[name] = np.array(pair[0]), np.array(pair[1])
     return low, high
 
 
-def _given_states(samples, n: int, need: Sequence[str], chunk: int):
+def _given_states(samples, robot: Robot, need: Sequence[str], chunk: int):
     """Given states (a mapping of NumPy or Dask arrays, or a Zarr group or its path) as Dask arrays chunked by
-    ``chunk``; returns (count, {name: dask array})."""
+    ``chunk``, ``q`` ``(B, nq)`` and the others ``(B, nv)``; returns (count, {name: dask array}). A floating
+    robot's quaternions are checked here when ``q`` is a NumPy array, else in each chunk's task."""
     import dask.array as da
 
     if isinstance(samples, (str, os.PathLike)):
@@ -295,10 +353,14 @@ def _given_states(samples, n: int, need: Sequence[str], chunk: int):
         raise SweepError(f"samples: the terms asked for need the state(s) {', '.join(missing)}, which are not given")
     arrays = {}
     for name in need:
-        x = samples[name]
+        x, n = samples[name], robot.nq if name == "q" else robot.nv
+        x = x if hasattr(x, "shape") else np.asarray(x, dtype=float)  # a Dask, Zarr or NumPy array, or a list
+        if len(x.shape) != 2 or x.shape[1] != n:
+            raise SweepError(f"samples[{name!r}] must have shape (B, {n}) ({robot._describe(name, n)}), "
+                             f"got {tuple(x.shape)}")
+        if name == "q" and robot.floating and isinstance(x, np.ndarray):
+            _check_quaternions(x, "samples['q']")
         x = x if isinstance(x, da.Array) else da.from_array(x, chunks=(chunk, n))
-        if x.ndim != 2 or x.shape[1] != n:
-            raise SweepError(f"samples[{name!r}] must have shape (B, {n}) (one value per joint), got {x.shape}")
         arrays[name] = x.astype(float).rechunk((chunk, n))
     sizes = {x.shape[0] for x in arrays.values()}
     if len(sizes) != 1:
@@ -328,11 +390,17 @@ def _attrs(robot: Robot, plan: _Plan, levels: Sequence[float], given_print: str 
              "states": list(plan.states), "reduce": list(plan.reduce), "quantiles": list(levels),
              "quantile_accuracy": reductions.QUANTILE_ACCURACY}
     if given_print is None:
-        sweep.update(seed=plan.seed, ranges={s: [plan.low[s].tolist(), plan.high[s].tolist()] for s in STATES})
+        sweep.update(seed=plan.seed, ranges={s: [plan.low[s].tolist(), plan.high[s].tolist()] for s in plan.low})
     else:
         sweep.update(given_states=given_print)
-    return {"robot": robot.name, "joint_names": list(robot.joint_names), "robot_hash": robot_hash(robot),
+    return {"robot": robot.name, "floating": bool(robot.floating), "joint_names": list(robot.joint_names),
+            "q_names": list(floating.configuration_names(robot)),
+            "coordinate_names": list(floating.velocity_names(robot)), "robot_hash": robot_hash(robot),
             "liescrew_version": __version__, "liescrew_sweep": sweep}
+
+
+def _base(floating_base: bool) -> str:
+    return "floating base" if floating_base else "fixed base"
 
 
 def _open_store(out, robot: Robot, plan: _Plan, attrs: dict) -> np.ndarray:
@@ -361,9 +429,13 @@ def _open_store(out, robot: Robot, plan: _Plan, attrs: dict) -> np.ndarray:
             raise SweepError(f"out={str(out)!r} is a Zarr store that no liescrew sweep wrote: refusing to write into "
                              "it; choose another path or remove it")
         if have.get("robot_hash") != attrs["robot_hash"]:
-            raise SweepError(f"out={str(out)!r} holds a sweep of another robot ({have.get('robot')!r}, hash "
-                             f"{str(have.get('robot_hash'))[:12]}…) than {robot.name!r} (hash {attrs['robot_hash'][:12]}…):"
-                             " refusing to mix them; choose another out or remove it")
+            old_base = bool(have.get("floating", False))  # stores from before floating sweeps: fixed robots
+            why = (f" (a {_base(old_base)} there, a {_base(robot.floating)} here: q has {plan.nq} values here, "
+                   f"{len(have.get('q_names', have.get('joint_names', [])))} there)" if old_base != robot.floating else "")
+            raise SweepError(f"out={str(out)!r} holds a sweep of another robot ({have.get('robot')!r}, "
+                             f"{_base(old_base)}, hash {str(have.get('robot_hash'))[:12]}…) than {robot.name!r} "
+                             f"({_base(robot.floating)}, hash {attrs['robot_hash'][:12]}…){why}: refusing to mix "
+                             "them; choose another out or remove it")
         if have.get("liescrew_version") != attrs["liescrew_version"]:
             raise SweepError(f"out={str(out)!r} was written by liescrew {have.get('liescrew_version')}, this is "
                              f"{attrs['liescrew_version']}: refusing to mix them; choose another out or remove it")
@@ -377,14 +449,15 @@ def _open_store(out, robot: Robot, plan: _Plan, attrs: dict) -> np.ndarray:
         # the store's creation was interrupted: lay it out again (no chunk can be finished)
     g = zarr.open_group(str(path), mode="a")
     g.attrs.update(attrs)
-    N, n, c = plan.total, plan.dof, plan.chunk
+    N, n, c = plan.total, plan.nv, plan.chunk
     for name in plan.states:
-        g.create_array(name, shape=(N, n), chunks=(c, n), dtype="f8", fill_value=np.nan, overwrite=True)
+        w = plan.width(name)
+        g.create_array(name, shape=(N, w), chunks=(c, w), dtype="f8", fill_value=np.nan, overwrite=True)
     for name in plan.terms:
         tail = _tail(name, n)
         g.create_array(name, shape=(N,) + tail, chunks=(c,) + tail, dtype="f8", fill_value=np.nan, overwrite=True)
     meta = g.require_group("_sweep")
-    for name, (shape, dtype) in reductions.partial_shapes(plan.reduce, plan.dof).items():
+    for name, (shape, dtype) in reductions.partial_shapes(plan.reduce, plan.nv, plan.nq).items():
         meta.create_array(name, shape=(plan.chunks,) + shape, chunks=(1,) + shape, dtype=dtype, overwrite=True)
     meta.create_array("done", shape=(plan.chunks,), chunks=(1,), dtype="u1", fill_value=0, overwrite=True)
     return np.zeros(plan.chunks, dtype=bool)
@@ -395,7 +468,7 @@ def _stored_shares(out: str, plan: _Plan, done: np.ndarray, acc: dict | None) ->
     import zarr
 
     meta = zarr.open_group(out, mode="r")["_sweep"]
-    names = list(reductions.partial_shapes(plan.reduce, plan.dof))
+    names = list(reductions.partial_shapes(plan.reduce, plan.nv, plan.nq))
     if not names:
         return acc
     idx = np.nonzero(done)[0]
@@ -527,7 +600,6 @@ def _prepare(robot: Robot, samples, terms, chunk, out, seed, reduce, ranges, qua
     """Checks the arguments; returns the plan, the given states (Dask arrays) or ``None``, the store's
     attributes and the quantile levels."""
     terms, reduce, chunk, levels = _check_args(robot, terms, chunk, reduce, quantiles)
-    n = robot.dof
     need = tuple(s for s in STATES if any(s in NEEDS[t] for t in terms))
     given = None
     if isinstance(samples, (bool, float)) or (isinstance(samples, (int, np.integer)) and samples < 1):
@@ -538,9 +610,9 @@ def _prepare(robot: Robot, samples, terms, chunk, out, seed, reduce, ranges, qua
     else:
         if ranges:
             raise SweepError("ranges applies to drawn states only, not to given samples")
-        total, given = _given_states(samples, n, need, chunk)
+        total, given = _given_states(samples, robot, need, chunk)
         low = high = {}
-    plan = _Plan(dof=n, total=total, chunk=chunk, seed=int(seed), terms=terms, states=need, reduce=reduce,
+    plan = _Plan(nq=robot.nq, nv=robot.nv, floating=bool(robot.floating), total=total, chunk=chunk, seed=int(seed), terms=terms, states=need, reduce=reduce,
                  low=low, high=high, given=given is not None, out=None if out is None else str(out))
     attrs = _attrs(robot, plan, levels, None if given is None else _fingerprint(given))
     return plan, given, attrs, levels
@@ -581,7 +653,7 @@ def sweep(robot: Robot, samples, terms: Sequence[str] = ("M", "C", "N", "ID"), c
     t0 = time.perf_counter()
     _require_dask()
     plan, given, attrs, levels = _prepare(robot, samples, terms, chunk, out, seed, reduce, ranges, quantiles)
-    terms, reduce, n, need = plan.terms, plan.reduce, plan.dof, plan.states
+    terms, reduce, n, need = plan.terms, plan.reduce, plan.nv, plan.states
     tick_cb = _progress_callable(progress)
 
     import dask
@@ -632,13 +704,13 @@ def sweep(robot: Robot, samples, terms: Sequence[str] = ("M", "C", "N", "ID"), c
             parts = [task(_chunk_arrays, k, "chunk") for k in range(plan.chunks)]
             arrays = {}
             for name in need + terms:
-                tail = (n,) if name in STATES else _tail(name, n)
+                tail = (plan.width(name),) if name in STATES else _tail(name, n)
                 blocks = []
                 for k, p in enumerate(parts):
                     s, e = plan.bounds(k)
                     blocks.append(da.from_delayed(p[name], shape=(e - s,) + tail, dtype=float))
                 arrays[name] = da.concatenate(blocks, axis=0) if len(blocks) > 1 else blocks[0]
-    merged = reductions.summary(plan.reduce, acc, levels, robot.joint_names)
+    merged = reductions.summary(plan.reduce, acc, levels, floating.velocity_names(robot))
     return SweepResult(arrays, merged, None if out is None else str(out), plan.chunks,
                        computed=len(todo) if (out is not None or reduce) else 0, skipped=int(done.sum()),
                        seconds=time.perf_counter() - t0, attrs=attrs, scheduler=scheduler)
