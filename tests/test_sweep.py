@@ -356,3 +356,196 @@ def test_reductions_merge_in_any_order_to_the_same_result():
     assert np.all(np.abs(got - exact)[big] <= R.QUANTILE_ACCURACY * np.abs(exact)[big] * (1 + 1e-9))
     m = results[0]["max_abs_tau"]
     assert np.array_equal(m["value"], np.abs(tau).max(axis=0)) and np.array_equal(m["index"], np.abs(tau).argmax(axis=0))
+
+
+# ---------------------------------------------------------------------------------------------- floating robots
+@pytest.fixture(scope="module")
+def flyer_path(tmp_path_factory) -> str:
+    """A random 4-joint floating tree (continuous, revolute and prismatic joints) with a massive base."""
+    from liescrew import random_robot
+
+    path = tmp_path_factory.mktemp("sweep_floating") / "flyer.urdf"
+    path.write_text(random_robot.random_urdf(4, 31, tree=True, base_inertial=True))
+    return str(path)
+
+
+@pytest.fixture(scope="module")
+def flyer(flyer_path) -> Robot:
+    robot = Robot.from_urdf(flyer_path, floating=True)
+    assert robot.nq == 11 and robot.nv == 10 and set(robot.joint_types) >= {"continuous", "prismatic"}
+    return robot
+
+
+def test_a_floating_sweep_in_memory_and_on_a_cluster_equals_direct_calls(flyer, client2, tmp_path):
+    from liescrew import floating
+
+    kw = dict(terms=ALL, chunk=200, seed=3, reduce=REDUCE)
+    mem = sweep(flyer, 700, scheduler="threads", **kw)  # 4 chunks, the last one short
+    v = mem.compute()
+    two = sweep(flyer, 700, out=tmp_path / "f.zarr", scheduler=client2, **kw)
+    a = read(tmp_path / "f.zarr")
+    nq, nv = flyer.nq, flyer.nv
+    shapes = {"q": (700, nq), "M": (700, nv, nv), "C": (700, nv, nv), "K": (700,), "P": (700,)}
+    for name in set(ALL) | {"q", "qd", "qdd", "tau"}:
+        assert v[name].shape == shapes.get(name, (700, nv)) == mem[name].shape == a[name].shape, name
+        assert np.all(np.isfinite(v[name])) and np.array_equal(v[name], a[name]), name
+    ref = direct(flyer, v)
+    for name in ALL:
+        np.testing.assert_allclose(v[name], ref[name], rtol=1e-12, atol=1e-11, err_msg=name)
+    # q: chunk k is Robot.random_configuration on the k-th child seed, then qd, qdd, tau from the same stream
+    children = np.random.SeedSequence(3).spawn(two.chunks)
+    vel = np.r_[np.full(6, np.pi), np.where(np.isfinite(flyer.velocity_limit), flyer.velocity_limit, np.pi)]
+    for k in range(two.chunks):
+        s, e = k * 200, min(700, (k + 1) * 200)
+        rng = np.random.default_rng(children[k])
+        assert np.array_equal(v["q"][s:e], flyer.random_configuration(rng, (e - s,)))
+        assert np.array_equal(v["qd"][s:e], rng.uniform(-vel, vel, (e - s, nv)))
+    np.testing.assert_allclose(np.linalg.norm(v["q"][:, 3:7], axis=1), 1.0, rtol=1e-14)
+    assert np.all(np.abs(v["q"][:, :3]) <= 1.0) and np.abs(v["q"][:, :3]).max() > 0.95
+    assert np.all(np.abs(v["qd"][:, :6]) <= np.pi) and np.all(np.abs(v["qdd"]) <= 10.0)
+    assert np.all(np.abs(v["tau"][:, :6]) <= 10.0) and np.abs(v["tau"][:, 6:]).max() > 10.0  # effort limits 100
+    # reductions: the same on both schedulers, nv rows, q of size nq, equal to NumPy on the full arrays
+    for name in REDUCE:
+        for key, x in mem.reductions[name].items():
+            assert np.array_equal(np.asarray(x), np.asarray(two.reductions[name][key])), (name, key)
+    m = mem.reductions["max_abs_tau"]
+    absid, i = np.abs(v["ID"]), np.abs(v["ID"]).argmax(axis=0)
+    assert m["coordinates"] == list(floating.velocity_names(flyer)) and m["coordinates"][0] == "base.ωx"
+    assert m["value"].shape == (nv,) and m["q"].shape == (nv, nq) and m["qd"].shape == (nv, nv)
+    assert np.array_equal(m["value"], absid.max(axis=0)) and np.array_equal(m["index"], i)
+    assert np.array_equal(m["tau"], v["ID"][i, np.arange(nv)])
+    assert np.array_equal(m["q"], v["q"][i]) and np.array_equal(m["qdd"], v["qdd"][i])
+    ev = np.linalg.eigvalsh(v["M"])
+    worst = (ev[:, -1] / ev[:, 0]).argmax()
+    assert mem.reductions["cond_M"]["value"] == pytest.approx(ev[worst, -1] / ev[worst, 0], rel=1e-12)
+    assert mem.reductions["cond_M"]["index"] == worst and np.array_equal(mem.reductions["cond_M"]["q"], v["q"][worst])
+    qs = mem.reductions["quantiles"]
+    exact = np.quantile(v["ID"], qs["levels"], axis=0, method="lower")
+    assert qs["tau"].shape == (len(qs["levels"]), nv)
+    big = np.abs(exact) > 1e-6
+    assert np.all(np.abs(qs["tau"] - exact)[big] <= qs["relative_accuracy"] * np.abs(exact)[big] * (1 + 1e-9))
+    # the store says what its columns are
+    g = zarr.open_group(str(tmp_path / "f.zarr"), mode="r")
+    attrs = dict(g.attrs)
+    assert attrs["floating"] is True and attrs["robot_hash"] == robot_hash(flyer)
+    assert attrs["q_names"] == ["base.x", "base.y", "base.z", "base.qw", "base.qx", "base.qy", "base.qz",
+                                *flyer.joint_names]
+    assert attrs["coordinate_names"] == [*floating.BASE_VELOCITY_NAMES, *flyer.joint_names]
+    assert attrs["liescrew_sweep"]["ranges"]["base_position"] == [[-1.0] * 3, [1.0] * 3]
+    assert g["q"].chunks == (200, nq) and g["M"].chunks == (200, nv, nv)
+
+
+def test_floating_given_states_are_checked_for_size_and_unit_quaternions(flyer, tmp_path):
+    import dask.array as da
+
+    rng = np.random.default_rng(5)
+    q = flyer.random_configuration(rng, (300,))
+    qd, qdd = rng.normal(size=(300, flyer.nv)), rng.normal(size=(300, flyer.nv))
+    res = sweep(flyer, {"q": q, "qd": qd, "qdd": qdd}, terms=("ID", "M"), chunk=128, scheduler="synchronous",
+                reduce=("cond_M",)).compute()
+    assert np.array_equal(res["ID"], flyer.inverse_dynamics(q, qd, qdd)) and res["M"].shape == (300, 10, 10)
+    kw = dict(terms=("ID",), chunk=128, scheduler="synchronous")
+    with pytest.raises(SweepError, match=r"samples\['q'\] must have shape \(B, 11\) \(7 base coordinates \(p, "
+                                         r"quaternion wxyz\) \+ 4 joints, floating base\), got \(300, 10\)"):
+        sweep(flyer, {"q": q[:, 1:], "qd": qd, "qdd": qdd}, **kw)
+    with pytest.raises(SweepError, match=r"samples\['qdd'\] must have shape \(B, 10\) \(6 base components \(ω, v\) "
+                                         r"\+ 4 joints, floating base\), got \(300, 4\)"):
+        sweep(flyer, {"q": q, "qd": qd, "qdd": qdd[:, 6:]}, **kw)
+    fixed = Robot.from_urdf(robots.find("3r"))
+    with pytest.raises(SweepError, match=r"samples\['q'\] must have shape \(B, 3\) .*fixed base; a floating base "
+                                         r"would make it 7 \+ 3 = 10"):
+        sweep(fixed, {"q": np.zeros((5, 10))}, terms=("M",))
+    bad = q.copy()
+    bad[17, 3:7] *= 1.01
+    with pytest.raises(SweepError, match=r"samples\['q'\]\[\.\.\., 3:7\] is the base quaternion .*norm 1\.01.*"
+                                         r"the robot is floating"):
+        sweep(flyer, {"q": bad, "qd": qd, "qdd": qdd}, **kw)
+    # lazily given (Dask, Zarr): the chunk that holds it says so, with its rows
+    bad[17, 3:7] /= 1.01
+    bad[200, 3:7] = 0.0
+    with pytest.raises(SweepError, match=r"samples\['q'\] \(rows 128 to 255\)\[\.\.\., 3:7\] .*got norm 0"):
+        sweep(flyer, {"q": da.from_array(bad, chunks=100), "qd": qd, "qdd": qdd}, reduce=("max_abs_tau",), **kw)
+    z = zarr.open_group(str(tmp_path / "given.zarr"), mode="w")
+    for name, x in (("q", bad), ("qd", qd), ("qdd", qdd)):
+        z.create_array(name, shape=x.shape, dtype="f8")[:] = x
+    with pytest.raises(SweepError, match=r"rows 128 to 255"):
+        sweep(flyer, str(tmp_path / "given.zarr"), out=tmp_path / "never_done.zarr", **kw)
+    # ranges: the joints of q, the base position, nv values for the rest
+    small = sweep(flyer, 50, terms=("M",), scheduler="synchronous", ranges={"base_position": 0.1, "qd": 0.5},
+                  chunk=50).compute()
+    assert np.all(np.abs(small["q"][:, :3]) <= 0.1)
+    with pytest.raises(SweepError, match=r"ranges\['qd'\] must be .* 10 values \(6 for the base \(ω, v\) then one "
+                                         r"per joint\)"):
+        sweep(flyer, 50, terms=("C",), ranges={"qd": ([0.0] * 4, [1.0] * 4)})
+    with pytest.raises(SweepError, match=r"ranges\['q'\] .* 4 values \(one per joint: the base's orientation"):
+        sweep(flyer, 50, terms=("M",), ranges={"q": ([0.0] * 11, [1.0] * 11)})
+    with pytest.raises(SweepError, match=r"unknown state 'base_position'.*for a floating robot only"):
+        sweep(fixed, 50, terms=("M",), ranges={"base_position": 0.1})
+
+
+def test_a_floating_sweep_resumes_and_refuses_a_fixed_robots_store(flyer, flyer_path, client1, tmp_path):
+    out = tmp_path / "resume.zarr"
+    kw = dict(terms=("M", "ID"), chunk=100, seed=2, reduce=("max_abs_tau", "cond_M"), out=out)
+    first = sweep(flyer, 500, scheduler=client1, **kw)
+    assert first.computed == 5
+    want = read(out)
+    # chunks 1 and 3 as if interrupted: their flag not set, their data half written
+    g = zarr.open_group(str(out), mode="r+")
+    g["_sweep"]["done"][1] = 0
+    g["_sweep"]["done"][3] = 0
+    g["ID"][100:150] = 7.0
+    g["q"][300:400] = np.nan
+    res = sweep(flyer, 500, scheduler=client1, **kw)
+    assert (res.computed, res.skipped) == (2, 3)
+    got = read(out)
+    for name in ("q", "qd", "qdd", "M", "ID"):
+        assert np.array_equal(got[name], want[name]), name
+    for name in ("max_abs_tau", "cond_M"):
+        for key, x in first.reductions[name].items():
+            assert np.array_equal(np.asarray(x), np.asarray(res.reductions[name][key])), (name, key)
+    # the same URDF fixed: another robot, named as such, both ways round
+    fixed = Robot.from_urdf(flyer_path)
+    assert robot_hash(fixed) != robot_hash(flyer)
+    with pytest.raises(SweepError, match=r"another robot \('random_tree_4_31', floating base.*\(fixed base.*\(a "
+                                         r"floating base there, a fixed base here: q has 4 values here, 11 there\)"):
+        sweep(fixed, 500, scheduler="synchronous", **kw)
+    fixed_out = tmp_path / "fixed.zarr"
+    sweep(fixed, 200, terms=("M",), chunk=100, out=fixed_out, scheduler="synchronous")
+    with pytest.raises(SweepError, match=r"\(a fixed base there, a floating base here: q has 11 values here, 4 "
+                                         r"there\): refusing to mix"):
+        sweep(flyer, 200, terms=("M",), chunk=100, out=fixed_out, scheduler="synchronous")
+    assert read(out)["ID"].shape == (500, 10)  # neither store was touched
+
+
+def test_cli_sweep_floating(flyer, flyer_path, tmp_path, capsys):
+    out = tmp_path / "cli_f.zarr"
+    rc = cli.main(["sweep", flyer_path, "--floating", "--samples", "400", "--terms", "ID,M", "--chunk", "200",
+                   "--out", str(out), "--scheduler", "synchronous", "--reduce", "max_abs_tau,quantiles,cond_M"])
+    text = capsys.readouterr()
+    assert rc == 0, text.err
+    assert "random_tree_4_31, floating base: 400 states" in text.out
+    assert "q: base.x, base.y, base.z, base.qw, base.qx, base.qy, base.qz, then the 4 joints" in text.out
+    assert "q(400, 11), qd(400, 10), qdd(400, 10), M(400, 10, 10), ID(400, 10)" in text.out
+    assert "max |τ| per coordinate" in text.out and "quantiles of τ per coordinate" in text.out
+    rows = [line.split() for line in text.out.splitlines() if line.startswith("  base.")]
+    assert [r[0] for r in rows[:6]] == ["base.ωx", "base.ωy", "base.ωz", "base.vx", "base.vy", "base.vz"]
+    assert all("(free base)" in " ".join(r) for r in rows[:6])
+    ref = sweep(flyer, 400, terms=("ID", "M"), chunk=200, scheduler="synchronous", reduce=("max_abs_tau",))
+    v = read(out)
+    assert np.array_equal(v["ID"], ref.compute()["ID"])
+    assert f"{ref.reductions['max_abs_tau']['value'][0]:>11.5g}" in text.out
+    assert cli.main(["sweep", flyer_path, "--floating", "--samples", "400", "--terms", "ID", "--chunk", "200",
+                     "--scheduler", "synchronous", "--reduce", "max_abs_tau", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["floating"] is True and data["coordinate_names"][:6] == list(cli.BASE_NAMES)
+    assert data["reductions"]["max_abs_tau"]["value"] == ref.reductions["max_abs_tau"]["value"].tolist()
+    assert len(data["reductions"]["max_abs_tau"]["q"][0]) == 11
+    # the fixed store refused for --floating, in one line
+    fixed_out = tmp_path / "cli_fixed.zarr"
+    assert cli.main(["sweep", flyer_path, "--samples", "200", "--terms", "M", "--chunk", "100", "--out",
+                     str(fixed_out), "--scheduler", "synchronous", "--quiet"]) == 0
+    capsys.readouterr()
+    assert cli.main(["sweep", flyer_path, "--floating", "--samples", "200", "--terms", "M", "--chunk", "100",
+                     "--out", str(fixed_out), "--scheduler", "synchronous", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "a fixed base there, a floating base here" in err

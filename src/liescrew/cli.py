@@ -567,7 +567,8 @@ def _sweep(args: argparse.Namespace) -> int:
 
     try:
         path = Path(args.urdf)
-        robot = Robot.from_urdf(path if path.exists() or path.suffix == ".urdf" else robot_files.find(args.urdf))
+        robot = Robot.from_urdf(path if path.exists() or path.suffix == ".urdf" else robot_files.find(args.urdf),
+                                floating=args.floating)
         if args.out is None and not args.reduce:
             raise SweepError("nothing to keep: give --out DATA.zarr for the arrays, --reduce for envelopes, or both")
         res = sweep(robot, args.samples, terms=split(args.terms), chunk=args.chunk, out=args.out,
@@ -579,28 +580,38 @@ def _sweep(args: argparse.Namespace) -> int:
     red = res.reductions
     if args.json:
         plain = lambda x: x.tolist() if isinstance(x, np.ndarray) else x  # noqa: E731
-        print(json.dumps({"robot": robot.name, "samples": args.samples, "chunks": res.chunks, "computed": res.computed,
+        print(json.dumps({"robot": robot.name, "floating": robot.floating, "q_names": res.attrs["q_names"],
+                          "coordinate_names": res.attrs["coordinate_names"],
+                          "samples": args.samples, "chunks": res.chunks, "computed": res.computed,
                           "skipped": res.skipped, "seconds": res.seconds, "out": res.store,
                           "reductions": {k: {a: plain(b) for a, b in v.items()} for k, v in red.items()}}, indent=1))
         return 0
     rate = args.samples * res.computed / max(res.chunks, 1) / max(res.seconds, 1e-9)
-    print(f"{robot.name}: {args.samples} states, terms {', '.join(res.attrs['liescrew_sweep']['terms'])}, "
-          f"{res.chunks} chunks of {args.chunk} ({res.computed} computed, {res.skipped} already in the store) "
-          f"in {res.seconds:.2f} s ({rate:.3g} states/s)")
+    print(f"{robot.name}{', floating base' if robot.floating else ''}: {args.samples} states, terms "
+          f"{', '.join(res.attrs['liescrew_sweep']['terms'])}, {res.chunks} chunks of {args.chunk} ({res.computed} "
+          f"computed, {res.skipped} already in the store) in {res.seconds:.2f} s ({rate:.3g} states/s)")
+    if robot.floating:
+        print(f"q: {', '.join(res.attrs['q_names'][:7])}, then the {robot.dof} joints; q̇, q̈, τ: "
+              f"{', '.join(res.attrs['coordinate_names'][:6])} (the base's body twist; for τ its wrench m, f), "
+              "then the joints")
     if res.store:
         print(f"wrote {res.store}: " + ", ".join(f"{k}{tuple(v.shape)}" for k, v in res.items()))
-    names = robot.joint_names
+    names = res.attrs["coordinate_names"]
     width = max(12, max(len(n) for n in names) + 2)
+    base = 6 if robot.floating else 0
     if "max_abs_tau" in red:
         m = red["max_abs_tau"]
-        print(f"\nmax |τ| per joint (effort limit from the URDF) and the state where it occurs (index):")
+        print("\nmax |τ| per joint (effort limit from the URDF) and the state where it occurs (index):" if not base
+              else "\nmax |τ| per coordinate (effort limit from the URDF; the base's rows: the wrench (m, f) on the "
+              "free base, base axes, that its drawn acceleration needs and no motor gives) and the state where it "
+              "occurs (index):")
         for j, n in enumerate(names):
-            lim = robot.effort_limit[j]
-            print(f"  {n:<{width}} {m['value'][j]:>11.5g}  (limit {lim:.4g})  at #{m['index'][j]}: "
+            lim = f"limit {robot.effort_limit[j - base]:.4g}" if j >= base else "free base"
+            print(f"  {n:<{width}} {m['value'][j]:>11.5g}  ({lim})  at #{m['index'][j]}: "
                   f"q = {np.round(m['q'][j], 4).tolist()}")
     if "quantiles" in red:
         qs = red["quantiles"]
-        print(f"\nquantiles of τ per joint (relative accuracy {qs['relative_accuracy']:g}):")
+        print(f"\nquantiles of τ per {'coordinate' if base else 'joint'} (relative accuracy {qs['relative_accuracy']:g}):")
         print(f"  {'':<{width}}" + "".join(f"{f'{x:g}':>11}" for x in qs["levels"]))
         for j, n in enumerate(names):
             print(f"  {n:<{width}}" + "".join(f"{x:>11.4g}" for x in qs["tau"][:, j]))
@@ -789,6 +800,8 @@ def build_parser() -> argparse.ArgumentParser:
                        "and quantiles, worst cond(M), each with the state where it occurs.")
     p.add_argument("urdf", help="URDF file (or the name of a shipped / example-robot-data robot, e.g. panda)")
     p.add_argument("--samples", type=int, required=True, help="number of states")
+    p.add_argument("--floating", action="store_true", help="the root link is a free body (floating base): q gets "
+                   "7 + n columns (position within ±1 m, uniform orientation), q̇, q̈, τ 6 + n (base twist first)")
     p.add_argument("--terms", default="ID", help="comma-separated, any of M,C,N,ID,FD,K,P (default ID)")
     p.add_argument("--out", metavar="DATA.zarr", help="Zarr store to write (resumed if it holds the same sweep)")
     p.add_argument("--reduce", help="comma-separated, any of max_abs_tau,quantiles,cond_M")

@@ -518,7 +518,7 @@ class _scheduler:
             self.own.close()
 
 
-def _progress_callable(progress) -> Callable[[int, int], None] | None:
+def _progress_callable(progress, label: str = "sweeping") -> Callable[[int, int], None] | None:
     if progress is None or progress is False:
         return None
     if progress is True:
@@ -528,7 +528,7 @@ def _progress_callable(progress) -> Callable[[int, int], None] | None:
 
         def draw(done: int, total: int) -> None:
             if "bar" not in bar:
-                bar["bar"] = _Progress(total, True, "sweeping")
+                bar["bar"] = _Progress(total, True, label)
             bar["bar"](done)
 
         return draw
@@ -654,7 +654,7 @@ def sweep(robot: Robot, samples, terms: Sequence[str] = ("M", "C", "N", "ID"), c
     _require_dask()
     plan, given, attrs, levels = _prepare(robot, samples, terms, chunk, out, seed, reduce, ranges, quantiles)
     terms, reduce, n, need = plan.terms, plan.reduce, plan.nv, plan.states
-    tick_cb = _progress_callable(progress)
+    tick_cb = _progress_callable(progress, f"sweeping {robot.name}" + (" (floating base)" if robot.floating else ""))
 
     import dask
     import dask.array as da
