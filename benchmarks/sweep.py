@@ -236,10 +236,10 @@ def main() -> int:
     if "memory" in parts:
         # memory: bounded by the chunk, not by the sample count (an envelope: ID reduced, no states kept)
         big = 10**5 if args.quick else args.memory_samples
-        say(f"Memory per worker (peak RSS of each worker process; a fresh 2-worker LocalCluster per row, glibc's "
-            f"malloc defaults), torque "
-            f"envelope of Panda (`terms=ID, reduce=max_abs_tau,quantiles`, nothing stored), and a dataset (`ID`, `M` "
-            f"into a Zarr store):")
+        say("Memory per worker (peak RSS of each worker process; a fresh 2-worker LocalCluster per row, glibc's "
+            "malloc defaults), torque "
+            "envelope of Panda (`terms=ID, reduce=max_abs_tau,quantiles`, nothing stored), and a dataset (`ID`, `M` "
+            "into a Zarr store):")
         say()
         say("| sweep | states | chunk | peak RSS per worker (MiB) | client peak RSS (MiB) | time (s) |")
         say("|---|---|---|---|---|---|")

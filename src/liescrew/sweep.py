@@ -625,19 +625,33 @@ def sweep(robot: Robot, samples, terms: Sequence[str] = ("M", "C", "N", "ID"), c
           connect_timeout: float = 5.0) -> SweepResult:
     """Evaluates ``terms`` of ``robot`` over many states, in chunks of ``chunk`` states, on Dask.
 
+    Sizes: ``n = robot.dof`` joints; ``nq = robot.nq``, ``nv = robot.nv`` (both ``n`` for a fixed robot;
+    ``7 + n`` and ``6 + n`` for a floating one, see :mod:`liescrew.floating`).
+
     ``samples``: a count ``B`` of states drawn uniformly — ``q`` within the joint limits (``[-π, π]`` without),
     ``qd`` within ``±velocity limit`` (``±π``), ``qdd`` within ``±10``, ``tau`` within ``±effort limit``
     (``±10``) — ranges that ``ranges={"qd": 0.5, "tau": (low, high)}`` overrides (a bound ``a`` means
-    ``[-a, a]``; numbers or one value per joint); or given states: a mapping of ``(B, n)`` NumPy or Dask arrays
-    named ``q, qd, qdd, tau`` (those the terms need), or a Zarr store (path or group) holding them.
+    ``[-a, a]``; a number, or one value per joint for ``q`` and ``nv`` values for the others); or given
+    states: a mapping of NumPy or Dask arrays named ``q (B, nq), qd, qdd, tau (B, nv)`` (those the terms need),
+    or a Zarr store (path or group) holding them. A floating robot's drawn ``q`` is
+    :meth:`Robot.random_configuration`'s: the joints as above, the base position uniform in
+    ``±BASE_POSITION_RANGE`` (1 m) per axis (``ranges={"base_position": a or (low, high)}``, 3 values), a
+    uniformly random orientation; its base twist ``(ω, v)`` is drawn within ``±π`` (rad/s, m/s), the twist's
+    rate within ``±10``, the base wrench ``(m, f)`` (for ``FD``) within ``±10`` — as for a joint without limits;
+    the first six of ``nv`` values in ``ranges`` set them. Given base quaternions must have norm 1 (to
+    ``floating.QUATERNION_TOLERANCE``): a NumPy ``q`` is checked at once, a lazy one (Dask, Zarr) in each
+    chunk's task, the error naming its rows.
 
-    ``terms``: any of ``M`` ``(B, n, n)``, ``C`` ``(B, n, n)``, ``N`` ``(B, n)``, ``ID`` (τ from ``q, qd, qdd``,
-    ``(B, n)``), ``FD`` (q̈ from ``q, qd, tau``, ``(B, n)``), ``K``, ``P`` ``(B,)``.
+    ``terms``: any of ``M`` ``(B, nv, nv)``, ``C`` ``(B, nv, nv)``, ``N`` ``(B, nv)``, ``ID`` (τ from ``q, qd,
+    qdd``, ``(B, nv)``), ``FD`` (q̈ from ``q, qd, tau``, ``(B, nv)``), ``K``, ``P`` ``(B,)``. For a floating
+    robot ``ID``'s first six columns are the wrench on the free base that the drawn base acceleration needs.
 
     ``out``: a directory for a Zarr store holding one array per term under its name, the states used under
-    ``q, qd, qdd, tau``, and the attributes ``joint_names``, ``robot_hash`` (:func:`robot_hash`),
-    ``liescrew_version``; a store left by an interrupted sweep with the same arguments is resumed, one written
-    for another robot, version or arguments is refused. On a cluster, the workers write the chunks themselves:
+    ``q, qd, qdd, tau``, and the attributes ``floating``, ``joint_names``, ``q_names`` (``nq`` labels: ``base.x``
+    … ``base.qz`` first when floating), ``coordinate_names`` (``nv`` labels: ``base.ωx`` … ``base.vz`` first),
+    ``robot_hash`` (:func:`robot_hash`), ``liescrew_version``; a store left by an interrupted sweep with the same
+    arguments is resumed, one written for another robot (the same URDF fixed instead of floating too), version
+    or arguments is refused. On a cluster, the workers write the chunks themselves:
     ``out`` must be on a file system that every worker sees. Without ``out`` the arrays are lazy Dask arrays.
 
     ``scheduler``: ``None`` (Dask's local scheduler, :data:`LOCAL_SCHEDULER`), ``"threads"``, ``"processes"``,
@@ -645,7 +659,10 @@ def sweep(robot: Robot, samples, terms: Sequence[str] = ("M", "C", "N", "ID"), c
     ``ConnectionError``) or a ``distributed.Client``. The robot is one key of the graph: shipped once.
 
     ``reduce``: any of ``max_abs_tau``, ``quantiles`` (at ``quantiles`` levels), ``cond_M``; computed now
-    (without keeping the states when there is no ``out``) into ``result.reductions``.
+    (without keeping the states when there is no ``out``) into ``result.reductions``, ``nv`` rows labelled by
+    ``coordinates`` (see :func:`liescrew.reductions.summary`); for a floating robot the six base rows of
+    ``max_abs_tau`` are the largest components of the base wrench ``(m, f)`` that ``ID`` needs — what contacts
+    or a support would have to supply, not a motor.
 
     ``progress``: ``True`` for a bar on stderr, or a callable ``(chunks done, chunks) -> None``.
     Raises :class:`SweepError` (a ``ValueError``) for bad arguments or a store that does not match.
