@@ -451,6 +451,8 @@ def test_floating_given_states_are_checked_for_size_and_unit_quaternions(flyer, 
     with pytest.raises(SweepError, match=r"samples\['qdd'\] must have shape \(B, 10\) \(6 base components \(ω, v\) "
                                          r"\+ 4 joints, floating base\), got \(300, 4\)"):
         sweep(flyer, {"q": q, "qd": qd, "qdd": qdd[:, 6:]}, **kw)
+    with pytest.raises(SweepError, match=r"samples\['qd'\] must be an array of numbers \(B, 10\)"):
+        sweep(flyer, {"q": q, "qd": [["fast"] * 10] * 300, "qdd": qdd}, **kw)
     fixed = Robot.from_urdf(robots.find("3r"))
     with pytest.raises(SweepError, match=r"samples\['q'\] must have shape \(B, 3\) .*fixed base; a floating base "
                                          r"would make it 7 \+ 3 = 10"):

@@ -611,7 +611,8 @@ def _sweep(args: argparse.Namespace) -> int:
                   f"q = {np.round(m['q'][j], 4).tolist()}")
     if "quantiles" in red:
         qs = red["quantiles"]
-        print(f"\nquantiles of τ per {'coordinate' if base else 'joint'} (relative accuracy {qs['relative_accuracy']:g}):")
+        print(f"\nquantiles of τ per {'coordinate' if base else 'joint'} "
+              f"(relative accuracy {qs['relative_accuracy']:g}):")
         print(f"  {'':<{width}}" + "".join(f"{f'{x:g}':>11}" for x in qs["levels"]))
         for j, n in enumerate(names):
             print(f"  {n:<{width}}" + "".join(f"{x:>11.4g}" for x in qs["tau"][:, j]))

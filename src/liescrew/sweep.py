@@ -296,7 +296,8 @@ def _ranges(robot: Robot, ranges: Mapping | None) -> tuple[dict, dict]:
     eff = np.where(np.isfinite(eff) & (eff > 0), eff, TAU_RANGE)
     acc = np.full(n, QDD_RANGE)
     if robot.floating:  # the base's twist, its rate and its wrench first
-        vel, acc, eff = (np.concatenate([np.full(6, b), x]) for b, x in ((QD_RANGE, vel), (QDD_RANGE, acc), (TAU_RANGE, eff)))
+        vel, acc, eff = (np.concatenate([np.full(6, b), x])
+                         for b, x in ((QD_RANGE, vel), (QDD_RANGE, acc), (TAU_RANGE, eff)))
     low = {"q": np.where(limited, lo, -np.pi), "qd": -vel, "qdd": -acc, "tau": -eff}
     high = {"q": np.where(limited, hi, np.pi), "qd": vel, "qdd": acc, "tau": eff}
     if robot.floating:
@@ -354,7 +355,11 @@ def _given_states(samples, robot: Robot, need: Sequence[str], chunk: int):
     arrays = {}
     for name in need:
         x, n = samples[name], robot.nq if name == "q" else robot.nv
-        x = x if hasattr(x, "shape") else np.asarray(x, dtype=float)  # a Dask, Zarr or NumPy array, or a list
+        if not hasattr(x, "shape"):  # a Dask, Zarr or NumPy array, or a list of rows
+            try:
+                x = np.asarray(x, dtype=float)
+            except (TypeError, ValueError) as e:
+                raise SweepError(f"samples[{name!r}] must be an array of numbers (B, {n}): {e}") from None
         if len(x.shape) != 2 or x.shape[1] != n:
             raise SweepError(f"samples[{name!r}] must have shape (B, {n}) ({robot._describe(name, n)}), "
                              f"got {tuple(x.shape)}")
@@ -430,8 +435,9 @@ def _open_store(out, robot: Robot, plan: _Plan, attrs: dict) -> np.ndarray:
                              "it; choose another path or remove it")
         if have.get("robot_hash") != attrs["robot_hash"]:
             old_base = bool(have.get("floating", False))  # stores from before floating sweeps: fixed robots
+            there = len(have.get("q_names", have.get("joint_names", [])))
             why = (f" (a {_base(old_base)} there, a {_base(robot.floating)} here: q has {plan.nq} values here, "
-                   f"{len(have.get('q_names', have.get('joint_names', [])))} there)" if old_base != robot.floating else "")
+                   f"{there} there)" if old_base != robot.floating else "")
             raise SweepError(f"out={str(out)!r} holds a sweep of another robot ({have.get('robot')!r}, "
                              f"{_base(old_base)}, hash {str(have.get('robot_hash'))[:12]}…) than {robot.name!r} "
                              f"({_base(robot.floating)}, hash {attrs['robot_hash'][:12]}…){why}: refusing to mix "
@@ -612,8 +618,9 @@ def _prepare(robot: Robot, samples, terms, chunk, out, seed, reduce, ranges, qua
             raise SweepError("ranges applies to drawn states only, not to given samples")
         total, given = _given_states(samples, robot, need, chunk)
         low = high = {}
-    plan = _Plan(nq=robot.nq, nv=robot.nv, floating=bool(robot.floating), total=total, chunk=chunk, seed=int(seed), terms=terms, states=need, reduce=reduce,
-                 low=low, high=high, given=given is not None, out=None if out is None else str(out))
+    plan = _Plan(nq=robot.nq, nv=robot.nv, floating=bool(robot.floating), total=total, chunk=chunk, seed=int(seed),
+                 terms=terms, states=need, reduce=reduce, low=low, high=high, given=given is not None,
+                 out=None if out is None else str(out))
     attrs = _attrs(robot, plan, levels, None if given is None else _fingerprint(given))
     return plan, given, attrs, levels
 
