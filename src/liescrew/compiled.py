@@ -24,6 +24,7 @@ from __future__ import annotations
 import hashlib
 import importlib.util
 import os
+import struct
 import sys
 import tempfile
 import threading
@@ -36,7 +37,7 @@ import numpy as np
 from . import aba, codegen, coriolis, crba, derivatives, rnea
 
 BACKENDS = ("generic", "compiled", "numba")
-FORMAT = 2  # bump when the generated code changes shape: old cache entries are then never read
+FORMAT = 3  # bump when the generated code changes shape: old cache entries are then never read
 MAX_OPS = 400_000  # above this, tracing and Python's compiler take longer than the generic path saves
 MAX_NUMBA_OPS = 5_000  # numba compiles 1-3 ms per generated line here: above this the first call waits too long
 # The matrix kernels (CRBA, C, the derivatives) on NumPy rows lose to the generic kernels, which are vectorised
@@ -116,13 +117,15 @@ def robot_folder(robot) -> Path:
 
 class Kernel:
     """One kernel of one robot: ``single(*xs)`` on ``(n,)`` arrays, ``batch(*xs)`` on ``(B, n)`` arrays (``None``:
-    batches run the generic kernels, see :data:`MAX_ROWS_MATRIX_OPS`).
+    batches run the generic kernels, see :data:`MAX_ROWS_MATRIX_OPS`), ``fast(*xs)`` the one-configuration
+    shortcut of the robot's methods (see :func:`_fast`).
     ``path`` is the module's file, ``ops`` the number of assignments, ``how`` what runs (``"python"`` or
     ``"numba"``)."""
 
-    def __init__(self, name: str, n_out: int, single: Callable, batch: Callable, path: Path, ops: int, how: str):
-        self.name, self.n_out, self.single, self.batch, self.path, self.ops, self.how = (
-            name, n_out, single, batch, path, ops, how)
+    def __init__(self, name: str, n_out: int, single: Callable, batch: Callable, path: Path, ops: int, how: str,
+                 fast: Callable):
+        self.name, self.n_out, self.single, self.batch, self.path, self.ops, self.how, self.fast = (
+            name, n_out, single, batch, path, ops, how, fast)
 
 
 class Compiled:
@@ -132,6 +135,7 @@ class Compiled:
 
     def __init__(self) -> None:
         self._kernels: dict[tuple[str, str], Kernel | None] = {}
+        self.fast: dict[str, Callable] = {}  # kernel name -> the robot's one-configuration shortcut (Robot._fast)
         self._lock = threading.Lock()
         self.told = False
 
@@ -162,14 +166,14 @@ class Compiled:
             return None
         mod = _import(path)
         if backend == "numba":
-            single, batch = _numba(mod, name, n_out)
+            single, batch, fast = _numba(mod, name, n_out, robot)
             how = "numba"
         else:
-            single, batch = _python(mod, name, n_out)
+            single, batch, fast = _python(mod, name, n_out, robot)
             how = "python"
             if name in MATRIX_KERNELS and ops > MAX_ROWS_MATRIX_OPS:
                 batch = None  # batches: the generic kernels are faster
-        k = Kernel(name, n_out, single, batch, path, ops, how)
+        k = Kernel(name, n_out, single, batch, path, ops, how, fast)
         if backend == "numba":  # compile now (numba compiles at the first call), from its cache where it has one
             k.single(*[robot.neutral() if a == "q" else np.zeros(robot.nv) for a in KERNELS[name][1]])
         dt = time.perf_counter() - t0
@@ -195,14 +199,15 @@ def trace(robot, name: str) -> tuple[codegen.Program, list]:
 def module_source(robot, name: str) -> tuple[str, int, int]:
     """The generated module of kernel ``name``: ``(source, assignments, outputs)``. It defines
     ``{name}_tuple(*args)`` (one configuration, Python floats), ``{name}_out(*args, out)`` (the same with an
-    output array, for numba) and ``{name}_rows(*args, out)`` (NumPy rows ``(B,)`` per component, registers
-    reused by liveness); ``sin``, ``cos``, ``sqrt`` come from :mod:`math` and ``np_*`` from NumPy."""
+    output array, for numba), ``{name}_rows(*args, out)`` (NumPy rows ``(B,)`` per component, registers
+    reused by liveness) and, for numba, ``{name}_single`` (:func:`_single_source`); ``sin``, ``cos``, ``sqrt``
+    come from :mod:`math` and ``np_*`` from NumPy."""
     p, outs = trace(robot, name)
     args = list(KERNELS[name][1])
     ops = p.count(outs)
     head = (f"# liescrew generated code: kernel {name!r} of robot {robot.name!r} ({robot.dof} dof), "
             f"{ops} assignments. Regenerated from the model; do not edit.\n"
-            "from math import sin, cos, sqrt\n"
+            "from math import sin, cos, sqrt, isfinite\n"
             "from numpy import sin as np_sin, cos as np_cos, sqrt as np_sqrt\n\n")
     if ops > MAX_OPS:
         return head + f"TOO_LARGE = {ops}\n", ops, len(outs)
@@ -216,8 +221,30 @@ def module_source(robot, name: str) -> tuple[str, int, int]:
         f"        {name}_out({each}, out[b])\n    return out\n" for kind, rng in (("loop", "range"), ("ploop", "prange")))
     src = (head + "try:\n    from numba import prange\nexcept ImportError:  # the loops are for numba only\n"
            "    prange = range\n\n\n" + p.source(f"{name}_tuple", args, outs, "tuple") + "\n\n"
-           + p.source(f"{name}_out", args + ["out"], outs, "out") + "\n\n" + rows + loops)
+           + p.source(f"{name}_out", args + ["out"], outs, "out") + "\n\n" + rows + loops + "\n\n"
+           + _single_source(robot, name, len(outs)))
     return src, ops, len(outs)
+
+
+def _single_source(robot, name: str, n_out: int) -> str:
+    """``{name}_single(*args, out, qtol, rtol)`` (numba): the one-configuration shortcut's kernel. Whether the
+    configuration is an ordinary one — every input finite (else ``out`` is not written), a floating base's
+    quaternion within ``qtol`` of norm 1, and for ``aba`` every pivot ``D_i`` above ``rtol`` times its scale —
+    and, where the inputs are finite, ``{name}_out`` into ``out`` (any shape of ``n_out`` entries)."""
+    args = KERNELS[name][1]
+    lines = [f"def {name}_single({', '.join(args)}, out, qtol, rtol):"]
+    for a in args:
+        lines += [f"    for i in range({robot.nq if a == 'q' else robot.nv}):", f"        if not isfinite({a}[i]):",
+                  "            return False"]
+    lines += ["    o = out.reshape(%d)" % n_out, f"    {name}_out({', '.join(args)}, o)"]
+    if robot.floating:
+        lines += ["    if not abs(sqrt(q[3] * q[3] + q[4] * q[4] + q[5] * q[5] + q[6] * q[6]) - 1.0) <= qtol:",
+                  "        return False"]
+    if name == "aba":  # rows (q̈, D, scale) of liescrew.aba.articulated
+        nv = robot.nv
+        lines += [f"    for i in range({nv}):", f"        if not o[{nv} + i] > rtol * o[{2 * nv} + i]:",
+                  "            return False"]
+    return "\n".join(lines + ["    return True"]) + "\n"
 
 
 def module_file(robot, name: str) -> tuple[Path, int, int]:
@@ -288,7 +315,7 @@ def _import(path: Path):
 # the two ways to run a module
 
 
-def _python(mod, name: str, n_out: int):
+def _python(mod, name: str, n_out: int, robot):
     f_tuple, f_rows = getattr(mod, f"{name}_tuple"), getattr(mod, f"{name}_rows")
 
     def batch(*xs: np.ndarray) -> np.ndarray:  # (B, n) each -> (B, n_out)
@@ -303,10 +330,44 @@ def _python(mod, name: str, n_out: int):
         except (ZeroDivisionError, ValueError):  # Python floats raise where NumPy gives inf or NaN: let NumPy say
             return batch(*(x[None] for x in xs))[0]
 
-    return single, batch
+    if name not in FAST:
+        return single, batch, None
+    from math import isfinite, sqrt
+
+    from . import floating, model
+
+    shape, nv, base = out_shape(robot, name), robot.nv, robot.floating
+    pivots = name == "aba"
+    pack = struct.Struct(f"{nv if pivots else n_out}d").pack_into  # the floats straight into the array's memory
+    empty = np.empty
+
+    def run(*xs: np.ndarray) -> np.ndarray | None:
+        ls = [x.tolist() for x in xs]
+        if not isfinite(sum(map(sum, ls))):  # a NaN or inf entry (or a sum that overflows): the full path
+            return None
+        if base:
+            w, x, y, z = ls[0][3:7]
+            if not abs(sqrt(w * w + x * x + y * y + z * z) - 1.0) <= 0.5 * floating.QUATERNION_TOLERANCE:
+                return None
+        try:
+            t = f_tuple(*ls)
+        except (ZeroDivisionError, ValueError):
+            return None
+        if pivots:  # rows (q̈, D, scale)
+            rtol = model.PIVOT_RTOL
+            if not all(d > rtol * c for d, c in zip(t[nv:2 * nv], t[2 * nv:])):
+                return None
+            out = empty(nv)
+            pack(out, 0, *t[:nv])
+        else:
+            out = empty(shape)
+            pack(out, 0, *t)
+        return out
+
+    return single, batch, _fast(robot, name, run)
 
 
-def _numba(mod, name: str, n_out: int):
+def _numba(mod, name: str, n_out: int, robot):
     import numba
 
     jit = dict(cache=True, error_model="numpy")
@@ -325,7 +386,56 @@ def _numba(mod, name: str, n_out: int):
         (ploop if B >= PARALLEL_MIN else loop)(*(np.ascontiguousarray(x) for x in xs), out)
         return out
 
-    return single, batch
+    if name not in FAST:
+        return single, batch, None
+    from . import floating, model
+
+    shape, pivots, empty = out_shape(robot, name), name == "aba", np.empty
+    vec = numba.types.Array(numba.float64, 1, "C")
+    sig = (vec,) * len(KERNELS[name][1]) + (numba.types.Array(numba.float64, len(shape), "C"),
+                                             numba.float64, numba.float64)
+    f_single = numba.njit(**jit)(getattr(mod, f"{name}_single"))
+    f_single.compile(sig)  # from numba's cache where it has one
+    # the compiled function itself, without the dispatcher's typing of every argument (the arguments are
+    # checked by _fast: float64 C-contiguous arrays of the right sizes)
+    entry = getattr(f_single.overloads.get(f_single.signatures[0]), "entry_point", f_single)
+
+    def run(*xs: np.ndarray) -> np.ndarray | None:
+        out = empty(shape)
+        if entry(*xs, out, 0.5 * floating.QUATERNION_TOLERANCE, model.PIVOT_RTOL):
+            return out[0] if pivots else out  # aba: the row q̈
+        return None
+
+    return single, batch, _fast(robot, name, run)
+
+
+# the kernels of the robot's methods' one-configuration shortcut (Robot.mass_matrix, coriolis_matrix,
+# gravity_vector, inverse_dynamics, forward_dynamics)
+FAST = ("crba", "coriolis", "gravity", "rnea", "aba")
+
+
+def out_shape(robot, name: str) -> tuple[int, ...]:
+    """The shape of one configuration's output of kernel ``name`` (``aba``: the rows ``(q̈, D, scale)``)."""
+    nv = robot.nv
+    return (nv, nv) if name in ("crba", "coriolis") else (3, nv) if name == "aba" else (nv,)
+
+
+def _fast(robot, name: str, run: Callable) -> Callable:
+    """The one-configuration shortcut of kernel ``name``: ``fast(*xs)`` is ``run(*xs)`` where every ``x`` is a
+    float64 C-contiguous array of its size (``(nq,)`` or ``(nv,)``), else ``None``. ``run`` gives the output
+    (``aba``: ``q̈`` alone) where the configuration is an ordinary one — finite, a unit base quaternion (with a
+    margin: a borderline one takes the full path), regular pivots — else ``None``: the caller then takes the
+    full path, whose checks and errors are the methods' own."""
+    shapes = tuple((robot.nq,) if a == "q" else (robot.nv,) for a in KERNELS[name][1])
+    nd, f64 = np.ndarray, np.dtype(np.float64)
+
+    def fast(*xs) -> np.ndarray | None:
+        for x, s in zip(xs, shapes):
+            if type(x) is not nd or x.shape != s or x.dtype is not f64 or not x.flags.c_contiguous:
+                return None
+        return run(*xs)
+
+    return fast
 
 
 def standalone_module(robot) -> str:
@@ -337,7 +447,7 @@ def standalone_module(robot) -> str:
     n = robot.nv
     parts = [f'"""Dynamics of {robot.name} ({n} velocity coordinates), generated by liescrew from its URDF: joints in the order\n'
              f'{list(robot.joint_names)}; twists (ω, v), wrenches (m, f). NumPy and math only."""\n\n'
-             "import numpy as np\nfrom math import sin, cos, sqrt\n"
+             "import numpy as np\nfrom math import sin, cos, sqrt, isfinite\n"
              "from numpy import sin as np_sin, cos as np_cos, sqrt as np_sqrt\n\n"]
     for name in ("rnea", "gravity", "crba", "coriolis", "aba"):
         src, ops, n_out = module_source(robot, name)

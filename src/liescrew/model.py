@@ -48,12 +48,16 @@ def _finite_single(args: tuple, kwargs: dict, where: dict[str, int]) -> bool:
     return True
 
 
-def _nan_rows(*names: str, tail: Callable[["Robot"], tuple[int, ...]]):
+def _nan_rows(*names: str, tail: Callable[["Robot"], tuple[int, ...]], kernel: str | None = None):
     """The states policy, on every state-taking method: a non-finite entry in a state argument (``names``) gives
     NaN in that configuration's output only; the other configurations are computed as if it were absent.
 
     The bad configurations are replaced by a good one before the method runs (so no kernel, and no singularity
     check, ever sees them), and their outputs are NaN afterwards.
+
+    ``kernel``: the generated kernel that computes the method for one configuration; a call with the states
+    alone, positional, goes first to its shortcut (:meth:`Robot._fast`), which answers the common case (one
+    finite float64 configuration) and declines (``None``) everything else, for the full path below.
     """
     import functools
     import inspect
@@ -61,9 +65,17 @@ def _nan_rows(*names: str, tail: Callable[["Robot"], tuple[int, ...]]):
     def wrap(method):
         sig = inspect.signature(method)
         where = {name: list(sig.parameters).index(name) - 1 for name in names}  # positions after self
+        n_states = len(names)
 
         @functools.wraps(method)
         def run(self, *args, **kwargs):
+            if kernel is not None and not kwargs and len(args) == n_states:
+                fast = self._compiled.fast.get(kernel)
+                if fast is None:
+                    fast = self._compiled.fast[kernel] = self._fast(kernel)
+                out = fast(*args)
+                if out is not None:
+                    return out
             if _finite_single(args, kwargs, where):  # one finite configuration: nothing to replace (fast)
                 out = method(self, *args, **kwargs)
             else:
@@ -109,6 +121,11 @@ def _nan_rows(*names: str, tail: Callable[["Robot"], tuple[int, ...]]):
         return run
 
     return wrap
+
+
+def _declines(*states) -> None:
+    """The shortcut of a method that has none (:meth:`Robot._fast`): always the full path."""
+    return None
 
 
 _VECTOR = lambda r: (r.nv,)  # noqa: E731
@@ -464,7 +481,7 @@ class Robot:
         return 64 if method == "lagrange" else batch.chunk_for(self.nv, matrix)
 
 
-    @_nan_rows("q", tail=_MATRIX)
+    @_nan_rows("q", tail=_MATRIX, kernel="crba")
     def mass_matrix(self, q: ArrayLike, method: Method = "recursive") -> Array:
         """``M(q)``, ``(..., n) -> (..., n, n)``: CRBA, or eq. 6.9 with ``method="lagrange"``."""
         if _check(method, recursive=True, lagrange=False):
@@ -489,7 +506,7 @@ class Robot:
         n = self.nv
         return batch.run(lambda q: lagrange.mass_matrix_derivative(self, q), lead, flat, (n, n, n), chunk=64)
 
-    @_nan_rows("q", "qd", tail=_MATRIX)
+    @_nan_rows("q", "qd", tail=_MATRIX, kernel="coriolis")
     def coriolis_matrix(self, q: ArrayLike, qd: ArrayLike, method: Method = "recursive") -> Array:
         """``C(q, q̇)`` with ``C_ij = Σ_k Γ_ijk q̇_k`` (so ``Ṁ − 2C`` is skew), ``(..., n) -> (..., n, n)``."""
         if _check(method, recursive=True, lagrange=False):
@@ -498,7 +515,7 @@ class Robot:
         kernel = lambda q, qd: lagrange.coriolis_matrix(self, q, qd)  # noqa: E731
         return batch.run(kernel, lead, flat, (self.nv, self.nv), chunk=self._chunk(method, matrix=True))
 
-    @_nan_rows("q", tail=_VECTOR)
+    @_nan_rows("q", tail=_VECTOR, kernel="gravity")
     def gravity_vector(self, q: ArrayLike, method: Method = "recursive") -> Array:
         """``N(q) = ∂P/∂q``, ``(..., n) -> (..., n)``: RNEA at rest, or the analytic gradient of ``P``."""
         if _check(method, recursive=True, lagrange=False):
@@ -657,7 +674,7 @@ class Robot:
                 raise ValueError("torque_other returned a non-finite value")
         return tau
 
-    @_nan_rows("q", "qd", "qdd", tail=_VECTOR)
+    @_nan_rows("q", "qd", "qdd", tail=_VECTOR, kernel="rnea")
     def inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, method: Method = "recursive",
                          **parts) -> Array:
         """The actuation ``τ_q`` that gives ``q̈``: ``M q̈ + C q̇ + N − (τ_f + τ_i + τ_o)``, ``(..., n) -> (..., n)``,
@@ -680,7 +697,7 @@ class Robot:
             tau = batch.run(kernel, lead, flat, (self.nv,), chunk=self._chunk(method))
         return tau + self._armature_v * np.asarray(qdd, dtype=float) if self.has_armature else tau
 
-    @_nan_rows("q", "qd", "tau", tail=_VECTOR)
+    @_nan_rows("q", "qd", "tau", tail=_VECTOR, kernel="aba")
     def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, method: Method = "recursive",
                          **parts) -> Array:
         """``q̈ = M⁻¹(τ_q + τ_f + τ_i + τ_o − C q̇ − N)``, ``(..., n) -> (..., n)``: ABA, or a Cholesky solve of the
@@ -732,13 +749,20 @@ class Robot:
             k = self._compiled.get(self, name, "compiled")
         return k
 
+    def _fast(self, name: str) -> Callable:
+        """The one-configuration shortcut of kernel ``name`` (:attr:`liescrew.compiled.Kernel.fast`: the generated
+        code straight on one finite float64 configuration), or one that always declines: the generic backend, an
+        armature (the methods add it), a robot too large to generate."""
+        k = None if self.has_armature else self._kernel(name)
+        return k.fast if k is not None and k.fast is not None else _declines
+
     def _run(self, name: str, tail: tuple[int, ...], matrix: bool, **arrays: ArrayLike) -> Array:
         """Kernel ``name`` (see :data:`liescrew.compiled.KERNELS`) over leading batch axes: ``lead + tail``
         (``"aba"``: ``tail = (3, nv)``, the rows ``(q̈, D, scale)`` of :func:`liescrew.aba.articulated`)."""
         k = self._kernel(name)
         nv = self.nv
         if k is not None:
-            xs = [np.asarray(a, dtype=float) for a in arrays.values()]
+            xs = [np.ascontiguousarray(a, dtype=float) for a in arrays.values()]  # numba's compiled layout
             if all(x.shape == ((self.nq,) if a == "q" else (nv,)) for a, x in zip(arrays, xs)):
                 # one configuration: straight to the generated code
                 if self.floating:
