@@ -239,3 +239,163 @@ def test_backend_selection(monkeypatch, arm3r):
     monkeypatch.setenv("LIESCREW_BACKEND", "gpu")
     with pytest.raises(ValueError, match="LIESCREW_BACKEND must be one of"):
         Robot.from_urdf(robots.find("3r"))
+
+
+# ------------------------------------------------------------------ the one-configuration shortcut (Robot._fast)
+# A call with the states alone, positional, goes first to compiled.Kernel.fast: the generated code straight on one
+# finite float64 C-contiguous configuration. Everything else must decline it and behave as the full path does.
+FAST_BACKENDS = ("compiled", "numba")
+
+
+def five(robot: Robot, q, qd, x):
+    """The five methods with a shortcut, called the way the shortcut takes them (positional states only)."""
+    return {"crba": robot.mass_matrix(q), "coriolis": robot.coriolis_matrix(q, qd), "gravity": robot.gravity_vector(q),
+            "rnea": robot.inverse_dynamics(q, qd, x), "aba": robot.forward_dynamics(q, qd, x)}
+
+
+@pytest.fixture(scope="module")
+def tip_massless(tmp_path_factory):
+    """A 3-joint chain whose last body moves no mass: its q̈ and τ enter no output of the generated code."""
+    path = tmp_path_factory.mktemp("tip") / "tip.urdf"
+    path.write_text(random_robot.random_urdf(3, 5, massless_fraction=0.0, name="tip_massless"))
+    from dataclasses import replace
+
+    base = Robot.from_urdf(path, backend="generic")
+    inertia = np.array(base.inertia)
+    inertia[-1] = 0.0
+    return replace(base, inertia=inertia)
+
+
+@pytest.mark.parametrize("backend", FAST_BACKENDS)
+def test_the_shortcut_answers_one_finite_configuration(arm3r, backend):
+    robot, ref = arm3r.with_backend(backend), arm3r.with_backend("generic")
+    q, qd, x = np.random.default_rng(7).normal(size=(3, 3))
+    got, want = five(robot, q, qd, x), five(ref, q, qd, x)
+    for name in got:
+        assert robot._compiled.fast[name](*((q,) if name in ("crba", "gravity") else (q, qd) if name == "coriolis"
+                                            else (q, qd, x))) is not None, name  # it took the shortcut
+        assert got[name].shape == want[name].shape and got[name].dtype == np.float64, name
+        assert rel(got[name], want[name]) < 1e-12, name
+    again = robot.mass_matrix(q)
+    assert again is not got["crba"] and again.flags.writeable
+    again[:] = 0.0  # each call its own array
+    assert rel(robot.mass_matrix(q), want["crba"]) < 1e-12
+
+
+@pytest.mark.parametrize("backend", FAST_BACKENDS)
+def test_the_shortcut_declines_other_inputs_with_the_same_numbers(arm3r, backend):
+    robot, ref = arm3r.with_backend(backend), arm3r.with_backend("generic")
+    q, qd, x = np.random.default_rng(8).normal(size=(3, 3))
+    want = five(ref, q, qd, x)
+    wide = np.zeros((3, 2))
+    wide[:, 0] = q
+    others = {
+        "list": (q.tolist(), qd.tolist(), x.tolist()),
+        "strided": (wide[:, 0], qd, x),  # shape (3,), not contiguous
+        "float32": (q.astype(np.float32), qd.astype(np.float32), x.astype(np.float32)),
+        "big-endian": (q.astype(">f8"), qd.astype(">f8"), x.astype(">f8")),
+    }
+    for what, (a, b, c) in others.items():
+        assert robot._kernel("crba").fast(a) is None, what  # declined: the full path converts it
+        got = five(robot, a, b, c)
+        ref_ = five(ref, np.asarray(a, dtype=float), np.asarray(b, dtype=float), np.asarray(c, dtype=float))
+        for name in got:
+            assert rel(got[name], ref_[name]) < 1e-12, (what, name)
+    frozen = q.copy()
+    frozen.setflags(write=False)  # read-only: taken as it is (the kernels only read)
+    assert rel(robot.mass_matrix(frozen), want["crba"]) < 1e-12
+    ints = np.array([1, -2, 0])
+    assert rel(robot.mass_matrix(ints), ref.mass_matrix(ints.astype(float))) < 1e-12
+    assert robot._compiled.fast["crba"](ints) is None
+    # one configuration with a batch axis is a batch
+    assert robot.mass_matrix(q[None]).shape == (1, 3, 3) and rel(robot.mass_matrix(q[None])[0], want["crba"]) < 1e-12
+    with pytest.raises(ValueError, match=r"q must have shape \(\.\.\., 3\)"):
+        robot.mass_matrix(np.zeros(4))
+    with pytest.raises(ValueError, match=r"qd must have shape \(\.\.\., 3\)"):
+        robot.coriolis_matrix(q, np.zeros(2))
+    with pytest.raises(ValueError, match="tau must have shape"):
+        robot.forward_dynamics(q, qd, np.zeros(4))
+    with pytest.raises(ValueError):
+        robot.gravity_vector(np.float64(1.0))
+
+
+@pytest.mark.parametrize("backend", FAST_BACKENDS)
+def test_a_non_finite_state_gives_nan_rows_on_the_shortcut(arm3r, tip_massless, backend):
+    robot = arm3r.with_backend(backend)
+    q, qd, x = np.random.default_rng(9).normal(size=(3, 3))
+    assert all(np.all(np.isfinite(out)) for out in five(robot, q, qd, x).values())
+    for k, bad in ((0, np.nan), (2, np.inf), (2, -np.inf)):
+        for which in range(3):
+            s = [q.copy(), qd.copy(), x.copy()]
+            s[which][k] = bad
+            got = five(robot, *s)
+            for name, out in got.items():
+                uses = {"crba": (0,), "gravity": (0,), "coriolis": (0, 1)}.get(name, (0, 1, 2))
+                if which in uses:
+                    assert out.shape == (3, 3) if name in ("crba", "coriolis") else out.shape == (3,)
+                    assert np.all(np.isnan(out)), (name, which, k, bad)
+    # the last body moves no mass: q̈ of its joint multiplies nothing in τ, yet NaN there is a NaN row
+    tip = tip_massless.with_backend(backend)
+    assert np.all(np.isfinite(tip.inverse_dynamics(q, qd, x)))
+    assert np.all(np.isnan(tip.inverse_dynamics(q, qd, np.array([0.1, 0.2, np.nan]))))
+
+
+def test_the_generated_code_drops_a_massless_tip_s_acceleration(tip_massless):
+    """What the previous test relies on: the shortcut checks the inputs, the outputs would not show the NaN."""
+    src, _, _ = compiled.module_source(tip_massless, "rnea")
+    body = src.split("def rnea_tuple", 1)[1].split("def rnea_out", 1)[0]
+    assert "qdd[2]" not in body and "qdd2" not in body
+
+
+@pytest.mark.parametrize("backend", FAST_BACKENDS)
+def test_the_shortcut_leaves_singular_pivots_to_forward_dynamics(arm3r, backend, monkeypatch):
+    """(A body that moves no mass at all is a constant zero pivot: no generated code, see the test above with
+    every backend.) Every pivot counts as singular when the tolerance is above any pivot's share of its scale."""
+    from liescrew import model
+
+    robot = arm3r.with_backend(backend)
+    q = np.array([0.3, -0.2, 0.5])
+    assert robot._kernel("aba").fast(q, q, q) is not None
+    monkeypatch.setattr(model, "PIVOT_RTOL", 2.0)
+    assert robot._kernel("aba").fast(q, q, q) is None
+    with pytest.raises(np.linalg.LinAlgError, match=f"joint '{robot.joint_names[-1]}' moves no mass"):
+        robot.forward_dynamics(q, q, q)
+
+
+@pytest.mark.parametrize("backend", FAST_BACKENDS)
+def test_the_shortcut_checks_a_floating_base_s_quaternion(arm3r, backend):
+    from liescrew import floating
+
+    robot = Robot.from_urdf(robots.find("quadrotor_base"), floating=True, backend=backend)  # a free body
+    ref = robot.with_backend("generic")
+    rng = np.random.default_rng(10)
+    q = robot.random_configuration(rng)
+    qd, x = rng.normal(size=(2, robot.nv))
+    got, want = five(robot, q, qd, x), five(ref, q, qd, x)
+    for name in got:
+        assert rel(got[name], want[name]) < 1e-12, name
+    assert robot._compiled.fast["crba"](q) is not None
+    tol = floating.QUATERNION_TOLERANCE
+    for scale in (1 + 0.9 * tol, 1 - 0.9 * tol):  # accepted by the check, computed by the full path
+        near = q.copy()
+        near[3:7] *= scale
+        assert rel(robot.mass_matrix(near), ref.mass_matrix(near)) < 1e-12
+        assert rel(robot.forward_dynamics(near, qd, x), ref.forward_dynamics(near, qd, x)) < 1e-12
+    far = q.copy()
+    far[3:7] *= 1 + 3 * tol
+    assert robot._compiled.fast["crba"](far) is None
+    for f in (lambda: robot.mass_matrix(far), lambda: robot.gravity_vector(far),
+              lambda: robot.inverse_dynamics(far, qd, x), lambda: robot.forward_dynamics(far, qd, x)):
+        with pytest.raises(ValueError, match="base quaternion"):
+            f()
+
+
+@pytest.mark.parametrize("backend", FAST_BACKENDS)
+def test_an_armature_robot_takes_the_full_path(arm3r, backend):
+    robot = arm3r.with_backend(backend).with_armature([0.1, 0.2, 0.3])
+    ref = robot.with_backend("generic")
+    q, qd, x = np.random.default_rng(11).normal(size=(3, 3))
+    got, want = five(robot, q, qd, x), five(ref, q, qd, x)
+    for name in got:
+        assert rel(got[name], want[name]) < 1e-12, name
+    assert robot._fast("crba")(q) is None
