@@ -39,7 +39,9 @@ from . import aba, codegen, coriolis, crba, derivatives, rnea
 BACKENDS = ("generic", "compiled", "numba")
 FORMAT = 3  # bump when the generated code changes shape: old cache entries are then never read
 MAX_OPS = 400_000  # above this, tracing and Python's compiler take longer than the generic path saves
-MAX_NUMBA_OPS = 5_000  # numba compiles 1-3 ms per generated line here: above this the first call waits too long
+# numba compiles 1.3-2 ms per generated line here (Panda's derivatives, 8,028 lines: 11.7 s; Solo-12's ABA, 7,864:
+# 10.4 s; Solo-12's derivatives, 15,004: 32 s), once per robot and kernel: above this the first call waits too long
+MAX_NUMBA_OPS = 10_000
 # The matrix kernels (CRBA, C, the derivatives) on NumPy rows lose to the generic kernels, which are vectorised
 # over the joints, once their program passes this size (Talos' CRBA, 11,643 lines: 36 vs 23 µs per configuration
 # at B = 10,000; Panda's C, 4,802 lines: 5.3 vs 12.5, see benchmarks/RESULTS.md): above it, batches of such a
