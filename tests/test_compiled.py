@@ -85,11 +85,11 @@ def test_backends_agree_with_generic(random_files, backend, kind):
     robot = Robot.from_urdf(path, backend=backend)
     assert {"prismatic", "continuous", "revolute"} <= set(robot.joint_types) and "fixed" in open(path).read()
     rng = np.random.default_rng(4)
-    # 2 x 300 configurations: enough for the generated code on NumPy rows (compiled.ROWS_OPS_PER_CONFIGURATION)
+    # 2 x 300 configurations: enough for the generated code on NumPy rows (compiled.rows_ops_per_configuration)
     q, qd, qdd = (rng.normal(size=(2, 300, robot.dof)) for _ in range(3))
     if backend == "compiled":
         for name in ("crba", "coriolis", "aba", "rnea"):
-            assert robot._kernel(name).ops <= compiled.ROWS_OPS_PER_CONFIGURATION * 600, name
+            assert robot._kernel(name).ops <= compiled.rows_ops_per_configuration(name) * 600, name
     want = terms(ref, q, qd, qdd)
     got = terms(robot, q, qd, qdd)  # batched, leading axes (2, 3)
     want["dtau"] = np.stack(ref.inverse_dynamics_derivatives(q, qd, qdd))

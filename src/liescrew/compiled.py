@@ -49,10 +49,21 @@ MAX_NUMBA_OPS = 10_000
 MAX_ROWS_MATRIX_OPS = 8_000
 MATRIX_KERNELS = ("crba", "coriolis", "rnea_derivatives")
 # On NumPy rows each generated line costs about a microsecond of Python per chunk whatever its length, so a chunk
-# of b configurations runs the generated code only while it has at most ROWS_OPS_PER_CONFIGURATION · b lines
-# (UR5's C, 2,427 lines: 18 vs 16 µs per configuration at B = 100, 2.5 vs 7.9 at B = 10,000); smaller chunks
-# run the generic kernels, whose NumPy calls grow with the joints, not with the lines.
-ROWS_OPS_PER_CONFIGURATION = 10
+# of b configurations runs the generated code only while it has at most rows_ops_per_configuration(kernel) · b
+# lines; smaller chunks run the generic kernels, whose NumPy calls grow with the joints, not with the lines.
+# Measured (compiled / generic time): UR5's C, 2,427 lines, 1.12 at B = 100 (24 lines per configuration), 0.32 at
+# B = 10,000; RNEA of random chains 0.73 at 16 lines per configuration (n = 100, B = 2,000), 0.95-1.3 at 21-22.
+# ABA's generic kernel makes more NumPy calls per joint: the generated code still wins at 29-31 lines per
+# configuration (0.63-0.68, n = 70 and 100).
+ROWS_OPS_PER_CONFIGURATION = {"aba": 32}
+ROWS_OPS_PER_CONFIGURATION_DEFAULT = 16
+
+
+def rows_ops_per_configuration(name: str) -> int:
+    """How many generated lines per configuration of a chunk kernel ``name`` may have on NumPy rows."""
+    return ROWS_OPS_PER_CONFIGURATION.get(name, ROWS_OPS_PER_CONFIGURATION_DEFAULT)
+
+
 PARALLEL_MIN = 4096  # numba batches of at least this many configurations use every core
 SLOW_COMPILE = 2.0  # seconds: a first call that compiles for longer says so once on stderr
 

@@ -773,7 +773,7 @@ class Robot:
                 return k.single(*xs).reshape(tail)
         lead, flat = self._states(**arrays)
         b = min(flat[0].shape[0], batch.COMPILED_CHUNK)  # configurations per chunk
-        if k is None or k.batch is None or (k.how == "python" and k.ops > _compiled.ROWS_OPS_PER_CONFIGURATION * b):
+        if k is None or k.batch is None or (k.how == "python" and k.ops > _compiled.rows_ops_per_configuration(name) * b):
             kernel = _batch_last(_compiled.KERNELS[name][0], self)  # the kernel the code was generated from
             chunk = batch.chunk_for(nv, matrix)
         else:
