@@ -399,3 +399,19 @@ def test_an_armature_robot_takes_the_full_path(arm3r, backend):
     for name in got:
         assert rel(got[name], want[name]) < 1e-12, name
     assert robot._fast("crba")(q) is None
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_scalar_state_is_refused_on_every_backend(backend):
+    """A 0-d state is not one configuration of a 1-dof robot: every backend names the shape (no backend may turn it
+    into ``(1,)`` on its way to the generated code)."""
+    one = ('<robot name="one"><link name="b"/><link name="a"><inertial><mass value="1"/><origin xyz="0.3 0 0"/>'
+           '<inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+           '<joint name="j" type="continuous"><parent link="b"/><child link="a"/><axis xyz="0 1 0"/></joint></robot>')
+    robot = Robot.from_urdf_string(one, backend=backend)
+    for call in (lambda: robot.mass_matrix(0.3), lambda: robot.gravity_vector(0.3),
+                 lambda: robot.inverse_dynamics(0.3, 0.1, 0.2), lambda: robot.forward_dynamics(0.3, 0.1, 0.2),
+                 lambda: robot.inverse_dynamics_derivatives(0.3, 0.1, 0.2)):
+        with pytest.raises(ValueError, match=r"q must have shape \(\.\.\., 1\)"):
+            call()
+    assert robot.mass_matrix(np.array([0.3])).shape == (1, 1)

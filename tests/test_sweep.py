@@ -411,6 +411,7 @@ def test_a_floating_sweep_in_memory_and_on_a_cluster_equals_direct_calls(flyer, 
     m = mem.reductions["max_abs_tau"]
     absid, i = np.abs(v["ID"]), np.abs(v["ID"]).argmax(axis=0)
     assert m["coordinates"] == list(floating.velocity_names(flyer)) and m["coordinates"][0] == "base.ωx"
+    assert m["joint_names"] == m["coordinates"]  # the key's name before floating robots swept, kept
     assert m["value"].shape == (nv,) and m["q"].shape == (nv, nq) and m["qd"].shape == (nv, nv)
     assert np.array_equal(m["value"], absid.max(axis=0)) and np.array_equal(m["index"], i)
     assert np.array_equal(m["tau"], v["ID"][i, np.arange(nv)])
@@ -457,6 +458,11 @@ def test_floating_given_states_are_checked_for_size_and_unit_quaternions(flyer, 
     with pytest.raises(SweepError, match=r"samples\['q'\] must have shape \(B, 3\) .*fixed base; a floating base "
                                          r"would make it 7 \+ 3 = 10"):
         sweep(fixed, {"q": np.zeros((5, 10))}, terms=("M",))
+    nan = q.copy()
+    nan[5, 4] = np.nan  # a NaN row is a NaN row of the result, as in every call, not a bad quaternion
+    res = sweep(flyer, {"q": nan, "qd": qd, "qdd": qdd}, **kw).compute()
+    assert np.isnan(res["ID"][5]).all() and not np.isnan(np.delete(res["ID"], 5, 0)).any()
+    assert np.array_equal(res["ID"], flyer.inverse_dynamics(nan, qd, qdd), equal_nan=True)
     bad = q.copy()
     bad[17, 3:7] *= 1.01
     with pytest.raises(SweepError, match=r"samples\['q'\]\[\.\.\., 3:7\] is the base quaternion .*norm 1\.01.*"

@@ -39,7 +39,7 @@ from . import aba, codegen, coriolis, crba, derivatives, rnea
 BACKENDS = ("generic", "compiled", "numba")
 FORMAT = 3  # bump when the generated code changes shape: old cache entries are then never read
 MAX_OPS = 400_000  # above this, tracing and Python's compiler take longer than the generic path saves
-# numba compiles 1.3-2 ms per generated line here (Panda's derivatives, 8,028 lines: 11.7 s; Solo-12's ABA, 7,864:
+# numba compiles 1.3-2 ms per generated line here (Panda's derivatives, 8,028 lines: 9-12 s; Solo-12's ABA, 7,864:
 # 10.4 s; Solo-12's derivatives, 15,004: 32 s), once per robot and kernel: above this the first call waits too long
 MAX_NUMBA_OPS = 10_000
 # The matrix kernels (CRBA, C, the derivatives) on NumPy rows lose to the generic kernels, which are vectorised

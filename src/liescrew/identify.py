@@ -49,6 +49,7 @@ BODY_PARAMETERS = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Iz
 def parameter_names(robot: Robot, friction: bool = False) -> tuple[str, ...]:
     """The names of ``π`` (:meth:`Robot.inertial_parameters`): ``m_1 … Izz_n`` and, with ``friction``,
     ``fv_1 … fv_n, fc_1 … fc_n``; body ``i`` is ``robot.body_names[i − 1]``."""
+    robot._fixed_base_only("identify.parameter_names")
     n = robot.dof
     names = [f"{p}_{i + 1}" for i in range(n) for p in BODY_PARAMETERS]
     if friction:

@@ -138,6 +138,7 @@ def read_csv(robot: Robot, path: str | Path, window: int = 11, order: int = 3) -
 def write_csv(robot: Robot, path: str | Path, t: Array | None, q: Array, tau: Array, qd: Array | None = None,
               qdd: Array | None = None) -> None:
     """Writes samples in the format :func:`read_csv` reads."""
+    robot._fixed_base_only("identify.write_csv")
     cols, names = [], []
     if t is not None:
         cols.append(np.asarray(t)[:, None])

@@ -187,6 +187,13 @@ def split(robot, x: Array, velocity: bool = False) -> tuple[Array | None, Array]
     return x[:k], x[k:]
 
 
+def base_acceleration(robot, qb: Array, ab: Array) -> Array:
+    """The free base's "acceleration" in its own axes with gravity as an inertial force, ``a_b = Ṫ_b + (0, −R_bᵀ g⃗)``,
+    for ``qb`` ``(7, B)`` and ``ab`` ``(6, B)`` (batch last): RNEA's ``a_0`` for a floating robot."""
+    Rb = quaternion_rotation(qb[3:7])
+    return np.concatenate([ab[:3], ab[3:] - np.einsum("jib,j->ib", Rb, robot.gravity)])
+
+
 def quaternion_rotation(quat: Array) -> Array:
     """``(4, B) -> (3, 3, B)``: the rotation of the quaternion ``(w, x, y, z)``, of ``quat / |quat|`` (the
     quadratic form divided by ``|quat|²``, so polynomial but for one division: traceable)."""

@@ -763,8 +763,9 @@ class Robot:
         k = self._kernel(name)
         nv = self.nv
         if k is not None:
-            xs = [np.ascontiguousarray(a, dtype=float) for a in arrays.values()]  # numba's compiled layout
+            xs = [np.asarray(a, dtype=float) for a in arrays.values()]
             if all(x.shape == ((self.nq,) if a == "q" else (nv,)) for a, x in zip(arrays, xs)):
+                xs = [np.ascontiguousarray(x) for x in xs]  # numba's compiled layout (a 0-d x would become (1,))
                 # one configuration: straight to the generated code
                 if self.floating:
                     from .floating import check_quaternions
@@ -848,6 +849,8 @@ class Robot:
             if not self.floating:
                 raise ValueError(f"{self.name!r} has a fixed base: it has no base_inertia to set")
             extra["base_inertia"] = np.asarray(base_inertia, dtype=float)
+            if extra["base_inertia"].shape != (6, 6):
+                raise ValueError(f"base_inertia must have shape (6, 6), got {extra['base_inertia'].shape}")
             moved.append((-1, self.root, extra["base_inertia"]))
         links = dict(self.link_inertias)
         bodies = {body for body, _, _ in moved}
@@ -883,8 +886,10 @@ class Robot:
                                      friction_smoothing: float | None = None,
                                      wrenches: Mapping[str, ArrayLike] | None = None,
                                      wrench_frame: str = "local") -> tuple[Array, Array]:
-        """``(∂τ/∂q, ∂τ/∂q̇)`` of :meth:`inverse_dynamics`, each ``(..., n) -> (..., n, n)`` (``∂τ/∂q̈ = M``), by
-        analytic recursions (:mod:`liescrew.derivatives`). With ``friction=True`` the derivative of
+        """``(∂τ/∂q, ∂τ/∂q̇)`` of :meth:`inverse_dynamics`, each ``(..., nq), (..., nv), (..., nv) -> (..., nv, nv)``
+        (``∂τ/∂q̈ = M``), by analytic recursions (:mod:`liescrew.derivatives`). ``∂/∂q`` is along the tangent of the
+        configuration group (``q ⊕ δ`` as :meth:`integrate`): for a floating robot the base's body twist first, its
+        six rows and columns first, as Pinocchio's ``computeRNEADerivatives``. With ``friction=True`` the derivative of
         ``−τ_f = b q̇ + f_c sign(q̇)`` is added to ``∂τ/∂q̇``: ``diag(b)``, and with ``friction_smoothing = ε`` the
         Coulomb part's ``f_c / (ε cosh²(q̇/ε))`` (the sign's derivative is zero wherever it is defined). With
         ``wrenches`` (as :meth:`external_torque`, held constant in ``wrench_frame``) ``−∂(Σ Jᵀ W)/∂q`` is added
@@ -921,7 +926,8 @@ class Robot:
                                      friction_smoothing: float | None = None,
                                      wrenches: Mapping[str, ArrayLike] | None = None,
                                      wrench_frame: str = "local") -> tuple[Array, Array, Array]:
-        """``(∂q̈/∂q, ∂q̈/∂q̇, M⁻¹)`` of :meth:`forward_dynamics`, each ``(..., n) -> (..., n, n)``
+        """``(∂q̈/∂q, ∂q̈/∂q̇, M⁻¹)`` of :meth:`forward_dynamics`, each ``(..., nv, nv)`` (``∂/∂q`` on the tangent, as
+        :meth:`inverse_dynamics_derivatives`)
         (``∂q̈/∂τ = M⁻¹``). From ``M(q) q̈ + b(q, q̇) = τ`` at ``q̈ = FD(q, q̇, τ)``: ``∂q̈/∂x = −M⁻¹ ∂τ/∂x`` with
         :meth:`inverse_dynamics_derivatives` (same ``friction`` and ``wrenches`` options). Raises ``LinAlgError``
         naming the joint when ``M`` is singular."""

@@ -128,15 +128,16 @@ def merge(acc: dict | None, p: Mapping[str, np.ndarray]) -> dict:
 def summary(reduce: Sequence[str], acc: dict | None, levels: Sequence[float], coordinates: Sequence[str]) -> dict:
     """The merged reductions: ``max_abs_tau`` (``value, tau, index (nv,)``; ``q (nv, nq)``, ``qd, qdd (nv, nv)``:
     row ``j`` the state where ``|τ_j|`` is largest), ``quantiles`` (``tau (L, nv)`` at ``levels (L,)``),
-    ``cond_M`` (``value``, ``index``, ``q (nq,)``); ``coordinates`` labels the ``nv`` rows."""
+    ``cond_M`` (``value``, ``index``, ``q (nq,)``); ``coordinates`` labels the ``nv`` rows (``joint_names``, its
+    name before floating robots swept, is kept beside it)."""
     if acc is None or not reduce:
         return {}
     out: dict[str, Any] = {}
     if "max_abs_tau" in reduce:
-        out["max_abs_tau"] = {"coordinates": list(coordinates),
+        out["max_abs_tau"] = {"coordinates": list(coordinates), "joint_names": list(coordinates),
                               **{k: acc[f"max_abs_tau.{k}"] for k in ("value", "tau", "index", "q", "qd", "qdd")}}
     if "quantiles" in reduce:
-        out["quantiles"] = {"coordinates": list(coordinates), "levels": np.asarray(levels, dtype=float),
+        out["quantiles"] = {"coordinates": list(coordinates), "joint_names": list(coordinates), "levels": np.asarray(levels, dtype=float),
                             "tau": _quantiles(acc["quantiles.counts"], levels),
                             "relative_accuracy": QUANTILE_ACCURACY}
     if "cond_M" in reduce:

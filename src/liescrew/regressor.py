@@ -59,8 +59,7 @@ def regressor(robot, q: Array, qd: Array, qdd: Array) -> Array:
         a0 = np.concatenate([0 * robot.gravity, -robot.gravity])[:, None] + 0 * q[0]
         v0 = 0 * a0
     else:  # a free base moves with its own body twist; a_b = Ṫ_b + (0, −R_bᵀ g⃗) as in rnea.py
-        Rb = kinematics.quaternion_rotation(qb[3:7])
-        v0, a0 = vb, np.concatenate([ab[:3], ab[3:] - np.einsum("jib,j->ib", Rb, robot.gravity)])
+        v0, a0 = vb, kinematics.base_acceleration(robot, qb, ab)
     v = np.zeros((n, 6, B), dtype=q.dtype)
     a = np.zeros((n, 6, B), dtype=q.dtype)
     for i in range(n):  # forward: v_i = Xup_i v_λ + S_i q̇_i,  a_i = Xup_i a_λ + S_i q̈_i + ad_{v_i} S_i q̇_i

@@ -37,8 +37,7 @@ def rnea(robot, q: Array, qd: Array, qdd: Array) -> Array:
     if qb is None:
         a0 = np.broadcast_to(np.concatenate([np.zeros(3), -robot.gravity])[:, None], (6, B))
     else:
-        Rb = kinematics.quaternion_rotation(qb[3:7])
-        a0 = np.concatenate([ab[:3], ab[3:] - np.einsum("jib,j->ib", Rb, robot.gravity)])
+        a0 = kinematics.base_acceleration(robot, qb, ab)
     v = np.empty((n, 6, B), dtype=q.dtype)
     a = np.empty((n, 6, B), dtype=q.dtype)
     for i in range(n):  # forward: v_i = Xup_i v_λ + S_i q̇_i  (v_λ = T_b or 0 at the root)

@@ -174,9 +174,10 @@ def _states_of(plan: _Plan, k: int, given: Mapping[str, np.ndarray] | None) -> d
 
 
 def _check_quaternions(q: np.ndarray, name: str) -> None:
-    """:func:`liescrew.floating.check_quaternions` as a :class:`SweepError`."""
+    """:func:`liescrew.floating.check_quaternions` as a :class:`SweepError`, on the finite rows (a row with NaN or
+    inf is a NaN row of the result, as everywhere: see :func:`liescrew.model._nan_rows`)."""
     try:
-        floating.check_quaternions(q, name)
+        floating.check_quaternions(q[np.isfinite(q).all(axis=-1)], name)
     except ValueError as e:
         raise SweepError(f"{e} (the robot is floating: q = (p, quaternion wxyz, joints))") from None
 
@@ -364,6 +365,10 @@ def _given_states(samples, robot: Robot, need: Sequence[str], chunk: int):
             raise SweepError(f"samples[{name!r}] must have shape (B, {n}) ({robot._describe(name, n)}), "
                              f"got {tuple(x.shape)}")
         if name == "q" and robot.floating and isinstance(x, np.ndarray):
+            try:
+                x = np.asarray(x, dtype=float)
+            except (TypeError, ValueError) as e:
+                raise SweepError(f"samples['q'] must be an array of numbers (B, {n}): {e}") from None
             _check_quaternions(x, "samples['q']")
         x = x if isinstance(x, da.Array) else da.from_array(x, chunks=(chunk, n))
         arrays[name] = x.astype(float).rechunk((chunk, n))
