@@ -152,7 +152,6 @@ def wrench_torque_derivative(robot, q: Array, wrenches: dict, frame: str = "loca
       per unit ``q̇_k``: the world case plus ``ω_jᵀ (ṗ_k × f)`` for ``j, k ⪯ b``.
     """
     from . import jacobian as _jacobian
-    from . import se3
 
     if frame not in _jacobian.FRAMES:
         raise ValueError(f"frame must be one of {', '.join(_jacobian.FRAMES)}, got {frame!r}")
@@ -161,15 +160,8 @@ def wrench_torque_derivative(robot, q: Array, wrenches: dict, frame: str = "loca
     if not wrenches:
         return D
     kin = kinematics.forward(robot, q)
-    S, anc = kin.S, robot.ancestor  # anc[a, b] = a ⪯ b
-    strict = anc & ~np.eye(robot.dof, dtype=bool)  # a ≺ b
-    Hb = kinematics.base_pose(robot, q)
-    if Hb is not None:  # the base's six screws first: ancestors of every body and of each other, none strictly
-        S = np.concatenate([np.swapaxes(se3.Ad(Hb), -1, -2), S], axis=1)
-        anc = np.block([[np.ones((6, nv), dtype=bool)], [np.zeros((robot.dof, 6), dtype=bool), anc]])
-        strict = np.block([[np.zeros((6, 6), dtype=bool), np.ones((6, robot.dof), dtype=bool)],
-                           [np.zeros((robot.dof, 6), dtype=bool), strict]])
-    o = nv - robot.dof
+    S, anc, Hb = kinematics.columns(robot, q, kin)  # anc[a, b] = a ⪯ b (the base's six first, if floating)
+    strict = anc & ~anc.T  # a ≺ b
     w, v = S[..., :3], S[..., 3:]
     wk, vk, wj, vj = w[:, None], v[:, None], w[:, :, None], v[:, :, None]
     AD = np.concatenate([np.cross(wk, wj), np.cross(wk, vj) + np.cross(vk, wj)], axis=-1)  # [b, j, k] = ad_{S_k} S_j
@@ -183,7 +175,7 @@ def wrench_torque_derivative(robot, q: Array, wrenches: dict, frame: str = "loca
             continue  # welded to the fixed base: no joint feels it
         H = (kin.H[:, body] if body >= 0 else Hb) @ H_lb
         R, p = H[:, :3, :3], H[:, :3, 3]
-        moves = anc[:, o + body] if body >= 0 else np.arange(nv) < 6  # j ⪯ body (the base's alone: welded to it)
+        moves = kinematics.moving(robot, anc, body)  # j ⪯ body
         below = anc.T & moves[:, None]  # [j, k]: k ⪯ j ⪯ body
         if frame == "local":
             Rm, Rf = np.einsum("bij,bj->bi", R, W[:, :3]), np.einsum("bij,bj->bi", R, W[:, 3:])

@@ -54,12 +54,10 @@ def jacobian(robot, q: Array, link: str, frame: str = "world") -> Array:
     if body < 0 and not robot.floating:  # welded to the fixed base: nothing moves it
         return np.zeros((B, 6, robot.nv))
     kin = kinematics.forward(robot, q)
-    # J_world = (T_1 … T_i 0 … 0): the world twists of the joints that move the body (eq. 6.8)
-    moves = robot.ancestor[:, body] if body >= 0 else np.zeros(robot.dof, dtype=bool)
-    J = np.swapaxes(kin.S * moves[None, :, None], -1, -2)
-    Hb = kinematics.base_pose(robot, q)
-    if Hb is not None:  # the free base moves every link: its world screws Ad_{H_b} first
-        J = np.concatenate([se3.Ad(Hb), J], axis=-1)
+    # J_world = (T_1 … T_i 0 … 0): the world twists of the joints that move the body (eq. 6.8); the free base
+    # moves every link: its world screws Ad_{H_b} first
+    T, anc, Hb = kinematics.columns(robot, q, kin)
+    J = np.swapaxes(T * kinematics.moving(robot, anc, body)[None, :, None], -1, -2)
     if frame == "world":
         return J
     H = (kin.H[:, body] if body >= 0 else Hb) @ H_link_body  # H_link^0

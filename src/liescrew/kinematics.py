@@ -64,6 +64,30 @@ def forward(robot, q: Array) -> Kinematics:
     return Kinematics(H, S, I)
 
 
+def columns(robot, q: Array, kin: Kinematics) -> tuple[Array, Array, Array | None]:
+    """The velocity coordinates as screws, batch first: ``(T, anc, H_b)`` with ``T`` ``(B, nv, 6)`` the world twist
+    of each coordinate's unit rate (a floating base's six first: the columns of ``Ad_{H_b^0}``), ``anc`` ``(nv, nv)``
+    the order ``a ⪯ c`` (coordinate ``a`` moves all that ``c`` moves: the base's six are ancestors of every
+    coordinate, each other included, so ``a ≺ c`` is ``anc & ~anc.T``) and the base's pose ``(B, 4, 4)`` (``None``
+    for a fixed base), for ``q`` ``(B, nq)`` and its :func:`forward` kinematics."""
+    if not robot.floating:
+        return kin.S, robot.ancestor, None
+    n = robot.dof
+    Hb = base_pose(robot, q)
+    T = np.concatenate([np.swapaxes(se3.Ad(Hb), -1, -2), kin.S], axis=1)  # rows: the columns of Ad_{H_b}
+    anc = np.zeros((6 + n, 6 + n), dtype=bool)
+    anc[:6] = True
+    anc[6:, 6:] = robot.ancestor
+    return T, anc, Hb
+
+
+def moving(robot, anc: Array, body: int) -> Array:
+    """``(nv,)``: the coordinates that move ``body`` (``-1``: the base itself, moved by a free base's six alone),
+    from the order ``anc`` of :func:`columns`."""
+    o = robot.nv - robot.dof
+    return anc[:, o + body] if body >= 0 else np.arange(robot.nv) < o
+
+
 # ---------------------------------------------------------------------------------------------------------
 # The same kinematics with the batch axis last (see liescrew.soa), for the recursive algorithms.
 

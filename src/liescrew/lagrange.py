@@ -43,17 +43,12 @@ class Columns:
             self.IC = IC
             return
         n = robot.dof
-        Hb = kinematics.base_pose(robot, q)
-        Sb = np.swapaxes(se3.Ad(Hb), -1, -2)  # rows: the columns of Ad_{H_b}
+        self.T, anc, Hb = kinematics.columns(robot, q, kin)
         Ib = inertia.transform(robot.base_inertia, se3.inv(Hb))  # I_b^0
-        self.T = np.concatenate([Sb, kin.S], axis=1)
         self.I = np.concatenate([Ib[:, None], kin.I], axis=1)
         moves = np.zeros((6 + n, 1 + n), dtype=bool)
         moves[:6] = True  # the base columns move every body; a joint moves its subtree
         moves[6:, 1:] = robot.ancestor
-        anc = np.zeros((6 + n, 6 + n), dtype=bool)
-        anc[:6] = True
-        anc[6:, 6:] = robot.ancestor
         self.moves, self.anc = moves, anc
         idx = np.arange(6 + n)
         self.deep = np.where(anc, idx[None, :], np.where(anc.T, idx[:, None], -1))
