@@ -906,7 +906,9 @@ class Robot:
             if friction_smoothing is not None:
                 eps = float(friction_smoothing)
                 slope = slope + self.friction / (eps * np.cosh(qd / eps) ** 2)
-            dv = dv + np.concatenate([np.zeros(lead + (o,)), slope], axis=-1)[..., None] * np.eye(nv)
+            j = np.arange(o, nv)
+            dv = dv.copy()
+            dv[..., j, j] += slope  # the joints' diagonal
         if wrenches:
             Bn = int(np.prod(lead, dtype=np.int64))
             Ws = {}
