@@ -455,6 +455,8 @@ def test_floating_given_states_are_checked_for_size_and_unit_quaternions(flyer, 
     with pytest.raises(SweepError, match=r"samples\['qd'\] must be an array of numbers \(B, 10\)"):
         sweep(flyer, {"q": q, "qd": [["fast"] * 10] * 300, "qdd": qdd}, **kw)
     fixed = Robot.from_urdf(robots.find("3r"))
+    with pytest.raises(SweepError, match=r"samples\['q'\] must be an array of numbers \(B, 3\)"):
+        sweep(fixed, {"q": np.array([["a", "b", "c"]] * 5)}, terms=("M",))  # a NumPy array of text, not at compute
     with pytest.raises(SweepError, match=r"samples\['q'\] must have shape \(B, 3\) .*fixed base; a floating base "
                                          r"would make it 7 \+ 3 = 10"):
         sweep(fixed, {"q": np.zeros((5, 10))}, terms=("M",))

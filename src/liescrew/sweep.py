@@ -356,7 +356,7 @@ def _given_states(samples, robot: Robot, need: Sequence[str], chunk: int):
     arrays = {}
     for name in need:
         x, n = samples[name], robot.nq if name == "q" else robot.nv
-        if not hasattr(x, "shape"):  # a Dask, Zarr or NumPy array, or a list of rows
+        if isinstance(x, np.ndarray) or not hasattr(x, "shape"):  # in memory (else a Dask or Zarr array)
             try:
                 x = np.asarray(x, dtype=float)
             except (TypeError, ValueError) as e:
@@ -365,10 +365,6 @@ def _given_states(samples, robot: Robot, need: Sequence[str], chunk: int):
             raise SweepError(f"samples[{name!r}] must have shape (B, {n}) ({robot._describe(name, n)}), "
                              f"got {tuple(x.shape)}")
         if name == "q" and robot.floating and isinstance(x, np.ndarray):
-            try:
-                x = np.asarray(x, dtype=float)
-            except (TypeError, ValueError) as e:
-                raise SweepError(f"samples['q'] must be an array of numbers (B, {n}): {e}") from None
             _check_quaternions(x, "samples['q']")
         x = x if isinstance(x, da.Array) else da.from_array(x, chunks=(chunk, n))
         arrays[name] = x.astype(float).rechunk((chunk, n))
