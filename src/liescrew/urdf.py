@@ -220,12 +220,28 @@ def _parse(data: str | bytes, label: str, default_name: str, xacro_path: str | N
     return urdf, name
 
 
+# A rotation entry this close to 0 or ±1 is taken as exactly that: rpy="1.5707963267948966 0 0" (π/2 to double
+# precision) has cos = 6.1e-17, a rounding of 0, and exact zeros remove whole terms from the generated code.
+SNAP = 4 * np.finfo(float).eps
+
+
+def _pose(origin) -> np.ndarray:
+    """A URDF ``<origin>`` as a 4x4 pose (identity if absent), rotation entries within :data:`SNAP` of 0 or ±1
+    made exact (changes of at most 9e-16, the rounding of the angles themselves)."""
+    H = np.eye(4) if origin is None else np.array(origin, dtype=float)
+    R = H[:3, :3]
+    R[np.abs(R) < SNAP] = 0.0
+    one = np.abs(np.abs(R) - 1.0) < SNAP
+    R[one] = np.sign(R[one])
+    return H
+
+
 def _link_inertia(path: str, link) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
     """(mass, com, rotational inertia at com in link axes, 6x6 inertia in the link frame)."""
     inert = link.inertial
     if inert is None:
         return 0.0, np.zeros(3), np.zeros((3, 3)), np.zeros((6, 6))
-    H = np.eye(4) if inert.origin is None else np.asarray(inert.origin, dtype=float)
+    H = _pose(inert.origin)
     J = np.asarray(inert.inertia, dtype=float)
     m = float(inert.mass)
     R, c = H[:3, :3], H[:3, 3]
@@ -402,7 +418,7 @@ def _build(urdf: yourdfpy.URDF, name: str, label: str, source: str | None, stric
             "mimic_offset": None if j.mimic is None else float(0.0 if j.mimic.offset is None else j.mimic.offset),
         })
         body, H_parent = frames[j.parent]
-        X = np.eye(4) if j.origin is None else np.asarray(j.origin, dtype=float)
+        X = _pose(j.origin)
         H = H_parent @ X  # joint frame seen from the parent body frame
         if j.type == "fixed":
             frames[j.child] = (body, H)
