@@ -79,17 +79,19 @@ def test_generated_source_is_plain_python(arm3r):
 # ------------------------------------------------------------------ every backend gives the generic numbers
 # numba compiles 1-3 ms per generated line: it takes the tree (branches, and every joint kind), "compiled" both
 @pytest.mark.parametrize("backend,kind", [("compiled", "chain"), ("compiled", "tree"), ("numba", "tree")])
-def test_backends_agree_with_generic(random_files, backend, kind):
+def test_backends_agree_with_generic(random_files, backend, kind, monkeypatch):
     path = random_files(5, 39 if kind == "chain" else 30, tree=kind == "tree", massless_fraction=0.25)
     ref = Robot.from_urdf(path, backend="generic")
+    if backend == "compiled":  # batches on the NumPy rows whatever their size, in chunks of 7 (the last one short)
+        monkeypatch.setattr(compiled, "ROWS_LINES_PER_BODY", dict.fromkeys(compiled.KERNELS, np.inf))
+        monkeypatch.setattr(compiled, "ROWS_CHUNK", 7)
     robot = Robot.from_urdf(path, backend=backend)
     assert {"prismatic", "continuous", "revolute"} <= set(robot.joint_types) and "fixed" in open(path).read()
     rng = np.random.default_rng(4)
-    # 2 x 300 configurations: enough for the generated code on NumPy rows (compiled.rows_ops_per_configuration)
-    q, qd, qdd = (rng.normal(size=(2, 300, robot.dof)) for _ in range(3))
+    q, qd, qdd = (rng.normal(size=(2, 30, robot.dof)) for _ in range(3))
     if backend == "compiled":
-        for name in ("crba", "coriolis", "aba", "rnea"):
-            assert robot._kernel(name).ops <= compiled.rows_ops_per_configuration(name) * 600, name
+        for name in ("crba", "coriolis", "aba", "rnea", "gravity", "rnea_derivatives"):
+            assert robot._kernel(name).runs_batch(60) and robot._kernel(name).chunk == 7, name
     want = terms(ref, q, qd, qdd)
     got = terms(robot, q, qd, qdd)  # batched, leading axes (2, 3)
     want["dtau"] = np.stack(ref.inverse_dynamics_derivatives(q, qd, qdd))

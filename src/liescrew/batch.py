@@ -16,8 +16,6 @@ Array = NDArray[np.float64]
 WORK = 32768
 MIN_CHUNK = 2048
 MATRIX_WORK = 2**19
-# the generated straight-line code on NumPy rows: each line is one operation on a (chunk,) row
-COMPILED_CHUNK = 4096
 
 
 def chunk_for(n: int, matrix: bool = False) -> int:

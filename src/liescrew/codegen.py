@@ -56,36 +56,23 @@ class Program:
     def op(self, op: str, *args) -> "Sym | float":
         return _FOLD[op](self, *args)
 
-    def source(self, name: str, args: Sequence[str], outputs: Iterable, mode: str, reuse: bool = False) -> str:
-        """Python source of ``def name(*args)`` computing ``outputs`` (Syms or floats, flattened). Input
-        ``(a, i)`` is read as ``a[i]``; ``sin``, ``cos``, ``sqrt`` are the module's globals.
+    def source(self, name: str, args: Sequence[str], outputs: Iterable, mode: str) -> str:
+        """Python source of ``def name(*args)`` computing ``outputs`` (Syms or floats, flattened), one expression
+        a line (a node used once is written into its use). Input ``(a, i)`` is read as ``a[i]``; ``sin``,
+        ``cos``, ``sqrt`` are the module's globals.
 
         ``mode="tuple"``: returns the outputs as a tuple (one configuration, Python floats).
-        ``mode="out"``: the last argument is an output array ``out`` whose ``out[k]`` receives output k — a
-        ``(k,)`` array for one configuration (numba), or ``(k, B)`` for a batch (NumPy arrays per component).
-        ``reuse``: name temporaries by liveness (``r0``, ``r1``, … reassigned once their value is dead), so that a
-        batch holds only the values still needed, not one array per line.
+        ``mode="out"``: the last argument is a ``(k,)`` output array whose ``out[k]`` receives output k (numba).
         """
         outs = list(outputs)
         need = sorted(self._live(outs))
         uses = self._uses(set(need), outs)
-        last = {}  # node -> position of its last use (outputs count as used at the end)
-        for pos, i in enumerate(need):
-            key = self.ops[i]
-            if key[0] != "in":
-                for a in key[1:]:
-                    if type(a) is int:
-                        last[a] = pos
-        for o in outs:
-            if isinstance(o, Sym):
-                last[o.i] = len(need)
         lines = [f"def {name}({', '.join(args)}):"]
         names: dict[int, str] = {}
         depth: dict[int, int] = {}  # how deep the expression written for an inlined node is
         depth_of = lambda key: max((depth.get(a, 0) for a in key[1:] if type(a) is int), default=0)  # noqa: E731
-        free: list[str] = []
-        nreg = 0
-        for pos, i in enumerate(need):
+        is_out = {o.i for o in outs if isinstance(o, Sym)}
+        for i in need:
             key = self.ops[i]
             if key[0] == "in":
                 names[i] = f"{key[1]}[{key[2]}]"
@@ -94,20 +81,11 @@ class Program:
                     names[i] = f"{key[1]}{key[2]}"
                 continue
             expr = self._expr(key, names)
-            if reuse:
-                for a in {a for a in key[1:] if type(a) is int}:  # operands last used here free their register
-                    if last.get(a) == pos and names[a].startswith("r"):
-                        free.append(names[a])
-                reg = free.pop() if free else f"r{nreg}"
-                if reg == f"r{nreg}":
-                    nreg += 1
-                names[i] = reg
-            elif uses.get(i, 0) == 1 and last.get(i) != len(need) and depth_of(key) < INLINE_DEPTH:
+            if uses.get(i, 0) == 1 and i not in is_out and depth_of(key) < INLINE_DEPTH:
                 names[i] = f"({expr})"  # used once: written into its one use, no name of its own
                 depth[i] = depth_of(key) + 1
                 continue
-            else:
-                names[i] = f"t{i}"
+            names[i] = f"t{i}"
             lines.append(f"    {names[i]} = {expr}")
         ref = lambda o: names[o.i] if isinstance(o, Sym) else repr(float(o))  # noqa: E731
         if mode == "tuple":
@@ -120,6 +98,76 @@ class Program:
         else:
             raise ValueError(f"mode must be 'tuple' or 'out', got {mode!r}")
         return "\n".join(lines) + "\n"
+
+    def rows_source(self, name: str, args: Sequence[str], outputs: Iterable) -> tuple[str, int]:
+        """``def name(*args, out, regs=None)`` for batches: every value is a NumPy row ``(B,)``, every line one
+        ufunc writing into a preallocated row (``mul(r3, k7, r3)``), so that no line allocates; constants are
+        0-d arrays (``k7``: a Python float operand costs a ufunc call ~60 % more). Arguments
+        are ``(n, B)`` arrays, ``out`` is ``(k, B)`` (output k is row k, computed in place where it can be),
+        ``regs`` a ``(registers, B)`` scratch array (allocated if ``None``). Registers are named by liveness:
+        the operands whose last use is a line free their rows, and the line may write into one of them.
+        Returns the source and the number of registers (``{name}_REGISTERS`` in the source)."""
+        outs = list(outputs)
+        need = sorted(self._live(outs))
+        last = {}  # node -> position of its last use
+        for pos, i in enumerate(need):
+            key = self.ops[i]
+            if key[0] != "in":
+                for a in key[1:]:
+                    if type(a) is int:
+                        last[a] = pos
+        home: dict[int, int] = {}  # an output node is computed straight into the row of its first output
+        for k, o in enumerate(outs):
+            if isinstance(o, Sym) and o.i not in home and self.ops[o.i][0] != "in":
+                home[o.i] = k
+        names: dict[int, str] = {}
+        konst: dict[str, str] = {}  # constant (its repr) -> its name: a 0-d array, as cheap an operand as a row
+        free: list[str] = []
+        nreg = 0
+        body = []
+        for pos, i in enumerate(need):
+            key = self.ops[i]
+            if key[0] == "in":
+                names[i] = f"{key[1]}{key[2]}"
+                continue
+            for a in {a for a in key[1:] if type(a) is int}:  # operands last used here free their register
+                if last.get(a) == pos and names[a][0] == "r":
+                    free.append(names[a])
+            if i in home:
+                reg = f"o{home[i]}"
+            elif free:
+                reg = free.pop()
+            else:
+                reg, nreg = f"r{nreg}", nreg + 1
+            operands = [names[a] if type(a) is int else konst.setdefault(repr(a[1]), f"k{len(konst)}") for a in key[1:]]
+            body.append(f"    {key[0]}({', '.join(operands)}, {reg})")
+            names[i] = reg
+        inputs = {(self.ops[i][1], self.ops[i][2]) for i in need if self.ops[i][0] == "in"}
+        sizes = {a: 1 + max((k for b, k in inputs if b == a), default=-1) for a in args}
+        unpack = lambda names_, row: f"    {', '.join(names_)}{',' if len(names_) == 1 else ''} = {row}"  # noqa: E731
+        lines = [f"{name.upper()}_REGISTERS = {nreg}",
+                 f"{name.upper()}_CONSTANTS = tuple(np_array(c) for c in ({', '.join(konst)}{',' if len(konst) == 1 else ''}))",
+                 "", "", f"def {name}({', '.join(args)}, out, regs=None):",
+                 "    if regs is None:", f"        regs = np_empty(({nreg}, out.shape[1]))",
+                 f"    {', '.join(OPS)} = {', '.join(f'np_{u}' for u in OPS)}  # locals: faster to look up"]
+        for a in args:  # the rows the program reads, by name (a row it never reads is "_")
+            if sizes[a]:
+                lines.append(unpack([f"{a}{k}" if (a, k) in inputs else "_" for k in range(sizes[a])],
+                                    f"{a}[:{sizes[a]}]"))
+        if outs:
+            lines.append(unpack([f"o{k}" for k in range(len(outs))], "out"))
+        if nreg:
+            lines.append(unpack([f"r{k}" for k in range(nreg)], "regs"))
+        if konst:
+            lines.append(unpack(list(konst.values()), f"{name.upper()}_CONSTANTS"))
+        lines += body
+        for k, o in enumerate(outs):  # outputs not computed in their own row: constants, inputs, repeats
+            if not isinstance(o, Sym):
+                lines.append(f"    o{k}[:] = {float(o)!r}")
+            elif home.get(o.i) != k:
+                lines.append(f"    o{k}[:] = {names[o.i]}")
+        lines.append("    return out")
+        return "\n".join(lines) + "\n", nreg
 
     def _live(self, outs: list) -> set[int]:
         need: set[int] = set()
@@ -162,6 +210,9 @@ class Program:
 
 INLINE_DEPTH = 16  # a node used once is written into its use, up to this depth of nesting
 _INFIX = {"add": "+", "sub": "-", "mul": "*", "div": "/"}
+# the operations of a program; rows_source calls each as the ufunc np_<op>, which the generated module imports
+# (np_add = numpy.add, np_sub = numpy.subtract, …: see liescrew.compiled.ROWS_IMPORTS)
+OPS = ("add", "sub", "mul", "div", "neg", "sin", "cos", "sqrt")
 
 
 def _c(x) -> tuple:
@@ -192,6 +243,11 @@ def _add(p: Program, x, y):
     if _is_const(y):
         if y == 0:
             return x
+        key = p.ops[x.i]
+        if key[0] == "add" and type(key[1]) is tuple:  # (c + z) + d = (c + d) + z
+            return _add(p, Sym(p, key[2]), key[1][1] + float(y))
+        if key[0] == "sub" and type(key[1]) is tuple:  # (c − z) + d = (c + d) − z
+            return _sub(p, key[1][1] + float(y), Sym(p, key[2]))
         return p._new(("add", _c(y), x.i))
     if p.ops[y.i][0] == "neg":  # x + (−z) = x − z
         return _sub(p, x, Sym(p, p.ops[y.i][1]))
@@ -209,11 +265,19 @@ def _sub(p: Program, x, y):
     if _is_const(x):
         if x == 0:
             return _neg(p, y)
+        key = p.ops[y.i]
+        if key[0] == "sub" and type(key[1]) is tuple and key[1][1] == float(x):  # c − (c − z) = z
+            return Sym(p, key[2])
+        if key[0] == "add" and type(key[1]) is tuple:  # c − (d + z) = (c − d) − z
+            return _sub(p, float(x) - key[1][1], Sym(p, key[2]))
         return p._new(("sub", _c(x), y.i))
     if x.i == y.i:
         return 0.0
-    if p.ops[y.i][0] == "neg":  # x − (−z) = x + z
-        return _add(p, x, Sym(p, p.ops[y.i][1]))
+    key = p.ops[y.i]
+    if key[0] == "neg":  # x − (−z) = x + z
+        return _add(p, x, Sym(p, key[1]))
+    if key[0] == "sub" and key[1] == x.i:  # x − (x − z) = z
+        return Sym(p, key[2])
     return p._new(("sub", x.i, y.i))
 
 
@@ -262,6 +326,10 @@ def _neg(p: Program, x):
         return _mul(p, Sym(p, key[2]), -key[1][1])
     if key[0] == "sub" and type(key[1]) is int:
         return p._new(("sub", key[2], key[1]))
+    if key[0] == "sub":  # −(c − z) = z − c
+        return _add(p, Sym(p, key[2]), -key[1][1])
+    if key[0] == "add" and type(key[1]) is tuple:  # −(c + z) = −c − z
+        return _sub(p, -key[1][1], Sym(p, key[2]))
     return p._new(("neg", x.i))
 
 

@@ -37,33 +37,38 @@ import numpy as np
 from . import aba, codegen, coriolis, crba, derivatives, rnea
 
 BACKENDS = ("generic", "compiled", "numba")
-FORMAT = 3  # bump when the generated code changes shape: old cache entries are then never read
+FORMAT = 4  # bump when the generated code changes shape: old cache entries are then never read
 MAX_OPS = 400_000  # above this, tracing and Python's compiler take longer than the generic path saves
 # numba compiles 1.3-2 ms per generated line here (Panda's derivatives, 8,028 lines: 9-12 s; Solo-12's ABA, 7,864:
 # 10.4 s; Solo-12's derivatives, 15,004: 32 s), once per robot and kernel: above this the first call waits too long
 MAX_NUMBA_OPS = 10_000
-# The matrix kernels (CRBA, C, the derivatives) on NumPy rows lose to the generic kernels, which are vectorised
-# over the joints, once their program passes this size (Talos' CRBA, 11,643 lines: 36 vs 23 µs per configuration
-# at B = 10,000; Panda's C, 4,802 lines: 5.3 vs 12.5, see benchmarks/RESULTS.md): above it, batches of such a
-# kernel run the generic path (single calls still run the generated code).
+# CRBA and the derivatives on NumPy rows lose to the generic kernels, which are vectorised over the joints, once
+# their program passes this size (Talos' CRBA, 11,643 lines: 29.7-36 vs 22.7-27 µs per configuration at B = 2,000
+# to 4,096); above it, their batches run the generic path (single calls still run the generated code). C no longer
+# does (Talos' C, 29,054 lines: 39-43 vs 54 µs; a 40-joint chain's, 48,169: 45-47 vs 65-71).
 MAX_ROWS_MATRIX_OPS = 8_000
-MATRIX_KERNELS = ("crba", "coriolis", "rnea_derivatives")
-# On NumPy rows each generated line costs about a microsecond of Python per chunk whatever its length, so a chunk
-# of b configurations runs the generated code only while it has at most rows_ops_per_configuration(kernel) · b
-# lines; smaller chunks run the generic kernels, whose NumPy calls grow with the joints, not with the lines.
-# Measured (compiled / generic time): UR5's C, 2,427 lines, 1.12 at B = 100 (24 lines per configuration), 0.32 at
-# B = 10,000; RNEA of random chains 0.73 at 16 lines per configuration (n = 100, B = 2,000), 0.95-1.3 at 21-22.
-# ABA's generic kernel makes more NumPy calls per joint: the generated code still wins at 29-31 lines per
-# configuration (0.63-0.68, n = 70 and 100).
-ROWS_OPS_PER_CONFIGURATION = {"aba": 32}
-ROWS_OPS_PER_CONFIGURATION_DEFAULT = 16
+MATRIX_KERNELS = ("crba", "rnea_derivatives")
+# On NumPy rows each generated line is one ufunc call on a chunk of b configurations: ~0.3 µs of Python whatever b,
+# plus the arithmetic; the generic kernels cost per joint. Measured on the same chunk (compiled / generic time, on
+# random chains of 5-100 joints, the 3R arm, UR5 and Panda, b = 100-2,000), the ratio is close to
+# (lines per body) · (100 / b)^¼ / ROWS_LINES_PER_BODY[kernel], e.g. RNEA at b = 100: UR5 (93 lines per joint) 0.42,
+# Panda (138) 0.66, a 5-joint chain (286) 1.25. From ROWS_MIN_CHUNK configurations a chunk the rows win or tie
+# whatever the program (random chains of 20-100 joints at b = 500: 0.92-1.02; at 2,000: 0.55-0.81). A chunk runs
+# the rows where it is that large or the estimate is at most 1, else the generic kernels.
+ROWS_LINES_PER_BODY = {"rnea": 220, "gravity": 70, "aba": 350, "crba": 150, "coriolis": 370, "rnea_derivatives": 630}
+ROWS_MIN_CHUNK = 500
+# a chunk holds at most ROWS_CHUNK configurations, fewer if its register rows (registers x b x 8 bytes) would
+# pass ROWS_BYTES (Talos' C has 2,388 registers: chunks of at most 1,756)
+ROWS_CHUNK = 4096
+ROWS_BYTES = 2**25
 
 
-def rows_ops_per_configuration(name: str) -> int:
-    """How many generated lines per configuration of a chunk kernel ``name`` may have on NumPy rows."""
-    return ROWS_OPS_PER_CONFIGURATION.get(name, ROWS_OPS_PER_CONFIGURATION_DEFAULT)
+def rows_chunk(registers: int) -> int:
+    """Configurations per chunk of the rows form of a program with this many registers."""
+    return max(1, min(ROWS_CHUNK, ROWS_BYTES // (8 * max(registers, 1))))
 
 
+NUMBA_CHUNK = 1 << 16  # configurations per call of a numba batch (its output stays a few MB)
 PARALLEL_MIN = 4096  # numba batches of at least this many configurations use every core
 SLOW_COMPILE = 2.0  # seconds: a first call that compiles for longer says so once on stderr
 
@@ -129,16 +134,27 @@ def robot_folder(robot) -> Path:
 
 
 class Kernel:
-    """One kernel of one robot: ``single(*xs)`` on ``(n,)`` arrays, ``batch(*xs)`` on ``(B, n)`` arrays (``None``:
-    batches run the generic kernels, see :data:`MAX_ROWS_MATRIX_OPS`), ``fast(*xs)`` the one-configuration
-    shortcut of the robot's methods (see :func:`_fast`).
+    """One kernel of one robot: ``single(*xs)`` on ``(n,)`` arrays, ``batch(*xs)`` on ``(B, n)`` arrays, giving
+    ``(B, n_out)`` (``None``: batches run the generic kernels, see :data:`MAX_ROWS_MATRIX_OPS`), ``fast(*xs)`` the
+    one-configuration shortcut of the robot's methods (see :func:`_fast`).
     ``path`` is the module's file, ``ops`` the number of assignments, ``how`` what runs (``"python"`` or
-    ``"numba"``)."""
+    ``"numba"``), ``chunk`` the configurations per chunk of ``batch``, ``bodies`` the moving bodies (a free base is one)."""
 
     def __init__(self, name: str, n_out: int, single: Callable, batch: Callable, path: Path, ops: int, how: str,
-                 fast: Callable):
-        self.name, self.n_out, self.single, self.batch, self.path, self.ops, self.how, self.fast = (
-            name, n_out, single, batch, path, ops, how, fast)
+                 fast: Callable, chunk: int, bodies: int):
+        self.name, self.n_out, self.single, self.batch, self.path, self.ops, self.how, self.fast, self.chunk = (
+            name, n_out, single, batch, path, ops, how, fast, chunk)
+        self.bodies = max(1, bodies)
+
+    def runs_batch(self, B: int) -> bool:
+        """Whether a batch of ``B`` configurations runs ``batch`` (else the generic kernels are faster): numba
+        always; NumPy rows for chunks of :data:`ROWS_MIN_CHUNK` or more, or where the measured estimate says so
+        (:data:`ROWS_LINES_PER_BODY`)."""
+        if self.batch is None or B < 1:
+            return False
+        b = -(-B // -(-B // self.chunk))  # the configurations per chunk of ``batch``
+        return (self.how == "numba" or b >= ROWS_MIN_CHUNK
+                or self.ops / self.bodies * (100 / b) ** 0.25 <= ROWS_LINES_PER_BODY[self.name])
 
 
 class Compiled:
@@ -180,13 +196,14 @@ class Compiled:
         mod = _import(path)
         if backend == "numba":
             single, batch, fast = _numba(mod, name, n_out, robot)
-            how = "numba"
+            how, chunk = "numba", NUMBA_CHUNK
         else:
-            single, batch, fast = _python(mod, name, n_out, robot)
+            chunk = rows_chunk(getattr(mod, f"{name.upper()}_ROWS_REGISTERS"))
+            single, batch, fast = _python(mod, name, n_out, robot, chunk)
             how = "python"
             if name in MATRIX_KERNELS and ops > MAX_ROWS_MATRIX_OPS:
                 batch = None  # batches: the generic kernels are faster
-        k = Kernel(name, n_out, single, batch, path, ops, how, fast)
+        k = Kernel(name, n_out, single, batch, path, ops, how, fast, chunk, robot.dof + robot.floating)
         if backend == "numba":  # compile now (numba compiles at the first call), from its cache where it has one
             k.single(*[robot.neutral() if a == "q" else np.zeros(robot.nv) for a in KERNELS[name][1]])
         dt = time.perf_counter() - t0
@@ -212,21 +229,18 @@ def trace(robot, name: str) -> tuple[codegen.Program, list]:
 def module_source(robot, name: str) -> tuple[str, int, int]:
     """The generated module of kernel ``name``: ``(source, assignments, outputs)``. It defines
     ``{name}_tuple(*args)`` (one configuration, Python floats), ``{name}_out(*args, out)`` (the same with an
-    output array, for numba), ``{name}_rows(*args, out)`` (NumPy rows ``(B,)`` per component, registers
-    reused by liveness) and, for numba, ``{name}_single`` (:func:`_single_source`); ``sin``, ``cos``, ``sqrt``
+    output array, for numba), ``{name}_rows(*args, out, regs)`` (NumPy rows ``(B,)`` per component, one ufunc
+    into a preallocated row a line: :meth:`liescrew.codegen.Program.rows_source`) and, for numba, ``{name}_single`` (:func:`_single_source`); ``sin``, ``cos``, ``sqrt``
     come from :mod:`math` and ``np_*`` from NumPy."""
     p, outs = trace(robot, name)
     args = list(KERNELS[name][1])
     ops = p.count(outs)
     head = (f"# liescrew generated code: kernel {name!r} of robot {robot.name!r} ({robot.dof} dof), "
             f"{ops} assignments. Regenerated from the model; do not edit.\n"
-            "from math import sin, cos, sqrt, isfinite\n"
-            "from numpy import sin as np_sin, cos as np_cos, sqrt as np_sqrt\n\n")
+            "from math import sin, cos, sqrt, isfinite\n" + ROWS_IMPORTS + "\n")
     if ops > MAX_OPS:
         return head + f"TOO_LARGE = {ops}\n", ops, len(outs)
-    rows = p.source(f"{name}_rows", args + ["out"], outs, "out", reuse=True)
-    for f in ("sin", "cos", "sqrt"):
-        rows = rows.replace(f"{f}(", f"np_{f}(")
+    rows, _ = p.rows_source(f"{name}_rows", args, outs)
     xs = ", ".join(args)
     each = ", ".join(f"{a}[b]" for a in args)
     loops = "".join(  # for numba: a loop over the configurations, one call of the straight-line kernel each
@@ -237,6 +251,11 @@ def module_source(robot, name: str) -> tuple[str, int, int]:
            + p.source(f"{name}_out", args + ["out"], outs, "out") + "\n\n" + rows + loops + "\n\n"
            + _single_source(robot, name, len(outs)))
     return src, ops, len(outs)
+
+
+# the ufuncs of the rows form (codegen.Program.rows_source), imported by every generated module
+ROWS_IMPORTS = ("from numpy import array as np_array, empty as np_empty, add as np_add, subtract as np_sub, multiply as np_mul, "
+                "true_divide as np_div, negative as np_neg, sin as np_sin, cos as np_cos, sqrt as np_sqrt\n")
 
 
 def _single_source(robot, name: str, n_out: int) -> str:
@@ -328,14 +347,21 @@ def _import(path: Path):
 # the two ways to run a module
 
 
-def _python(mod, name: str, n_out: int, robot):
+def _python(mod, name: str, n_out: int, robot, chunk: int):
     f_tuple, f_rows = getattr(mod, f"{name}_tuple"), getattr(mod, f"{name}_rows")
+    nreg = getattr(mod, f"{name.upper()}_ROWS_REGISTERS")
 
-    def batch(*xs: np.ndarray) -> np.ndarray:  # (B, n) each -> (B, n_out)
-        out = np.empty((n_out, xs[0].shape[0]))
+    def batch(*xs: np.ndarray) -> np.ndarray:  # (B, n) each -> (B, n_out), in chunks of at most `chunk`
+        B = xs[0].shape[0]
+        b = -(-B // max(1, -(-B // chunk)))  # equal chunks of at most `chunk` (a short last one costs a whole one)
+        b = max(1, b)
+        regs, out, res = np.empty((nreg, b)), np.empty((n_out, b)), np.empty((B, n_out))
         with np.errstate(divide="ignore", invalid="ignore"):  # a zero pivot or a NaN state: checked by the caller
-            f_rows(*(np.ascontiguousarray(x.T) for x in xs), out)
-        return out.T
+            for s in range(0, B, b):
+                e = min(B, s + b)
+                f_rows(*(np.ascontiguousarray(x[s:e].T) for x in xs), out[:, : e - s], regs[:, : e - s])
+                res[s:e] = out[:, : e - s].T
+        return res
 
     def single(*xs: np.ndarray) -> np.ndarray:
         try:
@@ -460,8 +486,7 @@ def standalone_module(robot) -> str:
     n = robot.nv
     parts = [f'"""Dynamics of {robot.name} ({n} velocity coordinates), generated by liescrew from its URDF: joints in the order\n'
              f'{list(robot.joint_names)}; twists (ω, v), wrenches (m, f). NumPy and math only."""\n\n'
-             "import numpy as np\nfrom math import sin, cos, sqrt, isfinite\n"
-             "from numpy import sin as np_sin, cos as np_cos, sqrt as np_sqrt\n\n"]
+             "import numpy as np\nfrom math import sin, cos, sqrt, isfinite\n" + ROWS_IMPORTS + "\n"]
     for name in ("rnea", "gravity", "crba", "coriolis", "aba"):
         src, ops, n_out = module_source(robot, name)
         if ops > MAX_OPS:

@@ -773,13 +773,12 @@ class Robot:
                     check_quaternions(xs[0][None], "q")
                 return k.single(*xs).reshape(tail)
         lead, flat = self._states(**arrays)
-        b = min(flat[0].shape[0], batch.COMPILED_CHUNK)  # configurations per chunk
-        if k is None or k.batch is None or (k.how == "python" and k.ops > _compiled.rows_ops_per_configuration(name) * b):
+        if k is None or not k.runs_batch(flat[0].shape[0]):
             kernel = _batch_last(_compiled.KERNELS[name][0], self)  # the kernel the code was generated from
             chunk = batch.chunk_for(nv, matrix)
         else:
             kernel = k.batch
-            chunk = (1 << 16) if k.how == "numba" else batch.COMPILED_CHUNK
+            chunk = k.chunk if k.how == "numba" else flat[0].shape[0]  # the rows chunk themselves
         with np.errstate(divide="ignore", invalid="ignore"):  # ABA's zero pivots are named by forward_dynamics
                 return batch.run(lambda *x: kernel(*x).reshape((x[0].shape[0],) + tail), lead, flat, tail, chunk=chunk)
 
