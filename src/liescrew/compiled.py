@@ -43,11 +43,12 @@ MAX_OPS = 400_000  # above this, tracing and Python's compiler take longer than 
 # 10.4 s; Solo-12's derivatives, 15,004: 32 s), once per robot and kernel: above this the first call waits too long
 MAX_NUMBA_OPS = 10_000
 # CRBA and the derivatives on NumPy rows lose to the generic kernels, which are vectorised over the joints, once
-# their program passes this size (Talos' CRBA, 11,643 lines: 29.7-36 vs 22.7-27 µs per configuration at B = 2,000
-# to 4,096); above it, their batches run the generic path (single calls still run the generated code). C no longer
-# does (Talos' C, 29,054 lines: 39-43 vs 54 µs; a 40-joint chain's, 48,169: 45-47 vs 65-71).
-MAX_ROWS_MATRIX_OPS = 8_000
-MATRIX_KERNELS = ("crba", "rnea_derivatives")
+# their program is large enough; above MAX_ROWS_OPS[kernel] their batches run the generic path (single calls still
+# run the generated code). Measured (rows vs generic, µs per configuration): Talos' CRBA, 11,643 lines, 29.7-36 vs
+# 22.7-27 at B = 2,000 to 4,096; the derivatives of Solo-12 floating, 14,968 lines, 14-15 vs 18-23 at B = 1,000,
+# of Talos, 49,433 lines, 95-100 vs 85 at B = 2,000. C no longer loses (Talos' C, 29,054 lines: 39-43 vs 54; a
+# 40-joint chain's, 48,169: 45-47 vs 65-71).
+MAX_ROWS_OPS = {"crba": 8_000, "rnea_derivatives": 20_000}
 # On NumPy rows each generated line is one ufunc call on a chunk of b configurations: ~0.3 µs of Python whatever b,
 # plus the arithmetic; the generic kernels cost per joint. Measured on the same chunk (compiled / generic time, on
 # random chains of 5-100 joints, the 3R arm, UR5 and Panda, b = 100-2,000), the ratio is close to
@@ -135,7 +136,7 @@ def robot_folder(robot) -> Path:
 
 class Kernel:
     """One kernel of one robot: ``single(*xs)`` on ``(n,)`` arrays, ``batch(*xs)`` on ``(B, n)`` arrays, giving
-    ``(B, n_out)`` (``None``: batches run the generic kernels, see :data:`MAX_ROWS_MATRIX_OPS`), ``fast(*xs)`` the
+    ``(B, n_out)`` (``None``: batches run the generic kernels, see :data:`MAX_ROWS_OPS`), ``fast(*xs)`` the
     one-configuration shortcut of the robot's methods (see :func:`_fast`).
     ``path`` is the module's file, ``ops`` the number of assignments, ``how`` what runs (``"python"`` or
     ``"numba"``), ``chunk`` the configurations per chunk of ``batch``, ``bodies`` the moving bodies (a free base is one)."""
@@ -201,7 +202,7 @@ class Compiled:
             chunk = rows_chunk(getattr(mod, f"{name.upper()}_ROWS_REGISTERS"))
             single, batch, fast = _python(mod, name, n_out, robot, chunk)
             how = "python"
-            if name in MATRIX_KERNELS and ops > MAX_ROWS_MATRIX_OPS:
+            if ops > MAX_ROWS_OPS.get(name, MAX_OPS):
                 batch = None  # batches: the generic kernels are faster
         k = Kernel(name, n_out, single, batch, path, ops, how, fast, chunk, robot.dof + robot.floating)
         if backend == "numba":  # compile now (numba compiles at the first call), from its cache where it has one
