@@ -85,7 +85,7 @@ def bench_robots(cases, batches, repeats, single_inner, out):
                "every backend, and Pinocchio called per configuration from a Python loop on the same "
                "configurations. Ratio = liescrew / Pinocchio (below 1: liescrew is faster). `numba` batches of at least "
                "`compiled.PARALLEL_MIN` use both cores (`prange`); a kernel above `compiled.MAX_NUMBA_OPS` runs the "
-               "`compiled` code instead (marked *), and a matrix kernel above `compiled.MAX_ROWS_MATRIX_OPS` runs "
+               "`compiled` code instead (marked *), and a kernel above `compiled.MAX_ROWS_OPS` runs "
                "its batches on the generic kernels (marked †).\n")
     ratios = {}
     for label, path in cases:
