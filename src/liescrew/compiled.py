@@ -117,11 +117,27 @@ def cache_dir() -> Path:
     return Path(base) / "liescrew"
 
 
+def _kernels_source() -> bytes:
+    """The source of every module the generated code is traced from: a changed algorithm is a new cache entry."""
+    global _SOURCE
+    if _SOURCE is None:
+        from . import floating, kinematics, soa
+
+        _SOURCE = b"".join(Path(m.__file__).read_bytes() for m in (aba, codegen, coriolis, crba, derivatives, rnea,
+                                                                     kinematics, soa, floating, sys.modules[__name__]))
+    return _SOURCE
+
+
+_SOURCE: bytes | None = None
+
+
 def model_hash(robot) -> str:
-    """A hash of everything the generated code depends on: the model's arrays and names, and liescrew's version."""
+    """A hash of everything the generated code depends on: the model's arrays and names, liescrew's version and
+    the source of the kernels it is traced from."""
     from . import __version__
 
     h = hashlib.sha256(f"liescrew {__version__} format {FORMAT}\n".encode())
+    h.update(_kernels_source())
     h.update(repr((robot.joint_names, robot.joint_types, robot.floating)).encode())
     for a in (robot.parent, robot.screw, robot.origin, robot.inertia, robot.gravity, robot.base_inertia):
         if a is not None:

@@ -113,9 +113,33 @@ def twist_to_child(R: Array, p: Array, T: Array) -> Array:
 
 
 def wrench_to_parent(R: Array, p: Array, W: Array) -> Array:
-    """``Ad_{H_λ^i}ᵀ W`` for a child's wrench ``(m, f)`` ``(6, B)``: ``(R m + p × R f, R f)``."""
-    Rm, Rf = np.einsum("ijb,kjb->kib", R, W.reshape(2, 3, -1))
-    return np.concatenate([Rm + cross(p, Rf), Rf])
+    """``Ad_{H_λ^i}ᵀ W`` for a child's wrench ``(m, f)`` ``(..., 6, B)`` (leading axes: several wrenches at once):
+    ``(R m + p × R f, R f)``."""
+    X = np.einsum("ijb,...kjb->...kib", R, W.reshape(W.shape[:-2] + (2, 3, W.shape[-1])))
+    Rm, Rf = X[..., 0, :, :], X[..., 1, :, :]
+    return np.concatenate([Rm + cross(p, Rf), Rf], axis=-2)
+
+
+_UPPER = np.triu_indices(3)  # the six entries i ≤ j of a symmetric 3x3
+_ON_DIAGONAL = _UPPER[0] == _UPPER[1]
+
+
+def inertia_to_parent(R: Array, p: Array, m, h: Array, J: Array) -> tuple[Array, Array]:
+    """A body's inertia ``(m, h, J)`` in its own frame i, seen in its parent's frame λ with ``H_i^λ = (R, p)``
+    (``Ad_{H_λ^i}ᵀ I Ad_{H_λ^i}`` in 10 numbers; ``m`` does not change): with ``g = R h``,
+    ``h' = g + m p`` and ``J' = R J Rᵀ − p̃ g̃ − g̃ p̃ − m p̃ p̃`` (about the parent's origin), where
+    ``p̃ g̃ + g̃ p̃ = g pᵀ + p gᵀ − 2 (p·g) 1``. ``J'`` is symmetric: its six entries ``i ≤ j`` are computed and
+    mirrored. ``R`` ``(3, 3, B)``, ``p``, ``h`` ``(3, B)``, ``J`` ``(3, 3, B)``."""
+    g = matvec(R, h)
+    A = matmul(R, J)  # R J
+    i, j = _UPPER
+    # (R J Rᵀ)_ij + m (|p|² δ_ij − p_i p_j) − (g_i p_j + p_i g_j) + 2 (p·g) δ_ij, for i ≤ j
+    Ju = np.einsum("skb,skb->sb", A[i], R[j]) - m * (p[i] * p[j]) - (g[i] * p[j] + p[i] * g[j])
+    Ju[_ON_DIAGONAL] += m * dot(p, p) + 2.0 * dot(p, g)
+    Jp = np.empty(J.shape, dtype=Ju.dtype)
+    Jp[i, j] = Ju
+    Jp[j, i] = Ju
+    return g + m * p, Jp
 
 
 def solve_spd(A: Array, b: Array) -> tuple[Array, Array]:
