@@ -6,9 +6,10 @@ Inside the algorithms every quantity ends in its components and then the B confi
 contiguous array of length B, and the same function serves one joint inside a recursion or every joint
 outside it. The public API stays batch-first; :mod:`liescrew.model` transposes at the boundary.
 
-A rigid body's inertia in world coordinates is kept as ``(m, h, J)`` — mass, first moment ``h = m c`` (``c`` the
-centre of mass) and rotational inertia ``J`` about the world origin — which is the 6x6
-``I = [[J, h̃], [h̃ᵀ, m 1]]`` in 10 numbers. It is linear in ``(m, h, J)``, so composite inertias are sums.
+A rigid body's inertia is kept as ``(m, h, J)`` — mass, first moment ``h = m c`` (``c`` the centre of mass) and
+rotational inertia ``J`` about the frame's origin (the world's in the world-frame kernels, a body's own in CRBA) —
+which is the 6x6 ``I = [[J, h̃], [h̃ᵀ, m 1]]`` in 10 numbers. It is linear in ``(m, h, J)``, so composite inertias
+in one frame are sums (:func:`inertia_to_parent` moves one into its parent's frame).
 """
 
 from __future__ import annotations
