@@ -21,6 +21,7 @@ the measurements these limits come from.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib.util
 import os
@@ -67,6 +68,12 @@ ROWS_BYTES = 2**25
 def rows_chunk(registers: int) -> int:
     """Configurations per chunk of the rows form of a program with this many registers."""
     return max(1, min(ROWS_CHUNK, ROWS_BYTES // (8 * max(registers, 1))))
+
+
+def equal_chunk(B: int, chunk: int) -> int:
+    """Configurations per chunk when ``B`` are cut into equal chunks of at most ``chunk`` (a short last chunk
+    costs as much as a whole one)."""
+    return max(1, -(-B // max(1, -(-B // chunk))))
 
 
 NUMBA_CHUNK = 1 << 16  # configurations per call of a numba batch (its output stays a few MB)
@@ -117,18 +124,13 @@ def cache_dir() -> Path:
     return Path(base) / "liescrew"
 
 
+@functools.cache
 def _kernels_source() -> bytes:
     """The source of every module the generated code is traced from: a changed algorithm is a new cache entry."""
-    global _SOURCE
-    if _SOURCE is None:
-        from . import floating, kinematics, soa
+    from . import floating, kinematics, soa
 
-        _SOURCE = b"".join(Path(m.__file__).read_bytes() for m in (aba, codegen, coriolis, crba, derivatives, rnea,
-                                                                     kinematics, soa, floating, sys.modules[__name__]))
-    return _SOURCE
-
-
-_SOURCE: bytes | None = None
+    return b"".join(Path(m.__file__).read_bytes() for m in (aba, codegen, coriolis, crba, derivatives, rnea,
+                                                              kinematics, soa, floating, sys.modules[__name__]))
 
 
 def model_hash(robot) -> str:
@@ -169,7 +171,7 @@ class Kernel:
         (:data:`ROWS_LINES_PER_BODY`)."""
         if self.batch is None or B < 1:
             return False
-        b = -(-B // -(-B // self.chunk))  # the configurations per chunk of ``batch``
+        b = equal_chunk(B, self.chunk)  # the configurations per chunk of ``batch``
         return (self.how == "numba" or b >= ROWS_MIN_CHUNK
                 or self.ops / self.bodies * (100 / b) ** 0.25 <= ROWS_LINES_PER_BODY[self.name])
 
@@ -370,8 +372,7 @@ def _python(mod, name: str, n_out: int, robot, chunk: int):
 
     def batch(*xs: np.ndarray) -> np.ndarray:  # (B, n) each -> (B, n_out), in chunks of at most `chunk`
         B = xs[0].shape[0]
-        b = -(-B // max(1, -(-B // chunk)))  # equal chunks of at most `chunk` (a short last one costs a whole one)
-        b = max(1, b)
+        b = equal_chunk(B, chunk)
         regs, out, res = np.empty((nreg, b)), np.empty((n_out, b)), np.empty((B, n_out))
         with np.errstate(divide="ignore", invalid="ignore"):  # a zero pivot or a NaN state: checked by the caller
             for s in range(0, B, b):
