@@ -65,6 +65,29 @@ def test_zero_components_vanish(random_files):
         assert pa.count(oa) < 0.8 * pg.count(og), name
 
 
+@pytest.mark.parametrize("name", ["rnea", "aba", "crba", "coriolis"])
+def test_the_rows_order_is_topological_and_the_tightest_tried(random_files, name):
+    """The rows form writes every node after its operands, each node once, and needs no more registers than the
+    order the kernel ran in; run, it gives the scalar program's numbers."""
+    robot = Robot.from_urdf(random_files(7, 5, tree=True), backend="compiled")
+    p, outs = compiled.trace(robot, name)
+    order, names, nreg = p._schedule(outs)
+    live = p._live(outs)
+    assert sorted(order) == sorted(live)
+    at = {i: k for k, i in enumerate(order)}
+    assert all(at[a] < at[i] for i in order if p.ops[i][0] != "in" for a in p.ops[i][1:] if type(a) is int)
+    assert nreg <= min(p._registers(o, outs)[1] for o in (sorted(live), p._walk(outs, live)))
+    args = list(compiled.KERNELS[name][1])
+    rows, _ = p.rows_source("k_rows", args, outs)
+    ns: dict = {}
+    exec("from math import sin, cos, sqrt\n" + compiled.ROWS_IMPORTS + p.source("k_tuple", args, outs, "tuple") + rows, ns)
+    rng = np.random.default_rng(3)
+    xs = [rng.standard_normal((robot.nq if a == "q" else robot.nv, 4)) for a in args]
+    got = ns["k_rows"](*xs, np.empty((len(outs), 4)))
+    want = np.array([ns["k_tuple"](*(x[:, b].tolist() for x in xs)) for b in range(4)]).T
+    assert rel(got, want) < 1e-12
+
+
 def test_generated_source_is_plain_python(arm3r):
     src, ops, n_out = compiled.module_source(arm3r, "crba")
     assert n_out == 9 and ops > 0

@@ -108,40 +108,15 @@ class Program:
         the operands whose last use is a line free their rows, and the line may write into one of them.
         Returns the source and the number of registers (``{name}_REGISTERS`` in the source)."""
         outs = list(outputs)
-        need = sorted(self._live(outs))
-        last = {}  # node -> position of its last use
-        for pos, i in enumerate(need):
+        need, names, nreg = self._schedule(outs)
+        konst: dict[str, str] = {}  # constant (its repr) -> its name: a 0-d array, as cheap an operand as a row
+        body = []
+        for i in need:
             key = self.ops[i]
             if key[0] != "in":
-                for a in key[1:]:
-                    if type(a) is int:
-                        last[a] = pos
-        home: dict[int, int] = {}  # an output node is computed straight into the row of its first output
-        for k, o in enumerate(outs):
-            if isinstance(o, Sym) and o.i not in home and self.ops[o.i][0] != "in":
-                home[o.i] = k
-        names: dict[int, str] = {}
-        konst: dict[str, str] = {}  # constant (its repr) -> its name: a 0-d array, as cheap an operand as a row
-        free: list[str] = []
-        nreg = 0
-        body = []
-        for pos, i in enumerate(need):
-            key = self.ops[i]
-            if key[0] == "in":
-                names[i] = f"{key[1]}{key[2]}"
-                continue
-            for a in {a for a in key[1:] if type(a) is int}:  # operands last used here free their register
-                if last.get(a) == pos and names[a][0] == "r":
-                    free.append(names[a])
-            if i in home:
-                reg = f"o{home[i]}"
-            elif free:
-                reg = free.pop()
-            else:
-                reg, nreg = f"r{nreg}", nreg + 1
-            operands = [names[a] if type(a) is int else konst.setdefault(repr(a[1]), f"k{len(konst)}") for a in key[1:]]
-            body.append(f"    {key[0]}({', '.join(operands)}, {reg})")
-            names[i] = reg
+                operands = [names[a] if type(a) is int else konst.setdefault(repr(a[1]), f"k{len(konst)}")
+                            for a in key[1:]]
+                body.append(f"    {key[0]}({', '.join(operands)}, {names[i]})")
         inputs = {(self.ops[i][1], self.ops[i][2]) for i in need if self.ops[i][0] == "in"}
         sizes = {a: 1 + max((k for b, k in inputs if b == a), default=-1) for a in args}
         unpack = lambda names_, row: f"    {', '.join(names_)}{',' if len(names_) == 1 else ''} = {row}"  # noqa: E731
@@ -164,10 +139,93 @@ class Program:
         for k, o in enumerate(outs):  # outputs not computed in their own row: constants, inputs, repeats
             if not isinstance(o, Sym):
                 lines.append(f"    o{k}[:] = {float(o)!r}")
-            elif home.get(o.i) != k:
+            elif names[o.i] != f"o{k}":
                 lines.append(f"    o{k}[:] = {names[o.i]}")
         lines.append("    return out")
         return "\n".join(lines) + "\n", nreg
+
+    def _schedule(self, outs: list) -> tuple[list[int], dict[int, str], int]:
+        """The order and the rows of the rows form: ``(nodes in order, node -> row name, registers)``.
+
+        The order matters on rows as it does not on scalars: a row is ``8 B`` bytes, and a long program's
+        registers are tens of MB, past the L2 cache, so a line is cheap while its operands were written
+        recently. Four topological orders are tried and the one that needs the fewest registers is kept: the
+        order the kernel ran in, and demand-driven orders (each node written just before the first line that
+        needs it: a depth-first walk from the outputs, taken in their order, in reverse, or in the order they
+        were made). The kernels are written sweep by sweep over all joints (every screw, then every twist, ...),
+        so the first keeps each joint's values alive from one sweep to the next; the walks gather them. No one
+        order is best for every kernel: on a 100-joint random chain the walk from the last output needs 1,919
+        registers for RNEA against 2,706 in the kernel's order, 739 for CRBA against 1,598 and 2,756 for C
+        against 5,724; the walk from the first output 2,895 for ABA against 3,427.
+        """
+        live = self._live(outs)
+        orders = [sorted(live), self._walk(outs, live), self._walk(outs[::-1], live)]
+        orders.append(self._walk(sorted((o for o in outs if isinstance(o, Sym)), key=lambda o: o.i), live))
+        best = None
+        for order in orders:
+            names, nreg = self._registers(order, outs)
+            if best is None or nreg < best[2]:
+                best = (order, names, nreg)
+        return best
+
+    def _walk(self, outs: list, live: set[int]) -> list[int]:
+        """The nodes the outputs need in depth-first post-order: each node after its operands, as late as that
+        allows (just before its first user), the outputs taken in turn."""
+        done: set[int] = set()
+        order: list[int] = []
+        for o in outs:
+            if not isinstance(o, Sym) or o.i in done:
+                continue
+            stack = [(o.i, False)]
+            while stack:
+                i, operands_done = stack.pop()
+                if i in done:
+                    continue
+                if operands_done:
+                    done.add(i)
+                    order.append(i)
+                    continue
+                stack.append((i, True))
+                key = self.ops[i]
+                if key[0] != "in":
+                    stack.extend((a, False) for a in reversed(key[1:]) if type(a) is int and a not in done)
+        assert len(order) == len(live)
+        return order
+
+    def _registers(self, order: list[int], outs: list) -> tuple[dict[int, str], int]:
+        """Rows for the nodes of ``order``, by liveness: an input is read from its own row (``q3``), an output
+        node is computed straight into the row of its first output (``o2``), every other node takes a row
+        ``r{k}`` freed by an operand whose last use came before, or a new one. Returns the names and the number
+        of ``r`` rows."""
+        last = {}  # node -> position of its last use
+        for pos, i in enumerate(order):
+            key = self.ops[i]
+            if key[0] != "in":
+                for a in key[1:]:
+                    if type(a) is int:
+                        last[a] = pos
+        home: dict[int, int] = {}
+        for k, o in enumerate(outs):
+            if isinstance(o, Sym) and o.i not in home and self.ops[o.i][0] != "in":
+                home[o.i] = k
+        names: dict[int, str] = {}
+        free: list[str] = []
+        nreg = 0
+        for pos, i in enumerate(order):
+            key = self.ops[i]
+            if key[0] == "in":
+                names[i] = f"{key[1]}{key[2]}"
+                continue
+            for a in {a for a in key[1:] if type(a) is int}:  # operands last used here free their row
+                if last.get(a) == pos and names[a][0] == "r":
+                    free.append(names[a])
+            if i in home:
+                names[i] = f"o{home[i]}"
+            elif free:
+                names[i] = free.pop()
+            else:
+                names[i], nreg = f"r{nreg}", nreg + 1
+        return names, nreg
 
     def _live(self, outs: list) -> set[int]:
         need: set[int] = set()
