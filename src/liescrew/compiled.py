@@ -43,13 +43,14 @@ MAX_OPS = 400_000  # above this, tracing and Python's compiler take longer than 
 # numba compiles 1.3-2 ms per generated line here (Panda's derivatives, 8,028 lines: 9-12 s; Solo-12's ABA, 7,864:
 # 10.4 s; Solo-12's derivatives, 15,004: 32 s), once per robot and kernel: above this the first call waits too long
 MAX_NUMBA_OPS = 10_000
-# CRBA and the derivatives on NumPy rows lose to the generic kernels, which are vectorised over the joints, once
-# their program is large enough; above MAX_ROWS_OPS[kernel] their batches run the generic path (single calls still
-# run the generated code). Measured (rows vs generic, µs per configuration): Talos' CRBA, 11,643 lines, 29.7-36 vs
-# 22.7-27 at B = 2,000 to 4,096; the derivatives of Solo-12 floating, 14,968 lines, 14-15 vs 18-23 at B = 1,000,
-# of Talos, 49,433 lines, 95-100 vs 85 at B = 2,000. C no longer loses (Talos' C, 29,054 lines: 39-43 vs 54; a
-# 40-joint chain's, 48,169: 45-47 vs 65-71).
-MAX_ROWS_OPS = {"crba": 8_000, "rnea_derivatives": 20_000}
+# The derivatives on NumPy rows lose to the generic kernels, which are vectorised over the joints, once their
+# program is large enough; above MAX_ROWS_OPS[kernel] their batches run the generic path (single calls still run
+# the generated code). Measured with the rows in their demand-driven order (codegen.Program._schedule), rows vs
+# generic, µs per configuration: the derivatives of Solo-12 floating (14,968 lines) 12.8 vs 18.1 at B = 1,000, of
+# a 20-joint random chain (28,773) 21.5 vs 35.1, of Talos (49,433) 73.6 vs 72.0 at B = 1,000 and 78.3 vs 70.2 at
+# B = 500. CRBA and C no longer lose at any size measured: a 100-joint chain's CRBA, 251,152 lines, 219 vs 302 at
+# B = 2,000 and 251 vs 277 at B = 500; Talos' 5,525 lines, 17.3 vs 25.8.
+MAX_ROWS_OPS = {"rnea_derivatives": 40_000}
 # On NumPy rows each generated line is one ufunc call on a chunk of b configurations: ~0.3 µs of Python whatever b,
 # plus the arithmetic; the generic kernels cost per joint. Measured on the same chunk (compiled / generic time, on
 # random chains of 5-100 joints, the 3R arm, UR5 and Panda, b = 100-2,000), the ratio is close to
@@ -60,9 +61,11 @@ MAX_ROWS_OPS = {"crba": 8_000, "rnea_derivatives": 20_000}
 ROWS_LINES_PER_BODY = {"rnea": 220, "gravity": 70, "aba": 350, "crba": 150, "coriolis": 370, "rnea_derivatives": 630}
 ROWS_MIN_CHUNK = 500
 # a chunk holds at most ROWS_CHUNK configurations, fewer if its register rows (registers x b x 8 bytes) would
-# pass ROWS_BYTES (Talos' C has 2,388 registers: chunks of at most 1,756)
+# pass ROWS_BYTES (a 100-joint chain's C has 4,624 registers: chunks of at most 3,628). In the demand-driven
+# order longer rows are faster even past the L2 cache (that chain's ABA, 2,895 registers: 0.61 ns a line at
+# b = 1,000, 0.51 at 2,000, 0.48 at 4,000), so the bound is on memory, not on speed.
 ROWS_CHUNK = 4096
-ROWS_BYTES = 2**25
+ROWS_BYTES = 2**27
 
 
 def rows_chunk(registers: int) -> int:
