@@ -66,6 +66,14 @@ def timed(f, repeats: int, inner: int = 1) -> tuple[float, float, float]:
     return float(np.median(ts)), float(min(ts)), float(max(ts))
 
 
+def timed_long(f, repeats: int, seconds: float = 0.05) -> tuple[float, float, float]:
+    """:func:`timed` with as many calls a run as fill ``seconds``: a run of one short call is mostly noise."""
+    f()
+    t = time.perf_counter()
+    f()
+    return timed(f, repeats, max(1, int(seconds / max(time.perf_counter() - t, 1e-9))))
+
+
 def states(robot: Robot, B: int, seed: int = 0):
     q, qd, qdd = validate.random_states(robot, B, seed)
     # τ for forward dynamics: the torques of those accelerations
@@ -182,33 +190,39 @@ def bench_simulate(out):
 def bench_scaling(dofs, B, repeats, folder, out, figure=None):
     out.append(f"## Scaling with dof\n\nRandom serial chains (random axes, all joint kinds). µs per configuration "
                f"at B = {B:,} with the `compiled` backend (numba would stop at `MAX_NUMBA_OPS`), the exponent p of a "
-               "least-squares fit time ∝ dofᵖ, and Pinocchio's.\n")
-    times = {t: [] for t in TERMS}
-    ptimes = {t: [] for t in TERMS}
+               "least-squares fit time ∝ dofᵖ, and Pinocchio's. Each figure is the median of "
+               f"{repeats} rounds that each time every chain once (at least 50 ms a time), so that a slow spell "
+               "of the machine falls on all chains alike rather than on one.\n")
     single = {(b, t): [] for b in BACKENDS + ("pinocchio",) for t in ("ID", "M")}
     per_conf = {(b, t): [] for b in BACKENDS + ("pinocchio",) for t in ("ID", "M")}
+    chains = []
     for n in dofs:
         path = Path(folder) / f"chain_{n}.urdf"
         path.write_text(random_robot.random_urdf(n, seed=n, massless_fraction=0.0))
         robot = Robot.from_urdf(path, backend="compiled")
-        ref = validate.PinocchioModel(robot, path)
-        q, qd, tau = states(robot, B)
-        for term in TERMS:
-            times[term].append(timed(ours(robot, term, q, qd, tau), repeats)[0] / B * 1e6)
-            ptimes[term].append(timed(theirs(ref, term, q[:200], qd[:200], tau[:200]), 3)[0] / 200 * 1e6)
-        if figure is not None:
-            for b in BACKENDS:
-                rb = Robot.from_urdf(path, backend=b)
-                for term in ("ID", "M"):
-                    k = rb._kernel(KERNEL[term]) if b != "generic" else None
-                    fallback = b == "numba" and (k is None or k.how != "numba")
-                    one = timed(ours(rb, term, q[0], qd[0], tau[0]), 3, 50)[0] * 1e6
-                    many = timed(ours(rb, term, q, qd, tau), 3)[0] / B * 1e6
-                    single[(b, term)].append(np.nan if fallback else one)
-                    per_conf[(b, term)].append(np.nan if fallback else many)
+        chains.append((path, robot, validate.PinocchioModel(robot, path), states(robot, B)))
+    rounds = {(n, term, who): [] for n in dofs for term in TERMS for who in ("ours", "pin")}
+    for _ in range(repeats):  # interleaved: round after round over every chain and term
+        for n, (path, robot, ref, (q, qd, tau)) in zip(dofs, chains):
+            for term in TERMS:
+                rounds[(n, term, "ours")].append(timed_long(ours(robot, term, q, qd, tau), 1)[0] / B * 1e6)
+                rounds[(n, term, "pin")].append(
+                    timed_long(theirs(ref, term, q[:200], qd[:200], tau[:200]), 1)[0] / 200 * 1e6)
+    times = {t: [float(np.median(rounds[(n, t, "ours")])) for n in dofs] for t in TERMS}
+    ptimes = {t: [float(np.median(rounds[(n, t, "pin")])) for n in dofs] for t in TERMS}
+    for k_n, (path, robot, ref, (q, qd, tau)) in enumerate(chains if figure is not None else []):
+        for b in BACKENDS:
+            rb = Robot.from_urdf(path, backend=b)
             for term in ("ID", "M"):
-                single[("pinocchio", term)].append(timed(theirs(ref, term, q[0], qd[0], tau[0]), 3, 50)[0] * 1e6)
-                per_conf[("pinocchio", term)].append(ptimes[term][-1])
+                k = rb._kernel(KERNEL[term]) if b != "generic" else None
+                fallback = b == "numba" and (k is None or k.how != "numba")
+                one = timed(ours(rb, term, q[0], qd[0], tau[0]), 3, 50)[0] * 1e6
+                many = timed(ours(rb, term, q, qd, tau), 3)[0] / B * 1e6
+                single[(b, term)].append(np.nan if fallback else one)
+                per_conf[(b, term)].append(np.nan if fallback else many)
+        for term in ("ID", "M"):
+            single[("pinocchio", term)].append(timed(theirs(ref, term, q[0], qd[0], tau[0]), 3, 50)[0] * 1e6)
+            per_conf[("pinocchio", term)].append(ptimes[term][k_n])
     out.append("| term | " + " | ".join(f"n={n}" for n in dofs) + " | exponent | Pinocchio's exponent |")
     out.append("|---|" + "---|" * (len(dofs) + 2))
     exps = {}
@@ -342,7 +356,7 @@ def main(argv=None) -> int:
     ratios = bench_robots(cases, batches, repeats, inner, out)
     bench_first_call(cases[1:2] if args.quick else [cases[1], cases[2], cases[3]], out)
     sim = bench_simulate(out) if not args.quick else {}
-    exps = bench_scaling(dofs, sB, max(3, repeats // 2), folder, out, figure=figure)
+    exps = bench_scaling(dofs, sB, repeats, folder, out, figure=figure)
     bench_chunks([cases[1]] if args.quick else [cases[1], cases[2]], works, cB, max(3, repeats // 2), out)
     bench_symbolic(repeats, inner, batches[-1], folder, out)
     # targets of issue 9
