@@ -57,7 +57,8 @@ MAX_ROWS_OPS = {"rnea_derivatives": 40_000}
 # (lines per body) · (100 / b)^¼ / ROWS_LINES_PER_BODY[kernel], e.g. RNEA at b = 100: UR5 (93 lines per joint) 0.42,
 # Panda (138) 0.66, a 5-joint chain (286) 1.25. From ROWS_MIN_CHUNK configurations a chunk the rows win or tie
 # whatever the program (random chains of 20-100 joints at b = 500: 0.92-1.02; at 2,000: 0.55-0.81). A chunk runs
-# the rows where it is that large or the estimate is at most 1, else the generic kernels.
+# the rows where it is that large or the estimate is at most 1, else the generic kernels. (Measured in the kernels'
+# order, before the demand-driven one: rows now win a little earlier, e.g. Talos' ABA ties at b = 250, loses at 100.)
 ROWS_LINES_PER_BODY = {"rnea": 220, "gravity": 70, "aba": 350, "crba": 150, "coriolis": 370, "rnea_derivatives": 630}
 ROWS_MIN_CHUNK = 500
 # a chunk holds at most ROWS_CHUNK configurations, fewer if its register rows (registers x b x 8 bytes) would
