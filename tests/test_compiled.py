@@ -76,7 +76,7 @@ def test_the_rows_order_is_topological_and_the_tightest_tried(random_files, name
     assert sorted(order) == sorted(live)
     at = {i: k for k, i in enumerate(order)}
     assert all(at[a] < at[i] for i in order if p.ops[i][0] != "in" for a in p.ops[i][1:] if type(a) is int)
-    assert nreg <= min(p._registers(o, outs)[1] for o in (sorted(live), p._walk(outs, live)))
+    assert nreg <= min(p._registers(o, outs)[1] for o in (sorted(live), p._walk(outs)))
     args = list(compiled.KERNELS[name][1])
     rows, _ = p.rows_source("k_rows", args, outs)
     ns: dict = {}

@@ -158,9 +158,9 @@ class Program:
         registers for RNEA against 2,706 in the kernel's order, 739 for CRBA against 1,598 and 2,756 for C
         against 5,724; the walk from the first output 2,895 for ABA against 3,427.
         """
-        live = self._live(outs)
-        orders = [sorted(live), self._walk(outs, live), self._walk(outs[::-1], live)]
-        orders.append(self._walk(sorted((o for o in outs if isinstance(o, Sym)), key=lambda o: o.i), live))
+        walk = self._walk(outs)  # visits every node the outputs need: sorted, it is the kernel's order
+        made = sorted((o for o in outs if isinstance(o, Sym)), key=lambda o: o.i)
+        orders = [sorted(walk), walk, self._walk(outs[::-1]), self._walk(made)]
         best = None
         for order in orders:
             names, nreg = self._registers(order, outs)
@@ -168,7 +168,7 @@ class Program:
                 best = (order, names, nreg)
         return best
 
-    def _walk(self, outs: list, live: set[int]) -> list[int]:
+    def _walk(self, outs: list) -> list[int]:
         """The nodes the outputs need in depth-first post-order: each node after its operands, as late as that
         allows (just before its first user), the outputs taken in turn."""
         done: set[int] = set()
@@ -189,7 +189,6 @@ class Program:
                 key = self.ops[i]
                 if key[0] != "in":
                     stack.extend((a, False) for a in reversed(key[1:]) if type(a) is int and a not in done)
-        assert len(order) == len(live)
         return order
 
     def _registers(self, order: list[int], outs: list) -> tuple[dict[int, str], int]:
