@@ -99,3 +99,33 @@ def test_from_urdf_gravity_against_pinocchio_with_its_own_gravity(g):
     assert validate.relative_error(Robot.from_urdf(path).with_gravity(g).gravity_vector(q), N) <= TOL
     rep = validate.compare(path, samples=2, gravity=g, methods=("recursive",))
     assert rep.passed and rep.errors["N"] <= TOL
+
+
+@pytest.mark.parametrize("backend", ["generic", "compiled", "numba"])
+def test_forward_dynamics_with_armature_is_aba_on_every_backend(backend, monkeypatch):
+    """The armature is part of ABA's pivots (as Pinocchio's): forward dynamics stays ABA, single and batched,
+    with the single-call shortcut, and equals Pinocchio's ``aba`` with ``model.armature`` set."""
+    from liescrew import compiled, model
+
+    path = robots.find("ur5_robot")
+    arm = np.random.default_rng(7).uniform(0.01, 0.5, 6)
+    r = Robot.from_urdf(path, backend=backend).with_armature(arm)
+    q, qd, qdd = validate.random_states(r, 3, seed=8)
+    M, N, tau, qdd_pin = pinocchio_terms(path, r.joint_names, q, qd, qdd, armature=arm)
+    calls = []
+    aba = compiled.KERNELS["aba"]
+    monkeypatch.setitem(compiled.KERNELS, "aba", (lambda *a: calls.append(1) or aba[0](*a), aba[1]))
+
+    def no_cholesky(*a):
+        raise AssertionError("forward dynamics with an armature left ABA for a Cholesky solve")
+
+    monkeypatch.setattr(model, "_cholesky_solve", no_cholesky)
+    assert validate.relative_error(r.forward_dynamics(q, qd, tau), qdd_pin) <= 1e-9  # batched
+    for s in range(3):
+        assert validate.relative_error(r.forward_dynamics(q[s], qd[s], tau[s]), qdd_pin[s]) <= 1e-9
+    if backend == "generic":
+        assert calls  # the generic path ran ABA itself
+    else:
+        assert r._kernel("aba") is not None and r._fast("aba") is not model._declines  # the generated ABA
+        assert r._compiled.fast["aba"](q[0], qd[0], tau[0]) is not None  # and its shortcut answers
+        assert not calls

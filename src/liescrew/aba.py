@@ -8,6 +8,9 @@ A floating robot's free base is a 6-DoF joint at the root with world screws ``S_
 ``Ad_{H_b^0}``), ``c_b = Ṡ_b T_b = ad_{V_b} V_b = 0``, whose articulated inertia is the whole robot's: its
 ``D_b = S_bᵀ IA_b S_b`` is 6x6 and ``Ṫ_b = D_b⁻¹ (τ_b − S_bᵀ (pA_b + IA_b a_0))`` is solved by an unrolled
 ``L D Lᵀ`` (:func:`liescrew.soa.solve_spd`). ``q`` is then ``(7 + n, B)``, the rest ``(6 + n, B)``.
+
+A joint's armature (its rotor's inertia, :meth:`liescrew.Robot.with_armature`) is part of its pivot,
+``D_i = S_iᵀ IA_i S_i + armature_i``, as in Pinocchio: the whole recursion then solves ``(M + diag(armature)) q̈``.
 """
 
 from __future__ import annotations
@@ -48,8 +51,11 @@ def articulated(robot, q: Array, qd: Array, tau: Array) -> tuple[Array, Array, A
     with np.errstate(divide="ignore", invalid="ignore"):  # a zero D_i is reported by the caller, by joint
         for i in reversed(range(n)):  # backward: articulated inertias
             U[i] = np.einsum("ijb,jb->ib", IA[i], S[i])  # U_i = IA_i S_i
-            D[i] = dot(S[i], U[i])  # D_i = S_iᵀ U_i
+            D[i] = dot(S[i], U[i])  # D_i = S_iᵀ U_i (+ the joint's armature, its rotor inertia along S_i)
             scale[i] = np.einsum("iib->b", IA[i])  # the trace ≥ max|IA_i| (IA_i is PSD)
+            if robot.armature[i]:
+                D[i] = D[i] + robot.armature[i]
+                scale[i] = scale[i] + robot.armature[i]
             u[i] = tau[i] - dot(S[i], pA[i])  # u_i = τ_i − S_iᵀ pA_i
             lam = robot.parent[i]
             if lam >= 0 or base is not None:

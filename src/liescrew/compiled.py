@@ -35,7 +35,7 @@ from typing import Callable
 
 import numpy as np
 
-from . import aba, codegen, coriolis, crba, derivatives, rnea
+from . import aba, codegen, coriolis, crba, derivatives, rnea, space
 
 BACKENDS = ("generic", "compiled", "numba")
 FORMAT = 4  # bump when the generated code changes shape: old cache entries are then never read
@@ -134,7 +134,8 @@ def _kernels_source() -> bytes:
     from . import floating, kinematics, soa
 
     return b"".join(Path(m.__file__).read_bytes() for m in (aba, codegen, coriolis, crba, derivatives, rnea,
-                                                              kinematics, soa, floating, sys.modules[__name__]))
+                                                              kinematics, soa, floating, space,
+                                                              sys.modules[__name__]))
 
 
 def model_hash(robot) -> str:
@@ -145,7 +146,8 @@ def model_hash(robot) -> str:
     h = hashlib.sha256(f"liescrew {__version__} format {FORMAT}\n".encode())
     h.update(_kernels_source())
     h.update(repr((robot.joint_names, robot.joint_types, robot.floating)).encode())
-    for a in (robot.parent, robot.screw, robot.origin, robot.inertia, robot.gravity, robot.base_inertia):
+    for a in (robot.parent, robot.screw, robot.origin, robot.inertia, robot.gravity, robot.base_inertia,
+              robot.armature):
         if a is not None:
             h.update(np.ascontiguousarray(a).tobytes())
     return h.hexdigest()[:24]
@@ -287,18 +289,10 @@ def _single_source(robot, name: str, n_out: int) -> str:
     quaternion within ``qtol`` of norm 1, and for ``aba`` every pivot ``D_i`` above ``rtol`` times its scale —
     and, where the inputs are finite, ``{name}_out`` into ``out`` (any shape of ``n_out`` entries)."""
     args = KERNELS[name][1]
-    lines = [f"def {name}_single({', '.join(args)}, out, qtol, rtol):"]
-    for a in args:
-        lines += [f"    for i in range({robot.nq if a == 'q' else robot.nv}):", f"        if not isfinite({a}[i]):",
-                  "            return False"]
+    lines = [f"def {name}_single({', '.join(args)}, out, qtol, rtol):"] + space.ordinary_source(robot.space, args)
     lines += ["    o = out.reshape(%d)" % n_out, f"    {name}_out({', '.join(args)}, o)"]
-    if robot.floating:
-        lines += ["    if not abs(sqrt(q[3] * q[3] + q[4] * q[4] + q[5] * q[5] + q[6] * q[6]) - 1.0) <= qtol:",
-                  "        return False"]
     if name == "aba":  # rows (q̈, D, scale) of liescrew.aba.articulated
-        nv = robot.nv
-        lines += [f"    for i in range({nv}):", f"        if not o[{nv} + i] > rtol * o[{2 * nv} + i]:",
-                  "            return False"]
+        lines += space.pivots_source(robot.nv)
     return "\n".join(lines + ["    return True"]) + "\n"
 
 
@@ -393,29 +387,26 @@ def _python(mod, name: str, n_out: int, robot, chunk: int):
 
     if name not in FAST:
         return single, batch, None
-    from math import isfinite, sqrt
+    from . import floating
 
-    from . import floating, model
-
-    shape, nv, base = out_shape(robot, name), robot.nv, robot.floating
+    shape, nv = out_shape(robot, name), robot.nv
     pivots = name == "aba"
     pack = struct.Struct(f"{nv if pivots else n_out}d").pack_into  # the floats straight into the array's memory
     empty = np.empty
 
+    ordinary = space.ordinary_function(robot.space, KERNELS[name][1])
+    qtol = 0.5 * floating.QUATERNION_TOLERANCE  # a borderline quaternion takes the full path
+
     def run(*xs: np.ndarray) -> np.ndarray | None:
         ls = [x.tolist() for x in xs]
-        if not isfinite(sum(map(sum, ls))):  # a NaN or inf entry (or a sum that overflows): the full path
+        if not ordinary(*ls, qtol):  # a NaN or inf entry, a quaternion not of norm 1: the full path
             return None
-        if base:
-            w, x, y, z = ls[0][3:7]
-            if not abs(sqrt(w * w + x * x + y * y + z * z) - 1.0) <= 0.5 * floating.QUATERNION_TOLERANCE:
-                return None
         try:
             t = f_tuple(*ls)
         except (ZeroDivisionError, ValueError):
             return None
         if pivots:  # rows (q̈, D, scale)
-            rtol = model.PIVOT_RTOL
+            rtol = space.PIVOT_RTOL
             if not all(d > rtol * c for d, c in zip(t[nv:2 * nv], t[2 * nv:])):
                 return None
             out = empty(nv)
@@ -449,7 +440,7 @@ def _numba(mod, name: str, n_out: int, robot):
 
     if name not in FAST:
         return single, batch, None
-    from . import floating, model
+    from . import floating
 
     shape, pivots, empty = out_shape(robot, name), name == "aba", np.empty
     vec = numba.types.Array(numba.float64, 1, "C")
@@ -463,16 +454,18 @@ def _numba(mod, name: str, n_out: int, robot):
 
     def run(*xs: np.ndarray) -> np.ndarray | None:
         out = empty(shape)
-        if entry(*xs, out, 0.5 * floating.QUATERNION_TOLERANCE, model.PIVOT_RTOL):
+        if entry(*xs, out, 0.5 * floating.QUATERNION_TOLERANCE, space.PIVOT_RTOL):
             return out[0] if pivots else out  # aba: the row q̈
         return None
 
     return single, batch, _fast(robot, name, run)
 
 
-# the kernels of the robot's methods' one-configuration shortcut (Robot.mass_matrix, coriolis_matrix,
-# gravity_vector, inverse_dynamics, forward_dynamics)
-FAST = ("crba", "coriolis", "gravity", "rnea", "aba")
+# The backend table: the public Robot method that each generated kernel answers, with its one-configuration
+# shortcut (liescrew.policy), on every backend but "generic"
+METHODS = {"mass_matrix": "crba", "coriolis_matrix": "coriolis", "gravity_vector": "gravity",
+           "inverse_dynamics": "rnea", "forward_dynamics": "aba"}
+FAST = tuple(METHODS.values())
 
 
 def out_shape(robot, name: str) -> tuple[int, ...]:

@@ -12,6 +12,7 @@ makes ``S_jᵀ F`` one component of ``F``.
 A floating robot's free base is a 6-column block at the root, with the body twist ``T_b`` as its velocity: in the
 base's own frame its screws are the identity, so ``M_bb = IC_b`` (the whole robot's composite inertia, as 6x6)
 and ``M_bi = F_i`` carried into the base frame. ``q`` is then ``(7 + n, B)``, ``M`` ``(6 + n, 6 + n, B)``.
+A joint's armature (:meth:`liescrew.Robot.with_armature`) is added to its diagonal entry.
 """
 
 from __future__ import annotations
@@ -69,4 +70,6 @@ def crba(robot, q: Array) -> Array:
             M[:6, cols] = np.swapaxes(up[r], 0, 1)  # M_bi = F_i in the base frame
             M[cols, :6] = up[r]
         M[:6, :6] = inertia_matrix(b.m_tot, hb, Jb)  # M_bb = IC_b
+    for j in np.flatnonzero(robot.armature):  # a joint's rotor inertia on its diagonal: M_jj += armature_j
+        M[o + j, o + j] = M[o + j, o + j] + robot.armature[j]
     return M

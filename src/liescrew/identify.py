@@ -271,7 +271,7 @@ def fit(robot: Robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, tau: ArrayLik
     if physical:
         pi = _physical_fit(robot, Y.reshape(N * n, -1) * sw[:, None], b, prior_pi, prior_weight, pi)
         method = "physically consistent (log-Cholesky)"
-        still = _problems(robot, pi, rtol=1e-9)
+        still = _problems(robot, pi)
         if still:  # the parametrisation makes this impossible unless the optimiser failed
             raise RuntimeError("the physically consistent fit returned unphysical parameters: " + "; ".join(still))
         est = base.of(pi)
@@ -292,12 +292,12 @@ def _distribute(base: BaseParameters, est: Array, prior: Array) -> Array:
     return pi
 
 
-def _problems(robot: Robot, pi: Array, rtol: float = 1e-12) -> list[str]:
+def _problems(robot: Robot, pi: Array) -> list[str]:
     n = robot.dof
     out = []
     for i in range(n):
         for check in (physical_problem, triangle_problem):
-            msg = check(pi[10 * i : 10 * i + 10], rtol=rtol)
+            msg = check(pi[10 * i : 10 * i + 10])
             if msg:
                 out.append(f"body {i + 1} ({robot.body_names[i]!r}): {msg}")
                 break

@@ -9,17 +9,30 @@ then holds the independent coordinates only, ``q_full = G q + b`` with the const
 
 ``C_r`` keeps ``Ṁ_r − 2 C_r`` skew-symmetric (``G`` is constant). Forward dynamics solves ``M_r q̈ = τ − Gᵀ b``
 by Cholesky (``b = C q̇ + N`` of the full tree, from RNEA at ``q̈ = 0``).
+
+A :class:`MimicRobot` has every public method of :class:`~liescrew.model.Robot`, in its own coordinates: each
+either maps its states to the full tree and its outputs back by the rule of :data:`RULES` (a force by ``Gᵀ``, a
+matrix by ``Gᵀ · G``, Jacobian columns by ``· G``), is written here in the reduced coordinates (forward dynamics,
+the configuration group, the ``with_*`` copies, which keep the mimic map), or refuses with a ``ValueError`` that
+names mimic — a method added to ``Robot`` later refuses until it is given a rule. Every one goes through the state
+policy (:mod:`liescrew.policy`) in the reduced coordinates.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+import functools
+import inspect
+from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from . import batch
 from .errors import URDFError
+from .model import Robot, _check_pivots, _cholesky_solve
+from .policy import governed
+from .space import CONFIGURATIONS, MimicSpace
 
 Array = NDArray[np.float64]
 
@@ -57,47 +70,138 @@ def reduction(full, where: str) -> tuple[np.ndarray, np.ndarray, tuple[int, ...]
     return G, b, independent, rules
 
 
+# How each public Robot method's outputs come back from the full tree (``q_full = G q + b``, ``q̇_full = G q̇``):
+# "same" (poses, energies, momenta: they do not depend on the coordinates), "force" (``Gᵀ τ``), "matrix"
+# (``Gᵀ A G``), "columns" (``J G``), "rows" (``Gᵀ Y``: a regressor's rows are forces), "cube" (each of three indices
+# by ``G``: Christoffel symbols, ∂M/∂q). A tuple: one rule per output.
+RULES: dict[str, object] = {
+    "mass_matrix": "matrix", "coriolis_matrix": "matrix", "gravity_vector": "force",
+    "kinetic_energy": "same", "potential_energy": "same", "link_pose": "same", "jacobian": "columns",
+    "center_of_mass": "same", "com_jacobian": "columns", "spatial_momentum": "same",
+    "centroidal_momentum_matrix": "columns", "centroidal_momentum_bias": "same", "friction_torque": "force",
+    "christoffel_symbols": "cube", "mass_matrix_derivative": "cube", "regressor": "rows",
+    "inverse_dynamics_derivatives": ("matrix", "matrix"),
+}
+# Robot methods whose own definition holds in the reduced coordinates as written (they call other public methods)
+SAME_DEFINITION = ("forward_dynamics_derivatives", "inertial_parameters")
+# the Robot attributes that describe the joints: the independent ones' (the rest of a Robot's data is the tree's)
+PER_JOINT = ("joint_names", "joint_types", "body_names", "lower", "upper", "velocity_limit", "effort_limit")
+
+
+def _mapped(G: np.ndarray, rule, out):
+    if isinstance(rule, tuple):
+        return tuple(_mapped(G, r, o) for r, o in zip(rule, out))
+    if rule == "same":
+        return out
+    if rule in ("force", "columns"):
+        return out @ G
+    if rule == "matrix":
+        return G.T @ out @ G
+    if rule == "rows":
+        return G.T @ out
+    if rule == "cube":  # one index at a time (an einsum of all four at once is O(n⁶))
+        out = np.einsum("...ijk,ia->...ajk", out, G)
+        return np.einsum("...ajk,jb,kc->...abc", out, G, G, optimize=True)
+    raise AssertionError(rule)
+
+
+def _through_full(name: str, fn: Callable, rule) -> Callable:
+    """The mimic robot's ``name``: the states to the full tree, ``full.name``, the outputs back by ``rule``."""
+    sig = inspect.signature(fn)
+
+    @functools.wraps(fn, updated=())
+    def method(self, *args, **kwargs):
+        bound = sig.bind(self, *args, **kwargs)
+        sp = self.space
+        for arg, x in bound.arguments.items():
+            if arg in CONFIGURATIONS:
+                bound.arguments[arg] = sp.to_full(x)
+            elif arg in ("qd", "v", "qdd"):
+                bound.arguments[arg] = sp.rate_to_full(x)
+        out = getattr(self.full, name)(*bound.args[1:], **bound.kwargs)
+        return _mapped(self.G, rule, out)
+
+    return method
+
+
+def _refused(name: str, fn: Callable) -> Callable:
+    @functools.wraps(fn, updated=())
+    def method(self, *args, **kwargs):
+        raise ValueError(f"Robot.{name} is not available for a robot with mimic joints (mimic=True: "
+                         f"{', '.join(self.mimic_joints)} follow their joints); robot.full is the same tree with every "
+                         "joint independent")
+
+    return method
+
+
+def _with_robot_methods(cls: type) -> type:
+    """Gives ``cls`` every public method of Robot that it does not define itself, by :data:`RULES`,
+    :data:`SAME_DEFINITION`, or refusing (naming mimic)."""
+    for name in dir(Robot):
+        if name.startswith("_") or name in cls.__dict__:
+            continue
+        fn = inspect.getattr_static(Robot, name)
+        if isinstance(fn, (classmethod, staticmethod, property)) or not callable(fn):
+            continue
+        fn = inspect.unwrap(fn)
+        if name in RULES:
+            setattr(cls, name, _through_full(name, fn, RULES[name]))
+        elif name in SAME_DEFINITION:
+            setattr(cls, name, fn)
+        else:
+            setattr(cls, name, _refused(name, fn))
+    return cls
+
+
+@governed
+@_with_robot_methods
 @dataclass(frozen=True, eq=False)
 class MimicRobot:
     """A :class:`~liescrew.model.Robot` whose mimic joints follow their joint: ``q`` holds the independent
-    coordinates (in :attr:`joint_names` order). Same methods and shapes as ``Robot``; ``full`` is the tree with
-    every joint independent."""
+    coordinates (in :attr:`joint_names` order). Every public method of ``Robot``, in these coordinates (see the
+    module docstring); ``full`` is the tree with every joint independent, :attr:`space` the coordinates
+    (:class:`liescrew.space.MimicSpace`: ``G``, ``offset``, the map and its transpose)."""
 
-    full: object
-    G: np.ndarray
-    offset: np.ndarray
-    independent: tuple[int, ...]
-    mimics: dict
+    full: Robot
+    space: MimicSpace = field(init=False, repr=False)
+    mimics: dict = field(init=False, repr=False)  # {mimic joint: (joint it follows, multiplier, offset)}
+
+    def __post_init__(self) -> None:
+        G, b, ind, rules = reduction(self.full, self.full.urdf_path or self.full.name)
+        object.__setattr__(self, "space", MimicSpace(self.full.space, G, b, ind))
+        object.__setattr__(self, "mimics", rules)
 
     @classmethod
-    def of(cls, full) -> "MimicRobot":
-        G, b, ind, rules = reduction(full, full.urdf_path or full.name)
-        return cls(full, G, b, ind, rules)
+    def of(cls, full: Robot) -> "MimicRobot":
+        return cls(full)
 
-    # ------------------------------------------------------------------ what a Robot has
     def __getattr__(self, name: str):
-        if name in ("joint_names", "joint_types", "body_names", "lower", "upper", "velocity_limit", "effort_limit"):
-            x = getattr(self.full, name)
+        """The tree's data (``name``, ``gravity``, ``frames``, ``backend`` …); per-joint arrays of the independent
+        joints. Methods are never handed to the full tree here: each is defined on the class."""
+        if name.startswith("_") or name in ("full", "space", "mimics"):
+            raise AttributeError(name)
+        x = getattr(self.full, name)
+        if callable(x):
+            raise AttributeError(name)
+        if name in PER_JOINT:
             if isinstance(x, tuple):
                 return tuple(x[i] for i in self.independent)
             y = np.asarray(x)[list(self.independent)]
             y.setflags(write=False)
             return y
-        if name.startswith("__") or name in ("full", "G", "offset", "independent", "mimics"):
-            raise AttributeError(name)
-        return getattr(self.full, name)  # name, gravity, frames, urdf_path, root, link_inertias, …
+        return x
 
-    @property
-    def nq(self) -> int:  # mimic robots have a fixed base (from_urdf refuses mimic with floating)
-        return self.dof
-
-    @property
-    def nv(self) -> int:
-        return self.dof
-
-    @property
-    def dof(self) -> int:
-        return len(self.independent)
+    # ------------------------------------------------------------------ the coordinates
+    G = property(lambda self: self.space.G, doc="``(n_full, n)``: ``q_full = G q + b``.")
+    offset = property(lambda self: self.space.offset, doc="``b`` ``(n_full,)``.")
+    independent = property(lambda self: tuple(self.full.joint_names.index(n) for n in self.space.joint_names),
+                           doc="The full tree's indices of the independent joints.")
+    dof = property(lambda self: self.space.dof, doc="Number of independent joints.")
+    nq = property(lambda self: self.space.nq, doc="Size of ``q``: the independent joints.")
+    nv = property(lambda self: self.space.nv, doc="Size of ``q̇``, ``q̈``, ``τ``.")
+    configuration_names = property(lambda self: self.space.configuration_names, doc="Labels of ``q``.")
+    velocity_names = property(lambda self: self.space.velocity_names, doc="Labels of ``q̇``, ``τ``.")
+    floating = False  # mimic robots have a fixed base (from_urdf refuses mimic with floating)
 
     @property
     def mimic_joints(self) -> tuple[str, ...]:
@@ -106,110 +210,110 @@ class MimicRobot:
     def __repr__(self) -> str:
         return f"MimicRobot({self.full.name!r}, dof={self.dof}, mimic={list(self.mimics)})"
 
-    def with_gravity(self, gravity: ArrayLike) -> "MimicRobot":
-        return replace(self, full=self.full.with_gravity(gravity))
+    def coordinate_name(self, k: int) -> str:
+        return self.space.coordinate_name(k)
 
-    def with_friction(self, damping=None, friction=None) -> "MimicRobot":
-        """As :meth:`Robot.with_friction`, by any joint's name (mimic ones too) or one value per URDF moving joint."""
-        return replace(self, full=self.full.with_friction(damping, friction))
+    def neutral(self) -> Array:
+        """``(n,)``: every independent joint at 0 (the mimic ones at their offset)."""
+        return self.space.neutral()
 
-    def with_armature(self, armature) -> "MimicRobot":
-        """As :meth:`Robot.with_armature`, by any joint's name or one value per URDF moving joint: ``Gᵀ A G``."""
-        return replace(self, full=self.full.with_armature(armature))
+    def random_configuration(self, rng: np.random.Generator | int | None = None, shape: tuple[int, ...] = (),
+                             position_range: float = 1.0) -> Array:
+        """``shape + (n,)``: the independent joints uniform within their limits (else ±π)."""
+        return self.space.random_configuration(rng, shape, position_range)
 
-    # ------------------------------------------------------------------ coordinates
-    def _check(self, what: str, x: ArrayLike) -> np.ndarray:
-        x = np.asarray(x, dtype=float)
-        if x.ndim == 0 or x.shape[-1] != self.dof:
-            raise ValueError(f"{what} must have shape (..., {self.dof}) (one value per independent joint: "
-                             f"{', '.join(self.joint_names)}), got {x.shape}")
-        return x
+    def integrate(self, q: ArrayLike, v: ArrayLike, dt: ArrayLike = 1.0) -> Array:
+        """``q + v dt`` in the independent coordinates."""
+        return Robot.integrate(self, q, v, dt)
+
+    def difference(self, q0: ArrayLike, q1: ArrayLike) -> Array:
+        """``q1 − q0`` in the independent coordinates."""
+        return Robot.difference(self, q0, q1)
 
     def full_q(self, q: ArrayLike) -> Array:
         """``q_full = G q + b``, ``(..., n) -> (..., n_full)``."""
-        return self._check("q", q) @ self.G.T + self.offset
+        from .policy import as_state
+
+        return self.space.to_full(as_state(q, "q", self.space))
 
     def full_rate(self, qd: ArrayLike, what: str = "qd") -> Array:
         """``q̇_full = G q̇`` (or ``q̈``), ``(..., n) -> (..., n_full)``."""
-        return self._check(what, qd) @ self.G.T
+        from .policy import as_state
 
-    def _project(self, tau_full: Array) -> Array:
-        return tau_full @ self.G  # Gᵀ τ
+        return self.space.rate_to_full(as_state(qd, "qd", self.space))
 
-    def _sandwich(self, A: Array) -> Array:
-        return np.einsum("ia,...ij,jb->...ab", self.G, A, self.G)  # Gᵀ A G
+    # ------------------------------------------------------------------ copies keep the mimic map
+    def _again(self, full: Robot) -> "MimicRobot":
+        return MimicRobot(full)
 
-    # ------------------------------------------------------------------ the terms
-    def mass_matrix(self, q: ArrayLike, method: str = "recursive") -> Array:
-        return self._sandwich(self.full.mass_matrix(self.full_q(q), method=method))
+    def with_backend(self, backend: str) -> "MimicRobot":
+        """As :meth:`Robot.with_backend`."""
+        return self._again(self.full.with_backend(backend))
 
-    def coriolis_matrix(self, q: ArrayLike, qd: ArrayLike, method: str = "recursive") -> Array:
-        return self._sandwich(self.full.coriolis_matrix(self.full_q(q), self.full_rate(qd), method=method))
+    def with_gravity(self, gravity: ArrayLike) -> "MimicRobot":
+        """As :meth:`Robot.with_gravity`."""
+        return self._again(self.full.with_gravity(gravity))
 
-    def gravity_vector(self, q: ArrayLike, method: str = "recursive") -> Array:
-        return self._project(self.full.gravity_vector(self.full_q(q), method=method))
+    def with_friction(self, damping=None, friction=None) -> "MimicRobot":
+        """As :meth:`Robot.with_friction`, by any joint's name (mimic ones too) or one value per URDF moving joint."""
+        return self._again(self.full.with_friction(damping, friction))
 
-    def kinetic_energy(self, q: ArrayLike, qd: ArrayLike, method: str = "recursive"):
-        return self.full.kinetic_energy(self.full_q(q), self.full_rate(qd), method=method)
+    def with_armature(self, armature) -> "MimicRobot":
+        """As :meth:`Robot.with_armature`, by any joint's name or one value per URDF moving joint: ``Gᵀ A G``."""
+        return self._again(self.full.with_armature(armature))
 
-    def potential_energy(self, q: ArrayLike):
-        return self.full.potential_energy(self.full_q(q))
+    def with_inertial_parameters(self, pi: ArrayLike) -> "MimicRobot":
+        """As :meth:`Robot.with_inertial_parameters` (the bodies are the tree's: :meth:`inertial_parameters`)."""
+        return self._again(self.full.with_inertial_parameters(pi))
 
-    def link_pose(self, q: ArrayLike, link: str) -> Array:
-        return self.full.link_pose(self.full_q(q), link)
+    def inertia_with(self, inertia: ArrayLike, base_inertia: ArrayLike | None = None) -> "MimicRobot":
+        """As :meth:`Robot.inertia_with`."""
+        return self._again(self.full.inertia_with(inertia, base_inertia))
 
-    def jacobian(self, q: ArrayLike, link: str, frame: str = "world") -> Array:
-        return self.full.jacobian(self.full_q(q), link, frame) @ self.G
-
-    def friction_torque(self, qd: ArrayLike, smoothing: float | None = None) -> Array:
-        return self._project(self.full.friction_torque(self.full_rate(qd), smoothing))
-
+    # ------------------------------------------------------------------ the terms written in the reduced coordinates
     def external_torque(self, q: ArrayLike, qd: ArrayLike, t: float = 0.0, *, torque_other: Callable | None = None,
                         **parts) -> Array:
-        """As :meth:`Robot.external_torque`; ``torque_other(t, q, q̇)`` takes and returns independent coordinates."""
-        tau = self._project(self.full.external_torque(self.full_q(q), self.full_rate(qd), t, **parts))
-        if torque_other is not None:
-            if not callable(torque_other):
-                raise TypeError(f"torque_other must be a function (t, q, qd) -> (..., n), got "
-                                f"{type(torque_other).__name__}")
-            raw = torque_other(t, np.asarray(q, dtype=float), np.asarray(qd, dtype=float))
-            if raw is None:
-                raise TypeError(f"torque_other returned None; it must return an array of shape {tau.shape}")
-            try:
-                extra = np.broadcast_to(np.asarray(raw, dtype=float), tau.shape)
-            except (TypeError, ValueError):
-                raise ValueError(f"torque_other must return shape {tau.shape}, got {np.shape(raw)}") from None
-            if not np.all(np.isfinite(extra)):
-                raise ValueError("torque_other returned a non-finite value")
-            tau = tau + extra
-        return tau
+        """As :meth:`Robot.external_torque` (``Gᵀ`` of the tree's); ``torque_other(t, q, q̇)`` takes and returns
+        independent coordinates."""
+        sp = self.space
+        tau = sp.force(self.full.external_torque(sp.to_full(q), sp.rate_to_full(qd), t, **parts))
+        if torque_other is None:
+            return tau
+        if not callable(torque_other):
+            raise TypeError(f"torque_other must be a function (t, q, qd) -> (..., n), got {type(torque_other).__name__}")
+        raw = torque_other(t, q, qd)
+        if raw is None:
+            raise TypeError(f"torque_other returned None; it must return an array of shape {tau.shape}")
+        try:
+            extra = np.broadcast_to(np.asarray(raw, dtype=float), tau.shape)
+        except (TypeError, ValueError):
+            raise ValueError(f"torque_other must return shape {tau.shape}, got {np.shape(raw)}") from None
+        if not np.all(np.isfinite(extra)):
+            raise ValueError("torque_other returned a non-finite value")
+        return tau + extra
 
     def inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, method: str = "recursive",
                          **parts) -> Array:
-        tau = self._project(self.full.inverse_dynamics(self.full_q(q), self.full_rate(qd),
-                                                       self.full_rate(qdd, "qdd"), method=method))
+        """``Gᵀ τ_full`` at ``(G q + b, G q̇, G q̈)``, less :meth:`external_torque`'s parts."""
+        sp = self.space
+        tau = sp.force(self.full.inverse_dynamics(sp.to_full(q), sp.rate_to_full(qd), sp.rate_to_full(qdd),
+                                                  method=method))
         return tau - self.external_torque(q, qd, **parts) if parts else tau
 
     def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, method: str = "recursive",
                          **parts) -> Array:
         """``q̈ = M_r⁻¹(τ + τ_f + τ_i + τ_o − Gᵀ (C q̇ + N))``; a singular ``M_r`` raises ``LinAlgError`` naming
         the independent joint and the configuration's batch index."""
-        from . import batch
-        from .model import _check_pivots, _cholesky_solve
-
-        tau = self._check("tau", tau)
         if parts:
             tau = tau + self.external_torque(q, qd, **parts)
         lead, (qf, qdf, tf) = batch.as_states(self.dof, q=q, qd=qd, tau=tau)
         M = self.mass_matrix(qf, method=method)
         bias = self.inverse_dynamics(qf, qdf, np.zeros_like(qf), method=method)  # Gᵀ (C q̇ + N)
-        bad = ~(np.isfinite(qf).all(-1) & np.isfinite(qdf).all(-1) & np.isfinite(tf).all(-1))
-        if bad.any():  # the states policy: NaN in that configuration's row only
-            M, bias, tf = M.copy(), bias.copy(), tf.copy()
-            M[bad], bias[bad], tf[bad] = np.eye(self.dof), 0.0, 0.0
         with np.errstate(divide="ignore", invalid="ignore"):
             x, piv, diag = _cholesky_solve(M, tf - bias)
         _check_pivots(self, piv.reshape(lead + (self.dof,)), diag.reshape(lead + (self.dof,)), "Cholesky pivot",
                       False)
-        x[bad] = np.nan
         return x.reshape(lead + (self.dof,))
+
+
+Robot._mimic_robot = MimicRobot.of  # Robot.from_urdf(..., mimic=True)

@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass, field
-from typing import Callable, Literal, Mapping, Sequence
+from typing import Callable, ClassVar, Literal, Mapping, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -23,6 +23,8 @@ from numpy.typing import ArrayLike, NDArray
 from . import batch, lagrange
 from . import compiled as _compiled
 from . import jacobian as _jacobian
+from .policy import governed
+from .space import PIVOT_RTOL, FixedSpace, FloatingSpace
 
 Array = NDArray[np.float64]
 Method = Literal["recursive", "lagrange"]
@@ -34,106 +36,12 @@ def _frozen(a: ArrayLike, dtype=float) -> np.ndarray:
     return x
 
 
-def _finite_single(args: tuple, kwargs: dict, where: dict[str, int]) -> bool:
-    """Whether the states are 1-d float arrays (one configuration) with finite entries only: checked on Python
-    floats, which is cheaper than NumPy for a few numbers (a single call is a few microseconds in all)."""
-    for name, k in where.items():
-        x = args[k] if k < len(args) else kwargs.get(name)
-        if x is None:
-            continue
-        if type(x) is not np.ndarray or x.ndim != 1 or x.dtype != np.float64 or x.size > 256:
-            return False
-        if not all(map(math.isfinite, x.tolist())):
-            return False
-    return True
-
-
-def _nan_rows(*names: str, tail: Callable[["Robot"], tuple[int, ...]], kernel: str | None = None):
-    """The states policy, on every state-taking method: a non-finite entry in a state argument (``names``) gives
-    NaN in that configuration's output only; the other configurations are computed as if it were absent.
-
-    The bad configurations are replaced by a good one before the method runs (so no kernel, and no singularity
-    check, ever sees them), and their outputs are NaN afterwards.
-
-    ``kernel``: the generated kernel that computes the method for one configuration; a call with the states
-    alone, positional, goes first to its shortcut (:meth:`Robot._fast`), which answers the common case (one
-    finite float64 configuration) and declines (``None``) everything else, for the full path below.
-    """
-    import functools
-    import inspect
-
-    def wrap(method):
-        sig = inspect.signature(method)
-        where = {name: list(sig.parameters).index(name) - 1 for name in names}  # positions after self
-        n_states = len(names)
-
-        @functools.wraps(method)
-        def run(self, *args, **kwargs):
-            if kernel is not None and not kwargs and len(args) == n_states:
-                fast = self._compiled.fast.get(kernel)
-                if fast is None:
-                    fast = self._compiled.fast[kernel] = self._fast(kernel)
-                out = fast(*args)
-                if out is not None:
-                    return out
-            if _finite_single(args, kwargs, where):  # one finite configuration: nothing to replace (fast)
-                out = method(self, *args, **kwargs)
-            else:
-                out = checked(self, *args, **kwargs)
-            # one configuration's scalar (K, P) is a NumPy scalar, as NumPy's reductions return
-            return out[()] if isinstance(out, np.ndarray) and out.ndim == 0 else out
-
-        def checked(self, *args, **kwargs):
-            bound = sig.bind(self, *args, **kwargs)
-            states = {}
-            for name in names:
-                if name in bound.arguments:
-                    try:
-                        x = np.asarray(bound.arguments[name], dtype=float)
-                    except (TypeError, ValueError):
-                        return method(self, *args, **kwargs)  # the method names the bad argument
-                    if x.ndim == 0 or x.shape[-1] != (self.nq if name == "q" else self.nv):
-                        return method(self, *args, **kwargs)
-                    states[name] = x
-            try:
-                lead = np.broadcast_shapes(*(x.shape[:-1] for x in states.values()))
-            except ValueError:
-                return method(self, *args, **kwargs)
-            bad = np.zeros(lead, dtype=bool)
-            for x in states.values():
-                bad = bad | ~np.isfinite(x).all(axis=-1)
-            if not bad.any():
-                return method(self, *args, **kwargs)
-            good = np.argwhere(~bad)
-            for name, x in states.items():
-                x = np.array(np.broadcast_to(x, lead + x.shape[-1:]))
-                x[bad] = x[tuple(good[0])] if len(good) else 0.0
-                bound.arguments[name] = x
-            try:
-                out = np.array(method(*bound.args, **bound.kwargs), dtype=float)
-            except np.linalg.LinAlgError:
-                if len(good):
-                    raise
-                out = np.zeros(lead + tail(self))  # every configuration is bad: q = 0 may be singular
-            out[bad] = np.nan
-            return out
-
-        return run
-
-    return wrap
-
-
 def _declines(*states) -> None:
     """The shortcut of a method that has none (:meth:`Robot._fast`): always the full path."""
     return None
 
 
-_VECTOR = lambda r: (r.nv,)  # noqa: E731
-_MATRIX = lambda r: (r.nv, r.nv)  # noqa: E731
-_CUBE = lambda r: (r.nv, r.nv, r.nv)  # noqa: E731
-_SCALAR = lambda r: ()  # noqa: E731
-
-
+@governed
 @dataclass(frozen=True, eq=False)
 class Robot:
     """A kinematic tree of 1-DoF joints (revolute, continuous, prismatic), fixed to the world at its root link,
@@ -178,6 +86,7 @@ class Robot:
     ancestors: tuple = field(init=False, repr=False)  # ancestors[i] = indices j ⪯ i (root first)
     deeper: np.ndarray = field(init=False, repr=False)  # (n, n) the deeper of (a, b), -1 off a branch
     constants: object = field(init=False, repr=False)  # kinematics.JointConstants, what q does not change
+    space: FixedSpace = field(init=False, repr=False)  # the coordinates: sizes, names, neutral, integrate, checks
     _compiled: _compiled.Compiled = field(init=False, repr=False)  # generated kernels, built lazily
 
     def __post_init__(self) -> None:
@@ -228,6 +137,7 @@ class Robot:
                                                       for k, (m, c, J) in dict(self.link_inertias).items()}))
         set_(self, "urdf_joints", tuple(MappingProxyType({k: tuple(v) if isinstance(v, list) else v
                                                           for k, v in dict(j).items()}) for j in self.urdf_joints))
+        set_(self, "space", (FloatingSpace if self.floating else FixedSpace)(self.joint_names, self.lower, self.upper))
         constants = joint_constants(self)
         for a in constants:
             if isinstance(a, np.ndarray):
@@ -286,10 +196,16 @@ class Robot:
                                  floating, backend)
         return robot._mimicking() if mimic else robot
 
-    def _mimicking(self):
-        from .mimic import MimicRobot
+    # how a tree with <mimic> joints becomes a robot in its independent coordinates: MimicRobot.of, which
+    # liescrew.mimic registers here (it builds on Robot, so Robot does not import it)
+    _mimic_robot: ClassVar[Callable[["Robot"], object] | None] = None
 
-        return MimicRobot.of(self) if self.mimic_joints else self
+    def _mimicking(self):
+        if not self.mimic_joints:
+            return self
+        if Robot._mimic_robot is None:
+            raise RuntimeError("liescrew.mimic is not imported")  # `import liescrew` imports it
+        return Robot._mimic_robot(self)
 
     @classmethod
     def _from_parsed(cls, p, gravity: ArrayLike, floating: bool = False, backend: str = "") -> "Robot":
@@ -360,9 +276,9 @@ class Robot:
     def with_armature(self, armature: Mapping[str, float] | Sequence[float]) -> "Robot":
         """The same robot with rotor inertias (armature, kg·m² or kg for a prismatic joint) added to the diagonal of
         ``M``: a ``{joint name: value}`` mapping (the other joints keep theirs) or one value per joint, each ≥ 0.
-        Used by :meth:`mass_matrix`, :meth:`inverse_dynamics` (``+ armature · q̈``), :meth:`forward_dynamics`
-        (then a Cholesky solve of ``M + diag(armature)``, not ABA), energies and simulation; Pinocchio's
-        ``model.armature``. ``C`` and ``N`` do not change."""
+        Part of the kernels themselves (Pinocchio's ``model.armature``): CRBA's diagonal, RNEA's
+        ``+ armature · q̈``, ABA's pivots ``D_i = S_iᵀ IA_i S_i + armature_i`` (so :meth:`forward_dynamics` stays
+        ABA, with its one-configuration shortcut, on every backend); ``C`` and ``N`` do not change."""
         from dataclasses import replace
 
         return replace(self, armature=_per_joint(self, self.armature, armature, "armature", nonnegative=True))
@@ -384,65 +300,59 @@ class Robot:
 
     @property
     def dof(self) -> int:
-        """Number of moving joints ``n``."""
-        return len(self.joint_names)
+        """Number of moving joints ``n`` (the independent ones of a mimic robot)."""
+        return self.space.dof
 
     @property
     def nq(self) -> int:
         """Size of ``q``: ``n``, or ``7 + n`` for a floating robot."""
-        return self.dof + (7 if self.floating else 0)
+        return self.space.nq
 
     @property
     def nv(self) -> int:
         """Size of ``q̇``, ``q̈`` and ``τ``: ``n``, or ``6 + n`` for a floating robot."""
-        return self.dof + (6 if self.floating else 0)
+        return self.space.nv
+
+    @property
+    def configuration_names(self) -> tuple[str, ...]:
+        """Labels of ``q``'s ``nq`` entries (a floating base's ``base.x`` … ``base.qz`` first, then the joints)."""
+        return self.space.configuration_names
+
+    @property
+    def velocity_names(self) -> tuple[str, ...]:
+        """Labels of the ``nv`` entries of ``q̇``, ``q̈``, ``τ`` (a floating base's ``base.ωx`` … first)."""
+        return self.space.velocity_names
 
     def coordinate_name(self, k: int) -> str:
         """What velocity coordinate ``k`` is, for messages: ``"joint 'name'"`` or ``"the floating base (ω_x)"``."""
-        if self.floating and k < 6:
-            return f"the floating base ({('ω_x', 'ω_y', 'ω_z', 'v_x', 'v_y', 'v_z')[k]})"
-        return f"joint '{self.joint_names[k - (6 if self.floating else 0)]}'"
+        return self.space.coordinate_name(k)
 
-    # ------------------------------------------------------------------ the configuration group (liescrew.floating)
+    # ------------------------------------------------------------------ the configuration group (liescrew.space)
     def neutral(self) -> Array:
         """``(nq,)``: joints at 0 and, for a floating robot, the base at the origin, unrotated ``(1, 0, 0, 0)``."""
-        base = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0] if self.floating else []
-        return np.concatenate([base, np.zeros(self.dof)])
+        return self.space.neutral()
 
     def random_configuration(self, rng: np.random.Generator | int | None = None, shape: tuple[int, ...] = (),
                              position_range: float = 1.0) -> Array:
         """``shape + (nq,)`` random configurations: joints uniform within finite limits (else ±π); a floating
         base uniform in ``[−position_range, position_range]³`` with a uniformly random orientation."""
-        from . import floating
-
-        rng = np.random.default_rng(rng)
-        lo = np.where(np.isfinite(self.lower), self.lower, -np.pi)
-        hi = np.where(np.isfinite(self.upper), self.upper, np.pi)
-        q = rng.uniform(lo, hi, size=tuple(shape) + (self.dof,))
-        if not self.floating:
-            return q
-        p = rng.uniform(-position_range, position_range, size=tuple(shape) + (3,))
-        return np.concatenate([p, floating.random_quaternions(rng, tuple(shape)), q], axis=-1)
+        return self.space.random_configuration(rng, shape, position_range)
 
     def integrate(self, q: ArrayLike, v: ArrayLike, dt: ArrayLike = 1.0) -> Array:
         """``q ⊕ v dt``, ``(..., nq), (..., nv) -> (..., nq)``: joints ``q + q̇ dt``; a floating base moves on SE(3),
         ``H_b exp(T̂_b dt)`` (quaternions are never added)."""
-        from . import floating
-
-        lead, (qf, vf) = self._states(q=q, qd=v)
-        dt = np.broadcast_to(np.asarray(dt, dtype=float), lead).reshape(-1)
-        if not self.floating:
-            return (qf + vf * dt[:, None]).reshape(lead + (self.nq,))
-        return floating.integrate(qf, vf, dt).reshape(lead + (self.nq,))
+        q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
+        lead = np.broadcast_shapes(q.shape[:-1], v.shape[:-1])
+        dt = np.broadcast_to(_finite_array(dt, "dt"), lead)
+        return self.space.integrate(np.broadcast_to(q, lead + q.shape[-1:]), np.broadcast_to(v, lead + v.shape[-1:]),
+                                    dt)
 
     def difference(self, q0: ArrayLike, q1: ArrayLike) -> Array:
         """``v`` with ``integrate(q0, v, 1) = q1``, ``(..., nq), (..., nq) -> (..., nv)``: the base's
         ``log(H_0⁻¹ H_1)`` (rotation angle ≤ π), the joints' ``q1 − q0``."""
-        from . import floating
-
-        lead, (a, b) = self._states(q=q0, q1=q1)
-        out = floating.difference(a, b) if self.floating else b - a
-        return out.reshape(lead + (self.nv,))
+        q0, q1 = np.asarray(q0, dtype=float), np.asarray(q1, dtype=float)
+        lead = np.broadcast_shapes(q0.shape[:-1], q1.shape[:-1])
+        return self.space.difference(np.broadcast_to(q0, lead + q0.shape[-1:]), np.broadcast_to(q1, lead + q1.shape[-1:]))
 
     @property
     def total_mass(self) -> float:
@@ -455,58 +365,44 @@ class Robot:
 
     # ------------------------------------------------------------------ the terms of the equation of motion
     def _states(self, **arrays: ArrayLike):
-        """Checks and flattens ``q`` (and ``q1``: size ``nq``) and velocity-like arrays (size ``nv``); a floating
-        robot's base quaternions must have norm 1 (:func:`liescrew.floating.check_quaternions`)."""
-        sizes = {name: self.nq if name in ("q", "q1") else self.nv for name in arrays}
-        lead, flat = batch.as_states(sizes, describe=self._describe, **arrays)
-        if self.floating:
-            from .floating import check_quaternions
-
-            for name, x in zip(arrays, flat):
-                if name in ("q", "q1"):
-                    check_quaternions(x, name)
+        """Checks and flattens states by name (:data:`liescrew.space.STATES`: ``q``-like of size ``nq``, the rest of
+        size ``nv``) to ``(B, size)``; a floating robot's base quaternions must have norm 1."""
+        sizes = {name: self.space.size(name) for name in arrays}
+        lead, flat = batch.as_states(sizes, describe=lambda name, size: self.space.describe(name), **arrays)
+        for name, x in zip(arrays, flat):
+            self.space.check(name, x)
         return lead, flat
 
     def _describe(self, name: str, size: int) -> str:
-        n = self.dof
-        if not self.floating:
-            extra = 7 if name in ("q", "q1") else 6
-            return (f"one value per joint: {n} joints, fixed base; a floating base would make it {extra} + {n} = "
-                    f"{extra + n}, with Robot.from_urdf(path, floating=True)")
-        what = "7 base coordinates (p, quaternion wxyz)" if name in ("q", "q1") else "6 base components (ω, v)"
-        return f"{what} + {n} joints, floating base"
+        return self.space.describe(name)
 
     def _chunk(self, method: str, matrix: bool = False) -> int:
         # the Lagrangian path holds (n, n, n) arrays per configuration: small chunks
         return 64 if method == "lagrange" else batch.chunk_for(self.nv, matrix)
 
 
-    @_nan_rows("q", tail=_MATRIX, kernel="crba")
     def mass_matrix(self, q: ArrayLike, method: Method = "recursive") -> Array:
-        """``M(q)``, ``(..., n) -> (..., n, n)``: CRBA, or eq. 6.9 with ``method="lagrange"``."""
+        """``M(q)``, ``(..., n) -> (..., n, n)``: CRBA, or eq. 6.9 with ``method="lagrange"``; a joint's armature
+        (:meth:`with_armature`) is on its diagonal."""
         if _check(method, recursive=True, lagrange=False):
-            M = self._run("crba", (self.nv, self.nv), True, q=q)
-        else:
-            lead, flat = self._states(q=q)
-            kernel = lambda q: lagrange.mass_matrix(self, q)  # noqa: E731
-            M = batch.run(kernel, lead, flat, (self.nv, self.nv), chunk=self._chunk(method, matrix=True))
+            return self._run("crba", (self.nv, self.nv), True, q=q)  # the armature is CRBA's own
+        lead, flat = self._states(q=q)
+        kernel = lambda q: lagrange.mass_matrix(self, q)  # noqa: E731
+        M = batch.run(kernel, lead, flat, (self.nv, self.nv), chunk=self._chunk(method, matrix=True))
         return M + np.diag(self._armature_v) if self.has_armature else M
 
-    @_nan_rows("q", tail=_CUBE)
     def christoffel_symbols(self, q: ArrayLike) -> Array:
         """``Γ_ijk = ½(∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i)``, ``(..., n) -> (..., n, n, n)``."""
         lead, flat = self._states(q=q)
         n = self.nv
         return batch.run(lambda q: lagrange.christoffel_symbols(self, q), lead, flat, (n, n, n), chunk=64)
 
-    @_nan_rows("q", tail=_CUBE)
     def mass_matrix_derivative(self, q: ArrayLike) -> Array:
         """``dM[..., a, b, k] = ∂M_ab/∂q_k`` from Lie brackets, ``(..., n) -> (..., n, n, n)``."""
         lead, flat = self._states(q=q)
         n = self.nv
         return batch.run(lambda q: lagrange.mass_matrix_derivative(self, q), lead, flat, (n, n, n), chunk=64)
 
-    @_nan_rows("q", "qd", tail=_MATRIX, kernel="coriolis")
     def coriolis_matrix(self, q: ArrayLike, qd: ArrayLike, method: Method = "recursive") -> Array:
         """``C(q, q̇)`` with ``C_ij = Σ_k Γ_ijk q̇_k`` (so ``Ṁ − 2C`` is skew), ``(..., n) -> (..., n, n)``."""
         if _check(method, recursive=True, lagrange=False):
@@ -515,7 +411,6 @@ class Robot:
         kernel = lambda q, qd: lagrange.coriolis_matrix(self, q, qd)  # noqa: E731
         return batch.run(kernel, lead, flat, (self.nv, self.nv), chunk=self._chunk(method, matrix=True))
 
-    @_nan_rows("q", tail=_VECTOR, kernel="gravity")
     def gravity_vector(self, q: ArrayLike, method: Method = "recursive") -> Array:
         """``N(q) = ∂P/∂q``, ``(..., n) -> (..., n)``: RNEA at rest, or the analytic gradient of ``P``."""
         if _check(method, recursive=True, lagrange=False):
@@ -524,27 +419,23 @@ class Robot:
         kernel = lambda q: lagrange.gravity_vector(self, q)  # noqa: E731
         return batch.run(kernel, lead, flat, (self.nv,), chunk=self._chunk(method))
 
-    @_nan_rows("q", "qd", tail=_SCALAR)
     def kinetic_energy(self, q: ArrayLike, qd: ArrayLike, method: Method = "recursive") -> Array:
         """``K = ½ q̇ᵀ M(q) q̇``, ``(..., n) -> (...)``."""
         M = self.mass_matrix(q, method=method)
         qd = np.asarray(qd, dtype=float)
         return 0.5 * np.einsum("...i,...ij,...j->...", qd, M, qd)
 
-    @_nan_rows("q", tail=_SCALAR)
     def potential_energy(self, q: ArrayLike) -> Array:
         """``P(q) = −Σ_i m_i g⃗ · p_{c_i}^0(q)`` (the fixed base's constant share left out), ``(..., n) -> (...)``."""
         lead, flat = self._states(q=q)
         return batch.run(lambda q: lagrange.potential_energy(self, q), lead, flat, (), chunk=batch.chunk_for(self.nv))
 
     # ------------------------------------------------------------------ Jacobians and the parts of τ
-    @_nan_rows("q", tail=lambda r: (4, 4))
     def link_pose(self, q: ArrayLike, link: str) -> Array:
         """``H_link^0(q)`` of any URDF link, ``(..., n) -> (..., 4, 4)``."""
         lead, flat = self._states(q=q)
         return batch.run(lambda q: _jacobian.link_pose(self, q, link), lead, flat, (4, 4), chunk=batch.chunk_for(self.nv))
 
-    @_nan_rows("q", tail=lambda r: (6, r.dof))
     def jacobian(self, q: ArrayLike, link: str, frame: str = "world") -> Array:
         """The geometric Jacobian of any URDF link, ``(..., n) -> (..., 6, n)``, rows ``(ω, v)``:
 
@@ -596,7 +487,6 @@ class Robot:
         lead, flat = self._states(q=q, qd=qd)
         return batch.run(lambda q, v: centroidal.centroidal_momentum_bias(self, q, v), lead, flat, (6,), chunk=256)
 
-    @_nan_rows("qd", tail=_VECTOR)
     def friction_torque(self, qd: ArrayLike, smoothing: float | None = None) -> Array:
         """``τ_f = −b q̇ − f_c sign(q̇)`` from the URDF's ``<dynamics damping friction>`` (see :meth:`with_friction`);
         with ``smoothing = ε``, the Coulomb part is ``−f_c tanh(q̇/ε)`` (smooth, for integrators)."""
@@ -610,7 +500,6 @@ class Robot:
             b, f = np.concatenate([np.zeros(6), b]), np.concatenate([np.zeros(6), f])
         return -b * qd - f * coulomb
 
-    @_nan_rows("q", "qd", tail=_VECTOR)
     def external_torque(self, q: ArrayLike, qd: ArrayLike, t: float = 0.0, *, wrenches: Mapping[str, ArrayLike] | None = None,
                         wrench_frame: str = "local", friction: bool = False, friction_smoothing: float | None = None,
                         torque_other: Callable | None = None) -> Array:
@@ -618,17 +507,7 @@ class Robot:
         external wrenches (``{link: W}``, ``W = (m, f)`` of shape ``(..., 6)`` in ``wrench_frame``, see
         :meth:`jacobian`), and ``torque_other(t, q, qd)``."""
         lead, (qf, _) = self._states(q=q, qd=qd)
-        from .jacobian import FRAMES
-
-        if wrench_frame not in FRAMES:
-            raise ValueError(f"wrench_frame must be one of {', '.join(map(repr, FRAMES))}, got {wrench_frame!r}"
-                             + _closest(wrench_frame, FRAMES))
-        if friction_smoothing is not None:
-            friction_smoothing = _finite_number(friction_smoothing, "friction_smoothing", positive=True)
-        if wrenches is not None and not isinstance(wrenches, Mapping):
-            raise TypeError("wrenches must be a mapping {link name: W} with W = (m, f) of shape (..., 6), got "
-                            f"{type(wrenches).__name__}" + (" (a list of pairs? use dict(...))"
-                                                            if isinstance(wrenches, (list, tuple)) else ""))
+        friction_smoothing, wrenches = self._check_parts(friction_smoothing, wrenches, wrench_frame, lead)
         if torque_other is not None and not callable(torque_other):
             raise TypeError(f"torque_other must be a function (t, q, qd) -> (..., n), got {type(torque_other).__name__}")
         t = _finite_number(t, "t")
@@ -638,22 +517,7 @@ class Robot:
                                              friction_smoothing)
         if wrenches:
             Bn = qf.shape[0]
-            Ws = []
-            for link, W in wrenches.items():
-                from .jacobian import link_frame
-
-                link_frame(self, link)  # an unknown link is named with the closest ones
-                try:
-                    W = np.asarray(W, dtype=float)
-                except (TypeError, ValueError):
-                    raise TypeError(f"the wrench on {link!r} must be numbers of shape (..., 6), got {W!r}") from None
-                if not np.all(np.isfinite(W)):
-                    raise ValueError(f"the wrench on {link!r} must be finite, got {W.tolist()}")
-                try:
-                    Ws.append(np.broadcast_to(W, lead + (6,)).reshape(Bn, 6))
-                except ValueError:
-                    raise ValueError(f"the wrench on {link!r} must have shape (..., 6) broadcasting to "
-                                     f"{lead + (6,)}, got {W.shape}") from None
+            Ws = [W.reshape(Bn, 6) for W in wrenches.values()]
             names = list(wrenches)
             kernel = lambda q, *W: _jacobian.wrench_torque(self, q, dict(zip(names, W)), wrench_frame)  # noqa: E731
             tau = tau + batch.run(kernel, lead, [qf] + Ws, (self.nv,), chunk=batch.chunk_for(self.nv))
@@ -674,7 +538,38 @@ class Robot:
                 raise ValueError("torque_other returned a non-finite value")
         return tau
 
-    @_nan_rows("q", "qd", "qdd", tail=_VECTOR, kernel="rnea")
+    def _check_parts(self, friction_smoothing, wrenches, wrench_frame: str, lead: tuple[int, ...]):
+        """The checks of :meth:`external_torque`'s arguments, shared by every method that takes them (the
+        derivatives too): ``(smoothing or None, {link: W broadcast to lead + (6,)})``."""
+        from .jacobian import FRAMES, link_frame
+
+        if wrench_frame not in FRAMES:
+            raise ValueError(f"wrench_frame must be one of {', '.join(map(repr, FRAMES))}, got {wrench_frame!r}"
+                             + _closest(wrench_frame, FRAMES))
+        if friction_smoothing is not None:
+            friction_smoothing = _finite_number(friction_smoothing, "friction_smoothing", positive=True)
+        if wrenches is None:
+            return friction_smoothing, {}
+        if not isinstance(wrenches, Mapping):
+            raise TypeError("wrenches must be a mapping {link name: W} with W = (m, f) of shape (..., 6), got "
+                            f"{type(wrenches).__name__}" + (" (a list of pairs? use dict(...))"
+                                                            if isinstance(wrenches, (list, tuple)) else ""))
+        out = {}
+        for link, W in wrenches.items():
+            link_frame(self, link)  # an unknown link is named with the closest ones
+            try:
+                W = np.asarray(W, dtype=float)
+            except (TypeError, ValueError):
+                raise TypeError(f"the wrench on {link!r} must be numbers of shape (..., 6), got {W!r}") from None
+            if not np.all(np.isfinite(W)):
+                raise ValueError(f"the wrench on {link!r} must be finite, got {W.tolist()}")
+            try:
+                out[link] = np.broadcast_to(W, lead + (6,))
+            except ValueError:
+                raise ValueError(f"the wrench on {link!r} must have shape (..., 6) broadcasting to "
+                                 f"{lead + (6,)}, got {W.shape}") from None
+        return friction_smoothing, out
+
     def inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, method: Method = "recursive",
                          **parts) -> Array:
         """The actuation ``τ_q`` that gives ``q̈``: ``M q̈ + C q̇ + N − (τ_f + τ_i + τ_o)``, ``(..., n) -> (..., n)``,
@@ -685,7 +580,7 @@ class Robot:
 
     def _inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, method: Method) -> Array:
         if _check(method, recursive=True, lagrange=False):
-            tau = self._run("rnea", (self.nv,), False, q=q, qd=qd, qdd=qdd)
+            return self._run("rnea", (self.nv,), False, q=q, qd=qd, qdd=qdd)  # the armature is RNEA's own
         else:
             lead, flat = self._states(q=q, qd=qd, qdd=qdd)
 
@@ -697,7 +592,6 @@ class Robot:
             tau = batch.run(kernel, lead, flat, (self.nv,), chunk=self._chunk(method))
         return tau + self._armature_v * np.asarray(qdd, dtype=float) if self.has_armature else tau
 
-    @_nan_rows("q", "qd", "tau", tail=_VECTOR, kernel="aba")
     def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, method: Method = "recursive",
                          **parts) -> Array:
         """``q̈ = M⁻¹(τ_q + τ_f + τ_i + τ_o − C q̇ − N)``, ``(..., n) -> (..., n)``: ABA, or a Cholesky solve of the
@@ -709,15 +603,7 @@ class Robot:
         """
         if parts:
             tau = np.asarray(tau, dtype=float) + self.external_torque(q, qd, **parts)
-        if self.has_armature:  # (M + diag(armature)) q̈ = τ − C q̇ − N: the terms of `method`, a Cholesky solve
-            _check(method, recursive=True, lagrange=False)
-            lead, flat = self._states(q=q, qd=qd, tau=tau)
-
-            def kernel(q, qd, tau):
-                M = self.mass_matrix(q, method=method)
-                bias = self._inverse_dynamics(q, qd, np.zeros_like(qd), method)  # C q̇ + N
-                return np.stack(_cholesky_solve(M, tau - bias), axis=-1)
-        elif _check(method, recursive=True, lagrange=False):
+        if _check(method, recursive=True, lagrange=False):  # ABA (an armature is part of its pivots)
             out = self._run("aba", (3, self.nv), False, q=q, qd=qd, tau=tau)  # (q̈, D, scale)
             _check_pivots(self, out[..., 1, :], out[..., 2, :], "articulated inertia", True)
             return out[..., 0, :]
@@ -725,7 +611,7 @@ class Robot:
             lead, flat = self._states(q=q, qd=qd, tau=tau)
 
             def kernel(q, qd, tau):
-                M = lagrange.mass_matrix(self, q)
+                M = lagrange.mass_matrix(self, q) + np.diag(self._armature_v)  # (M + diag(armature)) q̈ = …
                 rhs = tau - np.einsum("bij,bj->bi", lagrange.coriolis_matrix(self, q, qd), qd)
                 rhs = rhs - lagrange.gravity_vector(self, q)
                 return np.stack(_cholesky_solve(M, rhs), axis=-1)
@@ -752,9 +638,9 @@ class Robot:
 
     def _fast(self, name: str) -> Callable:
         """The one-configuration shortcut of kernel ``name`` (:attr:`liescrew.compiled.Kernel.fast`: the generated
-        code straight on one finite float64 configuration), or one that always declines: the generic backend, an
-        armature (the methods add it), a robot too large to generate."""
-        k = None if self.has_armature else self._kernel(name)
+        code straight on one finite float64 configuration), or one that always declines: the generic backend, a
+        robot too large to generate."""
+        k = self._kernel(name)
         return k.fast if k is not None and k.fast is not None else _declines
 
     def _run(self, name: str, tail: tuple[int, ...], matrix: bool, **arrays: ArrayLike) -> Array:
@@ -767,10 +653,7 @@ class Robot:
             if all(x.shape == ((self.nq,) if a == "q" else (nv,)) for a, x in zip(arrays, xs)):
                 xs = [np.ascontiguousarray(x) for x in xs]  # numba's compiled layout (a 0-d x would become (1,))
                 # one configuration: straight to the generated code
-                if self.floating:
-                    from .floating import check_quaternions
-
-                    check_quaternions(xs[0][None], "q")
+                self.space.check("q", xs[0])
                 return k.single(*xs).reshape(tail)
         lead, flat = self._states(**arrays)
         if k is None or not k.runs_batch(flat[0].shape[0]):
@@ -898,6 +781,8 @@ class Robot:
         nv, o = self.nv, self.nv - self.dof
         both = self._run("rnea_derivatives", (2, nv, nv), True, q=q, qd=qd, qdd=qdd)
         lead = both.shape[:-3]
+        # the checks of what is differentiated (external_torque's)
+        friction_smoothing, wrenches = self._check_parts(friction_smoothing, wrenches, wrench_frame, lead)
         dq, dv = both[..., 0, :, :], both[..., 1, :, :]
         if friction:  # on the joints only, never on a free base
             qd = np.broadcast_to(np.asarray(qd, dtype=float), lead + (nv,))[..., o:]
@@ -910,14 +795,7 @@ class Robot:
             dv[..., j, j] += slope  # the joints' diagonal
         if wrenches:
             Bn = int(np.prod(lead, dtype=np.int64))
-            Ws = {}
-            for link, W in wrenches.items():
-                W = np.asarray(W, dtype=float)
-                try:
-                    Ws[link] = np.broadcast_to(W, lead + (6,)).reshape(Bn, 6)
-                except ValueError:
-                    raise ValueError(f"the wrench on {link!r} must have shape (..., 6) broadcasting to "
-                                     f"{lead + (6,)}, got {W.shape}") from None
+            Ws = {link: W.reshape(Bn, 6) for link, W in wrenches.items()}
             qf = np.broadcast_to(np.asarray(q, dtype=float), lead + (self.nq,)).reshape(Bn, self.nq)
             D = _derivatives.wrench_torque_derivative(self, qf, Ws, wrench_frame)
             dq = dq - D.reshape(lead + (nv, nv))
@@ -981,7 +859,6 @@ def _check(method: str, **choices):
     return choices[method]
 
 
-PIVOT_RTOL = 1e-12  # a pivot at or below this fraction of its scale is a joint that moves no mass
 
 
 def _check_pivots(robot: Robot, pivot: Array, scale: Array, what: str, deepest: bool) -> None:
@@ -1046,6 +923,17 @@ def _finite_vector(value, shape: tuple[int, ...], what: str) -> np.ndarray:
         raise TypeError(f"{what} must be an array of numbers of shape {shape}, got {value!r}") from None
     if x.shape != shape:
         raise ValueError(f"{what} must have shape {shape}, got {x.shape}")
+    if not np.all(np.isfinite(x)):
+        raise ValueError(f"{what} must be finite, got {x.tolist()}")
+    return x
+
+
+def _finite_array(value, what: str) -> np.ndarray:
+    """``value`` as a finite float array (any shape), else ``TypeError``/``ValueError`` naming ``what``."""
+    try:
+        x = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"{what} must be numbers, got {value!r}") from None
     if not np.all(np.isfinite(x)):
         raise ValueError(f"{what} must be finite, got {x.tolist()}")
     return x

@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import kinematics
+from .consistency import parameter_defects
 from .soa import bracket, cross, twist_to_child
 
 Array = NDArray[np.float64]
@@ -136,27 +137,14 @@ def rotational_inertia_at_com(pi: Array) -> Array:
     return I[:3, :3] + (H @ H / m if m > 0 else 0.0)
 
 
-def physical_problem(pi: Array, rtol: float = 1e-12) -> str | None:
+def physical_problem(pi: Array) -> str | None:
     """What makes one body's ten numbers unphysical, or ``None``: a negative mass, a first moment without mass,
-    or a rotational inertia about the centre of mass that is not positive semidefinite (the URDF loader's test).
-    The triangle inequality is reported by :func:`triangle_problem`."""
-    pi = np.asarray(pi, dtype=float)
-    m = float(pi[0])
-    scale = max(1.0, float(np.abs(pi).max()))
-    if m < 0:
-        return f"negative mass {m:.6g}"
-    if m <= rtol * scale and np.abs(pi[1:4]).max() > rtol * scale:
-        return f"a first moment {pi[1:4]} without mass"
-    lam = np.linalg.eigvalsh(rotational_inertia_at_com(pi))
-    if lam.min() < -rtol * scale:
-        return f"rotational inertia about the centre of mass is not positive semidefinite (eigenvalues {lam})"
-    return None
+    or a rotational inertia about the centre of mass that is not positive semidefinite — the one test of
+    :mod:`liescrew.consistency` (the URDF loader's). The triangle inequality is :func:`triangle_problem`'s."""
+    return next((msg for kind, msg in parameter_defects(pi) if kind in ("mass", "first moment", "psd")), None)
 
 
-def triangle_problem(pi: Array, rtol: float = 1e-12) -> str | None:
-    """The triangle inequality of the principal moments ``λ_a + λ_b ≥ λ_c`` (a real body's density is
-    non-negative), or ``None``."""
-    lam = np.sort(np.linalg.eigvalsh(rotational_inertia_at_com(pi)))
-    if lam[0] + lam[1] < lam[2] - rtol * max(1.0, float(np.abs(lam).max())):
-        return f"principal moments {lam} break the triangle inequality"
-    return None
+def triangle_problem(pi: Array) -> str | None:
+    """The triangle inequality of the principal moments ``I₁ + I₂ ≥ I₃`` (a real body's density is
+    non-negative), or ``None`` (:mod:`liescrew.consistency`)."""
+    return next((msg for kind, msg in parameter_defects(pi) if kind == "triangle"), None)

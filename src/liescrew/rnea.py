@@ -25,7 +25,8 @@ Array = NDArray[np.float64]
 
 
 def rnea(robot, q: Array, qd: Array, qdd: Array) -> Array:
-    """``τ = M(q) q̈ + C(q, q̇) q̇ + N(q)``, ``(nv, B)`` (a floating robot's base wrench first)."""
+    """``τ = M(q) q̈ + C(q, q̇) q̇ + N(q)``, ``(nv, B)`` (a floating robot's base wrench first); ``M`` includes the
+    joints' armature (``τ_i += armature_i q̈_i``)."""
     qb, q = kinematics.split(robot, q)
     (vb, qd), (ab, qdd) = kinematics.split(robot, qd, True), kinematics.split(robot, qdd, True)
     n, B = q.shape
@@ -61,6 +62,8 @@ def rnea(robot, q: Array, qd: Array, qdd: Array) -> Array:
         elif qb is not None:
             fb = fb + wrench_to_parent(R[i], p[i], f[i])
     tau = dot(S, f)  # τ_i = S_iᵀ f_i
+    for i in np.flatnonzero(robot.armature):  # the rotor's own inertia: τ_i += armature_i q̈_i
+        tau[i] = tau[i] + robot.armature[i] * qdd[i]
     return tau if qb is None else np.concatenate([fb, tau])  # the base: τ_b = f_b (S_b = 1 in its own frame)
 
 

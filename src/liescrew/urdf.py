@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import yourdfpy
 
+from . import consistency
 from . import inertia as spatial_inertia
 from . import se3
 from .errors import URDFError, URDFWarning
@@ -269,33 +270,11 @@ def _free_root(path: str, links: dict, joints: list, floating: bool) -> tuple[li
     return [k for k in joints if k is not j], j.name
 
 
-# Principal moments violating the triangle inequality by less than TRIANGLE_RTOL (relative to the largest) are
-# rounding of the digits written in the file (six digits round each by up to 5e-7), not a defect. A negative
-# principal moment beyond PSD_RTOL is a defect.
-# Moments below INERTIA_ATOL (kg m², a nanogram at a third of a millimetre) are zero.
-TRIANGLE_RTOL = 1e-5
-PSD_RTOL = 1e-9
-INERTIA_ATOL = 1e-16
-
-
 def inertia_defects(mass: float, J: np.ndarray) -> tuple[list[str], bool]:
     """What is physically impossible about a body's mass and rotational inertia ``J`` (at the centre of mass):
-    ``(messages, not_psd)``. Checks: ``J`` positive semidefinite, the triangle inequality of the principal
-    moments ``I₁ + I₂ ≥ I₃``, and a zero mass carrying a non-zero inertia."""
-    J = 0.5 * (J + J.T)
-    e = np.linalg.eigvalsh(J)  # ascending: I₁ ≤ I₂ ≤ I₃
-    scale = float(np.abs(e).max(initial=0.0))
-    out, not_psd = [], False
-    moments = "principal moments " + ", ".join(f"{x:.6g}" for x in e) + " kg m²"
-    if e[0] < -(PSD_RTOL * scale + INERTIA_ATOL):
-        out.append(f"a rotational inertia that is not positive semidefinite ({moments})")
-        not_psd = True
-    elif e[0] + e[1] < e[2] - (TRIANGLE_RTOL * scale + INERTIA_ATOL):
-        out.append(f"principal moments that violate the triangle inequality I₁ + I₂ ≥ I₃ ({moments}: "
-                   f"{e[0]:.6g} + {e[1]:.6g} < {e[2]:.6g})")
-    if mass == 0.0 and scale > INERTIA_ATOL:
-        out.append(f"zero mass but a non-zero rotational inertia ({moments})")
-    return out, not_psd
+    ``(messages, not_psd)``, by the one test of :mod:`liescrew.consistency`."""
+    found = consistency.defects(mass, J)
+    return [msg for _, msg in found], any(kind == "psd" for kind, _ in found)
 
 
 def load(path: str | os.PathLike, strict: bool = False, floating: bool = False) -> ParsedURDF:
@@ -453,7 +432,7 @@ def _build(urdf: yourdfpy.URDF, name: str, label: str, source: str | None, stric
     indefinite = []
     for i, I in enumerate(inertias):  # what enters M: each moving body with its welded children merged
         e = np.linalg.eigvalsh(0.5 * (I + I.T))
-        if e[0] < -(PSD_RTOL * float(np.abs(e).max(initial=0.0)) + INERTIA_ATOL):
+        if consistency.not_psd(e):
             merged = [l for l, (b, _) in frames.items() if b == i]
             msg = (f"body '{bodies[i]}' (moved by joint '{names[i]}'; links {', '.join(merged)}) has a 6x6 inertia "
                    f"that is not positive semidefinite (smallest eigenvalue {e[0]:.6g})")
