@@ -264,16 +264,16 @@ def test_cli_noisy_physical_and_errors(tmp_path, capsys):
 
 
 def test_readme_section_runs_as_written(monkeypatch, capsys):
-    """The Python snippet of the README's "Derivatives, regressor and identification" prints what it shows."""
+    """The Python snippet of docs/derivatives.md, "Derivatives, regressor and identification", prints what it shows."""
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[1]
-    text = (root / "README.md").read_text()
-    section = text.split("## Derivatives, regressor and identification", 1)[1].split("\n## ", 1)[0]
+    text = (root / "docs" / "derivatives.md").read_text()
+    section = text.split("# Derivatives, regressor and identification", 1)[1].split("\n## ", 1)[0]
     code = section.split("```python\n", 1)[1].split("```", 1)[0]
     shown = section.split("```text\n", 1)[1].split("```", 1)[0]
     monkeypatch.chdir(root)
-    exec(compile(code, "README.md", "exec"), {})
+    exec(compile(code, "docs/derivatives.md", "exec"), {})
     assert capsys.readouterr().out == shown
 
 
