@@ -65,6 +65,7 @@ nav:
   - Getting started: getting-started.md
   - User guide:
       - The equation of motion: equation-of-motion.md
+      - States and coordinate spaces: states.md
       - Fixed and floating bases: floating-base.md
       - Real-world URDFs, mimic joints and armature: urdf.md
       - Derivatives, regressor and identification: derivatives.md

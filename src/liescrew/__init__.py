@@ -3,7 +3,8 @@
 Twists are angular first ``(ω, v)``, wrenches moment first ``(m, f)``, as in the text; see the README.
 """
 
-from . import inertia, mimic, se3, so3
+from . import inertia, se3, so3
+from . import mimic as mimic  # registers MimicRobot for Robot.from_urdf(..., mimic=True)
 from .errors import URDFError, URDFWarning
 from .model import Robot
 from .sweep import sweep

@@ -12,7 +12,6 @@ generalized forces of size ``nv = 6 + n`` — the base's body twist ``(ω, v)`` 
 
 from __future__ import annotations
 
-import math
 import os
 from dataclasses import dataclass, field
 from typing import Callable, ClassVar, Literal, Mapping, Sequence

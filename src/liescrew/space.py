@@ -19,7 +19,7 @@ Three spaces, as in Pinocchio's joint models (``neutral``, ``integrate``, ``diff
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray

@@ -16,9 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 import yourdfpy
 
-from . import consistency
+from . import consistency, se3
 from . import inertia as spatial_inertia
-from . import se3
 from .errors import URDFError, URDFWarning
 
 SUPPORTED = ("revolute", "continuous", "prismatic", "fixed")
