@@ -71,11 +71,20 @@ def rotation_to_quaternion(R: ArrayLike) -> Array:
     return q / np.linalg.norm(q, axis=-1, keepdims=True)
 
 
+def unit_quaternions(q: Array) -> Array:
+    """``(..., nq) -> (...)`` bool: whether the base quaternion ``q[..., 3:7]`` has norm 1 (to
+    ``QUATERNION_TOLERANCE``); false for a non-finite one."""
+    with np.errstate(invalid="ignore", over="ignore"):
+        norm = np.sqrt(np.einsum("...i,...i->...", q[..., 3:7], q[..., 3:7]))
+        return np.abs(norm - 1.0) <= QUATERNION_TOLERANCE
+
+
 def check_quaternions(q: Array, name: str = "q") -> None:
     """Rejects base quaternions ``q[..., 3:7]`` whose norm is not 1 (to ``QUATERNION_TOLERANCE``)."""
-    norm = np.linalg.norm(np.asarray(q)[..., 3:7], axis=-1)
-    bad = ~(np.abs(norm - 1.0) <= QUATERNION_TOLERANCE)
+    q = np.asarray(q, dtype=float)
+    bad = ~unit_quaternions(q)
     if np.any(bad):
+        norm = np.linalg.norm(q[..., 3:7], axis=-1)
         worst = float(np.asarray(norm)[bad].flat[0])
         raise ValueError(f"{name}[..., 3:7] is the base quaternion (w, x, y, z) and must have norm 1 "
                          f"(to {QUATERNION_TOLERANCE:g}); got norm {worst:.6g}. Normalise it, or build q with "

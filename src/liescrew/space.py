@@ -159,11 +159,7 @@ class FloatingSpace(FixedSpace):
 
     def ordinary(self, name: str, x: Array) -> Array:
         ok = np.isfinite(x).all(axis=-1)
-        if name in CONFIGURATIONS:
-            with np.errstate(invalid="ignore", over="ignore"):
-                norm = np.sqrt(np.einsum("...i,...i->...", x[..., 3:7], x[..., 3:7]))
-                ok &= np.abs(norm - 1.0) <= floating.QUATERNION_TOLERANCE
-        return ok
+        return ok & floating.unit_quaternions(x) if name in CONFIGURATIONS else ok
 
     def check(self, name: str, x: Array) -> None:
         if name in CONFIGURATIONS:
