@@ -23,6 +23,7 @@ from numpy.typing import ArrayLike, NDArray
 from . import batch, lagrange
 from . import compiled as _compiled
 from . import jacobian as _jacobian
+from .taskspace import TaskSpaceMethods
 
 Array = NDArray[np.float64]
 Method = Literal["recursive", "lagrange"]
@@ -135,7 +136,7 @@ _SCALAR = lambda r: ()  # noqa: E731
 
 
 @dataclass(frozen=True, eq=False)
-class Robot:
+class Robot(TaskSpaceMethods):
     """A kinematic tree of 1-DoF joints (revolute, continuous, prismatic), fixed to the world at its root link,
     or, with ``floating=True``, hanging from a free root body (``base_inertia``, see :mod:`liescrew.floating`).
 

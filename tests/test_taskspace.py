@@ -1,0 +1,221 @@
+"""Task space against Pinocchio 4.1: frame velocities and accelerations (spatial, classical), ``J̇`` and ``J̇ q̇``,
+``M⁻¹``, and the operational-space terms ``Λ``, ``J̄``, ``μ``, ``p`` (built from Pinocchio's own ``M``, ``J``,
+``J̇``, ``C q̇`` and ``N``), in the three frames, fixed and floating base; central differences on the group as an
+independent check of ``J̇`` and the bias."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from conftest import on_the_group
+from liescrew import Robot, robots, validate
+
+TOL = validate.TOLERANCE
+PIN_FRAMES = {"world": pin.WORLD, "local": pin.LOCAL, "local_world_aligned": pin.LOCAL_WORLD_ALIGNED}
+
+
+def swap(x):
+    """Pinocchio's (linear, angular) rows <-> our (angular, linear)."""
+    x = np.asarray(x)
+    return np.concatenate([x[3:], x[:3]])
+
+
+def motion(m):
+    return np.concatenate([m.angular, m.linear])
+
+
+CASES = {  # name: (loader, floating)
+    "ur5": ("ur5_robot", False),
+    "panda": ("panda", False),
+    "tree": (None, False),
+    "solo12": ("solo12", True),
+    "talos": ("talos_full_v2", True),
+    "floating_tree": (None, True),
+}
+
+
+@pytest.fixture(scope="module", params=list(CASES))
+def case(request, random_files):
+    name, floating = CASES[request.param]
+    path = random_files(9, 4242 if floating else 4241, tree=True, base_inertial=floating) if name is None \
+        else robots.find(name)
+    robot = Robot.from_urdf(path, floating=floating)
+    return robot, validate.PinocchioModel(robot, path)
+
+
+def some_links(robot, k=3):
+    names = sorted(robot.frames)
+    rng = np.random.default_rng(1)
+    return list(rng.choice(names, size=min(k, len(names)), replace=False)) + [robot.root, robot.body_names[-1]]
+
+
+@pytest.mark.parametrize("frame", list(PIN_FRAMES))
+def test_frame_kinematics_against_pinocchio(case, frame):
+    robot, ref = case
+    q, qd, qdd = validate.random_states(robot, 2, seed=5)
+    model, data = ref.model, ref.data
+    for link in some_links(robot):
+        fid = model.getFrameId(link)
+        V = robot.frame_velocity(q, qd, link, frame)
+        A = robot.frame_acceleration(q, qd, qdd, link, frame)
+        Ac = robot.frame_acceleration(q, qd, qdd, link, frame, kind="classical")
+        dJ = robot.jacobian_derivative(q, qd, link, frame)
+        bias = robot.frame_bias_acceleration(q, qd, link, frame)
+        assert V.shape == (2, 6) and dJ.shape == (2, 6, robot.nv)
+        for s in range(2):
+            pq, pv, pa = ref.q(q[s]), ref.v(qd[s]), ref.v(qdd[s])
+            pin.forwardKinematics(model, data, pq, pv, pa)
+            pin.updateFramePlacements(model, data)
+            rf = PIN_FRAMES[frame]
+            assert validate.relative_error(V[s], motion(pin.getFrameVelocity(model, data, fid, rf))) <= TOL
+            assert validate.relative_error(A[s], motion(pin.getFrameAcceleration(model, data, fid, rf))) <= TOL
+            Acp = motion(pin.getFrameClassicalAcceleration(model, data, fid, rf))
+            assert validate.relative_error(Ac[s], Acp) <= TOL, (link, frame)
+            pin.computeJointJacobiansTimeVariation(model, data, pq, pv)
+            pin.updateFramePlacements(model, data)
+            dJp = swap(pin.getFrameJacobianTimeVariation(model, data, fid, rf))[:, ref.idx_v]
+            assert validate.relative_error(dJ[s], dJp) <= TOL, (link, frame)
+            assert validate.relative_error(bias[s], dJp @ qd[s]) <= TOL, (link, frame)
+        np.testing.assert_allclose(np.einsum("bij,bj->bi", dJ, qd), bias, rtol=0, atol=1e-12 * max(1, abs(bias).max()))
+
+
+@pytest.mark.parametrize("frame", list(PIN_FRAMES))
+def test_jacobian_derivative_by_central_differences_on_the_group(case, frame):
+    """``J̇ = Σ_k ∂J/∂q_k q̇_k`` along ``q ⊕ t q̇`` (``Robot.integrate``), and the acceleration is the derivative of
+    the frame's velocity ``J q̇`` along the motion with ``q̈``."""
+    robot, _ = case
+    q, qd, qdd = validate.random_states(robot, 1, seed=7)
+    q, qd, qdd = q[0], qd[0], qdd[0]
+    link = robot.body_names[-1]
+    h = 1e-6
+    J = lambda t: robot.jacobian(robot.integrate(q, qd * t), link, frame)  # noqa: E731
+    dJ_fd = (J(h) - J(-h)) / (2 * h)
+    dJ = robot.jacobian_derivative(q, qd, link, frame)
+    assert np.abs(dJ - dJ_fd).max() <= 1e-6 * max(1.0, np.abs(dJ).max())
+    # d/dt (J q̇) along (q ⊕ t q̇, q̇ + t q̈): J q̈ + J̇ q̇ (the rate of the frame's velocity)
+    Jq = lambda t: robot.jacobian(robot.integrate(q, qd * t), link, frame) @ (qd + t * qdd)  # noqa: E731
+    rate = (Jq(h) - Jq(-h)) / (2 * h)
+    ours = robot.jacobian(q, link, frame) @ qdd + robot.frame_bias_acceleration(q, qd, link, frame)
+    assert np.abs(ours - rate).max() <= 1e-6 * max(1.0, np.abs(rate).max())
+    kind = "classical" if frame == "local_world_aligned" else "spatial"  # the rate of (ω, ṗ) is classical
+    assert np.abs(robot.frame_acceleration(q, qd, qdd, link, frame, kind) - rate).max() <= 1e-6 * max(1, abs(rate).max())
+
+
+def test_on_the_group_helper_agrees_for_the_jacobian(case):
+    """The column-wise group derivative ``∂J/∂δ_k`` contracted with ``q̇`` is ``J̇`` (every column on its own)."""
+    robot, _ = case
+    q, qd, _ = validate.random_states(robot, 1, seed=9)
+    link = robot.body_names[len(robot.body_names) // 2]
+    dJdq = on_the_group(robot, lambda x: robot.jacobian(x, link, "world"), q[0])  # (6, nv, nv)
+    # along q ⊕ t q̇ the group increment is q̇ itself (left-invariant on a free base: ∂/∂δ at δ = t q̇, t → 0)
+    assert np.abs(dJdq @ qd[0] - robot.jacobian_derivative(q[0], qd[0], link, "world")).max() <= 1e-6 * max(
+        1.0, np.abs(dJdq).max())
+
+
+def test_inverse_mass_matrix_against_pinocchio(case):
+    robot, ref = case
+    q, _, _ = validate.random_states(robot, 3, seed=2)
+    Minv = robot.inverse_mass_matrix(q)
+    assert Minv.shape == (3, robot.nv, robot.nv)
+    for s in range(3):
+        P = pin.computeMinverse(ref.model, ref.data, ref.q(q[s]))
+        P = np.triu(P) + np.triu(P, 1).T  # upper triangle only
+        iv = ref.idx_v
+        assert validate.relative_error(Minv[s], P[np.ix_(iv, iv)]) <= TOL
+    np.testing.assert_allclose(Minv @ robot.mass_matrix(q), np.broadcast_to(np.eye(robot.nv), Minv.shape), atol=1e-8)
+
+
+@pytest.mark.parametrize("frame", list(PIN_FRAMES))
+def test_operational_space_terms_from_pinocchio(case, frame):
+    """Λ, J̄, μ, p for one link and for two stacked links, from Pinocchio's M, J, J̇, nonLinearEffects and
+    generalized gravity (inverted here with NumPy: no Pinocchio function needed)."""
+    robot, ref = case
+    model, data = ref.model, ref.data
+    q, qd, _ = validate.random_states(robot, 2, seed=3)
+    depth = [len(robot.ancestors[i]) for i in range(robot.dof)]
+    first = int(np.argmax(depth))
+    # the second task link: the deepest of another branch (none of the first one's joints moves it)
+    other = [i for i in range(robot.dof) if not (robot.ancestor[:, i] & robot.ancestor[:, first]).any()]
+    names = [robot.body_names[first]] + ([robot.body_names[max(other, key=lambda i: depth[i])]] if other else [])
+    for links in ([names[0]], names):
+        # a task the robot cannot move in every direction (J M⁻¹ Jᵀ singular, seen on Pinocchio's side): damped
+        Jp = np.concatenate([pin.computeFrameJacobian(model, data, ref.q(q[0]), model.getFrameId(k)) for k in links])
+        eps = 0.0 if np.linalg.matrix_rank(Jp, tol=1e-8) == len(Jp) else 1e-3
+        Lam = robot.operational_space_inertia(q, links, frame, damping=eps)
+        Jbar = robot.dynamically_consistent_inverse(q, links, frame, damping=eps)
+        mu = robot.operational_space_bias(q, qd, links, frame, damping=eps)
+        p = robot.operational_space_gravity(q, links, frame, damping=eps)
+        for s in range(2):
+            pq, pv = ref.q(q[s]), ref.v(qd[s])
+            M = pin.crba(model, data, pq)
+            M = np.triu(M) + np.triu(M, 1).T
+            pin.computeJointJacobians(model, data, pq)
+            pin.computeJointJacobiansTimeVariation(model, data, pq, pv)
+            pin.updateFramePlacements(model, data)
+            J = np.concatenate([pin.getFrameJacobian(model, data, model.getFrameId(k), PIN_FRAMES[frame])
+                                for k in links])
+            dJ = np.concatenate([pin.getFrameJacobianTimeVariation(model, data, model.getFrameId(k),
+                                                                   PIN_FRAMES[frame]) for k in links])
+            Minv = np.linalg.inv(M)
+            Lp = np.linalg.inv(J @ Minv @ J.T + eps * np.eye(len(J)))
+            Jbp = Minv @ J.T @ Lp
+            N = pin.computeGeneralizedGravity(model, data, pq)
+            Cv = pin.nonLinearEffects(model, data, pq, pv) - N
+            mup = Jbp.T @ Cv - Lp @ dJ @ pv
+            pp = Jbp.T @ N
+            perm = np.concatenate([np.r_[6 * k + 3 : 6 * k + 6, 6 * k : 6 * k + 3] for k in range(len(links))])
+            assert validate.relative_error(Lam[s], Lp[np.ix_(perm, perm)]) <= TOL, (links, frame)
+            assert validate.relative_error(Jbar[s], Jbp[np.ix_(ref.idx_v, perm)]) <= TOL
+            assert validate.relative_error(mu[s], mup[perm]) <= TOL
+            assert validate.relative_error(p[s], pp[perm]) <= TOL
+
+
+def test_operational_space_singular_task_and_its_damping():
+    """A 3R planar arm cannot move its tool in 6 dimensions: Λ of the full frame is refused, named; damping
+    gives (J M⁻¹ Jᵀ + ε 1)⁻¹ exactly."""
+    robot = Robot.from_urdf(robots.find("3r"))
+    q = np.array([0.3, -0.4, 0.8])
+    with pytest.raises(np.linalg.LinAlgError, match=r"singular at configuration 0.*damping"):
+        robot.operational_space_inertia(q, "tool")
+    eps = 1e-3
+    Lam = robot.operational_space_inertia(q, "tool", damping=eps)
+    J = robot.jacobian(q, "tool")
+    G = J @ np.linalg.inv(robot.mass_matrix(q)) @ J.T
+    np.testing.assert_allclose(Lam, np.linalg.inv(G + eps * np.eye(6)), rtol=1e-9)
+    for bad in (-1.0, np.nan):
+        with pytest.raises(ValueError, match="damping"):
+            robot.operational_space_inertia(q, "tool", damping=bad)
+
+
+def test_leading_batch_axes_and_bad_input(arm3r):
+    q = np.zeros((2, 3, 3))
+    assert arm3r.frame_velocity(q, q, "tool").shape == (2, 3, 6)
+    assert arm3r.jacobian_derivative(q, q, "tool", "local").shape == (2, 3, 6, 3)
+    assert arm3r.inverse_mass_matrix(q).shape == (2, 3, 3, 3)
+    assert arm3r.operational_space_inertia(q[0], ["tool", "link2"], "local", damping=1e-6).shape == (3, 12, 12)
+    with pytest.raises(ValueError, match="frame must be one of.*'local'"):
+        arm3r.frame_velocity(q, q, "tool", "locall")
+    with pytest.raises(ValueError, match="kind must be one of"):
+        arm3r.frame_acceleration(q, q, q, "tool", kind="ordinary")
+    with pytest.raises(ValueError, match="no link named 'tol'"):
+        arm3r.jacobian_derivative(q, q, "tol")
+    with pytest.raises(ValueError, match=r"qd must have shape \(\.\.\., 3\)"):
+        arm3r.frame_velocity(q, np.zeros(4), "tool")
+
+
+def test_operational_space_control_step_tracks_the_commanded_acceleration():
+    """τ = Jᵀ (Λ ẍ* + μ + p) gives exactly ẍ* (Panda, hand frame, 6-D): forward dynamics of that τ."""
+    robot = Robot.from_urdf(robots.find("panda"))
+    rng = np.random.default_rng(4)
+    q, qd = validate.random_states(robot, 4, seed=11)[:2]
+    link, frame = "panda_hand", "local_world_aligned"
+    xdd = rng.normal(size=(4, 6))
+    J = robot.jacobian(q, link, frame)
+    F = np.einsum("bij,bj->bi", robot.operational_space_inertia(q, link, frame), xdd)
+    F += robot.operational_space_bias(q, qd, link, frame) + robot.operational_space_gravity(q, link, frame)
+    tau = np.einsum("bji,bj->bi", J, F)
+    qdd = robot.forward_dynamics(q, qd, tau)
+    got = np.einsum("bij,bj->bi", J, qdd) + robot.frame_bias_acceleration(q, qd, link, frame)
+    assert np.abs(got - xdd).max() <= 1e-8
