@@ -1,0 +1,187 @@
+"""Constrained dynamics and impacts against Pinocchio 4.1: ``forwardDynamics(model, data, q, v, tau, J, γ)`` with
+Pinocchio's own contact Jacobians and drifts, ``constraintDynamics`` with ``RigidConstraintModel`` (CONTACT_3D,
+CONTACT_6D), and ``impulseDynamics``; redundant contacts through the rank-revealing solve."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from liescrew import Robot, robots, validate
+from liescrew.contacts import Contact
+
+TOL = validate.TOLERANCE
+PIN_FRAMES = {"world": pin.WORLD, "local": pin.LOCAL, "local_world_aligned": pin.LOCAL_WORLD_ALIGNED}
+SOLO_FEET = ["FL_FOOT", "FR_FOOT", "HL_FOOT", "HR_FOOT"]
+TALOS_SOLES = ["left_sole_link", "right_sole_link"]
+
+CASES = {  # name: (urdf, floating, contacts)
+    "panda_weld_local": ("panda", False, [("panda_hand", "frame", "local")]),
+    "panda_weld_world": ("panda", False, [("panda_hand", "frame", "world")]),
+    "ur5_point": ("ur5_robot", False, [("tool0", "point", "local_world_aligned")]),
+    "solo_feet": ("solo12", True, [(f, "point", "local_world_aligned") for f in SOLO_FEET]),
+    "solo_feet_local": ("solo12", True, [(f, "point", "local") for f in SOLO_FEET]),
+    "talos_soles": ("talos_full_v2", True, [(f, "frame", "local") for f in TALOS_SOLES]),
+    "talos_soles_aligned": ("talos_full_v2", True, [(f, "frame", "local_world_aligned") for f in TALOS_SOLES]),
+}
+_loaded: dict = {}
+
+
+def load(name):
+    path, floating, contacts = CASES[name]
+    key = (path, floating)
+    if key not in _loaded:
+        robot = Robot.from_urdf(robots.find(path), floating=floating)
+        _loaded[key] = robot, validate.PinocchioModel(robot, robots.find(path))
+    return _loaded[key] + (contacts,)
+
+
+def pin_rows(ref, pq, pv, contacts):
+    """Pinocchio's constraint Jacobian and drift ``J̇ v`` for our contacts (rows linear first), and the
+    permutation from its rows to ours."""
+    model, data = ref.model, ref.data
+    pin.computeJointJacobians(model, data, pq)
+    pin.forwardKinematics(model, data, pq, pv, np.zeros(model.nv))
+    pin.computeJointJacobiansTimeVariation(model, data, pq, pv)
+    pin.updateFramePlacements(model, data)
+    Js, gs, perm, o = [], [], [], 0
+    for link, kind, frame in contacts:
+        fid = model.getFrameId(link)
+        if kind == "point":
+            rf = pin.LOCAL if frame == "local" else pin.LOCAL_WORLD_ALIGNED
+            Js.append(pin.getFrameJacobian(model, data, fid, rf)[:3])
+            gs.append(pin.getFrameClassicalAcceleration(model, data, fid, rf).linear)
+            perm += [o, o + 1, o + 2]
+            o += 3
+        else:
+            rf = PIN_FRAMES[frame]
+            Js.append(pin.getFrameJacobian(model, data, fid, rf))
+            gs.append(pin.getFrameJacobianTimeVariation(model, data, fid, rf) @ pv)
+            perm += [o + 3, o + 4, o + 5, o, o + 1, o + 2]
+            o += 6
+    return np.concatenate(Js), np.concatenate(gs), np.array(perm)
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_constrained_forward_dynamics_against_pinocchio(name):
+    robot, ref, contacts = load(name)
+    q, qd, tau = validate.random_states(robot, 2, seed=21)
+    qdd, lam = robot.constrained_forward_dynamics(q, qd, tau, contacts)
+    assert qdd.shape == (2, robot.nv) and lam.shape == (2, sum(3 if k == "point" else 6 for _, k, _ in contacts))
+    for s in range(2):
+        pq, pv = ref.q(q[s]), ref.v(qd[s])
+        J, gamma, perm = pin_rows(ref, pq, pv, contacts)
+        a = pin.forwardDynamics(ref.model, ref.data, pq, pv, ref.v(tau[s]), J, gamma)
+        assert validate.relative_error(qdd[s], ref.back(a)) <= TOL, name
+        assert validate.relative_error(lam[s], ref.data.lambda_c[perm]) <= TOL, name
+
+
+@pytest.mark.parametrize("name", ["solo_feet_local", "panda_weld_local", "talos_soles"])
+def test_constraint_dynamics_with_rigid_constraint_models(name):
+    """``constraintDynamics`` (Pinocchio's newer API: contacts as ``RigidConstraintModel`` on the frames' joints),
+    with Baumgarte's velocity term ``kd`` (Pinocchio's Baumgarte ``Kd``)."""
+    robot, ref, contacts = load(name)
+    model = ref.model
+    q, qd, tau = validate.random_states(robot, 1, seed=22)
+    kd = 7.0
+    qdd, lam = robot.constrained_forward_dynamics(q[0], qd[0], tau[0], contacts, baumgarte=(0.0, kd))
+    cms = pin.StdVec_RigidConstraintModel()
+    for link, kind, frame in contacts:
+        f = model.frames[model.getFrameId(link)]
+        ct = pin.ContactType.CONTACT_3D if kind == "point" else pin.ContactType.CONTACT_6D
+        cm = pin.RigidConstraintModel(ct, model, f.parentJoint, f.placement, PIN_FRAMES[frame])
+        bp = cm.m_baumgarte_parameters
+        bp.Kd = kd
+        cm.setBaumgarteCorrectorParameters(bp)
+        cms.append(cm)
+    data = model.createData()
+    cds = pin.StdVec_RigidConstraintData()
+    for cm in cms:
+        cds.append(cm.createData())
+    pin.initConstraintDynamics(model, data, cms, cds)
+    prox = pin.ProximalSettings(1e-14, 0.0, 1)
+    a = pin.constraintDynamics(model, data, ref.q(q[0]), ref.v(qd[0]), ref.v(tau[0]), cms, cds, prox)
+    assert validate.relative_error(qdd, ref.back(a)) <= TOL
+    forces = []
+    for cd, (_, kind, _) in zip(cds, contacts):
+        F = cd.contact_force
+        forces.append(F.linear if kind == "point" else np.concatenate([F.angular, F.linear]))
+    assert validate.relative_error(lam, np.concatenate(forces)) <= TOL
+
+
+@pytest.mark.parametrize("name", ["panda_weld_local", "solo_feet", "talos_soles_aligned"])
+@pytest.mark.parametrize("e", [0.0, 0.4])
+def test_impulse_dynamics_against_pinocchio(name, e):
+    robot, ref, contacts = load(name)
+    q, qd, _ = validate.random_states(robot, 2, seed=23)
+    v_plus, imp = robot.impulse_dynamics(q, qd, contacts, restitution=e)
+    for s in range(2):
+        pq, pv = ref.q(q[s]), ref.v(qd[s])
+        J, _, perm = pin_rows(ref, pq, pv, contacts)
+        vp = pin.impulseDynamics(ref.model, ref.data, pq, pv, J, e)
+        assert validate.relative_error(v_plus[s], ref.back(vp)) <= TOL
+        assert validate.relative_error(imp[s], ref.data.impulse_c[perm]) <= TOL
+        assert np.abs(J @ ref.v(v_plus[s]) + e * J @ pv).max() <= 1e-9 * max(1, np.abs(J @ pv).max())
+
+
+def test_redundant_contacts_give_the_same_motion_and_minimum_norm_forces():
+    """The hand welded twice (its own frame and link 8's, one rigid body), and Solo's base welded on top of its
+    four feet (18 rows for 18 coordinates, rank 12 + 6 = ... dependent): J M⁻¹ Jᵀ is singular, the rank-revealing
+    solve keeps the motion unique and the forces minimum-norm."""
+    robot, ref, _ = load("panda_weld_local")
+    q, qd, tau = validate.random_states(robot, 3, seed=24)
+    one = [("panda_hand", "frame", "local")]
+    two = one + [("panda_link8", "frame", "local")]
+    a1, l1 = robot.constrained_forward_dynamics(q, qd, tau, one)
+    a2, l2 = robot.constrained_forward_dynamics(q, qd, tau, two)
+    assert np.abs(a2 - a1).max() <= 1e-9 * max(1.0, np.abs(a1).max())
+    # the same generalized force, Jᵀ λ, shared between the two welds with the smallest |λ|
+    from liescrew.contacts import constraint_jacobian, parse
+
+    J2 = constraint_jacobian(robot, q, parse(robot, two))
+    J1 = constraint_jacobian(robot, q, parse(robot, one))
+    f1 = np.einsum("bji,bj->bi", J1, l1)
+    assert np.abs(np.einsum("bji,bj->bi", J2, l2) - f1).max() <= 1e-8 * max(1.0, np.abs(f1).max())
+    lmin = np.stack([np.linalg.lstsq(J2[s].T, f1[s], rcond=None)[0] for s in range(3)])  # minimum-norm λ
+    assert np.abs(l2 - lmin).max() <= 1e-7 * max(1.0, np.abs(lmin).max())
+    # a redundant set on a floating base: Solo's four feet and a weld of its base
+    solo, _, feet = load("solo_feet")
+    q, qd, tau = validate.random_states(solo, 2, seed=25)
+    a, lam = solo.constrained_forward_dynamics(q, qd, tau, feet + [("base_link", "frame", "local")])
+    J = constraint_jacobian(solo, q, parse(solo, feet + [("base_link", "frame", "local")]))
+    from liescrew.contacts import constraint_bias
+
+    gamma = constraint_bias(solo, q, qd, parse(solo, feet + [("base_link", "frame", "local")]))
+    assert np.abs(np.einsum("bij,bj->bi", J, a) + gamma).max() <= 1e-8 * max(1.0, np.abs(gamma).max())
+    # M q̈ + h = τ + Jᵀ λ
+    lhs = np.einsum("bij,bj->bi", solo.mass_matrix(q), a) + solo.inverse_dynamics(q, qd, np.zeros_like(qd))
+    assert np.abs(lhs - tau - np.einsum("bji,bj->bi", J, lam)).max() <= 1e-8 * max(1.0, np.abs(lhs).max())
+
+
+def test_baumgarte_position_term_needs_a_reference_and_pulls_back():
+    robot, _, _ = load("ur5_point")
+    q, qd, tau = validate.random_states(robot, 1, seed=26)
+    with pytest.raises(ValueError, match="reference.*'tool0'"):
+        robot.constrained_forward_dynamics(q, qd, tau, [("tool0", "point", "local_world_aligned")], baumgarte=(10, 1))
+    p = robot.link_pose(q[0], "tool0")[:3, 3]
+    c = Contact("tool0", "point", "local_world_aligned", p + np.array([0.0, 0.0, 0.01]))  # held 1 cm higher
+    qdd, _ = robot.constrained_forward_dynamics(q[0], np.zeros(6), tau[0], [c], baumgarte=(100.0, 0.0))
+    acc = robot.frame_acceleration(q[0], np.zeros(6), qdd, "tool0", "local_world_aligned", "classical")
+    np.testing.assert_allclose(acc[3:], [0.0, 0.0, 1.0], atol=1e-9)  # p̈ = −kp e = 100 · 0.01 upwards
+
+
+def test_bad_contacts_are_named(arm3r):
+    q = np.zeros(3)
+    with pytest.raises(ValueError, match="kind must be 'point' or 'frame'"):
+        arm3r.constrained_forward_dynamics(q, q, q, [("tool", "line", "local")])
+    with pytest.raises(ValueError, match="no link named 'tol'"):
+        arm3r.constrained_forward_dynamics(q, q, q, [("tol", "point", "local")])
+    with pytest.raises(ValueError, match="frame must be one of"):
+        arm3r.constrained_forward_dynamics(q, q, q, [("tool", "point", "globl")])
+    with pytest.raises(ValueError, match="contacts is empty"):
+        arm3r.constrained_forward_dynamics(q, q, q, [])
+    with pytest.raises(ValueError, match="baumgarte gains"):
+        arm3r.constrained_forward_dynamics(q, q, q, [("tool", "point", "local")], baumgarte=(-1, 0))
+    with pytest.raises(ValueError, match="restitution"):
+        arm3r.impulse_dynamics(q, q, [("tool", "point", "local")], restitution=2.0)
