@@ -9,7 +9,8 @@ import pinocchio as pin
 import pytest
 
 from liescrew import Robot, robots, validate
-from liescrew.contacts import Contact
+from liescrew.contacts import Contact, constraint_bias, constraint_jacobian, parse
+from liescrew.taskspace import tree
 
 TOL = validate.TOLERANCE
 PIN_FRAMES = {"world": pin.WORLD, "local": pin.LOCAL, "local_world_aligned": pin.LOCAL_WORLD_ALIGNED}
@@ -137,10 +138,9 @@ def test_redundant_contacts_give_the_same_motion_and_minimum_norm_forces():
     a2, l2 = robot.constrained_forward_dynamics(q, qd, tau, two)
     assert np.abs(a2 - a1).max() <= 1e-9 * max(1.0, np.abs(a1).max())
     # the same generalized force, Jᵀ λ, shared between the two welds with the smallest |λ|
-    from liescrew.contacts import constraint_jacobian, parse
-
-    J2 = constraint_jacobian(robot, q, parse(robot, two))
-    J1 = constraint_jacobian(robot, q, parse(robot, one))
+    tr = tree(robot, q, qd)
+    J2 = constraint_jacobian(robot, tr, parse(robot, two))
+    J1 = constraint_jacobian(robot, tr, parse(robot, one))
     f1 = np.einsum("bji,bj->bi", J1, l1)
     assert np.abs(np.einsum("bji,bj->bi", J2, l2) - f1).max() <= 1e-8 * max(1.0, np.abs(f1).max())
     lmin = np.stack([np.linalg.lstsq(J2[s].T, f1[s], rcond=None)[0] for s in range(3)])  # minimum-norm λ
@@ -149,10 +149,9 @@ def test_redundant_contacts_give_the_same_motion_and_minimum_norm_forces():
     solo, _, feet = load("solo_feet")
     q, qd, tau = validate.random_states(solo, 2, seed=25)
     a, lam = solo.constrained_forward_dynamics(q, qd, tau, feet + [("base_link", "frame", "local")])
-    J = constraint_jacobian(solo, q, parse(solo, feet + [("base_link", "frame", "local")]))
-    from liescrew.contacts import constraint_bias
-
-    gamma = constraint_bias(solo, q, qd, parse(solo, feet + [("base_link", "frame", "local")]))
+    tr = tree(solo, q, qd)
+    J = constraint_jacobian(solo, tr, parse(solo, feet + [("base_link", "frame", "local")]))
+    gamma = constraint_bias(solo, tr, parse(solo, feet + [("base_link", "frame", "local")]))
     assert np.abs(np.einsum("bij,bj->bi", J, a) + gamma).max() <= 1e-8 * max(1.0, np.abs(gamma).max())
     # M q̈ + h = τ + Jᵀ λ
     lhs = np.einsum("bij,bj->bi", solo.mass_matrix(q), a) + solo.inverse_dynamics(q, qd, np.zeros_like(qd))

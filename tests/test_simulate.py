@@ -90,3 +90,130 @@ def test_bad_arguments(arm3r):
         simulate(arm3r, Q0, QD0, 1.0, 1e-3, method="leapfrog")
     with pytest.raises(ValueError, match="dt"):
         simulate(arm3r, Q0, QD0, 1.0, 0.0)
+
+
+# ------------------------------------------------------------------------------ faults: non-finite states, limits
+def test_a_state_that_stops_being_finite_stops_the_run_naming_time_and_coordinate(arm3r):
+    from liescrew.simulate import NonFiniteState
+
+    def unstable(t, q, qd):  # a controller that blows up after 5 ms
+        return np.full(3, np.nan) if t >= 0.005 else np.zeros(3)
+
+    with pytest.raises(NonFiniteState, match=r"stopped being finite at t = 0\.005 s: qd\[joint1\] = nan"):
+        simulate(arm3r, Q0, QD0, 1.0, 1e-3, torque=unstable, limits="ignore")
+
+
+def test_a_joint_leaving_its_limits_is_warned_about_once(arm3r):
+    from liescrew.simulate import JointLimitWarning
+
+    with pytest.warns(JointLimitWarning) as record:
+        traj = simulate(arm3r, Q0, QD0, 1.5, 1e-3)
+    assert np.abs(traj.q[:, 1]).max() > 2.0  # joint2's limits are ±2 (robots/3r.urdf) and it passes them
+    mine = [str(w.message) for w in record if issubclass(w.category, JointLimitWarning)]
+    assert any("joint 'joint2' left its URDF limits [-2, 2]" in m for m in mine)
+    for j in arm3r.joint_names:  # once per joint at most, over 1500 steps
+        assert sum(f"joint '{j}' left" in m for m in mine) <= 1
+
+
+def test_limits_clamp_or_error(arm3r):
+    from liescrew.simulate import JointLimitError
+
+    traj = simulate(arm3r, Q0, QD0, 1.5, 1e-3, limits="clamp")
+    assert np.all(np.abs(traj.q[:, 1]) <= 2.0) and np.isclose(np.abs(traj.q[:, 1]).max(), 2.0)
+    with pytest.raises(JointLimitError, match=r"joint 'joint2' left its URDF limits \[-2, 2\] at t = 0\.6"):
+        simulate(arm3r, Q0, QD0, 1.5, 1e-3, limits="error")
+    with pytest.raises(ValueError, match="limits must be one of"):
+        simulate(arm3r, Q0, QD0, 0.1, 1e-3, limits="wrap")
+
+
+# ------------------------------------------------------------------------------ contacts
+FEET = ["FL_FOOT", "FR_FOOT", "HL_FOOT", "HR_FOOT"]
+
+
+@pytest.fixture(scope="module")
+def standing():
+    """Solo-12 on four point feet at z = 0, knees bent, with the joint torques that hold it (static equilibrium
+    ``N = Sᵀ τ + Jᵀ λ`` with the base unactuated, the smallest contact forces) plus a PD on the joints."""
+    from liescrew import Robot
+
+    solo = Robot.from_urdf(robots.find("solo12"), floating=True)
+    q0 = solo.neutral()
+    q0[7:] = [0, 0.8, -1.6, 0, 0.8, -1.6, 0, -0.8, 1.6, 0, -0.8, 1.6]
+    q0[2] = -min(solo.link_pose(q0, f)[2, 3] for f in FEET)
+    J = np.concatenate([solo.jacobian(q0, f, "local_world_aligned")[3:] for f in FEET])
+    N = solo.gravity_vector(q0)
+    lam = np.linalg.lstsq(J[:, :6].T, N[:6], rcond=None)[0]
+    tau0 = N - J.T @ lam
+    assert np.abs(tau0[:6]).max() < 1e-12  # the base needs no actuation
+
+    def torque(t, q, qd):
+        tau = np.broadcast_to(tau0, qd.shape).copy()
+        tau[..., 6:] += 5.0 * (q0[7:] - q[..., 7:]) - 0.1 * qd[..., 6:]
+        return tau
+
+    return solo, q0, torque, lam
+
+
+def test_solo_stands_on_four_feet(standing):
+    """Under gravity, held by its feet and the standing torques, the base does not move (measured over 5 s at
+    dt = 1e-3 in benchmarks/TASKSPACE.md; here 0.2 s to keep the suite fast), and each foot carries a quarter of
+    the weight."""
+    solo, q0, torque, lam = standing
+    contacts = [(f, "point", "local_world_aligned") for f in FEET]
+    traj = simulate(solo, q0, np.zeros(solo.nv), 0.2, 1e-3, torque=torque, contacts=contacts)
+    assert np.abs(traj.q[:, 2] - q0[2]).max() <= 1e-9
+    assert traj.drift.max() <= 1e-9
+    weight = solo.total_mass * 9.81
+    np.testing.assert_allclose(traj.contact_forces[-1].reshape(4, 3)[:, 2], weight / 4, rtol=1e-9)
+    np.testing.assert_allclose(traj.contact_forces[0], lam, atol=1e-9)
+
+
+def test_solo_pushed_keeps_its_feet_and_the_stabilisation_bounds_the_drift(standing):
+    """A random push (projected on the contacts by an inelastic impact): the robot moves, the feet stay (drift
+    bounded by Baumgarte's kp, kd), and the recorded forces and accelerations satisfy M q̈ + h = τ + Jᵀ λ."""
+    solo, q0, torque, _ = standing
+    contacts = [(f, "point", "local_world_aligned") for f in FEET]
+    v, _ = solo.impulse_dynamics(q0, np.random.default_rng(3).normal(size=solo.nv), contacts)
+    traj = simulate(solo, q0, v, 0.1, 1e-3, torque=torque, contacts=contacts)
+    assert np.ptp(traj.q[:, 2]) > 1e-4  # it moves
+    assert traj.drift.max() <= 1e-6
+    k = 50
+    J = np.concatenate([solo.jacobian(traj.q[k], f, "local_world_aligned")[3:] for f in FEET])
+    lhs = solo.mass_matrix(traj.q[k]) @ traj.qdd[k] + solo.inverse_dynamics(traj.q[k], traj.qd[k], np.zeros(18))
+    np.testing.assert_allclose(lhs, traj.tau[k] + J.T @ traj.contact_forces[k], atol=1e-8)
+
+
+def _link(name, mass, length):
+    return (f'<link name="{name}"><inertial><origin xyz="{length / 2} 0 0"/><mass value="{mass}"/>'
+            f'<inertia ixx="0.001" ixy="0" ixz="0" iyy="{mass * length ** 2 / 12}" iyz="0" '
+            f'izz="{mass * length ** 2 / 12}"/></inertial></link>')
+
+
+def _joint(name, parent, child, x):
+    return (f'<joint name="{name}" type="continuous"><parent link="{parent}"/><child link="{child}"/>'
+            f'<origin xyz="{x} 0 0"/><axis xyz="0 1 0"/></joint>')
+
+
+FOUR_BAR = ('<robot name="four_bar"><link name="ground"/>' + _link("crank", 1.0, 0.3) + _link("coupler", 0.8, 0.6)
+            + _link("rocker", 1.2, 0.5) + '<link name="pin"/>' + _joint("a", "ground", "crank", 0.0)
+            + _joint("b", "crank", "coupler", 0.3) + _joint("c", "coupler", "rocker", 0.6)
+            + '<joint name="tip" type="fixed"><parent link="rocker"/><child link="pin"/><origin xyz="0.5 0 0"/>'
+            '</joint></robot>')
+
+
+def test_a_four_bar_linkage_is_a_tree_plus_a_loop_constraint():
+    """A planar 3R chain (three parallel axes, a robot of the test's own making) with its tip pinned to the ground
+    is a four-bar linkage, one degree of freedom. The pin's out-of-plane row is redundant (J M⁻¹ Jᵀ is singular:
+    the rank-revealing solve drops it); the pin's force does no work, so K + P is conserved; the pin holds."""
+    from liescrew import Robot
+
+    robot = Robot.from_urdf_string(FOUR_BAR)
+    q0 = np.array([1.2, -1.6, -1.5])
+    contacts = [("pin", "point", "local_world_aligned")]
+    v, _ = robot.impulse_dynamics(q0, np.array([3.0, 0.0, 0.0]), contacts)
+    assert np.abs(v).max() > 0.5  # the linkage moves
+    traj = simulate(robot, q0, v, 1.0, 1e-3, contacts=contacts)
+    assert np.ptp(traj.q[:, 0]) > 0.1
+    assert traj.drift.max() <= 1e-7
+    E = traj.energy
+    assert np.abs(E - E[0]).max() <= 1e-6 * max(1.0, np.abs(traj.kinetic).max())

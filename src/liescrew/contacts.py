@@ -34,10 +34,10 @@ from typing import NamedTuple, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from . import se3, so3
-from .jacobian import FRAMES, jacobian, link_frame, link_pose
-from .taskspace import check_frame, frame_acceleration, frame_bias_acceleration, frame_velocity, \
-    inverse_mass_matrix, psd_inverse
+from . import se3
+from .jacobian import link_frame
+from .taskspace import Tree, acceleration_at, at_link, bias_at, check_frame, jacobian_at, one, psd_inverse, tree, \
+    velocity_at
 
 Array = NDArray[np.float64]
 KINDS = ("point", "frame")
@@ -126,35 +126,31 @@ def _point_frame(c: Contact) -> str:
     return "local" if c.frame == "local" else "local_world_aligned"
 
 
-def constraint_jacobian(robot, q: Array, contacts: Sequence[Contact]) -> Array:
+def constraint_jacobian(robot, tr: Tree, contacts: Sequence[Contact]) -> Array:
     """``(B, m, nv)``: the contacts' rows stacked (point: the linear rows of its frame's Jacobian)."""
-    out = []
-    for c in contacts:
-        if c.kind == "point":
-            out.append(jacobian(robot, q, c.link, _point_frame(c))[:, 3:])
-        else:
-            out.append(jacobian(robot, q, c.link, c.frame))
-    return np.concatenate(out, axis=1)
+    return np.concatenate([jacobian_at(robot, tr, c.link, _point_frame(c))[:, 3:] if c.kind == "point"
+                           else jacobian_at(robot, tr, c.link, c.frame) for c in contacts], axis=1)
 
 
-def constraint_bias(robot, q: Array, qd: Array, contacts: Sequence[Contact]) -> Array:
+def constraint_bias(robot, tr: Tree, contacts: Sequence[Contact]) -> Array:
     """``(B, m)``: ``J̇ q̇`` of the stacked rows (a point: its classical acceleration at ``q̈ = 0``)."""
-    out = []
-    for c in contacts:
-        if c.kind == "point":
-            f = _point_frame(c)
-            out.append(frame_acceleration(robot, q, qd, np.zeros_like(qd), c.link, f, "classical")[:, 3:])
-        else:
-            out.append(frame_bias_acceleration(robot, q, qd, c.link, c.frame))
-    return np.concatenate(out, axis=1)
+    return np.concatenate([acceleration_at(robot, tr, None, c.link, _point_frame(c), "classical")[:, 3:]
+                           if c.kind == "point" else bias_at(robot, tr, c.link, c.frame) for c in contacts], axis=1)
 
 
-def constraint_error(robot, q: Array, contacts: Sequence[Contact]) -> Array:
+def constraint_velocity(robot, tr: Tree, contacts: Sequence[Contact]) -> Array:
+    """``(B, m)``: ``J q̇`` of the stacked rows."""
+    return np.concatenate([velocity_at(robot, tr, c.link, _point_frame(c))[:, 3:] if c.kind == "point"
+                           else velocity_at(robot, tr, c.link, c.frame) for c in contacts], axis=1)
+
+
+def constraint_error(robot, tr: Tree, contacts: Sequence[Contact]) -> Array:
     """``(B, m)``: each contact's position error ``e(q)`` in its rows' coordinates: a point ``p − p_ref`` (world
-    axes, or the link's), a frame ``log(H_ref⁻¹ H)`` (a body twist) carried into ``frame`` as a velocity is."""
+    axes, or the link's), a frame ``log(H_ref⁻¹ H)`` (a body twist) carried into ``frame`` as a velocity is.
+    ``reference`` may carry the batch axis (``(B, 3)``, ``(B, 4, 4)``)."""
     out = []
     for c in contacts:
-        H = link_pose(robot, q, c.link)
+        H = at_link(robot, tr, c.link)[0]
         if c.kind == "point":
             d = H[:, :3, 3] - c.reference
             out.append(np.einsum("bji,bj->bi", H[:, :3, :3], d) if c.frame == "local" else d)
@@ -169,19 +165,17 @@ def constraint_error(robot, q: Array, contacts: Sequence[Contact]) -> Array:
     return np.concatenate(out, axis=1)
 
 
-def constraint_velocity(robot, q: Array, qd: Array, contacts: Sequence[Contact]) -> Array:
-    """``(B, m)``: ``J q̇`` of the stacked rows."""
+def references(robot, q: Array, contacts: Sequence[Contact]) -> tuple[Contact, ...]:
+    """The contacts held where they are at ``q`` ``(B, nq)`` (references ``(B, 3)`` or ``(B, 4, 4)``), except
+    those given a reference already."""
+    tr = tree(robot, q, np.zeros((q.shape[0], robot.nv)))
     out = []
     for c in contacts:
-        v = frame_velocity(robot, q, qd, c.link, _point_frame(c) if c.kind == "point" else c.frame)
-        out.append(v[:, 3:] if c.kind == "point" else v)
-    return np.concatenate(out, axis=1)
-
-
-def reference_of(robot, q: Array, c: Contact) -> np.ndarray:
-    """Where contact ``c`` is at the single configuration ``q`` ``(nq,)``: its point or its pose."""
-    H = link_pose(robot, np.asarray(q, dtype=float)[None], c.link)[0]
-    return H[:3, 3].copy() if c.kind == "point" else H
+        if c.reference is None:
+            H = at_link(robot, tr, c.link)[0]
+            c = c._replace(reference=H[:, :3, 3].copy() if c.kind == "point" else H.copy())
+        out.append(c)
+    return tuple(out)
 
 
 def _solve(G: Array, rhs: Array, rtol: float) -> Array:
@@ -189,21 +183,28 @@ def _solve(G: Array, rhs: Array, rtol: float) -> Array:
     return np.einsum("bij,bj->bi", psd_inverse(G, rtol=rtol), rhs)
 
 
+def _mass_solve(robot, q: Array, *rhs: Array) -> list[Array]:
+    """``M⁻¹ x`` for each ``x`` ``(B, nv, ·)``, one factorisation of ``M`` (armature included)."""
+    M = one(robot.mass_matrix, q)
+    X = np.linalg.solve(M, np.concatenate(rhs, axis=2))
+    return np.split(X, np.cumsum([x.shape[2] for x in rhs])[:-1], axis=2)
+
+
 def constrained_forward_dynamics(robot, q: Array, qd: Array, tau: Array, contacts: Sequence[Contact],
-                                 baumgarte: tuple[float, float] = (0.0, 0.0), rtol: float = RTOL
-                                 ) -> tuple[Array, Array]:
+                                 baumgarte: tuple[float, float] = (0.0, 0.0), rtol: float = RTOL,
+                                 tr: Tree | None = None) -> tuple[Array, Array]:
     """``(q̈ (B, nv), λ (B, m))`` under the contacts (module doc), for ``q`` ``(B, nq)``, ``qd``, ``tau`` ``(B, nv)``."""
     kp, kd = baumgarte
-    Minv = inverse_mass_matrix(robot, q)
-    h = robot.inverse_dynamics(q, qd, np.zeros_like(qd))  # C q̇ + N
-    a0 = np.einsum("bij,bj->bi", Minv, tau - h)  # q̈₀ = M⁻¹ (τ − C q̇ − N)
-    J = constraint_jacobian(robot, q, contacts)
-    MJ = Minv @ np.swapaxes(J, 1, 2)  # M⁻¹ Jᵀ
-    rhs = -constraint_bias(robot, q, qd, contacts) - np.einsum("bij,bj->bi", J, a0)  # −J̇ q̇ − J q̈₀
+    tr = tree(robot, q, qd) if tr is None else tr
+    h = one(robot.inverse_dynamics, q, qd, np.zeros_like(qd))  # C q̇ + N
+    J = constraint_jacobian(robot, tr, contacts)
+    a0, MJ = _mass_solve(robot, q, (tau - h)[:, :, None], np.swapaxes(J, 1, 2))  # M⁻¹ (τ − C q̇ − N), M⁻¹ Jᵀ
+    a0 = a0[:, :, 0]
+    rhs = -constraint_bias(robot, tr, contacts) - np.einsum("bij,bj->bi", J, a0)  # −J̇ q̇ − J q̈₀
     if kd:
-        rhs -= kd * constraint_velocity(robot, q, qd, contacts)  # − kd J q̇
+        rhs -= kd * constraint_velocity(robot, tr, contacts)  # − kd J q̇
     if kp:
-        rhs -= kp * constraint_error(robot, q, contacts)  # − kp e(q)
+        rhs -= kp * constraint_error(robot, tr, contacts)  # − kp e(q)
     lam = _solve(J @ MJ, rhs, rtol)  # (J M⁻¹ Jᵀ) λ = rhs
     return a0 + np.einsum("bij,bj->bi", MJ, lam), lam  # q̈ = q̈₀ + M⁻¹ Jᵀ λ
 
@@ -211,8 +212,7 @@ def constrained_forward_dynamics(robot, q: Array, qd: Array, tau: Array, contact
 def impulse_dynamics(robot, q: Array, qd: Array, contacts: Sequence[Contact], restitution: float = 0.0,
                      rtol: float = RTOL) -> tuple[Array, Array]:
     """``(q̇⁺ (B, nv), Π (B, m))``: ``M (q̇⁺ − q̇⁻) = Jᵀ Π``, ``J q̇⁺ = −e J q̇⁻``."""
-    Minv = inverse_mass_matrix(robot, q)
-    J = constraint_jacobian(robot, q, contacts)
-    MJ = Minv @ np.swapaxes(J, 1, 2)
+    J = constraint_jacobian(robot, tree(robot, q, qd), contacts)
+    (MJ,) = _mass_solve(robot, q, np.swapaxes(J, 1, 2))
     imp = _solve(J @ MJ, -(1.0 + restitution) * np.einsum("bij,bj->bi", J, qd), rtol)  # (J M⁻¹ Jᵀ) Π = −(1+e) J q̇⁻
     return qd + np.einsum("bij,bj->bi", MJ, imp), imp

@@ -34,13 +34,13 @@ depth), ``L⁻¹`` keeps the same sparsity, and ``M⁻¹ = L⁻¹ D⁻¹ L⁻ᵀ
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import NamedTuple, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import batch, kinematics, se3, so3
-from .jacobian import FRAMES, jacobian, link_frame, link_pose
+from .jacobian import FRAMES, link_frame
 
 Array = NDArray[np.float64]
 KINDS = ("spatial", "classical")
@@ -59,21 +59,48 @@ def check_frame(frame: str) -> str:
 
 
 # ------------------------------------------------------------------------------------ the twist recursion
-def _motion(robot, q: Array, qd: Array, link: str):
-    """``(H, J_world, Ṫ, mask, V, bias)`` of ``link``: its pose ``(B, 4, 4)``, world Jacobian ``(B, 6, nv)``, the
-    columns' rates ``Ṫ_c = ad_{V_c} T_c`` ``(B, nv, 6)``, which columns move it ``(nv,)``, its world twist ``V``
-    and ``V̇`` at ``q̈ = 0`` (``(B, 6)`` each)."""
-    body, _ = link_frame(robot, link)
-    kin = kinematics.forward(robot, q)
-    T, anc, _ = kinematics.columns(robot, q, kin)  # T_c, world twists of unit rates; a ⪯ c
-    mask = kinematics.moving(robot, anc, body).astype(float)
+class Tree(NamedTuple):
+    """The twist recursion at one batch, shared by every link asked about: body poses ``H`` ``(B, n, 4, 4)`` and
+    the base's ``Hb`` (``None`` if fixed), the columns' world twists ``T`` ``(B, nv, 6)`` and their order ``anc``,
+    the rates ``q̇`` ``(B, nv)``, ``Tv = T_c q̇_c`` and ``Td = Ṫ_c = ad_{V_c} T_c`` ``(B, nv, 6)``."""
+
+    H: Array
+    Hb: Array | None
+    T: Array
+    anc: Array
+    qd: Array
+    Tv: Array
+    Td: Array
+    links: dict  # at_link's answers, by link name
+
+
+def tree(robot, q: Array, qd: Array) -> Tree:
+    H = kinematics.body_poses(robot, q)
+    S = np.einsum("bnij,nj->bni", se3.Ad(H), robot.screw)  # T_i = Ad_{H_i^0} s_i
+    T, anc, Hb = kinematics.columns(robot, q, kinematics.Kinematics(H, S, None))
     Tv = T * qd[:, :, None]  # T_c q̇_c
     Vc = np.einsum("ac,bax->bcx", anc.astype(float), Tv)  # V_c = Σ_{a ⪯ c} T_a q̇_a, the body c moves
-    Td = se3.bracket(Vc, T)  # Ṫ_c = ad_{V_c} T_c
-    V = np.einsum("c,bcx->bx", mask, Tv)  # V = Σ_c T_c q̇_c
-    bias = np.einsum("c,bcx->bx", mask, Td * qd[:, :, None])  # V̇|_{q̈=0} = Σ_c ad_{V_c} T_c q̇_c
-    J = np.swapaxes(T * mask[None, :, None], -1, -2)
-    return link_pose(robot, q, link), J, Td, mask, V, bias
+    return Tree(H, Hb, T, anc, qd, Tv, se3.bracket(Vc, T), {})  # Ṫ_c = ad_{V_c} T_c
+
+
+def at_link(robot, tr: Tree, link: str):
+    """``(H, J_world, mask, V, bias)`` of ``link``: its pose ``(B, 4, 4)``, world Jacobian ``(B, 6, nv)``, which
+    columns move it ``(nv,)``, its world twist ``V`` and ``V̇`` at ``q̈ = 0`` (``(B, 6)`` each)."""
+    if link in tr.links:
+        return tr.links[link]
+    body, H_link_body = link_frame(robot, link)
+    if body >= 0:
+        H = tr.H[:, body] @ H_link_body
+    elif tr.Hb is not None:  # welded to the free base
+        H = tr.Hb @ H_link_body
+    else:
+        H = np.broadcast_to(H_link_body, (tr.T.shape[0], 4, 4)).copy()
+    mask = kinematics.moving(robot, tr.anc, body).astype(float)
+    V = np.einsum("c,bcx->bx", mask, tr.Tv)  # V = Σ_c T_c q̇_c
+    bias = np.einsum("c,bcx,bc->bx", mask, tr.Td, tr.qd)  # V̇|_{q̈=0} = Σ_c ad_{V_c} T_c q̇_c
+    J = np.swapaxes(tr.T * mask[None, :, None], -1, -2)
+    tr.links[link] = H, J, mask, V, bias
+    return H, J, mask, V, bias
 
 
 def express(H: Array, X: Array, frame: str) -> Array:
@@ -89,33 +116,55 @@ def express(H: Array, X: Array, frame: str) -> Array:
     return np.einsum("bij,bj...->bi...", A, X)
 
 
-def frame_velocity(robot, q: Array, qd: Array, link: str, frame: str = "world") -> Array:
-    """``(B, 6)``: the link's twist ``J q̇`` in ``frame`` (module doc)."""
-    check_frame(frame)
-    H, _, _, _, V, _ = _motion(robot, q, qd, link)
+# the same quantities from one Tree (several links at one batch share the recursion)
+def velocity_at(robot, tr: Tree, link: str, frame: str) -> Array:
+    H, _, _, V, _ = at_link(robot, tr, link)
     return express(H, V, frame)
 
 
-def frame_acceleration(robot, q: Array, qd: Array, qdd: Array, link: str, frame: str = "world",
-                       kind: str = "spatial") -> Array:
-    """``(B, 6)``: the link's spatial acceleration ``J q̈ + J̇_world q̇`` (expressed in ``frame``), or with
-    ``kind="classical"`` the ordinary acceleration of the frame's origin point (``ω × v`` added)."""
-    check_frame(frame)
-    if kind not in KINDS:
-        raise ValueError(f"kind must be one of {', '.join(map(repr, KINDS))}, got {kind!r}")
-    H, J, _, _, V, bias = _motion(robot, q, qd, link)
-    A = express(H, np.einsum("bxc,bc->bx", J, qdd) + bias, frame)  # V̇ = J q̈ + Σ ad_{V_c} T_c q̇_c
+def jacobian_at(robot, tr: Tree, link: str, frame: str) -> Array:
+    H, J, _, _, _ = at_link(robot, tr, link)
+    return express(H, J, frame)
+
+
+def acceleration_at(robot, tr: Tree, qdd: Array | None, link: str, frame: str, kind: str) -> Array:
+    H, J, _, V, bias = at_link(robot, tr, link)
+    A = bias if qdd is None else np.einsum("bxc,bc->bx", J, qdd) + bias  # V̇ = J q̈ + Σ ad_{V_c} T_c q̇_c
+    A = np.array(express(H, A, frame))
     if kind == "classical":
         v = express(H, V, frame)
         A[:, 3:] += so3.cross(v[:, :3], v[:, 3:])  # + ω × v
     return A
 
 
+def bias_at(robot, tr: Tree, link: str, frame: str) -> Array:
+    H, _, _, V, bias = at_link(robot, tr, link)
+    A = np.array(express(H, bias, frame))
+    if frame == "local_world_aligned":
+        A[:, 3:] += so3.cross(V[:, :3], express(H, V, frame)[:, 3:])  # d/dt ṗ adds ω × ṗ
+    return A
+
+
+def frame_velocity(robot, q: Array, qd: Array, link: str, frame: str = "world") -> Array:
+    """``(B, 6)``: the link's twist ``J q̇`` in ``frame`` (module doc)."""
+    return velocity_at(robot, tree(robot, q, qd), link, check_frame(frame))
+
+
+def frame_acceleration(robot, q: Array, qd: Array, qdd: Array, link: str, frame: str = "world",
+                       kind: str = "spatial") -> Array:
+    """``(B, 6)``: the link's spatial acceleration ``J q̈ + J̇_world q̇`` (expressed in ``frame``), or with
+    ``kind="classical"`` the ordinary acceleration of the frame's origin point (``ω × v`` added)."""
+    if kind not in KINDS:
+        raise ValueError(f"kind must be one of {', '.join(map(repr, KINDS))}, got {kind!r}")
+    return acceleration_at(robot, tree(robot, q, qd), qdd, link, check_frame(frame), kind)
+
+
 def jacobian_derivative(robot, q: Array, qd: Array, link: str, frame: str = "world") -> Array:
     """``(B, 6, nv)``: ``J̇``, the time derivative of the link's Jacobian in ``frame`` (module doc)."""
     check_frame(frame)
-    H, J, Td, mask, V, _ = _motion(robot, q, qd, link)
-    dJ = np.swapaxes(Td * mask[None, :, None], -1, -2)  # J̇_world: columns ad_{V_c} T_c
+    tr = tree(robot, q, qd)
+    H, J, mask, V, _ = at_link(robot, tr, link)
+    dJ = np.swapaxes(tr.Td * mask[None, :, None], -1, -2)  # J̇_world: columns ad_{V_c} T_c
     if frame == "world":
         return dJ
     if frame == "local":
@@ -132,12 +181,7 @@ def jacobian_derivative(robot, q: Array, qd: Array, link: str, frame: str = "wor
 def frame_bias_acceleration(robot, q: Array, qd: Array, link: str, frame: str = "world") -> Array:
     """``(B, 6)``: ``J̇ q̇`` in ``frame`` from the recursion at ``q̈ = 0`` (without forming ``J̇``): the spatial
     acceleration at ``q̈ = 0`` in ``"world"`` / ``"local"``, the classical one in ``"local_world_aligned"``."""
-    check_frame(frame)
-    H, _, _, _, V, bias = _motion(robot, q, qd, link)
-    A = express(H, bias, frame)
-    if frame == "local_world_aligned":
-        A[:, 3:] += so3.cross(V[:, :3], express(H, V, frame)[:, 3:])  # d/dt ṗ adds ω × ṗ
-    return A
+    return bias_at(robot, tree(robot, q, qd), link, check_frame(frame))
 
 
 # ------------------------------------------------------------------------------------ M⁻¹ and operational space
@@ -175,7 +219,7 @@ def ltdl(robot, M: Array) -> tuple[Array, Array]:
 def inverse_mass_matrix(robot, q: Array) -> Array:
     """``(B, nv, nv)``: ``M⁻¹ = L⁻¹ D⁻¹ L⁻ᵀ`` from :func:`ltdl` (armature included, as in ``Robot.mass_matrix``).
     Raises ``LinAlgError`` naming the coordinate when a pivot ``D_k`` is not positive."""
-    M = robot.mass_matrix(q)
+    M = one(robot.mass_matrix, q)
     L, D = ltdl(robot, M)
     bad = ~(D > 1e-12 * np.einsum("bkk->bk", M))
     if bad.any():
@@ -209,15 +253,19 @@ def as_links(links: str | Sequence[str]) -> list[str]:
     return out
 
 
-def task_jacobian(robot, q: Array, links: Sequence[str], frame: str) -> Array:
+def task_jacobian(robot, tr: Tree, links: Sequence[str], frame: str) -> Array:
     """``(B, 6k, nv)``: the Jacobians of ``k`` links stacked, rows ``(ω, v)`` per link."""
-    check_frame(frame)
-    return np.concatenate([jacobian(robot, q, link, frame) for link in links], axis=1)
+    return np.concatenate([jacobian_at(robot, tr, link, frame) for link in links], axis=1)
 
 
-def task_bias(robot, q: Array, qd: Array, links: Sequence[str], frame: str) -> Array:
+def task_bias(robot, tr: Tree, links: Sequence[str], frame: str) -> Array:
     """``(B, 6k)``: ``J̇ q̇`` of the stacked task."""
-    return np.concatenate([frame_bias_acceleration(robot, q, qd, link, frame) for link in links], axis=1)
+    return np.concatenate([bias_at(robot, tr, link, frame) for link in links], axis=1)
+
+
+def one(method, *x: Array) -> Array:
+    """A Robot method on a flat batch ``(B, ·)``; one configuration goes 1-d, to the method's shortcut."""
+    return method(*(y[0] for y in x))[None] if x[0].shape[0] == 1 else method(*x)
 
 
 def psd_inverse(G: Array, damping: float = 0.0, rtol: float | None = None, what: str = "J M⁻¹ Jᵀ") -> Array:
@@ -243,7 +291,8 @@ def operational_space(robot, q: Array, qd: Array | None, links: Sequence[str], f
     ``(B, nv, m)``, "bias" ``μ`` ``(B, m)``, "gravity" ``p`` ``(B, m)``), from
     ``Λ = (J M⁻¹ Jᵀ)⁻¹``, ``J̄ = M⁻¹ Jᵀ Λ``, ``μ = J̄ᵀ C q̇ − Λ J̇ q̇``, ``p = J̄ᵀ N``: the task's equation
     ``Λ ẍ + μ + p = F`` with ``τ = Jᵀ F``."""
-    J = task_jacobian(robot, q, links, frame)
+    tr = tree(robot, q, np.zeros((q.shape[0], robot.nv)) if qd is None else qd)
+    J = task_jacobian(robot, tr, links, frame)
     Minv = inverse_mass_matrix(robot, q)
     Lam = psd_inverse(J @ Minv @ np.swapaxes(J, 1, 2), damping)  # Λ = (J M⁻¹ Jᵀ)⁻¹
     if what == "inertia":
@@ -251,12 +300,12 @@ def operational_space(robot, q: Array, qd: Array | None, links: Sequence[str], f
     Jbar = Minv @ np.swapaxes(J, 1, 2) @ Lam  # J̄ = M⁻¹ Jᵀ Λ
     if what == "inverse":
         return Jbar
-    N = robot.gravity_vector(q)
+    N = one(robot.gravity_vector, q)
     if what == "gravity":
         return np.einsum("bnm,bn->bm", Jbar, N)  # p = J̄ᵀ N
-    Cv = robot.inverse_dynamics(q, qd, np.zeros_like(qd)) - N  # C q̇ = RNEA(q, q̇, 0) − N
+    Cv = one(robot.inverse_dynamics, q, qd, np.zeros_like(qd)) - N  # C q̇ = RNEA(q, q̇, 0) − N
     # μ = J̄ᵀ C q̇ − Λ J̇ q̇
-    return np.einsum("bnm,bn->bm", Jbar, Cv) - np.einsum("bij,bj->bi", Lam, task_bias(robot, q, qd, links, frame))
+    return np.einsum("bnm,bn->bm", Jbar, Cv) - np.einsum("bij,bj->bi", Lam, task_bias(robot, tr, links, frame))
 
 
 def _damping(damping) -> float:
