@@ -217,3 +217,56 @@ def test_a_four_bar_linkage_is_a_tree_plus_a_loop_constraint():
     assert traj.drift.max() <= 1e-7
     E = traj.energy
     assert np.abs(E - E[0]).max() <= 1e-6 * max(1.0, np.abs(traj.kinetic).max())
+
+
+# ------------------------------------------------------------------------------ the command line
+def test_cli_simulate_with_contacts_and_what_it_calls_conserved(capsys):
+    from liescrew.cli import main
+
+    solo = str(robots.find("solo12"))
+    bent = "FL_HFE=0.8,FL_KFE=-1.6,FR_HFE=0.8,FR_KFE=-1.6,HL_HFE=-0.8,HL_KFE=1.6,HR_HFE=-0.8,HR_KFE=1.6"
+    feet = [x for f in FEET for x in ("--contact", f)]
+    assert main(["simulate", solo, "--floating", "--t", "0.02", "--quiet", "--q0", bent] + feet) == 0
+    out = capsys.readouterr().out
+    assert "4 contacts: FL_FOOT (point)" in out and "constraint drift max |e(q)|: " in out
+    assert "spatial momentum about the world origin: not conserved (gravity acts on the robot)" in out
+    # free flight from rest: the momentum is conserved and starts at 0, so its change is absolute, never ÷ 0
+    assert main(["simulate", solo, "--floating", "--gravity", "0,0,0", "--t", "0.01", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "conserved (no gravity, no contacts)" in out and "(absolute: the start is 0" in out
+    assert "e+2" not in out.split("spatial momentum")[1].split("\n")[0]  # no 1e+282 from a division by 0
+    # friction: energy is reported as dissipated, not as conserved
+    assert main(["simulate", str(robots.find("3r")), "--t", "0.05", "--friction", "--quiet"]) == 0
+    assert "not conserved" in capsys.readouterr().out
+    assert main(["simulate", solo, "--floating", "--contact", "FL_FOOT:line"]) == 2
+    assert "the kind after ':' must be 'point' or 'frame'" in capsys.readouterr().err
+    assert main(["simulate", str(robots.find("3r")), "--t", "1.5", "--q0", "0.3,0.8,-0.5", "--qd0", "0.5,-0.5,1",
+                 "--limits", "error", "--quiet"]) == 2
+    assert "joint 'joint2' left its URDF limits" in capsys.readouterr().err
+
+
+def test_cli_dynamics_prints_the_task_frame(capsys):
+    from liescrew import Robot
+    from liescrew.cli import main
+
+    path = str(robots.find("panda"))
+    q = "0,0.3,0,-1.5,0,1.8,0.7,0.01,0.01"
+    qd = "0.1,0.2,-0.3,0.1,0.5,-0.2,0.3,0,0"
+    assert main(["dynamics", path, "--q", q, "--qd", qd, "--link", "panda_hand", "--json"]) == 0
+    import json
+
+    task = json.loads(capsys.readouterr().out)["task"]
+    robot = Robot.from_urdf(path)
+    qv, qdv = np.array(q.split(","), float), np.array(qd.split(","), float)
+    lwa = "local_world_aligned"
+    np.testing.assert_allclose(task["velocity"], robot.frame_velocity(qv, qdv, "panda_hand", lwa), atol=1e-12)
+    np.testing.assert_allclose(task["classical_acceleration"], robot.frame_acceleration(
+        qv, qdv, np.zeros(9), "panda_hand", lwa, "classical"), atol=1e-12)
+    np.testing.assert_allclose(task["Lambda"], robot.operational_space_inertia(qv, "panda_hand", lwa), rtol=1e-12)
+    assert main(["dynamics", path, "--q", q, "--link", "panda_hand", "--frame", "local"]) == 0
+    out = capsys.readouterr().out
+    assert "link 'panda_hand', frame 'local'" in out and "Λ = (J M⁻¹ Jᵀ)⁻¹ (operational-space inertia)" in out
+    assert main(["dynamics", str(robots.find("3r")), "--link", "tool"]) == 0  # Λ is singular for a 3-dof arm
+    assert "Λ = (J M⁻¹ Jᵀ)⁻¹: not defined here" in capsys.readouterr().out
+    assert main(["dynamics", str(robots.find("3r")), "--link", "tol"]) == 2
+    assert "no link named 'tol'" in capsys.readouterr().err

@@ -261,6 +261,8 @@ def _dynamics(args: argparse.Namespace) -> int:
         if tau is not None and robot.floating:
             tau = np.concatenate([_numbers(args.base_wrench, 6, "--base-wrench", np.zeros(6)), tau])
         names = _coordinates(robot)
+        if args.link is None and (args.frame is not None or args.damping is not None):
+            raise ValueError("--frame and --damping need --link (the task frame)")
         M = robot.mass_matrix(q)
         C = robot.coriolis_matrix(q, qd)
         N = robot.gravity_vector(q)
@@ -272,6 +274,20 @@ def _dynamics(args: argparse.Namespace) -> int:
             qdd = robot.forward_dynamics(q, qd, tau)
             result = {"joint_names": list(names), "M": M.tolist(), "C": C.tolist(), "N": N.tolist(),
                       "tau": tau.tolist(), "qdd": qdd.tolist()}
+        task = None
+        if args.link is not None:
+            frame = args.frame or "local_world_aligned"
+            damping = _finite(args.damping, "--damping", nonnegative=True) if args.damping is not None else 0.0
+            task = {"link": args.link, "frame": frame,
+                    "velocity": robot.frame_velocity(q, qd, args.link, frame).tolist(),
+                    "classical_acceleration": robot.frame_acceleration(q, qd, qdd, args.link, frame,
+                                                                       kind="classical").tolist(),
+                    "jacobian": robot.jacobian(q, args.link, frame).tolist(), "damping": damping}
+            try:
+                task["Lambda"] = robot.operational_space_inertia(q, args.link, frame, damping=damping).tolist()
+            except np.linalg.LinAlgError as e:  # a task the robot cannot move in all six directions
+                task["Lambda"], task["Lambda_note"] = None, str(e)
+            result["task"] = task
     except (FileNotFoundError, URDFError, ValueError, np.linalg.LinAlgError) as e:
         print(f"liescrew dynamics: {e}", file=sys.stderr)
         return 2
@@ -301,6 +317,26 @@ def _dynamics(args: argparse.Namespace) -> int:
         column("q̈ = M⁻¹(τ − C q̇ − N)", result["qdd"])
     else:
         column("τ = M q̈ + C q̇ + N", tau)
+    if task is not None:
+        rows = ("ωx", "ωy", "ωz", "vx", "vy", "vz")
+        f = task["frame"]
+        print(f"\nlink {task['link']!r}, frame {f!r} (twists (ω, v): ω then the velocity of "
+              + ("the body point at the world origin" if f == "world" else "the link's origin")
+              + (", world axes)" if f != "local" else ", the link's axes)"))
+        print("  velocity J q̇:              " + "  ".join(f"{x:.6g}" for x in task["velocity"]))
+        print("  classical acceleration:     " + "  ".join(f"{x:.6g}" for x in task["classical_acceleration"]))
+        print(f"\nJacobian J ({f})")
+        print(" " * 6 + "".join(f"{n:>{width}}" for n in names))
+        for r, row in zip(rows, task["jacobian"]):
+            print(f"{r:<6}" + "".join(f" {x:>{width - 1}.5g}" for x in row))
+        if task["Lambda"] is None:
+            print(f"\nΛ = (J M⁻¹ Jᵀ)⁻¹: not defined here: {task['Lambda_note']}")
+        else:
+            damped = f", damping {task['damping']:g}" if task["damping"] else ""
+            print(f"\nΛ = (J M⁻¹ Jᵀ)⁻¹ (operational-space inertia{damped})")
+            print(" " * 6 + "".join(f"{r:>13}" for r in rows))
+            for r, row in zip(rows, task["Lambda"]):
+                print(f"{r:<6}" + "".join(f" {x:>12.5g}" for x in row))
     return 0
 
 
@@ -397,6 +433,31 @@ def _save(fig, path: str) -> None:
     print(f"plot written to {path}")
 
 
+def _contact(robot, text: str) -> tuple[str, str, str]:
+    """``LINK`` or ``LINK:point`` (held at a point, world axes) or ``LINK:frame`` (welded, link axes)."""
+    link, _, kind = text.partition(":")
+    kind = kind or "point"
+    if kind not in ("point", "frame"):
+        raise ValueError(f"--contact {text!r}: the kind after ':' must be 'point' or 'frame', got {kind!r}")
+    from .jacobian import link_frame
+
+    link_frame(robot, link)  # an unknown link is named with the closest ones
+    return (link, kind, "local_world_aligned" if kind == "point" else "local")
+
+
+def _change(d, start: float, scale: float, what: str = "largest change") -> str:
+    """The largest ``|d|``: relative to ``|start|`` where that is not 0, else absolute (with the scale it is
+    small against)."""
+    import numpy as np
+
+    worst = np.abs(d).max(axis=0) if np.ndim(d) > 1 else float(np.abs(d).max())
+    text = (", ".join(f"{x:.1e}" for x in worst) if np.ndim(worst) else f"{worst:.2e}")
+    if abs(start) > 0:
+        rel = worst / abs(start)
+        return f"{what} relative to the start {(', '.join(f'{x:.1e}' for x in rel) if np.ndim(rel) else f'{rel:.2e}')}"
+    return f"{what} {text} (absolute: the start is 0; the motion's scale is {scale:.3g})"
+
+
 def _simulate(args: argparse.Namespace) -> int:
     import numpy as np
 
@@ -417,24 +478,55 @@ def _simulate(args: argparse.Namespace) -> int:
             q0, qd0 = _radians(robot, q0, qd0)
         q0, qd0, _ = _with_base(robot, args, q0, qd0)
         robot._states(q=q0, qd=qd0)  # a non-unit quaternion is an error here, not in the integrator
+        contacts = [_contact(robot, text) for text in args.contact or ()]
     except (FileNotFoundError, URDFError, ValueError) as e:
         print(f"liescrew simulate: {e}", file=sys.stderr)
         return 2
-    traj = simulate(robot, q0, qd0, args.t, args.dt, method=args.method, progress=not args.quiet,
-                    friction=args.friction)
+    import warnings
+
+    from .simulate import JointLimitWarning, NonFiniteState
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", JointLimitWarning)
+        try:
+            traj = simulate(robot, q0, qd0, args.t, args.dt, method=args.method, progress=not args.quiet,
+                            friction=args.friction, contacts=contacts or None, limits=args.limits)
+        except NonFiniteState as e:
+            for w in caught:
+                print(f"liescrew simulate: warning: {w.message}", file=sys.stderr)
+            print(f"liescrew simulate: {e}", file=sys.stderr)
+            return 1
+    for w in caught:
+        print(f"liescrew simulate: warning: {w.message}", file=sys.stderr)
     E = traj.energy
-    drift = float(np.abs(E - E[0]).max() / max(1.0, abs(E[0]), float(np.abs(traj.kinetic).max())))
     print(f"{robot.name}: {robot.dof} dof{', floating base' if robot.floating else ''}, {len(traj.t) - 1} steps "
-          f"of {args.dt:g} s ({args.method}), friction {'on' if args.friction else 'off'}")
-    print(f"energy K + P: start {E[0]:.6g} J, end {E[-1]:.6g} J, largest relative change {drift:.2e}")
+          f"of {args.dt:g} s ({args.method}), friction {'on' if args.friction else 'off'}"
+          + (f", {len(contacts)} contact{'s' if len(contacts) > 1 else ''}: "
+             + ", ".join(f"{c[0]} ({c[1]})" for c in contacts) if contacts else ""))
+    # report as conserved only what this run conserves: K + P without friction (gravity is in P; ideal contacts
+    # do no work), the momentum without gravity and contacts; an absolute change where the start is 0
+    if args.friction:
+        print(f"energy K + P: start {E[0]:.6g} J, end {E[-1]:.6g} J (friction dissipates {E[0] - E[-1]:.6g} J; "
+              "not conserved)")
+    else:
+        print(f"energy K + P (conserved: no friction{', ideal contacts' if contacts else ''}): start {E[0]:.6g} J, "
+              f"end {E[-1]:.6g} J, {_change(E - E[0], E[0], np.abs(traj.kinetic).max())}")
     if robot.floating:
         h = robot.spatial_momentum(traj.q, traj.qd)
-        dh = np.abs(h - h[0]).max(axis=0) / max(1e-300, float(np.abs(h[0]).max()))
-        print("spatial momentum about the world origin (m, f): start "
-              + ", ".join(f"{x:.6g}" for x in h[0]) + "; largest change per component relative to max|h0|: "
-              + ", ".join(f"{x:.1e}" for x in dh))
+        if np.any(robot.gravity) or contacts:
+            why = "gravity" if np.any(robot.gravity) else "the contacts"
+            print(f"spatial momentum about the world origin: not conserved ({why} acts on the robot); "
+                  "end (m, f): " + ", ".join(f"{x:.6g}" for x in h[-1]))
+        else:
+            scale = float(np.abs(h[0]).max())
+            print("spatial momentum about the world origin (m, f), conserved (no gravity, no contacts): start "
+                  + ", ".join(f"{x:.6g}" for x in h[0]) + "; "
+                  + _change(h - h[0], scale, scale, "largest change per component"))
         print("  base pose at t = {:g} s: p = ({}), quaternion (w, x, y, z) = ({})".format(
             traj.t[-1], ", ".join(f"{x:.6g}" for x in traj.q[-1, :3]), ", ".join(f"{x:.6g}" for x in traj.q[-1, 3:7])))
+    if contacts:
+        print(f"constraint drift max |e(q)|: {float(traj.drift.max()):.2e} (Baumgarte kp, kd = 100, 20); contact "
+              "forces at the end: " + ", ".join(f"{x:.6g}" for x in traj.contact_forces[-1]))
     for name, qk in zip(robot.joint_names, traj.q[-1, robot.nq - robot.dof:]):
         print(f"  q[{name}] at t = {traj.t[-1]:g} s: {qk:.6g}")
     if args.plot and robot.floating:
@@ -723,6 +815,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--base-acc", help="with --floating: the base twist's rate, for τ (default 0)")
     p.add_argument("--base-wrench", help="with --floating and --tau: the wrench on the base, mx,my,mz,fx,fy,fz in "
                    "base axes (default 0)")
+    p.add_argument("--link", help="also print this link's velocity, classical acceleration, Jacobian and "
+                   "operational-space inertia Λ")
+    p.add_argument("--frame", choices=("world", "local", "local_world_aligned"),
+                   help="with --link: the frame of the twists (default local_world_aligned: the link origin, world axes)")
+    p.add_argument("--damping", type=float, help="with --link: Λ = (J M⁻¹ Jᵀ + damping·1)⁻¹ (default 0)")
     p.set_defaults(func=_dynamics)
 
     p = sub.add_parser("simulate", help="integrate a robot's free motion (optionally with friction) and check energy",
@@ -742,6 +839,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--base-pose", help="with --floating: x,y,z,qw,qx,qy,qz (default 0,0,0,1,0,0,0)")
     p.add_argument("--base-twist", help="with --floating: the base's body twist ωx,ωy,ωz,vx,vy,vz (default 0)")
     p.add_argument("--gravity", help="gx,gy,gz (default 0,0,-9.81); 0,0,0 for free flight")
+    p.add_argument("--contact", action="append", metavar="LINK[:point|frame]",
+                   help="hold LINK where it is at q0: a point contact (default) or a weld (frame); repeatable")
+    p.add_argument("--limits", choices=("warn", "clamp", "error", "ignore"), default="warn",
+                   help="a joint leaving its URDF limits: warn once per joint (default), clamp, error, or ignore")
     p.add_argument("--yes", action="store_true", help=f"run even more than {MAX_STEPS:.0e} steps")
     p.set_defaults(func=_simulate)
 
