@@ -219,3 +219,38 @@ def test_operational_space_control_step_tracks_the_commanded_acceleration():
     qdd = robot.forward_dynamics(q, qd, tau)
     got = np.einsum("bij,bj->bi", J, qdd) + robot.frame_bias_acceleration(q, qd, link, frame)
     assert np.abs(got - xdd).max() <= 1e-8
+
+
+# ------------------------------------------------------------------------------ the docs' examples run as written
+DOCS = ["taskspace.md", "contacts.md"]
+
+
+def doc_blocks():
+    from pathlib import Path
+
+    from test_readme import Block
+
+    out = []
+    for name in DOCS:
+        lines = (Path(__file__).resolve().parents[1] / "docs" / name).read_text().splitlines()
+        i = 0
+        while i < len(lines):
+            if lines[i].strip() == "```python":
+                j = i + 1
+                while not lines[j].startswith("```"):
+                    j += 1
+                out.append(pytest.param(Block("python", "\n".join(lines[i + 1 : j]), i + 1, None),
+                                        id=f"{name}@L{i + 1}"))
+                i = j
+            i += 1
+    return out
+
+
+@pytest.mark.parametrize("block", doc_blocks())
+def test_docs_block(block):
+    """Each ```python block of docs/taskspace.md and docs/contacts.md runs, and its ``# -> value`` and
+    ``# (shape)`` comments are checked (tests/test_readme.py's conventions and checker)."""
+    from test_readme import run_python
+
+    assert "# ->" in block.text or "# (" in block.text  # every example shows something that is checked
+    run_python(block)
