@@ -36,7 +36,7 @@ from numpy.typing import NDArray
 
 from . import se3
 from .jacobian import link_frame
-from .taskspace import Tree, acceleration_at, at_link, bias_at, check_frame, jacobian_at, one, psd_inverse, tree, \
+from .taskspace import Tree, acceleration_at, at_link, bias_at, check_frame, jacobian_at, one, psd_solve, tree, \
     velocity_at
 
 Array = NDArray[np.float64]
@@ -178,11 +178,6 @@ def references(robot, q: Array, contacts: Sequence[Contact]) -> tuple[Contact, .
     return tuple(out)
 
 
-def _solve(G: Array, rhs: Array, rtol: float) -> Array:
-    """The minimum-norm ``x`` with ``G x = rhs`` for PSD ``G`` ``(B, m, m)`` (eigenvalues ≤ ``rtol·max`` dropped)."""
-    return np.einsum("bij,bj->bi", psd_inverse(G, rtol=rtol), rhs)
-
-
 def _mass_solve(robot, q: Array, *rhs: Array) -> list[Array]:
     """``M⁻¹ x`` for each ``x`` ``(B, nv, ·)``, one factorisation of ``M`` (armature included)."""
     M = one(robot.mass_matrix, q)
@@ -205,7 +200,7 @@ def constrained_forward_dynamics(robot, q: Array, qd: Array, tau: Array, contact
         rhs -= kd * constraint_velocity(robot, tr, contacts)  # − kd J q̇
     if kp:
         rhs -= kp * constraint_error(robot, tr, contacts)  # − kp e(q)
-    lam = _solve(J @ MJ, rhs, rtol)  # (J M⁻¹ Jᵀ) λ = rhs
+    lam = psd_solve(J @ MJ, rhs, rtol)  # (J M⁻¹ Jᵀ) λ = rhs
     return a0 + np.einsum("bij,bj->bi", MJ, lam), lam  # q̈ = q̈₀ + M⁻¹ Jᵀ λ
 
 
@@ -214,5 +209,5 @@ def impulse_dynamics(robot, q: Array, qd: Array, contacts: Sequence[Contact], re
     """``(q̇⁺ (B, nv), Π (B, m))``: ``M (q̇⁺ − q̇⁻) = Jᵀ Π``, ``J q̇⁺ = −e J q̇⁻``."""
     J = constraint_jacobian(robot, tree(robot, q, qd), contacts)
     (MJ,) = _mass_solve(robot, q, np.swapaxes(J, 1, 2))
-    imp = _solve(J @ MJ, -(1.0 + restitution) * np.einsum("bij,bj->bi", J, qd), rtol)  # (J M⁻¹ Jᵀ) Π = −(1+e) J q̇⁻
+    imp = psd_solve(J @ MJ, -(1.0 + restitution) * np.einsum("bij,bj->bi", J, qd), rtol)  # (J M⁻¹ Jᵀ) Π = −(1+e) J q̇⁻
     return qd + np.einsum("bij,bj->bi", MJ, imp), imp

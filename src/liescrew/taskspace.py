@@ -79,7 +79,7 @@ def tree(robot, q: Array, qd: Array) -> Tree:
     S = np.einsum("bnij,nj->bni", se3.Ad(H), robot.screw)  # T_i = Ad_{H_i^0} s_i
     T, anc, Hb = kinematics.columns(robot, q, kinematics.Kinematics(H, S, None))
     Tv = T * qd[:, :, None]  # T_c q̇_c
-    Vc = np.einsum("ac,bax->bcx", anc.astype(float), Tv)  # V_c = Σ_{a ⪯ c} T_a q̇_a, the body c moves
+    Vc = anc.T.astype(float) @ Tv  # V_c = Σ_{a ⪯ c} T_a q̇_a, the body c moves
     return Tree(H, Hb, T, anc, qd, Tv, se3.bracket(Vc, T), {})  # Ṫ_c = ad_{V_c} T_c
 
 
@@ -96,8 +96,8 @@ def at_link(robot, tr: Tree, link: str):
     else:
         H = np.broadcast_to(H_link_body, (tr.T.shape[0], 4, 4)).copy()
     mask = kinematics.moving(robot, tr.anc, body).astype(float)
-    V = np.einsum("c,bcx->bx", mask, tr.Tv)  # V = Σ_c T_c q̇_c
-    bias = np.einsum("c,bcx,bc->bx", mask, tr.Td, tr.qd)  # V̇|_{q̈=0} = Σ_c ad_{V_c} T_c q̇_c
+    V = np.tensordot(tr.Tv, mask, axes=([1], [0]))  # V = Σ_c T_c q̇_c
+    bias = np.tensordot(tr.Td * tr.qd[:, :, None], mask, axes=([1], [0]))  # V̇|_{q̈=0} = Σ_c ad_{V_c} T_c q̇_c
     J = np.swapaxes(tr.T * mask[None, :, None], -1, -2)
     tr.links[link] = H, J, mask, V, bias
     return H, J, mask, V, bias
@@ -113,7 +113,7 @@ def express(H: Array, X: Array, frame: str) -> Array:
     else:
         A = np.broadcast_to(np.eye(6), H.shape[:1] + (6, 6)).copy()
         A[:, 3:, :3] = -so3.hat(H[:, :3, 3])  # v + ω × p = v − p̃ ω
-    return np.einsum("bij,bj...->bi...", A, X)
+    return A @ X if X.ndim == 3 else (A @ X[:, :, None])[:, :, 0]
 
 
 # the same quantities from one Tree (several links at one batch share the recursion)
@@ -282,7 +282,28 @@ def psd_inverse(G: Array, damping: float = 0.0, rtol: float | None = None, what:
             f"{top[b, 0]:.3g}): the task's Jacobian has dependent rows there; pass damping=ε (> 0) for the damped "
             f"inverse (J M⁻¹ Jᵀ + ε 1)⁻¹")
     inv = np.where(small, 0.0, 1.0 / np.where(small, 1.0, w))
-    return np.einsum("bik,bk,bjk->bij", U, inv, U)
+    return (U * inv[:, None, :]) @ np.swapaxes(U, 1, 2)
+
+
+def psd_solve(G: Array, rhs: Array, rtol: float) -> Array:
+    """The minimum-norm ``x`` with ``G x = rhs`` for symmetric PSD ``G`` ``(B, m, m)``, ``rhs`` ``(B, m)``.
+    Configurations whose Cholesky pivots ``d_j`` all exceed ``rtol · max_j G_jj`` (full rank) are solved directly;
+    the others by the eigen-decomposition, eigenvalues at or below ``rtol ·`` the largest dropped
+    (:func:`psd_inverse`): rank-revealing, so redundant rows get the minimum-norm answer."""
+    G = 0.5 * (G + np.swapaxes(G, -1, -2))
+    scale = np.einsum("bii->bi", G).max(axis=-1)
+    try:
+        L = np.linalg.cholesky(G)
+        ok = (np.einsum("bii->bi", L) ** 2 > rtol * scale[:, None]).all(axis=-1)
+    except np.linalg.LinAlgError:  # some configuration is not positive definite: decide one by one below
+        ok = np.zeros(G.shape[0], dtype=bool)
+    x = np.empty_like(rhs)
+    if ok.any():
+        x[ok] = np.linalg.solve(G[ok], rhs[ok][:, :, None])[:, :, 0]
+    if not ok.all():
+        bad = ~ok
+        x[bad] = (psd_inverse(G[bad], rtol=rtol) @ rhs[bad][:, :, None])[:, :, 0]
+    return x
 
 
 def operational_space(robot, q: Array, qd: Array | None, links: Sequence[str], frame: str, damping: float,
