@@ -60,11 +60,13 @@ def check_frame(frame: str) -> str:
 
 # ------------------------------------------------------------------------------------ the twist recursion
 class Tree(NamedTuple):
-    """The twist recursion at one batch, shared by every link asked about: body poses ``H`` ``(B, n, 4, 4)`` and
+    """The twist recursion at one batch, shared by every link asked about: body poses ``(R, p)`` (batch last,
+    ``(n, 3, 3, B)``, ``(n, 3, B)``, :func:`liescrew.kinematics.world`) and
     the base's ``Hb`` (``None`` if fixed), the columns' world twists ``T`` ``(B, nv, 6)`` and their order ``anc``,
     the rates ``q̇`` ``(B, nv)``, ``Tv = T_c q̇_c`` and ``Td = Ṫ_c = ad_{V_c} T_c`` ``(B, nv, 6)``."""
 
-    H: Array
+    R: Array
+    p: Array
     Hb: Array | None
     T: Array
     anc: Array
@@ -75,12 +77,12 @@ class Tree(NamedTuple):
 
 
 def tree(robot, q: Array, qd: Array) -> Tree:
-    H = kinematics.body_poses(robot, q)
-    S = np.einsum("bnij,nj->bni", se3.Ad(H), robot.screw)  # T_i = Ad_{H_i^0} s_i
-    T, anc, Hb = kinematics.columns(robot, q, kinematics.Kinematics(H, S, None))
+    wk = kinematics.world(robot, np.ascontiguousarray(q.T), inertia=False)  # poses and joint twists, batch last
+    S = np.moveaxis(wk.S, -1, 0)  # T_i = Ad_{H_i^0} s_i
+    T, anc, Hb = kinematics.columns(robot, q, kinematics.Kinematics(None, S, None))
     Tv = T * qd[:, :, None]  # T_c q̇_c
     Vc = anc.T.astype(float) @ Tv  # V_c = Σ_{a ⪯ c} T_a q̇_a, the body c moves
-    return Tree(H, Hb, T, anc, qd, Tv, se3.bracket(Vc, T), {})  # Ṫ_c = ad_{V_c} T_c
+    return Tree(wk.R, wk.p, Hb, T, anc, qd, Tv, se3.bracket(Vc, T), {})  # Ṫ_c = ad_{V_c} T_c
 
 
 def at_link(robot, tr: Tree, link: str):
@@ -90,7 +92,7 @@ def at_link(robot, tr: Tree, link: str):
         return tr.links[link]
     body, H_link_body = link_frame(robot, link)
     if body >= 0:
-        H = tr.H[:, body] @ H_link_body
+        H = se3.from_rp(np.moveaxis(tr.R[body], -1, 0), np.moveaxis(tr.p[body], -1, 0)) @ H_link_body
     elif tr.Hb is not None:  # welded to the free base
         H = tr.Hb @ H_link_body
     else:
@@ -347,42 +349,36 @@ class TaskSpaceMethods:
     def _task_chunk(self) -> int:
         return max(64, batch.chunk_for(self.nv, matrix=True))
 
-    def frame_velocity(self, q: ArrayLike, qd: ArrayLike, link: str, frame: str = "world") -> Array:
-        """The twist ``(ω, v)`` of any URDF link in ``frame``, ``(..., 6)``: ``J q̇`` (see :meth:`jacobian`)."""
+    def _link_term(self, kernel, link: str, frame: str, tail: tuple[int, ...], **states: ArrayLike) -> Array:
+        """``kernel(*flat states)`` over leading batch axes, after checking ``link`` and ``frame``."""
         check_frame(frame)
         link_frame(self, link)
-        lead, flat = self._states(q=q, qd=qd)
-        return batch.run(lambda q, qd: frame_velocity(self, q, qd, link, frame), lead, flat, (6,),
-                         chunk=self._task_chunk())
+        lead, flat = self._states(**states)
+        return batch.run(kernel, lead, flat, tail, chunk=self._task_chunk())
+
+    def frame_velocity(self, q: ArrayLike, qd: ArrayLike, link: str, frame: str = "world") -> Array:
+        """The twist ``(ω, v)`` of any URDF link in ``frame``, ``(..., 6)``: ``J q̇`` (see :meth:`jacobian`)."""
+        return self._link_term(lambda q, qd: frame_velocity(self, q, qd, link, frame), link, frame, (6,), q=q, qd=qd)
 
     def frame_acceleration(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, link: str, frame: str = "world",
                            kind: str = "spatial") -> Array:
         """The link's acceleration in ``frame``, ``(..., 6)``, ``(ω̇, ·)``: ``kind="spatial"`` the rate of the space
         twist expressed in ``frame`` (Pinocchio's ``getFrameAcceleration``), ``"classical"`` the ordinary
         acceleration of the frame's origin point, ``ω × v`` included (``getFrameClassicalAcceleration``)."""
-        check_frame(frame)
-        link_frame(self, link)
         if kind not in KINDS:
             raise ValueError(f"kind must be one of {', '.join(map(repr, KINDS))}, got {kind!r}")
-        lead, flat = self._states(q=q, qd=qd, qdd=qdd)
-        return batch.run(lambda q, qd, qdd: frame_acceleration(self, q, qd, qdd, link, frame, kind), lead, flat,
-                         (6,), chunk=self._task_chunk())
+        return self._link_term(lambda q, qd, qdd: frame_acceleration(self, q, qd, qdd, link, frame, kind), link,
+                               frame, (6,), q=q, qd=qd, qdd=qdd)
 
     def jacobian_derivative(self, q: ArrayLike, qd: ArrayLike, link: str, frame: str = "world") -> Array:
         """``J̇``, the time derivative of :meth:`jacobian` in ``frame``, ``(..., 6, nv)``, from Lie brackets."""
-        check_frame(frame)
-        link_frame(self, link)
-        lead, flat = self._states(q=q, qd=qd)
-        return batch.run(lambda q, qd: jacobian_derivative(self, q, qd, link, frame), lead, flat, (6, self.nv),
-                         chunk=self._task_chunk())
+        return self._link_term(lambda q, qd: jacobian_derivative(self, q, qd, link, frame), link, frame,
+                               (6, self.nv), q=q, qd=qd)
 
     def frame_bias_acceleration(self, q: ArrayLike, qd: ArrayLike, link: str, frame: str = "world") -> Array:
         """``J̇ q̇`` in ``frame``, ``(..., 6)``, by the twist recursion at ``q̈ = 0`` (``J̇`` is never formed)."""
-        check_frame(frame)
-        link_frame(self, link)
-        lead, flat = self._states(q=q, qd=qd)
-        return batch.run(lambda q, qd: frame_bias_acceleration(self, q, qd, link, frame), lead, flat, (6,),
-                         chunk=self._task_chunk())
+        return self._link_term(lambda q, qd: frame_bias_acceleration(self, q, qd, link, frame), link, frame, (6,),
+                               q=q, qd=qd)
 
     def inverse_mass_matrix(self, q: ArrayLike) -> Array:
         """``M(q)⁻¹``, ``(..., nv, nv)``, from the tree-sparse factorisation ``M = Lᵀ D L`` (no dense inversion)."""
