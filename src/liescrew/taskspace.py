@@ -29,7 +29,9 @@ acceleration at ``q̈ = 0`` in ``"world"`` and ``"local"``, and the classical on
 
 ``M⁻¹`` comes from the tree-sparse factorisation ``M = Lᵀ D L`` (Featherstone, RBDA §6.5): ``L`` has the sparsity
 of the tree (``L_kj ≠ 0`` only for ``j`` an ancestor of ``k``), so the factorisation costs ``O(n d²)`` (``d`` the
-depth), ``L⁻¹`` keeps the same sparsity, and ``M⁻¹ = L⁻¹ D⁻¹ L⁻ᵀ``. Never a dense inversion of ``M``.
+depth) and ``L⁻¹`` (same sparsity) ``O(n² d)``; ``M⁻¹ = L⁻¹ D⁻¹ L⁻ᵀ`` is then one product of the factors (done
+dense: ``O(n³)`` multiply-adds, the zeros of the branches included). Never a dense inversion of ``M``. The
+contact solves (:mod:`liescrew.contacts`) do not form ``M⁻¹``: they solve with ``M`` directly.
 """
 
 from __future__ import annotations
