@@ -16,6 +16,7 @@ TOL = validate.TOLERANCE
 PIN_FRAMES = {"world": pin.WORLD, "local": pin.LOCAL, "local_world_aligned": pin.LOCAL_WORLD_ALIGNED}
 SOLO_FEET = ["FL_FOOT", "FR_FOOT", "HL_FOOT", "HR_FOOT"]
 TALOS_SOLES = ["left_sole_link", "right_sole_link"]
+ANYMAL_FEET = ["LF_FOOT", "LH_FOOT", "RF_FOOT", "RH_FOOT"]
 
 CASES = {  # name: (urdf, floating, contacts)
     "panda_weld_local": ("panda", False, [("panda_hand", "frame", "local")]),
@@ -23,6 +24,7 @@ CASES = {  # name: (urdf, floating, contacts)
     "ur5_point": ("ur5_robot", False, [("tool0", "point", "local_world_aligned")]),
     "solo_feet": ("solo12", True, [(f, "point", "local_world_aligned") for f in SOLO_FEET]),
     "solo_feet_local": ("solo12", True, [(f, "point", "local") for f in SOLO_FEET]),
+    "anymal_feet": ("anymal", True, [(f, "point", "local_world_aligned") for f in ANYMAL_FEET]),
     "talos_soles": ("talos_full_v2", True, [(f, "frame", "local") for f in TALOS_SOLES]),
     "talos_soles_aligned": ("talos_full_v2", True, [(f, "frame", "local_world_aligned") for f in TALOS_SOLES]),
 }
@@ -33,7 +35,11 @@ def load(name):
     path, floating, contacts = CASES[name]
     key = (path, floating)
     if key not in _loaded:
-        robot = Robot.from_urdf(robots.find(path), floating=floating)
+        import warnings
+
+        with warnings.catch_warnings():  # ANYmal's massless base link warns about its inertia (used as written)
+            warnings.simplefilter("ignore")
+            robot = Robot.from_urdf(robots.find(path), floating=floating)
         _loaded[key] = robot, validate.PinocchioModel(robot, robots.find(path))
     return _loaded[key] + (contacts,)
 

@@ -15,7 +15,7 @@ QD0 = np.array([0.5, -0.5, 1.0])
 
 
 def test_rk4_conserves_energy_over_ten_seconds(arm3r):
-    traj = simulate(arm3r, Q0, QD0, t_final=10.0, dt=1e-3)
+    traj = simulate(arm3r, Q0, QD0, t_final=10.0, dt=1e-3, limits="ignore")
     E = traj.energy
     drift = np.abs(E - E[0]).max() / abs(E[0])
     print(f"\n3R arm, RK4, dt = 1e-3, 10 s: relative energy drift {drift:.2e} (E0 = {E[0]:.4f} J)")
@@ -25,7 +25,7 @@ def test_rk4_conserves_energy_over_ten_seconds(arm3r):
 
 
 def test_symplectic_euler_keeps_energy_bounded(arm3r):
-    traj = simulate(arm3r, Q0, QD0, t_final=4.0, dt=1e-3, method="symplectic_euler")
+    traj = simulate(arm3r, Q0, QD0, t_final=4.0, dt=1e-3, method="symplectic_euler", limits="ignore")
     E = traj.energy
     err = np.abs(E - E[0]) / abs(E[0])
     assert err.max() < 1e-2  # first order: bounded, not conserved to rounding
@@ -36,7 +36,7 @@ def test_symplectic_euler_keeps_energy_bounded(arm3r):
 
 def test_damping_dissipates_exactly_the_friction_power(arm3r):
     viscous = arm3r.with_friction(friction=[0.0, 0.0, 0.0])  # damping only: smooth, so RK4 keeps its order
-    traj = simulate(viscous, Q0, QD0, t_final=2.0, dt=1e-3, friction=True)
+    traj = simulate(viscous, Q0, QD0, t_final=2.0, dt=1e-3, friction=True, limits="ignore")
     E = traj.energy
     assert np.all(np.diff(E) <= 1e-12)  # decreases monotonically
     # the reference is written here, not taken from friction_torque: τ_f = −b q̇ with the URDF's damping
@@ -49,7 +49,8 @@ def test_damping_dissipates_exactly_the_friction_power(arm3r):
 
 
 def test_coulomb_friction_dissipates(arm3r):
-    traj = simulate(arm3r, Q0, QD0, t_final=1.0, dt=1e-3, friction=True, friction_smoothing=1e-2)
+    traj = simulate(arm3r, Q0, QD0, t_final=1.0, dt=1e-3, friction=True, friction_smoothing=1e-2,
+                    limits="ignore")
     assert traj.energy[-1] < traj.energy[0]
 
 
@@ -64,7 +65,7 @@ def test_agrees_with_pinocchio_aba_at_one_second():
         return pin.aba(ref.model, ref.data, ref.q(q), ref.v(qd), np.zeros(robot.dof))[ref.idx_v]
 
     _, Qp, QDp = integrate(pin_acc, Q0, QD0, 1.0, 1e-3)
-    traj = simulate(robot, Q0, QD0, 1.0, 1e-3)
+    traj = simulate(robot, Q0, QD0, 1.0, 1e-3, limits="ignore")
     assert validate.relative_error(traj.q[-1], Qp[-1]) <= 1e-9
     assert validate.relative_error(traj.qd[-1], QDp[-1]) <= 1e-9
 
