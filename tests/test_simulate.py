@@ -271,3 +271,28 @@ def test_cli_dynamics_prints_the_task_frame(capsys):
     assert "Λ = (J M⁻¹ Jᵀ)⁻¹: not defined here" in capsys.readouterr().out
     assert main(["dynamics", str(robots.find("3r")), "--link", "tol"]) == 2
     assert "no link named 'tol'" in capsys.readouterr().err
+
+
+def test_talos_stands_on_two_soles():
+    """A humanoid on two 6-D sole contacts (welds, link axes) under gravity, with its standing torques (the
+    smallest sole wrenches that carry it, from the base's rows): the base stays put, each sole carries half the
+    weight."""
+    from liescrew import Robot
+
+    talos = Robot.from_urdf(robots.find("talos_full_v2"), floating=True)
+    soles = ["left_sole_link", "right_sole_link"]
+    contacts = [(s, "frame", "local_world_aligned") for s in soles]
+    q0 = talos.neutral()
+    q0[7:] = np.clip(q0[7:], np.nan_to_num(talos.lower, nan=-np.inf), np.nan_to_num(talos.upper, nan=np.inf))
+    q0[2] = -min(talos.link_pose(q0, s)[2, 3] for s in soles)
+    J = np.concatenate([talos.jacobian(q0, s, "local_world_aligned") for s in soles])
+    N = talos.gravity_vector(q0)
+    lam = np.linalg.lstsq(J[:, :6].T, N[:6], rcond=None)[0]
+    tau0 = N - J.T @ lam
+    assert np.abs(tau0[:6]).max() < 1e-9
+    traj = simulate(talos, q0, np.zeros(talos.nv), 0.03, 1e-3, torque=tau0, contacts=contacts)
+    assert np.abs(traj.q[:, :3] - q0[:3]).max() <= 1e-9
+    assert traj.drift.max() <= 1e-9
+    f = traj.contact_forces[-1].reshape(2, 6)[:, 5]  # the vertical forces (m, f): f_z last
+    np.testing.assert_allclose(f.sum(), talos.total_mass * 9.81, rtol=1e-9)
+    np.testing.assert_allclose(f, talos.total_mass * 9.81 / 2, rtol=1e-4)  # Talos is not exactly symmetric

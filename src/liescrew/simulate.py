@@ -24,6 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 Array = NDArray[np.float64]
 METHODS = ("rk4", "symplectic_euler")
 LIMITS = ("warn", "clamp", "error", "ignore")
+LIMIT_TOLERANCE = 1e-9  # rad or m past a URDF limit before a joint counts as having left it
 BAUMGARTE = (100.0, 20.0)  # (kp, kd) for contacts: ë + 20 ė + 100 e = 0, critically damped at 10 rad/s
 
 
@@ -184,7 +185,7 @@ def _limit_guard(robot, mode: str) -> Callable[[float, Array, Array], tuple[Arra
 
     def guard(t: float, q: Array, qd: Array) -> tuple[Array, Array]:
         x = q[..., oq:]
-        below, above = x < lo, x > hi
+        below, above = x < lo - LIMIT_TOLERANCE, x > hi + LIMIT_TOLERANCE  # rounding at a limit is not leaving it
         out = below | above
         if not out.any():
             return q, qd
@@ -230,8 +231,8 @@ def simulate(robot, q0: ArrayLike, qd0: ArrayLike, t_final: float, dt: float,
     (default :data:`BAUMGARTE`); ``q̇0`` should satisfy them (``Robot.impulse_dynamics`` projects it). The
     trajectory then has ``contact_forces``, ``constraint_error`` and ``drift``.
 
-    ``limits``: ``"warn"`` (default: once per joint that leaves its URDF limits), ``"clamp"``, ``"error"`` or
-    ``"ignore"``. A state that stops being finite raises :class:`NonFiniteState`.
+    ``limits``: ``"warn"`` (default: once per joint that leaves its URDF limits by more than
+    :data:`LIMIT_TOLERANCE`), ``"clamp"``, ``"error"`` or ``"ignore"``. A state that stops being finite raises :class:`NonFiniteState`.
     """
     n = robot.nv
     if callable(torque):
