@@ -15,7 +15,7 @@ QD0 = np.array([0.5, -0.5, 1.0])
 
 
 def test_rk4_conserves_energy_over_ten_seconds(arm3r):
-    traj = simulate(arm3r, Q0, QD0, t_final=10.0, dt=1e-3)
+    traj = simulate(arm3r, Q0, QD0, t_final=10.0, dt=1e-3, limits="ignore")
     E = traj.energy
     drift = np.abs(E - E[0]).max() / abs(E[0])
     print(f"\n3R arm, RK4, dt = 1e-3, 10 s: relative energy drift {drift:.2e} (E0 = {E[0]:.4f} J)")
@@ -25,7 +25,7 @@ def test_rk4_conserves_energy_over_ten_seconds(arm3r):
 
 
 def test_symplectic_euler_keeps_energy_bounded(arm3r):
-    traj = simulate(arm3r, Q0, QD0, t_final=4.0, dt=1e-3, method="symplectic_euler")
+    traj = simulate(arm3r, Q0, QD0, t_final=4.0, dt=1e-3, method="symplectic_euler", limits="ignore")
     E = traj.energy
     err = np.abs(E - E[0]) / abs(E[0])
     assert err.max() < 1e-2  # first order: bounded, not conserved to rounding
@@ -36,7 +36,7 @@ def test_symplectic_euler_keeps_energy_bounded(arm3r):
 
 def test_damping_dissipates_exactly_the_friction_power(arm3r):
     viscous = arm3r.with_friction(friction=[0.0, 0.0, 0.0])  # damping only: smooth, so RK4 keeps its order
-    traj = simulate(viscous, Q0, QD0, t_final=2.0, dt=1e-3, friction=True)
+    traj = simulate(viscous, Q0, QD0, t_final=2.0, dt=1e-3, friction=True, limits="ignore")
     E = traj.energy
     assert np.all(np.diff(E) <= 1e-12)  # decreases monotonically
     # the reference is written here, not taken from friction_torque: τ_f = −b q̇ with the URDF's damping
@@ -49,7 +49,8 @@ def test_damping_dissipates_exactly_the_friction_power(arm3r):
 
 
 def test_coulomb_friction_dissipates(arm3r):
-    traj = simulate(arm3r, Q0, QD0, t_final=1.0, dt=1e-3, friction=True, friction_smoothing=1e-2)
+    traj = simulate(arm3r, Q0, QD0, t_final=1.0, dt=1e-3, friction=True, friction_smoothing=1e-2,
+                    limits="ignore")
     assert traj.energy[-1] < traj.energy[0]
 
 
@@ -64,7 +65,7 @@ def test_agrees_with_pinocchio_aba_at_one_second():
         return pin.aba(ref.model, ref.data, ref.q(q), ref.v(qd), np.zeros(robot.dof))[ref.idx_v]
 
     _, Qp, QDp = integrate(pin_acc, Q0, QD0, 1.0, 1e-3)
-    traj = simulate(robot, Q0, QD0, 1.0, 1e-3)
+    traj = simulate(robot, Q0, QD0, 1.0, 1e-3, limits="ignore")
     assert validate.relative_error(traj.q[-1], Qp[-1]) <= 1e-9
     assert validate.relative_error(traj.qd[-1], QDp[-1]) <= 1e-9
 
@@ -90,3 +91,208 @@ def test_bad_arguments(arm3r):
         simulate(arm3r, Q0, QD0, 1.0, 1e-3, method="leapfrog")
     with pytest.raises(ValueError, match="dt"):
         simulate(arm3r, Q0, QD0, 1.0, 0.0)
+
+
+# ------------------------------------------------------------------------------ faults: non-finite states, limits
+def test_a_state_that_stops_being_finite_stops_the_run_naming_time_and_coordinate(arm3r):
+    from liescrew.simulate import NonFiniteState
+
+    def unstable(t, q, qd):  # a controller that blows up after 5 ms
+        return np.full(3, np.nan) if t >= 0.005 else np.zeros(3)
+
+    with pytest.raises(NonFiniteState, match=r"stopped being finite at t = 0\.005 s: qd\[joint1\] = nan"):
+        simulate(arm3r, Q0, QD0, 1.0, 1e-3, torque=unstable, limits="ignore")
+
+
+def test_a_joint_leaving_its_limits_is_warned_about_once(arm3r):
+    from liescrew.simulate import JointLimitWarning
+
+    with pytest.warns(JointLimitWarning) as record:
+        traj = simulate(arm3r, Q0, QD0, 1.5, 1e-3)
+    assert np.abs(traj.q[:, 1]).max() > 2.0  # joint2's limits are ±2 (robots/3r.urdf) and it passes them
+    mine = [str(w.message) for w in record if issubclass(w.category, JointLimitWarning)]
+    assert any("joint 'joint2' left its URDF limits [-2, 2]" in m for m in mine)
+    for j in arm3r.joint_names:  # once per joint at most, over 1500 steps
+        assert sum(f"joint '{j}' left" in m for m in mine) <= 1
+
+
+def test_limits_clamp_or_error(arm3r):
+    from liescrew.simulate import JointLimitError
+
+    traj = simulate(arm3r, Q0, QD0, 1.5, 1e-3, limits="clamp")
+    assert np.all(np.abs(traj.q[:, 1]) <= 2.0) and np.isclose(np.abs(traj.q[:, 1]).max(), 2.0)
+    with pytest.raises(JointLimitError, match=r"joint 'joint2' left its URDF limits \[-2, 2\] at t = 0\.6"):
+        simulate(arm3r, Q0, QD0, 1.5, 1e-3, limits="error")
+    with pytest.raises(ValueError, match="limits must be one of"):
+        simulate(arm3r, Q0, QD0, 0.1, 1e-3, limits="wrap")
+
+
+# ------------------------------------------------------------------------------ contacts
+FEET = ["FL_FOOT", "FR_FOOT", "HL_FOOT", "HR_FOOT"]
+
+
+@pytest.fixture(scope="module")
+def standing():
+    """Solo-12 on four point feet at z = 0, knees bent, with the joint torques that hold it (static equilibrium
+    ``N = Sᵀ τ + Jᵀ λ`` with the base unactuated, the smallest contact forces) plus a PD on the joints."""
+    from liescrew import Robot
+
+    solo = Robot.from_urdf(robots.find("solo12"), floating=True)
+    q0 = solo.neutral()
+    q0[7:] = [0, 0.8, -1.6, 0, 0.8, -1.6, 0, -0.8, 1.6, 0, -0.8, 1.6]
+    q0[2] = -min(solo.link_pose(q0, f)[2, 3] for f in FEET)
+    J = np.concatenate([solo.jacobian(q0, f, "local_world_aligned")[3:] for f in FEET])
+    N = solo.gravity_vector(q0)
+    lam = np.linalg.lstsq(J[:, :6].T, N[:6], rcond=None)[0]
+    tau0 = N - J.T @ lam
+    assert np.abs(tau0[:6]).max() < 1e-12  # the base needs no actuation
+
+    def torque(t, q, qd):
+        tau = np.broadcast_to(tau0, qd.shape).copy()
+        tau[..., 6:] += 5.0 * (q0[7:] - q[..., 7:]) - 0.1 * qd[..., 6:]
+        return tau
+
+    return solo, q0, torque, lam
+
+
+def test_solo_stands_on_four_feet(standing):
+    """Under gravity, held by its feet and the standing torques, the base does not move (measured over 5 s at
+    dt = 1e-3 in benchmarks/TASKSPACE.md; here 0.2 s to keep the suite fast), and each foot carries a quarter of
+    the weight."""
+    solo, q0, torque, lam = standing
+    contacts = [(f, "point", "local_world_aligned") for f in FEET]
+    traj = simulate(solo, q0, np.zeros(solo.nv), 0.2, 1e-3, torque=torque, contacts=contacts)
+    assert np.abs(traj.q[:, 2] - q0[2]).max() <= 1e-9
+    assert traj.drift.max() <= 1e-9
+    weight = solo.total_mass * 9.81
+    np.testing.assert_allclose(traj.contact_forces[-1].reshape(4, 3)[:, 2], weight / 4, rtol=1e-9)
+    np.testing.assert_allclose(traj.contact_forces[0], lam, atol=1e-9)
+
+
+def test_solo_pushed_keeps_its_feet_and_the_stabilisation_bounds_the_drift(standing):
+    """A random push (projected on the contacts by an inelastic impact): the robot moves, the feet stay (drift
+    bounded by Baumgarte's kp, kd), and the recorded forces and accelerations satisfy M q̈ + h = τ + Jᵀ λ."""
+    solo, q0, torque, _ = standing
+    contacts = [(f, "point", "local_world_aligned") for f in FEET]
+    v, _ = solo.impulse_dynamics(q0, np.random.default_rng(3).normal(size=solo.nv), contacts)
+    traj = simulate(solo, q0, v, 0.1, 1e-3, torque=torque, contacts=contacts)
+    assert np.ptp(traj.q[:, 2]) > 1e-4  # it moves
+    assert traj.drift.max() <= 1e-6
+    k = 50
+    J = np.concatenate([solo.jacobian(traj.q[k], f, "local_world_aligned")[3:] for f in FEET])
+    lhs = solo.mass_matrix(traj.q[k]) @ traj.qdd[k] + solo.inverse_dynamics(traj.q[k], traj.qd[k], np.zeros(18))
+    np.testing.assert_allclose(lhs, traj.tau[k] + J.T @ traj.contact_forces[k], atol=1e-8)
+
+
+def _link(name, mass, length):
+    return (f'<link name="{name}"><inertial><origin xyz="{length / 2} 0 0"/><mass value="{mass}"/>'
+            f'<inertia ixx="0.001" ixy="0" ixz="0" iyy="{mass * length ** 2 / 12}" iyz="0" '
+            f'izz="{mass * length ** 2 / 12}"/></inertial></link>')
+
+
+def _joint(name, parent, child, x):
+    return (f'<joint name="{name}" type="continuous"><parent link="{parent}"/><child link="{child}"/>'
+            f'<origin xyz="{x} 0 0"/><axis xyz="0 1 0"/></joint>')
+
+
+FOUR_BAR = ('<robot name="four_bar"><link name="ground"/>' + _link("crank", 1.0, 0.3) + _link("coupler", 0.8, 0.6)
+            + _link("rocker", 1.2, 0.5) + '<link name="pin"/>' + _joint("a", "ground", "crank", 0.0)
+            + _joint("b", "crank", "coupler", 0.3) + _joint("c", "coupler", "rocker", 0.6)
+            + '<joint name="tip" type="fixed"><parent link="rocker"/><child link="pin"/><origin xyz="0.5 0 0"/>'
+            '</joint></robot>')
+
+
+def test_a_four_bar_linkage_is_a_tree_plus_a_loop_constraint():
+    """A planar 3R chain (three parallel axes, a robot of the test's own making) with its tip pinned to the ground
+    is a four-bar linkage, one degree of freedom. The pin's out-of-plane row is redundant (J M⁻¹ Jᵀ is singular:
+    the rank-revealing solve drops it); the pin's force does no work, so K + P is conserved; the pin holds."""
+    from liescrew import Robot
+
+    robot = Robot.from_urdf_string(FOUR_BAR)
+    q0 = np.array([1.2, -1.6, -1.5])
+    contacts = [("pin", "point", "local_world_aligned")]
+    v, _ = robot.impulse_dynamics(q0, np.array([3.0, 0.0, 0.0]), contacts)
+    assert np.abs(v).max() > 0.5  # the linkage moves
+    traj = simulate(robot, q0, v, 1.0, 1e-3, contacts=contacts)
+    assert np.ptp(traj.q[:, 0]) > 0.1
+    assert traj.drift.max() <= 1e-7
+    E = traj.energy
+    assert np.abs(E - E[0]).max() <= 1e-6 * max(1.0, np.abs(traj.kinetic).max())
+
+
+# ------------------------------------------------------------------------------ the command line
+def test_cli_simulate_with_contacts_and_what_it_calls_conserved(capsys):
+    from liescrew.cli import main
+
+    solo = str(robots.find("solo12"))
+    bent = "FL_HFE=0.8,FL_KFE=-1.6,FR_HFE=0.8,FR_KFE=-1.6,HL_HFE=-0.8,HL_KFE=1.6,HR_HFE=-0.8,HR_KFE=1.6"
+    feet = [x for f in FEET for x in ("--contact", f)]
+    assert main(["simulate", solo, "--floating", "--t", "0.02", "--quiet", "--q0", bent] + feet) == 0
+    out = capsys.readouterr().out
+    assert "4 contacts: FL_FOOT (point)" in out and "constraint drift max |e(q)|: " in out
+    assert "spatial momentum about the world origin: not conserved (gravity acts on the robot)" in out
+    # free flight from rest: the momentum is conserved and starts at 0, so its change is absolute, never ÷ 0
+    assert main(["simulate", solo, "--floating", "--gravity", "0,0,0", "--t", "0.01", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "conserved (no gravity, no contacts)" in out and "(absolute: the start is 0" in out
+    assert "e+2" not in out.split("spatial momentum")[1].split("\n")[0]  # no 1e+282 from a division by 0
+    # friction: energy is reported as dissipated, not as conserved
+    assert main(["simulate", str(robots.find("3r")), "--t", "0.05", "--friction", "--quiet"]) == 0
+    assert "not conserved" in capsys.readouterr().out
+    assert main(["simulate", solo, "--floating", "--contact", "FL_FOOT:line"]) == 2
+    assert "the kind after ':' must be 'point' or 'frame'" in capsys.readouterr().err
+    assert main(["simulate", str(robots.find("3r")), "--t", "1.5", "--q0", "0.3,0.8,-0.5", "--qd0", "0.5,-0.5,1",
+                 "--limits", "error", "--quiet"]) == 2
+    assert "joint 'joint2' left its URDF limits" in capsys.readouterr().err
+
+
+def test_cli_dynamics_prints_the_task_frame(capsys):
+    from liescrew import Robot
+    from liescrew.cli import main
+
+    path = str(robots.find("panda"))
+    q = "0,0.3,0,-1.5,0,1.8,0.7,0.01,0.01"
+    qd = "0.1,0.2,-0.3,0.1,0.5,-0.2,0.3,0,0"
+    assert main(["dynamics", path, "--q", q, "--qd", qd, "--link", "panda_hand", "--json"]) == 0
+    import json
+
+    task = json.loads(capsys.readouterr().out)["task"]
+    robot = Robot.from_urdf(path)
+    qv, qdv = np.array(q.split(","), float), np.array(qd.split(","), float)
+    lwa = "local_world_aligned"
+    np.testing.assert_allclose(task["velocity"], robot.frame_velocity(qv, qdv, "panda_hand", lwa), atol=1e-12)
+    np.testing.assert_allclose(task["classical_acceleration"], robot.frame_acceleration(
+        qv, qdv, np.zeros(9), "panda_hand", lwa, "classical"), atol=1e-12)
+    np.testing.assert_allclose(task["Lambda"], robot.operational_space_inertia(qv, "panda_hand", lwa), rtol=1e-12)
+    assert main(["dynamics", path, "--q", q, "--link", "panda_hand", "--frame", "local"]) == 0
+    out = capsys.readouterr().out
+    assert "link 'panda_hand', frame 'local'" in out and "Λ = (J M⁻¹ Jᵀ)⁻¹ (operational-space inertia)" in out
+    assert main(["dynamics", str(robots.find("3r")), "--link", "tool"]) == 0  # Λ is singular for a 3-dof arm
+    assert "Λ = (J M⁻¹ Jᵀ)⁻¹: not defined here" in capsys.readouterr().out
+    assert main(["dynamics", str(robots.find("3r")), "--link", "tol"]) == 2
+    assert "no link named 'tol'" in capsys.readouterr().err
+
+
+def test_talos_stands_on_two_soles():
+    """A humanoid on two 6-D sole contacts (welds, link axes) under gravity, with its standing torques (the
+    smallest sole wrenches that carry it, from the base's rows): the base stays put, each sole carries half the
+    weight."""
+    from liescrew import Robot
+
+    talos = Robot.from_urdf(robots.find("talos_full_v2"), floating=True)
+    soles = ["left_sole_link", "right_sole_link"]
+    contacts = [(s, "frame", "local_world_aligned") for s in soles]
+    q0 = talos.neutral()
+    q0[7:] = np.clip(q0[7:], np.nan_to_num(talos.lower, nan=-np.inf), np.nan_to_num(talos.upper, nan=np.inf))
+    q0[2] = -min(talos.link_pose(q0, s)[2, 3] for s in soles)
+    J = np.concatenate([talos.jacobian(q0, s, "local_world_aligned") for s in soles])
+    N = talos.gravity_vector(q0)
+    lam = np.linalg.lstsq(J[:, :6].T, N[:6], rcond=None)[0]
+    tau0 = N - J.T @ lam
+    assert np.abs(tau0[:6]).max() < 1e-9
+    traj = simulate(talos, q0, np.zeros(talos.nv), 0.03, 1e-3, torque=tau0, contacts=contacts)
+    assert np.abs(traj.q[:, :3] - q0[:3]).max() <= 1e-9
+    assert traj.drift.max() <= 1e-9
+    f = traj.contact_forces[-1].reshape(2, 6)[:, 5]  # the vertical forces (m, f): f_z last
+    np.testing.assert_allclose(f.sum(), talos.total_mass * 9.81, rtol=1e-9)
+    np.testing.assert_allclose(f, talos.total_mass * 9.81 / 2, rtol=1e-4)  # Talos is not exactly symmetric

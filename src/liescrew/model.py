@@ -24,6 +24,7 @@ from . import compiled as _compiled
 from . import jacobian as _jacobian
 from .policy import governed
 from .space import PIVOT_RTOL, FixedSpace, FloatingSpace
+from .taskspace import TaskSpaceMethods
 
 Array = NDArray[np.float64]
 Method = Literal["recursive", "lagrange"]
@@ -42,7 +43,7 @@ def _declines(*states) -> None:
 
 @governed
 @dataclass(frozen=True, eq=False)
-class Robot:
+class Robot(TaskSpaceMethods):
     """A kinematic tree of 1-DoF joints (revolute, continuous, prismatic), fixed to the world at its root link,
     or, with ``floating=True``, hanging from a free root body (``base_inertia``, see :mod:`liescrew.floating`).
 
