@@ -56,6 +56,8 @@ def argument(r, name: str, p: inspect.Parameter, lead: tuple[int, ...]):
         return link_of(r)
     if name == "links":
         return [link_of(r)]
+    if name == "contacts":  # a point contact at the last link
+        return [(link_of(r), "point", "world")]
     raise AssertionError(f"the test knows no value for parameter {name!r}: teach argument() about it")
 
 
@@ -101,7 +103,7 @@ def spoil(r, xs: dict[str, np.ndarray], rows: dict[int, str]) -> dict[str, np.nd
 
 @pytest.fixture(scope="module")
 def fixed():
-    return Robot.from_urdf_string(random_robot.random_urdf(4, seed=3, tree=True), backend="compiled")
+    return Robot.from_urdf_string(random_robot.random_urdf(7, seed=3, tree=False), backend="compiled")
 
 
 @pytest.fixture(scope="module")
