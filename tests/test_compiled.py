@@ -18,6 +18,7 @@ import pytest
 import numba  # noqa: F401  (part of the test extra: a missing numba is an install error, never a skip)
 
 from liescrew import Robot, codegen, compiled, random_robot, robots
+from liescrew.errors import CacheWarning
 
 BACKENDS = ("generic", "compiled", "numba")
 
@@ -230,10 +231,14 @@ def test_a_corrupt_cache_file_is_rebuilt(tmp_path, monkeypatch):
     (f,) = tmp_path.rglob("crba.py")
     good = f.read_text()
     f.write_text(good.replace("+", "-", 5))  # a damaged body: its hash no longer matches
-    assert rel(Robot.from_urdf(robots.find("3r"), backend="compiled").mass_matrix(q), want) < 1e-12
+    monkeypatch.setattr(compiled, "_WARNED", set())
+    with pytest.warns(CacheWarning, match="discarded a damaged cache file"):
+        assert rel(Robot.from_urdf(robots.find("3r"), backend="compiled").mass_matrix(q), want) < 1e-12
     assert f.read_text() == good
     f.write_text("garbage")
-    assert rel(Robot.from_urdf(robots.find("3r"), backend="compiled").mass_matrix(q), want) < 1e-12
+    monkeypatch.setattr(compiled, "_WARNED", set())
+    with pytest.warns(CacheWarning, match="discarded a damaged cache file"):
+        assert rel(Robot.from_urdf(robots.find("3r"), backend="compiled").mass_matrix(q), want) < 1e-12
 
 
 def test_a_changed_robot_gets_new_code(tmp_path, monkeypatch):

@@ -218,7 +218,8 @@ def _compile(args: argparse.Namespace) -> int:
     from . import Robot, compiled
 
     try:
-        robot = Robot.from_urdf(args.urdf, backend=args.backend or "")
+        robot = Robot.from_urdf(args.urdf, backend=args.backend or "", floating=args.floating,
+                                mimic=args.mimic)
     except (FileNotFoundError, URDFError, ValueError) as e:
         print(f"liescrew compile: {e}", file=sys.stderr)
         return 2
@@ -231,13 +232,21 @@ def _compile(args: argparse.Namespace) -> int:
         print(f"wrote {args.python}: mass_matrix, coriolis_matrix, gravity_vector, inverse_dynamics, "
               f"forward_dynamics of {robot.name} ({robot.dof} dof), NumPy and math only")
         return 0
-    print(f"{robot.name}: {robot.dof} dof, backend {robot.backend!r}")
-    for name in compiled.kernels_for(robot):
+    names = compiled.kernels_for(robot)
+    print(f"{robot.name}: {robot.dof} dof{', floating base' if robot.floating else ''}, backend {robot.backend!r}, "
+          f"{len(names)} kernels", flush=True)
+    for i, name in enumerate(names, 1):
+        # the line is shown before the work (a large kernel takes minutes), finished after it
+        print(f"  [{i}/{len(names)}] {name:<16} ", end="", flush=True)
         t0 = time.perf_counter()
-        k = robot._kernel(name)
+        k = None
+        if robot.backend != "generic":  # ahead of time: the default numba waits here instead of in the background
+            k = robot._compiled.get(robot, name, robot.backend, wait=True)
+            if k is None and robot.backend == "numba":
+                k = robot._compiled.get(robot, name, "compiled")
         dt = time.perf_counter() - t0
         what = "generic kernels (too large to generate)" if k is None else f"{k.ops} operations, {k.how}"
-        print(f"  {name:<9} {what:<36} {dt:6.2f} s  {'' if k is None else k.path}")
+        print(f"{what:<36} {dt:6.2f} s  {'' if k is None or k.path is None else k.path}", flush=True)
     return 0
 
 
@@ -704,6 +713,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("urdf", help="URDF file")
     p.add_argument("--backend", choices=("compiled", "numba"), help="default: numba where installed")
     p.add_argument("--python", metavar="OUT.py", help="write a standalone module instead")
+    p.add_argument("--floating", action="store_true", help="the root link is a free body (floating base)")
+    p.add_argument("--mimic", action="store_true", help="<mimic> joints follow their joint (fewer coordinates)")
     p.set_defaults(func=_compile)
 
     p = sub.add_parser("dynamics", help="M, C, N and τ (or q̈ for a given τ) at one state",
@@ -832,6 +843,20 @@ def _negative_values(argv: list[str]) -> list[str]:
     return out
 
 
+def _show_notices() -> None:
+    """The library's notices (logger ``liescrew``, INFO and above) on stderr, one line each: the library
+    itself never prints."""
+    import logging
+
+    logger = logging.getLogger("liescrew")
+    if not any(getattr(h, "_liescrew_cli", False) for h in logger.handlers):
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter("liescrew: %(message)s"))
+        handler._liescrew_cli = True
+        logger.addHandler(handler)
+        logger.setLevel(logging.INFO)
+
+
 def main(argv: list[str] | None = None) -> int:
     """The ``liescrew`` command. Exit status: 0 done, 1 a check failed (or an internal error, in one line), 2 a
     user error (one line naming the argument or the file). Never a traceback (``LIESCREW_DEBUG=1`` shows it)."""
@@ -839,6 +864,7 @@ def main(argv: list[str] | None = None) -> int:
 
     parser = build_parser()
     args = parser.parse_args(_negative_values(list(sys.argv[1:] if argv is None else argv)))
+    _show_notices()
     if not getattr(args, "func", None):
         parser.print_help(sys.stderr)
         return 2

@@ -23,14 +23,21 @@ import numpy as np
 Const = float
 
 
+class TooLarge(Exception):
+    """Raised while recording once a program has more nodes than its ``limit``: the code is not worth making."""
+
+
 class Program:
     """A recorded straight-line program: ``ops[i] = (op, args)``, args are node indices (int) or constants
-    (float, tagged as ``("c", value)``). Node ``i`` is computed from earlier nodes only."""
+    (float, tagged as ``("c", value)``). Node ``i`` is computed from earlier nodes only.
 
-    def __init__(self) -> None:
+    ``limit``: recording stops with :class:`TooLarge` once the program has this many nodes (``None``: no bound)."""
+
+    def __init__(self, limit: int | None = None) -> None:
         self.ops: list[tuple] = []
         self.memo: dict[tuple, Sym] = {}
         self.inputs: list[tuple[str, int]] = []  # node i is input (array name, index)
+        self.limit = limit
 
     def input(self, name: str, index: int) -> "Sym":
         s = self._new(("in", name, index))
@@ -40,6 +47,8 @@ class Program:
     def _new(self, key: tuple) -> "Sym":
         s = self.memo.get(key)
         if s is None:
+            if self.limit is not None and len(self.ops) >= self.limit:
+                raise TooLarge(f"more than {self.limit} nodes")
             s = Sym(self, len(self.ops))
             self.ops.append(key)
             self.memo[key] = s

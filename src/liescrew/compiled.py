@@ -16,7 +16,22 @@ either no file or a whole one.
 
 Generation is bounded: a kernel whose program has more than :data:`MAX_OPS` assignments (or, for numba,
 :data:`MAX_NUMBA_OPS`) falls back to the next path (numba → compiled → generic); ``benchmarks/RESULTS.md`` has
-the measurements these limits come from.
+the measurements these limits come from. The size is estimated from the tree first (:func:`estimate_ops`), so
+a kernel far above a limit is never traced.
+
+The cache is never needed for a correct answer: a folder that cannot be written (or a path that is a file) is
+worked around in memory, with one :class:`~liescrew.errors.CacheWarning` naming it; a damaged file — liescrew's
+own or numba's (``*.nbi``, ``*.nbc``) — is discarded and rebuilt, with a warning.
+
+First use (the default backend, numba, asked for by nobody in particular): a call never waits for numba. The
+first calls are served by the generic kernels (or by the ``compiled`` code where its module is cached) while a
+background process, one at a time and at a lower priority, generates the kernel and compiles it into numba's
+cache; the robot then switches to numba (:meth:`Compiled.tier` says what serves a kernel now). A process that
+ends first stops its background process: numba writes each cache file whole (a temporary name, then a rename),
+and the entry is marked ready only once every function of the kernel is in it. ``LIESCREW_WAIT_FOR_NUMBA=1``
+(or :func:`wait_for_numba`) waits for numba instead; ``backend="numba"`` asked for by name always waits, and
+raises :class:`~liescrew.errors.BackendError` where numba cannot run, where the default degrades to
+``compiled`` with one :class:`~liescrew.errors.BackendWarning`.
 """
 
 from __future__ import annotations
@@ -24,18 +39,24 @@ from __future__ import annotations
 import functools
 import hashlib
 import importlib.util
+import logging
 import os
 import struct
 import sys
 import tempfile
 import threading
 import time
+import types
+import warnings
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
 from . import aba, codegen, coriolis, crba, derivatives, rnea
+from .errors import BackendError, BackendWarning, CacheWarning
+
+log = logging.getLogger("liescrew")
 
 BACKENDS = ("generic", "compiled", "numba")
 FORMAT = 4  # bump when the generated code changes shape: old cache entries are then never read
@@ -82,7 +103,9 @@ def equal_chunk(B: int, chunk: int) -> int:
 
 NUMBA_CHUNK = 1 << 16  # configurations per call of a numba batch (its output stays a few MB)
 PARALLEL_MIN = 4096  # numba batches of at least this many configurations use every core
-SLOW_COMPILE = 2.0  # seconds: a first call that compiles for longer says so once on stderr
+SLOW_COMPILE = 2.0  # seconds: a generation or numba compile that takes longer says so once (logging, INFO)
+BACKGROUND_DELAY = 1.0  # seconds after a kernel's first use before its background compile starts (a short
+# script that ends sooner never starts one)
 
 # kernel name -> (batch-last kernel, its arguments, what it returns)
 KERNELS: dict[str, tuple[Callable, tuple[str, ...]]] = {
@@ -101,23 +124,77 @@ def kernels_for(robot) -> tuple[str, ...]:
 
 
 def numba_available() -> bool:
+    """Whether numba is installed (not whether it imports: :func:`import_numba`)."""
     return importlib.util.find_spec("numba") is not None
 
 
+class _Default(str):
+    """The default backend's name, ``"numba"``: asked for by nobody in particular, so it is served in tiers
+    (a call never waits for numba) and a numba that cannot run degrades to ``"compiled"`` with a warning. It
+    equals ``"numba"`` in every comparison."""
+
+    __slots__ = ()
+
+
+def implicit(backend: str) -> bool:
+    """Whether ``backend`` is the default numba (not asked for by name)."""
+    return type(backend) is _Default
+
+
+_NUMBA: list = []  # [numba] or [why it cannot be imported], once tried
+
+
+def import_numba():
+    """numba, imported once per process; :class:`BackendError` saying why where it cannot be (a numba built
+    for another NumPy raises ImportError, sometimes something else)."""
+    if not _NUMBA:
+        try:
+            import numba
+        except Exception as e:  # noqa: BLE001  (whatever a broken install raises is the reason to give)
+            _NUMBA.append(f"{type(e).__name__}: {e}")
+        else:
+            _NUMBA.append(numba)
+    got = _NUMBA[0]
+    if isinstance(got, str):
+        raise BackendError(f"numba is installed but cannot be imported ({got})")
+    return got
+
+
+def _numba_broken() -> str | None:
+    """Why numba cannot run in this process, if that is known already."""
+    return _NUMBA[0] if _NUMBA and isinstance(_NUMBA[0], str) else None
+
+
 def default_backend() -> str:
-    """``$LIESCREW_BACKEND`` if set, else ``"numba"`` where numba is installed, else ``"compiled"``."""
+    """``$LIESCREW_BACKEND`` if set, else ``"numba"`` where numba is installed (and not known to be broken),
+    else ``"compiled"``."""
     env = os.environ.get("LIESCREW_BACKEND")
     if env:
         return check_backend(env, "LIESCREW_BACKEND")
-    return "numba" if numba_available() else "compiled"
+    return _Default("numba") if numba_available() and _numba_broken() is None else "compiled"
 
 
 def check_backend(backend: str, what: str = "backend") -> str:
+    """``backend`` if it is one of :data:`BACKENDS` and can run here. ``"numba"`` asked for by name is imported
+    now: one that is missing or broken raises :class:`BackendError` (a ``ValueError``) saying why."""
+    if implicit(backend):
+        return backend
     if backend not in BACKENDS:
         raise ValueError(f"{what} must be one of {', '.join(map(repr, BACKENDS))}, got {backend!r}")
-    if backend == "numba" and not numba_available():
-        raise ValueError(f'{what}="numba" needs numba: pip install -e ".[fast]" (or use "compiled")')
-    return backend
+    if backend == "numba":
+        if not numba_available():
+            raise BackendError(f'{what}="numba" needs numba: pip install -e ".[fast]" (or use "compiled")')
+        try:
+            import_numba()
+        except BackendError as e:
+            raise BackendError(f'{what}="numba": {e}; use "compiled" (the same generated code, without numba) '
+                               "or repair numba") from None
+    return str(backend)
+
+
+def wait_requested() -> bool:
+    """``$LIESCREW_WAIT_FOR_NUMBA`` is set (and not ``0``): the default backend waits for numba at first use."""
+    return os.environ.get("LIESCREW_WAIT_FOR_NUMBA", "") not in ("", "0")
 
 
 def cache_dir() -> Path:
@@ -180,46 +257,91 @@ class Kernel:
                 or self.ops / self.bodies * (100 / b) ** 0.25 <= ROWS_LINES_PER_BODY[self.name])
 
 
+_MISSING = object()
+
+
 class Compiled:
     """The kernels of one robot, generated lazily (only those a call needs) and kept for the robot's life.
 
-    Held by :class:`liescrew.Robot`; pickling drops the compiled functions (they are rebuilt from the cache)."""
+    Held by :class:`liescrew.Robot`; pickling drops the compiled functions (they are rebuilt from the cache).
+    On the default numba (:func:`implicit`) a kernel is served in tiers: see the module's docstring."""
 
     def __init__(self) -> None:
         self._kernels: dict[tuple[str, str], Kernel | None] = {}
         self.fast: dict[str, Callable] = {}  # kernel name -> the robot's one-configuration shortcut (Robot._fast)
-        self._lock = threading.Lock()
+        self._lock = threading.RLock()
+        self._ready = threading.Condition(self._lock)
+        self._pending: set[str] = set()  # kernels whose numba is being made in the background
         self.told = False
 
     def __reduce__(self):
         return (Compiled, ())
 
-    def get(self, robot, name: str, backend: str) -> Kernel | None:
-        """The compiled kernel, or ``None`` where the robot is too large for ``backend`` (use the next one)."""
-        key = (name, backend)
-        if key not in self._kernels:
+    def get(self, robot, name: str, backend: str, wait: bool = False) -> Kernel | None:
+        """The compiled kernel, or ``None`` where the robot is too large for ``backend`` (use the next one).
+        On the default numba, unless ``wait`` (or ``$LIESCREW_WAIT_FOR_NUMBA``), what serves the kernel
+        until numba is ready (``None``: the generic kernels)."""
+        k = self._kernels.get((name, backend), _MISSING)
+        if k is _MISSING:
             with self._lock:
-                if key not in self._kernels:
-                    self._kernels[key] = self._build(robot, name, backend)
-        return self._kernels[key]
+                k = self._kernels.get((name, backend), _MISSING)
+                if k is _MISSING:
+                    if backend == "numba" and implicit(robot.backend) and not (wait or wait_requested()):
+                        k = self._start_tiers(robot, name)
+                    else:
+                        k = self._build(robot, name, backend)
+                    self._kernels[(name, backend)] = k
+        return k
+
+    def tier(self, name: str) -> str:
+        """What serves kernel ``name`` now: ``"numba"``, ``"compiled"``, ``"generic"`` (the kernels on NumPy
+        arrays), or ``"unused"`` (not called yet)."""
+        with self._lock:
+            if not any(key[0] == name for key in self._kernels):
+                return "unused"
+            for backend in ("numba", "compiled"):
+                k = self._kernels.get((name, backend))
+                if k is not None:
+                    return "numba" if k.how == "numba" else "compiled"
+            return "generic"
+
+    def wait(self, names=None, timeout: float | None = None) -> bool:
+        """Waits until no kernel (of ``names``, default all) is being compiled in the background; ``False`` if
+        ``timeout`` seconds passed first."""
+        end = None if timeout is None else time.monotonic() + timeout
+        with self._ready:
+            while self._pending & (set(names) if names is not None else self._pending):
+                left = None if end is None else end - time.monotonic()
+                if left is not None and left <= 0:
+                    return False
+                self._ready.wait(left)
+        return True
 
     def status(self, robot) -> dict:
         """What is cached on disk for this robot: ``{kernel: bool}``, and where."""
         folder = robot_folder(robot)
-        return {"folder": str(folder), **{k: _read(folder / f"{k}.py") is not None for k in kernels_for(robot)}}
+        return {"folder": str(folder), **{k: _read(folder / f"{k}.py", quiet=True) is not None
+                                          for k in kernels_for(robot)}}
 
-    def _build(self, robot, name: str, backend: str) -> Kernel | None:
+    def _build(self, robot, name: str, backend: str, eager: bool = False) -> Kernel | None:
         t0 = time.perf_counter()
+        limit = MAX_NUMBA_OPS if backend == "numba" else MAX_OPS
         try:
-            path, ops, n_out = module_file(robot, name)
+            mod, path, ops, n_out, made = load_module(robot, name, limit)
         except ArithmeticError:  # a constant division by zero (a body that moves no mass): the generic path reports it
             return None
-        if ops > MAX_OPS or (backend == "numba" and ops > MAX_NUMBA_OPS):
+        if mod is None:  # too large for this backend
             return None
-        mod = _import(path)
         if backend == "numba":
-            single, batch, fast = _numba(mod, name, n_out, robot)
+            try:
+                single, batch, fast, compiled_now = _numba_kernel(mod, name, n_out, robot, path, eager)
+            except BackendError as e:
+                if not implicit(robot.backend):
+                    raise
+                _warn_backend(str(e))
+                return None
             how, chunk = "numba", NUMBA_CHUNK
+            made = made or compiled_now
         else:
             chunk = rows_chunk(getattr(mod, f"{name.upper()}_ROWS_REGISTERS"))
             single, batch, fast = _python(mod, name, n_out, robot, chunk)
@@ -227,35 +349,281 @@ class Compiled:
             if ops > MAX_ROWS_OPS.get(name, MAX_OPS):
                 batch = None  # batches: the generic kernels are faster
         k = Kernel(name, n_out, single, batch, path, ops, how, fast, chunk, robot.dof + robot.floating)
-        if backend == "numba":  # compile now (numba compiles at the first call), from its cache where it has one
-            k.single(*[robot.neutral() if a == "q" else np.zeros(robot.nv) for a in KERNELS[name][1]])
         dt = time.perf_counter() - t0
-        if dt > SLOW_COMPILE and not self.told:
+        if made and dt > SLOW_COMPILE and not self.told:  # only when something was generated or compiled
             self.told = True
-            print(f"liescrew: compiled {name} for {robot.name} ({ops} operations, {backend}) in {dt:.1f} s; "
-                  f"it is cached in {path.parent} (`liescrew compile` does this ahead of time)", file=sys.stderr)
+            log.info("compiled %s for %s (%d operations, %s) in %.1f s; it is cached in %s (`liescrew compile` "
+                     "does this ahead of time)", name, robot.name, ops, how, dt,
+                     path.parent if path is not None else "memory only")
         return k
+
+    # ----------------------------------------------------------------- tiers (the default numba)
+    def _start_tiers(self, robot, name: str) -> Kernel | None:
+        """The kernel's first tier, and its numba queued in the background. Called under the lock."""
+        if _numba_broken() is not None:
+            return None  # the warning was given: the robot runs on "compiled"
+        folder = robot_folder(robot)
+        if not _usable(folder):  # nowhere to hand numba's code over: the compiled code, in memory
+            return None
+        body = _read(folder / f"{name}.py")
+        ops = _header_numbers(body)[0] if body is not None else None
+        size = ops if ops is not None else estimate_ops(robot, name)
+        if size > MAX_OPS:
+            self._kernels[(name, "compiled")] = None
+            return None  # the generic kernels, for good
+        first = None
+        if ops is not None:  # the module is on disk: the compiled code is at hand (Python reads its .pyc)
+            first = self._build(robot, name, "compiled")
+        self._kernels[(name, "compiled")] = first  # until the background is done: None means generic
+        if ops is not None and (ops > MAX_NUMBA_OPS or _marked(folder, name)):
+            if ops > MAX_NUMBA_OPS:
+                return None  # the compiled code, for good
+            kind = "load"  # numba's cache has it whole: loaded by the background thread, no process
+        else:
+            kind = "make"
+        self._pending.add(name)
+        _enqueue(self, robot, name, kind)
+        log.debug("%s of %s: served by the %s tier while numba is made in the background (%s)", name,
+                  robot.name, "compiled" if first is not None else "generic", kind)
+        return None
+
+    def _finish(self, robot, name: str, error: str | None) -> None:
+        """The background is done with kernel ``name`` (``error``: why numba could not): switch tiers."""
+        k = kc = None
+        try:
+            if error is None:
+                k = self._build(robot, name, "numba")
+            else:
+                _warn_backend(error)
+            if k is None:
+                kc = self._build(robot, name, "compiled")
+        except Exception as e:  # noqa: BLE001  (the tier in use keeps serving; say why it stays)
+            _warn_backend(f"numba kernel {name} of {robot.name} could not be loaded ({type(e).__name__}: {e})")
+            with self._lock:
+                self._pending.discard(name)
+                self._ready.notify_all()
+            return
+        with self._lock:
+            self._kernels[(name, "numba")] = k
+            self._kernels[(name, "compiled")] = kc
+            self.fast.pop(name, None)  # the robot's shortcut is rebuilt from the new tier at its next call
+            self._pending.discard(name)
+            self._ready.notify_all()
+        time.sleep(0.05)  # a call that read the old tier just before the switch may have stored its shortcut
+        self.fast.pop(name, None)
+        log.debug("%s of %s: now served by %s", name, robot.name, self.tier(name))
+
+
+def wait_for_numba(robot, timeout: float | None = None) -> bool:
+    """Waits until the robot's kernels compiled in the background (the default backend's first use) are
+    ready and in use; ``False`` if ``timeout`` seconds passed first. ``$LIESCREW_WAIT_FOR_NUMBA=1`` makes
+    every first call wait instead."""
+    return robot._compiled.wait(timeout=timeout)
+
+
+# ---------------------------------------------------------------------------------------------------------
+# the background: one thread per process runs the jobs, one process at a time
+
+
+_JOBS: list = []  # (compiled, robot, name, kind, queued at)
+_JOBS_READY = threading.Condition()
+_WORKER: list = []
+_CHILDREN: set = set()
+_EXITING: list = []
+_CHILD = ("import pickle, sys\n"
+          "path, blob = pickle.loads(sys.stdin.buffer.read())\n"
+          "sys.path[:] = path\n"
+          "from liescrew.compiled import _child\n"
+          "_child(blob)\n")
+
+
+def _enqueue(owner: Compiled, robot, name: str, kind: str) -> None:
+    with _JOBS_READY:
+        _JOBS.append((owner, robot, name, kind, time.monotonic()))
+        if not _WORKER:
+            t = threading.Thread(target=_work, name="liescrew-numba", daemon=True)
+            _WORKER.append(t)
+            t.start()
+        _JOBS_READY.notify()
+
+
+def _work() -> None:
+    while not _EXITING:
+        with _JOBS_READY:
+            while not _JOBS:
+                _JOBS_READY.wait()
+            first = _JOBS[0][4]
+        time.sleep(max(0.0, first + BACKGROUND_DELAY - time.monotonic()))
+        with _JOBS_READY:
+            jobs, _JOBS[:] = list(_JOBS), []
+        groups: dict[int, list] = {}
+        for job in jobs:
+            groups.setdefault(id(job[0]), []).append(job)
+        for group in groups.values():
+            owner, robot = group[0][0], group[0][1]
+            make = [name for _, _, name, kind, _ in group if kind == "make"]
+            errors = _run_child(robot, make) if make else {}
+            if _EXITING:
+                return
+            for _, _, name, _, _ in group:
+                owner._finish(robot, name, errors.get(name))
+
+
+def _run_child(robot, names: list[str]) -> dict[str, str | None]:
+    """Generates and compiles ``names`` in a separate process (the GIL stays free): ``{name: error or None}``."""
+    import pickle
+    import subprocess
+
+    t0 = time.perf_counter()
+    try:
+        payload = pickle.dumps((list(sys.path), pickle.dumps((robot, names, str(cache_dir())))))
+        proc = subprocess.Popen([sys.executable, "-c", _CHILD], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE)
+    except Exception as e:  # noqa: BLE001
+        return {n: f"the background compile could not start ({type(e).__name__}: {e})" for n in names}
+    _CHILDREN.add(proc)
+    try:
+        out, err = proc.communicate(payload)
+    finally:
+        _CHILDREN.discard(proc)
+    if _EXITING:
+        return {}
+    import json
+
+    got: dict[str, str | None] = {}
+    for line in out.decode(errors="replace").splitlines():
+        try:
+            rec = json.loads(line)
+        except ValueError:
+            continue
+        got[rec["name"]] = rec.get("error")
+        if rec.get("import") and not _NUMBA:  # numba cannot be imported here either: new robots run "compiled"
+            _NUMBA.append(rec["import"])
+    for n in names:
+        if n not in got:
+            tail = err.decode(errors="replace").strip().splitlines()[-1:] or [f"exit status {proc.returncode}"]
+            got[n] = f"the background compile of {n} for {robot.name} ended without it ({tail[0]})"
+    log.info("numba compiled %s for %s in the background in %.1f s", ", ".join(names), robot.name,
+             time.perf_counter() - t0)
+    return got
+
+
+def _child(blob: bytes) -> None:
+    """The background process: builds each kernel on numba (everything compiled into its cache) and marks it
+    ready; one JSON line per kernel on stdout."""
+    import json
+    import pickle
+
+    try:
+        os.nice(10)  # the process that asked keeps the machine first
+    except (AttributeError, OSError):
+        pass
+    robot, names, folder = pickle.loads(blob)
+    os.environ["LIESCREW_CACHE_DIR"] = folder
+    try:
+        import_numba()
+    except BackendError as e:
+        for name in names:
+            print(json.dumps({"name": name, "error": str(e), "import": _NUMBA[0]}), flush=True)
+        return
+    for name in names:
+        error = None
+        try:
+            k = Compiled()._build(robot, name, "numba", eager=True)
+            if k is not None and k.path is not None:
+                _mark(k.path.parent, name)
+        except Exception as e:  # noqa: BLE001  (said by the process that asked, as a warning)
+            error = str(e) if isinstance(e, BackendError) else f"{type(e).__name__}: {e}"
+        print(json.dumps({"name": name, "error": error}), flush=True)
+
+
+def _stop_children() -> None:
+    _EXITING.append(True)
+    for proc in list(_CHILDREN):
+        try:
+            proc.kill()  # numba writes whole files only, and the entry is not marked: nothing half-written
+        except OSError:
+            pass
+
+
+def _after_fork() -> None:  # a forked child has no worker thread and no background processes of its own
+    _WORKER.clear()
+    _CHILDREN.clear()
+    _JOBS.clear()
+
+
+import atexit  # noqa: E402
+
+atexit.register(_stop_children)
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_after_fork)
+
+
+def _numba_stamp() -> str:
+    numba = import_numba()
+    return f"numba {numba.__version__} python {sys.version_info[0]}.{sys.version_info[1]}\n"
+
+
+def _marked(folder: Path, name: str) -> bool:
+    """Whether numba's cache holds every function of kernel ``name`` (marked by the process that compiled
+    it, for this numba and Python)."""
+    body = _read(folder / f"{name}.numba", quiet=True)
+    if body is None:
+        return False
+    try:
+        return body == _numba_stamp()
+    except BackendError:
+        return False
+
+
+def _mark(folder: Path, name: str) -> None:
+    _write(folder / f"{name}.numba", _numba_stamp(), "")
+
+
+_WARNED: set = set()
+
+
+def _warn_once(key, message: str, category) -> None:
+    if key not in _WARNED:
+        _WARNED.add(key)
+        warnings.warn(message, category, stacklevel=_outside())
+
+
+def _outside() -> int:
+    """The ``stacklevel`` of the first frame outside liescrew: a warning names the user's line."""
+    here = os.path.dirname(__file__)
+    frame, level = sys._getframe(2), 2
+    while frame is not None and os.path.dirname(frame.f_code.co_filename) == here:
+        frame, level = frame.f_back, level + 1
+    return level
+
+
+def _warn_backend(reason: str) -> None:
+    """One warning per process and reason: the default numba cannot run, the robot stays on "compiled"."""
+    _warn_once(("backend", reason), f"{reason}; running the 'compiled' backend instead (the same numbers; set "
+               "LIESCREW_BACKEND=compiled to choose it and silence this)", BackendWarning)
 
 
 # ---------------------------------------------------------------------------------------------------------
 # generation and the cache
 
 
-def trace(robot, name: str) -> tuple[codegen.Program, list]:
-    """Runs kernel ``name`` on tracer scalars: the program and its flattened outputs."""
+def trace(robot, name: str, limit: int | None = None) -> tuple[codegen.Program, list]:
+    """Runs kernel ``name`` on tracer scalars: the program and its flattened outputs (:class:`codegen.TooLarge`
+    once it records more than ``limit`` nodes)."""
     kernel, args = KERNELS[name]
-    p = codegen.Program()
+    p = codegen.Program(limit)
     arrays = [p.inputs_array(a, (robot.nq if a == "q" else robot.nv,)) for a in args]
     return p, codegen.flatten(kernel(robot, *arrays))
 
 
-def module_source(robot, name: str) -> tuple[str, int, int]:
+def module_source(robot, name: str, limit: int | None = None) -> tuple[str, int, int]:
     """The generated module of kernel ``name``: ``(source, assignments, outputs)``. It defines
     ``{name}_tuple(*args)`` (one configuration, Python floats), ``{name}_out(*args, out)`` (the same with an
     output array, for numba), ``{name}_rows(*args, out, regs)`` (NumPy rows ``(B,)`` per component, one ufunc
     into a preallocated row a line: :meth:`liescrew.codegen.Program.rows_source`) and, for numba, ``{name}_single`` (:func:`_single_source`); ``sin``, ``cos``, ``sqrt``
     come from :mod:`math` and ``np_*`` from NumPy."""
-    p, outs = trace(robot, name)
+    p, outs = trace(robot, name, limit)
     args = list(KERNELS[name][1])
     ops = p.count(outs)
     head = (f"# liescrew generated code: kernel {name!r} of robot {robot.name!r} ({robot.dof} dof), "
@@ -269,8 +637,8 @@ def module_source(robot, name: str) -> tuple[str, int, int]:
     loops = "".join(  # for numba: a loop over the configurations, one call of the straight-line kernel each
         f"\n\ndef {name}_{kind}({xs}, out):\n    for b in {rng}({args[0]}.shape[0]):\n"
         f"        {name}_out({each}, out[b])\n    return out\n" for kind, rng in (("loop", "range"), ("ploop", "prange")))
-    src = (head + "try:\n    from numba import prange\nexcept ImportError:  # the loops are for numba only\n"
-           "    prange = range\n\n\n" + p.source(f"{name}_tuple", args, outs, "tuple") + "\n\n"
+    src = (head + "prange = range  # numba.prange where numba compiles the loops (liescrew.compiled._numba)\n\n\n"
+           + p.source(f"{name}_tuple", args, outs, "tuple") + "\n\n"
            + p.source(f"{name}_out", args + ["out"], outs, "out") + "\n\n" + rows + loops + "\n\n"
            + _single_source(robot, name, len(outs)))
     return src, ops, len(outs)
@@ -302,17 +670,80 @@ def _single_source(robot, name: str, n_out: int) -> str:
     return "\n".join(lines + ["    return True"]) + "\n"
 
 
-def module_file(robot, name: str) -> tuple[Path, int, int]:
-    """The cached module of kernel ``name`` (generated and written if missing, stale or corrupt)."""
-    path = robot_folder(robot) / f"{name}.py"
-    text = _read(path)
-    if text is not None:
-        ops, n_out = _header_numbers(text)
-        if ops is not None:
-            return path, ops, n_out
-    src, ops, n_out = module_source(robot, name)
-    _write(path, src, f"# ops={ops} outputs={n_out}\n")
+def module_file(robot, name: str) -> tuple[Path | None, int, int]:
+    """The cached module of kernel ``name`` (generated and written if missing, stale or corrupt):
+    ``(path, assignments, outputs)``; ``path`` is ``None`` where the cache cannot be written."""
+    _, path, ops, n_out, _ = load_module(robot, name, MAX_OPS, load=False)
     return path, ops, n_out
+
+
+def load_module(robot, name: str, limit: int, load: bool = True) -> tuple[object, Path | None, int, int, bool]:
+    """Kernel ``name``'s generated module, imported: ``(module, path, assignments, outputs, generated)``.
+    ``module`` is ``None`` where the program has more than ``limit`` assignments (counted, or estimated from
+    the tree by :func:`estimate_ops` before any tracing), ``path`` where the cache cannot be written (the module
+    then lives in memory only). A cached file that is damaged is discarded and rebuilt, with a warning."""
+    path = robot_folder(robot) / f"{name}.py"
+    body = _read(path)
+    if body is not None:
+        ops, n_out = _header_numbers(body)
+        if ops is not None:
+            if ops > limit or not load:
+                return None, path, ops, n_out, False
+            try:
+                return _import(path), path, ops, n_out, False
+            except Exception as e:  # noqa: BLE001  (a damaged .pyc, say: the source is regenerated below)
+                _damaged(path, e)
+                _purge(path.parent / "__pycache__", f"{path.stem}.*.pyc")
+    estimate = estimate_ops(robot, name)
+    if estimate > limit:  # not traced at all
+        log.debug("%s of %s: at least %d operations estimated, above the limit %d", name, robot.name, estimate,
+                  limit)
+        return None, path, estimate, 0, False
+    try:  # the estimate is a lower one: tracing stops where the recorded program is surely too large
+        src, ops, n_out = module_source(robot, name, TRACE_FACTOR * limit)
+    except codegen.TooLarge:
+        log.debug("%s of %s: stopped tracing at %d nodes, above the limit %d", name, robot.name,
+                  TRACE_FACTOR * limit, limit)
+        if limit == MAX_OPS:  # said in the cache, so that no process traces it again
+            _write(path, f"TOO_LARGE = {TRACE_FACTOR * limit}\n", f"# ops={TRACE_FACTOR * limit} outputs=0\n")
+        return None, path, TRACE_FACTOR * limit, 0, True
+    written = _write(path, src, f"# ops={ops} outputs={n_out}\n")
+    if ops > limit or not load:
+        return None, path if written else None, ops, n_out, True
+    if written:
+        try:
+            return _import(path), path, ops, n_out, True
+        except OSError as e:  # written, yet not readable back
+            _unusable(path.parent, e)
+    return _import_source(robot, name, src), None, ops, n_out, True
+
+
+# the estimate of a kernel's assignments from the tree, before tracing: ``per body · bodies + per pair · pairs``
+# where the pairs are (body, ancestor) couples (the off-diagonal blocks of M, C and the derivatives). The
+# coefficients are below every program measured (random chains and trees of 5-40 joints, one floating, the 3R
+# arm, UR5, Panda, Solo-12 fixed and floating), so that a kernel is skipped only when it is surely too large: 3R (3 bodies, 6 pairs): RNEA 226, N 63, M 73, C 852, ABA
+# 937, derivatives 1,412; UR5 (6, 21): 550, 160, 256, 2,417, 2,450, 4,367; Solo-12 floating (18, 96): 2,092, 574,
+# 925, 9,817, 7,820, 14,968; a random 10-joint chain (10, 55): 1,217, 426, 999, 1,924, 2,763, 2,921; a random
+# 40-joint chain (40, 820): 12,470, 4,447, 43,727, 44,581, 24,517.
+ESTIMATE = {"rnea": (50, 0), "gravity": (15, 0), "crba": (10, 6), "coriolis": (20, 25), "aba": (200, 0),
+            "rnea_derivatives": (100, 30)}
+TRACE_FACTOR = 4  # tracing stops at this many times the limit in recorded nodes (54-99 % of them are live in the
+# programs measured: UR5, Panda, Solo-12 floating, a random 20-joint chain)
+
+
+def estimate_ops(robot, name: str) -> int:
+    """A lower estimate of kernel ``name``'s assignments for this robot, from its tree alone (no tracing)."""
+    parent = np.asarray(robot.parent)
+    n = len(parent)
+    depth = np.zeros(n, dtype=np.int64)
+    for i in range(n):  # parents come first
+        p = int(parent[i])
+        depth[i] = 1 if p < 0 else depth[p] + 1
+    base = 6 if robot.floating else 0  # a free base is an ancestor of every joint, with six coordinates
+    per_body, per_pair = ESTIMATE[name]
+    bodies = n + (6 if robot.floating else 0)
+    pairs = int(depth.sum()) + base * n
+    return per_body * bodies + per_pair * pairs
 
 
 def _safe(name: str) -> str:
@@ -323,14 +754,50 @@ def _digest(body: str) -> str:
     return hashlib.sha256(body.encode()).hexdigest()
 
 
-def _read(path: Path) -> str | None:
-    """The file's body if its first line is the SHA-256 of the rest, else ``None`` (missing or corrupt)."""
+def _read(path: Path, quiet: bool = False) -> str | None:
+    """The file's body if its first line is the SHA-256 of the rest, else ``None`` (missing, unreadable or
+    damaged; a damaged one is removed, with a warning unless ``quiet``)."""
     try:
         text = path.read_text()
-    except (OSError, UnicodeDecodeError):
+    except FileNotFoundError:
+        return None
+    except (OSError, UnicodeDecodeError) as e:
+        if isinstance(e, UnicodeDecodeError) and not quiet:
+            _damaged(path, e)
         return None
     first, _, body = text.partition("\n")
-    return body if first == f"# sha256 {_digest(body)}" else None
+    if first == f"# sha256 {_digest(body)}":
+        return body
+    if not quiet:
+        _damaged(path, ValueError("its checksum does not match"))
+    return None
+
+
+def _damaged(path: Path, why: BaseException) -> None:
+    """A cache file that cannot be used: removed (it is rebuilt), and said once."""
+    try:
+        path.unlink()
+    except OSError:
+        pass
+    _warn_once(("damaged", str(path)), f"liescrew: discarded a damaged cache file {path} ({type(why).__name__}: "
+               f"{why}); it is rebuilt (the cache folder is {path.parent}, set by LIESCREW_CACHE_DIR)", CacheWarning)
+
+
+def _unusable(folder: Path, why: OSError) -> None:
+    _warn_once(("unusable", str(cache_dir())), f"liescrew: the code cache {folder} cannot be written "
+               f"({why.strerror or why}); computing without it, in memory (set LIESCREW_CACHE_DIR to a writable "
+               "folder to keep the generated code between processes)", CacheWarning)
+
+
+def _usable(folder: Path) -> bool:
+    """Whether files can be written in ``folder`` (made if missing); warns once where not."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=folder).close()
+        return True
+    except OSError as e:
+        _unusable(folder, e)
+        return False
 
 
 def _header_numbers(body: str) -> tuple[int | None, int]:
@@ -342,28 +809,88 @@ def _header_numbers(body: str) -> tuple[int | None, int]:
         return None, 0
 
 
-def _write(path: Path, src: str, header: str) -> None:
+def _write(path: Path, src: str, header: str) -> bool:
+    """Writes ``header + src`` behind its checksum, atomically; ``False`` (and a warning, once) where the
+    folder cannot be written."""
     body = header + src
     text = f"# sha256 {_digest(body)}\n{body}"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}-", suffix=".tmp")
+    tmp = None
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}-", suffix=".tmp")
         with os.fdopen(fd, "w") as f:
             f.write(text)
         os.replace(tmp, path)  # atomic: a reader sees the old file, or the whole new one
-    except BaseException:
-        if os.path.exists(tmp):
+        return True
+    except OSError as e:
+        _unusable(path.parent, e)
+        return False
+    finally:
+        if tmp is not None and os.path.exists(tmp):
             os.unlink(tmp)
-        raise
+
+
+def _purge(folder: Path, pattern: str) -> list[Path]:
+    """Removes the files of ``folder`` that match ``pattern``: those it removed."""
+    gone = []
+    for f in folder.glob(pattern) if folder.is_dir() else ():
+        try:
+            f.unlink()
+            gone.append(f)
+        except OSError:
+            pass
+    return gone
+
+
+def _module_name(path: Path) -> str:
+    return f"liescrew_generated_{path.parent.name.replace('-', '_')}_{path.stem}"
 
 
 def _import(path: Path):
-    name = f"liescrew_generated_{path.parent.name.replace('-', '_')}_{path.stem}"
+    name = _module_name(path)
     spec = importlib.util.spec_from_file_location(name, path)
     mod = importlib.util.module_from_spec(spec)
     sys.modules[name] = mod  # numba's cache finds a function's module by name
-    spec.loader.exec_module(mod)
+    try:
+        spec.loader.exec_module(mod)
+    except BaseException:
+        sys.modules.pop(name, None)
+        raise
     return mod
+
+
+def _import_source(robot, name: str, src: str):
+    """A generated module that lives in memory only (the cache cannot be written)."""
+    mod = types.ModuleType(f"liescrew_generated_memory_{_safe(robot.name)}_{name}")
+    exec(compile(src, f"<liescrew: {name} of {robot.name}>", "exec"), mod.__dict__)
+    return mod
+
+
+def _numba_kernel(mod, name: str, n_out: int, robot, path: Path | None, eager: bool):
+    """:func:`_numba`, healing its cache: a failure with cache files present discards them (with a warning)
+    and compiles again; one with a cache that cannot be written compiles in memory. Returns ``(single, batch,
+    fast, compiled)`` (``compiled``: numba compiled something, rather than loading it all from its cache);
+    :class:`BackendError` where numba cannot import or compile the kernel."""
+    import_numba()
+    first = None
+    tries = ("cached", "healed", "memory") if path is not None else ("memory",)
+    for attempt in tries:
+        if attempt == "healed" and not _purge(path.parent / "__pycache__", f"{path.stem}.*.nb[ic]"):
+            continue
+        try:
+            got = _numba(mod, name, n_out, robot, path if attempt != "memory" else None, eager)
+        except Exception as e:  # noqa: BLE001  (numba's errors have no common base)
+            first = first or e
+            continue
+        if attempt == "healed":
+            _warn_once(("damaged", str(path), "numba"), f"liescrew: discarded numba's damaged cache files of "
+                       f"{path} ({type(first).__name__}: {first}); they are rebuilt (the cache folder is "
+                       f"{path.parent}, set by LIESCREW_CACHE_DIR)", CacheWarning)
+        elif attempt == "memory" and path is not None:
+            _unusable(path.parent / "__pycache__", OSError(f"numba: {type(first).__name__}: {first}"))
+        return got
+    reason = str(first).strip().splitlines()[0] if str(first).strip() else ""
+    raise BackendError(f"numba failed to compile kernel {name} of {robot.name} ({type(first).__name__}: {reason})")
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -428,35 +955,50 @@ def _python(mod, name: str, n_out: int, robot, chunk: int):
     return single, batch, _fast(robot, name, run)
 
 
-def _numba(mod, name: str, n_out: int, robot):
-    import numba
-
-    jit = dict(cache=True, error_model="numpy")
-    f_out = numba.njit(**jit)(getattr(mod, f"{name}_out"))
+def _numba(mod, name: str, n_out: int, robot, path: Path | None, eager: bool = False):
+    """The module's functions compiled by numba, into its cache beside ``path`` (``None``: in memory). The
+    batch loops compile at their first call unless ``eager`` (the background process compiles everything)."""
+    numba = import_numba()
+    jit = dict(cache=path is not None, error_model="numpy")
+    py = mod.__dict__.setdefault("_python_functions", {})  # the plain functions, kept for a second compile
+    for kind in ("out", "loop", "ploop", "single"):
+        py.setdefault(kind, getattr(mod, f"{name}_{kind}"))
+    mod.prange = numba.prange  # the parallel loop's (the module does not import numba: the compiled tier runs without)
+    f_out = numba.njit(**jit)(py["out"])
     setattr(mod, f"{name}_out", f_out)  # the loops call the compiled kernel
-    loop = numba.njit(**jit)(getattr(mod, f"{name}_loop"))
-    ploop = numba.njit(parallel=True, **jit)(getattr(mod, f"{name}_ploop"))
+    loop = numba.njit(**jit)(py["loop"])
+    ploop = numba.njit(parallel=True, **jit)(py["ploop"])
+    vec, mat = numba.types.Array(numba.float64, 1, "C"), numba.types.Array(numba.float64, 2, "C")
+    nargs = len(KERNELS[name][1])
+    f_out.compile((vec,) * (nargs + 1))  # from numba's cache where it has it
+    dispatchers = [f_out]
+    if eager:
+        for f in (loop, ploop):
+            f.compile((mat,) * (nargs + 1))
+        dispatchers += [loop, ploop]
 
     def single(*xs: np.ndarray) -> np.ndarray:
         return f_out(*xs, np.empty(n_out))
+
+    loops = [_healing(loop, path), _healing(ploop, path)]
 
     def batch(*xs: np.ndarray) -> np.ndarray:
         B = xs[0].shape[0]
         out = np.empty((B, n_out))
         # threads pay off only for large batches (and a loaded machine stalls them at every barrier)
-        (ploop if B >= PARALLEL_MIN else loop)(*(np.ascontiguousarray(x) for x in xs), out)
+        loops[B >= PARALLEL_MIN](*(np.ascontiguousarray(x) for x in xs), out)
         return out
 
+    compiled_now = lambda: any(sum(f._cache_misses.values()) for f in dispatchers)  # noqa: E731
     if name not in FAST:
-        return single, batch, None
+        return single, batch, None, compiled_now()
     from . import floating, model
 
     shape, pivots, empty = out_shape(robot, name), name == "aba", np.empty
-    vec = numba.types.Array(numba.float64, 1, "C")
-    sig = (vec,) * len(KERNELS[name][1]) + (numba.types.Array(numba.float64, len(shape), "C"),
-                                             numba.float64, numba.float64)
-    f_single = numba.njit(**jit)(getattr(mod, f"{name}_single"))
+    sig = (vec,) * nargs + (numba.types.Array(numba.float64, len(shape), "C"), numba.float64, numba.float64)
+    f_single = numba.njit(**jit)(py["single"])
     f_single.compile(sig)  # from numba's cache where it has one
+    dispatchers.append(f_single)
     # the compiled function itself, without the dispatcher's typing of every argument (the arguments are
     # checked by _fast: float64 C-contiguous arrays of the right sizes)
     entry = getattr(f_single.overloads.get(f_single.signatures[0]), "entry_point", f_single)
@@ -467,7 +1009,29 @@ def _numba(mod, name: str, n_out: int, robot):
             return out[0] if pivots else out  # aba: the row q̈
         return None
 
-    return single, batch, _fast(robot, name, run)
+    return single, batch, _fast(robot, name, run), compiled_now()
+
+
+def _healing(dispatcher, path: Path | None) -> Callable:
+    """``dispatcher``, whose first call (which loads from numba's cache or compiles) discards numba's damaged
+    cache files of ``path`` and compiles again where it fails with some present."""
+    ok: list = []
+
+    def call(*args):
+        if ok:
+            return dispatcher(*args)
+        try:
+            res = dispatcher(*args)
+        except Exception as e:  # noqa: BLE001
+            if path is None or not _purge(path.parent / "__pycache__", f"{path.stem}.*.nb[ic]"):
+                raise
+            _warn_once(("damaged", str(path), "numba"), f"liescrew: discarded numba's damaged cache files of "
+                       f"{path} ({type(e).__name__}: {e}); they are rebuilt", CacheWarning)
+            res = dispatcher(*args)
+        ok.append(True)
+        return res
+
+    return call
 
 
 # the kernels of the robot's methods' one-configuration shortcut (Robot.mass_matrix, coriolis_matrix,

@@ -14,11 +14,69 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
 import numpy as np
-import yourdfpy
 
 from . import inertia as spatial_inertia
 from . import se3
 from .errors import URDFError, URDFWarning
+
+
+
+def _import_yourdfpy():
+    """yourdfpy, without paying for trimesh's import where nothing has imported it yet.
+
+    ``yourdfpy.urdf`` imports trimesh at its top (2 s of CPU here, most of it scipy.optimize and networkx)
+    for meshes and scene graphs, which liescrew never builds. While yourdfpy is imported, ``trimesh`` is a
+    stand-in (:class:`_TrimeshOnDemand`) whose submodules are trimesh's own (``trimesh.transformations`` is
+    loaded for real); afterwards yourdfpy's name ``trimesh`` imports the real package at its first use, and
+    ``import trimesh`` anywhere gets the real one. Should the stand-in not do, yourdfpy is imported plainly."""
+    import importlib.util
+    import sys
+
+    if "yourdfpy" in sys.modules or "trimesh" in sys.modules:
+        import yourdfpy
+
+        return yourdfpy
+    spec = importlib.util.find_spec("trimesh")
+    if spec is None or not spec.submodule_search_locations:
+        import yourdfpy
+
+        return yourdfpy
+    stand_in = _TrimeshOnDemand(spec)
+    sys.modules["trimesh"] = stand_in
+    try:
+        import yourdfpy
+    except Exception:  # noqa: BLE001  (a yourdfpy that needs more of trimesh at import: the plain way)
+        for m in [m for m in sys.modules if m.split(".")[0] in ("yourdfpy", "trimesh")]:
+            del sys.modules[m]
+        import yourdfpy
+    finally:
+        stand_in._importing = False
+        if sys.modules.get("trimesh") is stand_in:
+            del sys.modules["trimesh"]  # trimesh's submodules stay, as the real package would load them
+    return yourdfpy
+
+
+class _TrimeshOnDemand(type(np)):
+    """``trimesh`` while yourdfpy is imported: a package with trimesh's path (its submodules load as
+    themselves), whose other names are the real trimesh's, imported at their first use. While yourdfpy's
+    module runs, a capitalised name (a class in an annotation, ``geom: trimesh.Trimesh``) is a placeholder."""
+
+    def __init__(self, spec) -> None:
+        super().__init__("trimesh")
+        self.__path__ = list(spec.submodule_search_locations)
+        self._importing = True
+
+    def __getattr__(self, name: str):
+        if name.startswith("__"):
+            raise AttributeError(name)
+        if self.__dict__.get("_importing") and name[:1].isupper():
+            return type(name, (), {"__module__": "trimesh"})
+        import importlib
+
+        return getattr(importlib.import_module("trimesh"), name)
+
+
+yourdfpy = _import_yourdfpy()
 
 SUPPORTED = ("revolute", "continuous", "prismatic", "fixed")
 _INERTIA_ATTRS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
