@@ -524,7 +524,7 @@ def _child(blob: bytes) -> None:
         import_numba()
     except BackendError as e:
         for name in names:
-            print(json.dumps({"name": name, "error": str(e), "import": _NUMBA[0]}), flush=True)
+            os.write(1, (json.dumps({"name": name, "error": str(e), "import": _NUMBA[0]}) + "\n").encode())
         return
     for name in names:
         error = None
@@ -534,7 +534,7 @@ def _child(blob: bytes) -> None:
                 _mark(k.path.parent, name)
         except Exception as e:  # noqa: BLE001  (said by the process that asked, as a warning)
             error = str(e) if isinstance(e, BackendError) else f"{type(e).__name__}: {e}"
-        print(json.dumps({"name": name, "error": error}), flush=True)
+        os.write(1, (json.dumps({"name": name, "error": error}) + "\n").encode())  # to the process that asked
 
 
 def _stop_children() -> None:

@@ -1,0 +1,180 @@
+"""First use: the default backend never makes a call wait for numba, start-up does not pay for meshes, and the
+library does not print. Each case runs a fresh process with its own cache; none measures time (the times are
+in benchmarks/first_call.py): they check which tier served a call, and what was imported or printed.
+"""
+
+from __future__ import annotations
+
+import ast
+import json
+import os
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from liescrew import Robot, robots
+
+SRC = Path(__file__).resolve().parents[1] / "src"
+UR5, ARM = str(robots.find("ur5_robot")), str(robots.find("3r"))
+
+
+def fresh(code: str, cache, env: dict | None = None, check: bool = True) -> subprocess.CompletedProcess:
+    """``code`` in a fresh process as a user's: no backend chosen, no wait asked for, its own cache."""
+    e = {k: v for k, v in os.environ.items() if k not in ("LIESCREW_BACKEND", "LIESCREW_WAIT_FOR_NUMBA")}
+    e.update(LIESCREW_CACHE_DIR=str(cache), PYTHONPATH=f"{SRC}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")
+    e.update(env or {})
+    res = subprocess.run([sys.executable, "-c", textwrap.dedent(code)], env=e, capture_output=True, text=True,
+                         timeout=1800)
+    if check:
+        assert res.returncode == 0, res.stderr
+    return res
+
+
+FIVE = """
+import json
+import numpy as np
+from liescrew import Robot
+r = Robot.from_urdf({path!r})
+q = r.neutral() + 0.3
+v = np.linspace(-1, 1, r.nv)
+out = {{}}
+for term, kernel, f in [("M", "crba", lambda: r.mass_matrix(q)), ("C", "coriolis", lambda: r.coriolis_matrix(q, v)),
+                        ("N", "gravity", lambda: r.gravity_vector(q)), ("ID", "rnea", lambda: r.inverse_dynamics(q, v, v)),
+                        ("FD", "aba", lambda: r.forward_dynamics(q, v, v))]:
+    value = f()
+    out[term] = dict(value=np.asarray(value).tolist(), tier=r._compiled.tier(kernel))
+{after}
+print(json.dumps(dict(backend=r.backend, out=out, pending=sorted(r._compiled._pending))))
+"""
+
+
+def check_five(path: str, got: dict) -> None:
+    r = Robot.from_urdf(path, backend="generic")
+    q = r.neutral() + 0.3
+    v = np.linspace(-1, 1, r.nv)
+    want = dict(M=r.mass_matrix(q), C=r.coriolis_matrix(q, v), N=r.gravity_vector(q),
+                ID=r.inverse_dynamics(q, v, v), FD=r.forward_dynamics(q, v, v))
+    for term, w in want.items():
+        err = np.abs(np.array(got[term]["value"]) - w).max() / max(1.0, np.abs(w).max())
+        assert err < 1e-12, (term, err)
+
+
+def test_the_first_calls_do_not_wait_for_numba(tmp_path):
+    res = fresh(FIVE.format(path=UR5, after=""), tmp_path)
+    got = json.loads(res.stdout.strip().splitlines()[-1])
+    assert got["backend"] == "numba"  # the default backend, with numba installed
+    tiers = {term: v["tier"] for term, v in got["out"].items()}
+    assert set(tiers.values()) <= {"generic", "compiled"}, tiers  # none of them waited for numba
+    assert got["pending"] == ["aba", "coriolis", "crba", "gravity", "rnea"]  # numba is being made meanwhile
+    check_five(UR5, got["out"])
+
+
+def test_waiting_for_numba_is_asked_for_by_the_environment(tmp_path):
+    res = fresh(FIVE.format(path=ARM, after=""), tmp_path, env={"LIESCREW_WAIT_FOR_NUMBA": "1"})
+    got = json.loads(res.stdout.strip().splitlines()[-1])
+    assert {v["tier"] for v in got["out"].values()} == {"numba"} and got["pending"] == []
+    check_five(ARM, got["out"])
+
+
+@pytest.mark.slow
+def test_the_robot_switches_to_numba_once_it_is_ready(tmp_path):
+    after = """
+from liescrew import compiled
+assert compiled.wait_for_numba(r, timeout=1500)
+for term, kernel, f in [("M", "crba", lambda: r.mass_matrix(q)), ("FD", "aba", lambda: r.forward_dynamics(q, v, v))]:
+    out[term + " later"] = dict(value=np.asarray(f()).tolist(), tier=r._compiled.tier(kernel))
+"""
+    env: dict = {}
+    code = "import logging, sys; logging.basicConfig(stream=sys.stderr, level=logging.INFO)\n" + FIVE.format(
+        path=ARM, after=after)
+    first = json.loads(fresh(code, tmp_path, env).stdout.strip().splitlines()[-1])
+    assert {first["out"][t]["tier"] for t in ("M", "FD")} == {"generic"}  # nothing cached yet
+    assert first["out"]["M later"]["tier"] == first["out"]["FD later"]["tier"] == "numba"
+    assert np.allclose(first["out"]["M later"]["value"], first["out"]["M"]["value"], rtol=1e-12, atol=1e-12)
+    assert len(list(tmp_path.rglob("*.numba"))) == 5  # every kernel marked whole in numba's cache
+    # a second process finds it all cached: the compiled code serves the first call, numba (loaded in the
+    # background, no process of its own) the later ones, and no notice says anything was compiled
+    res = fresh(code, tmp_path, env)
+    second = json.loads(res.stdout.strip().splitlines()[-1])
+    assert {second["out"][t]["tier"] for t in ("M", "C", "N", "ID", "FD")} == {"compiled"}
+    assert second["out"]["M later"]["tier"] == "numba"
+    assert "compiled crba" not in res.stderr and "in the background in" not in res.stderr, res.stderr
+    check_five(ARM, second["out"])
+
+
+def test_a_process_that_ends_first_stops_its_background_compile(tmp_path):
+    code = """
+        import time
+        import numpy as np
+        from liescrew import Robot, compiled
+        compiled.BACKGROUND_DELAY = 0.0
+        r = Robot.from_urdf({path!r})
+        r.mass_matrix(r.neutral())
+        while not compiled._CHILDREN:  # the background process has started
+            time.sleep(0.05)
+        print(next(iter(compiled._CHILDREN)).pid)
+    """.format(path=UR5)
+    pid = int(fresh(code, tmp_path).stdout.split()[-1])
+    for _ in range(1200):  # killed at exit: it is gone (or a zombie of init) within moments
+        try:
+            os.kill(pid, 0)
+            state = Path(f"/proc/{pid}/stat").read_text().split()[2] if Path(f"/proc/{pid}/stat").exists() else "Z"
+        except ProcessLookupError:
+            break
+        if state == "Z":
+            break
+        time.sleep(0.1)
+    else:
+        pytest.fail(f"the background process {pid} outlived its parent")
+    assert not list(tmp_path.rglob("*.numba"))  # not marked ready: a later process compiles it again
+    res = fresh(FIVE.format(path=UR5, after=""), tmp_path, env={"LIESCREW_BACKEND": "compiled"})
+    check_five(UR5, json.loads(res.stdout.strip().splitlines()[-1])["out"])
+    assert "Warning" not in res.stderr, res.stderr
+
+
+BOX = """<robot name="box"><link name="base"><visual><geometry><box size="1 2 3"/></geometry></visual>
+<inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link></robot>"""
+
+
+def test_start_up_does_not_import_trimesh(tmp_path):
+    box = tmp_path / "box.urdf"
+    box.write_text(BOX)
+    code = f"""
+        import sys
+        import liescrew
+        r = liescrew.Robot.from_urdf({UR5!r})
+        print(sorted(m for m in ("trimesh", "trimesh.base", "scipy.optimize", "networkx", "numba", "dask")
+                     if m in sys.modules))
+        import yourdfpy  # yourdfpy's meshes and scenes still work: trimesh is imported at their first use
+        u = yourdfpy.URDF.load({str(box)!r})
+        print(type(u.scene).__module__, len(u.scene.geometry))
+        import trimesh
+        print(trimesh.Trimesh.__module__, trimesh.transformations.__name__)
+    """
+    out = fresh(code, tmp_path).stdout.splitlines()
+    assert out[0] == "[]", out
+    assert out[1] == "trimesh.scene.scene 1", out
+    assert out[2] == "trimesh.base trimesh.transformations", out
+
+
+def test_library_code_does_not_print():
+    """Notices go through logging (logger "liescrew") or warnings; the command line decides what to show."""
+    cli = {"cli.py", "identify_cli.py", "__main__.py"}
+    found = []
+    for f in sorted((SRC / "liescrew").glob("*.py")):
+        if f.name in cli:
+            continue
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "print":
+                found.append(f"{f.name}:{node.lineno}")
+            if (isinstance(node, ast.Attribute) and node.attr in ("stderr", "stdout")
+                    and isinstance(node.value, ast.Name) and node.value.id == "sys"):
+                found.append(f"{f.name}:{node.lineno} sys.{node.attr}")
+    # the progress bars of the long commands (simulate, dzhanibekov) draw on the terminal they are given
+    allowed = {"simulate.py"}
+    assert [x for x in found if x.split(":")[0] not in allowed] == [], found
