@@ -22,6 +22,26 @@ import numba  # noqa: F401  (the numba backend is tested too: part of the test e
 
 STANDARD = dict(robots.STANDARD)  # label -> lookup name
 
+# No test depends on the machine's speed: hypothesis has no deadline and no health check for slow examples (a
+# loaded 2-core machine is slow; only benchmarks/ measure time).
+from hypothesis import HealthCheck, settings  # noqa: E402
+
+settings.register_profile("liescrew", deadline=None, suppress_health_check=[HealthCheck.too_slow])
+settings.load_profile("liescrew")
+
+# `pytest -m "not slow"` is the inner loop. Slow, besides the tests marked so by hand: what compiles with numba
+# (a test or parameter named for it: 1-3 ms per generated line, a minute for a small robot's kernels on a loaded
+# machine), what starts a Dask cluster (the fixtures below), and `validate --all` (every robot of
+# example-robot-data in a subprocess).
+SLOW_FIXTURES = {"client1", "client2"}
+SLOW_NAMES = ("numba", "validate_all")
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if SLOW_FIXTURES & set(getattr(item, "fixturenames", ())) or any(w in item.name for w in SLOW_NAMES):
+            item.add_marker(pytest.mark.slow)
+
 
 @pytest.fixture(scope="session")
 def random_files(tmp_path_factory):

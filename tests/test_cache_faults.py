@@ -35,9 +35,10 @@ from liescrew import Robot
 {setup}
 r = Robot.from_urdf({arm!r}{backend})
 q, qd, tau = np.array({q}), np.array({qd}), np.array({tau})
-out = dict(M=r.mass_matrix(q), C=r.coriolis_matrix(q, qd), N=r.gravity_vector(q),
-           ID=r.inverse_dynamics(q, qd, tau), FD=r.forward_dynamics(q, qd, tau),
-           Mb=r.mass_matrix(np.stack([q, 2 * q, -q])))
+terms = dict(M=lambda: r.mass_matrix(q), C=lambda: r.coriolis_matrix(q, qd), N=lambda: r.gravity_vector(q),
+             ID=lambda: r.inverse_dynamics(q, qd, tau), FD=lambda: r.forward_dynamics(q, qd, tau),
+             Mb=lambda: r.mass_matrix(np.stack([q, 2 * q, -q])))
+out = {{k: f() for k, f in terms.items() if k in {only!r}}}
 {after}
 print(json.dumps({{k: np.asarray(v).tolist() for k, v in out.items()}}))
 """
@@ -51,11 +52,19 @@ def expected() -> dict:
                 Mb=r.mass_matrix(np.stack([q, 2 * q, -q])))
 
 
+ALL = ("M", "C", "N", "ID", "FD", "Mb")
+MASS = ("M", "Mb")  # numba's cases: one kernel, single and batched (numba compiles 1-3 ms per generated line)
+
+
+def code_of(backend: str | None, setup: str = "", after: str = "", only=ALL) -> str:
+    return TERMS.format(setup=textwrap.dedent(setup), arm=ARM, q=Q, qd=QD, tau=TAU, after=textwrap.dedent(after),
+                        backend="" if backend is None else f", backend={backend!r}", only=tuple(only))
+
+
 def run(cache, backend: str | None = "compiled", setup: str = "", after: str = "", env: dict | None = None,
-        check: bool = True):
-    """Runs the five terms in a fresh process: ``(numbers, stderr)``; ``backend=None`` is the default one."""
-    code = TERMS.format(setup=textwrap.dedent(setup), arm=ARM, q=Q, qd=QD, tau=TAU, after=textwrap.dedent(after),
-                        backend="" if backend is None else f", backend={backend!r}")
+        check: bool = True, only=ALL):
+    """Runs the terms in a fresh process: ``(numbers, stderr)``; ``backend=None`` is the default one."""
+    code = code_of(backend, setup, after, only)
     # a user's process: no backend chosen, Python writes its bytecode (.pyc) beside the generated modules
     e = {k: v for k, v in os.environ.items()
          if k not in ("LIESCREW_BACKEND", "LIESCREW_WAIT_FOR_NUMBA", "PYTHONDONTWRITEBYTECODE")}
@@ -71,7 +80,10 @@ def run(cache, backend: str | None = "compiled", setup: str = "", after: str = "
 
 def assert_right(got: dict) -> None:
     want = expected()
+    assert got
     for k, v in want.items():
+        if k not in got:
+            continue
         err = np.abs(np.array(got[k]) - v).max() / max(1.0, np.abs(v).max())
         assert err < 1e-12, (k, err)
 
@@ -141,15 +153,18 @@ def test_a_damaged_bytecode_file_is_discarded(tmp_path):
 # ------------------------------------------------------------------ numba's files
 @pytest.fixture(scope="module")
 def numba_cache(tmp_path_factory):
-    """A cache holding the 3R arm compiled by numba (its single and batch functions), copied by each case."""
+    """The 3R arm's M compiled by numba (single and batch), in the suite's cache: copied by each case."""
+    shared = Path(os.environ["LIESCREW_CACHE_DIR"])
+    run(shared, backend="numba", only=MASS)  # compiles, or finds it compiled by an earlier test or run
     folder = tmp_path_factory.mktemp("numba-cache")
-    run(folder, backend="numba")
-    assert list(folder.rglob("*.nbi")) and list(folder.rglob("*.nbc"))
+    for d in shared.glob("3r-*"):
+        shutil.copytree(d, folder / d.name)
+    assert list(folder.rglob("crba.*.nbi")) and list(folder.rglob("crba.*.nbc"))
     return folder
 
 
-@pytest.mark.parametrize("kind", ["nbi", "nbc"])
-@pytest.mark.parametrize("damage", ["truncated", "garbage"])
+@pytest.mark.slow
+@pytest.mark.parametrize("kind,damage", [("nbi", "truncated"), ("nbc", "garbage")])
 def test_damaged_numba_files_are_discarded_and_rebuilt(numba_cache, tmp_path, kind, damage):
     cache = tmp_path / "cache"
     shutil.copytree(numba_cache, cache)
@@ -158,10 +173,10 @@ def test_damaged_numba_files_are_discarded_and_rebuilt(numba_cache, tmp_path, ki
     for f in files:
         data = f.read_bytes()
         f.write_bytes(data[: len(data) // 3] if damage == "truncated" else b"\x80\x05garbage" + os.urandom(64))
-    got, err = run(cache, backend="numba")
+    got, err = run(cache, backend="numba", only=MASS)
     assert_right(got)
     assert warned(err, "CacheWarning", "numba's damaged cache files", "crba.py") >= 1, err
-    got, err = run(cache, backend="numba")  # rebuilt: read again without a word
+    got, err = run(cache, backend="numba", only=MASS)  # rebuilt: read again without a word
     assert_right(got)
     assert "Warning" not in err, err
 
@@ -229,8 +244,9 @@ def test_a_kernel_numba_fails_to_compile_runs_on_compiled(tmp_path):
 
 
 # ------------------------------------------------------------------ two processes at once
+@pytest.mark.slow
 def test_two_processes_compiling_at_once_give_the_right_numbers(tmp_path):
-    code = TERMS.format(setup="", arm=ARM, q=Q, qd=QD, tau=TAU, after="", backend=", backend='numba'")
+    code = code_of("numba", only=MASS)
     env = dict(os.environ, LIESCREW_CACHE_DIR=str(tmp_path), PYTHONPATH=SRC + os.pathsep + os.environ.get("PYTHONPATH", ""))
     procs = [subprocess.Popen([sys.executable, "-c", code], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                               text=True) for _ in range(2)]
@@ -239,6 +255,6 @@ def test_two_processes_compiling_at_once_give_the_right_numbers(tmp_path):
         assert p.returncode == 0, err
         assert_right(json.loads(out.strip().splitlines()[-1]))
         assert "Warning" not in err, err
-    got, err = run(tmp_path, backend="numba")  # what they left is whole
+    got, err = run(tmp_path, backend="numba", only=MASS)  # what they left is whole
     assert_right(got)
     assert "Warning" not in err, err

@@ -11,6 +11,7 @@ import pickle
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -24,11 +25,10 @@ BACKENDS = ("generic", "compiled", "numba")
 
 
 @pytest.fixture(autouse=True)
-def cache(tmp_path_factory, monkeypatch):
-    """One cache for the whole module (numba compiles each small robot once), never the user's."""
-    folder = tmp_path_factory.getbasetemp() / "liescrew-cache"
-    monkeypatch.setenv("LIESCREW_CACHE_DIR", str(folder))
-    return folder
+def cache():
+    """The suite's cache (tests/conftest.py: inside the checkout, never the user's), shared with the other
+    modules, so that numba compiles each small robot once."""
+    return Path(os.environ["LIESCREW_CACHE_DIR"])
 
 
 def terms(robot: Robot, q, qd, qdd):

@@ -74,8 +74,9 @@ def test_the_first_calls_do_not_wait_for_numba(tmp_path):
     check_five(UR5, got["out"])
 
 
-def test_waiting_for_numba_is_asked_for_by_the_environment(tmp_path):
-    res = fresh(FIVE.format(path=ARM, after=""), tmp_path, env={"LIESCREW_WAIT_FOR_NUMBA": "1"})
+def test_waiting_for_numba_is_asked_for_by_the_environment():
+    shared = os.environ["LIESCREW_CACHE_DIR"]  # the suite's cache: the 3R arm's numba is compiled once for all
+    res = fresh(FIVE.format(path=ARM, after=""), shared, env={"LIESCREW_WAIT_FOR_NUMBA": "1"})
     got = json.loads(res.stdout.strip().splitlines()[-1])
     assert {v["tier"] for v in got["out"].values()} == {"numba"} and got["pending"] == []
     check_five(ARM, got["out"])
