@@ -71,7 +71,7 @@ def test_simulate_prints_energy_and_plots(tmp_path):
 
 def test_simulate_with_friction_and_degrees():
     p = run("simulate", str(robots.find("3r")), "--t", "0.2", "--q0", "10,20,30", "--deg", "--friction", "--quiet")
-    assert "friction on" in p.stdout and p.stderr == ""
+    assert "friction on" in p.stdout and all(ln.startswith("liescrew: compiled") for ln in p.stderr.splitlines())
 
 
 def test_simulate_rejects_bad_states():

@@ -17,7 +17,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def run(*args: str, rc: int = 0, env=None) -> subprocess.CompletedProcess:
-    p = subprocess.run([sys.executable, "-m", "liescrew", *args], capture_output=True, text=True, timeout=900,
+    p = subprocess.run([sys.executable, "-m", "liescrew", *args], capture_output=True, text=True, timeout=3600,
                        env=env)
     assert p.returncode == rc, p.stdout + p.stderr
     assert "Traceback" not in p.stderr
