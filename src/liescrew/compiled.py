@@ -414,6 +414,21 @@ class Compiled:
         log.debug("%s of %s: now served by %s", name, robot.name, self.tier(name))
 
 
+TERM_KERNELS = {"M": "crba", "C": "coriolis", "N": "gravity", "ID": "rnea", "FD": "aba", "dID": "rnea_derivatives"}
+
+
+def served_by(robot, term: str) -> str:
+    """What computes ``term`` (``"M"``, ``"C"``, ``"N"``, ``"ID"``, ``"FD"``, ``"dID"`` or a kernel's name) for this
+    robot now: ``"numba"``, ``"compiled"``, ``"generic"``, or ``"unused"`` before its first call."""
+    if robot.backend == "generic":
+        return "generic"
+    name = TERM_KERNELS.get(term, term)
+    if name not in KERNELS:
+        raise ValueError(f"term must be one of {', '.join(TERM_KERNELS)} or a kernel ({', '.join(KERNELS)}), "
+                         f"got {term!r}")
+    return robot._compiled.tier(name)
+
+
 def wait_for_numba(robot, timeout: float | None = None) -> bool:
     """Waits until the robot's kernels compiled in the background (the default backend's first use) are
     ready and in use; ``False`` if ``timeout`` seconds passed first. ``$LIESCREW_WAIT_FOR_NUMBA=1`` makes
