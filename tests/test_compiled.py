@@ -445,3 +445,65 @@ def test_a_scalar_state_is_refused_on_every_backend(backend):
         with pytest.raises(ValueError, match=r"q must have shape \(\.\.\., 1\)"):
             call()
     assert robot.mass_matrix(np.array([0.3])).shape == (1, 1)
+
+
+# ------------------------------------------------------------------ huge robots: estimated before tracing
+def test_the_size_estimate_is_below_every_program(random_files):
+    cases = [Robot.from_urdf(robots.find(n), backend="compiled") for n in ("3r", "ur5_robot")]
+    cases.append(Robot.from_urdf(random_files(8, 11), backend="compiled"))
+    cases.append(Robot.from_urdf(random_files(6, 12, tree=True, base_inertial=True), floating=True, backend="compiled"))
+    for robot in cases:
+        for name in compiled.KERNELS:
+            p, outs = compiled.trace(robot, name)
+            assert 0 < compiled.estimate_ops(robot, name) <= p.count(outs), (robot.name, name)
+
+
+def test_a_kernel_above_the_limit_is_not_traced(tmp_path, monkeypatch):
+    monkeypatch.setenv("LIESCREW_CACHE_DIR", str(tmp_path))
+    robot = Robot.from_urdf(robots.find("ur5_robot"), backend="compiled")
+    assert compiled.estimate_ops(robot, "coriolis") > 600
+    monkeypatch.setattr(compiled, "MAX_OPS", 600)
+
+    def refuse(*a, **k):
+        raise AssertionError("traced")
+
+    monkeypatch.setattr(compiled, "trace", refuse)
+    q, qd = robot.neutral() + 0.2, np.full(robot.nv, 0.3)
+    assert robot._kernel("coriolis") is None  # straight to the generic kernels
+    assert rel(robot.coriolis_matrix(q, qd), robot.with_backend("generic").coriolis_matrix(q, qd)) < 1e-12
+
+
+def test_tracing_stops_once_the_program_is_surely_too_large(tmp_path, monkeypatch):
+    monkeypatch.setenv("LIESCREW_CACHE_DIR", str(tmp_path))
+    robot = Robot.from_urdf(robots.find("ur5_robot"), backend="compiled")
+    p, outs = compiled.trace(robot, "coriolis")
+    limit = compiled.estimate_ops(robot, "coriolis") + 10  # the estimate passes, the program (2,417) does not
+    assert p.count(outs) > compiled.TRACE_FACTOR * limit
+    monkeypatch.setattr(compiled, "MAX_OPS", limit)
+    recorded = []
+    real = codegen.Program._new
+
+    def counting(self, key):
+        recorded.append(len(self.ops))  # the nodes recorded so far
+        return real(self, key)
+
+    monkeypatch.setattr(codegen.Program, "_new", counting)
+    assert robot._kernel("coriolis") is None
+    assert max(recorded) <= compiled.TRACE_FACTOR * limit < len(p.ops)  # stopped part way
+    # said in the cache: another robot object (another process) does not trace it again
+    monkeypatch.setattr(compiled, "trace", lambda *a, **k: (_ for _ in ()).throw(AssertionError("traced")))
+    assert Robot.from_urdf(robots.find("ur5_robot"), backend="compiled")._kernel("coriolis") is None
+
+
+def test_compile_shows_each_kernel_and_takes_floating_and_mimic(tmp_path):
+    env = dict(os.environ, LIESCREW_CACHE_DIR=str(tmp_path))
+    res = subprocess.run([sys.executable, "-m", "liescrew", "compile", str(robots.find("3r")), "--backend", "compiled",
+                          "--floating"], env=env, capture_output=True, text=True, timeout=900)
+    assert res.returncode == 0, res.stderr
+    lines = res.stdout.splitlines()
+    assert lines[0] == "3r: 3 dof, floating base, backend 'compiled', 6 kernels"
+    assert [ln.split()[:2] for ln in lines[1:]] == [[f"[{i}/6]", k] for i, k in enumerate(compiled.KERNELS, 1)]
+    assert all("operations, python" in ln for ln in lines[1:])
+    res = subprocess.run([sys.executable, "-m", "liescrew", "compile", str(robots.find("3r")), "--backend", "compiled",
+                          "--mimic"], env=env, capture_output=True, text=True, timeout=900)
+    assert res.returncode == 0 and res.stdout.startswith("3r: 3 dof, backend 'compiled'"), res.stderr

@@ -742,8 +742,10 @@ def load_module(robot, name: str, limit: int, load: bool = True) -> tuple[object
 # 40-joint chain (40, 820): 12,470, 4,447, 43,727, 44,581, 24,517.
 ESTIMATE = {"rnea": (50, 0), "gravity": (15, 0), "crba": (10, 6), "coriolis": (20, 25), "aba": (200, 0),
             "rnea_derivatives": (100, 30)}
-TRACE_FACTOR = 4  # tracing stops at this many times the limit in recorded nodes (54-99 % of them are live in the
-# programs measured: UR5, Panda, Solo-12 floating, a random 20-joint chain)
+# Tracing stops at TRACE_FACTOR times the limit in recorded nodes: 54-99 % of the nodes recorded are live
+# (counted) in the programs measured (every kernel of UR5, Panda, Solo-12 floating, a random 20-joint chain),
+# so the program is then above the limit (0.54 · 2 > 1).
+TRACE_FACTOR = 2
 
 
 def estimate_ops(robot, name: str) -> int:
