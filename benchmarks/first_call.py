@@ -140,7 +140,7 @@ def section(rows: list[tuple[str, str, dict]]) -> str:
         cells = []
         for t in TERMS:
             tier = r["tier"].get(t)
-            cells.append(f"{r['first'][t]:.3f}" + (f" ({short.get(tier, tier)})" if tier else ""))
+            cells.append(f"{r['first'][t]:.3g}" + (f" ({short.get(tier, tier)})" if tier else ""))
         lines.append(f"| {robot} | {label} | {r['import_s']:.2f} | {r['urdf_s']:.2f} | {r['cpu_s']:.2f} | "
                      + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
@@ -162,9 +162,17 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="UR5 only")
     ap.add_argument("--no-write", action="store_true", help="print the table only")
+    ap.add_argument("--from-log", metavar="FILE", help="the table from the lines a run printed (no new run)")
     args = ap.parse_args()
     rows = []
-    for robot, name in ROBOTS[:1] if args.quick else ROBOTS:
+    if args.from_log:
+        labels = [label for label, _, _ in CASES]
+        for line in Path(args.from_log).read_text().splitlines():
+            robot, _, rest = line.partition(" ")
+            label = next((lb for lb in labels if rest.startswith(lb + " {")), None)
+            if label is not None:
+                rows.append((robot, label, json.loads(rest[len(label) + 1:])))
+    for robot, name in () if args.from_log else ROBOTS[:1] if args.quick else ROBOTS:
         for label, backend, extra in CASES:
             r = one(name, backend, extra)
             rows.append((robot, label, r))

@@ -535,6 +535,7 @@ def _child(blob: bytes) -> None:
         pass
     robot, names, folder = pickle.loads(blob)
     os.environ["LIESCREW_CACHE_DIR"] = folder
+    held = _lock_folder(robot_folder(robot))  # noqa: F841  (one background compile of a robot at a time)
     try:
         import_numba()
     except BackendError as e:
@@ -550,6 +551,20 @@ def _child(blob: bytes) -> None:
         except Exception as e:  # noqa: BLE001  (said by the process that asked, as a warning)
             error = str(e) if isinstance(e, BackendError) else f"{type(e).__name__}: {e}"
         os.write(1, (json.dumps({"name": name, "error": error}) + "\n").encode())  # to the process that asked
+
+
+def _lock_folder(folder: Path):
+    """Holds an exclusive lock on the robot's folder until this process ends: the background processes of
+    Dask workers or of several programs compiling one robot take turns (the later ones find it in numba's
+    cache). Where locks are not to be had, they do not wait."""
+    try:
+        import fcntl
+
+        f = open(folder / ".compiling.lock", "a")
+        fcntl.flock(f, fcntl.LOCK_EX)
+        return f
+    except (ImportError, OSError):
+        return None
 
 
 def _stop_children() -> None:
