@@ -35,11 +35,25 @@ settings.load_profile("liescrew")
 # example-robot-data in a subprocess).
 SLOW_FIXTURES = {"client1", "client2"}
 SLOW_NAMES = ("numba", "validate_all")
+# and the tests that took more than 5 s in `pytest --durations` (2026-12-17, a loaded 2-core AMD EPYC): each runs
+# the command line in subprocesses over several robots, or pytest itself
+SLOW_TESTS = {
+    "test_the_test_suite_writes_a_validation_report",  # 88 s: runs pytest in a subprocess
+    "test_validate_standard_robots",  # 63 s
+    "test_dzhanibekov_measures_the_flip_and_plots",  # 29 s
+    "test_help_documents_validate",  # 22 s
+    "test_dynamics_tables_and_json",  # 13 s
+    "test_simulate_prints_energy_and_plots",  # 9 s
+    "test_simulate_rejects_bad_states",  # 5 s
+    "test_a_kernel_numba_fails_to_compile_runs_on_compiled",  # 15 s
+}
 
 
 def pytest_collection_modifyitems(config, items):
     for item in items:
-        if SLOW_FIXTURES & set(getattr(item, "fixturenames", ())) or any(w in item.name for w in SLOW_NAMES):
+        name = item.name.split("[")[0]
+        if (SLOW_FIXTURES & set(getattr(item, "fixturenames", ())) or any(w in item.name for w in SLOW_NAMES)
+                or name in SLOW_TESTS):
             item.add_marker(pytest.mark.slow)
 
 

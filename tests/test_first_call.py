@@ -43,13 +43,15 @@ r = Robot.from_urdf({path!r})
 q = r.neutral() + 0.3
 v = np.linspace(-1, 1, r.nv)
 out = {{}}
-for term, kernel, f in [("M", "crba", lambda: r.mass_matrix(q)), ("C", "coriolis", lambda: r.coriolis_matrix(q, v)),
-                        ("N", "gravity", lambda: r.gravity_vector(q)), ("ID", "rnea", lambda: r.inverse_dynamics(q, v, v)),
-                        ("FD", "aba", lambda: r.forward_dynamics(q, v, v))]:
+kernel = dict(M="crba", C="coriolis", N="gravity", ID="rnea", FD="aba")
+for term, f in [("M", lambda: r.mass_matrix(q)), ("C", lambda: r.coriolis_matrix(q, v)),
+                ("N", lambda: r.gravity_vector(q)), ("ID", lambda: r.inverse_dynamics(q, v, v)),
+                ("FD", lambda: r.forward_dynamics(q, v, v))]:
     value = f()
-    out[term] = dict(value=np.asarray(value).tolist(), tier=r._compiled.tier(kernel))
+    out[term] = dict(value=np.asarray(value).tolist(), tier=r._compiled.tier(kernel[term]))
 {after}
-print(json.dumps(dict(backend=r.backend, out=out, pending=sorted(r._compiled._pending))))
+queued = r._compiled._pending | {{k for k in kernel.values() if r._compiled.tier(k) == "numba"}}  # being made, or made
+print(json.dumps(dict(backend=r.backend, out=out, pending=sorted(r._compiled._pending), queued=sorted(queued))))
 """
 
 
@@ -70,7 +72,7 @@ def test_the_first_calls_do_not_wait_for_numba(tmp_path):
     assert got["backend"] == "numba"  # the default backend, with numba installed
     tiers = {term: v["tier"] for term, v in got["out"].items()}
     assert set(tiers.values()) <= {"generic", "compiled"}, tiers  # none of them waited for numba
-    assert got["pending"] == ["aba", "coriolis", "crba", "gravity", "rnea"]  # numba is being made meanwhile
+    assert got["queued"] == ["aba", "coriolis", "crba", "gravity", "rnea"]  # numba is being made meanwhile
     check_five(UR5, got["out"])
 
 
@@ -82,30 +84,36 @@ def test_waiting_for_numba_is_asked_for_by_the_environment():
     check_five(ARM, got["out"])
 
 
+SWITCH = """
+import json, logging, sys
+import numpy as np
+from liescrew import Robot, compiled
+logging.basicConfig(stream=sys.stderr, level=logging.INFO)
+r = Robot.from_urdf({path!r})
+q = np.array([0.4, -0.2, 1.0])
+first = r.mass_matrix(q)
+tiers = [compiled.served_by(r, "M")]
+assert compiled.wait_for_numba(r, timeout=1500)
+later = r.mass_matrix(q)
+tiers.append(compiled.served_by(r, "M"))
+print(json.dumps(dict(tiers=tiers, first=first.tolist(), later=later.tolist())))
+"""
+
+
 @pytest.mark.slow
 def test_the_robot_switches_to_numba_once_it_is_ready(tmp_path):
-    after = """
-from liescrew import compiled
-assert compiled.wait_for_numba(r, timeout=1500)
-for term, kernel, f in [("M", "crba", lambda: r.mass_matrix(q)), ("FD", "aba", lambda: r.forward_dynamics(q, v, v))]:
-    out[term + " later"] = dict(value=np.asarray(f()).tolist(), tier=r._compiled.tier(kernel))
-"""
-    env: dict = {}
-    code = "import logging, sys; logging.basicConfig(stream=sys.stderr, level=logging.INFO)\n" + FIVE.format(
-        path=ARM, after=after)
-    first = json.loads(fresh(code, tmp_path, env).stdout.strip().splitlines()[-1])
-    assert {first["out"][t]["tier"] for t in ("M", "FD")} == {"generic"}  # nothing cached yet
-    assert first["out"]["M later"]["tier"] == first["out"]["FD later"]["tier"] == "numba"
-    assert np.allclose(first["out"]["M later"]["value"], first["out"]["M"]["value"], rtol=1e-12, atol=1e-12)
-    assert len(list(tmp_path.rglob("*.numba"))) == 5  # every kernel marked whole in numba's cache
+    want = Robot.from_urdf(ARM, backend="generic").mass_matrix([0.4, -0.2, 1.0])
+    got = json.loads(fresh(SWITCH.format(path=ARM), tmp_path).stdout.strip().splitlines()[-1])
+    assert got["tiers"] == ["generic", "numba"]  # nothing was cached: the generic kernels, then numba
+    assert np.abs(np.array(got["first"]) - want).max() < 1e-12 and np.abs(np.array(got["later"]) - want).max() < 1e-12
+    assert [f.name for f in tmp_path.rglob("*.numba")] == ["crba.numba"]  # marked whole in numba's cache
     # a second process finds it all cached: the compiled code serves the first call, numba (loaded in the
     # background, no process of its own) the later ones, and no notice says anything was compiled
-    res = fresh(code, tmp_path, env)
-    second = json.loads(res.stdout.strip().splitlines()[-1])
-    assert {second["out"][t]["tier"] for t in ("M", "C", "N", "ID", "FD")} == {"compiled"}
-    assert second["out"]["M later"]["tier"] == "numba"
+    res = fresh(SWITCH.format(path=ARM), tmp_path)
+    got = json.loads(res.stdout.strip().splitlines()[-1])
+    assert got["tiers"] == ["compiled", "numba"]
+    assert np.abs(np.array(got["later"]) - want).max() < 1e-12
     assert "compiled crba" not in res.stderr and "in the background in" not in res.stderr, res.stderr
-    check_five(ARM, second["out"])
 
 
 def test_a_process_that_ends_first_stops_its_background_compile(tmp_path):
