@@ -4,9 +4,10 @@ Twists are angular first ``(ω, v)``, wrenches moment first ``(m, f)``, as in th
 """
 
 from . import inertia, se3, so3
-from .errors import URDFError, URDFWarning
+from .errors import BackendError, BackendWarning, CacheWarning, URDFError, URDFWarning
 from .model import Robot
 from .sweep import sweep
 
-__all__ = ["Robot", "URDFError", "URDFWarning", "inertia", "se3", "so3", "sweep"]
+__all__ = ["BackendError", "BackendWarning", "CacheWarning", "Robot", "URDFError", "URDFWarning", "inertia", "se3",
+           "so3", "sweep"]
 __version__ = "0.1.0"

@@ -233,6 +233,7 @@ def _compile(args: argparse.Namespace) -> int:
               f"forward_dynamics of {robot.name} ({robot.dof} dof), NumPy and math only")
         return 0
     names = compiled.kernels_for(robot)
+    robot._compiled.told = True  # no "compiled … in N s" notice: each kernel's line says it
     print(f"{robot.name}: {robot.dof} dof{', floating base' if robot.floating else ''}, backend {robot.backend!r}, "
           f"{len(names)} kernels", flush=True)
     for i, name in enumerate(names, 1):
