@@ -120,12 +120,13 @@ def test_forward_dynamics_with_armature_is_aba_on_every_backend(backend, monkeyp
         raise AssertionError("forward dynamics with an armature left ABA for a Cholesky solve")
 
     monkeypatch.setattr(model, "_cholesky_solve", no_cholesky)
-    assert validate.relative_error(r.forward_dynamics(q, qd, tau), qdd_pin) <= 1e-9  # batched
+    assert validate.relative_error(r.forward_dynamics(q, qd, tau), qdd_pin) <= 1e-9  # batched: ABA, generic or generated
+    assert calls or backend != "generic"  # the generic path ran ABA itself
+    calls.clear()
     for s in range(3):
         assert validate.relative_error(r.forward_dynamics(q[s], qd[s], tau[s]), qdd_pin[s]) <= 1e-9
-    if backend == "generic":
-        assert calls  # the generic path ran ABA itself
-    else:
+    if backend != "generic":
+        compiled.wait_for_numba(r)  # the default robot may serve its first calls while numba compiles
         assert r._kernel("aba") is not None and r._fast("aba") is not model._declines  # the generated ABA
         assert r._compiled.fast["aba"](q[0], qd[0], tau[0]) is not None  # and its shortcut answers
-        assert not calls
+        assert not calls  # single calls ran the generated code, not the generic kernel
