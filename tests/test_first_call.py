@@ -117,17 +117,17 @@ def test_the_robot_switches_to_numba_once_it_is_ready(tmp_path):
 
 
 def test_a_process_that_ends_first_stops_its_background_compile(tmp_path):
-    code = """
+    code = f"""
         import time
         import numpy as np
         from liescrew import Robot, compiled
         compiled.BACKGROUND_DELAY = 0.0
-        r = Robot.from_urdf({path!r})
+        r = Robot.from_urdf({UR5!r})
         r.mass_matrix(r.neutral())
         while not compiled._CHILDREN:  # the background process has started
             time.sleep(0.05)
         print(next(iter(compiled._CHILDREN)).pid)
-    """.format(path=UR5)
+    """
     pid = int(fresh(code, tmp_path).stdout.split()[-1])
     for _ in range(1200):  # killed at exit: it is gone (or a zombie of init) within moments
         try:

@@ -8,8 +8,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-
 from conftest import on_the_group
+
 from liescrew import Robot, robots, validate
 
 TOL = validate.TOLERANCE

@@ -29,15 +29,26 @@ restitution), in the same way.
 
 from __future__ import annotations
 
-from typing import NamedTuple, Sequence
+from collections.abc import Sequence
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 from . import se3
 from .jacobian import link_frame
-from .taskspace import Tree, acceleration_at, at_link, bias_at, check_frame, jacobian_at, one, psd_solve, tree, \
-    velocity_at
+from .taskspace import (
+    Tree,
+    acceleration_at,
+    at_link,
+    bias_at,
+    check_frame,
+    jacobian_at,
+    one,
+    psd_solve,
+    tree,
+    velocity_at,
+)
 
 Array = NDArray[np.float64]
 KINDS = ("point", "frame")

@@ -36,7 +36,8 @@ contact solves (:mod:`liescrew.contacts`) do not form ``M⁻¹``: they solve wit
 
 from __future__ import annotations
 
-from typing import NamedTuple, Sequence
+from collections.abc import Sequence
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray

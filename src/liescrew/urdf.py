@@ -20,7 +20,6 @@ from . import inertia as spatial_inertia
 from .errors import URDFError, URDFWarning
 
 
-
 def _import_yourdfpy():
     """yourdfpy, without paying for trimesh's import where nothing has imported it yet.
 
