@@ -69,12 +69,15 @@ nav:
       - Fixed and floating bases: floating-base.md
       - Real-world URDFs, mimic joints and armature: urdf.md
       - Derivatives, regressor and identification: derivatives.md
+      - Task space: taskspace.md
+      - Contacts and constrained dynamics: contacts.md
       - Simulation and the rigid body: simulation.md
       - Sweeps on Dask: sweeps.md
       - The command line: cli.md
       - Conventions and Pinocchio: conventions.md
       - Validation against Pinocchio: validation.md
   - Speed:
+      - Backends, first use and the cache: backends.md
       - Benchmarks: benchmarks.md
       - "Results: dynamics": results.md
       - "Results: derivatives": results-derivatives.md
