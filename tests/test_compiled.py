@@ -381,12 +381,12 @@ def test_the_generated_code_drops_a_massless_tip_s_acceleration(tip_massless):
 def test_the_shortcut_leaves_singular_pivots_to_forward_dynamics(arm3r, backend, monkeypatch):
     """(A body that moves no mass at all is a constant zero pivot: no generated code, see the test above with
     every backend.) Every pivot counts as singular when the tolerance is above any pivot's share of its scale."""
-    from liescrew import model
+    from liescrew import space
 
     robot = arm3r.with_backend(backend)
     q = np.array([0.3, -0.2, 0.5])
     assert robot._kernel("aba").fast(q, q, q) is not None
-    monkeypatch.setattr(model, "PIVOT_RTOL", 2.0)
+    monkeypatch.setattr(space, "PIVOT_RTOL", 2.0)  # the one constant the shortcut, the kernels and the full path read
     assert robot._kernel("aba").fast(q, q, q) is None
     with pytest.raises(np.linalg.LinAlgError, match=f"joint '{robot.joint_names[-1]}' moves no mass"):
         robot.forward_dynamics(q, q, q)
@@ -421,14 +421,17 @@ def test_the_shortcut_checks_a_floating_base_s_quaternion(arm3r, backend):
 
 
 @pytest.mark.parametrize("backend", FAST_BACKENDS)
-def test_an_armature_robot_takes_the_full_path(arm3r, backend):
+def test_an_armature_robot_keeps_the_shortcut(arm3r, backend):
+    """The armature is in the generated kernels (CRBA's diagonal, RNEA, ABA's pivots): same numbers as the
+    generic kernels, and the one-configuration shortcut still answers."""
     robot = arm3r.with_backend(backend).with_armature([0.1, 0.2, 0.3])
     ref = robot.with_backend("generic")
     q, qd, x = np.random.default_rng(11).normal(size=(3, 3))
     got, want = five(robot, q, qd, x), five(ref, q, qd, x)
     for name in got:
         assert rel(got[name], want[name]) < 1e-12, name
-    assert robot._fast("crba")(q) is None
+    for kernel, xs in (("crba", (q,)), ("rnea", (q, qd, x)), ("aba", (q, qd, x))):
+        assert robot._fast(kernel)(*xs) is not None, kernel
 
 
 @pytest.mark.parametrize("backend", BACKENDS)

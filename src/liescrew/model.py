@@ -22,8 +22,9 @@ from numpy.typing import ArrayLike, NDArray
 from . import batch, lagrange
 from . import compiled as _compiled
 from . import jacobian as _jacobian
+from . import space as _space
 from .policy import governed
-from .space import PIVOT_RTOL, FixedSpace, FloatingSpace
+from .space import PIVOT_RTOL, FixedSpace, FloatingSpace  # noqa: F401 (PIVOT_RTOL: liescrew.model's name for it)
 from .taskspace import TaskSpaceMethods
 
 Array = NDArray[np.float64]
@@ -865,10 +866,11 @@ def _check_pivots(robot: Robot, pivot: Array, scale: Array, what: str, deepest: 
     """``pivot``, ``scale``: ``(..., n)``. Raises ``LinAlgError`` naming the first singular configuration's batch
     index and its joint: ABA's deepest (the one the others inherit from, ``deepest``) or the first Cholesky
     pivot that fails (the later ones follow from it); rows of non-finite input are skipped."""
-    if pivot.ndim == 1 and all(d > PIVOT_RTOL * c for d, c in zip(pivot.tolist(), scale.tolist())):
+    rtol = _space.PIVOT_RTOL
+    if pivot.ndim == 1 and all(d > rtol * c for d, c in zip(pivot.tolist(), scale.tolist())):
         return  # one configuration, regular: decided on Python floats (cheaper than NumPy for a few numbers)
     with np.errstate(invalid="ignore"):
-        bad = ~(pivot > PIVOT_RTOL * scale) & np.isfinite(scale)
+        bad = ~(pivot > rtol * scale) & np.isfinite(scale)
     if not bad.any():
         return
     rows = np.argwhere(bad.any(axis=-1))

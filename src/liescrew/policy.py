@@ -85,6 +85,20 @@ def as_state(x: Any, name: str, space) -> np.ndarray:
     return a
 
 
+def flat_states(robot, **arrays: Any) -> tuple[tuple[int, ...], list[np.ndarray]]:
+    """Checks states by name (:func:`as_state`, their leading axes broadcast, the space's own check of a finite
+    configuration) and flattens them: ``(lead, [(B, size) arrays])``. For code that takes a robot's states
+    outside its methods (:func:`liescrew.simulate.simulate`); any robot with a ``space``."""
+    from . import batch
+
+    space = robot.space
+    xs = {n: as_state(x, n, space) for n, x in arrays.items()}
+    lead, flat = batch.as_states({n: space.size(n) for n in xs}, **xs)
+    for n, x in zip(xs, flat):
+        space.check(n, x[np.isfinite(x).all(axis=-1)])
+    return lead, flat
+
+
 def apply(robot, fn: Callable, sig: inspect.Signature, names: tuple[str, ...], args: tuple, kwargs: dict):
     """Runs ``fn(robot, *args, **kwargs)`` under the state policy (module docstring)."""
     bound = sig.bind(robot, *args, **kwargs)

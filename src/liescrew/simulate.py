@@ -21,6 +21,8 @@ from typing import Callable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .policy import flat_states
+
 Array = NDArray[np.float64]
 METHODS = ("rk4", "symplectic_euler")
 LIMITS = ("warn", "clamp", "error", "ignore")
@@ -241,7 +243,7 @@ def simulate(robot, q0: ArrayLike, qd0: ArrayLike, t_final: float, dt: float,
         const = np.zeros(n) if torque is None else np.asarray(torque, dtype=float)
         actuation = lambda t, q, qd: np.broadcast_to(const, qd.shape)  # noqa: E731
     guard = _limit_guard(robot, limits)
-    lead, (q0f, qd0f) = robot._states(q=q0, qd=qd0)  # checks sizes (and a floating base's quaternion) once
+    lead, (q0f, qd0f) = flat_states(robot, q=q0, qd=qd0)  # checks sizes (and a floating base's quaternion) once
     cs = None
     if contacts is not None:
         from . import contacts as _contacts
