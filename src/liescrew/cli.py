@@ -9,10 +9,11 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from . import checks
 from . import floating as _floating
 from . import robots as robot_files
 from . import validate as V
-from .errors import URDFError
+from .errors import URDFError, URDFWarning
 
 if TYPE_CHECKING:
     import numpy
@@ -56,31 +57,21 @@ def _json(obj) -> str:
     return json.dumps(out, indent=1, allow_nan=False)
 
 
+def _usage(check, *args, **kw):
+    """A :mod:`liescrew.checks` check whose refusal becomes a :class:`UsageError` (one line, exit status 2)."""
+    try:
+        return check(*args, **kw)
+    except (TypeError, ValueError) as e:
+        raise UsageError(str(e)) from None
+
+
 def _writable(path: str | None, what: str) -> None:
     """Checks, before a long run, that ``path`` can be written: its folder exists and is writable."""
-    import os
-
-    if not path:
-        return
-    folder = os.path.dirname(os.path.abspath(path))
-    if os.path.isdir(path):
-        raise UsageError(f"{what}: {path} is a folder; give a file name")
-    if not os.path.isdir(folder):
-        raise UsageError(f"{what}: the folder {folder} does not exist")
-    if not os.access(folder, os.W_OK):
-        raise UsageError(f"{what}: the folder {folder} is not writable")
+    _usage(checks.writable, path, what)
 
 
 def _finite(value: float, what: str, *, positive: bool = False, nonnegative: bool = False) -> float:
-    import math
-
-    if not math.isfinite(value):
-        raise UsageError(f"{what} must be a finite number, got {value}")
-    if positive and not value > 0:
-        raise UsageError(f"{what} must be > 0, got {value:g}")
-    if nonnegative and value < 0:
-        raise UsageError(f"{what} must be ≥ 0, got {value:g}")
-    return value
+    return _usage(checks.number, value, what, positive=positive, nonnegative=nonnegative)
 
 
 def _steps(args, what: str = "--t") -> None:
@@ -93,20 +84,78 @@ def _steps(args, what: str = "--t") -> None:
                          "add --yes to run it anyway")
 
 
+BACKENDS = ("generic", "compiled", "numba")
+
+
+def _urdf_path(text: str) -> str:
+    """A URDF argument: an existing file, else a robot name (``3r``, ``ur5_robot``, ``panda``, … the names
+    :func:`liescrew.robots.find` knows, as ``liescrew sweep`` takes them), else the path as given (its loader says
+    it is not found)."""
+    path = Path(text)
+    if path.exists() or path.suffix in (".urdf", ".xacro") or "/" in text or "\\" in text:
+        return text
+    try:
+        return str(robot_files.find(text))
+    except FileNotFoundError as e:
+        try:
+            known = [p.stem for p in robot_files.shipped_dir().glob("*.urdf")] + list(robot_files.example_robots())
+        except FileNotFoundError:
+            known = []
+        hint = checks.closest(text, known)
+        raise FileNotFoundError(f"no URDF file or robot named {text!r}{hint} ({e})" if hint else str(e)) from None
+
+
+def _robot(args: argparse.Namespace, **kw):
+    """``Robot.from_urdf`` of ``args.urdf`` (a file or a robot name) with the shared options ``--backend`` and
+    ``--strict`` where the command has them."""
+    from . import Robot
+
+    return Robot.from_urdf(_urdf_path(args.urdf), strict=bool(getattr(args, "strict", False)),
+                           backend=getattr(args, "backend", None) or "", **kw)
+
+
+# what each command that loads a URDF adds of the shared robot options (--floating only where it reads it; --backend
+# and --strict are applied to every load by main(): $LIESCREW_BACKEND for the call, URDFWarning as an error)
+_ROBOT_OPTIONS = {"info": ("floating", "backend", "strict"), "dynamics": ("floating", "backend", "strict"),
+                  "simulate": ("floating", "backend", "strict"), "compile": ("backend", "strict"),
+                  "symbolic": ("strict",), "identify": ("backend", "strict"),
+                  "sweep": ("floating", "backend", "strict"), "validate": ("backend",)}
+URDF_HELP = "URDF file or robot name (3r, ur5_robot, panda, …: shipped or example-robot-data)"
+
+
+def _robot_options(p: argparse.ArgumentParser, command: str) -> None:
+    """The option group every command that loads a URDF shares (see ``_ROBOT_OPTIONS``); options the command
+    defines itself are kept as they are."""
+    have = {o for a in p._actions for o in a.option_strings}
+    group = p.add_argument_group("robot options")
+    wanted = _ROBOT_OPTIONS[command]
+    if "floating" in wanted and "--floating" not in have:
+        group.add_argument("--floating", action="store_true", help="the root link is a free body (floating base)")
+    if "backend" in wanted and "--backend" not in have:
+        group.add_argument("--backend", choices=BACKENDS, help="what runs the terms (default $LIESCREW_BACKEND, "
+                           "else numba where installed, else compiled)")
+    if "strict" in wanted and "--strict" not in have:
+        group.add_argument("--strict", action="store_true", help="a physically impossible inertia in the URDF is "
+                           "an error (exit 2) instead of a warning")
+
+
 def _targets(args: argparse.Namespace) -> list[tuple[str, Path]]:
     if args.all:
         return [(name, path) for name, path in robot_files.example_robots().items()]
     if args.urdf:
-        return [(Path(p).stem, Path(p)) for p in args.urdf]
+        return [(Path(p).stem, Path(_urdf_path(p))) for p in args.urdf]
     return [(label, robot_files.find(name)) for label, name in robot_files.STANDARD]
 
 
 def _validate(args: argparse.Namespace) -> int:
     from .simulate import _Progress
 
-    if args.samples < 1:
-        raise UsageError(f"--samples must be at least 1, got {args.samples}")
-    _finite(args.tolerance, "--tolerance", positive=True)
+    _usage(checks.count, args.samples, "--samples", what="states")
+    _usage(checks.memory, args.samples * V.MIN_STATE_BYTES, "--samples", f"{args.samples} states (at least "
+           f"{V.MIN_STATE_BYTES} bytes each)")
+    _usage(checks.seed, args.seed, "--seed")
+    _usage(checks.tolerance, args.tolerance, "--tolerance")
+    _usage(checks.count, args.lagrange_max_dof, "--lagrange-max-dof", minimum=0)
     _writable(args.markdown, "--markdown")
     try:
         V.import_pinocchio()
@@ -132,8 +181,8 @@ def _validate(args: argparse.Namespace) -> int:
         if rep.reason is not None:
             print(f"\n{label}: NOT CHECKED — {rep.reason}")
             continue
-        if rep.error is not None:
-            print(f"\n{label}: FAIL — {rep.error}")
+        if rep.error is not None:  # could not run: not a verdict on the dynamics
+            print(f"\n{label}: ERROR — {rep.error}")
             continue
         print(f"\n{label}  ({rep.dof} dof, {Path(path).name})  {'PASS' if rep.passed else 'FAIL'}  [{rep.seconds:.2f} s]")
         for method in methods:
@@ -150,19 +199,40 @@ def _validate(args: argparse.Namespace) -> int:
         if rep.warnings:
             print(f"  the URDF warns {len(rep.warnings)}× (physically impossible inertias, used as written; --json "
                   "lists them)")
-    checked = [r for r in reports if r.reason is None]
-    failed = [r for r in checked if not r.passed]
-    skipped = len(reports) - len(checked)
+    failed = [r for r in reports if r.status == "FAIL"]
+    errors = [r for r in reports if r.status == "ERROR"]
+    skipped = sum(r.status == "NOT CHECKED" for r in reports)
     if args.markdown:
         Path(args.markdown).write_text(V.markdown(reports))
     if quiet:
         print(_json([r.as_dict() for r in reports]))
     else:
-        print(f"\n{len(reports)} robots: {len(checked) - len(failed)} pass, {len(failed)} fail, {skipped} not checked")
+        print(f"\n{V.summary(reports)}")
         if args.markdown:
             print(f"report written to {args.markdown}")
-    # --all lists robots it cannot handle with their reason; robots asked for by name must be checked
-    return 1 if failed or (skipped and not args.all) else 0
+    # exit status: 1 the dynamics disagree (FAIL); else 3 (V.EXIT_ERROR) a comparison could not run (ERROR); robots
+    # asked for by name must be checked (1), while --all lists robots it cannot handle with their reason
+    if failed:
+        return 1
+    if errors:
+        return V.EXIT_ERROR
+    return 1 if (skipped and not args.all) else 0
+
+
+def _table(header: list[str], rows: list[list[str]], right_from: int | None = None, right: tuple[int, ...] = ()) -> None:
+    """Prints an aligned table, two spaces in: each column as wide as its widest cell (names, joint kinds such as
+    ``continuous mimic``, numbers); numbers right-aligned (columns ``right`` and from ``right_from`` on)."""
+    widths = [max(len(str(r[k])) for r in [header] + rows) for k in range(len(header))]
+
+    def line(cells):
+        out = []
+        for k, (c, w) in enumerate(zip(cells, widths)):
+            ok = k in right or (right_from is not None and k >= right_from)
+            out.append(f"{c:>{w}}" if ok else (f"{c:<{w}}" if k < len(cells) - 1 else str(c)))
+        return "  " + " ".join(out)
+
+    for r in [header] + rows:
+        print(line(r).rstrip())
 
 
 def _info(args: argparse.Namespace) -> int:
@@ -171,7 +241,7 @@ def _info(args: argparse.Namespace) -> int:
     from . import Robot
 
     try:
-        robot = Robot.from_urdf(args.urdf, floating=args.floating)
+        robot = _robot(args, floating=args.floating)
     except (FileNotFoundError, URDFError) as e:
         print(f"liescrew info: {e}", file=sys.stderr)
         return 2
@@ -187,21 +257,20 @@ def _info(args: argparse.Namespace) -> int:
     print(f"total mass {sum(m for m, _, _ in robot.link_inertias.values()):.6g} kg "
           f"(moving: {robot.total_mass:.6g} kg); gravity {robot.gravity.tolist()}")
     print("\njoints (depth-first; q follows the moving ones in this order):")
-    print(f"  {'name':<24} {'type':<10} {'axis':<22} {'parent':<20} {'child':<20} {'lower':>8} {'upper':>8} "
-          f"{'velocity':>8} {'effort':>8} {'damping':>8} {'friction':>8}")
+    rows = []
     for j in robot.urdf_joints:
         axis = "—" if j["axis"] is None else "(" + ", ".join(f"{a:.3g}" for a in j["axis"]) + ")"
-        kind = j["type"] + (" mimic" if j["mimic"] else "")
-        print(f"  {j['name']:<24} {kind:<10} {axis:<22} {j['parent']:<20} {j['child']:<20} {fmt(j['lower']):>8} "
-              f"{fmt(j['upper']):>8} {fmt(j['velocity']):>8} {fmt(j['effort']):>8} {fmt(j['damping']):>8} "
-              f"{fmt(j['friction']):>8}")
+        rows.append([j["name"], j["type"] + (" mimic" if j["mimic"] else ""), axis, j["parent"], j["child"]]
+                    + [fmt(j[k]) for k in ("lower", "upper", "velocity", "effort", "damping", "friction")])
+    _table(["name", "type", "axis", "parent", "child", "lower", "upper", "velocity", "effort", "damping",
+            "friction"], rows, right_from=5)
     print("\nlinks (centre of mass in the link frame; rotational inertia at the centre of mass, link axes):")
-    print(f"  {'name':<24} {'mass':>10}  {'centre of mass':<28} inertia (ixx iyy izz ixy ixz iyz)")
+    rows = []
     for name, (m, c, J) in robot.link_inertias.items():
-        com = "(" + ", ".join(f"{x:.4g}" for x in np.asarray(c)) + ")"
         J = np.asarray(J)
-        inert = " ".join(f"{x:.4g}" for x in (J[0, 0], J[1, 1], J[2, 2], J[0, 1], J[0, 2], J[1, 2]))
-        print(f"  {name:<24} {m:>10.4g}  {com:<28} {inert}")
+        rows.append([name, f"{m:.4g}", "(" + ", ".join(f"{x:.4g}" for x in np.asarray(c)) + ")",
+                     " ".join(f"{x:.4g}" for x in (J[0, 0], J[1, 1], J[2, 2], J[0, 1], J[0, 2], J[1, 2]))])
+    _table(["name", "mass", "centre of mass", "inertia (ixx iyy izz ixy ixz iyz)"], rows, right=(1,))
     if robot.mimic_joints:
         print(f"\n<mimic> is ignored: {', '.join(robot.mimic_joints)} are independent coordinates (as Pinocchio's "
               "default); Robot.from_urdf(path, mimic=True) makes them follow their joint")
@@ -565,26 +634,26 @@ def _sweep(args: argparse.Namespace) -> int:
     def split(text: str | None) -> tuple[str, ...]:
         return tuple(x.strip() for x in (text or "").split(",") if x.strip())
 
+    _usage(checks.count, args.samples, "--samples", what="states")
+    _usage(checks.count, args.chunk, "--chunk", what="states")
+    _usage(checks.seed, args.seed, "--seed")
     try:
-        path = Path(args.urdf)
-        robot = Robot.from_urdf(path if path.exists() or path.suffix == ".urdf" else robot_files.find(args.urdf),
-                                floating=args.floating)
+        robot = _robot(args, floating=args.floating)
         if args.out is None and not args.reduce:
             raise SweepError("nothing to keep: give --out DATA.zarr for the arrays, --reduce for envelopes, or both")
         res = sweep(robot, args.samples, terms=split(args.terms), chunk=args.chunk, out=args.out,
                     scheduler=args.scheduler, seed=args.seed, reduce=split(args.reduce),
-                    progress=not (args.quiet or args.json))
+                    ranges=_sweep_ranges(args.range), progress=not (args.quiet or args.json))
     except (FileNotFoundError, URDFError, ValueError, ConnectionError, ImportError) as e:
         print(f"liescrew sweep: {e}", file=sys.stderr)
         return 2
     red = res.reductions
     if args.json:
-        plain = lambda x: x.tolist() if isinstance(x, np.ndarray) else x  # noqa: E731
-        print(json.dumps({"robot": robot.name, "floating": robot.floating, "q_names": res.attrs["q_names"],
-                          "coordinate_names": res.attrs["coordinate_names"],
-                          "samples": args.samples, "chunks": res.chunks, "computed": res.computed,
-                          "skipped": res.skipped, "seconds": res.seconds, "out": res.store,
-                          "reductions": {k: {a: plain(b) for a, b in v.items()} for k, v in red.items()}}, indent=1))
+        print(_json({"robot": robot.name, "floating": robot.floating, "q_names": res.attrs["q_names"],
+                     "coordinate_names": res.attrs["coordinate_names"],
+                     "samples": args.samples, "chunks": res.chunks, "computed": res.computed,
+                     "skipped": res.skipped, "seconds": res.seconds, "out": res.store,
+                     "reductions": {k: dict(v) for k, v in red.items()}}))
         return 0
     rate = args.samples * res.computed / max(res.chunks, 1) / max(res.seconds, 1e-9)
     print(f"{robot.name}{', floating base' if robot.floating else ''}: {args.samples} states, terms "
@@ -619,7 +688,38 @@ def _sweep(args: argparse.Namespace) -> int:
     if "cond_M" in red:
         c = red["cond_M"]
         print(f"\nworst condition number of M: {c['value']:.6g} at #{c['index']}: q = {np.round(c['q'], 4).tolist()}")
+    for name, r in red.items():
+        if r.get("skipped"):
+            print(f"{name}: {r['skipped']} state(s) with a non-finite {'M' if name == 'cond_M' else 'τ'} skipped")
     return 0
+
+
+def _sweep_ranges(items: list[str] | None) -> dict | None:
+    """``--range NAME=A`` (``[-A, A]``) or ``NAME=LOW:HIGH``, each side one number or comma-separated values per
+    coordinate (``q=-1,-1,-1:1,1,1``); NAME one of ``q, qd, qdd, tau, base_position``."""
+    if not items:
+        return None
+    out: dict = {}
+    for item in items:
+        name, eq, value = item.partition("=")
+        name = name.strip()
+        if not eq or not value.strip():
+            raise UsageError(f"--range {item!r}: expected NAME=A or NAME=LOW:HIGH (NAME one of q, qd, qdd, tau, "
+                             "base_position)")
+
+        def side(text: str, what: str):
+            xs = [_number(x, what) for x in text.split(",") if x.strip()]
+            if not xs:
+                raise UsageError(f"{what}: no number in {text!r}")
+            return xs[0] if len(xs) == 1 else xs
+
+        what = f"--range {name}"
+        if ":" in value:
+            lo, hi = value.split(":", 1)
+            out[name] = (side(lo, what), side(hi, what))
+        else:
+            out[name] = side(value, what)
+    return out
 
 
 class _Parser(argparse.ArgumentParser):
@@ -671,7 +771,7 @@ def build_parser() -> argparse.ArgumentParser:
         "states, for the recursive (default) and the Lagrangian methods, and a verdict. Exits 1 if any "
         "term is off. With no URDF: the 3R arm, UR5, Kinova and the double pendulum.",
     )
-    p.add_argument("urdf", nargs="*", help="URDF files (default: the standard robots)")
+    p.add_argument("urdf", nargs="*", help="URDF files or robot names (default: the standard robots)")
     p.add_argument("--all", action="store_true", help="every URDF of example-robot-data (recursive methods; "
                    "robots that cannot be handled are listed with the reason)")
     p.add_argument("--lagrange", action="store_true", help="with --all: also the Lagrangian path")
@@ -687,13 +787,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--lagrange-max-dof", type=int, default=V.LAGRANGE_MAX_DOF, metavar="N",
                    help=f"skip the Lagrangian C (O(n³) memory) and the terms built on it above N dof, with a note "
                    f"(default {V.LAGRANGE_MAX_DOF}; 0: no limit)")
+    _robot_options(p, "validate")
     p.set_defaults(func=_validate)
 
     p = sub.add_parser("info", help="a URDF's joints, links, masses and dof",
                        description="Lists the joints (name, type, axis, parent, child, limits, damping, friction), "
                        "the links (mass, centre of mass, inertia), the total mass and the dof.")
-    p.add_argument("urdf", help="URDF file")
+    p.add_argument("urdf", help=URDF_HELP)
     p.add_argument("--floating", action="store_true", help="the root link is a free body (floating base)")
+    _robot_options(p, "info")
     p.set_defaults(func=_info)
 
     p = sub.add_parser("compile", help="generate (and with numba compile) a robot's kernels ahead of time",
@@ -701,16 +803,17 @@ def build_parser() -> argparse.ArgumentParser:
                        "the cache ($LIESCREW_CACHE_DIR, default ~/.cache/liescrew) and, with the numba backend, "
                        "compiles it, so that the first call does not wait. --python writes one standalone module "
                        "instead (NumPy and math only). Example: liescrew compile robots/3r.urdf --python arm.py")
-    p.add_argument("urdf", help="URDF file")
+    p.add_argument("urdf", help=URDF_HELP)
     p.add_argument("--backend", choices=("compiled", "numba"), help="default: numba where installed")
     p.add_argument("--python", metavar="OUT.py", help="write a standalone module instead")
+    _robot_options(p, "compile")
     p.set_defaults(func=_compile)
 
     p = sub.add_parser("dynamics", help="M, C, N and τ (or q̈ for a given τ) at one state",
                        description="Prints M, C, N and τ = M q̈ + C q̇ + N at a state (or q̈ for a given τ) as "
                        "tables labelled by joint, or JSON. Values: 'a,b,c' in joint order or 'joint=value,…' "
                        "(the rest zero).")
-    p.add_argument("urdf", help="URDF file")
+    p.add_argument("urdf", help=URDF_HELP)
     p.add_argument("--q", help="joint positions")
     p.add_argument("--qd", help="joint velocities (default zero)")
     p.add_argument("--qdd", help="joint accelerations, for τ (default zero)")
@@ -723,12 +826,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--base-acc", help="with --floating: the base twist's rate, for τ (default 0)")
     p.add_argument("--base-wrench", help="with --floating and --tau: the wrench on the base, mx,my,mz,fx,fy,fz in "
                    "base axes (default 0)")
+    _robot_options(p, "dynamics")
     p.set_defaults(func=_dynamics)
 
     p = sub.add_parser("simulate", help="integrate a robot's free motion (optionally with friction) and check energy",
                        description="Integrates M q̈ + C q̇ + N = τ_f from (q0, q̇0) with no actuation, prints the "
                        "energy balance and the final state, and can plot joints and energies.")
-    p.add_argument("urdf", help="URDF file")
+    p.add_argument("urdf", help=URDF_HELP)
     p.add_argument("--t", type=float, default=5.0, help="duration in seconds (default 5)")
     p.add_argument("--dt", type=float, default=1e-3, help="time step (default 1e-3)")
     p.add_argument("--method", choices=("rk4", "symplectic_euler"), default="rk4")
@@ -743,6 +847,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--base-twist", help="with --floating: the base's body twist ωx,ωy,ωz,vx,vy,vz (default 0)")
     p.add_argument("--gravity", help="gx,gy,gz (default 0,0,-9.81); 0,0,0 for free flight")
     p.add_argument("--yes", action="store_true", help=f"run even more than {MAX_STEPS:.0e} steps")
+    _robot_options(p, "simulate")
     p.set_defaults(func=_simulate)
 
     p = sub.add_parser("dzhanibekov", help="the intermediate-axis flip of a free rigid body (section 6.1)",
@@ -761,13 +866,14 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Derives M(q), C(q, q̇), N(q) symbolically with the same screw construction as "
                        "the numeric path and prints them (entries of M's upper triangle, C, N), as LaTeX, or "
                        "writes a standalone NumPy module.")
-    p.add_argument("urdf", help="URDF file")
+    p.add_argument("urdf", help=URDF_HELP)
     out = p.add_mutually_exclusive_group()
     out.add_argument("--latex", action="store_true", help="print LaTeX")
     out.add_argument("--python", metavar="OUT.py", help="write a standalone module (NumPy only)")
     p.add_argument("--symbols", help="parameters kept as symbols: any of mass,com,inertia,lengths,gravity, or all")
     p.add_argument("--fast", action="store_true", help="use the numbers from the start (for 6+ joints; "
                    "coefficients exact up to rounding)")
+    _robot_options(p, "symbolic")
     p.set_defaults(func=_symbolic)
 
     p = sub.add_parser("identify", help="identify inertial (and friction) parameters from measured torques",
@@ -777,7 +883,7 @@ def build_parser() -> argparse.ArgumentParser:
                        "header row and columns q_<joint>, tau_<joint> for every joint, optionally qd_<joint>, "
                        "qdd_<joint> and t (seconds); missing qd/qdd are filtered from q and t (Savitzky–Golay). "
                        "--simulate makes its own data from the URDF and reports the error against the truth.")
-    p.add_argument("urdf", help="URDF file (the prior: what the data cannot determine keeps its values)")
+    p.add_argument("urdf", help=URDF_HELP + "; the prior: what the data cannot determine keeps its values")
     p.add_argument("data", nargs="?", help="CSV of measurements")
     p.add_argument("--simulate", action="store_true", help="self-check: Fourier-series excitation, noisy torques")
     p.add_argument("--noise", type=float, default=0.01, help="with --simulate: torque noise as a fraction of each "
@@ -792,6 +898,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", metavar="FIG.png", help="measured vs predicted torque per joint (needs matplotlib)")
     p.add_argument("--window", type=int, default=11, help="Savitzky–Golay window in samples, odd (default 11)")
     p.add_argument("--order", type=int, default=3, help="Savitzky–Golay polynomial order (default 3)")
+    _robot_options(p, "identify")
     p.set_defaults(func=_identify)
 
     p = sub.add_parser("sweep", help="terms over millions of states on Dask: a Zarr dataset, torque envelopes",
@@ -799,7 +906,7 @@ def build_parser() -> argparse.ArgumentParser:
                        "(seed, k)), evaluates the terms on Dask (this machine, or a cluster given its address) and "
                        "writes them to a Zarr store (resumed if interrupted) and/or reduces them: per-joint max |τ| "
                        "and quantiles, worst cond(M), each with the state where it occurs.")
-    p.add_argument("urdf", help="URDF file (or the name of a shipped / example-robot-data robot, e.g. panda)")
+    p.add_argument("urdf", help=URDF_HELP)
     p.add_argument("--samples", type=int, required=True, help="number of states")
     p.add_argument("--floating", action="store_true", help="the root link is a free body (floating base): q gets "
                    "7 + n columns (position within ±1 m, uniform orientation), q̇, q̈, τ 6 + n (base twist first)")
@@ -810,8 +917,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scheduler", help="address of a Dask scheduler (tcp://host:8786), or threads / processes "
                    "(default: this machine)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    p.add_argument("--json", action="store_true", help="print the summary and reductions as JSON")
+    p.add_argument("--range", action="append", metavar="NAME=A|LOW:HIGH",
+                   help="the range a state is drawn in (repeatable): NAME one of q, qd, qdd, tau, base_position "
+                   "(--floating); A for [-A, A] or LOW:HIGH, each one number or comma-separated values per "
+                   "coordinate; e.g. --range base_position=-2:2 --range qd=0.5")
+    p.add_argument("--json", action="store_true", help="print the summary and reductions as JSON (strict: a "
+                   "non-finite number is null, with a note)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    _robot_options(p, "sweep")
     p.set_defaults(func=_sweep)
     return parser
 
@@ -832,8 +945,44 @@ def _negative_values(argv: list[str]) -> list[str]:
     return out
 
 
+def _call(args: argparse.Namespace) -> int:
+    """Runs a command with the shared robot options applied to every load: a robot name resolved to its URDF,
+    ``--backend`` as ``$LIESCREW_BACKEND`` for the call, ``--strict`` turning a URDFWarning into an error, and
+    every warning shown as one line ``liescrew COMMAND: warning: …`` (never Python's ``file.py:174:`` form)."""
+    import os
+    import warnings
+
+    urdf = getattr(args, "urdf", None)
+    if isinstance(urdf, str):
+        args.urdf = _urdf_path(urdf)
+    elif isinstance(urdf, list):
+        args.urdf = [_urdf_path(u) for u in urdf]
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        print(f"liescrew {args.command}: warning: {str(message).splitlines()[0] if str(message) else category.__name__}",
+              file=sys.stderr)
+
+    before = os.environ.get("LIESCREW_BACKEND")
+    backend = getattr(args, "backend", None) if args.command != "validate" else None
+    try:
+        if backend:
+            os.environ["LIESCREW_BACKEND"] = backend
+        with warnings.catch_warnings():
+            warnings.showwarning = show
+            if getattr(args, "strict", False):
+                warnings.simplefilter("error", URDFWarning)
+            return args.func(args)
+    finally:
+        if backend:
+            if before is None:
+                os.environ.pop("LIESCREW_BACKEND", None)
+            else:
+                os.environ["LIESCREW_BACKEND"] = before
+
+
 def main(argv: list[str] | None = None) -> int:
-    """The ``liescrew`` command. Exit status: 0 done, 1 a check failed (or an internal error, in one line), 2 a
+    """The ``liescrew`` command. Exit status: 0 done, 1 a check failed (or an internal error, in one line), 3
+    ``validate`` could not run a comparison (ERROR: memory, the cache, …, not a verdict on the dynamics), 2 a
     user error (one line naming the argument or the file). Never a traceback (``LIESCREW_DEBUG=1`` shows it)."""
     import os
 
@@ -845,9 +994,12 @@ def main(argv: list[str] | None = None) -> int:
     import numpy as np
 
     try:
-        return args.func(args)
+        return _call(args)
     except UsageError as e:
         print(f"liescrew {args.command}: {e}", file=sys.stderr)
+        return 2
+    except URDFWarning as e:  # --strict: the URDF's warning is an error
+        print(f"liescrew {args.command}: {e} (--strict)", file=sys.stderr)
         return 2
     except (FileNotFoundError, URDFError, ValueError, TypeError, np.linalg.LinAlgError) as e:
         if os.environ.get("LIESCREW_DEBUG"):

@@ -9,6 +9,12 @@
 Ties between equal extremes go to the lowest state index, so the merged result does not depend on the order in
 which the shares arrive.
 
+Non-finite rows are **skipped and counted**, never merged: a state whose ``τ`` (for ``max_abs_tau`` and
+``quantiles``) or whose ``M`` (for ``cond_M``) holds a NaN or an infinity — a NaN row of given states, which the
+terms return as a NaN row — is left out of that reduction, and its summary says how many were (``"skipped"``).
+A reduction that skipped every row has no extreme: its values are NaN (``null`` in JSON) and its index is -1.
+(A finite but singular ``M`` is not skipped: its condition number is ``inf``.)
+
 Sizes: ``nv`` velocity coordinates (the joints; for a floating robot the base's six first) and ``nq`` values of
 ``q`` (``7 + n`` for a floating robot). A floating robot's first six rows of τ are the wrench ``(m, f)`` (base
 axes) that would have to act on the free base for it to have the drawn twist rate: no motor gives it (it is
@@ -29,6 +35,7 @@ _GAMMA = (1 + QUANTILE_ACCURACY) / (1 - QUANTILE_ACCURACY)
 _X_MIN, _X_MAX = 1e-6, 1e6
 _K = int(math.ceil(math.log(_X_MAX / _X_MIN) / math.log(_GAMMA)))
 _BUCKETS = 2 * _K + 1
+_NO_INDEX = np.iinfo(np.int64).max  # the index of "no extreme" (every row skipped): loses every tie
 
 
 def partial_shapes(reduce: Sequence[str], n: int, nq: int | None = None) -> dict[str, tuple[tuple[int, ...], str]]:
@@ -37,13 +44,16 @@ def partial_shapes(reduce: Sequence[str], n: int, nq: int | None = None) -> dict
     nq = n if nq is None else nq
     out: dict[str, tuple[tuple[int, ...], str]] = {}
     if "max_abs_tau" in reduce:
+        out["max_abs_tau.skipped"] = ((), "i8")
         out.update({"max_abs_tau.value": ((n,), "f8"), "max_abs_tau.tau": ((n,), "f8"),
                     "max_abs_tau.index": ((n,), "i8"), "max_abs_tau.q": ((n, nq), "f8")})
         out.update({f"max_abs_tau.{s}": ((n, n), "f8") for s in ("qd", "qdd")})
     if "cond_M" in reduce:
-        out.update({"cond_M.value": ((), "f8"), "cond_M.index": ((), "i8"), "cond_M.q": ((nq,), "f8")})
+        out.update({"cond_M.value": ((), "f8"), "cond_M.index": ((), "i8"), "cond_M.q": ((nq,), "f8"),
+                    "cond_M.skipped": ((), "i8")})
     if "quantiles" in reduce:
         out["quantiles.counts"] = ((n, _BUCKETS), "i8")
+        out["quantiles.skipped"] = ((), "i8")
     return out
 
 
@@ -52,25 +62,36 @@ def shares(reduce: Sequence[str], start: int, st: Mapping[str, np.ndarray], res:
     ``(b, nq)``, the others ``(b, nv)``) and terms ``res`` (``ID (b, nv)``, ``M (b, nv, nv)``); see :func:`merge`
     and :func:`partial_shapes` for the shapes."""
     p: dict[str, np.ndarray] = {}
+    if "max_abs_tau" in reduce or "quantiles" in reduce:
+        tau = np.asarray(res["ID"], dtype=float)
+        ok = np.isfinite(tau).all(axis=1)  # a non-finite row is skipped and counted (module docstring)
     if "max_abs_tau" in reduce:
-        tau = res["ID"]
-        i = np.abs(tau).argmax(axis=0)  # first occurrence: the lowest index wins a tie
+        a = np.where(ok[:, None], np.abs(tau), -np.inf)
+        i = a.argmax(axis=0)  # first occurrence: the lowest index wins a tie
         j = np.arange(tau.shape[1])
-        p["max_abs_tau.value"] = np.abs(tau[i, j])
+        none = not ok.any()
+        p["max_abs_tau.value"] = np.full(tau.shape[1], -np.inf) if none else a[i, j]
         p["max_abs_tau.tau"] = tau[i, j]
-        p["max_abs_tau.index"] = (start + i).astype(np.int64)
+        p["max_abs_tau.index"] = np.full(tau.shape[1], _NO_INDEX, np.int64) if none else (start + i).astype(np.int64)
         for s in ("q", "qd", "qdd"):
             p[f"max_abs_tau.{s}"] = st[s][i]
+        p["max_abs_tau.skipped"] = np.int64((~ok).sum())
     if "cond_M" in reduce:
-        ev = np.linalg.eigvalsh(res["M"])  # ascending; M is symmetric
-        with np.errstate(divide="ignore", invalid="ignore"):
-            cond = np.where(ev[:, 0] > 0, ev[:, -1] / ev[:, 0], np.inf)
+        M = np.asarray(res["M"], dtype=float)
+        okM = np.isfinite(M).all(axis=(1, 2))
+        cond = np.full(len(M), -np.inf)
+        if okM.any():
+            ev = np.linalg.eigvalsh(M[okM])  # ascending; M is symmetric
+            with np.errstate(divide="ignore", invalid="ignore"):
+                cond[okM] = np.where(ev[:, 0] > 0, ev[:, -1] / ev[:, 0], np.inf)
         i = int(cond.argmax())
         p["cond_M.value"] = np.float64(cond[i])
-        p["cond_M.index"] = np.int64(start + i)
+        p["cond_M.index"] = np.int64(start + i if okM.any() else _NO_INDEX)
         p["cond_M.q"] = st["q"][i]
+        p["cond_M.skipped"] = np.int64((~okM).sum())
     if "quantiles" in reduce:
-        p["quantiles.counts"] = _sketch(res["ID"])
+        p["quantiles.counts"] = _sketch(tau[ok])
+        p["quantiles.skipped"] = np.int64((~ok).sum())
     return p
 
 
@@ -101,7 +122,7 @@ def _quantiles(counts: np.ndarray, levels: Sequence[float]) -> np.ndarray:
     for a, level in enumerate(levels):
         rank = np.floor(level * (total - 1)).astype(np.int64)
         pos = np.array([np.searchsorted(cum[j], rank[j], side="right") for j in range(counts.shape[0])])
-        out[a] = _bucket_value(pos)
+        out[a] = np.where(total > 0, _bucket_value(pos), np.nan)  # no finite row at all: no quantile
     return out
 
 
@@ -122,6 +143,9 @@ def merge(acc: dict | None, p: Mapping[str, np.ndarray]) -> dict:
                 acc[f"cond_M.{key}"] = np.array(p[f"cond_M.{key}"])
     if "quantiles.counts" in p:
         acc["quantiles.counts"] = acc["quantiles.counts"] + p["quantiles.counts"]
+    for name in ("max_abs_tau.skipped", "cond_M.skipped", "quantiles.skipped"):
+        if name in p:
+            acc[name] = np.int64(acc.get(name, 0) + p[name])
     return acc
 
 
@@ -134,14 +158,21 @@ def summary(reduce: Sequence[str], acc: dict | None, levels: Sequence[float], co
         return {}
     out: dict[str, Any] = {}
     if "max_abs_tau" in reduce:
-        out["max_abs_tau"] = {"coordinates": list(coordinates), "joint_names": list(coordinates),
-                              **{k: acc[f"max_abs_tau.{k}"] for k in ("value", "tau", "index", "q", "qd", "qdd")}}
+        m = {k: np.array(acc[f"max_abs_tau.{k}"]) for k in ("value", "tau", "index", "q", "qd", "qdd")}
+        none = m["index"] == _NO_INDEX  # every row skipped: no extreme
+        m["value"] = np.where(none, np.nan, m["value"])
+        m["index"] = np.where(none, -1, m["index"])
+        out["max_abs_tau"] = {"coordinates": list(coordinates), "joint_names": list(coordinates), **m,
+                              "skipped": int(acc.get("max_abs_tau.skipped", 0))}
     if "quantiles" in reduce:
         out["quantiles"] = {"coordinates": list(coordinates), "joint_names": list(coordinates), "levels": np.asarray(levels, dtype=float),
                             "tau": _quantiles(acc["quantiles.counts"], levels),
-                            "relative_accuracy": QUANTILE_ACCURACY}
+                            "relative_accuracy": QUANTILE_ACCURACY,
+                            "skipped": int(acc.get("quantiles.skipped", 0))}
     if "cond_M" in reduce:
         out["cond_M"] = {k: acc[f"cond_M.{k}"][()] if k != "q" else acc["cond_M.q"] for k in ("value", "index", "q")}
-        out["cond_M"]["index"] = int(out["cond_M"]["index"])
-        out["cond_M"]["value"] = float(out["cond_M"]["value"])
+        none = int(out["cond_M"]["index"]) == _NO_INDEX
+        out["cond_M"]["index"] = -1 if none else int(out["cond_M"]["index"])
+        out["cond_M"]["value"] = float("nan") if none else float(out["cond_M"]["value"])
+        out["cond_M"]["skipped"] = int(acc.get("cond_M.skipped", 0))
     return out

@@ -34,7 +34,7 @@ from typing import Any, Callable, Iterator, Mapping, Sequence
 
 import numpy as np
 
-from . import floating, reductions
+from . import checks, floating, reductions
 from .model import Robot
 
 TERMS = ("M", "C", "N", "ID", "FD", "K", "P")
@@ -56,7 +56,11 @@ QD_RANGE = math.pi  # default |q̇| bound where the URDF gives no velocity limit
 BASE_POSITION_RANGE = 1.0
 # the local scheduler for scheduler=None: benchmarks/sweep.py measures threads against processes
 LOCAL_SCHEDULER = "threads"
-FORMAT = 1  # version of the store layout
+FORMAT = 2  # version of the store layout (2: the reductions' shares count the non-finite rows they skipped)
+# A sweep is refused before anything is submitted when it would build more than MAX_TASKS chunk tasks (the graph
+# alone costs a few kB per task in this process) or when one chunk task would hold more than the memory bound of
+# liescrew.checks.max_bytes() (8 GiB unless $LIESCREW_MAX_BYTES) divided by the local cores: see estimate().
+MAX_TASKS = 100_000
 
 
 
@@ -279,8 +283,15 @@ def _check_args(robot: Robot, terms, chunk, reduce, quantiles) -> tuple[tuple, t
             raise SweepError(f"reduction {r!r} needs the term {REDUCTION_NEEDS[r]!r} in terms (got {', '.join(terms)})")
     if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
         raise SweepError(f"chunk must be a positive number of states, got {chunk!r}")
-    levels = tuple(float(x) for x in quantiles)
-    if not levels or any(not 0.0 <= x <= 1.0 for x in levels):
+    try:
+        chunk = checks.count(chunk, "chunk", what="states")
+    except (TypeError, ValueError) as e:
+        raise SweepError(str(e)) from None
+    try:
+        levels = tuple(checks.number(x, "quantiles", low=0.0, high=1.0) for x in quantiles)
+    except (TypeError, ValueError):
+        levels = ()
+    if not levels:
         raise SweepError(f"quantiles must be levels in [0, 1], got {quantiles!r}")
     return terms, reduce, int(chunk), levels
 
@@ -488,6 +499,55 @@ def _stored_shares(out: str, plan: _Plan, done: np.ndarray, acc: dict | None) ->
 
 
 # ---------------------------------------------------------------------------------------------- schedulers
+def _probe(address: str, timeout: float) -> None:
+    """Checks within ``timeout`` seconds that a Dask scheduler listens at a ``tcp://host:port`` address: it
+    accepts the connection and sends, unasked, the first frame of its handshake (distributed's TCP framing: a
+    uint64 byte count, then a uint64 number of frames — small numbers). A peer that says nothing, or that sends
+    anything else (an SSH or HTTP banner), is a ``ConnectionError`` naming the address, before distributed would
+    wait forever or read a banner as a frame length. Other protocols (``tls://``, ``ucx://``, …) are left to
+    distributed's own timeout."""
+    import socket
+    import struct
+    from urllib.parse import urlsplit
+
+    if not address.startswith("tcp://"):
+        return
+    try:
+        parts = urlsplit(address)
+        host, port = parts.hostname, parts.port
+    except ValueError as e:
+        raise SweepError(f"scheduler: cannot read the address {address!r} ({e}); expected tcp://host:port") from None
+    if not host or port is None:
+        raise SweepError(f"scheduler: the address {address!r} has no host or port; expected tcp://host:port")
+    deadline = time.monotonic() + timeout
+    head = b""
+    try:
+        with socket.create_connection((host, port), timeout=timeout) as sock:
+            while len(head) < 16:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    break
+                sock.settimeout(left)
+                try:
+                    data = sock.recv(16 - len(head))
+                except socket.timeout:
+                    break
+                if not data:
+                    break
+                head += data
+                if len(head) >= 8 and struct.unpack("=Q", head[:8])[0] > 2**32:
+                    break  # not a frame length: no need to wait for more
+    except OSError as e:
+        raise ConnectionError(f"cannot reach the Dask scheduler at {address} within {timeout:g} s "
+                              f"({type(e).__name__}: {e}); is it running, and is the address right?") from None
+    nbytes, frames = struct.unpack("=QQ", head) if len(head) == 16 else (None, None)
+    if nbytes is None or not (8 <= nbytes <= 2**32 and 1 <= frames <= 2**16 and 8 * (1 + frames) <= nbytes):
+        said = "said nothing" if not head else f"sent {head[:16]!r}"
+        raise ConnectionError(f"the peer at {address} is not a Dask scheduler: it accepted the connection but "
+                              f"{said} within {timeout:g} s where a scheduler sends its handshake; is the address "
+                              "right (the scheduler's port, often 8786)?")
+
+
 class _scheduler:
     """``with _scheduler(spec) as (client, local)``: a ``distributed.Client`` (made from an address, closed at
     the end) or the name of a local Dask scheduler."""
@@ -509,9 +569,10 @@ class _scheduler:
             except ImportError:
                 raise SweepError('a scheduler address needs distributed: pip install "liescrew[sweep]"') from None
             address = spec if "://" in spec else f"tcp://{spec}"
+            _probe(address, self.timeout)
             try:
                 self.own = Client(address, timeout=self.timeout, set_as_default=False)
-            except (OSError, TimeoutError) as e:
+            except (OSError, TimeoutError, MemoryError, ValueError) as e:
                 raise ConnectionError(f"cannot reach the Dask scheduler at {address} within {self.timeout:g} s "
                                       f"({type(e).__name__}: {e}); is it running, and is the address right?") from None
             return self.own, None
@@ -603,6 +664,39 @@ def _require_dask() -> None:
                               'pip install -e ".[sweep]"') from None
 
 
+def estimate(plan_or_robot, samples: int | None = None, terms: Sequence[str] = ("M", "C", "N", "ID"),
+             chunk: int = DEFAULT_CHUNK) -> dict:
+    """What a sweep would take, before it starts: ``tasks`` (chunks), ``task_bytes`` (memory one chunk task holds:
+    its four drawn states and its terms, 8 bytes a number, twice over for the batched kernels' temporaries) and
+    ``total_bytes`` (the arrays of every state: what a store holds or ``compute()`` returns). Give a plan, or a
+    robot with ``samples``, ``terms`` and ``chunk``."""
+    if isinstance(plan_or_robot, _Plan):
+        plan = plan_or_robot
+        nq, nv, total, chunk, terms = plan.nq, plan.nv, plan.total, plan.chunk, plan.terms
+    else:
+        robot = plan_or_robot
+        nq, nv, total = robot.nq, robot.nv, int(samples)
+    per_state = nq + 3 * nv + sum(int(np.prod(_tail(t, nv))) for t in terms)
+    tasks = -(-total // chunk)
+    return {"tasks": tasks, "task_bytes": 2 * 8 * per_state * min(chunk, total), "total_bytes": 8 * per_state * total}
+
+
+def _refuse_oversized(plan: _Plan) -> None:
+    """Refuses, before anything is built or submitted, more than :data:`MAX_TASKS` tasks or a chunk task above the
+    memory bound shared by the cores (see :func:`estimate`)."""
+    e = estimate(plan)
+    if e["tasks"] > MAX_TASKS:
+        need = -(-plan.total // MAX_TASKS)
+        raise SweepError(f"samples={plan.total:.6g} in chunks of {plan.chunk} is {e['tasks']:.3g} tasks (more than "
+                         f"{MAX_TASKS:,}): use chunk ≥ {need:,} or fewer samples")
+    workers = os.cpu_count() or 1
+    bound = checks.max_bytes()
+    if bound and e["task_bytes"] * workers > bound:
+        raise SweepError(f"chunk={plan.chunk}: one task would hold about {checks._human(e['task_bytes'])} "
+                         f"({workers} at once on this machine: more than {checks._human(bound)}); use a smaller "
+                         "chunk (or raise LIESCREW_MAX_BYTES)")
+
+
 def _prepare(robot: Robot, samples, terms, chunk, out, seed, reduce, ranges, quantiles):
     """Checks the arguments; returns the plan, the given states (Dask arrays) or ``None``, the store's
     attributes and the quantile levels."""
@@ -611,6 +705,12 @@ def _prepare(robot: Robot, samples, terms, chunk, out, seed, reduce, ranges, qua
     given = None
     if isinstance(samples, (bool, float)) or (isinstance(samples, (int, np.integer)) and samples < 1):
         raise SweepError(f"samples must be a positive whole number of states (or given states), got {samples!r}")
+    try:
+        seed = checks.seed(seed)
+        if isinstance(samples, (int, np.integer)):
+            checks.count(samples, "samples", what="states")
+    except (TypeError, ValueError) as e:
+        raise SweepError(str(e)) from None
     if isinstance(samples, (int, np.integer)):
         total = int(samples)
         low, high = _ranges(robot, ranges)
@@ -622,6 +722,7 @@ def _prepare(robot: Robot, samples, terms, chunk, out, seed, reduce, ranges, qua
     plan = _Plan(nq=robot.nq, nv=robot.nv, floating=bool(robot.floating), total=total, chunk=chunk, seed=int(seed),
                  terms=terms, states=need, reduce=reduce, low=low, high=high, given=given is not None,
                  out=None if out is None else str(out))
+    _refuse_oversized(plan)
     attrs = _attrs(robot, plan, levels, None if given is None else _fingerprint(given))
     return plan, given, attrs, levels
 
@@ -677,6 +778,10 @@ def sweep(robot: Robot, samples, terms: Sequence[str] = ("M", "C", "N", "ID"), c
     """
     t0 = time.perf_counter()
     _require_dask()
+    try:
+        connect_timeout = checks.number(connect_timeout, "connect_timeout", positive=True)
+    except (TypeError, ValueError) as e:
+        raise SweepError(str(e)) from None
     plan, given, attrs, levels = _prepare(robot, samples, terms, chunk, out, seed, reduce, ranges, quantiles)
     terms, reduce, n, need = plan.terms, plan.reduce, plan.nv, plan.states
     tick_cb = _progress_callable(progress, f"sweeping {robot.name}" + (" (floating base)" if robot.floating else ""))

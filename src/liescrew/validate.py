@@ -22,6 +22,19 @@ TOLERANCE = 1e-9
 LAGRANGE_MAX_DOF = 60
 TERMS = ("M", "C", "N", "K", "P", "tau", "qdd", "qdd_residual")
 METHODS = ("recursive", "lagrange")
+# memory per state of a comparison (see state_bytes): at least this much whatever the robot (Python objects
+# per state: Pinocchio's terms and the single-configuration results, ~16 small arrays and two dicts)
+MIN_STATE_BYTES = 2048
+# the exit status of `liescrew validate` when a robot could not be compared (ERROR), distinct from a FAIL (1)
+EXIT_ERROR = 3
+
+
+def state_bytes(nv: int, lagrange: bool = True) -> int:
+    """The memory :func:`compare` holds per state (bytes), the estimate it refuses ``samples`` against before
+    allocating (:func:`liescrew.checks.memory`): ``2048 + 8 (6 nv² + 16 nv)`` (M and C from Pinocchio, the batch
+    and the single-configuration paths; the vectors), plus ``8 · 2 nv³`` with the Lagrangian C (its ``(nv, nv,
+    nv)`` Christoffel symbols)."""
+    return MIN_STATE_BYTES + 8 * (6 * nv * nv + 16 * nv) + (16 * nv**3 if lagrange else 0)
 
 
 class PinocchioMissing(ImportError):
@@ -148,19 +161,45 @@ class PinocchioModel:
         }
 
 
+def _sized(x, n: int, name: str, meaning: str, other: int | None = None, hint: str = "") -> np.ndarray:
+    """``x`` with exactly ``n`` values on its last axis (no broadcasting of a 1-value array, no dropped extra);
+    ``hint`` is added when ``x`` has the other side's size ``other`` (given in the wrong convention)."""
+    from . import checks
+
+    try:
+        return checks.size(x, n, name, meaning)
+    except ValueError as e:
+        given = np.shape(x)[-1:] if np.ndim(x) else ()
+        if other is not None and other != n and given == (other,):
+            raise ValueError(f"{e}: {hint}") from None
+        raise
+
+
 def to_pinocchio(robot: Robot, q, v=None, path: str | Path | None = None):
     """Our ``(q, v)`` → Pinocchio's ``(q_pin, v_pin)`` for the model ``buildModelFromUrdf(path)`` (fixed base) or
     ``buildModelFromUrdf(path, JointModelFreeFlyer())`` (floating): quaternion ``wxyz → xyzw``, base twist
     ``(ω, v) → (v, ω)`` (both local), continuous joints ``θ → (cos θ, sin θ)``, joints in Pinocchio's order.
     Leading batch axes are kept; ``v_pin`` is ``None`` when ``v`` is. (Any velocity-like vector — ``q̈``, ``τ`` —
-    maps as ``v``.)"""
+    maps as ``v``.) ``q`` must have ``robot.nq`` values on its last axis and ``v`` ``robot.nv``, else
+    ``ValueError`` naming the argument, both sizes and Pinocchio's (a 1-value ``v`` is not broadcast)."""
     ref = PinocchioModel(robot, path)
+    q = _sized(q, robot.nq, "q", f"liescrew's q of {robot.name!r}: nq = {robot.nq}; Pinocchio's has "
+               f"nq = {ref.model.nq}", ref.model.nq, "that is Pinocchio's size: convert it with from_pinocchio")
+    if v is not None:
+        v = _sized(v, robot.nv, "v", f"liescrew's velocity of {robot.name!r}: nv = {robot.nv}")
     return ref.q(q), (None if v is None else ref.v(v))
 
 
 def from_pinocchio(robot: Robot, q_pin, v_pin=None, path: str | Path | None = None):
-    """Pinocchio's ``(q_pin, v_pin)`` → our ``(q, v)``, the inverse of :func:`to_pinocchio`."""
+    """Pinocchio's ``(q_pin, v_pin)`` → our ``(q, v)``, the inverse of :func:`to_pinocchio`. ``q_pin`` must have
+    Pinocchio's ``nq`` values (a continuous joint takes two: ``cos θ, sin θ``) and ``v_pin`` its ``nv``, else
+    ``ValueError`` naming the argument and both sizes."""
     ref = PinocchioModel(robot, path)
+    q_pin = _sized(q_pin, ref.model.nq, "q_pin", f"Pinocchio's q of {robot.name!r}: nq = {ref.model.nq}, a "
+                   f"continuous joint as (cos θ, sin θ); liescrew's has nq = {robot.nq}", robot.nq,
+                   "that is liescrew's size: convert it with to_pinocchio")
+    if v_pin is not None:
+        v_pin = _sized(v_pin, ref.model.nv, "v_pin", f"Pinocchio's velocity of {robot.name!r}: nv = {ref.model.nv}")
     return ref.q_back(q_pin), (None if v_pin is None else ref.back(v_pin))
 
 
@@ -193,19 +232,29 @@ class Report:
     note: str | None = None  # what was left out of an otherwise checked robot
     term_tolerance: dict[str, float] = field(default_factory=dict)  # where a term's bound is wider (see compare)
     warnings: list[str] = field(default_factory=list)  # the URDF's warnings (physically impossible inertias)
-    error: str | None = None  # an unexpected exception: counted as a failure, never as "not checked"
+    error: str | None = None  # why the comparison could not run (ERROR): never a verdict on the dynamics
 
     def tolerance_of(self, term: str) -> float:
         return max(self.tolerance, self.term_tolerance.get(term, 0.0))
 
     @property
+    def status(self) -> str:
+        """``"PASS"``; ``"FAIL"``: a term disagrees with Pinocchio; ``"ERROR"``: the comparison could not run
+        (:attr:`error` says why: memory, the cache, a bug — nothing about the dynamics); ``"NOT CHECKED"``: the
+        file cannot be compared (:attr:`reason`)."""
+        if self.reason is not None:
+            return "NOT CHECKED"
+        if self.error is not None:
+            return "ERROR"
+        return "PASS" if all(e <= self.tolerance_of(t) for t, e in self.errors.items()) else "FAIL"
+
+    @property
     def passed(self) -> bool:
-        return self.reason is None and self.error is None and all(e <= self.tolerance_of(t)
-                                                                  for t, e in self.errors.items())
+        return self.status == "PASS"
 
     def as_dict(self) -> dict:
         d = {"name": self.name, "urdf": self.urdf, "dof": self.dof, "errors": self.errors,
-             "passed": self.passed, "samples": self.samples, "tolerance": self.tolerance,
+             "passed": self.passed, "status": self.status, "samples": self.samples, "tolerance": self.tolerance,
              "seconds": round(self.seconds, 3)}
         if self.reason is not None:
             d["reason"] = self.reason
@@ -246,8 +295,13 @@ def compare(path: str | Path, samples: int = 20, seed: int = 0, tolerance: float
     """
     import warnings
 
+    from . import checks
     from .errors import URDFWarning
 
+    samples = checks.count(samples, "samples", what="states")
+    seed = checks.seed(seed)
+    tolerance = checks.tolerance(tolerance)
+    checks.memory(samples * MIN_STATE_BYTES, "samples", f"{samples} states")
     t0 = time.perf_counter()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", URDFWarning)
@@ -255,6 +309,9 @@ def compare(path: str | Path, samples: int = 20, seed: int = 0, tolerance: float
     for w in caught:
         if not issubclass(w.category, URDFWarning):
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    big_lagrange = "lagrange" in methods and not 0 < lagrange_max_dof < robot.nv
+    checks.memory(samples * state_bytes(robot.nv, big_lagrange), "samples", f"{samples} states of "
+                  f"{robot.name!r} ({robot.nv} dof)")
     ref = PinocchioModel(robot, path, gravity=gravity)
     q, qd, qdd = random_states(robot, samples, seed)
     # τ for the forward-dynamics check comes from Pinocchio, so q̈ has the size of real accelerations
@@ -341,8 +398,11 @@ def check(name: str, path: str | Path, samples: int = 20, seed: int = 0, toleran
         raise
     except (FileNotFoundError, URDFError, PinocchioRefused) as e:  # the file's defect, named: not checked
         reason = str(e)
-    except Exception as e:  # anything else is a bug or a disagreement: a failure, never "not checked"
-        error = f"{type(e).__name__}: {e}"
+    except MemoryError:  # could not run: never a verdict on the dynamics
+        error = (f"out of memory comparing {samples} states (MemoryError): use fewer samples "
+                 f"(an estimate: {state_bytes(0):,} bytes per state and more with the dof)")
+    except Exception as e:  # could not run (the cache, a bug, …): an ERROR, never a FAIL nor "not checked"
+        error = f"could not run: {type(e).__name__}: {e}"
     dof = 0
     try:
         import warnings
@@ -403,17 +463,24 @@ def markdown(reports: list[Report], env: dict | None = None, title: str = "liesc
                          + f" | {r.tolerance:g} | 0 | {r.seconds:.2f} | not checked: {r.reason.replace('|', '/')} |")
             continue
         cells = [f"{r.errors[t]:.1e}" if t in r.errors else "–" for t in terms]
-        verdict = "pass" if r.passed else "FAIL" + (f": {r.error}" if r.error else "")
+        verdict = {"PASS": "pass", "FAIL": "FAIL", "ERROR": f"ERROR: {r.error}"}[r.status]
         if r.term_tolerance:
             verdict += " (q̈ held to n κ(M) ε = " + ", ".join(f"{v:.1e}" for v in r.term_tolerance.values()) + ")"
         if r.note:
             verdict += f"; {r.note}"
         lines.append(f"| {r.name} | {r.dof} | " + " | ".join(cells) + f" | {r.tolerance:g} | {r.samples} | "
                      f"{r.seconds:.2f} | {verdict.replace('|', '/')} |")
-    checked = [r for r in reports if r.reason is None]
-    lines += ["", f"{len(reports)} robots: {sum(r.passed for r in checked)} pass, "
-              f"{sum(not r.passed for r in checked)} fail, {len(reports) - len(checked)} not checked."]
+    lines += ["", summary(reports) + "."]
     return "\n".join(lines) + "\n"
+
+
+def summary(reports: list[Report]) -> str:
+    """``"4 robots: 3 pass, 1 fail, 0 not checked"`` (and ``", 1 error"`` after ``fail`` when a robot could not be
+    compared)."""
+    count = {s: sum(r.status == s for r in reports) for s in ("PASS", "FAIL", "ERROR", "NOT CHECKED")}
+    error = f", {count['ERROR']} error" if count["ERROR"] else ""
+    return (f"{len(reports)} robots: {count['PASS']} pass, {count['FAIL']} fail{error}, {count['NOT CHECKED']} "
+            "not checked")
 
 
 def figure(reports: list[Report], path: str | Path) -> None:
