@@ -71,7 +71,9 @@ def test_simulate_prints_energy_and_plots(tmp_path):
 
 def test_simulate_with_friction_and_degrees():
     p = run("simulate", str(robots.find("3r")), "--t", "0.2", "--q0", "10,20,30", "--deg", "--friction", "--quiet")
-    assert "friction on" in p.stdout and p.stderr == ""
+    assert "friction on" in p.stdout
+    # nothing on stderr but the library's notices of a first compile (their timing depends on the machine)
+    assert all(line.startswith("liescrew: compiled ") for line in p.stderr.splitlines()), p.stderr
 
 
 def test_simulate_rejects_bad_states():

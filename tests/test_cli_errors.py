@@ -182,7 +182,7 @@ def test_validate_skips_the_lagrangian_C_of_a_large_robot(random_files):
     assert "C:lagrange" in full.errors and full.note is None
 
 
-def test_an_internal_error_in_validate_is_a_failure_never_not_checked(monkeypatch):
+def test_an_internal_error_in_validate_is_an_error_never_a_pass_nor_not_checked(monkeypatch):
     from liescrew import validate as V
 
     def crash(*a, **k):
@@ -192,6 +192,7 @@ def test_an_internal_error_in_validate_is_a_failure_never_not_checked(monkeypatc
     rep = V.check("3r", R3, samples=2)
     assert rep.reason is None and not rep.passed and "IndexError: a bug in the loader" in rep.error
     assert rep.as_dict()["passed"] is False and "error" in rep.as_dict()
+    assert rep.status == "ERROR" and rep.as_dict()["status"] == "ERROR"  # could not run: not a verdict (FAIL)
     # while the file's own defect is "not checked", with its reason
     monkeypatch.undo()
     bad = V.check("x", R3 + ".missing", samples=2)

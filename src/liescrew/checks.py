@@ -82,7 +82,10 @@ def integer(value: Any, name: str, *, minimum: int | None = None, maximum: int |
         raise TypeError(f"{name} must be a whole number{' of ' + what if what else ''}, got {value!r}")
     k = int(value)
     if minimum is not None and k < minimum:
-        raise ValueError(f"{name} must be at least {minimum}{' ' + what if what else ''}, got {k}")
+        of = f" of {what}" if what else ""
+        kind = {1: f"a positive whole number{of}", 0: f"a non-negative whole number{of}"}.get(
+            minimum, f"at least {minimum}{' ' + what if what else ''}")
+        raise ValueError(f"{name} must be {kind}, got {k}")
     if maximum is not None and k > maximum:
         raise ValueError(f"{name} must be at most {maximum:.6g}{' ' + what if what else ''}, got {k:.6g}")
     return k
@@ -92,6 +95,15 @@ def count(value: Any, name: str, *, minimum: int = 1, maximum: int | None = MAX_
           what: str = "") -> int:
     """A count (samples, chunk, steps): a whole number in ``[minimum, maximum]`` (default ``[1, MAX_SAMPLES]``)."""
     return integer(value, name, minimum=minimum, maximum=maximum, what=what)
+
+
+def product_count(a: float, b: float, name: str, *, maximum: int = 10**7, what: str = "samples") -> int:
+    """``ceil(a · b)`` as a count in ``[1, maximum]`` (samples = duration × rate): an overflowing product is refused
+    like any other too large one."""
+    x = float(a) * float(b)
+    if not x <= maximum:
+        raise ValueError(f"{name} must be at most {maximum:.6g} {what}, got {x:.6g}")
+    return count(math.ceil(x), name, maximum=maximum, what=what)
 
 
 def seed(value: Any, name: str = "seed") -> int:

@@ -75,6 +75,7 @@ class BaseParameters:
     tolerance: float
     friction: bool
     pivots: Array = field(repr=False)  # |R_kk| / |R_11| of the stacked regressor, in pivot order
+    robot_hash: str = ""  # model_hash of the robot they were computed for: refused for another (see check)
 
     @property
     def count(self) -> int:
@@ -90,6 +91,36 @@ class BaseParameters:
 
     def table(self) -> str:
         return "\n".join(f"{k + 1:3d}  {name}" for k, name in enumerate(self.names))
+
+    def check(self, robot: Robot) -> None:
+        """``ValueError`` unless these base parameters were computed for ``robot``'s model (:func:`model_hash`:
+        its joints, kinematics and gravity, not its inertias, which are what identification estimates)."""
+        _same_model(self.robot_hash, robot, self.friction, "the base parameters")
+
+
+def model_hash(robot: Robot, friction: bool = False) -> str:
+    """A SHA-256 of what the regressor's columns depend on: the robot's name, joint names and types, the arrays
+    ``parent, screw, origin, gravity`` and ``friction`` (whether friction columns are included) — not the
+    inertias, damping or friction values, which identification estimates. A :class:`BaseParameters` or a
+    :class:`Fit` carries the hash of its robot and is refused for another."""
+    import hashlib
+
+    h = hashlib.sha256(b"liescrew-regressor-1\0")
+    for text in (robot.name, *robot.joint_names, *robot.joint_types, f"friction={bool(friction)}",
+                 f"floating={bool(robot.floating)}"):
+        h.update(text.encode("utf-8") + b"\0")
+    for name in ("parent", "screw", "origin", "gravity"):
+        a = np.asarray(getattr(robot, name))
+        a = a.astype("<i8") if a.dtype.kind in "iub" else a.astype("<f8")
+        h.update(name.encode() + repr(a.shape).encode() + np.ascontiguousarray(a).tobytes())
+    return h.hexdigest()
+
+
+def _same_model(have: str, robot: Robot, friction: bool, what: str) -> None:
+    if have and have != model_hash(robot, friction):
+        raise ValueError(f"{what} were computed for another robot (model hash {have[:12]}…) than {robot.name!r} "
+                         f"(hash {model_hash(robot, friction)[:12]}…: other joints, kinematics or gravity): compute "
+                         f"them for this robot (identify.base_parameters(robot))")
 
 
 def _term(c: float, name: str, first: bool) -> str:
@@ -107,12 +138,23 @@ def base_parameters(robot: Robot, friction: bool = False, samples: int | None = 
     about ten equations per parameter). See the module docstring."""
     import scipy.linalg
 
+    from . import checks
+
     robot._fixed_base_only("identify.base_parameters")
     n = robot.dof
     names = parameter_names(robot, friction)
     p = len(names)
+    seed = checks.seed(seed)
+    tolerance = checks.tolerance(tolerance, "tolerance")
+    need = math.ceil(p / max(n, 1))  # rows (samples × joints) at least the columns, or the rank is the rows'
     if samples is None:
         samples = max(32, math.ceil(10 * p / max(n, 1)))
+    samples = checks.count(samples, "samples", maximum=10**7, what="states")
+    if samples < need:
+        raise ValueError(f"samples must be at least {need} for {robot.name!r} ({samples} × {n} joints = {samples * n} "
+                         f"equations for the regressor's {p} columns: fewer would decide the number of base "
+                         f"parameters, not the robot); the default is {max(32, math.ceil(10 * p / max(n, 1)))}")
+    checks.memory(8.0 * samples * n * p * 3, "samples", f"the stacked regressor of {samples} states")
     from .validate import random_states
 
     q, qd, qdd = random_states(robot, samples, seed)
@@ -139,7 +181,8 @@ def base_parameters(robot: Robot, friction: bool = False, samples: int | None = 
                 s += _term(float(beta[a, b]), names[P2[b]], False)
         labels.append(s)
     return BaseParameters(matrix=K, independent=P1, dependent=np.sort(P2), names=tuple(labels),
-                          parameter_names=names, tolerance=tolerance, friction=friction, pivots=d / top)
+                          parameter_names=names, tolerance=tolerance, friction=friction, pivots=d / top,
+                          robot_hash=model_hash(robot, friction))
 
 
 # ------------------------------------------------------------------------------------------ the fit
@@ -167,6 +210,17 @@ class Fit:
     problems: tuple[str, ...]
     method: str
     prior: Robot = field(repr=False)
+    completed: bool = False  # pi is a consistent completion of the estimate (not the prior's dependent values)
+    robot_hash: str = ""  # model_hash of the robot it was fitted for
+
+    def check(self, robot: Robot) -> None:
+        """``ValueError`` unless this fit was made for ``robot``'s model (:func:`model_hash`)."""
+        _same_model(self.robot_hash, robot, self.base.friction, "this fit's parameters")
+
+    def predict(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> Array:
+        """The torques of the fitted parameters at other states ``(N, n)`` each: ``Y(q, q̇, q̈) π``."""
+        arrays = _check_states(self.prior, q=q, qd=qd, qdd=qdd)
+        return self.prior.regressor(arrays["q"], arrays["qd"], arrays["qdd"], friction=self.base.friction) @ self.pi
 
     def robot(self) -> Robot:
         """The prior robot with the parameters ``pi`` (:meth:`Robot.with_inertial_parameters`, which refuses a
@@ -224,7 +278,15 @@ def fit(robot: Robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, tau: ArrayLik
     Raises ``ValueError`` for NaN rows, wrong shapes, too few samples or data that leave a base parameter
     undetermined (not exciting enough), naming the problem.
     """
+    from . import checks
+
     robot._fixed_base_only("identify.fit")
+    prior_weight = checks.number(prior_weight, "prior_weight", positive=True)
+    if base is not None and not isinstance(base, BaseParameters):
+        raise TypeError(f"base must be identify.BaseParameters (from base_parameters(robot)), got "
+                        f"{type(base).__name__}")
+    if base is not None:
+        base.check(robot)
     arrays = _check_states(robot, q=q, qd=qd, qdd=qdd, tau=tau)
     q, qd, qdd, tau = arrays["q"], arrays["qd"], arrays["qdd"], arrays["tau"]
     N, n = q.shape
@@ -268,6 +330,11 @@ def fit(robot: Robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, tau: ArrayLik
     pi = _distribute(base, est, prior_pi)
     problems = tuple(_problems(robot, pi))
     method = "least squares"
+    completed = False
+    if problems and not physical:  # the dependent parameters at the prior's values are not physical: look for
+        better = _consistent_completion(robot, base, est, prior_pi)  # a consistent π with the same K π
+        if better is not None:
+            pi, problems, completed = better, (), True
     if physical:
         pi = _physical_fit(robot, Y.reshape(N * n, -1) * sw[:, None], b, prior_pi, prior_weight, pi)
         method = "physically consistent (log-Cholesky)"
@@ -281,7 +348,7 @@ def fit(robot: Robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, tau: ArrayLik
                rms_error=np.sqrt(np.mean(err**2, axis=0)),
                relative_error=float(np.linalg.norm(err) / max(np.linalg.norm(tau), 1e-300)),
                condition=float(s[0] / s[-1]), physical=physical or not problems, problems=problems, method=method,
-               prior=robot)
+               prior=robot, completed=completed, robot_hash=model_hash(robot, friction))
 
 
 def _distribute(base: BaseParameters, est: Array, prior: Array) -> Array:
@@ -368,10 +435,22 @@ def _pi_of_theta(theta: Array) -> tuple[Array, Array]:
     return _from_pseudo(J), np.swapaxes(_from_pseudo(dJ), -1, -2)  # [..., param, θ]
 
 
+_THETA_BOUND = 30.0  # |log-diagonal| of a body's log-Cholesky factor: exp(±30) spans any mass or inertia there is
+# the continuation of the physically consistent fit: the prior's pull is divided by these factors in turn, each
+# stage starting from the last, so that what the data determine is fitted to ~1e-10 while what they cannot see
+# stays where the first (prior-weighted) stage put it
+_CONTINUATION = (1.0, 1e-4, 1e-8)
+
+
 def _physical_fit(robot: Robot, A: Array, b: Array, prior: Array, prior_weight: float, start: Array) -> Array:
-    """``min ‖A π(x) − b‖² / ‖b‖² + prior_weight / p · ‖(π(x) − π_prior) / s‖²`` over log-Cholesky coordinates of each
-    body and friction coefficients ``φ²``, from ``start`` (the unconstrained estimate, projected onto the
-    consistent set: pseudo-inertia eigenvalues raised to ≥ 1e-6 of its scale)."""
+    """``min ‖A π(x) − b‖² / ‖b‖² + w / p · ‖(π(x) − π_prior) / s‖²`` over log-Cholesky coordinates of each
+    body and friction coefficients ``φ²``, from ``start`` (projected onto the consistent set: pseudo-inertia
+    eigenvalues raised to ≥ 1e-6 of its scale), for ``w = prior_weight`` and then ``w`` divided by each factor of
+    :data:`_CONTINUATION` (warm-started): the last stage's bias towards the prior in what the data determine is
+    ``~1e-8 prior_weight``. ``A, b`` are data (the weighted regressor and torques) or ``K, π_b`` (a consistent
+    ``π`` reproducing base parameters). Trust-region reflective least squares (``scipy.optimize.least_squares``,
+    ``method="trf"``) with the exact Jacobian ``A ∂π/∂θ``; the log-diagonal entries are bounded by
+    ``±_THETA_BOUND``, so no step overflows."""
     import scipy.optimize
 
     n = robot.dof
@@ -379,33 +458,55 @@ def _physical_fit(robot: Robot, A: Array, b: Array, prior: Array, prior_weight: 
     nb = 10 * n
     scale_b = max(float(np.linalg.norm(b)), 1e-300)
     s = np.maximum(np.abs(prior), 1e-3 * max(float(np.abs(prior[:nb]).max(initial=0.0)), 1e-9))
-    lam = math.sqrt(prior_weight / p)
-    # ‖A π − b‖² = ‖R π − Qᵀ b‖² + const with A = Q R: the data enter through p rows only
+    # ‖A π − b‖² = ‖R π − Qᵀ b‖² + const with A = Q R: the data enter through min(rows, p) rows only
     Q, R = np.linalg.qr(A)
     A, b = R, Q.T @ b
     fr0 = np.maximum(start[nb:], 1e-6 * max(float(np.abs(start[nb:]).max(initial=0.0)), 1e-6))
-    x0 = np.concatenate([_theta_of(start[:nb].reshape(n, 10)).reshape(-1), np.sqrt(fr0)])
+    x = np.concatenate([_theta_of(start[:nb].reshape(n, 10)).reshape(-1), np.sqrt(fr0)])
+    diag = np.zeros(p, dtype=bool)
+    for i in range(n):
+        diag[10 * i : 10 * i + 4] = True
+    lo = np.where(diag, -_THETA_BOUND, -np.inf)
+    hi = np.where(diag, _THETA_BOUND, np.inf)
+    x = np.clip(x, lo + 1e-12, hi - 1e-12)
 
     def unpack(x):
         pib, dpi = _pi_of_theta(x[:nb].reshape(n, 10))
         return np.concatenate([pib.reshape(-1), x[nb:] ** 2]), dpi
 
-    def residual(x):
-        pi, _ = unpack(x)
-        return np.concatenate([(A @ pi - b) / scale_b, lam * (pi - prior) / s])
+    for factor in _CONTINUATION:
+        lam = math.sqrt(prior_weight * factor / p)
 
-    def jacobian(x):
-        _, dpi = unpack(x)
-        D = np.zeros((p, p))  # ∂π/∂x: block diagonal per body, 2 φ for friction
-        for i in range(n):
-            D[10 * i : 10 * i + 10, 10 * i : 10 * i + 10] = dpi[i]
-        D[nb:, nb:] = np.diag(2.0 * x[nb:])
-        return np.concatenate([A @ D / scale_b, lam * D / s[:, None]])
+        def residual(x, lam=lam):
+            pi, _ = unpack(x)
+            return np.concatenate([(A @ pi - b) / scale_b, lam * (pi - prior) / s])
 
-    # Levenberg–Marquardt (MINPACK) with the exact Jacobian
-    sol = scipy.optimize.least_squares(residual, x0, jac=jacobian, method="lm", xtol=1e-10, ftol=1e-10, gtol=1e-10,
-                                       max_nfev=1000)
-    return unpack(sol.x)[0]
+        def jacobian(x, lam=lam):
+            _, dpi = unpack(x)
+            D = np.zeros((p, p))  # ∂π/∂x: block diagonal per body, 2 φ for friction
+            for i in range(n):
+                D[10 * i : 10 * i + 10, 10 * i : 10 * i + 10] = dpi[i]
+            D[nb:, nb:] = np.diag(2.0 * x[nb:])
+            return np.concatenate([A @ D / scale_b, lam * D / s[:, None]])
+
+        with np.errstate(all="ignore"):
+            sol = scipy.optimize.least_squares(residual, x, jac=jacobian, bounds=(lo, hi), method="trf",
+                                               xtol=1e-14, ftol=1e-14, gtol=1e-14, max_nfev=2000, x_scale="jac")
+        if np.all(np.isfinite(sol.x)):
+            x = sol.x
+    return unpack(x)[0]
+
+
+def _consistent_completion(robot: Robot, base: BaseParameters, est: Array, prior: Array) -> Array | None:
+    """A physically consistent full ``π`` with ``K π = est`` (to ``1e-9`` relative), found from the prior by the
+    log-Cholesky fit of ``K π(θ)`` to ``est``; ``None`` when the search ends without one (then perhaps none
+    exists: the base parameters themselves are not physical)."""
+    start = _distribute(base, est, prior)
+    pi = _physical_fit(robot, base.matrix, est, prior, 1e-6, start)
+    gap = float(np.abs(base.of(pi) - est).max() / max(1.0, float(np.abs(est).max())))
+    if gap > 1e-9 or _problems(robot, pi, rtol=1e-9):
+        return None
+    return pi
 
 
 from .identify_data import Data, differentiate, excitation, read_csv, simulate, write_csv, write_urdf  # noqa: E402

@@ -55,6 +55,23 @@ def command(args) -> int:
         return fail("give a DATA.csv file or --simulate (not both)")
     if args.write_csv and not args.simulate:
         return fail("--write-csv writes the data of --simulate")
+    from . import checks
+    from .identify_data import _filter
+
+    try:  # every argument range-checked up front, by its name
+        checks.number(args.noise, "--noise", nonnegative=True)
+        checks.number(args.duration, "--duration", positive=True)
+        checks.rate(args.rate, "--rate")
+        checks.seed(args.seed, "--seed")
+        checks.product_count(args.duration, args.rate, "--duration × --rate")
+        try:
+            _filter(args.window, args.order)
+        except ValueError as e:
+            raise ValueError(f"--{e}") from None
+        for option in ("write_csv", "write_urdf", "plot"):
+            checks.writable(getattr(args, option), "--" + option.replace("_", "-"))
+    except (TypeError, ValueError) as e:
+        return fail(str(e))
     try:
         robot = Robot.from_urdf(args.urdf)
         base = base_parameters(robot, friction=args.friction)
@@ -91,11 +108,14 @@ def command(args) -> int:
               f"{z.max():.3g} standard errors (median {np.median(z):.3g})")
     if result.problems:
         what = "the unconstrained estimate" if args.physical else "the estimate"
-        print(f"{what} is NOT physically consistent (dependent parameters kept at the URDF's values):")
+        print(f"{what} is NOT physically consistent (no consistent choice of the dependent parameters was found):")
         for p in result.problems:
             print(f"  {p}")
         if args.physical:
             print("the physically consistent fit above replaces it")
+    elif result.completed:
+        print("every body is physically consistent (the parameters the data cannot determine were chosen for it: "
+              "the URDF's values made a body inconsistent)")
     else:
         print("every body is physically consistent")
     if args.plot:

@@ -28,15 +28,28 @@ def differentiate(t: ArrayLike, q: ArrayLike, window: int = 11, order: int = 3) 
     filter (module docstring). Raises ``ValueError`` for non-uniform or too short ``t``."""
     import scipy.signal
 
+    window, order = _filter(window, order)
     t = np.asarray(t, dtype=float)
     q = np.asarray(q, dtype=float)
+    if q.ndim != 2 or q.shape[0] != t.shape[0]:
+        raise ValueError(f"q must have shape ({t.shape[0]}, n) (one row per time of t), got {q.shape}")
     dt = _uniform_step(t)
-    if window % 2 == 0 or window <= order:
-        raise ValueError(f"the filter window must be odd and longer than the order {order}, got {window}")
     if len(t) < window:
         raise ValueError(f"{len(t)} samples are fewer than the filter window ({window}): too few to differentiate")
     kw = dict(window_length=window, polyorder=order, axis=0, delta=dt, mode="interp")
     return scipy.signal.savgol_filter(q, deriv=1, **kw), scipy.signal.savgol_filter(q, deriv=2, **kw)
+
+
+def _filter(window, order) -> tuple[int, int]:
+    """The Savitzky–Golay ``window`` (odd, > order) and ``order`` (≥ 2: q̈ is its second derivative), checked
+    with their names."""
+    from . import checks
+
+    order = checks.order(order, "order", minimum=2, maximum=100)
+    window = checks.count(window, "window", minimum=3, maximum=10**6, what="samples")
+    if window % 2 == 0 or window <= order:
+        raise ValueError(f"window must be odd and longer than the order {order}, got {window}")
+    return window, order
 
 
 def _uniform_step(t: Array) -> float:
@@ -72,6 +85,7 @@ def read_csv(robot: Robot, path: str | Path, window: int = 11, order: int = 3) -
     ``qdd_<joint>`` (all joints or none) and ``t``. Missing ``qd``/``qdd`` come from :func:`differentiate`.
     Raises ``ValueError`` naming the file and the problem (missing/unknown columns, non-numbers, NaN rows)."""
     robot._fixed_base_only("identify.read_csv")
+    window, order = _filter(window, order)
     path = Path(path)
     try:
         with path.open(newline="") as fh:
@@ -155,7 +169,16 @@ def excitation(robot: Robot, duration: float = 20.0, rate: float = 100.0, harmon
     """A periodic Fourier-series trajectory (Swevers et al. 1997) for every joint, ``(t, q, q̇, q̈)``:
     ``q_j(t) = q0_j + Σ_l (a_jl sin(l ω t) − b_jl cos(l ω t)) / (l ω)``, ``ω = 2π base_frequency``, random
     coefficients scaled so that ``q`` stays within 90 % of the joint's range (``±π`` when unlimited)."""
+    from . import checks
+
     robot._fixed_base_only("identify.excitation")
+    duration = checks.number(duration, "duration", positive=True)
+    rate = checks.rate(rate, "rate")
+    harmonics = checks.count(harmonics, "harmonics", maximum=1000)
+    base_frequency = checks.number(base_frequency, "base_frequency", positive=True)
+    seed = checks.seed(seed)
+    samples = checks.product_count(duration, rate, "duration × rate")
+    checks.memory(8.0 * samples * (robot.dof * 8 + 2 * harmonics), "duration × rate", f"{samples} samples")
     rng = np.random.default_rng(seed)
     n = robot.dof
     lo = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)
@@ -179,6 +202,10 @@ def excitation(robot: Robot, duration: float = 20.0, rate: float = 100.0, harmon
 def simulate(robot: Robot, noise: float = 0.01, friction: bool = False, seed: int = 0, **trajectory) -> Data:
     """Synthetic measurements: an :func:`excitation` trajectory, its exact torques (with the URDF's friction when
     asked) and Gaussian noise of standard deviation ``noise ·`` RMS torque of each joint."""
+    from . import checks
+
+    noise = checks.number(noise, "noise", nonnegative=True)
+    seed = checks.seed(seed)
     t, q, qd, qdd = excitation(robot, seed=seed, **trajectory)
     tau = robot.inverse_dynamics(q, qd, qdd, friction=True) if friction else robot.inverse_dynamics(q, qd, qdd)
     rng = np.random.default_rng(seed + 1)
