@@ -197,3 +197,150 @@ def test_an_internal_error_in_validate_is_an_error_never_a_pass_nor_not_checked(
     monkeypatch.undo()
     bad = V.check("x", R3 + ".missing", samples=2)
     assert bad.reason and "not found" in bad.reason and bad.error is None
+
+
+# ---------------------------------------------------------------------------------------------- issue 24: the draws
+from hypothesis import HealthCheck, Phase, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+BAD = ["nan", "inf", "-inf", "-1", "0", "1e300", "abc", "", "1,2", "2.5", "-0"]
+# per command: its fixed arguments and the options drawn, each with values that run quickly when valid
+DRAWS = {
+    "validate": ([R3], {"--samples": ["2", "1000000000", "1e9"] + BAD, "--seed": ["3", "-5", "2.5", "abc"],
+                        "--tolerance": ["1e-6", "2", "-1e-9"] + BAD, "--lagrange-max-dof": ["-1", "0", "abc"]}),
+    "simulate": ([R3, "--quiet"], {"--t": ["0.01", "1e300"] + BAD, "--dt": ["1e-3", "1e300"] + BAD,
+                                   "--q0": ["0.1,0.2,0.3", "nan,0,0", "1,2", "joint9=1", "abc"],
+                                   "--gravity": ["0,0,0", "0,nan,0", "1,2", "x,y,z"]}),
+    "dynamics": ([R3, "--json"], {"--q": ["0.1,0.2,0.3", "nan,0,0", "inf,0,0", "1,2", "joint2=1", "joint9=1", "a,b,c"],
+                                  "--qd": ["1,2,3", "1,2", "1e300,0,0"], "--tau": ["0,0,0", "1", "nan,0,0"],
+                                  "--base-pose": ["0,0,0,1,0,0,0"]}),
+    "dzhanibekov": (["--quiet", "--t", "0.05"], {"--spin": ["5"] + BAD, "--perturbation": ["1e-3"] + BAD,
+                                                 "--dt": ["1e-3"] + BAD}),
+    "identify": ([R3, "--simulate", "--duration", "2"], {"--noise": ["0.01"] + BAD, "--rate": ["50", "1e9"] + BAD,
+                                                         "--order": ["3", "-1", "1", "abc"],
+                                                         "--window": ["11", "4", "-3", "1e9"],
+                                                         "--seed": ["1", "-1", "2.5"]}),
+    "sweep": ([R3, "--samples=20", "--reduce", "max_abs_tau", "--scheduler", "synchronous", "--json"],
+              {"--samples": ["20", "1000000000000", "10000000000000"] + BAD, "--chunk": ["10"] + BAD,
+               "--seed": ["1", "-1", "18446744073709551616", "abc"], "--range": ["qd=0.5", "qd=nan", "qx=1", "qd"],
+               "--terms": ["ID,M", "Q"]}),
+    "info": ([], {"urdf-name": ["3r", "pandaa", "/no/such.urdf"]}),
+}
+
+
+def _main(argv):
+    from liescrew import cli
+
+    try:
+        return cli.main(argv)
+    except SystemExit as e:  # argparse's own usage errors
+        return e.code
+
+
+@st.composite
+def command_lines(draw):
+    command = draw(st.sampled_from(sorted(DRAWS)))
+    fixed, options = DRAWS[command]
+    chosen = draw(st.lists(st.sampled_from(sorted(options)), min_size=1, max_size=2, unique=True))
+    argv = [command] + list(fixed)
+    for option in chosen:
+        value = draw(st.sampled_from(options[option]))
+        argv += [value] if option == "urdf-name" else [f"{option}={value}"]
+    return argv
+
+
+@settings(max_examples=40, deadline=None, derandomize=True, phases=(Phase.explicit, Phase.reuse, Phase.generate),
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(argv=command_lines())
+def test_the_cli_under_bad_draws_is_one_line_exit_2_or_a_result(argv, capsys):
+    rc = _main(argv)
+    out, err = capsys.readouterr()
+    assert "Traceback" not in err and "internal error" not in err, (argv, err)
+    lines = [x for x in err.splitlines() if x.strip() and not x.startswith("liescrew: compiled ")]
+    if rc == 2:  # a usage error: one line naming the command and what is wrong
+        assert len(lines) == 1 and lines[0].startswith("liescrew"), (argv, err)
+        named = [a.split("=", 1)[0] for a in argv[1:] if a.startswith("--")]
+        named += [n.lstrip("-") for n in named] + argv[1:]  # "gravity" names --gravity (the API's word for it)
+        assert any(n in lines[0] for n in named if n) or "robot" in lines[0], (argv, lines[0])
+        return
+    assert rc in (0, 1), (argv, rc, err)  # 1: validate's FAIL (an impossible tolerance)
+    if "--json" in argv:
+        json.loads(out, parse_constant=lambda c: pytest.fail(f"bare {c} in JSON: {argv}"))
+
+
+# ---------------------------------------------------------------------------------------------- issue 23: one program
+BROKEN_INERTIA = """<robot name="odd"><link name="base"/><link name="b"><inertial><origin xyz="0.1 0 0"/>
+  <mass value="1"/><inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.01"/></inertial></link>
+  <joint name="j" type="revolute"><parent link="base"/><child link="b"/><axis xyz="0 1 0"/>
+  <limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>"""
+
+
+@pytest.mark.parametrize("argv", [
+    ["info", "3r"], ["dynamics", "3r", "--q", "0.1,0.2,0.3", "--json"], ["validate", "3r", "--samples", "2"],
+    ["simulate", "double_pendulum", "--t", "0.01", "--quiet"], ["compile", "3r", "--backend", "compiled"],
+    ["identify", "3r", "--simulate", "--duration", "2", "--noise", "0"],
+    ["sweep", "3r", "--samples", "20", "--reduce", "max_abs_tau", "--scheduler", "synchronous"],
+])
+def test_every_command_takes_a_robot_name(argv, capsys):
+    assert _main(argv) == 0, capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", ["info", "dynamics", "simulate", "compile", "identify", "sweep"])
+def test_backend_and_strict_are_shared_options(command, capsys):
+    from liescrew import cli
+
+    parser = cli.build_parser()
+    sub = next(a for a in parser._subparsers._group_actions).choices[command]
+    options = {o for a in sub._actions for o in a.option_strings}
+    assert {"--backend", "--strict"} <= options
+
+
+def test_strict_refuses_and_a_warning_is_one_line(tmp_path, capsys):
+    path = tmp_path / "odd.urdf"
+    path.write_text(BROKEN_INERTIA)
+    assert _main(["info", str(path)]) == 0
+    err = capsys.readouterr().err
+    lines = [x for x in err.splitlines() if x.strip()]
+    assert len(lines) == 1 and lines[0].startswith("liescrew info: warning: ") and "triangle inequality" in lines[0]
+    assert ".py:" not in err  # never Python's file.py:174: URDFWarning form
+    for argv in (["info", str(path), "--strict"], ["dynamics", str(path), "--strict"],
+                 ["simulate", str(path), "--strict", "--t", "0.01", "--quiet"]):
+        assert _main(argv) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "triangle inequality" in err, err
+
+
+def test_backend_option_selects_the_backend(capsys):
+    assert _main(["info", "3r", "--backend", "generic"]) == 0
+    assert "backend 'generic'" in capsys.readouterr().out
+    import os
+
+    assert os.environ.get("LIESCREW_BACKEND") == "compiled"  # restored after the call (conftest's)
+
+
+@pytest.mark.parametrize("kind", ["continuous", "prismatic", "fixed", "revolute"])
+def test_info_aligns_its_table_for_every_joint_kind(kind, tmp_path, capsys):
+    limit = '<limit lower="-1" upper="1" effort="1" velocity="1"/>' if kind in ("prismatic", "revolute") else ""
+    path = tmp_path / "k.urdf"
+    path.write_text(f"""<robot name="k"><link name="base"/><link name="a_link_with_a_rather_long_name_indeed">
+      <inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+      <link name="m"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/>
+      </inertial></link>
+      <joint name="j" type="{'revolute' if kind == 'fixed' else kind}"><parent link="base"/>
+      <child link="a_link_with_a_rather_long_name_indeed"/><axis xyz="0 0 1"/>{limit or '<limit lower="-1" upper="1" effort="1" velocity="1"/>' if kind == 'fixed' else limit}</joint>
+      <joint name="mimicking_joint" type="{kind}"><parent link="a_link_with_a_rather_long_name_indeed"/>
+      <child link="m"/><axis xyz="0 1 0"/>{limit}{'<mimic joint="j"/>' if kind != 'fixed' else ''}</joint></robot>""")
+    assert _main(["info", str(path)]) == 0
+    out = capsys.readouterr().out.splitlines()
+    start = next(k for k, x in enumerate(out) if x.strip().startswith("name") and "type" in x)
+    table = out[start : start + 3]
+    header = table[0]
+    # every column starts where its header starts, whatever the joint kind and name lengths
+    for col in ("type", "axis", "parent", "child"):
+        at = header.index(col)
+        for row in table[1:]:
+            assert row[at - 1] == " " and row[at] != " ", (col, header, row)
+    for col in ("lower", "upper", "effort", "friction"):
+        end = header.index(col) + len(col)
+        for row in table[1:]:
+            assert row[end - 1] != " " and (end == len(row) or row[end] == " "), (col, header, row)

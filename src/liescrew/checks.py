@@ -130,17 +130,21 @@ def order(value: Any, name: str = "order", *, minimum: int = 0, maximum: int | N
     return integer(value, name, minimum=minimum, maximum=maximum)
 
 
+def floats(value: Any, name: str, expect: str) -> np.ndarray:
+    """``value`` as a float array (a copy), or ``TypeError`` naming ``name`` and what was ``expect``-ed (``None``,
+    strings and what NumPy cannot convert are refused with the argument's name, not NumPy's message)."""
+    if value is None or isinstance(value, (str, bytes)):
+        raise TypeError(f"{name} must be {expect}, got {value!r}")
+    try:
+        return np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be {expect}, got {value!r}") from None
+
+
 def vector(value: Any, shape: tuple[int, ...], name: str) -> np.ndarray:
     """``value`` as a finite float array of exactly ``shape``: ``TypeError`` for non-numbers, ``ValueError``
     for another shape or a non-finite entry (the same signature as ``model._finite_vector``)."""
-    if value is None:
-        raise TypeError(f"{name} must be an array of shape {shape}, got None")
-    if isinstance(value, (str, bytes)):
-        raise TypeError(f"{name} must be an array of numbers of shape {shape}, got {value!r}")
-    try:
-        x = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise TypeError(f"{name} must be an array of numbers of shape {shape}, got {value!r}") from None
+    x = floats(value, name, f"an array of numbers of shape {shape}")
     if x.shape != shape:
         raise ValueError(f"{name} must have shape {shape}, got {x.shape}")
     if not np.all(np.isfinite(x)):
@@ -151,12 +155,7 @@ def vector(value: Any, shape: tuple[int, ...], name: str) -> np.ndarray:
 def size(value: Any, n: int, name: str, meaning: str = "") -> np.ndarray:
     """A float array whose last axis has exactly ``n`` entries (leading batch axes kept); ``meaning`` says what
     they are (``"one per joint: a, b"``). No broadcasting: a 1-value array for ``n > 1`` is refused."""
-    if value is None or isinstance(value, (str, bytes)):
-        raise TypeError(f"{name} must be an array of numbers (..., {n}), got {value!r}")
-    try:
-        x = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise TypeError(f"{name} must be an array of numbers (..., {n}), got {value!r}") from None
+    x = floats(value, name, f"an array of numbers (..., {n})")
     if x.ndim == 0 or x.shape[-1] != n:
         raise ValueError(f"{name} must have {n} values on its last axis{' (' + meaning + ')' if meaning else ''}, "
                          f"got shape {x.shape}")
@@ -196,12 +195,7 @@ def wrenches(value: Any, links: Sequence[str], lead: tuple[int, ...] = (), name:
         if link not in links:
             raise ValueError(f"{name}: no link named {link!r}" + (closest(link, links) or
                                                                   f" (links: {', '.join(links)})"))
-        if W is None or isinstance(W, (str, bytes)):
-            raise TypeError(f"{name}[{link!r}] must be numbers of shape (..., 6), got {W!r}")
-        try:
-            x = np.asarray(W, dtype=float)
-        except (TypeError, ValueError):
-            raise TypeError(f"{name}[{link!r}] must be numbers of shape (..., 6), got {W!r}") from None
+        x = floats(W, f"{name}[{link!r}]", "numbers of shape (..., 6)")
         if x.ndim == 0 or x.shape[-1] != 6:
             raise ValueError(f"{name}[{link!r}] must have shape (..., 6) (m, f), got {x.shape}")
         if not np.all(np.isfinite(x)):

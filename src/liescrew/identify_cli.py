@@ -56,10 +56,10 @@ def command(args) -> int:
     if args.write_csv and not args.simulate:
         return fail("--write-csv writes the data of --simulate")
     from . import checks
-    from .identify_data import _filter
+    from .identify_data import MAX_NOISE, _filter
 
     try:  # every argument range-checked up front, by its name
-        checks.number(args.noise, "--noise", nonnegative=True)
+        checks.number(args.noise, "--noise", nonnegative=True, high=MAX_NOISE)
         checks.number(args.duration, "--duration", positive=True)
         checks.rate(args.rate, "--rate")
         checks.seed(args.seed, "--seed")

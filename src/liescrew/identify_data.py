@@ -22,6 +22,10 @@ from .model import Robot
 
 Array = NDArray[np.float64]
 
+# the largest torque noise simulate() takes, as a fraction of each joint's RMS torque (1000 times the signal:
+# beyond it the data say nothing, and far beyond it the numbers overflow)
+MAX_NOISE = 1e3
+
 
 def differentiate(t: ArrayLike, q: ArrayLike, window: int = 11, order: int = 3) -> tuple[Array, Array]:
     """``(q̇, q̈)`` from samples ``q`` ``(N, n)`` at uniformly spaced times ``t`` ``(N,)`` by a Savitzky–Golay
@@ -204,7 +208,7 @@ def simulate(robot: Robot, noise: float = 0.01, friction: bool = False, seed: in
     asked) and Gaussian noise of standard deviation ``noise ·`` RMS torque of each joint."""
     from . import checks
 
-    noise = checks.number(noise, "noise", nonnegative=True)
+    noise = checks.number(noise, "noise", nonnegative=True, high=MAX_NOISE)
     seed = checks.seed(seed)
     t, q, qd, qdd = excitation(robot, seed=seed, **trajectory)
     tau = robot.inverse_dynamics(q, qd, qdd, friction=True) if friction else robot.inverse_dynamics(q, qd, qdd)

@@ -270,13 +270,14 @@ def _check_args(robot: Robot, terms, chunk, reduce, quantiles) -> tuple[tuple, t
     terms = (terms,) if isinstance(terms, str) else tuple(terms)
     bad = [t for t in terms if t not in TERMS]
     if bad or not terms:
-        raise SweepError(f"unknown term(s) {', '.join(map(repr, bad)) or '(none given)'}: choose from "
+        raise SweepError(f"terms: unknown term(s) {', '.join(map(repr, bad)) or '(none given)'}: choose from "
                          f"{', '.join(TERMS)}")
     terms = tuple(t for t in TERMS if t in terms)  # canonical order, no duplicates
     reduce = (reduce,) if isinstance(reduce, str) else tuple(reduce or ())
     bad = [r for r in reduce if r not in REDUCTIONS]
     if bad:
-        raise SweepError(f"unknown reduction(s) {', '.join(map(repr, bad))}: choose from {', '.join(REDUCTIONS)}")
+        raise SweepError(f"reduce: unknown reduction(s) {', '.join(map(repr, bad))}: choose from "
+                         f"{', '.join(REDUCTIONS)}")
     reduce = tuple(r for r in REDUCTIONS if r in reduce)
     for r in reduce:
         if REDUCTION_NEEDS[r] not in terms:
@@ -774,7 +775,11 @@ def sweep(robot: Robot, samples, terms: Sequence[str] = ("M", "C", "N", "ID"), c
     or a support would have to supply, not a motor.
 
     ``progress``: ``True`` for a bar on stderr, or a callable ``(chunks done, chunks) -> None``.
-    Raises :class:`SweepError` (a ``ValueError``) for bad arguments or a store that does not match.
+    Raises :class:`SweepError` (a ``ValueError``) for bad arguments or a store that does not match, before
+    anything is submitted: ``samples`` a whole number in ``[1, 10¹²]`` (:data:`liescrew.checks.MAX_SAMPLES`),
+    ``chunk`` ≥ 1, ``seed`` in ``[0, 2⁶³ − 1]``, ``connect_timeout`` > 0, and a plan of more than
+    :data:`MAX_TASKS` tasks or a chunk task above the memory bound (:func:`estimate`) refused with what to change.
+    Rows whose τ or M is not finite are skipped by the reductions and counted (:mod:`liescrew.reductions`).
     """
     t0 = time.perf_counter()
     _require_dask()
