@@ -344,3 +344,16 @@ def test_info_aligns_its_table_for_every_joint_kind(kind, tmp_path, capsys):
         end = header.index(col) + len(col)
         for row in table[1:]:
             assert row[end - 1] != " " and (end == len(row) or row[end] == " "), (col, header, row)
+
+
+def test_a_memory_error_is_one_line_never_a_verdict(monkeypatch, capsys):
+    from liescrew import cli
+
+    def greedy(args):
+        raise MemoryError()
+
+    parser = cli.build_parser
+    monkeypatch.setattr(cli, "build_parser", lambda: _with(parser(), "info", greedy))
+    assert cli.main(["info", R3]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "out of memory" in err and "internal error" not in err

@@ -1012,6 +1012,10 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"\nliescrew {args.command}: interrupted", file=sys.stderr)
         return 130
+    except MemoryError:  # never a verdict, never "internal error": the arguments asked for too much
+        print(f"liescrew {args.command}: out of memory: the arguments ask for more memory than this machine has "
+              "(use fewer samples, states or steps)", file=sys.stderr)
+        return 2
     except OSError as e:  # a file that could not be written after all
         print(f"liescrew {args.command}: {e}", file=sys.stderr)
         return 2
