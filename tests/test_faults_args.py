@@ -83,6 +83,21 @@ def test_vector_size_mapping_wrenches_and_per_joint():
         checks.choice("clmp", ("clamp", "error"), "mode")
 
 
+def test_checks_say_what_model_py_says(arm3r):
+    # the checks keep the signatures and words of model.py's own helpers, so that model.py can switch to them
+    with pytest.raises(ValueError) as ours:
+        checks.per_joint(arm3r, arm3r.damping, {"joint9": 0.5}, "damping", nonnegative=True)
+    with pytest.raises(ValueError) as theirs:
+        arm3r.with_friction(damping={"joint9": 0.5})
+    assert str(ours.value) == str(theirs.value)
+    for bad in ((0, 0, np.nan), (1.0, 2.0)):
+        with pytest.raises(ValueError) as ours:
+            checks.vector(bad, (3,), "gravity")
+        with pytest.raises(ValueError) as theirs:
+            arm3r.with_gravity(bad)
+        assert str(ours.value) == str(theirs.value)
+
+
 def test_writable_and_memory(tmp_path, monkeypatch):
     assert checks.writable(None, "--out") is None and checks.writable(tmp_path / "a.csv", "--out") == tmp_path / "a.csv"
     with pytest.raises(ValueError, match="--out: .* is a folder"):

@@ -208,11 +208,15 @@ def wrenches(value: Any, links: Sequence[str], lead: tuple[int, ...] = (), name:
     return out
 
 
-def per_joint(joint_names: Sequence[str], current: np.ndarray, new: Any, name: str, *,
-              nonnegative: bool = False, robot_name: str = "the robot") -> np.ndarray:
+def per_joint(joints: Any, current: np.ndarray, new: Any, name: str, nonnegative: bool = False, *,
+              robot_name: str = "the robot") -> np.ndarray:
     """A ``{joint name: value}`` mapping merged into ``current``, or one value per joint; finite values only
-    (``nonnegative``: ≥ 0). Returns a new array."""
-    joint_names = tuple(joint_names)
+    (``nonnegative``: ≥ 0). ``joints``: the joint names, or a robot (its ``joint_names`` and name: the signature
+    of ``model._per_joint``). Returns a new array."""
+    if hasattr(joints, "joint_names"):
+        robot_name = f"robot {getattr(joints, 'name', '?')!r}"
+        joints = joints.joint_names
+    joint_names = tuple(joints)
     out = np.array(current, dtype=float)
     if isinstance(new, Mapping):
         for joint, value in new.items():
