@@ -420,7 +420,7 @@ def _numbers(text: str | None, n: int, what: str, default):
     items = [x.strip() for x in text.split(",") if x.strip()]
     if len(items) != n:
         raise ValueError(f"{what}: expected {n} comma-separated values, got {len(items)}")
-    return np.array([float(x) for x in items])
+    return np.array([_number(x, what) for x in items])
 
 
 def _with_base(robot, args, q, qd, qdd=None):
