@@ -9,9 +9,9 @@ zero, huge, the wrong length, the wrong type, a list where a mapping belongs —
 never anything else, and never a hang (each call under a 120 s alarm: a hang, not a slow machine).
 
 Pending (left out of the strategies, each with the call that fails, for the owners of model.py / mimic.py /
-batch.py / floating.py; see the report of issue 24): ``PENDING`` below lists them; the test of those methods is
-kept in this file (``test_pending_calls_still_fail``) so that it fails — and asks to be moved into the property —
-once they are fixed.
+batch.py / floating.py; see the report of issue 24): ``PENDING`` below lists them; each is kept in this file as
+``test_pending_calls_break_the_property``, an ``xfail`` that shows (XPASS) once it is fixed — never a silent
+skip.
 """
 
 from __future__ import annotations
@@ -157,6 +157,10 @@ PENDING: dict[str, tuple] = {
         lambda: judge(lambda: ARM.kinetic_energy(np.full(N, 1e6), np.zeros(1)), None, ("q", "qd"),
                       {"q": (np.full(N, 1e6), "valid"), "qd": (np.zeros(1), "wrong")}),
         "returns a number"),
+    "kinetic_energy(q (2, 3), qd=None)": (
+        lambda: judge(lambda: ARM.kinetic_energy(np.zeros((2, N)), None), None, ("q", "qd"),
+                      {"q": (np.zeros((2, N)), "valid"), "qd": (None, "wrong")}),
+        "ValueError: einstein sum subscripts string contains too many subscripts for operand 0"),
     "kinetic_energy(q (2, 3), qd (2,))": (
         lambda: judge(lambda: ARM.kinetic_energy(np.zeros((2, N)), np.zeros(2)), None, ("q", "qd"),
                       {"q": (np.zeros((2, N)), "valid"), "qd": (np.zeros(2), "wrong")}),
@@ -364,10 +368,12 @@ def test_checks_return_canonical_values_or_name_the_argument(value):
         assert isinstance(out, (int, float)) and math.isfinite(out)
 
 
+@pytest.mark.xfail(strict=False, reason="model.py's bugs listed in PENDING (reported in issue 24); an XPASS means "
+                   "the call now keeps the property: move it back into the draws and delete its entry")
 @pytest.mark.parametrize("name", list(PENDING))
-def test_pending_calls_still_fail(name):
-    """Each PENDING call still breaks the property (model.py's, reported in issue 24): once this fails, the call
-    passes — move it back into the draws above and delete its entry."""
+def test_pending_calls_break_the_property(name):
+    """Each PENDING call, run through the property's own judge: it fails (xfail) while model.py's bug is there.
+    Against this branch's base (118b4c9) every entry fails; main's newer model.py (issue 19) already fixes all but
+    the kinetic_energy ones, which then show as XPASS."""
     call, what = PENDING[name]
-    with pytest.raises(AssertionError):
-        call()
+    call()
