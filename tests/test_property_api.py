@@ -29,7 +29,7 @@ from hypothesis import strategies as st
 
 from liescrew import Robot, checks, identify, robots
 from liescrew import validate as V
-from liescrew.sweep import SweepError, sweep
+from liescrew.sweep import sweep
 
 DOCUMENTED = (TypeError, ValueError)  # URDFError, SweepError, LinAlgError are ValueErrors
 SETTINGS = settings(max_examples=25, deadline=None, derandomize=True, phases=(Phase.explicit, Phase.reuse, Phase.generate),

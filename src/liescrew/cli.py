@@ -238,7 +238,6 @@ def _table(header: list[str], rows: list[list[str]], right_from: int | None = No
 def _info(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from . import Robot
 
     try:
         robot = _robot(args, floating=args.floating)
@@ -726,11 +725,9 @@ def _identify(args: argparse.Namespace) -> int:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    import json
 
     import numpy as np
 
-    from . import Robot
     from .sweep import SweepError, sweep
 
     def split(text: str | None) -> tuple[str, ...]:

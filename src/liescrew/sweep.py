@@ -531,7 +531,7 @@ def _probe(address: str, timeout: float) -> None:
                 sock.settimeout(left)
                 try:
                     data = sock.recv(16 - len(head))
-                except socket.timeout:
+                except TimeoutError:
                     break
                 if not data:
                     break
