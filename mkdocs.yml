@@ -74,6 +74,7 @@ nav:
       - Simulation and the rigid body: simulation.md
       - Sweeps on Dask: sweeps.md
       - The command line: cli.md
+      - Errors and bad input: errors.md
       - Conventions and Pinocchio: conventions.md
       - Validation against Pinocchio: validation.md
   - Speed:

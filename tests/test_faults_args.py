@@ -445,37 +445,9 @@ def test_cli_identify_arguments(args, fragment, capsys):
 
 
 # ---------------------------------------------------------------------------------------------- docs/errors.md
-def _doc_cases():
-    """docs/errors.md's blocks, read with tests/test_readme.py's own reader (same conventions)."""
-    from pathlib import Path
-
-    import test_readme as TR
-
-    path = Path(__file__).resolve().parents[1] / "docs" / "errors.md"
-    saved = TR.README, TR.BLOCKS
-    try:
-        TR.README = path
-        TR.BLOCKS = TR.blocks()
-        return TR.runnable()
-    finally:
-        TR.README, TR.BLOCKS = saved
-
-
-DOC_CASES = _doc_cases()
-
-
-@pytest.mark.parametrize("block, shows", DOC_CASES, ids=[f"errors.md@L{b.line}" for b, _ in DOC_CASES])
-def test_docs_errors_page_runs_as_written(block, shows, tmp_path):
-    import test_readme as TR
-
-    from liescrew import robots as R
-
-    (tmp_path / "robots").symlink_to(R.shipped_dir())
-    where = f"docs/errors.md line {block.line}"
-    printed = TR.run_python(block) if block.lang == "python" else TR.run_bash(block.text, tmp_path, where)
-    assert shows is not None, f"{where}: every block of the page shows its output"
-    TR.check_output(shows.text, printed, where)
-
-
 def test_docs_errors_page_has_its_blocks():
-    assert sum(b.lang == "python" for b, _ in DOC_CASES) >= 4 and sum(b.lang == "bash" for b, _ in DOC_CASES) >= 2
+    """The page's blocks run with every docs page's, in tests/test_readme.py; here: that it has them."""
+    import test_readme as TR
+
+    found = TR.BLOCKS["docs/errors.md"]
+    assert sum(b.lang == "python" for b in found) >= 4 and sum(b.lang == "bash" for b in found) >= 2

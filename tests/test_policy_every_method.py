@@ -275,7 +275,7 @@ def test_derivatives_run_the_checks_of_what_they_differentiate(fixed):
         for bad in (-0.1, 0.0, np.nan):
             with pytest.raises(ValueError, match="friction_smoothing"):
                 f(q, qd, qdd, friction=True, friction_smoothing=bad)
-        with pytest.raises(ValueError, match=f"the wrench on '{link}' must be finite"):
+        with pytest.raises(ValueError, match=rf"wrenches\['{link}'\] must be finite"):
             f(q, qd, qdd, wrenches={link: [np.nan, 0, 0, 0, 0, 0]})
         with pytest.raises(TypeError, match="a list of pairs"):
             f(q, qd, qdd, wrenches=[(link, np.zeros(6))])

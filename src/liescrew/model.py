@@ -19,10 +19,14 @@ from typing import Callable, ClassVar, Literal, Mapping, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import batch, lagrange
+from . import batch, checks, lagrange
 from . import compiled as _compiled
 from . import jacobian as _jacobian
 from . import space as _space
+from .checks import closest as _closest
+from .checks import number as _finite_number
+from .checks import per_joint as _per_joint
+from .checks import vector as _finite_vector
 from .policy import governed
 from .space import PIVOT_RTOL, FixedSpace, FloatingSpace  # noqa: F401 (PIVOT_RTOL: liescrew.model's name for it)
 from .taskspace import TaskSpaceMethods
@@ -344,7 +348,9 @@ class Robot(TaskSpaceMethods):
         ``H_b exp(T̂_b dt)`` (quaternions are never added)."""
         q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
         lead = np.broadcast_shapes(q.shape[:-1], v.shape[:-1])
-        dt = np.broadcast_to(_finite_array(dt, "dt"), lead)
+        dt = np.broadcast_to(checks.floats(dt, "dt", "numbers"), lead)
+        if not np.all(np.isfinite(dt)):
+            raise ValueError(f"dt must be finite, got {dt.tolist()}")
         return self.space.integrate(np.broadcast_to(q, lead + q.shape[-1:]), np.broadcast_to(v, lead + v.shape[-1:]),
                                     dt)
 
@@ -551,24 +557,11 @@ class Robot(TaskSpaceMethods):
             friction_smoothing = _finite_number(friction_smoothing, "friction_smoothing", positive=True)
         if wrenches is None:
             return friction_smoothing, {}
-        if not isinstance(wrenches, Mapping):
-            raise TypeError("wrenches must be a mapping {link name: W} with W = (m, f) of shape (..., 6), got "
-                            f"{type(wrenches).__name__}" + (" (a list of pairs? use dict(...))"
-                                                            if isinstance(wrenches, (list, tuple)) else ""))
-        out = {}
-        for link, W in wrenches.items():
-            link_frame(self, link)  # an unknown link is named with the closest ones
-            try:
-                W = np.asarray(W, dtype=float)
-            except (TypeError, ValueError):
-                raise TypeError(f"the wrench on {link!r} must be numbers of shape (..., 6), got {W!r}") from None
-            if not np.all(np.isfinite(W)):
-                raise ValueError(f"the wrench on {link!r} must be finite, got {W.tolist()}")
-            try:
-                out[link] = np.broadcast_to(W, lead + (6,))
-            except ValueError:
-                raise ValueError(f"the wrench on {link!r} must have shape (..., 6) broadcasting to "
-                                 f"{lead + (6,)}, got {W.shape}") from None
+        if isinstance(wrenches, Mapping):
+            for link in wrenches:
+                link_frame(self, link)  # an unknown link is named with the closest ones
+        found = checks.wrenches(wrenches, list(wrenches) if isinstance(wrenches, Mapping) else [], lead)
+        out = {link: np.broadcast_to(W, lead + (6,)) for link, W in found.items()}
         return friction_smoothing, out
 
     def inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, method: Method = "recursive",
@@ -912,76 +905,3 @@ def _cholesky_solve(M: Array, rhs: Array) -> tuple[Array, Array, Array]:
         for i in reversed(range(n)):  # Lᵀ x = y
             x[:, i] = (y[:, i] - np.einsum("bk,bk->b", L[:, i + 1 :, i], x[:, i + 1 :])) / L[:, i, i]
     return x, pivots, np.einsum("bii->bi", M)
-
-
-# ---------------------------------------------------------------------- checks of parameters given through the API
-def _finite_vector(value, shape: tuple[int, ...], what: str) -> np.ndarray:
-    """``value`` as a finite float array of ``shape``, else ``TypeError``/``ValueError`` naming ``what``."""
-    if value is None:
-        raise TypeError(f"{what} must be an array of shape {shape}, got None")
-    try:
-        x = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise TypeError(f"{what} must be an array of numbers of shape {shape}, got {value!r}") from None
-    if x.shape != shape:
-        raise ValueError(f"{what} must have shape {shape}, got {x.shape}")
-    if not np.all(np.isfinite(x)):
-        raise ValueError(f"{what} must be finite, got {x.tolist()}")
-    return x
-
-
-def _finite_array(value, what: str) -> np.ndarray:
-    """``value`` as a finite float array (any shape), else ``TypeError``/``ValueError`` naming ``what``."""
-    try:
-        x = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise TypeError(f"{what} must be numbers, got {value!r}") from None
-    if not np.all(np.isfinite(x)):
-        raise ValueError(f"{what} must be finite, got {x.tolist()}")
-    return x
-
-
-def _finite_number(value, what: str, nonnegative: bool = False, positive: bool = False) -> float:
-    """A finite float (``bool`` and ``None`` refused), else ``TypeError``/``ValueError`` naming ``what``."""
-    if value is None or isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
-        raise TypeError(f"{what} must be a number, got {value!r}")
-    x = float(value)
-    if not np.isfinite(x):
-        raise ValueError(f"{what} must be finite, got {x}")
-    if positive and not x > 0.0:
-        raise ValueError(f"{what} must be > 0, got {x:g}")
-    if nonnegative and x < 0.0:
-        raise ValueError(f"{what} must be ≥ 0, got {x:g}")
-    return x
-
-
-def _closest(name: str, choices: Sequence[str]) -> str:
-    near = __import__("difflib").get_close_matches(str(name), list(choices), n=3, cutoff=0.5)
-    return f"; did you mean {', '.join(map(repr, near))}?" if near else ""
-
-
-def _per_joint(robot: "Robot", current: np.ndarray, new, what: str, nonnegative: bool = False) -> np.ndarray:
-    """A ``{joint name: value}`` mapping merged into ``current``, or one value per joint; finite values only."""
-    out = np.array(current, dtype=float)
-    if isinstance(new, Mapping):
-        for name, value in new.items():
-            if name not in robot.joint_names:
-                raise ValueError(f"{what}: robot {robot.name!r} has no moving joint named {name!r}"
-                                 + _closest(name, robot.joint_names))
-            out[robot.joint_names.index(name)] = _finite_number(value, f"{what}[{name!r}]", nonnegative=nonnegative)
-        return out
-    if isinstance(new, (str, bytes)):
-        raise TypeError(f"{what} must be a {{joint name: value}} mapping or one value per joint, got {new!r}")
-    try:
-        arr = np.asarray(new, dtype=float)
-    except (TypeError, ValueError):
-        raise TypeError(f"{what} must be a {{joint name: value}} mapping or one value per joint, got {new!r}") from None
-    if arr.shape != (robot.dof,):
-        raise ValueError(f"{what} must have shape ({robot.dof},) (one value per joint: "
-                         f"{', '.join(robot.joint_names)}), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{what} must be finite, got {arr.tolist()}")
-    if nonnegative and np.any(arr < 0):
-        k = int(np.argmax(arr < 0))
-        raise ValueError(f"{what} must be ≥ 0: joint {robot.joint_names[k]!r} has {arr[k]:g}")
-    return arr
