@@ -16,7 +16,7 @@ Array = NDArray[np.float64]
 
 
 def spatial(mass: ArrayLike, com: ArrayLike, rot_inertia: ArrayLike, rotation: ArrayLike | None = None) -> Array:
-    """The 6x6 inertia of a body in some frame i.
+    """The 6x6 inertia of a body in some frame i (numbers, or symbols in object arrays).
 
     Args:
         mass: ``(...,)`` mass ``m``.
@@ -29,15 +29,15 @@ def spatial(mass: ArrayLike, com: ArrayLike, rot_inertia: ArrayLike, rotation: A
         ``(..., 6, 6)``: ``[[J_c − m c̃ c̃, m c̃], [m c̃ᵀ, m 1]]`` with ``J_c = R J Rᵀ`` — the same as
         ``Ad_{H_i^k}ᵀ diag(J, m 1) Ad_{H_i^k}`` for ``H_k^i = (R, c)`` (see :func:`transform`).
     """
-    m = np.asarray(mass, dtype=float)
-    c = np.asarray(com, dtype=float)
-    J = np.asarray(rot_inertia, dtype=float)
+    m = so3.as_array(mass, (), "inertia.spatial: mass")
+    c = so3.as_array(com, (3,), "inertia.spatial: com")
+    J = so3.as_array(rot_inertia, (3, 3), "inertia.spatial: rot_inertia")
     if rotation is not None:
-        R = np.asarray(rotation, dtype=float)
+        R = so3.as_array(rotation, (3, 3), "inertia.spatial: rotation")
         J = R @ J @ np.swapaxes(R, -1, -2)
     C = so3.hat(c)
     shape = np.broadcast_shapes(m.shape, c.shape[:-1], J.shape[:-2])
-    I = np.zeros(shape + (6, 6))
+    I = np.zeros(shape + (6, 6), dtype=np.result_type(m, c, J))
     mm = m[..., None, None]
     I[..., :3, :3] = J - mm * (C @ C)
     I[..., :3, 3:] = mm * C

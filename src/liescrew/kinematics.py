@@ -111,6 +111,7 @@ class JointConstants(NamedTuple):
     screw: Array  # (n, 6, 1) joint screws in their own frames
     roots: Array = np.zeros(0, dtype=np.int64)  # joints whose parent is the base (fixed or free)
     base: "BaseConstants | None" = None  # the free base's, for a floating robot
+    J: "Array | None" = None  # (n, 3, 3) the bodies' rotational inertias about their own origins
 
 
 class BaseConstants(NamedTuple):
@@ -127,11 +128,16 @@ class BaseConstants(NamedTuple):
 
 def _mass_data(I: Array) -> tuple[Array, Array, Array, Array, Array]:
     """``(m, m_inv, h, lam, U)`` of 6x6 body inertias ``(..., 6, 6)``: mass, 1/m, first moment, and the eigen-
-    decomposition of the rotational inertia about the centre of mass."""
+    decomposition of the rotational inertia about the centre of mass — ``None`` for an object array (a model whose
+    parameters are symbols, :mod:`liescrew.symbolic`): :func:`_world_inertia` then moves ``J`` by its parallel
+    axes, which is polynomial in the parameters."""
     from . import so3
 
     m = I[..., 5, 5].copy()
     h = so3.vee(I[..., :3, 3:])  # m c in the body frame
+    if I.dtype == object:  # symbols: no eigen-decomposition (the world inertia is moved by the parallel axes)
+        m_inv = np.array([0.0 if _is_zero(x) else 1.0 / x for x in m.reshape(-1)], dtype=object).reshape(m.shape)
+        return m, m_inv, h, None, None
     c = h / np.where(m > 0.0, m, 1.0)[..., None]
     C = so3.hat(c)
     Jc = I[..., :3, :3] + m[..., None, None] * (C @ C)  # J_c = J_o + m c̃ c̃ (J_o for a massless body)
@@ -141,6 +147,11 @@ def _mass_data(I: Array) -> tuple[Array, Array, Array, Array, Array]:
         lam, U = np.zeros(Jc.shape[:-1]), np.zeros(Jc.shape)
     m_inv = np.where(m > 0.0, 1.0 / np.where(m > 0.0, m, 1.0), 0.0)
     return m, m_inv, h, lam, U
+
+
+def _is_zero(x) -> bool:
+    """Whether an entry of an object array is the number 0 (a symbol never is)."""
+    return isinstance(x, (int, float, np.integer, np.floating)) and x == 0
 
 
 def joint_constants(robot) -> JointConstants:
@@ -170,7 +181,7 @@ def joint_constants(robot) -> JointConstants:
         prismatic=col(prismatic.astype(float)[:, None]), R0=col(R0), p0=col(p0),
         R0a=col(np.einsum("nij,nj->ni", R0, a)), K1=col(K1), K2=col(K2), m=col(m[:, None]),
         m_inv=col(m_inv[:, None]), m_sub=col(m_sub[:, None]), h=h, lam=lam, U=U, screw=col(robot.screw),
-        roots=roots, base=base,
+        roots=roots, base=base, J=robot.inertia[:, :3, :3],
     )
 
 
@@ -230,11 +241,24 @@ def quaternion_rotation(quat: Array) -> Array:
     return R
 
 
-def _world_inertia(R: Array, p: Array, m: Array, m_inv: Array, h_body: Array, lam: Array, U: Array):
+def _world_inertia(R: Array, p: Array, m: Array, m_inv: Array, h_body: Array, lam: Array | None, U: Array | None,
+                   J_body: Array):
     """A body's ``h = m c`` and ``J`` about the world origin from its pose ``(R, p)`` (``(..., 3, 3, B)``,
-    ``(..., 3, B)``): ``h = R h_body + m p``, ``J = R J_c Rᵀ + m (|c|² 1 − c cᵀ)``, ``R J_c Rᵀ = Σ_k λ_k (R u_k)(R u_k)ᵀ``."""
-    from .soa import diagonal, dot
+    ``(..., 3, B)``): ``h = R h_body + m p``, ``J = R J_c Rᵀ + m (|c|² 1 − c cᵀ)``, ``R J_c Rᵀ = Σ_k λ_k (R u_k)(R u_k)ᵀ``.
+    Without the eigen-decomposition (``lam`` ``None``: symbols), the parallel-axis move of the body's own
+    ``(m, h_body, J_body)`` (:func:`liescrew.soa.inertia_to_parent`), polynomial in them."""
+    from .soa import diagonal, dot, inertia_to_parent
 
+    if lam is None:
+        lead = R.shape[:-3]
+        B = R.shape[-1]
+        hb = np.broadcast_to(np.asarray(h_body)[..., None], lead + (3, B))
+        Jb = np.broadcast_to(np.asarray(J_body)[..., None], lead + (3, 3, B))
+        m = np.broadcast_to(m, lead + (1, 1))
+        if not lead:
+            return inertia_to_parent(R, p, m[0], hb, Jb)  # m (1,): an array, as the kernels' are
+        hJ = [inertia_to_parent(R[i], p[i], m[i, 0], hb[i], Jb[i]) for i in range(lead[0])]
+        return np.stack([h for h, _ in hJ]), np.stack([J for _, J in hJ])
     h = np.einsum("...ijb,...j->...ib", R, h_body) + m * p
     E = np.einsum("...ijb,...jc->...icb", R, U)  # R u_k, the eigen-axes in world axes
     J = np.einsum("...icb,...jcb->...ijb", E * lam[..., None, :, None], E)
@@ -258,7 +282,7 @@ def base_kinematics(robot, qb: Array, inertia: bool = True) -> BaseKinematics:
     S[3:, 3:] = cols  # Ad_{H_b} (0, e_k) = (0, R e_k)
     if not inertia:
         return BaseKinematics(R, p, S, k.m, np.einsum("ijb,j->ib", R, k.h) + k.m * p, None)
-    h, J = _world_inertia(R, p, k.m, k.m_inv, k.h, k.lam, k.U)
+    h, J = _world_inertia(R, p, k.m, k.m_inv, k.h, k.lam, k.U, np.asarray(k.inertia)[:3, :3])
     return BaseKinematics(R, p, S, k.m, h, J)
 
 
@@ -305,7 +329,15 @@ def world(robot, q: Array, inertia: bool = True) -> WorldKinematics:
         S = np.concatenate([axis, cross(p, axis)], axis=1)
     # the bodies' inertias about the world origin, from the rotational inertia J_c at the centre of mass c
     if inertia:
-        h, J = _world_inertia(R, p, k.m, k.m_inv, k.h, k.lam, k.U)
+        h, J = _world_inertia(R, p, k.m, k.m_inv, k.h, k.lam, k.U, k.J)
     else:
         h, J = np.einsum("nijb,nj->nib", R, k.h) + k.m * p, None
     return WorldKinematics(R, p, S, k.m, h, J, base)
+
+
+def potential(robot, q: Array) -> Array:
+    """``P(q) = −Σ_i m_i g⃗ · p_{c_i}^0 = −g⃗ · Σ_i h_i^0`` (the bodies' first moments about the world origin, a free
+    base's included), ``(nq, B) -> (B,)`` (batch last)."""
+    kin = world(robot, q, inertia=False)
+    hT = kin.h.sum(axis=0) if kin.base is None else kin.h.sum(axis=0) + kin.base.h
+    return -np.einsum("j,jb->b", robot.gravity, hT)

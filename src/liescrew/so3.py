@@ -12,8 +12,10 @@ from numpy.typing import ArrayLike, NDArray
 Array = NDArray[np.float64]
 
 def as_array(x: ArrayLike, tail: tuple[int, ...], where: str) -> Array:
-    """``x`` as a float array whose last axes are ``tail``, else a ``ValueError`` naming ``where`` and the shape."""
-    a = np.asarray(x, dtype=float)
+    """``x`` as a float array whose last axes are ``tail``, else a ``ValueError`` naming ``where`` and the shape.
+    An object array (entries that are symbols: tracer nodes, SymPy expressions) stays one."""
+    a = np.asarray(x)
+    a = a if a.dtype == object else np.asarray(a, dtype=float)
     if a.shape[a.ndim - len(tail):] != tail or a.ndim < len(tail):
         want = ", ".join(map(str, tail))
         raise ValueError(f"{where} must have shape (..., {want}), got {a.shape}")
@@ -26,7 +28,7 @@ _SMALL = 1e-4  # below this angle the Taylor series (to the term shown) are exac
 def hat(w: ArrayLike) -> Array:
     """``(..., 3) -> (..., 3, 3)``: the skew matrix ``w̃`` with ``w̃ y = w × y``."""
     w = as_array(w, (3,), "so3.hat: w")
-    W = np.zeros(w.shape[:-1] + (3, 3))
+    W = np.zeros(w.shape[:-1] + (3, 3), dtype=w.dtype)
     W[..., 0, 1], W[..., 0, 2] = -w[..., 2], w[..., 1]
     W[..., 1, 0], W[..., 1, 2] = w[..., 2], -w[..., 0]
     W[..., 2, 0], W[..., 2, 1] = -w[..., 1], w[..., 0]

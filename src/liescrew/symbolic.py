@@ -1,12 +1,19 @@
-"""Symbolic ``M(q)``, ``C(q, q̇)``, ``N(q)``, ``K``, ``P``: the chapter's closed forms, derived by SymPy with the
-same screw construction as the numeric path — products of exponentials of joint twists (``sin``/``cos``),
-world twists ``T_i = Ad_{H_i^0} s_i``, ``M = Σ_i J_iᵀ Ad_{H_0^i}ᵀ I_i Ad_{H_0^i} J_i`` (eq. 6.9), Christoffel
-symbols by exact differentiation (6.11), ``P = −Σ m_i g⃗·p_{c_i}``. ``N`` is built from the joint twists
-(``N_k = −g⃗·(ω_k × Σ m_i c_i + v_k Σ m_i)`` over the subtree of k), so that ``N = ∂P/∂q`` is a real check.
+"""Symbolic ``M(q)``, ``C(q, q̇)``, ``N(q)``, ``K``, ``P``, ``τ`` and ``q̈``: the package's own kernels run on symbols.
 
-Parameters stay numbers or become symbols: ``dynamics(robot, symbols=("mass", "com", "inertia", "lengths",
-"gravity"))`` gives the 3R arm's equations in ``m_1, l_2, …`` as the text would write them. Needs SymPy (the
-``symbolic`` extra); the generated module (:func:`python_module`) needs NumPy alone.
+Nothing here derives the dynamics. The kernels the numeric path runs — CRBA (:mod:`liescrew.crba`), the Coriolis
+recursion (:mod:`liescrew.coriolis`), RNEA and ``N`` (:mod:`liescrew.rnea`), ABA (:mod:`liescrew.aba`), the ones
+:data:`liescrew.compiled.KERNELS` generates code from — are traced once into a :class:`liescrew.codegen.Program`
+(a DAG of scalar operations, equal subexpressions shared), with the joint coordinates and rates as the program's
+inputs and, where asked, the robot's parameters too: masses, centres of mass, inertias, joint offsets, gravity,
+or the ten inertial parameters of each body. That program is then evaluated with SymPy scalars as its inputs.
+Its DAG is already a common-subexpression form (:meth:`Dynamics.cse`, in the format of ``sympy.cse``), so the
+cost grows with the program, not with the size of the expanded closed forms: UR5's or Panda's ``M``, ``C``,
+``N`` come out in a few seconds (``simplify=False``), a floating base included. With ``simplify=True`` (small
+fixed-base robots) every entry is expanded and reduced to one canonical form, the text's closed forms.
+
+A convention fixed in a kernel is fixed here too; the one independent route is the Lagrangian one
+(``method="lagrange"`` of the robot's methods, :mod:`liescrew.lagrange`), which the tests compare.
+Needs SymPy (the ``symbolic`` extra); the generated module (:func:`python_module`) needs NumPy alone.
 """
 
 from __future__ import annotations
@@ -18,94 +25,219 @@ import numpy as np
 
 try:
     import sympy as sp
+    from sympy.core.parameters import distribute
 except ImportError as e:  # pragma: no cover - exercised by the install, not the tests
     raise ImportError('liescrew.symbolic needs SymPy: pip install -e ".[symbolic]"') from e
 
-SYMBOLS = ("mass", "com", "inertia", "lengths", "gravity")
+from . import codegen, compiled, inertia, kinematics, soa
+from .regressor import parameters_of
+
+SYMBOLS = ("mass", "com", "inertia", "lengths", "gravity")  # the text's parameters (``--symbols all``)
+KINDS = SYMBOLS + ("parameters",)  # "parameters": each body's ten numbers π_i (Robot.inertial_parameters)
+_TEN = ("m", "h_{}x", "h_{}y", "h_{}z", "J_{}xx", "J_{}xy", "J_{}yy", "J_{}xz", "J_{}yz", "J_{}zz")
+_ZERO = 1e-15  # a parameter this small is the number 0 (no symbol)
 
 
-# ------------------------------------------------------------------ primitives, as in so3/se3, on SymPy matrices
-def hat(w) -> "sp.Matrix":
-    """``w̃`` with ``w̃ y = w × y``."""
-    return sp.Matrix([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]])
+def _number(x: float, exact: bool):
+    """A float as SymPy sees it; with ``exact``, exact integers where the float is one to rounding (the joint
+    axes and the rotations of a model's frames: ``cos(π/2) = 6e-17`` is 0)."""
+    x = float(x)
+    r = round(x)
+    if x == r or (exact and abs(x - r) < 1e-12):
+        return sp.Integer(r)
+    if exact:  # the kernels' own ½ and 2: exact fractions of a small power of two stay exact
+        f = sp.Rational(x)
+        if f.q <= 1024:
+            return f
+    return sp.Float(x)
 
 
-def exp_joint(screw, q) -> "sp.Matrix":
-    """``exp(ŝ q)`` for a unit joint screw: revolute ``(a, 0)`` by Rodrigues, ``1 + sin q â + (1 − cos q) â²``;
-    prismatic ``(0, a)`` a translation ``a q``."""
-    w, v = sp.Matrix(screw[:3]), sp.Matrix(screw[3:])
-    H = sp.eye(4)
-    if any(x != 0 for x in w):
-        A = hat(w)
-        H[:3, :3] = sp.eye(3) + sp.sin(q) * A + (1 - sp.cos(q)) * A * A
-    else:
-        H[:3, 3] = v * q
-    return H
+# ------------------------------------------------------------------ the robot with symbols for some of its numbers
+class _Model:
+    """What the kernels read of a :class:`~liescrew.Robot`, with the parameters of ``kinds`` as inputs of program
+    ``p`` (tracer scalars, :class:`liescrew.codegen.Sym`) and the others as numbers; ``params`` lists
+    ``(input index, SymPy symbol, value, kind)``. The constants derived from them are the robot's own
+    (:func:`liescrew.kinematics.joint_constants`)."""
+
+    def __init__(self, robot, p: codegen.Program, kinds: tuple[str, ...]):
+        self.robot, self.p, self.kinds = robot, p, kinds
+        self.params: list[tuple[int, sp.Symbol, float, str]] = []
+        self.columns: dict = {}  # a symbol of the ten-parameter form -> its column of Robot.regressor
+        for a in ("name", "joint_names", "joint_types", "parent", "screw", "floating", "ancestor", "ancestors",
+                  "dof", "nq", "nv", "has_prismatic"):
+            setattr(self, a, getattr(robot, a))
+        ten = "parameters" in kinds
+        bodies = [robot.base_inertia] if robot.floating else []
+        bodies = [self._body(I6, i + (not robot.floating), ten, 10 * i)
+                  for i, I6 in enumerate(bodies + list(robot.inertia))]
+        I = _plain(np.array(bodies, dtype=object).reshape(len(bodies), 6, 6))
+        self.base_inertia, self.inertia = (I[0], I[1:]) if robot.floating else (None, I)
+        origin = np.array(robot.origin, dtype=object)
+        for i in range(robot.dof):
+            nonzero = [k for k in range(3) if abs(robot.origin[i, k, 3]) > _ZERO]
+            for k in range(3):
+                name = f"l_{i + 1}" if len(nonzero) == 1 else f"l_{i + 1}{'xyz'[k]}"
+                origin[i, k, 3] = self._param(name, robot.origin[i, k, 3], "lengths")
+        self.origin = _plain(origin)
+        g = np.asarray(robot.gravity, dtype=float)
+        gnorm = float(np.linalg.norm(g))
+        gs = self._param("g", gnorm, "gravity") if gnorm > 0 else 0.0
+        self.gravity = _plain(np.array([float(u) * gs for u in (g / gnorm if gnorm > 0 else g)], dtype=object))
+        self.constants = kinematics.joint_constants(self)
+
+    def _param(self, name: str, value: float, kind: str, column: int | None = None):
+        if abs(value) <= _ZERO or kind not in self.kinds:
+            return 0.0 if abs(value) <= _ZERO else float(value)
+        k = len(self.params)
+        s = sp.Symbol(name, real=True)
+        self.params.append((k, s, float(value), kind))
+        if column is not None:
+            self.columns[s] = column
+        return self.p.input("theta", k)
+
+    def _body(self, I6: np.ndarray, i: int, ten: bool, column: int) -> np.ndarray:
+        """Body ``i``'s 6x6 inertia from its mass, centre of mass and rotational inertia there (the text's), or
+        from its ten numbers ``π_i`` (``ten``: ``τ`` is then linear in them; ``column``: the first of them in
+        :meth:`~liescrew.Robot.regressor`)."""
+        if ten:
+            pi = parameters_of(I6)
+            x = [self._param(f"m_{i}" if k == 0 else n.format(i), v, "parameters", column + k)
+                 for k, (n, v) in enumerate(zip(_TEN, pi))]
+            J = np.array([[x[4], x[5], x[7]], [x[5], x[6], x[8]], [x[7], x[8], x[9]]], dtype=object)
+            return soa.inertia_matrix(x[0], np.array(x[1:4], dtype=object)[:, None], J[..., None])[..., 0]
+        m_val = float(I6[5, 5])
+        c_val = inertia.com_of(I6)
+        Jc_val = I6[:3, :3] + m_val * (np.outer(c_val, c_val) - c_val @ c_val * np.eye(3))  # J_c = J_o + m c̃ c̃
+        m = self._param(f"m_{i}", m_val, "mass")
+        c = np.array([self._param(f"c_{i}{ax}", c_val[k], "com") for k, ax in enumerate("xyz")], dtype=object)
+        Jc = np.empty((3, 3), dtype=object)
+        for a in range(3):
+            for b in range(a, 3):
+                Jc[a, b] = Jc[b, a] = self._param(f"I_{i}{'xyz'[a]}{'xyz'[b]}", Jc_val[a, b], "inertia")
+        return inertia.spatial(np.array(m, dtype=object), c, Jc)
 
 
-def Ad(H) -> "sp.Matrix":
-    """``Ad_H = [[R, 0], [p̃ R, R]]`` (twists ``(ω, v)``)."""
-    R, p = H[:3, :3], H[:3, 3]
-    X = sp.zeros(6, 6)
-    X[:3, :3] = R
-    X[3:, 3:] = R
-    X[3:, :3] = hat(p) * R
-    return X
+def _plain(a: np.ndarray) -> np.ndarray:
+    """An object array without a symbol as a float array: the kernels then fold it in as the numeric path does."""
+    return a if any(isinstance(x, codegen.Sym) for x in a.reshape(-1)) else a.astype(float)
 
 
-def inv(H) -> "sp.Matrix":
-    """``H⁻¹ = [[Rᵀ, −Rᵀ p], [0, 1]]``."""
-    R, p = H[:3, :3], H[:3, 3]
-    out = sp.eye(4)
-    out[:3, :3] = R.T
-    out[:3, 3] = -R.T * p
-    return out
+def _coordinates(robot) -> tuple[tuple, tuple]:
+    """The symbols of ``q`` and ``q̇``: ``q1 … qn`` and ``qd1 … qdn``; a floating base's first: its position
+    ``(px, py, pz)``, quaternion ``(qw, qx, qy, qz)`` and body twist ``(wx, wy, wz, vx, vy, vz)``."""
+    n = robot.dof
+    q = sp.symbols(f"q1:{n + 1}", real=True) if n else ()
+    qd = sp.symbols(f"qd1:{n + 1}", real=True) if n else ()
+    if robot.floating:
+        q = sp.symbols("px py pz qw qx qy qz", real=True) + tuple(q)
+        qd = sp.symbols("wx wy wz vx vy vz", real=True) + tuple(qd)
+    return tuple(q), tuple(qd)
 
 
-def _number(x: float):
-    """A float as SymPy sees it: exact 0, ±1 and integers where the float is one to rounding."""
-    r = round(float(x))
-    return sp.Integer(r) if abs(float(x) - r) < 1e-12 else sp.Float(float(x), 15)
+class _Trace:
+    """The kernels of one robot traced into one program, and its nodes evaluated on SymPy scalars."""
+
+    def __init__(self, robot, kinds: tuple[str, ...], exact: bool):
+        self.p = codegen.Program()
+        self.model = _Model(robot, self.p, kinds)
+        self.exact = exact
+        self.q, self.qd = _coordinates(robot)
+        nv = robot.nv
+        self.inputs = {"q": self.q, "qd": self.qd, "qdd": tuple(sp.symbols(f"qdd1:{nv + 1}", real=True)),
+                       "tau": tuple(sp.symbols(f"tau1:{nv + 1}", real=True)),
+                       "theta": tuple(s for _, s, _, _ in self.model.params)}
+        self.value: dict[int, object] = {}
+
+    def outputs(self, name: str) -> list:
+        """The flattened outputs (tracer nodes or floats) of kernel ``name``: one of
+        :data:`liescrew.compiled.KERNELS` or ``"potential"`` (:func:`liescrew.kinematics.potential`)."""
+        fn, args = (kinematics.potential, ("q",)) if name == "potential" else compiled.KERNELS[name]
+        m = self.model
+        arrays = [self.p.inputs_array(a, (m.nq if a == "q" else m.nv,)) for a in args]
+        return codegen.flatten(fn(m, *arrays))
+
+    def _operands(self, key: tuple, val: dict) -> list:
+        return [val[a] if type(a) is int else _number(a[1], self.exact) for a in key[1:]]
+
+    def full(self, outs: list) -> list:
+        """The outputs as SymPy expressions (subexpressions shared in memory, nothing expanded)."""
+        val = self.value
+        with distribute(False):  # c (a + b) stays a product: no term is copied into every sum it multiplies
+            for i in sorted(self.p._live(outs) - val.keys()):
+                key = self.p.ops[i]
+                val[i] = self.inputs[key[1]][key[2]] if key[0] == "in" else _OPS[key[0]](*self._operands(key, val))
+        return [val[o.i] if isinstance(o, codegen.Sym) else _number(o, self.exact) for o in outs]
+
+    def expanded(self, outs: list, canonical: "_Canonical") -> list:
+        """The outputs in canonical form (:class:`_Canonical`): the program evaluated in a polynomial ring over the
+        rationals (exact coefficients) in ``sin q_i``, ``cos q_i``, ``q_i``, ``q̇_i`` and the parameter symbols,
+        each product reduced modulo ``sin² q_i + cos² q_i − 1`` as it is made. Every node is expanded once, so a
+        shared subexpression is not expanded again at each use. Programs that divide by a symbol (a floating
+        base's quaternion) have no such form: ``ValueError``."""
+        from sympy.polys.domains import QQ
+        from sympy.polys.orderings import lex
+        from sympy.polys.rings import ring
+
+        live = sorted(self.p._live(outs))
+        gens = [g for S, C in zip(canonical.S, canonical.C) for g in (S, C)]
+        gens += list(self.q) + list(self.qd) + list(self.inputs["theta"])
+        Rg, *G = ring(gens, QQ, lex)
+        poly = dict(zip(gens, G))
+        ideal = [poly[S] ** 2 + poly[C] ** 2 - 1 for S, C in zip(canonical.S, canonical.C)]
+        trig = {("sin", s): poly[S] for s, S in zip(self.q, canonical.S)}
+        trig.update({("cos", s): poly[C] for s, C in zip(self.q, canonical.C)})
+        const = lambda x: Rg(QQ.convert(sp.Rational(_number(x, True))))  # noqa: E731
+        val: dict = {}
+        for i in live:
+            key = self.p.ops[i]
+            op = key[0]
+            if op == "in":
+                val[i] = poly[self.inputs[key[1]][key[2]]]
+                continue
+            args = [val[a] if type(a) is int else const(a[1]) for a in key[1:]]
+            if op in ("sin", "cos"):
+                arg = self.p.ops[key[1]]
+                if arg[0] != "in" or arg[1] != "q":
+                    raise ValueError("simplify=True needs sin and cos of the joint coordinates alone")
+                val[i] = trig[(op, self.inputs["q"][arg[2]])]
+            elif op == "div":
+                if type(key[2]) is int:
+                    raise ValueError(f"robot {self.model.name!r}: its terms divide by a symbol; use simplify=False")
+                val[i] = args[0] * (1 / QQ.convert(sp.Rational(_number(key[2][1], True))))
+            elif op == "mul":
+                val[i] = (args[0] * args[1]).rem(ideal)
+            elif op == "sqrt":
+                raise ValueError(f"robot {self.model.name!r}: its terms take a square root; use simplify=False")
+            else:
+                val[i] = _RING_OPS[op](*args)
+        back = {**{S: sp.sin(s) for s, S in zip(self.q, canonical.S)}, **{C: sp.cos(s) for s, C in zip(self.q, canonical.C)}}
+        return [val[o.i].as_expr().xreplace(back) if isinstance(o, codegen.Sym) else _number(o, True) for o in outs]
+
+    def cse(self, outs: list) -> tuple[list, list]:
+        """``(replacements, reduced)`` as ``sympy.cse`` gives them, read off the program: a node used more than
+        once is a symbol ``x_k``, one used once is written into its use."""
+        live = self.p._live(outs)
+        uses = self.p._uses(live, outs)
+        val: dict[int, object] = {}
+        reps: list = []
+        xs = sp.numbered_symbols("x")
+        with distribute(False):
+            for i in sorted(live):
+                key = self.p.ops[i]
+                e = self.inputs[key[1]][key[2]] if key[0] == "in" else _OPS[key[0]](*self._operands(key, val))
+                if key[0] != "in" and uses.get(i, 0) > 1 and not e.is_Atom:
+                    x = next(xs)
+                    reps.append((x, e))
+                    e = x
+                val[i] = e
+        return reps, [val[o.i] if isinstance(o, codegen.Sym) else _number(o, self.exact) for o in outs]
 
 
-def _matrix(a) -> "sp.Matrix":
-    a = np.asarray(a, dtype=float)
-    return sp.Matrix(a.shape[0], a.shape[1] if a.ndim > 1 else 1, [_number(x) for x in a.ravel()])
+_OPS = {"add": lambda a, b: a + b, "sub": lambda a, b: a - b, "mul": lambda a, b: a * b, "div": lambda a, b: a / b,
+        "neg": lambda a: -a, "sin": sp.sin, "cos": sp.cos, "sqrt": sp.sqrt}
 
 
-# ------------------------------------------------------------------ the equations
-@dataclass
-class Dynamics:
-    """The symbolic terms, in ``robot.joint_names`` order. ``q``, ``qd``: the coordinate symbols; ``params``:
-    the parameter symbols with their numeric values (to substitute back)."""
-
-    robot_name: str
-    joint_names: tuple[str, ...]
-    q: tuple
-    qd: tuple
-    M: "sp.Matrix"
-    C: "sp.Matrix"
-    N: "sp.Matrix"
-    K: "sp.Expr"
-    P: "sp.Expr"
-    params: dict = field(default_factory=dict)
-    seconds: float = 0.0
-
-    def christoffel(self) -> list:
-        """``Γ[i][j][k] = ½(∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i)`` (eq. 6.11)."""
-        n = len(self.q)
-        d = [[[sp.diff(self.M[i, j], self.q[k]) for k in range(n)] for j in range(n)] for i in range(n)]
-        return [[[(d[i][j][k] + d[i][k][j] - d[j][k][i]) / 2 for k in range(n)] for j in range(n)] for i in range(n)]
-
-    def mass_matrix_rate(self) -> "sp.Matrix":
-        """``Ṁ = Σ_k ∂M/∂q_k q̇_k``."""
-        return sum((sp.diff(self.M, qk) * qdk for qk, qdk in zip(self.q, self.qd)), sp.zeros(*self.M.shape))
-
-    def numeric(self) -> "Dynamics":
-        """The same equations with every parameter symbol replaced by its value."""
-        sub = lambda e: e.xreplace(self.params) if self.params else e  # noqa: E731
-        return Dynamics(self.robot_name, self.joint_names, self.q, self.qd, sub(self.M), sub(self.C), sub(self.N),
-                        sub(self.K), sub(self.P), {}, self.seconds)
+_RING_OPS = {"add": lambda a, b: a + b, "sub": lambda a, b: a - b, "neg": lambda a: -a}
 
 
 class _Canonical:
@@ -120,140 +252,192 @@ class _Canonical:
         self.back = {v: k for k, v in self.to_poly.items()}
 
     def __call__(self, e):
-        e = sp.expand(sp.sympify(e).xreplace(self.to_poly))
+        return self.reduce(sp.expand(sp.sympify(e).xreplace(self.to_poly)))
+
+    def reduce(self, e):
+        """An expanded polynomial in the dummies ``S_i``, ``C_i``, reduced and written back in ``sin``, ``cos``."""
+        return self.rem(e).xreplace(self.back)
+
+    def rem(self, e):
+        """An expanded polynomial in the dummies, of degree ≤ 1 in each ``S_i``."""
         for s, c in zip(self.S, self.C):
             if e.has(s):
                 e = sp.rem(e, s**2 + c**2 - 1, s)
-        return sp.expand(e).xreplace(self.back)
+        return sp.expand(e)
 
 
-def dynamics(robot, symbols: tuple[str, ...] = (), simplify: bool = True, exact: bool = True) -> Dynamics:
-    """Derives ``M, C, N, K, P`` of a :class:`~liescrew.Robot` in closed form.
+# ------------------------------------------------------------------ the equations
+@dataclass
+class Dynamics:
+    """The symbolic terms, in the robot's velocity coordinates (a floating base's six first). ``q``, ``qd``: the
+    coordinate symbols (:func:`dynamics`); ``params``: the parameter symbols with their numeric values (to
+    substitute back); ``simplified``: whether ``M``, ``C``, ``N`` are canonical closed forms (else unexpanded
+    expressions sharing their subexpressions, best used through :meth:`cse`)."""
+
+    robot_name: str
+    joint_names: tuple[str, ...]
+    q: tuple
+    qd: tuple
+    M: "sp.Matrix"
+    C: "sp.Matrix"
+    N: "sp.Matrix"
+    K: "sp.Expr"
+    P: "sp.Expr"
+    params: dict = field(default_factory=dict)
+    seconds: float = 0.0
+    simplified: bool = True
+    _cse: tuple | None = field(default=None, repr=False)
+
+    def cse(self) -> tuple[list, list]:
+        """``(replacements, [M, C, N])`` in the format of ``sympy.cse``: ``replacements`` a list of
+        ``(x_k, expression)`` in order, the three matrices in terms of them. Read off the traced program (every
+        value the kernels compute once is one ``x_k``), or, for simplified terms, ``sympy.cse`` of them."""
+        if self._cse is None:
+            self._cse = sp.cse([self.M, self.C, self.N], symbols=sp.numbered_symbols("x"))
+        return self._cse
+
+    def christoffel(self) -> list:
+        """``Γ[i][j][k] = ½(∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i)`` (eq. 6.11; fixed-base robots)."""
+        n = len(self.q)
+        d = [[[sp.diff(self.M[i, j], self.q[k]) for k in range(n)] for j in range(n)] for i in range(n)]
+        return [[[(d[i][j][k] + d[i][k][j] - d[j][k][i]) / 2 for k in range(n)] for j in range(n)] for i in range(n)]
+
+    def mass_matrix_rate(self) -> "sp.Matrix":
+        """``Ṁ = Σ_k ∂M/∂q_k q̇_k`` (fixed-base robots)."""
+        return sum((sp.diff(self.M, qk) * qdk for qk, qdk in zip(self.q, self.qd)), sp.zeros(*self.M.shape))
+
+    def numeric(self) -> "Dynamics":
+        """The same equations with every parameter symbol replaced by its value."""
+        if not self.params:
+            return self
+        sub = lambda e: e.xreplace(self.params)  # noqa: E731
+        reps, red = self.cse()
+        with distribute(False):
+            cse = ([(x, sub(e)) for x, e in reps], [sub(e) for e in red])
+            return Dynamics(self.robot_name, self.joint_names, self.q, self.qd, sub(self.M), sub(self.C),
+                            sub(self.N), sub(self.K), sub(self.P), {}, self.seconds, self.simplified, cse)
+
+
+def _check_kinds(robot, symbols) -> tuple[str, ...]:
+    symbols = tuple(symbols)
+    unknown = set(symbols) - set(KINDS)
+    if unknown:
+        raise ValueError(f"unknown symbols {sorted(unknown)}; choose from {', '.join(KINDS)}")
+    if "parameters" in symbols and set(symbols) & {"mass", "com", "inertia"}:
+        raise ValueError('symbols: "parameters" (each body\'s ten numbers) replaces "mass", "com" and "inertia"; '
+                         "ask for one form")
+    return symbols
+
+
+def dynamics(robot, symbols: tuple[str, ...] = (), simplify: bool | None = None, exact: bool = True) -> Dynamics:
+    """``M, C, N, K, P`` of a :class:`~liescrew.Robot` by running its kernels on symbols.
 
     ``symbols`` may name ``"mass"`` (``m_i``), ``"com"`` (``c_i = (c_ix, c_iy, c_iz)`` in body i's frame),
     ``"inertia"`` (``I_i``: the rotational inertia at the centre of mass, body axes; its non-zero entries),
     ``"lengths"`` (the non-zero components of each joint's offset ``l_i``) and ``"gravity"`` (``g``, along the
-    robot's gravity direction); the rest stay numbers. ``simplify`` reduces every entry to its canonical form
-    (see :class:`_Canonical`); without it, entries are only expanded.
+    robot's gravity direction), or ``"parameters"``: each body's ten numbers of
+    :meth:`~liescrew.Robot.inertial_parameters` (``m_i``, ``h_i = m_i c_i``, ``J_i`` about the body's origin),
+    in which ``τ`` is linear. Body 0 is a floating robot's base. The rest stay numbers.
 
-    ``exact=True`` derives with every parameter a symbol and puts the numbers back at the end, so that terms
-    cancel exactly (the readable closed forms); ``exact=False`` uses the numbers from the start — much faster for
-    robots of 6 or more joints, exact up to rounding in the coefficients.
+    ``simplify`` (default: for fixed-base robots of at most 4 joints) expands every entry and reduces it to its
+    canonical form (see :class:`_Canonical`). Without it the entries are the kernels' expressions, unexpanded,
+    and :meth:`Dynamics.cse` is the program itself. ``exact`` (with ``simplify``) traces with every parameter a
+    symbol and puts the numbers back after simplifying, so that terms cancel exactly (the readable closed forms);
+    ``exact=False`` folds the numbers in while tracing (faster; exact up to rounding in the coefficients).
     """
-    unknown = set(symbols) - set(SYMBOLS)
-    if unknown:
-        raise ValueError(f"unknown symbols {sorted(unknown)}; choose from {', '.join(SYMBOLS)}")
-    if getattr(robot, "floating", False):
-        raise ValueError(f"robot {robot.name!r} has a floating base: the symbolic path derives fixed-base robots "
-                         f"only (load it without floating=True)")
+    symbols = _check_kinds(robot, symbols)
+    if simplify is None:
+        simplify = not robot.floating and robot.dof <= 4
+    if simplify and robot.floating:
+        raise ValueError(f"robot {robot.name!r} has a floating base: its terms are rational in the quaternion and "
+                         f"are not simplified; use simplify=False (and Dynamics.cse())")
     t0 = time.perf_counter()
-    n = robot.dof
-    q = sp.symbols(f"q1:{n + 1}", real=True)
-    qd = sp.symbols(f"qd1:{n + 1}", real=True)
-    params: dict = {}
-
-    kinds: dict = {}  # symbol -> which of SYMBOLS it is
-
-    # Every parameter is a symbol while deriving, so that what cancels cancels exactly; the numbers of the
-    # kinds not asked for go back in at the end.
-    def param(name: str, value: float, kind: str):
-        if abs(value) <= 1e-15:
-            return sp.Integer(0)
-        if not exact and kind not in symbols:
-            return _number(value)
-        s = sp.Symbol(name, real=True)
-        params[s] = _number(value)
-        kinds[s] = kind
-        return s
-
-    # gravity: g times the robot's gravity direction
-    gvec = np.asarray(robot.gravity, dtype=float)
-    gnorm = float(np.linalg.norm(gvec))
-    gravity = _matrix(gvec / gnorm) * param("g", gnorm, "gravity") if gnorm > 0 else sp.zeros(3, 1)
-    # bodies: mass, first moment and rotational inertia at the centre of mass, in the body frame
-    bodies = []
-    for i in range(n):
-        I6 = robot.inertia[i]
-        m_val = float(I6[5, 5])
-        c_val = np.array([I6[2, 4], I6[0, 5], I6[1, 3]]) / m_val if m_val > 0 else np.zeros(3)  # m c̃ block
-        Jc_val = I6[:3, :3] + m_val * (np.outer(c_val, c_val) - c_val @ c_val * np.eye(3))  # J_c = J_o + m c̃ c̃
-        m = param(f"m_{i + 1}", m_val, "mass")
-        c = sp.Matrix([param(f"c_{i + 1}{ax}", c_val[k], "com") for k, ax in enumerate("xyz")])
-        J = sp.zeros(3, 3)
-        for a in range(3):
-            for b in range(a, 3):
-                J[a, b] = J[b, a] = param(f"I_{i + 1}{'xyz'[a]}{'xyz'[b]}", Jc_val[a, b], "inertia")
-        bodies.append((m, c, J))
-    # joint placements: rotation numeric, offset numbers or lengths
-    origins = []
-    for i in range(n):
-        H = sp.eye(4)
-        H[:3, :3] = _matrix(robot.origin[i, :3, :3])
-        p = robot.origin[i, :3, 3]
-        nonzero = [k for k in range(3) if abs(p[k]) > 1e-15]
-        for k in range(3):
-            name = f"l_{i + 1}" if len(nonzero) == 1 else f"l_{i + 1}{'xyz'[k]}"
-            H[k, 3] = param(name, p[k], "lengths")
-        origins.append(H)
-    # every product is brought to canonical form as soon as it is made: unexpanded nests of 4x4 products
-    # grow combinatorially with the number of joints
-    canonical = _Canonical(q) if simplify else sp.expand
-    # forward kinematics by products of exponentials: L_i = H_i^λ(0) exp(ŝ_i q_i), H_i^0 = H_λ^0 L_i
-    L = [origins[i] * exp_joint([_number(x) for x in robot.screw[i]], q[i]) for i in range(n)]
-    Hs, T = [], []
-    for i in range(n):
-        lam = int(robot.parent[i])
-        Hs.append(L[i] if lam < 0 else (Hs[lam] * L[i]).applyfunc(canonical))
-        T.append((Ad(Hs[i]) * _matrix(robot.screw[i])).applyfunc(canonical))  # T_i = Ad_{H_i^0} s_i (eq. 6.8)
-    # M = Σ_i J_iᵀ Ad_{H_0^i}ᵀ I_i Ad_{H_0^i} J_i (eq. 6.9), with I_i the body inertia in its own frame.
-    # Ad_{H_0^i} J_i is evaluated column by column: Ad_{H_0^i} T_j = Ad_{(H_i^j)⁻¹} s_j, where H_i^j is the product
-    # of the L's from j down to i — only the joints between j and i appear, so nothing has to cancel.
-    M = sp.zeros(n, n)
-    for i in range(n):
-        m, c, J = bodies[i]
-        ct = hat(c)
-        I_body = sp.zeros(6, 6)
-        I_body[:3, :3] = J - m * ct * ct
-        I_body[:3, 3:] = m * ct
-        I_body[3:, :3] = -m * ct
-        I_body[3:, 3:] = m * sp.eye(3)
-        Jb = sp.zeros(6, n)  # the body Jacobian Ad_{H_0^i} J_i
-        Hij = sp.eye(4)  # H_i^j, starting at j = i
-        j = i
-        while j >= 0:
-            Jb[:, j] = (Ad(inv(Hij)) * _matrix(robot.screw[j])).applyfunc(canonical)
-            Hij = (L[j] * Hij).applyfunc(canonical)  # H_i^{λ(j)} = L_j H_i^j
-            j = int(robot.parent[j])
-        M += (Jb.T * I_body * Jb).applyfunc(canonical)
-    # centres of mass in the world, and P = −Σ m_i g⃗ · p_{c_i}^0 (eq. 6.10)
-    pc = [Hs[i][:3, :3] * bodies[i][1] + Hs[i][:3, 3] for i in range(n)]
-    P = -sum((bodies[i][0] * (gravity.T * pc[i])[0, 0] for i in range(n)), sp.Integer(0))
-    # N from the joint twists: N_k = −g⃗ · Σ_{i in subtree(k)} m_i (ω_k × p_{c_i} + v_k)
-    N = sp.zeros(n, 1)
-    for k in range(n):
-        w, v = T[k][:3, 0], T[k][3:, 0]
-        for i in range(n):
-            if robot.ancestor[k, i]:
-                N[k] += -bodies[i][0] * (gravity.T * (w.cross(pc[i]) + v))[0, 0]
-    M = M.applyfunc(canonical)
-    N = N.applyfunc(canonical)
-    P = canonical(P)
-    # C_ij = Σ_k Γ_ijk q̇_k, Γ_ijk = ½(∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i)
-    dM = [sp.diff(M, qk) for qk in q]
-    C = sp.zeros(n, n)
-    for i in range(n):
-        for j in range(n):
-            C[i, j] = canonical(sum(((dM[k][i, j] + dM[j][i, k] - dM[i][j, k]) / 2 * qd[k] for k in range(n)),
-                                    sp.Integer(0)))
-    qdv = sp.Matrix(qd)
-    K = (qdv.T * M * qdv)[0, 0] / 2
-    # the parameters not asked for as symbols become numbers again
-    numbers = {s: v for s, v in params.items() if kinds[s] not in symbols}
-    if numbers:
+    n = robot.nv
+    # with simplify and exact, every parameter is a symbol while deriving, so that what cancels cancels exactly;
+    # the numbers of the kinds not asked for go back in at the end
+    every = ("parameters", "lengths", "gravity") if "parameters" in symbols else SYMBOLS
+    kinds = every if simplify and exact else symbols
+    tr = _Trace(robot, kinds, exact=simplify and exact)
+    outs = {k: tr.outputs(k) for k in ("crba", "coriolis", "gravity", "potential")}
+    qdv = sp.Matrix(tr.qd)
+    if simplify:
+        canonical = _Canonical(tr.q)
+        full = {k: tr.expanded(o, canonical) for k, o in outs.items()}
+        M, C, N = sp.Matrix(n, n, full["crba"]), sp.Matrix(n, n, full["coriolis"]), sp.Matrix(n, 1, full["gravity"])
+        M = (M + M.T) / 2  # CRBA fills the lower triangle from the upper one: equal entries, the same forms
+        P = full["potential"][0]
+        K = (qdv.T * M * qdv)[0, 0] / 2
+        cse = None
+    else:
+        reps, red = tr.cse(outs["crba"] + outs["coriolis"] + outs["gravity"])
+        cse = (reps, [sp.Matrix(n, n, red[: n * n]), sp.Matrix(n, n, red[n * n: 2 * n * n]),
+                      sp.Matrix(n, 1, red[2 * n * n:])])
+        M = sp.Matrix(n, n, tr.full(outs["crba"]))
+        C = sp.Matrix(n, n, tr.full(outs["coriolis"]))
+        N = sp.Matrix(n, 1, tr.full(outs["gravity"]))
+        P = tr.full(outs["potential"])[0]
+        with distribute(False):
+            K = (qdv.T * M * qdv)[0, 0] / 2
+    params = {s: _number(v, True) for _, s, v, _ in tr.model.params}
+    numbers = {s: params[s] for _, s, _, kind in tr.model.params if kind not in symbols}
+    if numbers:  # the parameters not asked for as symbols become numbers again
         M, C, N = (X.xreplace(numbers).applyfunc(sp.expand) for X in (M, C, N))
         K, P = sp.expand(K.xreplace(numbers)), sp.expand(P.xreplace(numbers))
     params = {s: v for s, v in params.items() if s not in numbers}
-    return Dynamics(robot.name, robot.joint_names, q, qd, M, C, N, K, P, params, time.perf_counter() - t0)
+    names = (("base",) * 6 if robot.floating else ()) + tuple(robot.joint_names)
+    return Dynamics(robot.name, names, tr.q, tr.qd, M, C, N, K, P, params, time.perf_counter() - t0, simplify, cse)
+
+
+@dataclass
+class Kernel:
+    """One kernel on symbols: ``out`` its outputs (a SymPy matrix), ``inputs`` the symbols of each argument
+    (``{"q": …, "qd": …, "qdd"/"tau": …}``), ``params`` the parameter symbols with their values, and ``cse`` the
+    traced program as ``(replacements, [out])`` (``sympy.cse``'s format)."""
+
+    name: str
+    out: "sp.Matrix"
+    inputs: dict
+    params: dict
+    cse: tuple
+    seconds: float = 0.0
+    columns: dict = field(default_factory=dict)
+
+
+def kernel(robot, name: str, symbols: tuple[str, ...] = ()) -> Kernel:
+    """Kernel ``name`` of :data:`liescrew.compiled.KERNELS` (``"rnea"``: ``τ``; ``"aba"``: ``q̈`` with its pivots,
+    rows ``(q̈, D, scale)``; ``"crba"``, ``"coriolis"``, ``"gravity"``) on symbols, unexpanded; ``symbols`` as
+    :func:`dynamics`."""
+    if name not in compiled.KERNELS or name == "rnea_derivatives":
+        raise ValueError(f"kernel must be one of rnea, gravity, crba, coriolis, aba; got {name!r}")
+    symbols = _check_kinds(robot, symbols)
+    t0 = time.perf_counter()
+    tr = _Trace(robot, symbols, exact=False)
+    outs = tr.outputs(name)
+    shape = {"crba": (robot.nv, robot.nv), "coriolis": (robot.nv, robot.nv), "aba": (3, robot.nv)}.get(
+        name, (robot.nv, 1))
+    reps, red = tr.cse(outs)
+    out = sp.Matrix(*shape, tr.full(outs))
+    inputs = {a: tr.inputs[a] for a in compiled.KERNELS[name][1]}
+    params = {s: _number(v, True) for _, s, v, _ in tr.model.params}
+    return Kernel(name, out, inputs, params, (reps, [sp.Matrix(*shape, red)]), time.perf_counter() - t0,
+                  tr.model.columns)
+
+
+def inverse_dynamics(robot, symbols: tuple[str, ...] = ()) -> Kernel:
+    """``τ(q, q̇, q̈)`` by RNEA on symbols (:func:`kernel`)."""
+    return kernel(robot, "rnea", symbols)
+
+
+def regressor(robot) -> tuple["sp.Matrix", dict, Kernel]:
+    """``(Y, columns, τ)``: RNEA on symbols with each body's ten inertial parameters ``π`` as symbols
+    (``m_i``, ``h_ix`` …, ``J_izz``; body 0 a floating base), so that ``τ = Y π`` exactly — ``τ`` is linear in
+    ``π`` and ``Y = ∂τ/∂π`` reads its coefficients off. ``columns`` maps each symbol of ``π`` to its column of
+    :meth:`~liescrew.Robot.regressor` (a parameter that is 0 in the model stays 0: it has no symbol)."""
+    tau = inverse_dynamics(robot, ("parameters",))
+    pi = tuple(tau.params)
+    with distribute(False):
+        Y = tau.out.jacobian(sp.Matrix(pi)) if pi else sp.zeros(robot.nv, 0)
+    return Y, dict(tau.columns), tau
 
 
 # ------------------------------------------------------------------ output
@@ -272,24 +456,28 @@ def _rename_latex(text: str, dyn: Dynamics) -> str:
 
 
 def to_text(dyn: Dynamics) -> str:
-    """``M``, ``C``, ``N`` entry by entry, as plain text."""
-    n = len(dyn.q)
-    lines = [f"# {dyn.robot_name}: q = ({', '.join(map(str, dyn.q))}) for joints {', '.join(dyn.joint_names)}"]
+    """``M``, ``C``, ``N`` entry by entry, as plain text (or, unsimplified, the common subexpressions first)."""
+    n = len(dyn.qd)
+    lines = [f"# {dyn.robot_name}: q = ({', '.join(map(str, dyn.q))}) for joints {', '.join(dict.fromkeys(dyn.joint_names))}"]
     if dyn.params:
         lines.append("# parameters: " + ", ".join(f"{s} = {v}" for s, v in sorted(dyn.params.items(), key=str)))
-    for name, mat in (("M", dyn.M), ("C", dyn.C)):
+    M, C, N = dyn.M, dyn.C, dyn.N
+    if not dyn.simplified:
+        reps, (M, C, N) = dyn.cse()
+        lines += [f"{x} = {e}" for x, e in reps]
+    for name, mat in (("M", M), ("C", C)):
         for i in range(n):
             for j in range(n):
                 if mat[i, j] != 0 and (name == "C" or j >= i):
                     lines.append(f"{name}[{i + 1},{j + 1}] = {mat[i, j]}")
     for i in range(n):
-        lines.append(f"N[{i + 1}] = {dyn.N[i]}")
+        lines.append(f"N[{i + 1}] = {N[i]}")
     return "\n".join(lines)
 
 
 def lambdify(dyn: Dynamics):
     """NumPy functions ``(mass_matrix, coriolis_matrix, gravity_vector)`` of the numeric equations, batched like
-    :class:`~liescrew.Robot`: ``q`` of shape ``(..., n)``."""
+    :class:`~liescrew.Robot`: ``q`` of shape ``(..., nq)``."""
     namespace: dict = {}
     exec(compile(python_module(dyn), "<liescrew.symbolic>", "exec"), namespace)
     return namespace["mass_matrix"], namespace["coriolis_matrix"], namespace["gravity_vector"]
@@ -297,32 +485,36 @@ def lambdify(dyn: Dynamics):
 
 def python_module(dyn: Dynamics) -> str:
     """Source of a standalone Python module (NumPy only) defining ``mass_matrix(q)``, ``coriolis_matrix(q, qd)``
-    and ``gravity_vector(q)`` in ``robot.joint_names`` order, batched over leading axes, with common
-    subexpressions computed once."""
+    and ``gravity_vector(q)`` in the robot's coordinate order, batched over leading axes, with common
+    subexpressions (:meth:`Dynamics.cse`) computed once."""
     from sympy.printing.numpy import NumPyPrinter
 
     num = dyn.numeric()
-    n = len(num.q)
+    nq, nv = len(num.q), len(num.qd)
     printer = NumPyPrinter({"fully_qualified_modules": False})
+    reps, (M, C, N) = num.cse()
 
     def body(name: str, mat, args: str, shape: str) -> list[str]:
         entries = [(i, j, mat[i, j]) for i in range(mat.rows) for j in range(mat.cols)]
-        subs, reduced = sp.cse([e for _, _, e in entries], symbols=sp.numbered_symbols("x"))
-        lines = [f"def {name}({args}):", f'    """{shape}, joints in the order of JOINT_NAMES."""']
+        free = set().union(*(e.free_symbols for _, _, e in entries)) if entries else set()
+        needed = _needed(reps, free)
+        lines = [f"def {name}({args}):", f'    """{shape}, coordinates in the order of COORDINATES."""']
         lines.append("    q = np.asarray(q, dtype=float)")
-        lines.append(f"    if q.shape[-1:] != ({n},):")
-        lines.append(f'        raise ValueError(f"q must have shape (..., {n}), got {{q.shape}}")')
+        lines.append(f"    if q.shape[-1:] != ({nq},):")
+        lines.append(f'        raise ValueError(f"q must have shape (..., {nq}), got {{q.shape}}")')
         if "qd" in args:
-            lines.append("    qd = np.broadcast_to(np.asarray(qd, dtype=float), q.shape)")
-        for k in range(n):
-            lines.append(f"    q{k + 1} = q[..., {k}]")
-            if "qd" in args:
-                lines.append(f"    qd{k + 1} = qd[..., {k}]")
-        for s, e in subs:
-            lines.append(f"    {s} = {printer.doprint(e)}")
+            lines.append(f"    qd = np.broadcast_to(np.asarray(qd, dtype=float), q.shape[:-1] + ({nv},))")
+        for k, s in enumerate(num.q):
+            lines.append(f"    {s} = q[..., {k}]")
+        if "qd" in args:
+            for k, s in enumerate(num.qd):
+                lines.append(f"    {s} = qd[..., {k}]")
+        for s, e in reps:
+            if s in needed:
+                lines.append(f"    {s} = {printer.doprint(e)}")
         cols = mat.cols
         lines.append(f"    out = np.zeros(q.shape[:-1] + {(mat.rows, cols) if cols > 1 else (mat.rows,)})")
-        for (i, j, _), e in zip(entries, reduced):
+        for i, j, e in entries:
             if e != 0:
                 index = f"..., {i}, {j}" if cols > 1 else f"..., {i}"
                 lines.append(f"    out[{index}] = {printer.doprint(e)}")
@@ -332,17 +524,27 @@ def python_module(dyn: Dynamics) -> str:
     src = [
         f'"""M, C, N of the robot {num.robot_name!r}, generated by liescrew.symbolic (NumPy only).',
         "",
-        "Every function takes leading batch axes: q of shape (..., n) gives M of shape (..., n, n).",
+        "Every function takes leading batch axes: q of shape (..., nq) gives M of shape (..., nv, nv).",
         '"""',
         "",
         "import numpy as np",
-        "from numpy import cos, sin  # noqa: F401",
+        "from numpy import cos, sin, sqrt  # noqa: F401",
         "",
-        f"JOINT_NAMES = {tuple(num.joint_names)!r}",
+        f"JOINT_NAMES = {tuple(dict.fromkeys(n for n in num.joint_names if n != 'base'))!r}",
+        f"COORDINATES = {tuple(str(s) for s in num.q)!r}",
         "",
         "",
     ]
-    src += body("mass_matrix", num.M, "q", "M(q), (..., n) -> (..., n, n)") + ["", ""]
-    src += body("coriolis_matrix", num.C, "q, qd", "C(q, q̇), (..., n) -> (..., n, n)") + ["", ""]
-    src += body("gravity_vector", num.N, "q", "N(q), (..., n) -> (..., n)") + [""]
+    src += body("mass_matrix", M, "q", "M(q), (..., nq) -> (..., nv, nv)") + ["", ""]
+    src += body("coriolis_matrix", C, "q, qd", "C(q, q̇), (..., nq), (..., nv) -> (..., nv, nv)") + ["", ""]
+    src += body("gravity_vector", N, "q", "N(q), (..., nq) -> (..., nv)") + [""]
     return "\n".join(src)
+
+
+def _needed(reps: list, free: set) -> set:
+    """The replacement symbols that expressions with these free symbols depend on, directly or not."""
+    need = set(free)
+    for s, e in reversed(reps):
+        if s in need:
+            need |= e.free_symbols
+    return need
