@@ -175,6 +175,7 @@ def joint_constants(robot) -> JointConstants:
     base = None
     if robot.floating:
         mb, mb_inv, hb, lamb, Ub = _mass_data(np.asarray(robot.base_inertia))
+        mb, mb_inv = mb[()], mb_inv[()]  # the entries (a symbol is not a 0-d array)
         base = BaseConstants(m=np.full((1, 1), mb), m_inv=np.full((1, 1), mb_inv), h=hb, lam=lamb, U=Ub,
                              m_tot=np.full((1, 1), mb + m_sub[roots].sum()), inertia=np.asarray(robot.base_inertia))
     return JointConstants(

@@ -30,7 +30,7 @@ except ImportError as e:  # pragma: no cover - exercised by the install, not the
     raise ImportError('liescrew.symbolic needs SymPy: pip install -e ".[symbolic]"') from e
 
 from . import codegen, compiled, inertia, kinematics, soa
-from .regressor import parameters_of
+from .regressor import inertia_of, parameters_of
 
 SYMBOLS = ("mass", "com", "inertia", "lengths", "gravity")  # the text's parameters (``--symbols all``)
 KINDS = SYMBOLS + ("parameters",)  # "parameters": each body's ten numbers π_i (Robot.inertial_parameters)
@@ -59,7 +59,7 @@ class _Model:
     ``(input index, SymPy symbol, value, kind)``. The constants derived from them are the robot's own
     (:func:`liescrew.kinematics.joint_constants`)."""
 
-    def __init__(self, robot, p: codegen.Program, kinds: tuple[str, ...]):
+    def __init__(self, robot, p: codegen.Program, kinds: tuple[str, ...], pi: np.ndarray | None = None):
         self.robot, self.p, self.kinds = robot, p, kinds
         self.params: list[tuple[int, sp.Symbol, float, str]] = []
         self.columns: dict = {}  # a symbol of the ten-parameter form -> its column of Robot.regressor
@@ -67,9 +67,10 @@ class _Model:
                   "dof", "nq", "nv", "has_prismatic"):
             setattr(self, a, getattr(robot, a))
         ten = "parameters" in kinds
-        bodies = [robot.base_inertia] if robot.floating else []
-        bodies = [self._body(I6, i + (not robot.floating), ten, 10 * i)
-                  for i, I6 in enumerate(bodies + list(robot.inertia))]
+        bodies = ([robot.base_inertia] if robot.floating else []) + list(robot.inertia)
+        if pi is not None:  # other inertial parameters, numbers (Robot.inertial_parameters' order)
+            bodies = list(inertia_of(np.asarray(pi, dtype=float).reshape(len(bodies), 10)))
+        bodies = [self._body(I6, i + (not robot.floating), ten, 10 * i) for i, I6 in enumerate(bodies)]
         I = _plain(np.array(bodies, dtype=object).reshape(len(bodies), 6, 6))
         self.base_inertia, self.inertia = (I[0], I[1:]) if robot.floating else (None, I)
         origin = np.array(robot.origin, dtype=object)
@@ -86,7 +87,7 @@ class _Model:
         self.constants = kinematics.joint_constants(self)
 
     def _param(self, name: str, value: float, kind: str, column: int | None = None):
-        if abs(value) <= _ZERO or kind not in self.kinds:
+        if kind not in self.kinds or (abs(value) <= _ZERO and column is None):
             return 0.0 if abs(value) <= _ZERO else float(value)
         k = len(self.params)
         s = sp.Symbol(name, real=True)
@@ -105,6 +106,8 @@ class _Model:
                  for k, (n, v) in enumerate(zip(_TEN, pi))]
             J = np.array([[x[4], x[5], x[7]], [x[5], x[6], x[8]], [x[7], x[8], x[9]]], dtype=object)
             return soa.inertia_matrix(x[0], np.array(x[1:4], dtype=object)[:, None], J[..., None])[..., 0]
+        if not set(self.kinds) & {"mass", "com", "inertia"}:
+            return np.asarray(I6, dtype=float)  # numbers: the robot's own
         m_val = float(I6[5, 5])
         c_val = inertia.com_of(I6)
         Jc_val = I6[:3, :3] + m_val * (np.outer(c_val, c_val) - c_val @ c_val * np.eye(3))  # J_c = J_o + m c̃ c̃
@@ -148,11 +151,12 @@ class _Trace:
                        "theta": tuple(s for _, s, _, _ in self.model.params)}
         self.value: dict[int, object] = {}
 
-    def outputs(self, name: str) -> list:
+    def outputs(self, name: str, model: "_Model | None" = None) -> list:
         """The flattened outputs (tracer nodes or floats) of kernel ``name``: one of
-        :data:`liescrew.compiled.KERNELS` or ``"potential"`` (:func:`liescrew.kinematics.potential`)."""
+        :data:`liescrew.compiled.KERNELS` or ``"potential"`` (:func:`liescrew.kinematics.potential`), run on
+        ``model`` (default: the trace's own; another one on the same program shares its nodes)."""
         fn, args = (kinematics.potential, ("q",)) if name == "potential" else compiled.KERNELS[name]
-        m = self.model
+        m = self.model if model is None else model
         arrays = [self.p.inputs_array(a, (m.nq if a == "q" else m.nv,)) for a in args]
         return codegen.flatten(fn(m, *arrays))
 
@@ -160,12 +164,15 @@ class _Trace:
         return [val[a] if type(a) is int else _number(a[1], self.exact) for a in key[1:]]
 
     def full(self, outs: list) -> list:
-        """The outputs as SymPy expressions (subexpressions shared in memory, nothing expanded)."""
+        """The outputs as SymPy expressions, each operation of the program one unevaluated SymPy operation
+        (subexpressions shared in memory, nothing expanded: SymPy's evaluation of products asks costly questions
+        of large operands)."""
         val = self.value
         with distribute(False):  # c (a + b) stays a product: no term is copied into every sum it multiplies
             for i in sorted(self.p._live(outs) - val.keys()):
                 key = self.p.ops[i]
-                val[i] = self.inputs[key[1]][key[2]] if key[0] == "in" else _OPS[key[0]](*self._operands(key, val))
+                val[i] = self.inputs[key[1]][key[2]] if key[0] == "in" else \
+                    _UNEVALUATED[key[0]](*self._operands(key, val))
         return [val[o.i] if isinstance(o, codegen.Sym) else _number(o, self.exact) for o in outs]
 
     def expanded(self, outs: list, canonical: "_Canonical") -> list:
@@ -237,6 +244,9 @@ _OPS = {"add": lambda a, b: a + b, "sub": lambda a, b: a - b, "mul": lambda a, b
         "neg": lambda a: -a, "sin": sp.sin, "cos": sp.cos, "sqrt": sp.sqrt}
 
 
+_UNEVALUATED = {"add": lambda a, b: sp.Add(a, b, evaluate=False), "sub": lambda a, b: sp.Add(a, -b, evaluate=False),
+                "mul": lambda a, b: sp.Mul(a, b, evaluate=False), "div": lambda a, b: sp.Mul(a, 1 / b, evaluate=False),
+                "neg": lambda a: sp.Mul(-1, a, evaluate=False), "sin": sp.sin, "cos": sp.cos, "sqrt": sp.sqrt}
 _RING_OPS = {"add": lambda a, b: a + b, "sub": lambda a, b: a - b, "neg": lambda a: -a}
 
 
@@ -376,8 +386,10 @@ def dynamics(robot, symbols: tuple[str, ...] = (), simplify: bool | None = None,
         C = sp.Matrix(n, n, tr.full(outs["coriolis"]))
         N = sp.Matrix(n, 1, tr.full(outs["gravity"]))
         P = tr.full(outs["potential"])[0]
-        with distribute(False):
-            K = (qdv.T * M * qdv)[0, 0] / 2
+        # ½ q̇ᵀ M q̇ left unevaluated: SymPy's products of these unexpanded entries ask costly questions of them
+        K = sp.Mul(sp.Rational(1, 2), sp.Add(*(sp.Mul(tr.qd[i], M[i, j], tr.qd[j], evaluate=False)
+                                              for i in range(n) for j in range(n) if M[i, j] != 0), evaluate=False),
+                   evaluate=False)
     params = {s: _number(v, True) for _, s, v, _ in tr.model.params}
     numbers = {s: params[s] for _, s, _, kind in tr.model.params if kind not in symbols}
     if numbers:  # the parameters not asked for as symbols become numbers again
@@ -428,16 +440,25 @@ def inverse_dynamics(robot, symbols: tuple[str, ...] = ()) -> Kernel:
     return kernel(robot, "rnea", symbols)
 
 
-def regressor(robot) -> tuple["sp.Matrix", dict, Kernel]:
-    """``(Y, columns, τ)``: RNEA on symbols with each body's ten inertial parameters ``π`` as symbols
-    (``m_i``, ``h_ix`` …, ``J_izz``; body 0 a floating base), so that ``τ = Y π`` exactly — ``τ`` is linear in
-    ``π`` and ``Y = ∂τ/∂π`` reads its coefficients off. ``columns`` maps each symbol of ``π`` to its column of
-    :meth:`~liescrew.Robot.regressor` (a parameter that is 0 in the model stays 0: it has no symbol)."""
+def regressor(robot) -> tuple["sp.Matrix", tuple, Kernel, tuple]:
+    """``(Y, π, τ, cse)``: the regressor with ``τ = Y π``, ``Y`` ``(nv, 10 b)`` in the columns of
+    :meth:`~liescrew.Robot.regressor`, ``π`` its ``10 b`` symbols (``m_i``, ``h_ix`` …, ``J_izz``; body 0 a
+    floating base; every one a symbol, zeros of the model included), ``τ`` RNEA on those symbols
+    (:func:`inverse_dynamics`: linear in ``π``), and ``cse`` the program of ``Y`` as ``(replacements, [Y])``.
+    Column ``k`` is RNEA itself, traced with ``π = e_k`` (τ is linear and homogeneous in ``π``): a coefficient
+    read off, no derivative taken."""
     tau = inverse_dynamics(robot, ("parameters",))
-    pi = tuple(tau.params)
-    with distribute(False):
-        Y = tau.out.jacobian(sp.Matrix(pi)) if pi else sp.zeros(robot.nv, 0)
-    return Y, dict(tau.columns), tau
+    pi = tuple(sorted(tau.columns, key=tau.columns.get))
+    tr = _Trace(robot, (), exact=False)
+    outs = []
+    for k in range(len(pi)):
+        e = np.zeros(len(pi))
+        e[k] = 1.0
+        outs.append(tr.outputs("rnea", _Model(robot, tr.p, (), pi=e)))
+    flat = [x for i in range(robot.nv) for x in (col[i] for col in outs)]  # row-major (nv, 10 b)
+    reps, red = tr.cse(flat)
+    Y = sp.Matrix(robot.nv, len(pi), tr.full(flat))
+    return Y, pi, tau, (reps, [sp.Matrix(robot.nv, len(pi), red)])
 
 
 # ------------------------------------------------------------------ output
@@ -487,40 +508,9 @@ def python_module(dyn: Dynamics) -> str:
     """Source of a standalone Python module (NumPy only) defining ``mass_matrix(q)``, ``coriolis_matrix(q, qd)``
     and ``gravity_vector(q)`` in the robot's coordinate order, batched over leading axes, with common
     subexpressions (:meth:`Dynamics.cse`) computed once."""
-    from sympy.printing.numpy import NumPyPrinter
-
     num = dyn.numeric()
-    nq, nv = len(num.q), len(num.qd)
-    printer = NumPyPrinter({"fully_qualified_modules": False})
     reps, (M, C, N) = num.cse()
-
-    def body(name: str, mat, args: str, shape: str) -> list[str]:
-        entries = [(i, j, mat[i, j]) for i in range(mat.rows) for j in range(mat.cols)]
-        free = set().union(*(e.free_symbols for _, _, e in entries)) if entries else set()
-        needed = _needed(reps, free)
-        lines = [f"def {name}({args}):", f'    """{shape}, coordinates in the order of COORDINATES."""']
-        lines.append("    q = np.asarray(q, dtype=float)")
-        lines.append(f"    if q.shape[-1:] != ({nq},):")
-        lines.append(f'        raise ValueError(f"q must have shape (..., {nq}), got {{q.shape}}")')
-        if "qd" in args:
-            lines.append(f"    qd = np.broadcast_to(np.asarray(qd, dtype=float), q.shape[:-1] + ({nv},))")
-        for k, s in enumerate(num.q):
-            lines.append(f"    {s} = q[..., {k}]")
-        if "qd" in args:
-            for k, s in enumerate(num.qd):
-                lines.append(f"    {s} = qd[..., {k}]")
-        for s, e in reps:
-            if s in needed:
-                lines.append(f"    {s} = {printer.doprint(e)}")
-        cols = mat.cols
-        lines.append(f"    out = np.zeros(q.shape[:-1] + {(mat.rows, cols) if cols > 1 else (mat.rows,)})")
-        for i, j, e in entries:
-            if e != 0:
-                index = f"..., {i}, {j}" if cols > 1 else f"..., {i}"
-                lines.append(f"    out[{index}] = {printer.doprint(e)}")
-        lines.append("    return out")
-        return lines
-
+    q, qd = ("q", num.q), ("qd", num.qd)
     src = [
         f'"""M, C, N of the robot {num.robot_name!r}, generated by liescrew.symbolic (NumPy only).',
         "",
@@ -535,10 +525,48 @@ def python_module(dyn: Dynamics) -> str:
         "",
         "",
     ]
-    src += body("mass_matrix", M, "q", "M(q), (..., nq) -> (..., nv, nv)") + ["", ""]
-    src += body("coriolis_matrix", C, "q, qd", "C(q, q̇), (..., nq), (..., nv) -> (..., nv, nv)") + ["", ""]
-    src += body("gravity_vector", N, "q", "N(q), (..., nq) -> (..., nv)") + [""]
+    src += _function("mass_matrix", [q], reps, M, "M(q), (..., nq) -> (..., nv, nv)") + ["", ""]
+    src += _function("coriolis_matrix", [q, qd], reps, C, "C(q, q̇), (..., nq), (..., nv) -> (..., nv, nv)") + ["", ""]
+    src += _function("gravity_vector", [q], reps, N, "N(q), (..., nq) -> (..., nv)") + [""]
     return "\n".join(src)
+
+
+def numpy_function(args: list, cse: tuple):
+    """A NumPy function of arrays ``args = [(name, symbols), …]`` (each ``(..., len(symbols))``, leading batch
+    axes broadcast) computing the one matrix of ``cse = (replacements, [matrix])``, e.g. a :class:`Kernel`'s
+    ``cse`` with its ``inputs``, or :func:`regressor`'s. Every symbol left in it must be one of ``args``'."""
+    reps, (mat,) = cse
+    src = ["import numpy as np", "from numpy import cos, sin, sqrt  # noqa: F401", ""]
+    src += _function("f", args, reps, mat, "generated by liescrew.symbolic.numpy_function")
+    namespace: dict = {}
+    exec(compile("\n".join(src), "<liescrew.symbolic>", "exec"), namespace)
+    return namespace["f"]
+
+
+def _function(name: str, args: list, reps: list, mat, doc: str) -> list[str]:
+    """The lines of ``def name(*args)`` computing ``mat`` from the replacements it needs (NumPy, batched: the
+    first argument's leading axes)."""
+    from sympy.printing.numpy import NumPyPrinter
+
+    printer = NumPyPrinter({"fully_qualified_modules": False})
+    entries = [(i, j, mat[i, j]) for i in range(mat.rows) for j in range(mat.cols)]
+    needed = _needed(reps, set().union(*(e.free_symbols for _, _, e in entries)) if entries else set())
+    first, n0 = args[0][0], len(args[0][1])
+    lines = [f"def {name}({', '.join(a for a, _ in args)}):", f'    """{doc}."""',
+             f"    {first} = np.asarray({first}, dtype=float)", f"    if {first}.shape[-1:] != ({n0},):",
+             f'        raise ValueError(f"{first} must have shape (..., {n0}), got {{{first}.shape}}")']
+    for a, syms in args[1:]:
+        lines.append(f"    {a} = np.broadcast_to(np.asarray({a}, dtype=float), {first}.shape[:-1] + ({len(syms)},))")
+    for a, syms in args:
+        lines += [f"    {s} = {a}[..., {k}]" for k, s in enumerate(syms)]
+    lines += [f"    {s} = {printer.doprint(e)}" for s, e in reps if s in needed]
+    shape = (mat.rows, mat.cols) if mat.cols > 1 else (mat.rows,)
+    lines.append(f"    out = np.zeros({first}.shape[:-1] + {shape})")
+    for i, j, e in entries:
+        if e != 0:
+            lines.append(f"    out[..., {f'{i}, {j}' if mat.cols > 1 else i}] = {printer.doprint(e)}")
+    lines.append("    return out")
+    return lines
 
 
 def _needed(reps: list, free: set) -> set:
