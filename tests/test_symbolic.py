@@ -1,4 +1,5 @@
-"""The symbolic path: closed forms from SymPy, checked symbolically and against the numeric path."""
+"""The symbolic path: the package's kernels run on SymPy symbols (liescrew.symbolic), checked symbolically, against
+the numeric path (3R, UR5, Panda, a floating Solo-12) and against the independent Lagrangian route."""
 
 from __future__ import annotations
 
@@ -72,6 +73,32 @@ def test_identities_hold_symbolically(arm3r_symbolic):
     assert dyn.C.xreplace({x: 0 for x in dyn.qd}) == zero
 
 
+# lines of the README's `liescrew symbolic robots/3r.urdf --symbols all`: the text's closed forms, exactly
+README_LINES = (
+    "M[2,2] = I_2yy + I_3yy + c_2x**2*m_2 + c_2z**2*m_2 + c_3x**2*m_3 + 2*c_3x*l_3*m_3*cos(q3) + c_3z**2*m_3 + "
+    "2*c_3z*l_3*m_3*sin(q3) + l_3**2*m_3",
+    "M[2,3] = I_3yy + c_3x**2*m_3 + c_3x*l_3*m_3*cos(q3) + c_3z**2*m_3 + c_3z*l_3*m_3*sin(q3)",
+    "M[3,3] = I_3yy + c_3x**2*m_3 + c_3z**2*m_3",
+    "C[2,2] = -c_3x*l_3*m_3*qd3*sin(q3) + c_3z*l_3*m_3*qd3*cos(q3)",
+    "C[2,3] = -c_3x*l_3*m_3*qd2*sin(q3) - c_3x*l_3*m_3*qd3*sin(q3) + c_3z*l_3*m_3*qd2*cos(q3) + "
+    "c_3z*l_3*m_3*qd3*cos(q3)",
+    "C[3,2] = c_3x*l_3*m_3*qd2*sin(q3) - c_3z*l_3*m_3*qd2*cos(q3)",
+    "N[1] = 0",
+    "N[2] = -c_2x*g*m_2*cos(q2) - c_2z*g*m_2*sin(q2) + c_3x*g*m_3*sin(q2)*sin(q3) - c_3x*g*m_3*cos(q2)*cos(q3) - "
+    "c_3z*g*m_3*sin(q2)*cos(q3) - c_3z*g*m_3*sin(q3)*cos(q2) - g*l_3*m_3*cos(q2)",
+    "N[3] = c_3x*g*m_3*sin(q2)*sin(q3) - c_3x*g*m_3*cos(q2)*cos(q3) - c_3z*g*m_3*sin(q2)*cos(q3) - "
+    "c_3z*g*m_3*sin(q3)*cos(q2)",
+)
+
+
+def test_the_closed_forms_come_out_of_simplify(arm3r_symbolic):
+    _, dyn = arm3r_symbolic
+    assert dyn.simplified
+    lines = symbolic.to_text(dyn).splitlines()
+    for line in README_LINES:
+        assert line in lines
+
+
 def test_the_text_reads_as_the_textbook(arm3r_symbolic):
     _, dyn = arm3r_symbolic
     m3, l3, g = (sp.Symbol(s, real=True) for s in ("m_3", "l_3", "g"))
@@ -114,22 +141,121 @@ def test_generated_module_runs_with_numpy_alone(tmp_path):
 def test_unknown_symbols_are_refused(arm3r):
     with pytest.raises(ValueError, match="unknown symbols"):
         symbolic.dynamics(arm3r, symbols=("lengths", "colour"))
+    with pytest.raises(ValueError, match="one form"):
+        symbolic.dynamics(arm3r, symbols=("parameters", "mass"))
+    with pytest.raises(ValueError, match="kernel must be one of"):
+        symbolic.kernel(arm3r, "rnea_derivatives")
 
 
-def test_cli(tmp_path):
-    def run(*args, rc=0):
-        p = subprocess.run([sys.executable, "-m", "liescrew", "symbolic", *args], capture_output=True, text=True,
-                           timeout=300)
-        assert p.returncode == rc, p.stderr
-        return p
+# ------------------------------------------------------------------ the kernels on symbols, any robot
+@pytest.fixture(scope="module")
+def robots_by_name():
+    cache: dict = {}
+
+    def get(name: str) -> Robot:
+        if name not in cache:
+            cache[name] = Robot.from_urdf(robots.find(name), floating=name == "solo12")
+        return cache[name]
+
+    return get
+
+
+@pytest.mark.parametrize("name", ["ur5_robot", "panda", "solo12"])
+def test_unsimplified_terms_equal_the_numeric_path(name, robots_by_name):
+    """UR5, Panda and a floating Solo-12: M, C, N as the traced program (sympy.cse's format) and as a generated
+    module, at random states to 1e-12; K and P too."""
+    robot = robots_by_name(name)
+    dyn = symbolic.dynamics(robot)  # the default for more than 4 joints or a free base: not simplified
+    assert not dyn.simplified and len(dyn.q) == robot.nq and len(dyn.qd) == robot.nv
+    reps, (M, C, N) = dyn.cse()
+    assert reps and all(isinstance(x, sp.Symbol) for x, _ in reps)
+    assert M.shape == C.shape == (robot.nv, robot.nv) and N.shape == (robot.nv, 1)
+    Mf, Cf, Nf = symbolic.lambdify(dyn)
+    q, qd, _ = validate.random_states(robot, 6, seed=7)
+    assert validate.relative_error(Mf(q), robot.mass_matrix(q)) <= 1e-12
+    assert validate.relative_error(Cf(q, qd), robot.coriolis_matrix(q, qd)) <= 1e-12
+    assert validate.relative_error(Nf(q), robot.gravity_vector(q)) <= 1e-12
+    # the full expressions (not the cse form) and the energies, at one state
+    subs = {**dict(zip(dyn.q, q[0])), **dict(zip(dyn.qd, qd[0]))}
+    i, j = robot.nv - 1, robot.nv - 2
+    assert float(dyn.M[i, j].xreplace(subs)) == pytest.approx(robot.mass_matrix(q[0])[i, j], rel=1e-12, abs=1e-12)
+    P0 = float(robot.potential_energy(q[0]))
+    assert float(dyn.P.xreplace(subs)) == pytest.approx(P0, rel=1e-12, abs=1e-12)
+    if name == "ur5_robot":  # K = ½ q̇ᵀ M q̇ over the full entries (seconds on the larger robots)
+        assert float(dyn.K.xreplace(subs)) == pytest.approx(float(robot.kinetic_energy(q[0], qd[0])), rel=1e-12)
+
+
+def test_the_kernels_agree_with_the_lagrangian_route(robots_by_name):
+    """The one independent route: eq. 6.9 and the Christoffel symbols (liescrew.lagrange) against the traced CRBA
+    and C, on UR5."""
+    robot = robots_by_name("ur5_robot")
+    Mf, Cf, _ = symbolic.lambdify(symbolic.dynamics(robot))
+    q, qd, _ = validate.random_states(robot, 5, seed=8)
+    assert validate.relative_error(Mf(q), robot.mass_matrix(q, method="lagrange")) <= 1e-12
+    assert validate.relative_error(Cf(q, qd), robot.coriolis_matrix(q, qd, method="lagrange")) <= 1e-12
+
+
+@pytest.mark.parametrize("name", ["rnea", "aba"])
+def test_rnea_and_aba_on_symbols(name, robots_by_name):
+    robot = robots_by_name("ur5_robot")
+    k = symbolic.kernel(robot, name)
+    third = "qdd" if name == "rnea" else "tau"
+    f = symbolic.numpy_function([(a, k.inputs[a]) for a in ("q", "qd", third)], k.cse)
+    q, qd, x = validate.random_states(robot, 5, seed=9)
+    if name == "rnea":
+        assert validate.relative_error(f(q, qd, x), robot.inverse_dynamics(q, qd, x)) <= 1e-12
+    else:
+        assert validate.relative_error(f(q, qd, x)[..., 0, :], robot.forward_dynamics(q, qd, x)) <= 1e-12
+
+
+@pytest.mark.parametrize("name", ["3r", "ur5_robot", "solo12"])
+def test_the_symbolic_regressor_is_the_numeric_one(name, robots_by_name):
+    """τ by RNEA with each body's ten inertial parameters as symbols is linear in them, with the coefficients of
+    Robot.regressor (a floating base's ten first)."""
+    robot = robots_by_name(name) if name != "3r" else Robot.from_urdf(robots.find("3r"))
+    Y, pi, tau, cse = symbolic.regressor(robot)
+    assert Y.shape == (robot.nv, 10 * len(robot.parameter_bodies)) == (robot.nv, len(pi))
+    args = [(a, tau.inputs[a]) for a in ("q", "qd", "qdd")]
+    q, qd, qdd = validate.random_states(robot, 5, seed=10)
+    assert validate.relative_error(symbolic.numpy_function(args, cse)(q, qd, qdd),
+                                   robot.regressor(q, qd, qdd)) <= 1e-12
+    # τ(π) at the robot's own parameters and at random ones: τ = Y π, π any ten numbers a body
+    tau_f = symbolic.numpy_function(args + [("pi", pi)], tau.cse)
+    Yq = robot.regressor(q, qd, qdd)
+    for p in (robot.inertial_parameters(), np.random.default_rng(11).normal(size=len(pi))):
+        assert validate.relative_error(tau_f(q, qd, qdd, p), Yq @ p) <= 1e-12
+    if name == "3r":  # linear: no product of two parameters, every coefficient free of π
+        expanded = [sp.expand(e) for e in tau.out]
+        assert all(sp.Poly(e, *pi).total_degree() <= 1 for e in expanded)
+        assert all(not (Y[i, k].free_symbols & set(pi)) for i in range(Y.rows) for k in range(Y.cols))
+
+
+def test_floating_and_simplify_are_refused_clearly(robots_by_name):
+    with pytest.raises(ValueError, match="floating base.*simplify=False"):
+        symbolic.dynamics(robots_by_name("solo12"), simplify=True)
+
+
+def test_cli(tmp_path, capsys):
+    """One run as a process (the installed command), the others in this process (``cli.main``: SymPy is
+    imported once)."""
+    from liescrew import cli
 
     urdf = str(robots.find("3r"))
-    out = run(urdf, "--symbols", "all").stdout
-    assert "M[3,3] = I_3yy" in out and "# derived in" in out
-    assert "\\begin{pmatrix}" in run(urdf, "--latex", "--symbols", "mass,lengths").stdout or "left(" in \
-        run(urdf, "--latex", "--symbols", "mass,lengths").stdout
+    p = subprocess.run([sys.executable, "-m", "liescrew", "symbolic", urdf, "--symbols", "all"], capture_output=True,
+                       text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert "M[3,3] = I_3yy" in p.stdout and "# derived in" in p.stdout
+
+    def run(*args, rc=0):
+        assert cli.main(["symbolic", *args]) == rc
+        return capsys.readouterr()
+
+    latex = run(urdf, "--latex", "--symbols", "mass,lengths").out
+    assert "\\begin{pmatrix}" in latex or "left(" in latex
     module = tmp_path / "gen.py"
-    assert "wrote" in run(urdf, "--python", str(module)).stdout
+    assert "wrote" in run(urdf, "--python", str(module)).out
     assert "def mass_matrix(q):" in module.read_text()
-    err = run(urdf, "--symbols", "colour", rc=2).stderr
+    err = run(urdf, "--symbols", "colour", rc=2).err
     assert "unknown symbols" in err and "Traceback" not in err
+    cse = run(urdf, "--cse").out  # the traced program: its common subexpressions, then the entries
+    assert "x0 = " in cse and "M[3,3] = " in cse

@@ -526,11 +526,12 @@ def _symbolic(args: argparse.Namespace) -> int:
         return 2
     _writable(args.python, "--python")
     try:
-        robot = Robot.from_urdf(args.urdf)
+        robot = Robot.from_urdf(args.urdf, floating=args.floating)
         names = tuple(x.strip() for x in args.symbols.split(",") if x.strip()) if args.symbols else ()
         if names == ("all",):
             names = symbolic.SYMBOLS
-        dyn = symbolic.dynamics(robot, symbols=names, exact=not args.fast)
+        simplify = False if args.cse else None  # None: simplified for fixed-base robots of up to 4 joints
+        dyn = symbolic.dynamics(robot, symbols=names, simplify=simplify, exact=not args.fast)
     except (FileNotFoundError, URDFError, ValueError) as e:
         print(f"liescrew symbolic: {e}", file=sys.stderr)
         return 2
@@ -758,16 +759,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_dzhanibekov)
 
     p = sub.add_parser("symbolic", help="M, C, N in closed form (SymPy), as text, LaTeX or a NumPy module",
-                       description="Derives M(q), C(q, q̇), N(q) symbolically with the same screw construction as "
-                       "the numeric path and prints them (entries of M's upper triangle, C, N), as LaTeX, or "
-                       "writes a standalone NumPy module.")
+                       description="Runs the robot's own kernels (CRBA, the Coriolis recursion, N) on SymPy symbols "
+                       "and prints M(q), C(q, q̇), N(q) (entries of M's upper triangle, C, N; unsimplified, the common "
+                       "subexpressions first), as LaTeX, or writes a standalone NumPy module.")
     p.add_argument("urdf", help="URDF file")
     out = p.add_mutually_exclusive_group()
     out.add_argument("--latex", action="store_true", help="print LaTeX")
     out.add_argument("--python", metavar="OUT.py", help="write a standalone module (NumPy only)")
-    p.add_argument("--symbols", help="parameters kept as symbols: any of mass,com,inertia,lengths,gravity, or all")
-    p.add_argument("--fast", action="store_true", help="use the numbers from the start (for 6+ joints; "
-                   "coefficients exact up to rounding)")
+    p.add_argument("--symbols", help="parameters kept as symbols: any of mass,com,inertia,lengths,gravity, or all; "
+                   "or parameters (each body's ten inertial parameters) with lengths,gravity")
+    p.add_argument("--fast", action="store_true", help="with simplification: use the numbers from the start "
+                   "(coefficients exact up to rounding)")
+    p.add_argument("--cse", action="store_true", help="no simplification (the default above 4 joints): the "
+                   "common subexpressions of the traced kernels, then the entries")
+    p.add_argument("--floating", action="store_true", help="the root link is a free body (implies --cse)")
     p.set_defaults(func=_symbolic)
 
     p = sub.add_parser("identify", help="identify inertial (and friction) parameters from measured torques",

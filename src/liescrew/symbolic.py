@@ -300,8 +300,9 @@ class Dynamics:
 
     def cse(self) -> tuple[list, list]:
         """``(replacements, [M, C, N])`` in the format of ``sympy.cse``: ``replacements`` a list of
-        ``(x_k, expression)`` in order, the three matrices in terms of them. Read off the traced program (every
-        value the kernels compute once is one ``x_k``), or, for simplified terms, ``sympy.cse`` of them."""
+        ``(x_k, expression)`` in order, the three matrices in terms of them, read off the traced program: every
+        value the kernels compute once and use more than once is one ``x_k``. (For the simplified closed forms
+        ``sympy.cse([dyn.M, dyn.C, dyn.N])`` gives another.)"""
         if self._cse is None:
             self._cse = sp.cse([self.M, self.C, self.N], symbols=sp.numbered_symbols("x"))
         return self._cse
@@ -370,6 +371,9 @@ def dynamics(robot, symbols: tuple[str, ...] = (), simplify: bool | None = None,
     tr = _Trace(robot, kinds, exact=simplify and exact)
     outs = {k: tr.outputs(k) for k in ("crba", "coriolis", "gravity", "potential")}
     qdv = sp.Matrix(tr.qd)
+    reps, red = tr.cse(outs["crba"] + outs["coriolis"] + outs["gravity"])  # the program: M, C, N's cse form
+    cse = (reps, [sp.Matrix(n, n, red[: n * n]), sp.Matrix(n, n, red[n * n: 2 * n * n]),
+                  sp.Matrix(n, 1, red[2 * n * n:])])
     if simplify:
         canonical = _Canonical(tr.q)
         full = {k: tr.expanded(o, canonical) for k, o in outs.items()}
@@ -377,11 +381,7 @@ def dynamics(robot, symbols: tuple[str, ...] = (), simplify: bool | None = None,
         M = (M + M.T) / 2  # CRBA fills the lower triangle from the upper one: equal entries, the same forms
         P = full["potential"][0]
         K = (qdv.T * M * qdv)[0, 0] / 2
-        cse = None
     else:
-        reps, red = tr.cse(outs["crba"] + outs["coriolis"] + outs["gravity"])
-        cse = (reps, [sp.Matrix(n, n, red[: n * n]), sp.Matrix(n, n, red[n * n: 2 * n * n]),
-                      sp.Matrix(n, 1, red[2 * n * n:])])
         M = sp.Matrix(n, n, tr.full(outs["crba"]))
         C = sp.Matrix(n, n, tr.full(outs["coriolis"]))
         N = sp.Matrix(n, 1, tr.full(outs["gravity"]))
@@ -395,6 +395,8 @@ def dynamics(robot, symbols: tuple[str, ...] = (), simplify: bool | None = None,
     if numbers:  # the parameters not asked for as symbols become numbers again
         M, C, N = (X.xreplace(numbers).applyfunc(sp.expand) for X in (M, C, N))
         K, P = sp.expand(K.xreplace(numbers)), sp.expand(P.xreplace(numbers))
+        with distribute(False):
+            cse = ([(x, e.xreplace(numbers)) for x, e in cse[0]], [X.xreplace(numbers) for X in cse[1]])
     params = {s: v for s, v in params.items() if s not in numbers}
     names = (("base",) * 6 if robot.floating else ()) + tuple(robot.joint_names)
     return Dynamics(robot.name, names, tr.q, tr.qd, M, C, N, K, P, params, time.perf_counter() - t0, simplify, cse)
