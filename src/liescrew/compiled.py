@@ -131,10 +131,10 @@ def cache_dir() -> Path:
 @functools.cache
 def _kernels_source() -> bytes:
     """The source of every module the generated code is traced from: a changed algorithm is a new cache entry."""
-    from . import floating, kinematics, soa
+    from . import floating, kinematics, so3, soa
 
     return b"".join(Path(m.__file__).read_bytes() for m in (aba, codegen, coriolis, crba, derivatives, rnea,
-                                                              kinematics, soa, floating, sys.modules[__name__]))
+                                                              kinematics, so3, soa, floating, sys.modules[__name__]))
 
 
 def model_hash(robot) -> str:

@@ -12,6 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import inertia, se3
+from .so3 import quaternion_rotation  # also read from here by liescrew.floating
 
 Array = NDArray[np.float64]
 
@@ -34,9 +35,7 @@ def base_pose(robot, q: Array) -> Array | None:
     a fixed-base robot."""
     if not robot.floating:
         return None
-    from . import floating
-
-    return floating.base_pose(q[:, :7])
+    return se3.from_rp(np.moveaxis(quaternion_rotation(q[:, 3:7].T), -1, 0), q[:, :3])
 
 
 def body_poses(robot, q: Array) -> Array:
@@ -228,18 +227,6 @@ def base_acceleration(robot, qb: Array, ab: Array) -> Array:
     for ``qb`` ``(7, B)`` and ``ab`` ``(6, B)`` (batch last): RNEA's ``a_0`` for a floating robot."""
     Rb = quaternion_rotation(qb[3:7])
     return np.concatenate([ab[:3], ab[3:] - np.einsum("jib,j->ib", Rb, robot.gravity)])
-
-
-def quaternion_rotation(quat: Array) -> Array:
-    """``(4, B) -> (3, 3, B)``: the rotation of the quaternion ``(w, x, y, z)``, of ``quat / |quat|`` (the
-    quadratic form divided by ``|quat|²``, so polynomial but for one division: traceable)."""
-    w, x, y, z = quat[0], quat[1], quat[2], quat[3]
-    s = 2.0 / (w * w + x * x + y * y + z * z)
-    R = np.empty((3, 3) + quat.shape[1:], dtype=quat.dtype)
-    R[0, 0], R[0, 1], R[0, 2] = 1.0 - s * (y * y + z * z), s * (x * y - w * z), s * (x * z + w * y)
-    R[1, 0], R[1, 1], R[1, 2] = s * (x * y + w * z), 1.0 - s * (x * x + z * z), s * (y * z - w * x)
-    R[2, 0], R[2, 1], R[2, 2] = s * (x * z - w * y), s * (y * z + w * x), 1.0 - s * (x * x + y * y)
-    return R
 
 
 def _world_inertia(R: Array, p: Array, m: Array, m_inv: Array, h_body: Array, lam: Array | None, U: Array | None,

@@ -115,3 +115,16 @@ def log(R: ArrayLike) -> Array:
     sign = np.where(np.einsum("...i,...i->...", axis, s_vec) < 0.0, -1.0, 1.0)
     w_sym = (sign * theta)[..., None] * axis
     return np.where((cos_t < 0.0)[..., None], w_sym, w_skew)
+
+
+def quaternion_rotation(quat: Array) -> Array:
+    """``(4, ...) -> (3, 3, ...)``, components first (batch-last kernels, tracer nodes, SymPy entries): the
+    rotation of the quaternion ``(w, x, y, z)``, of ``quat / |quat|`` (the quadratic form divided by ``|quat|²``,
+    so polynomial but for one division: traceable). Batch-first: :func:`liescrew.floating.quaternion_to_rotation`."""
+    w, x, y, z = quat[0], quat[1], quat[2], quat[3]
+    s = 2.0 / (w * w + x * x + y * y + z * z)
+    R = np.empty((3, 3) + quat.shape[1:], dtype=quat.dtype)
+    R[0, 0], R[0, 1], R[0, 2] = 1.0 - s * (y * y + z * z), s * (x * y - w * z), s * (x * z + w * y)
+    R[1, 0], R[1, 1], R[1, 2] = s * (x * y + w * z), 1.0 - s * (x * x + z * z), s * (y * z - w * x)
+    R[2, 0], R[2, 1], R[2, 2] = s * (x * z - w * y), s * (y * z + w * x), 1.0 - s * (x * x + y * y)
+    return R
