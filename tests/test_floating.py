@@ -338,11 +338,13 @@ def test_symplectic_euler_stays_on_the_group(flyer):
     assert traj.qdd.shape == (51, robot.nv) and np.isfinite(traj.qdd).all()
 
 
-def test_the_symbolic_path_says_it_is_fixed_base_only(solo):
+def test_the_symbolic_path_takes_a_floating_base_unsimplified(solo):
+    # issue 20: the symbolic path runs the kernels, free base included (checked against the numbers in
+    # tests/test_symbolic.py); only the closed-form simplification is for fixed bases, and it says so
     from liescrew import symbolic
 
-    with pytest.raises(ValueError, match="floating base: the symbolic path derives fixed-base robots only"):
-        symbolic.dynamics(solo)
+    with pytest.raises(ValueError, match="floating base.*simplify=False"):
+        symbolic.dynamics(solo, simplify=True)
     assert "floating=True" in repr(solo)
 
 
