@@ -40,18 +40,11 @@ def base_pose(robot, q: Array) -> Array | None:
 
 def body_poses(robot, q: Array) -> Array:
     """``(B, nq) -> (B, n, 4, 4)``: ``H_i^0(q) = H_{λ(i)}^0(q) · H_i^{λ(i)}(0) · exp(ŝ_i q_i)``, where the root's
-    ``H_λ^0`` is the free base's pose ``H_b^0`` for a floating robot (the identity for a fixed one)."""
-    Hb = base_pose(robot, q)
-    q = q if Hb is None else q[:, 7:]
-    B, n = q.shape
-    H = np.empty((B, n, 4, 4))
-    # exp(ŝ_i q_i) for all joints at once
-    E = se3.exp(robot.screw[None, :, :] * q[:, :, None])
-    for i in range(n):
-        p = robot.parent[i]
-        base = (robot.origin[i] if Hb is None else Hb @ robot.origin[i]) if p < 0 else H[:, p] @ robot.origin[i]
-        H[:, i] = base @ E[:, i]
-    return H
+    ``H_λ^0`` is the free base's pose ``H_b^0`` for a floating robot (the identity for a fixed one): the
+    batch-last recursion of :func:`world` (:func:`_compose`), batch first."""
+    qb, qj = split(robot, np.ascontiguousarray(np.asarray(q, dtype=float).T))
+    R, p, _ = _compose(robot, qj, None if qb is None else (quaternion_rotation(qb[3:7]), qb[:3]))
+    return se3.from_rp(np.moveaxis(R, -1, 0), np.moveaxis(p, -1, 0))
 
 
 def forward(robot, q: Array) -> Kinematics:
@@ -287,14 +280,13 @@ def local(robot, q: Array) -> tuple[Array, Array]:
     return R, p
 
 
-def world(robot, q: Array, inertia: bool = True) -> WorldKinematics:
-    """Forward kinematics for ``q`` of shape ``(nq, B)`` (batch last): ``H_i^0 = H_λ^0 H_i^λ(q)``, the root's
-    ``H_λ^0`` being the free base's pose for a floating robot (then ``base`` holds the base's quantities)."""
-    from .soa import cross, matmul
+def _compose(robot, q: Array, base: tuple[Array, Array] | None) -> tuple[Array, Array, Array]:
+    """The one forward-kinematics recursion, batch last: ``H_i^0 = H_λ^0 H_i^λ(q)`` for the joints' ``q``
+    ``(n, B)``, from the root's parent ``base = (R_b, p_b)`` (a free base's pose; ``None``: the fixed world).
+    Returns ``R`` (n, 3, 3, B), ``p`` (n, 3, B) and each joint's axis in world axes (n, 3, B)."""
+    from .soa import matmul
 
     k = robot.constants
-    qb, q = split(robot, q)
-    base = None if qb is None else base_kinematics(robot, qb, inertia)
     n, B = q.shape
     Rl, pl = local(robot, q)
     R = np.empty((n, 3, 3, B), dtype=q.dtype)
@@ -305,10 +297,22 @@ def world(robot, q: Array, inertia: bool = True) -> WorldKinematics:
         if lam < 0 and base is None:
             R[i], p[i], axis[i] = Rl[i], pl[i], k.R0a[i]
         else:
-            Rp, pp = (base.R, base.p) if lam < 0 else (R[lam], p[lam])  # the free base is the root's parent
+            Rp, pp = base if lam < 0 else (R[lam], p[lam])  # the free base is the root's parent
             R[i] = matmul(Rp, Rl[i])
             p[i] = pp + np.einsum("ijb,jb->ib", Rp, pl[i])
             axis[i] = np.einsum("ijb,j->ib", Rp, k.R0a[i, :, 0])
+    return R, p, axis
+
+
+def world(robot, q: Array, inertia: bool = True) -> WorldKinematics:
+    """Forward kinematics for ``q`` of shape ``(nq, B)`` (batch last): ``H_i^0 = H_λ^0 H_i^λ(q)``, the root's
+    ``H_λ^0`` being the free base's pose for a floating robot (then ``base`` holds the base's quantities)."""
+    from .soa import cross
+
+    k = robot.constants
+    qb, q = split(robot, q)
+    base = None if qb is None else base_kinematics(robot, qb, inertia)
+    R, p, axis = _compose(robot, q, None if base is None else (base.R, base.p))
     # joint twists T_i: revolute (ω, p × ω), a line through the joint origin; prismatic (0, a)
     if robot.has_prismatic:
         rev = 1.0 - k.prismatic

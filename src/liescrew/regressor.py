@@ -22,19 +22,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import kinematics
-from .soa import bracket, cross, twist_to_child
+from .soa import bracket, cross, hat, twist_to_child
 
 Array = NDArray[np.float64]
 
 PARAMETER_NAMES = ("m", "mc_x", "mc_y", "mc_z", "I_xx", "I_xy", "I_yy", "I_xz", "I_yz", "I_zz")
-
-
-def _hat(w: Array) -> Array:
-    """``(..., 3, B) -> (..., 3, 3, B)``, built by stacking (keeps the input's dtype)."""
-    x, y, z = w[..., 0, :], w[..., 1, :], w[..., 2, :]
-    o = 0 * x
-    return np.stack([np.stack([o, -z, y], axis=-2), np.stack([z, o, -x], axis=-2),
-                     np.stack([-y, x, o], axis=-2)], axis=-3)
 
 
 def _sym_apply(w: Array) -> Array:
@@ -87,11 +79,11 @@ def _wrench_columns(v: Array, a: Array) -> Array:
     coordinates): ``(m, 10, 6, B)``, the parameter axis in front of the wrench components ``(m, f)``."""
     w, u, wd, ud = v[:, :3], v[:, 3:], a[:, :3], a[:, 3:]
     abar = ud + cross(w, u)  # ā = u̇ + ω × u
-    W = _hat(w)
-    zero3 = 0 * _hat(abar)
-    top = np.concatenate([0 * abar[:, :, None], -_hat(abar),  # m column: no moment;  h: −ā × h
+    W = hat(w)
+    zero3 = 0 * hat(abar)
+    top = np.concatenate([0 * abar[:, :, None], -hat(abar),  # m column: no moment;  h: −ā × h
                           _sym_apply(wd) + np.einsum("nijb,njcb->nicb", W, _sym_apply(w))], axis=2)
-    bottom = np.concatenate([abar[:, :, None], _hat(wd) + np.einsum("nijb,njcb->nicb", W, W),
+    bottom = np.concatenate([abar[:, :, None], hat(wd) + np.einsum("nijb,njcb->nicb", W, W),
                              np.concatenate([zero3, zero3], axis=2)], axis=2)
     return np.swapaxes(np.concatenate([top, bottom], axis=1), 1, 2)
 
