@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import so3
+from . import so3, soa
 
 Array = NDArray[np.float64]
 
@@ -24,7 +24,7 @@ def from_rp(R: ArrayLike, p: ArrayLike) -> Array:
     R = so3.as_array(R, (3, 3), "se3.from_rp: R")
     p = so3.as_array(p, (3,), "se3.from_rp: p")
     shape = np.broadcast_shapes(R.shape[:-2], p.shape[:-1])
-    H = np.zeros(shape + (4, 4))
+    H = np.zeros(shape + (4, 4), dtype=np.result_type(R, p))
     H[..., :3, :3] = R
     H[..., :3, 3] = p
     H[..., 3, 3] = 1.0
@@ -34,7 +34,7 @@ def from_rp(R: ArrayLike, p: ArrayLike) -> Array:
 def hat(T: ArrayLike) -> Array:
     """``(..., 6) -> (..., 4, 4)``: the twist ``(ω, v)`` as the matrix ``[[ω̃, v], [0, 0]]`` of se(3)."""
     T = so3.as_array(T, (6,), "se3.hat: T")
-    X = np.zeros(T.shape[:-1] + (4, 4))
+    X = np.zeros(T.shape[:-1] + (4, 4), dtype=T.dtype)
     X[..., :3, :3] = so3.hat(T[..., :3])
     X[..., :3, 3] = T[..., 3:]
     return X
@@ -98,7 +98,7 @@ def Ad(H: ArrayLike) -> Array:
     """``(..., 4, 4) -> (..., 6, 6)``: ``Ad_H = [[R, 0], [p̃ R, R]]`` (twists ``(ω, v)``)."""
     H = so3.as_array(H, (4, 4), "se3.Ad: H")
     R, p = H[..., :3, :3], H[..., :3, 3]
-    X = np.zeros(H.shape[:-2] + (6, 6))
+    X = np.zeros(H.shape[:-2] + (6, 6), dtype=H.dtype)
     X[..., :3, :3] = R
     X[..., 3:, 3:] = R
     X[..., 3:, :3] = so3.hat(p) @ R
@@ -108,7 +108,7 @@ def Ad(H: ArrayLike) -> Array:
 def ad(T: ArrayLike) -> Array:
     """``(..., 6) -> (..., 6, 6)``: ``ad_T = [[ω̃, 0], [ṽ, ω̃]]``, the Lie bracket ``ad_T S = [T, S]``."""
     T = so3.as_array(T, (6,), "se3.ad: T")
-    X = np.zeros(T.shape[:-1] + (6, 6))
+    X = np.zeros(T.shape[:-1] + (6, 6), dtype=T.dtype)
     W = so3.hat(T[..., :3])
     X[..., :3, :3] = W
     X[..., 3:, 3:] = W
@@ -120,9 +120,7 @@ def bracket(T: ArrayLike, S: ArrayLike) -> Array:
     """``(..., 6), (..., 6) -> (..., 6)``: ``ad_T S = (ω × ω', ω × v' + v × ω')`` without forming 6x6."""
     T = so3.as_array(T, (6,), "se3.bracket: T")
     S = so3.as_array(S, (6,), "se3.bracket: S")
-    w, v = T[..., :3], T[..., 3:]
-    ws, vs = S[..., :3], S[..., 3:]
-    return np.concatenate([so3.cross(w, ws), so3.cross(w, vs) + so3.cross(v, ws)], axis=-1)
+    return soa.bracket(T[..., None], S[..., None])[..., 0]  # one definition, batch last
 
 
 def bracket_dual(T: ArrayLike, W: ArrayLike) -> Array:
@@ -130,6 +128,4 @@ def bracket_dual(T: ArrayLike, W: ArrayLike) -> Array:
     ``(−ω × m − v × f, −ω × f)`` (so that ``(ad_Tᵀ W)·S = W·(ad_T S)``)."""
     T = so3.as_array(T, (6,), "se3.bracket_dual: T")
     W = so3.as_array(W, (6,), "se3.bracket_dual: W")
-    w, v = T[..., :3], T[..., 3:]
-    m, f = W[..., :3], W[..., 3:]
-    return np.concatenate([-so3.cross(w, m) - so3.cross(v, f), -so3.cross(w, f)], axis=-1)
+    return soa.bracket_dual(T[..., None], W[..., None])[..., 0]

@@ -9,6 +9,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from . import soa  # the component formulas, batch last: the batch-first functions here add a batch axis of 1
+
 Array = NDArray[np.float64]
 
 def as_array(x: ArrayLike, tail: tuple[int, ...], where: str) -> Array:
@@ -27,21 +29,14 @@ _SMALL = 1e-4  # below this angle the Taylor series (to the term shown) are exac
 
 def hat(w: ArrayLike) -> Array:
     """``(..., 3) -> (..., 3, 3)``: the skew matrix ``w̃`` with ``w̃ y = w × y``."""
-    w = as_array(w, (3,), "so3.hat: w")
-    W = np.zeros(w.shape[:-1] + (3, 3), dtype=w.dtype)
-    W[..., 0, 1], W[..., 0, 2] = -w[..., 2], w[..., 1]
-    W[..., 1, 0], W[..., 1, 2] = w[..., 2], -w[..., 0]
-    W[..., 2, 0], W[..., 2, 1] = -w[..., 1], w[..., 0]
-    return W
+    return soa.hat(as_array(w, (3,), "so3.hat: w")[..., None])[..., 0]  # one definition, batch last
 
 
 def cross(a: ArrayLike, b: ArrayLike) -> Array:
     """``(..., 3), (..., 3) -> (..., 3)``: ``a × b`` (component-wise: ``np.cross`` is slow on small arrays)."""
     a = as_array(a, (3,), "so3.cross: a")
     b = as_array(b, (3,), "so3.cross: b")
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+    return soa.cross(a[..., None], b[..., None])[..., 0]
 
 
 def vee(W: ArrayLike) -> Array:
