@@ -42,7 +42,7 @@ def spatial(mass: ArrayLike, com: ArrayLike, rot_inertia: ArrayLike, rotation: A
     I[..., :3, :3] = J - mm * (C @ C)
     I[..., :3, 3:] = mm * C
     I[..., 3:, :3] = -mm * C
-    I[..., 3:, 3:] = mm * np.eye(3)
+    I[..., 3:, 3:] = mm * np.eye(3, dtype=int)  # integer: exact on symbols
     return I
 
 

@@ -42,9 +42,9 @@ def cross(a: ArrayLike, b: ArrayLike) -> Array:
 def vee(W: ArrayLike) -> Array:
     """``(..., 3, 3) -> (..., 3)``: inverse of :func:`hat` (of the skew part of ``W``)."""
     W = as_array(W, (3, 3), "so3.vee: W")
-    return 0.5 * np.stack(
+    return np.stack(  # "/ 2": exact on SymPy rationals, the same float as 0.5 ·
         [W[..., 2, 1] - W[..., 1, 2], W[..., 0, 2] - W[..., 2, 0], W[..., 1, 0] - W[..., 0, 1]], axis=-1
-    )
+    ) / 2
 
 
 def _angle(w: Array) -> tuple[Array, Array]:
@@ -117,9 +117,9 @@ def quaternion_rotation(quat: Array) -> Array:
     rotation of the quaternion ``(w, x, y, z)``, of ``quat / |quat|`` (the quadratic form divided by ``|quat|²``,
     so polynomial but for one division: traceable). Batch-first: :func:`liescrew.floating.quaternion_to_rotation`."""
     w, x, y, z = quat[0], quat[1], quat[2], quat[3]
-    s = 2.0 / (w * w + x * x + y * y + z * z)
+    s = 2 / (w * w + x * x + y * y + z * z)  # integer literals: exact on SymPy rationals
     R = np.empty((3, 3) + quat.shape[1:], dtype=quat.dtype)
-    R[0, 0], R[0, 1], R[0, 2] = 1.0 - s * (y * y + z * z), s * (x * y - w * z), s * (x * z + w * y)
-    R[1, 0], R[1, 1], R[1, 2] = s * (x * y + w * z), 1.0 - s * (x * x + z * z), s * (y * z - w * x)
-    R[2, 0], R[2, 1], R[2, 2] = s * (x * z - w * y), s * (y * z + w * x), 1.0 - s * (x * x + y * y)
+    R[0, 0], R[0, 1], R[0, 2] = 1 - s * (y * y + z * z), s * (x * y - w * z), s * (x * z + w * y)
+    R[1, 0], R[1, 1], R[1, 2] = s * (x * y + w * z), 1 - s * (x * x + z * z), s * (y * z - w * x)
+    R[2, 0], R[2, 1], R[2, 2] = s * (x * z - w * y), s * (y * z + w * x), 1 - s * (x * x + y * y)
     return R

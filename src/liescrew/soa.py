@@ -136,7 +136,7 @@ def inertia_to_parent(R: Array, p: Array, m, h: Array, J: Array) -> tuple[Array,
     i, j = _UPPER
     # (R J Rᵀ)_ij + m (|p|² δ_ij − p_i p_j) − (g_i p_j + p_i g_j) + 2 (p·g) δ_ij, for i ≤ j
     Ju = np.einsum("skb,skb->sb", A[i], R[j]) - m * (p[i] * p[j]) - (g[i] * p[j] + p[i] * g[j])
-    Ju[_ON_DIAGONAL] += m * dot(p, p) + 2.0 * dot(p, g)
+    Ju[_ON_DIAGONAL] += m * dot(p, p) + 2 * dot(p, g)
     Jp = np.empty(J.shape, dtype=Ju.dtype)
     Jp[i, j] = Ju
     Jp[j, i] = Ju
