@@ -259,3 +259,5 @@ def test_cli(tmp_path, capsys):
     assert "unknown symbols" in err and "Traceback" not in err
     cse = run(urdf, "--cse").out  # the traced program: its common subexpressions, then the entries
     assert "x0 = " in cse and "M[3,3] = " in cse
+    free = run(urdf, "--floating").out  # a free base: not simplified, its coordinates first
+    assert "q = (px, py, pz, qw, qx, qy, qz, q1, q2, q3)" in free and "M[9,9] = " in free

@@ -30,7 +30,7 @@ except ImportError as e:  # pragma: no cover - exercised by the install, not the
     raise ImportError('liescrew.symbolic needs SymPy: pip install -e ".[symbolic]"') from e
 
 from . import codegen, compiled, inertia, kinematics, soa
-from .regressor import inertia_of, parameters_of
+from .regressor import inertia_of, parameters_of, rotational_inertia_at_com
 
 SYMBOLS = ("mass", "com", "inertia", "lengths", "gravity")  # the text's parameters (``--symbols all``)
 KINDS = SYMBOLS + ("parameters",)  # "parameters": each body's ten numbers π_i (Robot.inertial_parameters)
@@ -110,7 +110,7 @@ class _Model:
             return np.asarray(I6, dtype=float)  # numbers: the robot's own
         m_val = float(I6[5, 5])
         c_val = inertia.com_of(I6)
-        Jc_val = I6[:3, :3] + m_val * (np.outer(c_val, c_val) - c_val @ c_val * np.eye(3))  # J_c = J_o + m c̃ c̃
+        Jc_val = rotational_inertia_at_com(parameters_of(I6))  # J_c = J_o + m c̃ c̃
         m = self._param(f"m_{i}", m_val, "mass")
         c = np.array([self._param(f"c_{i}{ax}", c_val[k], "com") for k, ax in enumerate("xyz")], dtype=object)
         Jc = np.empty((3, 3), dtype=object)
