@@ -37,6 +37,18 @@ def test_lambdified_terms_equal_the_numeric_path(name):
     assert M(q[0]).shape == (robot.dof, robot.dof)  # one state, one matrix
 
 
+def test_numbers_folded_in_give_float_coefficients(arm3r):
+    """``exact=False`` (``--fast``): the numbers enter while tracing, the simplification runs over floats."""
+    dyn = symbolic.dynamics(arm3r, symbols=("mass",), exact=False)
+    atoms = set().union(*(e.atoms(sp.Rational) for e in list(dyn.M) + list(dyn.N)))
+    assert all(abs(r.q) < 1000 for r in atoms)  # no float written as a huge exact fraction
+    M, C, N = symbolic.lambdify(dyn)
+    q, qd, _ = validate.random_states(arm3r, 10, seed=12)
+    assert validate.relative_error(M(q), arm3r.mass_matrix(q)) <= 1e-12
+    assert validate.relative_error(C(q, qd), arm3r.coriolis_matrix(q, qd)) <= 1e-12
+    assert validate.relative_error(N(q), arm3r.gravity_vector(q)) <= 1e-12
+
+
 def test_symbolic_parameters_put_back_give_the_numbers(arm3r_symbolic):
     robot, dyn = arm3r_symbolic
     assert {"m_1", "l_2", "l_3", "g", "c_2x", "I_3yy"} <= {str(s) for s in dyn.params}

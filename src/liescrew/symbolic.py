@@ -177,23 +177,25 @@ class _Trace:
 
     def expanded(self, outs: list, canonical: "_Canonical") -> list:
         """The outputs in canonical form (:class:`_Canonical`): the program evaluated in a polynomial ring over the
-        rationals (exact coefficients) in ``sin q_i``, ``cos q_i``, ``q_i``, ``q̇_i`` and the parameter symbols,
+        rationals (exact coefficients; floats with ``exact=False``) in ``sin q_i``, ``cos q_i``, ``q_i``, ``q̇_i`` and the parameter symbols,
         each product reduced modulo ``sin² q_i + cos² q_i − 1`` as it is made. Every node is expanded once, so a
         shared subexpression is not expanded again at each use. Programs that divide by a symbol (a floating
         base's quaternion) have no such form: ``ValueError``."""
-        from sympy.polys.domains import QQ
+        from sympy.polys.domains import QQ, RR
         from sympy.polys.orderings import lex
         from sympy.polys.rings import ring
 
         live = sorted(self.p._live(outs))
         gens = [g for S, C in zip(canonical.S, canonical.C) for g in (S, C)]
         gens += list(self.q) + list(self.qd) + list(self.inputs["theta"])
-        Rg, *G = ring(gens, QQ, lex)
+        K = QQ if self.exact else RR  # exact rationals, or (numbers folded in: exact=False) floats
+        Rg, *G = ring(gens, K, lex)
         poly = dict(zip(gens, G))
         ideal = [poly[S] ** 2 + poly[C] ** 2 - 1 for S, C in zip(canonical.S, canonical.C)]
         trig = {("sin", s): poly[S] for s, S in zip(self.q, canonical.S)}
         trig.update({("cos", s): poly[C] for s, C in zip(self.q, canonical.C)})
-        const = lambda x: Rg(QQ.convert(sp.Rational(_number(x, True))))  # noqa: E731
+        number = lambda x: K.convert(sp.Rational(_number(x, True)) if self.exact else _number(x, False))  # noqa: E731
+        const = lambda x: Rg(number(x))  # noqa: E731
         val: dict = {}
         for i in live:
             key = self.p.ops[i]
@@ -210,7 +212,7 @@ class _Trace:
             elif op == "div":
                 if type(key[2]) is int:
                     raise ValueError(f"robot {self.model.name!r}: its terms divide by a symbol; use simplify=False")
-                val[i] = args[0] * (1 / QQ.convert(sp.Rational(_number(key[2][1], True))))
+                val[i] = args[0] * (1 / number(key[2][1]))
             elif op == "mul":
                 val[i] = (args[0] * args[1]).rem(ideal)
             elif op == "sqrt":
@@ -218,7 +220,8 @@ class _Trace:
             else:
                 val[i] = _RING_OPS[op](*args)
         back = {**{S: sp.sin(s) for s, S in zip(self.q, canonical.S)}, **{C: sp.cos(s) for s, C in zip(self.q, canonical.C)}}
-        return [val[o.i].as_expr().xreplace(back) if isinstance(o, codegen.Sym) else _number(o, True) for o in outs]
+        return [val[o.i].as_expr().xreplace(back) if isinstance(o, codegen.Sym) else _number(o, self.exact)
+                for o in outs]
 
     def cse(self, outs: list) -> tuple[list, list]:
         """``(replacements, reduced)`` as ``sympy.cse`` gives them, read off the program: a node used more than
