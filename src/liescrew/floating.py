@@ -41,7 +41,7 @@ def velocity_names(robot) -> tuple[str, ...]:
 
 def quaternion_to_rotation(quat: ArrayLike) -> Array:
     """``(..., 4) -> (..., 3, 3)``: the rotation of ``quat / |quat|``, ``quat = (w, x, y, z)``."""
-    from .kinematics import quaternion_rotation
+    from .so3 import quaternion_rotation
 
     quat = np.asarray(quat, dtype=float)
     return np.moveaxis(quaternion_rotation(np.moveaxis(quat, -1, 0)), (0, 1), (-2, -1))

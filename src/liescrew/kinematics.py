@@ -12,6 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import inertia, se3
+from .so3 import quaternion_rotation  # also read from here by liescrew.floating
 
 Array = NDArray[np.float64]
 
@@ -34,25 +35,16 @@ def base_pose(robot, q: Array) -> Array | None:
     a fixed-base robot."""
     if not robot.floating:
         return None
-    from . import floating
-
-    return floating.base_pose(q[:, :7])
+    return se3.from_rp(np.moveaxis(quaternion_rotation(q[:, 3:7].T), -1, 0), q[:, :3])
 
 
 def body_poses(robot, q: Array) -> Array:
     """``(B, nq) -> (B, n, 4, 4)``: ``H_i^0(q) = H_{λ(i)}^0(q) · H_i^{λ(i)}(0) · exp(ŝ_i q_i)``, where the root's
-    ``H_λ^0`` is the free base's pose ``H_b^0`` for a floating robot (the identity for a fixed one)."""
-    Hb = base_pose(robot, q)
-    q = q if Hb is None else q[:, 7:]
-    B, n = q.shape
-    H = np.empty((B, n, 4, 4))
-    # exp(ŝ_i q_i) for all joints at once
-    E = se3.exp(robot.screw[None, :, :] * q[:, :, None])
-    for i in range(n):
-        p = robot.parent[i]
-        base = (robot.origin[i] if Hb is None else Hb @ robot.origin[i]) if p < 0 else H[:, p] @ robot.origin[i]
-        H[:, i] = base @ E[:, i]
-    return H
+    ``H_λ^0`` is the free base's pose ``H_b^0`` for a floating robot (the identity for a fixed one): the
+    batch-last recursion of :func:`world` (:func:`_compose`), batch first."""
+    qb, qj = split(robot, np.ascontiguousarray(np.asarray(q, dtype=float).T))
+    R, p, _ = _compose(robot, qj, None if qb is None else (quaternion_rotation(qb[3:7]), qb[:3]))
+    return se3.from_rp(np.moveaxis(R, -1, 0), np.moveaxis(p, -1, 0))
 
 
 def forward(robot, q: Array) -> Kinematics:
@@ -111,6 +103,7 @@ class JointConstants(NamedTuple):
     screw: Array  # (n, 6, 1) joint screws in their own frames
     roots: Array = np.zeros(0, dtype=np.int64)  # joints whose parent is the base (fixed or free)
     base: "BaseConstants | None" = None  # the free base's, for a floating robot
+    J: "Array | None" = None  # (n, 3, 3) the bodies' rotational inertias about their own origins
 
 
 class BaseConstants(NamedTuple):
@@ -127,11 +120,16 @@ class BaseConstants(NamedTuple):
 
 def _mass_data(I: Array) -> tuple[Array, Array, Array, Array, Array]:
     """``(m, m_inv, h, lam, U)`` of 6x6 body inertias ``(..., 6, 6)``: mass, 1/m, first moment, and the eigen-
-    decomposition of the rotational inertia about the centre of mass."""
+    decomposition of the rotational inertia about the centre of mass — ``None`` for an object array (a model whose
+    parameters are symbols, :mod:`liescrew.symbolic`): :func:`_world_inertia` then moves ``J`` by its parallel
+    axes, which is polynomial in the parameters."""
     from . import so3
 
     m = I[..., 5, 5].copy()
     h = so3.vee(I[..., :3, 3:])  # m c in the body frame
+    if I.dtype == object:  # symbols: no eigen-decomposition (the world inertia is moved by the parallel axes)
+        m_inv = np.array([0.0 if _is_zero(x) else 1.0 / x for x in m.reshape(-1)], dtype=object).reshape(m.shape)
+        return m, m_inv, h, None, None
     c = h / np.where(m > 0.0, m, 1.0)[..., None]
     C = so3.hat(c)
     Jc = I[..., :3, :3] + m[..., None, None] * (C @ C)  # J_c = J_o + m c̃ c̃ (J_o for a massless body)
@@ -141,6 +139,11 @@ def _mass_data(I: Array) -> tuple[Array, Array, Array, Array, Array]:
         lam, U = np.zeros(Jc.shape[:-1]), np.zeros(Jc.shape)
     m_inv = np.where(m > 0.0, 1.0 / np.where(m > 0.0, m, 1.0), 0.0)
     return m, m_inv, h, lam, U
+
+
+def _is_zero(x) -> bool:
+    """Whether an entry of an object array is the number 0 (a symbol never is)."""
+    return isinstance(x, (int, float, np.integer, np.floating)) and x == 0
 
 
 def joint_constants(robot) -> JointConstants:
@@ -164,13 +167,14 @@ def joint_constants(robot) -> JointConstants:
     base = None
     if robot.floating:
         mb, mb_inv, hb, lamb, Ub = _mass_data(np.asarray(robot.base_inertia))
+        mb, mb_inv = mb[()], mb_inv[()]  # the entries (a symbol is not a 0-d array)
         base = BaseConstants(m=np.full((1, 1), mb), m_inv=np.full((1, 1), mb_inv), h=hb, lam=lamb, U=Ub,
                              m_tot=np.full((1, 1), mb + m_sub[roots].sum()), inertia=np.asarray(robot.base_inertia))
     return JointConstants(
         prismatic=col(prismatic.astype(float)[:, None]), R0=col(R0), p0=col(p0),
         R0a=col(np.einsum("nij,nj->ni", R0, a)), K1=col(K1), K2=col(K2), m=col(m[:, None]),
         m_inv=col(m_inv[:, None]), m_sub=col(m_sub[:, None]), h=h, lam=lam, U=U, screw=col(robot.screw),
-        roots=roots, base=base,
+        roots=roots, base=base, J=robot.inertia[:, :3, :3],
     )
 
 
@@ -218,23 +222,24 @@ def base_acceleration(robot, qb: Array, ab: Array) -> Array:
     return np.concatenate([ab[:3], ab[3:] - np.einsum("jib,j->ib", Rb, robot.gravity)])
 
 
-def quaternion_rotation(quat: Array) -> Array:
-    """``(4, B) -> (3, 3, B)``: the rotation of the quaternion ``(w, x, y, z)``, of ``quat / |quat|`` (the
-    quadratic form divided by ``|quat|²``, so polynomial but for one division: traceable)."""
-    w, x, y, z = quat[0], quat[1], quat[2], quat[3]
-    s = 2.0 / (w * w + x * x + y * y + z * z)
-    R = np.empty((3, 3) + quat.shape[1:], dtype=quat.dtype)
-    R[0, 0], R[0, 1], R[0, 2] = 1.0 - s * (y * y + z * z), s * (x * y - w * z), s * (x * z + w * y)
-    R[1, 0], R[1, 1], R[1, 2] = s * (x * y + w * z), 1.0 - s * (x * x + z * z), s * (y * z - w * x)
-    R[2, 0], R[2, 1], R[2, 2] = s * (x * z - w * y), s * (y * z + w * x), 1.0 - s * (x * x + y * y)
-    return R
-
-
-def _world_inertia(R: Array, p: Array, m: Array, m_inv: Array, h_body: Array, lam: Array, U: Array):
+def _world_inertia(R: Array, p: Array, m: Array, m_inv: Array, h_body: Array, lam: Array | None, U: Array | None,
+                   J_body: Array):
     """A body's ``h = m c`` and ``J`` about the world origin from its pose ``(R, p)`` (``(..., 3, 3, B)``,
-    ``(..., 3, B)``): ``h = R h_body + m p``, ``J = R J_c Rᵀ + m (|c|² 1 − c cᵀ)``, ``R J_c Rᵀ = Σ_k λ_k (R u_k)(R u_k)ᵀ``."""
-    from .soa import diagonal, dot
+    ``(..., 3, B)``): ``h = R h_body + m p``, ``J = R J_c Rᵀ + m (|c|² 1 − c cᵀ)``, ``R J_c Rᵀ = Σ_k λ_k (R u_k)(R u_k)ᵀ``.
+    Without the eigen-decomposition (``lam`` ``None``: symbols), the parallel-axis move of the body's own
+    ``(m, h_body, J_body)`` (:func:`liescrew.soa.inertia_to_parent`), polynomial in them."""
+    from .soa import diagonal, dot, inertia_to_parent
 
+    if lam is None:
+        lead = R.shape[:-3]
+        B = R.shape[-1]
+        hb = np.broadcast_to(np.asarray(h_body)[..., None], lead + (3, B))
+        Jb = np.broadcast_to(np.asarray(J_body)[..., None], lead + (3, 3, B))
+        m = np.broadcast_to(m, lead + (1, 1))
+        if not lead:
+            return inertia_to_parent(R, p, m[0], hb, Jb)  # m (1,): an array, as the kernels' are
+        hJ = [inertia_to_parent(R[i], p[i], m[i, 0], hb[i], Jb[i]) for i in range(lead[0])]
+        return np.stack([h for h, _ in hJ]), np.stack([J for _, J in hJ])
     h = np.einsum("...ijb,...j->...ib", R, h_body) + m * p
     E = np.einsum("...ijb,...jc->...icb", R, U)  # R u_k, the eigen-axes in world axes
     J = np.einsum("...icb,...jcb->...ijb", E * lam[..., None, :, None], E)
@@ -258,7 +263,7 @@ def base_kinematics(robot, qb: Array, inertia: bool = True) -> BaseKinematics:
     S[3:, 3:] = cols  # Ad_{H_b} (0, e_k) = (0, R e_k)
     if not inertia:
         return BaseKinematics(R, p, S, k.m, np.einsum("ijb,j->ib", R, k.h) + k.m * p, None)
-    h, J = _world_inertia(R, p, k.m, k.m_inv, k.h, k.lam, k.U)
+    h, J = _world_inertia(R, p, k.m, k.m_inv, k.h, k.lam, k.U, np.asarray(k.inertia)[:3, :3])
     return BaseKinematics(R, p, S, k.m, h, J)
 
 
@@ -275,14 +280,13 @@ def local(robot, q: Array) -> tuple[Array, Array]:
     return R, p
 
 
-def world(robot, q: Array, inertia: bool = True) -> WorldKinematics:
-    """Forward kinematics for ``q`` of shape ``(nq, B)`` (batch last): ``H_i^0 = H_λ^0 H_i^λ(q)``, the root's
-    ``H_λ^0`` being the free base's pose for a floating robot (then ``base`` holds the base's quantities)."""
-    from .soa import cross, matmul
+def _compose(robot, q: Array, base: tuple[Array, Array] | None) -> tuple[Array, Array, Array]:
+    """The one forward-kinematics recursion, batch last: ``H_i^0 = H_λ^0 H_i^λ(q)`` for the joints' ``q``
+    ``(n, B)``, from the root's parent ``base = (R_b, p_b)`` (a free base's pose; ``None``: the fixed world).
+    Returns ``R`` (n, 3, 3, B), ``p`` (n, 3, B) and each joint's axis in world axes (n, 3, B)."""
+    from .soa import matmul
 
     k = robot.constants
-    qb, q = split(robot, q)
-    base = None if qb is None else base_kinematics(robot, qb, inertia)
     n, B = q.shape
     Rl, pl = local(robot, q)
     R = np.empty((n, 3, 3, B), dtype=q.dtype)
@@ -293,10 +297,22 @@ def world(robot, q: Array, inertia: bool = True) -> WorldKinematics:
         if lam < 0 and base is None:
             R[i], p[i], axis[i] = Rl[i], pl[i], k.R0a[i]
         else:
-            Rp, pp = (base.R, base.p) if lam < 0 else (R[lam], p[lam])  # the free base is the root's parent
+            Rp, pp = base if lam < 0 else (R[lam], p[lam])  # the free base is the root's parent
             R[i] = matmul(Rp, Rl[i])
             p[i] = pp + np.einsum("ijb,jb->ib", Rp, pl[i])
             axis[i] = np.einsum("ijb,j->ib", Rp, k.R0a[i, :, 0])
+    return R, p, axis
+
+
+def world(robot, q: Array, inertia: bool = True) -> WorldKinematics:
+    """Forward kinematics for ``q`` of shape ``(nq, B)`` (batch last): ``H_i^0 = H_λ^0 H_i^λ(q)``, the root's
+    ``H_λ^0`` being the free base's pose for a floating robot (then ``base`` holds the base's quantities)."""
+    from .soa import cross
+
+    k = robot.constants
+    qb, q = split(robot, q)
+    base = None if qb is None else base_kinematics(robot, qb, inertia)
+    R, p, axis = _compose(robot, q, None if base is None else (base.R, base.p))
     # joint twists T_i: revolute (ω, p × ω), a line through the joint origin; prismatic (0, a)
     if robot.has_prismatic:
         rev = 1.0 - k.prismatic
@@ -305,7 +321,15 @@ def world(robot, q: Array, inertia: bool = True) -> WorldKinematics:
         S = np.concatenate([axis, cross(p, axis)], axis=1)
     # the bodies' inertias about the world origin, from the rotational inertia J_c at the centre of mass c
     if inertia:
-        h, J = _world_inertia(R, p, k.m, k.m_inv, k.h, k.lam, k.U)
+        h, J = _world_inertia(R, p, k.m, k.m_inv, k.h, k.lam, k.U, k.J)
     else:
         h, J = np.einsum("nijb,nj->nib", R, k.h) + k.m * p, None
     return WorldKinematics(R, p, S, k.m, h, J, base)
+
+
+def potential(robot, q: Array) -> Array:
+    """``P(q) = −Σ_i m_i g⃗ · p_{c_i}^0 = −g⃗ · Σ_i h_i^0`` (the bodies' first moments about the world origin, a free
+    base's included), ``(nq, B) -> (B,)`` (batch last)."""
+    kin = world(robot, q, inertia=False)
+    hT = kin.h.sum(axis=0) if kin.base is None else kin.h.sum(axis=0) + kin.base.h
+    return -np.einsum("j,jb->b", robot.gravity, hT)

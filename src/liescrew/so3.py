@@ -9,11 +9,15 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from . import soa  # the component formulas, batch last: the batch-first functions here add a batch axis of 1
+
 Array = NDArray[np.float64]
 
 def as_array(x: ArrayLike, tail: tuple[int, ...], where: str) -> Array:
-    """``x`` as a float array whose last axes are ``tail``, else a ``ValueError`` naming ``where`` and the shape."""
-    a = np.asarray(x, dtype=float)
+    """``x`` as a float array whose last axes are ``tail``, else a ``ValueError`` naming ``where`` and the shape.
+    An object array (entries that are symbols: tracer nodes, SymPy expressions) stays one."""
+    a = np.asarray(x)
+    a = a if a.dtype == object else np.asarray(a, dtype=float)
     if a.shape[a.ndim - len(tail):] != tail or a.ndim < len(tail):
         want = ", ".join(map(str, tail))
         raise ValueError(f"{where} must have shape (..., {want}), got {a.shape}")
@@ -25,29 +29,22 @@ _SMALL = 1e-4  # below this angle the Taylor series (to the term shown) are exac
 
 def hat(w: ArrayLike) -> Array:
     """``(..., 3) -> (..., 3, 3)``: the skew matrix ``w̃`` with ``w̃ y = w × y``."""
-    w = as_array(w, (3,), "so3.hat: w")
-    W = np.zeros(w.shape[:-1] + (3, 3))
-    W[..., 0, 1], W[..., 0, 2] = -w[..., 2], w[..., 1]
-    W[..., 1, 0], W[..., 1, 2] = w[..., 2], -w[..., 0]
-    W[..., 2, 0], W[..., 2, 1] = -w[..., 1], w[..., 0]
-    return W
+    return soa.hat(as_array(w, (3,), "so3.hat: w")[..., None])[..., 0]  # one definition, batch last
 
 
 def cross(a: ArrayLike, b: ArrayLike) -> Array:
     """``(..., 3), (..., 3) -> (..., 3)``: ``a × b`` (component-wise: ``np.cross`` is slow on small arrays)."""
     a = as_array(a, (3,), "so3.cross: a")
     b = as_array(b, (3,), "so3.cross: b")
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+    return soa.cross(a[..., None], b[..., None])[..., 0]
 
 
 def vee(W: ArrayLike) -> Array:
     """``(..., 3, 3) -> (..., 3)``: inverse of :func:`hat` (of the skew part of ``W``)."""
     W = as_array(W, (3, 3), "so3.vee: W")
-    return 0.5 * np.stack(
+    return np.stack(  # "/ 2": exact on SymPy rationals, the same float as 0.5 ·
         [W[..., 2, 1] - W[..., 1, 2], W[..., 0, 2] - W[..., 2, 0], W[..., 1, 0] - W[..., 0, 1]], axis=-1
-    )
+    ) / 2
 
 
 def _angle(w: Array) -> tuple[Array, Array]:
@@ -113,3 +110,16 @@ def log(R: ArrayLike) -> Array:
     sign = np.where(np.einsum("...i,...i->...", axis, s_vec) < 0.0, -1.0, 1.0)
     w_sym = (sign * theta)[..., None] * axis
     return np.where((cos_t < 0.0)[..., None], w_sym, w_skew)
+
+
+def quaternion_rotation(quat: Array) -> Array:
+    """``(4, ...) -> (3, 3, ...)``, components first (batch-last kernels, tracer nodes, SymPy entries): the
+    rotation of the quaternion ``(w, x, y, z)``, of ``quat / |quat|`` (the quadratic form divided by ``|quat|²``,
+    so polynomial but for one division: traceable). Batch-first: :func:`liescrew.floating.quaternion_to_rotation`."""
+    w, x, y, z = quat[0], quat[1], quat[2], quat[3]
+    s = 2 / (w * w + x * x + y * y + z * z)  # integer literals: exact on SymPy rationals
+    R = np.empty((3, 3) + quat.shape[1:], dtype=quat.dtype)
+    R[0, 0], R[0, 1], R[0, 2] = 1 - s * (y * y + z * z), s * (x * y - w * z), s * (x * z + w * y)
+    R[1, 0], R[1, 1], R[1, 2] = s * (x * y + w * z), 1 - s * (x * x + z * z), s * (y * z - w * x)
+    R[2, 0], R[2, 1], R[2, 2] = s * (x * z - w * y), s * (y * z + w * x), 1 - s * (x * x + y * y)
+    return R
