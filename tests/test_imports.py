@@ -14,14 +14,8 @@ from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parents[1] / "src" / "liescrew"
 
-# (importer, imported) edges that close today's cycles (issue 19 rewrites model.py, mimic.py, compiled.py's
-# callers; the package's __init__ imports model and sweep): each goes from a lower layer up to the facade
-KNOWN: set[tuple[str, str]] = {
-    ("liescrew.compiled", "liescrew.model"),  # compiled._python/_numba: model.PIVOT_RTOL
-    ("liescrew.mimic", "liescrew.model"),  # mimic: model._check_pivots, model._cholesky_solve
-    ("liescrew.compiled", "liescrew"),  # compiled.model_hash: `from . import __version__`
-    ("liescrew.sweep", "liescrew"),  # sweep: `from . import __version__`
-}
+# (importer, imported) edges that close a cycle and are waiting to be fixed: none now
+KNOWN: set[tuple[str, str]] = set()
 
 
 def module_name(path: Path) -> str:

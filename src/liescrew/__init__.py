@@ -5,10 +5,10 @@ Twists are angular first ``(ω, v)``, wrenches moment first ``(m, f)``, as in th
 
 from . import inertia, se3, so3
 from . import mimic as mimic  # registers MimicRobot for Robot.from_urdf(..., mimic=True)
+from ._version import __version__ as __version__
 from .errors import BackendError, BackendWarning, CacheWarning, URDFError, URDFWarning
 from .model import Robot
 from .sweep import sweep
 
 __all__ = ["BackendError", "BackendWarning", "CacheWarning", "Robot", "URDFError", "URDFWarning", "inertia", "se3",
            "so3", "sweep"]
-__version__ = "0.1.0"

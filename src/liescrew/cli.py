@@ -847,7 +847,7 @@ _UNITS = ("units: SI — angles in rad (degrees with --deg where offered), lengt
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from . import __version__
+    from ._version import __version__
 
     parser = _Parser(
         prog="liescrew",

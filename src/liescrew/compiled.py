@@ -218,7 +218,7 @@ def _kernels_source() -> bytes:
 def model_hash(robot) -> str:
     """A hash of everything the generated code depends on: the model's arrays and names, liescrew's version and
     the source of the kernels it is traced from."""
-    from . import __version__
+    from ._version import __version__
 
     h = hashlib.sha256(f"liescrew {__version__} format {FORMAT}\n".encode())
     h.update(_kernels_source())

@@ -33,9 +33,9 @@ from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
-from . import se3
+from . import batch, se3
 from .jacobian import link_frame
 from .taskspace import (
     Tree,
@@ -222,3 +222,42 @@ def impulse_dynamics(robot, q: Array, qd: Array, contacts: Sequence[Contact], re
     (MJ,) = _mass_solve(robot, q, np.swapaxes(J, 1, 2))
     imp = psd_solve(J @ MJ, -(1.0 + restitution) * np.einsum("bij,bj->bi", J, qd), rtol)  # (J M⁻¹ Jᵀ) Π = −(1+e) J q̇⁻
     return qd + np.einsum("bij,bj->bi", MJ, imp), imp
+
+
+class ContactMethods:
+    """The contact methods of :class:`liescrew.Robot` (a mixin, as :class:`liescrew.taskspace.TaskSpaceMethods`):
+    each checks its arguments here and runs the functions above over the batch."""
+
+    def constrained_forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, contacts,
+                                     baumgarte: tuple[float, float] = (0.0, 0.0),
+                                     rtol: float | None = None) -> tuple[Array, Array]:
+        """``(q̈, λ)`` under rigid contacts, ``(..., nv)`` and ``(..., m)``: see
+        :func:`liescrew.contacts.constrained_forward_dynamics` (``contacts``: ``(link, "point" | "frame", frame[,
+        reference])``, ``λ`` the contact forces in each contact's frame, stacked)."""
+        cs = parse(self, contacts)
+        kp, kd = check_baumgarte(baumgarte, cs)
+        rtol = check_rtol(rtol)
+        m = rows(cs)
+        lead, flat = self._states(q=q, qd=qd, tau=tau)
+
+        def kernel(q, qd, tau):
+            a, lam = constrained_forward_dynamics(self, q, qd, tau, cs, (kp, kd), rtol)
+            return np.concatenate([a, lam], axis=1)
+        out = batch.run(kernel, lead, flat, (self.nv + m,), chunk=self._task_chunk())
+        return out[..., : self.nv], out[..., self.nv :]
+
+    def impulse_dynamics(self, q: ArrayLike, qd: ArrayLike, contacts, restitution: float = 0.0,
+                         rtol: float | None = None) -> tuple[Array, Array]:
+        """``(q̇⁺, Π)`` after an impact on ``contacts``, ``(..., nv)`` and ``(..., m)``: see
+        :func:`liescrew.contacts.impulse_dynamics`."""
+        cs = parse(self, contacts)
+        e = check_restitution(restitution)
+        rtol = check_rtol(rtol)
+        m = rows(cs)
+        lead, flat = self._states(q=q, qd=qd)
+
+        def kernel(q, qd):
+            v, imp = impulse_dynamics(self, q, qd, cs, e, rtol)
+            return np.concatenate([v, imp], axis=1)
+        out = batch.run(kernel, lead, flat, (self.nv + m,), chunk=self._task_chunk())
+        return out[..., : self.nv], out[..., self.nv :]

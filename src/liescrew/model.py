@@ -27,6 +27,7 @@ from .checks import closest as _closest
 from .checks import number as _finite_number
 from .checks import per_joint as _per_joint
 from .checks import vector as _finite_vector
+from .contacts import ContactMethods
 from .policy import governed
 from .space import PIVOT_RTOL, FixedSpace, FloatingSpace  # noqa: F401 (PIVOT_RTOL: liescrew.model's name for it)
 from .taskspace import TaskSpaceMethods
@@ -48,7 +49,7 @@ def _declines(*states) -> None:
 
 @governed
 @dataclass(frozen=True, eq=False)
-class Robot(TaskSpaceMethods):
+class Robot(TaskSpaceMethods, ContactMethods):
     """A kinematic tree of 1-DoF joints (revolute, continuous, prismatic), fixed to the world at its root link,
     or, with ``floating=True``, hanging from a free root body (``base_inertia``, see :mod:`liescrew.floating`).
 

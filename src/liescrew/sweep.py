@@ -402,7 +402,7 @@ def _fingerprint(arrays: Mapping) -> str:
 
 # ---------------------------------------------------------------------------------------------- the store
 def _attrs(robot: Robot, plan: _Plan, levels: Sequence[float], given_print: str | None) -> dict:
-    from . import __version__
+    from ._version import __version__
 
     sweep = {"format": FORMAT, "samples": plan.total, "chunk": plan.chunk, "terms": list(plan.terms),
              "states": list(plan.states), "reduce": list(plan.reduce), "quantiles": list(levels),
