@@ -96,7 +96,7 @@ def test_physically_consistent_fit(arm3r):
     assert cons.physical and cons.problems == free.problems  # reports the unconstrained estimate's problems
     assert cons.relative_error < 1.01 * free.relative_error
     pi = cons.pi.reshape(-1, 10)
-    assert identify._problems(arm3r, cons.pi, rtol=1e-9) == []
+    assert identify._problems(arm3r, cons.pi) == []  # the one consistency test (liescrew.consistency)
     assert np.all(pi[:, 0] > 0)
     new = cons.robot()  # accepted by the loader's checks
     assert relative_error(new.inverse_dynamics(d.q, d.qd, d.qdd), cons.prediction) < 1e-10

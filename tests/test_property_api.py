@@ -8,10 +8,8 @@ zero, huge, the wrong length, the wrong type, a list where a mapping belongs —
 
 never anything else, and never a hang (each call under a 120 s alarm: a hang, not a slow machine).
 
-Pending (left out of the strategies, each with the call that fails, for the owners of model.py / mimic.py /
-batch.py / floating.py; see the report of issue 24): ``PENDING`` below lists them; each is kept in this file as
-``test_pending_calls_break_the_property``, an ``xfail`` that shows (XPASS) once it is fixed — never a silent
-skip.
+Every Robot method drawn here is drawn with every kind of state, non-numeric ones included (the state policy,
+``liescrew.policy``), and the derivatives with the wrenches and smoothing of what they differentiate.
 """
 
 from __future__ import annotations
@@ -23,7 +21,6 @@ import warnings
 from contextlib import contextmanager
 
 import numpy as np
-import pytest
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
@@ -143,56 +140,15 @@ def judge(call, reference, names: tuple[str, ...], states: dict, invalid: bool =
 
 
 # ---------------------------------------------------------------------------------------------- the Robot
-# Calls that break the property today, in model.py (issue 19's agent owns it): each is left out of the draws
-# below — non-numeric states are drawn only for issue 24's surfaces, kinetic_energy and
-# inverse_dynamics_derivatives not at all — and kept here as a check that must fail until fixed.
-PENDING: dict[str, tuple] = {
-    # a state that is not numbers ends in NumPy's message, without the argument's name
-    "non-numeric state (mass_matrix, coriolis_matrix, gravity_vector, potential_energy, inverse_dynamics, "
-    "forward_dynamics, jacobian, link_pose, friction_torque)": (
-        lambda: judge(lambda: ARM.mass_matrix("abc"), None, ("q",), {"q": ("abc", "wrong")}),
-        "ValueError: could not convert string to float: 'abc'"),
-    # a 1-value qd is broadcast to every joint; other wrong shapes end in einsum's message
-    "kinetic_energy(q, qd) with a 1-value qd": (
-        lambda: judge(lambda: ARM.kinetic_energy(np.full(N, 1e6), np.zeros(1)), None, ("q", "qd"),
-                      {"q": (np.full(N, 1e6), "valid"), "qd": (np.zeros(1), "wrong")}),
-        "returns a number"),
-    "kinetic_energy(q (2, 3), qd=None)": (
-        lambda: judge(lambda: ARM.kinetic_energy(np.zeros((2, N)), None), None, ("q", "qd"),
-                      {"q": (np.zeros((2, N)), "valid"), "qd": (None, "wrong")}),
-        "ValueError: einstein sum subscripts string contains too many subscripts for operand 0"),
-    "kinetic_energy(q (2, 3), qd (2,))": (
-        lambda: judge(lambda: ARM.kinetic_energy(np.zeros((2, N)), np.zeros(2)), None, ("q", "qd"),
-                      {"q": (np.zeros((2, N)), "valid"), "qd": (np.zeros(2), "wrong")}),
-        "ValueError: operands could not be broadcast together with remapped shapes"),
-    # the derivatives skip the checks of what they differentiate
-    "inverse_dynamics_derivatives(friction=True, friction_smoothing=0.0)": (
-        lambda: judge(lambda: ARM.inverse_dynamics_derivatives(np.zeros(N), np.zeros(N), np.zeros(N), friction=True,
-                                                               friction_smoothing=0.0),
-                      None, ("friction_smoothing",), {}, invalid=True),
-        "accepted (external_torque refuses it)"),
-    "inverse_dynamics_derivatives(wrenches=[('link3', W)])": (
-        lambda: judge(lambda: ARM.inverse_dynamics_derivatives(np.zeros(N), np.zeros(N), np.zeros(N),
-                                                               wrenches=[("link3", np.zeros(6))]),
-                      None, ("wrenches",), {}),
-        "AttributeError: 'list' object has no attribute 'items'"),
-    "inverse_dynamics_derivatives(wrenches={'link3': 'abc'})": (
-        lambda: judge(lambda: ARM.inverse_dynamics_derivatives(np.zeros(N), np.zeros(N), np.zeros(N),
-                                                               wrenches={"link3": "abc"}),
-                      None, ("wrenches", "link3"), {}),
-        "ValueError: could not convert string to float: 'abc'"),
-}
-
-
 @SETTINGS
-@given(q=state(numeric_only=True), qd=state(numeric_only=True), qdd=state(numeric_only=True))
+@given(q=state(), qd=state(), qdd=state())
 def test_state_methods(q, qd, qdd):
     for method, args, names in [
         ("mass_matrix", (q,), ("q",)), ("gravity_vector", (q,), ("q",)), ("potential_energy", (q,), ("q",)),
-        ("coriolis_matrix", (q, qd), ("q", "qd")),
+        ("coriolis_matrix", (q, qd), ("q", "qd")), ("kinetic_energy", (q, qd), ("q", "qd")),
         ("inverse_dynamics", (q, qd, qdd), ("q", "qd", "qdd")),
         ("forward_dynamics", (q, qd, qdd), ("q", "qd", "tau")),
-    ]:  # kinetic_energy: PENDING
+    ]:
         values = tuple(a[0] for a in args)
         states = dict(zip(names, args))
         judge(lambda: getattr(ARM, method)(*values), lambda: getattr(GENERIC, method)(*values),
@@ -224,7 +180,11 @@ def test_external_torque(q, qd, wrenches, smoothing):
     judge(lambda: ARM.external_torque(q[0], qd[0], **kw), lambda: GENERIC.external_torque(q[0], qd[0], **kw),
           ("q", "qd", "wrenches", "friction_smoothing", "link", "lnk3", "link3", "wrench"),
           {"q": q, "qd": qd}, invalid=not (w_ok and s_ok))
-    # inverse_dynamics_derivatives: PENDING (skips these checks)
+    # the derivatives run the checks of what they differentiate
+    judge(lambda: ARM.inverse_dynamics_derivatives(q[0], qd[0], qd[0], **kw),
+          lambda: GENERIC.inverse_dynamics_derivatives(q[0], qd[0], qd[0], **kw),
+          ("q", "qd", "qdd", "wrenches", "friction_smoothing", "link", "lnk3", "link3", "wrench"),
+          {"q": q, "qd": qd, "qdd": qd}, invalid=not (w_ok and s_ok))
 
 
 @SETTINGS
@@ -368,12 +328,3 @@ def test_checks_return_canonical_values_or_name_the_argument(value):
         assert isinstance(out, (int, float)) and math.isfinite(out)
 
 
-@pytest.mark.xfail(strict=False, reason="model.py's bugs listed in PENDING (reported in issue 24); an XPASS means "
-                   "the call now keeps the property: move it back into the draws and delete its entry")
-@pytest.mark.parametrize("name", list(PENDING))
-def test_pending_calls_break_the_property(name):
-    """Each PENDING call, run through the property's own judge: it fails (xfail) while model.py's bug is there.
-    Against this branch's base (118b4c9) every entry fails; main's newer model.py (issue 19) already fixes all but
-    the kinetic_energy ones, which then show as XPASS."""
-    call, what = PENDING[name]
-    call()

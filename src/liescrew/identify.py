@@ -504,7 +504,7 @@ def _consistent_completion(robot: Robot, base: BaseParameters, est: Array, prior
     start = _distribute(base, est, prior)
     pi = _physical_fit(robot, base.matrix, est, prior, 1e-6, start)
     gap = float(np.abs(base.of(pi) - est).max() / max(1.0, float(np.abs(est).max())))
-    if gap > 1e-9 or _problems(robot, pi, rtol=1e-9):
+    if gap > 1e-9 or _problems(robot, pi):
         return None
     return pi
 

@@ -73,7 +73,7 @@ def _wrap(name: str, fn: Callable, names: tuple[str, ...], shortcut: bool) -> Ca
 def as_state(x: Any, name: str, space) -> np.ndarray:
     """``x`` as a float array of shape ``(..., size)`` of state ``name``, else ``TypeError``/``ValueError``."""
     size = space.size(name)
-    if isinstance(x, (str, bytes)) or np.iscomplexobj(x):
+    if x is None or isinstance(x, (str, bytes)) or np.iscomplexobj(x):
         raise TypeError(f"{name} must be real numbers of shape (..., {size}), got {type(x).__name__}")
     try:
         a = np.asarray(x, dtype=float)
@@ -103,8 +103,9 @@ def apply(robot, fn: Callable, sig: inspect.Signature, names: tuple[str, ...], a
     """Runs ``fn(robot, *args, **kwargs)`` under the state policy (module docstring)."""
     bound = sig.bind(robot, *args, **kwargs)
     space = robot.space
-    xs = {n: as_state(bound.arguments[n], n, space) for n in names
-          if n in bound.arguments and bound.arguments[n] is not None}
+    # a state given None is absent only where None is its default (an optional state); else it is refused
+    xs = {n: as_state(bound.arguments[n], n, space) for n in names if n in bound.arguments
+          and not (bound.arguments[n] is None and sig.parameters[n].default is None)}
     try:
         lead = np.broadcast_shapes(*(x.shape[:-1] for x in xs.values()))
     except ValueError:

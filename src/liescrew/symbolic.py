@@ -64,7 +64,7 @@ class _Model:
         self.params: list[tuple[int, sp.Symbol, float, str]] = []
         self.columns: dict = {}  # a symbol of the ten-parameter form -> its column of Robot.regressor
         for a in ("name", "joint_names", "joint_types", "parent", "screw", "floating", "ancestor", "ancestors",
-                  "dof", "nq", "nv", "has_prismatic"):
+                  "dof", "nq", "nv", "has_prismatic", "armature"):
             setattr(self, a, getattr(robot, a))
         ten = "parameters" in kinds
         bodies = ([robot.base_inertia] if robot.floating else []) + list(robot.inertia)
