@@ -13,6 +13,7 @@ from . import checks
 from . import floating as _floating
 from . import robots as robot_files
 from . import validate as V
+from .compiled import BACKENDS  # the one backend table: what --backend accepts everywhere
 from .errors import URDFError, URDFWarning
 
 if TYPE_CHECKING:
@@ -84,7 +85,6 @@ def _steps(args, what: str = "--t") -> None:
                          "add --yes to run it anyway")
 
 
-BACKENDS = ("generic", "compiled", "numba")
 
 
 def _urdf_path(text: str) -> str:
@@ -880,7 +880,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--samples", type=int, default=20, help="random states per robot (default 20)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--tolerance", type=float, default=V.TOLERANCE, help="relative tolerance (default 1e-9)")
-    p.add_argument("--backend", choices=("generic", "compiled", "numba"), default="compiled",
+    p.add_argument("--backend", choices=BACKENDS, default="compiled",
                    help="what runs the recursive terms (default compiled: generated code, no numba compile wait)")
     p.add_argument("--floating", action="store_true", help="load the root link as a free body and compare with "
                    "Pinocchio's JointModelFreeFlyer")
@@ -904,7 +904,7 @@ def build_parser() -> argparse.ArgumentParser:
                        "compiles it, so that the first call does not wait. --python writes one standalone module "
                        "instead (NumPy and math only). Example: liescrew compile robots/3r.urdf --python arm.py")
     p.add_argument("urdf", help=URDF_HELP)
-    p.add_argument("--backend", choices=("compiled", "numba"), help="default: numba where installed")
+    p.add_argument("--backend", choices=[b for b in BACKENDS if b != "generic"], help="default: numba where installed")
     p.add_argument("--python", metavar="OUT.py", help="write a standalone module instead")
     p.add_argument("--floating", action="store_true", help="the root link is a free body (floating base)")
     p.add_argument("--mimic", action="store_true", help="<mimic> joints follow their joint (fewer coordinates)")
