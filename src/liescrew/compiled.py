@@ -118,6 +118,28 @@ KERNELS: dict[str, tuple[Callable, tuple[str, ...]]] = {
 }
 
 
+# The backend table: the public Robot method that each generated kernel answers, with its one-configuration
+# shortcut (liescrew.policy), on every backend but "generic"
+METHODS = {"mass_matrix": "crba", "coriolis_matrix": "coriolis", "gravity_vector": "gravity",
+           "inverse_dynamics": "rnea", "forward_dynamics": "aba"}
+FAST = tuple(METHODS.values())
+# ... and where a kernel goes when a backend cannot run it (the program is above its size limit, a constant
+# division by zero): numba to the compiled code, that to the generic kernels (None)
+FALLBACK: dict[str, str | None] = {"numba": "compiled", "compiled": None, "generic": None}
+
+
+def kernel(robot, name: str) -> Kernel | None:
+    """The generated kernel ``name`` that serves ``robot`` on its backend, down the :data:`FALLBACK` chain, or
+    ``None``: the generic kernels."""
+    backend: str | None = robot.backend
+    while backend is not None and backend != "generic":
+        k = robot._compiled.get(robot, name, backend)
+        if k is not None:
+            return k
+        backend = FALLBACK[backend]
+    return None
+
+
 def kernels_for(robot) -> tuple[str, ...]:
     """The kernels a robot has: every one, fixed base or floating."""
     return tuple(KERNELS)
@@ -1057,11 +1079,6 @@ def _healing(dispatcher, path: Path | None) -> Callable:
     return call
 
 
-# The backend table: the public Robot method that each generated kernel answers, with its one-configuration
-# shortcut (liescrew.policy), on every backend but "generic"
-METHODS = {"mass_matrix": "crba", "coriolis_matrix": "coriolis", "gravity_vector": "gravity",
-           "inverse_dynamics": "rnea", "forward_dynamics": "aba"}
-FAST = tuple(METHODS.values())
 
 
 def out_shape(robot, name: str) -> tuple[int, ...]:

@@ -623,13 +623,8 @@ class Robot(TaskSpaceMethods, ContactMethods):
     # ------------------------------------------------------------------ the recursive kernels, on every backend
     def _kernel(self, name: str) -> "_compiled.Kernel | None":
         """The generated kernel for this robot's backend, or ``None`` for the generic path (also where the robot
-        is too large to generate: numba falls back to the compiled code, that to the generic kernels)."""
-        if self.backend == "generic":
-            return None
-        k = self._compiled.get(self, name, self.backend)
-        if k is None and self.backend == "numba":
-            k = self._compiled.get(self, name, "compiled")
-        return k
+        is too large to generate: :data:`liescrew.compiled.FALLBACK`)."""
+        return _compiled.kernel(self, name)
 
     def _fast(self, name: str) -> Callable:
         """The one-configuration shortcut of kernel ``name`` (:attr:`liescrew.compiled.Kernel.fast`: the generated
