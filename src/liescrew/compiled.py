@@ -37,7 +37,7 @@ import numpy as np
 
 from . import aba, codegen, coriolis, crba, derivatives, rnea
 
-BACKENDS = ("generic", "compiled", "numba")
+BACKENDS = ("generic", "compiled", "numba", "jax")
 FORMAT = 4  # bump when the generated code changes shape: old cache entries are then never read
 MAX_OPS = 400_000  # above this, tracing and Python's compiler take longer than the generic path saves
 # numba compiles 1.3-2 ms per generated line here (Panda's derivatives, 8,028 lines: 9-12 s; Solo-12's ABA, 7,864:
@@ -117,6 +117,8 @@ def check_backend(backend: str, what: str = "backend") -> str:
         raise ValueError(f"{what} must be one of {', '.join(map(repr, BACKENDS))}, got {backend!r}")
     if backend == "numba" and not numba_available():
         raise ValueError(f'{what}="numba" needs numba: pip install -e ".[fast]" (or use "compiled")')
+    if backend == "jax" and importlib.util.find_spec("jax") is None:
+        raise ValueError(f'{what}="jax" needs JAX: pip install -e ".[jax]" (or use "compiled")')
     return backend
 
 
@@ -176,7 +178,7 @@ class Kernel:
         if self.batch is None or B < 1:
             return False
         b = equal_chunk(B, self.chunk)  # the configurations per chunk of ``batch``
-        return (self.how == "numba" or b >= ROWS_MIN_CHUNK
+        return (self.how in ("numba", "jax") or b >= ROWS_MIN_CHUNK
                 or self.ops / self.bodies * (100 / b) ** 0.25 <= ROWS_LINES_PER_BODY[self.name])
 
 
@@ -216,6 +218,10 @@ class Compiled:
             return None
         if ops > MAX_OPS or (backend == "numba" and ops > MAX_NUMBA_OPS):
             return None
+        if backend == "jax":  # the same module's straight-line code on jax.numpy, jit-compiled (liescrew.jaxgen)
+            from . import jaxgen
+
+            return jaxgen.robot_kernel(robot, name, path, ops, n_out)
         mod = _import(path)
         if backend == "numba":
             single, batch, fast = _numba(mod, name, n_out, robot)

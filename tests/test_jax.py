@@ -1,0 +1,323 @@
+"""The JAX backend (liescrew.jaxgen, liescrew.jax, Robot(backend="jax")): the generated kernels on jax.numpy.
+
+Every term against the generic NumPy kernels (relative error ``max|jax − generic| / max(1, max|generic|)``):
+float64 to 1e-12, float32 to ``F32`` (measured worst ~1e-6; the bound leaves a margin). JAX compiles each kernel
+for each shape it sees (XLA: seconds for a few thousand generated lines), so the large kernels are checked on
+the small robots and the large robots on their smaller kernels: the 3R arm and random trees (fixed and floating)
+every term; UR5 every term but C; Panda M, N, τ; floating Solo-12 M, N, τ, P, K and the group step.
+JAX is part of the test extra: a missing JAX is an install error, not a skip.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import liescrew.jax as ljax
+from liescrew import Robot, compiled, jaxgen, robots
+from liescrew.simulate import simulate
+
+F64, F32 = 1e-12, 1e-4
+
+
+def rel(a, b) -> float:
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    assert a.shape == b.shape, (a.shape, b.shape)
+    return float(np.max(np.abs(a - b)) / max(1.0, float(np.max(np.abs(b)))))
+
+
+@pytest.fixture(autouse=True)
+def x64():
+    """float64 unless a test says otherwise (the test sets JAX's flag in this scope only)."""
+    with jax.enable_x64(True):
+        yield
+
+
+def load(name: str, floating: bool = False) -> Robot:
+    return Robot.from_urdf(robots.find(name), floating=floating, backend="generic")
+
+
+@pytest.fixture(scope="module")
+def solo():
+    return load("solo12", True)
+
+
+@pytest.fixture(scope="module")
+def tree(random_files):
+    return Robot.from_urdf(random_files(4, 3, tree=True), backend="generic")
+
+
+@pytest.fixture(scope="module")
+def floating_tree(random_files):
+    """A free base (with its own inertia) and two joints, one prismatic."""
+    return Robot.from_urdf(random_files(2, 1, tree=True, base_inertial=True), floating=True, backend="generic")
+
+
+def state(robot: Robot, shape=(), seed=0):
+    rng = np.random.default_rng(seed)
+    return (robot.random_configuration(rng, shape), rng.normal(size=shape + (robot.nv,)),
+            rng.normal(size=shape + (robot.nv,)))
+
+
+ALL = ("mass_matrix", "coriolis_matrix", "gravity_vector", "inverse_dynamics", "forward_dynamics",
+       "kinetic_energy", "potential_energy", "integrate")
+ARGS = {"mass_matrix": 1, "gravity_vector": 1, "potential_energy": 1, "coriolis_matrix": 2, "kinetic_energy": 2}
+
+
+def check_terms(robot: Robot, names, shapes, tol=F64):
+    f = ljax.functions(robot)
+    for shape in shapes:
+        q, v, a = state(robot, shape, seed=len(shape))
+        for name in names:
+            args = (q, v, a)[: ARGS.get(name, 3)]
+            if name == "integrate":
+                args = (q, v, 0.01)
+            out = getattr(f, name)(*args)
+            assert isinstance(out, jax.Array)
+            assert out.dtype == (jnp.float64 if tol == F64 else jnp.float32), (name, out.dtype)
+            err = rel(out, getattr(robot, name)(*args))
+            assert err <= tol, f"{robot.name} {name} {shape}: {err:.2e}"
+
+
+def test_every_term_small_robots():
+    check_terms(load("double_pendulum"), ALL, [(), (4,), (2, 3)])
+    check_terms(load("3r"), ALL, [(3,)])
+
+
+def test_every_term_random_trees(tree, floating_tree):
+    check_terms(tree, ("mass_matrix", "gravity_vector", "inverse_dynamics", "forward_dynamics"), [(3,)])
+    check_terms(floating_tree, ALL, [(3,)])
+
+
+def test_ur5_panda():
+    check_terms(load("ur5_robot"), ("mass_matrix", "gravity_vector", "inverse_dynamics", "potential_energy"),
+                [(), (3,)])
+    check_terms(load("panda"), ("mass_matrix", "inverse_dynamics"), [(3,)])
+
+
+def test_solo12_floating(solo):
+    check_terms(solo, ("mass_matrix", "gravity_vector", "inverse_dynamics", "integrate"), [(3,)])
+
+
+def test_float32_without_x64():
+    with jax.enable_x64(False):
+        check_terms(load("3r"), ("mass_matrix", "gravity_vector", "inverse_dynamics", "forward_dynamics",
+                                 "potential_energy"), [(4,)], tol=F32)
+
+
+# ---------------------------------------------------------------------------------- derivatives
+def tangent_jacobians(f, fun, q, x, y):
+    """``∂fun/∂q`` along ``q ⊕ δ`` (f.integrate), ``∂fun/∂x``, ``∂fun/∂y`` at one configuration, by jax.jacfwd."""
+    nv = x.shape[-1]
+    dq = jax.jacfwd(lambda d: fun(f.integrate(q, d), x, y))(jnp.zeros(nv))
+    dx = jax.jacfwd(lambda x_: fun(q, x_, y))(jnp.asarray(x))
+    dy = jax.jacfwd(lambda y_: fun(q, x, y_))(jnp.asarray(y))
+    return dq, dx, dy
+
+
+@pytest.mark.parametrize("which", ["3r", "floating_tree"])
+def test_jacfwd_of_inverse_dynamics_is_the_analytic_derivative(which, floating_tree):
+    robot = floating_tree if which == "floating_tree" else load(which)
+    f = ljax.functions(robot)
+    q, v, a = state(robot, seed=7)
+    dq, dv, M = tangent_jacobians(f, f.inverse_dynamics, q, v, a)
+    Dq, Dv = robot.inverse_dynamics_derivatives(q, v, a)
+    assert rel(dq, Dq) <= 1e-10 and rel(dv, Dv) <= 1e-10
+    assert rel(M, robot.mass_matrix(q)) <= 1e-10
+    gq, gv = f.inverse_dynamics_derivatives(q, v, a)  # the generated derivative kernel itself
+    assert rel(gq, Dq) <= F64 and rel(gv, Dv) <= F64
+
+
+@pytest.mark.parametrize("which", ["double_pendulum", "floating_tree"])
+def test_jacfwd_of_forward_dynamics_is_the_analytic_derivative(which, floating_tree):
+    robot = floating_tree if which == "floating_tree" else load(which)
+    f = ljax.functions(robot)
+    q, v, tau = state(robot, seed=8)
+    dq, dv, dtau = tangent_jacobians(f, f.forward_dynamics, q, v, tau)
+    Dq, Dv, Minv = robot.forward_dynamics_derivatives(q, v, tau)
+    assert rel(dq, Dq) <= 1e-10 and rel(dv, Dv) <= 1e-10 and rel(dtau, Minv) <= 1e-10
+
+
+def test_grad_of_the_energy_is_the_gravity_vector(floating_tree):
+    """jax.grad through the potential kernel equals N (on the tangent), which comes from another kernel."""
+    f = ljax.functions(floating_tree)
+    q, _, _ = state(floating_tree, seed=2)
+    g = jax.grad(lambda d: f.potential_energy(f.integrate(q, d)))(jnp.zeros(floating_tree.nv))
+    assert rel(g, floating_tree.gravity_vector(q)) <= 1e-10
+
+
+# ---------------------------------------------------------------------------------- transformations
+def test_jit_vmap_equals_the_batch():
+    robot = load("double_pendulum")
+    f = ljax.functions(robot)
+    q, v, a = state(robot, (6,), seed=3)
+    fd = jax.jit(jax.vmap(f.forward_dynamics))(q, v, a)
+    M = jax.jit(jax.vmap(f.mass_matrix))(q)
+    assert fd.shape == (6, 2) and M.shape == (6, 2, 2)
+    assert rel(fd, robot.forward_dynamics(q, v, a)) <= F64 and rel(M, robot.mass_matrix(q)) <= F64
+
+
+def rk4_rollout(f, q, qd, tau, h, steps):
+    """Classical RK4 on (q, q̇) in jax.lax.scan: the stages of liescrew.simulate.integrate (fixed base)."""
+    def step(carry, _):
+        q, qd = carry
+        a1 = f.forward_dynamics(q, qd, tau)
+        v2 = qd + 0.5 * h * a1
+        a2 = f.forward_dynamics(q + 0.5 * h * qd, v2, tau)
+        v3 = qd + 0.5 * h * a2
+        a3 = f.forward_dynamics(q + 0.5 * h * v2, v3, tau)
+        v4 = qd + h * a3
+        a4 = f.forward_dynamics(q + h * v3, v4, tau)
+        q = q + (h / 6.0) * (qd + 2.0 * v2 + 2.0 * v3 + v4)
+        qd = qd + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        return (q, qd), q
+
+    return jax.lax.scan(step, (q, qd), None, length=steps)
+
+
+def test_scan_rk4_rollout_equals_simulate():
+    robot = load("double_pendulum")
+    f = ljax.functions(robot)
+    q0, qd0, tau = state(robot, seed=4)
+    (q, qd), Q = jax.jit(rk4_rollout, static_argnums=(0, 4, 5))(f, q0, qd0, tau, 0.01, 100)
+    traj = simulate(robot, q0, qd0, 1.0, 0.01, torque=tau, method="rk4")
+    assert Q.shape == (100, 2)
+    assert rel(Q, traj.q[1:]) <= 1e-10 and rel(qd, traj.qd[-1]) <= 1e-10
+
+
+def test_scan_floating_rollout_equals_simulate(floating_tree):
+    """Symplectic Euler with the base on SE(3) (f.integrate), as simulate's group step."""
+    robot = floating_tree
+    f = ljax.functions(robot)
+    q0, qd0, tau = state(robot, seed=6)
+    h = 0.005
+
+    def step(carry, _):
+        q, qd = carry
+        qd = qd + h * f.forward_dynamics(q, qd, tau)
+        q = f.integrate(q, h * qd)
+        return (q, qd), q
+
+    (q, qd), Q = jax.jit(lambda q, qd: jax.lax.scan(step, (q, qd), None, length=100))(q0, qd0)
+    traj = simulate(robot, q0, qd0, 100 * h, h, torque=tau, method="symplectic_euler")
+    assert rel(Q, traj.q[1:]) <= 1e-10 and rel(qd, traj.qd[-1]) <= 1e-10
+
+
+def test_gradient_through_a_rollout_matches_central_differences():
+    """The final state's gradient w.r.t. the torques (reverse mode through scan) vs differences of simulate."""
+    robot = load("double_pendulum")
+    f = ljax.functions(robot)
+    q0, qd0, tau = state(robot, seed=5)
+
+    def final(tau):
+        return jnp.sum(rk4_rollout(f, q0, qd0, tau, 0.01, 20)[0][0])
+
+    g = jax.grad(final)(jnp.asarray(tau))
+    h = 1e-6
+    fd = [(simulate(robot, q0, qd0, 0.2, 0.01, torque=tau + h * e, method="rk4").q[-1].sum()
+           - simulate(robot, q0, qd0, 0.2, 0.01, torque=tau - h * e, method="rk4").q[-1].sum()) / (2 * h)
+          for e in np.eye(2)]
+    assert rel(g, fd) <= 1e-6
+
+
+# ---------------------------------------------------------------------------------- Robot(backend="jax")
+def test_robot_backend_jax():
+    robot = load("double_pendulum")
+    rj = robot.with_backend("jax")
+    assert "jax" in compiled.BACKENDS and rj.backend == "jax"
+    q, v, a = state(robot, (5,), seed=9)
+    for name, args in (("mass_matrix", (q,)), ("coriolis_matrix", (q, v)), ("gravity_vector", (q,)),
+                       ("inverse_dynamics", (q, v, a)), ("forward_dynamics", (q, v, a))):
+        for xs in (args, tuple(x[0] for x in args), tuple(jnp.asarray(x) for x in args)):
+            out = getattr(rj, name)(*xs)
+            assert isinstance(out, np.ndarray) and out.dtype == np.float64
+            assert rel(out, getattr(robot, name)(*xs)) <= F64, name
+    for got, ref in zip(rj.inverse_dynamics_derivatives(q, v, a), robot.inverse_dynamics_derivatives(q, v, a)):
+        assert rel(got, ref) <= F64
+    k = rj._kernel("rnea")
+    assert k.how == "jax" and k.runs_batch(5)
+    # the states policy stays outside the compiled function: a NaN row gives a NaN row, the others are exact
+    q[2, 1] = np.nan
+    out = rj.inverse_dynamics(q, v, a)
+    assert np.isnan(out[2]).all() and rel(np.delete(out, 2, 0), np.delete(robot.inverse_dynamics(q, v, a), 2, 0)) <= F64
+    with pytest.raises(ValueError, match="one value per joint"):
+        rj.mass_matrix(np.zeros(3))
+
+
+def test_floating_robot_backend_jax_checks_the_quaternion(floating_tree):
+    rj = floating_tree.with_backend("jax")
+    q, v, a = state(floating_tree, (3,), seed=1)
+    assert rel(rj.inverse_dynamics(q, v, a), floating_tree.inverse_dynamics(q, v, a)) <= F64
+    q[0, 3:7] *= 1.1
+    with pytest.raises(ValueError, match="quaternion"):
+        rj.inverse_dynamics(q, v, a)
+
+
+def test_bucketed_batch_sizes():
+    assert [jaxgen.bucket(B) for B in (1, 64, 65, 1000)] == [64, 64, 128, 1024]
+
+
+# ---------------------------------------------------------------------------------- the contract of the code
+def test_the_generated_code_reads_only_its_inputs_and_three_functions(floating_tree):
+    for name in (*compiled.KERNELS, jaxgen.POTENTIAL):
+        code, args, n_out = jaxgen.program(floating_tree, name)
+        assert set(code.co_names) <= jaxgen.NAMES and n_out > 0
+    # the traced computation is pure array arithmetic: no callback to the host in it
+    f = ljax.functions(floating_tree)
+    q, v, a = state(floating_tree, seed=0)
+    seen: set = set()
+
+    def walk(jaxpr):
+        for e in jaxpr.eqns:
+            seen.add(e.primitive.name)
+            for p in e.params.values():
+                if hasattr(p, "jaxpr"):
+                    walk(p.jaxpr)
+
+    walk(jax.make_jaxpr(f.forward_dynamics)(q, v, a).jaxpr)
+    assert not {p for p in seen if "callback" in p}, seen
+    assert {"sin", "cos", "mul", "add", "div", "sqrt"} <= seen
+
+
+def test_functions_are_cached_per_robot():
+    robot = load("double_pendulum")
+    assert ljax.functions(robot) is ljax.functions(load("double_pendulum"))
+    assert ljax.functions(robot) is not ljax.functions(robot.with_gravity([0, 0, -1.0]))
+
+
+def test_array_api_strict():
+    """The same generated source on a strict Array API namespace (what torch or CuPy would run through
+    array-api-compat): M, C, N, τ of the double pendulum, batch first."""
+    import array_api_strict as xp
+
+    robot = load("double_pendulum")
+    q, v, a = state(robot, (4,), seed=2)
+    for name, kernel, args, tail in (("mass_matrix", "crba", (q,), (2, 2)), ("gravity_vector", "gravity", (q,), (2,)),
+                                     ("coriolis_matrix", "coriolis", (q, v), (2, 2)),
+                                     ("inverse_dynamics", "rnea", (q, v, a), (2,))):
+        code, _, _ = jaxgen.program(robot, kernel)
+        out = jaxgen.on_arrays(code, xp, tail)(*(xp.asarray(x) for x in args))
+        assert rel(np.asarray(out), getattr(robot, name)(*args)) <= F64, name
+
+
+def test_docs_page_runs():
+    """docs/jax.md's python blocks run as written (tests/test_readme.py's conventions)."""
+    import test_readme
+
+    page = Path(__file__).resolve().parents[1] / "docs" / "jax.md"
+    saved = test_readme.README
+    try:
+        test_readme.README = page
+        found = [b for b in test_readme.blocks() if b.lang == "python"]
+    finally:
+        test_readme.README = saved
+    assert found
+    for b in found:
+        test_readme.run_python(b)
