@@ -6,6 +6,7 @@ and run three ways from that one source.
 - ``"numba"``: the same code compiled by numba (an optional extra, ``pip install -e ".[fast]"``), for one
   configuration and for a parallel loop over the configurations of a batch (``prange``), with numba's
   on-disk cache.
+- ``"jax"``: the same code on ``jax.numpy``, ``jax.jit``-compiled (:mod:`liescrew.jaxgen`; ``pip install -e ".[jax]"``).
 - ``"generic"``: no generated code; the kernels run eagerly on NumPy arrays (:mod:`liescrew.model`).
 
 The cache is a folder per robot under ``$LIESCREW_CACHE_DIR`` (default ``~/.cache/liescrew``, or
@@ -162,8 +163,8 @@ class Kernel:
     """One kernel of one robot: ``single(*xs)`` on ``(n,)`` arrays, ``batch(*xs)`` on ``(B, n)`` arrays, giving
     ``(B, n_out)`` (``None``: batches run the generic kernels, see :data:`MAX_ROWS_OPS`), ``fast(*xs)`` the
     one-configuration shortcut of the robot's methods (see :func:`_fast`).
-    ``path`` is the module's file, ``ops`` the number of assignments, ``how`` what runs (``"python"`` or
-    ``"numba"``), ``chunk`` the configurations per chunk of ``batch``, ``bodies`` the moving bodies (a free base is one)."""
+    ``path`` is the module's file, ``ops`` the number of assignments, ``how`` what runs (``"python"``,
+    ``"numba"`` or ``"jax"``), ``chunk`` the configurations per chunk of ``batch``, ``bodies`` the moving bodies (a free base is one)."""
 
     def __init__(self, name: str, n_out: int, single: Callable, batch: Callable, path: Path, ops: int, how: str,
                  fast: Callable, chunk: int, bodies: int):

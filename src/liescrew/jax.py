@@ -1,7 +1,7 @@
 """Pure JAX functions of a robot's dynamics, for composition: ``liescrew.jax.functions(robot)``.
 
-Each function is the robot's generated straight-line kernel (:mod:`liescrew.jaxgen`) on ``jax.numpy``, wrapped
-in ``jax.jit``: the same definition as every other backend, none re-implemented. They take JAX or NumPy arrays
+Each function is the robot's generated straight-line kernel (:mod:`liescrew.jaxgen`) on ``jax.numpy``, compiled by
+``jax.jit``: the same definition as every other backend, none re-implemented. They take JAX or NumPy arrays
 batch first, ``(..., nq)`` / ``(..., nv)`` (batch shapes broadcast), and work under ``jax.jit``, ``jax.vmap``,
 ``jax.grad``, ``jax.jacfwd`` / ``jax.jacrev`` and ``jax.lax.scan``.
 
@@ -11,9 +11,9 @@ policy of the :class:`liescrew.Robot` methods; here the caller owns the inputs.
 
 Precision follows JAX: float64 when ``jax.config.update("jax_enable_x64", True)`` was called before (liescrew
 never sets it), float32 otherwise; float32 inputs stay float32 either way. Measured accuracy against the generic
-NumPy kernels (``tests/test_jax.py``): float64 to ~1e-13 relative, float32 to ~1e-5 relative
-(``max|jax − generic| / max(1, max|generic|)``; forward dynamics and its derivatives are as accurate as ``M`` is
-well conditioned).
+NumPy kernels (``tests/test_jax.py``, ``max|jax − generic| / max(1, max|generic|)``): float64 within 1e-12 (the
+tests' bound), float32 within 1e-4 (the tests' bound, on the 3R arm's M, N, τ, q̈, P); forward dynamics and its
+derivatives are as accurate as ``M`` is well conditioned.
 
 GPU: nothing in the functions calls NumPy or moves data to the host, so they should run on a GPU as they are;
 no GPU run has been made here (the project's machines have none).
@@ -32,10 +32,10 @@ from . import compiled, jaxgen, so3
 
 _C_SERIES = tuple(so3._C_SERIES[::-1].tolist())  # (θ − sin θ)/θ³ in powers of θ², highest first (jnp.polyval)
 _LOCK = threading.Lock()
-_CACHE: dict[tuple, SimpleNamespace] = {}  # (model hash, armature) -> the robot's functions, for the process
+_CACHE: dict[tuple, "Functions"] = {}  # (model hash, armature) -> the robot's functions, for the process
 
 
-def functions(robot) -> SimpleNamespace:
+def functions(robot) -> "Functions":
     """The robot's pure JAX functions (cached per robot model in this process; a new process reads the
     generated code from liescrew's disk cache and pays JAX's compilation again, at the first call):
 
@@ -63,6 +63,16 @@ def functions(robot) -> SimpleNamespace:
         return _CACHE[key]
 
 
+class Functions(SimpleNamespace):
+    """The namespace :func:`functions` returns; hashable by identity, so it can be a static argument of
+    ``jax.jit``."""
+
+    __hash__ = object.__hash__
+
+    def __eq__(self, other) -> bool:
+        return self is other
+
+
 def _floats(*xs):
     """JAX arrays of a floating dtype (integers become JAX's default float: float64 with x64, else float32)."""
     out = []
@@ -85,7 +95,7 @@ def _stack(outs, tail):
     return jnp.reshape(jnp.stack(outs, axis=-1), outs[0].shape + tail)
 
 
-def _build(robot, armature: tuple[float, ...] | None) -> SimpleNamespace:
+def _build(robot, armature: tuple[float, ...] | None) -> Functions:
     nv, nq, floating = robot.nv, robot.nq, robot.floating
 
     def kernel(name: str, tail: tuple[int, ...]):
@@ -162,7 +172,7 @@ def _build(robot, armature: tuple[float, ...] | None) -> SimpleNamespace:
     fs["integrate"] = jax.jit(integrate)
     # the others are not wrapped in one more jax.jit: called directly, each kernel runs as its own compiled loop
     # (see _build.kernel); under a caller's jax.jit XLA fuses the stacking with it (slower: benchmarks/JAX.md)
-    out = SimpleNamespace(**fs)
+    out = Functions(**fs)
     out.nq, out.nv, out.floating, out.robot_name = nq, nv, floating, robot.name
     return out
 
