@@ -22,6 +22,7 @@ no GPU run has been made here (the project's machines have none).
 from __future__ import annotations
 
 import functools
+import math
 import threading
 from types import SimpleNamespace
 
@@ -100,9 +101,12 @@ def _build(robot, armature: tuple[float, ...] | None) -> Functions:
 
     def kernel(name: str, tail: tuple[int, ...]):
         # three jitted steps (inlined into one computation under a caller's jax.jit): the inputs as contiguous
-        # rows, the straight-line code on them (XLA fuses it into one multi-output loop), the outputs stacked
+        # rows, the straight-line code on them (XLA fuses it into one multi-output loop), the outputs stacked;
+        # only the outputs the tail holds are kept (ABA: q̈ without the pivots, which XLA then never computes:
+        # UR5's forward dynamics at B = 10,000 took 21 µs per configuration instead of 45)
         code, _, _ = jaxgen.program(robot, name)
-        core = jax.jit(jaxgen.on_rows(code, jnp))
+        rows, k = jaxgen.on_rows(code, jnp), math.prod(tail)
+        core = jax.jit(lambda *xs: rows(*xs)[:k])
 
         def f(*xs):
             rows = _rows(*_floats(*xs))
@@ -111,7 +115,7 @@ def _build(robot, armature: tuple[float, ...] | None) -> Functions:
         return f
 
     crba, coriolis, gravity = kernel("crba", (nv, nv)), kernel("coriolis", (nv, nv)), kernel("gravity", (nv,))
-    rnea, aba = kernel("rnea", (nv,)), kernel("aba", (3, nv))
+    rnea, aba = kernel("rnea", (nv,)), kernel("aba", (nv,))  # ABA's rows (q̈, D, scale): q̈ alone
     derivs, potential = kernel("rnea_derivatives", (2, nv, nv)), kernel(jaxgen.POTENTIAL, (1,))
     A = None if armature is None else jnp.asarray(armature)
 
@@ -136,7 +140,7 @@ def _build(robot, armature: tuple[float, ...] | None) -> Functions:
     def forward_dynamics(q, qd, tau):
         """``q̈ = M⁻¹(τ − C q̇ − N)``, ``-> (..., nv)`` (ABA's generated code; with an armature a Cholesky solve)."""
         if A is None:
-            return aba(q, qd, tau)[..., 0, :]
+            return aba(q, qd, tau)
         M = mass_matrix(q)
         bias = rnea(q, qd, jnp.zeros_like(jnp.asarray(qd, dtype=M.dtype)))
         rhs = jnp.asarray(tau, dtype=M.dtype) - bias
