@@ -130,27 +130,24 @@ def tangent_jacobians(f, fun, q, x, y):
     return dq, dx, dy
 
 
-@pytest.mark.parametrize("which", ["3r", "floating_tree"])
-def test_jacfwd_of_inverse_dynamics_is_the_analytic_derivative(which, floating_tree):
-    robot = floating_tree if which == "floating_tree" else load(which)
+@pytest.mark.parametrize("term, which", [("ID", "3r"), ("ID", "floating_tree"), ("FD", "double_pendulum"),
+                                         ("FD", "free_body")])
+def test_jacfwd_is_the_analytic_derivative(term, which, request):
+    """jax.jacfwd of τ (of q̈) along (q ⊕ δ, q̇, q̈) (along (q ⊕ δ, q̇, τ)) equals Robot.inverse_dynamics_derivatives
+    and M (Robot.forward_dynamics_derivatives), the analytic recursions."""
+    robot = request.getfixturevalue(which) if which in ("floating_tree", "free_body") else load(which)
     f = ljax.functions(robot)
-    q, v, a = state(robot, seed=7)
-    dq, dv, M = tangent_jacobians(f, f.inverse_dynamics, q, v, a)
-    Dq, Dv = robot.inverse_dynamics_derivatives(q, v, a)
-    assert rel(dq, Dq) <= 1e-10 and rel(dv, Dv) <= 1e-10
-    assert rel(M, robot.mass_matrix(q)) <= 1e-10
-    gq, gv = f.inverse_dynamics_derivatives(q, v, a)  # the generated derivative kernel itself
-    assert rel(gq, Dq) <= F64 and rel(gv, Dv) <= F64
-
-
-@pytest.mark.parametrize("which", ["double_pendulum", "free_body"])
-def test_jacfwd_of_forward_dynamics_is_the_analytic_derivative(which, free_body):
-    robot = free_body if which == "free_body" else load(which)
-    f = ljax.functions(robot)
-    q, v, tau = state(robot, seed=8)
-    dq, dv, dtau = tangent_jacobians(f, f.forward_dynamics, q, v, tau)
-    Dq, Dv, Minv = robot.forward_dynamics_derivatives(q, v, tau)
-    assert rel(dq, Dq) <= 1e-10 and rel(dv, Dv) <= 1e-10 and rel(dtau, Minv) <= 1e-10
+    q, x, y = state(robot, seed=7)
+    if term == "ID":
+        got = tangent_jacobians(f, f.inverse_dynamics, q, x, y)
+        want = (*robot.inverse_dynamics_derivatives(q, x, y), robot.mass_matrix(q))
+        gq, gv = f.inverse_dynamics_derivatives(q, x, y)  # the generated derivative kernel itself
+        assert rel(gq, want[0]) <= F64 and rel(gv, want[1]) <= F64
+    else:
+        got = tangent_jacobians(f, f.forward_dynamics, q, x, y)
+        want = robot.forward_dynamics_derivatives(q, x, y)
+    for g, w in zip(got, want):
+        assert rel(g, w) <= 1e-10
 
 
 def test_grad_of_the_energy_is_the_gravity_vector(floating_tree):
