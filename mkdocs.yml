@@ -70,6 +70,7 @@ nav:
       - Real-world URDFs, mimic joints and armature: urdf.md
       - Derivatives, regressor and identification: derivatives.md
       - Task space: taskspace.md
+      - Symbolic M, C, N: symbolic.md
       - Contacts and constrained dynamics: contacts.md
       - Simulation and the rigid body: simulation.md
       - Sweeps on Dask: sweeps.md
@@ -79,6 +80,7 @@ nav:
       - Validation against Pinocchio: validation.md
   - Speed:
       - Backends, first use and the cache: backends.md
+      - JAX (jit, vmap, grad): jax.md
       - Benchmarks: benchmarks.md
       - "Results: dynamics": results.md
       - "Results: derivatives": results-derivatives.md
@@ -92,6 +94,7 @@ nav:
       - Sweeps: api/sweep.md
       - Validation and robots: api/validate.md
       - Symbolic: api/symbolic.md
+      - JAX: api/jax.md
       - Backends and generated code: api/compiled.md
       - Algorithms (internal): api/algorithms.md
   - Architecture: architecture.md

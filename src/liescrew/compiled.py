@@ -6,6 +6,7 @@ and run three ways from that one source.
 - ``"numba"``: the same code compiled by numba (an optional extra, ``pip install -e ".[fast]"``), for one
   configuration and for a parallel loop over the configurations of a batch (``prange``), with numba's
   on-disk cache.
+- ``"jax"``: the same code on ``jax.numpy``, ``jax.jit``-compiled (:mod:`liescrew.jaxgen`; ``pip install -e ".[jax]"``).
 - ``"generic"``: no generated code; the kernels run eagerly on NumPy arrays (:mod:`liescrew.model`).
 
 The cache is a folder per robot under ``$LIESCREW_CACHE_DIR`` (default ``~/.cache/liescrew``, or
@@ -58,7 +59,7 @@ from .errors import BackendError, BackendWarning, CacheWarning
 
 log = logging.getLogger("liescrew")
 
-BACKENDS = ("generic", "compiled", "numba")
+BACKENDS = ("generic", "compiled", "numba", "jax")
 FORMAT = 4  # bump when the generated code changes shape: old cache entries are then never read
 MAX_OPS = 400_000  # above this, tracing and Python's compiler take longer than the generic path saves
 # numba compiles 1.3-2 ms per generated line here (Panda's derivatives, 8,028 lines: 9-12 s; Solo-12's ABA, 7,864:
@@ -125,7 +126,7 @@ METHODS = {"mass_matrix": "crba", "coriolis_matrix": "coriolis", "gravity_vector
 FAST = tuple(METHODS.values())
 # ... and where a kernel goes when a backend cannot run it (the program is above its size limit, a constant
 # division by zero): numba to the compiled code, that to the generic kernels (None)
-FALLBACK: dict[str, str | None] = {"numba": "compiled", "compiled": None, "generic": None}
+FALLBACK: dict[str, str | None] = {"numba": "compiled", "jax": None, "compiled": None, "generic": None}
 
 
 def kernel(robot, name: str) -> Kernel | None:
@@ -203,6 +204,8 @@ def check_backend(backend: str, what: str = "backend") -> str:
         return backend
     if backend not in BACKENDS:
         raise ValueError(f"{what} must be one of {', '.join(map(repr, BACKENDS))}, got {backend!r}")
+    if backend == "jax" and importlib.util.find_spec("jax") is None:
+        raise BackendError(f'{what}="jax" needs JAX: pip install -e ".[jax]" (or use "compiled")')
     if backend == "numba":
         if not numba_available():
             raise BackendError(f'{what}="numba" needs numba: pip install -e ".[fast]" (or use "compiled")')
@@ -261,8 +264,8 @@ class Kernel:
     """One kernel of one robot: ``single(*xs)`` on ``(n,)`` arrays, ``batch(*xs)`` on ``(B, n)`` arrays, giving
     ``(B, n_out)`` (``None``: batches run the generic kernels, see :data:`MAX_ROWS_OPS`), ``fast(*xs)`` the
     one-configuration shortcut of the robot's methods (see :func:`_fast`).
-    ``path`` is the module's file, ``ops`` the number of assignments, ``how`` what runs (``"python"`` or
-    ``"numba"``), ``chunk`` the configurations per chunk of ``batch``, ``bodies`` the moving bodies (a free base is one)."""
+    ``path`` is the module's file, ``ops`` the number of assignments, ``how`` what runs (``"python"``,
+    ``"numba"`` or ``"jax"``), ``chunk`` the configurations per chunk of ``batch``, ``bodies`` the moving bodies (a free base is one)."""
 
     def __init__(self, name: str, n_out: int, single: Callable, batch: Callable, path: Path, ops: int, how: str,
                  fast: Callable, chunk: int, bodies: int):
@@ -277,7 +280,7 @@ class Kernel:
         if self.batch is None or B < 1:
             return False
         b = equal_chunk(B, self.chunk)  # the configurations per chunk of ``batch``
-        return (self.how == "numba" or b >= ROWS_MIN_CHUNK
+        return (self.how in ("numba", "jax") or b >= ROWS_MIN_CHUNK
                 or self.ops / self.bodies * (100 / b) ** 0.25 <= ROWS_LINES_PER_BODY[self.name])
 
 
@@ -356,6 +359,10 @@ class Compiled:
             return None
         if mod is None:  # too large for this backend
             return None
+        if backend == "jax":  # the same module's straight-line code on jax.numpy, jit-compiled (liescrew.jaxgen)
+            from . import jaxgen
+
+            return jaxgen.robot_kernel(robot, name, path, ops, n_out)
         if backend == "numba":
             try:
                 single, batch, fast, compiled_now = _numba_kernel(mod, name, n_out, robot, path, eager)

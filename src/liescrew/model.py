@@ -259,6 +259,16 @@ class Robot(TaskSpaceMethods, ContactMethods):
 
         return replace(self, backend=_compiled.check_backend(backend))
 
+    def functions(self, backend: str = "jax"):
+        """Pure functions of this robot's dynamics, for composition in a user's program (``backend="jax"``:
+        :func:`liescrew.jax.functions` — ``mass_matrix(q)``, ``inverse_dynamics(q, qd, qdd)``, … under
+        ``jax.jit``, ``vmap``, ``grad`` and ``lax.scan``). They do no checks: the state policy is the methods'."""
+        if backend != "jax":
+            raise ValueError(f"backend must be 'jax' (the one backend with pure functions), got {backend!r}")
+        from . import jax as _jax
+
+        return _jax.functions(self)
+
     def with_gravity(self, gravity: ArrayLike) -> "Robot":
         """The same robot under another gravity vector ``(3,)`` (finite)."""
         from dataclasses import replace
