@@ -264,9 +264,11 @@ def test_floating_robot_backend_jax_checks_the_quaternion(floating_tree):
     rj = floating_tree.with_backend("jax")
     q, v, a = state(floating_tree, (3,), seed=1)
     assert rel(rj.inverse_dynamics(q, v, a), floating_tree.inverse_dynamics(q, v, a)) <= F64
-    q[0, 3:7] *= 1.1
+    q[0, 3:7] *= 1.1  # the state policy: that row is NaN, the others computed; one such configuration, an error
+    out = rj.inverse_dynamics(q, v, a)
+    assert np.isnan(out[0]).all() and rel(out[1:], floating_tree.inverse_dynamics(q[1:], v[1:], a[1:])) <= F64
     with pytest.raises(ValueError, match="quaternion"):
-        rj.inverse_dynamics(q, v, a)
+        rj.inverse_dynamics(q[0], v[0], a[0])
 
 
 def test_bucketed_batch_sizes():
