@@ -275,11 +275,11 @@ def test_wrenches_checked(arm3r):
     W = np.arange(6.0)
     with pytest.raises(TypeError, match="mapping.*list of pairs"):
         arm3r.inverse_dynamics(z, z, z, wrenches=[("tool", W)])
-    with pytest.raises(ValueError, match="wrench on 'tool' must be finite"):
+    with pytest.raises(ValueError, match=r"wrenches\['tool'\] must be finite"):
         arm3r.inverse_dynamics(z, z, z, wrenches={"tool": np.full(6, np.nan)})
     with pytest.raises(ValueError, match=r"shape \(\.\.\., 6\)"):
         arm3r.inverse_dynamics(z, z, z, wrenches={"tool": np.ones(3)})
-    with pytest.raises(TypeError, match="wrench on 'tool'"):
+    with pytest.raises(TypeError, match=r"wrenches\['tool'\]"):
         arm3r.inverse_dynamics(z, z, z, wrenches={"tool": "up"})
     with pytest.raises(ValueError, match=r"no link named 'tol'; closest: 'tool'"):
         arm3r.inverse_dynamics(z, z, z, wrenches={"tol": W})

@@ -145,5 +145,5 @@ def test_other_torque_callback_and_the_whole_tau(arm3r):
     np.testing.assert_allclose(lhs, rhs, atol=1e-12)
     np.testing.assert_allclose(arm3r.forward_dynamics(q, qd, tau_q, **parts), qdd, atol=1e-9)
     assert calls and all(t == 0.5 for t in calls)
-    with pytest.raises(ValueError, match="wrench on 'tool'"):
+    with pytest.raises(ValueError, match=r"wrenches\['tool'\]"):
         arm3r.inverse_dynamics(q, qd, qdd, wrenches={"tool": np.zeros(5)})

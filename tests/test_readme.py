@@ -311,7 +311,7 @@ def test_every_public_module_has_an_api_page():
     documented = set()
     for page in (DOCS / "api").glob("*.md"):
         documented |= set(re.findall(r"^::: liescrew\.(\w+)", page.read_text(), flags=re.M))
-    modules = {p.stem for p in (ROOT / "src" / "liescrew").glob("*.py")} - NOT_IN_API
+    modules = {p.stem for p in (ROOT / "src" / "liescrew").glob("*.py") if not p.stem.startswith("_")} - NOT_IN_API
     assert modules - documented == set(), "modules without an API page (docs/api/*.md, `::: liescrew.X`)"
     assert documented - modules == set(), "API pages for modules that do not exist"
     import liescrew

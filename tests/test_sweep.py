@@ -267,7 +267,7 @@ def test_bad_input_is_refused_with_a_message(tmp_path, monkeypatch):
         sweep(robot.with_gravity((0, 0, -1.62)), 300, terms=("M",), chunk=100, out=out, scheduler="synchronous")
     with pytest.raises(SweepError, match="other arguments.*seed"):
         sweep(robot, 300, terms=("M",), chunk=100, out=out, seed=5, scheduler="synchronous")
-    monkeypatch.setattr(liescrew, "__version__", "99.0")
+    monkeypatch.setattr(liescrew._version, "__version__", "99.0")  # where the version lives
     with pytest.raises(SweepError, match="written by liescrew 0.1.0, this is 99.0"):
         sweep(robot, 300, terms=("M",), chunk=100, out=out, scheduler="synchronous")
     monkeypatch.undo()

@@ -4,6 +4,7 @@ Twists are angular first ``(ω, v)``, wrenches moment first ``(m, f)``, as in th
 """
 
 from . import inertia, se3, so3
+from . import jaxgen as jaxgen  # registers backend="jax" (JAX itself is imported only when it is used)
 from . import mimic as mimic  # registers MimicRobot for Robot.from_urdf(..., mimic=True)
 from ._version import __version__ as __version__
 from .errors import BackendError, BackendWarning, CacheWarning, URDFError, URDFWarning

@@ -127,6 +127,10 @@ FAST = tuple(METHODS.values())
 # ... and where a kernel goes when a backend cannot run it (the program is above its size limit, a constant
 # division by zero): numba to the compiled code, that to the generic kernels (None)
 FALLBACK: dict[str, str | None] = {"numba": "compiled", "jax": None, "compiled": None, "generic": None}
+# backends whose kernels another module builds from the generated module (robot, name, path, ops, n_out) ->
+# Kernel, registered by that module when liescrew is imported (liescrew.jaxgen: "jax"), so that this one does not
+# import it
+BUILDERS: dict[str, Callable] = {}
 
 
 def kernel(robot, name: str) -> Kernel | None:
@@ -359,10 +363,8 @@ class Compiled:
             return None
         if mod is None:  # too large for this backend
             return None
-        if backend == "jax":  # the same module's straight-line code on jax.numpy, jit-compiled (liescrew.jaxgen)
-            from . import jaxgen
-
-            return jaxgen.robot_kernel(robot, name, path, ops, n_out)
+        if backend in BUILDERS:  # "jax": the same module's straight-line code on jax.numpy (liescrew.jaxgen)
+            return BUILDERS[backend](robot, name, path, ops, n_out)
         if backend == "numba":
             try:
                 single, batch, fast, compiled_now = _numba_kernel(mod, name, n_out, robot, path, eager)

@@ -184,3 +184,6 @@ def robot_kernel(robot, name: str, path, ops: int, n_out: int) -> "compiled.Kern
 
     return compiled.Kernel(name, n_out, single, batch, path, ops, "jax", None, compiled.ROWS_CHUNK,
                            robot.dof + robot.floating)
+
+
+compiled.BUILDERS["jax"] = robot_kernel  # backend="jax" (liescrew/__init__ imports this module)
