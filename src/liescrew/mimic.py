@@ -83,7 +83,8 @@ RULES: dict[str, object] = {
     "inverse_dynamics_derivatives": ("matrix", "matrix"),
 }
 # Robot methods whose own definition holds in the reduced coordinates as written (they call other public methods)
-SAME_DEFINITION = ("forward_dynamics_derivatives", "inertial_parameters")
+SAME_DEFINITION = ("forward_dynamics_derivatives", "inertial_parameters", "coordinate_name", "neutral",
+                   "random_configuration", "integrate", "difference")
 # the Robot attributes that describe the joints: the independent ones' (the rest of a Robot's data is the tree's)
 PER_JOINT = ("joint_names", "joint_types", "body_names", "lower", "upper", "velocity_limit", "effort_limit")
 
@@ -209,26 +210,6 @@ class MimicRobot:
 
     def __repr__(self) -> str:
         return f"MimicRobot({self.full.name!r}, dof={self.dof}, mimic={list(self.mimics)})"
-
-    def coordinate_name(self, k: int) -> str:
-        return self.space.coordinate_name(k)
-
-    def neutral(self) -> Array:
-        """``(n,)``: every independent joint at 0 (the mimic ones at their offset)."""
-        return self.space.neutral()
-
-    def random_configuration(self, rng: np.random.Generator | int | None = None, shape: tuple[int, ...] = (),
-                             position_range: float = 1.0) -> Array:
-        """``shape + (n,)``: the independent joints uniform within their limits (else ±π)."""
-        return self.space.random_configuration(rng, shape, position_range)
-
-    def integrate(self, q: ArrayLike, v: ArrayLike, dt: ArrayLike = 1.0) -> Array:
-        """``q + v dt`` in the independent coordinates."""
-        return Robot.integrate(self, q, v, dt)
-
-    def difference(self, q0: ArrayLike, q1: ArrayLike) -> Array:
-        """``q1 − q0`` in the independent coordinates."""
-        return Robot.difference(self, q0, q1)
 
     def full_q(self, q: ArrayLike) -> Array:
         """``q_full = G q + b``, ``(..., n) -> (..., n_full)``."""
