@@ -22,6 +22,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from liescrew.validate import cpu_name
+
 ROBOTS = ("ur5_robot", "panda")
 BACKENDS = ("compiled", "numba")
 TERMS = ("M", "C", "N", "ID", "FD")
@@ -54,7 +56,8 @@ for name in %(robots)r:
         calls = {"M": lambda x: r.mass_matrix(x[0]), "C": lambda x: r.coriolis_matrix(x[0], x[1]),
                  "N": lambda x: r.gravity_vector(x[0]), "ID": lambda x: r.inverse_dynamics(*x),
                  "FD": lambda x: r.forward_dynamics(*x)}
-        pq, pv, pa = [ref.q(x) for x in q[:200]], [ref.v(x) for x in qd[:200]], [ref.v(x) for x in qdd[:200]]
+        P = min(200, B)  # Pinocchio's loop over these configurations
+        pq, pv, pa = [ref.q(x) for x in q[:P]], [ref.v(x) for x in qd[:P]], [ref.v(x) for x in qdd[:P]]
         pins = {"M": lambda i: pin.crba(m, d, pq[i]), "C": lambda i: pin.computeCoriolisMatrix(m, d, pq[i], pv[i]),
                 "N": lambda i: pin.computeGeneralizedGravity(m, d, pq[i]),
                 "ID": lambda i: pin.rnea(m, d, pq[i], pv[i], pa[i]), "FD": lambda i: pin.aba(m, d, pq[i], pv[i], pa[i])}
@@ -62,7 +65,7 @@ for name in %(robots)r:
             one = (q[0], qd[0], qdd[0])
             single = timed(lambda: calls[term](one), 5, 200)
             batch = timed(lambda: calls[term]((q, qd, qdd)), 3, 1) / B
-            p = timed(lambda: [pins[term](i) for i in range(200)], 5, 1) / 200
+            p = timed(lambda: [pins[term](i) for i in range(P)], 5, 1) / P
             out[f"{name}|{backend}|{term}"] = (single, batch, p)
 print(json.dumps(out))
 """
@@ -75,16 +78,6 @@ def run_tree(src: str, cache: str, B: int) -> dict:
     if p.returncode != 0:
         raise SystemExit(f"{src}: {p.stderr[-2000:]}")
     return json.loads(p.stdout.strip().splitlines()[-1])
-
-
-def cpu() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def main(argv=None) -> int:
@@ -106,7 +99,7 @@ def main(argv=None) -> int:
     med = {k: {row: [statistics.median(r[row][j] for r in rs) for j in range(3)] for row in rs[0]}
            for k, rs in rounds.items()}
     lines = ["# Before and after, same machine, one run", "",
-             f"`python benchmarks/regression.py --before {args.before} --after {args.after}`: {cpu()}, "
+             f"`python benchmarks/regression.py --before {args.before} --after {args.after}`: {cpu_name()}, "
              f"{os.cpu_count()} cores, Python {platform.python_version()}; medians of {args.rounds} interleaved rounds "
              "of fresh processes (each row itself a median of repeats). Ratios are liescrew / Pinocchio's Python "
              "loop, timed in the same process; below 1, liescrew is faster.", "",
