@@ -30,7 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import batch
 from .errors import URDFError
-from .model import Robot, _check_pivots, _cholesky_solve
+from .model import Robot, _check_pivots, _cholesky_solve, _other_torque
 from .policy import governed
 from .space import CONFIGURATIONS, MimicSpace
 
@@ -262,16 +262,7 @@ class MimicRobot:
             return tau
         if not callable(torque_other):
             raise TypeError(f"torque_other must be a function (t, q, qd) -> (..., n), got {type(torque_other).__name__}")
-        raw = torque_other(t, q, qd)
-        if raw is None:
-            raise TypeError(f"torque_other returned None; it must return an array of shape {tau.shape}")
-        try:
-            extra = np.broadcast_to(np.asarray(raw, dtype=float), tau.shape)
-        except (TypeError, ValueError):
-            raise ValueError(f"torque_other must return shape {tau.shape}, got {np.shape(raw)}") from None
-        if not np.all(np.isfinite(extra)):
-            raise ValueError("torque_other returned a non-finite value")
-        return tau + extra
+        return tau + _other_torque(torque_other, t, q, qd, tau.shape)
 
     def inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, method: str = "recursive",
                          **parts) -> Array:

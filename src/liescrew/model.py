@@ -540,20 +540,8 @@ class Robot(TaskSpaceMethods, ContactMethods):
             kernel = lambda q, *W: _jacobian.wrench_torque(self, q, dict(zip(names, W)), wrench_frame)  # noqa: E731
             tau = tau + batch.run(kernel, lead, [qf] + Ws, (self.nv,), chunk=batch.chunk_for(self.nv))
         if torque_other is not None:
-            raw = torque_other(t, np.asarray(q, dtype=float), np.asarray(qd, dtype=float))
-            if raw is None:
-                raise TypeError(f"torque_other returned None; it must return an array of shape {lead + (self.dof,)}")
-            try:
-                extra = np.asarray(raw, dtype=float)
-            except (TypeError, ValueError):
-                raise TypeError(f"torque_other must return numbers of shape {lead + (self.dof,)}, got "
-                                f"{type(raw).__name__}") from None
-            try:
-                tau = tau + np.broadcast_to(extra, lead + (self.nv,))
-            except ValueError:
-                raise ValueError(f"torque_other must return shape {lead + (self.nv,)}, got {extra.shape}") from None
-            if not np.all(np.isfinite(extra)):
-                raise ValueError("torque_other returned a non-finite value")
+            tau = tau + _other_torque(torque_other, t, np.asarray(q, dtype=float), np.asarray(qd, dtype=float),
+                                      lead + (self.nv,))
         return tau
 
     def _check_parts(self, friction_smoothing, wrenches, wrench_frame: str, lead: tuple[int, ...]):
@@ -887,6 +875,25 @@ def _check_pivots(robot: Robot, pivot: Array, scale: Array, what: str, deepest: 
         f"{pivot[idx][i]:.3g} along its axis, {pivot[idx][i] / scale[idx][i] if scale[idx][i] else 0.0:.1e} of its "
         f"scale {scale[idx][i]:.3g})"
     )
+
+
+def _other_torque(torque_other: Callable, t: float, q: Array, qd: Array, shape: tuple[int, ...]) -> Array:
+    """``torque_other(t, q, qd)`` checked: numbers, finite, broadcasting to ``shape`` (``TypeError``/``ValueError``
+    naming it otherwise); shared by :meth:`Robot.external_torque` and the mimic robot's."""
+    raw = torque_other(t, q, qd)
+    if raw is None:
+        raise TypeError(f"torque_other returned None; it must return an array of shape {shape}")
+    try:
+        extra = np.asarray(raw, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"torque_other must return numbers of shape {shape}, got {type(raw).__name__}") from None
+    try:
+        extra = np.broadcast_to(extra, shape)
+    except ValueError:
+        raise ValueError(f"torque_other must return shape {shape}, got {extra.shape}") from None
+    if not np.all(np.isfinite(extra)):
+        raise ValueError("torque_other returned a non-finite value")
+    return extra
 
 
 def _cholesky_solve(M: Array, rhs: Array) -> tuple[Array, Array, Array]:

@@ -184,10 +184,6 @@ class MimicSpace(FixedSpace):
         return (f"one value per independent joint: {', '.join(self.joint_names)}; the robot has mimic joints "
                 f"(mimic=True), which follow them")
 
-    def random_configuration(self, rng: np.random.Generator | int | None = None, shape: tuple[int, ...] = (),
-                             position_range: float = 1.0) -> Array:
-        return self._joints(np.random.default_rng(rng), tuple(shape))
-
     # ------------------------------------------------------------------ the map to the full tree
     def to_full(self, q: Array) -> Array:
         """``q_full = G q + b``, ``(..., n) -> (..., n_full)``."""
