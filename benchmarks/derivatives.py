@@ -27,7 +27,8 @@ import numpy as np
 import pinocchio as pin
 
 import liescrew
-from liescrew import Robot, robots, validate
+from liescrew import Robot, robots
+from liescrew.tools import validate
 
 CASES = (("UR5", "ur5_robot", False), ("Panda", "panda", False), ("Solo-12 (floating)", "solo12", True))
 

@@ -31,8 +31,9 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import liescrew  # noqa: E402
-import liescrew.jax as ljax  # noqa: E402
-from liescrew import Robot, robots, validate  # noqa: E402
+import liescrew.codegen.jax as ljax  # noqa: E402
+from liescrew import Robot, robots  # noqa: E402
+from liescrew.tools import validate  # noqa: E402
 
 ROBOTS = {"ur5": ("ur5_robot", False), "panda": ("panda", False), "solo12": ("solo12", True)}
 TERMS = ("M", "ID", "FD")
@@ -80,7 +81,7 @@ def liescrew_jax(robot: Robot):
 def adam_jax(robot: Robot):
     from adam.jax import KinDynComputations
 
-    from liescrew import floating
+    from liescrew.multibody import floating
 
     kd = KinDynComputations(Path(robot.urdf_path).read_text(), list(robot.joint_names), root_link=robot.root)
     o = 6 if robot.floating else 0

@@ -22,7 +22,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from liescrew.validate import cpu_name
+from liescrew.tools.validate import cpu_name
 
 ROBOTS = ("ur5_robot", "panda")
 BACKENDS = ("compiled", "numba")
@@ -32,7 +32,8 @@ CHILD = r"""
 import json, sys, time
 import numpy as np
 import pinocchio as pin
-from liescrew import Robot, robots, validate
+from liescrew import Robot, robots
+from liescrew.tools import validate
 
 def timed(f, repeats, inner):
     f()

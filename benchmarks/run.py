@@ -23,7 +23,9 @@ import numpy as np
 import pinocchio as pin
 
 import liescrew
-from liescrew import Robot, batch, random_robot, robots, validate
+from liescrew import Robot, robots
+from liescrew.multibody import batch, random_robot
+from liescrew.tools import validate
 
 TERMS = ("M", "C", "N", "ID", "FD")
 NAMES = {"M": "M (CRBA)", "C": "C", "N": "N", "ID": "inverse dyn. (RNEA)", "FD": "forward dyn. (ABA)"}
@@ -136,7 +138,7 @@ KERNEL = {"M": "crba", "C": "coriolis", "N": "gravity", "ID": "rnea", "FD": "aba
 
 def bench_first_call(cases, out):
     """Generation (tracing, writing, Python's compiler) plus the first call, from an empty cache."""
-    from liescrew import compiled
+    from liescrew.codegen import compiled
 
     out.append("## Generation and first call, from an empty cache\n")
     out.append("Seconds from an empty cache to the first result of each kernel (`compiled`: tracing, writing "
@@ -167,7 +169,7 @@ def bench_first_call(cases, out):
 
 
 def bench_simulate(out):
-    from liescrew import simulate
+    from liescrew.tools import simulate
 
     out.append("## Simulation\n")
     out.append("Wall time of `simulate` (RK4, dt = 1e-3, no actuation) with the default backend, after a first "
@@ -262,7 +264,7 @@ def speed_figure(dofs, single, per_conf, B, path):
 
 def bench_chunks(cases, works, B, repeats, out):
     out.append(f"## Chunk size\n\nliescrew computes large batches in chunks of `WORK // n` configurations "
-               f"(`liescrew.batch.WORK = {batch.WORK}` joints × configurations). µs per configuration at B={B:,} "
+               f"(`liescrew.multibody.batch.WORK = {batch.WORK}` joints × configurations). µs per configuration at B={B:,} "
                "for each WORK; the fastest in bold:\n")
     out.append("| robot | term | " + " | ".join(f"{w:,}" for w in works) + " |")
     out.append("|---|---|" + "---|" * len(works))
@@ -288,7 +290,7 @@ def bench_symbolic(repeats, inner, B, folder, out):
     """The module that `liescrew symbolic --python` writes for the 3R arm, against the numeric path."""
     import importlib.util
 
-    from liescrew import symbolic
+    from liescrew.tools import symbolic
 
     robot = Robot.from_urdf(robots.find("3r"))
     t0 = time.perf_counter()

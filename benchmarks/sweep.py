@@ -25,8 +25,9 @@ from pathlib import Path
 import numpy as np
 
 import liescrew
-from liescrew import Robot, robots, validate
-from liescrew.sweep import _chunk_shares, _chunk_store, _open_store, _prepare, sweep
+from liescrew import Robot, robots
+from liescrew.tools import validate
+from liescrew.tools.sweep import _chunk_shares, _chunk_store, _open_store, _prepare, sweep
 
 HERE = Path(__file__).resolve().parent
 

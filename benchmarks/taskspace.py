@@ -32,7 +32,8 @@ import numpy as np
 import pinocchio as pin
 
 import liescrew
-from liescrew import Robot, robots, validate
+from liescrew import Robot, robots
+from liescrew.tools import validate
 
 LWA = "local_world_aligned"
 FEET = ["FL_FOOT", "FR_FOOT", "HL_FOOT", "HR_FOOT"]
@@ -97,7 +98,7 @@ def pinocchio_side(ref, link: str, contacts):
 def standing(seconds: float) -> tuple[float, float, float]:
     """Solo-12 standing on four point feet under gravity (docs/contacts.md): ``(max |Δz| of the base, max drift,
     wall seconds)`` over ``seconds`` at dt = 1e-3, RK4."""
-    from liescrew.simulate import simulate
+    from liescrew.tools.simulate import simulate
 
     solo = Robot.from_urdf(robots.find("solo12"), floating=True)
     contacts = [(f, "point", LWA) for f in FEET]

@@ -14,9 +14,11 @@ import pytest
 os.environ.setdefault("LIESCREW_BACKEND", "compiled")
 os.environ.setdefault("LIESCREW_CACHE_DIR", str(Path(__file__).resolve().parents[1] / ".pytest_cache" / "liescrew"))
 
-from liescrew import Robot, random_robot, robots
+from liescrew import Robot, robots
 
 # Pinocchio is part of the test extra: a missing one is an install error, never a skip.
+
+from liescrew.multibody import random_robot
 import pinocchio  # noqa: F401
 import numba  # noqa: F401  (the numba backend is tested too: part of the test extra)
 
@@ -124,7 +126,7 @@ def pytest_sessionfinish(session, exitstatus):
     import os
     from pathlib import Path
 
-    from liescrew import validate
+    from liescrew.tools import validate
 
     reports = getattr(session.config, "_liescrew_reports", [])
     if not reports:

@@ -14,7 +14,9 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from liescrew import codegen, inertia, se3, so3, soa
+from liescrew import inertia, se3, so3
+from liescrew.codegen import tracer as codegen
+from liescrew.lie import soa
 
 RNG = np.random.default_rng(20)
 
@@ -190,7 +192,7 @@ def test_the_quaternion_rotation_is_a_rotation(system):
     quat = RNG.normal(size=(4, 6)) * 3.0  # not unit: the rotation of quat / |quat|
     R = run_traced(so3.quaternion_rotation, quat) if system == "tracer" else so3.quaternion_rotation(quat)
     if system == "numpy_first":
-        from liescrew import floating
+        from liescrew.multibody import floating
 
         R = np.moveaxis(floating.quaternion_to_rotation(quat.T), 0, -1)
     np.testing.assert_allclose(np.einsum("ijb,kjb->ikb", R, R), np.broadcast_to(np.eye(3)[..., None], R.shape),

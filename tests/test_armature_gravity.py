@@ -6,7 +6,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from liescrew import Robot, robots, validate
+from liescrew import Robot, robots
+from liescrew.tools import validate
 
 TOL = validate.TOLERANCE
 
@@ -76,7 +77,7 @@ def test_with_armature_by_name_and_checks(arm3r):
 
 
 def test_simulation_uses_the_armature(arm3r):
-    from liescrew.simulate import simulate
+    from liescrew.tools.simulate import simulate
 
     q0, qd0 = np.array([0.0, 0.5, -0.3]), np.zeros(3)
     a = simulate(arm3r, q0, qd0, 0.2, 1e-3)
@@ -105,7 +106,8 @@ def test_from_urdf_gravity_against_pinocchio_with_its_own_gravity(g):
 def test_forward_dynamics_with_armature_is_aba_on_every_backend(backend, monkeypatch):
     """The armature is part of ABA's pivots (as Pinocchio's): forward dynamics stays ABA, single and batched,
     with the single-call shortcut, and equals Pinocchio's ``aba`` with ``model.armature`` set."""
-    from liescrew import compiled, model
+    from liescrew.api import robot as model
+    from liescrew.codegen import compiled
 
     path = robots.find("ur5_robot")
     arm = np.random.default_rng(7).uniform(0.01, 0.5, 6)

@@ -193,7 +193,7 @@ def broken_numba(tmp_path):
 
 def test_a_numba_that_fails_to_import_leaves_the_default_on_compiled(tmp_path, broken_numba):
     after = """
-        from liescrew import compiled
+        from liescrew.codegen import compiled
         assert compiled.wait_for_numba(r, timeout=600)
         print("tier", r._compiled.tier("crba"), r.backend)
         r2 = Robot.from_urdf({arm!r})
@@ -223,7 +223,7 @@ def test_numba_asked_for_by_name_raises_a_clear_error(tmp_path, broken_numba):
 
 
 FAILING_COMPILE = """
-from liescrew import compiled
+from liescrew.codegen import compiled
 def _numba(*args, **kwargs):
     raise RuntimeError("LLVM ERROR: out of registers (simulated)")
 compiled._numba = _numba

@@ -172,7 +172,7 @@ def _with(parser, command, func):
 
 
 def test_validate_skips_the_lagrangian_C_of_a_large_robot(random_files):
-    from liescrew import validate as V
+    from liescrew.tools import validate as V
 
     path = random_files(12, 7)
     rep = V.compare(path, samples=2, lagrange_max_dof=10)
@@ -183,7 +183,7 @@ def test_validate_skips_the_lagrangian_C_of_a_large_robot(random_files):
 
 
 def test_an_internal_error_in_validate_is_an_error_never_a_pass_nor_not_checked(monkeypatch):
-    from liescrew import validate as V
+    from liescrew.tools import validate as V
 
     def crash(*a, **k):
         raise IndexError("a bug in the loader")

@@ -18,7 +18,11 @@ import pytest
 
 import numba  # noqa: F401  (part of the test extra: a missing numba is an install error, never a skip)
 
-from liescrew import Robot, codegen, compiled, random_robot, robots
+from liescrew import Robot, robots
+
+from liescrew.codegen import tracer as codegen, compiled
+
+from liescrew.multibody import random_robot
 from liescrew.errors import CacheWarning
 
 BACKENDS = ("generic", "compiled", "numba")
@@ -213,7 +217,8 @@ def test_a_second_process_loads_without_regenerating(tmp_path):
     assert len(files) == 1
     stamp = files[0].stat().st_mtime_ns
     second = _run(f"""
-        from liescrew import Robot, compiled
+        from liescrew import Robot
+        from liescrew.codegen import compiled
         def refuse(*a, **k):
             raise AssertionError("regenerated")
         compiled.module_source = refuse
@@ -381,7 +386,7 @@ def test_the_generated_code_drops_a_massless_tip_s_acceleration(tip_massless):
 def test_the_shortcut_leaves_singular_pivots_to_forward_dynamics(arm3r, backend, monkeypatch):
     """(A body that moves no mass at all is a constant zero pivot: no generated code, see the test above with
     every backend.) Every pivot counts as singular when the tolerance is above any pivot's share of its scale."""
-    from liescrew import space
+    from liescrew.multibody import space
 
     robot = arm3r.with_backend(backend)
     q = np.array([0.3, -0.2, 0.5])
@@ -394,7 +399,7 @@ def test_the_shortcut_leaves_singular_pivots_to_forward_dynamics(arm3r, backend,
 
 @pytest.mark.parametrize("backend", FAST_BACKENDS)
 def test_the_shortcut_checks_a_floating_base_s_quaternion(arm3r, backend):
-    from liescrew import floating
+    from liescrew.multibody import floating
 
     robot = Robot.from_urdf(robots.find("quadrotor_base"), floating=True, backend=backend)  # a free body
     ref = robot.with_backend("generic")

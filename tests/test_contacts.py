@@ -8,9 +8,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from liescrew import Robot, robots, validate
-from liescrew.contacts import Contact, constraint_bias, constraint_jacobian, parse
-from liescrew.taskspace import tree
+from liescrew import Robot, robots
+from liescrew.algorithms.contacts import Contact, constraint_bias, constraint_jacobian, parse
+from liescrew.algorithms.taskspace import tree
+from liescrew.tools import validate
 
 TOL = validate.TOLERANCE
 PIN_FRAMES = {"world": pin.WORLD, "local": pin.LOCAL, "local_world_aligned": pin.LOCAL_WORLD_ALIGNED}

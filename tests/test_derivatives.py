@@ -8,7 +8,7 @@ import pytest
 
 from conftest import central, on_the_group
 from liescrew import Robot, robots
-from liescrew.validate import PinocchioModel, random_states, relative_error
+from liescrew.tools.validate import PinocchioModel, random_states, relative_error
 
 REAL = ["3r", "ur5_robot", "kinova", "double_pendulum", "panda"]
 # chains and trees with revolute, continuous, prismatic and fixed joints and massless links
@@ -33,7 +33,7 @@ def robot(request, random_files) -> Robot:
 
 
 def test_random_robots_cover_every_kind(random_files):
-    from liescrew import random_robot
+    from liescrew.multibody import random_robot
 
     kinds, massless, fixed = set(), 0, 0
     for n, seed, tree in RANDOM:

@@ -1,4 +1,4 @@
-"""Bad arguments on the newer surfaces (issue 24): one check per concept (``liescrew.checks``), the conversions to
+"""Bad arguments on the newer surfaces (issue 24): one check per concept (``liescrew.multibody.checks``), the conversions to
 and from Pinocchio, validate's ERROR against FAIL, sweeps against peers that are not Dask schedulers and
 non-finite rows, identification's ranges, sample counts and model hashes."""
 
@@ -13,9 +13,11 @@ import warnings
 import numpy as np
 import pytest
 
-from liescrew import Robot, checks, identify, robots
-from liescrew import validate as V
-from liescrew.sweep import MAX_TASKS, SweepError, sweep
+from liescrew import Robot, robots
+from liescrew.multibody import checks
+from liescrew.tools import identify
+from liescrew.tools import validate as V
+from liescrew.tools.sweep import MAX_TASKS, SweepError, sweep
 
 R3 = str(robots.find("3r"))
 
@@ -301,7 +303,8 @@ def test_reductions_skip_and_count_non_finite_rows(arm3r):
 
 
 def test_cli_sweep_json_is_strict_with_non_finite_reductions(monkeypatch, capsys, arm3r):
-    from liescrew import cli, reductions
+    from liescrew import cli
+    from liescrew.tools import reductions
 
     real = reductions.summary
 

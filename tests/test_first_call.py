@@ -87,7 +87,8 @@ def test_waiting_for_numba_is_asked_for_by_the_environment():
 SWITCH = """
 import json, logging, sys
 import numpy as np
-from liescrew import Robot, compiled
+from liescrew import Robot
+from liescrew.codegen import compiled
 logging.basicConfig(stream=sys.stderr, level=logging.INFO)
 r = Robot.from_urdf({path!r})
 q = np.array([0.4, -0.2, 1.0])
@@ -120,7 +121,8 @@ def test_a_process_that_ends_first_stops_its_background_compile(tmp_path):
     code = f"""
         import time
         import numpy as np
-        from liescrew import Robot, compiled
+        from liescrew import Robot
+        from liescrew.codegen import compiled
         compiled.BACKGROUND_DELAY = 0.0
         r = Robot.from_urdf({UR5!r})
         r.mass_matrix(r.neutral())

@@ -10,7 +10,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from liescrew import Robot, URDFError, floating, robots, se3, validate
+from liescrew import Robot, URDFError, robots, se3
+from liescrew.multibody import floating
+from liescrew.tools import validate
 
 TOL = validate.TOLERANCE
 LEGGED = ["solo12", "anymal", "go2", "talos_full_v2", "g1_29dof_with_hand_rev_1_0", "icub", "romeo_small",
@@ -50,7 +52,7 @@ def test_a_fixed_arm_loads_floating_too(validation_log):
 def test_quadrotor_reduces_to_the_rigid_body_of_section_6_1():
     """One free body: ``M`` is its 6x6 inertia, ``C T = −ad_Tᵀ (I T)``, and forward dynamics is section 6.1's
     ``I Ṫ = ad_Tᵀ I T + W`` with gravity as a wrench in body axes."""
-    from liescrew.rigid_body import RigidBody
+    from liescrew.tools.rigid_body import RigidBody
 
     robot = Robot.from_urdf(robots.find("quadrotor_base"), floating=True)
     assert robot.dof == 0 and robot.nq == 7 and robot.nv == 6
@@ -289,7 +291,7 @@ def test_friction_acts_on_the_joints_only(solo):
 # ------------------------------------------------------------------------------------ simulation on SE(3)
 @pytest.fixture(scope="module")
 def flyer(tmp_path_factory):
-    from liescrew import random_robot
+    from liescrew.multibody import random_robot
 
     path = tmp_path_factory.mktemp("flyer") / "flyer.urdf"
     path.write_text(random_robot.random_urdf(3, 21, tree=True, base_inertial=True, kinds=("revolute", "continuous")))
@@ -299,7 +301,7 @@ def flyer(tmp_path_factory):
 def test_free_flight_keeps_energy_and_all_six_momentum_components(flyer):
     """No gravity, no contact, RK4 (RKMK4 on the base) at dt = 1e-3 for 1 s (the README's 5 s run of solo12 keeps
     them to the same order): K and h_0 = Σ I_i V_i are constant to ≤ 1e-8 relative."""
-    from liescrew.simulate import simulate
+    from liescrew.tools.simulate import simulate
 
     robot = Robot.from_urdf(flyer, floating=True, gravity=(0, 0, 0))
     rng = np.random.default_rng(11)
@@ -315,7 +317,7 @@ def test_free_flight_keeps_energy_and_all_six_momentum_components(flyer):
 
 
 def test_with_gravity_the_centre_of_mass_follows_the_parabola(flyer):
-    from liescrew.simulate import simulate
+    from liescrew.tools.simulate import simulate
 
     g = np.array([0.5, -1.0, -9.81])
     robot = Robot.from_urdf(flyer, floating=True, gravity=g)
@@ -330,7 +332,7 @@ def test_with_gravity_the_centre_of_mass_follows_the_parabola(flyer):
 
 
 def test_symplectic_euler_stays_on_the_group(flyer):
-    from liescrew.simulate import simulate
+    from liescrew.tools.simulate import simulate
 
     robot = Robot.from_urdf(flyer, floating=True)
     traj = simulate(robot, robot.random_configuration(3), np.ones(robot.nv), 0.05, 1e-3, method="symplectic_euler")
@@ -341,7 +343,7 @@ def test_symplectic_euler_stays_on_the_group(flyer):
 def test_the_symbolic_path_takes_a_floating_base_unsimplified(solo):
     # issue 20: the symbolic path runs the kernels, free base included (checked against the numbers in
     # tests/test_symbolic.py); only the closed-form simplification is for fixed bases, and it says so
-    from liescrew import symbolic
+    from liescrew.tools import symbolic
 
     with pytest.raises(ValueError, match="floating base.*simplify=False"):
         symbolic.dynamics(solo, simplify=True)
@@ -377,7 +379,7 @@ def test_a_humanoid_in_free_flight_keeps_energy_and_momentum_for_5_s():
     """The issue's test as stated: a humanoid (simple_humanoid, 29 joints) thrown into free flight without gravity,
     5 s at dt = 1e-3 with RK4 (RKMK4 on the base): energy and all six components of the spatial momentum about the
     world origin constant to ≤ 1e-8 relative (the compiled kernels make it ~15 s of wall time)."""
-    from liescrew.simulate import simulate
+    from liescrew.tools.simulate import simulate
 
     robot = Robot.from_urdf(robots.find("simple_humanoid"), floating=True, gravity=(0, 0, 0), backend="compiled")
     rng = np.random.default_rng(21)

@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 from conftest import central, on_the_group
-from liescrew import Robot, identify, robots
-from liescrew.validate import PinocchioModel, random_states, relative_error
+from liescrew import Robot, robots
+from liescrew.tools import identify
+from liescrew.tools.validate import PinocchioModel, random_states, relative_error
 
 
 @pytest.fixture(scope="module", params=["solo12", "quadrotor_base", "random"])

@@ -1,12 +1,14 @@
 """The KERNEL RULE for the floating base: the kernels, base block included, run on tracer scalars
-(:mod:`liescrew.codegen`) and the recorded straight-line program computes what the kernel computes."""
+(:mod:`liescrew.codegen.tracer`) and the recorded straight-line program computes what the kernel computes."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from liescrew import Robot, aba, codegen, coriolis, crba, rnea, robots
+from liescrew import Robot, robots
+from liescrew.algorithms import aba, coriolis, crba, rnea
+from liescrew.codegen import tracer as codegen
 
 
 def traced(robot, kernel, sizes, args):

@@ -6,9 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from liescrew import Robot, identify, robots
+from liescrew import Robot, robots
 from liescrew.cli import main
-from liescrew.validate import PinocchioModel, random_states, relative_error
+from liescrew.tools import identify
+from liescrew.tools.validate import PinocchioModel, random_states, relative_error
 
 
 @pytest.fixture(scope="module")
@@ -96,7 +97,7 @@ def test_physically_consistent_fit(arm3r):
     assert cons.physical and cons.problems == free.problems  # reports the unconstrained estimate's problems
     assert cons.relative_error < 1.01 * free.relative_error
     pi = cons.pi.reshape(-1, 10)
-    assert identify._problems(arm3r, cons.pi) == []  # the one consistency test (liescrew.consistency)
+    assert identify._problems(arm3r, cons.pi) == []  # the one consistency test (liescrew.lie.consistency)
     assert np.all(pi[:, 0] > 0)
     new = cons.robot()  # accepted by the loader's checks
     assert relative_error(new.inverse_dynamics(d.q, d.qd, d.qdd), cons.prediction) < 1e-10

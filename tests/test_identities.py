@@ -6,7 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from liescrew import Robot, kinematics, se3
+from liescrew import Robot, se3
+
+from liescrew.multibody import kinematics
 from conftest import states
 
 ROBOTS = [(7, 0, False), (6, 1, False), (5, 2, True), (9, 3, True), (12, 4, True)]
@@ -162,7 +164,8 @@ def test_batched_equals_looped(any_robot, method):
 
 
 def test_broadcasting_and_chunks(arm3r):
-    from liescrew import batch, crba
+    from liescrew.multibody import batch
+    from liescrew.algorithms import crba
 
     q, qd, qdd = states(arm3r, (2 * batch.chunk_for(arm3r.dof) + 7,), seed=11)  # two chunks and a remainder
     # a batch larger than the chunk equals the same batch done in one piece

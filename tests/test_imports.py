@@ -1,4 +1,4 @@
-"""The package's import graph has no cycle: every ``import`` of a liescrew module by another, at the top of a file
+"""The package's import graph has no cycle, and no module imports from a layer above its own: every ``import`` of a liescrew module by another, at the top of a file
 or inside a function (a deferred import that breaks a cycle at run time still ties the two files together), read
 from the source with :mod:`ast`.
 
@@ -93,7 +93,38 @@ def cycles(g: dict[str, set[str]]) -> set[frozenset[str]]:
 def test_the_graph_is_read():
     g = graph()
     assert len(g) > 20
-    assert "liescrew.soa" in g["liescrew.rnea"] and "liescrew.kinematics" in g["liescrew.crba"]
+    assert "liescrew.lie.soa" in g["liescrew.algorithms.rnea"] and "liescrew.multibody.kinematics" in g["liescrew.algorithms.crba"]
+
+
+#: the layers, bottom first (docs/architecture.md): a module may import from its own layer and those below
+LAYERS = [{"errors", "_version"}, {"lie"}, {"multibody"}, {"algorithms"}, {"codegen"}, {"api"}, {"tools"}, {"cli"},
+          {"__main__", ""}]
+
+
+def layer(module: str) -> int:
+    """The layer of a module: its subpackage of liescrew (``liescrew`` itself, the package, is the top)."""
+    parts = module.split(".")
+    top = parts[1] if len(parts) > 1 else ""
+    return next(i for i, names in enumerate(LAYERS) if top in names)
+
+
+def upward(g: dict[str, set[str]]) -> set[tuple[str, str]]:
+    return {(m, t) for m, ts in g.items() for t in ts if layer(t) > layer(m)}
+
+
+def test_every_module_has_a_layer():
+    for m in graph():
+        assert any(m.split(".")[1:2] in ([n], [] if n == "" else [n]) for names in LAYERS for n in names), m
+
+
+def test_imports_go_down_the_layers():
+    found = upward(graph())
+    assert not found, "imports from a higher layer: " + "; ".join(f"{a} -> {b}" for a, b in sorted(found))
+
+
+def test_an_upward_import_is_found():
+    g = {"liescrew.lie.so3": {"liescrew.api.robot"}, "liescrew.api.robot": {"liescrew.lie.so3"}}
+    assert upward(g) == {("liescrew.lie.so3", "liescrew.api.robot")}
 
 
 def test_cycles_are_found():
@@ -108,3 +139,33 @@ def test_no_import_cycle():
     on_cycle = {c for c in cycles(g) for c in [c]}
     stale = {(a, b) for a, b in KNOWN if b not in g.get(a, set()) or not any({a, b} <= c for c in on_cycle)}
     assert not stale, f"these imports no longer close a cycle: remove them from KNOWN: {sorted(stale)}"
+
+
+def test_the_flat_names_still_import_as_the_same_modules():
+    import importlib
+
+    import liescrew
+
+    for old, new in liescrew.MOVED.items():
+        if old == "sweep":
+            continue  # liescrew.sweep is the function (from liescrew import sweep); the module is tools.sweep
+        module = importlib.import_module(f"liescrew.{old}")
+        assert module is importlib.import_module(f"liescrew.{new}"), old
+        assert getattr(liescrew, old) is module, old
+        assert module.__spec__.name == f"liescrew.{new}", old  # the real module keeps its own name
+    from liescrew import compiled, model  # the from-import form
+
+    assert compiled.METHODS is importlib.import_module("liescrew.codegen.compiled").METHODS
+    assert model.Robot is liescrew.Robot
+    assert liescrew.codegen.Program is importlib.import_module("liescrew.codegen.tracer").Program
+    assert callable(liescrew.sweep) and importlib.import_module("liescrew.sweep").sweep is liescrew.sweep
+    assert callable(liescrew.sweep)  # importing the module by its old name did not replace the function
+
+
+def test_every_moved_name_points_to_a_module_of_the_layout():
+    import liescrew
+
+    mods = modules()
+    assert {f"liescrew.{new}" for new in liescrew.MOVED.values()} <= set(mods)
+    flat = {n.split(".")[-1] for n in mods}
+    assert set(liescrew.MOVED) <= flat | {"model", "codegen", "identify_cli"}

@@ -1,4 +1,4 @@
-"""The JAX backend (liescrew.jaxgen, liescrew.jax, Robot(backend="jax")): the generated kernels on jax.numpy.
+"""The JAX backend (liescrew.codegen.jaxgen, liescrew.codegen.jax, Robot(backend="jax")): the generated kernels on jax.numpy.
 
 Every term against the generic NumPy kernels (relative error ``max|jax − generic| / max(1, max|generic|)``):
 float64 to 1e-12, float32 to ``F32`` (measured worst ~1e-6; the bound leaves a margin). JAX compiles each kernel
@@ -17,9 +17,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-import liescrew.jax as ljax
-from liescrew import Robot, compiled, jaxgen, robots
-from liescrew.simulate import simulate
+import liescrew.codegen.jax as ljax
+from liescrew import Robot, robots
+from liescrew.codegen import compiled, jaxgen
+from liescrew.tools.simulate import simulate
 
 F64, F32 = 1e-12, 1e-4
 
@@ -167,7 +168,7 @@ def test_jit_vmap_equals_the_batch():
 
 
 def rk4_rollout(f, q, qd, tau, h, steps):
-    """Classical RK4 on (q, q̇) in jax.lax.scan: the stages of liescrew.simulate.integrate (fixed base)."""
+    """Classical RK4 on (q, q̇) in jax.lax.scan: the stages of liescrew.tools.simulate.integrate (fixed base)."""
     def step(carry, _):
         q, qd = carry
         a1 = f.forward_dynamics(q, qd, tau)

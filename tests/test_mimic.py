@@ -16,8 +16,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from liescrew import Robot, URDFError, robots, validate
-from liescrew.mimic import MimicRobot
+from liescrew import Robot, URDFError, robots
+from liescrew.api.mimic import MimicRobot
+from liescrew.tools import validate
 
 TOL = validate.TOLERANCE
 
@@ -145,7 +146,7 @@ def test_mimic_multiplier_offset_and_states_policy():
     assert np.isnan(out[1]).all() and np.isfinite(out[[0, 2]]).all()
     np.testing.assert_allclose(out[[0, 2]], r.forward_dynamics(q[[0, 2]], z[:2], z[:2]), rtol=1e-13)
     # energy is kept in a simulation of the constrained robot
-    from liescrew.simulate import simulate
+    from liescrew.tools.simulate import simulate
 
     with warnings.catch_warnings():
         warnings.simplefilter("error")

@@ -9,7 +9,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from liescrew import Robot, robots, se3, validate
+from liescrew import Robot, robots, se3
+from liescrew.tools import validate
 
 TOL = validate.TOLERANCE
 PIN_FRAMES = {"world": pin.ReferenceFrame.WORLD, "local": pin.ReferenceFrame.LOCAL,

@@ -1,7 +1,7 @@
 """Layer 3: every term against Pinocchio, on the standard robots, real trees and random chains and trees.
 
 Relative error per term: ``max|ours − pin| / max(1, max|pin|) ≤ 1e-9``, for the recursive (default) and
-the Lagrangian methods. The comparison itself is :func:`liescrew.validate.compare`, the same code that
+the Lagrangian methods. The comparison itself is :func:`liescrew.tools.validate.compare`, the same code that
 ``liescrew validate`` runs.
 """
 
@@ -11,7 +11,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from liescrew import Robot, robots, validate
+from liescrew import Robot, robots
+from liescrew.tools import validate
 
 TOL = validate.TOLERANCE
 # The comparisons run on each backend. numba (installed by the test extra) compiles each robot's kernels at

@@ -14,9 +14,10 @@ import warnings
 import numpy as np
 import pytest
 
-from liescrew import Robot, random_robot, robots
-from liescrew.mimic import MimicRobot
-from liescrew.space import CONFIGURATIONS, STATES
+from liescrew import Robot, robots
+from liescrew.api.mimic import MimicRobot
+from liescrew.multibody import random_robot
+from liescrew.multibody.space import CONFIGURATIONS, STATES
 
 
 def state_methods(cls: type) -> dict[str, inspect.Signature]:

@@ -9,7 +9,7 @@ zero, huge, the wrong length, the wrong type, a list where a mapping belongs —
 never anything else, and never a hang (each call under a 120 s alarm: a hang, not a slow machine).
 
 Every Robot method drawn here is drawn with every kind of state, non-numeric ones included (the state policy,
-``liescrew.policy``), and the derivatives with the wrenches and smoothing of what they differentiate.
+``liescrew.api.policy``), and the derivatives with the wrenches and smoothing of what they differentiate.
 """
 
 from __future__ import annotations
@@ -24,9 +24,11 @@ import numpy as np
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
-from liescrew import Robot, checks, identify, robots
-from liescrew import validate as V
-from liescrew.sweep import sweep
+from liescrew import Robot, robots
+from liescrew.multibody import checks
+from liescrew.tools import identify
+from liescrew.tools import validate as V
+from liescrew.tools.sweep import sweep
 
 DOCUMENTED = (TypeError, ValueError)  # URDFError, SweepError, LinAlgError are ValueErrors
 SETTINGS = settings(max_examples=25, deadline=None, derandomize=True, phases=(Phase.explicit, Phase.reuse, Phase.generate),

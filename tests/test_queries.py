@@ -11,7 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from liescrew import Robot, random_robot, robots
+from liescrew import Robot, robots
+from liescrew.multibody import random_robot
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -124,7 +125,7 @@ def test_progress_bar_on_a_terminal(monkeypatch):
     import io
     import sys
 
-    from liescrew.simulate import _Progress
+    from liescrew.tools.simulate import _Progress
 
     class Tty(io.StringIO):
         def isatty(self):

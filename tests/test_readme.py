@@ -304,22 +304,26 @@ def test_no_placeholder_paths_or_outside_references():
 
 
 #: modules that are not part of the API reference: the command line is documented in docs/cli.md
-NOT_IN_API = {"__init__", "__main__", "cli", "identify_cli"}
+NOT_IN_API = {"cli", "cli.identify"}
 
 
 def test_every_public_module_has_an_api_page():
     documented = set()
     for page in (DOCS / "api").glob("*.md"):
-        documented |= set(re.findall(r"^::: liescrew\.(\w+)", page.read_text(), flags=re.M))
-    modules = {p.stem for p in (ROOT / "src" / "liescrew").glob("*.py") if not p.stem.startswith("_")} - NOT_IN_API
-    assert modules - documented == set(), "modules without an API page (docs/api/*.md, `::: liescrew.X`)"
+        documented |= set(re.findall(r"^::: liescrew\.([\w.]+)", page.read_text(), flags=re.M))
+    src = ROOT / "src" / "liescrew"
+    modules = {".".join(p.relative_to(src).with_suffix("").parts) for p in [*src.glob("*.py"), *src.glob("*/*.py")]
+               if not p.stem.startswith("_")} - NOT_IN_API
+    # `::: liescrew.api.robot.Robot` documents the module api.robot
+    documented = {d if d in modules else d.rpartition(".")[0] for d in documented}
+    assert modules - documented == set(), "modules without an API page (docs/api/*.md, `::: liescrew.X.Y`)"
     assert documented - modules == set(), "API pages for modules that do not exist"
     import liescrew
 
     for name in liescrew.__all__:  # every top-level name: a module documented above, or a class/function in one
         obj = getattr(liescrew, name)
         module = getattr(obj, "__module__", None) or obj.__name__
-        assert module.split(".")[-1] in documented or obj.__name__.split(".")[-1] in documented, name
+        assert module.removeprefix("liescrew.") in documented or obj.__name__.removeprefix("liescrew.") in documented, name
 
 
 def test_the_checker_can_fail():

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from liescrew import Robot, robots
-from liescrew.regressor import inertia_of, parameters_of
-from liescrew.validate import PinocchioModel, random_states, relative_error
+from liescrew.algorithms.regressor import inertia_of, parameters_of
+from liescrew.tools.validate import PinocchioModel, random_states, relative_error
 
 REAL = ["3r", "ur5_robot", "kinova", "panda"]
 RANDOM = [(7, 0, False), (6, 11, True), (9, 3, True)]

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from liescrew import rigid_body, se3
+from liescrew import se3
+from liescrew.tools import rigid_body
 
 MOMENTS = np.array([1.0, 2.0, 3.0]) * 0.01
 BODY = rigid_body.RigidBody.from_principal(0.2, MOMENTS)

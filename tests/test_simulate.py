@@ -7,8 +7,9 @@ import pinocchio as pin
 import pytest
 import scipy.integrate
 
-from liescrew import robots, validate
-from liescrew.simulate import integrate, simulate
+from liescrew import robots
+from liescrew.tools import validate
+from liescrew.tools.simulate import integrate, simulate
 
 Q0 = np.array([0.3, 0.8, -0.5])
 QD0 = np.array([0.5, -0.5, 1.0])
@@ -95,7 +96,7 @@ def test_bad_arguments(arm3r):
 
 # ------------------------------------------------------------------------------ faults: non-finite states, limits
 def test_a_state_that_stops_being_finite_stops_the_run_naming_time_and_coordinate(arm3r):
-    from liescrew.simulate import NonFiniteState
+    from liescrew.tools.simulate import NonFiniteState
 
     def unstable(t, q, qd):  # a controller that blows up after 5 ms
         return np.full(3, np.nan) if t >= 0.005 else np.zeros(3)
@@ -105,7 +106,7 @@ def test_a_state_that_stops_being_finite_stops_the_run_naming_time_and_coordinat
 
 
 def test_a_joint_leaving_its_limits_is_warned_about_once(arm3r):
-    from liescrew.simulate import JointLimitWarning
+    from liescrew.tools.simulate import JointLimitWarning
 
     with pytest.warns(JointLimitWarning) as record:
         traj = simulate(arm3r, Q0, QD0, 1.5, 1e-3)
@@ -117,7 +118,7 @@ def test_a_joint_leaving_its_limits_is_warned_about_once(arm3r):
 
 
 def test_limits_clamp_or_error(arm3r):
-    from liescrew.simulate import JointLimitError
+    from liescrew.tools.simulate import JointLimitError
 
     traj = simulate(arm3r, Q0, QD0, 1.5, 1e-3, limits="clamp")
     assert np.all(np.abs(traj.q[:, 1]) <= 2.0) and np.isclose(np.abs(traj.q[:, 1]).max(), 2.0)

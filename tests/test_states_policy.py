@@ -128,7 +128,7 @@ def test_icub_has_a_truly_singular_configuration_that_is_named():
     # found at random: κ(M) = 5.6e18 there (neck_roll's articulated inertia 2.6e-15 of its scale)
     import warnings as w
 
-    from liescrew import validate as V
+    from liescrew.tools import validate as V
 
     with w.catch_warnings():
         w.simplefilter("ignore")

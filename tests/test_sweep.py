@@ -1,4 +1,4 @@
-"""liescrew.sweep on Dask: the same arrays on 1 worker, 2 workers and in memory, equal to direct batched calls;
+"""liescrew.tools.sweep on Dask: the same arrays on 1 worker, 2 workers and in memory, equal to direct batched calls;
 a worker killed mid-sweep; an interrupted sweep resumed; bad input. Real distributed.LocalClusters on the
 loopback address, started and stopped here."""
 
@@ -18,7 +18,7 @@ from distributed import Client, LocalCluster
 
 import liescrew
 from liescrew import Robot, cli, robots
-from liescrew.sweep import SweepError, robot_hash, sweep
+from liescrew.tools.sweep import SweepError, robot_hash, sweep
 
 ALL = ("M", "C", "N", "ID", "FD", "K", "P")
 REDUCE = ("max_abs_tau", "quantiles", "cond_M")
@@ -44,7 +44,7 @@ def client2():
 @pytest.fixture(scope="module")
 def tree(tmp_path_factory) -> Robot:
     """A random 5-joint tree with prismatic joints (not a robot the code was written against)."""
-    from liescrew import random_robot
+    from liescrew.multibody import random_robot
 
     path = tmp_path_factory.mktemp("sweep") / "tree.urdf"
     path.write_text(random_robot.random_urdf(5, 11, tree=True))
@@ -327,7 +327,7 @@ def test_a_missing_dask_or_zarr_is_named(monkeypatch):
 
 
 def test_reductions_merge_in_any_order_to_the_same_result():
-    from liescrew import reductions as R
+    from liescrew.tools import reductions as R
 
     rng = np.random.default_rng(8)
     n, red = 4, ("max_abs_tau", "quantiles", "cond_M")
@@ -362,7 +362,7 @@ def test_reductions_merge_in_any_order_to_the_same_result():
 @pytest.fixture(scope="module")
 def flyer_path(tmp_path_factory) -> str:
     """A random 4-joint floating tree (continuous, revolute and prismatic joints) with a massive base."""
-    from liescrew import random_robot
+    from liescrew.multibody import random_robot
 
     path = tmp_path_factory.mktemp("sweep_floating") / "flyer.urdf"
     path.write_text(random_robot.random_urdf(4, 31, tree=True, base_inertial=True))
@@ -377,7 +377,7 @@ def flyer(flyer_path) -> Robot:
 
 
 def test_a_floating_sweep_in_memory_and_on_a_cluster_equals_direct_calls(flyer, client2, tmp_path):
-    from liescrew import floating
+    from liescrew.multibody import floating
 
     kw = dict(terms=ALL, chunk=200, seed=3, reduce=REDUCE)
     mem = sweep(flyer, 700, scheduler="threads", **kw)  # 4 chunks, the last one short

@@ -1,4 +1,4 @@
-"""The symbolic path: the package's kernels run on SymPy symbols (liescrew.symbolic), checked symbolically, against
+"""The symbolic path: the package's kernels run on SymPy symbols (liescrew.tools.symbolic), checked symbolically, against
 the numeric path (3R, UR5, Panda, a floating Solo-12) and against the independent Lagrangian route."""
 
 from __future__ import annotations
@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from liescrew import Robot, robots, symbolic, validate
+from liescrew import Robot, robots
+from liescrew.tools import symbolic, validate
 
 ALL = symbolic.SYMBOLS
 
@@ -198,7 +199,7 @@ def test_unsimplified_terms_equal_the_numeric_path(name, robots_by_name):
 
 
 def test_the_kernels_agree_with_the_lagrangian_route(robots_by_name):
-    """The one independent route: eq. 6.9 and the Christoffel symbols (liescrew.lagrange) against the traced CRBA
+    """The one independent route: eq. 6.9 and the Christoffel symbols (liescrew.algorithms.lagrange) against the traced CRBA
     and C, on UR5."""
     robot = robots_by_name("ur5_robot")
     Mf, Cf, _ = symbolic.lambdify(symbolic.dynamics(robot))

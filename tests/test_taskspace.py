@@ -10,7 +10,8 @@ import pinocchio as pin
 import pytest
 from conftest import on_the_group
 
-from liescrew import Robot, robots, validate
+from liescrew import Robot, robots
+from liescrew.tools import validate
 
 TOL = validate.TOLERANCE
 PIN_FRAMES = {"world": pin.WORLD, "local": pin.LOCAL, "local_world_aligned": pin.LOCAL_WORLD_ALIGNED}

@@ -1,0 +1,430 @@
+"""Task space: frame velocities and accelerations, ``J̇`` and its bias ``J̇ q̇``, ``M⁻¹`` and the operational-space
+terms ``Λ``, ``J̄``, ``μ``, ``p`` (Khatib), for any URDF link (fixed-joint links included), fixed or floating base.
+
+Shapes: the functions take flattened batches, ``q`` ``(B, nq)``, ``qd``/``qdd`` ``(B, nv)``; the public
+:class:`Robot` methods (the mixin :class:`TaskSpaceMethods`) take leading batch axes. Twists ``(ω, v)``, angular
+first, in one of the Jacobians' three frames (:mod:`liescrew.algorithms.jacobian`): ``"world"``, ``"local"``,
+``"local_world_aligned"``.
+
+The twist recursion (world coordinates, section 6.3): ``V_i = V_λ + T_i q̇_i`` and, since the world screw of joint
+i moves with its body, ``Ṫ_i = ad_{V_i} T_i``, so ``V̇_i = V̇_λ + T_i q̈_i + ad_{V_i} T_i q̇_i``. A floating base's
+six columns ``Ad_{H_b}`` have ``d/dt Ad_{H_b} e_k = ad_{V_b} Ad_{H_b} e_k`` likewise (and ``ad_{V_b} V_b = 0``).
+In world coordinates nothing is transformed between a body and its parent, so the recursion is a sum over the
+coordinates that move the link: ``V = Σ_c T_c q̇_c``, ``V̇ = Σ_c (T_c q̈_c + ad_{V_c} T_c q̇_c)``, ``V_c`` the twist of
+the body coordinate c moves. ``V̇`` is the *spatial* acceleration (the rate of the space twist).
+
+In the other frames (``H = H_link^0 = (R, p)``, ``ṗ`` the velocity of the link's origin):
+
+- ``"local"``: ``T^b = Ad_{H⁻¹} V``; its rate ``Ṫ^b = Ad_{H⁻¹} V̇`` (the term ``−ad_{T^b} T^b`` vanishes);
+- ``"local_world_aligned"``: ``(ω, ṗ) = X(p) V`` with ``X(p) = [[1, 0], [−p̃, 1]]``; the spatial acceleration is
+  ``X(p) V̇`` (Pinocchio's convention), while the rate of ``(ω, ṗ)`` is the classical ``(ω̇, p̈)``.
+
+The *classical* acceleration in any frame adds ``ω × v`` to the spatial one's linear part: the ordinary
+acceleration of the body point at the frame's origin (for ``"world"``, the body point passing the world origin).
+
+``J̇`` is the time derivative of the frame's Jacobian: world ``J̇_c = ad_{V_c} T_c``; local
+``Ad_{H⁻¹} J̇_world − ad_{T^b} J_local``; aligned ``X(p) J̇_world`` with ``−ṗ × ω_c`` added to each column's linear
+part. So ``J̇ q̇`` (:func:`frame_bias_acceleration`, from the recursion at ``q̈ = 0``, without ``J̇``) is the spatial
+acceleration at ``q̈ = 0`` in ``"world"`` and ``"local"``, and the classical one in ``"local_world_aligned"``.
+
+``M⁻¹`` comes from the tree-sparse factorisation ``M = Lᵀ D L`` (Featherstone, RBDA §6.5): ``L`` has the sparsity
+of the tree (``L_kj ≠ 0`` only for ``j`` an ancestor of ``k``), so the factorisation costs ``O(n d²)`` (``d`` the
+depth) and ``L⁻¹`` (same sparsity) ``O(n² d)``; ``M⁻¹ = L⁻¹ D⁻¹ L⁻ᵀ`` is then one product of the factors (done
+dense: ``O(n³)`` multiply-adds, the zeros of the branches included). Never a dense inversion of ``M``. The
+contact solves (:mod:`liescrew.algorithms.contacts`) do not form ``M⁻¹``: they solve with ``M`` directly.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from liescrew.algorithms.jacobian import FRAMES, link_frame
+from liescrew.lie import se3, so3
+from liescrew.multibody import batch, kinematics
+
+Array = NDArray[np.float64]
+KINDS = ("spatial", "classical")
+# an eigenvalue of J M⁻¹ Jᵀ at or below this fraction of the largest is a direction the task cannot move
+SINGULAR_RTOL = 1e-12
+
+
+def check_frame(frame: str) -> str:
+    if frame not in FRAMES:
+        import difflib
+
+        near = difflib.get_close_matches(str(frame), FRAMES, n=1)
+        raise ValueError(f"frame must be one of {', '.join(map(repr, FRAMES))}, got {frame!r}"
+                         + (f"; did you mean {near[0]!r}?" if near else ""))
+    return frame
+
+
+# ------------------------------------------------------------------------------------ the twist recursion
+class Tree(NamedTuple):
+    """The twist recursion at one batch, shared by every link asked about: body poses ``(R, p)`` (batch last,
+    ``(n, 3, 3, B)``, ``(n, 3, B)``, :func:`liescrew.multibody.kinematics.world`) and
+    the base's ``Hb`` (``None`` if fixed), the columns' world twists ``T`` ``(B, nv, 6)`` and their order ``anc``,
+    the rates ``q̇`` ``(B, nv)``, ``Tv = T_c q̇_c`` and ``Td = Ṫ_c = ad_{V_c} T_c`` ``(B, nv, 6)``."""
+
+    R: Array
+    p: Array
+    Hb: Array | None
+    T: Array
+    anc: Array
+    qd: Array
+    Tv: Array
+    Td: Array
+    links: dict  # at_link's answers, by link name
+
+
+def tree(robot, q: Array, qd: Array) -> Tree:
+    wk = kinematics.world(robot, np.ascontiguousarray(q.T), inertia=False)  # poses and joint twists, batch last
+    S = np.moveaxis(wk.S, -1, 0)  # T_i = Ad_{H_i^0} s_i
+    T, anc, Hb = kinematics.columns(robot, q, kinematics.Kinematics(None, S, None))
+    Tv = T * qd[:, :, None]  # T_c q̇_c
+    Vc = anc.T.astype(float) @ Tv  # V_c = Σ_{a ⪯ c} T_a q̇_a, the body c moves
+    return Tree(wk.R, wk.p, Hb, T, anc, qd, Tv, se3.bracket(Vc, T), {})  # Ṫ_c = ad_{V_c} T_c
+
+
+def at_link(robot, tr: Tree, link: str):
+    """``(H, J_world, mask, V, bias)`` of ``link``: its pose ``(B, 4, 4)``, world Jacobian ``(B, 6, nv)``, which
+    columns move it ``(nv,)``, its world twist ``V`` and ``V̇`` at ``q̈ = 0`` (``(B, 6)`` each)."""
+    if link in tr.links:
+        return tr.links[link]
+    body, H_link_body = link_frame(robot, link)
+    if body >= 0:
+        H = se3.from_rp(np.moveaxis(tr.R[body], -1, 0), np.moveaxis(tr.p[body], -1, 0)) @ H_link_body
+    elif tr.Hb is not None:  # welded to the free base
+        H = tr.Hb @ H_link_body
+    else:
+        H = np.broadcast_to(H_link_body, (tr.T.shape[0], 4, 4)).copy()
+    mask = kinematics.moving(robot, tr.anc, body).astype(float)
+    V = np.tensordot(tr.Tv, mask, axes=([1], [0]))  # V = Σ_c T_c q̇_c
+    bias = np.tensordot(tr.Td * tr.qd[:, :, None], mask, axes=([1], [0]))  # V̇|_{q̈=0} = Σ_c ad_{V_c} T_c q̇_c
+    J = np.swapaxes(tr.T * mask[None, :, None], -1, -2)
+    tr.links[link] = H, J, mask, V, bias
+    return H, J, mask, V, bias
+
+
+def express(H: Array, X: Array, frame: str) -> Array:
+    """World-origin twists (or Jacobian columns) ``X`` ``(B, 6, ...)`` in ``frame`` at the pose ``H`` ``(B, 4, 4)``:
+    ``Ad_{H⁻¹} X`` (local) or ``X(p) X`` (world axes at the link origin)."""
+    if frame == "world":
+        return X
+    if frame == "local":
+        A = se3.Ad(se3.inv(H))  # T^b = Ad_{H⁻¹} V
+    else:
+        A = np.broadcast_to(np.eye(6), H.shape[:1] + (6, 6)).copy()
+        A[:, 3:, :3] = -so3.hat(H[:, :3, 3])  # v + ω × p = v − p̃ ω
+    return A @ X if X.ndim == 3 else (A @ X[:, :, None])[:, :, 0]
+
+
+# the same quantities from one Tree (several links at one batch share the recursion)
+def velocity_at(robot, tr: Tree, link: str, frame: str) -> Array:
+    H, _, _, V, _ = at_link(robot, tr, link)
+    return express(H, V, frame)
+
+
+def jacobian_at(robot, tr: Tree, link: str, frame: str) -> Array:
+    H, J, _, _, _ = at_link(robot, tr, link)
+    return express(H, J, frame)
+
+
+def acceleration_at(robot, tr: Tree, qdd: Array | None, link: str, frame: str, kind: str) -> Array:
+    H, J, _, V, bias = at_link(robot, tr, link)
+    A = bias if qdd is None else np.einsum("bxc,bc->bx", J, qdd) + bias  # V̇ = J q̈ + Σ ad_{V_c} T_c q̇_c
+    A = np.array(express(H, A, frame))
+    if kind == "classical":
+        v = express(H, V, frame)
+        A[:, 3:] += so3.cross(v[:, :3], v[:, 3:])  # + ω × v
+    return A
+
+
+def bias_at(robot, tr: Tree, link: str, frame: str) -> Array:
+    H, _, _, V, bias = at_link(robot, tr, link)
+    A = np.array(express(H, bias, frame))
+    if frame == "local_world_aligned":
+        A[:, 3:] += so3.cross(V[:, :3], express(H, V, frame)[:, 3:])  # d/dt ṗ adds ω × ṗ
+    return A
+
+
+def frame_velocity(robot, q: Array, qd: Array, link: str, frame: str = "world") -> Array:
+    """``(B, 6)``: the link's twist ``J q̇`` in ``frame`` (module doc)."""
+    return velocity_at(robot, tree(robot, q, qd), link, check_frame(frame))
+
+
+def frame_acceleration(robot, q: Array, qd: Array, qdd: Array, link: str, frame: str = "world",
+                       kind: str = "spatial") -> Array:
+    """``(B, 6)``: the link's spatial acceleration ``J q̈ + J̇_world q̇`` (expressed in ``frame``), or with
+    ``kind="classical"`` the ordinary acceleration of the frame's origin point (``ω × v`` added)."""
+    if kind not in KINDS:
+        raise ValueError(f"kind must be one of {', '.join(map(repr, KINDS))}, got {kind!r}")
+    return acceleration_at(robot, tree(robot, q, qd), qdd, link, check_frame(frame), kind)
+
+
+def jacobian_derivative(robot, q: Array, qd: Array, link: str, frame: str = "world") -> Array:
+    """``(B, 6, nv)``: ``J̇``, the time derivative of the link's Jacobian in ``frame`` (module doc)."""
+    check_frame(frame)
+    tr = tree(robot, q, qd)
+    H, J, mask, V, _ = at_link(robot, tr, link)
+    dJ = np.swapaxes(tr.Td * mask[None, :, None], -1, -2)  # J̇_world: columns ad_{V_c} T_c
+    if frame == "world":
+        return dJ
+    if frame == "local":
+        Tb = express(H, V, "local")
+        # d/dt (Ad_{H⁻¹} J) = Ad_{H⁻¹} J̇ − ad_{T^b} Ad_{H⁻¹} J
+        return express(H, dJ, "local") - se3.ad(Tb) @ express(H, J, "local")
+    pd = express(H, V, "local_world_aligned")[:, 3:]  # ṗ, the origin's velocity
+    out = express(H, dJ, "local_world_aligned")
+    # d/dt (−p̃ ω_c) = −ṗ × ω_c
+    out[:, 3:] -= np.swapaxes(so3.cross(pd[:, None, :], np.swapaxes(J[:, :3], 1, 2)), 1, 2)
+    return out
+
+
+def frame_bias_acceleration(robot, q: Array, qd: Array, link: str, frame: str = "world") -> Array:
+    """``(B, 6)``: ``J̇ q̇`` in ``frame`` from the recursion at ``q̈ = 0`` (without forming ``J̇``): the spatial
+    acceleration at ``q̈ = 0`` in ``"world"`` / ``"local"``, the classical one in ``"local_world_aligned"``."""
+    return bias_at(robot, tree(robot, q, qd), link, check_frame(frame))
+
+
+# ------------------------------------------------------------------------------------ M⁻¹ and operational space
+def coordinate_parents(robot) -> np.ndarray:
+    """``(nv,)``: each velocity coordinate's parent in the tree of coordinates (``-1`` at the root): a floating
+    base's six form a chain (each an ancestor of the next), the root joints hang from its last."""
+    o = robot.nv - robot.dof
+    par = [k - 1 for k in range(o)]
+    par += [o + int(p) if p >= 0 else o - 1 for p in robot.parent]
+    return np.asarray(par, dtype=np.int64)
+
+
+def ltdl(robot, M: Array) -> tuple[Array, Array]:
+    """``M = Lᵀ D L`` exploiting the tree's sparsity (RBDA Table 6.3): ``(L, D)``, ``L`` ``(B, nv, nv)`` unit lower
+    triangular with ``L_kj ≠ 0`` only for ``j`` an ancestor of ``k``, ``D`` ``(B, nv)``. ``M`` ``(B, nv, nv)``."""
+    lam = coordinate_parents(robot)
+    H = M.copy()
+    for k in reversed(range(H.shape[-1])):
+        i = lam[k]
+        while i >= 0:
+            a = H[:, k, i] / H[:, k, k]  # L_ki = H_ki / D_k
+            j = i
+            while j >= 0:  # H_ij −= L_ki H_kj over the ancestors j ⪯ i
+                H[:, i, j] -= a * H[:, k, j]
+                j = lam[j]
+            H[:, k, i] = a
+            i = lam[i]
+    D = np.einsum("bkk->bk", H).copy()
+    L = np.tril(H, -1)
+    idx = np.arange(H.shape[-1])
+    L[:, idx, idx] = 1.0
+    return L, D
+
+
+def inverse_mass_matrix(robot, q: Array) -> Array:
+    """``(B, nv, nv)``: ``M⁻¹ = L⁻¹ D⁻¹ L⁻ᵀ`` from :func:`ltdl` (armature included, as in ``Robot.mass_matrix``).
+    Raises ``LinAlgError`` naming the coordinate when a pivot ``D_k`` is not positive."""
+    M = one(robot.mass_matrix, q)
+    L, D = ltdl(robot, M)
+    bad = ~(D > 1e-12 * np.einsum("bkk->bk", M))
+    if bad.any():
+        b, k = (int(x) for x in np.argwhere(bad)[0])
+        from liescrew.multibody.floating import velocity_names
+
+        raise np.linalg.LinAlgError(f"M(q) is singular at configuration {b} of the batch: coordinate "
+                                    f"{velocity_names(robot)[k]!r} moves no mass (pivot {D[b, k]:.3g})")
+    lam = coordinate_parents(robot)
+    n = M.shape[-1]
+    X = np.zeros_like(M)  # X = L⁻¹, same sparsity: X_k = e_k − Σ_{j ≺ k} L_kj X_j
+    for k in range(n):
+        X[:, k, k] = 1.0
+        j = lam[k]
+        while j >= 0:
+            X[:, k] -= L[:, k, j, None] * X[:, j]
+            j = lam[j]
+    Minv = np.einsum("bik,bk,bjk->bij", X, 1.0 / D, X)  # M⁻¹ = L⁻¹ D⁻¹ L⁻ᵀ
+    return 0.5 * (Minv + np.swapaxes(Minv, -1, -2))
+
+
+def as_links(links: str | Sequence[str]) -> list[str]:
+    if isinstance(links, str):
+        return [links]
+    try:
+        out = list(links)
+    except TypeError:
+        raise TypeError(f"links must be a link name or a sequence of link names, got {type(links).__name__}") from None
+    if not out or not all(isinstance(x, str) for x in out):
+        raise TypeError(f"links must be a link name or a non-empty sequence of link names, got {links!r}")
+    return out
+
+
+def task_jacobian(robot, tr: Tree, links: Sequence[str], frame: str) -> Array:
+    """``(B, 6k, nv)``: the Jacobians of ``k`` links stacked, rows ``(ω, v)`` per link."""
+    return np.concatenate([jacobian_at(robot, tr, link, frame) for link in links], axis=1)
+
+
+def task_bias(robot, tr: Tree, links: Sequence[str], frame: str) -> Array:
+    """``(B, 6k)``: ``J̇ q̇`` of the stacked task."""
+    return np.concatenate([bias_at(robot, tr, link, frame) for link in links], axis=1)
+
+
+def one(method, *x: Array) -> Array:
+    """A Robot method on a flat batch ``(B, ·)``; one configuration goes 1-d, to the method's shortcut."""
+    return method(*(y[0] for y in x))[None] if x[0].shape[0] == 1 else method(*x)
+
+
+def psd_inverse(G: Array, damping: float = 0.0, rtol: float | None = None, what: str = "J M⁻¹ Jᵀ") -> Array:
+    """``(G + ε 1)⁻¹`` of symmetric PSD matrices ``(B, m, m)`` by eigen-decomposition. With ``rtol``: the pseudo-
+    inverse (eigenvalues at or below ``rtol·max`` dropped); without it and ``ε = 0``, a singular ``G`` raises
+    ``LinAlgError`` naming the configuration (use ``damping``)."""
+    w, U = np.linalg.eigh(0.5 * (G + np.swapaxes(G, -1, -2)) + damping * np.eye(G.shape[-1]))
+    top = np.max(np.abs(w), axis=-1, keepdims=True)
+    small = w <= SINGULAR_RTOL * top if rtol is None else w <= rtol * top
+    if rtol is None and damping == 0.0 and small.any():
+        b = int(np.argwhere(small.any(axis=-1))[0, 0])
+        raise np.linalg.LinAlgError(
+            f"{what} is singular at configuration {b} of the batch (smallest eigenvalue {w[b, 0]:.3g}, largest "
+            f"{top[b, 0]:.3g}): the task's Jacobian has dependent rows there; pass damping=ε (> 0) for the damped "
+            f"inverse (J M⁻¹ Jᵀ + ε 1)⁻¹")
+    inv = np.where(small, 0.0, 1.0 / np.where(small, 1.0, w))
+    return (U * inv[:, None, :]) @ np.swapaxes(U, 1, 2)
+
+
+def psd_solve(G: Array, rhs: Array, rtol: float) -> Array:
+    """The minimum-norm ``x`` with ``G x = rhs`` for symmetric PSD ``G`` ``(B, m, m)``, ``rhs`` ``(B, m)``.
+    Configurations whose Cholesky pivots ``d_j`` all exceed ``rtol · max_j G_jj`` (full rank) are solved directly;
+    the others by the eigen-decomposition, eigenvalues at or below ``rtol ·`` the largest dropped
+    (:func:`psd_inverse`): rank-revealing, so redundant rows get the minimum-norm answer."""
+    G = 0.5 * (G + np.swapaxes(G, -1, -2))
+    scale = np.einsum("bii->bi", G).max(axis=-1)
+    try:
+        L = np.linalg.cholesky(G)
+        ok = (np.einsum("bii->bi", L) ** 2 > rtol * scale[:, None]).all(axis=-1)
+    except np.linalg.LinAlgError:  # some configuration is not positive definite: decide one by one below
+        ok = np.zeros(G.shape[0], dtype=bool)
+    x = np.empty_like(rhs)
+    if ok.any():
+        x[ok] = np.linalg.solve(G[ok], rhs[ok][:, :, None])[:, :, 0]
+    if not ok.all():
+        bad = ~ok
+        x[bad] = (psd_inverse(G[bad], rtol=rtol) @ rhs[bad][:, :, None])[:, :, 0]
+    return x
+
+
+def operational_space(robot, q: Array, qd: Array | None, links: Sequence[str], frame: str, damping: float,
+                      what: str) -> Array:
+    """The operational-space terms of a stacked task (``what``: "inertia" ``Λ`` ``(B, m, m)``, "inverse" ``J̄``
+    ``(B, nv, m)``, "bias" ``μ`` ``(B, m)``, "gravity" ``p`` ``(B, m)``), from
+    ``Λ = (J M⁻¹ Jᵀ)⁻¹``, ``J̄ = M⁻¹ Jᵀ Λ``, ``μ = J̄ᵀ C q̇ − Λ J̇ q̇``, ``p = J̄ᵀ N``: the task's equation
+    ``Λ ẍ + μ + p = F`` with ``τ = Jᵀ F``."""
+    tr = tree(robot, q, np.zeros((q.shape[0], robot.nv)) if qd is None else qd)
+    J = task_jacobian(robot, tr, links, frame)
+    Minv = inverse_mass_matrix(robot, q)
+    Lam = psd_inverse(J @ Minv @ np.swapaxes(J, 1, 2), damping)  # Λ = (J M⁻¹ Jᵀ)⁻¹
+    if what == "inertia":
+        return Lam
+    Jbar = Minv @ np.swapaxes(J, 1, 2) @ Lam  # J̄ = M⁻¹ Jᵀ Λ
+    if what == "inverse":
+        return Jbar
+    N = one(robot.gravity_vector, q)
+    if what == "gravity":
+        return np.einsum("bnm,bn->bm", Jbar, N)  # p = J̄ᵀ N
+    Cv = one(robot.inverse_dynamics, q, qd, np.zeros_like(qd)) - N  # C q̇ = RNEA(q, q̇, 0) − N
+    # μ = J̄ᵀ C q̇ − Λ J̇ q̇
+    return np.einsum("bnm,bn->bm", Jbar, Cv) - np.einsum("bij,bj->bi", Lam, task_bias(robot, tr, links, frame))
+
+
+def _damping(damping) -> float:
+    try:
+        d = float(damping)
+    except (TypeError, ValueError):
+        raise TypeError(f"damping must be a number ≥ 0, got {damping!r}") from None
+    if not (np.isfinite(d) and d >= 0.0):
+        raise ValueError(f"damping must be finite and ≥ 0, got {damping!r}")
+    return d
+
+
+# ------------------------------------------------------------------------------------ the Robot methods
+class TaskSpaceMethods:
+    """The task-space and contact methods of :class:`liescrew.Robot` (leading batch axes; see the module docs of
+    :mod:`liescrew.algorithms.taskspace` and :mod:`liescrew.algorithms.contacts`)."""
+
+    def _task_chunk(self) -> int:
+        return max(64, batch.chunk_for(self.nv, matrix=True))
+
+    def _link_term(self, kernel, link: str, frame: str, tail: tuple[int, ...], **states: ArrayLike) -> Array:
+        """``kernel(*flat states)`` over leading batch axes, after checking ``link`` and ``frame``."""
+        check_frame(frame)
+        link_frame(self, link)
+        lead, flat = self._states(**states)
+        return batch.run(kernel, lead, flat, tail, chunk=self._task_chunk())
+
+    def frame_velocity(self, q: ArrayLike, qd: ArrayLike, link: str, frame: str = "world") -> Array:
+        """The twist ``(ω, v)`` of any URDF link in ``frame``, ``(..., 6)``: ``J q̇`` (see :meth:`jacobian`)."""
+        return self._link_term(lambda q, qd: frame_velocity(self, q, qd, link, frame), link, frame, (6,), q=q, qd=qd)
+
+    def frame_acceleration(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, link: str, frame: str = "world",
+                           kind: str = "spatial") -> Array:
+        """The link's acceleration in ``frame``, ``(..., 6)``, ``(ω̇, ·)``: ``kind="spatial"`` the rate of the space
+        twist expressed in ``frame`` (Pinocchio's ``getFrameAcceleration``), ``"classical"`` the ordinary
+        acceleration of the frame's origin point, ``ω × v`` included (``getFrameClassicalAcceleration``)."""
+        if kind not in KINDS:
+            raise ValueError(f"kind must be one of {', '.join(map(repr, KINDS))}, got {kind!r}")
+        return self._link_term(lambda q, qd, qdd: frame_acceleration(self, q, qd, qdd, link, frame, kind), link,
+                               frame, (6,), q=q, qd=qd, qdd=qdd)
+
+    def jacobian_derivative(self, q: ArrayLike, qd: ArrayLike, link: str, frame: str = "world") -> Array:
+        """``J̇``, the time derivative of :meth:`jacobian` in ``frame``, ``(..., 6, nv)``, from Lie brackets."""
+        return self._link_term(lambda q, qd: jacobian_derivative(self, q, qd, link, frame), link, frame,
+                               (6, self.nv), q=q, qd=qd)
+
+    def frame_bias_acceleration(self, q: ArrayLike, qd: ArrayLike, link: str, frame: str = "world") -> Array:
+        """``J̇ q̇`` in ``frame``, ``(..., 6)``, by the twist recursion at ``q̈ = 0`` (``J̇`` is never formed)."""
+        return self._link_term(lambda q, qd: frame_bias_acceleration(self, q, qd, link, frame), link, frame, (6,),
+                               q=q, qd=qd)
+
+    def inverse_mass_matrix(self, q: ArrayLike) -> Array:
+        """``M(q)⁻¹``, ``(..., nv, nv)``, from the tree-sparse factorisation ``M = Lᵀ D L`` (no dense inversion)."""
+        lead, flat = self._states(q=q)
+        return batch.run(lambda q: inverse_mass_matrix(self, q), lead, flat, (self.nv, self.nv),
+                         chunk=self._task_chunk())
+
+    def _operational(self, what, q, qd, links, frame, damping, tail):
+        links = as_links(links)
+        check_frame(frame)
+        for link in links:
+            link_frame(self, link)
+        damping = _damping(damping)
+        m = 6 * len(links)
+        tail = tail(m)
+        if qd is None:
+            lead, flat = self._states(q=q)
+            kernel = lambda q: operational_space(self, q, None, links, frame, damping, what)  # noqa: E731
+        else:
+            lead, flat = self._states(q=q, qd=qd)
+            kernel = lambda q, qd: operational_space(self, q, qd, links, frame, damping, what)  # noqa: E731
+        return batch.run(kernel, lead, flat, tail, chunk=self._task_chunk())
+
+    def operational_space_inertia(self, q: ArrayLike, links: str | Sequence[str], frame: str = "world",
+                                  damping: float = 0.0) -> Array:
+        """``Λ = (J M⁻¹ Jᵀ)⁻¹``, ``(..., 6k, 6k)``, for one link or ``k`` links' Jacobians stacked (rows ``(ω, v)``
+        per link, in ``frame``). Near a singular ``J`` (dependent rows: ``J M⁻¹ Jᵀ`` has an eigenvalue at or below
+        ``SINGULAR_RTOL = 1e-12`` of its largest) it raises ``LinAlgError``; ``damping = ε > 0`` gives the damped
+        ``(J M⁻¹ Jᵀ + ε 1)⁻¹`` instead (finite everywhere, off by ``O(ε)`` relative to the smallest eigenvalue)."""
+        return self._operational("inertia", q, None, links, frame, damping, lambda m: (m, m))
+
+    def dynamically_consistent_inverse(self, q: ArrayLike, links: str | Sequence[str], frame: str = "world",
+                                       damping: float = 0.0) -> Array:
+        """``J̄ = M⁻¹ Jᵀ Λ``, ``(..., nv, 6k)`` (``damping`` as :meth:`operational_space_inertia`)."""
+        return self._operational("inverse", q, None, links, frame, damping, lambda m: (self.nv, m))
+
+    def operational_space_bias(self, q: ArrayLike, qd: ArrayLike, links: str | Sequence[str], frame: str = "world",
+                               damping: float = 0.0) -> Array:
+        """``μ = J̄ᵀ C q̇ − Λ J̇ q̇``, ``(..., 6k)``: the task's velocity-product force in ``Λ ẍ + μ + p = F``."""
+        return self._operational("bias", q, qd, links, frame, damping, lambda m: (m,))
+
+    def operational_space_gravity(self, q: ArrayLike, links: str | Sequence[str], frame: str = "world",
+                                  damping: float = 0.0) -> Array:
+        """``p = J̄ᵀ N``, ``(..., 6k)``: the task's gravity force in ``Λ ẍ + μ + p = F``."""
+        return self._operational("gravity", q, None, links, frame, damping, lambda m: (m,))

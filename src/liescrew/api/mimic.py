@@ -1,0 +1,291 @@
+"""Mimic joints as constraints: ``Robot.from_urdf(path, mimic=True)``.
+
+A ``<mimic joint="i" multiplier="k" offset="c"/>`` on joint ``j`` makes ``q_j = k q_i + c``. The robot's ``q``
+then holds the independent coordinates only, ``q_full = G q + b`` with the constant ``(n_full, n)`` matrix ``G``
+(one ``1`` per independent joint, ``k`` for each mimic) and ``b`` (the offsets); so ``q̇_full = G q̇`` and
+``q̈_full = G q̈``, and every term is the full tree's, projected by the principle of virtual work:
+
+    M_r = Gᵀ M G,   C_r = Gᵀ C G,   N_r = Gᵀ N,   τ_r = Gᵀ τ_full,   J_r = J G.
+
+``C_r`` keeps ``Ṁ_r − 2 C_r`` skew-symmetric (``G`` is constant). Forward dynamics solves ``M_r q̈ = τ − Gᵀ b``
+by Cholesky (``b = C q̇ + N`` of the full tree, from RNEA at ``q̈ = 0``).
+
+A :class:`MimicRobot` has every public method of :class:`~liescrew.api.robot.Robot`, in its own coordinates: each
+either maps its states to the full tree and its outputs back by the rule of :data:`RULES` (a force by ``Gᵀ``, a
+matrix by ``Gᵀ · G``, Jacobian columns by ``· G``), is written here in the reduced coordinates (forward dynamics,
+the configuration group, the ``with_*`` copies, which keep the mimic map), or refuses with a ``ValueError`` that
+names mimic — a method added to ``Robot`` later refuses until it is given a rule. Every one goes through the state
+policy (:mod:`liescrew.api.policy`) in the reduced coordinates.
+"""
+
+from __future__ import annotations
+
+import functools
+import inspect
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from liescrew.api.policy import governed
+from liescrew.api.robot import Robot, _check_pivots, _cholesky_solve, _other_torque
+from liescrew.errors import URDFError
+from liescrew.multibody import batch
+from liescrew.multibody.space import CONFIGURATIONS, MimicSpace
+
+Array = NDArray[np.float64]
+
+
+def reduction(full, where: str) -> tuple[np.ndarray, np.ndarray, tuple[int, ...], dict]:
+    """``(G, b, independent joint indices, {mimic joint: (joint it follows, multiplier, offset)})`` from the
+    URDF's ``<mimic>`` tags. A mimic of a joint that does not move (or does not exist) or of another mimic joint
+    (a chain) is a :class:`URDFError`."""
+    names = full.joint_names
+    rules = {}
+    for j in full.urdf_joints:
+        if not j.get("mimic") or j["type"] == "fixed":
+            continue
+        rules[j["name"]] = (j["mimic_joint"], j["mimic_multiplier"], j["mimic_offset"])
+    for name, (of, _, _) in rules.items():
+        if of not in names:
+            kind = next((j["type"] for j in full.urdf_joints if j["name"] == of), None)
+            raise URDFError(f"{where}: joint '{name}' mimics '{of}', which "
+                            + ("does not exist" if kind is None else f"is a {kind} joint (it does not move)"))
+        if of in rules:
+            raise URDFError(f"{where}: joint '{name}' mimics '{of}', which itself mimics '{rules[of][0]}' (a mimic "
+                            f"chain): make '{name}' mimic '{rules[of][0]}' directly")
+    independent = tuple(i for i, n in enumerate(names) if n not in rules)
+    col = {names[i]: k for k, i in enumerate(independent)}
+    G = np.zeros((len(names), len(independent)))
+    b = np.zeros(len(names))
+    for i, n in enumerate(names):
+        if n in rules:
+            of, k, c = rules[n]
+            G[i, col[of]], b[i] = k, c
+        else:
+            G[i, col[n]] = 1.0
+    for a in (G, b):
+        a.setflags(write=False)
+    return G, b, independent, rules
+
+
+# How each public Robot method's outputs come back from the full tree (``q_full = G q + b``, ``q̇_full = G q̇``):
+# "same" (poses, energies, momenta: they do not depend on the coordinates), "force" (``Gᵀ τ``), "matrix"
+# (``Gᵀ A G``), "columns" (``J G``), "rows" (``Gᵀ Y``: a regressor's rows are forces), "cube" (each of three indices
+# by ``G``: Christoffel symbols, ∂M/∂q). A tuple: one rule per output.
+RULES: dict[str, object] = {
+    "mass_matrix": "matrix", "coriolis_matrix": "matrix", "gravity_vector": "force",
+    "kinetic_energy": "same", "potential_energy": "same", "link_pose": "same", "jacobian": "columns",
+    "center_of_mass": "same", "com_jacobian": "columns", "spatial_momentum": "same",
+    "centroidal_momentum_matrix": "columns", "centroidal_momentum_bias": "same", "friction_torque": "force",
+    "christoffel_symbols": "cube", "mass_matrix_derivative": "cube", "regressor": "rows",
+    "inverse_dynamics_derivatives": ("matrix", "matrix"),
+}
+# Robot methods whose own definition holds in the reduced coordinates as written (they call other public methods)
+SAME_DEFINITION = ("forward_dynamics_derivatives", "inertial_parameters", "coordinate_name", "neutral",
+                   "random_configuration", "integrate", "difference")
+# the Robot attributes that describe the joints: the independent ones' (the rest of a Robot's data is the tree's)
+PER_JOINT = ("joint_names", "joint_types", "body_names", "lower", "upper", "velocity_limit", "effort_limit")
+
+
+def _mapped(G: np.ndarray, rule, out):
+    if isinstance(rule, tuple):
+        return tuple(_mapped(G, r, o) for r, o in zip(rule, out))
+    if rule == "same":
+        return out
+    if rule in ("force", "columns"):
+        return out @ G
+    if rule == "matrix":
+        return G.T @ out @ G
+    if rule == "rows":
+        return G.T @ out
+    if rule == "cube":  # one index at a time (an einsum of all four at once is O(n⁶))
+        out = np.einsum("...ijk,ia->...ajk", out, G)
+        return np.einsum("...ajk,jb,kc->...abc", out, G, G, optimize=True)
+    raise AssertionError(rule)
+
+
+def _through_full(name: str, fn: Callable, rule) -> Callable:
+    """The mimic robot's ``name``: the states to the full tree, ``full.name``, the outputs back by ``rule``."""
+    sig = inspect.signature(fn)
+
+    @functools.wraps(fn, updated=())
+    def method(self, *args, **kwargs):
+        bound = sig.bind(self, *args, **kwargs)
+        sp = self.space
+        for arg, x in bound.arguments.items():
+            if arg in CONFIGURATIONS:
+                bound.arguments[arg] = sp.to_full(x)
+            elif arg in ("qd", "v", "qdd"):
+                bound.arguments[arg] = sp.rate_to_full(x)
+        out = getattr(self.full, name)(*bound.args[1:], **bound.kwargs)
+        return _mapped(self.G, rule, out)
+
+    return method
+
+
+def _refused(name: str, fn: Callable) -> Callable:
+    @functools.wraps(fn, updated=())
+    def method(self, *args, **kwargs):
+        raise ValueError(f"Robot.{name} is not available for a robot with mimic joints (mimic=True: "
+                         f"{', '.join(self.mimic_joints)} follow their joints); robot.full is the same tree with every "
+                         "joint independent")
+
+    return method
+
+
+def _with_robot_methods(cls: type) -> type:
+    """Gives ``cls`` every public method of Robot that it does not define itself, by :data:`RULES`,
+    :data:`SAME_DEFINITION`, or refusing (naming mimic)."""
+    for name in dir(Robot):
+        if name.startswith("_") or name in cls.__dict__:
+            continue
+        fn = inspect.getattr_static(Robot, name)
+        if isinstance(fn, (classmethod, staticmethod, property)) or not callable(fn):
+            continue
+        fn = inspect.unwrap(fn)
+        if name in RULES:
+            setattr(cls, name, _through_full(name, fn, RULES[name]))
+        elif name in SAME_DEFINITION:
+            setattr(cls, name, fn)
+        else:
+            setattr(cls, name, _refused(name, fn))
+    return cls
+
+
+@governed
+@_with_robot_methods
+@dataclass(frozen=True, eq=False)
+class MimicRobot:
+    """A :class:`~liescrew.api.robot.Robot` whose mimic joints follow their joint: ``q`` holds the independent
+    coordinates (in :attr:`joint_names` order). Every public method of ``Robot``, in these coordinates (see the
+    module docstring); ``full`` is the tree with every joint independent, :attr:`space` the coordinates
+    (:class:`liescrew.multibody.space.MimicSpace`: ``G``, ``offset``, the map and its transpose)."""
+
+    full: Robot
+    space: MimicSpace = field(init=False, repr=False)
+    mimics: dict = field(init=False, repr=False)  # {mimic joint: (joint it follows, multiplier, offset)}
+
+    def __post_init__(self) -> None:
+        G, b, ind, rules = reduction(self.full, self.full.urdf_path or self.full.name)
+        object.__setattr__(self, "space", MimicSpace(self.full.space, G, b, ind))
+        object.__setattr__(self, "mimics", rules)
+
+    @classmethod
+    def of(cls, full: Robot) -> "MimicRobot":
+        return cls(full)
+
+    def __getattr__(self, name: str):
+        """The tree's data (``name``, ``gravity``, ``frames``, ``backend`` …); per-joint arrays of the independent
+        joints. Methods are never handed to the full tree here: each is defined on the class."""
+        if name.startswith("_") or name in ("full", "space", "mimics"):
+            raise AttributeError(name)
+        x = getattr(self.full, name)
+        if callable(x):
+            raise AttributeError(name)
+        if name in PER_JOINT:
+            if isinstance(x, tuple):
+                return tuple(x[i] for i in self.independent)
+            y = np.asarray(x)[list(self.independent)]
+            y.setflags(write=False)
+            return y
+        return x
+
+    # ------------------------------------------------------------------ the coordinates
+    G = property(lambda self: self.space.G, doc="``(n_full, n)``: ``q_full = G q + b``.")
+    offset = property(lambda self: self.space.offset, doc="``b`` ``(n_full,)``.")
+    independent = property(lambda self: tuple(self.full.joint_names.index(n) for n in self.space.joint_names),
+                           doc="The full tree's indices of the independent joints.")
+    dof = property(lambda self: self.space.dof, doc="Number of independent joints.")
+    nq = property(lambda self: self.space.nq, doc="Size of ``q``: the independent joints.")
+    nv = property(lambda self: self.space.nv, doc="Size of ``q̇``, ``q̈``, ``τ``.")
+    configuration_names = property(lambda self: self.space.configuration_names, doc="Labels of ``q``.")
+    velocity_names = property(lambda self: self.space.velocity_names, doc="Labels of ``q̇``, ``τ``.")
+    floating = False  # mimic robots have a fixed base (from_urdf refuses mimic with floating)
+
+    @property
+    def mimic_joints(self) -> tuple[str, ...]:
+        return tuple(self.mimics)
+
+    def __repr__(self) -> str:
+        return f"MimicRobot({self.full.name!r}, dof={self.dof}, mimic={list(self.mimics)})"
+
+    def full_q(self, q: ArrayLike) -> Array:
+        """``q_full = G q + b``, ``(..., n) -> (..., n_full)``."""
+        from liescrew.api.policy import as_state
+
+        return self.space.to_full(as_state(q, "q", self.space))
+
+    def full_rate(self, qd: ArrayLike, what: str = "qd") -> Array:
+        """``q̇_full = G q̇`` (or ``q̈``), ``(..., n) -> (..., n_full)``."""
+        from liescrew.api.policy import as_state
+
+        return self.space.rate_to_full(as_state(qd, "qd", self.space))
+
+    # ------------------------------------------------------------------ copies keep the mimic map
+    def _again(self, full: Robot) -> "MimicRobot":
+        return MimicRobot(full)
+
+    def with_backend(self, backend: str) -> "MimicRobot":
+        """As :meth:`Robot.with_backend`."""
+        return self._again(self.full.with_backend(backend))
+
+    def with_gravity(self, gravity: ArrayLike) -> "MimicRobot":
+        """As :meth:`Robot.with_gravity`."""
+        return self._again(self.full.with_gravity(gravity))
+
+    def with_friction(self, damping=None, friction=None) -> "MimicRobot":
+        """As :meth:`Robot.with_friction`, by any joint's name (mimic ones too) or one value per URDF moving joint."""
+        return self._again(self.full.with_friction(damping, friction))
+
+    def with_armature(self, armature) -> "MimicRobot":
+        """As :meth:`Robot.with_armature`, by any joint's name or one value per URDF moving joint: ``Gᵀ A G``."""
+        return self._again(self.full.with_armature(armature))
+
+    def with_inertial_parameters(self, pi: ArrayLike) -> "MimicRobot":
+        """As :meth:`Robot.with_inertial_parameters` (the bodies are the tree's: :meth:`inertial_parameters`)."""
+        return self._again(self.full.with_inertial_parameters(pi))
+
+    def inertia_with(self, inertia: ArrayLike, base_inertia: ArrayLike | None = None) -> "MimicRobot":
+        """As :meth:`Robot.inertia_with`."""
+        return self._again(self.full.inertia_with(inertia, base_inertia))
+
+    # ------------------------------------------------------------------ the terms written in the reduced coordinates
+    def external_torque(self, q: ArrayLike, qd: ArrayLike, t: float = 0.0, *, torque_other: Callable | None = None,
+                        **parts) -> Array:
+        """As :meth:`Robot.external_torque` (``Gᵀ`` of the tree's); ``torque_other(t, q, q̇)`` takes and returns
+        independent coordinates."""
+        sp = self.space
+        tau = sp.force(self.full.external_torque(sp.to_full(q), sp.rate_to_full(qd), t, **parts))
+        if torque_other is None:
+            return tau
+        if not callable(torque_other):
+            raise TypeError(f"torque_other must be a function (t, q, qd) -> (..., n), got {type(torque_other).__name__}")
+        return tau + _other_torque(torque_other, t, q, qd, tau.shape)
+
+    def inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, method: str = "recursive",
+                         **parts) -> Array:
+        """``Gᵀ τ_full`` at ``(G q + b, G q̇, G q̈)``, less :meth:`external_torque`'s parts."""
+        sp = self.space
+        tau = sp.force(self.full.inverse_dynamics(sp.to_full(q), sp.rate_to_full(qd), sp.rate_to_full(qdd),
+                                                  method=method))
+        return tau - self.external_torque(q, qd, **parts) if parts else tau
+
+    def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, method: str = "recursive",
+                         **parts) -> Array:
+        """``q̈ = M_r⁻¹(τ + τ_f + τ_i + τ_o − Gᵀ (C q̇ + N))``; a singular ``M_r`` raises ``LinAlgError`` naming
+        the independent joint and the configuration's batch index."""
+        if parts:
+            tau = tau + self.external_torque(q, qd, **parts)
+        lead, (qf, qdf, tf) = batch.as_states(self.dof, q=q, qd=qd, tau=tau)
+        M = self.mass_matrix(qf, method=method)
+        bias = self.inverse_dynamics(qf, qdf, np.zeros_like(qf), method=method)  # Gᵀ (C q̇ + N)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x, piv, diag = _cholesky_solve(M, tf - bias)
+        _check_pivots(self, piv.reshape(lead + (self.dof,)), diag.reshape(lead + (self.dof,)), "Cholesky pivot",
+                      False)
+        return x.reshape(lead + (self.dof,))
+
+
+Robot._mimic_robot = MimicRobot.of  # Robot.from_urdf(..., mimic=True)

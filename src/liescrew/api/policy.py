@@ -1,0 +1,161 @@
+"""The state policy: one function that every public method taking states goes through.
+
+A robot class decorated with :func:`governed` has each public method whose signature names a state argument
+(:data:`liescrew.multibody.space.STATES`: ``q``, ``q0``, ``q1`` of size ``nq``; ``qd``, ``v``, ``qdd``, ``tau`` of size
+``nv``) wrapped by :func:`apply` — methods added later, in the class or a base class, are covered without being
+listed anywhere. The rules, for every such method:
+
+- each state is converted to float (``TypeError`` naming the argument if it is not numbers, or complex) and must
+  have shape ``(..., size)`` (``ValueError`` naming the argument, the expected shape and what it is made of);
+  the states' leading axes broadcast together (else ``ValueError`` with every shape);
+- a configuration of the batch is *bad* where a state has a NaN or inf entry, or a floating base's quaternion
+  is not of unit norm (:meth:`liescrew.multibody.space.FixedSpace.ordinary`): that configuration's rows of every output
+  are NaN, and the others are computed as if it were absent (its states are replaced by a good
+  configuration's, or by the space's ``neutral()`` when every row is bad, so no kernel sees them);
+- every row bad gives outputs that are all NaN, with no error;
+- a single configuration (no batch axis) that is finite but not of the space raises the space's own error
+  (``ValueError`` for a quaternion of norm ≠ 1); one with a NaN entry gives NaN.
+
+The one-configuration shortcut of the methods that run a generated kernel (:data:`liescrew.codegen.compiled.METHODS`)
+goes first: it answers one ordinary float64 configuration given positionally and declines everything else.
+"""
+
+from __future__ import annotations
+
+import functools
+import inspect
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from liescrew.multibody.space import CONFIGURATIONS, STATES
+
+
+def governed(cls: type) -> type:
+    """Wraps every public method of ``cls`` (and of its bases) that takes a state argument in :func:`apply`; a
+    class with one-configuration shortcuts (``cls._fast``) tries them first."""
+    shortcut = hasattr(cls, "_fast")
+    for name in dir(cls):
+        if name.startswith("_"):
+            continue
+        fn = inspect.getattr_static(cls, name)
+        if not inspect.isfunction(fn) or getattr(fn, "__states__", None) is not None:
+            continue
+        names = tuple(p for p in list(inspect.signature(fn).parameters)[1:] if p in STATES)
+        if names:
+            setattr(cls, name, _wrap(name, fn, names, shortcut))
+    return cls
+
+
+def _wrap(name: str, fn: Callable, names: tuple[str, ...], shortcut: bool) -> Callable:
+    from liescrew.codegen.compiled import KERNELS, METHODS
+
+    sig = inspect.signature(fn)
+    kernel = METHODS.get(name) if shortcut else None
+    n_args = len(KERNELS[kernel][1]) if kernel else -1
+
+    @functools.wraps(fn)
+    def run(self, *args, **kwargs):
+        if len(args) == n_args and not kwargs:  # the one-configuration shortcut (declines all but the common case)
+            fast = self._compiled.fast.get(kernel)
+            if fast is None:
+                fast = self._compiled.fast[kernel] = self._fast(kernel)
+            out = fast(*args)
+            if out is not None:
+                return out
+        return apply(self, fn, sig, names, args, kwargs)
+
+    run.__states__ = names  # type: ignore[attr-defined]
+    return run
+
+
+def as_state(x: Any, name: str, space) -> np.ndarray:
+    """``x`` as a float array of shape ``(..., size)`` of state ``name``, else ``TypeError``/``ValueError``."""
+    size = space.size(name)
+    if x is None or isinstance(x, (str, bytes)) or np.iscomplexobj(x):
+        raise TypeError(f"{name} must be real numbers of shape (..., {size}), got {type(x).__name__}")
+    try:
+        a = np.asarray(x, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be numbers of shape (..., {size}) ({space.describe(name)}), got "
+                        f"{type(x).__name__}") from None
+    if a.ndim == 0 or a.shape[-1] != size:
+        raise ValueError(f"{name} must have shape (..., {size}) ({space.describe(name)}), got {a.shape}")
+    return a
+
+
+def flat_states(robot, **arrays: Any) -> tuple[tuple[int, ...], list[np.ndarray]]:
+    """Checks states by name (:func:`as_state`, their leading axes broadcast, the space's own check of a finite
+    configuration) and flattens them: ``(lead, [(B, size) arrays])``. For code that takes a robot's states
+    outside its methods (:func:`liescrew.tools.simulate.simulate`); any robot with a ``space``."""
+    from liescrew.multibody import batch
+
+    space = robot.space
+    xs = {n: as_state(x, n, space) for n, x in arrays.items()}
+    lead, flat = batch.as_states({n: space.size(n) for n in xs}, **xs)
+    for n, x in zip(xs, flat):
+        space.check(n, x[np.isfinite(x).all(axis=-1)])
+    return lead, flat
+
+
+def apply(robot, fn: Callable, sig: inspect.Signature, names: tuple[str, ...], args: tuple, kwargs: dict):
+    """Runs ``fn(robot, *args, **kwargs)`` under the state policy (module docstring)."""
+    bound = sig.bind(robot, *args, **kwargs)
+    space = robot.space
+    # a state given None is absent only where None is its default (an optional state); else it is refused
+    xs = {n: as_state(bound.arguments[n], n, space) for n in names if n in bound.arguments
+          and not (bound.arguments[n] is None and sig.parameters[n].default is None)}
+    try:
+        lead = np.broadcast_shapes(*(x.shape[:-1] for x in xs.values()))
+    except ValueError:
+        shapes = ", ".join(f"{k}{v.shape}" for k, v in xs.items())
+        raise ValueError(f"leading batch axes disagree: {shapes}; expected the same leading axes") from None
+    ok = np.ones(lead, dtype=bool)
+    for n, x in xs.items():
+        ok &= space.ordinary(n, x)
+    if ok.all():
+        bound.arguments.update(xs)
+        return _scalar(fn(*bound.args, **bound.kwargs))
+    if lead == ():
+        for n, x in xs.items():  # one configuration, finite but not of the space: its own error
+            if np.isfinite(x).all():
+                space.check(n, x)
+    bad = ~ok
+    good = np.argwhere(ok)
+    fillers = [None] if len(good) else [space.neutral(), space.random_configuration(0)]
+    for k, q_fill in enumerate(fillers):
+        for n, x in xs.items():
+            x = np.array(np.broadcast_to(x, lead + x.shape[-1:]))
+            if q_fill is None:
+                x[bad] = x[tuple(good[0])]
+            else:  # every row is bad: any configuration of the space will do
+                x[bad] = q_fill if n in CONFIGURATIONS else 0.0
+            bound.arguments[n] = x
+        try:
+            out = fn(*bound.args, **bound.kwargs)
+            break
+        except np.linalg.LinAlgError:
+            if q_fill is None or k == len(fillers) - 1:
+                raise
+    return _nan_rows(out, bad, lead)
+
+
+def _scalar(out):
+    # one configuration's scalar (K, P) is a NumPy scalar, as NumPy's reductions return
+    return out[()] if isinstance(out, np.ndarray) and out.ndim == 0 else out
+
+
+def _nan_rows(out, bad: np.ndarray, lead: tuple[int, ...]):
+    """NaN in the rows ``bad`` of every array output whose leading axes are ``lead``."""
+    if isinstance(out, tuple):
+        items = [_nan_rows(o, bad, lead) for o in out]
+        return type(out)(*items) if hasattr(out, "_fields") else tuple(items)
+    if isinstance(out, dict):
+        return {k: _nan_rows(v, bad, lead) for k, v in out.items()}
+    if isinstance(out, (np.ndarray, np.floating, float)):
+        a = np.array(out, dtype=float)
+        if a.shape[: len(lead)] == lead:
+            a[bad] = np.nan
+        return _scalar(a)
+    return out

@@ -1,0 +1,922 @@
+"""The robot: an immutable model built once from a URDF, and the terms of its equation of motion
+``M(q) q̈ + C(q, q̇) q̇ + N(q) = τ``.
+
+Every method takes leading batch axes: ``q`` of shape ``(..., n)`` gives ``M`` of shape ``(..., n, n)``.
+``q`` has one coordinate per moving joint, in the order of :attr:`Robot.joint_names` (depth-first over
+the URDF tree, as Pinocchio orders them); a continuous joint's coordinate is its angle.
+
+A floating robot (``Robot.from_urdf(path, floating=True)``, see :mod:`liescrew.multibody.floating`) has ``q`` of size
+``nq = 7 + n`` — base position, base quaternion ``(w, x, y, z)``, joints — and velocities, accelerations and
+generalized forces of size ``nv = 6 + n`` — the base's body twist ``(ω, v)`` (its wrench ``(m, f)``) first.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import ClassVar, Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from liescrew.algorithms import jacobian as _jacobian
+from liescrew.algorithms import lagrange
+from liescrew.algorithms.contacts import ContactMethods
+from liescrew.algorithms.taskspace import TaskSpaceMethods
+from liescrew.api.policy import governed
+from liescrew.codegen import compiled as _compiled
+from liescrew.multibody import batch, checks
+from liescrew.multibody import space as _space
+from liescrew.multibody.checks import closest as _closest
+from liescrew.multibody.checks import number as _finite_number
+from liescrew.multibody.checks import per_joint as _per_joint
+from liescrew.multibody.checks import vector as _finite_vector
+from liescrew.multibody.space import PIVOT_RTOL, FixedSpace, FloatingSpace  # noqa: F401 (PIVOT_RTOL: liescrew.api.robot's name for it)
+
+Array = NDArray[np.float64]
+Method = Literal["recursive", "lagrange"]
+
+
+def _frozen(a: ArrayLike, dtype=float) -> np.ndarray:
+    x = np.array(a, dtype=dtype)
+    x.setflags(write=False)
+    return x
+
+
+def _declines(*states) -> None:
+    """The shortcut of a method that has none (:meth:`Robot._fast`): always the full path."""
+    return None
+
+
+@governed
+@dataclass(frozen=True, eq=False)
+class Robot(TaskSpaceMethods, ContactMethods):
+    """A kinematic tree of 1-DoF joints (revolute, continuous, prismatic), fixed to the world at its root link,
+    or, with ``floating=True``, hanging from a free root body (``base_inertia``, see :mod:`liescrew.multibody.floating`).
+
+    Arrays (read-only), ``n = dof``:
+        parent ``(n,)``: parent joint of each joint, ``-1`` for the fixed base;
+        screw ``(n, 6)``: unit screw ``s_i = (ω, v)`` of each joint in its own frame;
+        origin ``(n, 4, 4)``: ``H_i^{λ(i)}(0)``, joint frame seen from the parent body's frame;
+        inertia ``(n, 6, 6)``: each body's inertia in its own frame (fixed children merged);
+        gravity ``(3,)``: the gravity vector ``g⃗``.
+    """
+
+    name: str
+    joint_names: tuple[str, ...]
+    joint_types: tuple[str, ...]
+    body_names: tuple[str, ...]
+    parent: np.ndarray
+    screw: np.ndarray
+    origin: np.ndarray
+    inertia: np.ndarray
+    gravity: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    velocity_limit: np.ndarray
+    effort_limit: np.ndarray
+    damping: np.ndarray
+    friction: np.ndarray
+    root: str = "base"
+    urdf_path: str | None = None
+    mimic_joints: tuple[str, ...] = ()
+    frames: dict = field(default_factory=dict, repr=False)
+    link_inertias: dict = field(default_factory=dict, repr=False)
+    urdf_joints: tuple = field(default=(), repr=False)  # every URDF joint, fixed ones too (see `liescrew info`)
+    backend: str = ""  # "generic", "compiled" or "numba" ("" = compiled.default_backend())
+    floating: bool = False  # the root link is a free body (q: 7 + n, v: 6 + n), see liescrew.multibody.floating
+    base_inertia: np.ndarray | None = field(default=None, repr=False)  # (6, 6) the free base's, in its frame
+    base_joint: str | None = None  # the URDF's own root `floating` joint, when it had one
+    armature: np.ndarray | None = field(default=None, repr=False)  # (n,) rotor inertia on M's diagonal, 0 if None
+    # derived topology
+    ancestor: np.ndarray = field(init=False, repr=False)  # (n, n) bool, ancestor[j, i] = j ⪯ i
+    ancestors: tuple = field(init=False, repr=False)  # ancestors[i] = indices j ⪯ i (root first)
+    deeper: np.ndarray = field(init=False, repr=False)  # (n, n) the deeper of (a, b), -1 off a branch
+    constants: object = field(init=False, repr=False)  # kinematics.JointConstants, what q does not change
+    space: FixedSpace = field(init=False, repr=False)  # the coordinates: sizes, names, neutral, integrate, checks
+    _compiled: _compiled.Compiled = field(init=False, repr=False)  # generated kernels, built lazily
+
+    def __post_init__(self) -> None:
+        n = len(self.joint_names)
+        for name, shape in (("parent", (n,)), ("screw", (n, 6)), ("origin", (n, 4, 4)), ("inertia", (n, 6, 6))):
+            if np.shape(getattr(self, name)) != shape:
+                raise ValueError(f"Robot.{name} must have shape {shape}, got {np.shape(getattr(self, name))}")
+        par = np.asarray(self.parent)
+        if np.any(par >= np.arange(n)) or np.any(par < -1):
+            raise ValueError("Robot.parent must list each joint after its parent (parent[i] < i, -1 = base)")
+        anc = np.zeros((n, n), dtype=bool)
+        chains = []
+        for i in range(n):
+            p = int(par[i])
+            chain = (chains[p] if p >= 0 else []) + [i]
+            chains.append(chain)
+            anc[chain, i] = True
+        deep = np.where(anc, np.arange(n)[None, :], np.where(anc.T, np.arange(n)[:, None], -1))
+        g = np.asarray(self.gravity, dtype=float)
+        if g.shape != (3,):
+            raise ValueError(f"gravity must have shape (3,), got {g.shape}")
+        set_ = object.__setattr__
+        set_(self, "parent", _frozen(par, np.int64))
+        for name in ("screw", "origin", "inertia", "lower", "upper", "velocity_limit", "effort_limit",
+                     "damping", "friction"):
+            set_(self, name, _frozen(getattr(self, name)))
+        set_(self, "gravity", _frozen(g))
+        if self.floating:
+            Ib = np.zeros((6, 6)) if self.base_inertia is None else np.asarray(self.base_inertia, dtype=float)
+            if Ib.shape != (6, 6):
+                raise ValueError(f"Robot.base_inertia must have shape (6, 6), got {Ib.shape}")
+            set_(self, "base_inertia", _frozen(Ib))
+        arm = np.zeros(n) if self.armature is None else np.asarray(self.armature, dtype=float)
+        if arm.shape != (n,):
+            raise ValueError(f"Robot.armature must have shape ({n},), got {arm.shape}")
+        set_(self, "armature", _frozen(arm))
+        set_(self, "_has_armature", bool(np.any(arm)))
+        set_(self, "ancestor", _frozen(anc, bool))
+        set_(self, "ancestors", tuple(_frozen(c, np.int64) for c in chains))
+        set_(self, "deeper", _frozen(deep, np.int64))
+        from types import MappingProxyType
+
+        from liescrew.multibody.kinematics import joint_constants
+
+        # every array reachable from a Robot is read-only, and its mappings cannot be changed
+        set_(self, "frames", MappingProxyType({k: (int(b), _frozen(H)) for k, (b, H) in dict(self.frames).items()}))
+        set_(self, "link_inertias", MappingProxyType({k: (float(m), _frozen(c), _frozen(J))
+                                                      for k, (m, c, J) in dict(self.link_inertias).items()}))
+        set_(self, "urdf_joints", tuple(MappingProxyType({k: tuple(v) if isinstance(v, list) else v
+                                                          for k, v in dict(j).items()}) for j in self.urdf_joints))
+        set_(self, "space", (FloatingSpace if self.floating else FixedSpace)(self.joint_names, self.lower, self.upper))
+        constants = joint_constants(self)
+        for a in constants:
+            if isinstance(a, np.ndarray):
+                a.setflags(write=False)
+        set_(self, "constants", constants)
+        set_(self, "backend", _compiled.check_backend(self.backend) if self.backend else _compiled.default_backend())
+        set_(self, "_compiled", _compiled.Compiled())
+
+    def __reduce__(self):
+        """Pickles as the constructor's arguments (read-only mappings as plain ones); the derived arrays and the
+        generated kernels are rebuilt on the other side (the kernels from the cache), e.g. on Dask workers."""
+        from dataclasses import fields
+
+        kw = {f.name: getattr(self, f.name) for f in fields(self) if f.init}
+        kw["frames"], kw["link_inertias"] = dict(kw["frames"]), dict(kw["link_inertias"])
+        kw["urdf_joints"] = tuple(dict(j) for j in kw["urdf_joints"])
+        return (_rebuild, (type(self), kw))
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_urdf(cls, path: str | os.PathLike, gravity: ArrayLike = (0.0, 0.0, -9.81), *,
+                  strict: bool = False, mimic: bool = False, floating: bool = False, backend: str = "") -> "Robot":
+        """Loads a URDF (meshes are never read; a ``.xacro`` file is expanded if the ``xacro`` package is installed).
+
+        Raises ``FileNotFoundError`` or :class:`liescrew.URDFError`. A physically impossible inertia gives a
+        :class:`liescrew.URDFWarning` naming the link and its numbers (the values are used as written);
+        ``strict=True`` raises :class:`liescrew.URDFError` instead. ``mimic=True``: a joint with ``<mimic>``
+        follows its joint (``q_j = multiplier · q_i + offset``) and ``q`` holds the independent coordinates only
+        (a :class:`liescrew.api.mimic.MimicRobot`, same methods); by default every joint is independent, as Pinocchio.
+
+        ``floating=True``: the URDF's root link (with what is welded to it) becomes a free body, the robot's
+        base; a root ``floating`` joint from a ``world`` link is that free base (the joint and ``world`` are
+        dropped, :attr:`base_joint` keeps its name). See :mod:`liescrew.multibody.floating` for the coordinates.
+
+        ``backend``: ``"generic"`` (the kernels on NumPy arrays), ``"compiled"`` (straight-line code generated for
+        this robot, on Python floats or NumPy rows) or ``"numba"`` (the same code compiled); default
+        ``$LIESCREW_BACKEND``, else ``"numba"`` where numba is installed, else ``"compiled"``.
+        """
+        from liescrew.multibody import urdf
+
+        if mimic and floating:
+            raise ValueError("mimic=True and floating=True together are not supported yet")
+        robot = cls._from_parsed(urdf.load(path, strict=strict, floating=floating), gravity, floating, backend)
+        return robot._mimicking() if mimic else robot
+
+    @classmethod
+    def from_urdf_string(cls, xml: str | bytes, name: str | None = None, gravity: ArrayLike = (0.0, 0.0, -9.81), *,
+                         strict: bool = False, mimic: bool = False, floating: bool = False,
+                         backend: str = "") -> "Robot":
+        """:meth:`from_urdf` for URDF text; ``name`` overrides the ``<robot name>`` (``urdf_path`` is ``None``)."""
+        from liescrew.multibody import urdf
+
+        if mimic and floating:
+            raise ValueError("mimic=True and floating=True together are not supported yet")
+        robot = cls._from_parsed(urdf.load_string(xml, name=name, strict=strict, floating=floating), gravity,
+                                 floating, backend)
+        return robot._mimicking() if mimic else robot
+
+    # how a tree with <mimic> joints becomes a robot in its independent coordinates: MimicRobot.of, which
+    # liescrew.api.mimic registers here (it builds on Robot, so Robot does not import it)
+    _mimic_robot: ClassVar[Callable[["Robot"], object] | None] = None
+
+    def _mimicking(self):
+        if not self.mimic_joints:
+            return self
+        if Robot._mimic_robot is None:
+            raise RuntimeError("liescrew.api.mimic is not imported")  # `import liescrew` imports it
+        return Robot._mimic_robot(self)
+
+    @classmethod
+    def _from_parsed(cls, p, gravity: ArrayLike, floating: bool = False, backend: str = "") -> "Robot":
+        extra = {}
+        if floating:
+            extra = dict(floating=True, base_inertia=_base_inertia(p.frames, p.link_inertias),
+                         base_joint=p.floating_joint)
+        robot = cls(**extra,
+            name=p.name, joint_names=p.joint_names, joint_types=p.joint_types, body_names=p.body_names,
+            parent=p.parent, screw=p.screw, origin=p.origin, inertia=p.inertia,
+            gravity=_finite_vector(gravity, (3,), "gravity"), lower=p.lower, upper=p.upper,
+            velocity_limit=p.velocity_limit, effort_limit=p.effort_limit, damping=p.damping,
+            friction=p.friction, root=p.root, urdf_path=p.path, mimic_joints=p.mimic_joints,
+            frames=p.frames, link_inertias=p.link_inertias, urdf_joints=p.joints, backend=backend,
+        )
+        if p.indefinite:
+            robot._check_indefinite(p.indefinite, p.path or p.name)
+        return robot
+
+    def _check_indefinite(self, bodies, where: str) -> None:
+        """A moving body with a non-PSD inertia is refused if ``M(q)`` has a negative eigenvalue (beyond 1e-9 of
+        ``max|M|``) at ``q = 0`` or at 32 random in-limit configurations (seed 0); else it loads with a
+        :class:`URDFWarning`."""
+        import warnings
+
+        from liescrew.errors import URDFError, URDFWarning
+
+        rng = np.random.default_rng(0)
+        lo = np.where(np.isfinite(self.lower), self.lower, -np.pi)
+        hi = np.where(np.isfinite(self.upper), self.upper, np.pi)
+        q = np.concatenate([np.zeros((1, self.dof)), rng.uniform(lo, hi, size=(32, self.dof))])
+        M = self.mass_matrix(q)
+        # negative beyond rounding (a zero eigenvalue is a joint that moves no mass: forward dynamics names it)
+        low = np.linalg.eigvalsh(M)[:, 0] / np.maximum(np.abs(M).max(axis=(1, 2)), 1e-300)
+        msgs = "; ".join(m for _, m in bodies)
+        if np.any(low < -1e-9):
+            k = int(np.argmin(low))
+            raise URDFError(f"{where}: {msgs}, and M(q) is indefinite at q = {np.round(q[k], 4).tolist()}")
+        warnings.warn(f"{where}: {msgs}; M(q) has no negative eigenvalue at q = 0 and 32 random configurations, "
+                      "so the robot loads (strict=True refuses it)", URDFWarning, stacklevel=4)
+
+    def with_backend(self, backend: str) -> "Robot":
+        """The same robot on another backend (``"generic"``, ``"compiled"``, ``"numba"``)."""
+        from dataclasses import replace
+
+        return replace(self, backend=_compiled.check_backend(backend))
+
+    def functions(self, backend: str = "jax"):
+        """Pure functions of this robot's dynamics, for composition in a user's program (``backend="jax"``:
+        :func:`liescrew.codegen.jax.functions` — ``mass_matrix(q)``, ``inverse_dynamics(q, qd, qdd)``, … under
+        ``jax.jit``, ``vmap``, ``grad`` and ``lax.scan``). They do no checks: the state policy is the methods'."""
+        if backend != "jax":
+            raise ValueError(f"backend must be 'jax' (the one backend with pure functions), got {backend!r}")
+        from liescrew.codegen import jax as _jax
+
+        return _jax.functions(self)
+
+    def with_gravity(self, gravity: ArrayLike) -> "Robot":
+        """The same robot under another gravity vector ``(3,)`` (finite)."""
+        from dataclasses import replace
+
+        return replace(self, gravity=_finite_vector(gravity, (3,), "gravity"))
+
+    def with_friction(self, damping: Mapping[str, float] | Sequence[float] | None = None,
+                      friction: Mapping[str, float] | Sequence[float] | None = None) -> "Robot":
+        """The same robot with other viscous (``damping``, N·m·s/rad) or Coulomb (``friction``, N·m) coefficients:
+        a ``{joint name: value}`` mapping (the other joints keep theirs) or one value per joint."""
+        from dataclasses import replace
+
+        def merged(current: np.ndarray, new, what: str) -> np.ndarray:
+            if new is None:
+                return current
+            return _per_joint(self, current, new, what, nonnegative=True)
+
+        return replace(self, damping=merged(self.damping, damping, "damping"),
+                       friction=merged(self.friction, friction, "friction"))
+
+    def with_armature(self, armature: Mapping[str, float] | Sequence[float]) -> "Robot":
+        """The same robot with rotor inertias (armature, kg·m² or kg for a prismatic joint) added to the diagonal of
+        ``M``: a ``{joint name: value}`` mapping (the other joints keep theirs) or one value per joint, each ≥ 0.
+        Part of the kernels themselves (Pinocchio's ``model.armature``): CRBA's diagonal, RNEA's
+        ``+ armature · q̈``, ABA's pivots ``D_i = S_iᵀ IA_i S_i + armature_i`` (so :meth:`forward_dynamics` stays
+        ABA, with its one-configuration shortcut, on every backend); ``C`` and ``N`` do not change."""
+        from dataclasses import replace
+
+        return replace(self, armature=_per_joint(self, self.armature, armature, "armature", nonnegative=True))
+
+    @property
+    def _armature_v(self) -> Array:
+        """The armature over the velocity coordinates ``(nv,)`` (none on a free base)."""
+        return np.concatenate([np.zeros(6), self.armature]) if self.floating else self.armature
+
+    @property
+    def has_armature(self) -> bool:
+        """Whether any joint has a non-zero armature (see :meth:`with_armature`)."""
+        return self._has_armature
+
+    @property
+    def has_prismatic(self) -> bool:
+        """Whether any joint is prismatic (the kernels skip the prismatic terms otherwise)."""
+        return "prismatic" in self.joint_types
+
+    @property
+    def dof(self) -> int:
+        """Number of moving joints ``n`` (the independent ones of a mimic robot)."""
+        return self.space.dof
+
+    @property
+    def nq(self) -> int:
+        """Size of ``q``: ``n``, or ``7 + n`` for a floating robot."""
+        return self.space.nq
+
+    @property
+    def nv(self) -> int:
+        """Size of ``q̇``, ``q̈`` and ``τ``: ``n``, or ``6 + n`` for a floating robot."""
+        return self.space.nv
+
+    @property
+    def configuration_names(self) -> tuple[str, ...]:
+        """Labels of ``q``'s ``nq`` entries (a floating base's ``base.x`` … ``base.qz`` first, then the joints)."""
+        return self.space.configuration_names
+
+    @property
+    def velocity_names(self) -> tuple[str, ...]:
+        """Labels of the ``nv`` entries of ``q̇``, ``q̈``, ``τ`` (a floating base's ``base.ωx`` … first)."""
+        return self.space.velocity_names
+
+    def coordinate_name(self, k: int) -> str:
+        """What velocity coordinate ``k`` is, for messages: ``"joint 'name'"`` or ``"the floating base (ω_x)"``."""
+        return self.space.coordinate_name(k)
+
+    # ------------------------------------------------------------------ the configuration group (liescrew.multibody.space)
+    def neutral(self) -> Array:
+        """``(nq,)``: joints at 0 and, for a floating robot, the base at the origin, unrotated ``(1, 0, 0, 0)``."""
+        return self.space.neutral()
+
+    def random_configuration(self, rng: np.random.Generator | int | None = None, shape: tuple[int, ...] = (),
+                             position_range: float = 1.0) -> Array:
+        """``shape + (nq,)`` random configurations: joints uniform within finite limits (else ±π); a floating
+        base uniform in ``[−position_range, position_range]³`` with a uniformly random orientation."""
+        return self.space.random_configuration(rng, shape, position_range)
+
+    def integrate(self, q: ArrayLike, v: ArrayLike, dt: ArrayLike = 1.0) -> Array:
+        """``q ⊕ v dt``, ``(..., nq), (..., nv) -> (..., nq)``: joints ``q + q̇ dt``; a floating base moves on SE(3),
+        ``H_b exp(T̂_b dt)`` (quaternions are never added)."""
+        q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
+        lead = np.broadcast_shapes(q.shape[:-1], v.shape[:-1])
+        dt = np.broadcast_to(checks.floats(dt, "dt", "numbers"), lead)
+        if not np.all(np.isfinite(dt)):
+            raise ValueError(f"dt must be finite, got {dt.tolist()}")
+        return self.space.integrate(np.broadcast_to(q, lead + q.shape[-1:]), np.broadcast_to(v, lead + v.shape[-1:]),
+                                    dt)
+
+    def difference(self, q0: ArrayLike, q1: ArrayLike) -> Array:
+        """``v`` with ``integrate(q0, v, 1) = q1``, ``(..., nq), (..., nq) -> (..., nv)``: the base's
+        ``log(H_0⁻¹ H_1)`` (rotation angle ≤ π), the joints' ``q1 − q0``."""
+        q0, q1 = np.asarray(q0, dtype=float), np.asarray(q1, dtype=float)
+        lead = np.broadcast_shapes(q0.shape[:-1], q1.shape[:-1])
+        return self.space.difference(np.broadcast_to(q0, lead + q0.shape[-1:]), np.broadcast_to(q1, lead + q1.shape[-1:]))
+
+    @property
+    def total_mass(self) -> float:
+        """Mass of the moving bodies (what is welded to a fixed base is not counted; a free base is)."""
+        return float(self.inertia[:, 5, 5].sum()) + (float(self.base_inertia[5, 5]) if self.floating else 0.0)
+
+    def __repr__(self) -> str:
+        base = ", floating=True" if self.floating else ""
+        return f"Robot({self.name!r}, dof={self.dof}{base}, joints={list(self.joint_names)})"
+
+    # ------------------------------------------------------------------ the terms of the equation of motion
+    def _states(self, **arrays: ArrayLike):
+        """Checks and flattens states by name (:data:`liescrew.multibody.space.STATES`: ``q``-like of size ``nq``, the rest of
+        size ``nv``) to ``(B, size)``; a floating robot's base quaternions must have norm 1."""
+        sizes = {name: self.space.size(name) for name in arrays}
+        lead, flat = batch.as_states(sizes, describe=lambda name, size: self.space.describe(name), **arrays)
+        for name, x in zip(arrays, flat):
+            self.space.check(name, x)
+        return lead, flat
+
+    def _describe(self, name: str, size: int) -> str:
+        return self.space.describe(name)
+
+    def _chunk(self, method: str, matrix: bool = False) -> int:
+        # the Lagrangian path holds (n, n, n) arrays per configuration: small chunks
+        return 64 if method == "lagrange" else batch.chunk_for(self.nv, matrix)
+
+
+    def mass_matrix(self, q: ArrayLike, method: Method = "recursive") -> Array:
+        """``M(q)``, ``(..., n) -> (..., n, n)``: CRBA, or eq. 6.9 with ``method="lagrange"``; a joint's armature
+        (:meth:`with_armature`) is on its diagonal."""
+        if _check(method, recursive=True, lagrange=False):
+            return self._run("crba", (self.nv, self.nv), True, q=q)  # the armature is CRBA's own
+        lead, flat = self._states(q=q)
+        kernel = lambda q: lagrange.mass_matrix(self, q)  # noqa: E731
+        M = batch.run(kernel, lead, flat, (self.nv, self.nv), chunk=self._chunk(method, matrix=True))
+        return M + np.diag(self._armature_v) if self.has_armature else M
+
+    def christoffel_symbols(self, q: ArrayLike) -> Array:
+        """``Γ_ijk = ½(∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i)``, ``(..., n) -> (..., n, n, n)``."""
+        lead, flat = self._states(q=q)
+        n = self.nv
+        return batch.run(lambda q: lagrange.christoffel_symbols(self, q), lead, flat, (n, n, n), chunk=64)
+
+    def mass_matrix_derivative(self, q: ArrayLike) -> Array:
+        """``dM[..., a, b, k] = ∂M_ab/∂q_k`` from Lie brackets, ``(..., n) -> (..., n, n, n)``."""
+        lead, flat = self._states(q=q)
+        n = self.nv
+        return batch.run(lambda q: lagrange.mass_matrix_derivative(self, q), lead, flat, (n, n, n), chunk=64)
+
+    def coriolis_matrix(self, q: ArrayLike, qd: ArrayLike, method: Method = "recursive") -> Array:
+        """``C(q, q̇)`` with ``C_ij = Σ_k Γ_ijk q̇_k`` (so ``Ṁ − 2C`` is skew), ``(..., n) -> (..., n, n)``."""
+        if _check(method, recursive=True, lagrange=False):
+            return self._run("coriolis", (self.nv, self.nv), True, q=q, qd=qd)
+        lead, flat = self._states(q=q, qd=qd)
+        kernel = lambda q, qd: lagrange.coriolis_matrix(self, q, qd)  # noqa: E731
+        return batch.run(kernel, lead, flat, (self.nv, self.nv), chunk=self._chunk(method, matrix=True))
+
+    def gravity_vector(self, q: ArrayLike, method: Method = "recursive") -> Array:
+        """``N(q) = ∂P/∂q``, ``(..., n) -> (..., n)``: RNEA at rest, or the analytic gradient of ``P``."""
+        if _check(method, recursive=True, lagrange=False):
+            return self._run("gravity", (self.nv,), False, q=q)
+        lead, flat = self._states(q=q)
+        kernel = lambda q: lagrange.gravity_vector(self, q)  # noqa: E731
+        return batch.run(kernel, lead, flat, (self.nv,), chunk=self._chunk(method))
+
+    def kinetic_energy(self, q: ArrayLike, qd: ArrayLike, method: Method = "recursive") -> Array:
+        """``K = ½ q̇ᵀ M(q) q̇``, ``(..., n) -> (...)``."""
+        M = self.mass_matrix(q, method=method)
+        qd = np.asarray(qd, dtype=float)
+        return 0.5 * np.einsum("...i,...ij,...j->...", qd, M, qd)
+
+    def potential_energy(self, q: ArrayLike) -> Array:
+        """``P(q) = −Σ_i m_i g⃗ · p_{c_i}^0(q)`` (the fixed base's constant share left out), ``(..., n) -> (...)``."""
+        lead, flat = self._states(q=q)
+        return batch.run(lambda q: lagrange.potential_energy(self, q), lead, flat, (), chunk=batch.chunk_for(self.nv))
+
+    # ------------------------------------------------------------------ Jacobians and the parts of τ
+    def link_pose(self, q: ArrayLike, link: str) -> Array:
+        """``H_link^0(q)`` of any URDF link, ``(..., n) -> (..., 4, 4)``."""
+        lead, flat = self._states(q=q)
+        return batch.run(lambda q: _jacobian.link_pose(self, q, link), lead, flat, (4, 4), chunk=batch.chunk_for(self.nv))
+
+    def jacobian(self, q: ArrayLike, link: str, frame: str = "world") -> Array:
+        """The geometric Jacobian of any URDF link, ``(..., n) -> (..., 6, n)``, rows ``(ω, v)``:
+
+        - ``frame="world"``: space twist (eq. 6.8), ``v`` is the velocity of the body point at the world origin;
+        - ``"local"``: body twist in the link's frame;
+        - ``"local_world_aligned"``: ``ω`` and the velocity of the link's origin, in world axes.
+        """
+        lead, flat = self._states(q=q)
+        kernel = lambda q: _jacobian.jacobian(self, q, link, frame)  # noqa: E731
+        return batch.run(kernel, lead, flat, (6, self.nv), chunk=batch.chunk_for(self.nv))
+
+    # ------------------------------------------------------------------ momentum and the centre of mass
+    def center_of_mass(self, q: ArrayLike) -> Array:
+        """The moving bodies' centre of mass (a free base included), world coordinates, ``(..., nq) -> (..., 3)``."""
+        from liescrew.algorithms import centroidal
+
+        lead, flat = self._states(q=q)
+        return batch.run(lambda q: centroidal.center_of_mass(self, q), lead, flat, (3,), chunk=256)
+
+    def com_jacobian(self, q: ArrayLike) -> Array:
+        """``J_c`` with ``ċ = J_c q̇``, ``(..., nq) -> (..., 3, nv)``."""
+        from liescrew.algorithms import centroidal
+
+        lead, flat = self._states(q=q)
+        return batch.run(lambda q: centroidal.com_jacobian(self, q), lead, flat, (3, self.nv), chunk=256)
+
+    def spatial_momentum(self, q: ArrayLike, qd: ArrayLike) -> Array:
+        """``h_0 = Σ_i I_i^0 V_i``, the robot's momentum about the world origin in world coordinates, moment first
+        ``(..., 6)``; conserved in free flight without gravity (section 6.1's ``Ṗ = ad_Tᵀ P`` for the whole robot)."""
+        from liescrew.algorithms import centroidal
+
+        lead, flat = self._states(q=q, qd=qd)
+        kernel = lambda q, v: np.einsum("bij,bj->bi", centroidal.momentum_matrix(self, q), v)  # noqa: E731
+        return batch.run(kernel, lead, flat, (6,), chunk=256)
+
+    def centroidal_momentum_matrix(self, q: ArrayLike) -> Array:
+        """``A_G``, ``(..., nq) -> (..., 6, nv)``: ``h_G = A_G q̇`` with rows (angular momentum about the centre of
+        mass, linear momentum), world axes (Pinocchio's ``ccrba`` with its two row blocks swapped)."""
+        from liescrew.algorithms import centroidal
+
+        lead, flat = self._states(q=q)
+        return batch.run(lambda q: centroidal.centroidal_momentum_matrix(self, q), lead, flat, (6, self.nv),
+                         chunk=256)
+
+    def centroidal_momentum_bias(self, q: ArrayLike, qd: ArrayLike) -> Array:
+        """``Ȧ_G q̇``, ``(..., 6)``: ``ḣ_G = A_G q̈ + Ȧ_G q̇``."""
+        from liescrew.algorithms import centroidal
+
+        lead, flat = self._states(q=q, qd=qd)
+        return batch.run(lambda q, v: centroidal.centroidal_momentum_bias(self, q, v), lead, flat, (6,), chunk=256)
+
+    def friction_torque(self, qd: ArrayLike, smoothing: float | None = None) -> Array:
+        """``τ_f = −b q̇ − f_c sign(q̇)`` from the URDF's ``<dynamics damping friction>`` (see :meth:`with_friction`);
+        with ``smoothing = ε``, the Coulomb part is ``−f_c tanh(q̇/ε)`` (smooth, for integrators)."""
+        self._states(qd=qd)  # checks the shape
+        qd = np.asarray(qd, dtype=float)
+        if smoothing is not None:
+            smoothing = _finite_number(smoothing, "smoothing", positive=True)
+        coulomb = np.sign(qd) if smoothing is None else np.tanh(qd / smoothing)
+        b, f = self.damping, self.friction
+        if self.floating:  # friction acts on the joints only, never on the free base
+            b, f = np.concatenate([np.zeros(6), b]), np.concatenate([np.zeros(6), f])
+        return -b * qd - f * coulomb
+
+    def external_torque(self, q: ArrayLike, qd: ArrayLike, t: float = 0.0, *, wrenches: Mapping[str, ArrayLike] | None = None,
+                        wrench_frame: str = "local", friction: bool = False, friction_smoothing: float | None = None,
+                        torque_other: Callable | None = None) -> Array:
+        """``τ_f + τ_i + τ_o``, ``(..., n)``: friction (if asked), the generalised force ``Σ J_linkᵀ W_link`` of
+        external wrenches (``{link: W}``, ``W = (m, f)`` of shape ``(..., 6)`` in ``wrench_frame``, see
+        :meth:`jacobian`), and ``torque_other(t, q, qd)``."""
+        lead, (qf, _) = self._states(q=q, qd=qd)
+        friction_smoothing, wrenches = self._check_parts(friction_smoothing, wrenches, wrench_frame, lead)
+        if torque_other is not None and not callable(torque_other):
+            raise TypeError(f"torque_other must be a function (t, q, qd) -> (..., n), got {type(torque_other).__name__}")
+        t = _finite_number(t, "t")
+        tau = np.zeros(lead + (self.nv,))
+        if friction:
+            tau = tau + self.friction_torque(np.broadcast_to(np.asarray(qd, dtype=float), lead + (self.nv,)),
+                                             friction_smoothing)
+        if wrenches:
+            Bn = qf.shape[0]
+            Ws = [W.reshape(Bn, 6) for W in wrenches.values()]
+            names = list(wrenches)
+            kernel = lambda q, *W: _jacobian.wrench_torque(self, q, dict(zip(names, W)), wrench_frame)  # noqa: E731
+            tau = tau + batch.run(kernel, lead, [qf] + Ws, (self.nv,), chunk=batch.chunk_for(self.nv))
+        if torque_other is not None:
+            tau = tau + _other_torque(torque_other, t, np.asarray(q, dtype=float), np.asarray(qd, dtype=float),
+                                      lead + (self.nv,))
+        return tau
+
+    def _check_parts(self, friction_smoothing, wrenches, wrench_frame: str, lead: tuple[int, ...]):
+        """The checks of :meth:`external_torque`'s arguments, shared by every method that takes them (the
+        derivatives too): ``(smoothing or None, {link: W broadcast to lead + (6,)})``."""
+        from liescrew.algorithms.jacobian import FRAMES, link_frame
+
+        if wrench_frame not in FRAMES:
+            raise ValueError(f"wrench_frame must be one of {', '.join(map(repr, FRAMES))}, got {wrench_frame!r}"
+                             + _closest(wrench_frame, FRAMES))
+        if friction_smoothing is not None:
+            friction_smoothing = _finite_number(friction_smoothing, "friction_smoothing", positive=True)
+        if wrenches is None:
+            return friction_smoothing, {}
+        if isinstance(wrenches, Mapping):
+            for link in wrenches:
+                link_frame(self, link)  # an unknown link is named with the closest ones
+        found = checks.wrenches(wrenches, list(wrenches) if isinstance(wrenches, Mapping) else [], lead)
+        out = {link: np.broadcast_to(W, lead + (6,)) for link, W in found.items()}
+        return friction_smoothing, out
+
+    def inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, method: Method = "recursive",
+                         **parts) -> Array:
+        """The actuation ``τ_q`` that gives ``q̈``: ``M q̈ + C q̇ + N − (τ_f + τ_i + τ_o)``, ``(..., n) -> (..., n)``,
+        by RNEA or the Lagrangian terms. Keyword ``parts`` as :meth:`external_torque` (``wrenches``,
+        ``wrench_frame``, ``friction``, ``friction_smoothing``, ``torque_other``, ``t``); without them, τ."""
+        tau = self._inverse_dynamics(q, qd, qdd, method)
+        return tau - self.external_torque(q, qd, **parts) if parts else tau
+
+    def _inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, method: Method) -> Array:
+        if _check(method, recursive=True, lagrange=False):
+            return self._run("rnea", (self.nv,), False, q=q, qd=qd, qdd=qdd)  # the armature is RNEA's own
+        else:
+            lead, flat = self._states(q=q, qd=qd, qdd=qdd)
+
+            def kernel(q, qd, qdd):
+                M = lagrange.mass_matrix(self, q)
+                C = lagrange.coriolis_matrix(self, q, qd)
+                N = lagrange.gravity_vector(self, q)
+                return np.einsum("bij,bj->bi", M, qdd) + np.einsum("bij,bj->bi", C, qd) + N
+            tau = batch.run(kernel, lead, flat, (self.nv,), chunk=self._chunk(method))
+        return tau + self._armature_v * np.asarray(qdd, dtype=float) if self.has_armature else tau
+
+    def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, method: Method = "recursive",
+                         **parts) -> Array:
+        """``q̈ = M⁻¹(τ_q + τ_f + τ_i + τ_o − C q̇ − N)``, ``(..., n) -> (..., n)``: ABA, or a Cholesky solve of the
+        Lagrangian terms. ``tau`` is the actuation; keyword ``parts`` as :meth:`external_torque` add the rest.
+
+        Raises ``numpy.linalg.LinAlgError`` naming the joint and the configuration's batch index when ``M`` is
+        singular there: a pivot (ABA's ``D_i = S_iᵀ IA_i S_i``, or Cholesky's) at or below ``PIVOT_RTOL`` of its
+        own scale (``trace IA_i``, or ``M_jj``), so the decision does not depend on the robot's units or size.
+        """
+        if parts:
+            tau = np.asarray(tau, dtype=float) + self.external_torque(q, qd, **parts)
+        if _check(method, recursive=True, lagrange=False):  # ABA (an armature is part of its pivots)
+            out = self._run("aba", (3, self.nv), False, q=q, qd=qd, tau=tau)  # (q̈, D, scale)
+            _check_pivots(self, out[..., 1, :], out[..., 2, :], "articulated inertia", True)
+            return out[..., 0, :]
+        else:
+            lead, flat = self._states(q=q, qd=qd, tau=tau)
+
+            def kernel(q, qd, tau):
+                M = lagrange.mass_matrix(self, q) + np.diag(self._armature_v)  # (M + diag(armature)) q̈ = …
+                rhs = tau - np.einsum("bij,bj->bi", lagrange.coriolis_matrix(self, q, qd), qd)
+                rhs = rhs - lagrange.gravity_vector(self, q)
+                return np.stack(_cholesky_solve(M, rhs), axis=-1)
+        with np.errstate(divide="ignore", invalid="ignore"):  # a zero pivot is named just below
+            out = batch.run(kernel, lead, flat, (self.nv, 3), chunk=self._chunk(method))
+        _check_pivots(self, out[..., 1], out[..., 2], "Cholesky pivot", False)
+        return out[..., 0]
+
+    def _fixed_base_only(self, what: str) -> None:
+        if self.floating:
+            raise ValueError(f"{what} is for fixed-base robots so far; {self.name!r} was loaded with floating=True "
+                             "(its regressor, Robot.regressor, is not: it has the base's rows and ten columns)")
+
+    # ------------------------------------------------------------------ the recursive kernels, on every backend
+    def _kernel(self, name: str) -> "_compiled.Kernel | None":
+        """The generated kernel for this robot's backend, or ``None`` for the generic path (also where the robot
+        is too large to generate: :data:`liescrew.codegen.compiled.FALLBACK`)."""
+        return _compiled.kernel(self, name)
+
+    def _fast(self, name: str) -> Callable:
+        """The one-configuration shortcut of kernel ``name`` (:attr:`liescrew.codegen.compiled.Kernel.fast`: the generated
+        code straight on one finite float64 configuration), or one that always declines: the generic backend, a
+        robot too large to generate."""
+        k = self._kernel(name)
+        return k.fast if k is not None and k.fast is not None else _declines
+
+    def _run(self, name: str, tail: tuple[int, ...], matrix: bool, **arrays: ArrayLike) -> Array:
+        """Kernel ``name`` (see :data:`liescrew.codegen.compiled.KERNELS`) over leading batch axes: ``lead + tail``
+        (``"aba"``: ``tail = (3, nv)``, the rows ``(q̈, D, scale)`` of :func:`liescrew.algorithms.aba.articulated`)."""
+        k = self._kernel(name)
+        nv = self.nv
+        if k is not None:
+            xs = [np.asarray(a, dtype=float) for a in arrays.values()]
+            if all(x.shape == ((self.nq,) if a == "q" else (nv,)) for a, x in zip(arrays, xs)):
+                xs = [np.ascontiguousarray(x) for x in xs]  # numba's compiled layout (a 0-d x would become (1,))
+                # one configuration: straight to the generated code
+                self.space.check("q", xs[0])
+                return k.single(*xs).reshape(tail)
+        lead, flat = self._states(**arrays)
+        if k is None or not k.runs_batch(flat[0].shape[0]):
+            kernel = _batch_last(_compiled.KERNELS[name][0], self)  # the kernel the code was generated from
+            chunk = batch.chunk_for(nv, matrix)
+        else:
+            kernel = k.batch
+            chunk = k.chunk if k.how == "numba" else flat[0].shape[0]  # the rows chunk themselves
+        with np.errstate(divide="ignore", invalid="ignore"):  # ABA's zero pivots are named by forward_dynamics
+                return batch.run(lambda *x: kernel(*x).reshape((x[0].shape[0],) + tail), lead, flat, tail, chunk=chunk)
+
+
+    # ------------------------------------------------------------------ inertial parameters and the regressor
+    def inertial_parameters(self, friction: bool = False) -> Array:
+        """``π``, ``(10 b,)``: ten numbers per body ``(m, m c_x, m c_y, m c_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz)``
+        (Pinocchio's order), the rotational inertia about the body frame's origin in body axes; the bodies are a
+        floating robot's free base first (:attr:`root` with every link welded to it), then each moving joint's
+        child link with every link welded to it (see :attr:`body_names`), so ``b = n`` or ``1 + n``. With
+        ``friction=True`` the joints' viscous and Coulomb coefficients follow, ``(b_1 … b_n, f_1 … f_n)``."""
+        from liescrew.algorithms.regressor import parameters_of
+
+        I = np.concatenate([self.base_inertia[None], self.inertia]) if self.floating else self.inertia
+        pi = parameters_of(I).reshape(-1)
+        return np.concatenate([pi, self.damping, self.friction]) if friction else pi
+
+    @property
+    def parameter_bodies(self) -> tuple[str, ...]:
+        """The link naming each body of :meth:`inertial_parameters`: ``(root,) + body_names`` for a floating robot."""
+        return ((self.root,) if self.floating else ()) + tuple(self.body_names)
+
+    def with_inertial_parameters(self, pi: ArrayLike) -> "Robot":
+        """A new robot with the inertial parameters ``π`` (``(10 b,)``, or ``(10 b + 2 n,)`` with friction, as
+        :meth:`inertial_parameters`). Raises ``ValueError`` naming the body whose numbers are not physical
+        (negative or non-finite mass, a rotational inertia about the centre of mass that is not positive
+        semidefinite, a first moment on a massless body), as the URDF loader does."""
+        from liescrew.algorithms.regressor import inertia_of, physical_problem
+
+        n, names = self.dof, self.parameter_bodies
+        nb = len(names)
+        x = np.asarray(pi, dtype=float)
+        if x.shape not in ((10 * nb,), (10 * nb + 2 * n,)):
+            base = " (the floating base first)" if self.floating else ""
+            raise ValueError(f"the inertial parameters of {self.name!r} must have shape ({10 * nb},) (10 per body"
+                             f"{base}) or ({10 * nb + 2 * n},) (with friction), got {x.shape}")
+        if not np.all(np.isfinite(x)):
+            raise ValueError("the inertial parameters must be finite, got NaN or inf")
+        body = x[: 10 * nb].reshape(nb, 10)
+        for i in range(nb):
+            problem = physical_problem(body[i])
+            if problem:
+                what = "the floating base" if self.floating and i == 0 else \
+                    f"joint {self.joint_names[i - nb + n]!r}"
+                raise ValueError(f"body {names[i]!r} ({what}): {problem}")
+        I = inertia_of(body)
+        new = self.inertia_with(I[nb - n:], I[0] if self.floating else None)
+        if x.shape == (10 * nb + 2 * n,):
+            if np.any(x[10 * nb:] < 0):
+                raise ValueError("friction coefficients (damping, Coulomb) must be non-negative")
+            new = new.with_friction(damping=x[10 * nb : 10 * nb + n], friction=x[10 * nb + n:])
+        return new
+
+    def inertia_with(self, inertia: ArrayLike, base_inertia: ArrayLike | None = None) -> "Robot":
+        """The same robot with the bodies' 6x6 inertias ``(n, 6, 6)`` (body frames) replaced, and a floating
+        robot's ``base_inertia`` ``(6, 6)`` (base frame) if given. Each body's inertia is put on its own link
+        (the base's on :attr:`root`); links welded to it (merged at loading) get none, so that
+        :attr:`link_inertias` describes the same robot (for writing it back as URDF)."""
+        from dataclasses import replace
+
+        from liescrew.lie.inertia import com_of, mass_of
+
+        I = np.asarray(inertia, dtype=float)
+        moved = [(body, link, I[body]) for body, link in enumerate(self.body_names)]
+        extra = {}
+        if base_inertia is not None:
+            if not self.floating:
+                raise ValueError(f"{self.name!r} has a fixed base: it has no base_inertia to set")
+            extra["base_inertia"] = np.asarray(base_inertia, dtype=float)
+            if extra["base_inertia"].shape != (6, 6):
+                raise ValueError(f"base_inertia must have shape (6, 6), got {extra['base_inertia'].shape}")
+            moved.append((-1, self.root, extra["base_inertia"]))
+        links = dict(self.link_inertias)
+        bodies = {body for body, _, _ in moved}
+        for link, (body, _) in self.frames.items():
+            if body in bodies and link in links:
+                links[link] = (0.0, np.zeros(3), np.zeros((3, 3)))
+        for _, link, Ii in moved:
+            m, c = float(mass_of(Ii)), com_of(Ii)
+            C = np.array([[0.0, -c[2], c[1]], [c[2], 0.0, -c[0]], [-c[1], c[0], 0.0]])
+            links[link] = (m, c, Ii[:3, :3] + m * (C @ C))  # J_c = J_o + m c̃ c̃
+        return replace(self, inertia=I, link_inertias=links, **extra)
+
+    def regressor(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, friction: bool = False) -> Array:
+        """``Y(q, q̇, q̈)`` with ``inverse_dynamics(q, qd, qdd) = Y @ inertial_parameters()``: ``(..., nv) ->
+        (..., nv, 10 b)``, body ``k``'s columns ``10 k … 10 k + 9`` (bodies as :meth:`inertial_parameters`: a
+        floating robot's base first). With ``friction=True`` ``2 n`` columns follow, ``diag(q̇)`` and
+        ``diag(sign q̇)`` on the joints' rows, so that ``Y @ inertial_parameters(friction=True)`` is
+        ``inverse_dynamics(q, qd, qdd, friction=True)``."""
+        from liescrew.algorithms import regressor as _regressor
+
+        lead, flat = self._states(q=q, qd=qd, qdd=qdd)
+        n, nv, p = self.dof, self.nv, 10 * len(self.parameter_bodies)
+        chunk = max(64, batch.MATRIX_WORK // max(p * nv, 1))
+        Y = batch.run(_batch_last(_regressor.regressor, self), lead, flat, (nv, p), chunk=chunk)
+        if not friction:
+            return Y
+        qd = np.broadcast_to(np.asarray(qd, dtype=float), lead + (nv,))[..., nv - n:]
+        eye = np.eye(nv)[:, nv - n:]  # the joints' rows: a free base has no friction
+        return np.concatenate([Y, qd[..., None, :] * eye, np.sign(qd)[..., None, :] * eye], axis=-1)
+
+    # ------------------------------------------------------------------ derivatives of the dynamics
+    def inverse_dynamics_derivatives(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *, friction: bool = False,
+                                     friction_smoothing: float | None = None,
+                                     wrenches: Mapping[str, ArrayLike] | None = None,
+                                     wrench_frame: str = "local") -> tuple[Array, Array]:
+        """``(∂τ/∂q, ∂τ/∂q̇)`` of :meth:`inverse_dynamics`, each ``(..., nq), (..., nv), (..., nv) -> (..., nv, nv)``
+        (``∂τ/∂q̈ = M``), by analytic recursions (:mod:`liescrew.algorithms.derivatives`). ``∂/∂q`` is along the tangent of the
+        configuration group (``q ⊕ δ`` as :meth:`integrate`): for a floating robot the base's body twist first, its
+        six rows and columns first, as Pinocchio's ``computeRNEADerivatives``. With ``friction=True`` the derivative of
+        ``−τ_f = b q̇ + f_c sign(q̇)`` is added to ``∂τ/∂q̇``: ``diag(b)``, and with ``friction_smoothing = ε`` the
+        Coulomb part's ``f_c / (ε cosh²(q̇/ε))`` (the sign's derivative is zero wherever it is defined). With
+        ``wrenches`` (as :meth:`external_torque`, held constant in ``wrench_frame``) ``−∂(Σ Jᵀ W)/∂q`` is added
+        to ``∂τ/∂q``."""
+        from liescrew.algorithms import derivatives as _derivatives
+
+        nv, o = self.nv, self.nv - self.dof
+        both = self._run("rnea_derivatives", (2, nv, nv), True, q=q, qd=qd, qdd=qdd)
+        lead = both.shape[:-3]
+        # the checks of what is differentiated (external_torque's)
+        friction_smoothing, wrenches = self._check_parts(friction_smoothing, wrenches, wrench_frame, lead)
+        dq, dv = both[..., 0, :, :], both[..., 1, :, :]
+        if friction:  # on the joints only, never on a free base
+            qd = np.broadcast_to(np.asarray(qd, dtype=float), lead + (nv,))[..., o:]
+            slope = np.broadcast_to(self.damping, qd.shape)
+            if friction_smoothing is not None:
+                eps = float(friction_smoothing)
+                slope = slope + self.friction / (eps * np.cosh(qd / eps) ** 2)
+            j = np.arange(o, nv)
+            dv = dv.copy()
+            dv[..., j, j] += slope  # the joints' diagonal
+        if wrenches:
+            Bn = int(np.prod(lead, dtype=np.int64))
+            Ws = {link: W.reshape(Bn, 6) for link, W in wrenches.items()}
+            qf = np.broadcast_to(np.asarray(q, dtype=float), lead + (self.nq,)).reshape(Bn, self.nq)
+            D = _derivatives.wrench_torque_derivative(self, qf, Ws, wrench_frame)
+            dq = dq - D.reshape(lead + (nv, nv))
+        return dq, dv
+
+    def forward_dynamics_derivatives(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *, friction: bool = False,
+                                     friction_smoothing: float | None = None,
+                                     wrenches: Mapping[str, ArrayLike] | None = None,
+                                     wrench_frame: str = "local") -> tuple[Array, Array, Array]:
+        """``(∂q̈/∂q, ∂q̈/∂q̇, M⁻¹)`` of :meth:`forward_dynamics`, each ``(..., nv, nv)`` (``∂/∂q`` on the tangent, as
+        :meth:`inverse_dynamics_derivatives`)
+        (``∂q̈/∂τ = M⁻¹``). From ``M(q) q̈ + b(q, q̇) = τ`` at ``q̈ = FD(q, q̇, τ)``: ``∂q̈/∂x = −M⁻¹ ∂τ/∂x`` with
+        :meth:`inverse_dynamics_derivatives` (same ``friction`` and ``wrenches`` options). Raises ``LinAlgError``
+        naming the joint when ``M`` is singular."""
+        parts = dict(friction=True, friction_smoothing=friction_smoothing) if friction else {}
+        if wrenches:
+            parts.update(wrenches=wrenches, wrench_frame=wrench_frame)
+        qdd = self.forward_dynamics(q, qd, tau, **parts)
+        dq, dv = self.inverse_dynamics_derivatives(q, qd, qdd, friction=friction, friction_smoothing=friction_smoothing,
+                                                   wrenches=wrenches, wrench_frame=wrench_frame)
+        M = self.mass_matrix(np.broadcast_to(np.asarray(q, dtype=float), qdd.shape[:-1] + (self.nq,)))
+        Minv = np.linalg.inv(M)
+        Minv = 0.5 * (Minv + np.swapaxes(Minv, -1, -2))
+        return -Minv @ dq, -Minv @ dv, Minv
+
+
+def _base_inertia(frames: dict, link_inertias: dict) -> Array:
+    """The free base's 6x6 inertia in the root link's frame: every link welded to it (``frames[link]`` of body
+    ``-1``), moved there as ``Ad_{H_root^link}ᵀ I^link Ad_{H_root^link}``."""
+    from liescrew.lie import inertia as spatial_inertia
+    from liescrew.lie import se3
+
+    I = np.zeros((6, 6))
+    for link, (body, H) in frames.items():
+        if body < 0 and link in link_inertias:
+            m, c, J = link_inertias[link]
+            I = I + spatial_inertia.transform(spatial_inertia.spatial(m, c, J), se3.inv(H))
+    return I
+
+
+
+def _rebuild(cls, kw: dict):
+    return cls(**kw)
+
+
+def _batch_last(kernel, robot):
+    """Wraps a batch-last kernel ``(n, B) ... -> (n, B)`` or ``(n, n, B)`` as ``(B, n) ... -> (B, ...)``."""
+
+    def run(*xs: Array) -> Array:
+        out = kernel(robot, *(np.ascontiguousarray(x.T) for x in xs))
+        if isinstance(out, tuple):  # aba.articulated: (q̈, D, scale), each (n, B) -> (B, 3n)
+            return np.concatenate([np.moveaxis(o, -1, 0) for o in out], axis=1)
+        return np.moveaxis(out, -1, 0)
+
+    return run
+
+
+def _check(method: str, **choices):
+    if method not in choices:
+        raise ValueError(f"method must be one of {', '.join(map(repr, choices))}, got {method!r}")
+    return choices[method]
+
+
+
+
+def _check_pivots(robot: Robot, pivot: Array, scale: Array, what: str, deepest: bool) -> None:
+    """``pivot``, ``scale``: ``(..., n)``. Raises ``LinAlgError`` naming the first singular configuration's batch
+    index and its joint: ABA's deepest (the one the others inherit from, ``deepest``) or the first Cholesky
+    pivot that fails (the later ones follow from it); rows of non-finite input are skipped."""
+    rtol = _space.PIVOT_RTOL
+    if pivot.ndim == 1 and all(d > rtol * c for d, c in zip(pivot.tolist(), scale.tolist())):
+        return  # one configuration, regular: decided on Python floats (cheaper than NumPy for a few numbers)
+    with np.errstate(invalid="ignore"):
+        bad = ~(pivot > rtol * scale) & np.isfinite(scale)
+    if not bad.any():
+        return
+    rows = np.argwhere(bad.any(axis=-1))
+    idx = tuple(int(x) for x in rows[0])
+    i = int(np.nonzero(bad[idx])[0].max() if deepest else np.nonzero(bad[idx])[0].min())
+    where = f" at configuration {idx if len(idx) != 1 else idx[0]} of the batch" if bad.ndim > 1 else ""
+    more = f" (and {len(rows) - 1} other configuration{'s' if len(rows) > 2 else ''})" if len(rows) > 1 else ""
+    o = 6 if robot.floating else 0
+    if i < o:
+        raise np.linalg.LinAlgError(
+            f"M(q) is singular{where}{more}: the floating base of {robot.name!r} has a singular {what} "
+            f"({pivot[idx][i]:.3g} in its 6x6 block): the robot has no mass or no rotational inertia")
+    raise np.linalg.LinAlgError(
+        f"M(q) is singular{where}{more}: joint '{robot.joint_names[i - o]}' moves no mass ({what} "
+        f"{pivot[idx][i]:.3g} along its axis, {pivot[idx][i] / scale[idx][i] if scale[idx][i] else 0.0:.1e} of its "
+        f"scale {scale[idx][i]:.3g})"
+    )
+
+
+def _other_torque(torque_other: Callable, t: float, q: Array, qd: Array, shape: tuple[int, ...]) -> Array:
+    """``torque_other(t, q, qd)`` checked: numbers, finite, broadcasting to ``shape`` (``TypeError``/``ValueError``
+    naming it otherwise); shared by :meth:`Robot.external_torque` and the mimic robot's."""
+    raw = torque_other(t, q, qd)
+    if raw is None:
+        raise TypeError(f"torque_other returned None; it must return an array of shape {shape}")
+    try:
+        extra = np.asarray(raw, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"torque_other must return numbers of shape {shape}, got {type(raw).__name__}") from None
+    try:
+        extra = np.broadcast_to(extra, shape)
+    except ValueError:
+        raise ValueError(f"torque_other must return shape {shape}, got {extra.shape}") from None
+    if not np.all(np.isfinite(extra)):
+        raise ValueError("torque_other returned a non-finite value")
+    return extra
+
+
+def _cholesky_solve(M: Array, rhs: Array) -> tuple[Array, Array, Array]:
+    """Solves ``M x = rhs`` by a batched Cholesky factorisation ``M = L Lᵀ``, ``(B, n, n), (B, n)``; returns
+    ``(x, pivots, diag)``, each ``(B, n)``: the pivots ``d_j`` (``L_jj²``) and ``M_jj`` they are judged against
+    (:func:`_check_pivots`). A non-positive pivot gives ``nan`` in its configuration's row."""
+    B, n = rhs.shape
+    L = np.zeros_like(M)
+    pivots = np.empty_like(rhs)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for j in range(n):
+            d = M[:, j, j] - np.einsum("bk,bk->b", L[:, j, :j], L[:, j, :j])
+            pivots[:, j] = d
+            L[:, j, j] = np.sqrt(np.where(d > 0, d, np.nan))
+            L[:, j + 1 :, j] = (M[:, j + 1 :, j] - np.einsum("bik,bk->bi", L[:, j + 1 :, :j], L[:, j, :j])) / L[
+                :, j, j, None
+            ]
+        y = np.empty_like(rhs)
+        for i in range(n):  # L y = rhs
+            y[:, i] = (rhs[:, i] - np.einsum("bk,bk->b", L[:, i, :i], y[:, :i])) / L[:, i, i]
+        x = np.empty_like(rhs)
+        for i in reversed(range(n)):  # Lᵀ x = y
+            x[:, i] = (y[:, i] - np.einsum("bk,bk->b", L[:, i + 1 :, i], x[:, i + 1 :])) / L[:, i, i]
+    return x, pivots, np.einsum("bii->bi", M)

@@ -1,0 +1,1156 @@
+"""Compiled robots: each kernel traced once per robot (:mod:`liescrew.codegen.tracer`), written to a module on disk,
+and run three ways from that one source.
+
+- ``"compiled"``: one configuration runs the straight-line code on Python floats with :mod:`math` (no NumPy
+  call inside); a batch runs the same code on one NumPy array of shape ``(B,)`` per component, in chunks.
+- ``"numba"``: the same code compiled by numba (an optional extra, ``pip install -e ".[fast]"``), for one
+  configuration and for a parallel loop over the configurations of a batch (``prange``), with numba's
+  on-disk cache.
+- ``"jax"``: the same code on ``jax.numpy``, ``jax.jit``-compiled (:mod:`liescrew.codegen.jaxgen`; ``pip install -e ".[jax]"``).
+- ``"generic"``: no generated code; the kernels run eagerly on NumPy arrays (:mod:`liescrew.api.robot`).
+
+The cache is a folder per robot under ``$LIESCREW_CACHE_DIR`` (default ``~/.cache/liescrew``, or
+``$XDG_CACHE_HOME/liescrew``), named by a hash of the model and of liescrew's version. Each file starts with a
+line holding the SHA-256 of the rest; a file whose hash does not match is regenerated, never trusted. Files are
+written to a temporary name and renamed into place, so two processes compiling the same robot at once each see
+either no file or a whole one.
+
+Generation is bounded: a kernel whose program has more than :data:`MAX_OPS` assignments (or, for numba,
+:data:`MAX_NUMBA_OPS`) falls back to the next path (numba → compiled → generic); ``benchmarks/RESULTS.md`` has
+the measurements these limits come from. The size is estimated from the tree first (:func:`estimate_ops`), so
+a kernel far above a limit is never traced.
+
+The cache is never needed for a correct answer: a folder that cannot be written (or a path that is a file) is
+worked around in memory, with one :class:`~liescrew.errors.CacheWarning` naming it; a damaged file — liescrew's
+own or numba's (``*.nbi``, ``*.nbc``) — is discarded and rebuilt, with a warning.
+
+First use (the default backend, numba, asked for by nobody in particular): a call never waits for numba. The
+first calls are served by the generic kernels (or by the ``compiled`` code where its module is cached) while a
+background process, one at a time and at a lower priority, generates the kernel and compiles it into numba's
+cache; the robot then switches to numba (:meth:`Compiled.tier` says what serves a kernel now). A process that
+ends first stops its background process: numba writes each cache file whole (a temporary name, then a rename),
+and the entry is marked ready only once every function of the kernel is in it. ``LIESCREW_WAIT_FOR_NUMBA=1``
+(or :func:`wait_for_numba`) waits for numba instead; ``backend="numba"`` asked for by name always waits, and
+raises :class:`~liescrew.errors.BackendError` where numba cannot run, where the default degrades to
+``compiled`` with one :class:`~liescrew.errors.BackendWarning`.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import importlib.util
+import logging
+import os
+import struct
+import sys
+import tempfile
+import threading
+import time
+import types
+import warnings
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from liescrew.algorithms import aba, coriolis, crba, derivatives, rnea
+from liescrew.codegen import tracer
+from liescrew.errors import BackendError, BackendWarning, CacheWarning
+from liescrew.multibody import space
+
+log = logging.getLogger("liescrew")
+
+BACKENDS = ("generic", "compiled", "numba", "jax")
+FORMAT = 4  # bump when the generated code changes shape: old cache entries are then never read
+MAX_OPS = 400_000  # above this, tracing and Python's compiler take longer than the generic path saves
+# numba compiles 1.3-2 ms per generated line here (Panda's derivatives, 8,028 lines: 9-12 s; Solo-12's ABA, 7,864:
+# 10.4 s; Solo-12's derivatives, 15,004: 32 s), once per robot and kernel: above this the first call waits too long
+MAX_NUMBA_OPS = 10_000
+# The derivatives on NumPy rows lose to the generic kernels, which are vectorised over the joints, once their
+# program is large enough; above MAX_ROWS_OPS[kernel] their batches run the generic path (single calls still run
+# the generated code). Measured with the rows in their demand-driven order (tracer.Program._schedule), rows vs
+# generic, µs per configuration: the derivatives of Solo-12 floating (14,968 lines) 12.8 vs 18.1 at B = 1,000, of
+# a 20-joint random chain (28,773) 21.5 vs 35.1, of Talos (49,433) 73.6 vs 72.0 at B = 1,000 and 78.3 vs 70.2 at
+# B = 500. CRBA and C no longer lose at any size measured: a 100-joint chain's CRBA, 251,152 lines, 219 vs 302 at
+# B = 2,000 and 251 vs 277 at B = 500; Talos' 5,525 lines, 17.3 vs 25.8.
+MAX_ROWS_OPS = {"rnea_derivatives": 40_000}
+# On NumPy rows each generated line is one ufunc call on a chunk of b configurations: ~0.3 µs of Python whatever b,
+# plus the arithmetic; the generic kernels cost per joint. Measured on the same chunk (compiled / generic time, on
+# random chains of 5-100 joints, the 3R arm, UR5 and Panda, b = 100-2,000), the ratio is close to
+# (lines per body) · (100 / b)^¼ / ROWS_LINES_PER_BODY[kernel], e.g. RNEA at b = 100: UR5 (93 lines per joint) 0.42,
+# Panda (138) 0.66, a 5-joint chain (286) 1.25. From ROWS_MIN_CHUNK configurations a chunk the rows win or tie
+# whatever the program (random chains of 20-100 joints at b = 500: 0.92-1.02; at 2,000: 0.55-0.81). A chunk runs
+# the rows where it is that large or the estimate is at most 1, else the generic kernels. (Measured in the kernels'
+# order, before the demand-driven one: rows now win a little earlier, e.g. Talos' ABA ties at b = 250, loses at 100.)
+ROWS_LINES_PER_BODY = {"rnea": 220, "gravity": 70, "aba": 350, "crba": 150, "coriolis": 370, "rnea_derivatives": 630}
+ROWS_MIN_CHUNK = 500
+# a chunk holds at most ROWS_CHUNK configurations, fewer if its register rows (registers x b x 8 bytes) would
+# pass ROWS_BYTES (a 100-joint chain's C has 4,624 registers: chunks of at most 3,628). In the demand-driven
+# order longer rows are faster even past the L2 cache (that chain's ABA, 2,895 registers: 0.61 ns a line at
+# b = 1,000, 0.51 at 2,000, 0.48 at 4,000), so the bound is on memory, not on speed.
+ROWS_CHUNK = 4096
+ROWS_BYTES = 2**27
+
+
+def rows_chunk(registers: int) -> int:
+    """Configurations per chunk of the rows form of a program with this many registers."""
+    return max(1, min(ROWS_CHUNK, ROWS_BYTES // (8 * max(registers, 1))))
+
+
+def equal_chunk(B: int, chunk: int) -> int:
+    """Configurations per chunk when ``B`` are cut into equal chunks of at most ``chunk`` (a short last chunk
+    costs as much as a whole one)."""
+    return max(1, -(-B // max(1, -(-B // chunk))))
+
+
+NUMBA_CHUNK = 1 << 16  # configurations per call of a numba batch (its output stays a few MB)
+PARALLEL_MIN = 4096  # numba batches of at least this many configurations use every core
+SLOW_COMPILE = 2.0  # seconds: a generation or numba compile that takes longer says so once (logging, INFO)
+BACKGROUND_DELAY = 1.0  # seconds after a kernel's first use before its background compile starts (a short
+# script that ends sooner never starts one)
+
+# kernel name -> (batch-last kernel, its arguments, what it returns)
+KERNELS: dict[str, tuple[Callable, tuple[str, ...]]] = {
+    "rnea": (rnea.rnea, ("q", "qd", "qdd")),
+    "gravity": (rnea.gravity, ("q",)),
+    "crba": (crba.crba, ("q",)),
+    "coriolis": (coriolis.coriolis, ("q", "qd")),
+    "aba": (aba.articulated, ("q", "qd", "tau")),
+    "rnea_derivatives": (derivatives.rnea_derivatives, ("q", "qd", "qdd")),  # (∂τ/∂q, ∂τ/∂q̇)
+}
+
+
+# The backend table: the public Robot method that each generated kernel answers, with its one-configuration
+# shortcut (liescrew.api.policy), on every backend but "generic"
+METHODS = {"mass_matrix": "crba", "coriolis_matrix": "coriolis", "gravity_vector": "gravity",
+           "inverse_dynamics": "rnea", "forward_dynamics": "aba"}
+FAST = tuple(METHODS.values())
+# ... and where a kernel goes when a backend cannot run it (the program is above its size limit, a constant
+# division by zero): numba to the compiled code, that to the generic kernels (None)
+FALLBACK: dict[str, str | None] = {"numba": "compiled", "jax": None, "compiled": None, "generic": None}
+# backends whose kernels another module builds from the generated module (robot, name, path, ops, n_out) ->
+# Kernel, registered by that module when liescrew is imported (liescrew.codegen.jaxgen: "jax"), so that this one does not
+# import it
+BUILDERS: dict[str, Callable] = {}
+
+
+def kernel(robot, name: str) -> Kernel | None:
+    """The generated kernel ``name`` that serves ``robot`` on its backend, down the :data:`FALLBACK` chain, or
+    ``None``: the generic kernels."""
+    backend: str | None = robot.backend
+    while backend is not None and backend != "generic":
+        k = robot._compiled.get(robot, name, backend)
+        if k is not None:
+            return k
+        backend = FALLBACK[backend]
+    return None
+
+
+def kernels_for(robot) -> tuple[str, ...]:
+    """The kernels a robot has: every one, fixed base or floating."""
+    return tuple(KERNELS)
+
+
+def numba_available() -> bool:
+    """Whether numba is installed (not whether it imports: :func:`import_numba`)."""
+    return importlib.util.find_spec("numba") is not None
+
+
+class _Default(str):
+    """The default backend's name, ``"numba"``: asked for by nobody in particular, so it is served in tiers
+    (a call never waits for numba) and a numba that cannot run degrades to ``"compiled"`` with a warning. It
+    equals ``"numba"`` in every comparison."""
+
+    __slots__ = ()
+
+
+def implicit(backend: str) -> bool:
+    """Whether ``backend`` is the default numba (not asked for by name)."""
+    return type(backend) is _Default
+
+
+_NUMBA: list = []  # [numba] or [why it cannot be imported], once tried
+
+
+def import_numba():
+    """numba, imported once per process; :class:`BackendError` saying why where it cannot be (a numba built
+    for another NumPy raises ImportError, sometimes something else)."""
+    if not _NUMBA:
+        try:
+            import numba
+        except Exception as e:  # noqa: BLE001  (whatever a broken install raises is the reason to give)
+            _NUMBA.append(f"{type(e).__name__}: {e}")
+        else:
+            _NUMBA.append(numba)
+    got = _NUMBA[0]
+    if isinstance(got, str):
+        raise BackendError(f"numba is installed but cannot be imported ({got})")
+    return got
+
+
+def _numba_broken() -> str | None:
+    """Why numba cannot run in this process, if that is known already."""
+    return _NUMBA[0] if _NUMBA and isinstance(_NUMBA[0], str) else None
+
+
+def default_backend() -> str:
+    """``$LIESCREW_BACKEND`` if set, else ``"numba"`` where numba is installed (and not known to be broken),
+    else ``"compiled"``."""
+    env = os.environ.get("LIESCREW_BACKEND")
+    if env:
+        return check_backend(env, "LIESCREW_BACKEND")
+    return _Default("numba") if numba_available() and _numba_broken() is None else "compiled"
+
+
+def check_backend(backend: str, what: str = "backend") -> str:
+    """``backend`` if it is one of :data:`BACKENDS` and can run here. ``"numba"`` asked for by name is imported
+    now: one that is missing or broken raises :class:`BackendError` (a ``ValueError``) saying why."""
+    if implicit(backend):
+        return backend
+    if backend not in BACKENDS:
+        raise ValueError(f"{what} must be one of {', '.join(map(repr, BACKENDS))}, got {backend!r}")
+    if backend == "jax" and importlib.util.find_spec("jax") is None:
+        raise BackendError(f'{what}="jax" needs JAX: pip install -e ".[jax]" (or use "compiled")')
+    if backend == "numba":
+        if not numba_available():
+            raise BackendError(f'{what}="numba" needs numba: pip install -e ".[fast]" (or use "compiled")')
+        try:
+            import_numba()
+        except BackendError as e:
+            raise BackendError(f'{what}="numba": {e}; use "compiled" (the same generated code, without numba) '
+                               "or repair numba") from None
+    return str(backend)
+
+
+def wait_requested() -> bool:
+    """``$LIESCREW_WAIT_FOR_NUMBA`` is set (and not ``0``): the default backend waits for numba at first use."""
+    return os.environ.get("LIESCREW_WAIT_FOR_NUMBA", "") not in ("", "0")
+
+
+def cache_dir() -> Path:
+    env = os.environ.get("LIESCREW_CACHE_DIR")
+    if env:
+        return Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "liescrew"
+
+
+@functools.cache
+def _kernels_source() -> bytes:
+    """The source of every module the generated code is traced from: a changed algorithm is a new cache entry."""
+    from liescrew.lie import so3, soa
+    from liescrew.multibody import floating, kinematics
+
+    return b"".join(Path(m.__file__).read_bytes() for m in (aba, tracer, coriolis, crba, derivatives, rnea,
+                                                              kinematics, so3, soa, floating, space,
+                                                              sys.modules[__name__]))
+
+
+def model_hash(robot) -> str:
+    """A hash of everything the generated code depends on: the model's arrays and names, liescrew's version and
+    the source of the kernels it is traced from."""
+    from liescrew._version import __version__
+
+    h = hashlib.sha256(f"liescrew {__version__} format {FORMAT}\n".encode())
+    h.update(_kernels_source())
+    h.update(repr((robot.joint_names, robot.joint_types, robot.floating)).encode())
+    for a in (robot.parent, robot.screw, robot.origin, robot.inertia, robot.gravity, robot.base_inertia,
+              robot.armature):
+        if a is not None:
+            h.update(np.ascontiguousarray(a).tobytes())
+    return h.hexdigest()[:24]
+
+
+def robot_folder(robot) -> Path:
+    """The robot's folder in the cache, named by the model's hash."""
+    return cache_dir() / f"{_safe(robot.name)}-{model_hash(robot)}"
+
+
+class Kernel:
+    """One kernel of one robot: ``single(*xs)`` on ``(n,)`` arrays, ``batch(*xs)`` on ``(B, n)`` arrays, giving
+    ``(B, n_out)`` (``None``: batches run the generic kernels, see :data:`MAX_ROWS_OPS`), ``fast(*xs)`` the
+    one-configuration shortcut of the robot's methods (see :func:`_fast`).
+    ``path`` is the module's file, ``ops`` the number of assignments, ``how`` what runs (``"python"``,
+    ``"numba"`` or ``"jax"``), ``chunk`` the configurations per chunk of ``batch``, ``bodies`` the moving bodies (a free base is one)."""
+
+    def __init__(self, name: str, n_out: int, single: Callable, batch: Callable, path: Path, ops: int, how: str,
+                 fast: Callable, chunk: int, bodies: int):
+        self.name, self.n_out, self.single, self.batch, self.path, self.ops, self.how, self.fast, self.chunk = (
+            name, n_out, single, batch, path, ops, how, fast, chunk)
+        self.bodies = max(1, bodies)
+
+    def runs_batch(self, B: int) -> bool:
+        """Whether a batch of ``B`` configurations runs ``batch`` (else the generic kernels are faster): numba
+        always; NumPy rows for chunks of :data:`ROWS_MIN_CHUNK` or more, or where the measured estimate says so
+        (:data:`ROWS_LINES_PER_BODY`)."""
+        if self.batch is None or B < 1:
+            return False
+        b = equal_chunk(B, self.chunk)  # the configurations per chunk of ``batch``
+        return (self.how in ("numba", "jax") or b >= ROWS_MIN_CHUNK
+                or self.ops / self.bodies * (100 / b) ** 0.25 <= ROWS_LINES_PER_BODY[self.name])
+
+
+_MISSING = object()
+
+
+class Compiled:
+    """The kernels of one robot, generated lazily (only those a call needs) and kept for the robot's life.
+
+    Held by :class:`liescrew.Robot`; pickling drops the compiled functions (they are rebuilt from the cache).
+    On the default numba (:func:`implicit`) a kernel is served in tiers: see the module's docstring."""
+
+    def __init__(self) -> None:
+        self._kernels: dict[tuple[str, str], Kernel | None] = {}
+        self.fast: dict[str, Callable] = {}  # kernel name -> the robot's one-configuration shortcut (Robot._fast)
+        self._lock = threading.RLock()
+        self._ready = threading.Condition(self._lock)
+        self._pending: set[str] = set()  # kernels whose numba is being made in the background
+        self.told = False
+
+    def __reduce__(self):
+        return (Compiled, ())
+
+    def get(self, robot, name: str, backend: str, wait: bool = False) -> Kernel | None:
+        """The compiled kernel, or ``None`` where the robot is too large for ``backend`` (use the next one).
+        On the default numba, unless ``wait`` (or ``$LIESCREW_WAIT_FOR_NUMBA``), what serves the kernel
+        until numba is ready (``None``: the generic kernels)."""
+        k = self._kernels.get((name, backend), _MISSING)
+        if k is _MISSING:
+            with self._lock:
+                k = self._kernels.get((name, backend), _MISSING)
+                if k is _MISSING:
+                    if backend == "numba" and implicit(robot.backend) and not (wait or wait_requested()):
+                        k = self._start_tiers(robot, name)
+                    else:
+                        k = self._build(robot, name, backend)
+                    self._kernels[(name, backend)] = k
+        return k
+
+    def tier(self, name: str) -> str:
+        """What serves kernel ``name`` now: ``"numba"``, ``"compiled"``, ``"generic"`` (the kernels on NumPy
+        arrays), or ``"unused"`` (not called yet)."""
+        with self._lock:
+            if not any(key[0] == name for key in self._kernels):
+                return "unused"
+            for backend in ("numba", "compiled"):
+                k = self._kernels.get((name, backend))
+                if k is not None:
+                    return "numba" if k.how == "numba" else "compiled"
+            return "generic"
+
+    def wait(self, names=None, timeout: float | None = None) -> bool:
+        """Waits until no kernel (of ``names``, default all) is being compiled in the background; ``False`` if
+        ``timeout`` seconds passed first."""
+        end = None if timeout is None else time.monotonic() + timeout
+        with self._ready:
+            while self._pending & (set(names) if names is not None else self._pending):
+                left = None if end is None else end - time.monotonic()
+                if left is not None and left <= 0:
+                    return False
+                self._ready.wait(left)
+        return True
+
+    def status(self, robot) -> dict:
+        """What is cached on disk for this robot: ``{kernel: bool}``, and where."""
+        folder = robot_folder(robot)
+        return {"folder": str(folder), **{k: _read(folder / f"{k}.py", quiet=True) is not None
+                                          for k in kernels_for(robot)}}
+
+    def _build(self, robot, name: str, backend: str, eager: bool = False) -> Kernel | None:
+        t0 = time.perf_counter()
+        limit = MAX_NUMBA_OPS if backend == "numba" else MAX_OPS
+        try:
+            mod, path, ops, n_out, made = load_module(robot, name, limit)
+        except ArithmeticError:  # a constant division by zero (a body that moves no mass): the generic path reports it
+            return None
+        if mod is None:  # too large for this backend
+            return None
+        if backend in BUILDERS:  # "jax": the same module's straight-line code on jax.numpy (liescrew.codegen.jaxgen)
+            return BUILDERS[backend](robot, name, path, ops, n_out)
+        if backend == "numba":
+            try:
+                single, batch, fast, compiled_now = _numba_kernel(mod, name, n_out, robot, path, eager)
+            except BackendError as e:
+                if not implicit(robot.backend):
+                    raise
+                _warn_backend(str(e))
+                return None
+            how, chunk = "numba", NUMBA_CHUNK
+            made = made or compiled_now
+        else:
+            chunk = rows_chunk(getattr(mod, f"{name.upper()}_ROWS_REGISTERS"))
+            single, batch, fast = _python(mod, name, n_out, robot, chunk)
+            how = "python"
+            if ops > MAX_ROWS_OPS.get(name, MAX_OPS):
+                batch = None  # batches: the generic kernels are faster
+        k = Kernel(name, n_out, single, batch, path, ops, how, fast, chunk, robot.dof + robot.floating)
+        dt = time.perf_counter() - t0
+        if made and dt > SLOW_COMPILE and not self.told:  # only when something was generated or compiled
+            self.told = True
+            log.info("compiled %s for %s (%d operations, %s) in %.1f s; it is cached in %s (`liescrew compile` "
+                     "does this ahead of time)", name, robot.name, ops, how, dt,
+                     path.parent if path is not None else "memory only")
+        return k
+
+    # ----------------------------------------------------------------- tiers (the default numba)
+    def _start_tiers(self, robot, name: str) -> Kernel | None:
+        """The kernel's first tier, and its numba queued in the background. Called under the lock."""
+        if _numba_broken() is not None:
+            return None  # the warning was given: the robot runs on "compiled"
+        folder = robot_folder(robot)
+        if not _usable(folder):  # nowhere to hand numba's code over: the compiled code, in memory
+            return None
+        body = _read(folder / f"{name}.py")
+        ops = _header_numbers(body)[0] if body is not None else None
+        size = ops if ops is not None else estimate_ops(robot, name)
+        if size > MAX_OPS:
+            self._kernels[(name, "compiled")] = None
+            return None  # the generic kernels, for good
+        first = None
+        if ops is not None:  # the module is on disk: the compiled code is at hand (Python reads its .pyc)
+            first = self._build(robot, name, "compiled")
+        self._kernels[(name, "compiled")] = first  # until the background is done: None means generic
+        if ops is not None and (ops > MAX_NUMBA_OPS or _marked(folder, name)):
+            if ops > MAX_NUMBA_OPS:
+                return None  # the compiled code, for good
+            kind = "load"  # numba's cache has it whole: loaded by the background thread, no process
+        else:
+            kind = "make"
+        self._pending.add(name)
+        _enqueue(self, robot, name, kind)
+        log.debug("%s of %s: served by the %s tier while numba is made in the background (%s)", name,
+                  robot.name, "compiled" if first is not None else "generic", kind)
+        return None
+
+    def _finish(self, robot, name: str, error: str | None) -> None:
+        """The background is done with kernel ``name`` (``error``: why numba could not): switch tiers."""
+        k = kc = None
+        try:
+            if error is None:
+                k = self._build(robot, name, "numba")
+            else:
+                _warn_backend(error)
+            if k is None:
+                kc = self._build(robot, name, "compiled")
+        except Exception as e:  # noqa: BLE001  (the tier in use keeps serving; say why it stays)
+            _warn_backend(f"numba kernel {name} of {robot.name} could not be loaded ({type(e).__name__}: {e})")
+            with self._lock:
+                self._pending.discard(name)
+                self._ready.notify_all()
+            return
+        with self._lock:
+            self._kernels[(name, "numba")] = k
+            self._kernels[(name, "compiled")] = kc
+            self.fast.pop(name, None)  # the robot's shortcut is rebuilt from the new tier at its next call
+            self._pending.discard(name)
+            self._ready.notify_all()
+        time.sleep(0.05)  # a call that read the old tier just before the switch may have stored its shortcut
+        self.fast.pop(name, None)
+        log.debug("%s of %s: now served by %s", name, robot.name, self.tier(name))
+
+
+TERM_KERNELS = {"M": "crba", "C": "coriolis", "N": "gravity", "ID": "rnea", "FD": "aba", "dID": "rnea_derivatives"}
+
+
+def served_by(robot, term: str) -> str:
+    """What computes ``term`` (``"M"``, ``"C"``, ``"N"``, ``"ID"``, ``"FD"``, ``"dID"`` or a kernel's name) for this
+    robot now: ``"numba"``, ``"compiled"``, ``"generic"``, or ``"unused"`` before its first call."""
+    if robot.backend == "generic":
+        return "generic"
+    name = TERM_KERNELS.get(term, term)
+    if name not in KERNELS:
+        raise ValueError(f"term must be one of {', '.join(TERM_KERNELS)} or a kernel ({', '.join(KERNELS)}), "
+                         f"got {term!r}")
+    return robot._compiled.tier(name)
+
+
+def wait_for_numba(robot, timeout: float | None = None) -> bool:
+    """Waits until the robot's kernels compiled in the background (the default backend's first use) are
+    ready and in use; ``False`` if ``timeout`` seconds passed first. ``$LIESCREW_WAIT_FOR_NUMBA=1`` makes
+    every first call wait instead."""
+    return robot._compiled.wait(timeout=timeout)
+
+
+# ---------------------------------------------------------------------------------------------------------
+# the background: one thread per process runs the jobs, one process at a time
+
+
+_JOBS: list = []  # (compiled, robot, name, kind, queued at)
+_JOBS_READY = threading.Condition()
+_WORKER: list = []
+_CHILDREN: set = set()
+_EXITING: list = []
+_CHILD = ("import pickle, sys\n"
+          "path, blob = pickle.loads(sys.stdin.buffer.read())\n"
+          "sys.path[:] = path\n"
+          "from liescrew.codegen.compiled import _child\n"
+          "_child(blob)\n")
+
+
+def _enqueue(owner: Compiled, robot, name: str, kind: str) -> None:
+    with _JOBS_READY:
+        _JOBS.append((owner, robot, name, kind, time.monotonic()))
+        if not _WORKER:
+            t = threading.Thread(target=_work, name="liescrew-numba", daemon=True)
+            _WORKER.append(t)
+            t.start()
+        _JOBS_READY.notify()
+
+
+def _work() -> None:
+    while not _EXITING:
+        with _JOBS_READY:
+            while not _JOBS:
+                _JOBS_READY.wait()
+            first = _JOBS[0][4]
+        time.sleep(max(0.0, first + BACKGROUND_DELAY - time.monotonic()))
+        with _JOBS_READY:
+            jobs, _JOBS[:] = list(_JOBS), []
+        groups: dict[int, list] = {}
+        for job in jobs:
+            groups.setdefault(id(job[0]), []).append(job)
+        for group in groups.values():
+            owner, robot = group[0][0], group[0][1]
+            make = [name for _, _, name, kind, _ in group if kind == "make"]
+            errors = _run_child(robot, make) if make else {}
+            if _EXITING:
+                return
+            for _, _, name, _, _ in group:
+                owner._finish(robot, name, errors.get(name))
+
+
+def _run_child(robot, names: list[str]) -> dict[str, str | None]:
+    """Generates and compiles ``names`` in a separate process (the GIL stays free): ``{name: error or None}``."""
+    import pickle
+    import subprocess
+
+    t0 = time.perf_counter()
+    try:
+        payload = pickle.dumps((list(sys.path), pickle.dumps((robot, names, str(cache_dir())))))
+        proc = subprocess.Popen([sys.executable, "-c", _CHILD], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE)
+    except Exception as e:  # noqa: BLE001
+        return {n: f"the background compile could not start ({type(e).__name__}: {e})" for n in names}
+    _CHILDREN.add(proc)
+    try:
+        out, err = proc.communicate(payload)
+    finally:
+        _CHILDREN.discard(proc)
+    if _EXITING:
+        return {}
+    import json
+
+    got: dict[str, str | None] = {}
+    for line in out.decode(errors="replace").splitlines():
+        try:
+            rec = json.loads(line)
+        except ValueError:
+            continue
+        got[rec["name"]] = rec.get("error")
+        if rec.get("import") and not _NUMBA:  # numba cannot be imported here either: new robots run "compiled"
+            _NUMBA.append(rec["import"])
+    for n in names:
+        if n not in got:
+            tail = err.decode(errors="replace").strip().splitlines()[-1:] or [f"exit status {proc.returncode}"]
+            got[n] = f"the background compile of {n} for {robot.name} ended without it ({tail[0]})"
+    log.info("numba compiled %s for %s in the background in %.1f s", ", ".join(names), robot.name,
+             time.perf_counter() - t0)
+    return got
+
+
+def _child(blob: bytes) -> None:
+    """The background process: builds each kernel on numba (everything compiled into its cache) and marks it
+    ready; one JSON line per kernel on stdout."""
+    import json
+    import pickle
+
+    try:
+        os.nice(10)  # the process that asked keeps the machine first
+    except (AttributeError, OSError):
+        pass
+    robot, names, folder = pickle.loads(blob)
+    os.environ["LIESCREW_CACHE_DIR"] = folder
+    held = _lock_folder(robot_folder(robot))  # noqa: F841  (one background compile of a robot at a time)
+    try:
+        import_numba()
+    except BackendError as e:
+        for name in names:
+            os.write(1, (json.dumps({"name": name, "error": str(e), "import": _NUMBA[0]}) + "\n").encode())
+        return
+    for name in names:
+        error = None
+        try:
+            k = Compiled()._build(robot, name, "numba", eager=True)
+            if k is not None and k.path is not None:
+                _mark(k.path.parent, name)
+        except Exception as e:  # noqa: BLE001  (said by the process that asked, as a warning)
+            error = str(e) if isinstance(e, BackendError) else f"{type(e).__name__}: {e}"
+        os.write(1, (json.dumps({"name": name, "error": error}) + "\n").encode())  # to the process that asked
+
+
+def _lock_folder(folder: Path):
+    """Holds an exclusive lock on the robot's folder until this process ends: the background processes of
+    Dask workers or of several programs compiling one robot take turns (the later ones find it in numba's
+    cache). Where locks are not to be had, they do not wait."""
+    try:
+        import fcntl
+
+        f = open(folder / ".compiling.lock", "a")
+        fcntl.flock(f, fcntl.LOCK_EX)
+        return f
+    except (ImportError, OSError):
+        return None
+
+
+def _stop_children() -> None:
+    _EXITING.append(True)
+    for proc in list(_CHILDREN):
+        try:
+            proc.kill()  # numba writes whole files only, and the entry is not marked: nothing half-written
+        except OSError:
+            pass
+
+
+def _after_fork() -> None:  # a forked child has no worker thread and no background processes of its own
+    _WORKER.clear()
+    _CHILDREN.clear()
+    _JOBS.clear()
+
+
+import atexit  # noqa: E402
+
+atexit.register(_stop_children)
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_after_fork)
+
+
+def _numba_stamp() -> str:
+    numba = import_numba()
+    return f"numba {numba.__version__} python {sys.version_info[0]}.{sys.version_info[1]}\n"
+
+
+def _marked(folder: Path, name: str) -> bool:
+    """Whether numba's cache holds every function of kernel ``name`` (marked by the process that compiled
+    it, for this numba and Python)."""
+    body = _read(folder / f"{name}.numba", quiet=True)
+    if body is None:
+        return False
+    try:
+        return body == _numba_stamp()
+    except BackendError:
+        return False
+
+
+def _mark(folder: Path, name: str) -> None:
+    _write(folder / f"{name}.numba", _numba_stamp(), "")
+
+
+_WARNED: set = set()
+
+
+def _warn_once(key, message: str, category) -> None:
+    if key not in _WARNED:
+        _WARNED.add(key)
+        warnings.warn(message, category, stacklevel=_outside())
+
+
+def _outside() -> int:
+    """The ``stacklevel`` of the first frame outside liescrew: a warning names the user's line."""
+    package = os.path.dirname(os.path.dirname(__file__)) + os.sep  # src/liescrew/, every layer
+    frame, level = sys._getframe(2), 2
+    while frame is not None and frame.f_code.co_filename.startswith(package):
+        frame, level = frame.f_back, level + 1
+    return level
+
+
+def _warn_backend(reason: str) -> None:
+    """One warning per process and reason: the default numba cannot run, the robot stays on "compiled"."""
+    _warn_once(("backend", reason), f"{reason}; running the 'compiled' backend instead (the same numbers; set "
+               "LIESCREW_BACKEND=compiled to choose it and silence this)", BackendWarning)
+
+
+# ---------------------------------------------------------------------------------------------------------
+# generation and the cache
+
+
+def trace(robot, name: str, limit: int | None = None) -> tuple[tracer.Program, list]:
+    """Runs kernel ``name`` on tracer scalars: the program and its flattened outputs (:class:`tracer.TooLarge`
+    once it records more than ``limit`` nodes)."""
+    kernel, args = KERNELS[name]
+    p = tracer.Program(limit)
+    arrays = [p.inputs_array(a, (robot.nq if a == "q" else robot.nv,)) for a in args]
+    return p, tracer.flatten(kernel(robot, *arrays))
+
+
+def module_source(robot, name: str, limit: int | None = None) -> tuple[str, int, int]:
+    """The generated module of kernel ``name``: ``(source, assignments, outputs)``. It defines
+    ``{name}_tuple(*args)`` (one configuration, Python floats), ``{name}_out(*args, out)`` (the same with an
+    output array, for numba), ``{name}_rows(*args, out, regs)`` (NumPy rows ``(B,)`` per component, one ufunc
+    into a preallocated row a line: :meth:`liescrew.codegen.tracer.Program.rows_source`) and, for numba, ``{name}_single`` (:func:`_single_source`); ``sin``, ``cos``, ``sqrt``
+    come from :mod:`math` and ``np_*`` from NumPy."""
+    p, outs = trace(robot, name, limit)
+    args = list(KERNELS[name][1])
+    ops = p.count(outs)
+    head = (f"# liescrew generated code: kernel {name!r} of robot {robot.name!r} ({robot.dof} dof), "
+            f"{ops} assignments. Regenerated from the model; do not edit.\n"
+            "from math import sin, cos, sqrt, isfinite\n" + ROWS_IMPORTS + "\n")
+    if ops > MAX_OPS:
+        return head + f"TOO_LARGE = {ops}\n", ops, len(outs)
+    rows, _ = p.rows_source(f"{name}_rows", args, outs)
+    xs = ", ".join(args)
+    each = ", ".join(f"{a}[b]" for a in args)
+    loops = "".join(  # for numba: a loop over the configurations, one call of the straight-line kernel each
+        f"\n\ndef {name}_{kind}({xs}, out):\n    for b in {rng}({args[0]}.shape[0]):\n"
+        f"        {name}_out({each}, out[b])\n    return out\n" for kind, rng in (("loop", "range"), ("ploop", "prange")))
+    src = (head + "prange = range  # numba.prange where numba compiles the loops (liescrew.codegen.compiled._numba)\n\n\n"
+           + p.source(f"{name}_tuple", args, outs, "tuple") + "\n\n"
+           + p.source(f"{name}_out", args + ["out"], outs, "out") + "\n\n" + rows + loops + "\n\n"
+           + _single_source(robot, name, len(outs)))
+    return src, ops, len(outs)
+
+
+# the ufuncs of the rows form (tracer.Program.rows_source), imported by every generated module
+ROWS_IMPORTS = ("from numpy import array as np_array, empty as np_empty, add as np_add, subtract as np_sub, multiply as np_mul, "
+                "true_divide as np_div, negative as np_neg, sin as np_sin, cos as np_cos, sqrt as np_sqrt\n")
+
+
+def _single_source(robot, name: str, n_out: int) -> str:
+    """``{name}_single(*args, out, qtol, rtol)`` (numba): the one-configuration shortcut's kernel. Whether the
+    configuration is an ordinary one — every input finite (else ``out`` is not written), a floating base's
+    quaternion within ``qtol`` of norm 1, and for ``aba`` every pivot ``D_i`` above ``rtol`` times its scale —
+    and, where the inputs are finite, ``{name}_out`` into ``out`` (any shape of ``n_out`` entries)."""
+    args = KERNELS[name][1]
+    lines = [f"def {name}_single({', '.join(args)}, out, qtol, rtol):"] + space.ordinary_source(robot.space, args)
+    lines += ["    o = out.reshape(%d)" % n_out, f"    {name}_out({', '.join(args)}, o)"]
+    if name == "aba":  # rows (q̈, D, scale) of liescrew.algorithms.aba.articulated
+        lines += space.pivots_source(robot.nv)
+    return "\n".join(lines + ["    return True"]) + "\n"
+
+
+def module_file(robot, name: str) -> tuple[Path | None, int, int]:
+    """The cached module of kernel ``name`` (generated and written if missing, stale or corrupt):
+    ``(path, assignments, outputs)``; ``path`` is ``None`` where the cache cannot be written."""
+    _, path, ops, n_out, _ = load_module(robot, name, MAX_OPS, load=False)
+    return path, ops, n_out
+
+
+def load_module(robot, name: str, limit: int, load: bool = True) -> tuple[object, Path | None, int, int, bool]:
+    """Kernel ``name``'s generated module, imported: ``(module, path, assignments, outputs, generated)``.
+    ``module`` is ``None`` where the program has more than ``limit`` assignments (counted, or estimated from
+    the tree by :func:`estimate_ops` before any tracing), ``path`` where the cache cannot be written (the module
+    then lives in memory only). A cached file that is damaged is discarded and rebuilt, with a warning."""
+    path = robot_folder(robot) / f"{name}.py"
+    body = _read(path)
+    if body is not None:
+        ops, n_out = _header_numbers(body)
+        if ops is not None:
+            if ops > limit or not load:
+                return None, path, ops, n_out, False
+            try:
+                return _import(path), path, ops, n_out, False
+            except Exception as e:  # noqa: BLE001  (a damaged .pyc, say: the source is regenerated below)
+                _damaged(path, e)
+                _purge(path.parent / "__pycache__", f"{path.stem}.*.pyc")
+    estimate = estimate_ops(robot, name)
+    if estimate > limit:  # not traced at all
+        log.debug("%s of %s: at least %d operations estimated, above the limit %d", name, robot.name, estimate,
+                  limit)
+        return None, path, estimate, 0, False
+    try:  # the estimate is a lower one: tracing stops where the recorded program is surely too large
+        src, ops, n_out = module_source(robot, name, TRACE_FACTOR * limit)
+    except tracer.TooLarge:
+        log.debug("%s of %s: stopped tracing at %d nodes, above the limit %d", name, robot.name,
+                  TRACE_FACTOR * limit, limit)
+        if limit == MAX_OPS:  # said in the cache, so that no process traces it again
+            _write(path, f"TOO_LARGE = {TRACE_FACTOR * limit}\n", f"# ops={TRACE_FACTOR * limit} outputs=0\n")
+        return None, path, TRACE_FACTOR * limit, 0, True
+    written = _write(path, src, f"# ops={ops} outputs={n_out}\n")
+    if ops > limit or not load:
+        return None, path if written else None, ops, n_out, True
+    if written:
+        try:
+            return _import(path), path, ops, n_out, True
+        except OSError as e:  # written, yet not readable back
+            _unusable(path.parent, e)
+    return _import_source(robot, name, src), None, ops, n_out, True
+
+
+# the estimate of a kernel's assignments from the tree, before tracing: ``per body · bodies + per pair · pairs``
+# where the pairs are (body, ancestor) couples (the off-diagonal blocks of M, C and the derivatives). The
+# coefficients are below every program measured (random chains and trees of 5-40 joints, one floating, the 3R
+# arm, UR5, Panda, Solo-12 fixed and floating), so that a kernel is skipped only when it is surely too large: 3R (3 bodies, 6 pairs): RNEA 226, N 63, M 73, C 852, ABA
+# 937, derivatives 1,412; UR5 (6, 21): 550, 160, 256, 2,417, 2,450, 4,367; Solo-12 floating (18, 96): 2,092, 574,
+# 925, 9,817, 7,820, 14,968; a random 10-joint chain (10, 55): 1,217, 426, 999, 1,924, 2,763, 2,921; a random
+# 40-joint chain (40, 820): 12,470, 4,447, 43,727, 44,581, 24,517.
+ESTIMATE = {"rnea": (50, 0), "gravity": (15, 0), "crba": (10, 6), "coriolis": (20, 25), "aba": (200, 0),
+            "rnea_derivatives": (100, 30)}
+# Tracing stops at TRACE_FACTOR times the limit in recorded nodes: 54-99 % of the nodes recorded are live
+# (counted) in the programs measured (every kernel of UR5, Panda, Solo-12 floating, a random 20-joint chain),
+# so the program is then above the limit (0.54 · 2 > 1).
+TRACE_FACTOR = 2
+
+
+def estimate_ops(robot, name: str) -> int:
+    """A lower estimate of kernel ``name``'s assignments for this robot, from its tree alone (no tracing)."""
+    parent = np.asarray(robot.parent)
+    n = len(parent)
+    depth = np.zeros(n, dtype=np.int64)
+    for i in range(n):  # parents come first
+        p = int(parent[i])
+        depth[i] = 1 if p < 0 else depth[p] + 1
+    base = 6 if robot.floating else 0  # a free base is an ancestor of every joint, with six coordinates
+    per_body, per_pair = ESTIMATE[name]
+    bodies = n + (6 if robot.floating else 0)
+    pairs = int(depth.sum()) + base * n
+    return per_body * bodies + per_pair * pairs
+
+
+def _safe(name: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_" else "_" for c in name)[:40] or "robot"
+
+
+def _digest(body: str) -> str:
+    return hashlib.sha256(body.encode()).hexdigest()
+
+
+def _read(path: Path, quiet: bool = False) -> str | None:
+    """The file's body if its first line is the SHA-256 of the rest, else ``None`` (missing, unreadable or
+    damaged; a damaged one is removed, with a warning unless ``quiet``)."""
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        return None
+    except (OSError, UnicodeDecodeError) as e:
+        if isinstance(e, UnicodeDecodeError) and not quiet:
+            _damaged(path, e)
+        return None
+    first, _, body = text.partition("\n")
+    if first == f"# sha256 {_digest(body)}":
+        return body
+    if not quiet:
+        _damaged(path, ValueError("its checksum does not match"))
+    return None
+
+
+def _damaged(path: Path, why: BaseException) -> None:
+    """A cache file that cannot be used: removed (it is rebuilt), and said once."""
+    try:
+        path.unlink()
+    except OSError:
+        pass
+    _warn_once(("damaged", str(path)), f"liescrew: discarded a damaged cache file {path} ({type(why).__name__}: "
+               f"{why}); it is rebuilt (the cache folder is {path.parent}, set by LIESCREW_CACHE_DIR)", CacheWarning)
+
+
+def _unusable(folder: Path, why: OSError) -> None:
+    _warn_once(("unusable", str(cache_dir())), f"liescrew: the code cache {folder} cannot be written "
+               f"({why.strerror or why}); computing without it, in memory (set LIESCREW_CACHE_DIR to a writable "
+               "folder to keep the generated code between processes)", CacheWarning)
+
+
+def _usable(folder: Path) -> bool:
+    """Whether files can be written in ``folder`` (made if missing); warns once where not."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=folder).close()
+        return True
+    except OSError as e:
+        _unusable(folder, e)
+        return False
+
+
+def _header_numbers(body: str) -> tuple[int | None, int]:
+    first = body.partition("\n")[0]
+    try:
+        fields = dict(kv.split("=") for kv in first[2:].split())
+        return int(fields["ops"]), int(fields["outputs"])
+    except (KeyError, ValueError):
+        return None, 0
+
+
+def _write(path: Path, src: str, header: str) -> bool:
+    """Writes ``header + src`` behind its checksum, atomically; ``False`` (and a warning, once) where the
+    folder cannot be written."""
+    body = header + src
+    text = f"# sha256 {_digest(body)}\n{body}"
+    tmp = None
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}-", suffix=".tmp")
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+        os.replace(tmp, path)  # atomic: a reader sees the old file, or the whole new one
+        return True
+    except OSError as e:
+        _unusable(path.parent, e)
+        return False
+    finally:
+        if tmp is not None and os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def _purge(folder: Path, pattern: str) -> list[Path]:
+    """Removes the files of ``folder`` that match ``pattern``: those it removed."""
+    gone = []
+    for f in folder.glob(pattern) if folder.is_dir() else ():
+        try:
+            f.unlink()
+            gone.append(f)
+        except OSError:
+            pass
+    return gone
+
+
+def _module_name(path: Path) -> str:
+    return f"liescrew_generated_{path.parent.name.replace('-', '_')}_{path.stem}"
+
+
+def _import(path: Path):
+    name = _module_name(path)
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod  # numba's cache finds a function's module by name
+    try:
+        spec.loader.exec_module(mod)
+    except BaseException:
+        sys.modules.pop(name, None)
+        raise
+    return mod
+
+
+def _import_source(robot, name: str, src: str):
+    """A generated module that lives in memory only (the cache cannot be written)."""
+    mod = types.ModuleType(f"liescrew_generated_memory_{_safe(robot.name)}_{name}")
+    exec(compile(src, f"<liescrew: {name} of {robot.name}>", "exec"), mod.__dict__)
+    return mod
+
+
+def _numba_kernel(mod, name: str, n_out: int, robot, path: Path | None, eager: bool):
+    """:func:`_numba`, healing its cache: a failure with cache files present discards them (with a warning)
+    and compiles again; one with a cache that cannot be written compiles in memory. Returns ``(single, batch,
+    fast, compiled)`` (``compiled``: numba compiled something, rather than loading it all from its cache);
+    :class:`BackendError` where numba cannot import or compile the kernel."""
+    import_numba()
+    first = None
+    tries = ("cached", "healed", "memory") if path is not None else ("memory",)
+    for attempt in tries:
+        if attempt == "healed" and not _purge(path.parent / "__pycache__", f"{path.stem}.*.nb[ic]"):
+            continue
+        try:
+            got = _numba(mod, name, n_out, robot, path if attempt != "memory" else None, eager)
+        except Exception as e:  # noqa: BLE001  (numba's errors have no common base)
+            first = first or e
+            continue
+        if attempt == "healed":
+            _warn_once(("damaged", str(path), "numba"), f"liescrew: discarded numba's damaged cache files of "
+                       f"{path} ({type(first).__name__}: {first}); they are rebuilt (the cache folder is "
+                       f"{path.parent}, set by LIESCREW_CACHE_DIR)", CacheWarning)
+        elif attempt == "memory" and path is not None:
+            _unusable(path.parent / "__pycache__", OSError(f"numba: {type(first).__name__}: {first}"))
+        return got
+    reason = str(first).strip().splitlines()[0] if str(first).strip() else ""
+    raise BackendError(f"numba failed to compile kernel {name} of {robot.name} ({type(first).__name__}: {reason})")
+
+
+# ---------------------------------------------------------------------------------------------------------
+# the two ways to run a module
+
+
+def _python(mod, name: str, n_out: int, robot, chunk: int):
+    f_tuple, f_rows = getattr(mod, f"{name}_tuple"), getattr(mod, f"{name}_rows")
+    nreg = getattr(mod, f"{name.upper()}_ROWS_REGISTERS")
+
+    def batch(*xs: np.ndarray) -> np.ndarray:  # (B, n) each -> (B, n_out), in chunks of at most `chunk`
+        B = xs[0].shape[0]
+        b = equal_chunk(B, chunk)
+        regs, out, res = np.empty((nreg, b)), np.empty((n_out, b)), np.empty((B, n_out))
+        with np.errstate(divide="ignore", invalid="ignore"):  # a zero pivot or a NaN state: checked by the caller
+            for s in range(0, B, b):
+                e = min(B, s + b)
+                f_rows(*(np.ascontiguousarray(x[s:e].T) for x in xs), out[:, : e - s], regs[:, : e - s])
+                res[s:e] = out[:, : e - s].T
+        return res
+
+    def single(*xs: np.ndarray) -> np.ndarray:
+        try:
+            return np.array(f_tuple(*(x.tolist() for x in xs)))
+        except (ZeroDivisionError, ValueError):  # Python floats raise where NumPy gives inf or NaN: let NumPy say
+            return batch(*(x[None] for x in xs))[0]
+
+    if name not in FAST:
+        return single, batch, None
+    from liescrew.multibody import floating
+
+    shape, nv = out_shape(robot, name), robot.nv
+    pivots = name == "aba"
+    pack = struct.Struct(f"{nv if pivots else n_out}d").pack_into  # the floats straight into the array's memory
+    empty = np.empty
+
+    ordinary = space.ordinary_function(robot.space, KERNELS[name][1])
+    qtol = 0.5 * floating.QUATERNION_TOLERANCE  # a borderline quaternion takes the full path
+
+    def run(*xs: np.ndarray) -> np.ndarray | None:
+        ls = [x.tolist() for x in xs]
+        if not ordinary(*ls, qtol):  # a NaN or inf entry, a quaternion not of norm 1: the full path
+            return None
+        try:
+            t = f_tuple(*ls)
+        except (ZeroDivisionError, ValueError):
+            return None
+        if pivots:  # rows (q̈, D, scale)
+            rtol = space.PIVOT_RTOL
+            if not all(d > rtol * c for d, c in zip(t[nv:2 * nv], t[2 * nv:])):
+                return None
+            out = empty(nv)
+            pack(out, 0, *t[:nv])
+        else:
+            out = empty(shape)
+            pack(out, 0, *t)
+        return out
+
+    return single, batch, _fast(robot, name, run)
+
+
+def _numba(mod, name: str, n_out: int, robot, path: Path | None, eager: bool = False):
+    """The module's functions compiled by numba, into its cache beside ``path`` (``None``: in memory). The
+    batch loops compile at their first call unless ``eager`` (the background process compiles everything)."""
+    numba = import_numba()
+    jit = dict(cache=path is not None, error_model="numpy")
+    py = mod.__dict__.setdefault("_python_functions", {})  # the plain functions, kept for a second compile
+    for kind in ("out", "loop", "ploop", "single"):
+        py.setdefault(kind, getattr(mod, f"{name}_{kind}"))
+    mod.prange = numba.prange  # the parallel loop's (the module does not import numba: the compiled tier runs without)
+    f_out = numba.njit(**jit)(py["out"])
+    setattr(mod, f"{name}_out", f_out)  # the loops call the compiled kernel
+    loop = numba.njit(**jit)(py["loop"])
+    ploop = numba.njit(parallel=True, **jit)(py["ploop"])
+    vec, mat = numba.types.Array(numba.float64, 1, "C"), numba.types.Array(numba.float64, 2, "C")
+    nargs = len(KERNELS[name][1])
+    f_out.compile((vec,) * (nargs + 1))  # from numba's cache where it has it
+    dispatchers = [f_out]
+    if eager:
+        for f in (loop, ploop):
+            f.compile((mat,) * (nargs + 1))
+        dispatchers += [loop, ploop]
+
+    def single(*xs: np.ndarray) -> np.ndarray:
+        return f_out(*xs, np.empty(n_out))
+
+    loops = [_healing(loop, path), _healing(ploop, path)]
+
+    def batch(*xs: np.ndarray) -> np.ndarray:
+        B = xs[0].shape[0]
+        out = np.empty((B, n_out))
+        # threads pay off only for large batches (and a loaded machine stalls them at every barrier)
+        loops[B >= PARALLEL_MIN](*(np.ascontiguousarray(x) for x in xs), out)
+        return out
+
+    compiled_now = lambda: any(sum(f._cache_misses.values()) for f in dispatchers)  # noqa: E731
+    if name not in FAST:
+        return single, batch, None, compiled_now()
+    from liescrew.multibody import floating
+
+    shape, pivots, empty = out_shape(robot, name), name == "aba", np.empty
+    sig = (vec,) * nargs + (numba.types.Array(numba.float64, len(shape), "C"), numba.float64, numba.float64)
+    f_single = numba.njit(**jit)(py["single"])
+    f_single.compile(sig)  # from numba's cache where it has one
+    dispatchers.append(f_single)
+    # the compiled function itself, without the dispatcher's typing of every argument (the arguments are
+    # checked by _fast: float64 C-contiguous arrays of the right sizes)
+    entry = getattr(f_single.overloads.get(f_single.signatures[0]), "entry_point", f_single)
+
+    def run(*xs: np.ndarray) -> np.ndarray | None:
+        out = empty(shape)
+        if entry(*xs, out, 0.5 * floating.QUATERNION_TOLERANCE, space.PIVOT_RTOL):
+            return out[0] if pivots else out  # aba: the row q̈
+        return None
+
+    return single, batch, _fast(robot, name, run), compiled_now()
+
+
+def _healing(dispatcher, path: Path | None) -> Callable:
+    """``dispatcher``, whose first call (which loads from numba's cache or compiles) discards numba's damaged
+    cache files of ``path`` and compiles again where it fails with some present."""
+    ok: list = []
+
+    def call(*args):
+        if ok:
+            return dispatcher(*args)
+        try:
+            res = dispatcher(*args)
+        except Exception as e:  # noqa: BLE001
+            if path is None or not _purge(path.parent / "__pycache__", f"{path.stem}.*.nb[ic]"):
+                raise
+            _warn_once(("damaged", str(path), "numba"), f"liescrew: discarded numba's damaged cache files of "
+                       f"{path} ({type(e).__name__}: {e}); they are rebuilt", CacheWarning)
+            res = dispatcher(*args)
+        ok.append(True)
+        return res
+
+    return call
+
+
+
+
+def out_shape(robot, name: str) -> tuple[int, ...]:
+    """The shape of one configuration's output of kernel ``name`` (``aba``: the rows ``(q̈, D, scale)``)."""
+    nv = robot.nv
+    return (nv, nv) if name in ("crba", "coriolis") else (3, nv) if name == "aba" else (nv,)
+
+
+def _fast(robot, name: str, run: Callable) -> Callable:
+    """The one-configuration shortcut of kernel ``name``: ``fast(*xs)`` is ``run(*xs)`` where every ``x`` is a
+    float64 C-contiguous array of its size (``(nq,)`` or ``(nv,)``), else ``None``. ``run`` gives the output
+    (``aba``: ``q̈`` alone) where the configuration is an ordinary one — finite, a unit base quaternion (with a
+    margin: a borderline one takes the full path), regular pivots — else ``None``: the caller then takes the
+    full path, whose checks and errors are the methods' own."""
+    shapes = tuple((robot.nq,) if a == "q" else (robot.nv,) for a in KERNELS[name][1])
+    nd, f64 = np.ndarray, np.dtype(np.float64)
+
+    def fast(*xs) -> np.ndarray | None:
+        for x, s in zip(xs, shapes):
+            if type(x) is not nd or x.shape != s or x.dtype is not f64 or not x.flags.c_contiguous:
+                return None
+        return run(*xs)
+
+    return fast
+
+
+def standalone_module(robot) -> str:
+    """One module with every kernel, NumPy and :mod:`math` only: ``liescrew compile URDF --python OUT.py``.
+
+    Functions ``mass_matrix(q)``, ``coriolis_matrix(q, qd)``, ``gravity_vector(q)``,
+    ``inverse_dynamics(q, qd, qdd)`` and ``forward_dynamics(q, qd, tau)`` take ``(n,)`` arrays (or ``(n, B)``
+    arrays, batch last, for the ``_rows`` forms) — the names of ``liescrew symbolic --python``."""
+    n = robot.nv
+    parts = [f'"""Dynamics of {robot.name} ({n} velocity coordinates), generated by liescrew from its URDF: joints in the order\n'
+             f'{list(robot.joint_names)}; twists (ω, v), wrenches (m, f). NumPy and math only."""\n\n'
+             "import numpy as np\nfrom math import sin, cos, sqrt, isfinite\n" + ROWS_IMPORTS + "\n"]
+    for name in ("rnea", "gravity", "crba", "coriolis", "aba"):
+        src, ops, n_out = module_source(robot, name)
+        if ops > MAX_OPS:
+            raise ValueError(f"{robot.name}: kernel {name} has {ops} operations, above the limit {MAX_OPS}")
+        parts.append(src.split("\n\n", 1)[1] + "\n")
+    parts.append(f'''
+def mass_matrix(q):
+    return np.array(crba_tuple(q)).reshape({n}, {n})
+
+
+def coriolis_matrix(q, qd):
+    return np.array(coriolis_tuple(q, qd)).reshape({n}, {n})
+
+
+def gravity_vector(q):
+    return np.array(gravity_tuple(q))
+
+
+def inverse_dynamics(q, qd, qdd):
+    return np.array(rnea_tuple(q, qd, qdd))
+
+
+def forward_dynamics(q, qd, tau):
+    return np.array(aba_tuple(q, qd, tau)[:{n}])
+''')
+    return "".join(parts)
+

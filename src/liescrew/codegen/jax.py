@@ -1,0 +1,229 @@
+"""Pure JAX functions of a robot's dynamics, for composition: ``liescrew.codegen.jax.functions(robot)``.
+
+Each function is the robot's generated straight-line kernel (:mod:`liescrew.codegen.jaxgen`) on ``jax.numpy``, compiled by
+``jax.jit``: the same definition as every other backend, none re-implemented. They take JAX or NumPy arrays
+batch first, ``(..., nq)`` / ``(..., nv)`` (batch shapes broadcast), and work under ``jax.jit``, ``jax.vmap``,
+``jax.grad``, ``jax.jacfwd`` / ``jax.jacrev`` and ``jax.lax.scan``.
+
+**They do no checks**: not the shapes, not finiteness, not a floating base's quaternion norm (a non-unit
+quaternion acts as its normalised rotation), not a singular mass matrix (NaN or inf comes out). Those are the
+policy of the :class:`liescrew.Robot` methods; here the caller owns the inputs.
+
+Precision follows JAX: float64 when ``jax.config.update("jax_enable_x64", True)`` was called before (liescrew
+never sets it), float32 otherwise; float32 inputs stay float32 either way. Measured accuracy against the generic
+NumPy kernels (``tests/test_jax.py``, ``max|jax − generic| / max(1, max|generic|)``): float64 within 1e-12 (the
+tests' bound), float32 within 1e-4 (the tests' bound, on the 3R arm's M, N, τ, q̈, P); forward dynamics and its
+derivatives are as accurate as ``M`` is well conditioned.
+
+GPU: nothing in the functions calls NumPy or moves data to the host, so they should run on a GPU as they are;
+no GPU run has been made here (the project's machines have none).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import threading
+from types import SimpleNamespace
+
+import jax
+import jax.numpy as jnp
+
+from liescrew.codegen import compiled, jaxgen
+from liescrew.lie import so3
+
+_C_SERIES = tuple(so3._C_SERIES[::-1].tolist())  # (θ − sin θ)/θ³ in powers of θ², highest first (jnp.polyval)
+_LOCK = threading.Lock()
+_CACHE: dict[tuple, "Functions"] = {}  # (model hash, armature) -> the robot's functions, for the process
+
+
+def functions(robot) -> "Functions":
+    """The robot's pure JAX functions (cached per robot model in this process; a new process reads the
+    generated code from liescrew's disk cache and pays JAX's compilation again, at the first call):
+
+    - ``mass_matrix(q)`` ``(..., nq) -> (..., nv, nv)``, ``coriolis_matrix(q, qd)`` ``-> (..., nv, nv)``,
+      ``gravity_vector(q)`` ``-> (..., nv)``;
+    - ``inverse_dynamics(q, qd, qdd)`` ``-> (..., nv)`` (τ = M q̈ + C q̇ + N), ``forward_dynamics(q, qd, tau)``
+      ``-> (..., nv)`` (q̈ by ABA);
+    - ``inverse_dynamics_derivatives(q, qd, qdd)`` ``-> ((..., nv, nv), (..., nv, nv))``: ``(∂τ/∂q, ∂τ/∂q̇)`` by
+      the analytic recursions, ``∂/∂q`` on the tangent as :meth:`liescrew.Robot.inverse_dynamics_derivatives`;
+    - ``kinetic_energy(q, qd)`` and ``potential_energy(q)`` ``-> (...)``;
+    - ``integrate(q, v, dt=1.0)`` ``-> (..., nq)``: ``q ⊕ v dt`` as :meth:`liescrew.Robot.integrate` (a floating
+      base on SE(3), ``H_b exp(T̂_b dt)``, its quaternion returned with norm 1 and ``w ≥ 0``).
+
+    Twists ``(ω, v)``, wrenches ``(m, f)``; a floating base's ``q = (p, quaternion wxyz, joints)`` and its
+    velocity the body twist. A robot's armature (:meth:`liescrew.Robot.with_armature`) is included as in the
+    Robot methods (``M + diag(armature)``; forward dynamics then by a Cholesky solve). No checks: see the module.
+    """
+    import numpy as np  # host side, once per robot: the armature constant (never inside the functions)
+
+    arm = np.asarray(robot._armature_v, dtype=float) if robot.has_armature else None
+    key = (compiled.model_hash(robot), None if arm is None else arm.tobytes())
+    with _LOCK:
+        if key not in _CACHE:
+            _CACHE[key] = _build(robot, None if arm is None else tuple(arm.tolist()))
+        return _CACHE[key]
+
+
+class Functions(SimpleNamespace):
+    """The namespace :func:`functions` returns; hashable by identity, so it can be a static argument of
+    ``jax.jit``."""
+
+    __hash__ = object.__hash__
+
+    def __eq__(self, other) -> bool:
+        return self is other
+
+
+def _floats(*xs):
+    """JAX arrays of a floating dtype (integers become JAX's default float: float64 with x64, else float32)."""
+    out = []
+    for x in xs:
+        x = jnp.asarray(x)
+        out.append(x if jnp.issubdtype(x.dtype, jnp.floating) else x.astype(jnp.asarray(0.0).dtype))
+    return out
+
+
+@jax.jit
+def _rows(*xs):
+    """Batch-first ``(..., n_j)`` arrays as broadcast, component-first rows ``(n_j, ...)``."""
+    lead = jnp.broadcast_shapes(*(x.shape[:-1] for x in xs))
+    return tuple(jnp.moveaxis(jnp.broadcast_to(x, lead + x.shape[-1:]), -1, 0) for x in xs)
+
+
+@functools.partial(jax.jit, static_argnums=1)
+def _stack(outs, tail):
+    """The kernel's outputs ``(...,)`` each, stacked as ``(...,) + tail``."""
+    return jnp.reshape(jnp.stack(outs, axis=-1), outs[0].shape + tail)
+
+
+def _build(robot, armature: tuple[float, ...] | None) -> Functions:
+    nv, nq, floating = robot.nv, robot.nq, robot.floating
+
+    def kernel(name: str, tail: tuple[int, ...]):
+        # three jitted steps (inlined into one computation under a caller's jax.jit): the inputs as contiguous
+        # rows, the straight-line code on them (XLA fuses it into one multi-output loop), the outputs stacked;
+        # only the outputs the tail holds are kept (ABA: q̈ without the pivots, which XLA then never computes:
+        # UR5's forward dynamics at B = 10,000 took 21 µs per configuration instead of 45)
+        code, _, _ = jaxgen.program(robot, name)
+        rows, k = jaxgen.on_rows(code, jnp), math.prod(tail)
+        core = jax.jit(lambda *xs: rows(*xs)[:k])
+
+        def f(*xs):
+            rows = _rows(*_floats(*xs))
+            return _stack(core(*rows), tail)
+
+        return f
+
+    crba, coriolis, gravity = kernel("crba", (nv, nv)), kernel("coriolis", (nv, nv)), kernel("gravity", (nv,))
+    rnea, aba = kernel("rnea", (nv,)), kernel("aba", (nv,))  # ABA's rows (q̈, D, scale): q̈ alone
+    derivs, potential = kernel("rnea_derivatives", (2, nv, nv)), kernel(jaxgen.POTENTIAL, (1,))
+    A = None if armature is None else jnp.asarray(armature)
+
+    def mass_matrix(q):
+        """``M(q)``, ``(..., nq) -> (..., nv, nv)`` (CRBA's generated code)."""
+        M = crba(q)
+        return M if A is None else M + jnp.diag(A.astype(M.dtype))
+
+    def coriolis_matrix(q, qd):
+        """``C(q, q̇)`` with ``C q̇`` the Coriolis and centrifugal torques, ``-> (..., nv, nv)``."""
+        return coriolis(q, qd)
+
+    def gravity_vector(q):
+        """``N(q)``, ``-> (..., nv)``."""
+        return gravity(q)
+
+    def inverse_dynamics(q, qd, qdd):
+        """``τ = M q̈ + C q̇ + N``, ``-> (..., nv)`` (RNEA's generated code)."""
+        tau = rnea(q, qd, qdd)
+        return tau if A is None else tau + A.astype(tau.dtype) * qdd
+
+    def forward_dynamics(q, qd, tau):
+        """``q̈ = M⁻¹(τ − C q̇ − N)``, ``-> (..., nv)`` (ABA's generated code; with an armature a Cholesky solve)."""
+        if A is None:
+            return aba(q, qd, tau)
+        M = mass_matrix(q)
+        bias = rnea(q, qd, jnp.zeros_like(jnp.asarray(qd, dtype=M.dtype)))
+        rhs = jnp.asarray(tau, dtype=M.dtype) - bias
+        L = jnp.linalg.cholesky(M)
+        return jax.scipy.linalg.cho_solve((L, True), rhs[..., None])[..., 0]
+
+    def inverse_dynamics_derivatives(q, qd, qdd):
+        """``(∂τ/∂q, ∂τ/∂q̇)``, each ``(..., nv, nv)``: the analytic recursions' generated code (∂/∂q on the tangent)."""
+        d = derivs(q, qd, qdd)
+        return d[..., 0, :, :], d[..., 1, :, :]
+
+    def kinetic_energy(q, qd):
+        """``K = ½ q̇ᵀ M q̇``, ``-> (...)``."""
+        M = mass_matrix(q)
+        qd = jnp.asarray(qd, dtype=M.dtype)
+        return 0.5 * jnp.einsum("...i,...ij,...j->...", qd, M, qd)
+
+    def potential_energy(q):
+        """``P(q) = −g⃗ · Σ m_i c_i`` over the moving bodies, ``-> (...)``."""
+        return potential(q)[..., 0]
+
+    def integrate(q, v, dt=1.0):
+        """``q ⊕ v dt``, ``(..., nq), (..., nv) -> (..., nq)``."""
+        q, v, dt = _floats(q, v, dt)
+        if not floating:
+            return q + v * dt[..., None]
+        return _integrate_floating(q, v, dt)
+
+    fs = dict(mass_matrix=mass_matrix, coriolis_matrix=coriolis_matrix, gravity_vector=gravity_vector,
+              inverse_dynamics=inverse_dynamics, forward_dynamics=forward_dynamics,
+              inverse_dynamics_derivatives=inverse_dynamics_derivatives, kinetic_energy=kinetic_energy,
+              potential_energy=potential_energy, integrate=integrate)
+    fs["integrate"] = jax.jit(integrate)
+    # the others are not wrapped in one more jax.jit: called directly, each kernel runs as its own compiled loop
+    # (see _build.kernel); under a caller's jax.jit XLA fuses the stacking with it (slower: benchmarks/JAX.md)
+    out = Functions(**fs)
+    out.nq, out.nv, out.floating, out.robot_name = nq, nv, floating, robot.name
+    return out
+
+
+def _integrate_floating(q, v, dt):
+    """The base as :func:`liescrew.multibody.floating.integrate`, ``H_b exp(T̂_b dt)``, on the quaternion: with ``θ = ω dt``,
+    ``quat ⊗ (cos |θ|/2, sin(|θ|/2)/|θ| θ)`` and ``p + R (1 + B θ̃ + C θ̃²)(v dt)`` (the coefficients of
+    :func:`liescrew.lie.so3.exp_coefficients`, each from its series near 0 so that every derivative is exact there
+    too); the joints ``q + q̇ dt``."""
+    dt = dt[..., None]
+    w, u = v[..., :3] * dt, v[..., 3:6] * dt  # θ = ω dt and the translation's v dt
+    quat = q[..., 3:7] / jnp.linalg.norm(q[..., 3:7], axis=-1, keepdims=True)
+    t2 = jnp.sum(w * w, axis=-1)
+    small = t2 < so3._SMALL**2
+    t = jnp.sqrt(jnp.where(small, 1.0, t2))  # never sqrt(0): its derivative is infinite
+    half_cos = jnp.where(small, 1.0 - t2 / 8.0, jnp.cos(0.5 * t))  # cos(θ/2)
+    half_sin = jnp.where(small, 0.5 - t2 / 48.0, jnp.sin(0.5 * t) / t)  # sin(θ/2)/θ
+    B = 2.0 * half_sin * half_sin  # (1 − cos θ)/θ² = 2 (sin(θ/2)/θ)²
+    series = t2 < so3._SERIES**2
+    tl = jnp.where(series, 1.0, t)
+    C = jnp.where(series, jnp.polyval(jnp.asarray(_C_SERIES, dtype=t2.dtype), t2),
+                  (tl - jnp.sin(tl)) / tl**3)  # (θ − sin θ)/θ³
+    d = jnp.concatenate([half_cos[..., None], half_sin[..., None] * w], axis=-1)  # exp of θ as a quaternion
+    R = _rotation(quat)
+    wu = jnp.cross(w, u)
+    Vu = u + B[..., None] * wu + C[..., None] * jnp.cross(w, wu)  # V(θ) (v dt)
+    p = q[..., :3] + jnp.einsum("...ij,...j->...i", R, Vu)
+    new = _product(quat, d)
+    new = new / jnp.linalg.norm(new, axis=-1, keepdims=True)
+    new = jnp.where(new[..., :1] < 0.0, -new, new)  # w ≥ 0, as liescrew.multibody.floating.rotation_to_quaternion
+    joints = q[..., 7:] + v[..., 6:] * dt
+    lead = jnp.broadcast_shapes(p.shape[:-1], joints.shape[:-1])
+    return jnp.concatenate([jnp.broadcast_to(p, lead + (3,)), jnp.broadcast_to(new, lead + (4,)), joints], axis=-1)
+
+
+def _product(a, b):
+    """The Hamilton product of quaternions ``(w, x, y, z)``, ``(..., 4)``."""
+    aw, av, bw, bv = a[..., :1], a[..., 1:], b[..., :1], b[..., 1:]
+    return jnp.concatenate([aw * bw - jnp.sum(av * bv, axis=-1, keepdims=True),
+                            aw * bv + bw * av + jnp.cross(av, bv)], axis=-1)
+
+
+def _rotation(quat):
+    """The rotation of a unit quaternion ``(w, x, y, z)``, ``(..., 4) -> (..., 3, 3)``:
+    ``R u = u + 2 w (r × u) + 2 r × (r × u)`` with ``r = (x, y, z)``, applied to the unit axes."""
+    w, r = quat[..., :1], quat[..., 1:]
+    eye = jnp.eye(3, dtype=quat.dtype)
+    cols = [eye[k] + 2.0 * w * jnp.cross(r, eye[k]) + 2.0 * jnp.cross(r, jnp.cross(r, eye[k])) for k in range(3)]
+    return jnp.stack(cols, axis=-1)

@@ -1,0 +1,190 @@
+"""The generated kernels on an array namespace: ``jax.numpy`` (jit, vmap, grad, GPU), or any Array API namespace.
+
+:func:`liescrew.codegen.compiled.module_source` writes each kernel of :data:`liescrew.codegen.compiled.KERNELS` once per robot as
+straight-line code, and ``{name}_tuple(*args)`` is its one-configuration form: it reads input ``k`` of argument
+``a`` as ``a[k]``, computes with ``+ − * /``, unary minus and the globals ``sin``, ``cos``, ``sqrt``, and returns
+its outputs as a tuple — nothing else (:func:`program` checks the names it uses). Run with those three names bound
+to a namespace's functions and with ``a[k]`` an array of any shape (one array per component), it is the kernel
+on that namespace: no algorithm is written a second time. On ``jax.numpy`` the whole program is one pure,
+traceable function (no NumPy call, no host transfer), so ``jax.jit`` compiles it for CPU or GPU and ``jax.vmap``,
+``jax.grad``, ``jax.jacfwd`` and ``jax.lax.scan`` go through it.
+
+The code object comes from the robot's module in liescrew's disk cache (:func:`liescrew.codegen.compiled.load_module`): a
+second process reads it there and traces nothing; it pays Python's import of the module and JAX's own tracing
+and XLA compilation of each kernel it calls (``benchmarks/JAX.md`` has the times; JAX's persistent compilation
+cache, ``jax_compilation_cache_dir``, is the user's choice and is never set here).
+
+This module imports JAX only in :func:`robot_kernel` (the ``"jax"`` backend of :class:`liescrew.Robot`).
+"""
+
+from __future__ import annotations
+
+import threading
+import types
+from collections.abc import Callable, Sequence
+
+from liescrew.codegen import compiled, tracer
+from liescrew.multibody import kinematics
+
+NAMES = frozenset({"sin", "cos", "sqrt"})  # every global the generated straight-line code may read
+POTENTIAL = "potential"  # the extra kernel of P(q) (not in compiled.KERNELS: no other backend needs it)
+
+
+def potential(robot, q):
+    """``P(q) = −g⃗ · Σ_i h_i``, ``(nq, B) -> (1, B)``: the first moments ``h_i = m_i c_i`` of the moving bodies
+    (a free base included) about the world origin, from :func:`liescrew.multibody.kinematics.world`; the value of
+    :meth:`liescrew.Robot.potential_energy` (the fixed base's constant share left out)."""
+    kin = kinematics.world(robot, q, inertia=False)
+    g = robot.gravity
+    P = -sum(kin.h[:, j].sum(axis=0) * g[j] for j in range(3) if g[j] != 0.0)  # −Σ_i g⃗ · h_i
+    if kin.base is not None:
+        P = P - sum(kin.base.h[j] * g[j] for j in range(3) if g[j] != 0.0)
+    return P[None] if hasattr(P, "shape") else P
+
+
+_LOCK = threading.Lock()
+_POTENTIAL: dict[str, tuple[types.CodeType, int]] = {}  # model hash -> code (traced in memory: a few ms)
+
+
+def program(robot, name: str) -> tuple[types.CodeType, tuple[str, ...], int]:
+    """The straight-line code of kernel ``name`` for this robot: ``(code object of {name}_tuple, its
+    arguments, number of outputs)``. ``ValueError`` if the kernel is above :data:`liescrew.codegen.compiled.MAX_OPS`
+    (or divides by a zero constant)."""
+    if name == POTENTIAL:
+        key = compiled.model_hash(robot)
+        with _LOCK:
+            if key not in _POTENTIAL:
+                p = tracer.Program()
+                outs = tracer.flatten(potential(robot, p.inputs_array("q", (robot.nq,))))
+                src = p.source(f"{name}_tuple", ["q"], outs, "tuple")
+                scope: dict = {}
+                exec(compile(src, f"<liescrew {robot.name} potential>", "exec"), scope)
+                _POTENTIAL[key] = (scope[f"{name}_tuple"].__code__, len(outs))
+            code, n_out = _POTENTIAL[key]
+        return code, ("q",), n_out
+    args = compiled.KERNELS[name][1]
+    try:
+        mod, path, ops, n_out, _ = compiled.load_module(robot, name, compiled.MAX_OPS)
+    except ArithmeticError:
+        raise ValueError(f"{robot.name}: kernel {name} divides by a zero constant (a body that moves no mass); "
+                         "the generic backend names it") from None
+    if mod is None:
+        raise ValueError(f"{robot.name}: kernel {name} has {ops} operations or more, above "
+                         f"liescrew.codegen.compiled.MAX_OPS = {compiled.MAX_OPS}: too large to generate")
+    code = getattr(mod, f"{name}_tuple").__code__
+    extra = set(code.co_names) - NAMES
+    if extra:  # the contract above: the generated code reads nothing but its inputs and sin, cos, sqrt
+        raise RuntimeError(f"generated code of {name} reads {sorted(extra)}: liescrew.codegen.jaxgen cannot rebind it")
+    return code, args, n_out
+
+
+def bind(code: types.CodeType, xp) -> Callable:
+    """The straight-line code with ``sin``, ``cos``, ``sqrt`` from namespace ``xp`` and no builtins: a function
+    of one indexable per argument (``a[k]``: component ``k``) returning the outputs as a tuple (an output the
+    program folded to a constant is a Python float)."""
+    return types.FunctionType(code, {"sin": xp.sin, "cos": xp.cos, "sqrt": xp.sqrt, "__builtins__": {}})
+
+
+def _broadcast(shapes: Sequence[tuple[int, ...]]) -> tuple[int, ...]:
+    """The broadcast of batch shapes (NumPy's rule, on tuples: no array is touched)."""
+    nd = max((len(s) for s in shapes), default=0)
+    out = []
+    for k in range(nd):
+        dims = {s[len(s) - nd + k] for s in shapes if len(s) - nd + k >= 0} - {1}
+        if len(dims) > 1:
+            raise ValueError(f"batch shapes {list(shapes)} do not broadcast")
+        out.append(dims.pop() if dims else 1)
+    return tuple(out)
+
+
+def on_arrays(code: types.CodeType, xp, tail: tuple[int, ...]) -> Callable:
+    """Kernel ``code`` on namespace ``xp``, batch first: ``f(*xs)`` with ``xs[j]`` of shape ``(..., n_j)`` (batch
+    shapes broadcast) gives ``(...,) + tail``, in the inputs' floating dtype. Component ``k`` of an argument is
+    ``x[..., k]``; the outputs are stacked on the last axis and reshaped to ``tail``. No checks (shapes, finite
+    values, quaternion norms): the caller's."""
+    f = bind(code, xp)
+
+    def run(*xs):
+        lead = _broadcast([tuple(x.shape[:-1]) for x in xs])
+        dtype = xp.result_type(*xs)
+        outs = f(*(_Components(x) for x in xs))
+        cols = [xp.broadcast_to(xp.asarray(o, dtype=dtype), lead) for o in outs]
+        return xp.reshape(xp.stack(cols, axis=-1), lead + tuple(tail))
+
+    return run
+
+
+class _Components:
+    """``a[k]`` is ``x[..., k]``: the generated code's view of one argument, batch first."""
+
+    __slots__ = ("x",)
+
+    def __init__(self, x) -> None:
+        self.x = x
+
+    def __getitem__(self, k: int):
+        return self.x[..., k]
+
+
+# ---------------------------------------------------------------------------------------------------------
+# the "jax" backend of Robot (liescrew.codegen.compiled.Compiled._build)
+
+BUCKET_MIN = 64  # a batch is padded to the next power of two from here: one XLA compile per size class
+
+
+def bucket(B: int) -> int:
+    """The batch size a ``B``-configuration batch is padded to (at most 2 B): ``jax.jit`` compiles once per
+    shape, so a Robot method called with many batch sizes compiles ``log2`` of them, not each one."""
+    b = BUCKET_MIN
+    while b < B:
+        b *= 2
+    return b
+
+
+def on_rows(code, xp) -> Callable:
+    """Kernel ``code`` on namespace ``xp``, component first: ``f(*xs)`` with ``xs[j]`` of shape ``(n_j, B)``
+    gives the tuple of its ``n_out`` outputs, each ``(B,)`` (the layout XLA fuses best on CPU: contiguous rows
+    in, one multi-output loop; stacking the outputs inside the same computation makes XLA's CPU fusion recompute
+    shared values per output, ~5-20x slower in ``benchmarks/JAX.md``'s measurements)."""
+    f = bind(code, xp)
+
+    def run(*xs):
+        dtype, shape = xp.result_type(*xs), tuple(xs[0].shape[1:])
+        return tuple(xp.broadcast_to(xp.asarray(o, dtype=dtype), shape) for o in f(*xs))
+
+    return run
+
+
+def robot_kernel(robot, name: str, path, ops: int, n_out: int) -> "compiled.Kernel":
+    """Kernel ``name`` on ``jax.numpy``, ``jax.jit``-compiled, as a :class:`liescrew.codegen.compiled.Kernel`: ``single``
+    ``(n,)`` and ``batch`` ``(B, n)`` take NumPy arrays (the Robot's methods convert JAX arrays) and give float64
+    NumPy arrays, computed in float32 unless ``jax_enable_x64`` is on. The Robot's checks run before, outside the
+    compiled function; the batch is sent component first (:func:`on_rows`) and padded to :func:`bucket` sizes,
+    so one configuration is a batch of :data:`BUCKET_MIN` (one compiled shape for both)."""
+    import jax
+    import jax.numpy as jnp
+    import numpy as np
+
+    code, _, _ = program(robot, name)
+    f = jax.jit(on_rows(code, jnp))
+
+    def batch(*xs):
+        B = xs[0].shape[0]
+        b = bucket(B)
+        rows = []
+        for x in xs:  # (B, n) -> (n, b): rows, the batch padded with copies of the first (finite) configuration
+            r = np.empty((x.shape[1], b))
+            r[:, :B] = x.T
+            r[:, B:] = x[:1].T
+            rows.append(r)
+        outs = f(*rows)
+        return np.stack([np.asarray(o, dtype=np.float64)[:B] for o in outs], axis=1)
+
+    def single(*xs):
+        return batch(*(x[None] for x in xs))[0]
+
+    return compiled.Kernel(name, n_out, single, batch, path, ops, "jax", None, compiled.ROWS_CHUNK,
+                           robot.dof + robot.floating)
+
+
+compiled.BUILDERS["jax"] = robot_kernel  # backend="jax" (liescrew/__init__ imports this module)

@@ -1,0 +1,307 @@
+"""Integrating the equation of motion ``M q̈ + C q̇ + N = τ_q + τ_f + τ_i + τ_o`` in time.
+
+Arrays of a trajectory have time along the first axis: ``q`` is ``(T, ..., n)`` for initial states of shape
+``(..., n)`` (a batch of initial states is integrated together).
+
+Faults stop the run or are reported, never computed through: a state that stops being finite raises
+:class:`NonFiniteState` naming the time and the first non-finite coordinate; a joint that leaves its URDF limits is
+warned about once per joint (:class:`JointLimitWarning`), or clamped, or raises :class:`JointLimitError`
+(``limits="warn" | "clamp" | "error" | "ignore"``). With ``contacts`` (:mod:`liescrew.algorithms.contacts`) the motion is
+constrained (holonomic contacts held where they are at ``q0``, Baumgarte-stabilised) and the trajectory records
+the contact forces and the constraint's drift.
+"""
+
+from __future__ import annotations
+
+import sys
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from liescrew.api.policy import flat_states
+
+Array = NDArray[np.float64]
+METHODS = ("rk4", "symplectic_euler")
+LIMITS = ("warn", "clamp", "error", "ignore")
+LIMIT_TOLERANCE = 1e-9  # rad or m past a URDF limit before a joint counts as having left it
+BAUMGARTE = (100.0, 20.0)  # (kp, kd) for contacts: ë + 20 ė + 100 e = 0, critically damped at 10 rad/s
+
+
+class NonFiniteState(FloatingPointError):
+    """The simulated state stopped being finite (the message names the time and the coordinate)."""
+
+
+class JointLimitError(ValueError):
+    """A joint left its URDF limits under ``limits="error"``."""
+
+
+class JointLimitWarning(UserWarning):
+    """A joint left its URDF limits (once per joint and run)."""
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """``t`` (T,); ``q``, ``qd``, ``qdd``, ``tau`` (T, ..., n) — ``tau`` is the actuation τ_q applied —;
+    ``kinetic``, ``potential`` (T, ...)."""
+
+    t: Array
+    q: Array
+    qd: Array
+    qdd: Array
+    tau: Array
+    kinetic: Array
+    potential: Array
+    contact_forces: Array | None = None  # (T, ..., m): λ of each contact, stacked (liescrew.algorithms.contacts)
+    constraint_error: Array | None = None  # (T, ..., m): the contacts' position errors e(q)
+
+    @property
+    def energy(self) -> Array:
+        """``K + P`` along the trajectory."""
+        return self.kinetic + self.potential
+
+    @property
+    def drift(self) -> Array | None:
+        """``max |e(q)|`` over the contacts' rows, ``(T, ...)`` (``None`` without contacts)."""
+        return None if self.constraint_error is None else np.abs(self.constraint_error).max(axis=-1)
+
+
+class _Progress:
+    """A progress bar on stderr (tqdm), drawn only when stderr is a terminal: no ``\\r`` frames in a log file."""
+
+    def __init__(self, total: int, enabled: bool, label: str = "simulating"):
+        self.bar = None
+        if enabled and total > 0 and sys.stderr.isatty():
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, desc=label, file=sys.stderr, mininterval=0.2, leave=True,
+                            bar_format="{desc} [{bar:25}] {percentage:3.0f}% {elapsed}<{remaining}")
+        self.done = 0
+
+    def __call__(self, k: int) -> None:
+        if self.bar is None:
+            return
+        self.bar.update(k - self.done)
+        self.done = k
+        if k >= self.bar.total:
+            self.bar.close()
+
+
+def integrate(acceleration: Callable[[float, Array, Array], Array], q0: ArrayLike, qd0: ArrayLike, t_final: float,
+              dt: float, method: str = "rk4", progress: bool = False,
+              retract: Callable[[Array, Array], Array] | None = None,
+              dexpinv: Callable[[Array, Array], Array] | None = None,
+              names: tuple[tuple[str, ...], tuple[str, ...]] | None = None,
+              after_step: Callable[[float, Array, Array], tuple[Array, Array]] | None = None
+              ) -> tuple[Array, Array, Array]:
+    """Integrates ``q̈ = acceleration(t, q, q̇)`` from ``(q0, q̇0)``; returns ``t`` (T,), ``q``, ``q̇`` (T, ..., n).
+
+    ``method="rk4"``: classical Runge–Kutta 4 on ``(q, q̇)``. ``"symplectic_euler"``: semi-implicit Euler,
+    ``q̇_{k+1} = q̇_k + h q̈(q_k, q̇_k)``, ``q_{k+1} = q_k + h q̇_{k+1}`` (first order, bounded energy error).
+
+    On a Lie group (a floating robot's SE(3) × Rⁿ) ``retract(q, θ)`` is ``q ⊕ θ`` (``H exp(θ̂)``) and ``dexpinv(θ,
+    ξ)`` is ``dexp_{−θ}⁻¹ ξ`` to third order: RK4 becomes Runge–Kutta–Munthe-Kaas 4 (stages ``q_k ⊕ θ``, ``θ̇ =
+    dexp_{−θ}⁻¹ v``), never a sum of group elements. Without them (``q + θ``, identity) it is the classical RK4.
+
+    After each step the state must be finite, else :class:`NonFiniteState` names the time and the first non-finite
+    coordinate (``names``: the labels of ``q``'s and ``q̇``'s entries); ``after_step(t, q, q̇) -> (q, q̇)`` may then
+    change it (joint limits).
+    """
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    if not dt > 0 or not t_final >= 0:
+        raise ValueError(f"need dt > 0 and t_final >= 0, got dt={dt}, t_final={t_final}")
+    plus = retract if retract is not None else (lambda q, th: q + th)
+    dinv = dexpinv if dexpinv is not None else (lambda th, xi: xi)
+    steps = int(round(t_final / dt))
+    q = np.array(q0, dtype=float)
+    qd = np.array(qd0, dtype=float)
+    Q = np.empty((steps + 1,) + q.shape)
+    QD = np.empty((steps + 1,) + qd.shape)
+    Q[0], QD[0] = q, qd
+    h = float(dt)
+    bar = _Progress(steps, progress)
+    for k in range(steps):
+        t = k * h
+        if method == "rk4":
+            a1 = acceleration(t, q, qd)
+            th2, v2 = 0.5 * h * qd, qd + 0.5 * h * a1
+            a2 = acceleration(t + 0.5 * h, plus(q, th2), v2)
+            k2 = dinv(th2, v2)
+            th3, v3 = 0.5 * h * k2, qd + 0.5 * h * a2
+            a3 = acceleration(t + 0.5 * h, plus(q, th3), v3)
+            k3 = dinv(th3, v3)
+            th4, v4 = h * k3, qd + h * a3
+            a4 = acceleration(t + h, plus(q, th4), v4)
+            k4 = dinv(th4, v4)
+            q = plus(q, (h / 6.0) * (qd + 2.0 * k2 + 2.0 * k3 + k4))
+            qd = qd + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        else:
+            qd = qd + h * acceleration(t, q, qd)
+            q = plus(q, h * qd)
+        if not (np.isfinite(q).all() and np.isfinite(qd).all()):
+            _non_finite((k + 1) * h, q, qd, names)
+        if after_step is not None:
+            q, qd = after_step((k + 1) * h, q, qd)
+        Q[k + 1], QD[k + 1] = q, qd
+        bar(k + 1)
+    return h * np.arange(steps + 1), Q, QD
+
+
+def _non_finite(t: float, q: Array, qd: Array, names) -> None:
+    for what, x, labels in (("q", q, names[0] if names else None), ("qd", qd, names[1] if names else None)):
+        bad = ~np.isfinite(x)
+        if bad.any():
+            idx = tuple(int(i) for i in np.argwhere(bad)[0])
+            k = idx[-1]
+            label = labels[k] if labels else str(k)
+            where = f" (initial state {idx[:-1] if len(idx) > 2 else idx[0]} of the batch)" if len(idx) > 1 else ""
+            raise NonFiniteState(f"the simulated state stopped being finite at t = {t:.6g} s: {what}[{label}] = "
+                                 f"{x[idx]}{where}; the run is stopped (an unstable controller or a too large dt?)")
+
+
+def _base_dexpinv(theta: Array, xi: Array) -> Array:
+    """``dexp_{−θ}⁻¹ ξ = ξ + ½[θ, ξ] + 1/12 [θ, [θ, ξ]]`` on the base block of ``(…, 6 + n)`` (the joints'
+    part is Euclidean: identity)."""
+    from liescrew.lie import se3
+
+    b = se3.bracket(theta[..., :6], xi[..., :6])
+    base = xi[..., :6] + 0.5 * b + se3.bracket(theta[..., :6], b) / 12.0
+    return np.concatenate([base, xi[..., 6:]], axis=-1)
+
+
+def _limit_guard(robot, mode: str) -> Callable[[float, Array, Array], tuple[Array, Array]] | None:
+    """The ``after_step`` of :func:`integrate` for the joints' URDF limits (``mode`` in :data:`LIMITS`): warn once
+    per joint, clamp (the joint stops at its limit: its rate is zeroed if it points outwards), or raise."""
+    if mode not in LIMITS:
+        raise ValueError(f"limits must be one of {', '.join(map(repr, LIMITS))}, got {mode!r}")
+    lo, hi = np.asarray(robot.lower, dtype=float), np.asarray(robot.upper, dtype=float)
+    bounded = np.isfinite(lo) | np.isfinite(hi)
+    if mode == "ignore" or not bounded.any():
+        return None
+    lo, hi = np.where(np.isfinite(lo), lo, -np.inf), np.where(np.isfinite(hi), hi, np.inf)
+    oq, ov = robot.nq - robot.dof, robot.nv - robot.dof
+    warned: set = set()
+
+    def guard(t: float, q: Array, qd: Array) -> tuple[Array, Array]:
+        x = q[..., oq:]
+        below, above = x < lo - LIMIT_TOLERANCE, x > hi + LIMIT_TOLERANCE  # rounding at a limit is not leaving it
+        out = below | above
+        if not out.any():
+            return q, qd
+        joints = np.nonzero(out.reshape(-1, robot.dof).any(axis=0))[0]
+        if mode == "clamp":
+            q, qd = q.copy(), qd.copy()
+            q[..., oq:] = np.clip(x, lo, hi)
+            v = qd[..., ov:]
+            v[(below & (v < 0)) | (above & (v > 0))] = 0.0  # stopped at the limit
+            return q, qd
+        j = int(joints[0])
+        value = float(x.reshape(-1, robot.dof)[out.reshape(-1, robot.dof)[:, j], j][0])
+        text = (f"joint {robot.joint_names[j]!r} left its URDF limits [{lo[j]:g}, {hi[j]:g}] at t = {t:.6g} s "
+                f"(q = {value:.6g})")
+        if mode == "error":
+            raise JointLimitError(text + "; simulate(..., limits='clamp') stops joints at their limits, "
+                                  "limits='ignore' lets them pass")
+        for j in joints:
+            if int(j) not in warned:
+                warned.add(int(j))
+                value = float(x.reshape(-1, robot.dof)[out.reshape(-1, robot.dof)[:, j], j][0])
+                warnings.warn(f"joint {robot.joint_names[j]!r} left its URDF limits [{lo[j]:g}, {hi[j]:g}] at "
+                              f"t = {t:.6g} s (q = {value:.6g}); limits='clamp' or 'error' to stop it, 'ignore' to "
+                              "silence this", JointLimitWarning, stacklevel=4)
+        return q, qd
+
+    return guard
+
+
+def simulate(robot, q0: ArrayLike, qd0: ArrayLike, t_final: float, dt: float,
+             torque: ArrayLike | Callable[[float, Array, Array], ArrayLike] | None = None, method: str = "rk4",
+             progress: bool = False, contacts=None, baumgarte: tuple[float, float] = BAUMGARTE,
+             limits: str = "warn", **parts) -> Trajectory:
+    """Simulates ``robot`` from ``(q0, q̇0)`` for ``t_final`` seconds with step ``dt``. A floating robot's base
+    moves on SE(3) (:func:`integrate` with its group step); ``q`` is then ``(T, ..., 7 + n)``, the rest ``6 + n``.
+
+    ``torque`` is the actuation τ_q: ``None`` (zero), a constant ``(n,)`` array, or ``torque(t, q, q̇)``.
+    Keyword ``parts`` as :meth:`Robot.external_torque` (``friction=True``, ``friction_smoothing``,
+    ``wrenches``, ``wrench_frame``, ``torque_other``) add τ_f, τ_i, τ_o.
+
+    ``contacts``: rigid contacts as for :meth:`Robot.constrained_forward_dynamics`, ``(link, "point" | "frame",
+    frame)``, held where they are at ``q0`` (unless given a reference), stabilised by ``baumgarte = (kp, kd)``
+    (default :data:`BAUMGARTE`); ``q̇0`` should satisfy them (``Robot.impulse_dynamics`` projects it). The
+    trajectory then has ``contact_forces``, ``constraint_error`` and ``drift``.
+
+    ``limits``: ``"warn"`` (default: once per joint that leaves its URDF limits by more than
+    :data:`LIMIT_TOLERANCE`), ``"clamp"``, ``"error"`` or ``"ignore"``. A state that stops being finite raises :class:`NonFiniteState`.
+    """
+    n = robot.nv
+    if callable(torque):
+        actuation = lambda t, q, qd: np.asarray(torque(t, q, qd), dtype=float)  # noqa: E731
+    else:
+        const = np.zeros(n) if torque is None else np.asarray(torque, dtype=float)
+        actuation = lambda t, q, qd: np.broadcast_to(const, qd.shape)  # noqa: E731
+    guard = _limit_guard(robot, limits)
+    lead, (q0f, qd0f) = flat_states(robot, q=q0, qd=qd0)  # checks sizes (and a floating base's quaternion) once
+    cs = None
+    if contacts is not None:
+        from liescrew.algorithms import contacts as _contacts
+
+        cs = _contacts.references(robot, q0f, _contacts.parse(robot, contacts))
+        kp, kd = _contacts.check_baumgarte(baumgarte, cs)
+        m = _contacts.rows(cs)
+
+        def constrained(t, q, qd, tau):
+            """``(q̈, λ)`` at states of shape ``lead + (·,)`` (the references are per initial state)."""
+            B = int(np.prod(q.shape[:-1], dtype=np.int64))
+            reps = B // max(1, q0f.shape[0])
+            cr = [c._replace(reference=np.concatenate([c.reference] * reps)) if reps > 1 else c for c in cs]
+            a, lam = _contacts.constrained_forward_dynamics(
+                robot, q.reshape(B, -1), qd.reshape(B, -1), np.broadcast_to(tau, qd.shape).reshape(B, -1), cr,
+                (kp, kd), _contacts.RTOL)
+            return a.reshape(qd.shape), lam.reshape(qd.shape[:-1] + (m,))
+
+        def acceleration(t, q, qd):
+            tau = actuation(t, q, qd)
+            if parts:
+                tau = tau + robot.external_torque(q, qd, t=t, **parts)
+            return constrained(t, q, qd, tau)[0]
+    else:
+        def acceleration(t, q, qd):
+            return robot.forward_dynamics(q, qd, actuation(t, q, qd), t=t, **parts) if parts else \
+                robot.forward_dynamics(q, qd, actuation(t, q, qd))
+
+    group = {}
+    if robot.floating:  # the base on SE(3): RKMK4 / a group Euler step, never a sum of quaternions
+        from liescrew.multibody import floating
+
+        group = dict(retract=lambda q, th: floating.integrate(q, th), dexpinv=_base_dexpinv)
+    from liescrew.multibody.floating import configuration_names, velocity_names
+
+    t, Q, QD = integrate(acceleration, q0, qd0, t_final, dt, method, progress,
+                         names=(configuration_names(robot), velocity_names(robot)), after_step=guard, **group)
+    # the recorded terms, batched over all samples at once
+    tau = np.stack([actuation(tk, Q[k], QD[k]) for k, tk in enumerate(t)]) if callable(torque) else \
+        np.broadcast_to(actuation(0.0, Q, QD), QD.shape).copy()
+    forces = error = None
+    if cs is not None:
+        if parts.get("torque_other") is None:  # every sample at once
+            qdd, forces = constrained(0.0, Q, QD, tau + robot.external_torque(Q, QD, **parts) if parts else tau)
+        else:
+            pairs = [constrained(tk, Q[k], QD[k], tau[k] + robot.external_torque(Q[k], QD[k], t=tk, **parts))
+                     for k, tk in enumerate(t)]
+            qdd, forces = np.stack([p[0] for p in pairs]), np.stack([p[1] for p in pairs])
+        from liescrew.algorithms.taskspace import tree
+
+        B = int(np.prod(Q.shape[:-1], dtype=np.int64))
+        reps = B // max(1, q0f.shape[0])
+        cr = [c._replace(reference=np.concatenate([c.reference] * reps)) for c in cs]
+        flatQ = Q.reshape(B, -1)
+        error = _contacts.constraint_error(robot, tree(robot, flatQ, np.zeros((B, robot.nv))), cr)
+        error = error.reshape(Q.shape[:-1] + (m,))
+    elif parts and parts.get("torque_other") is None:
+        qdd = robot.forward_dynamics(Q, QD, tau, **parts)
+    else:
+        qdd = np.stack([acceleration(tk, Q[k], QD[k]) for k, tk in enumerate(t)])
+    return Trajectory(t, Q, QD, qdd, tau, robot.kinetic_energy(Q, QD), robot.potential_energy(Q), forces, error)
