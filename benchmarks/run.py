@@ -393,9 +393,21 @@ def main(argv=None) -> int:
         out.append("Run on the same machine just before this one, with that commit's own `benchmarks/run.py` "
                    "(the `generic` path was then the only one); its tables, headings demoted:\n")
         out += [("#" + x if x.startswith("#") else x) for x in prev[1:]]
-    Path(args.out).write_text("\n".join(out))
-    print("\n".join(out))
+    text = "\n".join(out)
+    Path(args.out).write_text(text + kept_sections(Path(args.out), text))
+    print(text)
     return 0
+
+
+def kept_sections(path: Path, new: str) -> str:
+    """The ``## `` sections of the file this run replaces that it does not write itself (the cold start of
+    ``benchmarks/first_call.py``, the before/after of ``benchmarks/regression.py``): they are kept, at the end."""
+    if not path.exists():
+        return ""
+    mine = {line for line in new.splitlines() if line.startswith("## ")}
+    old = path.read_text().split("\n## ")
+    kept = ["## " + s.rstrip("\n") for s in old[1:] if "## " + s.splitlines()[0] not in mine]
+    return "".join("\n\n" + s for s in kept) + ("\n" if kept else "")
 
 
 if __name__ == "__main__":
