@@ -27,6 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 from liescrew.multibody import floating
 
 Array = NDArray[np.float64]
+Mask = NDArray[np.bool_]  # one flag a row
 
 # the state arguments of every public method, by name, and the size each has: a configuration (``nq``) or a
 # velocity-like vector — a rate, an acceleration, a generalized force — (``nv``)
@@ -115,10 +116,10 @@ class FixedSpace:
         return q1 - q0
 
     # ------------------------------------------------------------------ ordinary configurations
-    def ordinary(self, name: str, x: Array) -> Array:
+    def ordinary(self, name: str, x: Array) -> Mask:
         """``(...)`` bool: rows of state ``name`` ``(..., size)`` that a kernel may see — every entry finite (and,
         for a configuration of a floating base, a unit quaternion: :meth:`FloatingSpace.ordinary`)."""
-        return np.isfinite(x).all(axis=-1)
+        return np.asarray(np.isfinite(x).all(axis=-1))
 
     def check(self, name: str, x: Array) -> None:
         """Raises ``ValueError`` where a finite configuration is not one of the space (a floating base's
@@ -157,9 +158,9 @@ class FloatingSpace(FixedSpace):
         """The base's ``log(H_0⁻¹ H_1)`` (rotation angle ≤ π), the joints' ``q1 − q0``."""
         return floating.difference(q0, q1)
 
-    def ordinary(self, name: str, x: Array) -> Array:
-        ok = np.isfinite(x).all(axis=-1)
-        return ok & floating.unit_quaternions(x) if name in CONFIGURATIONS else ok
+    def ordinary(self, name: str, x: Array) -> Mask:
+        ok = np.asarray(np.isfinite(x).all(axis=-1))
+        return ok & np.asarray(floating.unit_quaternions(x), dtype=bool) if name in CONFIGURATIONS else ok
 
     def check(self, name: str, x: Array) -> None:
         if name in CONFIGURATIONS:

@@ -210,7 +210,7 @@ def _chunk_store(robot: Robot, plan: _Plan, k: int, given=None) -> dict[str, np.
     res = _terms(robot, plan.terms, st)
     s, e = plan.bounds(k)
     shares = reductions.shares(plan.reduce, s, st, res)
-    g = zarr.open_group(plan.out, mode="r+")
+    g: Any = zarr.open_group(plan.out, mode="r+")  # zarr's own types do not narrow to arrays
     for name in plan.states:
         g[name][s:e] = st[name]
     for name in plan.terms:
@@ -441,8 +441,8 @@ def _open_store(out, robot: Robot, plan: _Plan, attrs: dict) -> np.ndarray:
         raise SweepError(f"out={str(out)!r} is not writable: {e.strerror or e}") from None
     if not fresh:
         try:
-            g = zarr.open_group(str(path), mode="r+")
-            have = dict(g.attrs)
+            g: Any = zarr.open_group(str(path), mode="r+")
+            have: dict[str, Any] = dict(g.attrs)
         except Exception:  # noqa: BLE001
             raise SweepError(f"out={str(out)!r} exists and is not a Zarr store: choose another path or remove it") from None
         if "liescrew_sweep" not in have:
@@ -488,7 +488,7 @@ def _stored_shares(out: str, plan: _Plan, done: np.ndarray, acc: dict | None) ->
     """Merges the shares of the chunks already finished in the store, a block of chunks at a time."""
     import zarr
 
-    meta = zarr.open_group(out, mode="r")["_sweep"]
+    meta: Any = zarr.open_group(out, mode="r")["_sweep"]
     names = list(reductions.partial_shapes(plan.reduce, plan.nv, plan.nq))
     if not names:
         return acc
@@ -678,6 +678,8 @@ def estimate(plan_or_robot, samples: int | None = None, terms: Sequence[str] = (
         nq, nv, total, chunk, terms = plan.nq, plan.nv, plan.total, plan.chunk, plan.terms
     else:
         robot = plan_or_robot
+        if samples is None:
+            raise TypeError("estimate(robot, samples, ...): give the number of samples with a robot")
         nq, nv, total = robot.nq, robot.nv, int(samples)
     per_state = nq + 3 * nv + sum(int(np.prod(_tail(t, nv))) for t in terms)
     tasks = -(-total // chunk)
@@ -798,8 +800,8 @@ def sweep(robot: Robot, samples, terms: Sequence[str] = ("M", "C", "N", "ID"), c
 
     given_blocks = None
     if given is not None:
-        blocks = {name: x.to_delayed().ravel() for name, x in given.items()}
-        given_blocks = [{name: b[k] for name, b in blocks.items()} for k in range(plan.chunks)]
+        delayed = {name: x.to_delayed().ravel() for name, x in given.items()}
+        given_blocks = [{name: b[k] for name, b in delayed.items()} for k in range(plan.chunks)]
     # task keys name the sweep: its arguments, the store and the given arrays (Dask names them by content)
     names = sorted(x.name for x in given.values()) if given is not None else []
     token = attrs["robot_hash"][:16] + "-" + dask.base.tokenize(attrs["liescrew_sweep"], str(out), names)
@@ -833,8 +835,8 @@ def sweep(robot: Robot, samples, terms: Sequence[str] = ("M", "C", "N", "ID"), c
             _run([task(_chunk_store, k, "store") for k in todo], client, local, on_share, tick)
             import zarr
 
-            stored = zarr.open_group(str(out), mode="r")
-            arrays = {name: da.from_zarr(stored[name]) for name in need + terms}
+            stored: Any = zarr.open_group(str(out), mode="r")
+            arrays: dict[str, Any] = {name: da.from_zarr(stored[name]) for name in need + terms}
         else:
             if reduce:
                 _run([task(_chunk_shares, k, "reduce") for k in todo], client, local, on_share, tick)
@@ -844,8 +846,8 @@ def sweep(robot: Robot, samples, terms: Sequence[str] = ("M", "C", "N", "ID"), c
                 tail = (plan.width(name),) if name in STATES else _tail(name, n)
                 blocks = []
                 for k, p in enumerate(parts):
-                    s, e = plan.bounds(k)
-                    blocks.append(da.from_delayed(p[name], shape=(e - s,) + tail, dtype=float))
+                    start, end = plan.bounds(k)
+                    blocks.append(da.from_delayed(p[name], shape=(end - start,) + tail, dtype=float))
                 arrays[name] = da.concatenate(blocks, axis=0) if len(blocks) > 1 else blocks[0]
     merged = reductions.summary(plan.reduce, acc, levels, floating.velocity_names(robot))
     return SweepResult(arrays, merged, None if out is None else str(out), plan.chunks,
