@@ -32,8 +32,7 @@ CHILD = r"""
 import json, sys, time
 import numpy as np
 import pinocchio as pin
-from liescrew import Robot, robots
-from liescrew.tools import validate
+from liescrew import Robot, robots, validate  # the flat name: it imports in the trees before the layers too
 
 def timed(f, repeats, inner):
     f()
