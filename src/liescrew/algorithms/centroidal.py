@@ -15,14 +15,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from liescrew.algorithms.lagrange import Columns
-from liescrew.lie import se3, so3
+from liescrew.lie import inertia, se3, so3
 
 Array = NDArray[np.float64]
 
 
 def _mass(cols: Columns) -> tuple[Array, Array]:
     """Total mass ``(B,)`` and first moment ``Σ m_i c_i`` ``(B, 3)`` of the moving bodies (a free base included)."""
-    return cols.I[:, :, 5, 5].sum(axis=1), so3.vee(cols.I[..., :3, 3:]).sum(axis=1)
+    return cols.I[:, :, 5, 5].sum(axis=1), inertia.first_moment_of(cols.I).sum(axis=1)
 
 
 def center_of_mass(robot, q: Array) -> Array:

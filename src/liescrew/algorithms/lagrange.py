@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from liescrew.lie import inertia, se3
+from liescrew.lie import inertia, se3, soa
 from liescrew.multibody import kinematics
 
 Array = NDArray[np.float64]
@@ -123,7 +123,7 @@ def coriolis_matrix(robot, q: Array, qd: Array) -> Array:
 def _first_moments(robot, kin: kinematics.Kinematics) -> tuple[Array, Array]:
     """Subtree masses ``(B, n)`` and first moments ``Σ m_i p_{c_i}^0`` ``(B, n, 3)`` in world coordinates."""
     m = kin.I[..., 5, 5].copy()
-    mc = se3.so3.vee(kin.I[..., :3, 3:])  # the block m c̃ of a world inertia holds m · c
+    mc = inertia.first_moment_of(kin.I)  # the block m c̃ of a world inertia holds m · c
     for i in reversed(range(robot.dof)):
         p = robot.parent[i]
         if p >= 0:
@@ -138,11 +138,11 @@ def potential_energy(robot, q: Array) -> Array:
     The fixed base and what is welded to it do not move: their constant share is left out (as Pinocchio).
     """
     kin = kinematics.forward(robot, q)
-    mc = se3.so3.vee(kin.I[..., :3, 3:])
+    mc = inertia.first_moment_of(kin.I)
     P = -np.einsum("zni,i->z", mc, robot.gravity)
     if robot.floating:  # the free base moves too: its own m_b c_b = R_b h_b + m_b p_b
-        Hb, k = kinematics.base_pose(robot, q), robot.constants.base
-        mcb = np.einsum("zij,j->zi", Hb[:, :3, :3], k.h) + k.m[0, 0] * Hb[:, :3, 3]
+        Hb, k = kinematics.base_pose(robot, q)[..., None], robot.constants.base
+        mcb = soa.inertia_to_parent(Hb[:, :3, :3], Hb[:, :3, 3], k.m, k.h[:, None], None)[0][..., 0]
         P = P - mcb @ robot.gravity
     return P
 
@@ -158,7 +158,7 @@ def gravity_vector(robot, q: Array) -> Array:
     if robot.floating:  # the base's six columns move the whole robot, base included
         cols = Columns(robot, q)
         mt = cols.I[:, :, 5, 5].sum(axis=1)
-        mct = se3.so3.vee(cols.I[..., :3, 3:]).sum(axis=1)
+        mct = inertia.first_moment_of(cols.I).sum(axis=1)
         T = cols.T
         m = np.concatenate([np.repeat(mt[:, None], 6, axis=1), m], axis=1)
         mc = np.concatenate([np.repeat(mct[:, None], 6, axis=1), mc], axis=1)

@@ -22,7 +22,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from liescrew.lie.consistency import parameter_defects
-from liescrew.lie.soa import bracket, cross, hat, twist_to_child
+from liescrew.lie.inertia import at_com, inertia_of, parameters_of  # noqa: F401  (parameters_of: read from here)
+from liescrew.lie.soa import bracket, cross, hat, twist_to_child, wrench_to_parent
 from liescrew.multibody import kinematics
 
 Array = NDArray[np.float64]
@@ -92,41 +93,16 @@ def _wrench_columns(v: Array, a: Array) -> Array:
 def _to_world(R: Array, p: Array, A: Array) -> Array:
     """``Ad_{H_0^i}ᵀ A = (R m + p × R f, R f)`` for the columns ``A`` ``(m, 10, 6, B)`` of bodies at ``H_i^0 = (R, p)``
     (``(m, 3, 3, B)``, ``(m, 3, B)``)."""
-    Rm = np.einsum("nijb,ncjb->ncib", R, A[:, :, :3])
-    Rf = np.einsum("nijb,ncjb->ncib", R, A[:, :, 3:])
-    return np.concatenate([Rm + cross(p[:, None], Rf), Rf], axis=2)
-
+    return wrench_to_parent(R[:, None], p[:, None], A)
 
 
 # --------------------------------------------------------------------------- the ten numbers and the 6x6 inertia
-def parameters_of(I: Array) -> Array:
-    """``(..., 6, 6) -> (..., 10)``: ``(m, h, J_xx, J_xy, J_yy, J_xz, J_yz, J_zz)`` of ``[[J, h̃], [h̃ᵀ, m 1]]``."""
-    I = np.asarray(I, dtype=float)
-    J = I[..., :3, :3]
-    h = np.stack([I[..., 2, 4], I[..., 0, 5], I[..., 1, 3]], axis=-1)  # h̃ = I[:3, 3:]
-    return np.concatenate([I[..., 5, 5, None], h, np.stack(
-        [J[..., 0, 0], J[..., 0, 1], J[..., 1, 1], J[..., 0, 2], J[..., 1, 2], J[..., 2, 2]], axis=-1)], axis=-1)
-
-
-def inertia_of(pi: Array) -> Array:
-    """``(..., 10) -> (..., 6, 6)``, the inverse of :func:`parameters_of` (``J`` symmetric)."""
-    pi = np.asarray(pi, dtype=float)
-    m, (hx, hy, hz) = pi[..., 0], (pi[..., 1], pi[..., 2], pi[..., 3])
-    xx, xy, yy, xz, yz, zz = (pi[..., k] for k in range(4, 10))
-    I = np.zeros(pi.shape[:-1] + (6, 6))
-    I[..., :3, :3] = np.stack([np.stack([xx, xy, xz], -1), np.stack([xy, yy, yz], -1), np.stack([xz, yz, zz], -1)], -2)
-    H = np.stack([np.stack([0 * hx, -hz, hy], -1), np.stack([hz, 0 * hx, -hx], -1), np.stack([-hy, hx, 0 * hx], -1)], -2)
-    I[..., :3, 3:] = H
-    I[..., 3:, :3] = -H
-    I[..., 3:, 3:] = m[..., None, None] * np.eye(3)
-    return I
+# parameters_of, inertia_of: liescrew.lie.inertia's (imported above), read from here too (liescrew.tools.symbolic)
 
 
 def rotational_inertia_at_com(pi: Array) -> Array:
-    """``(10,) -> (3, 3)``: ``J_c = J_o + h̃ h̃ / m`` (``J_o`` for a massless body)."""
-    I = inertia_of(pi)
-    m, H = I[5, 5], I[:3, 3:]
-    return I[:3, :3] + (H @ H / m if m > 0 else 0.0)
+    """``(10,) -> (3, 3)``: ``J_c = J_o + h̃ h̃ / m`` (``J_o`` for a massless body; :func:`liescrew.lie.inertia.at_com`)."""
+    return at_com(inertia_of(pi))[2]
 
 
 def physical_problem(pi: Array) -> str | None:

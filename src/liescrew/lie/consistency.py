@@ -18,6 +18,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
+from liescrew.lie import inertia
+
 TRIANGLE_RTOL = 1e-5
 PSD_RTOL = 1e-9
 INERTIA_ATOL = 1e-16
@@ -61,13 +63,5 @@ def parameter_defects(pi: ArrayLike) -> list[tuple[str, str]]:
     """:func:`defects` of one body's ten inertial parameters ``(m, m c_x, m c_y, m c_z, I_xx, I_xy, I_yy, I_xz,
     I_yz, I_zz)`` (rotational inertia about the body frame's origin: ``J_c = J_o + m c̃ c̃``)."""
     p = np.asarray(pi, dtype=float)
-    m, h = float(p[0]), p[1:4]
-    xx, xy, yy, xz, yz, zz = p[4:10]
-    J_o = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
-    if m > 0.0:
-        c = h / m
-        C = np.array([[0.0, -c[2], c[1]], [c[2], 0.0, -c[0]], [-c[1], c[0], 0.0]])
-        J_c = J_o + m * (C @ C)
-    else:
-        J_c = J_o
-    return defects(m, J_c, h)
+    m, _, J_c = inertia.at_com(inertia.inertia_of(p))
+    return defects(float(m), J_c, p[1:4])

@@ -2,7 +2,10 @@
 ``P = (L, p)``, moment first).
 
 At the principal frame at the centre of mass the text's inertia is ``diag(J, m·1)`` (eq. 6.2). Seen from a
-frame i, ``I^i = Ad_{H_i^k}ᵀ I^k Ad_{H_i^k}`` (``H_i^k``: frame i seen from frame k).
+frame i, ``I^i = Ad_{H_i^k}ᵀ I^k Ad_{H_i^k}`` (``H_i^k``: frame i seen from frame k). A body's 6x6 inertia in a
+frame is ``[[J, h̃], [h̃ᵀ, m 1]]`` with ``h = m c`` and ``J`` about the frame's origin; its ten inertial parameters
+are ``(m, h_x, h_y, h_z, J_xx, J_xy, J_yy, J_xz, J_yz, J_zz)`` (Pinocchio's order). The formulas are
+:mod:`liescrew.lie.soa`'s (batch last), called here with a batch axis of 1.
 """
 
 from __future__ import annotations
@@ -10,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from liescrew.lie import se3, so3
+from liescrew.lie import se3, so3, soa
 
 Array = NDArray[np.float64]
 
@@ -29,21 +32,11 @@ def spatial(mass: ArrayLike, com: ArrayLike, rot_inertia: ArrayLike, rotation: A
         ``(..., 6, 6)``: ``[[J_c − m c̃ c̃, m c̃], [m c̃ᵀ, m 1]]`` with ``J_c = R J Rᵀ`` — the same as
         ``Ad_{H_i^k}ᵀ diag(J, m 1) Ad_{H_i^k}`` for ``H_k^i = (R, c)`` (see :func:`transform`).
     """
-    m = so3.as_array(mass, (), "inertia.spatial: mass")
-    c = so3.as_array(com, (3,), "inertia.spatial: com")
-    J = so3.as_array(rot_inertia, (3, 3), "inertia.spatial: rot_inertia")
-    if rotation is not None:
-        R = so3.as_array(rotation, (3, 3), "inertia.spatial: rotation")
-        J = R @ J @ np.swapaxes(R, -1, -2)
-    C = so3.hat(c)
-    shape = np.broadcast_shapes(m.shape, c.shape[:-1], J.shape[:-2])
-    I = np.zeros(shape + (6, 6), dtype=np.result_type(m, c, J))
-    mm = m[..., None, None]
-    I[..., :3, :3] = J - mm * (C @ C)
-    I[..., :3, 3:] = mm * C
-    I[..., 3:, :3] = -mm * C
-    I[..., 3:, 3:] = mm * np.eye(3, dtype=int)  # integer: exact on symbols
-    return I
+    m = so3.as_array(mass, (), "inertia.spatial: mass")[..., None, None]  # (..., 1, 1): against (..., 3, B)
+    c = so3.as_array(com, (3,), "inertia.spatial: com")[..., None]
+    J = so3.as_array(rot_inertia, (3, 3), "inertia.spatial: rot_inertia")[..., None]
+    R = None if rotation is None else so3.as_array(rotation, (3, 3), "inertia.spatial: rotation")[..., None]
+    return soa.inertia_matrix(m, *soa.inertia_from_com(m, c, J, R))[..., 0]
 
 
 def transform(I: ArrayLike, H: ArrayLike) -> Array:
@@ -60,9 +53,31 @@ def mass_of(I: ArrayLike) -> Array:
     return np.asarray(I, dtype=float)[..., 5, 5]
 
 
+def first_moment_of(I: ArrayLike) -> Array:
+    """``(..., 6, 6) -> (..., 3)``: the first moment ``h = m c`` (the upper-right block is ``h̃``)."""
+    return soa.inertia_parts(so3.as_array(I, (6, 6), "inertia.first_moment_of: I")[..., None])[1][..., 0]
+
+
+def at_com(I: ArrayLike) -> tuple[Array, Array, Array]:
+    """``(..., 6, 6) -> (m (...,), c (..., 3), J_c (..., 3, 3))``: mass, centre of mass and rotational inertia about
+    it, ``J_c = J + m c̃ c̃`` — the inverse of :func:`spatial` (a massless body: ``c = 0``, ``J_c = J``)."""
+    m, h, J = soa.inertia_parts(so3.as_array(I, (6, 6), "inertia.at_com: I")[..., None])
+    c, Jc = soa.inertia_at_com(m, h, J)
+    return m[..., 0, 0], c[..., 0], Jc[..., 0]
+
+
 def com_of(I: ArrayLike) -> Array:
     """``(..., 6, 6) -> (..., 3)``: the centre of mass (``m c̃`` is the upper-right block); zero if massless."""
-    I = np.asarray(I, dtype=float)
-    m = I[..., 5, 5]
-    mc = so3.vee(I[..., :3, 3:])
-    return mc / np.where(m > 0.0, m, 1.0)[..., None]
+    return at_com(np.asarray(I, dtype=float))[1]
+
+
+def parameters_of(I: ArrayLike) -> Array:
+    """``(..., 6, 6) -> (..., 10)``: ``(m, h, J_xx, J_xy, J_yy, J_xz, J_yz, J_zz)`` of ``[[J, h̃], [h̃ᵀ, m 1]]``."""
+    I = so3.as_array(I, (6, 6), "inertia.parameters_of: I")[..., None]
+    return soa.inertia_parameters(*soa.inertia_parts(I))[..., 0]
+
+
+def inertia_of(pi: ArrayLike) -> Array:
+    """``(..., 10) -> (..., 6, 6)``, the inverse of :func:`parameters_of` (``J`` symmetric)."""
+    pi = so3.as_array(pi, (10,), "inertia.inertia_of: pi")[..., None]
+    return soa.inertia_matrix(*soa.parameters_inertia(pi))[..., 0]

@@ -14,11 +14,6 @@ from liescrew.lie import so3, soa
 
 Array = NDArray[np.float64]
 
-# D(θ) = (1 − (θ/2) cot(θ/2)) / θ² = −Σ_{n≥1} (−1)^n B_{2n} θ^{2n−2} / (2n)!  (B_{2n}: Bernoulli numbers)
-_D_SERIES = np.array([1 / 12, 1 / 720, 1 / 30240, 1 / 1209600, 1 / 47900160, 691 / 1307674368000,
-                      1 / 74724249600])
-
-
 def from_rp(R: ArrayLike, p: ArrayLike) -> Array:
     """``(..., 3, 3), (..., 3) -> (..., 4, 4)``: the pose ``[[R, p], [0, 1]]``."""
     R = so3.as_array(R, (3, 3), "se3.from_rp: R")
@@ -47,40 +42,27 @@ def vee(X: ArrayLike) -> Array:
 
 
 def exp(T: ArrayLike) -> Array:
-    """``(..., 6) -> (..., 4, 4)``: ``exp(T̂) = [[exp(ω̃), V v], [0, 1]]`` with ``V = 1 + B ω̃ + C ω̃²``."""
-    T = so3.as_array(T, (6,), "se3.exp: T")
-    w, v = T[..., :3], T[..., 3:]
-    theta, t2 = so3._angle(w)
-    A, B, C = so3.exp_coefficients(theta, t2)
-    W = so3.hat(w)
-    W2 = W @ W
-    R = np.eye(3) + A[..., None, None] * W + B[..., None, None] * W2
-    V = np.eye(3) + B[..., None, None] * W + C[..., None, None] * W2
-    return from_rp(R, np.einsum("...ij,...j->...i", V, v))
+    """``(..., 6) -> (..., 4, 4)``: ``exp(T̂) = [[exp(ω̃), V v], [0, 1]]`` with ``V = 1 + B ω̃ + C ω̃²``
+    (:func:`liescrew.lie.soa.se3_exp`)."""
+    R, p = soa.se3_exp(so3.as_array(T, (6,), "se3.exp: T")[..., None])
+    return from_rp(R[..., 0], p[..., 0])
 
 
 def log(H: ArrayLike) -> Array:
     """``(..., 4, 4) -> (..., 6)``: the twist ``(ω, v)`` with ``exp(T̂) = H``, ``|ω| ≤ π``.
 
-    ``v = V⁻¹ p`` with ``V⁻¹ = 1 − ½ ω̃ + D ω̃²``, ``D = (1 − A / (2B)) / θ²`` (its series below 0.5 rad).
+    ``v = V⁻¹ p`` with ``V⁻¹ = 1 − ½ ω̃ + D ω̃²``, ``D = (1 − A / (2B)) / θ²`` (its series below 0.5 rad;
+    :func:`liescrew.lie.soa.se3_log`).
     """
-    H = so3.as_array(H, (4, 4), "se3.log: H")
-    w = so3.log(H[..., :3, :3])
-    theta, t2 = so3._angle(w)
-    A, B, _ = so3.exp_coefficients(theta, t2)
-    series = theta < so3._SERIES
-    tl = np.where(series, 1.0, t2)
-    D = np.where(series, np.polynomial.polynomial.polyval(t2, _D_SERIES), (1.0 - A / (2.0 * B)) / tl)
-    W = so3.hat(w)
-    Vinv = np.eye(3) - 0.5 * W + D[..., None, None] * (W @ W)
-    return np.concatenate([w, np.einsum("...ij,...j->...i", Vinv, H[..., :3, 3])], axis=-1)
+    H = so3.as_array(H, (4, 4), "se3.log: H")[..., None]
+    return soa.se3_log(H[..., :3, :3, :], H[..., :3, 3, :])[..., 0]
 
 
 def inv(H: ArrayLike) -> Array:
     """``(..., 4, 4) -> (..., 4, 4)``: ``H⁻¹ = [[Rᵀ, −Rᵀ p], [0, 1]]`` (so ``H_i^j = inv(H_j^i)``)."""
-    H = so3.as_array(H, (4, 4), "se3.inv: H")
-    Rt = np.swapaxes(H[..., :3, :3], -1, -2)
-    return from_rp(Rt, -np.einsum("...ij,...j->...i", Rt, H[..., :3, 3]))
+    H = so3.as_array(H, (4, 4), "se3.inv: H")[..., None]
+    Rt, p = soa.inverse(H[..., :3, :3, :], H[..., :3, 3, :])
+    return from_rp(Rt[..., 0], p[..., 0])
 
 
 def compose(A: ArrayLike, B: ArrayLike) -> Array:
@@ -96,24 +78,13 @@ def act(H: ArrayLike, p: ArrayLike) -> Array:
 
 def Ad(H: ArrayLike) -> Array:
     """``(..., 4, 4) -> (..., 6, 6)``: ``Ad_H = [[R, 0], [p̃ R, R]]`` (twists ``(ω, v)``)."""
-    H = so3.as_array(H, (4, 4), "se3.Ad: H")
-    R, p = H[..., :3, :3], H[..., :3, 3]
-    X = np.zeros(H.shape[:-2] + (6, 6), dtype=H.dtype)
-    X[..., :3, :3] = R
-    X[..., 3:, 3:] = R
-    X[..., 3:, :3] = so3.hat(p) @ R
-    return X
+    H = so3.as_array(H, (4, 4), "se3.Ad: H")[..., None]
+    return soa.adjoint(H[..., :3, :3, :], H[..., :3, 3, :])[..., 0]  # one definition, batch last
 
 
 def ad(T: ArrayLike) -> Array:
     """``(..., 6) -> (..., 6, 6)``: ``ad_T = [[ω̃, 0], [ṽ, ω̃]]``, the Lie bracket ``ad_T S = [T, S]``."""
-    T = so3.as_array(T, (6,), "se3.ad: T")
-    X = np.zeros(T.shape[:-1] + (6, 6), dtype=T.dtype)
-    W = so3.hat(T[..., :3])
-    X[..., :3, :3] = W
-    X[..., 3:, 3:] = W
-    X[..., 3:, :3] = so3.hat(T[..., 3:])
-    return X
+    return soa.ad(so3.as_array(T, (6,), "se3.ad: T")[..., None])[..., 0]
 
 
 def bracket(T: ArrayLike, S: ArrayLike) -> Array:

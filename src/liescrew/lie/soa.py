@@ -10,9 +10,18 @@ A rigid body's inertia is kept as ``(m, h, J)`` — mass, first moment ``h = m c
 rotational inertia ``J`` about the frame's origin (the world's in the world-frame kernels, a body's own in CRBA) —
 which is the 6x6 ``I = [[J, h̃], [h̃ᵀ, m 1]]`` in 10 numbers. It is linear in ``(m, h, J)``, so composite inertias
 in one frame are sums (:func:`inertia_to_parent` moves one into its parent's frame).
+
+Each formula here is the only one of its kind in the package: the batch-first :mod:`~liescrew.lie.so3`,
+:mod:`~liescrew.lie.se3` and :mod:`~liescrew.lie.inertia` call it with a trailing batch axis of 1, the kernels with
+their ``B`` configurations. The entries may be floats, tracer nodes (:class:`liescrew.codegen.tracer.Sym`) or SymPy
+expressions (object arrays). Only the coefficients of ``exp`` and ``log`` (``sin θ/θ`` …) depend on the number
+system: safe forms with ``np.where`` and series on floats, the exact quotients on symbols
+(:func:`exp_coefficients`).
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from numpy.typing import NDArray
@@ -83,8 +92,10 @@ def inertia_apply(m, h: Array, J: Array, T: Array) -> Array:
 
 
 def inertia_matrix(m, h: Array, J: Array) -> Array:
-    """The 6x6 ``[[J, h̃], [h̃ᵀ, m 1]]`` as ``(..., 6, 6, B)``."""
-    I = np.zeros(h.shape[:-2] + (6, 6, h.shape[-1]), dtype=np.result_type(h, J))
+    """The 6x6 ``[[J, h̃], [h̃ᵀ, m 1]]`` as ``(..., 6, 6, B)`` (``m`` a number or broadcasting against
+    ``(..., 1, B)``; leading axes broadcast)."""
+    shape = np.broadcast_shapes(np.shape(m)[:-2], h.shape[:-2], J.shape[:-3])
+    I = np.zeros(shape + (6, 6, h.shape[-1]), dtype=np.result_type(np.asarray(m), h, J))
     I[..., :3, :3, :] = J
     hx = hat(h)
     I[..., :3, 3:, :] = hx
@@ -114,9 +125,9 @@ def twist_to_child(R: Array, p: Array, T: Array) -> Array:
 
 
 def wrench_to_parent(R: Array, p: Array, W: Array) -> Array:
-    """``Ad_{H_λ^i}ᵀ W`` for a child's wrench ``(m, f)`` ``(..., 6, B)`` (leading axes: several wrenches at once):
-    ``(R m + p × R f, R f)``."""
-    X = np.einsum("ijb,...kjb->...kib", R, W.reshape(W.shape[:-2] + (2, 3, W.shape[-1])))
+    """``Ad_{H_λ^i}ᵀ W`` for a child's wrench ``(m, f)`` ``(..., 6, B)`` (leading axes: several wrenches at once;
+    ``R`` ``(..., 3, 3, B)``, ``p`` ``(..., 3, B)`` broadcast against them): ``(R m + p × R f, R f)``."""
+    X = np.einsum("...ijb,...kjb->...kib", R, W.reshape(W.shape[:-2] + (2, 3, W.shape[-1])))
     Rm, Rf = X[..., 0, :, :], X[..., 1, :, :]
     return np.concatenate([Rm + cross(p, Rf), Rf], axis=-2)
 
@@ -125,22 +136,251 @@ _UPPER = np.triu_indices(3)  # the six entries i ≤ j of a symmetric 3x3
 _ON_DIAGONAL = _UPPER[0] == _UPPER[1]
 
 
-def inertia_to_parent(R: Array, p: Array, m, h: Array, J: Array) -> tuple[Array, Array]:
+def inertia_to_parent(R: Array, p: Array, m, h: Array, J: Array | None) -> tuple[Array, Array | None]:
     """A body's inertia ``(m, h, J)`` in its own frame i, seen in its parent's frame λ with ``H_i^λ = (R, p)``
     (``Ad_{H_λ^i}ᵀ I Ad_{H_λ^i}`` in 10 numbers; ``m`` does not change): with ``g = R h``,
     ``h' = g + m p`` and ``J' = R J Rᵀ − p̃ g̃ − g̃ p̃ − m p̃ p̃`` (about the parent's origin), where
     ``p̃ g̃ + g̃ p̃ = g pᵀ + p gᵀ − 2 (p·g) 1``. ``J'`` is symmetric: its six entries ``i ≤ j`` are computed and
-    mirrored. ``R`` ``(3, 3, B)``, ``p``, ``h`` ``(3, B)``, ``J`` ``(3, 3, B)``."""
+    mirrored. ``R`` ``(..., 3, 3, B)``, ``p``, ``h`` ``(..., 3, B)``, ``J`` ``(..., 3, 3, B)`` (or ``None``: the
+    first moment alone, ``(h', None)``), ``m`` broadcasting against ``(..., 1, B)`` (leading axes broadcast).
+
+    The one parallel-axis move: :func:`inertia_from_com` (``p = c``, ``h = 0``) and :func:`inertia_at_com`
+    (``p = −c``) are this function."""
     g = matvec(R, h)
+    if J is None:
+        return g + m * p, None
     A = matmul(R, J)  # R J
     i, j = _UPPER
+    pi, pj, gi, gj = p[..., i, :], p[..., j, :], g[..., i, :], g[..., j, :]
     # (R J Rᵀ)_ij + m (|p|² δ_ij − p_i p_j) − (g_i p_j + p_i g_j) + 2 (p·g) δ_ij, for i ≤ j
-    Ju = np.einsum("skb,skb->sb", A[i], R[j]) - m * (p[i] * p[j]) - (g[i] * p[j] + p[i] * g[j])
-    Ju[_ON_DIAGONAL] += m * dot(p, p) + 2 * dot(p, g)
-    Jp = np.empty(J.shape, dtype=Ju.dtype)
-    Jp[i, j] = Ju
-    Jp[j, i] = Ju
+    Ju = np.einsum("...skb,...skb->...sb", A[..., i, :, :], R[..., j, :, :]) - m * (pi * pj) - (gi * pj + pi * gj)
+    Ju[..., _ON_DIAGONAL, :] += m * dot(p, p)[..., None, :] + 2 * dot(p, g)[..., None, :]
+    Jp = np.empty(Ju.shape[:-2] + (3, 3, Ju.shape[-1]), dtype=Ju.dtype)
+    Jp[..., i, j, :] = Ju
+    Jp[..., j, i, :] = Ju
     return g + m * p, Jp
+
+
+def eye(x: Array) -> Array:
+    """``1`` as ``(3, 3, 1)`` integers (exact on symbols), to broadcast against ``(..., 3, 3, B)`` arrays like ``x``."""
+    return np.eye(3, dtype=int)[..., None]
+
+
+def inertia_from_com(m, c: Array, J_c: Array, R: Array | None = None) -> tuple[Array, Array]:
+    """``(h, J)`` about a frame's origin of a body of mass ``m`` whose centre of mass is at ``c`` ``(..., 3, B)``,
+    with rotational inertia ``J_c`` ``(..., 3, 3, B)`` there, in the axes ``R`` ``(..., 3, 3, B)`` (``None``: the
+    frame's own): ``h = m c``, ``J = R J_c Rᵀ − m c̃ c̃`` (:func:`inertia_to_parent` of the frame at the centre of
+    mass)."""
+    return inertia_to_parent(eye(c) if R is None else R, c, m, 0 * c, J_c)
+
+
+def inertia_at_com(m, h: Array, J: Array) -> tuple[Array, Array]:
+    """``(c, J_c)`` of a body ``(m, h, J)`` (``J`` about the frame's origin): ``c = h / m``, ``J_c = J + m c̃ c̃``
+    (:func:`inertia_to_parent` to the centre of mass, ``p = −c``); a massless body (numbers) has ``c = 0``,
+    ``J_c = J``. Shapes as :func:`inertia_to_parent`'s."""
+    if _symbolic(h) or _symbolic(m):
+        c = h / m
+    else:
+        m = np.asarray(m, dtype=float)
+        c = np.where(m > 0.0, h / np.where(m > 0.0, m, 1.0), 0.0)
+    return c, inertia_to_parent(eye(h), -c, m, h, J)[1]
+
+
+def inertia_parts(I: Array) -> tuple[Array, Array, Array]:
+    """``(m, h, J)`` of the 6x6 ``[[J, h̃], [h̃ᵀ, m 1]]`` ``(..., 6, 6, B)``: ``m`` ``(..., 1, B)``, ``h`` ``(..., 3, B)``,
+    ``J`` ``(..., 3, 3, B)`` (the inverse of :func:`inertia_matrix`)."""
+    return I[..., 5:6, 5, :], vee(I[..., :3, 3:, :]), I[..., :3, :3, :]
+
+
+# (J_xx, J_xy, J_yy, J_xz, J_yz, J_zz): the order of the ten parameters' rotational part (Pinocchio's)
+_TEN = ((0, 0), (0, 1), (1, 1), (0, 2), (1, 2), (2, 2))
+
+
+def inertia_parameters(m, h: Array, J: Array) -> Array:
+    """The ten numbers ``(m, h_x, h_y, h_z, J_xx, J_xy, J_yy, J_xz, J_yz, J_zz)`` ``(..., 10, B)`` of ``(m, h, J)``."""
+    shape = np.broadcast_shapes(np.shape(m), h.shape[:-2] + (1, h.shape[-1]))
+    Js = np.stack([J[..., a, b, :] for a, b in _TEN], axis=-2)
+    return np.concatenate([np.broadcast_to(m, shape), h, Js], axis=-2)
+
+
+def parameters_inertia(pi: Array) -> tuple[Array, Array, Array]:
+    """``(m, h, J)`` of the ten numbers ``(..., 10, B)`` (the inverse of :func:`inertia_parameters`; ``J``
+    symmetric), ``m`` ``(..., 1, B)``."""
+    J = np.empty(pi.shape[:-2] + (3, 3, pi.shape[-1]), dtype=pi.dtype)
+    for k, (a, b) in enumerate(_TEN):
+        J[..., a, b, :] = J[..., b, a, :] = pi[..., 4 + k, :]
+    return pi[..., 0:1, :], pi[..., 1:4, :], J
+
+
+# ------------------------------------------------------------------ SO(3) and SE(3): vee, exp, log, Ad, ad
+def vee(W: Array) -> Array:
+    """``(..., 3, 3, B) -> (..., 3, B)``: the inverse of :func:`hat` (of the skew part of ``W``)."""
+    return np.stack(  # "/ 2": exact on SymPy rationals, the same float as 0.5 ·
+        [W[..., 2, 1, :] - W[..., 1, 2, :], W[..., 0, 2, :] - W[..., 2, 0, :], W[..., 1, 0, :] - W[..., 0, 1, :]],
+        axis=-2) / 2
+
+
+def _symbolic(x) -> bool:
+    """Whether ``x`` holds symbols (an object array: tracer nodes, SymPy expressions) rather than floats."""
+    return isinstance(x, np.ndarray) and x.dtype == object or not isinstance(x, (np.ndarray, int, float, np.number))
+
+
+def _fn(name: str, *xs):
+    """``np.<name>`` (``sin``, ``cos``, ``sqrt``, ``arctan2``) entry by entry: on floats NumPy's; on an object array
+    each entry's own method (tracer nodes have ``sin``, ``cos``, ``sqrt``), else SymPy's function."""
+    if not any(_symbolic(x) for x in xs):
+        return getattr(np, name)(*xs)
+    xs = np.broadcast_arrays(*(np.asarray(x, dtype=object) for x in xs))
+    out = np.empty(xs[0].shape, dtype=object)
+    for k in np.ndindex(out.shape):
+        e = [x[k] for x in xs]
+        method = getattr(e[0], name, None) if len(e) == 1 else None
+        if callable(method):
+            out[k] = method()
+        elif all(isinstance(v, (int, float, np.number)) for v in e):
+            out[k] = getattr(math, "atan2" if name == "arctan2" else name)(*map(float, e))
+        else:
+            import sympy  # an entry that is neither a float nor a tracer node: a SymPy expression
+
+            out[k] = getattr(sympy, "atan2" if name == "arctan2" else name)(*e)
+    return out
+
+
+_SMALL = 1e-4  # below this angle the Taylor series (to the term shown) are exact to rounding
+_SERIES = 0.5  # below this angle C and D come from their Taylor series, which cancel nothing
+# C(θ) = (θ − sin θ)/θ³ = Σ_k (−1)^k θ^{2k} / (2k + 3)!, to θ¹² (truncation < 1e-18 at θ = 0.5)
+_C_SERIES = np.array([(-1.0) ** k / float(np.prod(np.arange(1, 2 * k + 4))) for k in range(7)])
+# D(θ) = (1 − (θ/2) cot(θ/2)) / θ² = −Σ_{n≥1} (−1)^n B_{2n} θ^{2n−2} / (2n)!  (B_{2n}: Bernoulli numbers)
+_D_SERIES = np.array([1 / 12, 1 / 720, 1 / 30240, 1 / 1209600, 1 / 47900160, 691 / 1307674368000,
+                      1 / 74724249600])
+
+
+def exp_coefficients(t2: Array) -> tuple[Array, Array, Array]:
+    """``A = sin θ/θ``, ``B = (1 − cos θ)/θ²``, ``C = (θ − sin θ)/θ³`` from ``θ²`` (any shape, entry by entry).
+
+    Floats: exact to rounding at every angle — ``B`` as ``½ (sin(θ/2)/(θ/2))²`` (no cancellation), ``A`` and the
+    half-angle quotient by their series below 1e-4 rad, ``C`` by its series below 0.5 rad. Symbols: the quotients
+    themselves (exact, undefined at ``θ = 0`` exactly; a traced program evaluated near 0 loses ``C``'s digits).
+    """
+    if _symbolic(t2):
+        t = _fn("sqrt", t2)
+        s = _fn("sin", t)
+        return s / t, (1 - _fn("cos", t)) / t2, (t - s) / (t2 * t)
+    theta = np.sqrt(t2)
+    small = theta < _SMALL
+    ts = np.where(small, 1.0, theta)
+    A = np.where(small, 1.0 - t2 / 6.0, np.sin(ts) / ts)
+    half = np.where(small, 1.0 - t2 / 24.0, np.sin(0.5 * ts) / (0.5 * ts))  # sin(θ/2)/(θ/2)
+    B = 0.5 * half * half
+    series = theta < _SERIES
+    tl = np.where(series, 1.0, theta)
+    C = np.where(series, np.polynomial.polynomial.polyval(t2, _C_SERIES), (tl - np.sin(tl)) / tl**3)
+    return A, B, C
+
+
+def log_coefficient(t2: Array, A: Array, B: Array) -> Array:
+    """``D = (1 − A / (2B)) / θ²`` of ``V⁻¹ = 1 − ½ ω̃ + D ω̃²`` (floats: its series below 0.5 rad)."""
+    if _symbolic(t2):
+        return (1 - A / (2 * B)) / t2
+    series = t2 < _SERIES**2
+    tl = np.where(series, 1.0, t2)
+    return np.where(series, np.polynomial.polynomial.polyval(t2, _D_SERIES), (1.0 - A / (2.0 * B)) / tl)
+
+
+def _coefficient(a):
+    """A coefficient ``(..., B)`` as ``(..., 1, 1, B)``, to scale ``(..., 3, 3, B)`` matrices (a number stays one)."""
+    return a[..., None, None, :] if np.ndim(a) else a
+
+
+def rodrigues(E: Array, W: Array, W2: Array, a, b) -> Array:
+    """``E + a W + b W²`` — the one form of ``R = 1 + A ω̃ + B ω̃²`` (Rodrigues), ``V = 1 + B ω̃ + C ω̃²`` and
+    ``V⁻¹ = 1 − ½ ω̃ + D ω̃²`` (``E = 1``, ``W = ω̃``, ``W2 = ω̃²``), and of a revolute joint's
+    ``R0 exp(â q) = R0 + sin q R0 â + (1 − cos q) R0 â²`` (unit axis: ``A = sin q``, ``B = 1 − cos q``; ``E = R0``,
+    ``W = R0 â``, ``W2 = R0 â²``). ``E``, ``W``, ``W2`` ``(..., 3, 3, B)``; ``a``, ``b`` ``(..., B)`` or numbers."""
+    return _coefficient(a) * W + _coefficient(b) * W2 + E
+
+
+def so3_exp(w: Array) -> Array:
+    """``(..., 3, B) -> (..., 3, 3, B)``: ``exp(ω̃) = 1 + A ω̃ + B ω̃²``."""
+    A, B, _ = exp_coefficients(dot(w, w))
+    W = hat(w)
+    return rodrigues(eye(w), W, matmul(W, W), A, B)
+
+
+def se3_exp(T: Array) -> tuple[Array, Array]:
+    """``(..., 6, B) -> (R (..., 3, 3, B), p (..., 3, B))``: ``exp(T̂) = (exp(ω̃), V v)`` for ``T = (ω, v)``,
+    ``V = 1 + B ω̃ + C ω̃²``."""
+    w, v = T[..., :3, :], T[..., 3:, :]
+    A, B, C = exp_coefficients(dot(w, w))
+    W = hat(w)
+    W2 = matmul(W, W)
+    return rodrigues(eye(w), W, W2, A, B), matvec(rodrigues(eye(w), W, W2, B, C), v)
+
+
+def so3_log(R: Array) -> Array:
+    """``(..., 3, 3, B) -> (..., 3, B)``: the rotation vector ``w`` with ``exp(w̃) = R`` and ``|w| ≤ π``.
+
+    The angle is ``atan2(sin θ, cos θ)`` with ``vee(R) = sin θ a`` and ``tr R = 1 + 2 cos θ``, and ``w = θ/sin θ ·
+    vee(R)``. On floats that holds for ``θ ≤ π/2`` (``θ/sin θ = 1 + θ²/6`` near 0); beyond, where ``sin θ`` vanishes
+    towards ``π``, the axis is read off the symmetric part ``(R + Rᵀ)/2 = cos θ 1 + (1 − cos θ) a aᵀ`` (its largest
+    column), with the sign of the skew part. On symbols (SymPy; tracer programs have no ``atan2``) the first form
+    alone: exact for ``0 < θ < π``."""
+    s = vee(R)  # sin θ · a
+    sin_t = _fn("sqrt", dot(s, s))
+    cos_t = (R[..., 0, 0, :] + R[..., 1, 1, :] + R[..., 2, 2, :] - 1) / 2
+    if _symbolic(R):
+        return (_fn("arctan2", sin_t, cos_t) / sin_t)[..., None, :] * s
+    cos_t = np.clip(cos_t, -1.0, 1.0)
+    theta = np.arctan2(sin_t, cos_t)
+    small = theta < _SMALL
+    factor = np.where(small, 1.0 + theta**2 / 6.0, theta / np.where(small, 1.0, sin_t))
+    w_skew = factor[..., None, :] * s
+    # θ > π/2: a aᵀ = (sym(R) − cos θ 1) / (1 − cos θ); take the column with the largest diagonal.
+    S = 0.5 * (R + np.swapaxes(R, -3, -2)) - _coefficient(cos_t) * eye(R)
+    S = S / _coefficient(np.where(cos_t < 0.0, 1.0 - cos_t, 1.0))  # only used where cos θ < 0
+    k = np.argmax(np.einsum("...iib->...ib", S), axis=-2)[..., None, :]  # (..., 1, B)
+    col = np.take_along_axis(S, k[..., None, :], axis=-2)[..., 0, :]  # column k, (..., 3, B)
+    axis = col / np.sqrt(np.maximum(np.take_along_axis(col, k, axis=-2), 1e-300))
+    sign = np.where(dot(axis, s) < 0.0, -1.0, 1.0)
+    return np.where((cos_t < 0.0)[..., None, :], (sign * theta)[..., None, :] * axis, w_skew)
+
+
+def se3_log(R: Array, p: Array) -> Array:
+    """``(R (..., 3, 3, B), p (..., 3, B)) -> (..., 6, B)``: the twist ``(ω, v)`` with ``exp(T̂) = (R, p)``,
+    ``|ω| ≤ π``: ``ω = log R``, ``v = V⁻¹ p`` with ``V⁻¹ = 1 − ½ ω̃ + D ω̃²`` (:func:`log_coefficient`)."""
+    w = so3_log(R)
+    t2 = dot(w, w)
+    A, B, _ = exp_coefficients(t2)
+    W = hat(w)
+    Vinv = rodrigues(eye(w), W / 2, matmul(W, W), -1, log_coefficient(t2, A, B))  # 1 − ½ ω̃ + D ω̃²
+    return np.concatenate([w, matvec(Vinv, p)], axis=-2)
+
+
+def inverse(R: Array, p: Array) -> tuple[Array, Array]:
+    """``(R, p)⁻¹ = (Rᵀ, −Rᵀ p)`` for ``R`` ``(..., 3, 3, B)``, ``p`` ``(..., 3, B)``."""
+    Rt = np.swapaxes(R, -3, -2)
+    return Rt, -matvec(Rt, p)
+
+
+def adjoint(R: Array, p: Array) -> Array:
+    """``Ad_H = [[R, 0], [p̃ R, R]]`` ``(..., 6, 6, B)`` of ``H = (R, p)`` (twists ``(ω, v)``): ``Ad_H (ω, v) =
+    (R ω, p × R ω + R v)``."""
+    X = np.zeros(np.broadcast_shapes(R.shape[:-3], p.shape[:-2]) + (6, 6, R.shape[-1]), dtype=np.result_type(R, p))
+    X[..., :3, :3, :] = R
+    X[..., 3:, 3:, :] = R
+    X[..., 3:, :3, :] = matmul(hat(p), R)
+    return X
+
+
+def ad(T: Array) -> Array:
+    """``ad_T = [[ω̃, 0], [ṽ, ω̃]]`` ``(..., 6, 6, B)`` of a twist ``T = (ω, v)`` ``(..., 6, B)``: the matrix of
+    :func:`bracket`; ``ad_Tᵀ`` that of :func:`bracket_dual`."""
+    X = np.zeros(T.shape[:-2] + (6, 6, T.shape[-1]), dtype=T.dtype)
+    W = hat(T[..., :3, :])
+    X[..., :3, :3, :] = W
+    X[..., 3:, 3:, :] = W
+    X[..., 3:, :3, :] = hat(T[..., 3:, :])
+    return X
 
 
 def solve_spd(A: Array, b: Array) -> tuple[Array, Array]:

@@ -11,7 +11,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from liescrew.lie import inertia, se3
+from liescrew.lie import inertia, se3, so3, soa
 from liescrew.lie.so3 import quaternion_rotation  # also read from here by liescrew.multibody.floating
 
 Array = NDArray[np.float64]
@@ -123,18 +123,16 @@ def _mass_data(I: Array) -> tuple[Array, Array, Array, Array, Array]:
     decomposition of the rotational inertia about the centre of mass — ``None`` for an object array (a model whose
     parameters are symbols, :mod:`liescrew.tools.symbolic`): :func:`_world_inertia` then moves ``J`` by its parallel
     axes, which is polynomial in the parameters."""
-    from liescrew.lie import so3
-
-    m = I[..., 5, 5].copy()
-    h = so3.vee(I[..., :3, 3:])  # m c in the body frame
+    m, h, J = (x[..., 0] for x in soa.inertia_parts(I[..., None]))  # m (..., 1), h = m c in the body frame
+    m = m[..., 0].copy()
     if I.dtype == object:  # symbols: no eigen-decomposition (the world inertia is moved by the parallel axes)
         m_inv = np.array([0.0 if _is_zero(x) else 1.0 / x for x in m.reshape(-1)], dtype=object).reshape(m.shape)
         return m, m_inv, h, None, None
-    c = h / np.where(m > 0.0, m, 1.0)[..., None]
-    C = so3.hat(c)
-    Jc = I[..., :3, :3] + m[..., None, None] * (C @ C)  # J_c = J_o + m c̃ c̃ (J_o for a massless body)
+    Jc = soa.inertia_at_com(m[..., None, None], h[..., None], J[..., None])[1][..., 0]  # J_c = J_o + m c̃ c̃
     if Jc.size:
         lam, U = np.linalg.eigh(0.5 * (Jc + np.swapaxes(Jc, -1, -2)))
+        big = np.take_along_axis(U, np.argmax(np.abs(U), axis=-2)[..., None, :], axis=-2)  # each axis' largest entry
+        U = U * np.where(big < 0.0, -1.0, 1.0)  # made positive: the axes' signs do not hang on rounding
     else:
         lam, U = np.zeros(Jc.shape[:-1]), np.zeros(Jc.shape)
     m_inv = np.where(m > 0.0, 1.0 / np.where(m > 0.0, m, 1.0), 0.0)
@@ -147,8 +145,6 @@ def _is_zero(x) -> bool:
 
 
 def joint_constants(robot) -> JointConstants:
-    from liescrew.lie import so3
-
     n = robot.dof
     prismatic = np.array([t == "prismatic" for t in robot.joint_types], dtype=bool)
     R0 = robot.origin[:, :3, :3]
@@ -225,55 +221,38 @@ def base_acceleration(robot, qb: Array, ab: Array) -> Array:
 def _world_inertia(R: Array, p: Array, m: Array, m_inv: Array, h_body: Array, lam: Array | None, U: Array | None,
                    J_body: Array):
     """A body's ``h = m c`` and ``J`` about the world origin from its pose ``(R, p)`` (``(..., 3, 3, B)``,
-    ``(..., 3, B)``): ``h = R h_body + m p``, ``J = R J_c Rᵀ + m (|c|² 1 − c cᵀ)``, ``R J_c Rᵀ = Σ_k λ_k (R u_k)(R u_k)ᵀ``.
-    Without the eigen-decomposition (``lam`` ``None``: symbols), the parallel-axis move of the body's own
-    ``(m, h_body, J_body)`` (:func:`liescrew.lie.soa.inertia_to_parent`), polynomial in them."""
-    from liescrew.lie.soa import diagonal, dot, inertia_to_parent
-
+    ``(..., 3, B)``), by the parallel-axis move :func:`liescrew.lie.soa.inertia_to_parent`: ``h = R h_body + m p``
+    and ``J = R J_c Rᵀ − m c̃ c̃`` with ``c = h / m`` the centre of mass in world axes, ``R J_c Rᵀ = (R U) Λ (R U)ᵀ``
+    (``J_c = U Λ Uᵀ``) and ``m c̃ c̃ = s̃ s̃``, ``s = h / √m``: the move of the unit-mass ``(1, 0, Λ)`` by ``(R U, s)``,
+    which costs fewer operations than the move of ``(m, h_body, J_body)`` itself. That one is taken without the
+    eigen-decomposition (``lam`` ``None``: symbols), polynomial in them."""
     if lam is None:
-        lead = R.shape[:-3]
-        B = R.shape[-1]
-        hb = np.broadcast_to(np.asarray(h_body)[..., None], lead + (3, B))
-        Jb = np.broadcast_to(np.asarray(J_body)[..., None], lead + (3, 3, B))
-        m = np.broadcast_to(m, lead + (1, 1))
-        if not lead:
-            return inertia_to_parent(R, p, m[0], hb, Jb)  # m (1,): an array, as the kernels' are
-        hJ = [inertia_to_parent(R[i], p[i], m[i, 0], hb[i], Jb[i]) for i in range(lead[0])]
-        return np.stack([h for h, _ in hJ]), np.stack([J for _, J in hJ])
-    h = np.einsum("...ijb,...j->...ib", R, h_body) + m * p
-    E = np.einsum("...ijb,...jc->...icb", R, U)  # R u_k, the eigen-axes in world axes
-    J = np.einsum("...icb,...jcb->...ijb", E * lam[..., None, :, None], E)
-    hs = h * np.sqrt(m_inv)  # m (|c|² 1 − c cᵀ) = |hs|² 1 − hs hsᵀ with hs = h / √m
-    J -= np.einsum("...ib,...jb->...ijb", hs, hs)
-    diagonal(J)[...] += dot(hs, hs)[..., None, :]
-    return h, J
+        return soa.inertia_to_parent(R, p, m, np.asarray(h_body)[..., None], np.asarray(J_body)[..., None])
+    h, _ = soa.inertia_to_parent(R, p, m, h_body[..., None], None)  # h = R h_body + m p
+    L = np.zeros(lam.shape + (3, 1))
+    L[..., [0, 1, 2], [0, 1, 2], 0] = lam  # Λ = diag λ
+    s = h * np.sqrt(m_inv)  # m c̃ c̃ = s̃ s̃ with s = h / √m
+    return h, soa.inertia_to_parent(soa.matmul(R, U[..., None]), s, 1, 0 * s, L)[1]
 
 
 def base_kinematics(robot, qb: Array, inertia: bool = True) -> BaseKinematics:
     """The free base at ``qb = (p, quaternion wxyz)`` ``(7, B)`` (batch last)."""
-    from liescrew.lie.soa import cross
-
     k = robot.constants.base
     R = quaternion_rotation(qb[3:7])
     p = qb[:3]
-    cols = np.swapaxes(R, 0, 1)  # cols[k] = R e_k
-    S = np.zeros((6, 6) + qb.shape[1:], dtype=qb.dtype)
-    S[:3, :3] = cols  # Ad_{H_b} (e_k, 0) = (R e_k, p × R e_k)
-    S[:3, 3:] = cross(p[None], cols)
-    S[3:, 3:] = cols  # Ad_{H_b} (0, e_k) = (0, R e_k)
+    S = np.swapaxes(soa.adjoint(R, p), 0, 1)  # S[k] = Ad_{H_b} e_k, the columns of Ad_{H_b}
     if not inertia:
-        return BaseKinematics(R, p, S, k.m, np.einsum("ijb,j->ib", R, k.h) + k.m * p, None)
+        return BaseKinematics(R, p, S, k.m, soa.inertia_to_parent(R, p, k.m, k.h[:, None], None)[0], None)
     h, J = _world_inertia(R, p, k.m, k.m_inv, k.h, k.lam, k.U, np.asarray(k.inertia)[:3, :3])
     return BaseKinematics(R, p, S, k.m, h, J)
 
 
 def local(robot, q: Array) -> tuple[Array, Array]:
     """Each joint's pose in its parent body, ``H_i^λ(q) = H_i^λ(0) exp(ŝ_i q_i) = (R, p)``, for ``q`` of shape
-    ``(n, B)``: ``R`` (n, 3, 3, B) by Rodrigues with the constant parts precomputed, ``p`` (n, 3, B)."""
+    ``(n, B)``: ``R`` (n, 3, 3, B) by Rodrigues (:func:`liescrew.lie.soa.rodrigues`) with the constant parts
+    ``R0 â``, ``R0 â²`` precomputed, ``p`` (n, 3, B)."""
     k = robot.constants
-    R = k.K1 * np.sin(q)[:, None, None]
-    R += k.K2 * (1.0 - np.cos(q))[:, None, None]
-    R += k.R0
+    R = soa.rodrigues(k.R0, k.K1, k.K2, np.sin(q), 1.0 - np.cos(q))  # R0 exp(â q): A = sin q, B = 1 − cos q
     if not robot.has_prismatic:
         return R, np.broadcast_to(k.p0, k.p0.shape[:-1] + q.shape[-1:])
     p = k.p0 + k.R0a * (k.prismatic * q[:, None])  # a prismatic joint translates along its axis
@@ -284,8 +263,6 @@ def _compose(robot, q: Array, base: tuple[Array, Array] | None) -> tuple[Array, 
     """The one forward-kinematics recursion, batch last: ``H_i^0 = H_λ^0 H_i^λ(q)`` for the joints' ``q``
     ``(n, B)``, from the root's parent ``base = (R_b, p_b)`` (a free base's pose; ``None``: the fixed world).
     Returns ``R`` (n, 3, 3, B), ``p`` (n, 3, B) and each joint's axis in world axes (n, 3, B)."""
-    from liescrew.lie.soa import matmul
-
     k = robot.constants
     n, B = q.shape
     Rl, pl = local(robot, q)
@@ -298,7 +275,7 @@ def _compose(robot, q: Array, base: tuple[Array, Array] | None) -> tuple[Array, 
             R[i], p[i], axis[i] = Rl[i], pl[i], k.R0a[i]
         else:
             Rp, pp = base if lam < 0 else (R[lam], p[lam])  # the free base is the root's parent
-            R[i] = matmul(Rp, Rl[i])
+            R[i] = soa.matmul(Rp, Rl[i])
             p[i] = pp + np.einsum("ijb,jb->ib", Rp, pl[i])
             axis[i] = np.einsum("ijb,j->ib", Rp, k.R0a[i, :, 0])
     return R, p, axis
@@ -307,8 +284,6 @@ def _compose(robot, q: Array, base: tuple[Array, Array] | None) -> tuple[Array, 
 def world(robot, q: Array, inertia: bool = True) -> WorldKinematics:
     """Forward kinematics for ``q`` of shape ``(nq, B)`` (batch last): ``H_i^0 = H_λ^0 H_i^λ(q)``, the root's
     ``H_λ^0`` being the free base's pose for a floating robot (then ``base`` holds the base's quantities)."""
-    from liescrew.lie.soa import cross
-
     k = robot.constants
     qb, q = split(robot, q)
     base = None if qb is None else base_kinematics(robot, qb, inertia)
@@ -316,14 +291,14 @@ def world(robot, q: Array, inertia: bool = True) -> WorldKinematics:
     # joint twists T_i: revolute (ω, p × ω), a line through the joint origin; prismatic (0, a)
     if robot.has_prismatic:
         rev = 1.0 - k.prismatic
-        S = np.concatenate([axis * rev, cross(p, axis) * rev + axis * k.prismatic], axis=1)
+        S = np.concatenate([axis * rev, soa.cross(p, axis) * rev + axis * k.prismatic], axis=1)
     else:
-        S = np.concatenate([axis, cross(p, axis)], axis=1)
+        S = np.concatenate([axis, soa.cross(p, axis)], axis=1)
     # the bodies' inertias about the world origin, from the rotational inertia J_c at the centre of mass c
     if inertia:
         h, J = _world_inertia(R, p, k.m, k.m_inv, k.h, k.lam, k.U, k.J)
     else:
-        h, J = np.einsum("nijb,nj->nib", R, k.h) + k.m * p, None
+        h, J = soa.inertia_to_parent(R, p, k.m, k.h[..., None], None)  # h = R h_body + m p
     return WorldKinematics(R, p, S, k.m, h, J, base)
 
 
