@@ -2,16 +2,20 @@
 NumPy batch last (``soa``, the kernels'), tracer scalars (``codegen.Sym``: the formulas traced into a program, the
 program's source run on floats) and SymPy expressions (object arrays: the identities hold exactly).
 
-The batch-first ``hat``, ``cross``, ``bracket`` and ``bracket_dual`` are the batch-last formulas with a batch axis
-of 1 (one definition), so each identity below is checked on the formula itself in the four number systems.
-``exp``/``log`` branch on the angle (``np.where``), so they run on NumPy only: their identities are checked batch
-first with leading axes, near the identity, near π and at random.
+Every batch-first function of ``so3``, ``se3`` and ``inertia`` is its batch-last formula in ``soa`` with a batch
+axis of 1 (one definition), so each identity below is checked on the formula itself in the four number systems.
+``exp`` and ``log`` take their coefficients (``sin θ/θ`` …) per number system: safe forms with ``np.where`` and
+series on floats, the exact quotients on symbols. Their identities — ``exp(log H) = H``, ``log(exp T) = T``,
+``Ad_{H1 H2} = Ad_{H1} Ad_{H2}``, ``ad`` as the derivative of ``Ad``, ``exp`` against ``scipy.linalg.expm`` — are
+checked near the identity, near π and at random in each system; SymPy's in exact arithmetic evaluated to 50 digits
+(so to 1e-30, not to a float's rounding). A traced program has no ``atan2``: ``log`` refuses tracer nodes.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+import scipy.linalg
 import sympy as sp
 
 from liescrew import inertia, se3, so3
@@ -198,3 +202,214 @@ def test_the_quaternion_rotation_is_a_rotation(system):
     np.testing.assert_allclose(np.einsum("ijb,kjb->ikb", R, R), np.broadcast_to(np.eye(3)[..., None], R.shape),
                                atol=1e-12)
     np.testing.assert_allclose(np.linalg.det(np.moveaxis(R, -1, 0)), 1.0, atol=1e-12)
+
+
+
+# ------------------------------------------------------------------ the groups, in every number system
+def twists(B: int, kind: str, seed: int = 0) -> np.ndarray:
+    """``(B, 6)``: random (``|ω| < π``), near the identity (``|ω| = 1e-9``) or near π (``|ω| = π − 1e-7``)."""
+    rng = np.random.default_rng(seed)
+    T = rng.normal(size=(B, 6))
+    axis = T[:, :3] / np.linalg.norm(T[:, :3], axis=1, keepdims=True)
+    angle = {"random": rng.uniform(0.1, 3.0, size=(B, 1)), "identity": 1e-9, "pi": np.pi - 1e-7}[kind]
+    T[:, :3] = axis * angle
+    return T
+
+
+def exact(x: np.ndarray) -> np.ndarray:
+    """Floats as the SymPy rationals they are exactly."""
+    return np.array([sp.Rational(float(e)) for e in np.asarray(x).reshape(-1)], dtype=object).reshape(np.shape(x))
+
+
+def digits(x) -> np.ndarray:
+    """SymPy entries evaluated to 50 digits, as exact as the number system is (an mpmath float each)."""
+    return np.array([sp.N(e, 50) for e in np.asarray(x, dtype=object).reshape(-1)], dtype=object).reshape(np.shape(x))
+
+
+def pose(R: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Batch last ``R`` ``(3, 3, B)``, ``p`` ``(3, B)`` -> the top rows ``[R | p]`` ``(3, 4, B)``."""
+    return np.concatenate([R, p[:, None]], axis=1)
+
+
+class Group:
+    """exp, log, Ad, ad of SE(3) in one number system, all batch first ``(B, 6)`` / ``(B, 4, 4)`` / ``(B, 6, 6)``
+    in and out (SymPy: exact inputs, entries evaluated to 50 digits; the others: floats)."""
+
+    def __init__(self, system: str):
+        self.system = system
+        self.tol = 1e-30 if system == "sympy" else 1e-12
+
+    def _last(self, f, *xs):  # xs batch last, f batch last, the result batch last
+        if self.system == "numpy_last":
+            return f(*xs)
+        if self.system == "tracer":
+            return run_traced(f, *xs)
+        return digits(f(*(exact(x) for x in xs)))
+
+    def exp(self, T: np.ndarray) -> np.ndarray:
+        if self.system == "numpy_first":
+            return se3.exp(T)
+        top = np.moveaxis(self._last(lambda t: pose(*soa.se3_exp(t)), T.T), -1, 0)
+        return np.concatenate([top, np.broadcast_to([0, 0, 0, 1], (len(T), 1, 4))], axis=1)
+
+    def log(self, H: np.ndarray) -> np.ndarray:
+        if self.system == "numpy_first":
+            return se3.log(H)
+        return self._last(lambda R, p: soa.se3_log(R, p), np.moveaxis(H[:, :3, :3], 0, -1), H[:, :3, 3].T).T
+
+    def Ad(self, H: np.ndarray) -> np.ndarray:
+        if self.system == "numpy_first":
+            return se3.Ad(H)
+        return np.moveaxis(self._last(soa.adjoint, np.moveaxis(H[:, :3, :3], 0, -1), H[:, :3, 3].T), -1, 0)
+
+    def ad(self, T: np.ndarray) -> np.ndarray:
+        if self.system == "numpy_first":
+            return se3.ad(T)
+        return np.moveaxis(self._last(soa.ad, T.T), -1, 0)
+
+    def close(self, a, b, tol: float | None = None) -> None:
+        err = np.max(np.abs(np.asarray(a, dtype=object) - np.asarray(b, dtype=object)).astype(float))
+        assert err <= (self.tol if tol is None else tol), err
+
+
+KINDS = ("random", "identity", "pi")
+
+
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("system", SYSTEMS)
+def test_exp_is_the_matrix_exponential(system, kind):
+    """``exp(T̂)`` against ``scipy.linalg.expm`` (floats: to rounding; SymPy's 50 digits against expm's float)."""
+    g, T = Group(system), twists(3, kind, seed=1)
+    H = g.exp(T)
+    g.close(H, scipy.linalg.expm(se3.hat(T)), tol=1e-12)
+    if system == "sympy":  # and R is a rotation in exact arithmetic, to 50 digits
+        R = H[:, :3, :3]
+        g.close(np.einsum("bij,bkj->bik", R, R), np.broadcast_to(np.eye(3), R.shape))
+
+
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("system", SYSTEMS)
+def test_log_inverts_exp(system, kind):
+    """``log(exp T) = T`` on the principal branch and ``exp(log H) = H``; a traced program refuses ``log``."""
+    g, T = Group(system), twists(3, kind, seed=2)
+    H = se3.exp(T)
+    if system == "tracer":
+        with pytest.raises(TypeError, match="arctan2 of Sym"):
+            g.log(H)
+        return
+    # near π the angle's rounding in H (~1e-16) moves the translation's V⁻¹ by up to ~1/(π − θ) of it
+    g.close(g.log(H), T, tol={"random": 1e-12, "identity": 1e-12, "pi": 1e-8}[kind])
+    # SymPy's log reads the axis off the skew part alone, exact on an exact rotation; on a rounded H near π that
+    # part is ~1e-7, so the rounding (1e-16) comes back ~1e-9: the exact case is checked below
+    g.close(g.exp(np.asarray(g.log(H), dtype=float)), H, tol=1e-8 if (system, kind) == ("sympy", "pi") else 1e-12)
+    if system == "sympy":  # exactly: exp(log H) = H for an exact H (a rational rotation), to 50 digits
+        quat = {"random": (2, 1, -3, 5), "identity": (1, 10**-9, 2 * 10**-9, -(10**-9)), "pi": (10**-7, 1, -2, 2)}[kind]
+        q = np.array([sp.nsimplify(x) for x in quat], dtype=object)[:, None]
+        R, p = so3.quaternion_rotation(q), exact(np.array([[0.3], [-1.2], [0.7]]))
+        w = soa.se3_log(R, p)
+        R2, p2 = soa.se3_exp(w)
+        g.close(digits(pose(R2, p2)), digits(pose(R, p)))
+
+
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("system", SYSTEMS)
+def test_Ad_of_a_product_is_the_product_of_Ad(system, kind):
+    """``Ad_{H1 H2} = Ad_{H1} Ad_{H2}`` (SymPy: exactly, with the translations symbols)."""
+    if system == "sympy":
+        q1 = np.array([sp.Rational(1, 2), sp.Rational(1, 3), sp.Rational(-2, 3), sp.Rational(1, 5)], dtype=object)
+        q2 = np.array([sp.Rational(1, 10**7), 1, 2, -2], dtype=object) if kind == "pi" else \
+            np.array([1, sp.Rational(1, 10**9), 0, 0], dtype=object) if kind == "identity" else \
+            np.array([sp.Integer(k) for k in (3, -1, 2, 1)], dtype=object)  # SymPy integers: 2 / |q|² exact
+        R1, R2 = so3.quaternion_rotation(q1[:, None]), so3.quaternion_rotation(q2[:, None])
+        p1, p2 = symbols("p", (3, 1)), symbols("r", (3, 1))
+        R12, p12 = soa.matmul(R1, R2), p1 + soa.matvec(R1, p2)  # H1 H2
+        X1, X2 = soa.adjoint(R1, p1)[..., 0], soa.adjoint(R2, p2)[..., 0]
+        assert exactly_zero(soa.adjoint(R12, p12)[..., 0] - X1 @ X2)
+        return
+    g = Group(system)
+    H1, H2 = se3.exp(twists(4, kind, seed=3)), se3.exp(twists(4, kind, seed=4))
+    g.close(g.Ad(H1 @ H2), g.Ad(H1) @ g.Ad(H2))
+    g.close(g.Ad(se3.inv(H1)) @ g.Ad(H1), np.broadcast_to(np.eye(6), (4, 6, 6)))
+
+
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("system", SYSTEMS)
+def test_ad_is_the_derivative_of_Ad_of_exp(system, kind):
+    """``d/dt Ad_{H exp(t X)} = Ad_{H exp(t X)} ad_X``: at ``t = 0`` (``H`` near the identity, near π or random) by
+    central differences of the system's own ``exp`` and ``Ad``; SymPy exactly (``d/dt`` by SymPy) at ``t = 1/3``."""
+    g = Group(system)
+    X = twists(3, "random", seed=5)
+    if system == "sympy":
+        t = sp.Symbol("t", positive=True)
+        Xe = exact(X[:1]).T  # one configuration, (6, 1)
+        Xt = soa.adjoint(*soa.se3_exp(Xe * t))[..., 0]  # Ad_{exp(t X)} as expressions in t
+        d = np.vectorize(lambda e: sp.diff(e, t).subs(t, sp.Rational(1, 3)), otypes=[object])(Xt)
+        want = soa.adjoint(*soa.se3_exp(Xe / 3))[..., 0] @ soa.ad(Xe)[..., 0]
+        g.close(digits(d), digits(want))
+        return
+    H, h = se3.exp(twists(3, kind, seed=6)), 1e-6
+    d = (g.Ad(H @ g.exp(h * X)) - g.Ad(H @ g.exp(-h * X))) / (2 * h)
+    g.close(d, g.Ad(H) @ g.ad(X), tol=1e-8)
+    # and ad_X S is the bracket, in the same system
+    S = twists(3, "random", seed=7)
+    g.close(np.einsum("bij,bj->bi", g.ad(X), S), se3.bracket(X, S), tol=1e-12)
+
+
+# ------------------------------------------------------------------ the inertia's parallel-axis move and ten numbers
+def bodies(B: int, seed: int = 8) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``B`` bodies: masses ``(B,)``, centres of mass ``(B, 3)``, rotational inertias there ``(B, 3, 3)``, rotations
+    ``(B, 3, 3)``."""
+    rng = np.random.default_rng(seed)
+    U = so3.exp(rng.normal(size=(B, 3)))
+    Jc = np.einsum("bij,bj,bkj->bik", U, rng.uniform(0.1, 1.0, size=(B, 3)), U)
+    return rng.uniform(0.5, 3.0, size=B), rng.normal(size=(B, 3)), Jc, so3.exp(rng.normal(size=(B, 3)))
+
+
+@pytest.mark.parametrize("system", SYSTEMS)
+def test_the_parallel_axis_move_and_the_ten_numbers_round_trip(system):
+    """``inertia_at_com(inertia_from_com(m, c, J_c)) = (c, J_c)`` (the move there and back), the moved ``J`` is
+    ``R J_c Rᵀ − m c̃ c̃``, and the ten numbers ``(m, h, J)`` -> ``π`` -> ``(m, h, J)`` give back the 6x6."""
+    m, c, Jc, R = bodies(4)
+    if system == "sympy":
+        mm, cc, JJ = sp.Symbol("m", positive=True), symbols("c", (3, 1)), symbols("J", (3, 3))
+        JJ = ((JJ + JJ.T) / 2)[..., None]
+        h, J = soa.inertia_from_com(mm, cc, JJ)
+        c2, J2 = soa.inertia_at_com(mm, h, J)
+        assert exactly_zero(c2 - cc) and exactly_zero(J2 - JJ)
+        C = soa.hat(cc)[..., 0]
+        assert exactly_zero(J[..., 0] - (JJ[..., 0] - mm * (C @ C)))
+        I = soa.inertia_matrix(mm, h, J)
+        m3, h3, J3 = soa.parameters_inertia(soa.inertia_parameters(*soa.inertia_parts(I)))
+        assert exactly_zero(soa.inertia_matrix(m3, h3, J3) - I)
+        return
+    if system == "numpy_first":
+        I = inertia.spatial(m, c, Jc, R)
+        m2, c2, J2 = inertia.at_com(I)
+        np.testing.assert_allclose(m2, m, atol=1e-14)
+        np.testing.assert_allclose(c2, c, atol=1e-13)
+        np.testing.assert_allclose(J2, R @ Jc @ np.swapaxes(R, -1, -2), atol=1e-13)
+        np.testing.assert_allclose(inertia.inertia_of(inertia.parameters_of(I)), I, atol=1e-14)
+        assert inertia.parameters_of(I.reshape(2, 2, 6, 6)).shape == (2, 2, 10)  # leading axes kept
+        np.testing.assert_allclose(inertia.com_of(I), c, atol=1e-13)
+        return
+    last = lambda x: np.moveaxis(x, 0, -1)  # noqa: E731
+    mm, cc, JJ, RR = m[None], c.T, last(Jc), last(R)
+
+    def there_and_back(m_, c_, J_, R_):  # (m, c, J_c, R) -> (c, R J_c Rᵀ, the 6x6 from the ten numbers − the 6x6)
+        h, J = soa.inertia_from_com(m_, c_, J_, R_)
+        c2, J2 = soa.inertia_at_com(m_, h, J)
+        I = soa.inertia_matrix(m_, h, J)
+        I2 = soa.inertia_matrix(*soa.parameters_inertia(soa.inertia_parameters(m_, h, J)))
+        return np.concatenate([c2, J2.reshape(9, -1), (I2 - I).reshape(36, -1)])
+
+    out = there_and_back(mm, cc, JJ, RR) if system == "numpy_last" else run_traced(there_and_back, mm, cc, JJ, RR)
+    np.testing.assert_allclose(out[:3], cc, atol=1e-13)
+    np.testing.assert_allclose(out[3:12].reshape(3, 3, -1), last(R @ Jc @ np.swapaxes(R, -1, -2)), atol=1e-13)
+    np.testing.assert_allclose(out[12:], 0.0, atol=1e-15)
+
+
+def test_a_massless_body_has_its_centre_at_the_origin():
+    I = inertia.spatial(np.zeros(2), np.zeros((2, 3)), np.eye(3) * 0.1)
+    m, c, Jc = inertia.at_com(I)
+    assert np.all(m == 0) and np.all(c == 0)
+    np.testing.assert_allclose(Jc, np.broadcast_to(np.eye(3) * 0.1, (2, 3, 3)))

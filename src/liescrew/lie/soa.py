@@ -239,10 +239,13 @@ def _fn(name: str, *xs):
             out[k] = method()
         elif all(isinstance(v, (int, float, np.number)) for v in e):
             out[k] = getattr(math, "atan2" if name == "arctan2" else name)(*map(float, e))
-        else:
-            import sympy  # an entry that is neither a float nor a tracer node: a SymPy expression
+        elif all(isinstance(v, (int, float, np.number)) or type(v).__module__.startswith("sympy") for v in e):
+            import sympy  # SymPy expressions
 
             out[k] = getattr(sympy, "atan2" if name == "arctan2" else name)(*e)
+        else:
+            raise TypeError(f"{name} of {', '.join(type(v).__name__ for v in e)}: not an operation of this number "
+                            "system (a traced program has +, −, ·, /, sin, cos, sqrt)")
     return out
 
 
@@ -260,12 +263,13 @@ def exp_coefficients(t2: Array) -> tuple[Array, Array, Array]:
 
     Floats: exact to rounding at every angle — ``B`` as ``½ (sin(θ/2)/(θ/2))²`` (no cancellation), ``A`` and the
     half-angle quotient by their series below 1e-4 rad, ``C`` by its series below 0.5 rad. Symbols: the quotients
-    themselves (exact, undefined at ``θ = 0`` exactly; a traced program evaluated near 0 loses ``C``'s digits).
+    themselves, ``B`` as ``2 sin²(θ/2)/θ²`` (exact; undefined at ``θ = 0`` exactly; a traced program evaluated near
+    0 loses ``C``'s digits, which there weigh ``θ²``).
     """
     if _symbolic(t2):
         t = _fn("sqrt", t2)
-        s = _fn("sin", t)
-        return s / t, (1 - _fn("cos", t)) / t2, (t - s) / (t2 * t)
+        s, half = _fn("sin", t), _fn("sin", t / 2)
+        return s / t, 2 * half * half / t2, (t - s) / (t2 * t)  # 1 − cos θ = 2 sin²(θ/2): no cancellation
     theta = np.sqrt(t2)
     small = theta < _SMALL
     ts = np.where(small, 1.0, theta)
