@@ -159,3 +159,26 @@ def test_spatial_inertia_is_ad_transform_of_principal_inertia():
     I_pin = pin.Inertia(m, c, R @ J @ R.T).matrix()
     P = np.block([[np.zeros((3, 3)), np.eye(3)], [np.eye(3), np.zeros((3, 3))]])
     np.testing.assert_allclose(Ii, P @ I_pin @ P, atol=1e-14)
+
+
+def test_ten_parameters_and_the_centre_of_mass_form_match_pinocchio():
+    """``inertia.parameters_of`` is Pinocchio's ``toDynamicParameters`` (same order), ``inertia_of`` its inverse,
+    and ``inertia.at_com`` gives back Pinocchio's mass, lever and rotational inertia about the centre of mass."""
+    rng = np.random.default_rng(13)
+    P = np.block([[np.zeros((3, 3)), np.eye(3)], [np.eye(3), np.zeros((3, 3))]])
+    Is, pis, coms = [], [], []
+    for _ in range(5):
+        R = so3.exp(rng.normal(size=3))
+        Jc = R @ np.diag(rng.uniform(0.05, 0.5, size=3)) @ R.T
+        I_pin = pin.Inertia(rng.uniform(0.5, 3.0), rng.normal(size=3), Jc)
+        Is.append(P @ I_pin.matrix() @ P)
+        pis.append(I_pin.toDynamicParameters())
+        coms.append((I_pin.mass, I_pin.lever, I_pin.inertia))
+    I = np.array(Is)
+    np.testing.assert_allclose(inertia.parameters_of(I), np.array(pis), atol=1e-13)
+    np.testing.assert_allclose(inertia.inertia_of(np.array(pis)), I, atol=1e-13)
+    m, c, Jc = inertia.at_com(I)
+    np.testing.assert_allclose(m, [x[0] for x in coms], atol=1e-14)
+    np.testing.assert_allclose(c, np.array([x[1] for x in coms]), atol=1e-13)
+    np.testing.assert_allclose(Jc, np.array([x[2] for x in coms]), atol=1e-13)
+    np.testing.assert_allclose(inertia.spatial(m, c, Jc), I, atol=1e-13)
