@@ -32,11 +32,15 @@ def spatial(mass: ArrayLike, com: ArrayLike, rot_inertia: ArrayLike, rotation: A
         ``(..., 6, 6)``: ``[[J_c − m c̃ c̃, m c̃], [m c̃ᵀ, m 1]]`` with ``J_c = R J Rᵀ`` — the same as
         ``Ad_{H_i^k}ᵀ diag(J, m 1) Ad_{H_i^k}`` for ``H_k^i = (R, c)`` (see :func:`transform`).
     """
-    m = so3.as_array(mass, (), "inertia.spatial: mass")[..., None, None]  # (..., 1, 1): against (..., 3, B)
-    c = so3.as_array(com, (3,), "inertia.spatial: com")[..., None]
-    J = so3.as_array(rot_inertia, (3, 3), "inertia.spatial: rot_inertia")[..., None]
-    R = None if rotation is None else so3.as_array(rotation, (3, 3), "inertia.spatial: rotation")[..., None]
-    return soa.inertia_matrix(m, *soa.inertia_from_com(m, c, J, R))[..., 0]
+    m = so3.as_array(mass, (), "inertia.spatial: mass")
+    c = so3.as_array(com, (3,), "inertia.spatial: com")
+    J = so3.as_array(rot_inertia, (3, 3), "inertia.spatial: rot_inertia")
+    if rotation is None:
+        return so3.batch_last(lambda m, c, J: soa.inertia_matrix(m[None], *soa.inertia_from_com(m[None], c, J)),
+                              [m, c, J], (0, 1, 2))
+    R = so3.as_array(rotation, (3, 3), "inertia.spatial: rotation")
+    return so3.batch_last(lambda m, c, J, R: soa.inertia_matrix(m[None], *soa.inertia_from_com(m[None], c, J, R)),
+                          [m, c, J, R], (0, 1, 2, 2))
 
 
 def transform(I: ArrayLike, H: ArrayLike) -> Array:
@@ -55,15 +59,17 @@ def mass_of(I: ArrayLike) -> Array:
 
 def first_moment_of(I: ArrayLike) -> Array:
     """``(..., 6, 6) -> (..., 3)``: the first moment ``h = m c`` (the upper-right block is ``h̃``)."""
-    return soa.inertia_parts(so3.as_array(I, (6, 6), "inertia.first_moment_of: I")[..., None])[1][..., 0]
+    return so3.batch_last(lambda I: soa.inertia_parts(I)[1], [so3.as_array(I, (6, 6), "inertia.first_moment_of: I")], (2,))
 
 
 def at_com(I: ArrayLike) -> tuple[Array, Array, Array]:
     """``(..., 6, 6) -> (m (...,), c (..., 3), J_c (..., 3, 3))``: mass, centre of mass and rotational inertia about
     it, ``J_c = J + m c̃ c̃`` — the inverse of :func:`spatial` (a massless body: ``c = 0``, ``J_c = J``)."""
-    m, h, J = soa.inertia_parts(so3.as_array(I, (6, 6), "inertia.at_com: I")[..., None])
-    c, Jc = soa.inertia_at_com(m, h, J)
-    return m[..., 0, 0], c[..., 0], Jc[..., 0]
+    def parts(I: Array) -> tuple[Array, Array, Array]:
+        m, h, J = soa.inertia_parts(I)
+        return (m[0], *soa.inertia_at_com(m, h, J))
+
+    return so3.batch_last(parts, [so3.as_array(I, (6, 6), "inertia.at_com: I")], (2,))
 
 
 def com_of(I: ArrayLike) -> Array:
@@ -73,11 +79,11 @@ def com_of(I: ArrayLike) -> Array:
 
 def parameters_of(I: ArrayLike) -> Array:
     """``(..., 6, 6) -> (..., 10)``: ``(m, h, J_xx, J_xy, J_yy, J_xz, J_yz, J_zz)`` of ``[[J, h̃], [h̃ᵀ, m 1]]``."""
-    I = so3.as_array(I, (6, 6), "inertia.parameters_of: I")[..., None]
-    return soa.inertia_parameters(*soa.inertia_parts(I))[..., 0]
+    I = so3.as_array(I, (6, 6), "inertia.parameters_of: I")
+    return so3.batch_last(lambda I: soa.inertia_parameters(*soa.inertia_parts(I)), [I], (2,))
 
 
 def inertia_of(pi: ArrayLike) -> Array:
     """``(..., 10) -> (..., 6, 6)``, the inverse of :func:`parameters_of` (``J`` symmetric)."""
-    pi = so3.as_array(pi, (10,), "inertia.inertia_of: pi")[..., None]
-    return soa.inertia_matrix(*soa.parameters_inertia(pi))[..., 0]
+    pi = so3.as_array(pi, (10,), "inertia.inertia_of: pi")
+    return so3.batch_last(lambda pi: soa.inertia_matrix(*soa.parameters_inertia(pi)), [pi], (1,))

@@ -44,8 +44,7 @@ def vee(X: ArrayLike) -> Array:
 def exp(T: ArrayLike) -> Array:
     """``(..., 6) -> (..., 4, 4)``: ``exp(T̂) = [[exp(ω̃), V v], [0, 1]]`` with ``V = 1 + B ω̃ + C ω̃²``
     (:func:`liescrew.lie.soa.se3_exp`)."""
-    R, p = soa.se3_exp(so3.as_array(T, (6,), "se3.exp: T")[..., None])
-    return from_rp(R[..., 0], p[..., 0])
+    return from_rp(*so3.batch_last(soa.se3_exp, [so3.as_array(T, (6,), "se3.exp: T")], (1,)))
 
 
 def log(H: ArrayLike) -> Array:
@@ -54,15 +53,14 @@ def log(H: ArrayLike) -> Array:
     ``v = V⁻¹ p`` with ``V⁻¹ = 1 − ½ ω̃ + D ω̃²``, ``D = (1 − A / (2B)) / θ²`` (its series below 0.5 rad;
     :func:`liescrew.lie.soa.se3_log`).
     """
-    H = so3.as_array(H, (4, 4), "se3.log: H")[..., None]
-    return soa.se3_log(H[..., :3, :3, :], H[..., :3, 3, :])[..., 0]
+    H = so3.as_array(H, (4, 4), "se3.log: H")
+    return so3.batch_last(soa.se3_log, [H[..., :3, :3], H[..., :3, 3]], (2, 1))
 
 
 def inv(H: ArrayLike) -> Array:
     """``(..., 4, 4) -> (..., 4, 4)``: ``H⁻¹ = [[Rᵀ, −Rᵀ p], [0, 1]]`` (so ``H_i^j = inv(H_j^i)``)."""
-    H = so3.as_array(H, (4, 4), "se3.inv: H")[..., None]
-    Rt, p = soa.inverse(H[..., :3, :3, :], H[..., :3, 3, :])
-    return from_rp(Rt[..., 0], p[..., 0])
+    H = so3.as_array(H, (4, 4), "se3.inv: H")
+    return from_rp(*so3.batch_last(soa.inverse, [H[..., :3, :3], H[..., :3, 3]], (2, 1)))
 
 
 def compose(A: ArrayLike, B: ArrayLike) -> Array:
@@ -78,20 +76,20 @@ def act(H: ArrayLike, p: ArrayLike) -> Array:
 
 def Ad(H: ArrayLike) -> Array:
     """``(..., 4, 4) -> (..., 6, 6)``: ``Ad_H = [[R, 0], [p̃ R, R]]`` (twists ``(ω, v)``)."""
-    H = so3.as_array(H, (4, 4), "se3.Ad: H")[..., None]
-    return soa.adjoint(H[..., :3, :3, :], H[..., :3, 3, :])[..., 0]  # one definition, batch last
+    H = so3.as_array(H, (4, 4), "se3.Ad: H")
+    return so3.batch_last(soa.adjoint, [H[..., :3, :3], H[..., :3, 3]], (2, 1))  # one definition, batch last
 
 
 def ad(T: ArrayLike) -> Array:
     """``(..., 6) -> (..., 6, 6)``: ``ad_T = [[ω̃, 0], [ṽ, ω̃]]``, the Lie bracket ``ad_T S = [T, S]``."""
-    return soa.ad(so3.as_array(T, (6,), "se3.ad: T")[..., None])[..., 0]
+    return so3.batch_last(soa.ad, [so3.as_array(T, (6,), "se3.ad: T")], (1,))
 
 
 def bracket(T: ArrayLike, S: ArrayLike) -> Array:
     """``(..., 6), (..., 6) -> (..., 6)``: ``ad_T S = (ω × ω', ω × v' + v × ω')`` without forming 6x6."""
     T = so3.as_array(T, (6,), "se3.bracket: T")
     S = so3.as_array(S, (6,), "se3.bracket: S")
-    return soa.bracket(T[..., None], S[..., None])[..., 0]  # one definition, batch last
+    return so3.batch_last(soa.bracket, [T, S], (1, 1))  # one definition, batch last
 
 
 def bracket_dual(T: ArrayLike, W: ArrayLike) -> Array:
@@ -99,4 +97,4 @@ def bracket_dual(T: ArrayLike, W: ArrayLike) -> Array:
     ``(−ω × m − v × f, −ω × f)`` (so that ``(ad_Tᵀ W)·S = W·(ad_T S)``)."""
     T = so3.as_array(T, (6,), "se3.bracket_dual: T")
     W = so3.as_array(W, (6,), "se3.bracket_dual: W")
-    return soa.bracket_dual(T[..., None], W[..., None])[..., 0]
+    return so3.batch_last(soa.bracket_dual, [T, W], (1, 1))

@@ -6,10 +6,12 @@ near pi are handled with ``np.where`` and safe denominators, so nothing divides 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from liescrew.lie import soa  # the component formulas, batch last: the batch-first functions here add a batch axis of 1
+from liescrew.lie import soa  # the component formulas, batch last: the functions here call them (batch_last)
 
 Array = NDArray[np.float64]
 
@@ -24,24 +26,50 @@ def as_array(x: ArrayLike, tail: tuple[int, ...], where: str) -> Array:
     return a
 
 
+def batch_last(f, args: list[Array], tails: tuple[int, ...]):
+    """``f`` (a formula of :mod:`~liescrew.lie.soa`, batch last) on batch-first ``args``: argument ``k`` ends in
+    ``tails[k]`` component axes; their leading axes broadcast and are flattened into one batch axis ``N`` moved
+    last (contiguous rows, as the kernels'), and each result ``(..., N)`` is given back as ``(*leading, ...)``."""
+    leads = [a.shape[: a.ndim - t] for a, t in zip(args, tails)]
+    lead = leads[0] if all(x == leads[0] for x in leads) else np.broadcast_shapes(*leads)
+    n = math.prod(lead)
+    xs = []
+    for a, t, own in zip(args, tails, leads):
+        tail = a.shape[a.ndim - t:]
+        if n == 1:  # one configuration: a trailing axis of 1 (a view)
+            xs.append(a.reshape(tail + (1,)))
+            continue
+        a = a if own == lead else np.broadcast_to(a, lead + tail)
+        xs.append(np.ascontiguousarray(a.reshape((n,) + tail).transpose(tuple(range(1, t + 1)) + (0,))))
+    out = f(*xs)
+
+    def back(y: Array) -> Array:
+        if n == 1:
+            return y.reshape(lead + y.shape[:-1])
+        k = y.ndim - 1
+        return y.transpose((k,) + tuple(range(k))).reshape(lead + y.shape[:-1])
+
+    return tuple(back(y) for y in out) if isinstance(out, tuple) else back(out)
+
+
 _SMALL, _SERIES, _C_SERIES = soa._SMALL, soa._SERIES, soa._C_SERIES  # the coefficients' branches (read by codegen.jax)
 
 
 def hat(w: ArrayLike) -> Array:
     """``(..., 3) -> (..., 3, 3)``: the skew matrix ``w̃`` with ``w̃ y = w × y``."""
-    return soa.hat(as_array(w, (3,), "so3.hat: w")[..., None])[..., 0]  # one definition, batch last
+    return batch_last(soa.hat, [as_array(w, (3,), "so3.hat: w")], (1,))  # one definition, batch last
 
 
 def cross(a: ArrayLike, b: ArrayLike) -> Array:
     """``(..., 3), (..., 3) -> (..., 3)``: ``a × b`` (component-wise: ``np.cross`` is slow on small arrays)."""
     a = as_array(a, (3,), "so3.cross: a")
     b = as_array(b, (3,), "so3.cross: b")
-    return soa.cross(a[..., None], b[..., None])[..., 0]
+    return batch_last(soa.cross, [a, b], (1, 1))
 
 
 def vee(W: ArrayLike) -> Array:
     """``(..., 3, 3) -> (..., 3)``: inverse of :func:`hat` (of the skew part of ``W``)."""
-    return soa.vee(as_array(W, (3, 3), "so3.vee: W")[..., None])[..., 0]
+    return batch_last(soa.vee, [as_array(W, (3, 3), "so3.vee: W")], (2,))
 
 
 def exp_coefficients(theta: Array, t2: Array) -> tuple[Array, Array, Array]:
@@ -52,7 +80,7 @@ def exp_coefficients(theta: Array, t2: Array) -> tuple[Array, Array, Array]:
 
 def exp(w: ArrayLike) -> Array:
     """``(..., 3) -> (..., 3, 3)``: Rodrigues' formula ``R = 1 + A w̃ + B w̃²`` (:func:`liescrew.lie.soa.so3_exp`)."""
-    return soa.so3_exp(as_array(w, (3,), "so3.exp: w")[..., None])[..., 0]
+    return batch_last(soa.so3_exp, [as_array(w, (3,), "so3.exp: w")], (1,))
 
 
 def log(R: ArrayLike) -> Array:
@@ -63,7 +91,7 @@ def log(R: ArrayLike) -> Array:
     part ``(R + Rᵀ)/2 = cos θ 1 + (1 − cos θ) a aᵀ`` (its largest column), with the sign of the skew part
     (:func:`liescrew.lie.soa.so3_log`).
     """
-    return soa.so3_log(as_array(R, (3, 3), "so3.log: R")[..., None])[..., 0]
+    return batch_last(soa.so3_log, [as_array(R, (3, 3), "so3.log: R")], (2,))
 
 
 def quaternion_rotation(quat: Array) -> Array:
