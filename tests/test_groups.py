@@ -103,6 +103,13 @@ def test_batches_keep_their_axes():
         np.testing.assert_allclose(H[idx], se3.exp(T[idx]))
     one = se3.exp(T[0, 0, :1])  # a batch of one stays a batch of one
     assert one.shape == (1, 4, 4)
+    # arguments' leading axes broadcast against each other (one twist against a batch)
+    S = random_twists((4,), seed=1)
+    np.testing.assert_allclose(se3.bracket(T, S), se3.bracket(T, np.broadcast_to(S, T.shape)))
+    assert se3.bracket(T[0, 0, 0], S).shape == (4, 6) and so3.cross(T[..., :3], S[0, :3]).shape == (2, 3, 4, 3)
+    np.testing.assert_allclose(so3.cross(T[..., :3], S[0, :3]), np.cross(T[..., :3], S[0, :3]), atol=1e-14)
+    I = inertia.spatial(np.ones(4), S[:, :3], np.eye(3))  # masses (4,) with one rotational inertia
+    assert I.shape == (4, 6, 6) and inertia.spatial(1.0, np.zeros(3), np.eye(3)).shape == (6, 6)
 
 
 def test_adjoint_identities():

@@ -22,6 +22,7 @@ system: safe forms with ``np.where`` and series on floats, the exact quotients o
 from __future__ import annotations
 
 import math
+from typing import cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -171,7 +172,8 @@ def inertia_from_com(m, c: Array, J_c: Array, R: Array | None = None) -> tuple[A
     with rotational inertia ``J_c`` ``(..., 3, 3, B)`` there, in the axes ``R`` ``(..., 3, 3, B)`` (``None``: the
     frame's own): ``h = m c``, ``J = R J_c Rᵀ − m c̃ c̃`` (:func:`inertia_to_parent` of the frame at the centre of
     mass)."""
-    return inertia_to_parent(eye(c) if R is None else R, c, m, 0 * c, J_c)
+    h, J = inertia_to_parent(eye(c) if R is None else R, c, m, 0 * c, J_c)
+    return h, cast(Array, J)
 
 
 def inertia_at_com(m, h: Array, J: Array) -> tuple[Array, Array]:
@@ -183,7 +185,7 @@ def inertia_at_com(m, h: Array, J: Array) -> tuple[Array, Array]:
     else:
         m = np.asarray(m, dtype=float)
         c = np.where(m > 0.0, h / np.where(m > 0.0, m, 1.0), 0.0)
-    return c, inertia_to_parent(eye(h), -c, m, h, J)[1]
+    return c, cast(Array, inertia_to_parent(eye(h), -c, m, h, J)[1])
 
 
 def inertia_parts(I: Array) -> tuple[Array, Array, Array]:
