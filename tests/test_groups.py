@@ -103,6 +103,13 @@ def test_batches_keep_their_axes():
         np.testing.assert_allclose(H[idx], se3.exp(T[idx]))
     one = se3.exp(T[0, 0, :1])  # a batch of one stays a batch of one
     assert one.shape == (1, 4, 4)
+    # arguments' leading axes broadcast against each other (one twist against a batch)
+    S = random_twists((4,), seed=1)
+    np.testing.assert_allclose(se3.bracket(T, S), se3.bracket(T, np.broadcast_to(S, T.shape)))
+    assert se3.bracket(T[0, 0, 0], S).shape == (4, 6) and so3.cross(T[..., :3], S[0, :3]).shape == (2, 3, 4, 3)
+    np.testing.assert_allclose(so3.cross(T[..., :3], S[0, :3]), np.cross(T[..., :3], S[0, :3]), atol=1e-14)
+    I = inertia.spatial(np.ones(4), S[:, :3], np.eye(3))  # masses (4,) with one rotational inertia
+    assert I.shape == (4, 6, 6) and inertia.spatial(1.0, np.zeros(3), np.eye(3)).shape == (6, 6)
 
 
 def test_adjoint_identities():
@@ -159,3 +166,26 @@ def test_spatial_inertia_is_ad_transform_of_principal_inertia():
     I_pin = pin.Inertia(m, c, R @ J @ R.T).matrix()
     P = np.block([[np.zeros((3, 3)), np.eye(3)], [np.eye(3), np.zeros((3, 3))]])
     np.testing.assert_allclose(Ii, P @ I_pin @ P, atol=1e-14)
+
+
+def test_ten_parameters_and_the_centre_of_mass_form_match_pinocchio():
+    """``inertia.parameters_of`` is Pinocchio's ``toDynamicParameters`` (same order), ``inertia_of`` its inverse,
+    and ``inertia.at_com`` gives back Pinocchio's mass, lever and rotational inertia about the centre of mass."""
+    rng = np.random.default_rng(13)
+    P = np.block([[np.zeros((3, 3)), np.eye(3)], [np.eye(3), np.zeros((3, 3))]])
+    Is, pis, coms = [], [], []
+    for _ in range(5):
+        R = so3.exp(rng.normal(size=3))
+        Jc = R @ np.diag(rng.uniform(0.05, 0.5, size=3)) @ R.T
+        I_pin = pin.Inertia(rng.uniform(0.5, 3.0), rng.normal(size=3), Jc)
+        Is.append(P @ I_pin.matrix() @ P)
+        pis.append(I_pin.toDynamicParameters())
+        coms.append((I_pin.mass, I_pin.lever, I_pin.inertia))
+    I = np.array(Is)
+    np.testing.assert_allclose(inertia.parameters_of(I), np.array(pis), atol=1e-13)
+    np.testing.assert_allclose(inertia.inertia_of(np.array(pis)), I, atol=1e-13)
+    m, c, Jc = inertia.at_com(I)
+    np.testing.assert_allclose(m, [x[0] for x in coms], atol=1e-14)
+    np.testing.assert_allclose(c, np.array([x[1] for x in coms]), atol=1e-13)
+    np.testing.assert_allclose(Jc, np.array([x[2] for x in coms]), atol=1e-13)
+    np.testing.assert_allclose(inertia.spatial(m, c, Jc), I, atol=1e-13)

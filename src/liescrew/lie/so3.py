@@ -6,10 +6,12 @@ near pi are handled with ``np.where`` and safe denominators, so nothing divides 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from liescrew.lie import soa  # the component formulas, batch last: the batch-first functions here add a batch axis of 1
+from liescrew.lie import soa  # the component formulas, batch last: the functions here call them (batch_last)
 
 Array = NDArray[np.float64]
 
@@ -24,64 +26,61 @@ def as_array(x: ArrayLike, tail: tuple[int, ...], where: str) -> Array:
     return a
 
 
-_SMALL = 1e-4  # below this angle the Taylor series (to the term shown) are exact to rounding
+def batch_last(f, args: list[Array], tails: tuple[int, ...]):
+    """``f`` (a formula of :mod:`~liescrew.lie.soa`, batch last) on batch-first ``args``: argument ``k`` ends in
+    ``tails[k]`` component axes; their leading axes broadcast and are flattened into one batch axis ``N`` moved
+    last (contiguous rows, as the kernels'), and each result ``(..., N)`` is given back as ``(*leading, ...)``."""
+    leads = [a.shape[: a.ndim - t] for a, t in zip(args, tails)]
+    lead = leads[0] if all(x == leads[0] for x in leads) else np.broadcast_shapes(*leads)
+    n = math.prod(lead)
+    xs = []
+    for a, t, own in zip(args, tails, leads):
+        tail = a.shape[a.ndim - t:]
+        if n == 1:  # one configuration: a trailing axis of 1 (a view)
+            xs.append(a.reshape(tail + (1,)))
+            continue
+        a = a if own == lead else np.broadcast_to(a, lead + tail)
+        xs.append(np.ascontiguousarray(a.reshape((n,) + tail).transpose(tuple(range(1, t + 1)) + (0,))))
+    out = f(*xs)
+
+    def back(y: Array) -> Array:
+        if n == 1:
+            return y.reshape(lead + y.shape[:-1])
+        k = y.ndim - 1
+        return y.transpose((k,) + tuple(range(k))).reshape(lead + y.shape[:-1])
+
+    return tuple(back(y) for y in out) if isinstance(out, tuple) else back(out)
+
+
+_SMALL, _SERIES, _C_SERIES = soa._SMALL, soa._SERIES, soa._C_SERIES  # the coefficients' branches (read by codegen.jax)
 
 
 def hat(w: ArrayLike) -> Array:
     """``(..., 3) -> (..., 3, 3)``: the skew matrix ``w̃`` with ``w̃ y = w × y``."""
-    return soa.hat(as_array(w, (3,), "so3.hat: w")[..., None])[..., 0]  # one definition, batch last
+    return batch_last(soa.hat, [as_array(w, (3,), "so3.hat: w")], (1,))  # one definition, batch last
 
 
 def cross(a: ArrayLike, b: ArrayLike) -> Array:
     """``(..., 3), (..., 3) -> (..., 3)``: ``a × b`` (component-wise: ``np.cross`` is slow on small arrays)."""
     a = as_array(a, (3,), "so3.cross: a")
     b = as_array(b, (3,), "so3.cross: b")
-    return soa.cross(a[..., None], b[..., None])[..., 0]
+    return batch_last(soa.cross, [a, b], (1, 1))
 
 
 def vee(W: ArrayLike) -> Array:
     """``(..., 3, 3) -> (..., 3)``: inverse of :func:`hat` (of the skew part of ``W``)."""
-    W = as_array(W, (3, 3), "so3.vee: W")
-    return np.stack(  # "/ 2": exact on SymPy rationals, the same float as 0.5 ·
-        [W[..., 2, 1] - W[..., 1, 2], W[..., 0, 2] - W[..., 2, 0], W[..., 1, 0] - W[..., 0, 1]], axis=-1
-    ) / 2
-
-
-def _angle(w: Array) -> tuple[Array, Array]:
-    """Rotation angle ``θ = |w|`` and ``θ²``, shape ``(...,)``."""
-    t2 = np.einsum("...i,...i->...", w, w)
-    return np.sqrt(t2), t2
-
-
-_SERIES = 0.5  # below this angle C (and se3's D) come from their Taylor series, which cancel nothing
-
-# C(θ) = (θ − sin θ)/θ³ = Σ_k (−1)^k θ^{2k} / (2k + 3)!, to θ¹² (truncation < 1e-18 at θ = 0.5)
-_C_SERIES = np.array([(-1.0) ** k / float(np.prod(np.arange(1, 2 * k + 4))) for k in range(7)])
+    return batch_last(soa.vee, [as_array(W, (3, 3), "so3.vee: W")], (2,))
 
 
 def exp_coefficients(theta: Array, t2: Array) -> tuple[Array, Array, Array]:
-    """``A = sin θ/θ``, ``B = (1 − cos θ)/θ²``, ``C = (θ − sin θ)/θ³``, each exact to rounding at every angle.
-
-    ``B`` is computed as ``½ (sin(θ/2)/(θ/2))²`` (no cancellation), ``C`` by its series below 0.5 rad.
-    """
-    small = theta < _SMALL
-    ts = np.where(small, 1.0, theta)
-    A = np.where(small, 1.0 - t2 / 6.0, np.sin(ts) / ts)
-    half = np.where(small, 1.0 - t2 / 24.0, np.sin(0.5 * ts) / (0.5 * ts))  # sin(θ/2)/(θ/2)
-    B = 0.5 * half * half
-    series = theta < _SERIES
-    tl = np.where(series, 1.0, theta)
-    C = np.where(series, np.polynomial.polynomial.polyval(t2, _C_SERIES), (tl - np.sin(tl)) / tl**3)
-    return A, B, C
+    """``A = sin θ/θ``, ``B = (1 − cos θ)/θ²``, ``C = (θ − sin θ)/θ³`` for ``θ`` and ``θ²`` (``(...,)``), each exact
+    to rounding at every angle (:func:`liescrew.lie.soa.exp_coefficients`, which needs ``θ²`` alone)."""
+    return soa.exp_coefficients(np.asarray(t2))
 
 
 def exp(w: ArrayLike) -> Array:
-    """``(..., 3) -> (..., 3, 3)``: Rodrigues' formula ``R = 1 + A w̃ + B w̃²``."""
-    w = as_array(w, (3,), "so3.exp: w")
-    theta, t2 = _angle(w)
-    A, B, _ = exp_coefficients(theta, t2)
-    W = hat(w)
-    return np.eye(3) + A[..., None, None] * W + B[..., None, None] * (W @ W)
+    """``(..., 3) -> (..., 3, 3)``: Rodrigues' formula ``R = 1 + A w̃ + B w̃²`` (:func:`liescrew.lie.soa.so3_exp`)."""
+    return batch_last(soa.so3_exp, [as_array(w, (3,), "so3.exp: w")], (1,))
 
 
 def log(R: ArrayLike) -> Array:
@@ -89,27 +88,10 @@ def log(R: ArrayLike) -> Array:
 
     The angle comes from ``atan2(sin θ, cos θ)``. For ``θ ≤ π/2`` the axis is read off the skew part
     (``vee(R − Rᵀ) = 2 sin θ a``); beyond, where ``sin θ`` vanishes towards ``π``, it is read off the symmetric
-    part ``(R + Rᵀ)/2 = cos θ 1 + (1 − cos θ) a aᵀ`` (its largest column), with the sign of the skew part.
+    part ``(R + Rᵀ)/2 = cos θ 1 + (1 − cos θ) a aᵀ`` (its largest column), with the sign of the skew part
+    (:func:`liescrew.lie.soa.so3_log`).
     """
-    R = as_array(R, (3, 3), "so3.log: R")
-    s_vec = vee(R)  # sin θ · a
-    sin_t = np.linalg.norm(s_vec, axis=-1)
-    cos_t = np.clip(0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0), -1.0, 1.0)
-    theta = np.arctan2(sin_t, cos_t)
-    # θ ≤ π/2: w = θ / sin θ · vee(R), with θ/sin θ = 1 + θ²/6 near 0.
-    small = theta < _SMALL
-    ss = np.where(small, 1.0, sin_t)
-    factor = np.where(small, 1.0 + theta**2 / 6.0, theta / ss)
-    w_skew = factor[..., None] * s_vec
-    # θ > π/2: a aᵀ = (sym(R) − cos θ 1) / (1 − cos θ); take the column with the largest diagonal.
-    S = 0.5 * (R + np.swapaxes(R, -1, -2)) - cos_t[..., None, None] * np.eye(3)
-    S = S / np.where(cos_t < 0.0, 1.0 - cos_t, 1.0)[..., None, None]  # only used where cos θ < 0
-    k = np.argmax(np.diagonal(S, axis1=-2, axis2=-1), axis=-1)
-    col = np.take_along_axis(S, k[..., None, None], axis=-1)[..., 0]
-    axis = col / np.sqrt(np.maximum(np.take_along_axis(col, k[..., None], axis=-1), 1e-300))
-    sign = np.where(np.einsum("...i,...i->...", axis, s_vec) < 0.0, -1.0, 1.0)
-    w_sym = (sign * theta)[..., None] * axis
-    return np.where((cos_t < 0.0)[..., None], w_sym, w_skew)
+    return batch_last(soa.so3_log, [as_array(R, (3, 3), "so3.log: R")], (2,))
 
 
 def quaternion_rotation(quat: Array) -> Array:
