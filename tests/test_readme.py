@@ -303,8 +303,8 @@ def test_no_placeholder_paths_or_outside_references():
         assert "../shared" not in text, f"{path.name} refers to a file outside the repository"
 
 
-#: modules that are not part of the API reference: the command line is documented in docs/cli.md
-NOT_IN_API = {"cli", "cli.identify"}
+#: modules that are not part of the API reference: the command line (every module of cli/) is documented in docs/cli.md
+NOT_IN_API = {"cli"} | {f"cli.{p.stem}" for p in (ROOT / "src" / "liescrew" / "cli").glob("*.py")}
 
 
 def test_every_public_module_has_an_api_page():

@@ -9,10 +9,39 @@ import numpy as np
 from numpy.typing import NDArray
 
 from liescrew.api.robot import Robot
+from liescrew.cli import options as O
+from liescrew.cli.output import num
 from liescrew.tools.identify import Fit, base_parameters, fit
 from liescrew.tools.identify_data import read_csv, simulate, write_csv, write_urdf
 
 Array = NDArray[np.float64]
+
+
+def add(sub) -> None:
+    p = sub.add_parser("identify", help="identify inertial (and friction) parameters from measured torques",
+                       description="Finds the base parameters (the identifiable combinations of the inertial "
+                       "parameters), fits them to measured data by least squares (standard errors, torque "
+                       "prediction error) and reports whether every body is physically consistent. DATA.csv: a "
+                       "header row and columns q_<joint>, tau_<joint> for every joint, optionally qd_<joint>, "
+                       "qdd_<joint> and t (seconds); missing qd/qdd are filtered from q and t (Savitzky–Golay). "
+                       "--simulate makes its own data from the URDF and reports the error against the truth.")
+    O.urdf_argument(p, O.URDF_HELP + "; the prior: what the data cannot determine keeps its values")
+    p.add_argument("data", nargs="?", help="CSV of measurements")
+    p.add_argument("--simulate", action="store_true", help="self-check: Fourier-series excitation, noisy torques")
+    p.add_argument("--noise", type=float, default=0.01, help="with --simulate: torque noise as a fraction of each "
+                   "joint's RMS torque (default 0.01)")
+    p.add_argument("--duration", type=float, default=20.0, help="with --simulate: seconds (default 20)")
+    p.add_argument("--rate", type=float, default=100.0, help="with --simulate: samples per second (default 100)")
+    p.add_argument("--seed", type=int, default=0, help="with --simulate: random seed (default 0)")
+    p.add_argument("--write-csv", metavar="OUT.csv", help="with --simulate: write the data")
+    p.add_argument("--friction", action="store_true", help="also viscous and Coulomb friction per joint")
+    p.add_argument("--physical", action="store_true", help="keep every body physically consistent (log-Cholesky)")
+    p.add_argument("--write-urdf", metavar="OUT.urdf", help="write the URDF with the identified parameters")
+    O.plot_option(p, "FIG.png", "measured vs predicted torque per joint (needs matplotlib)")
+    p.add_argument("--window", type=int, default=11, help="Savitzky–Golay window in samples, odd (default 11)")
+    p.add_argument("--order", type=int, default=3, help="Savitzky–Golay polynomial order (default 3)")
+    O.robot_options(p, "identify")
+    p.set_defaults(func=command)
 
 
 def plot(fit_: Fit, tau: Array, t: Array | None, path: str | Path, joint_names: tuple[str, ...]) -> None:
@@ -43,13 +72,10 @@ def plot(fit_: Fit, tau: Array, t: Array | None, path: str | Path, joint_names: 
 
 def command(args) -> int:
     """``liescrew identify URDF [DATA.csv] [--simulate] …`` (see ``liescrew identify --help``)."""
-    import sys
-
     from liescrew.errors import URDFError
 
     def fail(msg: str, code: int = 2) -> int:
-        print(f"liescrew identify: {msg}", file=sys.stderr)
-        return code
+        return O.fail("identify", msg, code)
 
     if (args.data is None) == (not args.simulate):
         return fail("give a DATA.csv file or --simulate (not both)")
@@ -73,13 +99,13 @@ def command(args) -> int:
     except (TypeError, ValueError) as e:
         return fail(str(e))
     try:
-        robot = Robot.from_urdf(args.urdf)
+        robot = O.robot(args)
         base = base_parameters(robot, friction=args.friction)
         if args.simulate:
             data = simulate(robot, noise=args.noise, friction=args.friction, seed=args.seed,
                             duration=args.duration, rate=args.rate)
             source = (f"simulated: Fourier-series excitation, {args.duration:g} s at {args.rate:g} Hz, torque noise "
-                      f"{100 * args.noise:g} % of each joint's RMS (seed {args.seed})")
+                      f"{num(100 * args.noise, 'g')} % of each joint's RMS (seed {args.seed})")
             if args.write_csv:
                 write_csv(robot, args.write_csv, data.t, data.q, data.tau, data.qd, data.qdd)
                 source += f"; written to {args.write_csv}"
