@@ -4,17 +4,18 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
-from numpy.typing import NDArray
-
-from liescrew.api.robot import Robot
 from liescrew.cli import options as O
 from liescrew.cli.output import num
-from liescrew.tools.identify import Fit, base_parameters, fit
-from liescrew.tools.identify_data import read_csv, simulate, write_csv, write_urdf
 
-Array = NDArray[np.float64]
+if TYPE_CHECKING:  # the identification modules load when the command runs, not with every `liescrew` call
+    import numpy as np
+    from numpy.typing import NDArray
+
+    from liescrew.tools.identify import Fit
+
+    Array = NDArray[np.float64]
 
 
 def add(sub) -> None:
@@ -46,6 +47,8 @@ def add(sub) -> None:
 
 def plot(fit_: Fit, tau: Array, t: Array | None, path: str | Path, joint_names: tuple[str, ...]) -> None:
     """Measured vs predicted torque, one panel per joint (matplotlib)."""
+    import numpy as np
+
     try:
         import matplotlib
     except ImportError:
@@ -72,7 +75,12 @@ def plot(fit_: Fit, tau: Array, t: Array | None, path: str | Path, joint_names: 
 
 def command(args) -> int:
     """``liescrew identify URDF [DATA.csv] [--simulate] …`` (see ``liescrew identify --help``)."""
+    import numpy as np
+
+    from liescrew.api.robot import Robot
     from liescrew.errors import URDFError
+    from liescrew.tools.identify import base_parameters, fit
+    from liescrew.tools.identify_data import read_csv, simulate, write_csv, write_urdf
 
     def fail(msg: str, code: int = 2) -> int:
         return O.fail("identify", msg, code)
