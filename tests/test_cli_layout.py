@@ -103,6 +103,25 @@ def test_backend_and_strict_are_offered_where_the_api_has_them():
     assert "--strict" not in {o for a in subcommands()["validate"]._actions for o in a.option_strings}
 
 
+def test_the_shared_options_are_listed_as_groups_in_every_help():
+    for name, sub in subcommands().items():
+        groups = {g.title: {o for a in g._group_actions for o in (a.option_strings or [a.dest])}
+                  for g in sub._action_groups}
+        if takes_urdf(sub):
+            wanted = {f"--{o}" for o in options.ROBOT_OPTIONS[name]}
+            own = {"validate": {"--backend", "--floating"}, "compile": {"--backend", "--floating"},
+                   "symbolic": {"--floating"}, "sweep": {"--floating"}}.get(name, set())
+            assert {"urdf"} | (wanted - own) <= groups[options.ROBOT], name
+        for flag in ("--q", "--qd", "--q0", "--base-pose", "--deg"):
+            if any(flag in a.option_strings for a in sub._actions):
+                assert flag in groups[options.STATE], (name, flag)
+        for flag in ("--json", "--quiet", "--plot"):
+            if any(flag in a.option_strings for a in sub._actions):
+                assert flag in groups[options.OUTPUT], (name, flag)
+        if any("--dt" in a.option_strings for a in sub._actions):
+            assert {"--t", "--dt", "--yes"} <= groups[options.TIME], name
+
+
 @pytest.mark.parametrize("argv", [["info"], ["dynamics"], ["simulate", "--t", "0.001", "--quiet"], ["compile"],
                                   ["identify", "--simulate"], ["sweep", "--samples", "2", "--reduce", "max_abs_tau"],
                                   ["symbolic"]])

@@ -17,7 +17,6 @@ def add(sub) -> None:
     O.urdf_argument(p)
     O.state_options(p, "q", "qd", "qdd", "tau", "deg")
     O.json_option(p)
-    p.add_argument("--floating", action="store_true", help="the root link is a free body (floating base)")
     O.state_options(p, "base_pose", "base_twist", "base_acc", "base_wrench")
     p.add_argument("--link", help="also print this link's velocity, classical acceleration, Jacobian and "
                    "operational-space inertia Λ")

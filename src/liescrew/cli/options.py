@@ -62,24 +62,36 @@ ROBOT_OPTIONS = {"info": ("floating", "backend", "strict"), "dynamics": ("floati
                  "sweep": ("floating", "backend", "strict"), "validate": ("backend",)}
 
 
+ROBOT, STATE, TIME, OUTPUT = ("robot options", "state (in joint order 'a,b,c', or 'joint=value,…' with the rest zero)",
+                              "time steps", "output options")
+
+
+def group(p: argparse.ArgumentParser, title: str):
+    """The argument group ``title`` of ``p`` (made on first use): ``--help`` lists the shared options together."""
+    for g in p._action_groups:
+        if g.title == title:
+            return g
+    return p.add_argument_group(title)
+
+
 def urdf_argument(p: argparse.ArgumentParser, help: str = URDF_HELP, nargs: str | None = None) -> None:
-    """The positional URDF-or-name argument (before any other positional)."""
-    p.add_argument("urdf", help=help, **({"nargs": nargs} if nargs else {}))
+    """The positional URDF-or-name argument (before any other positional), first of the robot options."""
+    group(p, ROBOT).add_argument("urdf", help=help, **({"nargs": nargs} if nargs else {}))
 
 
 def robot_options(p: argparse.ArgumentParser, command: str) -> None:
     """The option group every command that loads a URDF shares (see ``ROBOT_OPTIONS``); options the command
     defines itself (with its own help or choices) are kept as they are."""
     have = {o for a in p._actions for o in a.option_strings}
-    group = p.add_argument_group("robot options")
+    robot_group = group(p, ROBOT)
     wanted = ROBOT_OPTIONS[command]
     if "floating" in wanted and "--floating" not in have:
-        group.add_argument("--floating", action="store_true", help="the root link is a free body (floating base)")
+        robot_group.add_argument("--floating", action="store_true", help="the root link is a free body (floating base)")
     if "backend" in wanted and "--backend" not in have:
-        group.add_argument("--backend", choices=BACKENDS, help="what runs the terms (default $LIESCREW_BACKEND, "
+        robot_group.add_argument("--backend", choices=BACKENDS, help="what runs the terms (default $LIESCREW_BACKEND, "
                            "else numba where installed, else compiled)")
     if "strict" in wanted and "--strict" not in have:
-        group.add_argument("--strict", action="store_true", help="a physically impossible inertia in the URDF is "
+        robot_group.add_argument("--strict", action="store_true", help="a physically impossible inertia in the URDF is "
                            "an error (exit 2) instead of a warning")
 
 
@@ -161,8 +173,8 @@ def state_options(p: argparse.ArgumentParser, *names: str) -> None:
         "qd": "joint velocities (default zero)",
         "qdd": "joint accelerations, for τ (default zero)",
         "tau": "joint torques: print q̈ instead",
-        "q0": "initial q: 'a,b,c' in joint order or 'joint=value,…' (default zero)",
-        "qd0": "initial q̇, same forms (default zero)",
+        "q0": "initial q (default zero)",
+        "qd0": "initial q̇ (default zero)",
         "deg": "angles (and their rates) in degrees (prismatic joints stay in metres)",
         "base_pose": "with --floating: x,y,z,qw,qx,qy,qz (default 0,0,0,1,0,0,0)",
         "base_twist": "with --floating: the base's body twist ωx,ωy,ωz,vx,vy,vz (default 0)",
@@ -170,12 +182,13 @@ def state_options(p: argparse.ArgumentParser, *names: str) -> None:
         "base_wrench": "with --floating and --tau: the wrench on the base, mx,my,mz,fx,fy,fz in base axes "
                        "(default 0)",
     }
+    state = group(p, STATE)
     for name in names:
         flag = "--" + name.replace("_", "-")
         if name == "deg":
-            p.add_argument(flag, action="store_true", help=helps[name])
+            state.add_argument(flag, action="store_true", help=helps[name])
         else:
-            p.add_argument(flag, help=helps[name])
+            state.add_argument(flag, help=helps[name])
 
 
 def number(text: str, what: str) -> float:
@@ -254,12 +267,12 @@ def radians(robot, *values):
 # ------------------------------------------------------------------------------------------------- time steps
 def time_options(p: argparse.ArgumentParser, t: float) -> None:
     """``--t`` (default ``t`` seconds), ``--dt`` (default 1e-3); :func:`yes_option` adds ``--yes``."""
-    p.add_argument("--t", type=float, default=t, help=f"duration in seconds (default {t:g})")
-    p.add_argument("--dt", type=float, default=1e-3, help="time step (default 1e-3)")
+    group(p, TIME).add_argument("--t", type=float, default=t, help=f"duration in seconds (default {t:g})")
+    group(p, TIME).add_argument("--dt", type=float, default=1e-3, help="time step (default 1e-3)")
 
 
 def yes_option(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--yes", action="store_true", help=f"run even more than {MAX_STEPS:.0e} steps")
+    group(p, TIME).add_argument("--yes", action="store_true", help=f"run even more than {MAX_STEPS:.0e} steps")
 
 
 def steps(args) -> None:
@@ -275,15 +288,15 @@ def steps(args) -> None:
 # ------------------------------------------------------------------------------------------------- output
 def plot_option(p: argparse.ArgumentParser, metavar: str = "FILE.png",
                 help: str = "write a figure (needs matplotlib)") -> None:
-    p.add_argument("--plot", metavar=metavar, help=help)
+    group(p, OUTPUT).add_argument("--plot", metavar=metavar, help=help)
 
 
 def quiet_option(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    group(p, OUTPUT).add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def json_option(p: argparse.ArgumentParser, help: str = "print JSON") -> None:
-    p.add_argument("--json", action="store_true", help=help)
+    group(p, OUTPUT).add_argument("--json", action="store_true", help=help)
 
 
 def fail(command: str, error: BaseException | str, code: int = 2) -> int:

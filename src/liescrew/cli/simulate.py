@@ -21,7 +21,6 @@ def add(sub) -> None:
     p.add_argument("--friction", action="store_true", help="apply the URDF's damping and Coulomb friction")
     O.plot_option(p)
     O.quiet_option(p)
-    p.add_argument("--floating", action="store_true", help="the root link is a free body (floating base)")
     O.state_options(p, "base_pose", "base_twist")
     p.add_argument("--gravity", help="gx,gy,gz (default 0,0,-9.81); 0,0,0 for free flight")
     p.add_argument("--contact", action="append", metavar="LINK[:point|frame]",
