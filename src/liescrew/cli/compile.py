@@ -1,5 +1,6 @@
-"""``liescrew compile``: a robot's kernels generated (and with numba compiled) ahead of time, or one standalone
-module."""
+"""Generates the straight-line code of RNEA, N, CRBA, C and ABA for a URDF into the cache ($LIESCREW_CACHE_DIR, default
+~/.cache/liescrew) and, with the numba backend, compiles it, so that the first call does not wait. --python writes
+one standalone module instead (NumPy and math only). Example: liescrew compile robots/3r.urdf --python arm.py"""
 
 from __future__ import annotations
 
@@ -10,13 +11,11 @@ from liescrew.cli import options as O
 from liescrew.codegen.compiled import BACKENDS
 from liescrew.errors import URDFError
 
+HELP = "generate (and with numba compile) a robot's kernels ahead of time"
 
-def add(sub) -> None:
-    p = sub.add_parser("compile", help="generate (and with numba compile) a robot's kernels ahead of time",
-                       description="Generates the straight-line code of RNEA, N, CRBA, C and ABA for a URDF into "
-                       "the cache ($LIESCREW_CACHE_DIR, default ~/.cache/liescrew) and, with the numba backend, "
-                       "compiles it, so that the first call does not wait. --python writes one standalone module "
-                       "instead (NumPy and math only). Example: liescrew compile robots/3r.urdf --python arm.py")
+
+def add_options(p) -> None:
+    """The options of ``liescrew compile`` (its description: this module's docstring)."""
     O.urdf_argument(p)
     p.add_argument("--backend", choices=[b for b in BACKENDS if b != "generic"], help="default: numba where installed")
     p.add_argument("--python", metavar="OUT.py", help="write a standalone module instead")

@@ -1,4 +1,5 @@
-"""``liescrew dynamics``: M, C, N and τ (or q̈ for a given τ) at one state, and a link's task-space terms."""
+"""Prints M, C, N and τ = M q̈ + C q̇ + N at a state (or q̈ for a given τ) as tables labelled by joint, or JSON.
+Values: 'a,b,c' in joint order or 'joint=value,…' (the rest zero)."""
 
 from __future__ import annotations
 
@@ -8,12 +9,11 @@ from liescrew.cli import options as O
 from liescrew.cli.output import num, nums, plain, to_json
 from liescrew.errors import URDFError
 
+HELP = "M, C, N and τ (or q̈ for a given τ) at one state"
 
-def add(sub) -> None:
-    p = sub.add_parser("dynamics", help="M, C, N and τ (or q̈ for a given τ) at one state",
-                       description="Prints M, C, N and τ = M q̈ + C q̇ + N at a state (or q̈ for a given τ) as "
-                       "tables labelled by joint, or JSON. Values: 'a,b,c' in joint order or 'joint=value,…' "
-                       "(the rest zero).")
+
+def add_options(p) -> None:
+    """The options of ``liescrew dynamics`` (its description: this module's docstring)."""
     O.urdf_argument(p)
     O.state_options(p, "q", "qd", "qdd", "tau", "deg")
     O.json_option(p)

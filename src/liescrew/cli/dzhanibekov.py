@@ -1,5 +1,5 @@
-"""``liescrew dzhanibekov``: the intermediate-axis flip of a free rigid body (section 6.1) against its closed-form
-period."""
+"""Spins a free rigid body about its intermediate principal axis with a tiny perturbation, measures the flip period and
+compares it with the closed form."""
 
 from __future__ import annotations
 
@@ -8,11 +8,11 @@ import argparse
 from liescrew.cli import options as O
 from liescrew.cli.output import num, pyplot, save
 
+HELP = "the intermediate-axis flip of a free rigid body (section 6.1)"
 
-def add(sub) -> None:
-    p = sub.add_parser("dzhanibekov", help="the intermediate-axis flip of a free rigid body (section 6.1)",
-                       description="Spins a free rigid body about its intermediate principal axis with a tiny "
-                       "perturbation, measures the flip period and compares it with the closed form.")
+
+def add_options(p) -> None:
+    """The options of ``liescrew dzhanibekov`` (its description: this module's docstring)."""
     O.time_options(p, 30.0)
     p.add_argument("--spin", type=float, default=5.0, help="spin about the intermediate axis, rad/s (default 5)")
     p.add_argument("--perturbation", type=float, default=1e-3, help="about the other axes, rad/s (default 1e-3)")

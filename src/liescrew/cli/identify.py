@@ -1,5 +1,8 @@
-"""``liescrew identify``: identification from a CSV of measurements or from simulated data (see
-:mod:`liescrew.tools.identify`), and the figure of measured against predicted torque."""
+"""Finds the base parameters (the identifiable combinations of the inertial parameters), fits them to measured data by
+least squares (standard errors, torque prediction error) and reports whether every body is physically consistent.
+DATA.csv: a header row and columns q_<joint>, tau_<joint> for every joint, optionally qd_<joint>, qdd_<joint> and t
+(seconds); missing qd/qdd are filtered from q and t (Savitzky–Golay). --simulate makes its own data from the URDF
+and reports the error against the truth."""
 
 from __future__ import annotations
 
@@ -18,14 +21,11 @@ if TYPE_CHECKING:  # the identification modules load when the command runs, not 
     Array = NDArray[np.float64]
 
 
-def add(sub) -> None:
-    p = sub.add_parser("identify", help="identify inertial (and friction) parameters from measured torques",
-                       description="Finds the base parameters (the identifiable combinations of the inertial "
-                       "parameters), fits them to measured data by least squares (standard errors, torque "
-                       "prediction error) and reports whether every body is physically consistent. DATA.csv: a "
-                       "header row and columns q_<joint>, tau_<joint> for every joint, optionally qd_<joint>, "
-                       "qdd_<joint> and t (seconds); missing qd/qdd are filtered from q and t (Savitzky–Golay). "
-                       "--simulate makes its own data from the URDF and reports the error against the truth.")
+HELP = "identify inertial (and friction) parameters from measured torques"
+
+
+def add_options(p) -> None:
+    """The options of ``liescrew identify`` (its description: this module's docstring)."""
     O.urdf_argument(p, O.URDF_HELP + "; the prior: what the data cannot determine keeps its values")
     p.add_argument("data", nargs="?", help="CSV of measurements")
     p.add_argument("--simulate", action="store_true", help="self-check: Fourier-series excitation, noisy torques")

@@ -1,4 +1,5 @@
-"""``liescrew info``: a URDF's joints, links, masses, dof, and the backend with what it has cached."""
+"""Lists the joints (name, type, axis, parent, child, limits, damping, friction), the links (mass, centre of mass,
+inertia), the total mass and the dof."""
 
 from __future__ import annotations
 
@@ -8,11 +9,11 @@ from liescrew.cli import options as O
 from liescrew.cli.output import num, nums, plain, table
 from liescrew.errors import URDFError
 
+HELP = "a URDF's joints, links, masses and dof"
 
-def add(sub) -> None:
-    p = sub.add_parser("info", help="a URDF's joints, links, masses and dof",
-                       description="Lists the joints (name, type, axis, parent, child, limits, damping, friction), "
-                       "the links (mass, centre of mass, inertia), the total mass and the dof.")
+
+def add_options(p) -> None:
+    """The options of ``liescrew info`` (its description: this module's docstring)."""
     O.urdf_argument(p)
     O.robot_options(p, "info")
     p.set_defaults(func=command)

@@ -1,6 +1,6 @@
-"""The ``liescrew`` argument parser: one subcommand per module of :mod:`liescrew.cli` (each adds its own
-options and the shared groups of :mod:`liescrew.cli.options`), an example and the units in every ``--help``,
-usage errors in one line."""
+"""The ``liescrew`` argument parser: one subcommand per module of :mod:`liescrew.cli` (its ``HELP`` line, its
+docstring as the description, its ``add_options`` with the shared groups of :mod:`liescrew.cli.options`), an
+example and the units in every ``--help``, usage errors in one line."""
 
 from __future__ import annotations
 
@@ -57,8 +57,9 @@ def build_parser() -> argparse.ArgumentParser:
         return _add(name, **kw)
 
     sub.add_parser = add_parser  # type: ignore[method-assign]
-    for module in COMMANDS:
-        module.add(sub)
+    for module in COMMANDS:  # each command's module: its one-line HELP, its docstring the description, its options
+        name = module.__name__.rpartition(".")[2]
+        module.add_options(sub.add_parser(name, help=module.HELP, description=(module.__doc__ or "").strip()))
     return parser
 
 

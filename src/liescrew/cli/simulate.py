@@ -1,5 +1,5 @@
-"""``liescrew simulate``: a robot's free motion (optionally with friction and contacts), its energy balance and,
-for a free base, its momentum."""
+"""Integrates M q̈ + C q̇ + N = τ_f from (q0, q̇0) with no actuation, prints the energy balance and the final state,
+and can plot joints and energies."""
 
 from __future__ import annotations
 
@@ -9,11 +9,11 @@ from liescrew.cli import options as O
 from liescrew.cli.output import num, nums, pyplot, save, warn
 from liescrew.errors import URDFError
 
+HELP = "integrate a robot's free motion (optionally with friction) and check energy"
 
-def add(sub) -> None:
-    p = sub.add_parser("simulate", help="integrate a robot's free motion (optionally with friction) and check energy",
-                       description="Integrates M q̈ + C q̇ + N = τ_f from (q0, q̇0) with no actuation, prints the "
-                       "energy balance and the final state, and can plot joints and energies.")
+
+def add_options(p) -> None:
+    """The options of ``liescrew simulate`` (its description: this module's docstring)."""
     O.urdf_argument(p)
     O.time_options(p, 5.0)
     p.add_argument("--method", choices=("rk4", "symplectic_euler"), default="rk4")

@@ -1,4 +1,6 @@
-"""``liescrew sweep``: terms over many drawn states on Dask, into a Zarr store and/or reduced to envelopes."""
+"""Draws states uniformly within the joint limits (chunk k from a seed derived from (seed, k)), evaluates the terms on
+Dask (this machine, or a cluster given its address) and writes them to a Zarr store (resumed if interrupted) and/or
+reduces them: per-joint max |τ| and quantiles, worst cond(M), each with the state where it occurs."""
 
 from __future__ import annotations
 
@@ -12,12 +14,11 @@ from liescrew.multibody import checks
 RANGE_NAMES = "q, qd, qdd, tau, base_position"
 
 
-def add(sub) -> None:
-    p = sub.add_parser("sweep", help="terms over millions of states on Dask: a Zarr dataset, torque envelopes",
-                       description="Draws states uniformly within the joint limits (chunk k from a seed derived from "
-                       "(seed, k)), evaluates the terms on Dask (this machine, or a cluster given its address) and "
-                       "writes them to a Zarr store (resumed if interrupted) and/or reduces them: per-joint max |τ| "
-                       "and quantiles, worst cond(M), each with the state where it occurs.")
+HELP = "terms over millions of states on Dask: a Zarr dataset, torque envelopes"
+
+
+def add_options(p) -> None:
+    """The options of ``liescrew sweep`` (its description: this module's docstring)."""
     O.urdf_argument(p)
     p.add_argument("--samples", type=int, required=True, help="number of states")
     p.add_argument("--floating", action="store_true", help="the root link is a free body (floating base): q gets "

@@ -1,4 +1,6 @@
-"""``liescrew symbolic``: M, C, N in closed form (SymPy), as text, LaTeX or a standalone NumPy module."""
+"""Runs the robot's own kernels (CRBA, the Coriolis recursion, N) on SymPy symbols and prints M(q), C(q, q̇), N(q)
+(entries of M's upper triangle, C, N; unsimplified, the common subexpressions first), as LaTeX, or writes a
+standalone NumPy module."""
 
 from __future__ import annotations
 
@@ -7,12 +9,11 @@ import argparse
 from liescrew.cli import options as O
 from liescrew.errors import URDFError
 
+HELP = "M, C, N in closed form (SymPy), as text, LaTeX or a NumPy module"
 
-def add(sub) -> None:
-    p = sub.add_parser("symbolic", help="M, C, N in closed form (SymPy), as text, LaTeX or a NumPy module",
-                       description="Runs the robot's own kernels (CRBA, the Coriolis recursion, N) on SymPy symbols "
-                       "and prints M(q), C(q, q̇), N(q) (entries of M's upper triangle, C, N; unsimplified, the common "
-                       "subexpressions first), as LaTeX, or writes a standalone NumPy module.")
+
+def add_options(p) -> None:
+    """The options of ``liescrew symbolic`` (its description: this module's docstring)."""
     O.urdf_argument(p)
     out = p.add_mutually_exclusive_group()
     out.add_argument("--latex", action="store_true", help="print LaTeX")

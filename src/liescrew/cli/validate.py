@@ -1,4 +1,6 @@
-"""``liescrew validate``: every term against Pinocchio over random states, a verdict per robot."""
+"""For each robot, the worst relative error of each term against Pinocchio over random states, for the recursive
+(default) and the Lagrangian methods, and a verdict. Exits 1 if any term is off. With no URDF: the 3R arm, UR5,
+Kinova and the double pendulum."""
 
 from __future__ import annotations
 
@@ -16,14 +18,11 @@ from liescrew.tools import validate as V
 _ABBREV = {"tau": "τ (rnea)", "qdd": "q̈ (aba)", "qdd_residual": "residual"}
 
 
-def add(sub) -> None:
-    p = sub.add_parser(
-        "validate",
-        help="compare M, C, N, K, P, inverse and forward dynamics with Pinocchio",
-        description="For each robot, the worst relative error of each term against Pinocchio over random "
-        "states, for the recursive (default) and the Lagrangian methods, and a verdict. Exits 1 if any "
-        "term is off. With no URDF: the 3R arm, UR5, Kinova and the double pendulum.",
-    )
+HELP = "compare M, C, N, K, P, inverse and forward dynamics with Pinocchio"
+
+
+def add_options(p) -> None:
+    """The options of ``liescrew validate`` (its description: this module's docstring)."""
     O.urdf_argument(p, "URDF files or robot names (default: the standard robots)", nargs="*")
     p.add_argument("--all", action="store_true", help="every URDF of example-robot-data (recursive methods; "
                    "robots that cannot be handled are listed with the reason)")
