@@ -14,9 +14,13 @@ base, the foot ``FL_FOOT`` for the task terms, four point feet for the contact):
 - constrained forward dynamics vs Pinocchio's ``constraintDynamics`` (``RigidConstraintModel`` CONTACT_6D / 3D,
   initialised once).
 
-Single: one configuration per call (liescrew's default backend), µs per call. B = 10,000: one batched liescrew
-call against Pinocchio called once per configuration from a Python loop, µs per configuration. The calls of a
-round run back to back; ratios are medians of per-round ratios (below 1: liescrew faster).
+Single: one configuration per call (liescrew's default backend), µs per call: through the public method (the state
+policy's checks included, liescrew.api.policy.apply) and, in its own column, the method's body without them (what a
+one-configuration shortcut of the policy for these methods would give; the methods of M, C, N, ID and FD have one).
+B = 10,000: one batched liescrew call against Pinocchio called once per configuration from a Python loop, µs per
+configuration. The calls of a round run back to back; ratios are medians of per-round ratios (below 1: liescrew
+faster). Every term runs a kernel generated for the robot and the link or contact set (liescrew.codegen.compiled's
+task kernels): its first use compiles it with numba in the background; the timing starts once numba serves it.
 """
 
 from __future__ import annotations
@@ -33,6 +37,7 @@ import pinocchio as pin
 
 import liescrew
 from liescrew import Robot, robots
+from liescrew.codegen import compiled
 from liescrew.tools import validate
 
 LWA = "local_world_aligned"
@@ -95,12 +100,12 @@ def pinocchio_side(ref, link: str, contacts):
     return bias, lam, cfd
 
 
-def standing(seconds: float) -> tuple[float, float, float]:
+def standing(seconds: float, solo: Robot | None = None) -> tuple[float, float, float]:
     """Solo-12 standing on four point feet under gravity (docs/contacts.md): ``(max |Δz| of the base, max drift,
     wall seconds)`` over ``seconds`` at dt = 1e-3, RK4."""
     from liescrew.tools.simulate import simulate
 
-    solo = Robot.from_urdf(robots.find("solo12"), floating=True)
+    solo = Robot.from_urdf(robots.find("solo12"), floating=True) if solo is None else solo
     contacts = [(f, "point", LWA) for f in FEET]
     q0 = solo.neutral()
     q0[7:] = [0, 0.8, -1.6, 0, 0.8, -1.6, 0, -0.8, 1.6, 0, -0.8, 1.6]
@@ -135,9 +140,9 @@ def main(argv=None) -> int:
              f"- CPU: {validate.cpu_name()}, {os.cpu_count()} cores (shared), {platform.system()} {platform.release()}",
              f"- Python {platform.python_version()}, NumPy {np.__version__}, Pinocchio {pin.__version__}, "
              f"liescrew {liescrew.__version__}, backend {os.environ.get('LIESCREW_BACKEND', 'default')}", "",
-             "| robot | term | single: liescrew | single: Pinocchio | ratio (target ≤ 3) | batch: liescrew | "
-             "batch: Pinocchio loop | ratio (target ≤ 0.5) |",
-             "|---|---|---|---|---|---|---|---|"]
+             "| robot | term | single: liescrew | single: Pinocchio | ratio (target ≤ 3) | single: without the "
+             "policy's checks | its ratio | batch: liescrew | batch: Pinocchio loop | ratio (target ≤ 0.5) | served by |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for label, name, floating, link, contacts in CASES:
         robot = Robot.from_urdf(robots.find(name), floating=floating)
         ref = validate.PinocchioModel(robot)
@@ -145,29 +150,48 @@ def main(argv=None) -> int:
         tau = robot.inverse_dynamics(q, qd, np.zeros_like(qd))
         pq, pv, pt = [ref.q(x) for x in q], [ref.v(x) for x in qd], [ref.v(x) for x in tau]
         bias, lam, cfd = pinocchio_side(ref, link, contacts)
+        R = type(robot)
+        bare = {k: getattr(R, k).__wrapped__ for k in  # the methods' bodies, without the policy's checks
+                ("frame_bias_acceleration", "operational_space_inertia", "constrained_forward_dynamics")}
         terms = {
-            "J̇ q̇": (lambda a, b, c: robot.frame_bias_acceleration(a, b, link, LWA), lambda a, b, c: bias(a, b)),
-            "Λ (6-D)": (lambda a, b, c: robot.operational_space_inertia(a, link, LWA), lambda a, b, c: lam(a)),
+            "J̇ q̇": (lambda a, b, c: robot.frame_bias_acceleration(a, b, link, LWA), lambda a, b, c: bias(a, b),
+                    lambda a, b, c: bare["frame_bias_acceleration"](robot, a, b, link, LWA), ("link", (
+                        "bias", link, LWA, "spatial"))),
+            "Λ (6-D)": (lambda a, b, c: robot.operational_space_inertia(a, link, LWA), lambda a, b, c: lam(a),
+                        lambda a, b, c: bare["operational_space_inertia"](robot, a, link, LWA),
+                        ("operational", ("inertia", (link,), LWA, 0.0))),
             "constrained FD": (lambda a, b, c: robot.constrained_forward_dynamics(a, b, c, contacts),
-                               lambda a, b, c: cfd(a, b, c)),
+                               lambda a, b, c: cfd(a, b, c),
+                               lambda a, b, c: bare["constrained_forward_dynamics"](robot, a, b, c, contacts),
+                               ("constrained", (tuple(contacts), 0.0, 0.0))),
         }
         what = {"J̇ q̇": f"J̇ q̇ of {link}", "Λ (6-D)": f"Λ of {link} (6-D)",
                 "constrained FD": "constrained FD, " + ("hand welded" if not floating else "four point feet")}
-        for term, (ours, theirs) in terms.items():
-            one = timed({"ours": lambda: ours(q[0], qd[0], tau[0]), "pin": lambda: theirs(pq[0], pv[0], pt[0])},
-                        repeats, calls)
+        for term, (ours, theirs, body, (kind, spec)) in terms.items():
+            ours(q[0], qd[0], tau[0])  # the first use: its numba is made in the background
+            ours(q[:1000], qd[:1000], tau[:1000])
+            compiled.wait_for_numba(robot)
+            k = robot._compiled.task(robot, kind, spec)
+            served = "generic" if k is None else "numba" if k.how == "numba" else "compiled"
+            one = timed({"ours": lambda: ours(q[0], qd[0], tau[0]), "pin": lambda: theirs(pq[0], pv[0], pt[0]),
+                         "body": lambda: body(q[0], qd[0], tau[0])}, repeats, calls)
             many = timed({"ours": lambda: ours(q, qd, tau),
                           "pin": lambda: [theirs(a, b, c) for a, b, c in zip(pq, pv, pt)]}, repeats)
             us1 = {k: 1e6 * float(np.median(v)) for k, v in one.items()}
             usB = {k: 1e6 * float(np.median(v)) / B for k, v in many.items()}
             lines.append(f"| {label} | {what[term]} | {us1['ours']:.3g} | {us1['pin']:.3g} | "
-                         f"{ratio(one, 'ours', 'pin'):.2f} | {usB['ours']:.3g} | {usB['pin']:.3g} | "
-                         f"{ratio(many, 'ours', 'pin'):.2f} |")
+                         f"{ratio(one, 'ours', 'pin'):.2f} | {us1['body']:.3g} | {ratio(one, 'body', 'pin'):.2f} | "
+                         f"{usB['ours']:.3g} | {usB['pin']:.3g} | {ratio(many, 'ours', 'pin'):.2f} | {served} |")
             print(lines[-1], flush=True)
-    dz, drift, wall = standing(seconds)
+    solo = Robot.from_urdf(robots.find("solo12"), floating=True)
+    standing(0.01, solo)  # the kernel of the four held feet (kp > 0: the references are an input) is made first
+    compiled.wait_for_numba(solo)
+    dz, drift, wall = standing(seconds, solo)
     lines += ["", "Times are medians over rounds; ratios are medians of the per-round ratios (the calls of a round run "
-              "back to back, so a ratio compares calls made under the same machine load). Pinocchio is called "
-              "once per configuration from Python (its per-call overhead included, as a Python user meets it).", "",
+              "back to back, so a ratio compares calls made under the same machine load: the machine is shared "
+              "with about six other programs, so absolute times vary from round to round more than the ratios). "
+              "Pinocchio is called once per configuration from Python (its per-call overhead included, as a "
+              "Python user meets it).", "",
               "## Solo-12 standing on four feet", "",
               f"{seconds:g} s at dt = 1e-3 (RK4, Baumgarte kp, kd = 100, 20), under gravity, the standing torques of "
               f"docs/contacts.md: base height moved by at most {dz:.2e} m (target ≤ 1e-6 m); constraint drift "

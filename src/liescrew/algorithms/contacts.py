@@ -41,10 +41,16 @@ from liescrew.algorithms.taskspace import (
     acceleration_at,
     at_link,
     bias_at,
+    bias_forces,
     check_frame,
+    check_pivots,
     jacobian_at,
-    one,
-    psd_solve,
+    kernel_rows,
+    ltdl,
+    ltdl_solve,
+    mass_matrix,
+    psd_inverse,
+    spd_solve,
     tree,
     velocity_at,
 )
@@ -190,39 +196,128 @@ def references(robot, q: Array, contacts: Sequence[Contact]) -> tuple[Contact, .
     return tuple(out)
 
 
-def _mass_solve(robot, q: Array, *rhs: Array) -> list[Array]:
-    """``M⁻¹ x`` for each ``x`` ``(B, nv, ·)``, one factorisation of ``M`` (armature included)."""
-    M = one(robot.mass_matrix, q)
-    X = np.linalg.solve(M, np.concatenate(rhs, axis=2))
-    return np.split(X, np.cumsum([x.shape[2] for x in rhs])[:-1], axis=2)
+def constrained_rows(robot, q: Array, qd: Array, tau: Array, contacts: Sequence[Contact], kp: float, kd: float,
+                     rtol: float | None = None) -> tuple[Array, ...]:
+    """The KKT solve of the module doc by its Schur complement, with what decides whether it holds:
+    ``(q̈ (B, nv), λ (B, m), D, diag M (B, nv), d, diag G (B, m))``, ``D`` the pivots of ``M = Lᵀ D L``
+    (:func:`liescrew.algorithms.taskspace.ltdl`: ``M⁻¹`` is never formed) and ``d`` those of the ``LDLᵀ`` solve
+    with ``G = J M⁻¹ Jᵀ`` (:func:`liescrew.algorithms.taskspace.spd_solve`). Straight-line: the generated kernels
+    are traced from this function. With ``rtol``: ``G`` is solved by its eigen-decomposition instead,
+    rank-revealing (eigenvalues at or below ``rtol`` times the largest dropped: the minimum-norm ``λ``)."""
+    tr = tree(robot, q, qd)
+    M = mass_matrix(robot, q)
+    _, h = bias_forces(robot, q, qd)  # C q̇ + N
+    L, D = ltdl(robot, M)
+    J = constraint_jacobian(robot, tr, contacts)
+    # M⁻¹ (τ − C q̇ − N) and M⁻¹ Jᵀ, by one factorisation
+    X = ltdl_solve(robot, L, D, np.concatenate([(tau - h)[:, :, None], np.swapaxes(J, 1, 2)], axis=2))
+    a0, MJ = X[:, :, 0], X[:, :, 1:]
+    rhs = -constraint_bias(robot, tr, contacts) - np.einsum("bij,bj->bi", J, a0)  # −J̇ q̇ − J q̈₀
+    if kd:
+        rhs = rhs - kd * constraint_velocity(robot, tr, contacts)  # − kd J q̇
+    if kp:
+        rhs = rhs - kp * constraint_error(robot, tr, contacts)  # − kp e(q)
+    G = J @ MJ  # J M⁻¹ Jᵀ
+    if rtol is None:
+        lam, d = spd_solve(G, rhs[:, :, None])  # (J M⁻¹ Jᵀ) λ = rhs
+        lam = lam[:, :, 0]
+    else:
+        lam, d = (psd_inverse(G, rtol=rtol) @ rhs[:, :, None])[:, :, 0], np.ones(rhs.shape)
+    qdd = a0 + np.einsum("bij,bj->bi", MJ, lam)  # q̈ = q̈₀ + M⁻¹ Jᵀ λ
+    return qdd, lam, D, np.einsum("bkk->bk", M), d, np.einsum("bkk->bk", G)
+
+
+def impulse_rows(robot, q: Array, qd: Array, contacts: Sequence[Contact], restitution: float,
+                 rtol: float | None = None) -> tuple[Array, ...]:
+    """``(q̇⁺, Π, D, diag M, d, diag G)`` of an impact, as :func:`constrained_rows`: ``M (q̇⁺ − q̇⁻) = Jᵀ Π``,
+    ``(J M⁻¹ Jᵀ) Π = −(1 + e) J q̇⁻``."""
+    M = mass_matrix(robot, q)
+    L, D = ltdl(robot, M)
+    J = constraint_jacobian(robot, tree(robot, q, qd), contacts)
+    MJ = ltdl_solve(robot, L, D, np.swapaxes(J, 1, 2))  # M⁻¹ Jᵀ
+    rhs = -(1.0 + restitution) * np.einsum("bij,bj->bi", J, qd)
+    G = J @ MJ
+    if rtol is None:
+        imp, d = spd_solve(G, rhs[:, :, None])
+        imp = imp[:, :, 0]
+    else:
+        imp, d = (psd_inverse(G, rtol=rtol) @ rhs[:, :, None])[:, :, 0], np.ones(rhs.shape)
+    return qd + np.einsum("bij,bj->bi", MJ, imp), imp, D, np.einsum("bkk->bk", M), d, np.einsum("bkk->bk", G)
+
+
+def checked(robot, out: tuple[Array, ...], rtol: float, again) -> tuple[Array, Array]:
+    """``(x, λ)`` of :func:`constrained_rows` or :func:`impulse_rows` once ``M``'s pivots are checked
+    (``LinAlgError`` naming the coordinate); the configurations whose pivots of ``G`` are not all above
+    ``rtol · max_j G_jj`` (redundant or near-redundant contacts) are solved again by ``again(bad)``, the
+    rank-revealing eigen-decomposition."""
+    x, lam, D, Md, d, Gd = out
+    check_pivots(robot, D, Md)
+    with np.errstate(invalid="ignore"):
+        ok = (d > rtol * Gd.max(axis=-1, keepdims=True)).all(axis=-1)
+    if not ok.all():
+        bad = ~ok
+        x, lam = np.array(x), np.array(lam)
+        x[bad], lam[bad] = again(bad)[:2]
+    return x, lam
+
+
+def split_rows(rows: Array, nv: int, m: int) -> tuple[Array, ...]:
+    """A generated kernel's flat output ``(B, 2 nv + 2 m + nv + m)`` as :func:`constrained_rows`' tuple."""
+    return tuple(np.split(rows, np.cumsum([nv, m, nv, nv, m]), axis=1))
+
+
+def kernel_spec(contacts: Sequence[Contact], kp: float, kd: float) -> tuple | None:
+    """The generated kernel's key for these contacts and gains (``None``: no kernel; the position term of a
+    frame contact, ``log(H_ref⁻¹ H)``, is not straight-line). A point contact's reference is an input."""
+    if kp and any(c.kind == "frame" for c in contacts):
+        return None
+    return tuple((c.link, c.kind, c.frame) for c in contacts), float(kp), float(kd)
+
+
+def constrained_kernel(robot, q: Array, qd: Array, tau: Array, ref: Array | None = None, *, spec) -> Array:
+    """:func:`constrained_rows` batch last, flattened, ``(n_out, B)``: what the generated kernels are traced from
+    (``spec`` from :func:`kernel_spec`; ``ref`` ``(3 k, B)`` the point references where ``kp > 0``)."""
+    cs, kp, kd = spec
+    contacts = [Contact(*c) for c in cs]
+    if ref is not None:
+        contacts = [c._replace(reference=ref[3 * k: 3 * k + 3].T) for k, c in enumerate(contacts)]
+    out = constrained_rows(robot, q.T, qd.T, tau.T, contacts, kp, kd)
+    return np.concatenate([o.reshape(o.shape[0], -1) for o in out], axis=1).T
+
+
+def kernel_inputs(contacts: Sequence[Contact], kp: float, q: Array) -> list[Array]:
+    """The reference input of :func:`constrained_kernel` ``(B, 3 k)`` where ``kp > 0``, else nothing."""
+    if not kp:
+        return []
+    return [np.concatenate([np.broadcast_to(c.reference, (q.shape[0], 3)) for c in contacts], axis=1)]
 
 
 def constrained_forward_dynamics(robot, q: Array, qd: Array, tau: Array, contacts: Sequence[Contact],
-                                 baumgarte: tuple[float, float] = (0.0, 0.0), rtol: float = RTOL,
-                                 tr: Tree | None = None) -> tuple[Array, Array]:
-    """``(q̈ (B, nv), λ (B, m))`` under the contacts (module doc), for ``q`` ``(B, nq)``, ``qd``, ``tau`` ``(B, nv)``."""
+                                 baumgarte: tuple[float, float] = (0.0, 0.0), rtol: float = RTOL) -> tuple[Array, Array]:
+    """``(q̈ (B, nv), λ (B, m))`` under the contacts (module doc), for ``q`` ``(B, nq)``, ``qd``, ``tau`` ``(B, nv)``:
+    on the robot's generated kernel where it has one (:func:`liescrew.algorithms.taskspace.kernel_rows`), else
+    :func:`constrained_rows` on NumPy arrays; then :func:`checked`."""
     kp, kd = baumgarte
-    tr = tree(robot, q, qd) if tr is None else tr
-    h = one(robot.inverse_dynamics, q, qd, np.zeros_like(qd))  # C q̇ + N
-    J = constraint_jacobian(robot, tr, contacts)
-    a0, MJ = _mass_solve(robot, q, (tau - h)[:, :, None], np.swapaxes(J, 1, 2))  # M⁻¹ (τ − C q̇ − N), M⁻¹ Jᵀ
-    a0 = a0[:, :, 0]
-    rhs = -constraint_bias(robot, tr, contacts) - np.einsum("bij,bj->bi", J, a0)  # −J̇ q̇ − J q̈₀
-    if kd:
-        rhs -= kd * constraint_velocity(robot, tr, contacts)  # − kd J q̇
-    if kp:
-        rhs -= kp * constraint_error(robot, tr, contacts)  # − kp e(q)
-    lam = psd_solve(J @ MJ, rhs, rtol)  # (J M⁻¹ Jᵀ) λ = rhs
-    return a0 + np.einsum("bij,bj->bi", MJ, lam), lam  # q̈ = q̈₀ + M⁻¹ Jᵀ λ
+    spec = kernel_spec(contacts, kp, kd)
+    flat = None if spec is None else kernel_rows(robot, "constrained", spec,
+                                                 [q, qd, tau] + kernel_inputs(contacts, kp, q))
+    if flat is not None:
+        out = split_rows(flat, robot.nv, rows(contacts))
+    else:
+        out = constrained_rows(robot, q, qd, tau, contacts, kp, kd)
+
+    def again(bad):
+        cs = [c if c.reference is None or np.ndim(c.reference) == (1 if c.kind == "point" else 2)
+              else c._replace(reference=c.reference[bad]) for c in contacts]
+        return constrained_rows(robot, q[bad], qd[bad], tau[bad], cs, kp, kd, rtol)
+    return checked(robot, out, rtol, again)
 
 
 def impulse_dynamics(robot, q: Array, qd: Array, contacts: Sequence[Contact], restitution: float = 0.0,
                      rtol: float = RTOL) -> tuple[Array, Array]:
-    """``(q̇⁺ (B, nv), Π (B, m))``: ``M (q̇⁺ − q̇⁻) = Jᵀ Π``, ``J q̇⁺ = −e J q̇⁻``."""
-    J = constraint_jacobian(robot, tree(robot, q, qd), contacts)
-    (MJ,) = _mass_solve(robot, q, np.swapaxes(J, 1, 2))
-    imp = psd_solve(J @ MJ, -(1.0 + restitution) * np.einsum("bij,bj->bi", J, qd), rtol)  # (J M⁻¹ Jᵀ) Π = −(1+e) J q̇⁻
-    return qd + np.einsum("bij,bj->bi", MJ, imp), imp
+    """``(q̇⁺ (B, nv), Π (B, m))``: ``M (q̇⁺ − q̇⁻) = Jᵀ Π``, ``J q̇⁺ = −e J q̇⁻`` (:func:`impulse_rows`, checked)."""
+    out = impulse_rows(robot, q, qd, contacts, restitution)
+    return checked(robot, out, rtol, lambda bad: impulse_rows(robot, q[bad], qd[bad], contacts, restitution, rtol))
 
 
 class ContactMethods:
@@ -239,12 +334,11 @@ class ContactMethods:
         kp, kd = check_baumgarte(baumgarte, cs)
         rtol = check_rtol(rtol)
         m = rows(cs)
-        lead, flat = self._states(q=q, qd=qd, tau=tau)
 
         def kernel(q, qd, tau):
             a, lam = constrained_forward_dynamics(self, q, qd, tau, cs, (kp, kd), rtol)
             return np.concatenate([a, lam], axis=1)
-        out = batch.run(kernel, lead, flat, (self.nv + m,), chunk=self._task_chunk())
+        out = self._over(kernel, (self.nv + m,), q=q, qd=qd, tau=tau)
         return out[..., : self.nv], out[..., self.nv :]
 
     def impulse_dynamics(self, q: ArrayLike, qd: ArrayLike, contacts, restitution: float = 0.0,

@@ -42,8 +42,9 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from liescrew.algorithms import crba, rnea
 from liescrew.algorithms.jacobian import FRAMES, link_frame
-from liescrew.lie import se3, so3
+from liescrew.lie import se3, so3, soa
 from liescrew.multibody import batch, kinematics
 
 Array = NDArray[np.float64]
@@ -117,7 +118,7 @@ def express(H: Array, X: Array, frame: str) -> Array:
     if frame == "local":
         A = se3.Ad(se3.inv(H))  # T^b = Ad_{H⁻¹} V
     else:
-        A = np.broadcast_to(np.eye(6), H.shape[:1] + (6, 6)).copy()
+        A = np.broadcast_to(np.eye(6, dtype=H.dtype), H.shape[:1] + (6, 6)).copy()  # H's dtype: traceable
         A[:, 3:, :3] = -so3.hat(H[:, :3, 3])  # v + ω × p = v − p̃ ω
     return A @ X if X.ndim == 3 else (A @ X[:, :, None])[:, :, 0]
 
@@ -222,18 +223,58 @@ def ltdl(robot, M: Array) -> tuple[Array, Array]:
     return L, D
 
 
-def inverse_mass_matrix(robot, q: Array) -> Array:
-    """``(B, nv, nv)``: ``M⁻¹ = L⁻¹ D⁻¹ L⁻ᵀ`` from :func:`ltdl` (armature included, as in ``Robot.mass_matrix``).
-    Raises ``LinAlgError`` naming the coordinate when a pivot ``D_k`` is not positive."""
-    M = one(robot.mass_matrix, q)
-    L, D = ltdl(robot, M)
-    bad = ~(D > 1e-12 * np.einsum("bkk->bk", M))
+def mass_matrix(robot, q: Array) -> Array:
+    """``(B, nv, nv)``: ``M(q)`` by CRBA (:func:`liescrew.algorithms.crba.crba`, armature included), the kernel
+    ``Robot.mass_matrix`` runs, called directly so that it traces (``q`` ``(B, nq)``)."""
+    return np.moveaxis(crba.crba(robot, np.ascontiguousarray(q.T)), -1, 0)
+
+
+def bias_forces(robot, q: Array, qd: Array | None) -> tuple[Array, Array | None]:
+    """``(N, C q̇ + N)`` ``(B, nv)`` each (the second ``None`` without ``qd``), by RNEA (armature included)."""
+    qT = np.ascontiguousarray(q.T)
+    N = rnea.gravity(robot, qT).T
+    if qd is None:
+        return N, None
+    return N, rnea.rnea(robot, qT, np.ascontiguousarray(qd.T), np.zeros_like(qd.T)).T  # RNEA(q, q̇, 0) = C q̇ + N
+
+
+def check_pivots(robot, D: Array, M_diag: Array) -> None:
+    """Raises ``LinAlgError`` naming the configuration and the coordinate where an ``LᵀDL`` pivot ``D_k`` is not
+    above ``1e-12 M_kk`` (``D``, ``M_diag`` ``(B, nv)``)."""
+    bad = ~(D > 1e-12 * M_diag)
     if bad.any():
         b, k = (int(x) for x in np.argwhere(bad)[0])
         from liescrew.multibody.floating import velocity_names
 
         raise np.linalg.LinAlgError(f"M(q) is singular at configuration {b} of the batch: coordinate "
                                     f"{velocity_names(robot)[k]!r} moves no mass (pivot {D[b, k]:.3g})")
+
+
+def ltdl_solve(robot, L: Array, D: Array, X: Array) -> Array:
+    """``M⁻¹ X`` ``(B, nv, k)`` from the factors of :func:`ltdl` (``M = Lᵀ D L``) by the tree-sparse back- and
+    forward substitutions of RBDA §6.5, ``O(n d)`` per column: ``Lᵀ y = X`` from the leaves, ``z = D⁻¹ y``, then
+    ``L x = z`` from the root. Straight-line (traceable)."""
+    lam = coordinate_parents(robot)
+    Y = np.array(X)
+    for k in reversed(range(Y.shape[1])):  # Lᵀ y = x: y_k is final once its descendants are subtracted
+        i = lam[k]
+        while i >= 0:
+            Y[:, i] -= L[:, k, i, None] * Y[:, k]  # x_i −= L_ki y_k
+            i = lam[i]
+    with np.errstate(divide="ignore", invalid="ignore"):  # a zero pivot is named by check_pivots
+        Y = Y / D[:, :, None]  # z = D⁻¹ y
+    for k in range(Y.shape[1]):  # L x = z: x_k = z_k − Σ_{j ≺ k} L_kj x_j
+        j = lam[k]
+        while j >= 0:
+            Y[:, k] -= L[:, k, j, None] * Y[:, j]
+            j = lam[j]
+    return Y
+
+
+def minv_factors(robot, M: Array) -> tuple[Array, Array]:
+    """``(M⁻¹ (B, nv, nv), D (B, nv))``: ``M⁻¹ = L⁻¹ D⁻¹ L⁻ᵀ`` from :func:`ltdl` and its pivots (checked by the
+    caller, :func:`check_pivots`). Straight-line (traceable)."""
+    L, D = ltdl(robot, M)
     lam = coordinate_parents(robot)
     n = M.shape[-1]
     X = np.zeros_like(M)  # X = L⁻¹, same sparsity: X_k = e_k − Σ_{j ≺ k} L_kj X_j
@@ -243,8 +284,18 @@ def inverse_mass_matrix(robot, q: Array) -> Array:
         while j >= 0:
             X[:, k] -= L[:, k, j, None] * X[:, j]
             j = lam[j]
-    Minv = np.einsum("bik,bk,bjk->bij", X, 1.0 / D, X)  # M⁻¹ = L⁻¹ D⁻¹ L⁻ᵀ
-    return 0.5 * (Minv + np.swapaxes(Minv, -1, -2))
+    with np.errstate(divide="ignore", invalid="ignore"):  # a zero pivot is named by check_pivots
+        Minv = np.einsum("bik,bk,bjk->bij", X, 1.0 / D, X)  # M⁻¹ = L⁻¹ D⁻¹ L⁻ᵀ
+    return 0.5 * (Minv + np.swapaxes(Minv, -1, -2)), D
+
+
+def inverse_mass_matrix(robot, q: Array) -> Array:
+    """``(B, nv, nv)``: ``M⁻¹ = L⁻¹ D⁻¹ L⁻ᵀ`` from :func:`ltdl` (armature included, as in ``Robot.mass_matrix``).
+    Raises ``LinAlgError`` naming the coordinate when a pivot ``D_k`` is not positive."""
+    M = mass_matrix(robot, q)
+    Minv, D = minv_factors(robot, M)
+    check_pivots(robot, D, np.einsum("bkk->bk", M))
+    return Minv
 
 
 def as_links(links: str | Sequence[str]) -> list[str]:
@@ -291,48 +342,140 @@ def psd_inverse(G: Array, damping: float = 0.0, rtol: float | None = None, what:
     return (U * inv[:, None, :]) @ np.swapaxes(U, 1, 2)
 
 
-def psd_solve(G: Array, rhs: Array, rtol: float) -> Array:
-    """The minimum-norm ``x`` with ``G x = rhs`` for symmetric PSD ``G`` ``(B, m, m)``, ``rhs`` ``(B, m)``.
-    Configurations whose Cholesky pivots ``d_j`` all exceed ``rtol · max_j G_jj`` (full rank) are solved directly;
-    the others by the eigen-decomposition, eigenvalues at or below ``rtol ·`` the largest dropped
-    (:func:`psd_inverse`): rank-revealing, so redundant rows get the minimum-norm answer."""
-    G = 0.5 * (G + np.swapaxes(G, -1, -2))
-    scale = np.einsum("bii->bi", G).max(axis=-1)
-    try:
-        L = np.linalg.cholesky(G)
-        ok = (np.einsum("bii->bi", L) ** 2 > rtol * scale[:, None]).all(axis=-1)
-    except np.linalg.LinAlgError:  # some configuration is not positive definite: decide one by one below
-        ok = np.zeros(G.shape[0], dtype=bool)
-    x = np.empty_like(rhs)
-    if ok.any():
-        x[ok] = np.linalg.solve(G[ok], rhs[ok][:, :, None])[:, :, 0]
-    if not ok.all():
-        bad = ~ok
-        x[bad] = (psd_inverse(G[bad], rtol=rtol) @ rhs[bad][:, :, None])[:, :, 0]
-    return x
+def spd_solve(G: Array, R: Array) -> tuple[Array, Array]:
+    """``(X, d)``: ``G X = R`` for symmetric positive-definite ``G`` ``(B, m, m)``, ``R`` ``(B, m, k)``, by the
+    unrolled ``L D Lᵀ`` of :func:`liescrew.lie.soa.solve_spd` (one factorisation for the ``k`` columns; no
+    square root, no pivoting, no test on a value: straight-line, so traceable); ``d`` ``(B, m)`` its pivots,
+    checked by the caller (:func:`regular`)."""
+    Gt = np.moveaxis(G, 0, -1)  # (m, m, B)
+    with np.errstate(divide="ignore", invalid="ignore"):  # a zero pivot: the caller decides (regular, checked)
+        X, d = soa.solve_spd(Gt, np.moveaxis(R, 0, -1))  # the columns ride along: (m, k, B)
+    return np.moveaxis(X, -1, 0), np.moveaxis(d, -1, 0)
+
+
+def trace(A: Array) -> Array:
+    """``(B,)``: the trace of ``(B, m, m)`` matrices (written out: traceable)."""
+    return sum((A[:, i, i] for i in range(A.shape[-1])), 0.0)
+
+
+def regular(d: Array, tr_G: Array, tr_inv: Array) -> Array:
+    """``(B,)``: where the ``LDLᵀ`` inverse of :func:`spd_solve` is surely that of a regular ``G``: every pivot
+    ``d_j > 0`` and ``tr G · tr G⁻¹ < 1 / SINGULAR_RTOL``. Since ``λ_max ≤ tr G`` and ``1/λ_min ≤ tr G⁻¹``, the
+    condition number is then below ``1 / SINGULAR_RTOL``; the others (near singular, or merely ill-conditioned up
+    to a factor ``m²``) are decided by the eigen-decomposition (:func:`psd_inverse`)."""
+    with np.errstate(invalid="ignore", over="ignore"):
+        return (d > 0).all(axis=-1) & (np.abs(tr_G * tr_inv) < 1.0 / SINGULAR_RTOL)
+
+
+def operational_rows(robot, q: Array, qd: Array | None, links: Sequence[str], frame: str, damping: float,
+                     what: str, eigen: bool = False) -> tuple[Array, ...]:
+    """The operational-space term ``what`` of a stacked task (``"inertia"`` ``Λ`` ``(B, m, m)``, ``"inverse"``
+    ``J̄`` ``(B, nv, m)``, ``"bias"`` ``μ`` ``(B, m)``, ``"gravity"`` ``p`` ``(B, m)``), from
+    ``Λ = (J M⁻¹ Jᵀ + ε 1)⁻¹``, ``J̄ = M⁻¹ Jᵀ Λ``, ``μ = J̄ᵀ C q̇ − Λ J̇ q̇``, ``p = J̄ᵀ N`` (the task's equation
+    ``Λ ẍ + μ + p = F`` with ``τ = Jᵀ F``), with what decides whether it holds: ``(term, D, diag M, d, tr G,
+    tr Λ)``, ``D`` the pivots of ``M = Lᵀ D L`` and ``d`` those of ``G = J M⁻¹ Jᵀ + ε 1``
+    (:func:`check_pivots`, :func:`regular`). ``Λ`` is the ``LDLᵀ`` inverse (:func:`spd_solve`; straight-line,
+    so this function is also what the generated kernels are traced from), or with ``eigen`` the
+    eigen-decomposition's (:func:`psd_inverse`, which raises for a singular ``G`` without damping)."""
+    tr = tree(robot, q, np.zeros((q.shape[0], robot.nv), dtype=q.dtype) if qd is None else qd)
+    J = task_jacobian(robot, tr, links, frame)
+    M = mass_matrix(robot, q)
+    Minv, D = minv_factors(robot, M)
+    G0 = J @ Minv @ np.swapaxes(J, 1, 2)
+    G = G0 + damping * np.eye(J.shape[1])  # J M⁻¹ Jᵀ + ε 1
+    if eigen:
+        Lam, d = psd_inverse(G0, damping), np.ones(G.shape[:2])
+    else:
+        Lam, d = spd_solve(G, np.broadcast_to(np.eye(G.shape[-1]), G.shape))  # Λ = G⁻¹
+    checks = (D, np.einsum("bkk->bk", M), d, trace(G), trace(Lam))
+    if what == "inertia":
+        return (Lam,) + checks
+    Jbar = Minv @ np.swapaxes(J, 1, 2) @ Lam  # J̄ = M⁻¹ Jᵀ Λ
+    if what == "inverse":
+        return (Jbar,) + checks
+    N, h = bias_forces(robot, q, qd)
+    if what == "gravity":
+        return (np.einsum("bnm,bn->bm", Jbar, N),) + checks  # p = J̄ᵀ N
+    # μ = J̄ᵀ C q̇ − Λ J̇ q̇,  C q̇ = RNEA(q, q̇, 0) − N
+    mu = np.einsum("bnm,bn->bm", Jbar, h - N) - np.einsum("bij,bj->bi", Lam, task_bias(robot, tr, links, frame))
+    return (mu,) + checks
 
 
 def operational_space(robot, q: Array, qd: Array | None, links: Sequence[str], frame: str, damping: float,
-                      what: str) -> Array:
-    """The operational-space terms of a stacked task (``what``: "inertia" ``Λ`` ``(B, m, m)``, "inverse" ``J̄``
-    ``(B, nv, m)``, "bias" ``μ`` ``(B, m)``, "gravity" ``p`` ``(B, m)``), from
-    ``Λ = (J M⁻¹ Jᵀ)⁻¹``, ``J̄ = M⁻¹ Jᵀ Λ``, ``μ = J̄ᵀ C q̇ − Λ J̇ q̇``, ``p = J̄ᵀ N``: the task's equation
-    ``Λ ẍ + μ + p = F`` with ``τ = Jᵀ F``."""
-    tr = tree(robot, q, np.zeros((q.shape[0], robot.nv)) if qd is None else qd)
-    J = task_jacobian(robot, tr, links, frame)
-    Minv = inverse_mass_matrix(robot, q)
-    Lam = psd_inverse(J @ Minv @ np.swapaxes(J, 1, 2), damping)  # Λ = (J M⁻¹ Jᵀ)⁻¹
-    if what == "inertia":
-        return Lam
-    Jbar = Minv @ np.swapaxes(J, 1, 2) @ Lam  # J̄ = M⁻¹ Jᵀ Λ
-    if what == "inverse":
-        return Jbar
-    N = one(robot.gravity_vector, q)
-    if what == "gravity":
-        return np.einsum("bnm,bn->bm", Jbar, N)  # p = J̄ᵀ N
-    Cv = one(robot.inverse_dynamics, q, qd, np.zeros_like(qd)) - N  # C q̇ = RNEA(q, q̇, 0) − N
-    # μ = J̄ᵀ C q̇ − Λ J̇ q̇
-    return np.einsum("bnm,bn->bm", Jbar, Cv) - np.einsum("bij,bj->bi", Lam, task_bias(robot, tr, links, frame))
+                      what: str, rows: Array | None = None) -> Array:
+    """:func:`operational_rows`' term ``(B, ...)``, checked: ``LinAlgError`` for a singular ``M``; where ``G`` is
+    not surely regular (:func:`regular`), the eigen-decomposition's answer (or its ``LinAlgError``). ``rows``: the
+    flattened output ``(B, n_out)`` of a generated kernel of :func:`operational_rows`, else it runs here."""
+    B, nv, m = q.shape[0], robot.nv, 6 * len(links)
+    if rows is None:
+        out = operational_rows(robot, q, qd, links, frame, damping, what)
+    else:
+        sizes = np.cumsum([rows.shape[1] - 2 * nv - m - 2, nv, nv, m, 1])  # term, D, diag M, d, tr G | tr Λ
+        term, D, Md, d, trG, trL = np.split(rows, sizes, axis=1)
+        out = (term.reshape((B,) + TAIL[what](nv, m)), D, Md, d, trG[:, 0], trL[:, 0])
+    term, D, Md, d, trG, trL = out
+    check_pivots(robot, D, Md)
+    ok = regular(d, trG, trL)
+    if not ok.all():
+        bad = ~ok
+        term = np.array(term)
+        term[bad] = operational_rows(robot, q[bad], None if qd is None else qd[bad], links, frame, damping, what,
+                                     eigen=True)[0]
+    return term
+
+
+# the shape of one configuration's operational-space term, from (nv, m)
+TAIL = {"inertia": lambda nv, m: (m, m), "inverse": lambda nv, m: (nv, m), "bias": lambda nv, m: (m,),
+        "gravity": lambda nv, m: (m,)}
+
+
+# ------------------------------------------------------------------------------------ the generated kernels
+# The functions above, batch last and flattened, ``(n_out, B)``, for liescrew.codegen.compiled to trace once per
+# robot and per key (``spec``): the same code, on tracer scalars. ``kernel_rows`` runs the robot's kernel.
+LINK_TERMS = ("velocity", "acceleration", "jacobian_derivative", "bias")
+
+
+def link_kernel(robot, q: Array, qd: Array, qdd: Array | None = None, *, spec) -> Array:
+    """The frame term ``spec = (term, link, frame, kind)`` (:data:`LINK_TERMS`) batch last, ``(n_out, B)``."""
+    term, link, frame, kind = spec
+    q, qd = q.T, qd.T
+    if term == "velocity":
+        out = frame_velocity(robot, q, qd, link, frame)
+    elif term == "acceleration":
+        out = frame_acceleration(robot, q, qd, qdd.T, link, frame, kind)
+    elif term == "jacobian_derivative":
+        out = jacobian_derivative(robot, q, qd, link, frame)
+    else:
+        out = frame_bias_acceleration(robot, q, qd, link, frame)
+    return out.reshape(out.shape[0], -1).T
+
+
+def operational_kernel(robot, q: Array, qd: Array | None = None, *, spec) -> Array:
+    """:func:`operational_rows` of ``spec = (what, links, frame, damping)`` batch last, flattened: the term and
+    its checks, ``(n_out, B)``."""
+    what, links, frame, damping = spec
+    out = operational_rows(robot, q.T, None if qd is None else qd.T, list(links), frame, damping, what)
+    return np.concatenate([o.reshape(o.shape[0], -1) for o in out], axis=1).T
+
+
+def kernel_rows(robot, kind: str, spec: tuple, xs: Sequence[Array]) -> Array | None:
+    """The robot's generated kernel ``kind`` (``"link"``, ``"operational"``, ``"constrained"``) of key ``spec`` on
+    the flat states ``xs`` (``(B, ·)`` each): its output ``(B, n_out)``, or ``None`` where the robot has none (the
+    generic backend, a program too large, a batch the NumPy functions run faster) and the caller runs the
+    functions above. The kernels live on the robot (``robot._compiled``, :mod:`liescrew.codegen.compiled`)."""
+    comp = getattr(robot, "_compiled", None)
+    if comp is None or getattr(robot, "backend", "generic") == "generic" or not hasattr(comp, "task"):
+        return None
+    k = comp.task(robot, kind, spec)
+    if k is None:
+        return None
+    B = xs[0].shape[0]
+    with np.errstate(divide="ignore", invalid="ignore"):  # a zero pivot: named by the caller's checks
+        if B == 1:
+            return k.single(*(np.ascontiguousarray(x[0], dtype=float) for x in xs))[None]
+        if not k.runs_batch(B):
+            return None
+        return k.batch(*(np.ascontiguousarray(x, dtype=float) for x in xs))
 
 
 def _damping(damping) -> float:
@@ -351,18 +494,37 @@ class TaskSpaceMethods:
     :mod:`liescrew.algorithms.taskspace` and :mod:`liescrew.algorithms.contacts`)."""
 
     def _task_chunk(self) -> int:
+        if getattr(self, "backend", "generic") != "generic":  # the generated kernels: rows or numba loops
+            return 4096
         return max(64, batch.chunk_for(self.nv, matrix=True))
 
-    def _link_term(self, kernel, link: str, frame: str, tail: tuple[int, ...], **states: ArrayLike) -> Array:
-        """``kernel(*flat states)`` over leading batch axes, after checking ``link`` and ``frame``."""
+    def _over(self, f, tail: tuple[int, ...], **states: ArrayLike) -> Array:
+        """``f(*flat states (B, ·)) -> (B, *tail)`` over leading batch axes. One configuration (the policy has
+        made it an ordinary float array already) goes straight to ``f``, to the generated kernel's single call."""
+        xs = list(states.values())
+        if all(isinstance(x, np.ndarray) and x.ndim == 1 for x in xs):
+            return f(*(np.asarray(x, dtype=float)[None] for x in xs))[0]
+        lead, flat = self._states(**states)
+        return batch.run(f, lead, flat, tail, chunk=self._task_chunk())
+
+    def _link_term(self, term: str, link: str, frame: str, kind: str, tail: tuple[int, ...],
+                   **states: ArrayLike) -> Array:
+        """The frame term ``term`` of :func:`link_kernel` over leading batch axes, after checking ``link`` and
+        ``frame``: on the robot's generated kernel of ``(term, link, frame, kind)`` where it has one."""
         check_frame(frame)
         link_frame(self, link)
-        lead, flat = self._states(**states)
-        return batch.run(kernel, lead, flat, tail, chunk=self._task_chunk())
+        spec = (term, link, frame, kind)
+
+        def f(*xs):
+            rows = kernel_rows(self, "link", spec, xs)
+            if rows is None:
+                rows = link_kernel(self, *(x.T for x in xs), spec=spec).T
+            return rows.reshape((xs[0].shape[0],) + tail)
+        return self._over(f, tail, **states)
 
     def frame_velocity(self, q: ArrayLike, qd: ArrayLike, link: str, frame: str = "world") -> Array:
         """The twist ``(ω, v)`` of any URDF link in ``frame``, ``(..., 6)``: ``J q̇`` (see :meth:`jacobian`)."""
-        return self._link_term(lambda q, qd: frame_velocity(self, q, qd, link, frame), link, frame, (6,), q=q, qd=qd)
+        return self._link_term("velocity", link, frame, "spatial", (6,), q=q, qd=qd)
 
     def frame_acceleration(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, link: str, frame: str = "world",
                            kind: str = "spatial") -> Array:
@@ -371,24 +533,21 @@ class TaskSpaceMethods:
         acceleration of the frame's origin point, ``ω × v`` included (``getFrameClassicalAcceleration``)."""
         if kind not in KINDS:
             raise ValueError(f"kind must be one of {', '.join(map(repr, KINDS))}, got {kind!r}")
-        return self._link_term(lambda q, qd, qdd: frame_acceleration(self, q, qd, qdd, link, frame, kind), link,
-                               frame, (6,), q=q, qd=qd, qdd=qdd)
+        return self._link_term("acceleration", link, frame, kind, (6,), q=q, qd=qd, qdd=qdd)
 
     def jacobian_derivative(self, q: ArrayLike, qd: ArrayLike, link: str, frame: str = "world") -> Array:
         """``J̇``, the time derivative of :meth:`jacobian` in ``frame``, ``(..., 6, nv)``, from Lie brackets."""
-        return self._link_term(lambda q, qd: jacobian_derivative(self, q, qd, link, frame), link, frame,
-                               (6, self.nv), q=q, qd=qd)
+        return self._link_term("jacobian_derivative", link, frame, "spatial", (6, self.nv), q=q, qd=qd)
 
     def frame_bias_acceleration(self, q: ArrayLike, qd: ArrayLike, link: str, frame: str = "world") -> Array:
         """``J̇ q̇`` in ``frame``, ``(..., 6)``, by the twist recursion at ``q̈ = 0`` (``J̇`` is never formed)."""
-        return self._link_term(lambda q, qd: frame_bias_acceleration(self, q, qd, link, frame), link, frame, (6,),
-                               q=q, qd=qd)
+        return self._link_term("bias", link, frame, "spatial", (6,), q=q, qd=qd)
 
     def inverse_mass_matrix(self, q: ArrayLike) -> Array:
         """``M(q)⁻¹``, ``(..., nv, nv)``, from the tree-sparse factorisation ``M = Lᵀ D L`` (no dense inversion)."""
         lead, flat = self._states(q=q)
         return batch.run(lambda q: inverse_mass_matrix(self, q), lead, flat, (self.nv, self.nv),
-                         chunk=self._task_chunk())
+                         chunk=max(64, batch.chunk_for(self.nv, matrix=True)))
 
     def _operational(self, what, q, qd, links, frame, damping, tail):
         links = as_links(links)
@@ -396,15 +555,14 @@ class TaskSpaceMethods:
         for link in links:
             link_frame(self, link)
         damping = _damping(damping)
-        m = 6 * len(links)
-        tail = tail(m)
-        if qd is None:
-            lead, flat = self._states(q=q)
-            kernel = lambda q: operational_space(self, q, None, links, frame, damping, what)  # noqa: E731
-        else:
-            lead, flat = self._states(q=q, qd=qd)
-            kernel = lambda q, qd: operational_space(self, q, qd, links, frame, damping, what)  # noqa: E731
-        return batch.run(kernel, lead, flat, tail, chunk=self._task_chunk())
+        tail = tail(6 * len(links))
+        spec = (what, tuple(links), frame, damping)
+
+        def f(q, qd=None):
+            xs = [q] if qd is None else [q, qd]
+            rows = kernel_rows(self, "operational", spec, xs)
+            return operational_space(self, q, qd, links, frame, damping, what, rows=rows)
+        return self._over(f, tail, q=q) if qd is None else self._over(f, tail, q=q, qd=qd)
 
     def operational_space_inertia(self, q: ArrayLike, links: str | Sequence[str], frame: str = "world",
                                   damping: float = 0.0) -> Array:

@@ -54,7 +54,7 @@ from pathlib import Path
 
 import numpy as np
 
-from liescrew.algorithms import aba, coriolis, crba, derivatives, rnea
+from liescrew.algorithms import aba, contacts, coriolis, crba, derivatives, jacobian, rnea, taskspace
 from liescrew.codegen import tracer
 from liescrew.errors import BackendError, BackendWarning, CacheWarning
 from liescrew.multibody import space
@@ -67,6 +67,14 @@ MAX_OPS = 400_000  # above this, tracing and Python's compiler take longer than 
 # numba compiles 1.3-2 ms per generated line here (Panda's derivatives, 8,028 lines: 9-12 s; Solo-12's ABA, 7,864:
 # 10.4 s; Solo-12's derivatives, 15,004: 32 s), once per robot and kernel: above this the first call waits too long
 MAX_NUMBA_OPS = 10_000
+# ... except the task kernels (TASK_KINDS): Solo-12's constrained dynamics on four point feet is 14,045 lines, which
+# numba compiles once per robot and contact set, in the background (a call never waits for it on the default backend)
+MAX_NUMBA_TASK_OPS = 20_000
+
+
+def numba_limit(name: str) -> int:
+    """The most assignments kernel ``name`` is compiled by numba with (:data:`MAX_NUMBA_OPS`)."""
+    return MAX_NUMBA_TASK_OPS if name in TASK_SPECS else MAX_NUMBA_OPS
 # The derivatives on NumPy rows lose to the generic kernels, which are vectorised over the joints, once their
 # program is large enough; above MAX_ROWS_OPS[kernel] their batches run the generic path (single calls still run
 # the generated code). Measured with the rows in their demand-driven order (tracer.Program._schedule), rows vs
@@ -120,6 +128,51 @@ KERNELS: dict[str, tuple[Callable, tuple[str, ...]]] = {
     "rnea_derivatives": (derivatives.rnea_derivatives, ("q", "qd", "qdd")),  # (∂τ/∂q, ∂τ/∂q̇)
 }
 
+# The task-space and contact kernels: one per robot and per key (a link and frame, a stacked task, a contact set),
+# traced from the functions of liescrew.algorithms.taskspace / contacts that the generic path runs. A kind is
+# (kernel function (robot, *batch-last arrays, spec=...) -> (n_out, B), its arguments for a key, the size of
+# each extra argument, a lower estimate of the program's assignments per body).
+TASK_KINDS: dict[str, tuple[Callable, Callable, Callable, int]] = {
+    "link": (taskspace.link_kernel,
+             lambda spec: ("q", "qd", "qdd") if spec[0] == "acceleration" else ("q", "qd"), None, 20),
+    "operational": (taskspace.operational_kernel,
+                    lambda spec: ("q", "qd") if spec[0] == "bias" else ("q",), None, 60),
+    "constrained": (contacts.constrained_kernel,
+                    lambda spec: ("q", "qd", "tau", "ref") if spec[1] else ("q", "qd", "tau"),
+                    lambda spec: 3 * len(spec[0]), 150),
+}
+# kernel name -> (kind, spec), and name -> (function, arguments) as KERNELS: filled by task_name
+TASK_SPECS: dict[str, tuple[str, tuple]] = {}
+TASK_KERNELS: dict[str, tuple[Callable, tuple[str, ...]]] = {}
+TASK_ROWS_LINES_PER_BODY = 300  # the rows' estimate (Kernel.runs_batch) of a task kernel: between RNEA's and ABA's
+
+
+def task_name(kind: str, spec: tuple) -> str:
+    """The name of the task kernel ``kind`` of key ``spec`` (a hash of both: a Python name and a file name),
+    registered in :data:`TASK_KERNELS`."""
+    name = f"{kind}_{hashlib.sha256(repr((kind, spec)).encode()).hexdigest()[:16]}"
+    if name not in TASK_KERNELS:
+        fn, args, _, _ = TASK_KINDS[kind]
+        TASK_SPECS[name] = (kind, spec)
+        TASK_KERNELS[name] = (functools.partial(fn, spec=spec), tuple(args(spec)))
+    return name
+
+
+def definition(name: str) -> tuple[Callable, tuple[str, ...]]:
+    """``(batch-last function, its arguments)`` of kernel ``name``: :data:`KERNELS` or :data:`TASK_KERNELS`."""
+    return KERNELS[name] if name in KERNELS else TASK_KERNELS[name]
+
+
+def arg_size(robot, name: str, arg: str) -> int:
+    """The size of argument ``arg`` of kernel ``name``: ``nq`` for ``q``, ``nv`` for the other states, else
+    given by the task kind (a contact set's references)."""
+    if arg == "q":
+        return robot.nq
+    if arg in ("qd", "qdd", "tau"):
+        return robot.nv
+    kind, spec = TASK_SPECS[name]
+    return TASK_KINDS[kind][2](spec)
+
 
 # The backend table: the public Robot method that each generated kernel answers, with its one-configuration
 # shortcut (liescrew.api.policy), on every backend but "generic"
@@ -145,6 +198,10 @@ def kernel(robot, name: str) -> Kernel | None:
             return k
         backend = FALLBACK[backend]
     return None
+
+
+# the task kernels' backends: numba, else the compiled code (also for "jax", which has no task kernels yet)
+TASK_FALLBACK: dict[str, str | None] = {"numba": "compiled", "jax": "compiled", "compiled": None, "generic": None}
 
 
 def kernels_for(robot) -> tuple[str, ...]:
@@ -242,8 +299,11 @@ def _kernels_source() -> bytes:
     from liescrew.lie import so3, soa
     from liescrew.multibody import floating, kinematics
 
+    from liescrew.lie import se3
+
     return b"".join(Path(m.__file__).read_bytes() for m in (aba, tracer, coriolis, crba, derivatives, rnea,
-                                                              kinematics, so3, soa, floating, space,
+                                                              kinematics, so3, soa, floating, space, se3,
+                                                              jacobian, taskspace, contacts,
                                                               sys.modules[__name__]))
 
 
@@ -288,7 +348,8 @@ class Kernel:
             return False
         b = equal_chunk(B, self.chunk)  # the configurations per chunk of ``batch``
         return (self.how in ("numba", "jax") or b >= ROWS_MIN_CHUNK
-                or self.ops / self.bodies * (100 / b) ** 0.25 <= ROWS_LINES_PER_BODY[self.name])
+                or self.ops / self.bodies * (100 / b) ** 0.25
+                <= ROWS_LINES_PER_BODY.get(self.name, TASK_ROWS_LINES_PER_BODY))
 
 
 _MISSING = object()
@@ -306,6 +367,7 @@ class Compiled:
         self._lock = threading.RLock()
         self._ready = threading.Condition(self._lock)
         self._pending: set[str] = set()  # kernels whose numba is being made in the background
+        self.tasks: dict[tuple, Kernel | None] = {}  # (kind, spec) -> the task kernel in use (Compiled.task)
         self.told = False
 
     def __reduce__(self):
@@ -325,6 +387,28 @@ class Compiled:
                     else:
                         k = self._build(robot, name, backend)
                     self._kernels[(name, backend)] = k
+        return k
+
+    def task(self, robot, kind: str, spec: tuple) -> Kernel | None:
+        """The task kernel ``kind`` of key ``spec`` (:data:`TASK_KINDS`) for the robot's backend, down
+        :data:`TASK_FALLBACK`, or ``None`` (the generic path: :func:`liescrew.algorithms.taskspace.kernel_rows`).
+        Cached per key on the robot and on disk as the other kernels (the file is named by :func:`task_name`)."""
+        key = (kind, spec)
+        got = self.tasks.get(key, _MISSING)
+        if got is not _MISSING and got is not None:
+            return got
+        name = task_name(kind, spec)
+        backend: str | None = robot.backend
+        if backend == "jax":  # no task kernels on jax.numpy yet (liescrew.codegen.jaxgen): the compiled code
+            backend = TASK_FALLBACK[backend]
+        k = None
+        while backend is not None and backend != "generic":
+            k = self.get(robot, name, backend)
+            if k is not None:
+                break
+            backend = TASK_FALLBACK[backend]
+        if k is not None and (k.how == "numba" or not (implicit(robot.backend) and name in self._pending)):
+            self.tasks[key] = k  # final: numba, or the compiled code where numba is not coming
         return k
 
     def tier(self, name: str) -> str:
@@ -359,7 +443,7 @@ class Compiled:
 
     def _build(self, robot, name: str, backend: str, eager: bool = False) -> Kernel | None:
         t0 = time.perf_counter()
-        limit = MAX_NUMBA_OPS if backend == "numba" else MAX_OPS
+        limit = numba_limit(name) if backend == "numba" else MAX_OPS
         try:
             mod, path, ops, n_out, made = load_module(robot, name, limit)
         except ArithmeticError:  # a constant division by zero (a body that moves no mass): the generic path reports it
@@ -411,8 +495,8 @@ class Compiled:
         if ops is not None:  # the module is on disk: the compiled code is at hand (Python reads its .pyc)
             first = self._build(robot, name, "compiled")
         self._kernels[(name, "compiled")] = first  # until the background is done: None means generic
-        if ops is not None and (ops > MAX_NUMBA_OPS or _marked(folder, name)):
-            if ops > MAX_NUMBA_OPS:
+        if ops is not None and (ops > numba_limit(name) or _marked(folder, name)):
+            if ops > numba_limit(name):
                 return None  # the compiled code, for good
             kind = "load"  # numba's cache has it whole: loaded by the background thread, no process
         else:
@@ -443,6 +527,8 @@ class Compiled:
             self._kernels[(name, "numba")] = k
             self._kernels[(name, "compiled")] = kc
             self.fast.pop(name, None)  # the robot's shortcut is rebuilt from the new tier at its next call
+            if name in TASK_SPECS:
+                self.tasks.pop(TASK_SPECS[name], None)
             self._pending.discard(name)
             self._ready.notify_all()
         time.sleep(0.05)  # a call that read the old tier just before the switch may have stored its shortcut
@@ -527,7 +613,8 @@ def _run_child(robot, names: list[str]) -> dict[str, str | None]:
 
     t0 = time.perf_counter()
     try:
-        payload = pickle.dumps((list(sys.path), pickle.dumps((robot, names, str(cache_dir())))))
+        specs = {n: TASK_SPECS[n] for n in names if n in TASK_SPECS}  # the child registers the task kernels
+        payload = pickle.dumps((list(sys.path), pickle.dumps((robot, names, str(cache_dir()), specs))))
         proc = subprocess.Popen([sys.executable, "-c", _CHILD], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                 stderr=subprocess.PIPE)
     except Exception as e:  # noqa: BLE001
@@ -569,7 +656,9 @@ def _child(blob: bytes) -> None:
         os.nice(10)  # the process that asked keeps the machine first
     except (AttributeError, OSError):
         pass
-    robot, names, folder = pickle.loads(blob)
+    robot, names, folder, specs = pickle.loads(blob)
+    for kind, spec in specs.values():
+        task_name(kind, spec)
     os.environ["LIESCREW_CACHE_DIR"] = folder
     held = _lock_folder(robot_folder(robot))  # noqa: F841  (one background compile of a robot at a time)
     try:
@@ -677,9 +766,9 @@ def _warn_backend(reason: str) -> None:
 def trace(robot, name: str, limit: int | None = None) -> tuple[tracer.Program, list]:
     """Runs kernel ``name`` on tracer scalars: the program and its flattened outputs (:class:`tracer.TooLarge`
     once it records more than ``limit`` nodes)."""
-    kernel, args = KERNELS[name]
+    kernel, args = definition(name)
     p = tracer.Program(limit)
-    arrays = [p.inputs_array(a, (robot.nq if a == "q" else robot.nv,)) for a in args]
+    arrays = [p.inputs_array(a, (arg_size(robot, name, a),)) for a in args]
     return p, tracer.flatten(kernel(robot, *arrays))
 
 
@@ -690,7 +779,7 @@ def module_source(robot, name: str, limit: int | None = None) -> tuple[str, int,
     into a preallocated row a line: :meth:`liescrew.codegen.tracer.Program.rows_source`) and, for numba, ``{name}_single`` (:func:`_single_source`); ``sin``, ``cos``, ``sqrt``
     come from :mod:`math` and ``np_*`` from NumPy."""
     p, outs = trace(robot, name, limit)
-    args = list(KERNELS[name][1])
+    args = list(definition(name)[1])
     ops = p.count(outs)
     head = (f"# liescrew generated code: kernel {name!r} of robot {robot.name!r} ({robot.dof} dof), "
             f"{ops} assignments. Regenerated from the model; do not edit.\n"
@@ -705,8 +794,8 @@ def module_source(robot, name: str, limit: int | None = None) -> tuple[str, int,
         f"        {name}_out({each}, out[b])\n    return out\n" for kind, rng in (("loop", "range"), ("ploop", "prange")))
     src = (head + "prange = range  # numba.prange where numba compiles the loops (liescrew.codegen.compiled._numba)\n\n\n"
            + p.source(f"{name}_tuple", args, outs, "tuple") + "\n\n"
-           + p.source(f"{name}_out", args + ["out"], outs, "out") + "\n\n" + rows + loops + "\n\n"
-           + _single_source(robot, name, len(outs)))
+           + p.source(f"{name}_out", args + ["out"], outs, "out") + "\n\n" + rows + loops
+           + ("\n\n" + _single_source(robot, name, len(outs)) if name in KERNELS else ""))
     return src, ops, len(outs)
 
 
@@ -800,6 +889,8 @@ def estimate_ops(robot, name: str) -> int:
         p = int(parent[i])
         depth[i] = 1 if p < 0 else depth[p] + 1
     base = 6 if robot.floating else 0  # a free base is an ancestor of every joint, with six coordinates
+    if name in TASK_SPECS:  # per body, of the kind
+        return TASK_KINDS[TASK_SPECS[name][0]][3] * (n + (6 if robot.floating else 0))
     per_body, per_pair = ESTIMATE[name]
     bodies = n + (6 if robot.floating else 0)
     pairs = int(depth.sum()) + base * n
@@ -1019,14 +1110,15 @@ def _numba(mod, name: str, n_out: int, robot, path: Path | None, eager: bool = F
     jit = dict(cache=path is not None, error_model="numpy")
     py = mod.__dict__.setdefault("_python_functions", {})  # the plain functions, kept for a second compile
     for kind in ("out", "loop", "ploop", "single"):
-        py.setdefault(kind, getattr(mod, f"{name}_{kind}"))
+        if kind != "single" or name in FAST:  # a task kernel has no single shortcut
+            py.setdefault(kind, getattr(mod, f"{name}_{kind}"))
     mod.prange = numba.prange  # the parallel loop's (the module does not import numba: the compiled tier runs without)
     f_out = numba.njit(**jit)(py["out"])
     setattr(mod, f"{name}_out", f_out)  # the loops call the compiled kernel
     loop = numba.njit(**jit)(py["loop"])
     ploop = numba.njit(parallel=True, **jit)(py["ploop"])
     vec, mat = numba.types.Array(numba.float64, 1, "C"), numba.types.Array(numba.float64, 2, "C")
-    nargs = len(KERNELS[name][1])
+    nargs = len(definition(name)[1])
     f_out.compile((vec,) * (nargs + 1))  # from numba's cache where it has it
     dispatchers = [f_out]
     if eager:
