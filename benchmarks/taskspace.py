@@ -100,9 +100,9 @@ def pinocchio_side(ref, link: str, contacts):
     return bias, lam, cfd
 
 
-def standing(seconds: float, solo: Robot | None = None) -> tuple[float, float, float]:
-    """Solo-12 standing on four point feet under gravity (docs/contacts.md): ``(max |Δz| of the base, max drift,
-    wall seconds)`` over ``seconds`` at dt = 1e-3, RK4."""
+def standing_run(seconds: float, solo: Robot | None = None):
+    """Solo-12 standing on four point feet under gravity (docs/contacts.md), ``seconds`` at dt = 1e-3 (RK4, the
+    default Baumgarte gains): ``(trajectory, q0, wall seconds)``. Also run by tests/test_contacts.py (0.2 s)."""
     from liescrew.tools.simulate import simulate
 
     solo = Robot.from_urdf(robots.find("solo12"), floating=True) if solo is None else solo
@@ -121,7 +121,12 @@ def standing(seconds: float, solo: Robot | None = None) -> tuple[float, float, f
 
     t = time.perf_counter()
     traj = simulate(solo, q0, np.zeros(solo.nv), seconds, 1e-3, torque=torque, contacts=contacts)
-    wall = time.perf_counter() - t
+    return traj, q0, time.perf_counter() - t
+
+
+def standing(seconds: float, solo: Robot | None = None) -> tuple[float, float, float]:
+    """:func:`standing_run`'s ``(max |Δz| of the base, max drift, wall seconds)``."""
+    traj, q0, wall = standing_run(seconds, solo)
     return float(np.abs(traj.q[:, 2] - q0[2]).max()), float(traj.drift.max()), wall
 
 

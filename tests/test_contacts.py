@@ -196,26 +196,18 @@ def test_bad_contacts_are_named(arm3r):
 @pytest.mark.slow
 def test_solo12_stands_on_four_feet_with_the_drift_bound_per_second():
     """Solo-12 standing under gravity (docs/contacts.md's torques), 0.2 s at dt = 1e-3: the issue's bound of 1e-6 m of
-    base height over 5 s, as a rate (≤ 2e-7 m/s), over a run the suite can afford (~10 s on the compiled kernels
-    of a loaded 2-core machine; the 5 s run is benchmarks/taskspace.py's, see benchmarks/TASKSPACE.md)."""
-    from liescrew.tools.simulate import simulate
+    base height over 5 s, as a rate (≤ 2e-7 m/s), over a run the suite can afford (seconds on the compiled kernels;
+    the 5 s run is benchmarks/taskspace.py's, the same function, see benchmarks/TASKSPACE.md)."""
+    import importlib.util
+    from pathlib import Path
 
-    solo = Robot.from_urdf(robots.find("solo12"), floating=True)
-    contacts = [(f, "point", "local_world_aligned") for f in SOLO_FEET]
-    q0 = solo.neutral()
-    q0[7:] = [0, 0.8, -1.6, 0, 0.8, -1.6, 0, -0.8, 1.6, 0, -0.8, 1.6]
-    q0[2] = -min(solo.link_pose(q0, f)[2, 3] for f in SOLO_FEET)
-    J = np.concatenate([solo.jacobian(q0, f, "local_world_aligned")[3:] for f in SOLO_FEET])
-    N = solo.gravity_vector(q0)
-    tau0 = N - J.T @ np.linalg.lstsq(J[:, :6].T, N[:6], rcond=None)[0]
-
-    def torque(t, q, qd):
-        tau = tau0.copy()
-        tau[6:] += 5.0 * (q0[7:] - q[7:]) - 0.1 * qd[6:]
-        return tau
-
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "taskspace.py"
+    spec = importlib.util.spec_from_file_location("benchmark_taskspace", path)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
     seconds = 0.2
-    traj = simulate(solo, q0, np.zeros(solo.nv), seconds, 1e-3, torque=torque, contacts=contacts)
+    traj, q0, _ = bench.standing_run(seconds)
+    solo = Robot.from_urdf(robots.find("solo12"), floating=True)
     assert traj.q.shape == (201, solo.nq)
     assert np.abs(traj.q[:, 2] - q0[2]).max() <= 1e-6 / 5.0 * seconds
     assert float(traj.drift.max()) <= 1e-9

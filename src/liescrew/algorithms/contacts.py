@@ -16,8 +16,13 @@ Constrained forward dynamics solves the KKT system ``[M Jᵀ; J 0][q̈; −λ] =
 complement: ``q̈₀ = M⁻¹(τ − C q̇ − N)``, ``(J M⁻¹ Jᵀ) λ = −J̇ q̇ − s − J q̈₀``, ``q̈ = q̈₀ + M⁻¹ Jᵀ λ``. ``λ`` is the
 force the contacts apply to the robot (``M q̈ + C q̇ + N = τ + Jᵀ λ``), in each contact's frame, stacked.
 
-Redundant contacts (four feet of a table, two point contacts on one line, more rows than the robot can move) make
-``J M⁻¹ Jᵀ`` singular: it is solved by its eigen-decomposition, dropping the eigenvalues at or below
+``M⁻¹`` is never formed: ``M⁻¹ (τ − C q̇ − N)`` and ``M⁻¹ Jᵀ`` come from the tree-sparse ``M = Lᵀ D L``
+(:func:`liescrew.algorithms.taskspace.ltdl_solve`), and ``(J M⁻¹ Jᵀ) λ = …`` from its unrolled ``L D Lᵀ``
+(:func:`liescrew.algorithms.taskspace.spd_solve`) where every pivot is above ``rtol`` times the largest diagonal
+entry: straight-line code, which the generated kernels of the ``compiled`` and ``numba`` backends are traced
+from (:func:`constrained_kernel`, one per robot and contact set). Redundant contacts (four feet of a table, two
+point contacts on one line, more rows than the robot can move) make ``J M⁻¹ Jᵀ`` singular: those configurations
+are solved by its eigen-decomposition, dropping the eigenvalues at or below
 ``rtol`` (default :data:`RTOL` ``= 1e-10``) times the largest, which gives the minimum-norm ``λ`` among those
 that hold the contacts; ``q̈`` is then unique (the constraint forces that are dropped do no work on any motion
 the contacts allow). A redundant set must be consistent (``J q̈ = −J̇ q̇ − s`` solvable), which holonomic

@@ -31,7 +31,14 @@ acceleration at ``q̈ = 0`` in ``"world"`` and ``"local"``, and the classical on
 of the tree (``L_kj ≠ 0`` only for ``j`` an ancestor of ``k``), so the factorisation costs ``O(n d²)`` (``d`` the
 depth) and ``L⁻¹`` (same sparsity) ``O(n² d)``; ``M⁻¹ = L⁻¹ D⁻¹ L⁻ᵀ`` is then one product of the factors (done
 dense: ``O(n³)`` multiply-adds, the zeros of the branches included). Never a dense inversion of ``M``. The
-contact solves (:mod:`liescrew.algorithms.contacts`) do not form ``M⁻¹``: they solve with ``M`` directly.
+contact solves (:mod:`liescrew.algorithms.contacts`) do not form ``M⁻¹``: they solve with the factors
+(:func:`ltdl_solve`). ``Λ = (J M⁻¹ Jᵀ)⁻¹`` is the unrolled ``L D Lᵀ`` inverse (:func:`spd_solve`) where that is
+surely regular (:func:`regular`), else the eigen-decomposition's (:func:`psd_inverse`).
+
+Everything up to those checks is straight-line in the values (no test on an entry), so the generated kernels of
+the ``compiled`` and ``numba`` backends are traced from these very functions, once per robot and key
+(:func:`link_kernel`, :func:`operational_kernel`; :mod:`liescrew.codegen.compiled`'s ``TASK_KINDS``), and
+:func:`kernel_rows` runs them; the ``generic`` backend runs the functions on NumPy arrays.
 """
 
 from __future__ import annotations
@@ -318,11 +325,6 @@ def task_jacobian(robot, tr: Tree, links: Sequence[str], frame: str) -> Array:
 def task_bias(robot, tr: Tree, links: Sequence[str], frame: str) -> Array:
     """``(B, 6k)``: ``J̇ q̇`` of the stacked task."""
     return np.concatenate([bias_at(robot, tr, link, frame) for link in links], axis=1)
-
-
-def one(method, *x: Array) -> Array:
-    """A Robot method on a flat batch ``(B, ·)``; one configuration goes 1-d, to the method's shortcut."""
-    return method(*(y[0] for y in x))[None] if x[0].shape[0] == 1 else method(*x)
 
 
 def psd_inverse(G: Array, damping: float = 0.0, rtol: float | None = None, what: str = "J M⁻¹ Jᵀ") -> Array:

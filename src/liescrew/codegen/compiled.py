@@ -296,10 +296,8 @@ def cache_dir() -> Path:
 @functools.cache
 def _kernels_source() -> bytes:
     """The source of every module the generated code is traced from: a changed algorithm is a new cache entry."""
-    from liescrew.lie import so3, soa
+    from liescrew.lie import se3, so3, soa
     from liescrew.multibody import floating, kinematics
-
-    from liescrew.lie import se3
 
     return b"".join(Path(m.__file__).read_bytes() for m in (aba, tracer, coriolis, crba, derivatives, rnea,
                                                               kinematics, so3, soa, floating, space, se3,
