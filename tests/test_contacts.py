@@ -191,3 +191,25 @@ def test_bad_contacts_are_named(arm3r):
         arm3r.constrained_forward_dynamics(q, q, q, [("tool", "point", "local")], baumgarte=(-1, 0))
     with pytest.raises(ValueError, match="restitution"):
         arm3r.impulse_dynamics(q, q, [("tool", "point", "local")], restitution=2.0)
+
+
+@pytest.mark.slow
+def test_solo12_stands_on_four_feet_with_the_drift_bound_per_second():
+    """Solo-12 standing under gravity (docs/contacts.md's torques), 0.2 s at dt = 1e-3: the issue's bound of 1e-6 m of
+    base height over 5 s, as a rate (≤ 2e-7 m/s), over a run the suite can afford (seconds on the compiled kernels;
+    the 5 s run is benchmarks/taskspace.py's, the same function, see benchmarks/TASKSPACE.md)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "taskspace.py"
+    spec = importlib.util.spec_from_file_location("benchmark_taskspace", path)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    seconds = 0.2
+    traj, q0, _ = bench.standing_run(seconds)
+    solo = Robot.from_urdf(robots.find("solo12"), floating=True)
+    assert traj.q.shape == (201, solo.nq)
+    assert np.abs(traj.q[:, 2] - q0[2]).max() <= 1e-6 / 5.0 * seconds
+    assert float(traj.drift.max()) <= 1e-9
+    weight = traj.contact_forces[:, 2::3].sum(axis=1)  # the feet carry the robot: Σ f_z = m g
+    assert np.allclose(weight, solo.total_mass * 9.81, rtol=1e-6)
