@@ -51,11 +51,16 @@ SLOW_TESTS = {
 }
 
 
+# and, by node id, every other test that took 1.5 s or more from an empty cache (tests/slow_tests.txt)
+SLOW_IDS = {line.split()[0] for line in (Path(__file__).parent / "slow_tests.txt").read_text().splitlines()
+            if line.strip() and not line.startswith("#")}
+
+
 def pytest_collection_modifyitems(config, items):
     for item in items:
         name = item.name.split("[")[0]
         if (SLOW_FIXTURES & set(getattr(item, "fixturenames", ())) or any(w in item.name for w in SLOW_NAMES)
-                or name in SLOW_TESTS):
+                or name in SLOW_TESTS or item.nodeid in SLOW_IDS):
             item.add_marker(pytest.mark.slow)
 
 
@@ -121,7 +126,16 @@ def validation_log(request):
     return request.config._liescrew_reports
 
 
+@pytest.hookimpl(optionalhook=True)
+def pytest_testnodedown(node, error):
+    """pytest-xdist (`-n 2`): the controller gathers each worker's reports, written once at its session's end."""
+    from liescrew import validate
+
+    node.config._liescrew_reports += [validate.Report(**d) for d in node.workeroutput.get("liescrew_reports", ())]
+
+
 def pytest_sessionfinish(session, exitstatus):
+    import dataclasses
     import json
     import os
     from pathlib import Path
@@ -129,6 +143,9 @@ def pytest_sessionfinish(session, exitstatus):
     from liescrew.tools import validate
 
     reports = getattr(session.config, "_liescrew_reports", [])
+    if hasattr(session.config, "workeroutput"):  # a pytest-xdist worker: its controller writes the report
+        session.config.workeroutput["liescrew_reports"] = [dataclasses.asdict(r) for r in reports]
+        return
     if not reports:
         return
     out = Path(os.environ.get("LIESCREW_REPORT_DIR", Path(__file__).resolve().parents[1] / "reports"))
