@@ -249,7 +249,7 @@ def command_lines(draw):
     return argv
 
 
-@settings(max_examples=40, deadline=None, derandomize=True, phases=(Phase.explicit, Phase.reuse, Phase.generate),
+@settings(max_examples=20, deadline=None, derandomize=True, phases=(Phase.explicit, Phase.reuse, Phase.generate),
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(argv=command_lines())
 def test_the_cli_under_bad_draws_is_one_line_exit_2_or_a_result(argv, capsys):

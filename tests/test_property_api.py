@@ -142,7 +142,7 @@ def judge(call, reference, names: tuple[str, ...], states: dict, invalid: bool =
 
 
 # ---------------------------------------------------------------------------------------------- the Robot
-@SETTINGS
+@settings(SETTINGS, max_examples=10)  # seven methods on three drawn states: 2 s an example
 @given(q=state(), qd=state(), qdd=state())
 def test_state_methods(q, qd, qdd):
     for method, args, names in [
