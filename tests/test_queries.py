@@ -116,7 +116,9 @@ def test_validate_all_lists_every_robot_and_never_crashes():
 
 
 def test_validate_all_summary_and_progress():
-    p = run("validate", "--all", "--samples", "1")
+    # the generic kernels: the compiled code of every robot is held to Pinocchio by the test above (this one is
+    # about the summary and the progress; it took 73 s on the compiled backend, even with its code cached)
+    p = run("validate", "--all", "--samples", "1", "--backend", "generic")
     assert "68 robots: 65 pass, 0 fail, 3 not checked" in p.stdout
     assert "\r" not in p.stderr and "validating" not in p.stderr  # not a terminal: no progress frames
 
