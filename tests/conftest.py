@@ -51,7 +51,7 @@ SLOW_TESTS = {
 }
 
 
-# and, by node id, every other test that took 1.5 s or more from an empty cache (tests/slow_tests.txt)
+# and, by node id, every other test that took 1 s or more from an empty cache (tests/slow_tests.txt)
 SLOW_IDS = {line.split()[0] for line in (Path(__file__).parent / "slow_tests.txt").read_text().splitlines()
             if line.strip() and not line.startswith("#")}
 
