@@ -129,9 +129,10 @@ def validation_log(request):
 @pytest.hookimpl(optionalhook=True)
 def pytest_testnodedown(node, error):
     """pytest-xdist (`-n 2`): the controller gathers each worker's reports, written once at its session's end."""
-    from liescrew import validate
+    from liescrew.tools import validate
 
-    node.config._liescrew_reports += [validate.Report(**d) for d in node.workeroutput.get("liescrew_reports", ())]
+    out = getattr(node, "workeroutput", {})  # none when the worker crashed (its error is reported by xdist)
+    node.config._liescrew_reports += [validate.Report(**d) for d in out.get("liescrew_reports", ())]
 
 
 def pytest_sessionfinish(session, exitstatus):

@@ -93,7 +93,10 @@ def test_aba_derivatives_against_central_differences(robot):
     q, qd, _ = random_states(robot, 4, seed=5)
     tau = np.random.default_rng(1).normal(size=qd.shape)
     ddq, ddv, Minv = robot.forward_dynamics_derivatives(q, qd, tau)
-    assert relative_error(ddq, on_the_group(robot, lambda x: robot.forward_dynamics(x, qd, tau), q)) < 1e-6
+    # q̈ comes from a solve with M: its rounding (κ(M) ε |q̈|, ~1e-11 on a floating UR5) over a step h is the
+    # difference's noise, so the step is 1e-5 (noise ~1e-6 at h = 1e-6, which would test the rounding, not ∂q̈/∂q)
+    fd = on_the_group(robot, lambda x: robot.forward_dynamics(x, qd, tau), q, h=1e-5)
+    assert relative_error(ddq, fd) < 1e-6
     assert relative_error(ddv, central(lambda x: robot.forward_dynamics(q, x, tau), qd, h=1e-3)) < 1e-6
     assert relative_error(Minv, central(lambda x: robot.forward_dynamics(q, qd, x), tau)) < 1e-6
     assert relative_error(Minv @ robot.mass_matrix(q), np.broadcast_to(np.eye(robot.nv), Minv.shape)) < 1e-10
