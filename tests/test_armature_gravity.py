@@ -106,6 +106,7 @@ def test_from_urdf_gravity_against_pinocchio_with_its_own_gravity(g):
 def test_forward_dynamics_with_armature_is_aba_on_every_backend(backend, monkeypatch):
     """The armature is part of ABA's pivots (as Pinocchio's): forward dynamics stays ABA, single and batched,
     with the single-call shortcut, and equals Pinocchio's ``aba`` with ``model.armature`` set."""
+    from liescrew.api import _solve
     from liescrew.api import robot as model
     from liescrew.codegen import compiled
 
@@ -122,7 +123,7 @@ def test_forward_dynamics_with_armature_is_aba_on_every_backend(backend, monkeyp
     def no_cholesky(*a):
         raise AssertionError("forward dynamics with an armature left ABA for a Cholesky solve")
 
-    monkeypatch.setattr(model, "_cholesky_solve", no_cholesky)
+    monkeypatch.setattr(_solve, "cholesky_solve", no_cholesky)
     assert validate.relative_error(r.forward_dynamics(q, qd, tau), qdd_pin) <= 1e-9  # batched: ABA, generic or generated
     assert calls or backend != "generic"  # the generic path ran ABA itself
     calls.clear()

@@ -28,8 +28,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from liescrew.api._parts import check_torque_other, other_torque
+from liescrew.api._solve import check_pivots, cholesky_solve
 from liescrew.api.policy import governed
-from liescrew.api.robot import Robot, _check_pivots, _cholesky_solve, _other_torque
+from liescrew.api.robot import Robot
 from liescrew.errors import URDFError
 from liescrew.multibody import batch
 from liescrew.multibody.space import CONFIGURATIONS, MimicSpace
@@ -260,9 +262,8 @@ class MimicRobot:
         tau = sp.force(self.full.external_torque(sp.to_full(q), sp.rate_to_full(qd), t, **parts))
         if torque_other is None:
             return tau
-        if not callable(torque_other):
-            raise TypeError(f"torque_other must be a function (t, q, qd) -> (..., n), got {type(torque_other).__name__}")
-        return tau + _other_torque(torque_other, t, q, qd, tau.shape)
+        check_torque_other(torque_other)
+        return tau + other_torque(torque_other, t, q, qd, tau.shape)
 
     def inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, method: str = "recursive",
                          **parts) -> Array:
@@ -282,9 +283,8 @@ class MimicRobot:
         M = self.mass_matrix(qf, method=method)
         bias = self.inverse_dynamics(qf, qdf, np.zeros_like(qf), method=method)  # Gᵀ (C q̇ + N)
         with np.errstate(divide="ignore", invalid="ignore"):
-            x, piv, diag = _cholesky_solve(M, tf - bias)
-        _check_pivots(self, piv.reshape(lead + (self.dof,)), diag.reshape(lead + (self.dof,)), "Cholesky pivot",
-                      False)
+            x, piv, diag = cholesky_solve(M, tf - bias)
+        check_pivots(self, piv.reshape(lead + (self.dof,)), diag.reshape(lead + (self.dof,)), "Cholesky pivot", False)
         return x.reshape(lead + (self.dof,))
 
 

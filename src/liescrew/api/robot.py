@@ -24,12 +24,10 @@ from liescrew.algorithms import jacobian as _jacobian
 from liescrew.algorithms import lagrange
 from liescrew.algorithms.contacts import ContactMethods
 from liescrew.algorithms.taskspace import TaskSpaceMethods
+from liescrew.api import _parts, _solve
 from liescrew.api.policy import governed
 from liescrew.codegen import compiled as _compiled
 from liescrew.multibody import batch, checks
-from liescrew.multibody import space as _space
-from liescrew.multibody.checks import closest as _closest
-from liescrew.multibody.checks import number as _finite_number
 from liescrew.multibody.checks import per_joint as _per_joint
 from liescrew.multibody.checks import vector as _finite_vector
 from liescrew.multibody.space import PIVOT_RTOL, FixedSpace, FloatingSpace  # noqa: F401 (PIVOT_RTOL: liescrew.api.robot's name for it)
@@ -283,13 +281,7 @@ class Robot(TaskSpaceMethods, ContactMethods):
         a ``{joint name: value}`` mapping (the other joints keep theirs) or one value per joint."""
         from dataclasses import replace
 
-        def merged(current: np.ndarray, new, what: str) -> np.ndarray:
-            if new is None:
-                return current
-            return _per_joint(self, current, new, what, nonnegative=True)
-
-        return replace(self, damping=merged(self.damping, damping, "damping"),
-                       friction=merged(self.friction, friction, "friction"))
+        return replace(self, **_parts.friction_coefficients(self, damping, friction))
 
     def with_armature(self, armature: Mapping[str, float] | Sequence[float]) -> "Robot":
         """The same robot with rotor inertias (armature, kg·m² or kg for a prismatic joint) added to the diagonal of
@@ -510,15 +502,7 @@ class Robot(TaskSpaceMethods, ContactMethods):
     def friction_torque(self, qd: ArrayLike, smoothing: float | None = None) -> Array:
         """``τ_f = −b q̇ − f_c sign(q̇)`` from the URDF's ``<dynamics damping friction>`` (see :meth:`with_friction`);
         with ``smoothing = ε``, the Coulomb part is ``−f_c tanh(q̇/ε)`` (smooth, for integrators)."""
-        self._states(qd=qd)  # checks the shape
-        qd = np.asarray(qd, dtype=float)
-        if smoothing is not None:
-            smoothing = _finite_number(smoothing, "smoothing", positive=True)
-        coulomb = np.sign(qd) if smoothing is None else np.tanh(qd / smoothing)
-        b, f = self.damping, self.friction
-        if self.floating:  # friction acts on the joints only, never on the free base
-            b, f = np.concatenate([np.zeros(6), b]), np.concatenate([np.zeros(6), f])
-        return -b * qd - f * coulomb
+        return _parts.friction_torque(self, qd, smoothing)
 
     def external_torque(self, q: ArrayLike, qd: ArrayLike, t: float = 0.0, *, wrenches: Mapping[str, ArrayLike] | None = None,
                         wrench_frame: str = "local", friction: bool = False, friction_smoothing: float | None = None,
@@ -526,44 +510,7 @@ class Robot(TaskSpaceMethods, ContactMethods):
         """``τ_f + τ_i + τ_o``, ``(..., n)``: friction (if asked), the generalised force ``Σ J_linkᵀ W_link`` of
         external wrenches (``{link: W}``, ``W = (m, f)`` of shape ``(..., 6)`` in ``wrench_frame``, see
         :meth:`jacobian`), and ``torque_other(t, q, qd)``."""
-        lead, (qf, _) = self._states(q=q, qd=qd)
-        friction_smoothing, wrenches = self._check_parts(friction_smoothing, wrenches, wrench_frame, lead)
-        if torque_other is not None and not callable(torque_other):
-            raise TypeError(f"torque_other must be a function (t, q, qd) -> (..., n), got {type(torque_other).__name__}")
-        t = _finite_number(t, "t")
-        tau = np.zeros(lead + (self.nv,))
-        if friction:
-            tau = tau + self.friction_torque(np.broadcast_to(np.asarray(qd, dtype=float), lead + (self.nv,)),
-                                             friction_smoothing)
-        if wrenches:
-            Bn = qf.shape[0]
-            Ws = [W.reshape(Bn, 6) for W in wrenches.values()]
-            names = list(wrenches)
-            kernel = lambda q, *W: _jacobian.wrench_torque(self, q, dict(zip(names, W)), wrench_frame)  # noqa: E731
-            tau = tau + batch.run(kernel, lead, [qf] + Ws, (self.nv,), chunk=batch.chunk_for(self.nv))
-        if torque_other is not None:
-            tau = tau + _other_torque(torque_other, t, np.asarray(q, dtype=float), np.asarray(qd, dtype=float),
-                                      lead + (self.nv,))
-        return tau
-
-    def _check_parts(self, friction_smoothing, wrenches, wrench_frame: str, lead: tuple[int, ...]):
-        """The checks of :meth:`external_torque`'s arguments, shared by every method that takes them (the
-        derivatives too): ``(smoothing or None, {link: W broadcast to lead + (6,)})``."""
-        from liescrew.algorithms.jacobian import FRAMES, link_frame
-
-        if wrench_frame not in FRAMES:
-            raise ValueError(f"wrench_frame must be one of {', '.join(map(repr, FRAMES))}, got {wrench_frame!r}"
-                             + _closest(wrench_frame, FRAMES))
-        if friction_smoothing is not None:
-            friction_smoothing = _finite_number(friction_smoothing, "friction_smoothing", positive=True)
-        if wrenches is None:
-            return friction_smoothing, {}
-        if isinstance(wrenches, Mapping):
-            for link in wrenches:
-                link_frame(self, link)  # an unknown link is named with the closest ones
-        found = checks.wrenches(wrenches, list(wrenches) if isinstance(wrenches, Mapping) else [], lead)
-        out = {link: np.broadcast_to(W, lead + (6,)) for link, W in found.items()}
-        return friction_smoothing, out
+        return _parts.external_torque(self, q, qd, t, wrenches, wrench_frame, friction, friction_smoothing, torque_other)
 
     def inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, method: Method = "recursive",
                          **parts) -> Array:
@@ -600,7 +547,7 @@ class Robot(TaskSpaceMethods, ContactMethods):
             tau = np.asarray(tau, dtype=float) + self.external_torque(q, qd, **parts)
         if _check(method, recursive=True, lagrange=False):  # ABA (an armature is part of its pivots)
             out = self._run("aba", (3, self.nv), False, q=q, qd=qd, tau=tau)  # (q̈, D, scale)
-            _check_pivots(self, out[..., 1, :], out[..., 2, :], "articulated inertia", True)
+            _solve.check_pivots(self, out[..., 1, :], out[..., 2, :], "articulated inertia", True)
             return out[..., 0, :]
         else:
             lead, flat = self._states(q=q, qd=qd, tau=tau)
@@ -609,10 +556,10 @@ class Robot(TaskSpaceMethods, ContactMethods):
                 M = lagrange.mass_matrix(self, q) + np.diag(self._armature_v)  # (M + diag(armature)) q̈ = …
                 rhs = tau - np.einsum("bij,bj->bi", lagrange.coriolis_matrix(self, q, qd), qd)
                 rhs = rhs - lagrange.gravity_vector(self, q)
-                return np.stack(_cholesky_solve(M, rhs), axis=-1)
+                return np.stack(_solve.cholesky_solve(M, rhs), axis=-1)
         with np.errstate(divide="ignore", invalid="ignore"):  # a zero pivot is named just below
             out = batch.run(kernel, lead, flat, (self.nv, 3), chunk=self._chunk(method))
-        _check_pivots(self, out[..., 1], out[..., 2], "Cholesky pivot", False)
+        _solve.check_pivots(self, out[..., 1], out[..., 2], "Cholesky pivot", False)
         return out[..., 0]
 
     def _fixed_base_only(self, what: str) -> None:
@@ -766,30 +713,8 @@ class Robot(TaskSpaceMethods, ContactMethods):
         Coulomb part's ``f_c / (ε cosh²(q̇/ε))`` (the sign's derivative is zero wherever it is defined). With
         ``wrenches`` (as :meth:`external_torque`, held constant in ``wrench_frame``) ``−∂(Σ Jᵀ W)/∂q`` is added
         to ``∂τ/∂q``."""
-        from liescrew.algorithms import derivatives as _derivatives
-
-        nv, o = self.nv, self.nv - self.dof
-        both = self._run("rnea_derivatives", (2, nv, nv), True, q=q, qd=qd, qdd=qdd)
-        lead = both.shape[:-3]
-        # the checks of what is differentiated (external_torque's)
-        friction_smoothing, wrenches = self._check_parts(friction_smoothing, wrenches, wrench_frame, lead)
-        dq, dv = both[..., 0, :, :], both[..., 1, :, :]
-        if friction:  # on the joints only, never on a free base
-            qd = np.broadcast_to(np.asarray(qd, dtype=float), lead + (nv,))[..., o:]
-            slope = np.broadcast_to(self.damping, qd.shape)
-            if friction_smoothing is not None:
-                eps = float(friction_smoothing)
-                slope = slope + self.friction / (eps * np.cosh(qd / eps) ** 2)
-            j = np.arange(o, nv)
-            dv = dv.copy()
-            dv[..., j, j] += slope  # the joints' diagonal
-        if wrenches:
-            Bn = int(np.prod(lead, dtype=np.int64))
-            Ws = {link: W.reshape(Bn, 6) for link, W in wrenches.items()}
-            qf = np.broadcast_to(np.asarray(q, dtype=float), lead + (self.nq,)).reshape(Bn, self.nq)
-            D = _derivatives.wrench_torque_derivative(self, qf, Ws, wrench_frame)
-            dq = dq - D.reshape(lead + (nv, nv))
-        return dq, dv
+        both = self._run("rnea_derivatives", (2, self.nv, self.nv), True, q=q, qd=qd, qdd=qdd)
+        return _parts.with_part_derivatives(self, both, q, qd, friction, friction_smoothing, wrenches, wrench_frame)
 
     def forward_dynamics_derivatives(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *, friction: bool = False,
                                      friction_smoothing: float | None = None,
@@ -800,16 +725,8 @@ class Robot(TaskSpaceMethods, ContactMethods):
         (``∂q̈/∂τ = M⁻¹``). From ``M(q) q̈ + b(q, q̇) = τ`` at ``q̈ = FD(q, q̇, τ)``: ``∂q̈/∂x = −M⁻¹ ∂τ/∂x`` with
         :meth:`inverse_dynamics_derivatives` (same ``friction`` and ``wrenches`` options). Raises ``LinAlgError``
         naming the joint when ``M`` is singular."""
-        parts = dict(friction=True, friction_smoothing=friction_smoothing) if friction else {}
-        if wrenches:
-            parts.update(wrenches=wrenches, wrench_frame=wrench_frame)
-        qdd = self.forward_dynamics(q, qd, tau, **parts)
-        dq, dv = self.inverse_dynamics_derivatives(q, qd, qdd, friction=friction, friction_smoothing=friction_smoothing,
-                                                   wrenches=wrenches, wrench_frame=wrench_frame)
-        M = self.mass_matrix(np.broadcast_to(np.asarray(q, dtype=float), qdd.shape[:-1] + (self.nq,)))
-        Minv = np.linalg.inv(M)
-        Minv = 0.5 * (Minv + np.swapaxes(Minv, -1, -2))
-        return -Minv @ dq, -Minv @ dv, Minv
+        return _solve.forward_dynamics_derivatives(self, q, qd, tau, friction, friction_smoothing, wrenches,
+                                                  wrench_frame)
 
 
 def _base_inertia(frames: dict, link_inertias: dict) -> Array:
@@ -847,76 +764,3 @@ def _check(method: str, **choices):
     if method not in choices:
         raise ValueError(f"method must be one of {', '.join(map(repr, choices))}, got {method!r}")
     return choices[method]
-
-
-
-
-def _check_pivots(robot: Robot, pivot: Array, scale: Array, what: str, deepest: bool) -> None:
-    """``pivot``, ``scale``: ``(..., n)``. Raises ``LinAlgError`` naming the first singular configuration's batch
-    index and its joint: ABA's deepest (the one the others inherit from, ``deepest``) or the first Cholesky
-    pivot that fails (the later ones follow from it); rows of non-finite input are skipped."""
-    rtol = _space.PIVOT_RTOL
-    if pivot.ndim == 1 and all(d > rtol * c for d, c in zip(pivot.tolist(), scale.tolist())):
-        return  # one configuration, regular: decided on Python floats (cheaper than NumPy for a few numbers)
-    with np.errstate(invalid="ignore"):
-        bad = ~(pivot > rtol * scale) & np.isfinite(scale)
-    if not bad.any():
-        return
-    rows = np.argwhere(bad.any(axis=-1))
-    idx = tuple(int(x) for x in rows[0])
-    i = int(np.nonzero(bad[idx])[0].max() if deepest else np.nonzero(bad[idx])[0].min())
-    where = f" at configuration {idx if len(idx) != 1 else idx[0]} of the batch" if bad.ndim > 1 else ""
-    more = f" (and {len(rows) - 1} other configuration{'s' if len(rows) > 2 else ''})" if len(rows) > 1 else ""
-    o = 6 if robot.floating else 0
-    if i < o:
-        raise np.linalg.LinAlgError(
-            f"M(q) is singular{where}{more}: the floating base of {robot.name!r} has a singular {what} "
-            f"({pivot[idx][i]:.3g} in its 6x6 block): the robot has no mass or no rotational inertia")
-    raise np.linalg.LinAlgError(
-        f"M(q) is singular{where}{more}: joint '{robot.joint_names[i - o]}' moves no mass ({what} "
-        f"{pivot[idx][i]:.3g} along its axis, {pivot[idx][i] / scale[idx][i] if scale[idx][i] else 0.0:.1e} of its "
-        f"scale {scale[idx][i]:.3g})"
-    )
-
-
-def _other_torque(torque_other: Callable, t: float, q: Array, qd: Array, shape: tuple[int, ...]) -> Array:
-    """``torque_other(t, q, qd)`` checked: numbers, finite, broadcasting to ``shape`` (``TypeError``/``ValueError``
-    naming it otherwise); shared by :meth:`Robot.external_torque` and the mimic robot's."""
-    raw = torque_other(t, q, qd)
-    if raw is None:
-        raise TypeError(f"torque_other returned None; it must return an array of shape {shape}")
-    try:
-        extra = np.asarray(raw, dtype=float)
-    except (TypeError, ValueError):
-        raise TypeError(f"torque_other must return numbers of shape {shape}, got {type(raw).__name__}") from None
-    try:
-        extra = np.broadcast_to(extra, shape)
-    except ValueError:
-        raise ValueError(f"torque_other must return shape {shape}, got {extra.shape}") from None
-    if not np.all(np.isfinite(extra)):
-        raise ValueError("torque_other returned a non-finite value")
-    return extra
-
-
-def _cholesky_solve(M: Array, rhs: Array) -> tuple[Array, Array, Array]:
-    """Solves ``M x = rhs`` by a batched Cholesky factorisation ``M = L Lᵀ``, ``(B, n, n), (B, n)``; returns
-    ``(x, pivots, diag)``, each ``(B, n)``: the pivots ``d_j`` (``L_jj²``) and ``M_jj`` they are judged against
-    (:func:`_check_pivots`). A non-positive pivot gives ``nan`` in its configuration's row."""
-    B, n = rhs.shape
-    L = np.zeros_like(M)
-    pivots = np.empty_like(rhs)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        for j in range(n):
-            d = M[:, j, j] - np.einsum("bk,bk->b", L[:, j, :j], L[:, j, :j])
-            pivots[:, j] = d
-            L[:, j, j] = np.sqrt(np.where(d > 0, d, np.nan))
-            L[:, j + 1 :, j] = (M[:, j + 1 :, j] - np.einsum("bik,bk->bi", L[:, j + 1 :, :j], L[:, j, :j])) / L[
-                :, j, j, None
-            ]
-        y = np.empty_like(rhs)
-        for i in range(n):  # L y = rhs
-            y[:, i] = (rhs[:, i] - np.einsum("bk,bk->b", L[:, i, :i], y[:, :i])) / L[:, i, i]
-        x = np.empty_like(rhs)
-        for i in reversed(range(n)):  # Lᵀ x = y
-            x[:, i] = (y[:, i] - np.einsum("bk,bk->b", L[:, i + 1 :, i], x[:, i + 1 :])) / L[:, i, i]
-    return x, pivots, np.einsum("bii->bi", M)

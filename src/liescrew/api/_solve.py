@@ -1,0 +1,86 @@
+"""Solving ``M(q) q̈ = rhs``, shared by :class:`~liescrew.api.robot.Robot` and the mimic robot
+(:mod:`liescrew.api.mimic`): a batched Cholesky solve (:func:`cholesky_solve`), the check that names the joint
+of a singular ``M`` from ABA's or Cholesky's pivots (:func:`check_pivots`), and forward dynamics' derivatives
+``∂q̈/∂x = −M⁻¹ ∂τ/∂x`` (:func:`forward_dynamics_derivatives`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from liescrew.multibody import space
+
+Array = NDArray[np.float64]
+
+
+def check_pivots(robot, pivot: Array, scale: Array, what: str, deepest: bool) -> None:
+    """``pivot``, ``scale``: ``(..., n)``. Raises ``LinAlgError`` naming the first singular configuration's batch
+    index and its joint: ABA's deepest (the one the others inherit from, ``deepest``) or the first Cholesky
+    pivot that fails (the later ones follow from it); rows of non-finite input are skipped."""
+    rtol = space.PIVOT_RTOL
+    if pivot.ndim == 1 and all(d > rtol * c for d, c in zip(pivot.tolist(), scale.tolist())):
+        return  # one configuration, regular: decided on Python floats (cheaper than NumPy for a few numbers)
+    with np.errstate(invalid="ignore"):
+        bad = ~(pivot > rtol * scale) & np.isfinite(scale)
+    if not bad.any():
+        return
+    rows = np.argwhere(bad.any(axis=-1))
+    idx = tuple(int(x) for x in rows[0])
+    i = int(np.nonzero(bad[idx])[0].max() if deepest else np.nonzero(bad[idx])[0].min())
+    where = f" at configuration {idx if len(idx) != 1 else idx[0]} of the batch" if bad.ndim > 1 else ""
+    more = f" (and {len(rows) - 1} other configuration{'s' if len(rows) > 2 else ''})" if len(rows) > 1 else ""
+    o = 6 if robot.floating else 0
+    if i < o:
+        raise np.linalg.LinAlgError(
+            f"M(q) is singular{where}{more}: the floating base of {robot.name!r} has a singular {what} "
+            f"({pivot[idx][i]:.3g} in its 6x6 block): the robot has no mass or no rotational inertia")
+    raise np.linalg.LinAlgError(
+        f"M(q) is singular{where}{more}: joint '{robot.joint_names[i - o]}' moves no mass ({what} "
+        f"{pivot[idx][i]:.3g} along its axis, {pivot[idx][i] / scale[idx][i] if scale[idx][i] else 0.0:.1e} of its "
+        f"scale {scale[idx][i]:.3g})"
+    )
+
+
+def cholesky_solve(M: Array, rhs: Array) -> tuple[Array, Array, Array]:
+    """Solves ``M x = rhs`` by a batched Cholesky factorisation ``M = L Lᵀ``, ``(B, n, n), (B, n)``; returns
+    ``(x, pivots, diag)``, each ``(B, n)``: the pivots ``d_j`` (``L_jj²``) and ``M_jj`` they are judged against
+    (:func:`check_pivots`). A non-positive pivot gives ``nan`` in its configuration's row."""
+    B, n = rhs.shape
+    L = np.zeros_like(M)
+    pivots = np.empty_like(rhs)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for j in range(n):
+            d = M[:, j, j] - np.einsum("bk,bk->b", L[:, j, :j], L[:, j, :j])
+            pivots[:, j] = d
+            L[:, j, j] = np.sqrt(np.where(d > 0, d, np.nan))
+            L[:, j + 1 :, j] = (M[:, j + 1 :, j] - np.einsum("bik,bk->bi", L[:, j + 1 :, :j], L[:, j, :j])) / L[
+                :, j, j, None
+            ]
+        y = np.empty_like(rhs)
+        for i in range(n):  # L y = rhs
+            y[:, i] = (rhs[:, i] - np.einsum("bk,bk->b", L[:, i, :i], y[:, :i])) / L[:, i, i]
+        x = np.empty_like(rhs)
+        for i in reversed(range(n)):  # Lᵀ x = y
+            x[:, i] = (y[:, i] - np.einsum("bk,bk->b", L[:, i + 1 :, i], x[:, i + 1 :])) / L[:, i, i]
+    return x, pivots, np.einsum("bii->bi", M)
+
+
+def forward_dynamics_derivatives(robot, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, friction: bool,
+                                 friction_smoothing: float | None, wrenches: Mapping[str, ArrayLike] | None,
+                                 wrench_frame: str) -> tuple[Array, Array, Array]:
+    """``(∂q̈/∂q, ∂q̈/∂q̇, M⁻¹)`` at ``q̈ = robot.forward_dynamics(q, qd, tau, ...)``: from ``M q̈ + b = τ``,
+    ``∂q̈/∂x = −M⁻¹ ∂τ/∂x`` with ``robot.inverse_dynamics_derivatives`` (any robot with those methods: the mimic
+    robot's are in its own coordinates)."""
+    parts = dict(friction=True, friction_smoothing=friction_smoothing) if friction else {}
+    if wrenches:
+        parts.update(wrenches=wrenches, wrench_frame=wrench_frame)
+    qdd = robot.forward_dynamics(q, qd, tau, **parts)
+    dq, dv = robot.inverse_dynamics_derivatives(q, qd, qdd, friction=friction, friction_smoothing=friction_smoothing,
+                                                wrenches=wrenches, wrench_frame=wrench_frame)
+    M = robot.mass_matrix(np.broadcast_to(np.asarray(q, dtype=float), qdd.shape[:-1] + (robot.nq,)))
+    Minv = np.linalg.inv(M)
+    Minv = 0.5 * (Minv + np.swapaxes(Minv, -1, -2))
+    return -Minv @ dq, -Minv @ dv, Minv
