@@ -106,8 +106,7 @@ def test_from_urdf_gravity_against_pinocchio_with_its_own_gravity(g):
 def test_forward_dynamics_with_armature_is_aba_on_every_backend(backend, monkeypatch):
     """The armature is part of ABA's pivots (as Pinocchio's): forward dynamics stays ABA, single and batched,
     with the single-call shortcut, and equals Pinocchio's ``aba`` with ``model.armature`` set."""
-    from liescrew.api import _solve
-    from liescrew.api import robot as model
+    from liescrew.api import _kernels, _solve
     from liescrew.codegen import compiled
 
     # numba compiles 1-3 ms per generated line: it takes the 3R arm, with the armature test_compiled.py compiles too
@@ -131,6 +130,6 @@ def test_forward_dynamics_with_armature_is_aba_on_every_backend(backend, monkeyp
         assert validate.relative_error(r.forward_dynamics(q[s], qd[s], tau[s]), qdd_pin[s]) <= 1e-9
     if backend != "generic":
         compiled.wait_for_numba(r)  # the default robot may serve its first calls while numba compiles
-        assert r._kernel("aba") is not None and r._fast("aba") is not model._declines  # the generated ABA
+        assert r._kernel("aba") is not None and r._fast("aba") is not _kernels.declines  # the generated ABA
         assert r._compiled.fast["aba"](q[0], qd[0], tau[0]) is not None  # and its shortcut answers
         assert not calls  # single calls ran the generated code, not the generic kernel

@@ -24,7 +24,7 @@ from liescrew.algorithms import jacobian as _jacobian
 from liescrew.algorithms import lagrange
 from liescrew.algorithms.contacts import ContactMethods
 from liescrew.algorithms.taskspace import TaskSpaceMethods
-from liescrew.api import _parts, _solve
+from liescrew.api import _kernels, _lagrangian, _parts, _solve
 from liescrew.api.policy import governed
 from liescrew.codegen import compiled as _compiled
 from liescrew.multibody import batch, checks
@@ -40,11 +40,6 @@ def _frozen(a: ArrayLike, dtype=float) -> np.ndarray:
     x = np.array(a, dtype=dtype)
     x.setflags(write=False)
     return x
-
-
-def _declines(*states) -> None:
-    """The shortcut of a method that has none (:meth:`Robot._fast`): always the full path."""
-    return None
 
 
 @governed
@@ -388,48 +383,32 @@ class Robot(TaskSpaceMethods, ContactMethods):
     def _describe(self, name: str, size: int) -> str:
         return self.space.describe(name)
 
-    def _chunk(self, method: str, matrix: bool = False) -> int:
-        # the Lagrangian path holds (n, n, n) arrays per configuration: small chunks
-        return 64 if method == "lagrange" else batch.chunk_for(self.nv, matrix)
-
-
     def mass_matrix(self, q: ArrayLike, method: Method = "recursive") -> Array:
         """``M(q)``, ``(..., n) -> (..., n, n)``: CRBA, or eq. 6.9 with ``method="lagrange"``; a joint's armature
         (:meth:`with_armature`) is on its diagonal."""
-        if _check(method, recursive=True, lagrange=False):
-            return self._run("crba", (self.nv, self.nv), True, q=q)  # the armature is CRBA's own
-        lead, flat = self._states(q=q)
-        kernel = lambda q: lagrange.mass_matrix(self, q)  # noqa: E731
-        M = batch.run(kernel, lead, flat, (self.nv, self.nv), chunk=self._chunk(method, matrix=True))
-        return M + np.diag(self._armature_v) if self.has_armature else M
+        if _kernels.recursive(method):
+            return _kernels.run(self, "crba", (self.nv, self.nv), True, q=q)  # the armature is CRBA's own
+        return _lagrangian.mass_matrix(self, q)
 
     def christoffel_symbols(self, q: ArrayLike) -> Array:
         """``Γ_ijk = ½(∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i)``, ``(..., n) -> (..., n, n, n)``."""
-        lead, flat = self._states(q=q)
-        n = self.nv
-        return batch.run(lambda q: lagrange.christoffel_symbols(self, q), lead, flat, (n, n, n), chunk=64)
+        return _lagrangian.christoffel_symbols(self, q)
 
     def mass_matrix_derivative(self, q: ArrayLike) -> Array:
         """``dM[..., a, b, k] = ∂M_ab/∂q_k`` from Lie brackets, ``(..., n) -> (..., n, n, n)``."""
-        lead, flat = self._states(q=q)
-        n = self.nv
-        return batch.run(lambda q: lagrange.mass_matrix_derivative(self, q), lead, flat, (n, n, n), chunk=64)
+        return _lagrangian.mass_matrix_derivative(self, q)
 
     def coriolis_matrix(self, q: ArrayLike, qd: ArrayLike, method: Method = "recursive") -> Array:
         """``C(q, q̇)`` with ``C_ij = Σ_k Γ_ijk q̇_k`` (so ``Ṁ − 2C`` is skew), ``(..., n) -> (..., n, n)``."""
-        if _check(method, recursive=True, lagrange=False):
-            return self._run("coriolis", (self.nv, self.nv), True, q=q, qd=qd)
-        lead, flat = self._states(q=q, qd=qd)
-        kernel = lambda q, qd: lagrange.coriolis_matrix(self, q, qd)  # noqa: E731
-        return batch.run(kernel, lead, flat, (self.nv, self.nv), chunk=self._chunk(method, matrix=True))
+        if _kernels.recursive(method):
+            return _kernels.run(self, "coriolis", (self.nv, self.nv), True, q=q, qd=qd)
+        return _lagrangian.coriolis_matrix(self, q, qd)
 
     def gravity_vector(self, q: ArrayLike, method: Method = "recursive") -> Array:
         """``N(q) = ∂P/∂q``, ``(..., n) -> (..., n)``: RNEA at rest, or the analytic gradient of ``P``."""
-        if _check(method, recursive=True, lagrange=False):
-            return self._run("gravity", (self.nv,), False, q=q)
-        lead, flat = self._states(q=q)
-        kernel = lambda q: lagrange.gravity_vector(self, q)  # noqa: E731
-        return batch.run(kernel, lead, flat, (self.nv,), chunk=self._chunk(method))
+        if _kernels.recursive(method):
+            return _kernels.run(self, "gravity", (self.nv,), False, q=q)
+        return _lagrangian.gravity_vector(self, q)
 
     def kinetic_energy(self, q: ArrayLike, qd: ArrayLike, method: Method = "recursive") -> Array:
         """``K = ½ q̇ᵀ M(q) q̇``, ``(..., n) -> (...)``."""
@@ -439,14 +418,12 @@ class Robot(TaskSpaceMethods, ContactMethods):
 
     def potential_energy(self, q: ArrayLike) -> Array:
         """``P(q) = −Σ_i m_i g⃗ · p_{c_i}^0(q)`` (the fixed base's constant share left out), ``(..., n) -> (...)``."""
-        lead, flat = self._states(q=q)
-        return batch.run(lambda q: lagrange.potential_energy(self, q), lead, flat, (), chunk=batch.chunk_for(self.nv))
+        return _kernels.batched(self, lambda q: lagrange.potential_energy(self, q), (), q=q)
 
     # ------------------------------------------------------------------ Jacobians and the parts of τ
     def link_pose(self, q: ArrayLike, link: str) -> Array:
         """``H_link^0(q)`` of any URDF link, ``(..., n) -> (..., 4, 4)``."""
-        lead, flat = self._states(q=q)
-        return batch.run(lambda q: _jacobian.link_pose(self, q, link), lead, flat, (4, 4), chunk=batch.chunk_for(self.nv))
+        return _kernels.batched(self, lambda q: _jacobian.link_pose(self, q, link), (4, 4), q=q)
 
     def jacobian(self, q: ArrayLike, link: str, frame: str = "world") -> Array:
         """The geometric Jacobian of any URDF link, ``(..., n) -> (..., 6, n)``, rows ``(ω, v)``:
@@ -455,50 +432,45 @@ class Robot(TaskSpaceMethods, ContactMethods):
         - ``"local"``: body twist in the link's frame;
         - ``"local_world_aligned"``: ``ω`` and the velocity of the link's origin, in world axes.
         """
-        lead, flat = self._states(q=q)
-        kernel = lambda q: _jacobian.jacobian(self, q, link, frame)  # noqa: E731
-        return batch.run(kernel, lead, flat, (6, self.nv), chunk=batch.chunk_for(self.nv))
+        return _kernels.batched(self, lambda q: _jacobian.jacobian(self, q, link, frame), (6, self.nv), q=q)
 
     # ------------------------------------------------------------------ momentum and the centre of mass
     def center_of_mass(self, q: ArrayLike) -> Array:
         """The moving bodies' centre of mass (a free base included), world coordinates, ``(..., nq) -> (..., 3)``."""
         from liescrew.algorithms import centroidal
 
-        lead, flat = self._states(q=q)
-        return batch.run(lambda q: centroidal.center_of_mass(self, q), lead, flat, (3,), chunk=256)
+        return _kernels.batched(self, lambda q: centroidal.center_of_mass(self, q), (3,), 256, q=q)
 
     def com_jacobian(self, q: ArrayLike) -> Array:
         """``J_c`` with ``ċ = J_c q̇``, ``(..., nq) -> (..., 3, nv)``."""
         from liescrew.algorithms import centroidal
 
-        lead, flat = self._states(q=q)
-        return batch.run(lambda q: centroidal.com_jacobian(self, q), lead, flat, (3, self.nv), chunk=256)
+        return _kernels.batched(self, lambda q: centroidal.com_jacobian(self, q), (3, self.nv), 256, q=q)
 
     def spatial_momentum(self, q: ArrayLike, qd: ArrayLike) -> Array:
         """``h_0 = Σ_i I_i^0 V_i``, the robot's momentum about the world origin in world coordinates, moment first
         ``(..., 6)``; conserved in free flight without gravity (section 6.1's ``Ṗ = ad_Tᵀ P`` for the whole robot)."""
         from liescrew.algorithms import centroidal
 
-        lead, flat = self._states(q=q, qd=qd)
         kernel = lambda q, v: np.einsum("bij,bj->bi", centroidal.momentum_matrix(self, q), v)  # noqa: E731
-        return batch.run(kernel, lead, flat, (6,), chunk=256)
+        return _kernels.batched(self, kernel, (6,), 256, q=q, qd=qd)
 
     def centroidal_momentum_matrix(self, q: ArrayLike) -> Array:
         """``A_G``, ``(..., nq) -> (..., 6, nv)``: ``h_G = A_G q̇`` with rows (angular momentum about the centre of
         mass, linear momentum), world axes (Pinocchio's ``ccrba`` with its two row blocks swapped)."""
         from liescrew.algorithms import centroidal
 
-        lead, flat = self._states(q=q)
-        return batch.run(lambda q: centroidal.centroidal_momentum_matrix(self, q), lead, flat, (6, self.nv),
-                         chunk=256)
+        kernel = lambda q: centroidal.centroidal_momentum_matrix(self, q)  # noqa: E731
+        return _kernels.batched(self, kernel, (6, self.nv), 256, q=q)
 
     def centroidal_momentum_bias(self, q: ArrayLike, qd: ArrayLike) -> Array:
         """``Ȧ_G q̇``, ``(..., 6)``: ``ḣ_G = A_G q̈ + Ȧ_G q̇``."""
         from liescrew.algorithms import centroidal
 
-        lead, flat = self._states(q=q, qd=qd)
-        return batch.run(lambda q, v: centroidal.centroidal_momentum_bias(self, q, v), lead, flat, (6,), chunk=256)
+        kernel = lambda q, v: centroidal.centroidal_momentum_bias(self, q, v)  # noqa: E731
+        return _kernels.batched(self, kernel, (6,), 256, q=q, qd=qd)
 
+    # ------------------------------------------------------------------ the parts of τ and the dynamics
     def friction_torque(self, qd: ArrayLike, smoothing: float | None = None) -> Array:
         """``τ_f = −b q̇ − f_c sign(q̇)`` from the URDF's ``<dynamics damping friction>`` (see :meth:`with_friction`);
         with ``smoothing = ε``, the Coulomb part is ``−f_c tanh(q̇/ε)`` (smooth, for integrators)."""
@@ -517,22 +489,11 @@ class Robot(TaskSpaceMethods, ContactMethods):
         """The actuation ``τ_q`` that gives ``q̈``: ``M q̈ + C q̇ + N − (τ_f + τ_i + τ_o)``, ``(..., n) -> (..., n)``,
         by RNEA or the Lagrangian terms. Keyword ``parts`` as :meth:`external_torque` (``wrenches``,
         ``wrench_frame``, ``friction``, ``friction_smoothing``, ``torque_other``, ``t``); without them, τ."""
-        tau = self._inverse_dynamics(q, qd, qdd, method)
-        return tau - self.external_torque(q, qd, **parts) if parts else tau
-
-    def _inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, method: Method) -> Array:
-        if _check(method, recursive=True, lagrange=False):
-            return self._run("rnea", (self.nv,), False, q=q, qd=qd, qdd=qdd)  # the armature is RNEA's own
+        if _kernels.recursive(method):
+            tau = _kernels.run(self, "rnea", (self.nv,), False, q=q, qd=qd, qdd=qdd)  # the armature is RNEA's own
         else:
-            lead, flat = self._states(q=q, qd=qd, qdd=qdd)
-
-            def kernel(q, qd, qdd):
-                M = lagrange.mass_matrix(self, q)
-                C = lagrange.coriolis_matrix(self, q, qd)
-                N = lagrange.gravity_vector(self, q)
-                return np.einsum("bij,bj->bi", M, qdd) + np.einsum("bij,bj->bi", C, qd) + N
-            tau = batch.run(kernel, lead, flat, (self.nv,), chunk=self._chunk(method))
-        return tau + self._armature_v * np.asarray(qdd, dtype=float) if self.has_armature else tau
+            tau = _lagrangian.inverse_dynamics(self, q, qd, qdd)
+        return tau - self.external_torque(q, qd, **parts) if parts else tau
 
     def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, method: Method = "recursive",
                          **parts) -> Array:
@@ -545,22 +506,11 @@ class Robot(TaskSpaceMethods, ContactMethods):
         """
         if parts:
             tau = np.asarray(tau, dtype=float) + self.external_torque(q, qd, **parts)
-        if _check(method, recursive=True, lagrange=False):  # ABA (an armature is part of its pivots)
-            out = self._run("aba", (3, self.nv), False, q=q, qd=qd, tau=tau)  # (q̈, D, scale)
-            _solve.check_pivots(self, out[..., 1, :], out[..., 2, :], "articulated inertia", True)
-            return out[..., 0, :]
-        else:
-            lead, flat = self._states(q=q, qd=qd, tau=tau)
-
-            def kernel(q, qd, tau):
-                M = lagrange.mass_matrix(self, q) + np.diag(self._armature_v)  # (M + diag(armature)) q̈ = …
-                rhs = tau - np.einsum("bij,bj->bi", lagrange.coriolis_matrix(self, q, qd), qd)
-                rhs = rhs - lagrange.gravity_vector(self, q)
-                return np.stack(_solve.cholesky_solve(M, rhs), axis=-1)
-        with np.errstate(divide="ignore", invalid="ignore"):  # a zero pivot is named just below
-            out = batch.run(kernel, lead, flat, (self.nv, 3), chunk=self._chunk(method))
-        _solve.check_pivots(self, out[..., 1], out[..., 2], "Cholesky pivot", False)
-        return out[..., 0]
+        if not _kernels.recursive(method):
+            return _lagrangian.forward_dynamics(self, q, qd, tau)
+        out = _kernels.run(self, "aba", (3, self.nv), False, q=q, qd=qd, tau=tau)  # (q̈, D, scale); armature in D
+        _solve.check_pivots(self, out[..., 1, :], out[..., 2, :], "articulated inertia", True)
+        return out[..., 0, :]
 
     def _fixed_base_only(self, what: str) -> None:
         if self.floating:
@@ -577,31 +527,7 @@ class Robot(TaskSpaceMethods, ContactMethods):
         """The one-configuration shortcut of kernel ``name`` (:attr:`liescrew.codegen.compiled.Kernel.fast`: the generated
         code straight on one finite float64 configuration), or one that always declines: the generic backend, a
         robot too large to generate."""
-        k = self._kernel(name)
-        return k.fast if k is not None and k.fast is not None else _declines
-
-    def _run(self, name: str, tail: tuple[int, ...], matrix: bool, **arrays: ArrayLike) -> Array:
-        """Kernel ``name`` (see :data:`liescrew.codegen.compiled.KERNELS`) over leading batch axes: ``lead + tail``
-        (``"aba"``: ``tail = (3, nv)``, the rows ``(q̈, D, scale)`` of :func:`liescrew.algorithms.aba.articulated`)."""
-        k = self._kernel(name)
-        nv = self.nv
-        if k is not None:
-            xs = [np.asarray(a, dtype=float) for a in arrays.values()]
-            if all(x.shape == ((self.nq,) if a == "q" else (nv,)) for a, x in zip(arrays, xs)):
-                xs = [np.ascontiguousarray(x) for x in xs]  # numba's compiled layout (a 0-d x would become (1,))
-                # one configuration: straight to the generated code
-                self.space.check("q", xs[0])
-                return k.single(*xs).reshape(tail)
-        lead, flat = self._states(**arrays)
-        if k is None or not k.runs_batch(flat[0].shape[0]):
-            kernel = _batch_last(_compiled.KERNELS[name][0], self)  # the kernel the code was generated from
-            chunk = batch.chunk_for(nv, matrix)
-        else:
-            kernel = k.batch
-            chunk = k.chunk if k.how == "numba" else flat[0].shape[0]  # the rows chunk themselves
-        with np.errstate(divide="ignore", invalid="ignore"):  # ABA's zero pivots are named by forward_dynamics
-                return batch.run(lambda *x: kernel(*x).reshape((x[0].shape[0],) + tail), lead, flat, tail, chunk=chunk)
-
+        return _kernels.fast(self, name)
 
     # ------------------------------------------------------------------ inertial parameters and the regressor
     def inertial_parameters(self, friction: bool = False) -> Array:
@@ -693,7 +619,7 @@ class Robot(TaskSpaceMethods, ContactMethods):
         lead, flat = self._states(q=q, qd=qd, qdd=qdd)
         n, nv, p = self.dof, self.nv, 10 * len(self.parameter_bodies)
         chunk = max(64, batch.MATRIX_WORK // max(p * nv, 1))
-        Y = batch.run(_batch_last(_regressor.regressor, self), lead, flat, (nv, p), chunk=chunk)
+        Y = batch.run(_kernels.batch_last(_regressor.regressor, self), lead, flat, (nv, p), chunk=chunk)
         if not friction:
             return Y
         qd = np.broadcast_to(np.asarray(qd, dtype=float), lead + (nv,))[..., nv - n:]
@@ -713,7 +639,7 @@ class Robot(TaskSpaceMethods, ContactMethods):
         Coulomb part's ``f_c / (ε cosh²(q̇/ε))`` (the sign's derivative is zero wherever it is defined). With
         ``wrenches`` (as :meth:`external_torque`, held constant in ``wrench_frame``) ``−∂(Σ Jᵀ W)/∂q`` is added
         to ``∂τ/∂q``."""
-        both = self._run("rnea_derivatives", (2, self.nv, self.nv), True, q=q, qd=qd, qdd=qdd)
+        both = _kernels.run(self, "rnea_derivatives", (2, self.nv, self.nv), True, q=q, qd=qd, qdd=qdd)
         return _parts.with_part_derivatives(self, both, q, qd, friction, friction_smoothing, wrenches, wrench_frame)
 
     def forward_dynamics_derivatives(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *, friction: bool = False,
@@ -746,21 +672,3 @@ def _base_inertia(frames: dict, link_inertias: dict) -> Array:
 
 def _rebuild(cls, kw: dict):
     return cls(**kw)
-
-
-def _batch_last(kernel, robot):
-    """Wraps a batch-last kernel ``(n, B) ... -> (n, B)`` or ``(n, n, B)`` as ``(B, n) ... -> (B, ...)``."""
-
-    def run(*xs: Array) -> Array:
-        out = kernel(robot, *(np.ascontiguousarray(x.T) for x in xs))
-        if isinstance(out, tuple):  # aba.articulated: (q̈, D, scale), each (n, B) -> (B, 3n)
-            return np.concatenate([np.moveaxis(o, -1, 0) for o in out], axis=1)
-        return np.moveaxis(out, -1, 0)
-
-    return run
-
-
-def _check(method: str, **choices):
-    if method not in choices:
-        raise ValueError(f"method must be one of {', '.join(map(repr, choices))}, got {method!r}")
-    return choices[method]
