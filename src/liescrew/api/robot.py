@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import ClassVar, Literal
 
 import numpy as np
@@ -24,7 +24,7 @@ from liescrew.algorithms import jacobian as _jacobian
 from liescrew.algorithms import lagrange
 from liescrew.algorithms.contacts import ContactMethods
 from liescrew.algorithms.taskspace import TaskSpaceMethods
-from liescrew.api import _kernels, _lagrangian, _parts, _solve
+from liescrew.api import _build, _kernels, _lagrangian, _parameters, _parts, _solve
 from liescrew.api.policy import governed
 from liescrew.codegen import compiled as _compiled
 from liescrew.multibody import batch, checks
@@ -35,11 +35,14 @@ from liescrew.multibody.space import PIVOT_RTOL, FixedSpace, FloatingSpace  # no
 Array = NDArray[np.float64]
 Method = Literal["recursive", "lagrange"]
 
-
-def _frozen(a: ArrayLike, dtype=float) -> np.ndarray:
-    x = np.array(a, dtype=dtype)
-    x.setflags(write=False)
-    return x
+# where each job of the Robot is done (this module is the list of its methods, each handing its states to the
+# state policy, liescrew.api.policy, and to a kernel):
+#   _build        construction from a parsed URDF, the derived fields, pickling's arguments
+#   _kernels      the recursive kernels on every backend, the one-configuration shortcut, batching
+#   _lagrangian   the method="lagrange" path (eq. 6.9) and forward dynamics by Cholesky
+#   _solve        M q̈ = rhs: the Cholesky solve, the singular-M check, forward dynamics' derivatives
+#   _parts        friction, external wrenches, torque_other, and their derivatives
+#   _parameters   the inertial parameters, the copies with other ones, the regressor
 
 
 @governed
@@ -91,71 +94,12 @@ class Robot(TaskSpaceMethods, ContactMethods):
     _compiled: _compiled.Compiled = field(init=False, repr=False)  # generated kernels, built lazily
 
     def __post_init__(self) -> None:
-        n = len(self.joint_names)
-        for name, shape in (("parent", (n,)), ("screw", (n, 6)), ("origin", (n, 4, 4)), ("inertia", (n, 6, 6))):
-            if np.shape(getattr(self, name)) != shape:
-                raise ValueError(f"Robot.{name} must have shape {shape}, got {np.shape(getattr(self, name))}")
-        par = np.asarray(self.parent)
-        if np.any(par >= np.arange(n)) or np.any(par < -1):
-            raise ValueError("Robot.parent must list each joint after its parent (parent[i] < i, -1 = base)")
-        anc = np.zeros((n, n), dtype=bool)
-        chains = []
-        for i in range(n):
-            p = int(par[i])
-            chain = (chains[p] if p >= 0 else []) + [i]
-            chains.append(chain)
-            anc[chain, i] = True
-        deep = np.where(anc, np.arange(n)[None, :], np.where(anc.T, np.arange(n)[:, None], -1))
-        g = np.asarray(self.gravity, dtype=float)
-        if g.shape != (3,):
-            raise ValueError(f"gravity must have shape (3,), got {g.shape}")
-        set_ = object.__setattr__
-        set_(self, "parent", _frozen(par, np.int64))
-        for name in ("screw", "origin", "inertia", "lower", "upper", "velocity_limit", "effort_limit",
-                     "damping", "friction"):
-            set_(self, name, _frozen(getattr(self, name)))
-        set_(self, "gravity", _frozen(g))
-        if self.floating:
-            Ib = np.zeros((6, 6)) if self.base_inertia is None else np.asarray(self.base_inertia, dtype=float)
-            if Ib.shape != (6, 6):
-                raise ValueError(f"Robot.base_inertia must have shape (6, 6), got {Ib.shape}")
-            set_(self, "base_inertia", _frozen(Ib))
-        arm = np.zeros(n) if self.armature is None else np.asarray(self.armature, dtype=float)
-        if arm.shape != (n,):
-            raise ValueError(f"Robot.armature must have shape ({n},), got {arm.shape}")
-        set_(self, "armature", _frozen(arm))
-        set_(self, "_has_armature", bool(np.any(arm)))
-        set_(self, "ancestor", _frozen(anc, bool))
-        set_(self, "ancestors", tuple(_frozen(c, np.int64) for c in chains))
-        set_(self, "deeper", _frozen(deep, np.int64))
-        from types import MappingProxyType
-
-        from liescrew.multibody.kinematics import joint_constants
-
-        # every array reachable from a Robot is read-only, and its mappings cannot be changed
-        set_(self, "frames", MappingProxyType({k: (int(b), _frozen(H)) for k, (b, H) in dict(self.frames).items()}))
-        set_(self, "link_inertias", MappingProxyType({k: (float(m), _frozen(c), _frozen(J))
-                                                      for k, (m, c, J) in dict(self.link_inertias).items()}))
-        set_(self, "urdf_joints", tuple(MappingProxyType({k: tuple(v) if isinstance(v, list) else v
-                                                          for k, v in dict(j).items()}) for j in self.urdf_joints))
-        set_(self, "space", (FloatingSpace if self.floating else FixedSpace)(self.joint_names, self.lower, self.upper))
-        constants = joint_constants(self)
-        for a in constants:
-            if isinstance(a, np.ndarray):
-                a.setflags(write=False)
-        set_(self, "constants", constants)
-        set_(self, "backend", _compiled.check_backend(self.backend) if self.backend else _compiled.default_backend())
-        set_(self, "_compiled", _compiled.Compiled())
+        _build.derive(self)
 
     def __reduce__(self):
         """Pickles as the constructor's arguments (read-only mappings as plain ones); the derived arrays and the
         generated kernels are rebuilt on the other side (the kernels from the cache), e.g. on Dask workers."""
-        from dataclasses import fields
-
-        kw = {f.name: getattr(self, f.name) for f in fields(self) if f.init}
-        kw["frames"], kw["link_inertias"] = dict(kw["frames"]), dict(kw["link_inertias"])
-        kw["urdf_joints"] = tuple(dict(j) for j in kw["urdf_joints"])
-        return (_rebuild, (type(self), kw))
+        return (_rebuild, (type(self), _build.arguments(self)))
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -179,10 +123,9 @@ class Robot(TaskSpaceMethods, ContactMethods):
         """
         from liescrew.multibody import urdf
 
-        if mimic and floating:
-            raise ValueError("mimic=True and floating=True together are not supported yet")
-        robot = cls._from_parsed(urdf.load(path, strict=strict, floating=floating), gravity, floating, backend)
-        return robot._mimicking() if mimic else robot
+        _build.refuse_mimic_floating(mimic, floating)
+        return _build.from_parsed(cls, urdf.load(path, strict=strict, floating=floating), gravity, floating, backend,
+                                 mimic)
 
     @classmethod
     def from_urdf_string(cls, xml: str | bytes, name: str | None = None, gravity: ArrayLike = (0.0, 0.0, -9.81), *,
@@ -191,67 +134,16 @@ class Robot(TaskSpaceMethods, ContactMethods):
         """:meth:`from_urdf` for URDF text; ``name`` overrides the ``<robot name>`` (``urdf_path`` is ``None``)."""
         from liescrew.multibody import urdf
 
-        if mimic and floating:
-            raise ValueError("mimic=True and floating=True together are not supported yet")
-        robot = cls._from_parsed(urdf.load_string(xml, name=name, strict=strict, floating=floating), gravity,
-                                 floating, backend)
-        return robot._mimicking() if mimic else robot
+        _build.refuse_mimic_floating(mimic, floating)
+        return _build.from_parsed(cls, urdf.load_string(xml, name=name, strict=strict, floating=floating), gravity,
+                                 floating, backend, mimic)
 
     # how a tree with <mimic> joints becomes a robot in its independent coordinates: MimicRobot.of, which
-    # liescrew.api.mimic registers here (it builds on Robot, so Robot does not import it)
+    # liescrew.api.mimic registers here (it builds on Robot, so Robot does not import it; see _build.mimicking)
     _mimic_robot: ClassVar[Callable[["Robot"], object] | None] = None
-
-    def _mimicking(self):
-        if not self.mimic_joints:
-            return self
-        if Robot._mimic_robot is None:
-            raise RuntimeError("liescrew.api.mimic is not imported")  # `import liescrew` imports it
-        return Robot._mimic_robot(self)
-
-    @classmethod
-    def _from_parsed(cls, p, gravity: ArrayLike, floating: bool = False, backend: str = "") -> "Robot":
-        extra = {}
-        if floating:
-            extra = dict(floating=True, base_inertia=_base_inertia(p.frames, p.link_inertias),
-                         base_joint=p.floating_joint)
-        robot = cls(**extra,
-            name=p.name, joint_names=p.joint_names, joint_types=p.joint_types, body_names=p.body_names,
-            parent=p.parent, screw=p.screw, origin=p.origin, inertia=p.inertia,
-            gravity=_finite_vector(gravity, (3,), "gravity"), lower=p.lower, upper=p.upper,
-            velocity_limit=p.velocity_limit, effort_limit=p.effort_limit, damping=p.damping,
-            friction=p.friction, root=p.root, urdf_path=p.path, mimic_joints=p.mimic_joints,
-            frames=p.frames, link_inertias=p.link_inertias, urdf_joints=p.joints, backend=backend,
-        )
-        if p.indefinite:
-            robot._check_indefinite(p.indefinite, p.path or p.name)
-        return robot
-
-    def _check_indefinite(self, bodies, where: str) -> None:
-        """A moving body with a non-PSD inertia is refused if ``M(q)`` has a negative eigenvalue (beyond 1e-9 of
-        ``max|M|``) at ``q = 0`` or at 32 random in-limit configurations (seed 0); else it loads with a
-        :class:`URDFWarning`."""
-        import warnings
-
-        from liescrew.errors import URDFError, URDFWarning
-
-        rng = np.random.default_rng(0)
-        lo = np.where(np.isfinite(self.lower), self.lower, -np.pi)
-        hi = np.where(np.isfinite(self.upper), self.upper, np.pi)
-        q = np.concatenate([np.zeros((1, self.dof)), rng.uniform(lo, hi, size=(32, self.dof))])
-        M = self.mass_matrix(q)
-        # negative beyond rounding (a zero eigenvalue is a joint that moves no mass: forward dynamics names it)
-        low = np.linalg.eigvalsh(M)[:, 0] / np.maximum(np.abs(M).max(axis=(1, 2)), 1e-300)
-        msgs = "; ".join(m for _, m in bodies)
-        if np.any(low < -1e-9):
-            k = int(np.argmin(low))
-            raise URDFError(f"{where}: {msgs}, and M(q) is indefinite at q = {np.round(q[k], 4).tolist()}")
-        warnings.warn(f"{where}: {msgs}; M(q) has no negative eigenvalue at q = 0 and 32 random configurations, "
-                      "so the robot loads (strict=True refuses it)", URDFWarning, stacklevel=4)
 
     def with_backend(self, backend: str) -> "Robot":
         """The same robot on another backend (``"generic"``, ``"compiled"``, ``"numba"``)."""
-        from dataclasses import replace
-
         return replace(self, backend=_compiled.check_backend(backend))
 
     def functions(self, backend: str = "jax"):
@@ -266,16 +158,12 @@ class Robot(TaskSpaceMethods, ContactMethods):
 
     def with_gravity(self, gravity: ArrayLike) -> "Robot":
         """The same robot under another gravity vector ``(3,)`` (finite)."""
-        from dataclasses import replace
-
         return replace(self, gravity=_finite_vector(gravity, (3,), "gravity"))
 
     def with_friction(self, damping: Mapping[str, float] | Sequence[float] | None = None,
                       friction: Mapping[str, float] | Sequence[float] | None = None) -> "Robot":
         """The same robot with other viscous (``damping``, N·m·s/rad) or Coulomb (``friction``, N·m) coefficients:
         a ``{joint name: value}`` mapping (the other joints keep theirs) or one value per joint."""
-        from dataclasses import replace
-
         return replace(self, **_parts.friction_coefficients(self, damping, friction))
 
     def with_armature(self, armature: Mapping[str, float] | Sequence[float]) -> "Robot":
@@ -284,8 +172,6 @@ class Robot(TaskSpaceMethods, ContactMethods):
         Part of the kernels themselves (Pinocchio's ``model.armature``): CRBA's diagonal, RNEA's
         ``+ armature · q̈``, ABA's pivots ``D_i = S_iᵀ IA_i S_i + armature_i`` (so :meth:`forward_dynamics` stays
         ABA, with its one-configuration shortcut, on every backend); ``C`` and ``N`` do not change."""
-        from dataclasses import replace
-
         return replace(self, armature=_per_joint(self, self.armature, armature, "armature", nonnegative=True))
 
     @property
@@ -536,77 +422,26 @@ class Robot(TaskSpaceMethods, ContactMethods):
         floating robot's free base first (:attr:`root` with every link welded to it), then each moving joint's
         child link with every link welded to it (see :attr:`body_names`), so ``b = n`` or ``1 + n``. With
         ``friction=True`` the joints' viscous and Coulomb coefficients follow, ``(b_1 … b_n, f_1 … f_n)``."""
-        from liescrew.algorithms.regressor import parameters_of
-
-        I = np.concatenate([self.base_inertia[None], self.inertia]) if self.floating else self.inertia
-        pi = parameters_of(I).reshape(-1)
-        return np.concatenate([pi, self.damping, self.friction]) if friction else pi
+        return _parameters.inertial_parameters(self, friction)
 
     @property
     def parameter_bodies(self) -> tuple[str, ...]:
         """The link naming each body of :meth:`inertial_parameters`: ``(root,) + body_names`` for a floating robot."""
-        return ((self.root,) if self.floating else ()) + tuple(self.body_names)
+        return _parameters.bodies(self)
 
     def with_inertial_parameters(self, pi: ArrayLike) -> "Robot":
         """A new robot with the inertial parameters ``π`` (``(10 b,)``, or ``(10 b + 2 n,)`` with friction, as
         :meth:`inertial_parameters`). Raises ``ValueError`` naming the body whose numbers are not physical
         (negative or non-finite mass, a rotational inertia about the centre of mass that is not positive
         semidefinite, a first moment on a massless body), as the URDF loader does."""
-        from liescrew.algorithms.regressor import inertia_of, physical_problem
-
-        n, names = self.dof, self.parameter_bodies
-        nb = len(names)
-        x = np.asarray(pi, dtype=float)
-        if x.shape not in ((10 * nb,), (10 * nb + 2 * n,)):
-            base = " (the floating base first)" if self.floating else ""
-            raise ValueError(f"the inertial parameters of {self.name!r} must have shape ({10 * nb},) (10 per body"
-                             f"{base}) or ({10 * nb + 2 * n},) (with friction), got {x.shape}")
-        if not np.all(np.isfinite(x)):
-            raise ValueError("the inertial parameters must be finite, got NaN or inf")
-        body = x[: 10 * nb].reshape(nb, 10)
-        for i in range(nb):
-            problem = physical_problem(body[i])
-            if problem:
-                what = "the floating base" if self.floating and i == 0 else \
-                    f"joint {self.joint_names[i - nb + n]!r}"
-                raise ValueError(f"body {names[i]!r} ({what}): {problem}")
-        I = inertia_of(body)
-        new = self.inertia_with(I[nb - n:], I[0] if self.floating else None)
-        if x.shape == (10 * nb + 2 * n,):
-            if np.any(x[10 * nb:] < 0):
-                raise ValueError("friction coefficients (damping, Coulomb) must be non-negative")
-            new = new.with_friction(damping=x[10 * nb : 10 * nb + n], friction=x[10 * nb + n:])
-        return new
+        return _parameters.with_inertial_parameters(self, pi)
 
     def inertia_with(self, inertia: ArrayLike, base_inertia: ArrayLike | None = None) -> "Robot":
         """The same robot with the bodies' 6x6 inertias ``(n, 6, 6)`` (body frames) replaced, and a floating
         robot's ``base_inertia`` ``(6, 6)`` (base frame) if given. Each body's inertia is put on its own link
         (the base's on :attr:`root`); links welded to it (merged at loading) get none, so that
         :attr:`link_inertias` describes the same robot (for writing it back as URDF)."""
-        from dataclasses import replace
-
-        from liescrew.lie.inertia import com_of, mass_of
-
-        I = np.asarray(inertia, dtype=float)
-        moved = [(body, link, I[body]) for body, link in enumerate(self.body_names)]
-        extra = {}
-        if base_inertia is not None:
-            if not self.floating:
-                raise ValueError(f"{self.name!r} has a fixed base: it has no base_inertia to set")
-            extra["base_inertia"] = np.asarray(base_inertia, dtype=float)
-            if extra["base_inertia"].shape != (6, 6):
-                raise ValueError(f"base_inertia must have shape (6, 6), got {extra['base_inertia'].shape}")
-            moved.append((-1, self.root, extra["base_inertia"]))
-        links = dict(self.link_inertias)
-        bodies = {body for body, _, _ in moved}
-        for link, (body, _) in self.frames.items():
-            if body in bodies and link in links:
-                links[link] = (0.0, np.zeros(3), np.zeros((3, 3)))
-        for _, link, Ii in moved:
-            m, c = float(mass_of(Ii)), com_of(Ii)
-            C = np.array([[0.0, -c[2], c[1]], [c[2], 0.0, -c[0]], [-c[1], c[0], 0.0]])
-            links[link] = (m, c, Ii[:3, :3] + m * (C @ C))  # J_c = J_o + m c̃ c̃
-        return replace(self, inertia=I, link_inertias=links, **extra)
+        return _parameters.inertia_with(self, inertia, base_inertia)
 
     def regressor(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, friction: bool = False) -> Array:
         """``Y(q, q̇, q̈)`` with ``inverse_dynamics(q, qd, qdd) = Y @ inertial_parameters()``: ``(..., nv) ->
@@ -614,17 +449,7 @@ class Robot(TaskSpaceMethods, ContactMethods):
         floating robot's base first). With ``friction=True`` ``2 n`` columns follow, ``diag(q̇)`` and
         ``diag(sign q̇)`` on the joints' rows, so that ``Y @ inertial_parameters(friction=True)`` is
         ``inverse_dynamics(q, qd, qdd, friction=True)``."""
-        from liescrew.algorithms import regressor as _regressor
-
-        lead, flat = self._states(q=q, qd=qd, qdd=qdd)
-        n, nv, p = self.dof, self.nv, 10 * len(self.parameter_bodies)
-        chunk = max(64, batch.MATRIX_WORK // max(p * nv, 1))
-        Y = batch.run(_kernels.batch_last(_regressor.regressor, self), lead, flat, (nv, p), chunk=chunk)
-        if not friction:
-            return Y
-        qd = np.broadcast_to(np.asarray(qd, dtype=float), lead + (nv,))[..., nv - n:]
-        eye = np.eye(nv)[:, nv - n:]  # the joints' rows: a free base has no friction
-        return np.concatenate([Y, qd[..., None, :] * eye, np.sign(qd)[..., None, :] * eye], axis=-1)
+        return _parameters.regressor(self, q, qd, qdd, friction)
 
     # ------------------------------------------------------------------ derivatives of the dynamics
     def inverse_dynamics_derivatives(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *, friction: bool = False,
@@ -655,20 +480,6 @@ class Robot(TaskSpaceMethods, ContactMethods):
                                                   wrench_frame)
 
 
-def _base_inertia(frames: dict, link_inertias: dict) -> Array:
-    """The free base's 6x6 inertia in the root link's frame: every link welded to it (``frames[link]`` of body
-    ``-1``), moved there as ``Ad_{H_root^link}ᵀ I^link Ad_{H_root^link}``."""
-    from liescrew.lie import inertia as spatial_inertia
-    from liescrew.lie import se3
-
-    I = np.zeros((6, 6))
-    for link, (body, H) in frames.items():
-        if body < 0 and link in link_inertias:
-            m, c, J = link_inertias[link]
-            I = I + spatial_inertia.transform(spatial_inertia.spatial(m, c, J), se3.inv(H))
-    return I
-
-
-
 def _rebuild(cls, kw: dict):
+    """A pickled Robot (:meth:`Robot.__reduce__`); old pickles name it here (``liescrew.model._rebuild`` too)."""
     return cls(**kw)
