@@ -47,7 +47,7 @@ def derive(robot) -> None:
     if np.any(par >= np.arange(n)) or np.any(par < -1):
         raise ValueError("Robot.parent must list each joint after its parent (parent[i] < i, -1 = base)")
     anc = np.zeros((n, n), dtype=bool)
-    chains = []
+    chains: list[list[int]] = []
     for i in range(n):
         p = int(par[i])
         chain = (chains[p] if p >= 0 else []) + [i]

@@ -18,16 +18,16 @@ Array = NDArray[np.float64]
 
 
 def friction_coefficients(robot, damping: Mapping[str, float] | Sequence[float] | None,
-                          friction: Mapping[str, float] | Sequence[float] | None) -> dict[str, np.ndarray]:
-    """``{"damping": b, "friction": f_c}``: the robot's, with the given ones merged in (by joint name or one
-    value per joint, each ≥ 0)."""
+                          friction: Mapping[str, float] | Sequence[float] | None) -> tuple[Array, Array]:
+    """``(b, f_c)``, each ``(n,)``: the robot's viscous and Coulomb coefficients with the given ones merged in (by
+    joint name or one value per joint, each ≥ 0)."""
 
     def merged(current: np.ndarray, new, what: str) -> np.ndarray:
         if new is None:
             return current
         return checks.per_joint(robot, current, new, what, nonnegative=True)
 
-    return dict(damping=merged(robot.damping, damping, "damping"), friction=merged(robot.friction, friction, "friction"))
+    return merged(robot.damping, damping, "damping"), merged(robot.friction, friction, "friction")
 
 
 def friction_torque(robot, qd: ArrayLike, smoothing: float | None) -> Array:
@@ -49,26 +49,27 @@ def external_torque(robot, q: ArrayLike, qd: ArrayLike, t: float, wrenches: Mapp
                     torque_other: Callable | None) -> Array:
     """``τ_f + τ_i + τ_o``, ``(..., nv)``, each as asked (see :meth:`liescrew.api.robot.Robot.external_torque`)."""
     lead, (qf, _) = robot._states(q=q, qd=qd)
-    friction_smoothing, wrenches = check_parts(robot, friction_smoothing, wrenches, wrench_frame, lead)
+    smoothing, Ws = check_parts(robot, friction_smoothing, wrenches, wrench_frame, lead)
     check_torque_other(torque_other)
     t = checks.number(t, "t")
     tau = np.zeros(lead + (robot.nv,))
     if friction:
         tau = tau + robot.friction_torque(np.broadcast_to(np.asarray(qd, dtype=float), lead + (robot.nv,)),
-                                          friction_smoothing)
-    if wrenches:
+                                          smoothing)
+    if Ws:
         Bn = qf.shape[0]
-        Ws = [W.reshape(Bn, 6) for W in wrenches.values()]
-        names = list(wrenches)
+        names = list(Ws)
         kernel = lambda q, *W: jacobian.wrench_torque(robot, q, dict(zip(names, W)), wrench_frame)  # noqa: E731
-        tau = tau + batch.run(kernel, lead, [qf] + Ws, (robot.nv,), chunk=batch.chunk_for(robot.nv))
+        tau = tau + batch.run(kernel, lead, [qf] + [W.reshape(Bn, 6) for W in Ws.values()], (robot.nv,),
+                              chunk=batch.chunk_for(robot.nv))
     if torque_other is not None:
         tau = tau + other_torque(torque_other, t, np.asarray(q, dtype=float), np.asarray(qd, dtype=float),
                                  lead + (robot.nv,))
     return tau
 
 
-def check_parts(robot, friction_smoothing, wrenches, wrench_frame: str, lead: tuple[int, ...]):
+def check_parts(robot, friction_smoothing: float | None, wrenches: Mapping[str, ArrayLike] | None, wrench_frame: str,
+                lead: tuple[int, ...]) -> tuple[float | None, dict[str, Array]]:
     """The checks of :meth:`~liescrew.api.robot.Robot.external_torque`'s arguments, shared by every method that
     takes them (the derivatives too): ``(smoothing or None, {link: W broadcast to lead + (6,)})``."""
     if wrench_frame not in jacobian.FRAMES:
@@ -123,21 +124,21 @@ def with_part_derivatives(robot, both: Array, q: ArrayLike, qd: ArrayLike, frict
     nv, o = robot.nv, robot.nv - robot.dof
     lead = both.shape[:-3]
     # the checks of what is differentiated (external_torque's)
-    friction_smoothing, wrenches = check_parts(robot, friction_smoothing, wrenches, wrench_frame, lead)
+    smoothing, Ws = check_parts(robot, friction_smoothing, wrenches, wrench_frame, lead)
     dq, dv = both[..., 0, :, :], both[..., 1, :, :]
     if friction:  # on the joints only, never on a free base
         qd = np.broadcast_to(np.asarray(qd, dtype=float), lead + (nv,))[..., o:]
         slope = np.broadcast_to(robot.damping, qd.shape)
-        if friction_smoothing is not None:
-            eps = float(friction_smoothing)
+        if smoothing is not None:
+            eps = smoothing
             slope = slope + robot.friction / (eps * np.cosh(qd / eps) ** 2)
         j = np.arange(o, nv)
         dv = dv.copy()
         dv[..., j, j] += slope  # the joints' diagonal
-    if wrenches:
+    if Ws:
         Bn = int(np.prod(lead, dtype=np.int64))
-        Ws = {link: W.reshape(Bn, 6) for link, W in wrenches.items()}
         qf = np.broadcast_to(np.asarray(q, dtype=float), lead + (robot.nq,)).reshape(Bn, robot.nq)
-        D = derivatives.wrench_torque_derivative(robot, qf, Ws, wrench_frame)
+        D = derivatives.wrench_torque_derivative(robot, qf, {link: W.reshape(Bn, 6) for link, W in Ws.items()},
+                                                 wrench_frame)
         dq = dq - D.reshape(lead + (nv, nv))
     return dq, dv

@@ -74,7 +74,7 @@ def forward_dynamics_derivatives(robot, q: ArrayLike, qd: ArrayLike, tau: ArrayL
     """``(∂q̈/∂q, ∂q̈/∂q̇, M⁻¹)`` at ``q̈ = robot.forward_dynamics(q, qd, tau, ...)``: from ``M q̈ + b = τ``,
     ``∂q̈/∂x = −M⁻¹ ∂τ/∂x`` with ``robot.inverse_dynamics_derivatives`` (any robot with those methods: the mimic
     robot's are in its own coordinates)."""
-    parts = dict(friction=True, friction_smoothing=friction_smoothing) if friction else {}
+    parts: dict[str, object] = dict(friction=True, friction_smoothing=friction_smoothing) if friction else {}
     if wrenches:
         parts.update(wrenches=wrenches, wrench_frame=wrench_frame)
     qdd = robot.forward_dynamics(q, qd, tau, **parts)

@@ -15,7 +15,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
-from typing import ClassVar, Literal
+from typing import TYPE_CHECKING, ClassVar, Literal, cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -31,6 +31,9 @@ from liescrew.multibody import batch, checks
 from liescrew.multibody.checks import per_joint as _per_joint
 from liescrew.multibody.checks import vector as _finite_vector
 from liescrew.multibody.space import PIVOT_RTOL, FixedSpace, FloatingSpace  # noqa: F401 (PIVOT_RTOL: liescrew.api.robot's name for it)
+
+if TYPE_CHECKING:
+    from liescrew.codegen.compiled import Kernel
 
 Array = NDArray[np.float64]
 Method = Literal["recursive", "lagrange"]
@@ -92,6 +95,7 @@ class Robot(TaskSpaceMethods, ContactMethods):
     constants: object = field(init=False, repr=False)  # kinematics.JointConstants, what q does not change
     space: FixedSpace = field(init=False, repr=False)  # the coordinates: sizes, names, neutral, integrate, checks
     _compiled: _compiled.Compiled = field(init=False, repr=False)  # generated kernels, built lazily
+    _has_armature: bool = field(init=False, repr=False)  # any(armature), for the paths that add it themselves
 
     def __post_init__(self) -> None:
         _build.derive(self)
@@ -164,7 +168,8 @@ class Robot(TaskSpaceMethods, ContactMethods):
                       friction: Mapping[str, float] | Sequence[float] | None = None) -> "Robot":
         """The same robot with other viscous (``damping``, N·m·s/rad) or Coulomb (``friction``, N·m) coefficients:
         a ``{joint name: value}`` mapping (the other joints keep theirs) or one value per joint."""
-        return replace(self, **_parts.friction_coefficients(self, damping, friction))
+        b, f_c = _parts.friction_coefficients(self, damping, friction)
+        return replace(self, damping=b, friction=f_c)
 
     def with_armature(self, armature: Mapping[str, float] | Sequence[float]) -> "Robot":
         """The same robot with rotor inertias (armature, kg·m² or kg for a prismatic joint) added to the diagonal of
@@ -172,12 +177,14 @@ class Robot(TaskSpaceMethods, ContactMethods):
         Part of the kernels themselves (Pinocchio's ``model.armature``): CRBA's diagonal, RNEA's
         ``+ armature · q̈``, ABA's pivots ``D_i = S_iᵀ IA_i S_i + armature_i`` (so :meth:`forward_dynamics` stays
         ABA, with its one-configuration shortcut, on every backend); ``C`` and ``N`` do not change."""
-        return replace(self, armature=_per_joint(self, self.armature, armature, "armature", nonnegative=True))
+        current = cast(np.ndarray, self.armature)  # an array once constructed (zeros for None)
+        return replace(self, armature=_per_joint(self, current, armature, "armature", nonnegative=True))
 
     @property
     def _armature_v(self) -> Array:
         """The armature over the velocity coordinates ``(nv,)`` (none on a free base)."""
-        return np.concatenate([np.zeros(6), self.armature]) if self.floating else self.armature
+        arm = cast(Array, self.armature)  # an array once constructed
+        return np.concatenate([np.zeros(6), arm]) if self.floating else arm
 
     @property
     def has_armature(self) -> bool:
@@ -250,7 +257,8 @@ class Robot(TaskSpaceMethods, ContactMethods):
     @property
     def total_mass(self) -> float:
         """Mass of the moving bodies (what is welded to a fixed base is not counted; a free base is)."""
-        return float(self.inertia[:, 5, 5].sum()) + (float(self.base_inertia[5, 5]) if self.floating else 0.0)
+        base = float(cast(np.ndarray, self.base_inertia)[5, 5]) if self.floating else 0.0  # (6, 6) when floating
+        return float(self.inertia[:, 5, 5].sum()) + base
 
     def __repr__(self) -> str:
         base = ", floating=True" if self.floating else ""
@@ -404,7 +412,7 @@ class Robot(TaskSpaceMethods, ContactMethods):
                              "(its regressor, Robot.regressor, is not: it has the base's rows and ten columns)")
 
     # ------------------------------------------------------------------ the recursive kernels, on every backend
-    def _kernel(self, name: str) -> "_compiled.Kernel | None":
+    def _kernel(self, name: str) -> Kernel | None:
         """The generated kernel for this robot's backend, or ``None`` for the generic path (also where the robot
         is too large to generate: :data:`liescrew.codegen.compiled.FALLBACK`)."""
         return _compiled.kernel(self, name)
