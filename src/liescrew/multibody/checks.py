@@ -164,7 +164,7 @@ def size(value: Any, n: int, name: str, meaning: str = "") -> np.ndarray:
 
 
 def closest(name: Any, choices: Sequence[str]) -> str:
-    """``"; did you mean 'a', 'b'?"`` for the choices close to ``name``, or ``""`` (same as ``model._closest``)."""
+    """``"; did you mean 'a', 'b'?"`` for the choices close to ``name``, or ``""``."""
     near = difflib.get_close_matches(str(name), list(choices), n=3, cutoff=0.5)
     return f"; did you mean {', '.join(map(repr, near))}?" if near else ""
 
