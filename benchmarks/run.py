@@ -136,8 +136,9 @@ def bench_robots(cases, batches, repeats, single_inner, out):
 KERNEL = {"M": "crba", "C": "coriolis", "N": "gravity", "ID": "rnea", "FD": "aba"}
 
 
-def bench_first_call(cases, out):
-    """Generation (tracing, writing, Python's compiler) plus the first call, from an empty cache."""
+def bench_first_call(cases, out, kernels=None):
+    """Generation (tracing, writing, Python's compiler) plus the first call, from an empty cache; ``kernels``
+    (default: every one) which kernels."""
     from liescrew.codegen import compiled
 
     out.append("## Generation and first call, from an empty cache\n")
@@ -151,7 +152,7 @@ def bench_first_call(cases, out):
     try:
         for label, path in cases:
             os.environ["LIESCREW_CACHE_DIR"] = tempfile.mkdtemp()
-            for name in compiled.KERNELS:
+            for name in kernels or compiled.KERNELS:
                 cells = []
                 for b in ("compiled", "numba", "numba"):
                     robot = Robot.from_urdf(path, backend=b)
@@ -344,8 +345,10 @@ def main(argv=None) -> int:
              ("Talos (talos_full_v2)", robots.find("talos_full_v2"))]
     figure = args.figure
     if args.quick:
-        batches, repeats, inner, dofs, sB, works, cB = (100,), 2, 20, (3, 5), 100, (4096,), 1000
-        cases = cases[:2]
+        # the 3R arm alone, whose kernels the test suite compiles anyway (its cache is shared): a smoke run of
+        # every table in seconds, not the minutes UR5's and two random robots' numba compiles took
+        batches, repeats, inner, dofs, sB, works, cB = (100,), 2, 20, (3,), 100, (4096,), 1000
+        cases = cases[:1]
     else:
         batches, repeats, inner, dofs, sB, works, cB = (100, 10_000), 7, 200, (5, 10, 20, 40, 70, 100), 2000, \
             (8192, 32768), 20_000
@@ -356,10 +359,11 @@ def main(argv=None) -> int:
            "and noisy, so every figure is a median of repeats.", ""]
     out += machine() + [""]
     ratios = bench_robots(cases, batches, repeats, inner, out)
-    bench_first_call(cases[1:2] if args.quick else [cases[1], cases[2], cases[3]], out)
+    bench_first_call(cases[:1] if args.quick else [cases[1], cases[2], cases[3]], out,
+                     kernels=("crba",) if args.quick else None)
     sim = bench_simulate(out) if not args.quick else {}
     exps = bench_scaling(dofs, sB, repeats, folder, out, figure=figure)
-    bench_chunks([cases[1]] if args.quick else [cases[1], cases[2]], works, cB, max(3, repeats // 2), out)
+    bench_chunks([cases[0]] if args.quick else [cases[1], cases[2]], works, cB, max(3, repeats // 2), out)
     bench_symbolic(repeats, inner, batches[-1], folder, out)
     # targets of issue 9
     Bbig = batches[-1]

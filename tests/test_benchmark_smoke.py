@@ -19,6 +19,6 @@ def test_benchmark_quick_run_writes_its_tables(tmp_path):
     for heading in ("## Per configuration, side by side", "## Scaling with dof", "## Chunk size", "## Targets",
                     "## Generated symbolic module"):
         assert heading in text
-    assert "Pinocchio" in text and "UR5" in text and "NumPy" in text
+    assert "Pinocchio" in text and "3R arm" in text and "NumPy" in text
     # the sections other scripts write stay (benchmarks/first_call.py's cold start); its own are replaced
     assert text.count("## Cold start") == 1 and "from first_call.py" in text and "old chunks" not in text
