@@ -13,7 +13,6 @@ from numpy.typing import ArrayLike, NDArray
 
 from liescrew.api._kernels import batch_last, batched
 from liescrew.lie import inertia as spatial_inertia
-from liescrew.lie import so3
 from liescrew.multibody import batch
 
 Array = NDArray[np.float64]
@@ -80,9 +79,8 @@ def inertia_with(robot, inertia: ArrayLike, base_inertia: ArrayLike | None):
         if body in emptied and link in links:
             links[link] = (0.0, np.zeros(3), np.zeros((3, 3)))
     for _, link, Ii in moved:
-        m, c = float(spatial_inertia.mass_of(Ii)), spatial_inertia.com_of(Ii)
-        C = so3.hat(c)
-        links[link] = (m, c, Ii[:3, :3] + m * (C @ C))  # J_c = J_o + m c̃ c̃ (the parallel-axis move back)
+        m, c, J_c = spatial_inertia.at_com(Ii)  # the parallel-axis move back to the centre of mass
+        links[link] = (float(m), c, J_c)
     return replace(robot, inertia=I, link_inertias=links, **extra)
 
 

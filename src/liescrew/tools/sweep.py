@@ -181,7 +181,7 @@ def _states_of(plan: _Plan, k: int, given: Mapping[str, np.ndarray] | None) -> d
 
 def _check_quaternions(q: np.ndarray, name: str) -> None:
     """:func:`liescrew.multibody.floating.check_quaternions` as a :class:`SweepError`, on the finite rows (a row with NaN or
-    inf is a NaN row of the result, as everywhere: see :func:`liescrew.api.robot._nan_rows`)."""
+    inf is a NaN row of the result, as everywhere: see :func:`liescrew.api.policy.governed`)."""
     try:
         floating.check_quaternions(q[np.isfinite(q).all(axis=-1)], name)
     except ValueError as e:
