@@ -99,9 +99,73 @@ def flat_states(robot, **arrays: Any) -> tuple[tuple[int, ...], list[np.ndarray]
     return lead, flat
 
 
+class _Bound:
+    """The arguments a call gave, by name (as ``inspect.BoundArguments.arguments``), and the call with them."""
+
+    __slots__ = ("arguments",)
+
+    def __init__(self, arguments: dict):
+        self.arguments = arguments
+
+    def call(self, fn: Callable, robot):
+        return fn(robot, **self.arguments)
+
+
+_PLAIN: dict[int, tuple[inspect.Signature, Any]] = {}  # id(signature) -> (it, _plain's answer): hashing one is slow
+
+
+def _plain(sig: inspect.Signature) -> tuple[tuple[str, ...], frozenset, frozenset] | None:
+    """``(positional names, every name, required names)`` of a signature whose parameters after ``self`` can all be
+    given by name (no ``*args``, ``**kwargs`` or positional-only ones), else ``None``."""
+    hit = _PLAIN.get(id(sig))
+    if hit is not None and hit[0] is sig:
+        return hit[1]
+    _PLAIN[id(sig)] = (sig, _plain_of(sig))
+    return _PLAIN[id(sig)][1]
+
+
+def _plain_of(sig: inspect.Signature) -> tuple[tuple[str, ...], frozenset, frozenset] | None:
+    params = list(sig.parameters.values())[1:]
+    P = inspect.Parameter
+    if any(p.kind not in (P.POSITIONAL_OR_KEYWORD, P.KEYWORD_ONLY) for p in params):
+        return None
+    positional = tuple(p.name for p in params if p.kind is P.POSITIONAL_OR_KEYWORD)
+    return positional, frozenset(p.name for p in params), frozenset(p.name for p in params if p.default is P.empty)
+
+
+def _bind(sig: inspect.Signature, robot, args: tuple, kwargs: dict):
+    """The call's arguments by name: a plain signature's by zipping (``Signature.bind`` costs tens of µs a
+    call), any other's, and every call that does not fit (its ``TypeError``), by ``Signature.bind``."""
+    plain = _plain(sig)
+    if plain is not None:
+        positional, every, required = plain
+        if len(args) <= len(positional):
+            arguments = dict(zip(positional, args))
+            if not kwargs or (kwargs.keys() <= every and not kwargs.keys() & arguments.keys()):
+                arguments.update(kwargs)
+                if required <= arguments.keys():
+                    return _Bound(arguments)
+    bound = sig.bind(robot, *args, **kwargs)
+    return _BoundArguments(bound)
+
+
+class _BoundArguments(_Bound):
+    """:class:`_Bound` over ``inspect.BoundArguments`` (a signature with ``*args``, ``**kwargs`` or
+    positional-only parameters)."""
+
+    __slots__ = ("bound",)
+
+    def __init__(self, bound: inspect.BoundArguments):
+        self.bound = bound
+        self.arguments = bound.arguments
+
+    def call(self, fn: Callable, robot):
+        return fn(*self.bound.args, **self.bound.kwargs)
+
+
 def apply(robot, fn: Callable, sig: inspect.Signature, names: tuple[str, ...], args: tuple, kwargs: dict):
     """Runs ``fn(robot, *args, **kwargs)`` under the state policy (module docstring)."""
-    bound = sig.bind(robot, *args, **kwargs)
+    bound = _bind(sig, robot, args, kwargs)
     space = robot.space
     # a state given None is absent only where None is its default (an optional state); else it is refused
     xs = {n: as_state(bound.arguments[n], n, space) for n in names if n in bound.arguments
@@ -116,7 +180,7 @@ def apply(robot, fn: Callable, sig: inspect.Signature, names: tuple[str, ...], a
         ok &= space.ordinary(n, x)
     if ok.all():
         bound.arguments.update(xs)
-        return _scalar(fn(*bound.args, **bound.kwargs))
+        return _scalar(bound.call(fn, robot))
     if lead == ():
         for n, x in xs.items():  # one configuration, finite but not of the space: its own error
             if np.isfinite(x).all():
@@ -133,7 +197,7 @@ def apply(robot, fn: Callable, sig: inspect.Signature, names: tuple[str, ...], a
                 x[bad] = q_fill if n in CONFIGURATIONS else 0.0
             bound.arguments[n] = x
         try:
-            out = fn(*bound.args, **bound.kwargs)
+            out = bound.call(fn, robot)
             break
         except np.linalg.LinAlgError:
             if q_fill is None or k == len(fillers) - 1:
