@@ -29,7 +29,8 @@ from typing import Any
 
 import numpy as np
 
-from liescrew.multibody.space import CONFIGURATIONS, STATES
+from liescrew.multibody.floating import QUATERNION_TOLERANCE
+from liescrew.multibody.space import CONFIGURATIONS, STATES, ordinary_function
 
 
 def governed(cls: type) -> type:
@@ -163,6 +164,20 @@ class _BoundArguments(_Bound):
         return fn(*self.bound.args, **self.bound.kwargs)
 
 
+_QTOL = 0.5 * QUATERNION_TOLERANCE  # a borderline quaternion takes the full rule below
+_SINGLE: dict[tuple[int, tuple[str, ...]], tuple[Any, Callable]] = {}  # (id(space), names) -> (space, its test)
+
+
+def _single_ordinary(space, names: tuple[str, ...]) -> Callable:
+    """The space's ordinary-configuration rule on one configuration's Python floats
+    (:func:`liescrew.multibody.space.ordinary_function`, the rule :meth:`~liescrew.multibody.space.FixedSpace.ordinary`
+    writes for one configuration): a few µs where the array form costs tens."""
+    hit = _SINGLE.get((id(space), names))
+    if hit is None or hit[0] is not space:
+        hit = _SINGLE[(id(space), names)] = (space, ordinary_function(space, names))
+    return hit[1]
+
+
 def apply(robot, fn: Callable, sig: inspect.Signature, names: tuple[str, ...], args: tuple, kwargs: dict):
     """Runs ``fn(robot, *args, **kwargs)`` under the state policy (module docstring)."""
     bound = _bind(sig, robot, args, kwargs)
@@ -170,6 +185,10 @@ def apply(robot, fn: Callable, sig: inspect.Signature, names: tuple[str, ...], a
     # a state given None is absent only where None is its default (an optional state); else it is refused
     xs = {n: as_state(bound.arguments[n], n, space) for n in names if n in bound.arguments
           and not (bound.arguments[n] is None and sig.parameters[n].default is None)}
+    if all(x.ndim == 1 for x in xs.values()) and _single_ordinary(space, tuple(xs))(
+            *(x.tolist() for x in xs.values()), _QTOL):  # one ordinary configuration: nothing to do
+        bound.arguments.update(xs)
+        return _scalar(bound.call(fn, robot))
     try:
         lead = np.broadcast_shapes(*(x.shape[:-1] for x in xs.values()))
     except ValueError:
