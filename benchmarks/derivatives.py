@@ -76,18 +76,23 @@ def main(argv=None) -> int:
     B, repeats = (100, 3) if args.quick else (args.batch, args.repeats)
     import os
 
-    lines = ["# Analytic derivatives of the dynamics: benchmark", "",
-             f"Produced by `python benchmarks/derivatives.py{' --quick' if args.quick else ''}`; medians of "
-             f"{repeats} repeats, B = {B} configurations, µs per configuration.", "",
-             f"- date: {datetime.datetime.now().strftime('%Y-%m-%d %H:%M')}",
-             f"- CPU: {validate.cpu_name()}, {os.cpu_count()} cores (shared), {platform.system()} {platform.release()}",
-             f"- Python {platform.python_version()}, NumPy {np.__version__}, Pinocchio {pin.__version__}, "
-             f"liescrew {liescrew.__version__}", "",
-             "| robot | dof | ID (RNEA) | both RNEA derivatives | ratio to ID (target ≤ 4) | Pinocchio "
-             "computeRNEADerivatives, Python loop | ratio to Pinocchio | central differences (4 nv ID calls) | "
-             "analytic speed-up over central differences | FD (ABA) | forward_dynamics_derivatives | "
-             "Pinocchio computeABADerivatives, loop | ratio to Pinocchio |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "# Analytic derivatives of the dynamics: benchmark",
+        "",
+        f"Produced by `python benchmarks/derivatives.py{' --quick' if args.quick else ''}`; medians of "
+        f"{repeats} repeats, B = {B} configurations, µs per configuration.",
+        "",
+        f"- date: {datetime.datetime.now().strftime('%Y-%m-%d %H:%M')}",
+        f"- CPU: {validate.cpu_name()}, {os.cpu_count()} cores (shared), {platform.system()} {platform.release()}",
+        f"- Python {platform.python_version()}, NumPy {np.__version__}, Pinocchio {pin.__version__}, "
+        f"liescrew {liescrew.__version__}",
+        "",
+        "| robot | dof | ID (RNEA) | both RNEA derivatives | ratio to ID (target ≤ 4) | Pinocchio "
+        "computeRNEADerivatives, Python loop | ratio to Pinocchio | central differences (4 nv ID calls) | "
+        "analytic speed-up over central differences | FD (ABA) | forward_dynamics_derivatives | "
+        "Pinocchio computeABADerivatives, loop | ratio to Pinocchio |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for label, name, floating in CASES:
         robot = Robot.from_urdf(robots.find(name), floating=floating)
         ref = validate.PinocchioModel(robot)
@@ -96,25 +101,33 @@ def main(argv=None) -> int:
         pq = [ref.q(x) for x in q]
         pv, pa, pt = [ref.v(x) for x in qd], [ref.v(x) for x in qdd], [ref.v(x) for x in tau]
         m, d = ref.model, ref.data
-        ts = timed({
-            "id": lambda: robot.inverse_dynamics(q, qd, qdd),
-            "der": lambda: robot.inverse_dynamics_derivatives(q, qd, qdd),
-            "pin": lambda: [pin.computeRNEADerivatives(m, d, a, b, c) for a, b, c in zip(pq, pv, pa)],
-            "cd": lambda: central(robot, q, qd, qdd),
-            "fd": lambda: robot.forward_dynamics(q, qd, tau),
-            "fdd": lambda: robot.forward_dynamics_derivatives(q, qd, tau),
-            "pin_fd": lambda: [pin.computeABADerivatives(m, d, a, b, c) for a, b, c in zip(pq, pv, pt)],
-        }, repeats)
+        ts = timed(
+            {
+                "id": lambda: robot.inverse_dynamics(q, qd, qdd),
+                "der": lambda: robot.inverse_dynamics_derivatives(q, qd, qdd),
+                "pin": lambda: [pin.computeRNEADerivatives(m, d, a, b, c) for a, b, c in zip(pq, pv, pa)],
+                "cd": lambda: central(robot, q, qd, qdd),
+                "fd": lambda: robot.forward_dynamics(q, qd, tau),
+                "fdd": lambda: robot.forward_dynamics_derivatives(q, qd, tau),
+                "pin_fd": lambda: [pin.computeABADerivatives(m, d, a, b, c) for a, b, c in zip(pq, pv, pt)],
+            },
+            repeats,
+        )
         us = {k: 1e6 * float(np.median(v)) / B for k, v in ts.items()}
-        lines.append(f"| {label} | {robot.nv} | {us['id']:.3g} | {us['der']:.3g} | {ratio(ts, 'der', 'id'):.2f} | "
-                     f"{us['pin']:.3g} | {ratio(ts, 'der', 'pin'):.2f} | {us['cd']:.3g} | "
-                     f"{ratio(ts, 'cd', 'der'):.1f}× | {us['fd']:.3g} | {us['fdd']:.3g} | {us['pin_fd']:.3g} | "
-                     f"{ratio(ts, 'fdd', 'pin_fd'):.2f} |")
+        lines.append(
+            f"| {label} | {robot.nv} | {us['id']:.3g} | {us['der']:.3g} | {ratio(ts, 'der', 'id'):.2f} | "
+            f"{us['pin']:.3g} | {ratio(ts, 'der', 'pin'):.2f} | {us['cd']:.3g} | "
+            f"{ratio(ts, 'cd', 'der'):.1f}× | {us['fd']:.3g} | {us['fdd']:.3g} | {us['pin_fd']:.3g} | "
+            f"{ratio(ts, 'fdd', 'pin_fd'):.2f} |"
+        )
         print(lines[-1], flush=True)
-    lines += ["", "Times are medians over rounds; ratios are medians of the per-round ratios (the calls of a round run "
-              "back to back, so a ratio compares calls made under the same machine load). Ratios below 1 mean "
-              "liescrew is faster. Pinocchio is called once per configuration from Python "
-              "(its per-call overhead included, as a Python user meets it); liescrew once per batch."]
+    lines += [
+        "",
+        "Times are medians over rounds; ratios are medians of the per-round ratios (the calls of a round run "
+        "back to back, so a ratio compares calls made under the same machine load). Ratios below 1 mean "
+        "liescrew is faster. Pinocchio is called once per configuration from Python "
+        "(its per-call overhead included, as a Python user meets it); liescrew once per batch.",
+    ]
     args.out.write_text("\n".join(lines) + "\n")
     print(f"written {args.out}")
     return 0

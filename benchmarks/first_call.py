@@ -96,8 +96,9 @@ def one(name: str, backend: str | None, extra: dict) -> dict:
         env["LIESCREW_CACHE_DIR"] = cache
         code = THEIRS if backend == "pinocchio" else OURS
         code = code.format(name=name, kernel=KERNEL, backend="" if backend is None else f", backend={backend!r}")
-        res = subprocess.run([sys.executable, "-c", textwrap.dedent(code)], env=env, capture_output=True, text=True,
-                             timeout=7200)
+        res = subprocess.run(
+            [sys.executable, "-c", textwrap.dedent(code)], env=env, capture_output=True, text=True, timeout=7200
+        )
     if res.returncode != 0:
         raise RuntimeError(f"{name} {backend}: {res.stderr.strip().splitlines()[-1:]}")
     return json.loads(res.stdout.strip().splitlines()[-1])
@@ -120,29 +121,35 @@ def section(rows: list[tuple[str, str, dict]]) -> str:
 
     import liescrew
 
-    lines = ["## Cold start\n",
-             "Produced by `python benchmarks/first_call.py`: each row is one fresh Python process with an empty cache "
-             "(`LIESCREW_CACHE_DIR`), as a new user meets liescrew; wall seconds for `import`, `from_urdf` (Pinocchio: "
-             "`buildModelFromUrdf`) and the first call of each term, one after the other, and the CPU seconds of "
-             "import + from_urdf. The tier that served each first call is in brackets: `g` the generic kernels, `c` "
-             "the compiled code, `n` numba. The default backend (numba) serves the first calls from the generic "
-             "kernels while a background process compiles numba; \"waiting for it\" is `LIESCREW_WAIT_FOR_NUMBA=1` "
-             "(what `backend=\"numba\"` asked for by name does). One run per row on a shared machine: noisy.\n",
-             f"- date: {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC",
-             f"- machine: {cpu_name()}, {os.cpu_count()} cores, {platform.system()} {platform.release()}",
-             f"- Python {platform.python_version()}, NumPy {numpy.__version__}, Pinocchio {pinocchio.__version__}, "
-             f"liescrew {liescrew.__version__}\n",
-             "| robot | backend | import, s | from_urdf, s | CPU import + from_urdf, s | " + " | ".join(
-                 f"first {t}, s" for t in TERMS) + " |",
-             "|---|---|---|---|---|" + "---|" * len(TERMS)]
+    lines = [
+        "## Cold start\n",
+        "Produced by `python benchmarks/first_call.py`: each row is one fresh Python process with an empty cache "
+        "(`LIESCREW_CACHE_DIR`), as a new user meets liescrew; wall seconds for `import`, `from_urdf` (Pinocchio: "
+        "`buildModelFromUrdf`) and the first call of each term, one after the other, and the CPU seconds of "
+        "import + from_urdf. The tier that served each first call is in brackets: `g` the generic kernels, `c` "
+        "the compiled code, `n` numba. The default backend (numba) serves the first calls from the generic "
+        'kernels while a background process compiles numba; "waiting for it" is `LIESCREW_WAIT_FOR_NUMBA=1` '
+        '(what `backend="numba"` asked for by name does). One run per row on a shared machine: noisy.\n',
+        f"- date: {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC",
+        f"- machine: {cpu_name()}, {os.cpu_count()} cores, {platform.system()} {platform.release()}",
+        f"- Python {platform.python_version()}, NumPy {numpy.__version__}, Pinocchio {pinocchio.__version__}, "
+        f"liescrew {liescrew.__version__}\n",
+        "| robot | backend | import, s | from_urdf, s | CPU import + from_urdf, s | "
+        + " | ".join(f"first {t}, s" for t in TERMS)
+        + " |",
+        "|---|---|---|---|---|" + "---|" * len(TERMS),
+    ]
     short = {"generic": "g", "compiled": "c", "numba": "n"}
     for robot, label, r in rows:
         cells = []
         for t in TERMS:
             tier = r["tier"].get(t)
             cells.append(f"{r['first'][t]:.3g}" + (f" ({short.get(tier, tier)})" if tier else ""))
-        lines.append(f"| {robot} | {label} | {r['import_s']:.2f} | {r['urdf_s']:.2f} | {r['cpu_s']:.2f} | "
-                     + " | ".join(cells) + " |")
+        lines.append(
+            f"| {robot} | {label} | {r['import_s']:.2f} | {r['urdf_s']:.2f} | {r['cpu_s']:.2f} | "
+            + " | ".join(cells)
+            + " |"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -171,7 +178,7 @@ def main() -> None:
             robot, _, rest = line.partition(" ")
             label = next((lb for lb in labels if rest.startswith(lb + " {")), None)
             if label is not None:
-                rows.append((robot, label, json.loads(rest[len(label) + 1:])))
+                rows.append((robot, label, json.loads(rest[len(label) + 1 :])))
     for robot, name in () if args.from_log else ROBOTS[:1] if args.quick else ROBOTS:
         for label, backend, extra in CASES:
             r = one(name, backend, extra)

@@ -96,25 +96,37 @@ def main(argv=None) -> int:
     for _ in range(args.rounds):
         for k in trees:
             rounds[k].append(run_tree(trees[k], caches[k], args.batch))
-    med = {k: {row: [statistics.median(r[row][j] for r in rs) for j in range(3)] for row in rs[0]}
-           for k, rs in rounds.items()}
-    lines = ["# Before and after, same machine, one run", "",
-             f"`python benchmarks/regression.py --before {args.before} --after {args.after}`: {cpu_name()}, "
-             f"{os.cpu_count()} cores, Python {platform.python_version()}; medians of {args.rounds} interleaved rounds "
-             "of fresh processes (each row itself a median of repeats). Ratios are liescrew / Pinocchio's Python "
-             "loop, timed in the same process; below 1, liescrew is faster.", "",
-             f"| robot | backend | term | single, before | single, after | B = {args.batch:,}, before | "
-             f"B = {args.batch:,}, after |", "|---|---|---|---|---|---|---|"]
+    med = {
+        k: {row: [statistics.median(r[row][j] for r in rs) for j in range(3)] for row in rs[0]}
+        for k, rs in rounds.items()
+    }
+    lines = [
+        "# Before and after, same machine, one run",
+        "",
+        f"`python benchmarks/regression.py --before {args.before} --after {args.after}`: {cpu_name()}, "
+        f"{os.cpu_count()} cores, Python {platform.python_version()}; medians of {args.rounds} interleaved rounds "
+        "of fresh processes (each row itself a median of repeats). Ratios are liescrew / Pinocchio's Python "
+        "loop, timed in the same process; below 1, liescrew is faster.",
+        "",
+        f"| robot | backend | term | single, before | single, after | B = {args.batch:,}, before | "
+        f"B = {args.batch:,}, after |",
+        "|---|---|---|---|---|---|---|",
+    ]
     worse = 0
     for row in med["after"]:
         name, backend, term = row.split("|")
         (sb, bb, pb), (sa, ba, pa) = med["before"][row], med["after"][row]
         rb1, ra1, rbB, raB = sb / pb, sa / pa, bb / pb, ba / pa
         worse += (ra1 > 1.15 * rb1) + (raB > 1.15 * rbB)
-        lines.append(f"| {name} | {backend} | {term} | {rb1:.2f} ({sb * 1e6:.1f} µs) | {ra1:.2f} ({sa * 1e6:.1f} µs) | "
-                     f"{rbB:.3f} ({bb * 1e6:.2f} µs) | {raB:.3f} ({ba * 1e6:.2f} µs) |")
-    lines += ["", f"Rows where the after ratio is more than 15 % above the before ratio: {worse} of "
-              f"{2 * len(med['after'])}.", ""]
+        lines.append(
+            f"| {name} | {backend} | {term} | {rb1:.2f} ({sb * 1e6:.1f} µs) | {ra1:.2f} ({sa * 1e6:.1f} µs) | "
+            f"{rbB:.3f} ({bb * 1e6:.2f} µs) | {raB:.3f} ({ba * 1e6:.2f} µs) |"
+        )
+    lines += [
+        "",
+        f"Rows where the after ratio is more than 15 % above the before ratio: {worse} of {2 * len(med['after'])}.",
+        "",
+    ]
     Path(args.out).write_text("\n".join(lines))
     print("\n".join(lines))
     return 0

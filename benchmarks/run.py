@@ -91,12 +91,14 @@ BACKENDS = ("generic", "compiled", "numba")
 
 def bench_robots(cases, batches, repeats, single_inner, out):
     out.append("## Per configuration, side by side\n")
-    out.append("µs per call (one configuration) and per configuration (a batch of B, liescrew per batch / B), for "
-               "every backend, and Pinocchio called per configuration from a Python loop on the same "
-               "configurations. Ratio = liescrew / Pinocchio (below 1: liescrew is faster). `numba` batches of at least "
-               "`compiled.PARALLEL_MIN` use both cores (`prange`); a kernel above `compiled.MAX_NUMBA_OPS` runs the "
-               "`compiled` code instead (marked *), and a kernel above `compiled.MAX_ROWS_OPS` runs "
-               "its batches on the generic kernels (marked †).\n")
+    out.append(
+        "µs per call (one configuration) and per configuration (a batch of B, liescrew per batch / B), for "
+        "every backend, and Pinocchio called per configuration from a Python loop on the same "
+        "configurations. Ratio = liescrew / Pinocchio (below 1: liescrew is faster). `numba` batches of at least "
+        "`compiled.PARALLEL_MIN` use both cores (`prange`); a kernel above `compiled.MAX_NUMBA_OPS` runs the "
+        "`compiled` code instead (marked *), and a kernel above `compiled.MAX_ROWS_OPS` runs "
+        "its batches on the generic kernels (marked †).\n"
+    )
     ratios = {}
     for label, path in cases:
         robots_ = {b: Robot.from_urdf(path, backend=b) for b in BACKENDS}
@@ -106,8 +108,13 @@ def bench_robots(cases, batches, repeats, single_inner, out):
         for B in (1,) + tuple(batches):
             what = "single call, µs" if B == 1 else f"B={B:,}, µs per configuration"
             out.append(f"{what}:\n")
-            out.append("| term | " + " | ".join(BACKENDS) + " | Pinocchio | " +
-                       " | ".join(f"{b} / Pinocchio" for b in BACKENDS) + " |")
+            out.append(
+                "| term | "
+                + " | ".join(BACKENDS)
+                + " | Pinocchio | "
+                + " | ".join(f"{b} / Pinocchio" for b in BACKENDS)
+                + " |"
+            )
             out.append("|---|" + "---|" * (2 * len(BACKENDS) + 1))
             for term in TERMS:
                 if B == 1:
@@ -128,7 +135,9 @@ def bench_robots(cases, batches, repeats, single_inner, out):
                     star += "†" if B > 1 and k is not None and k.batch is None else ""
                     cells.append(fmt(med * 1e6) + star)
                     rs.append(f"{r:.2f}")
-                out.append(f"| {NAMES[term]} | " + " | ".join(cells) + f" | {fmt(pmed * 1e6)} | " + " | ".join(rs) + " |")
+                out.append(
+                    f"| {NAMES[term]} | " + " | ".join(cells) + f" | {fmt(pmed * 1e6)} | " + " | ".join(rs) + " |"
+                )
             out.append("")
     return ratios
 
@@ -142,10 +151,12 @@ def bench_first_call(cases, out, kernels=None):
     from liescrew.codegen import compiled
 
     out.append("## Generation and first call, from an empty cache\n")
-    out.append("Seconds from an empty cache to the first result of each kernel (`compiled`: tracing, writing "
-               "the module, Python's compiler; `numba`: the same plus numba's compiler), and the size of the "
-               f"generated code. Above {compiled.MAX_NUMBA_OPS:,} assignments numba is not used (—), above "
-               f"{compiled.MAX_OPS:,} neither is the generated code.\n")
+    out.append(
+        "Seconds from an empty cache to the first result of each kernel (`compiled`: tracing, writing "
+        "the module, Python's compiler; `numba`: the same plus numba's compiler), and the size of the "
+        f"generated code. Above {compiled.MAX_NUMBA_OPS:,} assignments numba is not used (—), above "
+        f"{compiled.MAX_OPS:,} neither is the generated code.\n"
+    )
     out.append("| robot | kernel | assignments | compiled, s | numba, s | numba, from its cache, s |")
     out.append("|---|---|---|---|---|---|")
     saved = os.environ.get("LIESCREW_CACHE_DIR")
@@ -173,8 +184,10 @@ def bench_simulate(out):
     from liescrew.tools import simulate
 
     out.append("## Simulation\n")
-    out.append("Wall time of `simulate` (RK4, dt = 1e-3, no actuation) with the default backend, after a first "
-               "call has compiled the kernels.\n")
+    out.append(
+        "Wall time of `simulate` (RK4, dt = 1e-3, no actuation) with the default backend, after a first "
+        "call has compiled the kernels.\n"
+    )
     out.append("| robot | simulated | backend | wall time, s |")
     out.append("|---|---|---|---|")
     res = {}
@@ -191,11 +204,13 @@ def bench_simulate(out):
 
 
 def bench_scaling(dofs, B, repeats, folder, out, figure=None):
-    out.append(f"## Scaling with dof\n\nRandom serial chains (random axes, all joint kinds). µs per configuration "
-               f"at B = {B:,} with the `compiled` backend (numba would stop at `MAX_NUMBA_OPS`), the exponent p of a "
-               "least-squares fit time ∝ dofᵖ, and Pinocchio's. Each figure is the median of "
-               f"{repeats} rounds that each time every chain once (at least 50 ms a time), so that a slow spell "
-               "of the machine falls on all chains alike rather than on one.\n")
+    out.append(
+        f"## Scaling with dof\n\nRandom serial chains (random axes, all joint kinds). µs per configuration "
+        f"at B = {B:,} with the `compiled` backend (numba would stop at `MAX_NUMBA_OPS`), the exponent p of a "
+        "least-squares fit time ∝ dofᵖ, and Pinocchio's. Each figure is the median of "
+        f"{repeats} rounds that each time every chain once (at least 50 ms a time), so that a slow spell "
+        "of the machine falls on all chains alike rather than on one.\n"
+    )
     single = {(b, t): [] for b in BACKENDS + ("pinocchio",) for t in ("ID", "M")}
     per_conf = {(b, t): [] for b in BACKENDS + ("pinocchio",) for t in ("ID", "M")}
     chains = []
@@ -210,7 +225,8 @@ def bench_scaling(dofs, B, repeats, folder, out, figure=None):
             for term in TERMS:
                 rounds[(n, term, "ours")].append(timed_long(ours(robot, term, q, qd, tau), 1)[0] / B * 1e6)
                 rounds[(n, term, "pin")].append(
-                    timed_long(theirs(ref, term, q[:200], qd[:200], tau[:200]), 1)[0] / 200 * 1e6)
+                    timed_long(theirs(ref, term, q[:200], qd[:200], tau[:200]), 1)[0] / 200 * 1e6
+                )
     times = {t: [float(np.median(rounds[(n, t, "ours")])) for n in dofs] for t in TERMS}
     ptimes = {t: [float(np.median(rounds[(n, t, "pin")])) for n in dofs] for t in TERMS}
     for k_n, (path, robot, ref, (q, qd, tau)) in enumerate(chains if figure is not None else []):
@@ -249,11 +265,19 @@ def speed_figure(dofs, single, per_conf, B, path):
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     styles = {"generic": "C0", "compiled": "C1", "numba": "C2", "pinocchio": "k"}
-    for ax, data, title in ((axes[0], single, "one configuration: µs per call"),
-                            (axes[1], per_conf, f"batch of {B:,}: µs per configuration")):
+    for ax, data, title in (
+        (axes[0], single, "one configuration: µs per call"),
+        (axes[1], per_conf, f"batch of {B:,}: µs per configuration"),
+    ):
         for (b, term), ys in data.items():
-            ax.loglog(dofs, ys, marker="o" if term == "ID" else "s", ls="-" if term == "ID" else "--",
-                      color=styles[b], label=f"{b} {'inverse dyn.' if term == 'ID' else 'M'}")
+            ax.loglog(
+                dofs,
+                ys,
+                marker="o" if term == "ID" else "s",
+                ls="-" if term == "ID" else "--",
+                color=styles[b],
+                label=f"{b} {'inverse dyn.' if term == 'ID' else 'M'}",
+            )
         ax.set_xlabel("dof (random chains)")
         ax.set_title(title)
         ax.grid(True, which="both", alpha=0.3)
@@ -264,9 +288,11 @@ def speed_figure(dofs, single, per_conf, B, path):
 
 
 def bench_chunks(cases, works, B, repeats, out):
-    out.append(f"## Chunk size\n\nliescrew computes large batches in chunks of `WORK // n` configurations "
-               f"(`liescrew.multibody.batch.WORK = {batch.WORK}` joints × configurations). µs per configuration at B={B:,} "
-               "for each WORK; the fastest in bold:\n")
+    out.append(
+        f"## Chunk size\n\nliescrew computes large batches in chunks of `WORK // n` configurations "
+        f"(`liescrew.multibody.batch.WORK = {batch.WORK}` joints × configurations). µs per configuration at B={B:,} "
+        "for each WORK; the fastest in bold:\n"
+    )
     out.append("| robot | term | " + " | ".join(f"{w:,}" for w in works) + " |")
     out.append("|---|---|" + "---|" * len(works))
     saved = batch.WORK
@@ -302,15 +328,19 @@ def bench_symbolic(repeats, inner, B, folder, out):
     spec = importlib.util.spec_from_file_location("arm3r_symbolic", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
-    out.append(f"## Generated symbolic module (3R arm)\n\n`liescrew symbolic robots/3r.urdf --python …` derived M, C, N "
-               f"in {derive:.1f} s. µs per call (single) and per configuration (B={B:,}); ratio = generated / numeric:\n")
+    out.append(
+        f"## Generated symbolic module (3R arm)\n\n`liescrew symbolic robots/3r.urdf --python …` derived M, C, N "
+        f"in {derive:.1f} s. µs per call (single) and per configuration (B={B:,}); ratio = generated / numeric:\n"
+    )
     out.append("| term | single: generated | single: numeric | ratio | batch: generated | batch: numeric | ratio |")
     out.append("|---|---|---|---|---|---|---|")
     q1, qd1, _ = (x[0] for x in states(robot, 1))
     q, qd, _ = states(robot, B)
-    pairs = {"M": (lambda x, y: mod.mass_matrix(x), lambda x, y: robot.mass_matrix(x)),
-             "C": (mod.coriolis_matrix, robot.coriolis_matrix),
-             "N": (lambda x, y: mod.gravity_vector(x), lambda x, y: robot.gravity_vector(x))}
+    pairs = {
+        "M": (lambda x, y: mod.mass_matrix(x), lambda x, y: robot.mass_matrix(x)),
+        "C": (mod.coriolis_matrix, robot.coriolis_matrix),
+        "N": (lambda x, y: mod.gravity_vector(x), lambda x, y: robot.gravity_vector(x)),
+    }
     for term, (gen, num) in pairs.items():
         sg = timed(lambda: gen(q1, qd1), repeats, inner)[0] * 1e6
         sn = timed(lambda: num(q1, qd1), repeats, inner)[0] * 1e6
@@ -336,13 +366,20 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="small batches, few repeats (a smoke run)")
     ap.add_argument("--out", default=str(Path(__file__).with_name("RESULTS.md")), help="where to write")
     ap.add_argument("--figure", default=None, help="where to draw docs/speed.png (full run: docs/speed.png)")
-    ap.add_argument("--previous", metavar="RESULTS.md", help="the results of an earlier commit on the same machine, "
-                    "appended for comparison (the no-regression check)")
+    ap.add_argument(
+        "--previous",
+        metavar="RESULTS.md",
+        help="the results of an earlier commit on the same machine, appended for comparison (the no-regression check)",
+    )
     args = ap.parse_args(argv)
     folder = tempfile.mkdtemp()
     os.environ.setdefault("LIESCREW_CACHE_DIR", str(Path(folder) / "cache"))
-    cases = [("3R arm", robots.find("3r")), ("UR5", robots.find("ur5_robot")), ("Panda", robots.find("panda")),
-             ("Talos (talos_full_v2)", robots.find("talos_full_v2"))]
+    cases = [
+        ("3R arm", robots.find("3r")),
+        ("UR5", robots.find("ur5_robot")),
+        ("Panda", robots.find("panda")),
+        ("Talos (talos_full_v2)", robots.find("talos_full_v2")),
+    ]
     figure = args.figure
     if args.quick:
         # the 3R arm alone, whose kernels the test suite compiles anyway (its cache is shared): a smoke run of
@@ -350,17 +387,29 @@ def main(argv=None) -> int:
         batches, repeats, inner, dofs, sB, works, cB = (100,), 2, 20, (3,), 100, (4096,), 1000
         cases = cases[:1]
     else:
-        batches, repeats, inner, dofs, sB, works, cB = (100, 10_000), 7, 200, (5, 10, 20, 40, 70, 100), 2000, \
-            (8192, 32768), 20_000
+        batches, repeats, inner, dofs, sB, works, cB = (
+            (100, 10_000),
+            7,
+            200,
+            (5, 10, 20, 40, 70, 100),
+            2000,
+            (8192, 32768),
+            20_000,
+        )
         figure = figure or str(Path(__file__).resolve().parents[1] / "docs" / "speed.png")
     t0 = time.perf_counter()
-    out = ["# liescrew vs Pinocchio: benchmark results", "",
-           f"Produced by `python benchmarks/run.py{' --quick' if args.quick else ''}`; the machines are shared "
-           "and noisy, so every figure is a median of repeats.", ""]
+    out = [
+        "# liescrew vs Pinocchio: benchmark results",
+        "",
+        f"Produced by `python benchmarks/run.py{' --quick' if args.quick else ''}`; the machines are shared "
+        "and noisy, so every figure is a median of repeats.",
+        "",
+    ]
     out += machine() + [""]
     ratios = bench_robots(cases, batches, repeats, inner, out)
-    bench_first_call(cases[:1] if args.quick else [cases[1], cases[2], cases[3]], out,
-                     kernels=("crba",) if args.quick else None)
+    bench_first_call(
+        cases[:1] if args.quick else [cases[1], cases[2], cases[3]], out, kernels=("crba",) if args.quick else None
+    )
     sim = bench_simulate(out) if not args.quick else {}
     exps = bench_scaling(dofs, sB, repeats, folder, out, figure=figure)
     bench_chunks([cases[0]] if args.quick else [cases[1], cases[2]], works, cB, max(3, repeats // 2), out)
@@ -376,26 +425,38 @@ def main(argv=None) -> int:
             if (label, term, 1, "compiled") not in ratios:
                 continue
             r = ratios[(label, term, 1, "compiled")]
-            out.append(f"| {label} {NAMES[term]}, single call, compiled: ≤ {single_bound[term]}× Pinocchio | {r:.1f} | "
-                       f"{'yes' if r <= single_bound[term] else 'no'} |")
+            out.append(
+                f"| {label} {NAMES[term]}, single call, compiled: ≤ {single_bound[term]}× Pinocchio | {r:.1f} | "
+                f"{'yes' if r <= single_bound[term] else 'no'} |"
+            )
             r = ratios[(label, term, 1, "numba")]
             out.append(f"| {label} {NAMES[term]}, single call, numba: ≤ 2× | {r:.2f} | {'yes' if r <= 2 else 'no'} |")
             r = ratios[(label, term, Bbig, "compiled")]
-            out.append(f"| {label} {NAMES[term]}, B={Bbig:,}, compiled: ≤ 1.0× | {r:.2f} | {'yes' if r <= 1 else 'no'} |")
+            out.append(
+                f"| {label} {NAMES[term]}, B={Bbig:,}, compiled: ≤ 1.0× | {r:.2f} | {'yes' if r <= 1 else 'no'} |"
+            )
             r = ratios[(label, term, Bbig, "numba")]
-            out.append(f"| {label} {NAMES[term]}, B={Bbig:,}, numba (2 cores): ≤ 0.3× | {r:.2f} | "
-                       f"{'yes' if r <= 0.3 else 'no'} |")
+            out.append(
+                f"| {label} {NAMES[term]}, B={Bbig:,}, numba (2 cores): ≤ 0.3× | {r:.2f} | "
+                f"{'yes' if r <= 0.3 else 'no'} |"
+            )
     for label, bound in (("3R arm", 1.0), ("Panda", 3.0)):
         if label in sim:
-            out.append(f"| simulate {label}, 10 s: ≤ {bound:g} s wall | {sim[label]:.2f} | {'yes' if sim[label] <= bound else 'no'} |")
+            out.append(
+                f"| simulate {label}, 10 s: ≤ {bound:g} s wall | {sim[label]:.2f} | {'yes' if sim[label] <= bound else 'no'} |"
+            )
     for term, bound in (("ID", 1.1), ("FD", 1.1), ("M", 2.1), ("C", 2.1)):
-        out.append(f"| {NAMES[term]} grows as dofᵖ, p ≤ {bound} | {exps[term]:.2f} | {'yes' if exps[term] <= bound else 'no'} |")
+        out.append(
+            f"| {NAMES[term]} grows as dofᵖ, p ≤ {bound} | {exps[term]:.2f} | {'yes' if exps[term] <= bound else 'no'} |"
+        )
     out.append(f"\nTotal benchmark time: {time.perf_counter() - t0:.0f} s.\n")
     if args.previous:
         prev = Path(args.previous).read_text().splitlines()
         out.append("## Before: the same benchmark at the last commit before the compiled backends\n")
-        out.append("Run on the same machine just before this one, with that commit's own `benchmarks/run.py` "
-                   "(the `generic` path was then the only one); its tables, headings demoted:\n")
+        out.append(
+            "Run on the same machine just before this one, with that commit's own `benchmarks/run.py` "
+            "(the `generic` path was then the only one); its tables, headings demoted:\n"
+        )
         out += [("#" + x if x.startswith("#") else x) for x in prev[1:]]
     text = "\n".join(out)
     Path(args.out).write_text(text + kept_sections(Path(args.out), text))

@@ -41,9 +41,16 @@ def cluster(n_workers: int, threads: int = 1, processes: bool = True, trim: bool
 
     environ = {} if trim else {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
     with dask.config.set(environ):
-        c = LocalCluster(n_workers=n_workers, threads_per_worker=threads, processes=processes, host="127.0.0.1",
-                         protocol="tcp", dashboard_address=":0", worker_dashboard_address=":0",
-                         silence_logs=logging.ERROR)
+        c = LocalCluster(
+            n_workers=n_workers,
+            threads_per_worker=threads,
+            processes=processes,
+            host="127.0.0.1",
+            protocol="tcp",
+            dashboard_address=":0",
+            worker_dashboard_address=":0",
+            silence_logs=logging.ERROR,
+        )
     return c, Client(c, set_as_default=False)
 
 
@@ -133,19 +140,26 @@ def scaling_part(robot: Robot, say, samples: int, chunk: int, repeats: int) -> N
     med = {k: float(np.median(v)) for k, v in runs.items()}
     ratios = [b / a for a, b in zip(runs["1 worker"], runs["2 workers"])]
     plain = [b / a for a, b in zip(runs["1 plain process"], runs["2 plain processes"])]
-    say(f"Compute only (`ID` of Panda reduced to `max_abs_tau`, nothing written), {samples:,} states, chunks of "
+    say(
+        f"Compute only (`ID` of Panda reduced to `max_abs_tau`, nothing written), {samples:,} states, chunks of "
         f"{chunk:,}, {repeats} turns (load average {load0:.1f} → {os.getloadavg()[0]:.1f}); the last two columns "
-        "split the same chunks over 1 or 2 plain processes without Dask, the machine's own ceiling:")
+        "split the same chunks over 1 or 2 plain processes without Dask, the machine's own ceiling:"
+    )
     say()
     say("| | " + " | ".join(runs) + " |")
     say("|---|" + "---|" * len(runs))
-    say("| states/s, median [min–max] | " + " | ".join(
-        f"{med[k]:,.0f} [{min(runs[k]):,.0f}–{max(runs[k]):,.0f}]" for k in runs) + " |")
+    say(
+        "| states/s, median [min–max] | "
+        + " | ".join(f"{med[k]:,.0f} [{min(runs[k]):,.0f}–{max(runs[k]):,.0f}]" for k in runs)
+        + " |"
+    )
     say()
-    say(f"- 2 workers / 1 worker: median **{np.median(ratios):.2f}×** (per turn: "
+    say(
+        f"- 2 workers / 1 worker: median **{np.median(ratios):.2f}×** (per turn: "
         f"{', '.join(f'{r:.2f}' for r in ratios)}; target ≥ 1.7); without Dask, 2 processes / 1 process: "
         f"**{np.median(plain):.2f}×** (per turn: {', '.join(f'{r:.2f}' for r in plain)}); Dask overhead, 1 worker "
-        f"against the loop: **{(med['plain loop'] / med['1 worker'] - 1) * 100:+.1f} %** (target ≤ 10 %)")
+        f"against the loop: **{(med['plain loop'] / med['1 worker'] - 1) * 100:+.1f} %** (target ≤ 10 %)"
+    )
     say()
 
 
@@ -154,8 +168,11 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--out", help="where to write the tables (default benchmarks/SWEEP_RESULTS.md; --quick: nowhere)")
     ap.add_argument("--memory-samples", type=int, default=10**7, help="states of the memory run (default 1e7)")
-    ap.add_argument("--parts", default="throughput,scaling,memory",
-                    help="comma-separated parts to run (default all three; a subset prints and writes only with --out)")
+    ap.add_argument(
+        "--parts",
+        default="throughput,scaling,memory",
+        help="comma-separated parts to run (default all three; a subset prints and writes only with --out)",
+    )
     args = ap.parse_args()
     parts = {x.strip() for x in args.parts.split(",")}
     samples = 40_000 if args.quick else 300_000
@@ -167,20 +184,27 @@ def main() -> int:
     load = os.getloadavg()
     say("# Sweeps on Dask (`benchmarks/sweep.py`)")
     say()
-    say(f"{datetime.date.today()}, CPU: {validate.cpu_name()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+    say(
+        f"{datetime.date.today()}, CPU: {validate.cpu_name()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
         f"NumPy {np.__version__}, liescrew {liescrew.__version__}. **The machine was shared with other jobs "
-        f"while this ran (load average {load[0]:.1f} at the start)**: the numbers are noisy and low.")
+        f"while this ran (load average {load[0]:.1f} at the start)**: the numbers are noisy and low."
+    )
     say()
     if "throughput" in parts:
-        say(f"Panda ({robot.dof} dof), {samples:,} states per sweep in chunks of {chunk:,}, each sweep writing a "
-            f"Zarr store (states used + the term); median of {repeats} sweeps, [min–max], states/s.")
+        say(
+            f"Panda ({robot.dof} dof), {samples:,} states per sweep in chunks of {chunk:,}, each sweep writing a "
+            f"Zarr store (states used + the term); median of {repeats} sweeps, [min–max], states/s."
+        )
         say()
         configs = [("plain loop, this process", None)]
         configs += [(f"Dask local scheduler, {s}", s) for s in ("synchronous", "threads", "processes")]
-        configs += [("LocalCluster, 1 worker process", (1, 1, True)), ("LocalCluster, 2 worker processes", (2, 1, True)),
-                    ("LocalCluster, 1 worker, 2 threads", (1, 2, True)),
-                    ("LocalCluster, 1 worker process, Dask's MALLOC_TRIM", (1, 1, True, True)),
-                    ("LocalCluster, 2 worker processes, Dask's MALLOC_TRIM", (2, 1, True, True))]
+        configs += [
+            ("LocalCluster, 1 worker process", (1, 1, True)),
+            ("LocalCluster, 2 worker processes", (2, 1, True)),
+            ("LocalCluster, 1 worker, 2 threads", (1, 2, True)),
+            ("LocalCluster, 1 worker process, Dask's MALLOC_TRIM", (1, 1, True, True)),
+            ("LocalCluster, 2 worker processes, Dask's MALLOC_TRIM", (2, 1, True, True)),
+        ]
         clusters = {}
         for label, spec in configs:
             if isinstance(spec, tuple):
@@ -195,11 +219,16 @@ def main() -> int:
                     if spec is None:
                         run = lambda out, term=term: plain_loop(robot, samples, term, chunk, out)  # noqa: E731
                     else:
-                        run = lambda out, term=term, sched=sched: sweep(robot, samples, terms=(term,),  # noqa: E731
-                                                                       chunk=chunk, out=out, scheduler=sched)
+                        run = lambda out, term=term, sched=sched: sweep(  # noqa: E731
+                            robot, samples, terms=(term,), chunk=chunk, out=out, scheduler=sched
+                        )
                     client = clusters[label][1] if label in clusters else None
                     runs.setdefault((label, term), []).append(rate(run, samples, 1, client))
-                    print(f"  {label:<36} {term:<3} {runs[label, term][-1][0]:>10.4g} states/s", file=sys.stderr, flush=True)
+                    print(
+                        f"  {label:<36} {term:<3} {runs[label, term][-1][0]:>10.4g} states/s",
+                        file=sys.stderr,
+                        flush=True,
+                    )
         for c, client in clusters.values():
             client.close()
             c.close()
@@ -210,24 +239,36 @@ def main() -> int:
         say("| how | ID states/s | M states/s | ID, M states per CPU-second |")
         say("|---|---|---|---|")
         for label, _ in configs:
-            cells = [f"{results[label, t][0]:,.0f} [{results[label, t][1]:,.0f}–{results[label, t][2]:,.0f}]"
-                     for t in ("ID", "M")]
-            cpu = "—" if label.endswith("processes") and "local" in label else \
-                f"{results[label, 'ID'][3]:,.0f}, {results[label, 'M'][3]:,.0f}"
+            cells = [
+                f"{results[label, t][0]:,.0f} [{results[label, t][1]:,.0f}–{results[label, t][2]:,.0f}]"
+                for t in ("ID", "M")
+            ]
+            cpu = (
+                "—"
+                if label.endswith("processes") and "local" in label
+                else f"{results[label, 'ID'][3]:,.0f}, {results[label, 'M'][3]:,.0f}"
+            )
             say(f"| {label} | {cells[0]} | {cells[1]} | {cpu} |")
         say()
         for t in ("ID", "M"):
-            one, two = results["LocalCluster, 1 worker process", t][0], results["LocalCluster, 2 worker processes", t][0]
+            one, two = (
+                results["LocalCluster, 1 worker process", t][0],
+                results["LocalCluster, 2 worker processes", t][0],
+            )
             loop = results["plain loop, this process", t][0]
-            say(f"- {t}: 2 workers / 1 worker = **{two / one:.2f}×** (target ≥ 1.7); Dask overhead, 1 worker process "
+            say(
+                f"- {t}: 2 workers / 1 worker = **{two / one:.2f}×** (target ≥ 1.7); Dask overhead, 1 worker process "
                 f"against the plain loop: **{(loop / one - 1) * 100:+.1f} %** (target ≤ 10 %); synchronous local "
                 f"scheduler against the loop: {(loop / results['Dask local scheduler, synchronous', t][0] - 1) * 100:+.1f} %; "
-                f"local threads / processes: {results['Dask local scheduler, threads', t][0] / results['Dask local scheduler, processes', t][0]:.2f}")
+                f"local threads / processes: {results['Dask local scheduler, threads', t][0] / results['Dask local scheduler, processes', t][0]:.2f}"
+            )
         for t in ("ID", "M"):
             a = results["LocalCluster, 1 worker process, Dask's MALLOC_TRIM", t]
             b = results["LocalCluster, 1 worker process", t]
-            say(f"- {t}, Dask's default worker environment (`MALLOC_TRIM_THRESHOLD_=65536`) against glibc's defaults, "
-                f"1 worker: {a[0] / b[0]:.2f}× the states/s, {a[3] / b[3]:.2f}× the states per CPU-second")
+            say(
+                f"- {t}, Dask's default worker environment (`MALLOC_TRIM_THRESHOLD_=65536`) against glibc's defaults, "
+                f"1 worker: {a[0] / b[0]:.2f}× the states/s, {a[3] / b[3]:.2f}× the states per CPU-second"
+            )
         say(f"Load average at the end of these runs: {os.getloadavg()[0]:.1f}.")
         say()
 
@@ -237,15 +278,21 @@ def main() -> int:
     if "memory" in parts:
         # memory: bounded by the chunk, not by the sample count (an envelope: ID reduced, no states kept)
         big = 10**5 if args.quick else args.memory_samples
-        say("Memory per worker (peak RSS of each worker process; a fresh 2-worker LocalCluster per row, glibc's "
+        say(
+            "Memory per worker (peak RSS of each worker process; a fresh 2-worker LocalCluster per row, glibc's "
             "malloc defaults), torque "
             "envelope of Panda (`terms=ID, reduce=max_abs_tau,quantiles`, nothing stored), and a dataset (`ID`, `M` "
-            "into a Zarr store):")
+            "into a Zarr store):"
+        )
         say()
         say("| sweep | states | chunk | peak RSS per worker (MiB) | client peak RSS (MiB) | time (s) |")
         say("|---|---|---|---|---|---|")
-        runs = [("envelope", big // 10, chunk), ("envelope", big, chunk), ("envelope", big // 10, 10 * chunk),
-                ("dataset ID+M", big // 10, chunk)]
+        runs = [
+            ("envelope", big // 10, chunk),
+            ("envelope", big, chunk),
+            ("envelope", big // 10, 10 * chunk),
+            ("dataset ID+M", big // 10, chunk),
+        ]
         for kind, n, ch in runs:
             c, client = cluster(2)
             client.run(reset_peak)
@@ -265,14 +312,20 @@ def main() -> int:
             me = peak_mib()
             client.close()
             c.close()
-            say(f"| {kind} | {n:,} | {ch:,} | {', '.join(f'{peaks[w]:.0f}' for w in sorted(peaks))} "
-                f"(idle {', '.join(f'{base[w]:.0f}' for w in sorted(base))}) | {me:.0f} | {secs:.1f} |")
+            say(
+                f"| {kind} | {n:,} | {ch:,} | {', '.join(f'{peaks[w]:.0f}' for w in sorted(peaks))} "
+                f"(idle {', '.join(f'{base[w]:.0f}' for w in sorted(base))}) | {me:.0f} | {secs:.1f} |"
+            )
             print(f"  memory run {kind} {n} {ch}: {secs:.1f} s", file=sys.stderr, flush=True)
         say()
-        say("Peaks are VmHWM after resetting it (`/proc/self/clear_refs`) just before each sweep; 'idle' is a worker's "
-            "RSS before the sweep (Python, NumPy, Dask, liescrew imported).")
+        say(
+            "Peaks are VmHWM after resetting it (`/proc/self/clear_refs`) just before each sweep; 'idle' is a worker's "
+            "RSS before the sweep (Python, NumPy, Dask, liescrew imported)."
+        )
 
-    out = args.out or (None if args.quick or parts != {"throughput", "scaling", "memory"} else HERE / "SWEEP_RESULTS.md")
+    out = args.out or (
+        None if args.quick or parts != {"throughput", "scaling", "memory"} else HERE / "SWEEP_RESULTS.md"
+    )
     if out is not None:
         Path(out).write_text("\n".join(lines) + "\n")
         print(f"written to {out}", file=sys.stderr)

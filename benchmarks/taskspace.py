@@ -138,16 +138,21 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=Path(__file__).with_name("TASKSPACE.md"))
     args = ap.parse_args(argv)
     B, repeats, calls, seconds = (200, 2, 20, 0.1) if args.quick else (args.batch, args.repeats, 200, 5.0)
-    lines = ["# Task space and contacts: benchmark", "",
-             f"Produced by `python benchmarks/taskspace.py{' --quick' if args.quick else ''}`; medians of {repeats} "
-             f"repeats; single: µs per call ({calls} calls a round); batch: B = {B}, µs per configuration.", "",
-             f"- date: {datetime.datetime.now().strftime('%Y-%m-%d %H:%M')}",
-             f"- CPU: {validate.cpu_name()}, {os.cpu_count()} cores (shared), {platform.system()} {platform.release()}",
-             f"- Python {platform.python_version()}, NumPy {np.__version__}, Pinocchio {pin.__version__}, "
-             f"liescrew {liescrew.__version__}, backend {os.environ.get('LIESCREW_BACKEND', 'default')}", "",
-             "| robot | term | single: liescrew | single: Pinocchio | ratio (target ≤ 3) | single: without the "
-             "policy's checks | its ratio | batch: liescrew | batch: Pinocchio loop | ratio (target ≤ 0.5) | served by |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "# Task space and contacts: benchmark",
+        "",
+        f"Produced by `python benchmarks/taskspace.py{' --quick' if args.quick else ''}`; medians of {repeats} "
+        f"repeats; single: µs per call ({calls} calls a round); batch: B = {B}, µs per configuration.",
+        "",
+        f"- date: {datetime.datetime.now().strftime('%Y-%m-%d %H:%M')}",
+        f"- CPU: {validate.cpu_name()}, {os.cpu_count()} cores (shared), {platform.system()} {platform.release()}",
+        f"- Python {platform.python_version()}, NumPy {np.__version__}, Pinocchio {pin.__version__}, "
+        f"liescrew {liescrew.__version__}, backend {os.environ.get('LIESCREW_BACKEND', 'default')}",
+        "",
+        "| robot | term | single: liescrew | single: Pinocchio | ratio (target ≤ 3) | single: without the "
+        "policy's checks | its ratio | batch: liescrew | batch: Pinocchio loop | ratio (target ≤ 0.5) | served by |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for label, name, floating, link, contacts in CASES:
         robot = Robot.from_urdf(robots.find(name), floating=floating)
         ref = validate.PinocchioModel(robot)
@@ -156,51 +161,84 @@ def main(argv=None) -> int:
         pq, pv, pt = [ref.q(x) for x in q], [ref.v(x) for x in qd], [ref.v(x) for x in tau]
         bias, lam, cfd = pinocchio_side(ref, link, contacts)
         R = type(robot)
-        bare = {k: getattr(R, k).__wrapped__ for k in  # the methods' bodies, without the policy's checks
-                ("frame_bias_acceleration", "operational_space_inertia", "constrained_forward_dynamics")}
-        terms = {
-            "J̇ q̇": (lambda a, b, c: robot.frame_bias_acceleration(a, b, link, LWA), lambda a, b, c: bias(a, b),
-                    lambda a, b, c: bare["frame_bias_acceleration"](robot, a, b, link, LWA), ("link", (
-                        "bias", link, LWA, "spatial"))),
-            "Λ (6-D)": (lambda a, b, c: robot.operational_space_inertia(a, link, LWA), lambda a, b, c: lam(a),
-                        lambda a, b, c: bare["operational_space_inertia"](robot, a, link, LWA),
-                        ("operational", ("inertia", (link,), LWA, 0.0))),
-            "constrained FD": (lambda a, b, c: robot.constrained_forward_dynamics(a, b, c, contacts),
-                               lambda a, b, c: cfd(a, b, c),
-                               lambda a, b, c: bare["constrained_forward_dynamics"](robot, a, b, c, contacts),
-                               ("constrained", (tuple(contacts), 0.0, 0.0))),
+        bare = {
+            k: getattr(R, k).__wrapped__
+            for k in (  # the methods' bodies, without the policy's checks
+                "frame_bias_acceleration",
+                "operational_space_inertia",
+                "constrained_forward_dynamics",
+            )
         }
-        what = {"J̇ q̇": f"J̇ q̇ of {link}", "Λ (6-D)": f"Λ of {link} (6-D)",
-                "constrained FD": "constrained FD, " + ("hand welded" if not floating else "four point feet")}
+        terms = {
+            "J̇ q̇": (
+                lambda a, b, c: robot.frame_bias_acceleration(a, b, link, LWA),
+                lambda a, b, c: bias(a, b),
+                lambda a, b, c: bare["frame_bias_acceleration"](robot, a, b, link, LWA),
+                ("link", ("bias", link, LWA, "spatial")),
+            ),
+            "Λ (6-D)": (
+                lambda a, b, c: robot.operational_space_inertia(a, link, LWA),
+                lambda a, b, c: lam(a),
+                lambda a, b, c: bare["operational_space_inertia"](robot, a, link, LWA),
+                ("operational", ("inertia", (link,), LWA, 0.0)),
+            ),
+            "constrained FD": (
+                lambda a, b, c: robot.constrained_forward_dynamics(a, b, c, contacts),
+                lambda a, b, c: cfd(a, b, c),
+                lambda a, b, c: bare["constrained_forward_dynamics"](robot, a, b, c, contacts),
+                ("constrained", (tuple(contacts), 0.0, 0.0)),
+            ),
+        }
+        what = {
+            "J̇ q̇": f"J̇ q̇ of {link}",
+            "Λ (6-D)": f"Λ of {link} (6-D)",
+            "constrained FD": "constrained FD, " + ("hand welded" if not floating else "four point feet"),
+        }
         for term, (ours, theirs, body, (kind, spec)) in terms.items():
             ours(q[0], qd[0], tau[0])  # the first use: its numba is made in the background
             ours(q[:1000], qd[:1000], tau[:1000])
             compiled.wait_for_numba(robot)
             k = robot._compiled.task(robot, kind, spec)
             served = "generic" if k is None else "numba" if k.how == "numba" else "compiled"
-            one = timed({"ours": lambda: ours(q[0], qd[0], tau[0]), "pin": lambda: theirs(pq[0], pv[0], pt[0]),
-                         "body": lambda: body(q[0], qd[0], tau[0])}, repeats, calls)
-            many = timed({"ours": lambda: ours(q, qd, tau),
-                          "pin": lambda: [theirs(a, b, c) for a, b, c in zip(pq, pv, pt)]}, repeats)
+            one = timed(
+                {
+                    "ours": lambda: ours(q[0], qd[0], tau[0]),
+                    "pin": lambda: theirs(pq[0], pv[0], pt[0]),
+                    "body": lambda: body(q[0], qd[0], tau[0]),
+                },
+                repeats,
+                calls,
+            )
+            many = timed(
+                {"ours": lambda: ours(q, qd, tau), "pin": lambda: [theirs(a, b, c) for a, b, c in zip(pq, pv, pt)]},
+                repeats,
+            )
             us1 = {k: 1e6 * float(np.median(v)) for k, v in one.items()}
             usB = {k: 1e6 * float(np.median(v)) / B for k, v in many.items()}
-            lines.append(f"| {label} | {what[term]} | {us1['ours']:.3g} | {us1['pin']:.3g} | "
-                         f"{ratio(one, 'ours', 'pin'):.2f} | {us1['body']:.3g} | {ratio(one, 'body', 'pin'):.2f} | "
-                         f"{usB['ours']:.3g} | {usB['pin']:.3g} | {ratio(many, 'ours', 'pin'):.2f} | {served} |")
+            lines.append(
+                f"| {label} | {what[term]} | {us1['ours']:.3g} | {us1['pin']:.3g} | "
+                f"{ratio(one, 'ours', 'pin'):.2f} | {us1['body']:.3g} | {ratio(one, 'body', 'pin'):.2f} | "
+                f"{usB['ours']:.3g} | {usB['pin']:.3g} | {ratio(many, 'ours', 'pin'):.2f} | {served} |"
+            )
             print(lines[-1], flush=True)
     solo = Robot.from_urdf(robots.find("solo12"), floating=True)
     standing(0.01, solo)  # the kernel of the four held feet (kp > 0: the references are an input) is made first
     compiled.wait_for_numba(solo)
     dz, drift, wall = standing(seconds, solo)
-    lines += ["", "Times are medians over rounds; ratios are medians of the per-round ratios (the calls of a round run "
-              "back to back, so a ratio compares calls made under the same machine load: the machine is shared "
-              "with about six other programs, so absolute times vary from round to round more than the ratios). "
-              "Pinocchio is called once per configuration from Python (its per-call overhead included, as a "
-              "Python user meets it).", "",
-              "## Solo-12 standing on four feet", "",
-              f"{seconds:g} s at dt = 1e-3 (RK4, Baumgarte kp, kd = 100, 20), under gravity, the standing torques of "
-              f"docs/contacts.md: base height moved by at most {dz:.2e} m (target ≤ 1e-6 m); constraint drift "
-              f"max |e(q)| {drift:.2e} m; {wall:.1f} s of wall time."]
+    lines += [
+        "",
+        "Times are medians over rounds; ratios are medians of the per-round ratios (the calls of a round run "
+        "back to back, so a ratio compares calls made under the same machine load: the machine is shared "
+        "with about six other programs, so absolute times vary from round to round more than the ratios). "
+        "Pinocchio is called once per configuration from Python (its per-call overhead included, as a "
+        "Python user meets it).",
+        "",
+        "## Solo-12 standing on four feet",
+        "",
+        f"{seconds:g} s at dt = 1e-3 (RK4, Baumgarte kp, kd = 100, 20), under gravity, the standing torques of "
+        f"docs/contacts.md: base height moved by at most {dz:.2e} m (target ≤ 1e-6 m); constraint drift "
+        f"max |e(q)| {drift:.2e} m; {wall:.1f} s of wall time.",
+    ]
     args.out.write_text("\n".join(lines) + "\n")
     print(f"written {args.out}")
     return 0

@@ -52,15 +52,22 @@ SLOW_TESTS = {
 
 
 # and, by node id, every other test that took 1 s or more from an empty cache (tests/slow_tests.txt)
-SLOW_IDS = {line.split()[0] for line in (Path(__file__).parent / "slow_tests.txt").read_text().splitlines()
-            if line.strip() and not line.startswith("#")}
+SLOW_IDS = {
+    line.split()[0]
+    for line in (Path(__file__).parent / "slow_tests.txt").read_text().splitlines()
+    if line.strip() and not line.startswith("#")
+}
 
 
 def pytest_collection_modifyitems(config, items):
     for item in items:
         name = item.name.split("[")[0]
-        if (SLOW_FIXTURES & set(getattr(item, "fixturenames", ())) or any(w in item.name for w in SLOW_NAMES)
-                or name in SLOW_TESTS or item.nodeid in SLOW_IDS):
+        if (
+            SLOW_FIXTURES & set(getattr(item, "fixturenames", ()))
+            or any(w in item.name for w in SLOW_NAMES)
+            or name in SLOW_TESTS
+            or item.nodeid in SLOW_IDS
+        ):
             item.add_marker(pytest.mark.slow)
 
 
@@ -153,8 +160,9 @@ def pytest_sessionfinish(session, exitstatus):
     out.mkdir(parents=True, exist_ok=True)
     env = validate.environment()
     (out / "validation.md").write_text(validate.markdown(reports, env, title="liescrew validation report (pytest)"))
-    (out / "validation.json").write_text(json.dumps({"environment": env, "robots": [r.as_dict() for r in reports]},
-                                                    indent=1))
+    (out / "validation.json").write_text(
+        json.dumps({"environment": env, "robots": [r.as_dict() for r in reports]}, indent=1)
+    )
     validate.figure(reports, out / "validation.png")
     session.config._liescrew_report_dir = out
 
@@ -171,8 +179,10 @@ def pytest_terminal_summary(terminalreporter, exitstatus, config):
             tr.write_line(f"{r.name:<28} {r.dof:>4} {'—':<14} {'—':>9} {0:>6}  not checked: {r.reason}")
             continue
         term, err = max(r.errors.items(), key=lambda kv: kv[1])
-        tr.write_line(f"{r.name:<28} {r.dof:>4} {term:<14} {err:>9.1e} {r.samples:>6}  "
-                      f"{'pass' if r.passed else 'FAIL'} (tolerance {r.tolerance:g})")
+        tr.write_line(
+            f"{r.name:<28} {r.dof:>4} {term:<14} {err:>9.1e} {r.samples:>6}  "
+            f"{'pass' if r.passed else 'FAIL'} (tolerance {r.tolerance:g})"
+        )
     where = getattr(config, "_liescrew_report_dir", None)
     if where is not None:
         tr.write_line(f"report: {where}/validation.md, validation.json, validation.png")

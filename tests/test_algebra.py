@@ -34,11 +34,16 @@ def run_traced(f, *xs: np.ndarray) -> np.ndarray:
     out = f(*ins)
     outs = codegen.flatten(out)
     ns: dict = {}
-    exec(p.source("g", [f"a{k}" for k in range(len(xs))], outs, "tuple"), {"sin": np.sin, "cos": np.cos,
-                                                                          "sqrt": np.sqrt}, ns)
+    exec(
+        p.source("g", [f"a{k}" for k in range(len(xs))], outs, "tuple"),
+        {"sin": np.sin, "cos": np.cos, "sqrt": np.sqrt},
+        ns,
+    )
     shape = np.asarray(out, dtype=object).shape[:-1]
-    cols = [np.array(ns["g"](*[x[..., b].reshape(-1).tolist() for x in xs]), dtype=float).reshape(shape)
-            for b in range(xs[0].shape[-1])]
+    cols = [
+        np.array(ns["g"](*[x[..., b].reshape(-1).tolist() for x in xs]), dtype=float).reshape(shape)
+        for b in range(xs[0].shape[-1])
+    ]
     return np.stack(cols, axis=-1)
 
 
@@ -179,8 +184,16 @@ def test_the_parallel_axis_move_is_Ad_transpose_I_Ad(system):
     if system == "numpy_last":
         h2, J2 = soa.inertia_to_parent(R, p, mm, h, J)
     else:
-        out = run_traced(lambda a, b, c, d, e: np.concatenate(
-            [x.reshape(-1, x.shape[-1]) for x in soa.inertia_to_parent(a, b, c, d, e)]), R, p, mm, h, J)
+        out = run_traced(
+            lambda a, b, c, d, e: np.concatenate(
+                [x.reshape(-1, x.shape[-1]) for x in soa.inertia_to_parent(a, b, c, d, e)]
+            ),
+            R,
+            p,
+            mm,
+            h,
+            J,
+        )
         h2, J2 = out[:3], out[3:].reshape(3, 3, -1)
     np.testing.assert_allclose(h2, so3.vee(I2[:, :3, 3:]).T, atol=1e-12)
     np.testing.assert_allclose(J2, np.moveaxis(I2[:, :3, :3], 0, -1), atol=1e-12)
@@ -199,10 +212,10 @@ def test_the_quaternion_rotation_is_a_rotation(system):
         from liescrew.multibody import floating
 
         R = np.moveaxis(floating.quaternion_to_rotation(quat.T), 0, -1)
-    np.testing.assert_allclose(np.einsum("ijb,kjb->ikb", R, R), np.broadcast_to(np.eye(3)[..., None], R.shape),
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        np.einsum("ijb,kjb->ikb", R, R), np.broadcast_to(np.eye(3)[..., None], R.shape), atol=1e-12
+    )
     np.testing.assert_allclose(np.linalg.det(np.moveaxis(R, -1, 0)), 1.0, atol=1e-12)
-
 
 
 # ------------------------------------------------------------------ the groups, in every number system
@@ -317,9 +330,13 @@ def test_Ad_of_a_product_is_the_product_of_Ad(system, kind):
     """``Ad_{H1 H2} = Ad_{H1} Ad_{H2}`` (SymPy: exactly, with the translations symbols)."""
     if system == "sympy":
         q1 = np.array([sp.Rational(1, 2), sp.Rational(1, 3), sp.Rational(-2, 3), sp.Rational(1, 5)], dtype=object)
-        q2 = np.array([sp.Rational(1, 10**7), 1, 2, -2], dtype=object) if kind == "pi" else \
-            np.array([1, sp.Rational(1, 10**9), 0, 0], dtype=object) if kind == "identity" else \
-            np.array([sp.Integer(k) for k in (3, -1, 2, 1)], dtype=object)  # SymPy integers: 2 / |q|² exact
+        q2 = (
+            np.array([sp.Rational(1, 10**7), 1, 2, -2], dtype=object)
+            if kind == "pi"
+            else np.array([1, sp.Rational(1, 10**9), 0, 0], dtype=object)
+            if kind == "identity"
+            else np.array([sp.Integer(k) for k in (3, -1, 2, 1)], dtype=object)
+        )  # SymPy integers: 2 / |q|² exact
         R1, R2 = so3.quaternion_rotation(q1[:, None]), so3.quaternion_rotation(q2[:, None])
         p1, p2 = symbols("p", (3, 1)), symbols("r", (3, 1))
         R12, p12 = soa.matmul(R1, R2), p1 + soa.matvec(R1, p2)  # H1 H2

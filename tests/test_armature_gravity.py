@@ -123,7 +123,9 @@ def test_forward_dynamics_with_armature_is_aba_on_every_backend(backend, monkeyp
         raise AssertionError("forward dynamics with an armature left ABA for a Cholesky solve")
 
     monkeypatch.setattr(_solve, "cholesky_solve", no_cholesky)
-    assert validate.relative_error(r.forward_dynamics(q, qd, tau), qdd_pin) <= 1e-9  # batched: ABA, generic or generated
+    assert (
+        validate.relative_error(r.forward_dynamics(q, qd, tau), qdd_pin) <= 1e-9
+    )  # batched: ABA, generic or generated
     assert calls or backend != "generic"  # the generic path ran ABA itself
     calls.clear()
     for s in range(3):

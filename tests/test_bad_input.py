@@ -13,9 +13,14 @@ INERTIAL = """<inertial><origin xyz="0.1 0 0" rpy="0 0 0"/><mass value="1.0"/>
       <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>"""
 
 
-def urdf(inertial_b: str = INERTIAL, joint_b: str = "", origin_b: str = '<origin xyz="0.3 0 0" rpy="0 0 0"/>',
-         axis_b: str = '<axis xyz="0 1 0"/>', limit_b: str = '<limit lower="-1" upper="1" effort="1" velocity="1"/>',
-         type_b: str = "revolute") -> str:
+def urdf(
+    inertial_b: str = INERTIAL,
+    joint_b: str = "",
+    origin_b: str = '<origin xyz="0.3 0 0" rpy="0 0 0"/>',
+    axis_b: str = '<axis xyz="0 1 0"/>',
+    limit_b: str = '<limit lower="-1" upper="1" effort="1" velocity="1"/>',
+    type_b: str = "revolute",
+) -> str:
     return f"""<?xml version="1.0"?>
 <robot name="two">
   <link name="base"/>
@@ -51,27 +56,49 @@ BAD_VALUES = ["nan", "NaN", "inf", "-inf", "1e999", "heavy", "0x10", ""]
 
 
 @pytest.mark.parametrize("value", BAD_VALUES)
-@pytest.mark.parametrize("where, make, fragments", [
-    ("mass", lambda v: urdf(INERTIAL.replace('value="1.0"', f'value="{v}"')), ("link 'b'", "<mass>", "value")),
-    ("ixx", lambda v: urdf(INERTIAL.replace('ixx="0.01"', f'ixx="{v}"')), ("link 'b'", "<inertia>", "ixx")),
-    ("iyz", lambda v: urdf(INERTIAL.replace('iyz="0"', f'iyz="{v}"')), ("link 'b'", "<inertia>", "iyz")),
-    ("inertial xyz", lambda v: urdf(INERTIAL.replace('xyz="0.1 0 0"', f'xyz="0.1 {v} 0"')),
-     ("link 'b'", "<inertial> <origin>", "xyz")),
-    ("joint xyz", lambda v: urdf(origin_b=f'<origin xyz="0.3 {v} 0"/>'), ("joint 'jb'", "<origin>", "xyz")),
-    ("joint rpy", lambda v: urdf(origin_b=f'<origin rpy="{v} 0 0"/>'), ("joint 'jb'", "<origin>", "rpy")),
-    ("axis", lambda v: urdf(axis_b=f'<axis xyz="0 {v} 1"/>'), ("joint 'jb'", "<axis>", "xyz")),
-    ("lower", lambda v: urdf(limit_b=f'<limit lower="{v}" upper="1" effort="1" velocity="1"/>'),
-     ("joint 'jb'", "<limit>", "lower")),
-    ("upper", lambda v: urdf(limit_b=f'<limit lower="-1" upper="{v}" effort="1" velocity="1"/>'),
-     ("joint 'jb'", "<limit>", "upper")),
-    ("effort", lambda v: urdf(limit_b=f'<limit lower="-1" upper="1" effort="{v}" velocity="1"/>'),
-     ("joint 'jb'", "<limit>", "effort")),
-    ("velocity", lambda v: urdf(limit_b=f'<limit lower="-1" upper="1" effort="1" velocity="{v}"/>'),
-     ("joint 'jb'", "<limit>", "velocity")),
-    ("damping", lambda v: urdf(joint_b=f'<dynamics damping="{v}"/>'), ("joint 'jb'", "<dynamics>", "damping")),
-    ("friction", lambda v: urdf(joint_b=f'<dynamics friction="{v}"/>'), ("joint 'jb'", "<dynamics>", "friction")),
-    ("mimic", lambda v: urdf(joint_b=f'<mimic joint="ja" multiplier="{v}"/>'), ("joint 'jb'", "<mimic>", "multiplier")),
-])
+@pytest.mark.parametrize(
+    "where, make, fragments",
+    [
+        ("mass", lambda v: urdf(INERTIAL.replace('value="1.0"', f'value="{v}"')), ("link 'b'", "<mass>", "value")),
+        ("ixx", lambda v: urdf(INERTIAL.replace('ixx="0.01"', f'ixx="{v}"')), ("link 'b'", "<inertia>", "ixx")),
+        ("iyz", lambda v: urdf(INERTIAL.replace('iyz="0"', f'iyz="{v}"')), ("link 'b'", "<inertia>", "iyz")),
+        (
+            "inertial xyz",
+            lambda v: urdf(INERTIAL.replace('xyz="0.1 0 0"', f'xyz="0.1 {v} 0"')),
+            ("link 'b'", "<inertial> <origin>", "xyz"),
+        ),
+        ("joint xyz", lambda v: urdf(origin_b=f'<origin xyz="0.3 {v} 0"/>'), ("joint 'jb'", "<origin>", "xyz")),
+        ("joint rpy", lambda v: urdf(origin_b=f'<origin rpy="{v} 0 0"/>'), ("joint 'jb'", "<origin>", "rpy")),
+        ("axis", lambda v: urdf(axis_b=f'<axis xyz="0 {v} 1"/>'), ("joint 'jb'", "<axis>", "xyz")),
+        (
+            "lower",
+            lambda v: urdf(limit_b=f'<limit lower="{v}" upper="1" effort="1" velocity="1"/>'),
+            ("joint 'jb'", "<limit>", "lower"),
+        ),
+        (
+            "upper",
+            lambda v: urdf(limit_b=f'<limit lower="-1" upper="{v}" effort="1" velocity="1"/>'),
+            ("joint 'jb'", "<limit>", "upper"),
+        ),
+        (
+            "effort",
+            lambda v: urdf(limit_b=f'<limit lower="-1" upper="1" effort="{v}" velocity="1"/>'),
+            ("joint 'jb'", "<limit>", "effort"),
+        ),
+        (
+            "velocity",
+            lambda v: urdf(limit_b=f'<limit lower="-1" upper="1" effort="1" velocity="{v}"/>'),
+            ("joint 'jb'", "<limit>", "velocity"),
+        ),
+        ("damping", lambda v: urdf(joint_b=f'<dynamics damping="{v}"/>'), ("joint 'jb'", "<dynamics>", "damping")),
+        ("friction", lambda v: urdf(joint_b=f'<dynamics friction="{v}"/>'), ("joint 'jb'", "<dynamics>", "friction")),
+        (
+            "mimic",
+            lambda v: urdf(joint_b=f'<mimic joint="ja" multiplier="{v}"/>'),
+            ("joint 'jb'", "<mimic>", "multiplier"),
+        ),
+    ],
+)
 def test_a_bad_number_is_refused_naming_file_element_and_attribute(tmp_path, value, where, make, fragments):
     refused(tmp_path, make(value), *fragments)
 
@@ -86,8 +113,9 @@ def test_an_origin_needs_three_components(tmp_path):
 
 
 def test_lower_limit_above_upper(tmp_path):
-    refused(tmp_path, urdf(limit_b='<limit lower="1" upper="-1" effort="1" velocity="1"/>'), "jb", "lower=1",
-            "upper=-1")
+    refused(
+        tmp_path, urdf(limit_b='<limit lower="1" upper="-1" effort="1" velocity="1"/>'), "jb", "lower=1", "upper=-1"
+    )
     # a continuous joint's limits are not used: no complaint
     Robot.from_urdf_string(urdf(type_b="continuous", limit_b='<limit lower="1" upper="-1" effort="1" velocity="1"/>'))
 
@@ -109,8 +137,10 @@ def test_good_numbers_still_load():
 
 # ---------------------------------------------------------------------------- physically impossible inertias
 def inertia(ixx, iyy, izz, ixy=0.0, mass=1.0) -> str:
-    return (f'<inertial><mass value="{mass}"/><inertia ixx="{ixx}" ixy="{ixy}" ixz="0" iyy="{iyy}" iyz="0" '
-            f'izz="{izz}"/></inertial>')
+    return (
+        f'<inertial><mass value="{mass}"/><inertia ixx="{ixx}" ixy="{ixy}" ixz="0" iyy="{iyy}" iyz="0" '
+        f'izz="{izz}"/></inertial>'
+    )
 
 
 def test_triangle_inequality_warns_with_link_and_numbers_then_strict_refuses():
@@ -131,8 +161,9 @@ def test_zero_mass_with_inertia_warns_then_strict_refuses():
         Robot.from_urdf_string(text, strict=True)
 
 
-@pytest.mark.parametrize("moments", [(1.0, 1.0, 2.0), (0.5, 0.5, 0.0), (0.0, 0.0, 0.0), (1e-12, 2e-12, 3e-12),
-                                     (1 / 3, 1 / 3, 2 / 3)])
+@pytest.mark.parametrize(
+    "moments", [(1.0, 1.0, 2.0), (0.5, 0.5, 0.0), (0.0, 0.0, 0.0), (1e-12, 2e-12, 3e-12), (1 / 3, 1 / 3, 2 / 3)]
+)
 def test_physical_inertias_do_not_warn(moments):
     # the edge cases: a flat plate (I₃ = I₁ + I₂), a rod, a point mass, a tiny body, rounding in the file
     text = urdf(inertia(*(f"{m:.6g}" for m in moments)))
@@ -198,14 +229,18 @@ def test_empty_string_and_folder(tmp_path):
         Robot.from_urdf(tmp_path)
 
 
-XACRO = """<?xml version="1.0"?>
+XACRO = (
+    """<?xml version="1.0"?>
 <robot name="x" xmlns:xacro="http://www.ros.org/wiki/xacro">
   <xacro:property name="l" value="0.3"/>
-  <link name="base"/><link name="a">""" + INERTIAL + """</link>
+  <link name="base"/><link name="a">"""
+    + INERTIAL
+    + """</link>
   <joint name="ja" type="revolute"><parent link="base"/><child link="a"/><origin xyz="${l} 0 0"/>
     <axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
 </robot>
 """
+)
 
 
 def test_xacro_is_expanded_or_refused_with_a_how_to(tmp_path):
@@ -232,10 +267,17 @@ def test_xacro_is_expanded_or_refused_with_a_how_to(tmp_path):
 
 
 # ---------------------------------------------------------------------------- parameters set through the API
-@pytest.mark.parametrize("g, kind, frag", [
-    ((0, 0, np.nan), ValueError, "finite"), ((0, 0, np.inf), ValueError, "finite"), ((0, 9.81), ValueError, "(3,)"),
-    (None, TypeError, "None"), ("down", TypeError, "gravity"), ([[0, 0, -9.81]], ValueError, "(3,)"),
-])
+@pytest.mark.parametrize(
+    "g, kind, frag",
+    [
+        ((0, 0, np.nan), ValueError, "finite"),
+        ((0, 0, np.inf), ValueError, "finite"),
+        ((0, 9.81), ValueError, "(3,)"),
+        (None, TypeError, "None"),
+        ("down", TypeError, "gravity"),
+        ([[0, 0, -9.81]], ValueError, "(3,)"),
+    ],
+)
 def test_gravity_checked(arm3r, g, kind, frag):
     with pytest.raises(kind, match="gravity") as info:
         arm3r.with_gravity(g)
@@ -244,24 +286,28 @@ def test_gravity_checked(arm3r, g, kind, frag):
         Robot.from_urdf(robots.find("3r"), gravity=g)
 
 
-@pytest.mark.parametrize("kw, kind, frag", [
-    (dict(damping={"joint1": np.nan}), ValueError, "damping['joint1'] must be finite"),
-    (dict(damping={"joint1": -1.0}), ValueError, "≥ 0"),
-    (dict(friction=[1.0, np.inf, 0.0]), ValueError, "friction must be finite"),
-    (dict(friction=[1.0, -1.0, 0.0]), ValueError, "joint 'joint2'"),
-    (dict(damping={"joint1": None}), TypeError, "damping['joint1'] must be a number"),
-    (dict(damping={"joint_1": 1.0}), ValueError, "did you mean 'joint1'"),
-    (dict(damping=[1.0, 2.0]), ValueError, "(3,)"),
-    (dict(damping="0.1"), TypeError, "mapping"),
-])
+@pytest.mark.parametrize(
+    "kw, kind, frag",
+    [
+        (dict(damping={"joint1": np.nan}), ValueError, "damping['joint1'] must be finite"),
+        (dict(damping={"joint1": -1.0}), ValueError, "≥ 0"),
+        (dict(friction=[1.0, np.inf, 0.0]), ValueError, "friction must be finite"),
+        (dict(friction=[1.0, -1.0, 0.0]), ValueError, "joint 'joint2'"),
+        (dict(damping={"joint1": None}), TypeError, "damping['joint1'] must be a number"),
+        (dict(damping={"joint_1": 1.0}), ValueError, "did you mean 'joint1'"),
+        (dict(damping=[1.0, 2.0]), ValueError, "(3,)"),
+        (dict(damping="0.1"), TypeError, "mapping"),
+    ],
+)
 def test_with_friction_checked(arm3r, kw, kind, frag):
     with pytest.raises(kind) as info:
         arm3r.with_friction(**kw)
     assert frag in str(info.value)
 
 
-@pytest.mark.parametrize("eps, kind", [(-0.1, ValueError), (0.0, ValueError), (np.nan, ValueError),
-                                       (np.inf, ValueError), ("0.1", TypeError)])
+@pytest.mark.parametrize(
+    "eps, kind", [(-0.1, ValueError), (0.0, ValueError), (np.nan, ValueError), (np.inf, ValueError), ("0.1", TypeError)]
+)
 def test_friction_smoothing_checked(arm3r, eps, kind):
     z = np.zeros(3)
     with pytest.raises(kind, match="smoothing"):
@@ -283,18 +329,24 @@ def test_wrenches_checked(arm3r):
         arm3r.inverse_dynamics(z, z, z, wrenches={"tool": "up"})
     with pytest.raises(ValueError, match=r"no link named 'tol'; closest: 'tool'"):
         arm3r.inverse_dynamics(z, z, z, wrenches={"tol": W})
-    with pytest.raises(ValueError, match=r"wrench_frame must be one of 'world', 'local', 'local_world_aligned'.*"
-                                         r"did you mean 'world'"):
+    with pytest.raises(
+        ValueError,
+        match=r"wrench_frame must be one of 'world', 'local', 'local_world_aligned'.*"
+        r"did you mean 'world'",
+    ):
         arm3r.inverse_dynamics(z, z, z, wrenches={"tool": W}, wrench_frame="wrld")
 
 
-@pytest.mark.parametrize("fn, kind, frag", [
-    (lambda t, q, qd: None, TypeError, "returned None"),
-    (lambda t, q, qd: np.zeros(2), ValueError, "shape (3,)"),
-    (lambda t, q, qd: "x", TypeError, "numbers"),
-    (lambda t, q, qd: np.full(3, np.nan), ValueError, "non-finite"),
-    (3.0, TypeError, "function"),
-])
+@pytest.mark.parametrize(
+    "fn, kind, frag",
+    [
+        (lambda t, q, qd: None, TypeError, "returned None"),
+        (lambda t, q, qd: np.zeros(2), ValueError, "shape (3,)"),
+        (lambda t, q, qd: "x", TypeError, "numbers"),
+        (lambda t, q, qd: np.full(3, np.nan), ValueError, "non-finite"),
+        (3.0, TypeError, "function"),
+    ],
+)
 def test_torque_other_checked(arm3r, fn, kind, frag):
     z = np.zeros(3)
     with pytest.raises(kind, match="torque_other") as info:
@@ -313,17 +365,20 @@ def test_jacobian_frame_and_link_typos(arm3r):
 
 
 # ---------------------------------------------------------------------------- primitives' shapes
-@pytest.mark.parametrize("fn, arg, frag", [
-    (so3.hat, np.zeros(2), r"so3.hat: w must have shape \(\.\.\., 3\), got \(2,\)"),
-    (so3.exp, np.zeros((4, 2)), r"so3.exp: w must have shape \(\.\.\., 3\), got \(4, 2\)"),
-    (so3.vee, np.zeros((3, 2)), r"so3.vee: W must have shape \(\.\.\., 3, 3\)"),
-    (so3.log, np.zeros(9), r"so3.log: R must have shape \(\.\.\., 3, 3\), got \(9,\)"),
-    (se3.exp, np.zeros(3), r"se3.exp: T must have shape \(\.\.\., 6\)"),
-    (se3.inv, np.eye(3), r"se3.inv: H must have shape \(\.\.\., 4, 4\)"),
-    (se3.Ad, np.eye(3), r"se3.Ad: H"),
-    (se3.ad, np.zeros(5), r"se3.ad: T"),
-    (se3.log, 1.0, r"se3.log: H must have shape \(\.\.\., 4, 4\), got \(\)"),
-])
+@pytest.mark.parametrize(
+    "fn, arg, frag",
+    [
+        (so3.hat, np.zeros(2), r"so3.hat: w must have shape \(\.\.\., 3\), got \(2,\)"),
+        (so3.exp, np.zeros((4, 2)), r"so3.exp: w must have shape \(\.\.\., 3\), got \(4, 2\)"),
+        (so3.vee, np.zeros((3, 2)), r"so3.vee: W must have shape \(\.\.\., 3, 3\)"),
+        (so3.log, np.zeros(9), r"so3.log: R must have shape \(\.\.\., 3, 3\), got \(9,\)"),
+        (se3.exp, np.zeros(3), r"se3.exp: T must have shape \(\.\.\., 6\)"),
+        (se3.inv, np.eye(3), r"se3.inv: H must have shape \(\.\.\., 4, 4\)"),
+        (se3.Ad, np.eye(3), r"se3.Ad: H"),
+        (se3.ad, np.zeros(5), r"se3.ad: T"),
+        (se3.log, 1.0, r"se3.log: H must have shape \(\.\.\., 4, 4\), got \(\)"),
+    ],
+)
 def test_primitive_shape_errors_name_the_expected_shape(fn, arg, frag):
     with pytest.raises(ValueError, match=frag):
         fn(arg)

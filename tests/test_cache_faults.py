@@ -47,9 +47,14 @@ print(json.dumps({{k: np.asarray(v).tolist() for k, v in out.items()}}))
 def expected() -> dict:
     r = Robot.from_urdf(ARM, backend="generic")
     q, qd, tau = np.array(Q), np.array(QD), np.array(TAU)
-    return dict(M=r.mass_matrix(q), C=r.coriolis_matrix(q, qd), N=r.gravity_vector(q),
-                ID=r.inverse_dynamics(q, qd, tau), FD=r.forward_dynamics(q, qd, tau),
-                Mb=r.mass_matrix(np.stack([q, 2 * q, -q])))
+    return dict(
+        M=r.mass_matrix(q),
+        C=r.coriolis_matrix(q, qd),
+        N=r.gravity_vector(q),
+        ID=r.inverse_dynamics(q, qd, tau),
+        FD=r.forward_dynamics(q, qd, tau),
+        Mb=r.mass_matrix(np.stack([q, 2 * q, -q])),
+    )
 
 
 ALL = ("M", "C", "N", "ID", "FD", "Mb")
@@ -57,19 +62,40 @@ MASS = ("M", "Mb")  # numba's cases: one kernel, single and batched (numba compi
 
 
 def code_of(backend: str | None, setup: str = "", after: str = "", only=ALL) -> str:
-    return TERMS.format(setup=textwrap.dedent(setup), arm=ARM, q=Q, qd=QD, tau=TAU, after=textwrap.dedent(after),
-                        backend="" if backend is None else f", backend={backend!r}", only=tuple(only))
+    return TERMS.format(
+        setup=textwrap.dedent(setup),
+        arm=ARM,
+        q=Q,
+        qd=QD,
+        tau=TAU,
+        after=textwrap.dedent(after),
+        backend="" if backend is None else f", backend={backend!r}",
+        only=tuple(only),
+    )
 
 
-def run(cache, backend: str | None = "compiled", setup: str = "", after: str = "", env: dict | None = None,
-        check: bool = True, only=ALL):
+def run(
+    cache,
+    backend: str | None = "compiled",
+    setup: str = "",
+    after: str = "",
+    env: dict | None = None,
+    check: bool = True,
+    only=ALL,
+):
     """Runs the terms in a fresh process: ``(numbers, stderr)``; ``backend=None`` is the default one."""
     code = code_of(backend, setup, after, only)
     # a user's process: no backend chosen, Python writes its bytecode (.pyc) beside the generated modules
-    e = {k: v for k, v in os.environ.items()
-         if k not in ("LIESCREW_BACKEND", "LIESCREW_WAIT_FOR_NUMBA", "PYTHONDONTWRITEBYTECODE")}
-    e.update(LIESCREW_CACHE_DIR=str(cache), PYTHONPATH=SRC + os.pathsep + os.environ.get("PYTHONPATH", ""),
-             PYTHONWARNINGS="default")
+    e = {
+        k: v
+        for k, v in os.environ.items()
+        if k not in ("LIESCREW_BACKEND", "LIESCREW_WAIT_FOR_NUMBA", "PYTHONDONTWRITEBYTECODE")
+    }
+    e.update(
+        LIESCREW_CACHE_DIR=str(cache),
+        PYTHONPATH=SRC + os.pathsep + os.environ.get("PYTHONPATH", ""),
+        PYTHONWARNINGS="default",
+    )
     e.update(env or {})
     res = subprocess.run([sys.executable, "-c", code], env=e, capture_output=True, text=True, timeout=1800)
     if not check:
@@ -129,8 +155,13 @@ def test_a_damaged_liescrew_file_is_discarded_and_rebuilt(tmp_path, damage):
     run(tmp_path)  # fills the cache
     (f,) = tmp_path.rglob("crba.py")
     good = f.read_text()
-    f.write_bytes({"truncated": good[: len(good) // 2].encode(), "garbage": b"# sha256 0\nprint('boo')\n",
-                   "binary": b"\xff\xfe\x00garbage"}[damage])
+    f.write_bytes(
+        {
+            "truncated": good[: len(good) // 2].encode(),
+            "garbage": b"# sha256 0\nprint('boo')\n",
+            "binary": b"\xff\xfe\x00garbage",
+        }[damage]
+    )
     got, err = run(tmp_path)
     assert_right(got)
     assert warned(err, "CacheWarning", "discarded a damaged cache file", str(f), "LIESCREW_CACHE_DIR") == 1, err
@@ -201,7 +232,9 @@ def test_a_numba_that_fails_to_import_leaves_the_default_on_compiled(tmp_path, b
     """.replace("{arm!r}", repr(ARM))
     got, err = run(tmp_path / "c1", backend=None, env=broken_numba, after=after)
     assert_right(got)
-    assert warned(err, "BackendWarning", "numba is installed but cannot be imported", "simulated", "'compiled'") == 1, err
+    assert warned(err, "BackendWarning", "numba is installed but cannot be imported", "simulated", "'compiled'") == 1, (
+        err
+    )
     res = run(tmp_path / "c1", backend=None, env=broken_numba, after=after, check=False)
     assert "tier compiled numba" in res.stdout and "new robot compiled" in res.stdout, res.stdout
     # waiting for numba at the first call: the same, from the process itself
@@ -214,12 +247,14 @@ def test_numba_asked_for_by_name_raises_a_clear_error(tmp_path, broken_numba):
     res = run(tmp_path, backend="numba", env=broken_numba, check=False)
     assert res.returncode == 1
     last = res.stderr.strip().splitlines()[-1]
-    assert last.startswith("liescrew.errors.BackendError: backend=\"numba\": numba is installed but cannot be "
-                           "imported (ImportError: numba 0.0 needs NumPy < 1.0 (simulated))"), last
+    assert last.startswith(
+        'liescrew.errors.BackendError: backend="numba": numba is installed but cannot be '
+        "imported (ImportError: numba 0.0 needs NumPy < 1.0 (simulated))"
+    ), last
     res = run(tmp_path, backend="numba", env=dict(broken_numba, LIESCREW_BACKEND="numba"), check=False)
-    assert "BackendError: backend=\"numba\"" in res.stderr  # the argument wins over the environment
+    assert 'BackendError: backend="numba"' in res.stderr  # the argument wins over the environment
     res = run(tmp_path, backend=None, env=dict(broken_numba, LIESCREW_BACKEND="numba"), check=False)
-    assert "BackendError: LIESCREW_BACKEND=\"numba\": numba is installed but cannot be imported" in res.stderr
+    assert 'BackendError: LIESCREW_BACKEND="numba": numba is installed but cannot be imported' in res.stderr
 
 
 FAILING_COMPILE = """
@@ -232,8 +267,9 @@ compiled._numba = _numba
 
 def test_a_kernel_numba_fails_to_compile_runs_on_compiled(tmp_path):
     after = "print('tier', r._compiled.tier('crba'))"
-    res = run(tmp_path, backend=None, setup=FAILING_COMPILE, after=after, env={"LIESCREW_WAIT_FOR_NUMBA": "1"},
-              check=False)
+    res = run(
+        tmp_path, backend=None, setup=FAILING_COMPILE, after=after, env={"LIESCREW_WAIT_FOR_NUMBA": "1"}, check=False
+    )
     got, err = json.loads(res.stdout.strip().splitlines()[-1]), res.stderr
     assert_right(got)
     assert "tier compiled" in res.stdout
@@ -247,9 +283,15 @@ def test_a_kernel_numba_fails_to_compile_runs_on_compiled(tmp_path):
 @pytest.mark.slow
 def test_two_processes_compiling_at_once_give_the_right_numbers(tmp_path):
     code = code_of("numba", only=MASS)
-    env = dict(os.environ, LIESCREW_CACHE_DIR=str(tmp_path), PYTHONPATH=SRC + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    procs = [subprocess.Popen([sys.executable, "-c", code], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                              text=True) for _ in range(2)]
+    env = dict(
+        os.environ, LIESCREW_CACHE_DIR=str(tmp_path), PYTHONPATH=SRC + os.pathsep + os.environ.get("PYTHONPATH", "")
+    )
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-c", code], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        )
+        for _ in range(2)
+    ]
     for p in procs:
         out, err = p.communicate(timeout=1800)
         assert p.returncode == 0, err

@@ -37,8 +37,10 @@ def test_validate_given_files(random_files):
 
 def test_validate_fails_on_a_bad_file_without_traceback(tmp_path):
     bad = tmp_path / "bad.urdf"
-    bad.write_text("<robot name='x'><link name='a'/><joint name='j' type='planar'><parent link='a'/>"
-                   "<child link='b'/></joint><link name='b'/></robot>")
+    bad.write_text(
+        "<robot name='x'><link name='a'/><joint name='j' type='planar'><parent link='a'/>"
+        "<child link='b'/></joint><link name='b'/></robot>"
+    )
     p = run("validate", str(bad), str(tmp_path / "missing.urdf"), check_rc=1)
     assert "Traceback" not in p.stdout + p.stderr
     assert "'j'" in p.stdout and "planar" in p.stdout and "missing.urdf" in p.stdout
@@ -62,8 +64,9 @@ def test_console_script_is_installed():
 
 def test_simulate_prints_energy_and_plots(tmp_path):
     png = tmp_path / "sim.png"
-    p = run("simulate", str(robots.find("3r")), "--t", "0.3", "--q0", "joint2=0.5", "--qd0", "0.1,0,0",
-            "--plot", str(png))
+    p = run(
+        "simulate", str(robots.find("3r")), "--t", "0.3", "--q0", "joint2=0.5", "--qd0", "0.1,0,0", "--plot", str(png)
+    )
     assert "energy K + P" in p.stdout and "q[joint2]" in p.stdout
     assert png.stat().st_size > 10_000 and png.read_bytes()[:4] == b"\x89PNG"
     assert "\r" not in p.stderr and "simulating" not in p.stderr  # not a terminal: no progress frames

@@ -33,33 +33,36 @@ def one_line(p: subprocess.CompletedProcess, *fragments: str) -> str:
     return lines[0]
 
 
-@pytest.mark.parametrize("args, fragments", [
-    (("simulate", R3, "--dt", "0"), ("--dt", "> 0")),
-    (("simulate", R3, "--dt", "-1e-3"), ("--dt",)),
-    (("simulate", R3, "--dt", "nan"), ("--dt", "finite")),
-    (("simulate", R3, "--t", "-1"), ("--t", "≥ 0")),
-    (("simulate", R3, "--t", "inf"), ("--t", "finite")),
-    (("simulate", R3, "--t", "1e9"), ("--t", "--yes")),
-    (("simulate", R3, "--t", "abc"), ("--t", "invalid float")),
-    (("simulate", R3, "--q0", "nan,0,0"), ("--q0", "not a finite number")),
-    (("simulate", R3, "--q0", "1,x,0"), ("--q0", "'x' is not a number")),
-    (("simulate", R3, "--plot", "/no/such/folder/run.png"), ("--plot", "/no/such/folder", "does not exist")),
-    (("simulate", "/no/such.urdf"), ("not found",)),
-    (("dzhanibekov", "--spin", "0"), ("--spin", "non-zero")),
-    (("dzhanibekov", "--spin", "inf"), ("--spin", "finite")),
-    (("dzhanibekov", "--dt", "0"), ("--dt",)),
-    (("dzhanibekov", "--t", "1e12"), ("--t", "--yes")),
-    (("dzhanibekov", "--plot", "/no/such/folder/f.png"), ("--plot",)),
-    (("validate", R3, "--samples", "0"), ("--samples",)),
-    (("validate", R3, "--tolerance", "nan"), ("--tolerance",)),
-    (("validate", R3, "--markdown", "/no/such/folder/r.md"), ("--markdown", "does not exist")),
-    (("symbolic", R3, "--python", "/no/such/folder/m.py"), ("--python", "does not exist")),
-    (("dynamics", R3, "--q", "inf,0,0"), ("--q", "finite")),
-    (("dynamics", R3, "--qd", "1,2"), ("--qd", "expected 3 values")),
-    (("dynamics", R3, "--bogus"), ("unrecognized arguments: --bogus",)),
-    (("frobnicate",), ("invalid choice",)),
-    (("info", str(robots.find("3r").parent)), ("folder",)),
-])
+@pytest.mark.parametrize(
+    "args, fragments",
+    [
+        (("simulate", R3, "--dt", "0"), ("--dt", "> 0")),
+        (("simulate", R3, "--dt", "-1e-3"), ("--dt",)),
+        (("simulate", R3, "--dt", "nan"), ("--dt", "finite")),
+        (("simulate", R3, "--t", "-1"), ("--t", "≥ 0")),
+        (("simulate", R3, "--t", "inf"), ("--t", "finite")),
+        (("simulate", R3, "--t", "1e9"), ("--t", "--yes")),
+        (("simulate", R3, "--t", "abc"), ("--t", "invalid float")),
+        (("simulate", R3, "--q0", "nan,0,0"), ("--q0", "not a finite number")),
+        (("simulate", R3, "--q0", "1,x,0"), ("--q0", "'x' is not a number")),
+        (("simulate", R3, "--plot", "/no/such/folder/run.png"), ("--plot", "/no/such/folder", "does not exist")),
+        (("simulate", "/no/such.urdf"), ("not found",)),
+        (("dzhanibekov", "--spin", "0"), ("--spin", "non-zero")),
+        (("dzhanibekov", "--spin", "inf"), ("--spin", "finite")),
+        (("dzhanibekov", "--dt", "0"), ("--dt",)),
+        (("dzhanibekov", "--t", "1e12"), ("--t", "--yes")),
+        (("dzhanibekov", "--plot", "/no/such/folder/f.png"), ("--plot",)),
+        (("validate", R3, "--samples", "0"), ("--samples",)),
+        (("validate", R3, "--tolerance", "nan"), ("--tolerance",)),
+        (("validate", R3, "--markdown", "/no/such/folder/r.md"), ("--markdown", "does not exist")),
+        (("symbolic", R3, "--python", "/no/such/folder/m.py"), ("--python", "does not exist")),
+        (("dynamics", R3, "--q", "inf,0,0"), ("--q", "finite")),
+        (("dynamics", R3, "--qd", "1,2"), ("--qd", "expected 3 values")),
+        (("dynamics", R3, "--bogus"), ("unrecognized arguments: --bogus",)),
+        (("frobnicate",), ("invalid choice",)),
+        (("info", str(robots.find("3r").parent)), ("folder",)),
+    ],
+)
 def test_a_user_error_is_one_line_and_exit_2(args, fragments):
     one_line(run(*args, rc=2), *fragments)
 
@@ -98,8 +101,20 @@ def test_dynamics_deg_converts_angles_and_rates_to_radians():
     # degrees in must equal radians in, for q, q̇ and q̈ alike (a --deg that left rates in degrees fails)
     rad = json.loads(run("dynamics", PENDULUM, "--q", "0.5,-0.25", "--qd", "1,-2", "--qdd", "0.5,3", "--json").stdout)
     deg_args = [f"{math.degrees(x)!r}" for x in (0.5, -0.25, 1, -2, 0.5, 3)]
-    deg = json.loads(run("dynamics", PENDULUM, "--deg", "--q", ",".join(deg_args[:2]), "--qd", ",".join(deg_args[2:4]),
-                         "--qdd", ",".join(deg_args[4:]), "--json").stdout)
+    deg = json.loads(
+        run(
+            "dynamics",
+            PENDULUM,
+            "--deg",
+            "--q",
+            ",".join(deg_args[:2]),
+            "--qd",
+            ",".join(deg_args[2:4]),
+            "--qdd",
+            ",".join(deg_args[4:]),
+            "--json",
+        ).stdout
+    )
     for key in ("M", "C", "N", "tau"):
         np.testing.assert_allclose(deg[key], rad[key], rtol=1e-12, atol=1e-12)
 
@@ -124,8 +139,9 @@ def test_simulate_deg_converts_rates(tmp_path):
     # the same run given in radians and in degrees ends in the same state
     a = run("simulate", PENDULUM, "--t", "0.05", "--q0", "0.5,-0.25", "--qd0", "1,-2", "--quiet").stdout
     degs = lambda xs: ",".join(repr(math.degrees(x)) for x in xs)  # noqa: E731
-    b = run("simulate", PENDULUM, "--t", "0.05", "--deg", "--q0", degs((0.5, -0.25)), "--qd0", degs((1, -2)),
-            "--quiet").stdout
+    b = run(
+        "simulate", PENDULUM, "--t", "0.05", "--deg", "--q0", degs((0.5, -0.25)), "--qd0", degs((1, -2)), "--quiet"
+    ).stdout
     finals = lambda out: [float(x.rsplit(":", 1)[1]) for x in out.splitlines() if x.strip().startswith("q[")]  # noqa
     assert finals(a) and finals(a) == pytest.approx(finals(b), rel=1e-9, abs=1e-12)
 
@@ -134,7 +150,11 @@ def test_json_has_null_for_non_finite_numbers():
     from liescrew.cli import _json
 
     text = _json({"a": [1.0, float("nan")], "b": float("inf")})
-    assert json.loads(text) == {"a": [1.0, None], "b": None, "note": "2 non-finite numbers (NaN or ±inf) written as null"}
+    assert json.loads(text) == {
+        "a": [1.0, None],
+        "b": None,
+        "note": "2 non-finite numbers (NaN or ±inf) written as null",
+    }
     json.loads(text, parse_constant=lambda c: pytest.fail(f"bare {c} in JSON"))
 
 
@@ -145,8 +165,10 @@ def test_validate_json_is_strict_json():
 
 def test_a_zero_dof_robot_is_not_silently_passed(tmp_path):
     path = tmp_path / "still.urdf"
-    path.write_text('<robot name="s"><link name="a"/><link name="b"/><joint name="w" type="fixed"><parent link="a"/>'
-                    '<child link="b"/></joint></robot>')
+    path.write_text(
+        '<robot name="s"><link name="a"/><link name="b"/><joint name="w" type="fixed"><parent link="a"/>'
+        '<child link="b"/></joint></robot>'
+    )
     p = run("validate", str(path), "--samples", "2", rc=1)
     assert "NOT CHECKED" in p.stdout and "nothing to compare" in p.stdout
 
@@ -206,24 +228,57 @@ from hypothesis import strategies as st  # noqa: E402
 BAD = ["nan", "inf", "-inf", "-1", "0", "1e300", "abc", "", "1,2", "2.5", "-0"]
 # per command: its fixed arguments and the options drawn, each with values that run quickly when valid
 DRAWS = {
-    "validate": ([R3], {"--samples": ["2", "1000000000", "1e9"] + BAD, "--seed": ["3", "-5", "2.5", "abc"],
-                        "--tolerance": ["1e-6", "2", "-1e-9"] + BAD, "--lagrange-max-dof": ["-1", "0", "abc"]}),
-    "simulate": ([R3, "--quiet"], {"--t": ["0.01", "1e300"] + BAD, "--dt": ["1e-3", "1e300"] + BAD,
-                                   "--q0": ["0.1,0.2,0.3", "nan,0,0", "1,2", "joint9=1", "abc"],
-                                   "--gravity": ["0,0,0", "0,nan,0", "1,2", "x,y,z"]}),
-    "dynamics": ([R3, "--json"], {"--q": ["0.1,0.2,0.3", "nan,0,0", "inf,0,0", "1,2", "joint2=1", "joint9=1", "a,b,c"],
-                                  "--qd": ["1,2,3", "1,2", "1e300,0,0"], "--tau": ["0,0,0", "1", "nan,0,0"],
-                                  "--base-pose": ["0,0,0,1,0,0,0"]}),
-    "dzhanibekov": (["--quiet", "--t", "0.05"], {"--spin": ["5"] + BAD, "--perturbation": ["1e-3"] + BAD,
-                                                 "--dt": ["1e-3"] + BAD}),
-    "identify": ([R3, "--simulate", "--duration", "2"], {"--noise": ["0.01"] + BAD, "--rate": ["50", "1e9"] + BAD,
-                                                         "--order": ["3", "-1", "1", "abc"],
-                                                         "--window": ["11", "4", "-3", "1e9"],
-                                                         "--seed": ["1", "-1", "2.5"]}),
-    "sweep": ([R3, "--samples=20", "--reduce", "max_abs_tau", "--scheduler", "synchronous", "--json"],
-              {"--samples": ["20", "1000000000000", "10000000000000"] + BAD, "--chunk": ["10"] + BAD,
-               "--seed": ["1", "-1", "18446744073709551616", "abc"], "--range": ["qd=0.5", "qd=nan", "qx=1", "qd"],
-               "--terms": ["ID,M", "Q"]}),
+    "validate": (
+        [R3],
+        {
+            "--samples": ["2", "1000000000", "1e9"] + BAD,
+            "--seed": ["3", "-5", "2.5", "abc"],
+            "--tolerance": ["1e-6", "2", "-1e-9"] + BAD,
+            "--lagrange-max-dof": ["-1", "0", "abc"],
+        },
+    ),
+    "simulate": (
+        [R3, "--quiet"],
+        {
+            "--t": ["0.01", "1e300"] + BAD,
+            "--dt": ["1e-3", "1e300"] + BAD,
+            "--q0": ["0.1,0.2,0.3", "nan,0,0", "1,2", "joint9=1", "abc"],
+            "--gravity": ["0,0,0", "0,nan,0", "1,2", "x,y,z"],
+        },
+    ),
+    "dynamics": (
+        [R3, "--json"],
+        {
+            "--q": ["0.1,0.2,0.3", "nan,0,0", "inf,0,0", "1,2", "joint2=1", "joint9=1", "a,b,c"],
+            "--qd": ["1,2,3", "1,2", "1e300,0,0"],
+            "--tau": ["0,0,0", "1", "nan,0,0"],
+            "--base-pose": ["0,0,0,1,0,0,0"],
+        },
+    ),
+    "dzhanibekov": (
+        ["--quiet", "--t", "0.05"],
+        {"--spin": ["5"] + BAD, "--perturbation": ["1e-3"] + BAD, "--dt": ["1e-3"] + BAD},
+    ),
+    "identify": (
+        [R3, "--simulate", "--duration", "2"],
+        {
+            "--noise": ["0.01"] + BAD,
+            "--rate": ["50", "1e9"] + BAD,
+            "--order": ["3", "-1", "1", "abc"],
+            "--window": ["11", "4", "-3", "1e9"],
+            "--seed": ["1", "-1", "2.5"],
+        },
+    ),
+    "sweep": (
+        [R3, "--samples=20", "--reduce", "max_abs_tau", "--scheduler", "synchronous", "--json"],
+        {
+            "--samples": ["20", "1000000000000", "10000000000000"] + BAD,
+            "--chunk": ["10"] + BAD,
+            "--seed": ["1", "-1", "18446744073709551616", "abc"],
+            "--range": ["qd=0.5", "qd=nan", "qx=1", "qd"],
+            "--terms": ["ID,M", "Q"],
+        },
+    ),
     "info": ([], {"urdf-name": ["3r", "pandaa", "/no/such.urdf"]}),
 }
 
@@ -249,8 +304,13 @@ def command_lines(draw):
     return argv
 
 
-@settings(max_examples=20, deadline=None, derandomize=True, phases=(Phase.explicit, Phase.reuse, Phase.generate),
-          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=20,
+    deadline=None,
+    derandomize=True,
+    phases=(Phase.explicit, Phase.reuse, Phase.generate),
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
 @given(argv=command_lines())
 def test_the_cli_under_bad_draws_is_one_line_exit_2_or_a_result(argv, capsys):
     rc = _main(argv)
@@ -275,12 +335,18 @@ BROKEN_INERTIA = """<robot name="odd"><link name="base"/><link name="b"><inertia
   <limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>"""
 
 
-@pytest.mark.parametrize("argv", [
-    ["info", "3r"], ["dynamics", "3r", "--q", "0.1,0.2,0.3", "--json"], ["validate", "3r", "--samples", "2"],
-    ["simulate", "double_pendulum", "--t", "0.01", "--quiet"], ["compile", "3r", "--backend", "compiled"],
-    ["identify", "3r", "--simulate", "--duration", "2", "--noise", "0"],
-    ["sweep", "3r", "--samples", "20", "--reduce", "max_abs_tau", "--scheduler", "synchronous"],
-])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["info", "3r"],
+        ["dynamics", "3r", "--q", "0.1,0.2,0.3", "--json"],
+        ["validate", "3r", "--samples", "2"],
+        ["simulate", "double_pendulum", "--t", "0.01", "--quiet"],
+        ["compile", "3r", "--backend", "compiled"],
+        ["identify", "3r", "--simulate", "--duration", "2", "--noise", "0"],
+        ["sweep", "3r", "--samples", "20", "--reduce", "max_abs_tau", "--scheduler", "synchronous"],
+    ],
+)
 def test_every_command_takes_a_robot_name(argv, capsys):
     assert _main(argv) == 0, capsys.readouterr().err
 
@@ -303,8 +369,11 @@ def test_strict_refuses_and_a_warning_is_one_line(tmp_path, capsys):
     lines = [x for x in err.splitlines() if x.strip()]
     assert len(lines) == 1 and lines[0].startswith("liescrew info: warning: ") and "triangle inequality" in lines[0]
     assert ".py:" not in err  # never Python's file.py:174: URDFWarning form
-    for argv in (["info", str(path), "--strict"], ["dynamics", str(path), "--strict"],
-                 ["simulate", str(path), "--strict", "--t", "0.01", "--quiet"]):
+    for argv in (
+        ["info", str(path), "--strict"],
+        ["dynamics", str(path), "--strict"],
+        ["simulate", str(path), "--strict", "--t", "0.01", "--quiet"],
+    ):
         assert _main(argv) == 2
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and "triangle inequality" in err, err
@@ -326,10 +395,10 @@ def test_info_aligns_its_table_for_every_joint_kind(kind, tmp_path, capsys):
       <inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
       <link name="m"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/>
       </inertial></link>
-      <joint name="j" type="{'revolute' if kind == 'fixed' else kind}"><parent link="base"/>
-      <child link="a_link_with_a_rather_long_name_indeed"/><axis xyz="0 0 1"/>{limit or '<limit lower="-1" upper="1" effort="1" velocity="1"/>' if kind == 'fixed' else limit}</joint>
+      <joint name="j" type="{"revolute" if kind == "fixed" else kind}"><parent link="base"/>
+      <child link="a_link_with_a_rather_long_name_indeed"/><axis xyz="0 0 1"/>{limit or '<limit lower="-1" upper="1" effort="1" velocity="1"/>' if kind == "fixed" else limit}</joint>
       <joint name="mimicking_joint" type="{kind}"><parent link="a_link_with_a_rather_long_name_indeed"/>
-      <child link="m"/><axis xyz="0 1 0"/>{limit}{'<mimic joint="j"/>' if kind != 'fixed' else ''}</joint></robot>""")
+      <child link="m"/><axis xyz="0 1 0"/>{limit}{'<mimic joint="j"/>' if kind != "fixed" else ""}</joint></robot>""")
     assert _main(["info", str(path)]) == 0
     out = capsys.readouterr().out.splitlines()
     start = next(k for k, x in enumerate(out) if x.strip().startswith("name") and "type" in x)

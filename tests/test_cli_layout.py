@@ -18,10 +18,12 @@ from liescrew.cli import options, output, parser
 R3 = str(robots.find("3r"))
 NEGATIVE_ZERO = re.compile(r"(?<![\w.])-0(?:\.0*)?(?:e[+-]?\d+)?(?![\w.])")
 INERTIA = '<inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>'
-BROKEN = ('<robot name="odd"><link name="base"/><link name="a"><inertial><mass value="1"/>'
-          '<inertia ixx="1" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>'
-          '<joint name="j" type="revolute"><parent link="base"/><child link="a"/><axis xyz="0 0 1"/>'
-          '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>')
+BROKEN = (
+    '<robot name="odd"><link name="base"/><link name="a"><inertial><mass value="1"/>'
+    '<inertia ixx="1" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>'
+    '<joint name="j" type="revolute"><parent link="base"/><child link="a"/><axis xyz="0 0 1"/>'
+    '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>'
+)
 
 
 def subcommands() -> dict:
@@ -105,12 +107,17 @@ def test_backend_and_strict_are_offered_where_the_api_has_them():
 
 def test_the_shared_options_are_listed_as_groups_in_every_help():
     for name, sub in subcommands().items():
-        groups = {g.title: {o for a in g._group_actions for o in (a.option_strings or [a.dest])}
-                  for g in sub._action_groups}
+        groups = {
+            g.title: {o for a in g._group_actions for o in (a.option_strings or [a.dest])} for g in sub._action_groups
+        }
         if takes_urdf(sub):
             wanted = {f"--{o}" for o in options.ROBOT_OPTIONS[name]}
-            own = {"validate": {"--backend", "--floating"}, "compile": {"--backend", "--floating"},
-                   "symbolic": {"--floating"}, "sweep": {"--floating"}}.get(name, set())
+            own = {
+                "validate": {"--backend", "--floating"},
+                "compile": {"--backend", "--floating"},
+                "symbolic": {"--floating"},
+                "sweep": {"--floating"},
+            }.get(name, set())
             assert {"urdf"} | (wanted - own) <= groups[options.ROBOT], name
         for flag in ("--q", "--qd", "--q0", "--base-pose", "--deg"):
             if any(flag in a.option_strings for a in sub._actions):
@@ -122,9 +129,18 @@ def test_the_shared_options_are_listed_as_groups_in_every_help():
             assert {"--t", "--dt", "--yes"} <= groups[options.TIME], name
 
 
-@pytest.mark.parametrize("argv", [["info"], ["dynamics"], ["simulate", "--t", "0.001", "--quiet"], ["compile"],
-                                  ["identify", "--simulate"], ["sweep", "--samples", "2", "--reduce", "max_abs_tau"],
-                                  ["symbolic"]])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["info"],
+        ["dynamics"],
+        ["simulate", "--t", "0.001", "--quiet"],
+        ["compile"],
+        ["identify", "--simulate"],
+        ["sweep", "--samples", "2", "--reduce", "max_abs_tau"],
+        ["symbolic"],
+    ],
+)
 def test_every_load_gets_backend_and_strict(argv, monkeypatch, capsys):
     from liescrew.api.robot import Robot
 
@@ -144,8 +160,17 @@ def test_every_load_gets_backend_and_strict(argv, monkeypatch, capsys):
         assert calls[0]["backend"] == "compiled"
 
 
-@pytest.mark.parametrize("argv", [["info"], ["dynamics"], ["compile", "--python", "{tmp}/a.py"], ["symbolic"],
-                                  ["identify", "--simulate"], ["sweep", "--samples", "2", "--reduce", "max_abs_tau"]])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["info"],
+        ["dynamics"],
+        ["compile", "--python", "{tmp}/a.py"],
+        ["symbolic"],
+        ["identify", "--simulate"],
+        ["sweep", "--samples", "2", "--reduce", "max_abs_tau"],
+    ],
+)
 def test_strict_refuses_on_every_command(argv, tmp_path, capsys):
     path = tmp_path / "odd.urdf"
     path.write_text(BROKEN)
@@ -169,15 +194,20 @@ def test_a_warning_is_one_line_whatever_its_text(monkeypatch, capsys):
 
     monkeypatch.setattr(cli, "build_parser", patched)
     rc, out, err = main(capsys, "info", R3)
-    assert rc == 0 and err.splitlines() == ["liescrew info: warning: first line", "liescrew info: warning: RuntimeWarning"]
+    assert rc == 0 and err.splitlines() == [
+        "liescrew info: warning: first line",
+        "liescrew info: warning: RuntimeWarning",
+    ]
 
 
 @pytest.mark.parametrize("command", ["dynamics", "compile", "sweep"])
 def test_a_urdf_warning_is_one_line_on_every_command(command, tmp_path, capsys):
     path = tmp_path / "odd.urdf"
     path.write_text(BROKEN)
-    extra = {"compile": ["--python", str(tmp_path / "a.py")], "sweep": ["--samples", "2", "--reduce", "max_abs_tau",
-                                                                      "--quiet"]}
+    extra = {
+        "compile": ["--python", str(tmp_path / "a.py")],
+        "sweep": ["--samples", "2", "--reduce", "max_abs_tau", "--quiet"],
+    }
     rc, out, err = main(capsys, command, str(path), *extra.get(command, []))
     assert rc == 0, err
     lines = [x for x in err.splitlines() if "warning" in x]
@@ -206,8 +236,12 @@ def test_dynamics_prints_zero_not_minus_zero(capsys):
     from liescrew import Robot
 
     assert np.signbit(Robot.from_urdf(R3).gravity_vector(np.array([0.3, -0.5, 0.8]))[0])
-    for argv in (["--q", "0.3,-0.5,0.8", "--qd", "0.5,-1,2"], ["--q", "0.3,-0.5,0.8", "--tau", "0,0,0"],
-                 ["--link", "link3"], ["--json"]):
+    for argv in (
+        ["--q", "0.3,-0.5,0.8", "--qd", "0.5,-1,2"],
+        ["--q", "0.3,-0.5,0.8", "--tau", "0,0,0"],
+        ["--link", "link3"],
+        ["--json"],
+    ):
         rc, out, err = main(capsys, "dynamics", R3, *argv)
         assert rc == 0, err
         assert not NEGATIVE_ZERO.search(out), out
@@ -217,10 +251,12 @@ def test_dynamics_prints_zero_not_minus_zero(capsys):
 
 def test_info_and_simulate_print_zero_not_minus_zero(tmp_path, capsys):
     path = tmp_path / "z.urdf"
-    path.write_text('<robot name="z"><link name="base"/><link name="a"><inertial><origin xyz="-0 0 -0"/>'
-                    '<mass value="1"/><inertia ixx="0.01" ixy="-0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>'
-                    '</link><joint name="j" type="continuous"><parent link="base"/><child link="a"/>'
-                    '<axis xyz="-0 0 1"/></joint></robot>')
+    path.write_text(
+        '<robot name="z"><link name="base"/><link name="a"><inertial><origin xyz="-0 0 -0"/>'
+        '<mass value="1"/><inertia ixx="0.01" ixy="-0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>'
+        '</link><joint name="j" type="continuous"><parent link="base"/><child link="a"/>'
+        '<axis xyz="-0 0 1"/></joint></robot>'
+    )
     rc, out, err = main(capsys, "info", str(path))
     assert rc == 0 and "(0, 0, 1)" in out and not NEGATIVE_ZERO.search(out), out
     rc, out, err = main(capsys, "simulate", str(path), "--t", "0.002", "--quiet", "--gravity", "-0,0,-0")
@@ -232,9 +268,25 @@ def test_sweep_floating_sets_the_base_ranges(capsys):
     nv = 6 + 3
     low = ",".join(["0.5"] * 6 + ["-0.1"] * 3)
     high = ",".join(["0.75"] * 6 + ["0.1"] * 3)
-    rc, out, err = main(capsys, "sweep", "3r", "--floating", "--samples", "30", "--chunk", "15", "--reduce",
-                        "max_abs_tau", "--range", "base_position=-3:-2", "--range", f"qd={low}:{high}",
-                        "--scheduler", "synchronous", "--json")
+    rc, out, err = main(
+        capsys,
+        "sweep",
+        "3r",
+        "--floating",
+        "--samples",
+        "30",
+        "--chunk",
+        "15",
+        "--reduce",
+        "max_abs_tau",
+        "--range",
+        "base_position=-3:-2",
+        "--range",
+        f"qd={low}:{high}",
+        "--scheduler",
+        "synchronous",
+        "--json",
+    )
     assert rc == 0, err
     red = json.loads(out)["reductions"]["max_abs_tau"]
     q, qd = np.array(red["q"]), np.array(red["qd"])

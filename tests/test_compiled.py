@@ -37,8 +37,11 @@ def cache():
 
 def terms(robot: Robot, q, qd, qdd):
     return {
-        "M": robot.mass_matrix(q), "C": robot.coriolis_matrix(q, qd), "N": robot.gravity_vector(q),
-        "tau": robot.inverse_dynamics(q, qd, qdd), "qdd": robot.forward_dynamics(q, qd, qdd),
+        "M": robot.mass_matrix(q),
+        "C": robot.coriolis_matrix(q, qd),
+        "N": robot.gravity_vector(q),
+        "tau": robot.inverse_dynamics(q, qd, qdd),
+        "qdd": robot.forward_dynamics(q, qd, qdd),
     }
 
 
@@ -85,7 +88,10 @@ def test_the_rows_order_is_topological_and_the_tightest_tried(random_files, name
     args = list(compiled.KERNELS[name][1])
     rows, _ = p.rows_source("k_rows", args, outs)
     ns: dict = {}
-    exec("from math import sin, cos, sqrt\n" + compiled.ROWS_IMPORTS + p.source("k_tuple", args, outs, "tuple") + rows, ns)
+    exec(
+        "from math import sin, cos, sqrt\n" + compiled.ROWS_IMPORTS + p.source("k_tuple", args, outs, "tuple") + rows,
+        ns,
+    )
     rng = np.random.default_rng(3)
     xs = [rng.standard_normal((robot.nq if a == "q" else robot.nv, 4)) for a in args]
     got = ns["k_rows"](*xs, np.empty((len(outs), 4)))
@@ -199,8 +205,9 @@ def test_the_standalone_module_runs_with_numpy_alone(arm3r, tmp_path):
 # ------------------------------------------------------------------ the cache
 def _run(code: str, cache) -> str:
     env = dict(os.environ, LIESCREW_CACHE_DIR=str(cache))
-    res = subprocess.run([sys.executable, "-c", textwrap.dedent(code)], env=env, capture_output=True, text=True,
-                         timeout=300)
+    res = subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(code)], env=env, capture_output=True, text=True, timeout=300
+    )
     assert res.returncode == 0, res.stderr
     return res.stdout
 
@@ -208,15 +215,19 @@ def _run(code: str, cache) -> str:
 def test_a_second_process_loads_without_regenerating(tmp_path):
     cache = tmp_path / "cache"
     path = robots.find("3r")
-    first = _run(f"""
+    first = _run(
+        f"""
         from liescrew import Robot
         r = Robot.from_urdf({str(path)!r}, backend="compiled")
         print(r.mass_matrix([0.1, 0.2, 0.3]).sum())
-    """, cache)
+    """,
+        cache,
+    )
     files = sorted(cache.rglob("crba.py"))
     assert len(files) == 1
     stamp = files[0].stat().st_mtime_ns
-    second = _run(f"""
+    second = _run(
+        f"""
         from liescrew import Robot
         from liescrew.codegen import compiled
         def refuse(*a, **k):
@@ -224,7 +235,9 @@ def test_a_second_process_loads_without_regenerating(tmp_path):
         compiled.module_source = refuse
         r = Robot.from_urdf({str(path)!r}, backend="compiled")
         print(r.mass_matrix([0.1, 0.2, 0.3]).sum())
-    """, cache)
+    """,
+        cache,
+    )
     assert first == second and files[0].stat().st_mtime_ns == stamp
 
 
@@ -284,8 +297,13 @@ FAST_BACKENDS = ("compiled", "numba")
 
 def five(robot: Robot, q, qd, x):
     """The five methods with a shortcut, called the way the shortcut takes them (positional states only)."""
-    return {"crba": robot.mass_matrix(q), "coriolis": robot.coriolis_matrix(q, qd), "gravity": robot.gravity_vector(q),
-            "rnea": robot.inverse_dynamics(q, qd, x), "aba": robot.forward_dynamics(q, qd, x)}
+    return {
+        "crba": robot.mass_matrix(q),
+        "coriolis": robot.coriolis_matrix(q, qd),
+        "gravity": robot.gravity_vector(q),
+        "rnea": robot.inverse_dynamics(q, qd, x),
+        "aba": robot.forward_dynamics(q, qd, x),
+    }
 
 
 @pytest.fixture(scope="module")
@@ -307,8 +325,12 @@ def test_the_shortcut_answers_one_finite_configuration(arm3r, backend):
     q, qd, x = np.random.default_rng(7).normal(size=(3, 3))
     got, want = five(robot, q, qd, x), five(ref, q, qd, x)
     for name in got:
-        assert robot._compiled.fast[name](*((q,) if name in ("crba", "gravity") else (q, qd) if name == "coriolis"
-                                            else (q, qd, x))) is not None, name  # it took the shortcut
+        assert (
+            robot._compiled.fast[name](
+                *((q,) if name in ("crba", "gravity") else (q, qd) if name == "coriolis" else (q, qd, x))
+            )
+            is not None
+        ), name  # it took the shortcut
         assert got[name].shape == want[name].shape and got[name].dtype == np.float64, name
         assert rel(got[name], want[name]) < 1e-12, name
     again = robot.mass_matrix(q)
@@ -419,8 +441,12 @@ def test_the_shortcut_checks_a_floating_base_s_quaternion(arm3r, backend):
     far = q.copy()
     far[3:7] *= 1 + 3 * tol
     assert robot._compiled.fast["crba"](far) is None
-    for f in (lambda: robot.mass_matrix(far), lambda: robot.gravity_vector(far),
-              lambda: robot.inverse_dynamics(far, qd, x), lambda: robot.forward_dynamics(far, qd, x)):
+    for f in (
+        lambda: robot.mass_matrix(far),
+        lambda: robot.gravity_vector(far),
+        lambda: robot.inverse_dynamics(far, qd, x),
+        lambda: robot.forward_dynamics(far, qd, x),
+    ):
         with pytest.raises(ValueError, match="base quaternion"):
             f()
 
@@ -443,13 +469,19 @@ def test_an_armature_robot_keeps_the_shortcut(arm3r, backend):
 def test_a_scalar_state_is_refused_on_every_backend(backend):
     """A 0-d state is not one configuration of a 1-dof robot: every backend names the shape (no backend may turn it
     into ``(1,)`` on its way to the generated code)."""
-    one = ('<robot name="one"><link name="b"/><link name="a"><inertial><mass value="1"/><origin xyz="0.3 0 0"/>'
-           '<inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial></link>'
-           '<joint name="j" type="continuous"><parent link="b"/><child link="a"/><axis xyz="0 1 0"/></joint></robot>')
+    one = (
+        '<robot name="one"><link name="b"/><link name="a"><inertial><mass value="1"/><origin xyz="0.3 0 0"/>'
+        '<inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+        '<joint name="j" type="continuous"><parent link="b"/><child link="a"/><axis xyz="0 1 0"/></joint></robot>'
+    )
     robot = Robot.from_urdf_string(one, backend=backend)
-    for call in (lambda: robot.mass_matrix(0.3), lambda: robot.gravity_vector(0.3),
-                 lambda: robot.inverse_dynamics(0.3, 0.1, 0.2), lambda: robot.forward_dynamics(0.3, 0.1, 0.2),
-                 lambda: robot.inverse_dynamics_derivatives(0.3, 0.1, 0.2)):
+    for call in (
+        lambda: robot.mass_matrix(0.3),
+        lambda: robot.gravity_vector(0.3),
+        lambda: robot.inverse_dynamics(0.3, 0.1, 0.2),
+        lambda: robot.forward_dynamics(0.3, 0.1, 0.2),
+        lambda: robot.inverse_dynamics_derivatives(0.3, 0.1, 0.2),
+    ):
         with pytest.raises(ValueError, match=r"q must have shape \(\.\.\., 1\)"):
             call()
     assert robot.mass_matrix(np.array([0.3])).shape == (1, 1)
@@ -505,13 +537,23 @@ def test_tracing_stops_once_the_program_is_surely_too_large(tmp_path, monkeypatc
 
 def test_compile_shows_each_kernel_and_takes_floating_and_mimic(tmp_path):
     env = dict(os.environ, LIESCREW_CACHE_DIR=str(tmp_path))
-    res = subprocess.run([sys.executable, "-m", "liescrew", "compile", str(robots.find("3r")), "--backend", "compiled",
-                          "--floating"], env=env, capture_output=True, text=True, timeout=900)
+    res = subprocess.run(
+        [sys.executable, "-m", "liescrew", "compile", str(robots.find("3r")), "--backend", "compiled", "--floating"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
     assert res.returncode == 0, res.stderr
     lines = res.stdout.splitlines()
     assert lines[0] == "3r: 3 dof, floating base, backend 'compiled', 6 kernels"
     assert [ln.split()[:2] for ln in lines[1:]] == [[f"[{i}/6]", k] for i, k in enumerate(compiled.KERNELS, 1)]
     assert all("operations, python" in ln for ln in lines[1:])
-    res = subprocess.run([sys.executable, "-m", "liescrew", "compile", str(robots.find("3r")), "--backend", "compiled",
-                          "--mimic"], env=env, capture_output=True, text=True, timeout=900)
+    res = subprocess.run(
+        [sys.executable, "-m", "liescrew", "compile", str(robots.find("3r")), "--backend", "compiled", "--mimic"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
     assert res.returncode == 0 and res.stdout.startswith("3r: 3 dof, backend 'compiled'"), res.stderr

@@ -16,8 +16,12 @@ RANDOM = [(7, 0, False), (6, 11, True), (9, 3, True), (8, 5, False)]
 # free flyers: legged robots, a lone free body, a floating arm, random floating trees with a massive base
 FLOATING = ["solo12", "anymal", "quadrotor_base", "ur5_robot"]
 RANDOM_FLOATING = [(5, 801), (9, 802)]
-PARAMS = (REAL + [f"random{k}" for k in range(len(RANDOM))] + [f"{name}:floating" for name in FLOATING]
-          + [f"random{k}:floating" for k in range(len(RANDOM_FLOATING))])
+PARAMS = (
+    REAL
+    + [f"random{k}" for k in range(len(RANDOM))]
+    + [f"{name}:floating" for name in FLOATING]
+    + [f"random{k}:floating" for k in range(len(RANDOM_FLOATING))]
+)
 
 
 @pytest.fixture(scope="module", params=PARAMS)
@@ -151,9 +155,11 @@ def test_bad_input(arm3r, tmp_path):
         arm3r.inverse_dynamics_derivatives(np.zeros(3), np.zeros(4), np.zeros(3))
     # a joint that moves no mass: M is singular and forward dynamics names it
     path = tmp_path / "massless.urdf"
-    path.write_text('<robot name="m"><link name="base"/><link name="a"/>'
-                    '<joint name="j" type="revolute"><parent link="base"/><child link="a"/><axis xyz="0 0 1"/>'
-                    '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>')
+    path.write_text(
+        '<robot name="m"><link name="base"/><link name="a"/>'
+        '<joint name="j" type="revolute"><parent link="base"/><child link="a"/><axis xyz="0 0 1"/>'
+        '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>'
+    )
     r = Robot.from_urdf(path)
     with pytest.raises(np.linalg.LinAlgError, match="joint 'j' moves no mass"):
         r.forward_dynamics_derivatives(np.zeros(1), np.zeros(1), np.zeros(1))
@@ -189,8 +195,12 @@ def test_benchmark_script_runs(tmp_path):
 
     script = Path(__file__).resolve().parents[1] / "benchmarks" / "derivatives.py"
     out = tmp_path / "DERIVATIVES.md"
-    p = subprocess.run([sys.executable, str(script), "--batch", "8", "--repeats", "1", "--out", str(out)],
-                       capture_output=True, text=True, timeout=600)
+    p = subprocess.run(
+        [sys.executable, str(script), "--batch", "8", "--repeats", "1", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert p.returncode == 0, p.stderr
     text = out.read_text()
     assert "| UR5 | 6 |" in text and "| Panda | 9 |" in text and "CPU:" in text and "computeRNEADerivatives" in text

@@ -23,10 +23,17 @@ R3 = str(robots.find("3r"))
 
 
 # ---------------------------------------------------------------------------------------------- checks
-@pytest.mark.parametrize("value, kind, fragment", [
-    (None, TypeError, "must be a number"), (True, TypeError, "must be a number"), ("1", TypeError, "number"),
-    (float("nan"), ValueError, "finite"), (float("inf"), ValueError, "finite"), ([1.0], TypeError, "number"),
-])
+@pytest.mark.parametrize(
+    "value, kind, fragment",
+    [
+        (None, TypeError, "must be a number"),
+        (True, TypeError, "must be a number"),
+        ("1", TypeError, "number"),
+        (float("nan"), ValueError, "finite"),
+        (float("inf"), ValueError, "finite"),
+        ([1.0], TypeError, "number"),
+    ],
+)
 def test_number_refuses_what_is_not_a_finite_number(value, kind, fragment):
     with pytest.raises(kind, match=f"^rate .*{fragment}"):
         checks.number(value, "rate")
@@ -41,8 +48,15 @@ def test_number_ranges_and_integer_counts():
     with pytest.raises(ValueError, match=r"x must be ≤ 1, got 2"):
         checks.number(2, "x", high=1)
     assert checks.count(1e6, "samples") == 1_000_000 and isinstance(checks.count(np.int64(5), "n"), int)
-    for bad, kind in ((0, ValueError), (-3, ValueError), (2.5, ValueError), (True, TypeError), ("10", TypeError),
-                      (float("nan"), ValueError), (10**13, ValueError)):
+    for bad, kind in (
+        (0, ValueError),
+        (-3, ValueError),
+        (2.5, ValueError),
+        (True, TypeError),
+        ("10", TypeError),
+        (float("nan"), ValueError),
+        (10**13, ValueError),
+    ):
         with pytest.raises(kind, match="^samples must be"):
             checks.count(bad, "samples")
     assert checks.seed(0) == 0
@@ -252,8 +266,9 @@ def test_a_peer_that_is_not_a_dask_scheduler_is_a_connection_error(arm3r, banner
     peer = _Peer(banner)
     try:
         address = f"tcp://127.0.0.1:{peer.port}"
-        e = _in_thread(lambda: sweep(arm3r, 10, terms=("M",), scheduler=address, connect_timeout=1,
-                                     out=tmp_path / "never.zarr"))
+        e = _in_thread(
+            lambda: sweep(arm3r, 10, terms=("M",), scheduler=address, connect_timeout=1, out=tmp_path / "never.zarr")
+        )
     finally:
         peer.close()
     assert isinstance(e, ConnectionError), repr(e)
@@ -263,13 +278,15 @@ def test_a_peer_that_is_not_a_dask_scheduler_is_a_connection_error(arm3r, banner
 
 
 def test_sweep_arguments_are_checked_before_anything_is_submitted(arm3r):
-    for kw, fragment in [(dict(samples=10**13), "samples must be at most"),
-                         (dict(samples=10**12), f"more than {MAX_TASKS:,}"),
-                         (dict(samples=100, seed=-1), "seed must be a non-negative whole number, got -1"),
-                         (dict(samples=100, seed=1.5), "seed must be a whole number"),
-                         (dict(samples=10**9, chunk=10**9), "chunk=1000000000: one task would hold about"),
-                         (dict(samples=100, connect_timeout=0), "connect_timeout must be > 0"),
-                         (dict(samples=100, chunk=2.0), "chunk must be a positive number")]:
+    for kw, fragment in [
+        (dict(samples=10**13), "samples must be at most"),
+        (dict(samples=10**12), f"more than {MAX_TASKS:,}"),
+        (dict(samples=100, seed=-1), "seed must be a non-negative whole number, got -1"),
+        (dict(samples=100, seed=1.5), "seed must be a whole number"),
+        (dict(samples=10**9, chunk=10**9), "chunk=1000000000: one task would hold about"),
+        (dict(samples=100, connect_timeout=0), "connect_timeout must be > 0"),
+        (dict(samples=100, chunk=2.0), "chunk must be a positive number"),
+    ]:
         samples = kw.pop("samples")
         with pytest.raises(SweepError, match=re.escape(fragment)):
             sweep(arm3r, samples, terms=("ID", "M"), reduce=("max_abs_tau",), scheduler="synchronous", **kw)
@@ -280,8 +297,14 @@ def test_reductions_skip_and_count_non_finite_rows(arm3r):
     q, qd, qdd = rng.uniform(-1, 1, (40, 3)), rng.normal(size=(40, 3)), rng.normal(size=(40, 3))
     q[5] = np.nan
     qd[17, 2] = np.inf
-    res = sweep(arm3r, {"q": q, "qd": qd, "qdd": qdd}, terms=("ID", "M"), chunk=16, scheduler="synchronous",
-                reduce=("max_abs_tau", "quantiles", "cond_M"))
+    res = sweep(
+        arm3r,
+        {"q": q, "qd": qd, "qdd": qdd},
+        terms=("ID", "M"),
+        chunk=16,
+        scheduler="synchronous",
+        reduce=("max_abs_tau", "quantiles", "cond_M"),
+    )
     red = res.reductions
     tau = arm3r.inverse_dynamics(q, qd, qdd)
     ok = np.isfinite(tau).all(axis=1)
@@ -295,8 +318,14 @@ def test_reductions_skip_and_count_non_finite_rows(arm3r):
     assert red["cond_M"]["skipped"] == 1 and red["cond_M"]["value"] == pytest.approx((ev[:, -1] / ev[:, 0]).max())
     # every row non-finite: no extreme (NaN, index -1), never a made-up number
     q[:] = np.nan
-    red = sweep(arm3r, {"q": q, "qd": qd, "qdd": qdd}, terms=("ID", "M"), chunk=16, scheduler="synchronous",
-                reduce=("max_abs_tau", "quantiles", "cond_M")).reductions
+    red = sweep(
+        arm3r,
+        {"q": q, "qd": qd, "qdd": qdd},
+        terms=("ID", "M"),
+        chunk=16,
+        scheduler="synchronous",
+        reduce=("max_abs_tau", "quantiles", "cond_M"),
+    ).reductions
     assert np.all(np.isnan(red["max_abs_tau"]["value"])) and np.all(red["max_abs_tau"]["index"] == -1)
     assert np.isnan(red["cond_M"]["value"]) and red["cond_M"]["index"] == -1 and red["cond_M"]["skipped"] == 40
     assert np.all(np.isnan(red["quantiles"]["tau"]))
@@ -314,8 +343,26 @@ def test_cli_sweep_json_is_strict_with_non_finite_reductions(monkeypatch, capsys
         return out
 
     monkeypatch.setattr(reductions, "summary", with_inf)
-    assert cli.main(["sweep", R3, "--samples", "50", "--terms", "M", "--reduce", "cond_M", "--chunk", "25",
-                     "--scheduler", "synchronous", "--json"]) == 0
+    assert (
+        cli.main(
+            [
+                "sweep",
+                R3,
+                "--samples",
+                "50",
+                "--terms",
+                "M",
+                "--reduce",
+                "cond_M",
+                "--chunk",
+                "25",
+                "--scheduler",
+                "synchronous",
+                "--json",
+            ]
+        )
+        == 0
+    )
     text = capsys.readouterr().out
     d = json.loads(text, parse_constant=lambda c: pytest.fail(f"bare {c} in JSON"))
     assert d["reductions"]["cond_M"]["value"] is None and "written as null" in d["note"]
@@ -324,9 +371,31 @@ def test_cli_sweep_json_is_strict_with_non_finite_reductions(monkeypatch, capsys
 def test_cli_sweep_floating_sets_base_ranges(capsys):
     from liescrew import cli
 
-    assert cli.main(["sweep", "3r", "--floating", "--samples", "40", "--chunk", "20", "--terms", "ID", "--reduce",
-                     "max_abs_tau", "--range", "base_position=5:6", "--range", "qd=0.25", "--scheduler",
-                     "synchronous", "--json"]) == 0
+    assert (
+        cli.main(
+            [
+                "sweep",
+                "3r",
+                "--floating",
+                "--samples",
+                "40",
+                "--chunk",
+                "20",
+                "--terms",
+                "ID",
+                "--reduce",
+                "max_abs_tau",
+                "--range",
+                "base_position=5:6",
+                "--range",
+                "qd=0.25",
+                "--scheduler",
+                "synchronous",
+                "--json",
+            ]
+        )
+        == 0
+    )
     d = json.loads(capsys.readouterr().out)
     q = np.array(d["reductions"]["max_abs_tau"]["q"])
     qd = np.array(d["reductions"]["max_abs_tau"]["qd"])
@@ -339,12 +408,18 @@ def test_cli_sweep_floating_sets_base_ranges(capsys):
 
 # ---------------------------------------------------------------------------------------------- identification
 def test_base_parameters_refuse_too_few_samples_and_bad_tolerances(arm3r):
-    with pytest.raises(ValueError, match=r"samples must be at least 10 for '3r' \(9 × 3 joints = 27 equations for "
-                                         r"the regressor's 30 columns"):
+    with pytest.raises(
+        ValueError,
+        match=r"samples must be at least 10 for '3r' \(9 × 3 joints = 27 equations for "
+        r"the regressor's 30 columns",
+    ):
         identify.base_parameters(arm3r, samples=9)
     assert identify.base_parameters(arm3r, samples=10).count == 15  # enough rows: the same 15 as the default
-    for tol, fragment in ((-1e-9, "tolerance must be > 0"), (float("nan"), "tolerance must be finite"),
-                          (2.0, "tolerance must be ≤ 1")):
+    for tol, fragment in (
+        (-1e-9, "tolerance must be > 0"),
+        (float("nan"), "tolerance must be finite"),
+        (2.0, "tolerance must be ≤ 1"),
+    ):
         with pytest.raises(ValueError, match=fragment):
             identify.base_parameters(arm3r, tolerance=tol)
     with pytest.raises(ValueError, match="seed must be a non-negative"):
@@ -368,19 +443,22 @@ def test_a_base_set_or_fit_of_another_robot_is_refused_by_its_hash(arm3r):
     np.testing.assert_allclose(f.predict(data.q[:5], data.qd[:5], data.qdd[:5]), data.tau[:5], rtol=1e-9, atol=1e-9)
 
 
-@pytest.mark.parametrize("call, fragment", [
-    (lambda r: identify.simulate(r, noise=-1), "noise must be ≥ 0"),
-    (lambda r: identify.simulate(r, noise=float("nan")), "noise must be finite"),
-    (lambda r: identify.excitation(r, rate=0), "rate must be > 0"),
-    (lambda r: identify.excitation(r, duration=-1), "duration must be > 0"),
-    (lambda r: identify.excitation(r, duration=1e6, rate=1e6), "duration × rate must be at most"),
-    (lambda r: identify.excitation(r, harmonics=0), "harmonics must be a positive"),
-    (lambda r: identify.excitation(r, seed=-1), "seed must be a non-negative"),
-    (lambda r: identify.differentiate(np.arange(20.0), np.zeros((20, 3)), order=-1), "order must be at least 2"),
-    (lambda r: identify.differentiate(np.arange(20.0), np.zeros((20, 3)), window=4), "window must be odd"),
-    (lambda r: identify.differentiate(np.arange(20.0), np.zeros((19, 3))), r"q must have shape \(20, n\)"),
-    (lambda r: identify.fit(r, *([np.zeros((40, 3))] * 4), prior_weight=-1), "prior_weight must be > 0"),
-])
+@pytest.mark.parametrize(
+    "call, fragment",
+    [
+        (lambda r: identify.simulate(r, noise=-1), "noise must be ≥ 0"),
+        (lambda r: identify.simulate(r, noise=float("nan")), "noise must be finite"),
+        (lambda r: identify.excitation(r, rate=0), "rate must be > 0"),
+        (lambda r: identify.excitation(r, duration=-1), "duration must be > 0"),
+        (lambda r: identify.excitation(r, duration=1e6, rate=1e6), "duration × rate must be at most"),
+        (lambda r: identify.excitation(r, harmonics=0), "harmonics must be a positive"),
+        (lambda r: identify.excitation(r, seed=-1), "seed must be a non-negative"),
+        (lambda r: identify.differentiate(np.arange(20.0), np.zeros((20, 3)), order=-1), "order must be at least 2"),
+        (lambda r: identify.differentiate(np.arange(20.0), np.zeros((20, 3)), window=4), "window must be odd"),
+        (lambda r: identify.differentiate(np.arange(20.0), np.zeros((19, 3))), r"q must have shape \(20, n\)"),
+        (lambda r: identify.fit(r, *([np.zeros((40, 3))] * 4), prior_weight=-1), "prior_weight must be > 0"),
+    ],
+)
 def test_identification_arguments_are_range_checked_by_name(arm3r, call, fragment):
     with pytest.raises((TypeError, ValueError), match=fragment):
         call(arm3r)
@@ -392,8 +470,11 @@ def _heavier_urdf(tmp_path):
     for link, f in (("link2", 1.3), ("link3", 1.6), ("tool", 3.0)):
         i = text.index(f'<link name="{link}">')
         j = text.index("</link>", i)
-        block = re.sub(r'(value|ixx|ixy|ixz|iyy|iyz|izz)="([-0-9.e]+)"',
-                       lambda m: f'{m.group(1)}="{float(m.group(2)) * f!r}"', text[i:j])
+        block = re.sub(
+            r'(value|ixx|ixy|ixz|iyy|iyz|izz)="([-0-9.e]+)"',
+            lambda m: f'{m.group(1)}="{float(m.group(2)) * f!r}"',
+            text[i:j],
+        )
         text = text[:i] + block + text[j:]
     path = tmp_path / "heavy.urdf"
     path.write_text(text)
@@ -409,8 +490,7 @@ def test_a_consistent_full_parameter_set_is_found_and_physical_recovers_the_torq
         physical = identify.fit(arm3r, data.q, data.qd, data.qdd, data.tau, physical=True)
     # the URDF's dependent parameters would make bodies 2 and 3 inconsistent: another choice is found
     assert plain.physical and plain.completed and plain.problems == ()
-    assert identify._problems(arm3r, identify._distribute(plain.base, plain.estimate,
-                                                          arm3r.inertial_parameters()))
+    assert identify._problems(arm3r, identify._distribute(plain.base, plain.estimate, arm3r.inertial_parameters()))
     rel = lambda tau: float(np.linalg.norm(tau - data.tau) / np.linalg.norm(data.tau))  # noqa: E731
     assert rel(plain.robot().inverse_dynamics(data.q, data.qd, data.qdd)) < 1e-9
     assert rel(physical.robot().inverse_dynamics(data.q, data.qd, data.qdd)) < 1e-6  # once 5e-4 (the prior's pull)
@@ -422,8 +502,12 @@ def test_cli_identify_writes_the_consistent_urdf(tmp_path, capsys):
 
     heavy = _heavier_urdf(tmp_path)
     csv_path, out = tmp_path / "d.csv", tmp_path / "id.urdf"
-    assert cli.main(["identify", str(heavy), "--simulate", "--noise", "0", "--duration", "6",
-                     "--write-csv", str(csv_path)]) == 0
+    assert (
+        cli.main(
+            ["identify", str(heavy), "--simulate", "--noise", "0", "--duration", "6", "--write-csv", str(csv_path)]
+        )
+        == 0
+    )
     capsys.readouterr()
     assert cli.main(["identify", R3, str(csv_path), "--write-urdf", str(out)]) == 0
     text = capsys.readouterr()
@@ -432,13 +516,19 @@ def test_cli_identify_writes_the_consistent_urdf(tmp_path, capsys):
     assert rel < 1e-6  # per cent
 
 
-@pytest.mark.parametrize("args, fragment", [
-    (("--noise", "-1"), "--noise must be ≥ 0"), (("--rate", "0"), "--rate must be > 0"),
-    (("--order", "-1"), "--order must be at least 2"), (("--window", "4"), "--window must be odd"),
-    (("--duration", "nan"), "--duration must be finite"), (("--seed", "-1"), "--seed must be a non-negative"),
-    (("--rate", "1e9"), "--duration × --rate must be at most"),
-    (("--write-urdf", "/no/such/dir/x.urdf"), "--write-urdf: the folder /no/such/dir does not exist"),
-])
+@pytest.mark.parametrize(
+    "args, fragment",
+    [
+        (("--noise", "-1"), "--noise must be ≥ 0"),
+        (("--rate", "0"), "--rate must be > 0"),
+        (("--order", "-1"), "--order must be at least 2"),
+        (("--window", "4"), "--window must be odd"),
+        (("--duration", "nan"), "--duration must be finite"),
+        (("--seed", "-1"), "--seed must be a non-negative"),
+        (("--rate", "1e9"), "--duration × --rate must be at most"),
+        (("--write-urdf", "/no/such/dir/x.urdf"), "--write-urdf: the folder /no/such/dir does not exist"),
+    ],
+)
 def test_cli_identify_arguments(args, fragment, capsys):
     from liescrew import cli
 

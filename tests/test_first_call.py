@@ -28,8 +28,9 @@ def fresh(code: str, cache, env: dict | None = None, check: bool = True) -> subp
     e = {k: v for k, v in os.environ.items() if k not in ("LIESCREW_BACKEND", "LIESCREW_WAIT_FOR_NUMBA")}
     e.update(LIESCREW_CACHE_DIR=str(cache), PYTHONPATH=f"{SRC}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")
     e.update(env or {})
-    res = subprocess.run([sys.executable, "-c", textwrap.dedent(code)], env=e, capture_output=True, text=True,
-                         timeout=1800)
+    res = subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(code)], env=e, capture_output=True, text=True, timeout=1800
+    )
     if check:
         assert res.returncode == 0, res.stderr
     return res
@@ -59,8 +60,13 @@ def check_five(path: str, got: dict) -> None:
     r = Robot.from_urdf(path, backend="generic")
     q = r.neutral() + 0.3
     v = np.linspace(-1, 1, r.nv)
-    want = dict(M=r.mass_matrix(q), C=r.coriolis_matrix(q, v), N=r.gravity_vector(q),
-                ID=r.inverse_dynamics(q, v, v), FD=r.forward_dynamics(q, v, v))
+    want = dict(
+        M=r.mass_matrix(q),
+        C=r.coriolis_matrix(q, v),
+        N=r.gravity_vector(q),
+        ID=r.inverse_dynamics(q, v, v),
+        FD=r.forward_dynamics(q, v, v),
+    )
     for term, w in want.items():
         err = np.abs(np.array(got[term]["value"]) - w).max() / max(1.0, np.abs(w).max())
         assert err < 1e-12, (term, err)
@@ -183,8 +189,12 @@ def test_library_code_does_not_print():
         for node in ast.walk(ast.parse(f.read_text())):
             if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "print":
                 found.append(f"{f.name}:{node.lineno}")
-            if (isinstance(node, ast.Attribute) and node.attr in ("stderr", "stdout")
-                    and isinstance(node.value, ast.Name) and node.value.id == "sys"):
+            if (
+                isinstance(node, ast.Attribute)
+                and node.attr in ("stderr", "stdout")
+                and isinstance(node.value, ast.Name)
+                and node.value.id == "sys"
+            ):
                 found.append(f"{f.name}:{node.lineno} sys.{node.attr}")
     # the progress bars of the long commands (simulate, dzhanibekov) draw on the terminal they are given
     allowed = {"simulate.py"}

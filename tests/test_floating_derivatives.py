@@ -35,8 +35,10 @@ def agree_on_every_backend(robot: Robot, backends: tuple[str, ...]) -> None:
     ref = robot.with_backend("generic").inverse_dynamics_derivatives(q, qd, qdd)
     for backend in backends:
         other = robot.with_backend(backend)
-        for got in (other.inverse_dynamics_derivatives(q, qd, qdd),
-                    other.inverse_dynamics_derivatives(q[1], qd[1], qdd[1])):
+        for got in (
+            other.inverse_dynamics_derivatives(q, qd, qdd),
+            other.inverse_dynamics_derivatives(q[1], qd[1], qdd[1]),
+        ):
             for a, b in zip(got, ref):
                 assert relative_error(a, b if a.ndim == 3 else b[1]) < 1e-12
 
@@ -101,8 +103,11 @@ def test_regressor_against_pinocchio(robot):
     ref = PinocchioModel(robot)
     m = ref.model
     # Pinocchio's columns: 10 per joint, its free flyer ("root_joint") first; ours: the base, then our joint order
-    cols = [c for name in ("root_joint",) + robot.joint_names
-            for c in range(10 * (m.getJointId(name) - 1), 10 * m.getJointId(name))]
+    cols = [
+        c
+        for name in ("root_joint",) + robot.joint_names
+        for c in range(10 * (m.getJointId(name) - 1), 10 * m.getJointId(name))
+    ]
     q, qd, qdd = random_states(robot, 3, seed=13)
     Y = robot.regressor(q, qd, qdd)
     for s in range(len(q)):
@@ -115,7 +120,7 @@ def test_friction_columns_and_new_parameters(robot):
     q, qd, qdd = random_states(r, 4, seed=14)
     Y, pi = r.regressor(q, qd, qdd, friction=True), r.inertial_parameters(friction=True)
     assert Y.shape[-1] == pi.size == 10 * (r.dof + 1) + 2 * r.dof
-    assert not Y[:, :6, 10 * (r.dof + 1):].any()  # no friction on the base's rows
+    assert not Y[:, :6, 10 * (r.dof + 1) :].any()  # no friction on the base's rows
     assert relative_error(Y @ pi, r.inverse_dynamics(q, qd, qdd, friction=True)) < 1e-12
     new = pi.copy()
     new[: 10 * (r.dof + 1)] *= 1.3  # every body, the base included, 30 % heavier (still physical)

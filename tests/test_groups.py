@@ -127,9 +127,7 @@ def test_adjoint_identities():
     np.testing.assert_allclose(se3.hat(se3.bracket(T, S)), Th @ Sh - Sh @ Th, atol=1e-12)
     np.testing.assert_allclose(se3.bracket(T, S), np.einsum("bij,bj->bi", se3.ad(T), S), atol=1e-14)
     W = random_twists((10,), 10)
-    np.testing.assert_allclose(
-        se3.bracket_dual(T, W), np.einsum("bji,bj->bi", se3.ad(T), W), atol=1e-14
-    )
+    np.testing.assert_allclose(se3.bracket_dual(T, W), np.einsum("bji,bj->bi", se3.ad(T), W), atol=1e-14)
     # T^i = Ad_{H_j^i} T^j is how a twist's matrix moves: H T̂ H⁻¹
     np.testing.assert_allclose(se3.hat(AdT), A @ se3.hat(T) @ se3.inv(A), atol=1e-12)
 

@@ -44,8 +44,12 @@ def test_base_parameter_count_against_pinocchio(ur5, mixed):
     for robot in (ur5, mixed):
         ref = PinocchioModel(robot)
         q, qd, qdd = random_states(robot, 60, seed=9)
-        W = np.vstack([ref.pin.computeJointTorqueRegressor(ref.model, ref.data, ref.q(a), ref.v(b), ref.v(c))
-                       for a, b, c in zip(q, qd, qdd)])
+        W = np.vstack(
+            [
+                ref.pin.computeJointTorqueRegressor(ref.model, ref.data, ref.q(a), ref.v(b), ref.v(c))
+                for a, b, c in zip(q, qd, qdd)
+            ]
+        )
         s = np.linalg.svd(W, compute_uv=False)
         assert identify.base_parameters(robot).count == int(np.sum(s > 1e-9 * s[0]))
 

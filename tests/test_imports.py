@@ -93,12 +93,24 @@ def cycles(g: dict[str, set[str]]) -> set[frozenset[str]]:
 def test_the_graph_is_read():
     g = graph()
     assert len(g) > 20
-    assert "liescrew.lie.soa" in g["liescrew.algorithms.rnea"] and "liescrew.multibody.kinematics" in g["liescrew.algorithms.crba"]
+    assert (
+        "liescrew.lie.soa" in g["liescrew.algorithms.rnea"]
+        and "liescrew.multibody.kinematics" in g["liescrew.algorithms.crba"]
+    )
 
 
 #: the layers, bottom first (docs/architecture.md): a module may import from its own layer and those below
-LAYERS = [{"errors", "_version"}, {"lie"}, {"multibody"}, {"algorithms"}, {"codegen"}, {"api"}, {"tools"}, {"cli"},
-          {"__main__", ""}]
+LAYERS = [
+    {"errors", "_version"},
+    {"lie"},
+    {"multibody"},
+    {"algorithms"},
+    {"codegen"},
+    {"api"},
+    {"tools"},
+    {"cli"},
+    {"__main__", ""},
+]
 
 
 def layer(module: str) -> int:

@@ -97,7 +97,9 @@ def test_panda_against_pinocchio_mimic_model():
         M = pin.crba(model, data, pq).copy()
         M = (np.triu(M) + np.triu(M, 1).T)[np.ix_(iv, iv)]
         assert validate.relative_error(r.mass_matrix(q[s]), M) <= TOL
-        assert validate.relative_error(r.gravity_vector(q[s]), pin.computeGeneralizedGravity(model, data, pq)[iv]) <= TOL
+        assert (
+            validate.relative_error(r.gravity_vector(q[s]), pin.computeGeneralizedGravity(model, data, pq)[iv]) <= TOL
+        )
         tau = pin.rnea(model, data, pq, v, a).copy()[iv]
         assert validate.relative_error(r.inverse_dynamics(q[s], qd[s], qdd[s]), tau) <= TOL
         bias = pin.rnea(model, data, pq, v, np.zeros(model.nv)).copy()[iv]
@@ -113,8 +115,10 @@ def test_panda_against_pinocchio_mimic_model():
 
 
 def urdf_with_mimic(mimic_b: str, mimic_c: str = "", type_a: str = "revolute") -> str:
-    inert = ('<inertial><origin xyz="0.1 0 0"/><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" '
-             'iyz="0" izz="0.01"/></inertial>')
+    inert = (
+        '<inertial><origin xyz="0.1 0 0"/><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" '
+        'iyz="0" izz="0.01"/></inertial>'
+    )
     lim = '<limit lower="-1" upper="1" effort="1" velocity="1"/>'
     return f"""<robot name="m"><link name="base"/><link name="a">{inert}</link><link name="b">{inert}</link>
       <link name="c">{inert}</link>

@@ -13,8 +13,11 @@ from liescrew import Robot, robots, se3
 from liescrew.tools import validate
 
 TOL = validate.TOLERANCE
-PIN_FRAMES = {"world": pin.ReferenceFrame.WORLD, "local": pin.ReferenceFrame.LOCAL,
-              "local_world_aligned": pin.ReferenceFrame.LOCAL_WORLD_ALIGNED}
+PIN_FRAMES = {
+    "world": pin.ReferenceFrame.WORLD,
+    "local": pin.ReferenceFrame.LOCAL,
+    "local_world_aligned": pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
+}
 
 
 def swap(x):

@@ -41,8 +41,9 @@ def named(label: str, backend: str) -> str:
 
 @pytest.mark.parametrize("label,backend", [(label, b) for label, _ in robots.STANDARD for b in backends(label)])
 def test_standard_robots(label, backend, validation_log):
-    rep = validate.compare(robots.find(dict(robots.STANDARD)[label]), samples=10, seed=1, name=named(label, backend),
-                           backend=backend)
+    rep = validate.compare(
+        robots.find(dict(robots.STANDARD)[label]), samples=10, seed=1, name=named(label, backend), backend=backend
+    )
     check(rep, validation_log)
 
 
@@ -50,8 +51,9 @@ def test_standard_robots(label, backend, validation_log):
 @pytest.mark.parametrize("name", ["panda", "talos_full_v2"])
 def test_trees(name, backend, validation_log):
     methods = ("recursive", "lagrange") if name == "panda" and backend == "compiled" else ("recursive",)
-    rep = validate.compare(robots.find(name), samples=4, seed=2, methods=methods, name=named(name, backend),
-                           backend=backend)
+    rep = validate.compare(
+        robots.find(name), samples=4, seed=2, methods=methods, name=named(name, backend), backend=backend
+    )
     check(rep, validation_log, expect_terms=15 if len(methods) == 2 else 8)
 
 
@@ -70,8 +72,9 @@ def test_random_aligned_chain(random_files, validation_log):
 @pytest.mark.parametrize("seed", range(6))
 def test_random_trees(random_files, seed, backend, validation_log):
     n = [4, 7, 12, 16, 9, 25][seed]
-    check(validate.compare(random_files(n, 200 + seed, tree=True), samples=4, seed=seed, backend=backend),
-          validation_log)
+    check(
+        validate.compare(random_files(n, 200 + seed, tree=True), samples=4, seed=seed, backend=backend), validation_log
+    )
 
 
 def test_gravity_vector_is_passed_on(random_files, validation_log):

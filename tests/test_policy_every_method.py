@@ -36,9 +36,20 @@ def state_methods(cls: type) -> dict[str, inspect.Signature]:
 def test_the_methods_are_found_and_all_governed():
     found = state_methods(Robot)
     # the methods written first and the later ones (centroidal, derivatives, regressor, the group) alike
-    for name in ("mass_matrix", "forward_dynamics", "center_of_mass", "com_jacobian", "spatial_momentum",
-                 "centroidal_momentum_matrix", "centroidal_momentum_bias", "regressor", "integrate", "difference",
-                 "inverse_dynamics_derivatives", "forward_dynamics_derivatives"):
+    for name in (
+        "mass_matrix",
+        "forward_dynamics",
+        "center_of_mass",
+        "com_jacobian",
+        "spatial_momentum",
+        "centroidal_momentum_matrix",
+        "centroidal_momentum_bias",
+        "regressor",
+        "integrate",
+        "difference",
+        "inverse_dynamics_derivatives",
+        "forward_dynamics_derivatives",
+    ):
         assert name in found, name
     for cls in (Robot, MimicRobot):
         for name in state_methods(cls):
@@ -65,9 +76,15 @@ def argument(r, name: str, p: inspect.Parameter, lead: tuple[int, ...]):
 def states(r, lead: tuple[int, ...], seed: int = 0) -> dict[str, np.ndarray]:
     rng = np.random.default_rng(seed)
     q = r.random_configuration(rng, lead)
-    return {"q": q, "q0": q, "q1": r.random_configuration(rng, lead), "qd": rng.normal(size=lead + (r.nv,)),
-            "v": rng.normal(size=lead + (r.nv,)), "qdd": rng.normal(size=lead + (r.nv,)),
-            "tau": rng.normal(size=lead + (r.nv,))}
+    return {
+        "q": q,
+        "q0": q,
+        "q1": r.random_configuration(rng, lead),
+        "qd": rng.normal(size=lead + (r.nv,)),
+        "v": rng.normal(size=lead + (r.nv,)),
+        "qdd": rng.normal(size=lead + (r.nv,)),
+        "tau": rng.normal(size=lead + (r.nv,)),
+    }
 
 
 def call(r, name: str, sig: inspect.Signature, xs: dict[str, np.ndarray]):
@@ -109,8 +126,9 @@ def fixed():
 
 @pytest.fixture(scope="module")
 def floating():
-    return Robot.from_urdf_string(random_robot.random_urdf(3, seed=5, base_inertial=True), floating=True,
-                                  backend="compiled")
+    return Robot.from_urdf_string(
+        random_robot.random_urdf(3, seed=5, base_inertial=True), floating=True, backend="compiled"
+    )
 
 
 @pytest.fixture(scope="module")
@@ -173,9 +191,19 @@ def test_floating_robot(floating):
 def test_mimic_robot(mimic):
     refused = check(mimic, {2: "nan"})
     # the ones that refuse name mimic (checked in check); the terms of the equation of motion never refuse
-    assert not set(refused) & {"mass_matrix", "coriolis_matrix", "gravity_vector", "inverse_dynamics",
-                               "forward_dynamics", "jacobian", "regressor", "inverse_dynamics_derivatives",
-                               "forward_dynamics_derivatives", "integrate", "difference"}
+    assert not set(refused) & {
+        "mass_matrix",
+        "coriolis_matrix",
+        "gravity_vector",
+        "inverse_dynamics",
+        "forward_dynamics",
+        "jacobian",
+        "regressor",
+        "inverse_dynamics_derivatives",
+        "forward_dynamics_derivatives",
+        "integrate",
+        "difference",
+    }
 
 
 def test_one_configuration_with_a_bad_quaternion_is_an_error(floating):
@@ -216,8 +244,13 @@ def test_mimic_robot_keeps_its_map_and_coordinates(mimic):
     full = Robot.from_urdf(robots.find("panda"), backend="compiled")
     assert mimic.dof == mimic.nq == mimic.nv == 8 == full.dof - 1
     assert mimic.neutral().shape == (8,) and mimic.random_configuration(0, (2,)).shape == (2, 8)
-    for copy in (mimic.with_backend("generic"), mimic.with_gravity([0, 0, -1.0]), mimic.with_friction(damping=[0.1] * 9),
-                 mimic.with_armature([0.01] * 9), mimic.with_inertial_parameters(mimic.inertial_parameters())):
+    for copy in (
+        mimic.with_backend("generic"),
+        mimic.with_gravity([0, 0, -1.0]),
+        mimic.with_friction(damping=[0.1] * 9),
+        mimic.with_armature([0.01] * 9),
+        mimic.with_inertial_parameters(mimic.inertial_parameters()),
+    ):
         assert isinstance(copy, MimicRobot) and copy.dof == 8 and copy.mimic_joints == mimic.mimic_joints
     import pickle
 

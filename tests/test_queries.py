@@ -18,8 +18,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def run(*args: str, rc: int = 0, env=None) -> subprocess.CompletedProcess:
-    p = subprocess.run([sys.executable, "-m", "liescrew", *args], capture_output=True, text=True, timeout=3600,
-                       env=env)
+    p = subprocess.run([sys.executable, "-m", "liescrew", *args], capture_output=True, text=True, timeout=3600, env=env)
     assert p.returncode == rc, p.stdout + p.stderr
     assert "Traceback" not in p.stderr
     return p
@@ -39,8 +38,12 @@ def test_info_on_a_tree_and_a_mimic_joint(tmp_path):
     assert "5 dof" in run("info", str(tree)).stdout
     arm = tmp_path / "mimic.urdf"
     text = (ROOT / "robots" / "3r.urdf").read_text()
-    arm.write_text(text.replace('<dynamics damping="0.05" friction="0.02"/>',
-                                '<dynamics damping="0.05" friction="0.02"/><mimic joint="joint2" multiplier="-1"/>'))
+    arm.write_text(
+        text.replace(
+            '<dynamics damping="0.05" friction="0.02"/>',
+            '<dynamics damping="0.05" friction="0.02"/><mimic joint="joint2" multiplier="-1"/>',
+        )
+    )
     out = run("info", str(arm)).stdout
     assert "revolute mimic" in out and "joint3 are independent coordinates" in out
 
@@ -147,9 +150,24 @@ def test_progress_bar_on_a_terminal(monkeypatch):
 
 def test_the_test_suite_writes_a_validation_report(tmp_path):
     env = dict(os.environ, LIESCREW_REPORT_DIR=str(tmp_path))
-    p = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
-                        str(ROOT / "tests" / "test_pinocchio.py"), "-k", "standard_robots"],
-                       capture_output=True, text=True, timeout=600, env=env, cwd=ROOT)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pytest",
+            "-q",
+            "-p",
+            "no:cacheprovider",
+            str(ROOT / "tests" / "test_pinocchio.py"),
+            "-k",
+            "standard_robots",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env=env,
+        cwd=ROOT,
+    )
     assert p.returncode == 0, p.stdout + p.stderr
     assert "liescrew vs Pinocchio" in p.stdout and "double_pendulum" in p.stdout  # the terminal summary
     report = json.loads((tmp_path / "validation.json").read_text())

@@ -312,8 +312,11 @@ def test_every_public_module_has_an_api_page():
     for page in (DOCS / "api").glob("*.md"):
         documented |= set(re.findall(r"^::: liescrew\.([\w.]+)", page.read_text(), flags=re.M))
     src = ROOT / "src" / "liescrew"
-    modules = {".".join(p.relative_to(src).with_suffix("").parts) for p in [*src.glob("*.py"), *src.glob("*/*.py")]
-               if not p.stem.startswith("_")} - NOT_IN_API
+    modules = {
+        ".".join(p.relative_to(src).with_suffix("").parts)
+        for p in [*src.glob("*.py"), *src.glob("*/*.py")]
+        if not p.stem.startswith("_")
+    } - NOT_IN_API
     # `::: liescrew.api.robot.Robot` documents the module api.robot
     documented = {d if d in modules else d.rpartition(".")[0] for d in documented}
     assert modules - documented == set(), "modules without an API page (docs/api/*.md, `::: liescrew.X.Y`)"
@@ -323,7 +326,9 @@ def test_every_public_module_has_an_api_page():
     for name in liescrew.__all__:  # every top-level name: a module documented above, or a class/function in one
         obj = getattr(liescrew, name)
         module = getattr(obj, "__module__", None) or obj.__name__
-        assert module.removeprefix("liescrew.") in documented or obj.__name__.removeprefix("liescrew.") in documented, name
+        assert module.removeprefix("liescrew.") in documented or obj.__name__.removeprefix("liescrew.") in documented, (
+            name
+        )
 
 
 def test_the_checker_can_fail():

@@ -66,8 +66,9 @@ def test_against_pinocchio(robot):
         assert Yp.shape == (robot.dof, 10 * robot.dof)
         assert relative_error(Y[s], Yp[ref.idx_v][:, cols]) <= 1e-9
     # the parameters themselves: Inertia.toDynamicParameters of Pinocchio's bodies (fixed links merged)
-    pp = np.concatenate([ref.model.inertias[ref.model.getJointId(name)].toDynamicParameters()
-                         for name in robot.joint_names])
+    pp = np.concatenate(
+        [ref.model.inertias[ref.model.getJointId(name)].toDynamicParameters() for name in robot.joint_names]
+    )
     assert relative_error(robot.inertial_parameters(), pp) <= 1e-12
 
 

@@ -50,8 +50,7 @@ def test_damping_dissipates_exactly_the_friction_power(arm3r):
 
 
 def test_coulomb_friction_dissipates(arm3r):
-    traj = simulate(arm3r, Q0, QD0, t_final=1.0, dt=1e-3, friction=True, friction_smoothing=1e-2,
-                    limits="ignore")
+    traj = simulate(arm3r, Q0, QD0, t_final=1.0, dt=1e-3, friction=True, friction_smoothing=1e-2, limits="ignore")
     assert traj.energy[-1] < traj.energy[0]
 
 
@@ -186,21 +185,32 @@ def test_solo_pushed_keeps_its_feet_and_the_stabilisation_bounds_the_drift(stand
 
 
 def _link(name, mass, length):
-    return (f'<link name="{name}"><inertial><origin xyz="{length / 2} 0 0"/><mass value="{mass}"/>'
-            f'<inertia ixx="0.001" ixy="0" ixz="0" iyy="{mass * length ** 2 / 12}" iyz="0" '
-            f'izz="{mass * length ** 2 / 12}"/></inertial></link>')
+    return (
+        f'<link name="{name}"><inertial><origin xyz="{length / 2} 0 0"/><mass value="{mass}"/>'
+        f'<inertia ixx="0.001" ixy="0" ixz="0" iyy="{mass * length**2 / 12}" iyz="0" '
+        f'izz="{mass * length**2 / 12}"/></inertial></link>'
+    )
 
 
 def _joint(name, parent, child, x):
-    return (f'<joint name="{name}" type="continuous"><parent link="{parent}"/><child link="{child}"/>'
-            f'<origin xyz="{x} 0 0"/><axis xyz="0 1 0"/></joint>')
+    return (
+        f'<joint name="{name}" type="continuous"><parent link="{parent}"/><child link="{child}"/>'
+        f'<origin xyz="{x} 0 0"/><axis xyz="0 1 0"/></joint>'
+    )
 
 
-FOUR_BAR = ('<robot name="four_bar"><link name="ground"/>' + _link("crank", 1.0, 0.3) + _link("coupler", 0.8, 0.6)
-            + _link("rocker", 1.2, 0.5) + '<link name="pin"/>' + _joint("a", "ground", "crank", 0.0)
-            + _joint("b", "crank", "coupler", 0.3) + _joint("c", "coupler", "rocker", 0.6)
-            + '<joint name="tip" type="fixed"><parent link="rocker"/><child link="pin"/><origin xyz="0.5 0 0"/>'
-            '</joint></robot>')
+FOUR_BAR = (
+    '<robot name="four_bar"><link name="ground"/>'
+    + _link("crank", 1.0, 0.3)
+    + _link("coupler", 0.8, 0.6)
+    + _link("rocker", 1.2, 0.5)
+    + '<link name="pin"/>'
+    + _joint("a", "ground", "crank", 0.0)
+    + _joint("b", "crank", "coupler", 0.3)
+    + _joint("c", "coupler", "rocker", 0.6)
+    + '<joint name="tip" type="fixed"><parent link="rocker"/><child link="pin"/><origin xyz="0.5 0 0"/>'
+    "</joint></robot>"
+)
 
 
 def test_a_four_bar_linkage_is_a_tree_plus_a_loop_constraint():
@@ -242,8 +252,24 @@ def test_cli_simulate_with_contacts_and_what_it_calls_conserved(capsys):
     assert "not conserved" in capsys.readouterr().out
     assert main(["simulate", solo, "--floating", "--contact", "FL_FOOT:line"]) == 2
     assert "the kind after ':' must be 'point' or 'frame'" in capsys.readouterr().err
-    assert main(["simulate", str(robots.find("3r")), "--t", "1.5", "--q0", "0.3,0.8,-0.5", "--qd0", "0.5,-0.5,1",
-                 "--limits", "error", "--quiet"]) == 2
+    assert (
+        main(
+            [
+                "simulate",
+                str(robots.find("3r")),
+                "--t",
+                "1.5",
+                "--q0",
+                "0.3,0.8,-0.5",
+                "--qd0",
+                "0.5,-0.5,1",
+                "--limits",
+                "error",
+                "--quiet",
+            ]
+        )
+        == 2
+    )
     assert "joint 'joint2' left its URDF limits" in capsys.readouterr().err
 
 
@@ -262,8 +288,11 @@ def test_cli_dynamics_prints_the_task_frame(capsys):
     qv, qdv = np.array(q.split(","), float), np.array(qd.split(","), float)
     lwa = "local_world_aligned"
     np.testing.assert_allclose(task["velocity"], robot.frame_velocity(qv, qdv, "panda_hand", lwa), atol=1e-12)
-    np.testing.assert_allclose(task["classical_acceleration"], robot.frame_acceleration(
-        qv, qdv, np.zeros(9), "panda_hand", lwa, "classical"), atol=1e-12)
+    np.testing.assert_allclose(
+        task["classical_acceleration"],
+        robot.frame_acceleration(qv, qdv, np.zeros(9), "panda_hand", lwa, "classical"),
+        atol=1e-12,
+    )
     np.testing.assert_allclose(task["Lambda"], robot.operational_space_inertia(qv, "panda_hand", lwa), rtol=1e-12)
     assert main(["dynamics", path, "--q", q, "--link", "panda_hand", "--frame", "local"]) == 0
     out = capsys.readouterr().out

@@ -40,8 +40,9 @@ def calls(r: Robot):
             f"kinetic_energy:{m}": lambda q, qd, x, m=m: r.kinetic_energy(q, qd, method=m),
             f"inverse_dynamics:{m}": lambda q, qd, x, m=m: r.inverse_dynamics(q, qd, x, method=m),
             f"forward_dynamics:{m}": lambda q, qd, x, m=m: r.forward_dynamics(q, qd, x, method=m),
-            f"forward_dynamics_parts:{m}": lambda q, qd, x, m=m: r.forward_dynamics(q, qd, x, method=m,
-                                                                                     wrenches=W, friction=True),
+            f"forward_dynamics_parts:{m}": lambda q, qd, x, m=m: r.forward_dynamics(
+                q, qd, x, method=m, wrenches=W, friction=True
+            ),
         }
     return out
 
@@ -58,11 +59,22 @@ def test_a_non_finite_entry_spoils_its_row_only(ur5, bad, arg):
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # no RuntimeWarning from inside a kernel either
         for name, f in calls(ur5).items():
-            uses = {"friction_torque": (1,), "jacobian": (0,), "link_pose": (0,), "christoffel_symbols": (0,),
-                    "mass_matrix_derivative": (0,), "potential_energy": (0,), "external_torque": (0, 1)}
+            uses = {
+                "friction_torque": (1,),
+                "jacobian": (0,),
+                "link_pose": (0,),
+                "christoffel_symbols": (0,),
+                "mass_matrix_derivative": (0,),
+                "potential_energy": (0,),
+                "external_torque": (0, 1),
+            }
             base = name.split(":")[0]
-            used = uses.get(base, {"mass_matrix": (0,), "gravity_vector": (0,), "coriolis_matrix": (0, 1),
-                                   "kinetic_energy": (0, 1)}.get(base, (0, 1, 2)))
+            used = uses.get(
+                base,
+                {"mass_matrix": (0,), "gravity_vector": (0,), "coriolis_matrix": (0, 1), "kinetic_energy": (0, 1)}.get(
+                    base, (0, 1, 2)
+                ),
+            )
             out = np.asarray(f(*spoilt))
             ref = np.asarray(f(*(x[keep] for x in good)))
             if arg in used:
@@ -104,8 +116,9 @@ def test_singular_only_where_it_is_and_named_with_its_index():
             r.forward_dynamics(q, z, z, method=m)
         ok = r.forward_dynamics(q[[0, 1, 3]], z[:3], np.ones((3, 2)), method=m)
         # M = diag(0.1 sin² q2, 0.1): q̈ = τ / M_ii
-        np.testing.assert_allclose(ok, 1.0 / np.array([[0.1 * np.sin(x) ** 2, 0.1] for x in q[[0, 1, 3], 1]]),
-                                   rtol=1e-12)
+        np.testing.assert_allclose(
+            ok, 1.0 / np.array([[0.1 * np.sin(x) ** 2, 0.1] for x in q[[0, 1, 3], 1]]), rtol=1e-12
+        )
         with pytest.raises(np.linalg.LinAlgError, match=r"at configuration \(1, 0\) of the batch"):
             r.forward_dynamics(q.reshape(2, 2, 2), z.reshape(2, 2, 2), z.reshape(2, 2, 2), method=m)
         with pytest.raises(np.linalg.LinAlgError, match=r"M\(q\) is singular: joint 'j1'"):

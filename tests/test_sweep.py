@@ -25,8 +25,15 @@ REDUCE = ("max_abs_tau", "quantiles", "cond_M")
 
 
 def _cluster(n_workers: int, processes: bool = False) -> LocalCluster:
-    return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=processes, host="127.0.0.1", protocol="tcp",
-                        dashboard_address=":0", worker_dashboard_address=":0")
+    return LocalCluster(
+        n_workers=n_workers,
+        threads_per_worker=1,
+        processes=processes,
+        host="127.0.0.1",
+        protocol="tcp",
+        dashboard_address=":0",
+        worker_dashboard_address=":0",
+    )
 
 
 @pytest.fixture(scope="module")
@@ -54,9 +61,15 @@ def tree(tmp_path_factory) -> Robot:
 def direct(robot: Robot, v: dict) -> dict:
     """The terms by direct calls of the batched API on all the states at once."""
     q, qd, qdd, tau = v["q"], v["qd"], v["qdd"], v["tau"]
-    return {"M": robot.mass_matrix(q), "C": robot.coriolis_matrix(q, qd), "N": robot.gravity_vector(q),
-            "ID": robot.inverse_dynamics(q, qd, qdd), "FD": robot.forward_dynamics(q, qd, tau),
-            "K": robot.kinetic_energy(q, qd), "P": robot.potential_energy(q)}
+    return {
+        "M": robot.mass_matrix(q),
+        "C": robot.coriolis_matrix(q, qd),
+        "N": robot.gravity_vector(q),
+        "ID": robot.inverse_dynamics(q, qd, qdd),
+        "FD": robot.forward_dynamics(q, qd, tau),
+        "K": robot.kinetic_energy(q, qd),
+        "P": robot.potential_energy(q),
+    }
 
 
 def read(path) -> dict:
@@ -154,8 +167,7 @@ def test_given_states_numpy_and_zarr(tmp_path):
 def test_a_worker_killed_mid_sweep_still_completes(tmp_path):
     robot = Robot.from_urdf(robots.find("panda"))
     chunks, size = 12, 1500
-    ref = sweep(robot, chunks * size, terms=("M", "ID"), chunk=size, scheduler="synchronous",
-                reduce=("max_abs_tau",))
+    ref = sweep(robot, chunks * size, terms=("M", "ID"), chunk=size, scheduler="synchronous", reduce=("max_abs_tau",))
     seen = []
     with _cluster(2, processes=True) as cluster, Client(cluster, set_as_default=False) as client:
         pids = client.run(os.getpid)
@@ -168,8 +180,16 @@ def test_a_worker_killed_mid_sweep_still_completes(tmp_path):
                 os.kill(pid, signal.SIGKILL)
                 killed.append(pid)
 
-        res = sweep(robot, chunks * size, terms=("M", "ID"), chunk=size, out=tmp_path / "k.zarr",
-                    scheduler=client, reduce=("max_abs_tau",), progress=on_progress)
+        res = sweep(
+            robot,
+            chunks * size,
+            terms=("M", "ID"),
+            chunk=size,
+            out=tmp_path / "k.zarr",
+            scheduler=client,
+            reduce=("max_abs_tau",),
+            progress=on_progress,
+        )
         assert killed
         assert killed[0] not in client.run(os.getpid).values()  # that process is gone (the nanny made another)
     assert seen == list(range(1, chunks + 1))  # each chunk counted once
@@ -215,8 +235,9 @@ def test_an_interrupted_sweep_resumes_only_the_missing_chunks(client1, tmp_path)
     assert res.skipped == len(finished) and res.computed == len(missing) == 10 - len(finished)
     for k in finished:  # finished chunks were not written again
         assert os.stat(out / "M" / "c" / str(k) / "0" / "0").st_mtime_ns == stamps[k]
-    fresh = sweep(robot, 2000, terms=("M", "ID"), chunk=200, seed=1, reduce=("max_abs_tau", "quantiles"),
-                  scheduler="synchronous")
+    fresh = sweep(
+        robot, 2000, terms=("M", "ID"), chunk=200, seed=1, reduce=("max_abs_tau", "quantiles"), scheduler="synchronous"
+    )
     v, want = read(out), fresh.compute()
     for name in ("q", "qd", "qdd", "M", "ID"):
         assert np.array_equal(v[name], want[name]), name
@@ -279,8 +300,9 @@ def test_bad_input_is_refused_with_a_message(tmp_path, monkeypatch):
         port = s.getsockname()[1]
     t0 = time.perf_counter()
     with pytest.raises(ConnectionError, match=f"cannot reach the Dask scheduler at tcp://127.0.0.1:{port}"):
-        sweep(robot, 10, terms=("M",), scheduler=f"tcp://127.0.0.1:{port}", connect_timeout=2,
-              out=tmp_path / "never.zarr")
+        sweep(
+            robot, 10, terms=("M",), scheduler=f"tcp://127.0.0.1:{port}", connect_timeout=2, out=tmp_path / "never.zarr"
+        )
     assert time.perf_counter() - t0 < 120  # not a hang (a loaded machine is slow: no tighter bound)
     assert not (tmp_path / "never.zarr").exists()  # no store is laid out for a sweep that cannot run
     with pytest.raises(SweepError, match="scheduler must be"):
@@ -291,8 +313,24 @@ def test_cli_sweep_on_a_cluster_and_its_errors(client2, tmp_path, capsys):
     path = str(robots.find("3r"))
     out = tmp_path / "cli.zarr"
     address = client2.scheduler.address
-    rc = cli.main(["sweep", path, "--samples", "900", "--terms", "ID,M", "--out", str(out), "--chunk", "200",
-                   "--scheduler", address, "--reduce", "max_abs_tau,quantiles,cond_M"])
+    rc = cli.main(
+        [
+            "sweep",
+            path,
+            "--samples",
+            "900",
+            "--terms",
+            "ID,M",
+            "--out",
+            str(out),
+            "--chunk",
+            "200",
+            "--scheduler",
+            address,
+            "--reduce",
+            "max_abs_tau,quantiles,cond_M",
+        ]
+    )
     text = capsys.readouterr()
     assert rc == 0, text.err
     assert "900 states" in text.out and "5 chunks of 200 (5 computed, 0 already in the store)" in text.out
@@ -301,13 +339,46 @@ def test_cli_sweep_on_a_cluster_and_its_errors(client2, tmp_path, capsys):
     ref = sweep(Robot.from_urdf(path), 900, terms=("ID", "M"), chunk=200, scheduler="synchronous").compute()
     v = read(out)
     assert np.array_equal(v["ID"], ref["ID"]) and np.array_equal(v["M"], ref["M"])
-    rc = cli.main(["sweep", path, "--samples", "900", "--terms", "ID,M", "--out", str(out), "--chunk", "200",
-                   "--scheduler", address, "--quiet"])
+    rc = cli.main(
+        [
+            "sweep",
+            path,
+            "--samples",
+            "900",
+            "--terms",
+            "ID,M",
+            "--out",
+            str(out),
+            "--chunk",
+            "200",
+            "--scheduler",
+            address,
+            "--quiet",
+        ]
+    )
     assert rc == 2 and "other arguments (reduce differ)" in capsys.readouterr().err
     assert cli.main(["sweep", path, "--samples", "10", "--terms", "ID,Q", "--out", str(tmp_path / "x.zarr")]) == 2
     assert "unknown term(s) 'Q'" in capsys.readouterr().err
-    assert cli.main(["sweep", path, "--samples", "500", "--terms", "M", "--reduce", "cond_M", "--chunk", "100",
-                     "--scheduler", "synchronous", "--json"]) == 0
+    assert (
+        cli.main(
+            [
+                "sweep",
+                path,
+                "--samples",
+                "500",
+                "--terms",
+                "M",
+                "--reduce",
+                "cond_M",
+                "--chunk",
+                "100",
+                "--scheduler",
+                "synchronous",
+                "--json",
+            ]
+        )
+        == 0
+    )
     data = json.loads(capsys.readouterr().out)
     direct_M = sweep(Robot.from_urdf(path), 500, terms=("M",), chunk=100, scheduler="synchronous").compute()["M"]
     ev = np.linalg.eigvalsh(direct_M)
@@ -355,7 +426,9 @@ def test_reductions_merge_in_any_order_to_the_same_result():
     big = np.abs(exact) > 1e-6
     assert np.all(np.abs(got - exact)[big] <= R.QUANTILE_ACCURACY * np.abs(exact)[big] * (1 + 1e-9))
     m = results[0]["max_abs_tau"]
-    assert np.array_equal(m["value"], np.abs(tau).max(axis=0)) and np.array_equal(m["index"], np.abs(tau).argmax(axis=0))
+    assert np.array_equal(m["value"], np.abs(tau).max(axis=0)) and np.array_equal(
+        m["index"], np.abs(tau).argmax(axis=0)
+    )
 
 
 # ---------------------------------------------------------------------------------------------- floating robots
@@ -429,8 +502,16 @@ def test_a_floating_sweep_in_memory_and_on_a_cluster_equals_direct_calls(flyer, 
     g = zarr.open_group(str(tmp_path / "f.zarr"), mode="r")
     attrs = dict(g.attrs)
     assert attrs["floating"] is True and attrs["robot_hash"] == robot_hash(flyer)
-    assert attrs["q_names"] == ["base.x", "base.y", "base.z", "base.qw", "base.qx", "base.qy", "base.qz",
-                                *flyer.joint_names]
+    assert attrs["q_names"] == [
+        "base.x",
+        "base.y",
+        "base.z",
+        "base.qw",
+        "base.qx",
+        "base.qy",
+        "base.qz",
+        *flyer.joint_names,
+    ]
     assert attrs["coordinate_names"] == [*floating.BASE_VELOCITY_NAMES, *flyer.joint_names]
     assert attrs["liescrew_sweep"]["ranges"]["base_position"] == [[-1.0] * 3, [1.0] * 3]
     assert g["q"].chunks == (200, nq) and g["M"].chunks == (200, nv, nv)
@@ -442,23 +523,33 @@ def test_floating_given_states_are_checked_for_size_and_unit_quaternions(flyer, 
     rng = np.random.default_rng(5)
     q = flyer.random_configuration(rng, (300,))
     qd, qdd = rng.normal(size=(300, flyer.nv)), rng.normal(size=(300, flyer.nv))
-    res = sweep(flyer, {"q": q, "qd": qd, "qdd": qdd}, terms=("ID", "M"), chunk=128, scheduler="synchronous",
-                reduce=("cond_M",)).compute()
+    res = sweep(
+        flyer, {"q": q, "qd": qd, "qdd": qdd}, terms=("ID", "M"), chunk=128, scheduler="synchronous", reduce=("cond_M",)
+    ).compute()
     assert np.array_equal(res["ID"], flyer.inverse_dynamics(q, qd, qdd)) and res["M"].shape == (300, 10, 10)
     kw = dict(terms=("ID",), chunk=128, scheduler="synchronous")
-    with pytest.raises(SweepError, match=r"samples\['q'\] must have shape \(B, 11\) \(7 base coordinates \(p, "
-                                         r"quaternion wxyz\) \+ 4 joints, floating base\), got \(300, 10\)"):
+    with pytest.raises(
+        SweepError,
+        match=r"samples\['q'\] must have shape \(B, 11\) \(7 base coordinates \(p, "
+        r"quaternion wxyz\) \+ 4 joints, floating base\), got \(300, 10\)",
+    ):
         sweep(flyer, {"q": q[:, 1:], "qd": qd, "qdd": qdd}, **kw)
-    with pytest.raises(SweepError, match=r"samples\['qdd'\] must have shape \(B, 10\) \(6 base components \(ω, v\) "
-                                         r"\+ 4 joints, floating base\), got \(300, 4\)"):
+    with pytest.raises(
+        SweepError,
+        match=r"samples\['qdd'\] must have shape \(B, 10\) \(6 base components \(ω, v\) "
+        r"\+ 4 joints, floating base\), got \(300, 4\)",
+    ):
         sweep(flyer, {"q": q, "qd": qd, "qdd": qdd[:, 6:]}, **kw)
     with pytest.raises(SweepError, match=r"samples\['qd'\] must be an array of numbers \(B, 10\)"):
         sweep(flyer, {"q": q, "qd": [["fast"] * 10] * 300, "qdd": qdd}, **kw)
     fixed = Robot.from_urdf(robots.find("3r"))
     with pytest.raises(SweepError, match=r"samples\['q'\] must be an array of numbers \(B, 3\)"):
         sweep(fixed, {"q": np.array([["a", "b", "c"]] * 5)}, terms=("M",))  # a NumPy array of text, not at compute
-    with pytest.raises(SweepError, match=r"samples\['q'\] must have shape \(B, 3\) .*fixed base; a floating base "
-                                         r"would make it 7 \+ 3 = 10"):
+    with pytest.raises(
+        SweepError,
+        match=r"samples\['q'\] must have shape \(B, 3\) .*fixed base; a floating base "
+        r"would make it 7 \+ 3 = 10",
+    ):
         sweep(fixed, {"q": np.zeros((5, 10))}, terms=("M",))
     nan = q.copy()
     nan[5, 4] = np.nan  # a NaN row is a NaN row of the result, as in every call, not a bad quaternion
@@ -467,8 +558,11 @@ def test_floating_given_states_are_checked_for_size_and_unit_quaternions(flyer, 
     assert np.array_equal(res["ID"], flyer.inverse_dynamics(nan, qd, qdd), equal_nan=True)
     bad = q.copy()
     bad[17, 3:7] *= 1.01
-    with pytest.raises(SweepError, match=r"samples\['q'\]\[\.\.\., 3:7\] is the base quaternion .*norm 1\.01.*"
-                                         r"the robot is floating"):
+    with pytest.raises(
+        SweepError,
+        match=r"samples\['q'\]\[\.\.\., 3:7\] is the base quaternion .*norm 1\.01.*"
+        r"the robot is floating",
+    ):
         sweep(flyer, {"q": bad, "qd": qd, "qdd": qdd}, **kw)
     # lazily given (Dask, Zarr): the chunk that holds it says so, with its rows
     bad[17, 3:7] /= 1.01
@@ -481,11 +575,15 @@ def test_floating_given_states_are_checked_for_size_and_unit_quaternions(flyer, 
     with pytest.raises(SweepError, match=r"rows 128 to 255"):
         sweep(flyer, str(tmp_path / "given.zarr"), out=tmp_path / "never_done.zarr", **kw)
     # ranges: the joints of q, the base position, nv values for the rest
-    small = sweep(flyer, 50, terms=("M",), scheduler="synchronous", ranges={"base_position": 0.1, "qd": 0.5},
-                  chunk=50).compute()
+    small = sweep(
+        flyer, 50, terms=("M",), scheduler="synchronous", ranges={"base_position": 0.1, "qd": 0.5}, chunk=50
+    ).compute()
     assert np.all(np.abs(small["q"][:, :3]) <= 0.1)
-    with pytest.raises(SweepError, match=r"ranges\['qd'\] must be .* 10 values \(6 for the base \(ω, v\) then one "
-                                         r"per joint\)"):
+    with pytest.raises(
+        SweepError,
+        match=r"ranges\['qd'\] must be .* 10 values \(6 for the base \(ω, v\) then one "
+        r"per joint\)",
+    ):
         sweep(flyer, 50, terms=("C",), ranges={"qd": ([0.0] * 4, [1.0] * 4)})
     with pytest.raises(SweepError, match=r"ranges\['q'\] .* 4 values \(one per joint: the base's orientation"):
         sweep(flyer, 50, terms=("M",), ranges={"q": ([0.0] * 11, [1.0] * 11)})
@@ -516,21 +614,44 @@ def test_a_floating_sweep_resumes_and_refuses_a_fixed_robots_store(flyer, flyer_
     # the same URDF fixed: another robot, named as such, both ways round
     fixed = Robot.from_urdf(flyer_path)
     assert robot_hash(fixed) != robot_hash(flyer)
-    with pytest.raises(SweepError, match=r"another robot \('random_tree_4_31', floating base.*\(fixed base.*\(a "
-                                         r"floating base there, a fixed base here: q has 4 values here, 11 there\)"):
+    with pytest.raises(
+        SweepError,
+        match=r"another robot \('random_tree_4_31', floating base.*\(fixed base.*\(a "
+        r"floating base there, a fixed base here: q has 4 values here, 11 there\)",
+    ):
         sweep(fixed, 500, scheduler="synchronous", **kw)
     fixed_out = tmp_path / "fixed.zarr"
     sweep(fixed, 200, terms=("M",), chunk=100, out=fixed_out, scheduler="synchronous")
-    with pytest.raises(SweepError, match=r"\(a fixed base there, a floating base here: q has 11 values here, 4 "
-                                         r"there\): refusing to mix"):
+    with pytest.raises(
+        SweepError,
+        match=r"\(a fixed base there, a floating base here: q has 11 values here, 4 "
+        r"there\): refusing to mix",
+    ):
         sweep(flyer, 200, terms=("M",), chunk=100, out=fixed_out, scheduler="synchronous")
     assert read(out)["ID"].shape == (500, 10)  # neither store was touched
 
 
 def test_cli_sweep_floating(flyer, flyer_path, tmp_path, capsys):
     out = tmp_path / "cli_f.zarr"
-    rc = cli.main(["sweep", flyer_path, "--floating", "--samples", "400", "--terms", "ID,M", "--chunk", "200",
-                   "--out", str(out), "--scheduler", "synchronous", "--reduce", "max_abs_tau,quantiles,cond_M"])
+    rc = cli.main(
+        [
+            "sweep",
+            flyer_path,
+            "--floating",
+            "--samples",
+            "400",
+            "--terms",
+            "ID,M",
+            "--chunk",
+            "200",
+            "--out",
+            str(out),
+            "--scheduler",
+            "synchronous",
+            "--reduce",
+            "max_abs_tau,quantiles,cond_M",
+        ]
+    )
     text = capsys.readouterr()
     assert rc == 0, text.err
     assert "random_tree_4_31, floating base: 400 states" in text.out
@@ -544,18 +665,74 @@ def test_cli_sweep_floating(flyer, flyer_path, tmp_path, capsys):
     v = read(out)
     assert np.array_equal(v["ID"], ref.compute()["ID"])
     assert f"{ref.reductions['max_abs_tau']['value'][0]:>11.5g}" in text.out
-    assert cli.main(["sweep", flyer_path, "--floating", "--samples", "400", "--terms", "ID", "--chunk", "200",
-                     "--scheduler", "synchronous", "--reduce", "max_abs_tau", "--json"]) == 0
+    assert (
+        cli.main(
+            [
+                "sweep",
+                flyer_path,
+                "--floating",
+                "--samples",
+                "400",
+                "--terms",
+                "ID",
+                "--chunk",
+                "200",
+                "--scheduler",
+                "synchronous",
+                "--reduce",
+                "max_abs_tau",
+                "--json",
+            ]
+        )
+        == 0
+    )
     data = json.loads(capsys.readouterr().out)
     assert data["floating"] is True and data["coordinate_names"][:6] == list(cli.BASE_NAMES)
     assert data["reductions"]["max_abs_tau"]["value"] == ref.reductions["max_abs_tau"]["value"].tolist()
     assert len(data["reductions"]["max_abs_tau"]["q"][0]) == 11
     # the fixed store refused for --floating, in one line
     fixed_out = tmp_path / "cli_fixed.zarr"
-    assert cli.main(["sweep", flyer_path, "--samples", "200", "--terms", "M", "--chunk", "100", "--out",
-                     str(fixed_out), "--scheduler", "synchronous", "--quiet"]) == 0
+    assert (
+        cli.main(
+            [
+                "sweep",
+                flyer_path,
+                "--samples",
+                "200",
+                "--terms",
+                "M",
+                "--chunk",
+                "100",
+                "--out",
+                str(fixed_out),
+                "--scheduler",
+                "synchronous",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     capsys.readouterr()
-    assert cli.main(["sweep", flyer_path, "--floating", "--samples", "200", "--terms", "M", "--chunk", "100",
-                     "--out", str(fixed_out), "--scheduler", "synchronous", "--quiet"]) == 2
+    assert (
+        cli.main(
+            [
+                "sweep",
+                flyer_path,
+                "--floating",
+                "--samples",
+                "200",
+                "--terms",
+                "M",
+                "--chunk",
+                "100",
+                "--out",
+                str(fixed_out),
+                "--scheduler",
+                "synchronous",
+                "--quiet",
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "a fixed base there, a floating base here" in err

@@ -230,8 +230,7 @@ def test_the_symbolic_regressor_is_the_numeric_one(name, robots_by_name):
     assert Y.shape == (robot.nv, 10 * len(robot.parameter_bodies)) == (robot.nv, len(pi))
     args = [(a, tau.inputs[a]) for a in ("q", "qd", "qdd")]
     q, qd, qdd = validate.random_states(robot, 5, seed=10)
-    assert validate.relative_error(symbolic.numpy_function(args, cse)(q, qd, qdd),
-                                   robot.regressor(q, qd, qdd)) <= 1e-12
+    assert validate.relative_error(symbolic.numpy_function(args, cse)(q, qd, qdd), robot.regressor(q, qd, qdd)) <= 1e-12
     # τ(π) at the robot's own parameters and at random ones: τ = Y π, π any ten numbers a body
     tau_f = symbolic.numpy_function(args + [("pi", pi)], tau.cse)
     Yq = robot.regressor(q, qd, qdd)
@@ -254,8 +253,12 @@ def test_cli(tmp_path, capsys):
     from liescrew import cli
 
     urdf = str(robots.find("3r"))
-    p = subprocess.run([sys.executable, "-m", "liescrew", "symbolic", urdf, "--symbols", "all"], capture_output=True,
-                       text=True, timeout=300)
+    p = subprocess.run(
+        [sys.executable, "-m", "liescrew", "symbolic", urdf, "--symbols", "all"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert p.returncode == 0, p.stderr
     assert "M[3,3] = I_3yy" in p.stdout and "# derived in" in p.stdout
 

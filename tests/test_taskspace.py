@@ -40,8 +40,11 @@ CASES = {  # name: (loader, floating)
 @pytest.fixture(scope="module", params=list(CASES))
 def case(request, random_files):
     name, floating = CASES[request.param]
-    path = random_files(9, 4242 if floating else 4241, tree=True, base_inertial=floating) if name is None \
+    path = (
+        random_files(9, 4242 if floating else 4241, tree=True, base_inertial=floating)
+        if name is None
         else robots.find(name)
+    )
     robot = Robot.from_urdf(path, floating=floating)
     return robot, validate.PinocchioModel(robot, path)
 
@@ -101,7 +104,9 @@ def test_jacobian_derivative_by_central_differences_on_the_group(case, frame):
     ours = robot.jacobian(q, link, frame) @ qdd + robot.frame_bias_acceleration(q, qd, link, frame)
     assert np.abs(ours - rate).max() <= 1e-6 * max(1.0, np.abs(rate).max())
     kind = "classical" if frame == "local_world_aligned" else "spatial"  # the rate of (ω, ṗ) is classical
-    assert np.abs(robot.frame_acceleration(q, qd, qdd, link, frame, kind) - rate).max() <= 1e-6 * max(1, abs(rate).max())
+    assert np.abs(robot.frame_acceleration(q, qd, qdd, link, frame, kind) - rate).max() <= 1e-6 * max(
+        1, abs(rate).max()
+    )
 
 
 def test_on_the_group_helper_agrees_for_the_jacobian(case):
@@ -112,7 +117,8 @@ def test_on_the_group_helper_agrees_for_the_jacobian(case):
     dJdq = on_the_group(robot, lambda x: robot.jacobian(x, link, "world"), q[0])  # (6, nv, nv)
     # along q ⊕ t q̇ the group increment is q̇ itself (left-invariant on a free base: ∂/∂δ at δ = t q̇, t → 0)
     assert np.abs(dJdq @ qd[0] - robot.jacobian_derivative(q[0], qd[0], link, "world")).max() <= 1e-6 * max(
-        1.0, np.abs(dJdq).max())
+        1.0, np.abs(dJdq).max()
+    )
 
 
 def test_inverse_mass_matrix_against_pinocchio(case):
@@ -155,10 +161,12 @@ def test_operational_space_terms_from_pinocchio(case, frame):
             pin.computeJointJacobians(model, data, pq)
             pin.computeJointJacobiansTimeVariation(model, data, pq, pv)
             pin.updateFramePlacements(model, data)
-            J = np.concatenate([pin.getFrameJacobian(model, data, model.getFrameId(k), PIN_FRAMES[frame])
-                                for k in links])
-            dJ = np.concatenate([pin.getFrameJacobianTimeVariation(model, data, model.getFrameId(k),
-                                                                   PIN_FRAMES[frame]) for k in links])
+            J = np.concatenate(
+                [pin.getFrameJacobian(model, data, model.getFrameId(k), PIN_FRAMES[frame]) for k in links]
+            )
+            dJ = np.concatenate(
+                [pin.getFrameJacobianTimeVariation(model, data, model.getFrameId(k), PIN_FRAMES[frame]) for k in links]
+            )
             Minv = np.linalg.inv(M)
             Lp = np.linalg.inv(J @ Minv @ J.T + eps * np.eye(len(J)))
             Jbp = Minv @ J.T @ Lp
@@ -240,8 +248,9 @@ def doc_blocks():
                 j = i + 1
                 while not lines[j].startswith("```"):
                     j += 1
-                out.append(pytest.param(Block("python", "\n".join(lines[i + 1 : j]), i + 1, None),
-                                        id=f"{name}@L{i + 1}"))
+                out.append(
+                    pytest.param(Block("python", "\n".join(lines[i + 1 : j]), i + 1, None), id=f"{name}@L{i + 1}")
+                )
                 i = j
             i += 1
     return out

@@ -41,7 +41,8 @@ def terms(link, contacts):
         "p": lambda r, q, v, a: r.operational_space_gravity(q, link, LWA),
         "constrained FD": lambda r, q, v, a: np.concatenate(r.constrained_forward_dynamics(q, v, a, contacts), -1),
         "constrained FD, kd": lambda r, q, v, a: np.concatenate(
-            r.constrained_forward_dynamics(q, v, a, contacts, baumgarte=(0.0, 20.0)), -1),
+            r.constrained_forward_dynamics(q, v, a, contacts, baumgarte=(0.0, 20.0)), -1
+        ),
         "impulse": lambda r, q, v, a: np.concatenate(r.impulse_dynamics(q, v, contacts, 0.5), -1),
     }
 
@@ -80,9 +81,11 @@ def test_the_terms_are_served_by_generated_kernels_keyed_by_link_and_contacts(pa
         assert k.path.parent == compiled.robot_folder(c) and k.path.stem == n  # the robot's folder, by key
     # another link, another frame: another kernel; the same key: the same one
     other = c.body_names[0]
-    assert compiled.task_name("link", ("bias", other, LWA, "spatial")) != \
-        compiled.task_name("link", ("bias", link, LWA, "spatial")) != \
-        compiled.task_name("link", ("bias", link, "world", "spatial"))
+    assert (
+        compiled.task_name("link", ("bias", other, LWA, "spatial"))
+        != compiled.task_name("link", ("bias", link, LWA, "spatial"))
+        != compiled.task_name("link", ("bias", link, "world", "spatial"))
+    )
     k1 = c._compiled.task(c, "link", ("bias", link, LWA, "spatial"))
     assert k1 is c._compiled.task(c, "link", ("bias", link, LWA, "spatial")) and k1.ops > 0
     # the generic backend has no kernels: the same functions run on NumPy arrays
@@ -99,9 +102,10 @@ def test_generated_kernel_is_the_traced_algorithm(pair):
     g, c, link, contacts, (q, v, a) = pair
     cs = ct.parse(c, contacts)
     for kind, spec, xs, fn in (
-            ("link", ("bias", link, LWA, "spatial"), [q, v], ts.link_kernel),
-            ("operational", ("inertia", (link,), LWA, 0.0), [q], ts.operational_kernel),
-            ("constrained", ct.kernel_spec(cs, 0.0, 5.0), [q, v, a], ct.constrained_kernel)):
+        ("link", ("bias", link, LWA, "spatial"), [q, v], ts.link_kernel),
+        ("operational", ("inertia", (link,), LWA, 0.0), [q], ts.operational_kernel),
+        ("constrained", ct.kernel_spec(cs, 0.0, 5.0), [q, v, a], ct.constrained_kernel),
+    ):
         k = c._compiled.task(c, kind, spec)
         want = fn(g, *(x.T for x in xs), spec=spec).T
         assert rel(k.batch(*xs), want) <= 1e-9, kind

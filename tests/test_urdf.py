@@ -11,8 +11,14 @@ INERTIAL = """<inertial><origin xyz="0.1 0 0" rpy="0 0 0"/><mass value="1.0"/>
       <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>"""
 
 
-def two_link(joint2: str = "", link2: str = INERTIAL, type1: str = "revolute", extra: str = "",
-             axis1: str = '<axis xyz="0 0 1"/>', name_attr: str = 'name="two"') -> str:
+def two_link(
+    joint2: str = "",
+    link2: str = INERTIAL,
+    type1: str = "revolute",
+    extra: str = "",
+    axis1: str = '<axis xyz="0 0 1"/>',
+    name_attr: str = 'name="two"',
+) -> str:
     return f"""<?xml version="1.0"?>
 <robot {name_attr}>
   <link name="base"/>

@@ -84,4 +84,3 @@ def articulated(robot, q: Array, qd: Array, tau: Array) -> tuple[Array, Array, A
         return qdd, D, scale
     trace = np.broadcast_to(np.einsum("iib->b", IAb), (6, B))  # the base's pivots are checked on its scale
     return np.concatenate([dTb, qdd]), np.concatenate([Db, D]), np.concatenate([trace, scale])
-

@@ -78,14 +78,16 @@ class Contact(NamedTuple):
 
 def parse(robot, contacts) -> tuple[Contact, ...]:
     """Checks ``contacts`` (a sequence of tuples or :class:`Contact`) and names what is wrong."""
-    if isinstance(contacts, (str, Contact)) or (isinstance(contacts, tuple) and contacts
-                                                and isinstance(contacts[0], str)):
+    if isinstance(contacts, (str, Contact)) or (
+        isinstance(contacts, tuple) and contacts and isinstance(contacts[0], str)
+    ):
         contacts = [contacts]
     try:
         items = list(contacts)
     except TypeError:
-        raise TypeError(f"contacts must be a sequence of (link, 'point' | 'frame', frame) tuples, got "
-                        f"{type(contacts).__name__}") from None
+        raise TypeError(
+            f"contacts must be a sequence of (link, 'point' | 'frame', frame) tuples, got {type(contacts).__name__}"
+        ) from None
     out = []
     for k, c in enumerate(items):
         if isinstance(c, str):
@@ -102,8 +104,10 @@ def parse(robot, contacts) -> tuple[Contact, ...]:
             ref = np.asarray(ref, dtype=float)
             shape = (3,) if c.kind == "point" else (4, 4)
             if ref.shape != shape or not np.all(np.isfinite(ref)):
-                raise ValueError(f"contacts[{k}] ({c.link!r}): the reference of a {c.kind} contact must be finite "
-                                 f"of shape {shape}, got {ref.shape}")
+                raise ValueError(
+                    f"contacts[{k}] ({c.link!r}): the reference of a {c.kind} contact must be finite "
+                    f"of shape {shape}, got {ref.shape}"
+                )
         out.append(c._replace(reference=ref))
     if not out:
         raise ValueError("contacts is empty: give at least one (link, 'point' | 'frame', frame)")
@@ -124,8 +128,10 @@ def check_baumgarte(baumgarte, contacts: Sequence[Contact]) -> tuple[float, floa
     if kp > 0:
         for c in contacts:
             if c.reference is None:
-                raise ValueError(f"baumgarte kp > 0 needs each contact's reference (where it is held): the "
-                                 f"contact on {c.link!r} has none; give (link, kind, frame, reference)")
+                raise ValueError(
+                    f"baumgarte kp > 0 needs each contact's reference (where it is held): the "
+                    f"contact on {c.link!r} has none; give (link, kind, frame, reference)"
+                )
     return kp, kd
 
 
@@ -151,20 +157,41 @@ def _point_frame(c: Contact) -> str:
 
 def constraint_jacobian(robot, tr: Tree, contacts: Sequence[Contact]) -> Array:
     """``(B, m, nv)``: the contacts' rows stacked (point: the linear rows of its frame's Jacobian)."""
-    return np.concatenate([jacobian_at(robot, tr, c.link, _point_frame(c))[:, 3:] if c.kind == "point"
-                           else jacobian_at(robot, tr, c.link, c.frame) for c in contacts], axis=1)
+    return np.concatenate(
+        [
+            jacobian_at(robot, tr, c.link, _point_frame(c))[:, 3:]
+            if c.kind == "point"
+            else jacobian_at(robot, tr, c.link, c.frame)
+            for c in contacts
+        ],
+        axis=1,
+    )
 
 
 def constraint_bias(robot, tr: Tree, contacts: Sequence[Contact]) -> Array:
     """``(B, m)``: ``J̇ q̇`` of the stacked rows (a point: its classical acceleration at ``q̈ = 0``)."""
-    return np.concatenate([acceleration_at(robot, tr, None, c.link, _point_frame(c), "classical")[:, 3:]
-                           if c.kind == "point" else bias_at(robot, tr, c.link, c.frame) for c in contacts], axis=1)
+    return np.concatenate(
+        [
+            acceleration_at(robot, tr, None, c.link, _point_frame(c), "classical")[:, 3:]
+            if c.kind == "point"
+            else bias_at(robot, tr, c.link, c.frame)
+            for c in contacts
+        ],
+        axis=1,
+    )
 
 
 def constraint_velocity(robot, tr: Tree, contacts: Sequence[Contact]) -> Array:
     """``(B, m)``: ``J q̇`` of the stacked rows."""
-    return np.concatenate([velocity_at(robot, tr, c.link, _point_frame(c))[:, 3:] if c.kind == "point"
-                           else velocity_at(robot, tr, c.link, c.frame) for c in contacts], axis=1)
+    return np.concatenate(
+        [
+            velocity_at(robot, tr, c.link, _point_frame(c))[:, 3:]
+            if c.kind == "point"
+            else velocity_at(robot, tr, c.link, c.frame)
+            for c in contacts
+        ],
+        axis=1,
+    )
 
 
 def constraint_error(robot, tr: Tree, contacts: Sequence[Contact]) -> Array:
@@ -201,8 +228,9 @@ def references(robot, q: Array, contacts: Sequence[Contact]) -> tuple[Contact, .
     return tuple(out)
 
 
-def constrained_rows(robot, q: Array, qd: Array, tau: Array, contacts: Sequence[Contact], kp: float, kd: float,
-                     rtol: float | None = None) -> tuple[Array, ...]:
+def constrained_rows(
+    robot, q: Array, qd: Array, tau: Array, contacts: Sequence[Contact], kp: float, kd: float, rtol: float | None = None
+) -> tuple[Array, ...]:
     """The KKT solve of the module doc by its Schur complement, with what decides whether it holds:
     ``(q̈ (B, nv), λ (B, m), D, diag M (B, nv), d, diag G (B, m))``, ``D`` the pivots of ``M = Lᵀ D L``
     (:func:`liescrew.algorithms.taskspace.ltdl`: ``M⁻¹`` is never formed) and ``d`` those of the ``LDLᵀ`` solve
@@ -232,8 +260,9 @@ def constrained_rows(robot, q: Array, qd: Array, tau: Array, contacts: Sequence[
     return qdd, lam, D, np.einsum("bkk->bk", M), d, np.einsum("bkk->bk", G)
 
 
-def impulse_rows(robot, q: Array, qd: Array, contacts: Sequence[Contact], restitution: float,
-                 rtol: float | None = None) -> tuple[Array, ...]:
+def impulse_rows(
+    robot, q: Array, qd: Array, contacts: Sequence[Contact], restitution: float, rtol: float | None = None
+) -> tuple[Array, ...]:
     """``(q̇⁺, Π, D, diag M, d, diag G)`` of an impact, as :func:`constrained_rows`: ``M (q̇⁺ − q̇⁻) = Jᵀ Π``,
     ``(J M⁻¹ Jᵀ) Π = −(1 + e) J q̇⁻``."""
     M = mass_matrix(robot, q)
@@ -285,7 +314,7 @@ def constrained_kernel(robot, q: Array, qd: Array, tau: Array, ref: Array | None
     cs, kp, kd = spec
     contacts = [Contact(*c) for c in cs]
     if ref is not None:
-        contacts = [c._replace(reference=ref[3 * k: 3 * k + 3].T) for k, c in enumerate(contacts)]
+        contacts = [c._replace(reference=ref[3 * k : 3 * k + 3].T) for k, c in enumerate(contacts)]
     out = constrained_rows(robot, q.T, qd.T, tau.T, contacts, kp, kd)
     return np.concatenate([o.reshape(o.shape[0], -1) for o in out], axis=1).T
 
@@ -297,29 +326,43 @@ def kernel_inputs(contacts: Sequence[Contact], kp: float, q: Array) -> list[Arra
     return [np.concatenate([np.broadcast_to(c.reference, (q.shape[0], 3)) for c in contacts], axis=1)]
 
 
-def constrained_forward_dynamics(robot, q: Array, qd: Array, tau: Array, contacts: Sequence[Contact],
-                                 baumgarte: tuple[float, float] = (0.0, 0.0), rtol: float = RTOL) -> tuple[Array, Array]:
+def constrained_forward_dynamics(
+    robot,
+    q: Array,
+    qd: Array,
+    tau: Array,
+    contacts: Sequence[Contact],
+    baumgarte: tuple[float, float] = (0.0, 0.0),
+    rtol: float = RTOL,
+) -> tuple[Array, Array]:
     """``(q̈ (B, nv), λ (B, m))`` under the contacts (module doc), for ``q`` ``(B, nq)``, ``qd``, ``tau`` ``(B, nv)``:
     on the robot's generated kernel where it has one (:func:`liescrew.algorithms.taskspace.kernel_rows`), else
     :func:`constrained_rows` on NumPy arrays; then :func:`checked`."""
     kp, kd = baumgarte
     spec = kernel_spec(contacts, kp, kd)
-    flat = None if spec is None else kernel_rows(robot, "constrained", spec,
-                                                 [q, qd, tau] + kernel_inputs(contacts, kp, q))
+    flat = (
+        None if spec is None else kernel_rows(robot, "constrained", spec, [q, qd, tau] + kernel_inputs(contacts, kp, q))
+    )
     if flat is not None:
         out = split_rows(flat, robot.nv, rows(contacts))
     else:
         out = constrained_rows(robot, q, qd, tau, contacts, kp, kd)
 
     def again(bad):
-        cs = [c if c.reference is None or np.ndim(c.reference) == (1 if c.kind == "point" else 2)
-              else c._replace(reference=c.reference[bad]) for c in contacts]
+        cs = [
+            c
+            if c.reference is None or np.ndim(c.reference) == (1 if c.kind == "point" else 2)
+            else c._replace(reference=c.reference[bad])
+            for c in contacts
+        ]
         return constrained_rows(robot, q[bad], qd[bad], tau[bad], cs, kp, kd, rtol)
+
     return checked(robot, out, rtol, again)
 
 
-def impulse_dynamics(robot, q: Array, qd: Array, contacts: Sequence[Contact], restitution: float = 0.0,
-                     rtol: float = RTOL) -> tuple[Array, Array]:
+def impulse_dynamics(
+    robot, q: Array, qd: Array, contacts: Sequence[Contact], restitution: float = 0.0, rtol: float = RTOL
+) -> tuple[Array, Array]:
     """``(q̇⁺ (B, nv), Π (B, m))``: ``M (q̇⁺ − q̇⁻) = Jᵀ Π``, ``J q̇⁺ = −e J q̇⁻`` (:func:`impulse_rows`, checked)."""
     out = impulse_rows(robot, q, qd, contacts, restitution)
     return checked(robot, out, rtol, lambda bad: impulse_rows(robot, q[bad], qd[bad], contacts, restitution, rtol))
@@ -329,9 +372,15 @@ class ContactMethods:
     """The contact methods of :class:`liescrew.Robot` (a mixin, as :class:`liescrew.algorithms.taskspace.TaskSpaceMethods`):
     each checks its arguments here and runs the functions above over the batch."""
 
-    def constrained_forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, contacts,
-                                     baumgarte: tuple[float, float] = (0.0, 0.0),
-                                     rtol: float | None = None) -> tuple[Array, Array]:
+    def constrained_forward_dynamics(
+        self,
+        q: ArrayLike,
+        qd: ArrayLike,
+        tau: ArrayLike,
+        contacts,
+        baumgarte: tuple[float, float] = (0.0, 0.0),
+        rtol: float | None = None,
+    ) -> tuple[Array, Array]:
         """``(q̈, λ)`` under rigid contacts, ``(..., nv)`` and ``(..., m)``: see
         :func:`liescrew.algorithms.contacts.constrained_forward_dynamics` (``contacts``: ``(link, "point" | "frame", frame[,
         reference])``, ``λ`` the contact forces in each contact's frame, stacked)."""
@@ -343,11 +392,13 @@ class ContactMethods:
         def kernel(q, qd, tau):
             a, lam = constrained_forward_dynamics(self, q, qd, tau, cs, (kp, kd), rtol)
             return np.concatenate([a, lam], axis=1)
+
         out = self._over(kernel, (self.nv + m,), q=q, qd=qd, tau=tau)
         return out[..., : self.nv], out[..., self.nv :]
 
-    def impulse_dynamics(self, q: ArrayLike, qd: ArrayLike, contacts, restitution: float = 0.0,
-                         rtol: float | None = None) -> tuple[Array, Array]:
+    def impulse_dynamics(
+        self, q: ArrayLike, qd: ArrayLike, contacts, restitution: float = 0.0, rtol: float | None = None
+    ) -> tuple[Array, Array]:
         """``(q̇⁺, Π)`` after an impact on ``contacts``, ``(..., nv)`` and ``(..., m)``: see
         :func:`liescrew.algorithms.contacts.impulse_dynamics`."""
         cs = parse(self, contacts)
@@ -359,5 +410,6 @@ class ContactMethods:
         def kernel(q, qd):
             v, imp = impulse_dynamics(self, q, qd, cs, e, rtol)
             return np.concatenate([v, imp], axis=1)
+
         out = batch.run(kernel, lead, flat, (self.nv + m,), chunk=self._task_chunk())
         return out[..., : self.nv], out[..., self.nv :]

@@ -63,8 +63,16 @@ def coriolis(robot, q: Array, qd: Array) -> Array:
         Sdb = bracket(Vb, Sb)  # Ṡ_b = ad_{V_b} S_b
         dhb, dJb = inertia_rate(k.m, base.h, base.J, Vb)
         total = lambda own, x: own + x[r].sum(axis=0)  # noqa: E731  (the base's composite: itself + the roots')
-        Fb1, Hb3, _ = _products(k.m_tot, total(base.h, hC), total(base.J, JC), total(dhb, dh), total(dJb, dJ),
-                                total(inertia_apply(k.m, base.h, base.J, Vb), P), Sb, Sdb)
+        Fb1, Hb3, _ = _products(
+            k.m_tot,
+            total(base.h, hC),
+            total(base.J, JC),
+            total(dhb, dh),
+            total(dJb, dJ),
+            total(inertia_apply(k.m, base.h, base.J, Vb), P),
+            Sb,
+            Sdb,
+        )
         C[:6, :6] = np.einsum("lxb,kxb->klb", Sdb, Fb1) + np.einsum("lxb,kxb->klb", Sb, Hb3)
         C[6:, :6] = np.einsum("kxb,ixb->ikb", Sdb, F1) + np.einsum("kxb,ixb->ikb", Sb, H3)
         C[:6, 6:] = np.einsum("kxb,ixb->kib", Sb, H4)

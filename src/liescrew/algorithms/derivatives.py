@@ -86,7 +86,9 @@ def rnea_derivatives(robot, q: Array, qd: Array, qdd: Array) -> Array:
     U1 = IC(S)  # IC_i S_i
     U2 = G + K  # BC_iᵀ S_i = İC_i S_i + ad_{S_i}ᵀ PC_i
     # with BC_k X = İC_k X − ad_Xᵀ PC_k:
-    Phi_q = IC(psi) + inertia_apply(0.0, dh, dJ, Sd) - bracket_dual(Sd, P) - bracket_dual(S, f)  # IC ψ + BC Ṡ − ad_Sᵀ FC
+    Phi_q = (
+        IC(psi) + inertia_apply(0.0, dh, dJ, Sd) - bracket_dual(Sd, P) - bracket_dual(S, f)
+    )  # IC ψ + BC Ṡ − ad_Sᵀ FC
     Phi_v = 2.0 * IC(Sd) + G - K  # 2 IC_k Ṡ_k + BC_k S_k
     o = 0 if base is None else 6
     out = np.zeros((2, o + n, o + n, B), dtype=q.dtype)

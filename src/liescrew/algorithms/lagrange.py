@@ -92,9 +92,7 @@ def mass_matrix_derivative(robot, q: Array) -> Array:
         Qab = np.where(on_branch, Q[:, np.maximum(deep, 0)], 0.0)
         La = anc[k][None, :, None, None, None] * ICab - Qab  # [k ⪯ a] IC_c − Q
         Lb = anc[k][None, None, :, None, None] * ICab - Qab  # [k ⪯ b] IC_c − Q
-        dM[:, :, :, k] = np.einsum("zai,zabij,zbj->zab", adT, La, T) + np.einsum(
-            "zai,zabij,zbj->zab", T, Lb, adT
-        )
+        dM[:, :, :, k] = np.einsum("zai,zabij,zbj->zab", adT, La, T) + np.einsum("zai,zabij,zbj->zab", T, Lb, adT)
     return dM
 
 

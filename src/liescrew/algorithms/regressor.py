@@ -35,8 +35,14 @@ def _sym_apply(w: Array) -> Array:
     """``L(w)``, ``(..., 3, B) -> (..., 3, 6, B)``: ``J w = L(w) (J_xx, J_xy, J_yy, J_xz, J_yz, J_zz)``."""
     x, y, z = w[..., 0, :], w[..., 1, :], w[..., 2, :]
     o = 0 * x
-    return np.stack([np.stack([x, y, o, z, o, o], axis=-2), np.stack([o, x, y, o, z, o], axis=-2),
-                     np.stack([o, o, o, x, y, z], axis=-2)], axis=-3)
+    return np.stack(
+        [
+            np.stack([x, y, o, z, o, o], axis=-2),
+            np.stack([o, x, y, o, z, o], axis=-2),
+            np.stack([o, o, o, x, y, z], axis=-2),
+        ],
+        axis=-3,
+    )
 
 
 def regressor(robot, q: Array, qd: Array, qdd: Array) -> Array:
@@ -83,10 +89,17 @@ def _wrench_columns(v: Array, a: Array) -> Array:
     abar = ud + cross(w, u)  # ā = u̇ + ω × u
     W = hat(w)
     zero3 = 0 * hat(abar)
-    top = np.concatenate([0 * abar[:, :, None], -hat(abar),  # m column: no moment;  h: −ā × h
-                          _sym_apply(wd) + np.einsum("nijb,njcb->nicb", W, _sym_apply(w))], axis=2)
-    bottom = np.concatenate([abar[:, :, None], hat(wd) + np.einsum("nijb,njcb->nicb", W, W),
-                             np.concatenate([zero3, zero3], axis=2)], axis=2)
+    top = np.concatenate(
+        [
+            0 * abar[:, :, None],
+            -hat(abar),  # m column: no moment;  h: −ā × h
+            _sym_apply(wd) + np.einsum("nijb,njcb->nicb", W, _sym_apply(w)),
+        ],
+        axis=2,
+    )
+    bottom = np.concatenate(
+        [abar[:, :, None], hat(wd) + np.einsum("nijb,njcb->nicb", W, W), np.concatenate([zero3, zero3], axis=2)], axis=2
+    )
     return np.swapaxes(np.concatenate([top, bottom], axis=1), 1, 2)
 
 

@@ -85,5 +85,7 @@ def gravity(robot, q: Array) -> Array:
     if kin.base is None:
         return N
     hT = kin.base.h + hC[k.roots].sum(axis=0)  # the whole robot's first moment
-    W = np.concatenate([-cross(hT, g), np.broadcast_to(-k.base.m_tot * g, hT.shape)])  # its gravity wrench about the world origin
+    W = np.concatenate(
+        [-cross(hT, g), np.broadcast_to(-k.base.m_tot * g, hT.shape)]
+    )  # its gravity wrench about the world origin
     return np.concatenate([np.einsum("kxb,xb->kb", kin.base.S, W), N])

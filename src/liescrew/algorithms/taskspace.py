@@ -65,8 +65,10 @@ def check_frame(frame: str) -> str:
         import difflib
 
         near = difflib.get_close_matches(str(frame), FRAMES, n=1)
-        raise ValueError(f"frame must be one of {', '.join(map(repr, FRAMES))}, got {frame!r}"
-                         + (f"; did you mean {near[0]!r}?" if near else ""))
+        raise ValueError(
+            f"frame must be one of {', '.join(map(repr, FRAMES))}, got {frame!r}"
+            + (f"; did you mean {near[0]!r}?" if near else "")
+        )
     return frame
 
 
@@ -164,8 +166,9 @@ def frame_velocity(robot, q: Array, qd: Array, link: str, frame: str = "world") 
     return velocity_at(robot, tree(robot, q, qd), link, check_frame(frame))
 
 
-def frame_acceleration(robot, q: Array, qd: Array, qdd: Array, link: str, frame: str = "world",
-                       kind: str = "spatial") -> Array:
+def frame_acceleration(
+    robot, q: Array, qd: Array, qdd: Array, link: str, frame: str = "world", kind: str = "spatial"
+) -> Array:
     """``(B, 6)``: the link's spatial acceleration ``J q̈ + J̇_world q̇`` (expressed in ``frame``), or with
     ``kind="classical"`` the ordinary acceleration of the frame's origin point (``ω × v`` added)."""
     if kind not in KINDS:
@@ -253,8 +256,10 @@ def check_pivots(robot, D: Array, M_diag: Array) -> None:
         b, k = (int(x) for x in np.argwhere(bad)[0])
         from liescrew.multibody.floating import velocity_names
 
-        raise np.linalg.LinAlgError(f"M(q) is singular at configuration {b} of the batch: coordinate "
-                                    f"{velocity_names(robot)[k]!r} moves no mass (pivot {D[b, k]:.3g})")
+        raise np.linalg.LinAlgError(
+            f"M(q) is singular at configuration {b} of the batch: coordinate "
+            f"{velocity_names(robot)[k]!r} moves no mass (pivot {D[b, k]:.3g})"
+        )
 
 
 def ltdl_solve(robot, L: Array, D: Array, X: Array) -> Array:
@@ -339,7 +344,8 @@ def psd_inverse(G: Array, damping: float = 0.0, rtol: float | None = None, what:
         raise np.linalg.LinAlgError(
             f"{what} is singular at configuration {b} of the batch (smallest eigenvalue {w[b, 0]:.3g}, largest "
             f"{top[b, 0]:.3g}): the task's Jacobian has dependent rows there; pass damping=ε (> 0) for the damped "
-            f"inverse (J M⁻¹ Jᵀ + ε 1)⁻¹")
+            f"inverse (J M⁻¹ Jᵀ + ε 1)⁻¹"
+        )
     inv = np.where(small, 0.0, 1.0 / np.where(small, 1.0, w))
     return (U * inv[:, None, :]) @ np.swapaxes(U, 1, 2)
 
@@ -369,8 +375,9 @@ def regular(d: Array, tr_G: Array, tr_inv: Array) -> Array:
         return (d > 0).all(axis=-1) & (np.abs(tr_G * tr_inv) < 1.0 / SINGULAR_RTOL)
 
 
-def operational_rows(robot, q: Array, qd: Array | None, links: Sequence[str], frame: str, damping: float,
-                     what: str, eigen: bool = False) -> tuple[Array, ...]:
+def operational_rows(
+    robot, q: Array, qd: Array | None, links: Sequence[str], frame: str, damping: float, what: str, eigen: bool = False
+) -> tuple[Array, ...]:
     """The operational-space term ``what`` of a stacked task (``"inertia"`` ``Λ`` ``(B, m, m)``, ``"inverse"``
     ``J̄`` ``(B, nv, m)``, ``"bias"`` ``μ`` ``(B, m)``, ``"gravity"`` ``p`` ``(B, m)``), from
     ``Λ = (J M⁻¹ Jᵀ + ε 1)⁻¹``, ``J̄ = M⁻¹ Jᵀ Λ``, ``μ = J̄ᵀ C q̇ − Λ J̇ q̇``, ``p = J̄ᵀ N`` (the task's equation
@@ -403,8 +410,16 @@ def operational_rows(robot, q: Array, qd: Array | None, links: Sequence[str], fr
     return (mu,) + checks
 
 
-def operational_space(robot, q: Array, qd: Array | None, links: Sequence[str], frame: str, damping: float,
-                      what: str, rows: Array | None = None) -> Array:
+def operational_space(
+    robot,
+    q: Array,
+    qd: Array | None,
+    links: Sequence[str],
+    frame: str,
+    damping: float,
+    what: str,
+    rows: Array | None = None,
+) -> Array:
     """:func:`operational_rows`' term ``(B, ...)``, checked: ``LinAlgError`` for a singular ``M``; where ``G`` is
     not surely regular (:func:`regular`), the eigen-decomposition's answer (or its ``LinAlgError``). ``rows``: the
     flattened output ``(B, n_out)`` of a generated kernel of :func:`operational_rows`, else it runs here."""
@@ -421,14 +436,19 @@ def operational_space(robot, q: Array, qd: Array | None, links: Sequence[str], f
     if not ok.all():
         bad = ~ok
         term = np.array(term)
-        term[bad] = operational_rows(robot, q[bad], None if qd is None else qd[bad], links, frame, damping, what,
-                                     eigen=True)[0]
+        term[bad] = operational_rows(
+            robot, q[bad], None if qd is None else qd[bad], links, frame, damping, what, eigen=True
+        )[0]
     return term
 
 
 # the shape of one configuration's operational-space term, from (nv, m)
-TAIL = {"inertia": lambda nv, m: (m, m), "inverse": lambda nv, m: (nv, m), "bias": lambda nv, m: (m,),
-        "gravity": lambda nv, m: (m,)}
+TAIL = {
+    "inertia": lambda nv, m: (m, m),
+    "inverse": lambda nv, m: (nv, m),
+    "bias": lambda nv, m: (m,),
+    "gravity": lambda nv, m: (m,),
+}
 
 
 # ------------------------------------------------------------------------------------ the generated kernels
@@ -509,8 +529,9 @@ class TaskSpaceMethods:
         lead, flat = self._states(**states)
         return batch.run(f, lead, flat, tail, chunk=self._task_chunk())
 
-    def _link_term(self, term: str, link: str, frame: str, kind: str, tail: tuple[int, ...],
-                   **states: ArrayLike) -> Array:
+    def _link_term(
+        self, term: str, link: str, frame: str, kind: str, tail: tuple[int, ...], **states: ArrayLike
+    ) -> Array:
         """The frame term ``term`` of :func:`link_kernel` over leading batch axes, after checking ``link`` and
         ``frame``: on the robot's generated kernel of ``(term, link, frame, kind)`` where it has one."""
         check_frame(frame)
@@ -522,14 +543,16 @@ class TaskSpaceMethods:
             if rows is None:
                 rows = link_kernel(self, *(x.T for x in xs), spec=spec).T
             return rows.reshape((xs[0].shape[0],) + tail)
+
         return self._over(f, tail, **states)
 
     def frame_velocity(self, q: ArrayLike, qd: ArrayLike, link: str, frame: str = "world") -> Array:
         """The twist ``(ω, v)`` of any URDF link in ``frame``, ``(..., 6)``: ``J q̇`` (see :meth:`jacobian`)."""
         return self._link_term("velocity", link, frame, "spatial", (6,), q=q, qd=qd)
 
-    def frame_acceleration(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, link: str, frame: str = "world",
-                           kind: str = "spatial") -> Array:
+    def frame_acceleration(
+        self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, link: str, frame: str = "world", kind: str = "spatial"
+    ) -> Array:
         """The link's acceleration in ``frame``, ``(..., 6)``, ``(ω̇, ·)``: ``kind="spatial"`` the rate of the space
         twist expressed in ``frame`` (Pinocchio's ``getFrameAcceleration``), ``"classical"`` the ordinary
         acceleration of the frame's origin point, ``ω × v`` included (``getFrameClassicalAcceleration``)."""
@@ -548,8 +571,13 @@ class TaskSpaceMethods:
     def inverse_mass_matrix(self, q: ArrayLike) -> Array:
         """``M(q)⁻¹``, ``(..., nv, nv)``, from the tree-sparse factorisation ``M = Lᵀ D L`` (no dense inversion)."""
         lead, flat = self._states(q=q)
-        return batch.run(lambda q: inverse_mass_matrix(self, q), lead, flat, (self.nv, self.nv),
-                         chunk=max(64, batch.chunk_for(self.nv, matrix=True)))
+        return batch.run(
+            lambda q: inverse_mass_matrix(self, q),
+            lead,
+            flat,
+            (self.nv, self.nv),
+            chunk=max(64, batch.chunk_for(self.nv, matrix=True)),
+        )
 
     def _operational(self, what, q, qd, links, frame, damping, tail):
         links = as_links(links)
@@ -564,27 +592,32 @@ class TaskSpaceMethods:
             xs = [q] if qd is None else [q, qd]
             rows = kernel_rows(self, "operational", spec, xs)
             return operational_space(self, q, qd, links, frame, damping, what, rows=rows)
+
         return self._over(f, tail, q=q) if qd is None else self._over(f, tail, q=q, qd=qd)
 
-    def operational_space_inertia(self, q: ArrayLike, links: str | Sequence[str], frame: str = "world",
-                                  damping: float = 0.0) -> Array:
+    def operational_space_inertia(
+        self, q: ArrayLike, links: str | Sequence[str], frame: str = "world", damping: float = 0.0
+    ) -> Array:
         """``Λ = (J M⁻¹ Jᵀ)⁻¹``, ``(..., 6k, 6k)``, for one link or ``k`` links' Jacobians stacked (rows ``(ω, v)``
         per link, in ``frame``). Near a singular ``J`` (dependent rows: ``J M⁻¹ Jᵀ`` has an eigenvalue at or below
         ``SINGULAR_RTOL = 1e-12`` of its largest) it raises ``LinAlgError``; ``damping = ε > 0`` gives the damped
         ``(J M⁻¹ Jᵀ + ε 1)⁻¹`` instead (finite everywhere, off by ``O(ε)`` relative to the smallest eigenvalue)."""
         return self._operational("inertia", q, None, links, frame, damping, lambda m: (m, m))
 
-    def dynamically_consistent_inverse(self, q: ArrayLike, links: str | Sequence[str], frame: str = "world",
-                                       damping: float = 0.0) -> Array:
+    def dynamically_consistent_inverse(
+        self, q: ArrayLike, links: str | Sequence[str], frame: str = "world", damping: float = 0.0
+    ) -> Array:
         """``J̄ = M⁻¹ Jᵀ Λ``, ``(..., nv, 6k)`` (``damping`` as :meth:`operational_space_inertia`)."""
         return self._operational("inverse", q, None, links, frame, damping, lambda m: (self.nv, m))
 
-    def operational_space_bias(self, q: ArrayLike, qd: ArrayLike, links: str | Sequence[str], frame: str = "world",
-                               damping: float = 0.0) -> Array:
+    def operational_space_bias(
+        self, q: ArrayLike, qd: ArrayLike, links: str | Sequence[str], frame: str = "world", damping: float = 0.0
+    ) -> Array:
         """``μ = J̄ᵀ C q̇ − Λ J̇ q̇``, ``(..., 6k)``: the task's velocity-product force in ``Λ ẍ + μ + p = F``."""
         return self._operational("bias", q, qd, links, frame, damping, lambda m: (m,))
 
-    def operational_space_gravity(self, q: ArrayLike, links: str | Sequence[str], frame: str = "world",
-                                  damping: float = 0.0) -> Array:
+    def operational_space_gravity(
+        self, q: ArrayLike, links: str | Sequence[str], frame: str = "world", damping: float = 0.0
+    ) -> Array:
         """``p = J̄ᵀ N``, ``(..., 6k)``: the task's gravity force in ``Λ ẍ + μ + p = F``."""
         return self._operational("gravity", q, None, links, frame, damping, lambda m: (m,))

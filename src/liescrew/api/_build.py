@@ -59,8 +59,17 @@ def derive(robot) -> None:
         raise ValueError(f"gravity must have shape (3,), got {g.shape}")
     set_ = object.__setattr__
     set_(robot, "parent", frozen(par, np.int64))
-    for name in ("screw", "origin", "inertia", "lower", "upper", "velocity_limit", "effort_limit",
-                 "damping", "friction"):
+    for name in (
+        "screw",
+        "origin",
+        "inertia",
+        "lower",
+        "upper",
+        "velocity_limit",
+        "effort_limit",
+        "damping",
+        "friction",
+    ):
         set_(robot, name, frozen(getattr(robot, name)))
     set_(robot, "gravity", frozen(g))
     if robot.floating:
@@ -78,12 +87,20 @@ def derive(robot) -> None:
     set_(robot, "deeper", frozen(deep, np.int64))
     # every array reachable from a Robot is read-only, and its mappings cannot be changed
     set_(robot, "frames", MappingProxyType({k: (int(b), frozen(H)) for k, (b, H) in dict(robot.frames).items()}))
-    set_(robot, "link_inertias", MappingProxyType({k: (float(m), frozen(c), frozen(J))
-                                                   for k, (m, c, J) in dict(robot.link_inertias).items()}))
-    set_(robot, "urdf_joints", tuple(MappingProxyType({k: tuple(v) if isinstance(v, list) else v
-                                                       for k, v in dict(j).items()}) for j in robot.urdf_joints))
-    set_(robot, "space", (FloatingSpace if robot.floating else FixedSpace)(robot.joint_names, robot.lower,
-                                                                           robot.upper))
+    set_(
+        robot,
+        "link_inertias",
+        MappingProxyType({k: (float(m), frozen(c), frozen(J)) for k, (m, c, J) in dict(robot.link_inertias).items()}),
+    )
+    set_(
+        robot,
+        "urdf_joints",
+        tuple(
+            MappingProxyType({k: tuple(v) if isinstance(v, list) else v for k, v in dict(j).items()})
+            for j in robot.urdf_joints
+        ),
+    )
+    set_(robot, "space", (FloatingSpace if robot.floating else FixedSpace)(robot.joint_names, robot.lower, robot.upper))
     constants = joint_constants(robot)
     for a in constants:
         if isinstance(a, np.ndarray):
@@ -107,13 +124,30 @@ def from_parsed(cls, p, gravity: ArrayLike, floating: bool, backend: str, mimic:
     extra = {}
     if floating:
         extra = dict(floating=True, base_inertia=base_inertia(p.frames, p.link_inertias), base_joint=p.floating_joint)
-    robot = cls(**extra,
-        name=p.name, joint_names=p.joint_names, joint_types=p.joint_types, body_names=p.body_names,
-        parent=p.parent, screw=p.screw, origin=p.origin, inertia=p.inertia,
-        gravity=vector(gravity, (3,), "gravity"), lower=p.lower, upper=p.upper,
-        velocity_limit=p.velocity_limit, effort_limit=p.effort_limit, damping=p.damping,
-        friction=p.friction, root=p.root, urdf_path=p.path, mimic_joints=p.mimic_joints,
-        frames=p.frames, link_inertias=p.link_inertias, urdf_joints=p.joints, backend=backend,
+    robot = cls(
+        **extra,
+        name=p.name,
+        joint_names=p.joint_names,
+        joint_types=p.joint_types,
+        body_names=p.body_names,
+        parent=p.parent,
+        screw=p.screw,
+        origin=p.origin,
+        inertia=p.inertia,
+        gravity=vector(gravity, (3,), "gravity"),
+        lower=p.lower,
+        upper=p.upper,
+        velocity_limit=p.velocity_limit,
+        effort_limit=p.effort_limit,
+        damping=p.damping,
+        friction=p.friction,
+        root=p.root,
+        urdf_path=p.path,
+        mimic_joints=p.mimic_joints,
+        frames=p.frames,
+        link_inertias=p.link_inertias,
+        urdf_joints=p.joints,
+        backend=backend,
     )
     if p.indefinite:
         check_indefinite(robot, p.indefinite, p.path or p.name)
@@ -147,8 +181,12 @@ def check_indefinite(robot, bodies, where: str) -> None:
     if np.any(low < -1e-9):
         k = int(np.argmin(low))
         raise URDFError(f"{where}: {msgs}, and M(q) is indefinite at q = {np.round(q[k], 4).tolist()}")
-    warnings.warn(f"{where}: {msgs}; M(q) has no negative eigenvalue at q = 0 and 32 random configurations, "
-                  "so the robot loads (strict=True refuses it)", URDFWarning, stacklevel=4)
+    warnings.warn(
+        f"{where}: {msgs}; M(q) has no negative eigenvalue at q = 0 and 32 random configurations, "
+        "so the robot loads (strict=True refuses it)",
+        URDFWarning,
+        stacklevel=4,
+    )
 
 
 def base_inertia(frames: dict, link_inertias: dict) -> Array:

@@ -32,8 +32,9 @@ def recursive(method: str) -> bool:
     return METHODS[method]
 
 
-def batched(robot, kernel: Callable[..., Array], tail: tuple[int, ...], chunk: int | None = None,
-            **states: ArrayLike) -> Array:
+def batched(
+    robot, kernel: Callable[..., Array], tail: tuple[int, ...], chunk: int | None = None, **states: ArrayLike
+) -> Array:
     """``kernel(*flat states) -> (B, *tail)`` over the states' leading axes ``lead``: ``lead + tail``. ``states``
     by name (checked by ``robot._states``); ``chunk`` configurations at a time (default
     :func:`liescrew.multibody.batch.chunk_for` of ``nv``)."""

@@ -27,8 +27,7 @@ def mass_matrix(robot, q: ArrayLike) -> Array:
 
 def coriolis_matrix(robot, q: ArrayLike, qd: ArrayLike) -> Array:
     """``C(q, q̇)``, ``(..., nv, nv)``."""
-    return batched(robot, lambda q, qd: lagrange.coriolis_matrix(robot, q, qd), (robot.nv, robot.nv), CHUNK,
-                   q=q, qd=qd)
+    return batched(robot, lambda q, qd: lagrange.coriolis_matrix(robot, q, qd), (robot.nv, robot.nv), CHUNK, q=q, qd=qd)
 
 
 def gravity_vector(robot, q: ArrayLike) -> Array:

@@ -41,8 +41,10 @@ def with_inertial_parameters(robot, pi: ArrayLike):
     x = np.asarray(pi, dtype=float)
     if x.shape not in ((10 * nb,), (10 * nb + 2 * n,)):
         base = " (the floating base first)" if robot.floating else ""
-        raise ValueError(f"the inertial parameters of {robot.name!r} must have shape ({10 * nb},) (10 per body"
-                         f"{base}) or ({10 * nb + 2 * n},) (with friction), got {x.shape}")
+        raise ValueError(
+            f"the inertial parameters of {robot.name!r} must have shape ({10 * nb},) (10 per body"
+            f"{base}) or ({10 * nb + 2 * n},) (with friction), got {x.shape}"
+        )
     if not np.all(np.isfinite(x)):
         raise ValueError("the inertial parameters must be finite, got NaN or inf")
     body = x[: 10 * nb].reshape(nb, 10)
@@ -52,11 +54,11 @@ def with_inertial_parameters(robot, pi: ArrayLike):
             what = "the floating base" if robot.floating and i == 0 else f"joint {robot.joint_names[i - nb + n]!r}"
             raise ValueError(f"body {names[i]!r} ({what}): {problem}")
     I = inertia_of(body)
-    new = robot.inertia_with(I[nb - n:], I[0] if robot.floating else None)
+    new = robot.inertia_with(I[nb - n :], I[0] if robot.floating else None)
     if x.shape == (10 * nb + 2 * n,):
-        if np.any(x[10 * nb:] < 0):
+        if np.any(x[10 * nb :] < 0):
             raise ValueError("friction coefficients (damping, Coulomb) must be non-negative")
-        new = new.with_friction(damping=x[10 * nb : 10 * nb + n], friction=x[10 * nb + n:])
+        new = new.with_friction(damping=x[10 * nb : 10 * nb + n], friction=x[10 * nb + n :])
     return new
 
 
@@ -95,6 +97,6 @@ def regressor(robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, friction: bool
     if not friction:
         return Y
     lead = Y.shape[:-2]
-    qd = np.broadcast_to(np.asarray(qd, dtype=float), lead + (nv,))[..., nv - n:]
-    eye = np.eye(nv)[:, nv - n:]  # the joints' rows: a free base has no friction
+    qd = np.broadcast_to(np.asarray(qd, dtype=float), lead + (nv,))[..., nv - n :]
+    eye = np.eye(nv)[:, nv - n :]  # the joints' rows: a free base has no friction
     return np.concatenate([Y, qd[..., None, :] * eye, np.sign(qd)[..., None, :] * eye], axis=-1)

@@ -17,8 +17,9 @@ from liescrew.multibody import batch, checks
 Array = NDArray[np.float64]
 
 
-def friction_coefficients(robot, damping: Mapping[str, float] | Sequence[float] | None,
-                          friction: Mapping[str, float] | Sequence[float] | None) -> tuple[Array, Array]:
+def friction_coefficients(
+    robot, damping: Mapping[str, float] | Sequence[float] | None, friction: Mapping[str, float] | Sequence[float] | None
+) -> tuple[Array, Array]:
     """``(b, f_c)``, each ``(n,)``: the robot's viscous and Coulomb coefficients with the given ones merged in (by
     joint name or one value per joint, each ≥ 0)."""
 
@@ -44,9 +45,17 @@ def friction_torque(robot, qd: ArrayLike, smoothing: float | None) -> Array:
     return -b * qd - f * coulomb
 
 
-def external_torque(robot, q: ArrayLike, qd: ArrayLike, t: float, wrenches: Mapping[str, ArrayLike] | None,
-                    wrench_frame: str, friction: bool, friction_smoothing: float | None,
-                    torque_other: Callable | None) -> Array:
+def external_torque(
+    robot,
+    q: ArrayLike,
+    qd: ArrayLike,
+    t: float,
+    wrenches: Mapping[str, ArrayLike] | None,
+    wrench_frame: str,
+    friction: bool,
+    friction_smoothing: float | None,
+    torque_other: Callable | None,
+) -> Array:
     """``τ_f + τ_i + τ_o``, ``(..., nv)``, each as asked (see :meth:`liescrew.api.robot.Robot.external_torque`)."""
     lead, (qf, _) = robot._states(q=q, qd=qd)
     smoothing, Ws = check_parts(robot, friction_smoothing, wrenches, wrench_frame, lead)
@@ -54,27 +63,35 @@ def external_torque(robot, q: ArrayLike, qd: ArrayLike, t: float, wrenches: Mapp
     t = checks.number(t, "t")
     tau = np.zeros(lead + (robot.nv,))
     if friction:
-        tau = tau + robot.friction_torque(np.broadcast_to(np.asarray(qd, dtype=float), lead + (robot.nv,)),
-                                          smoothing)
+        tau = tau + robot.friction_torque(np.broadcast_to(np.asarray(qd, dtype=float), lead + (robot.nv,)), smoothing)
     if Ws:
         Bn = qf.shape[0]
         names = list(Ws)
         kernel = lambda q, *W: jacobian.wrench_torque(robot, q, dict(zip(names, W)), wrench_frame)  # noqa: E731
-        tau = tau + batch.run(kernel, lead, [qf] + [W.reshape(Bn, 6) for W in Ws.values()], (robot.nv,),
-                              chunk=batch.chunk_for(robot.nv))
+        tau = tau + batch.run(
+            kernel, lead, [qf] + [W.reshape(Bn, 6) for W in Ws.values()], (robot.nv,), chunk=batch.chunk_for(robot.nv)
+        )
     if torque_other is not None:
-        tau = tau + other_torque(torque_other, t, np.asarray(q, dtype=float), np.asarray(qd, dtype=float),
-                                 lead + (robot.nv,))
+        tau = tau + other_torque(
+            torque_other, t, np.asarray(q, dtype=float), np.asarray(qd, dtype=float), lead + (robot.nv,)
+        )
     return tau
 
 
-def check_parts(robot, friction_smoothing: float | None, wrenches: Mapping[str, ArrayLike] | None, wrench_frame: str,
-                lead: tuple[int, ...]) -> tuple[float | None, dict[str, Array]]:
+def check_parts(
+    robot,
+    friction_smoothing: float | None,
+    wrenches: Mapping[str, ArrayLike] | None,
+    wrench_frame: str,
+    lead: tuple[int, ...],
+) -> tuple[float | None, dict[str, Array]]:
     """The checks of :meth:`~liescrew.api.robot.Robot.external_torque`'s arguments, shared by every method that
     takes them (the derivatives too): ``(smoothing or None, {link: W broadcast to lead + (6,)})``."""
     if wrench_frame not in jacobian.FRAMES:
-        raise ValueError(f"wrench_frame must be one of {', '.join(map(repr, jacobian.FRAMES))}, got "
-                         f"{wrench_frame!r}" + checks.closest(wrench_frame, jacobian.FRAMES))
+        raise ValueError(
+            f"wrench_frame must be one of {', '.join(map(repr, jacobian.FRAMES))}, got "
+            f"{wrench_frame!r}" + checks.closest(wrench_frame, jacobian.FRAMES)
+        )
     if friction_smoothing is not None:
         friction_smoothing = checks.number(friction_smoothing, "friction_smoothing", positive=True)
     if wrenches is None:
@@ -112,9 +129,16 @@ def other_torque(torque_other: Callable, t: float, q: Array, qd: Array, shape: t
     return extra
 
 
-def with_part_derivatives(robot, both: Array, q: ArrayLike, qd: ArrayLike, friction: bool,
-                          friction_smoothing: float | None, wrenches: Mapping[str, ArrayLike] | None,
-                          wrench_frame: str) -> tuple[Array, Array]:
+def with_part_derivatives(
+    robot,
+    both: Array,
+    q: ArrayLike,
+    qd: ArrayLike,
+    friction: bool,
+    friction_smoothing: float | None,
+    wrenches: Mapping[str, ArrayLike] | None,
+    wrench_frame: str,
+) -> tuple[Array, Array]:
     """``(∂τ/∂q, ∂τ/∂q̇)`` of ``τ_q = RNEA − τ_f − τ_i`` from RNEA's ``both = (∂/∂q, ∂/∂q̇)``, ``(..., 2, nv, nv)``:
     friction's ``diag(b)`` (and with ``friction_smoothing = ε`` the Coulomb part's ``f_c / (ε cosh²(q̇/ε))``) on
     the joints' diagonal of ``∂/∂q̇``, the wrenches' ``−∂(Σ Jᵀ W)/∂q`` (``W`` constant in ``wrench_frame``) on
@@ -138,7 +162,8 @@ def with_part_derivatives(robot, both: Array, q: ArrayLike, qd: ArrayLike, frict
     if Ws:
         Bn = int(np.prod(lead, dtype=np.int64))
         qf = np.broadcast_to(np.asarray(q, dtype=float), lead + (robot.nq,)).reshape(Bn, robot.nq)
-        D = derivatives.wrench_torque_derivative(robot, qf, {link: W.reshape(Bn, 6) for link, W in Ws.items()},
-                                                 wrench_frame)
+        D = derivatives.wrench_torque_derivative(
+            robot, qf, {link: W.reshape(Bn, 6) for link, W in Ws.items()}, wrench_frame
+        )
         dq = dq - D.reshape(lead + (nv, nv))
     return dq, dv

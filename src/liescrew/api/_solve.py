@@ -36,7 +36,8 @@ def check_pivots(robot, pivot: Array, scale: Array, what: str, deepest: bool) ->
     if i < o:
         raise np.linalg.LinAlgError(
             f"M(q) is singular{where}{more}: the floating base of {robot.name!r} has a singular {what} "
-            f"({pivot[idx][i]:.3g} in its 6x6 block): the robot has no mass or no rotational inertia")
+            f"({pivot[idx][i]:.3g} in its 6x6 block): the robot has no mass or no rotational inertia"
+        )
     raise np.linalg.LinAlgError(
         f"M(q) is singular{where}{more}: joint '{robot.joint_names[i - o]}' moves no mass ({what} "
         f"{pivot[idx][i]:.3g} along its axis, {pivot[idx][i] / scale[idx][i] if scale[idx][i] else 0.0:.1e} of its "
@@ -68,9 +69,16 @@ def cholesky_solve(M: Array, rhs: Array) -> tuple[Array, Array, Array]:
     return x, pivots, np.einsum("bii->bi", M)
 
 
-def forward_dynamics_derivatives(robot, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, friction: bool,
-                                 friction_smoothing: float | None, wrenches: Mapping[str, ArrayLike] | None,
-                                 wrench_frame: str) -> tuple[Array, Array, Array]:
+def forward_dynamics_derivatives(
+    robot,
+    q: ArrayLike,
+    qd: ArrayLike,
+    tau: ArrayLike,
+    friction: bool,
+    friction_smoothing: float | None,
+    wrenches: Mapping[str, ArrayLike] | None,
+    wrench_frame: str,
+) -> tuple[Array, Array, Array]:
     """``(∂q̈/∂q, ∂q̈/∂q̇, M⁻¹)`` at ``q̈ = robot.forward_dynamics(q, qd, tau, ...)``: from ``M q̈ + b = τ``,
     ``∂q̈/∂x = −M⁻¹ ∂τ/∂x`` with ``robot.inverse_dynamics_derivatives`` (any robot with those methods: the mimic
     robot's are in its own coordinates)."""
@@ -78,8 +86,15 @@ def forward_dynamics_derivatives(robot, q: ArrayLike, qd: ArrayLike, tau: ArrayL
     if wrenches:
         parts.update(wrenches=wrenches, wrench_frame=wrench_frame)
     qdd = robot.forward_dynamics(q, qd, tau, **parts)
-    dq, dv = robot.inverse_dynamics_derivatives(q, qd, qdd, friction=friction, friction_smoothing=friction_smoothing,
-                                                wrenches=wrenches, wrench_frame=wrench_frame)
+    dq, dv = robot.inverse_dynamics_derivatives(
+        q,
+        qd,
+        qdd,
+        friction=friction,
+        friction_smoothing=friction_smoothing,
+        wrenches=wrenches,
+        wrench_frame=wrench_frame,
+    )
     M = robot.mass_matrix(np.broadcast_to(np.asarray(q, dtype=float), qdd.shape[:-1] + (robot.nq,)))
     Minv = np.linalg.inv(M)
     Minv = 0.5 * (Minv + np.swapaxes(Minv, -1, -2))

@@ -52,11 +52,15 @@ def reduction(full, where: str) -> tuple[np.ndarray, np.ndarray, tuple[int, ...]
     for name, (of, _, _) in rules.items():
         if of not in names:
             kind = next((j["type"] for j in full.urdf_joints if j["name"] == of), None)
-            raise URDFError(f"{where}: joint '{name}' mimics '{of}', which "
-                            + ("does not exist" if kind is None else f"is a {kind} joint (it does not move)"))
+            raise URDFError(
+                f"{where}: joint '{name}' mimics '{of}', which "
+                + ("does not exist" if kind is None else f"is a {kind} joint (it does not move)")
+            )
         if of in rules:
-            raise URDFError(f"{where}: joint '{name}' mimics '{of}', which itself mimics '{rules[of][0]}' (a mimic "
-                            f"chain): make '{name}' mimic '{rules[of][0]}' directly")
+            raise URDFError(
+                f"{where}: joint '{name}' mimics '{of}', which itself mimics '{rules[of][0]}' (a mimic "
+                f"chain): make '{name}' mimic '{rules[of][0]}' directly"
+            )
     independent = tuple(i for i, n in enumerate(names) if n not in rules)
     col = {names[i]: k for k, i in enumerate(independent)}
     G = np.zeros((len(names), len(independent)))
@@ -77,16 +81,34 @@ def reduction(full, where: str) -> tuple[np.ndarray, np.ndarray, tuple[int, ...]
 # (``Gᵀ A G``), "columns" (``J G``), "rows" (``Gᵀ Y``: a regressor's rows are forces), "cube" (each of three indices
 # by ``G``: Christoffel symbols, ∂M/∂q). A tuple: one rule per output.
 RULES: dict[str, object] = {
-    "mass_matrix": "matrix", "coriolis_matrix": "matrix", "gravity_vector": "force",
-    "kinetic_energy": "same", "potential_energy": "same", "link_pose": "same", "jacobian": "columns",
-    "center_of_mass": "same", "com_jacobian": "columns", "spatial_momentum": "same",
-    "centroidal_momentum_matrix": "columns", "centroidal_momentum_bias": "same", "friction_torque": "force",
-    "christoffel_symbols": "cube", "mass_matrix_derivative": "cube", "regressor": "rows",
+    "mass_matrix": "matrix",
+    "coriolis_matrix": "matrix",
+    "gravity_vector": "force",
+    "kinetic_energy": "same",
+    "potential_energy": "same",
+    "link_pose": "same",
+    "jacobian": "columns",
+    "center_of_mass": "same",
+    "com_jacobian": "columns",
+    "spatial_momentum": "same",
+    "centroidal_momentum_matrix": "columns",
+    "centroidal_momentum_bias": "same",
+    "friction_torque": "force",
+    "christoffel_symbols": "cube",
+    "mass_matrix_derivative": "cube",
+    "regressor": "rows",
     "inverse_dynamics_derivatives": ("matrix", "matrix"),
 }
 # Robot methods whose own definition holds in the reduced coordinates as written (they call other public methods)
-SAME_DEFINITION = ("forward_dynamics_derivatives", "inertial_parameters", "coordinate_name", "neutral",
-                   "random_configuration", "integrate", "difference")
+SAME_DEFINITION = (
+    "forward_dynamics_derivatives",
+    "inertial_parameters",
+    "coordinate_name",
+    "neutral",
+    "random_configuration",
+    "integrate",
+    "difference",
+)
 # the Robot attributes that describe the joints: the independent ones' (the rest of a Robot's data is the tree's)
 PER_JOINT = ("joint_names", "joint_types", "body_names", "lower", "upper", "velocity_limit", "effort_limit")
 
@@ -130,9 +152,11 @@ def _through_full(name: str, fn: Callable, rule) -> Callable:
 def _refused(name: str, fn: Callable) -> Callable:
     @functools.wraps(fn, updated=())
     def method(self, *args, **kwargs):
-        raise ValueError(f"Robot.{name} is not available for a robot with mimic joints (mimic=True: "
-                         f"{', '.join(self.mimic_joints)} follow their joints); robot.full is the same tree with every "
-                         "joint independent")
+        raise ValueError(
+            f"Robot.{name} is not available for a robot with mimic joints (mimic=True: "
+            f"{', '.join(self.mimic_joints)} follow their joints); robot.full is the same tree with every "
+            "joint independent"
+        )
 
     return method
 
@@ -197,8 +221,10 @@ class MimicRobot:
     # ------------------------------------------------------------------ the coordinates
     G = property(lambda self: self.space.G, doc="``(n_full, n)``: ``q_full = G q + b``.")
     offset = property(lambda self: self.space.offset, doc="``b`` ``(n_full,)``.")
-    independent = property(lambda self: tuple(self.full.joint_names.index(n) for n in self.space.joint_names),
-                           doc="The full tree's indices of the independent joints.")
+    independent = property(
+        lambda self: tuple(self.full.joint_names.index(n) for n in self.space.joint_names),
+        doc="The full tree's indices of the independent joints.",
+    )
     dof = property(lambda self: self.space.dof, doc="Number of independent joints.")
     nq = property(lambda self: self.space.nq, doc="Size of ``q``: the independent joints.")
     nv = property(lambda self: self.space.nv, doc="Size of ``q̇``, ``q̈``, ``τ``.")
@@ -254,8 +280,9 @@ class MimicRobot:
         return self._again(self.full.inertia_with(inertia, base_inertia))
 
     # ------------------------------------------------------------------ the terms written in the reduced coordinates
-    def external_torque(self, q: ArrayLike, qd: ArrayLike, t: float = 0.0, *, torque_other: Callable | None = None,
-                        **parts) -> Array:
+    def external_torque(
+        self, q: ArrayLike, qd: ArrayLike, t: float = 0.0, *, torque_other: Callable | None = None, **parts
+    ) -> Array:
         """As :meth:`Robot.external_torque` (``Gᵀ`` of the tree's); ``torque_other(t, q, q̇)`` takes and returns
         independent coordinates."""
         sp = self.space
@@ -265,16 +292,19 @@ class MimicRobot:
         check_torque_other(torque_other)
         return tau + other_torque(torque_other, t, q, qd, tau.shape)
 
-    def inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, method: str = "recursive",
-                         **parts) -> Array:
+    def inverse_dynamics(
+        self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, method: str = "recursive", **parts
+    ) -> Array:
         """``Gᵀ τ_full`` at ``(G q + b, G q̇, G q̈)``, less :meth:`external_torque`'s parts."""
         sp = self.space
-        tau = sp.force(self.full.inverse_dynamics(sp.to_full(q), sp.rate_to_full(qd), sp.rate_to_full(qdd),
-                                                  method=method))
+        tau = sp.force(
+            self.full.inverse_dynamics(sp.to_full(q), sp.rate_to_full(qd), sp.rate_to_full(qdd), method=method)
+        )
         return tau - self.external_torque(q, qd, **parts) if parts else tau
 
-    def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, method: str = "recursive",
-                         **parts) -> Array:
+    def forward_dynamics(
+        self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, method: str = "recursive", **parts
+    ) -> Array:
         """``q̈ = M_r⁻¹(τ + τ_f + τ_i + τ_o − Gᵀ (C q̇ + N))``; a singular ``M_r`` raises ``LinAlgError`` naming
         the independent joint and the configuration's batch index."""
         if parts:

@@ -79,8 +79,9 @@ def as_state(x: Any, name: str, space) -> np.ndarray:
     try:
         a = np.asarray(x, dtype=float)
     except (TypeError, ValueError):
-        raise TypeError(f"{name} must be numbers of shape (..., {size}) ({space.describe(name)}), got "
-                        f"{type(x).__name__}") from None
+        raise TypeError(
+            f"{name} must be numbers of shape (..., {size}) ({space.describe(name)}), got {type(x).__name__}"
+        ) from None
     if a.ndim == 0 or a.shape[-1] != size:
         raise ValueError(f"{name} must have shape (..., {size}) ({space.describe(name)}), got {a.shape}")
     return a
@@ -183,10 +184,14 @@ def apply(robot, fn: Callable, sig: inspect.Signature, names: tuple[str, ...], a
     bound = _bind(sig, robot, args, kwargs)
     space = robot.space
     # a state given None is absent only where None is its default (an optional state); else it is refused
-    xs = {n: as_state(bound.arguments[n], n, space) for n in names if n in bound.arguments
-          and not (bound.arguments[n] is None and sig.parameters[n].default is None)}
+    xs = {
+        n: as_state(bound.arguments[n], n, space)
+        for n in names
+        if n in bound.arguments and not (bound.arguments[n] is None and sig.parameters[n].default is None)
+    }
     if all(x.ndim == 1 for x in xs.values()) and _single_ordinary(space, tuple(xs))(
-            *(x.tolist() for x in xs.values()), _QTOL):  # one ordinary configuration: nothing to do
+        *(x.tolist() for x in xs.values()), _QTOL
+    ):  # one ordinary configuration: nothing to do
         bound.arguments.update(xs)
         return _scalar(bound.call(fn, robot))
     try:

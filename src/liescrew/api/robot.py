@@ -107,8 +107,16 @@ class Robot(TaskSpaceMethods, ContactMethods):
 
     # ------------------------------------------------------------------ construction
     @classmethod
-    def from_urdf(cls, path: str | os.PathLike, gravity: ArrayLike = (0.0, 0.0, -9.81), *,
-                  strict: bool = False, mimic: bool = False, floating: bool = False, backend: str = "") -> "Robot":
+    def from_urdf(
+        cls,
+        path: str | os.PathLike,
+        gravity: ArrayLike = (0.0, 0.0, -9.81),
+        *,
+        strict: bool = False,
+        mimic: bool = False,
+        floating: bool = False,
+        backend: str = "",
+    ) -> "Robot":
         """Loads a URDF (meshes are never read; a ``.xacro`` file is expanded if the ``xacro`` package is installed).
 
         Raises ``FileNotFoundError`` or :class:`liescrew.URDFError`. A physically impossible inertia gives a
@@ -128,19 +136,29 @@ class Robot(TaskSpaceMethods, ContactMethods):
         from liescrew.multibody import urdf
 
         _build.refuse_mimic_floating(mimic, floating)
-        return _build.from_parsed(cls, urdf.load(path, strict=strict, floating=floating), gravity, floating, backend,
-                                 mimic)
+        return _build.from_parsed(
+            cls, urdf.load(path, strict=strict, floating=floating), gravity, floating, backend, mimic
+        )
 
     @classmethod
-    def from_urdf_string(cls, xml: str | bytes, name: str | None = None, gravity: ArrayLike = (0.0, 0.0, -9.81), *,
-                         strict: bool = False, mimic: bool = False, floating: bool = False,
-                         backend: str = "") -> "Robot":
+    def from_urdf_string(
+        cls,
+        xml: str | bytes,
+        name: str | None = None,
+        gravity: ArrayLike = (0.0, 0.0, -9.81),
+        *,
+        strict: bool = False,
+        mimic: bool = False,
+        floating: bool = False,
+        backend: str = "",
+    ) -> "Robot":
         """:meth:`from_urdf` for URDF text; ``name`` overrides the ``<robot name>`` (``urdf_path`` is ``None``)."""
         from liescrew.multibody import urdf
 
         _build.refuse_mimic_floating(mimic, floating)
-        return _build.from_parsed(cls, urdf.load_string(xml, name=name, strict=strict, floating=floating), gravity,
-                                 floating, backend, mimic)
+        return _build.from_parsed(
+            cls, urdf.load_string(xml, name=name, strict=strict, floating=floating), gravity, floating, backend, mimic
+        )
 
     # how a tree with <mimic> joints becomes a robot in its independent coordinates: MimicRobot.of, which
     # liescrew.api.mimic registers here (it builds on Robot, so Robot does not import it; see _build.mimicking)
@@ -164,8 +182,11 @@ class Robot(TaskSpaceMethods, ContactMethods):
         """The same robot under another gravity vector ``(3,)`` (finite)."""
         return replace(self, gravity=_finite_vector(gravity, (3,), "gravity"))
 
-    def with_friction(self, damping: Mapping[str, float] | Sequence[float] | None = None,
-                      friction: Mapping[str, float] | Sequence[float] | None = None) -> "Robot":
+    def with_friction(
+        self,
+        damping: Mapping[str, float] | Sequence[float] | None = None,
+        friction: Mapping[str, float] | Sequence[float] | None = None,
+    ) -> "Robot":
         """The same robot with other viscous (``damping``, N·m·s/rad) or Coulomb (``friction``, N·m) coefficients:
         a ``{joint name: value}`` mapping (the other joints keep theirs) or one value per joint."""
         b, f_c = _parts.friction_coefficients(self, damping, friction)
@@ -230,8 +251,9 @@ class Robot(TaskSpaceMethods, ContactMethods):
         """``(nq,)``: joints at 0 and, for a floating robot, the base at the origin, unrotated ``(1, 0, 0, 0)``."""
         return self.space.neutral()
 
-    def random_configuration(self, rng: np.random.Generator | int | None = None, shape: tuple[int, ...] = (),
-                             position_range: float = 1.0) -> Array:
+    def random_configuration(
+        self, rng: np.random.Generator | int | None = None, shape: tuple[int, ...] = (), position_range: float = 1.0
+    ) -> Array:
         """``shape + (nq,)`` random configurations: joints uniform within finite limits (else ±π); a floating
         base uniform in ``[−position_range, position_range]³`` with a uniformly random orientation."""
         return self.space.random_configuration(rng, shape, position_range)
@@ -244,15 +266,18 @@ class Robot(TaskSpaceMethods, ContactMethods):
         dt = np.broadcast_to(checks.floats(dt, "dt", "numbers"), lead)
         if not np.all(np.isfinite(dt)):
             raise ValueError(f"dt must be finite, got {dt.tolist()}")
-        return self.space.integrate(np.broadcast_to(q, lead + q.shape[-1:]), np.broadcast_to(v, lead + v.shape[-1:]),
-                                    dt)
+        return self.space.integrate(
+            np.broadcast_to(q, lead + q.shape[-1:]), np.broadcast_to(v, lead + v.shape[-1:]), dt
+        )
 
     def difference(self, q0: ArrayLike, q1: ArrayLike) -> Array:
         """``v`` with ``integrate(q0, v, 1) = q1``, ``(..., nq), (..., nq) -> (..., nv)``: the base's
         ``log(H_0⁻¹ H_1)`` (rotation angle ≤ π), the joints' ``q1 − q0``."""
         q0, q1 = np.asarray(q0, dtype=float), np.asarray(q1, dtype=float)
         lead = np.broadcast_shapes(q0.shape[:-1], q1.shape[:-1])
-        return self.space.difference(np.broadcast_to(q0, lead + q0.shape[-1:]), np.broadcast_to(q1, lead + q1.shape[-1:]))
+        return self.space.difference(
+            np.broadcast_to(q0, lead + q0.shape[-1:]), np.broadcast_to(q1, lead + q1.shape[-1:])
+        )
 
     @property
     def total_mass(self) -> float:
@@ -370,16 +395,28 @@ class Robot(TaskSpaceMethods, ContactMethods):
         with ``smoothing = ε``, the Coulomb part is ``−f_c tanh(q̇/ε)`` (smooth, for integrators)."""
         return _parts.friction_torque(self, qd, smoothing)
 
-    def external_torque(self, q: ArrayLike, qd: ArrayLike, t: float = 0.0, *, wrenches: Mapping[str, ArrayLike] | None = None,
-                        wrench_frame: str = "local", friction: bool = False, friction_smoothing: float | None = None,
-                        torque_other: Callable | None = None) -> Array:
+    def external_torque(
+        self,
+        q: ArrayLike,
+        qd: ArrayLike,
+        t: float = 0.0,
+        *,
+        wrenches: Mapping[str, ArrayLike] | None = None,
+        wrench_frame: str = "local",
+        friction: bool = False,
+        friction_smoothing: float | None = None,
+        torque_other: Callable | None = None,
+    ) -> Array:
         """``τ_f + τ_i + τ_o``, ``(..., n)``: friction (if asked), the generalised force ``Σ J_linkᵀ W_link`` of
         external wrenches (``{link: W}``, ``W = (m, f)`` of shape ``(..., 6)`` in ``wrench_frame``, see
         :meth:`jacobian`), and ``torque_other(t, q, qd)``."""
-        return _parts.external_torque(self, q, qd, t, wrenches, wrench_frame, friction, friction_smoothing, torque_other)
+        return _parts.external_torque(
+            self, q, qd, t, wrenches, wrench_frame, friction, friction_smoothing, torque_other
+        )
 
-    def inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, method: Method = "recursive",
-                         **parts) -> Array:
+    def inverse_dynamics(
+        self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, method: Method = "recursive", **parts
+    ) -> Array:
         """The actuation ``τ_q`` that gives ``q̈``: ``M q̈ + C q̇ + N − (τ_f + τ_i + τ_o)``, ``(..., n) -> (..., n)``,
         by RNEA or the Lagrangian terms. Keyword ``parts`` as :meth:`external_torque` (``wrenches``,
         ``wrench_frame``, ``friction``, ``friction_smoothing``, ``torque_other``, ``t``); without them, τ."""
@@ -389,8 +426,9 @@ class Robot(TaskSpaceMethods, ContactMethods):
             tau = _lagrangian.inverse_dynamics(self, q, qd, qdd)
         return tau - self.external_torque(q, qd, **parts) if parts else tau
 
-    def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, method: Method = "recursive",
-                         **parts) -> Array:
+    def forward_dynamics(
+        self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, method: Method = "recursive", **parts
+    ) -> Array:
         """``q̈ = M⁻¹(τ_q + τ_f + τ_i + τ_o − C q̇ − N)``, ``(..., n) -> (..., n)``: ABA, or a Cholesky solve of the
         Lagrangian terms. ``tau`` is the actuation; keyword ``parts`` as :meth:`external_torque` add the rest.
 
@@ -408,8 +446,10 @@ class Robot(TaskSpaceMethods, ContactMethods):
 
     def _fixed_base_only(self, what: str) -> None:
         if self.floating:
-            raise ValueError(f"{what} is for fixed-base robots so far; {self.name!r} was loaded with floating=True "
-                             "(its regressor, Robot.regressor, is not: it has the base's rows and ten columns)")
+            raise ValueError(
+                f"{what} is for fixed-base robots so far; {self.name!r} was loaded with floating=True "
+                "(its regressor, Robot.regressor, is not: it has the base's rows and ten columns)"
+            )
 
     # ------------------------------------------------------------------ the recursive kernels, on every backend
     def _kernel(self, name: str) -> Kernel | None:
@@ -460,10 +500,17 @@ class Robot(TaskSpaceMethods, ContactMethods):
         return _parameters.regressor(self, q, qd, qdd, friction)
 
     # ------------------------------------------------------------------ derivatives of the dynamics
-    def inverse_dynamics_derivatives(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *, friction: bool = False,
-                                     friction_smoothing: float | None = None,
-                                     wrenches: Mapping[str, ArrayLike] | None = None,
-                                     wrench_frame: str = "local") -> tuple[Array, Array]:
+    def inverse_dynamics_derivatives(
+        self,
+        q: ArrayLike,
+        qd: ArrayLike,
+        qdd: ArrayLike,
+        *,
+        friction: bool = False,
+        friction_smoothing: float | None = None,
+        wrenches: Mapping[str, ArrayLike] | None = None,
+        wrench_frame: str = "local",
+    ) -> tuple[Array, Array]:
         """``(∂τ/∂q, ∂τ/∂q̇)`` of :meth:`inverse_dynamics`, each ``(..., nq), (..., nv), (..., nv) -> (..., nv, nv)``
         (``∂τ/∂q̈ = M``), by analytic recursions (:mod:`liescrew.algorithms.derivatives`). ``∂/∂q`` is along the tangent of the
         configuration group (``q ⊕ δ`` as :meth:`integrate`): for a floating robot the base's body twist first, its
@@ -475,17 +522,25 @@ class Robot(TaskSpaceMethods, ContactMethods):
         both = _kernels.run(self, "rnea_derivatives", (2, self.nv, self.nv), True, q=q, qd=qd, qdd=qdd)
         return _parts.with_part_derivatives(self, both, q, qd, friction, friction_smoothing, wrenches, wrench_frame)
 
-    def forward_dynamics_derivatives(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *, friction: bool = False,
-                                     friction_smoothing: float | None = None,
-                                     wrenches: Mapping[str, ArrayLike] | None = None,
-                                     wrench_frame: str = "local") -> tuple[Array, Array, Array]:
+    def forward_dynamics_derivatives(
+        self,
+        q: ArrayLike,
+        qd: ArrayLike,
+        tau: ArrayLike,
+        *,
+        friction: bool = False,
+        friction_smoothing: float | None = None,
+        wrenches: Mapping[str, ArrayLike] | None = None,
+        wrench_frame: str = "local",
+    ) -> tuple[Array, Array, Array]:
         """``(∂q̈/∂q, ∂q̈/∂q̇, M⁻¹)`` of :meth:`forward_dynamics`, each ``(..., nv, nv)`` (``∂/∂q`` on the tangent, as
         :meth:`inverse_dynamics_derivatives`)
         (``∂q̈/∂τ = M⁻¹``). From ``M(q) q̈ + b(q, q̇) = τ`` at ``q̈ = FD(q, q̇, τ)``: ``∂q̈/∂x = −M⁻¹ ∂τ/∂x`` with
         :meth:`inverse_dynamics_derivatives` (same ``friction`` and ``wrenches`` options). Raises ``LinAlgError``
         naming the joint when ``M`` is singular."""
-        return _solve.forward_dynamics_derivatives(self, q, qd, tau, friction, friction_smoothing, wrenches,
-                                                  wrench_frame)
+        return _solve.forward_dynamics_derivatives(
+            self, q, qd, tau, friction, friction_smoothing, wrenches, wrench_frame
+        )
 
 
 def _rebuild(cls, kw: dict):

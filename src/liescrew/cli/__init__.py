@@ -64,8 +64,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"\nliescrew {args.command}: interrupted", file=sys.stderr)
         return 130
     except MemoryError:  # never a verdict, never "internal error": the arguments asked for too much
-        print(f"liescrew {args.command}: out of memory: the arguments ask for more memory than this machine has "
-              "(use fewer samples, states or steps)", file=sys.stderr)
+        print(
+            f"liescrew {args.command}: out of memory: the arguments ask for more memory than this machine has "
+            "(use fewer samples, states or steps)",
+            file=sys.stderr,
+        )
         return 2
     except OSError as e:  # a file that could not be written after all
         print(f"liescrew {args.command}: {e}", file=sys.stderr)
@@ -73,8 +76,11 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as e:  # a bug: one line that says so, never a traceback
         if os.environ.get("LIESCREW_DEBUG"):
             raise
-        print(f"liescrew {args.command}: internal error ({type(e).__name__}: {e}); please report it "
-              "(LIESCREW_DEBUG=1 shows the traceback)", file=sys.stderr)
+        print(
+            f"liescrew {args.command}: internal error ({type(e).__name__}: {e}); please report it "
+            "(LIESCREW_DEBUG=1 shows the traceback)",
+            file=sys.stderr,
+        )
         return 1
 
 

@@ -39,13 +39,18 @@ def command(args: argparse.Namespace) -> int:
             Path(args.python).write_text(compiled.standalone_module(robot))
         except (OSError, ValueError) as e:
             return O.fail("compile", e)
-        print(f"wrote {args.python}: mass_matrix, coriolis_matrix, gravity_vector, inverse_dynamics, "
-              f"forward_dynamics of {robot.name} ({robot.dof} dof), NumPy and math only")
+        print(
+            f"wrote {args.python}: mass_matrix, coriolis_matrix, gravity_vector, inverse_dynamics, "
+            f"forward_dynamics of {robot.name} ({robot.dof} dof), NumPy and math only"
+        )
         return 0
     names = compiled.kernels_for(robot)
     robot._compiled.told = True  # no "compiled … in N s" notice: each kernel's line says it
-    print(f"{robot.name}: {robot.dof} dof{', floating base' if robot.floating else ''}, backend {robot.backend!r}, "
-          f"{len(names)} kernels", flush=True)
+    print(
+        f"{robot.name}: {robot.dof} dof{', floating base' if robot.floating else ''}, backend {robot.backend!r}, "
+        f"{len(names)} kernels",
+        flush=True,
+    )
     for i, name in enumerate(names, 1):
         # the line is shown before the work (a large kernel takes minutes), finished after it
         print(f"  [{i}/{len(names)}] {name:<16} ", end="", flush=True)

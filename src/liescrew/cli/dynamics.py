@@ -18,10 +18,15 @@ def add_options(p) -> None:
     O.state_options(p, "q", "qd", "qdd", "tau", "deg")
     O.json_option(p)
     O.state_options(p, "base_pose", "base_twist", "base_acc", "base_wrench")
-    p.add_argument("--link", help="also print this link's velocity, classical acceleration, Jacobian and "
-                   "operational-space inertia Λ")
-    p.add_argument("--frame", choices=("world", "local", "local_world_aligned"),
-                   help="with --link: the frame of the twists (default local_world_aligned: the link origin, world axes)")
+    p.add_argument(
+        "--link",
+        help="also print this link's velocity, classical acceleration, Jacobian and operational-space inertia Λ",
+    )
+    p.add_argument(
+        "--frame",
+        choices=("world", "local", "local_world_aligned"),
+        help="with --link: the frame of the twists (default local_world_aligned: the link origin, world axes)",
+    )
     p.add_argument("--damping", type=float, help="with --link: Λ = (J M⁻¹ Jᵀ + damping·1)⁻¹ (default 0)")
     O.robot_options(p, "dynamics")
     p.set_defaults(func=command)
@@ -33,11 +38,14 @@ def _task(robot, args, q, qd, qdd) -> dict:
 
     frame = args.frame or "local_world_aligned"
     damping = O.finite(args.damping, "--damping", nonnegative=True) if args.damping is not None else 0.0
-    task = {"link": args.link, "frame": frame,
-            "velocity": robot.frame_velocity(q, qd, args.link, frame).tolist(),
-            "classical_acceleration": robot.frame_acceleration(q, qd, qdd, args.link, frame,
-                                                               kind="classical").tolist(),
-            "jacobian": robot.jacobian(q, args.link, frame).tolist(), "damping": damping}
+    task = {
+        "link": args.link,
+        "frame": frame,
+        "velocity": robot.frame_velocity(q, qd, args.link, frame).tolist(),
+        "classical_acceleration": robot.frame_acceleration(q, qd, qdd, args.link, frame, kind="classical").tolist(),
+        "jacobian": robot.jacobian(q, args.link, frame).tolist(),
+        "damping": damping,
+    }
     try:
         task["Lambda"] = robot.operational_space_inertia(q, args.link, frame, damping=damping).tolist()
     except np.linalg.LinAlgError as e:  # a task the robot cannot move in all six directions
@@ -70,12 +78,23 @@ def command(args: argparse.Namespace) -> int:
         N = robot.gravity_vector(q)
         if tau is None:
             tau = robot.inverse_dynamics(q, qd, qdd)
-            result = {"joint_names": list(names), "M": M.tolist(), "C": C.tolist(), "N": N.tolist(),
-                      "tau": tau.tolist()}
+            result = {
+                "joint_names": list(names),
+                "M": M.tolist(),
+                "C": C.tolist(),
+                "N": N.tolist(),
+                "tau": tau.tolist(),
+            }
         else:
             qdd = robot.forward_dynamics(q, qd, tau)
-            result = {"joint_names": list(names), "M": M.tolist(), "C": C.tolist(), "N": N.tolist(),
-                      "tau": tau.tolist(), "qdd": qdd.tolist()}
+            result = {
+                "joint_names": list(names),
+                "M": M.tolist(),
+                "C": C.tolist(),
+                "N": N.tolist(),
+                "tau": tau.tolist(),
+                "qdd": qdd.tolist(),
+            }
         task = None
         if args.link is not None:
             task = result["task"] = _task(robot, args, q, qd, qdd)
@@ -97,8 +116,10 @@ def command(args: argparse.Namespace) -> int:
         for n, x in zip(names, values):
             print(f"{n:<{width}} {num(x, f'>{width - 1}.6g')}")
 
-    print(f"{robot.name}: {robot.dof} dof{', floating base' if robot.floating else ''}, "
-          f"q = {plain(np.round(q, 6))} (rad or m)")
+    print(
+        f"{robot.name}: {robot.dof} dof{', floating base' if robot.floating else ''}, "
+        f"q = {plain(np.round(q, 6))} (rad or m)"
+    )
     matrix("M(q)", M)
     matrix("C(q, q̇)", C)
     column("N(q)", N)
@@ -110,9 +131,11 @@ def command(args: argparse.Namespace) -> int:
     if task is not None:
         rows = ("ωx", "ωy", "ωz", "vx", "vy", "vz")
         f = task["frame"]
-        print(f"\nlink {task['link']!r}, frame {f!r} (twists (ω, v): ω then the velocity of "
-              + ("the body point at the world origin" if f == "world" else "the link's origin")
-              + (", world axes)" if f != "local" else ", the link's axes)"))
+        print(
+            f"\nlink {task['link']!r}, frame {f!r} (twists (ω, v): ω then the velocity of "
+            + ("the body point at the world origin" if f == "world" else "the link's origin")
+            + (", world axes)" if f != "local" else ", the link's axes)")
+        )
         print("  velocity J q̇:              " + nums(task["velocity"], sep="  "))
         print("  classical acceleration:     " + nums(task["classical_acceleration"], sep="  "))
         matrix(f"Jacobian J ({f})", task["jacobian"], rows, 6)

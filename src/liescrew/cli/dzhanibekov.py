@@ -37,25 +37,32 @@ def command(args: argparse.Namespace) -> int:
     moments = np.array([1.0, 2.0, 3.0]) * 0.01  # a T-handle-like body: J1 < J2 < J3 (kg m²)
     body = rigid_body.RigidBody.from_principal(0.2, moments)
     omega = np.array([args.perturbation, args.spin, args.perturbation]) + 0.0
-    traj = rigid_body.simulate(body, np.eye(4), np.concatenate([omega, np.zeros(3)]), args.t, args.dt,
-                               progress=not args.quiet)
+    traj = rigid_body.simulate(
+        body, np.eye(4), np.concatenate([omega, np.zeros(3)]), args.t, args.dt, progress=not args.quiet
+    )
     w2 = traj.T[:, 1]
     s = np.signbit(w2)
     idx = np.nonzero(s[1:] != s[:-1])[0]
     crossings = traj.t[idx] - w2[idx] * (traj.t[idx + 1] - traj.t[idx]) / (w2[idx + 1] - w2[idx])
     closed = rigid_body.intermediate_axis_period(moments, omega)
-    print(f"torque-free body, principal moments {moments.tolist()} kg m², ω0 = {omega.tolist()} rad/s about the "
-          f"intermediate axis, {len(traj.t) - 1} RKMK4 steps of {args.dt:g} s")
+    print(
+        f"torque-free body, principal moments {moments.tolist()} kg m², ω0 = {omega.tolist()} rad/s about the "
+        f"intermediate axis, {len(traj.t) - 1} RKMK4 steps of {args.dt:g} s"
+    )
     if len(crossings) >= 3:
         measured = 2.0 * float(np.mean(np.diff(crossings)))
-        print(f"ω2 flips sign {len(crossings)} times; period {num(measured)} s, closed form 4K(k²)/p = {num(closed)} s "
-              f"(relative difference {num(abs(measured - closed) / closed, '.2e')})")
+        print(
+            f"ω2 flips sign {len(crossings)} times; period {num(measured)} s, closed form 4K(k²)/p = {num(closed)} s "
+            f"(relative difference {num(abs(measured - closed) / closed, '.2e')})"
+        )
     else:
         print(f"ω2 flipped {len(crossings)} times in {args.t:g} s (closed-form period {num(closed)} s): run longer")
     K = traj.kinetic
     Pw = traj.momentum_world
-    print(f"drift over the run: kinetic energy {num(abs(K - K[0]).max() / K[0], '.2e')}, spatial momentum in the "
-          f"inertial frame {num(np.abs(Pw - Pw[0]).max() / np.abs(Pw[0]).max(), '.2e')} (relative)")
+    print(
+        f"drift over the run: kinetic energy {num(abs(K - K[0]).max() / K[0], '.2e')}, spatial momentum in the "
+        f"inertial frame {num(np.abs(Pw - Pw[0]).max() / np.abs(Pw[0]).max(), '.2e')} (relative)"
+    )
     if args.plot:
         plt = pyplot()
         fig, ax = plt.subplots(figsize=(8, 4))

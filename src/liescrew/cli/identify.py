@@ -29,8 +29,12 @@ def add_options(p) -> None:
     O.urdf_argument(p, O.URDF_HELP + "; the prior: what the data cannot determine keeps its values")
     p.add_argument("data", nargs="?", help="CSV of measurements")
     p.add_argument("--simulate", action="store_true", help="self-check: Fourier-series excitation, noisy torques")
-    p.add_argument("--noise", type=float, default=0.01, help="with --simulate: torque noise as a fraction of each "
-                   "joint's RMS torque (default 0.01)")
+    p.add_argument(
+        "--noise",
+        type=float,
+        default=0.01,
+        help="with --simulate: torque noise as a fraction of each joint's RMS torque (default 0.01)",
+    )
     p.add_argument("--duration", type=float, default=20.0, help="with --simulate: seconds (default 20)")
     p.add_argument("--rate", type=float, default=100.0, help="with --simulate: samples per second (default 100)")
     p.add_argument("--seed", type=int, default=0, help="with --simulate: random seed (default 0)")
@@ -65,8 +69,9 @@ def plot(fit_: Fit, tau: Array, t: Array | None, path: str | Path, joint_names: 
         ax.set_ylabel(joint_names[j], fontsize=7, rotation=0, ha="right")
         ax.tick_params(labelsize=7)
     axes[0, 0].legend(fontsize=7, loc="upper right")
-    axes[0, 0].set_title(f"torque, measured vs predicted ({fit_.method}; relative error "
-                         f"{100 * fit_.relative_error:.2f} %)", fontsize=9)
+    axes[0, 0].set_title(
+        f"torque, measured vs predicted ({fit_.method}; relative error {100 * fit_.relative_error:.2f} %)", fontsize=9
+    )
     axes[-1, 0].set_xlabel("t (s)" if t is not None else "sample")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -110,10 +115,13 @@ def command(args) -> int:
         robot = O.robot(args)
         base = base_parameters(robot, friction=args.friction)
         if args.simulate:
-            data = simulate(robot, noise=args.noise, friction=args.friction, seed=args.seed,
-                            duration=args.duration, rate=args.rate)
-            source = (f"simulated: Fourier-series excitation, {args.duration:g} s at {args.rate:g} Hz, torque noise "
-                      f"{num(100 * args.noise, 'g')} % of each joint's RMS (seed {args.seed})")
+            data = simulate(
+                robot, noise=args.noise, friction=args.friction, seed=args.seed, duration=args.duration, rate=args.rate
+            )
+            source = (
+                f"simulated: Fourier-series excitation, {args.duration:g} s at {args.rate:g} Hz, torque noise "
+                f"{num(100 * args.noise, 'g')} % of each joint's RMS (seed {args.seed})"
+            )
             if args.write_csv:
                 write_csv(robot, args.write_csv, data.t, data.q, data.tau, data.qd, data.qdd)
                 source += f"; written to {args.write_csv}"
@@ -121,25 +129,36 @@ def command(args) -> int:
             data = read_csv(robot, args.data, window=args.window, order=args.order)
             source = f"{args.data}: {len(data.q)} samples"
             if data.derived:
-                source += (f"; {' and '.join(data.derived)} from q by a Savitzky–Golay filter (window {args.window}, "
-                           f"order {args.order})")
-        result = fit(robot, data.q, data.qd, data.qdd, data.tau, friction=args.friction, physical=args.physical,
-                     base=base)
+                source += (
+                    f"; {' and '.join(data.derived)} from q by a Savitzky–Golay filter (window {args.window}, "
+                    f"order {args.order})"
+                )
+        result = fit(
+            robot, data.q, data.qd, data.qdd, data.tau, friction=args.friction, physical=args.physical, base=base
+        )
     except (FileNotFoundError, URDFError, ValueError) as e:
         return fail(str(e))
-    print(f"{robot.name}: {robot.dof} dof, {base.count} base parameters of {len(base.parameter_names)} "
-          f"(pivoted QR, tolerance {base.tolerance:g}){', with friction' if args.friction else ''}")
+    print(
+        f"{robot.name}: {robot.dof} dof, {base.count} base parameters of {len(base.parameter_names)} "
+        f"(pivoted QR, tolerance {base.tolerance:g}){', with friction' if args.friction else ''}"
+    )
     print(f"data: {source}")
-    print(f"fit: {result.method}, condition number {result.condition:.3g}, relative torque error "
-          f"{100 * result.relative_error:.3g} %")
-    print("RMS torque error per joint: " + ", ".join(f"{j} {e:.3g}" for j, e in zip(robot.joint_names, result.rms_error)))
+    print(
+        f"fit: {result.method}, condition number {result.condition:.3g}, relative torque error "
+        f"{100 * result.relative_error:.3g} %"
+    )
+    print(
+        "RMS torque error per joint: " + ", ".join(f"{j} {e:.3g}" for j, e in zip(robot.joint_names, result.rms_error))
+    )
     truth = base.of(robot.inertial_parameters(friction=args.friction)) if args.simulate else None
     print(result.report(truth))
     if truth is not None:
         err = np.abs(result.estimate - truth) / max(float(np.abs(truth).max()), 1e-300)
         z = np.abs(result.estimate - truth) / np.where(result.stderr > 0, result.stderr, np.inf)
-        print(f"error against the truth: worst {err.max():.3g} of the largest base parameter; worst "
-              f"{z.max():.3g} standard errors (median {np.median(z):.3g})")
+        print(
+            f"error against the truth: worst {err.max():.3g} of the largest base parameter; worst "
+            f"{z.max():.3g} standard errors (median {np.median(z):.3g})"
+        )
     if result.problems:
         what = "the unconstrained estimate" if args.physical else "the estimate"
         print(f"{what} is NOT physically consistent (no consistent choice of the dependent parameters was found):")
@@ -148,8 +167,10 @@ def command(args) -> int:
         if args.physical:
             print("the physically consistent fit above replaces it")
     elif result.completed:
-        print("every body is physically consistent (the parameters the data cannot determine were chosen for it: "
-              "the URDF's values made a body inconsistent)")
+        print(
+            "every body is physically consistent (the parameters the data cannot determine were chosen for it: "
+            "the URDF's values made a body inconsistent)"
+        )
     else:
         print("every body is physically consistent")
     if args.plot:
@@ -160,8 +181,9 @@ def command(args) -> int:
         print(f"figure: {args.plot}")
     if args.write_urdf:
         if not result.physical:
-            return fail("not writing the URDF: the estimate is not physically consistent (see above); use "
-                        "--physical", code=1)
+            return fail(
+                "not writing the URDF: the estimate is not physically consistent (see above); use --physical", code=1
+            )
         new = result.robot()
         write_urdf(new, args.write_urdf)
         back = Robot.from_urdf(args.write_urdf)

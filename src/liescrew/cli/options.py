@@ -21,8 +21,19 @@ if TYPE_CHECKING:
 
 MAX_STEPS = 10_000_000  # simulate/dzhanibekov refuse more time steps than this without --yes
 # the options that take a list of numbers: `--q -0.3,0.5` (and `--gravity -9.81,0,0`) is a value, not an option
-VECTOR_OPTIONS = ("--q", "--qd", "--qdd", "--tau", "--q0", "--qd0", "--base-pose", "--base-twist", "--base-acc",
-                  "--base-wrench", "--gravity")
+VECTOR_OPTIONS = (
+    "--q",
+    "--qd",
+    "--qdd",
+    "--tau",
+    "--q0",
+    "--qd0",
+    "--base-pose",
+    "--base-twist",
+    "--base-acc",
+    "--base-wrench",
+    "--gravity",
+)
 BASE_NAMES = _floating.BASE_VELOCITY_NAMES
 coordinates = _floating.velocity_names  # labels of the velocity coordinates: a floating base's (ω, v) first
 
@@ -56,14 +67,24 @@ ALIASES = {label: name for label, name in robot_files.STANDARD if label != name}
 
 # what each command that loads a URDF adds of the shared robot options (--floating only where it reads it); the
 # API has no backend for a symbolic derivation, nor strict for a comparison with Pinocchio
-ROBOT_OPTIONS = {"info": ("floating", "backend", "strict"), "dynamics": ("floating", "backend", "strict"),
-                 "simulate": ("floating", "backend", "strict"), "compile": ("backend", "strict"),
-                 "symbolic": ("strict",), "identify": ("backend", "strict"),
-                 "sweep": ("floating", "backend", "strict"), "validate": ("backend",)}
+ROBOT_OPTIONS = {
+    "info": ("floating", "backend", "strict"),
+    "dynamics": ("floating", "backend", "strict"),
+    "simulate": ("floating", "backend", "strict"),
+    "compile": ("backend", "strict"),
+    "symbolic": ("strict",),
+    "identify": ("backend", "strict"),
+    "sweep": ("floating", "backend", "strict"),
+    "validate": ("backend",),
+}
 
 
-ROBOT, STATE, TIME, OUTPUT = ("robot options", "state (in joint order 'a,b,c', or 'joint=value,…' with the rest zero)",
-                              "time steps", "output options")
+ROBOT, STATE, TIME, OUTPUT = (
+    "robot options",
+    "state (in joint order 'a,b,c', or 'joint=value,…' with the rest zero)",
+    "time steps",
+    "output options",
+)
 
 
 def group(p: argparse.ArgumentParser, title: str):
@@ -88,11 +109,17 @@ def robot_options(p: argparse.ArgumentParser, command: str) -> None:
     if "floating" in wanted and "--floating" not in have:
         robot_group.add_argument("--floating", action="store_true", help="the root link is a free body (floating base)")
     if "backend" in wanted and "--backend" not in have:
-        robot_group.add_argument("--backend", choices=BACKENDS, help="what runs the terms (default $LIESCREW_BACKEND, "
-                           "else numba where installed, else compiled)")
+        robot_group.add_argument(
+            "--backend",
+            choices=BACKENDS,
+            help="what runs the terms (default $LIESCREW_BACKEND, else numba where installed, else compiled)",
+        )
     if "strict" in wanted and "--strict" not in have:
-        robot_group.add_argument("--strict", action="store_true", help="a physically impossible inertia in the URDF is "
-                           "an error (exit 2) instead of a warning")
+        robot_group.add_argument(
+            "--strict",
+            action="store_true",
+            help="a physically impossible inertia in the URDF is an error (exit 2) instead of a warning",
+        )
 
 
 def known_names() -> list[str]:
@@ -123,8 +150,12 @@ def robot(args: argparse.Namespace, **kw):
     ``--strict`` where the command has them (``kw``: ``floating=``, ``mimic=``)."""
     from liescrew.api.robot import Robot
 
-    return Robot.from_urdf(urdf_path(args.urdf), strict=bool(getattr(args, "strict", False)),
-                           backend=getattr(args, "backend", None) or "", **kw)
+    return Robot.from_urdf(
+        urdf_path(args.urdf),
+        strict=bool(getattr(args, "strict", False)),
+        backend=getattr(args, "backend", None) or "",
+        **kw,
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -179,8 +210,7 @@ def state_options(p: argparse.ArgumentParser, *names: str) -> None:
         "base_pose": "with --floating: x,y,z,qw,qx,qy,qz (default 0,0,0,1,0,0,0)",
         "base_twist": "with --floating: the base's body twist ωx,ωy,ωz,vx,vy,vz (default 0)",
         "base_acc": "with --floating: the base twist's rate, for τ (default 0)",
-        "base_wrench": "with --floating and --tau: the wrench on the base, mx,my,mz,fx,fy,fz in base axes "
-                       "(default 0)",
+        "base_wrench": "with --floating and --tau: the wrench on the base, mx,my,mz,fx,fy,fz in base axes (default 0)",
     }
     state = group(p, STATE)
     for name in names:
@@ -281,13 +311,16 @@ def steps(args) -> None:
     finite(args.t, "--t", nonnegative=True)
     n = args.t / args.dt
     if n > MAX_STEPS and not args.yes:
-        raise UsageError(f"--t {args.t:g} with --dt {args.dt:g} is {n:.3g} steps (more than {MAX_STEPS:.0e}); "
-                         "add --yes to run it anyway")
+        raise UsageError(
+            f"--t {args.t:g} with --dt {args.dt:g} is {n:.3g} steps (more than {MAX_STEPS:.0e}); "
+            "add --yes to run it anyway"
+        )
 
 
 # ------------------------------------------------------------------------------------------------- output
-def plot_option(p: argparse.ArgumentParser, metavar: str = "FILE.png",
-                help: str = "write a figure (needs matplotlib)") -> None:
+def plot_option(
+    p: argparse.ArgumentParser, metavar: str = "FILE.png", help: str = "write a figure (needs matplotlib)"
+) -> None:
     group(p, OUTPUT).add_argument("--plot", metavar=metavar, help=help)
 
 

@@ -18,18 +18,20 @@ EXAMPLES = {
     "validate": "liescrew validate robots/3r.urdf --samples 20\n  liescrew validate --all --json > report.json",
     "info": "liescrew info robots/3r.urdf\n  liescrew info panda --strict",
     "dynamics": "liescrew dynamics robots/3r.urdf --q 0.3,-0.5,0.8 --qd 0.5,-1,2\n"
-                "  liescrew dynamics robots/3r.urdf --q joint2=-30 --deg --tau 0,0,0 --json",
+    "  liescrew dynamics robots/3r.urdf --q joint2=-30 --deg --tau 0,0,0 --json",
     "simulate": "liescrew simulate robots/double_pendulum.urdf --t 2 --dt 1e-3 --q0 0.5,-0.3 --plot run.png",
     "dzhanibekov": "liescrew dzhanibekov --t 30 --spin 5 --plot flip.png",
     "symbolic": "liescrew symbolic robots/3r.urdf --latex\n  liescrew symbolic robots/3r.urdf --python three_r.py",
     "compile": "liescrew compile robots/3r.urdf\n  liescrew compile robots/3r.urdf --python arm3r.py",
     "identify": "liescrew identify robots/3r.urdf --simulate --noise 0.01\n  liescrew identify robots/3r.urdf data.csv "
-                "--write-urdf identified.urdf",
+    "--write-urdf identified.urdf",
     "sweep": "liescrew sweep robots/3r.urdf --samples 100000 --terms ID,M --out data.zarr --reduce max_abs_tau,cond_M\n"
-             "  liescrew sweep solo12 --floating --samples 10000 --reduce max_abs_tau --range base_position=-2:2",
+    "  liescrew sweep solo12 --floating --samples 10000 --reduce max_abs_tau --range base_position=-2:2",
 }
-UNITS = ("units: SI — angles in rad (degrees with --deg where offered), lengths in m, velocities in rad/s or "
-         "m/s, accelerations in rad/s² or m/s², torques in N·m (forces in N), time in s.")
+UNITS = (
+    "units: SI — angles in rad (degrees with --deg where offered), lengths in m, velocities in rad/s or "
+    "m/s, accelerations in rad/s² or m/s², torques in N·m (forces in N), time in s."
+)
 
 
 class Parser(argparse.ArgumentParser):

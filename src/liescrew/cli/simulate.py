@@ -23,10 +23,18 @@ def add_options(p) -> None:
     O.quiet_option(p)
     O.state_options(p, "base_pose", "base_twist")
     p.add_argument("--gravity", help="gx,gy,gz (default 0,0,-9.81); 0,0,0 for free flight")
-    p.add_argument("--contact", action="append", metavar="LINK[:point|frame]",
-                   help="hold LINK where it is at q0: a point contact (default) or a weld (frame); repeatable")
-    p.add_argument("--limits", choices=("warn", "clamp", "error", "ignore"), default="warn",
-                   help="a joint leaving its URDF limits: warn once per joint (default), clamp, error, or ignore")
+    p.add_argument(
+        "--contact",
+        action="append",
+        metavar="LINK[:point|frame]",
+        help="hold LINK where it is at q0: a point contact (default) or a weld (frame); repeatable",
+    )
+    p.add_argument(
+        "--limits",
+        choices=("warn", "clamp", "error", "ignore"),
+        default="warn",
+        help="a joint leaving its URDF limits: warn once per joint (default), clamp, error, or ignore",
+    )
     O.yes_option(p)
     O.robot_options(p, "simulate")
     p.set_defaults(func=command)
@@ -86,8 +94,18 @@ def command(args: argparse.Namespace) -> int:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", JointLimitWarning)
         try:
-            traj = simulate(robot, q0, qd0, args.t, args.dt, method=args.method, progress=not args.quiet,
-                            friction=args.friction, contacts=contacts or None, limits=args.limits)
+            traj = simulate(
+                robot,
+                q0,
+                qd0,
+                args.t,
+                args.dt,
+                method=args.method,
+                progress=not args.quiet,
+                friction=args.friction,
+                contacts=contacts or None,
+                limits=args.limits,
+            )
         except NonFiniteState as e:
             for w in caught:
                 warn("simulate", w.message)
@@ -95,34 +113,54 @@ def command(args: argparse.Namespace) -> int:
     for w in caught:
         warn("simulate", w.message)
     E = traj.energy
-    print(f"{robot.name}: {robot.dof} dof{', floating base' if robot.floating else ''}, {len(traj.t) - 1} steps "
-          f"of {args.dt:g} s ({args.method}), friction {'on' if args.friction else 'off'}"
-          + (f", {len(contacts)} contact{'s' if len(contacts) > 1 else ''}: "
-             + ", ".join(f"{c[0]} ({c[1]})" for c in contacts) if contacts else ""))
+    print(
+        f"{robot.name}: {robot.dof} dof{', floating base' if robot.floating else ''}, {len(traj.t) - 1} steps "
+        f"of {args.dt:g} s ({args.method}), friction {'on' if args.friction else 'off'}"
+        + (
+            f", {len(contacts)} contact{'s' if len(contacts) > 1 else ''}: "
+            + ", ".join(f"{c[0]} ({c[1]})" for c in contacts)
+            if contacts
+            else ""
+        )
+    )
     # report as conserved only what this run conserves: K + P without friction (gravity is in P; ideal contacts
     # do no work), the momentum without gravity and contacts; an absolute change where the start is 0
     if args.friction:
-        print(f"energy K + P: start {num(E[0])} J, end {num(E[-1])} J (friction dissipates {num(E[0] - E[-1])} J; "
-              "not conserved)")
+        print(
+            f"energy K + P: start {num(E[0])} J, end {num(E[-1])} J (friction dissipates {num(E[0] - E[-1])} J; "
+            "not conserved)"
+        )
     else:
-        print(f"energy K + P (conserved: no friction{', ideal contacts' if contacts else ''}): start {num(E[0])} J, "
-              f"end {num(E[-1])} J, {change(E - E[0], E[0], np.abs(traj.kinetic).max())}")
+        print(
+            f"energy K + P (conserved: no friction{', ideal contacts' if contacts else ''}): start {num(E[0])} J, "
+            f"end {num(E[-1])} J, {change(E - E[0], E[0], np.abs(traj.kinetic).max())}"
+        )
     if robot.floating:
         h = robot.spatial_momentum(traj.q, traj.qd)
         if np.any(robot.gravity) or contacts:
             why = "gravity" if np.any(robot.gravity) else "the contacts"
-            print(f"spatial momentum about the world origin: not conserved ({why} acts on the robot); "
-                  "end (m, f): " + nums(h[-1]))
+            print(
+                f"spatial momentum about the world origin: not conserved ({why} acts on the robot); "
+                "end (m, f): " + nums(h[-1])
+            )
         else:
             scale = float(np.abs(h[0]).max())
-            print("spatial momentum about the world origin (m, f), conserved (no gravity, no contacts): start "
-                  + nums(h[0]) + "; " + change(h - h[0], scale, scale, "largest change per component"))
-        print(f"  base pose at t = {traj.t[-1]:g} s: p = ({nums(traj.q[-1, :3])}), quaternion (w, x, y, z) = "
-              f"({nums(traj.q[-1, 3:7])})")
+            print(
+                "spatial momentum about the world origin (m, f), conserved (no gravity, no contacts): start "
+                + nums(h[0])
+                + "; "
+                + change(h - h[0], scale, scale, "largest change per component")
+            )
+        print(
+            f"  base pose at t = {traj.t[-1]:g} s: p = ({nums(traj.q[-1, :3])}), quaternion (w, x, y, z) = "
+            f"({nums(traj.q[-1, 3:7])})"
+        )
     if contacts:
-        print(f"constraint drift max |e(q)|: {num(float(traj.drift.max()), '.2e')} (Baumgarte kp, kd = 100, 20); "
-              "contact forces at the end: " + nums(traj.contact_forces[-1]))
-    for name, qk in zip(robot.joint_names, traj.q[-1, robot.nq - robot.dof:]):
+        print(
+            f"constraint drift max |e(q)|: {num(float(traj.drift.max()), '.2e')} (Baumgarte kp, kd = 100, 20); "
+            "contact forces at the end: " + nums(traj.contact_forces[-1])
+        )
+    for name, qk in zip(robot.joint_names, traj.q[-1, robot.nq - robot.dof :]):
         print(f"  q[{name}] at t = {traj.t[-1]:g} s: {num(qk)}")
     if args.plot:
         _plot(robot, traj, args, h if robot.floating else None)

@@ -21,20 +21,30 @@ def add_options(p) -> None:
     """The options of ``liescrew sweep`` (its description: this module's docstring)."""
     O.urdf_argument(p)
     p.add_argument("--samples", type=int, required=True, help="number of states")
-    p.add_argument("--floating", action="store_true", help="the root link is a free body (floating base): q gets "
-                   "7 + n columns (position within ±1 m, uniform orientation; --range base_position sets it), "
-                   "q̇, q̈, τ 6 + n (base twist first; their --range values: 6 + n per coordinate)")
+    p.add_argument(
+        "--floating",
+        action="store_true",
+        help="the root link is a free body (floating base): q gets "
+        "7 + n columns (position within ±1 m, uniform orientation; --range base_position sets it), "
+        "q̇, q̈, τ 6 + n (base twist first; their --range values: 6 + n per coordinate)",
+    )
     p.add_argument("--terms", default="ID", help="comma-separated, any of M,C,N,ID,FD,K,P (default ID)")
     p.add_argument("--out", metavar="DATA.zarr", help="Zarr store to write (resumed if it holds the same sweep)")
     p.add_argument("--reduce", help="comma-separated, any of max_abs_tau,quantiles,cond_M")
     p.add_argument("--chunk", type=int, default=10_000, help="states per task (default 10000)")
-    p.add_argument("--scheduler", help="address of a Dask scheduler (tcp://host:8786), or threads / processes "
-                   "(default: this machine)")
+    p.add_argument(
+        "--scheduler",
+        help="address of a Dask scheduler (tcp://host:8786), or threads / processes (default: this machine)",
+    )
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    p.add_argument("--range", action="append", metavar="NAME=A|LOW:HIGH",
-                   help=f"the range a state is drawn in (repeatable): NAME one of {RANGE_NAMES} "
-                   "(--floating); A for [-A, A] or LOW:HIGH, each one number or comma-separated values per "
-                   "coordinate; e.g. --range base_position=-2:2 --range qd=0.5")
+    p.add_argument(
+        "--range",
+        action="append",
+        metavar="NAME=A|LOW:HIGH",
+        help=f"the range a state is drawn in (repeatable): NAME one of {RANGE_NAMES} "
+        "(--floating); A for [-A, A] or LOW:HIGH, each one number or comma-separated values per "
+        "coordinate; e.g. --range base_position=-2:2 --range qd=0.5",
+    )
     O.json_option(p, "print the summary and reductions as JSON (strict: a non-finite number is null, with a note)")
     O.quiet_option(p)
     O.robot_options(p, "sweep")
@@ -83,27 +93,52 @@ def command(args: argparse.Namespace) -> int:
         robot = O.robot(args, floating=args.floating)
         if args.out is None and not args.reduce:
             raise SweepError("nothing to keep: give --out DATA.zarr for the arrays, --reduce for envelopes, or both")
-        res = sweep(robot, args.samples, terms=split(args.terms), chunk=args.chunk, out=args.out,
-                    scheduler=args.scheduler, seed=args.seed, reduce=split(args.reduce),
-                    ranges=ranges(args.range), progress=not (args.quiet or args.json))
+        res = sweep(
+            robot,
+            args.samples,
+            terms=split(args.terms),
+            chunk=args.chunk,
+            out=args.out,
+            scheduler=args.scheduler,
+            seed=args.seed,
+            reduce=split(args.reduce),
+            ranges=ranges(args.range),
+            progress=not (args.quiet or args.json),
+        )
     except (FileNotFoundError, URDFError, ValueError, ConnectionError, ImportError) as e:
         return O.fail("sweep", e)
     red = res.reductions
     if args.json:
-        print(to_json({"robot": robot.name, "floating": robot.floating, "q_names": res.attrs["q_names"],
-                       "coordinate_names": res.attrs["coordinate_names"],
-                       "samples": args.samples, "chunks": res.chunks, "computed": res.computed,
-                       "skipped": res.skipped, "seconds": res.seconds, "out": res.store,
-                       "reductions": {k: dict(v) for k, v in red.items()}}))
+        print(
+            to_json(
+                {
+                    "robot": robot.name,
+                    "floating": robot.floating,
+                    "q_names": res.attrs["q_names"],
+                    "coordinate_names": res.attrs["coordinate_names"],
+                    "samples": args.samples,
+                    "chunks": res.chunks,
+                    "computed": res.computed,
+                    "skipped": res.skipped,
+                    "seconds": res.seconds,
+                    "out": res.store,
+                    "reductions": {k: dict(v) for k, v in red.items()},
+                }
+            )
+        )
         return 0
     rate = args.samples * res.computed / max(res.chunks, 1) / max(res.seconds, 1e-9)
-    print(f"{robot.name}{', floating base' if robot.floating else ''}: {args.samples} states, terms "
-          f"{', '.join(res.attrs['liescrew_sweep']['terms'])}, {res.chunks} chunks of {args.chunk} ({res.computed} "
-          f"computed, {res.skipped} already in the store) in {res.seconds:.2f} s ({rate:.3g} states/s)")
+    print(
+        f"{robot.name}{', floating base' if robot.floating else ''}: {args.samples} states, terms "
+        f"{', '.join(res.attrs['liescrew_sweep']['terms'])}, {res.chunks} chunks of {args.chunk} ({res.computed} "
+        f"computed, {res.skipped} already in the store) in {res.seconds:.2f} s ({rate:.3g} states/s)"
+    )
     if robot.floating:
-        print(f"q: {', '.join(res.attrs['q_names'][:7])}, then the {robot.dof} joints; q̇, q̈, τ: "
-              f"{', '.join(res.attrs['coordinate_names'][:6])} (the base's body twist; for τ its wrench m, f), "
-              "then the joints")
+        print(
+            f"q: {', '.join(res.attrs['q_names'][:7])}, then the {robot.dof} joints; q̇, q̈, τ: "
+            f"{', '.join(res.attrs['coordinate_names'][:6])} (the base's body twist; for τ its wrench m, f), "
+            "then the joints"
+        )
     if res.store:
         print(f"wrote {res.store}: " + ", ".join(f"{k}{tuple(v.shape)}" for k, v in res.items()))
     names = res.attrs["coordinate_names"]
@@ -111,18 +146,24 @@ def command(args: argparse.Namespace) -> int:
     base = 6 if robot.floating else 0
     if "max_abs_tau" in red:
         m = red["max_abs_tau"]
-        print("\nmax |τ| per joint (effort limit from the URDF) and the state where it occurs (index):" if not base
-              else "\nmax |τ| per coordinate (effort limit from the URDF; the base's rows: the wrench (m, f) on the "
-              "free base, base axes, that its drawn acceleration needs and no motor gives) and the state where it "
-              "occurs (index):")
+        print(
+            "\nmax |τ| per joint (effort limit from the URDF) and the state where it occurs (index):"
+            if not base
+            else "\nmax |τ| per coordinate (effort limit from the URDF; the base's rows: the wrench (m, f) on the "
+            "free base, base axes, that its drawn acceleration needs and no motor gives) and the state where it "
+            "occurs (index):"
+        )
         for j, n in enumerate(names):
             lim = f"limit {num(robot.effort_limit[j - base], '.4g')}" if j >= base else "free base"
-            print(f"  {n:<{width}} {num(m['value'][j], '>11.5g')}  ({lim})  at #{m['index'][j]}: "
-                  f"q = {plain(np.round(m['q'][j], 4))}")
+            print(
+                f"  {n:<{width}} {num(m['value'][j], '>11.5g')}  ({lim})  at #{m['index'][j]}: "
+                f"q = {plain(np.round(m['q'][j], 4))}"
+            )
     if "quantiles" in red:
         qs = red["quantiles"]
-        print(f"\nquantiles of τ per {'coordinate' if base else 'joint'} "
-              f"(relative accuracy {qs['relative_accuracy']:g}):")
+        print(
+            f"\nquantiles of τ per {'coordinate' if base else 'joint'} (relative accuracy {qs['relative_accuracy']:g}):"
+        )
         print(f"  {'':<{width}}" + "".join(f"{f'{x:g}':>11}" for x in qs["levels"]))
         for j, n in enumerate(names):
             print(f"  {n:<{width}}" + "".join(num(x, ">11.4g") for x in qs["tau"][:, j]))

@@ -18,12 +18,22 @@ def add_options(p) -> None:
     out = p.add_mutually_exclusive_group()
     out.add_argument("--latex", action="store_true", help="print LaTeX")
     out.add_argument("--python", metavar="OUT.py", help="write a standalone module (NumPy only)")
-    p.add_argument("--symbols", help="parameters kept as symbols: any of mass,com,inertia,lengths,gravity, or all; "
-                   "or parameters (each body's ten inertial parameters) with lengths,gravity")
-    p.add_argument("--fast", action="store_true", help="with simplification: use the numbers from the start "
-                   "(coefficients exact up to rounding)")
-    p.add_argument("--cse", action="store_true", help="no simplification (the default above 4 joints): the "
-                   "common subexpressions of the traced kernels, then the entries")
+    p.add_argument(
+        "--symbols",
+        help="parameters kept as symbols: any of mass,com,inertia,lengths,gravity, or all; "
+        "or parameters (each body's ten inertial parameters) with lengths,gravity",
+    )
+    p.add_argument(
+        "--fast",
+        action="store_true",
+        help="with simplification: use the numbers from the start (coefficients exact up to rounding)",
+    )
+    p.add_argument(
+        "--cse",
+        action="store_true",
+        help="no simplification (the default above 4 joints): the "
+        "common subexpressions of the traced kernels, then the entries",
+    )
     p.add_argument("--floating", action="store_true", help="the root link is a free body (implies --cse)")
     O.robot_options(p, "symbolic")
     p.set_defaults(func=command)
@@ -47,8 +57,10 @@ def command(args: argparse.Namespace) -> int:
     if args.python:
         with open(args.python, "w") as f:
             f.write(symbolic.python_module(dyn))
-        print(f"wrote {args.python}: mass_matrix(q), coriolis_matrix(q, qd), gravity_vector(q) for {robot.name!r} "
-              f"(joints {', '.join(robot.joint_names)}), derived in {dyn.seconds:.2f} s")
+        print(
+            f"wrote {args.python}: mass_matrix(q), coriolis_matrix(q, qd), gravity_vector(q) for {robot.name!r} "
+            f"(joints {', '.join(robot.joint_names)}), derived in {dyn.seconds:.2f} s"
+        )
     elif args.latex:
         print(symbolic.to_latex(dyn))
     else:

@@ -75,6 +75,8 @@ MAX_NUMBA_TASK_OPS = 20_000
 def numba_limit(name: str) -> int:
     """The most assignments kernel ``name`` is compiled by numba with (:data:`MAX_NUMBA_OPS`)."""
     return MAX_NUMBA_TASK_OPS if name in TASK_SPECS else MAX_NUMBA_OPS
+
+
 # The derivatives on NumPy rows lose to the generic kernels, which are vectorised over the joints, once their
 # program is large enough; above MAX_ROWS_OPS[kernel] their batches run the generic path (single calls still run
 # the generated code). Measured with the rows in their demand-driven order (tracer.Program._schedule), rows vs
@@ -133,13 +135,19 @@ KERNELS: dict[str, tuple[Callable, tuple[str, ...]]] = {
 # (kernel function (robot, *batch-last arrays, spec=...) -> (n_out, B), its arguments for a key, the size of
 # each extra argument, a lower estimate of the program's assignments per body).
 TASK_KINDS: dict[str, tuple[Callable, Callable, Callable, int]] = {
-    "link": (taskspace.link_kernel,
-             lambda spec: ("q", "qd", "qdd") if spec[0] == "acceleration" else ("q", "qd"), None, 20),
-    "operational": (taskspace.operational_kernel,
-                    lambda spec: ("q", "qd") if spec[0] == "bias" else ("q",), None, 60),
-    "constrained": (contacts.constrained_kernel,
-                    lambda spec: ("q", "qd", "tau", "ref") if spec[1] else ("q", "qd", "tau"),
-                    lambda spec: 3 * len(spec[0]), 150),
+    "link": (
+        taskspace.link_kernel,
+        lambda spec: ("q", "qd", "qdd") if spec[0] == "acceleration" else ("q", "qd"),
+        None,
+        20,
+    ),
+    "operational": (taskspace.operational_kernel, lambda spec: ("q", "qd") if spec[0] == "bias" else ("q",), None, 60),
+    "constrained": (
+        contacts.constrained_kernel,
+        lambda spec: ("q", "qd", "tau", "ref") if spec[1] else ("q", "qd", "tau"),
+        lambda spec: 3 * len(spec[0]),
+        150,
+    ),
 }
 # kernel name -> (kind, spec), and name -> (function, arguments) as KERNELS: filled by task_name
 TASK_SPECS: dict[str, tuple[str, tuple]] = {}
@@ -176,8 +184,13 @@ def arg_size(robot, name: str, arg: str) -> int:
 
 # The backend table: the public Robot method that each generated kernel answers, with its one-configuration
 # shortcut (liescrew.api.policy), on every backend but "generic"
-METHODS = {"mass_matrix": "crba", "coriolis_matrix": "coriolis", "gravity_vector": "gravity",
-           "inverse_dynamics": "rnea", "forward_dynamics": "aba"}
+METHODS = {
+    "mass_matrix": "crba",
+    "coriolis_matrix": "coriolis",
+    "gravity_vector": "gravity",
+    "inverse_dynamics": "rnea",
+    "forward_dynamics": "aba",
+}
 FAST = tuple(METHODS.values())
 # ... and where a kernel goes when a backend cannot run it (the program is above its size limit, a constant
 # division by zero): numba to the compiled code, that to the generic kernels (None)
@@ -275,8 +288,9 @@ def check_backend(backend: str, what: str = "backend") -> str:
         try:
             import_numba()
         except BackendError as e:
-            raise BackendError(f'{what}="numba": {e}; use "compiled" (the same generated code, without numba) '
-                               "or repair numba") from None
+            raise BackendError(
+                f'{what}="numba": {e}; use "compiled" (the same generated code, without numba) or repair numba'
+            ) from None
     return str(backend)
 
 
@@ -299,10 +313,27 @@ def _kernels_source() -> bytes:
     from liescrew.lie import se3, so3, soa
     from liescrew.multibody import floating, kinematics
 
-    return b"".join(Path(m.__file__).read_bytes() for m in (aba, tracer, coriolis, crba, derivatives, rnea,
-                                                              kinematics, so3, soa, floating, space, se3,
-                                                              jacobian, taskspace, contacts,
-                                                              sys.modules[__name__]))
+    return b"".join(
+        Path(m.__file__).read_bytes()
+        for m in (
+            aba,
+            tracer,
+            coriolis,
+            crba,
+            derivatives,
+            rnea,
+            kinematics,
+            so3,
+            soa,
+            floating,
+            space,
+            se3,
+            jacobian,
+            taskspace,
+            contacts,
+            sys.modules[__name__],
+        )
+    )
 
 
 def model_hash(robot) -> str:
@@ -313,8 +344,15 @@ def model_hash(robot) -> str:
     h = hashlib.sha256(f"liescrew {__version__} format {FORMAT}\n".encode())
     h.update(_kernels_source())
     h.update(repr((robot.joint_names, robot.joint_types, robot.floating)).encode())
-    for a in (robot.parent, robot.screw, robot.origin, robot.inertia, robot.gravity, robot.base_inertia,
-              robot.armature):
+    for a in (
+        robot.parent,
+        robot.screw,
+        robot.origin,
+        robot.inertia,
+        robot.gravity,
+        robot.base_inertia,
+        robot.armature,
+    ):
         if a is not None:
             h.update(np.ascontiguousarray(a).tobytes())
     return h.hexdigest()[:24]
@@ -332,10 +370,30 @@ class Kernel:
     ``path`` is the module's file, ``ops`` the number of assignments, ``how`` what runs (``"python"``,
     ``"numba"`` or ``"jax"``), ``chunk`` the configurations per chunk of ``batch``, ``bodies`` the moving bodies (a free base is one)."""
 
-    def __init__(self, name: str, n_out: int, single: Callable, batch: Callable, path: Path, ops: int, how: str,
-                 fast: Callable, chunk: int, bodies: int):
+    def __init__(
+        self,
+        name: str,
+        n_out: int,
+        single: Callable,
+        batch: Callable,
+        path: Path,
+        ops: int,
+        how: str,
+        fast: Callable,
+        chunk: int,
+        bodies: int,
+    ):
         self.name, self.n_out, self.single, self.batch, self.path, self.ops, self.how, self.fast, self.chunk = (
-            name, n_out, single, batch, path, ops, how, fast, chunk)
+            name,
+            n_out,
+            single,
+            batch,
+            path,
+            ops,
+            how,
+            fast,
+            chunk,
+        )
         self.bodies = max(1, bodies)
 
     def runs_batch(self, B: int) -> bool:
@@ -345,9 +403,12 @@ class Kernel:
         if self.batch is None or B < 1:
             return False
         b = equal_chunk(B, self.chunk)  # the configurations per chunk of ``batch``
-        return (self.how in ("numba", "jax") or b >= ROWS_MIN_CHUNK
-                or self.ops / self.bodies * (100 / b) ** 0.25
-                <= ROWS_LINES_PER_BODY.get(self.name, TASK_ROWS_LINES_PER_BODY))
+        return (
+            self.how in ("numba", "jax")
+            or b >= ROWS_MIN_CHUNK
+            or self.ops / self.bodies * (100 / b) ** 0.25
+            <= ROWS_LINES_PER_BODY.get(self.name, TASK_ROWS_LINES_PER_BODY)
+        )
 
 
 _MISSING = object()
@@ -436,8 +497,10 @@ class Compiled:
     def status(self, robot) -> dict:
         """What is cached on disk for this robot: ``{kernel: bool}``, and where."""
         folder = robot_folder(robot)
-        return {"folder": str(folder), **{k: _read(folder / f"{k}.py", quiet=True) is not None
-                                          for k in kernels_for(robot)}}
+        return {
+            "folder": str(folder),
+            **{k: _read(folder / f"{k}.py", quiet=True) is not None for k in kernels_for(robot)},
+        }
 
     def _build(self, robot, name: str, backend: str, eager: bool = False) -> Kernel | None:
         t0 = time.perf_counter()
@@ -470,9 +533,16 @@ class Compiled:
         dt = time.perf_counter() - t0
         if made and dt > SLOW_COMPILE and not self.told:  # only when something was generated or compiled
             self.told = True
-            log.info("compiled %s for %s (%d operations, %s) in %.1f s; it is cached in %s (`liescrew compile` "
-                     "does this ahead of time)", name, robot.name, ops, how, dt,
-                     path.parent if path is not None else "memory only")
+            log.info(
+                "compiled %s for %s (%d operations, %s) in %.1f s; it is cached in %s (`liescrew compile` "
+                "does this ahead of time)",
+                name,
+                robot.name,
+                ops,
+                how,
+                dt,
+                path.parent if path is not None else "memory only",
+            )
         return k
 
     # ----------------------------------------------------------------- tiers (the default numba)
@@ -501,8 +571,13 @@ class Compiled:
             kind = "make"
         self._pending.add(name)
         _enqueue(self, robot, name, kind)
-        log.debug("%s of %s: served by the %s tier while numba is made in the background (%s)", name,
-                  robot.name, "compiled" if first is not None else "generic", kind)
+        log.debug(
+            "%s of %s: served by the %s tier while numba is made in the background (%s)",
+            name,
+            robot.name,
+            "compiled" if first is not None else "generic",
+            kind,
+        )
         return None
 
     def _finish(self, robot, name: str, error: str | None) -> None:
@@ -544,8 +619,9 @@ def served_by(robot, term: str) -> str:
         return "generic"
     name = TERM_KERNELS.get(term, term)
     if name not in KERNELS:
-        raise ValueError(f"term must be one of {', '.join(TERM_KERNELS)} or a kernel ({', '.join(KERNELS)}), "
-                         f"got {term!r}")
+        raise ValueError(
+            f"term must be one of {', '.join(TERM_KERNELS)} or a kernel ({', '.join(KERNELS)}), got {term!r}"
+        )
     return robot._compiled.tier(name)
 
 
@@ -565,11 +641,13 @@ _JOBS_READY = threading.Condition()
 _WORKER: list = []
 _CHILDREN: set = set()
 _EXITING: list = []
-_CHILD = ("import pickle, sys\n"
-          "path, blob = pickle.loads(sys.stdin.buffer.read())\n"
-          "sys.path[:] = path\n"
-          "from liescrew.codegen.compiled import _child\n"
-          "_child(blob)\n")
+_CHILD = (
+    "import pickle, sys\n"
+    "path, blob = pickle.loads(sys.stdin.buffer.read())\n"
+    "sys.path[:] = path\n"
+    "from liescrew.codegen.compiled import _child\n"
+    "_child(blob)\n"
+)
 
 
 def _enqueue(owner: Compiled, robot, name: str, kind: str) -> None:
@@ -613,8 +691,9 @@ def _run_child(robot, names: list[str]) -> dict[str, str | None]:
     try:
         specs = {n: TASK_SPECS[n] for n in names if n in TASK_SPECS}  # the child registers the task kernels
         payload = pickle.dumps((list(sys.path), pickle.dumps((robot, names, str(cache_dir()), specs))))
-        proc = subprocess.Popen([sys.executable, "-c", _CHILD], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                stderr=subprocess.PIPE)
+        proc = subprocess.Popen(
+            [sys.executable, "-c", _CHILD], stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE
+        )
     except Exception as e:  # noqa: BLE001
         return {n: f"the background compile could not start ({type(e).__name__}: {e})" for n in names}
     _CHILDREN.add(proc)
@@ -639,8 +718,9 @@ def _run_child(robot, names: list[str]) -> dict[str, str | None]:
         if n not in got:
             tail = err.decode(errors="replace").strip().splitlines()[-1:] or [f"exit status {proc.returncode}"]
             got[n] = f"the background compile of {n} for {robot.name} ended without it ({tail[0]})"
-    log.info("numba compiled %s for %s in the background in %.1f s", ", ".join(names), robot.name,
-             time.perf_counter() - t0)
+    log.info(
+        "numba compiled %s for %s in the background in %.1f s", ", ".join(names), robot.name, time.perf_counter() - t0
+    )
     return got
 
 
@@ -753,8 +833,12 @@ def _outside() -> int:
 
 def _warn_backend(reason: str) -> None:
     """One warning per process and reason: the default numba cannot run, the robot stays on "compiled"."""
-    _warn_once(("backend", reason), f"{reason}; running the 'compiled' backend instead (the same numbers; set "
-               "LIESCREW_BACKEND=compiled to choose it and silence this)", BackendWarning)
+    _warn_once(
+        ("backend", reason),
+        f"{reason}; running the 'compiled' backend instead (the same numbers; set "
+        "LIESCREW_BACKEND=compiled to choose it and silence this)",
+        BackendWarning,
+    )
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -779,9 +863,11 @@ def module_source(robot, name: str, limit: int | None = None) -> tuple[str, int,
     p, outs = trace(robot, name, limit)
     args = list(definition(name)[1])
     ops = p.count(outs)
-    head = (f"# liescrew generated code: kernel {name!r} of robot {robot.name!r} ({robot.dof} dof), "
-            f"{ops} assignments. Regenerated from the model; do not edit.\n"
-            "from math import sin, cos, sqrt, isfinite\n" + ROWS_IMPORTS + "\n")
+    head = (
+        f"# liescrew generated code: kernel {name!r} of robot {robot.name!r} ({robot.dof} dof), "
+        f"{ops} assignments. Regenerated from the model; do not edit.\n"
+        "from math import sin, cos, sqrt, isfinite\n" + ROWS_IMPORTS + "\n"
+    )
     if ops > MAX_OPS:
         return head + f"TOO_LARGE = {ops}\n", ops, len(outs)
     rows, _ = p.rows_source(f"{name}_rows", args, outs)
@@ -789,17 +875,28 @@ def module_source(robot, name: str, limit: int | None = None) -> tuple[str, int,
     each = ", ".join(f"{a}[b]" for a in args)
     loops = "".join(  # for numba: a loop over the configurations, one call of the straight-line kernel each
         f"\n\ndef {name}_{kind}({xs}, out):\n    for b in {rng}({args[0]}.shape[0]):\n"
-        f"        {name}_out({each}, out[b])\n    return out\n" for kind, rng in (("loop", "range"), ("ploop", "prange")))
-    src = (head + "prange = range  # numba.prange where numba compiles the loops (liescrew.codegen.compiled._numba)\n\n\n"
-           + p.source(f"{name}_tuple", args, outs, "tuple") + "\n\n"
-           + p.source(f"{name}_out", args + ["out"], outs, "out") + "\n\n" + rows + loops
-           + ("\n\n" + _single_source(robot, name, len(outs)) if name in KERNELS else ""))
+        f"        {name}_out({each}, out[b])\n    return out\n"
+        for kind, rng in (("loop", "range"), ("ploop", "prange"))
+    )
+    src = (
+        head
+        + "prange = range  # numba.prange where numba compiles the loops (liescrew.codegen.compiled._numba)\n\n\n"
+        + p.source(f"{name}_tuple", args, outs, "tuple")
+        + "\n\n"
+        + p.source(f"{name}_out", args + ["out"], outs, "out")
+        + "\n\n"
+        + rows
+        + loops
+        + ("\n\n" + _single_source(robot, name, len(outs)) if name in KERNELS else "")
+    )
     return src, ops, len(outs)
 
 
 # the ufuncs of the rows form (tracer.Program.rows_source), imported by every generated module
-ROWS_IMPORTS = ("from numpy import array as np_array, empty as np_empty, add as np_add, subtract as np_sub, multiply as np_mul, "
-                "true_divide as np_div, negative as np_neg, sin as np_sin, cos as np_cos, sqrt as np_sqrt\n")
+ROWS_IMPORTS = (
+    "from numpy import array as np_array, empty as np_empty, add as np_add, subtract as np_sub, multiply as np_mul, "
+    "true_divide as np_div, negative as np_neg, sin as np_sin, cos as np_cos, sqrt as np_sqrt\n"
+)
 
 
 def _single_source(robot, name: str, n_out: int) -> str:
@@ -841,14 +938,14 @@ def load_module(robot, name: str, limit: int, load: bool = True) -> tuple[object
                 _purge(path.parent / "__pycache__", f"{path.stem}.*.pyc")
     estimate = estimate_ops(robot, name)
     if estimate > limit:  # not traced at all
-        log.debug("%s of %s: at least %d operations estimated, above the limit %d", name, robot.name, estimate,
-                  limit)
+        log.debug("%s of %s: at least %d operations estimated, above the limit %d", name, robot.name, estimate, limit)
         return None, path, estimate, 0, False
     try:  # the estimate is a lower one: tracing stops where the recorded program is surely too large
         src, ops, n_out = module_source(robot, name, TRACE_FACTOR * limit)
     except tracer.TooLarge:
-        log.debug("%s of %s: stopped tracing at %d nodes, above the limit %d", name, robot.name,
-                  TRACE_FACTOR * limit, limit)
+        log.debug(
+            "%s of %s: stopped tracing at %d nodes, above the limit %d", name, robot.name, TRACE_FACTOR * limit, limit
+        )
         if limit == MAX_OPS:  # said in the cache, so that no process traces it again
             _write(path, f"TOO_LARGE = {TRACE_FACTOR * limit}\n", f"# ops={TRACE_FACTOR * limit} outputs=0\n")
         return None, path, TRACE_FACTOR * limit, 0, True
@@ -870,8 +967,14 @@ def load_module(robot, name: str, limit: int, load: bool = True) -> tuple[object
 # 937, derivatives 1,412; UR5 (6, 21): 550, 160, 256, 2,417, 2,450, 4,367; Solo-12 floating (18, 96): 2,092, 574,
 # 925, 9,817, 7,820, 14,968; a random 10-joint chain (10, 55): 1,217, 426, 999, 1,924, 2,763, 2,921; a random
 # 40-joint chain (40, 820): 12,470, 4,447, 43,727, 44,581, 24,517.
-ESTIMATE = {"rnea": (50, 0), "gravity": (15, 0), "crba": (10, 6), "coriolis": (20, 25), "aba": (200, 0),
-            "rnea_derivatives": (100, 30)}
+ESTIMATE = {
+    "rnea": (50, 0),
+    "gravity": (15, 0),
+    "crba": (10, 6),
+    "coriolis": (20, 25),
+    "aba": (200, 0),
+    "rnea_derivatives": (100, 30),
+}
 # Tracing stops at TRACE_FACTOR times the limit in recorded nodes: 54-99 % of the nodes recorded are live
 # (counted) in the programs measured (every kernel of UR5, Panda, Solo-12 floating, a random 20-joint chain),
 # so the program is then above the limit (0.54 · 2 > 1).
@@ -928,14 +1031,22 @@ def _damaged(path: Path, why: BaseException) -> None:
         path.unlink()
     except OSError:
         pass
-    _warn_once(("damaged", str(path)), f"liescrew: discarded a damaged cache file {path} ({type(why).__name__}: "
-               f"{why}); it is rebuilt (the cache folder is {path.parent}, set by LIESCREW_CACHE_DIR)", CacheWarning)
+    _warn_once(
+        ("damaged", str(path)),
+        f"liescrew: discarded a damaged cache file {path} ({type(why).__name__}: "
+        f"{why}); it is rebuilt (the cache folder is {path.parent}, set by LIESCREW_CACHE_DIR)",
+        CacheWarning,
+    )
 
 
 def _unusable(folder: Path, why: OSError) -> None:
-    _warn_once(("unusable", str(cache_dir())), f"liescrew: the code cache {folder} cannot be written "
-               f"({why.strerror or why}); computing without it, in memory (set LIESCREW_CACHE_DIR to a writable "
-               "folder to keep the generated code between processes)", CacheWarning)
+    _warn_once(
+        ("unusable", str(cache_dir())),
+        f"liescrew: the code cache {folder} cannot be written "
+        f"({why.strerror or why}); computing without it, in memory (set LIESCREW_CACHE_DIR to a writable "
+        "folder to keep the generated code between processes)",
+        CacheWarning,
+    )
 
 
 def _usable(folder: Path) -> bool:
@@ -1032,9 +1143,13 @@ def _numba_kernel(mod, name: str, n_out: int, robot, path: Path | None, eager: b
             first = first or e
             continue
         if attempt == "healed":
-            _warn_once(("damaged", str(path), "numba"), f"liescrew: discarded numba's damaged cache files of "
-                       f"{path} ({type(first).__name__}: {first}); they are rebuilt (the cache folder is "
-                       f"{path.parent}, set by LIESCREW_CACHE_DIR)", CacheWarning)
+            _warn_once(
+                ("damaged", str(path), "numba"),
+                f"liescrew: discarded numba's damaged cache files of "
+                f"{path} ({type(first).__name__}: {first}); they are rebuilt (the cache folder is "
+                f"{path.parent}, set by LIESCREW_CACHE_DIR)",
+                CacheWarning,
+            )
         elif attempt == "memory" and path is not None:
             _unusable(path.parent / "__pycache__", OSError(f"numba: {type(first).__name__}: {first}"))
         return got
@@ -1089,7 +1204,7 @@ def _python(mod, name: str, n_out: int, robot, chunk: int):
             return None
         if pivots:  # rows (q̈, D, scale)
             rtol = space.PIVOT_RTOL
-            if not all(d > rtol * c for d, c in zip(t[nv:2 * nv], t[2 * nv:])):
+            if not all(d > rtol * c for d, c in zip(t[nv : 2 * nv], t[2 * nv :])):
                 return None
             out = empty(nv)
             pack(out, 0, *t[:nv])
@@ -1172,15 +1287,17 @@ def _healing(dispatcher, path: Path | None) -> Callable:
         except Exception as e:  # noqa: BLE001
             if path is None or not _purge(path.parent / "__pycache__", f"{path.stem}.*.nb[ic]"):
                 raise
-            _warn_once(("damaged", str(path), "numba"), f"liescrew: discarded numba's damaged cache files of "
-                       f"{path} ({type(e).__name__}: {e}); they are rebuilt", CacheWarning)
+            _warn_once(
+                ("damaged", str(path), "numba"),
+                f"liescrew: discarded numba's damaged cache files of "
+                f"{path} ({type(e).__name__}: {e}); they are rebuilt",
+                CacheWarning,
+            )
             res = dispatcher(*args)
         ok.append(True)
         return res
 
     return call
-
-
 
 
 def out_shape(robot, name: str) -> tuple[int, ...]:
@@ -1214,15 +1331,17 @@ def standalone_module(robot) -> str:
     ``inverse_dynamics(q, qd, qdd)`` and ``forward_dynamics(q, qd, tau)`` take ``(n,)`` arrays (or ``(n, B)``
     arrays, batch last, for the ``_rows`` forms) — the names of ``liescrew symbolic --python``."""
     n = robot.nv
-    parts = [f'"""Dynamics of {robot.name} ({n} velocity coordinates), generated by liescrew from its URDF: joints in the order\n'
-             f'{list(robot.joint_names)}; twists (ω, v), wrenches (m, f). NumPy and math only."""\n\n'
-             "import numpy as np\nfrom math import sin, cos, sqrt, isfinite\n" + ROWS_IMPORTS + "\n"]
+    parts = [
+        f'"""Dynamics of {robot.name} ({n} velocity coordinates), generated by liescrew from its URDF: joints in the order\n'
+        f'{list(robot.joint_names)}; twists (ω, v), wrenches (m, f). NumPy and math only."""\n\n'
+        "import numpy as np\nfrom math import sin, cos, sqrt, isfinite\n" + ROWS_IMPORTS + "\n"
+    ]
     for name in ("rnea", "gravity", "crba", "coriolis", "aba"):
         src, ops, n_out = module_source(robot, name)
         if ops > MAX_OPS:
             raise ValueError(f"{robot.name}: kernel {name} has {ops} operations, above the limit {MAX_OPS}")
         parts.append(src.split("\n\n", 1)[1] + "\n")
-    parts.append(f'''
+    parts.append(f"""
 def mass_matrix(q):
     return np.array(crba_tuple(q)).reshape({n}, {n})
 
@@ -1241,6 +1360,5 @@ def inverse_dynamics(q, qd, qdd):
 
 def forward_dynamics(q, qd, tau):
     return np.array(aba_tuple(q, qd, tau)[:{n}])
-''')
+""")
     return "".join(parts)
-

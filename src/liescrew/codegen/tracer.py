@@ -123,21 +123,28 @@ class Program:
         for i in need:
             key = self.ops[i]
             if key[0] != "in":
-                operands = [names[a] if type(a) is int else konst.setdefault(repr(a[1]), f"k{len(konst)}")
-                            for a in key[1:]]
+                operands = [
+                    names[a] if type(a) is int else konst.setdefault(repr(a[1]), f"k{len(konst)}") for a in key[1:]
+                ]
                 body.append(f"    {key[0]}({', '.join(operands)}, {names[i]})")
         inputs = {(self.ops[i][1], self.ops[i][2]) for i in need if self.ops[i][0] == "in"}
         sizes = {a: 1 + max((k for b, k in inputs if b == a), default=-1) for a in args}
         unpack = lambda names_, row: f"    {', '.join(names_)}{',' if len(names_) == 1 else ''} = {row}"  # noqa: E731
-        lines = [f"{name.upper()}_REGISTERS = {nreg}",
-                 f"{name.upper()}_CONSTANTS = tuple(np_array(c) for c in ({', '.join(konst)}{',' if len(konst) == 1 else ''}))",
-                 "", "", f"def {name}({', '.join(args)}, out, regs=None):",
-                 "    if regs is None:", f"        regs = np_empty(({nreg}, out.shape[1]))",
-                 f"    {', '.join(OPS)} = {', '.join(f'np_{u}' for u in OPS)}  # locals: faster to look up"]
+        lines = [
+            f"{name.upper()}_REGISTERS = {nreg}",
+            f"{name.upper()}_CONSTANTS = tuple(np_array(c) for c in ({', '.join(konst)}{',' if len(konst) == 1 else ''}))",
+            "",
+            "",
+            f"def {name}({', '.join(args)}, out, regs=None):",
+            "    if regs is None:",
+            f"        regs = np_empty(({nreg}, out.shape[1]))",
+            f"    {', '.join(OPS)} = {', '.join(f'np_{u}' for u in OPS)}  # locals: faster to look up",
+        ]
         for a in args:  # the rows the program reads, by name (a row it never reads is "_")
             if sizes[a]:
-                lines.append(unpack([f"{a}{k}" if (a, k) in inputs else "_" for k in range(sizes[a])],
-                                    f"{a}[:{sizes[a]}]"))
+                lines.append(
+                    unpack([f"{a}{k}" if (a, k) in inputs else "_" for k in range(sizes[a])], f"{a}[:{sizes[a]}]")
+                )
         if outs:
             lines.append(unpack([f"o{k}" for k in range(len(outs))], "out"))
         if nreg:
@@ -406,8 +413,16 @@ def _unary(name: str, f):
     return fold
 
 
-_FOLD = {"add": _add, "sub": _sub, "mul": _mul, "div": _div, "neg": _neg,
-         "sin": _unary("sin", math.sin), "cos": _unary("cos", math.cos), "sqrt": _unary("sqrt", math.sqrt)}
+_FOLD = {
+    "add": _add,
+    "sub": _sub,
+    "mul": _mul,
+    "div": _div,
+    "neg": _neg,
+    "sin": _unary("sin", math.sin),
+    "cos": _unary("cos", math.cos),
+    "sqrt": _unary("sqrt", math.sqrt),
+}
 
 
 class Sym:
@@ -460,8 +475,10 @@ class Sym:
         return _FOLD["sqrt"](self.p, self)
 
     def __bool__(self):
-        raise TypeError("a traced kernel tested a value (if/while on an array entry): kernels must be "
-                        "straight-line in their values, see liescrew.codegen.tracer")
+        raise TypeError(
+            "a traced kernel tested a value (if/while on an array entry): kernels must be "
+            "straight-line in their values, see liescrew.codegen.tracer"
+        )
 
     def __repr__(self) -> str:
         return f"Sym({self.i}: {self.p.ops[self.i]})"

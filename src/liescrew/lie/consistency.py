@@ -52,8 +52,13 @@ def defects(mass: float, J_c: ArrayLike, first_moment: ArrayLike | None = None) 
     if not_psd(e):
         out.append(("psd", f"a rotational inertia that is not positive semidefinite ({moments})"))
     elif e[0] + e[1] < e[2] - (TRIANGLE_RTOL * scale + INERTIA_ATOL):
-        out.append(("triangle", f"principal moments that violate the triangle inequality I₁ + I₂ ≥ I₃ ({moments}: "
-                                f"{e[0]:.6g} + {e[1]:.6g} < {e[2]:.6g})"))
+        out.append(
+            (
+                "triangle",
+                f"principal moments that violate the triangle inequality I₁ + I₂ ≥ I₃ ({moments}: "
+                f"{e[0]:.6g} + {e[1]:.6g} < {e[2]:.6g})",
+            )
+        )
     if mass == 0.0 and scale > INERTIA_ATOL:
         out.append(("massless inertia", f"zero mass but a non-zero rotational inertia ({moments})"))
     return out

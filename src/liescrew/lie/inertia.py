@@ -36,11 +36,15 @@ def spatial(mass: ArrayLike, com: ArrayLike, rot_inertia: ArrayLike, rotation: A
     c = so3.as_array(com, (3,), "inertia.spatial: com")
     J = so3.as_array(rot_inertia, (3, 3), "inertia.spatial: rot_inertia")
     if rotation is None:
-        return so3.batch_last(lambda m, c, J: soa.inertia_matrix(m[None], *soa.inertia_from_com(m[None], c, J)),
-                              [m, c, J], (0, 1, 2))
+        return so3.batch_last(
+            lambda m, c, J: soa.inertia_matrix(m[None], *soa.inertia_from_com(m[None], c, J)), [m, c, J], (0, 1, 2)
+        )
     R = so3.as_array(rotation, (3, 3), "inertia.spatial: rotation")
-    return so3.batch_last(lambda m, c, J, R: soa.inertia_matrix(m[None], *soa.inertia_from_com(m[None], c, J, R)),
-                          [m, c, J, R], (0, 1, 2, 2))
+    return so3.batch_last(
+        lambda m, c, J, R: soa.inertia_matrix(m[None], *soa.inertia_from_com(m[None], c, J, R)),
+        [m, c, J, R],
+        (0, 1, 2, 2),
+    )
 
 
 def transform(I: ArrayLike, H: ArrayLike) -> Array:
@@ -59,12 +63,15 @@ def mass_of(I: ArrayLike) -> Array:
 
 def first_moment_of(I: ArrayLike) -> Array:
     """``(..., 6, 6) -> (..., 3)``: the first moment ``h = m c`` (the upper-right block is ``h̃``)."""
-    return so3.batch_last(lambda I: soa.inertia_parts(I)[1], [so3.as_array(I, (6, 6), "inertia.first_moment_of: I")], (2,))
+    return so3.batch_last(
+        lambda I: soa.inertia_parts(I)[1], [so3.as_array(I, (6, 6), "inertia.first_moment_of: I")], (2,)
+    )
 
 
 def at_com(I: ArrayLike) -> tuple[Array, Array, Array]:
     """``(..., 6, 6) -> (m (...,), c (..., 3), J_c (..., 3, 3))``: mass, centre of mass and rotational inertia about
     it, ``J_c = J + m c̃ c̃`` — the inverse of :func:`spatial` (a massless body: ``c = 0``, ``J_c = J``)."""
+
     def parts(I: Array) -> tuple[Array, Array, Array]:
         m, h, J = soa.inertia_parts(I)
         return (m[0], *soa.inertia_at_com(m, h, J))

@@ -14,6 +14,7 @@ from liescrew.lie import so3, soa
 
 Array = NDArray[np.float64]
 
+
 def from_rp(R: ArrayLike, p: ArrayLike) -> Array:
     """``(..., 3, 3), (..., 3) -> (..., 4, 4)``: the pose ``[[R, p], [0, 1]]``."""
     R = so3.as_array(R, (3, 3), "se3.from_rp: R")

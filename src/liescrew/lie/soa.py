@@ -217,9 +217,13 @@ def parameters_inertia(pi: Array) -> tuple[Array, Array, Array]:
 # ------------------------------------------------------------------ SO(3) and SE(3): vee, exp, log, Ad, ad
 def vee(W: Array) -> Array:
     """``(..., 3, 3, B) -> (..., 3, B)``: the inverse of :func:`hat` (of the skew part of ``W``)."""
-    return np.stack(  # "/ 2": exact on SymPy rationals, the same float as 0.5 ·
-        [W[..., 2, 1, :] - W[..., 1, 2, :], W[..., 0, 2, :] - W[..., 2, 0, :], W[..., 1, 0, :] - W[..., 0, 1, :]],
-        axis=-2) / 2
+    return (
+        np.stack(  # "/ 2": exact on SymPy rationals, the same float as 0.5 ·
+            [W[..., 2, 1, :] - W[..., 1, 2, :], W[..., 0, 2, :] - W[..., 2, 0, :], W[..., 1, 0, :] - W[..., 0, 1, :]],
+            axis=-2,
+        )
+        / 2
+    )
 
 
 def _symbolic(x) -> bool:
@@ -246,8 +250,10 @@ def _fn(name: str, *xs):
 
             out[k] = getattr(sympy, "atan2" if name == "arctan2" else name)(*e)
         else:
-            raise TypeError(f"{name} of {', '.join(type(v).__name__ for v in e)}: not an operation of this number "
-                            "system (a traced program has +, −, ·, /, sin, cos, sqrt)")
+            raise TypeError(
+                f"{name} of {', '.join(type(v).__name__ for v in e)}: not an operation of this number "
+                "system (a traced program has +, −, ·, /, sin, cos, sqrt)"
+            )
     return out
 
 
@@ -256,8 +262,7 @@ _SERIES = 0.5  # below this angle C and D come from their Taylor series, which c
 # C(θ) = (θ − sin θ)/θ³ = Σ_k (−1)^k θ^{2k} / (2k + 3)!, to θ¹² (truncation < 1e-18 at θ = 0.5)
 _C_SERIES = np.array([(-1.0) ** k / float(np.prod(np.arange(1, 2 * k + 4))) for k in range(7)])
 # D(θ) = (1 − (θ/2) cot(θ/2)) / θ² = −Σ_{n≥1} (−1)^n B_{2n} θ^{2n−2} / (2n)!  (B_{2n}: Bernoulli numbers)
-_D_SERIES = np.array([1 / 12, 1 / 720, 1 / 30240, 1 / 1209600, 1 / 47900160, 691 / 1307674368000,
-                      1 / 74724249600])
+_D_SERIES = np.array([1 / 12, 1 / 720, 1 / 30240, 1 / 1209600, 1 / 47900160, 691 / 1307674368000, 1 / 74724249600])
 
 
 def exp_coefficients(t2: Array) -> tuple[Array, Array, Array]:

@@ -24,8 +24,9 @@ def chunk_for(n: int, matrix: bool = False) -> int:
     return min(chunk, max(64, MATRIX_WORK // max(n * n, 1))) if matrix else chunk
 
 
-def as_states(n: int | Mapping[str, int], describe: Callable[[str, int], str] | None = None,
-              **arrays: ArrayLike) -> tuple[tuple[int, ...], list[Array]]:
+def as_states(
+    n: int | Mapping[str, int], describe: Callable[[str, int], str] | None = None, **arrays: ArrayLike
+) -> tuple[tuple[int, ...], list[Array]]:
     """Checks that each array is ``(..., n)`` (``n`` one size, or a size per array name) and that their leading
     axes broadcast together; ``describe(name, n)`` says what the size is made of, for the error.
 
@@ -49,8 +50,9 @@ def as_states(n: int | Mapping[str, int], describe: Callable[[str, int], str] | 
     return lead, flat
 
 
-def run(kernel: Callable[..., Array], lead: tuple[int, ...], flat: Sequence[Array], tail: tuple[int, ...],
-        chunk: int) -> Array:
+def run(
+    kernel: Callable[..., Array], lead: tuple[int, ...], flat: Sequence[Array], tail: tuple[int, ...], chunk: int
+) -> Array:
     """``kernel(*chunks) -> (b, *tail)`` over chunks of the flattened batch; result ``lead + tail``."""
     B = flat[0].shape[0]
     if B <= chunk:

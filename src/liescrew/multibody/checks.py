@@ -44,12 +44,22 @@ def max_bytes() -> int:
 
 
 def _is_number(value: Any) -> bool:
-    return (value is not None and not isinstance(value, (bool, np.bool_))
-            and isinstance(value, (int, float, np.integer, np.floating)))
+    return (
+        value is not None
+        and not isinstance(value, (bool, np.bool_))
+        and isinstance(value, (int, float, np.integer, np.floating))
+    )
 
 
-def number(value: Any, name: str, *, positive: bool = False, nonnegative: bool = False,
-           low: float | None = None, high: float | None = None) -> float:
+def number(
+    value: Any,
+    name: str,
+    *,
+    positive: bool = False,
+    nonnegative: bool = False,
+    low: float | None = None,
+    high: float | None = None,
+) -> float:
     """A finite real number as ``float``: ``TypeError`` for anything but an int or float (``bool``, ``None``,
     strings refused), ``ValueError`` for NaN/inf, ``positive`` (> 0), ``nonnegative`` (≥ 0), or outside
     ``[low, high]``."""
@@ -69,8 +79,7 @@ def number(value: Any, name: str, *, positive: bool = False, nonnegative: bool =
     return x
 
 
-def integer(value: Any, name: str, *, minimum: int | None = None, maximum: int | None = None,
-            what: str = "") -> int:
+def integer(value: Any, name: str, *, minimum: int | None = None, maximum: int | None = None, what: str = "") -> int:
     """A whole number as ``int`` (a float with an integral value such as ``1e6`` is accepted; ``bool`` is not),
     within ``[minimum, maximum]``. ``what`` describes it in the message (``"states"``)."""
     if isinstance(value, (bool, np.bool_)) or value is None:
@@ -85,15 +94,15 @@ def integer(value: Any, name: str, *, minimum: int | None = None, maximum: int |
     if minimum is not None and k < minimum:
         of = f" of {what}" if what else ""
         kind = {1: f"a positive whole number{of}", 0: f"a non-negative whole number{of}"}.get(
-            minimum, f"at least {minimum}{' ' + what if what else ''}")
+            minimum, f"at least {minimum}{' ' + what if what else ''}"
+        )
         raise ValueError(f"{name} must be {kind}, got {k}")
     if maximum is not None and k > maximum:
         raise ValueError(f"{name} must be at most {maximum:.6g}{' ' + what if what else ''}, got {k:.6g}")
     return k
 
 
-def count(value: Any, name: str, *, minimum: int = 1, maximum: int | None = MAX_SAMPLES,
-          what: str = "") -> int:
+def count(value: Any, name: str, *, minimum: int = 1, maximum: int | None = MAX_SAMPLES, what: str = "") -> int:
     """A count (samples, chunk, steps): a whole number in ``[minimum, maximum]`` (default ``[1, MAX_SAMPLES]``)."""
     return integer(value, name, minimum=minimum, maximum=maximum, what=what)
 
@@ -158,8 +167,10 @@ def size(value: Any, n: int, name: str, meaning: str = "") -> np.ndarray:
     they are (``"one per joint: a, b"``). No broadcasting: a 1-value array for ``n > 1`` is refused."""
     x = floats(value, name, f"an array of numbers (..., {n})")
     if x.ndim == 0 or x.shape[-1] != n:
-        raise ValueError(f"{name} must have {n} values on its last axis{' (' + meaning + ')' if meaning else ''}, "
-                         f"got shape {x.shape}")
+        raise ValueError(
+            f"{name} must have {n} values on its last axis{' (' + meaning + ')' if meaning else ''}, "
+            f"got shape {x.shape}"
+        )
     return x
 
 
@@ -174,8 +185,9 @@ def choice(value: Any, choices: Sequence[str], name: str) -> str:
     if not isinstance(value, str):
         raise TypeError(f"{name} must be one of {', '.join(map(repr, choices))}, got {value!r}")
     if value not in choices:
-        raise ValueError(f"{name} must be one of {', '.join(map(repr, choices))}, got {value!r}"
-                         + closest(value, choices))
+        raise ValueError(
+            f"{name} must be one of {', '.join(map(repr, choices))}, got {value!r}" + closest(value, choices)
+        )
     return value
 
 
@@ -194,8 +206,9 @@ def wrenches(value: Any, links: Sequence[str], lead: tuple[int, ...] = (), name:
     out = {}
     for link, W in value.items():
         if link not in links:
-            raise ValueError(f"{name}: no link named {link!r}" + (closest(link, links) or
-                                                                  f" (links: {', '.join(links)})"))
+            raise ValueError(
+                f"{name}: no link named {link!r}" + (closest(link, links) or f" (links: {', '.join(links)})")
+            )
         x = floats(W, f"{name}[{link!r}]", "numbers of shape (..., 6)")
         if x.ndim == 0 or x.shape[-1] != 6:
             raise ValueError(f"{name}[{link!r}] must have shape (..., 6) (m, f), got {x.shape}")
@@ -209,8 +222,9 @@ def wrenches(value: Any, links: Sequence[str], lead: tuple[int, ...] = (), name:
     return out
 
 
-def per_joint(joints: Any, current: np.ndarray, new: Any, name: str, nonnegative: bool = False, *,
-              robot_name: str = "the robot") -> np.ndarray:
+def per_joint(
+    joints: Any, current: np.ndarray, new: Any, name: str, nonnegative: bool = False, *, robot_name: str = "the robot"
+) -> np.ndarray:
     """A ``{joint name: value}`` mapping merged into ``current``, or one value per joint; finite values only
     (``nonnegative``: ≥ 0). ``joints``: the joint names, or a robot (its ``joint_names`` and name: the signature
     of ``model._per_joint``). Returns a new array."""
@@ -222,8 +236,9 @@ def per_joint(joints: Any, current: np.ndarray, new: Any, name: str, nonnegative
     if isinstance(new, Mapping):
         for joint, value in new.items():
             if joint not in joint_names:
-                raise ValueError(f"{name}: {robot_name} has no moving joint named {joint!r}"
-                                 + closest(joint, joint_names))
+                raise ValueError(
+                    f"{name}: {robot_name} has no moving joint named {joint!r}" + closest(joint, joint_names)
+                )
             out[joint_names.index(joint)] = number(value, f"{name}[{joint!r}]", nonnegative=nonnegative)
         return out
     x = vector(new, (len(joint_names),), name) if not isinstance(new, (str, bytes)) else None
@@ -261,8 +276,10 @@ def memory(nbytes: float, name: str, what: str, *, limit: int | None = None) -> 
     memory holds."""
     limit = max_bytes() if limit is None else limit
     if limit and nbytes > limit:
-        raise ValueError(f"{name}: {what} would need about {_human(nbytes)} (more than {_human(limit)}); "
-                         "use a smaller value, or raise the bound with LIESCREW_MAX_BYTES (bytes; 0: no limit)")
+        raise ValueError(
+            f"{name}: {what} would need about {_human(nbytes)} (more than {_human(limit)}); "
+            "use a smaller value, or raise the bound with LIESCREW_MAX_BYTES (bytes; 0: no limit)"
+        )
 
 
 def _human(nbytes: float) -> str:

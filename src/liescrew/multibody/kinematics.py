@@ -164,13 +164,32 @@ def joint_constants(robot) -> JointConstants:
     if robot.floating:
         mb, mb_inv, hb, lamb, Ub = _mass_data(np.asarray(robot.base_inertia))
         mb, mb_inv = mb[()], mb_inv[()]  # the entries (a symbol is not a 0-d array)
-        base = BaseConstants(m=np.full((1, 1), mb), m_inv=np.full((1, 1), mb_inv), h=hb, lam=lamb, U=Ub,
-                             m_tot=np.full((1, 1), mb + m_sub[roots].sum()), inertia=np.asarray(robot.base_inertia))
+        base = BaseConstants(
+            m=np.full((1, 1), mb),
+            m_inv=np.full((1, 1), mb_inv),
+            h=hb,
+            lam=lamb,
+            U=Ub,
+            m_tot=np.full((1, 1), mb + m_sub[roots].sum()),
+            inertia=np.asarray(robot.base_inertia),
+        )
     return JointConstants(
-        prismatic=col(prismatic.astype(float)[:, None]), R0=col(R0), p0=col(p0),
-        R0a=col(np.einsum("nij,nj->ni", R0, a)), K1=col(K1), K2=col(K2), m=col(m[:, None]),
-        m_inv=col(m_inv[:, None]), m_sub=col(m_sub[:, None]), h=h, lam=lam, U=U, screw=col(robot.screw),
-        roots=roots, base=base, J=robot.inertia[:, :3, :3],
+        prismatic=col(prismatic.astype(float)[:, None]),
+        R0=col(R0),
+        p0=col(p0),
+        R0a=col(np.einsum("nij,nj->ni", R0, a)),
+        K1=col(K1),
+        K2=col(K2),
+        m=col(m[:, None]),
+        m_inv=col(m_inv[:, None]),
+        m_sub=col(m_sub[:, None]),
+        h=h,
+        lam=lam,
+        U=U,
+        screw=col(robot.screw),
+        roots=roots,
+        base=base,
+        J=robot.inertia[:, :3, :3],
     )
 
 
@@ -218,8 +237,9 @@ def base_acceleration(robot, qb: Array, ab: Array) -> Array:
     return np.concatenate([ab[:3], ab[3:] - np.einsum("jib,j->ib", Rb, robot.gravity)])
 
 
-def _world_inertia(R: Array, p: Array, m: Array, m_inv: Array, h_body: Array, lam: Array | None, U: Array | None,
-                   J_body: Array):
+def _world_inertia(
+    R: Array, p: Array, m: Array, m_inv: Array, h_body: Array, lam: Array | None, U: Array | None, J_body: Array
+):
     """A body's ``h = m c`` and ``J`` about the world origin from its pose ``(R, p)`` (``(..., 3, 3, B)``,
     ``(..., 3, B)``), by the parallel-axis move :func:`liescrew.lie.soa.inertia_to_parent`: ``h = R h_body + m p``
     and ``J = R J_c Rᵀ − m c̃ c̃`` with ``c = h / m`` the centre of mass in world axes, ``R J_c Rᵀ = (R U) Λ (R U)ᵀ``

@@ -20,9 +20,17 @@ def _inertia(rng: np.random.Generator) -> tuple[float, np.ndarray]:
     return m, Q @ np.diag(p) @ Q.T
 
 
-def random_urdf(n: int, seed: int = 0, tree: bool = False, fixed_fraction: float = 0.15,
-                massless_fraction: float = 0.1, kinds: tuple[str, ...] = ("revolute", "continuous", "prismatic"),
-                aligned: bool = False, name: str | None = None, base_inertial: bool = False) -> str:
+def random_urdf(
+    n: int,
+    seed: int = 0,
+    tree: bool = False,
+    fixed_fraction: float = 0.15,
+    massless_fraction: float = 0.1,
+    kinds: tuple[str, ...] = ("revolute", "continuous", "prismatic"),
+    aligned: bool = False,
+    name: str | None = None,
+    base_inertial: bool = False,
+) -> str:
     """A URDF string with ``n`` moving joints (plus some fixed ones).
 
     Args:
@@ -41,9 +49,11 @@ def random_urdf(n: int, seed: int = 0, tree: bool = False, fixed_fraction: float
     lines = [f'<robot name="{label}">', '  <link name="base"/>']
     if base_inertial:
         m, J = _inertia(np.random.default_rng([seed, 1]))
-        lines[-1] = ('  <link name="base"><inertial><origin xyz="0.01 -0.02 0.03" rpy="0.1 0.2 0.3"/>'
-                     f'<mass value="{m:.17g}"/><inertia ixx="{J[0, 0]:.17g}" ixy="{J[0, 1]:.17g}" ixz="{J[0, 2]:.17g}" '
-                     f'iyy="{J[1, 1]:.17g}" iyz="{J[1, 2]:.17g}" izz="{J[2, 2]:.17g}"/></inertial></link>')
+        lines[-1] = (
+            '  <link name="base"><inertial><origin xyz="0.01 -0.02 0.03" rpy="0.1 0.2 0.3"/>'
+            f'<mass value="{m:.17g}"/><inertia ixx="{J[0, 0]:.17g}" ixy="{J[0, 1]:.17g}" ixz="{J[0, 2]:.17g}" '
+            f'iyy="{J[1, 1]:.17g}" iyz="{J[1, 2]:.17g}" izz="{J[2, 2]:.17g}"/></inertial></link>'
+        )
     links = ["base"]
     moving = 0
     k = 0

@@ -89,8 +89,10 @@ class FixedSpace:
         """What the size of state argument ``name`` is made of, for the shape error."""
         n = self.dof
         extra = 7 if name in CONFIGURATIONS else 6
-        return (f"one value per joint: {n} joints, fixed base; a floating base would make it {extra} + {n} = "
-                f"{extra + n}, with Robot.from_urdf(path, floating=True)")
+        return (
+            f"one value per joint: {n} joints, fixed base; a floating base would make it {extra} + {n} = "
+            f"{extra + n}, with Robot.from_urdf(path, floating=True)"
+        )
 
     # ------------------------------------------------------------------ the group
     def neutral(self) -> Array:
@@ -102,8 +104,9 @@ class FixedSpace:
         hi = np.where(np.isfinite(self.upper), self.upper, np.pi)
         return rng.uniform(lo, hi, size=tuple(shape) + (self.dof,))
 
-    def random_configuration(self, rng: np.random.Generator | int | None = None, shape: tuple[int, ...] = (),
-                             position_range: float = 1.0) -> Array:
+    def random_configuration(
+        self, rng: np.random.Generator | int | None = None, shape: tuple[int, ...] = (), position_range: float = 1.0
+    ) -> Array:
         """``shape + (nq,)``: joints uniform within finite limits (else ±π)."""
         return self._joints(np.random.default_rng(rng), tuple(shape))
 
@@ -141,8 +144,9 @@ class FloatingSpace(FixedSpace):
         """``(nq,)``: the base at the origin, unrotated ``(1, 0, 0, 0)``, the joints at 0."""
         return np.concatenate([[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0], np.zeros(self.dof)])
 
-    def random_configuration(self, rng: np.random.Generator | int | None = None, shape: tuple[int, ...] = (),
-                             position_range: float = 1.0) -> Array:
+    def random_configuration(
+        self, rng: np.random.Generator | int | None = None, shape: tuple[int, ...] = (), position_range: float = 1.0
+    ) -> Array:
         """``shape + (nq,)``: the joints as :meth:`FixedSpace.random_configuration`, the base uniform in
         ``[−position_range, position_range]³`` with a uniformly random orientation."""
         rng, shape = np.random.default_rng(rng), tuple(shape)
@@ -182,8 +186,10 @@ class MimicSpace(FixedSpace):
         self.full, self.G, self.offset = full, G, offset
 
     def describe(self, name: str) -> str:
-        return (f"one value per independent joint: {', '.join(self.joint_names)}; the robot has mimic joints "
-                f"(mimic=True), which follow them")
+        return (
+            f"one value per independent joint: {', '.join(self.joint_names)}; the robot has mimic joints "
+            f"(mimic=True), which follow them"
+        )
 
     # ------------------------------------------------------------------ the map to the full tree
     def to_full(self, q: Array) -> Array:
@@ -210,26 +216,40 @@ def ordinary_source(space: FixedSpace, args: Sequence[str], form: str = "loop", 
         if form == "sum":
             lines += [f"{indent}if not isfinite(sum({a})):", f"{indent}    return False"]
         else:
-            lines += [f"{indent}for i in range({space.size(a)}):", f"{indent}    if not isfinite({a}[i]):",
-                      f"{indent}        return False"]
+            lines += [
+                f"{indent}for i in range({space.size(a)}):",
+                f"{indent}    if not isfinite({a}[i]):",
+                f"{indent}        return False",
+            ]
     for a in args:
         if space.kind == "floating" and a in CONFIGURATIONS:
-            lines += [f"{indent}if not abs(sqrt({a}[3] * {a}[3] + {a}[4] * {a}[4] + {a}[5] * {a}[5] + "
-                      f"{a}[6] * {a}[6]) - 1.0) <= qtol:", f"{indent}    return False"]
+            lines += [
+                f"{indent}if not abs(sqrt({a}[3] * {a}[3] + {a}[4] * {a}[4] + {a}[5] * {a}[5] + "
+                f"{a}[6] * {a}[6]) - 1.0) <= qtol:",
+                f"{indent}    return False",
+            ]
     return lines
 
 
 def pivots_source(nv: int, out: str = "o", indent: str = "    ") -> list[str]:
     """Source lines that ``return False`` unless every pivot of ABA's rows ``(q̈, D, scale)`` in ``out`` is
     regular: ``D_i > PIVOT_RTOL · scale_i``, the tolerance read from a variable ``rtol``."""
-    return [f"{indent}for i in range({nv}):", f"{indent}    if not {out}[{nv} + i] > rtol * {out}[{2 * nv} + i]:",
-            f"{indent}        return False"]
+    return [
+        f"{indent}for i in range({nv}):",
+        f"{indent}    if not {out}[{nv} + i] > rtol * {out}[{2 * nv} + i]:",
+        f"{indent}        return False",
+    ]
 
 
 def ordinary_function(space: FixedSpace, args: Sequence[str]):
     """``ordinary(*args, qtol) -> bool`` on Python sequences, from :func:`ordinary_source` (``form="sum"``)."""
-    src = "\n".join([f"def ordinary({', '.join(args)}, qtol):"] + ordinary_source(space, args, "sum")
-                     + ["    return True"])
+    src = "\n".join(
+        [f"def ordinary({', '.join(args)}, qtol):"] + ordinary_source(space, args, "sum") + ["    return True"]
+    )
     scope: dict = {}
-    exec(compile(src, "<liescrew.multibody.space.ordinary>", "exec"), {"isfinite": math.isfinite, "sqrt": math.sqrt}, scope)
+    exec(
+        compile(src, "<liescrew.multibody.space.ordinary>", "exec"),
+        {"isfinite": math.isfinite, "sqrt": math.sqrt},
+        scope,
+    )
     return scope["ordinary"]

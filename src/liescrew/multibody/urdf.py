@@ -113,8 +113,9 @@ def _fail(path: str, what: str) -> URDFError:
     return URDFError(f"{path}: {what}")
 
 
-def _numbers(path: str, el: ET.Element, attr: str, where: str, count: int = 1,
-             required: bool = True) -> np.ndarray | None:
+def _numbers(
+    path: str, el: ET.Element, attr: str, where: str, count: int = 1, required: bool = True
+) -> np.ndarray | None:
     """The ``count`` finite numbers of an attribute, or a :class:`URDFError` naming file, element and attribute."""
     text = el.get(attr)
     if text is None:
@@ -203,8 +204,11 @@ def _check_raw(path: str, root: ET.Element) -> None:
             for attr in ("damping", "friction"):
                 x = _numbers(path, dynamics, attr, f"{where} <dynamics>", required=False)
                 if x is not None and x[0] < 0.0:
-                    raise _fail(path, f"{where} <dynamics> has a negative {attr}={x[0]:g} (a coefficient "
-                                "that adds energy; it must be ≥ 0)")
+                    raise _fail(
+                        path,
+                        f"{where} <dynamics> has a negative {attr}={x[0]:g} (a coefficient "
+                        "that adds energy; it must be ≥ 0)",
+                    )
         mimic = joint.find("mimic")
         if mimic is not None:
             if not mimic.get("joint"):
@@ -213,8 +217,10 @@ def _check_raw(path: str, root: ET.Element) -> None:
                 _numbers(path, mimic, attr, f"{where} <mimic>", required=False)
 
 
-_XACRO_HOWTO = ("expand it to a URDF first: `pip install xacro` (or liescrew's extra: pip install \"liescrew[xacro]\"), "
-                "then `xacro {f} > {stem}.urdf`, or load it directly with xacro installed")
+_XACRO_HOWTO = (
+    'expand it to a URDF first: `pip install xacro` (or liescrew\'s extra: pip install "liescrew[xacro]"), '
+    "then `xacro {f} > {stem}.urdf`, or load it directly with xacro installed"
+)
 
 
 def _is_xacro(root: ET.Element) -> bool:
@@ -238,8 +244,9 @@ def _read(path: str) -> tuple[yourdfpy.URDF, str]:
         if os.path.isdir(path):
             raise URDFError(f"{path}: is a folder, not a URDF file")
         if isinstance(path, str) and path.lstrip().startswith("<"):
-            raise URDFError(f"this looks like URDF text, not a file path ({path.lstrip()[:40]!r}…): use "
-                            "Robot.from_urdf_string(xml)")
+            raise URDFError(
+                f"this looks like URDF text, not a file path ({path.lstrip()[:40]!r}…): use Robot.from_urdf_string(xml)"
+            )
         raise FileNotFoundError(f"URDF file not found: {path}")
     if path.endswith(".xacro"):
         return _parse(_expand_xacro(path), path, os.path.splitext(os.path.basename(path))[0], path)
@@ -251,8 +258,9 @@ def _read(path: str) -> tuple[yourdfpy.URDF, str]:
     return _parse(data, path, os.path.splitext(os.path.basename(path))[0], path)
 
 
-def _parse(data: str | bytes, label: str, default_name: str, xacro_path: str | None = None
-           ) -> tuple[yourdfpy.URDF, str]:
+def _parse(
+    data: str | bytes, label: str, default_name: str, xacro_path: str | None = None
+) -> tuple[yourdfpy.URDF, str]:
     """Strict XML parse, raw checks, then yourdfpy on the same text. ``label`` names the source in errors."""
     try:
         root = ET.fromstring(data)
@@ -317,11 +325,17 @@ def _free_root(path: str, links: dict, joints: list, floating: bool) -> tuple[li
     j = free[0]
     at_root = len(free) == 1 and j.parent not in children and sum(k.parent == j.parent for k in joints) == 1
     if not at_root:
-        raise _fail(path, f"joint '{j.name}' is a floating joint inside the tree (only a floating joint from "
-                          f"the root link, e.g. 'world', is supported, and it becomes the free base)")
+        raise _fail(
+            path,
+            f"joint '{j.name}' is a floating joint inside the tree (only a floating joint from "
+            f"the root link, e.g. 'world', is supported, and it becomes the free base)",
+        )
     if not floating:
-        raise _fail(path, f"joint '{j.name}' is a floating joint from the root link '{j.parent}': load the robot "
-                          f"with floating=True (CLI: --floating) to make '{j.child}' its free base")
+        raise _fail(
+            path,
+            f"joint '{j.name}' is a floating joint from the root link '{j.parent}': load the robot "
+            f"with floating=True (CLI: --floating) to make '{j.child}' its free base",
+        )
     del links[j.parent]
     return [k for k in joints if k is not j], j.name
 
@@ -366,8 +380,9 @@ def load_string(xml: str | bytes, name: str | None = None, strict: bool = False,
     return _build(urdf, parsed_name, label=label, source=None, strict=strict, floating=floating)
 
 
-def _build(urdf: yourdfpy.URDF, name: str, label: str, source: str | None, strict: bool,
-           floating: bool = False) -> ParsedURDF:
+def _build(
+    urdf: yourdfpy.URDF, name: str, label: str, source: str | None, strict: bool, floating: bool = False
+) -> ParsedURDF:
     path = label
     robot = urdf.robot
     links = {l.name: l for l in robot.links}
@@ -383,9 +398,7 @@ def _build(urdf: yourdfpy.URDF, name: str, label: str, source: str | None, stric
             other = parent_joint[j.child].name
             raise _fail(path, f"link '{j.child}' is the child of joints '{other}' and '{j.name}' (a loop)")
         if j.type not in SUPPORTED:
-            raise _fail(
-                path, f"joint '{j.name}' has unsupported type '{j.type}' (supported: {', '.join(SUPPORTED)})"
-            )
+            raise _fail(path, f"joint '{j.name}' has unsupported type '{j.type}' (supported: {', '.join(SUPPORTED)})")
         parent_joint[j.child] = j
         children[j.parent].append(j)
     roots = [l for l in links if l not in parent_joint]
@@ -412,11 +425,16 @@ def _build(urdf: yourdfpy.URDF, name: str, label: str, source: str | None, stric
             msg = f"link '{link_name}' (mass {m:.6g} kg) has {what}"
             if strict:
                 raise _fail(path, msg)
-            where = ("part of the free base; " if body < 0 and floating else
-                     "welded to the fixed base, it never enters M, C or N; " if body < 0 else
-                     f"merged into body '{bodies[body]}'; " if links[link_name].name != bodies[body] else "")
-            warnings.warn(f"{path}: {msg} ({where}used as written; strict=True refuses it)", URDFWarning,
-                          stacklevel=5)
+            where = (
+                "part of the free base; "
+                if body < 0 and floating
+                else "welded to the fixed base, it never enters M, C or N; "
+                if body < 0
+                else f"merged into body '{bodies[body]}'; "
+                if links[link_name].name != bodies[body]
+                else ""
+            )
+            warnings.warn(f"{path}: {msg} ({where}used as written; strict=True refuses it)", URDFWarning, stacklevel=5)
         if body >= 0:  # I^body = Ad_{H_body^link}ᵀ I^link Ad_{H_body^link}
             inertias[body] = inertias[body] + spatial_inertia.transform(I_link, se3.inv(H))
 
@@ -437,21 +455,30 @@ def _build(urdf: yourdfpy.URDF, name: str, label: str, source: str | None, stric
     records = []
     for j in order:
         lim, dyn = j.limit, j.dynamics
-        axis = None if j.type == "fixed" else (np.array([1.0, 0.0, 0.0]) if j.axis is None else np.asarray(j.axis, float))
-        records.append({
-            "name": j.name, "type": j.type, "parent": j.parent, "child": j.child,
-            "axis": None if axis is None else (axis / max(float(np.linalg.norm(axis)), 1e-300)).tolist(),
-            "lower": None if lim is None or lim.lower is None or j.type == "continuous" else float(lim.lower),
-            "upper": None if lim is None or lim.upper is None or j.type == "continuous" else float(lim.upper),
-            "velocity": None if lim is None or lim.velocity is None else float(lim.velocity),
-            "effort": None if lim is None or lim.effort is None else float(lim.effort),
-            "damping": float(dyn.damping) if dyn is not None and dyn.damping is not None else 0.0,
-            "friction": float(dyn.friction) if dyn is not None and dyn.friction is not None else 0.0,
-            "mimic": j.mimic is not None,
-            "mimic_joint": None if j.mimic is None else j.mimic.joint,
-            "mimic_multiplier": None if j.mimic is None else float(1.0 if j.mimic.multiplier is None else j.mimic.multiplier),
-            "mimic_offset": None if j.mimic is None else float(0.0 if j.mimic.offset is None else j.mimic.offset),
-        })
+        axis = (
+            None if j.type == "fixed" else (np.array([1.0, 0.0, 0.0]) if j.axis is None else np.asarray(j.axis, float))
+        )
+        records.append(
+            {
+                "name": j.name,
+                "type": j.type,
+                "parent": j.parent,
+                "child": j.child,
+                "axis": None if axis is None else (axis / max(float(np.linalg.norm(axis)), 1e-300)).tolist(),
+                "lower": None if lim is None or lim.lower is None or j.type == "continuous" else float(lim.lower),
+                "upper": None if lim is None or lim.upper is None or j.type == "continuous" else float(lim.upper),
+                "velocity": None if lim is None or lim.velocity is None else float(lim.velocity),
+                "effort": None if lim is None or lim.effort is None else float(lim.effort),
+                "damping": float(dyn.damping) if dyn is not None and dyn.damping is not None else 0.0,
+                "friction": float(dyn.friction) if dyn is not None and dyn.friction is not None else 0.0,
+                "mimic": j.mimic is not None,
+                "mimic_joint": None if j.mimic is None else j.mimic.joint,
+                "mimic_multiplier": None
+                if j.mimic is None
+                else float(1.0 if j.mimic.multiplier is None else j.mimic.multiplier),
+                "mimic_offset": None if j.mimic is None else float(0.0 if j.mimic.offset is None else j.mimic.offset),
+            }
+        )
         body, H_parent = frames[j.parent]
         X = _pose(j.origin)
         H = H_parent @ X  # joint frame seen from the parent body frame
@@ -490,8 +517,10 @@ def _build(urdf: yourdfpy.URDF, name: str, label: str, source: str | None, stric
         e = np.linalg.eigvalsh(0.5 * (I + I.T))
         if consistency.not_psd(e):
             merged = [l for l, (b, _) in frames.items() if b == i]
-            msg = (f"body '{bodies[i]}' (moved by joint '{names[i]}'; links {', '.join(merged)}) has a 6x6 inertia "
-                   f"that is not positive semidefinite (smallest eigenvalue {e[0]:.6g})")
+            msg = (
+                f"body '{bodies[i]}' (moved by joint '{names[i]}'; links {', '.join(merged)}) has a 6x6 inertia "
+                f"that is not positive semidefinite (smallest eigenvalue {e[0]:.6g})"
+            )
             if strict:
                 raise _fail(path, msg)
             indefinite.append((bodies[i], msg))

@@ -106,8 +106,13 @@ def model_hash(robot: Robot, friction: bool = False) -> str:
     import hashlib
 
     h = hashlib.sha256(b"liescrew-regressor-1\0")
-    for text in (robot.name, *robot.joint_names, *robot.joint_types, f"friction={bool(friction)}",
-                 f"floating={bool(robot.floating)}"):
+    for text in (
+        robot.name,
+        *robot.joint_names,
+        *robot.joint_types,
+        f"friction={bool(friction)}",
+        f"floating={bool(robot.floating)}",
+    ):
         h.update(text.encode("utf-8") + b"\0")
     for name in ("parent", "screw", "origin", "gravity"):
         a = np.asarray(getattr(robot, name))
@@ -118,9 +123,11 @@ def model_hash(robot: Robot, friction: bool = False) -> str:
 
 def _same_model(have: str, robot: Robot, friction: bool, what: str) -> None:
     if have and have != model_hash(robot, friction):
-        raise ValueError(f"{what} were computed for another robot (model hash {have[:12]}…) than {robot.name!r} "
-                         f"(hash {model_hash(robot, friction)[:12]}…: other joints, kinematics or gravity): compute "
-                         f"them for this robot (identify.base_parameters(robot))")
+        raise ValueError(
+            f"{what} were computed for another robot (model hash {have[:12]}…) than {robot.name!r} "
+            f"(hash {model_hash(robot, friction)[:12]}…: other joints, kinematics or gravity): compute "
+            f"them for this robot (identify.base_parameters(robot))"
+        )
 
 
 def _term(c: float, name: str, first: bool) -> str:
@@ -131,8 +138,9 @@ def _term(c: float, name: str, first: bool) -> str:
     return (" - " if c < 0 else " + ") + coef + name
 
 
-def base_parameters(robot: Robot, friction: bool = False, samples: int | None = None, seed: int = 0,
-                    tolerance: float = TOLERANCE) -> BaseParameters:
+def base_parameters(
+    robot: Robot, friction: bool = False, samples: int | None = None, seed: int = 0, tolerance: float = TOLERANCE
+) -> BaseParameters:
     """The base parameters of ``robot``: QR with column pivoting of the regressor stacked over ``samples``
     random states (``q`` within the joint limits, else ±π; ``q̇``, ``q̈`` standard normal; default enough for
     about ten equations per parameter). See the module docstring."""
@@ -151,9 +159,11 @@ def base_parameters(robot: Robot, friction: bool = False, samples: int | None = 
         samples = max(32, math.ceil(10 * p / max(n, 1)))
     samples = checks.count(samples, "samples", maximum=10**7, what="states")
     if samples < need:
-        raise ValueError(f"samples must be at least {need} for {robot.name!r} ({samples} × {n} joints = {samples * n} "
-                         f"equations for the regressor's {p} columns: fewer would decide the number of base "
-                         f"parameters, not the robot); the default is {max(32, math.ceil(10 * p / max(n, 1)))}")
+        raise ValueError(
+            f"samples must be at least {need} for {robot.name!r} ({samples} × {n} joints = {samples * n} "
+            f"equations for the regressor's {p} columns: fewer would decide the number of base "
+            f"parameters, not the robot); the default is {max(32, math.ceil(10 * p / max(n, 1)))}"
+        )
     checks.memory(8.0 * samples * n * p * 3, "samples", f"the stacked regressor of {samples} states")
     from liescrew.tools.validate import random_states
 
@@ -180,9 +190,17 @@ def base_parameters(robot: Robot, friction: bool = False, samples: int | None = 
             if beta[a, b] != 0.0:
                 s += _term(float(beta[a, b]), names[P2[b]], False)
         labels.append(s)
-    return BaseParameters(matrix=K, independent=P1, dependent=np.sort(P2), names=tuple(labels),
-                          parameter_names=names, tolerance=tolerance, friction=friction, pivots=d / top,
-                          robot_hash=model_hash(robot, friction))
+    return BaseParameters(
+        matrix=K,
+        independent=P1,
+        dependent=np.sort(P2),
+        names=tuple(labels),
+        parameter_names=names,
+        tolerance=tolerance,
+        friction=friction,
+        pivots=d / top,
+        robot_hash=model_hash(robot, friction),
+    )
 
 
 # ------------------------------------------------------------------------------------------ the fit
@@ -230,8 +248,10 @@ class Fit:
 
     def report(self, truth: ArrayLike | None = None) -> str:
         """A table of the base parameters: estimate, standard error (and truth, error)."""
-        rows = [f"{'':>3}  {'base parameter':<44} {'estimate':>12} {'std. error':>11}"
-                + (f" {'truth':>12} {'error':>10}" if truth is not None else "")]
+        rows = [
+            f"{'':>3}  {'base parameter':<44} {'estimate':>12} {'std. error':>11}"
+            + (f" {'truth':>12} {'error':>10}" if truth is not None else "")
+        ]
         tv = None if truth is None else np.asarray(truth, dtype=float)
         for k, name in enumerate(self.base.names):
             label = name if len(name) <= 44 else name[:41] + "..."
@@ -248,13 +268,16 @@ def _check_states(robot: Robot, **arrays: ArrayLike) -> dict[str, Array]:
     for name, a in arrays.items():
         x = np.asarray(a, dtype=float)
         if x.ndim != 2 or x.shape[1] != n:
-            raise ValueError(f"{name} must have shape (samples, {n}) (one column per joint of {robot.name!r}), "
-                             f"got {x.shape}")
+            raise ValueError(
+                f"{name} must have shape (samples, {n}) (one column per joint of {robot.name!r}), got {x.shape}"
+            )
         out[name] = x
     N = {x.shape[0] for x in out.values()}
     if len(N) != 1:
-        raise ValueError("q, qd, qdd and tau must have the same number of samples, got "
-                         + ", ".join(f"{k} {v.shape[0]}" for k, v in out.items()))
+        raise ValueError(
+            "q, qd, qdd and tau must have the same number of samples, got "
+            + ", ".join(f"{k} {v.shape[0]}" for k, v in out.items())
+        )
     bad = np.zeros(next(iter(N)), dtype=bool)
     for x in out.values():
         bad |= ~np.all(np.isfinite(x), axis=1)
@@ -265,9 +288,18 @@ def _check_states(robot: Robot, **arrays: ArrayLike) -> dict[str, Array]:
     return out
 
 
-def fit(robot: Robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, tau: ArrayLike, weights: ArrayLike | None = None,
-        friction: bool = False, physical: bool = False, base: BaseParameters | None = None,
-        prior_weight: float = 1e-4) -> Fit:
+def fit(
+    robot: Robot,
+    q: ArrayLike,
+    qd: ArrayLike,
+    qdd: ArrayLike,
+    tau: ArrayLike,
+    weights: ArrayLike | None = None,
+    friction: bool = False,
+    physical: bool = False,
+    base: BaseParameters | None = None,
+    prior_weight: float = 1e-4,
+) -> Fit:
     """Least-squares estimate of the base parameters from ``N`` samples, each array ``(N, n)``.
 
     ``weights``: ``(n,)`` per joint or ``(N, n)`` per sample, the weight ``w`` of each equation in
@@ -283,8 +315,9 @@ def fit(robot: Robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, tau: ArrayLik
     robot._fixed_base_only("identify.fit")
     prior_weight = checks.number(prior_weight, "prior_weight", positive=True)
     if base is not None and not isinstance(base, BaseParameters):
-        raise TypeError(f"base must be identify.BaseParameters (from base_parameters(robot)), got "
-                        f"{type(base).__name__}")
+        raise TypeError(
+            f"base must be identify.BaseParameters (from base_parameters(robot)), got {type(base).__name__}"
+        )
     if base is not None:
         base.check(robot)
     arrays = _check_states(robot, q=q, qd=qd, qdd=qdd, tau=tau)
@@ -292,12 +325,15 @@ def fit(robot: Robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, tau: ArrayLik
     N, n = q.shape
     base = base_parameters(robot, friction=friction) if base is None else base
     if base.friction != friction:
-        raise ValueError("the base parameters were computed with friction="
-                         f"{base.friction}, the fit asks friction={friction}")
+        raise ValueError(
+            f"the base parameters were computed with friction={base.friction}, the fit asks friction={friction}"
+        )
     r = base.count
     if N * n < r:
-        raise ValueError(f"too few samples: {N} samples × {n} joints = {N * n} equations for {r} base parameters "
-                         f"(need at least {math.ceil(r / n)} samples, many more for a useful estimate)")
+        raise ValueError(
+            f"too few samples: {N} samples × {n} joints = {N * n} equations for {r} base parameters "
+            f"(need at least {math.ceil(r / n)} samples, many more for a useful estimate)"
+        )
     if weights is None:
         w = np.ones((N, n))
     else:
@@ -318,9 +354,11 @@ def fit(robot: Robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, tau: ArrayLik
         _, R, P = scipy.linalg.qr(A, mode="economic", pivoting=True)
         d = np.abs(np.diag(R))
         missing = [base.names[P[k]] for k in range(r) if d[k] <= 1e-10 * d[0]]
-        raise ValueError(f"the data do not excite every base parameter: {len(missing)} of {r} are not determined "
-                         f"(e.g. {', '.join(missing[:4])}); use a richer trajectory (more joints moving, larger "
-                         "velocities and accelerations)")
+        raise ValueError(
+            f"the data do not excite every base parameter: {len(missing)} of {r} are not determined "
+            f"(e.g. {', '.join(missing[:4])}); use a richer trajectory (more joints moving, larger "
+            "velocities and accelerations)"
+        )
     est = Vt.T @ ((U.T @ b) / s)
     res = b - A @ est
     dof = N * n - r
@@ -344,11 +382,22 @@ def fit(robot: Robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, tau: ArrayLik
         est = base.of(pi)
     pred = (Y @ pi) if physical else base.regressor(Y) @ est
     err = tau - pred
-    return Fit(base=base, estimate=est, stderr=stderr, pi=pi, prediction=pred,
-               rms_error=np.sqrt(np.mean(err**2, axis=0)),
-               relative_error=float(np.linalg.norm(err) / max(np.linalg.norm(tau), 1e-300)),
-               condition=float(s[0] / s[-1]), physical=physical or not problems, problems=problems, method=method,
-               prior=robot, completed=completed, robot_hash=model_hash(robot, friction))
+    return Fit(
+        base=base,
+        estimate=est,
+        stderr=stderr,
+        pi=pi,
+        prediction=pred,
+        rms_error=np.sqrt(np.mean(err**2, axis=0)),
+        relative_error=float(np.linalg.norm(err) / max(np.linalg.norm(tau), 1e-300)),
+        condition=float(s[0] / s[-1]),
+        physical=physical or not problems,
+        problems=problems,
+        method=method,
+        prior=robot,
+        completed=completed,
+        robot_hash=model_hash(robot, friction),
+    )
 
 
 def _distribute(base: BaseParameters, est: Array, prior: Array) -> Array:
@@ -394,8 +443,14 @@ def _from_pseudo(J: Array) -> Array:
     """The inverse of :func:`_pseudo_inertia`: ``Ī = tr(Σ) 1 − Σ``."""
     Sig = J[..., :3, :3]
     Ib = np.trace(Sig, axis1=-2, axis2=-1)[..., None, None] * np.eye(3) - Sig
-    return np.concatenate([J[..., 3, 3, None], J[..., :3, 3], np.stack(
-        [Ib[..., 0, 0], Ib[..., 0, 1], Ib[..., 1, 1], Ib[..., 0, 2], Ib[..., 1, 2], Ib[..., 2, 2]], -1)], -1)
+    return np.concatenate(
+        [
+            J[..., 3, 3, None],
+            J[..., :3, 3],
+            np.stack([Ib[..., 0, 0], Ib[..., 0, 1], Ib[..., 1, 1], Ib[..., 0, 2], Ib[..., 1, 2], Ib[..., 2, 2]], -1),
+        ],
+        -1,
+    )
 
 
 def _factor(theta: Array) -> tuple[Array, Array]:
@@ -490,8 +545,18 @@ def _physical_fit(robot: Robot, A: Array, b: Array, prior: Array, prior_weight: 
             return np.concatenate([A @ D / scale_b, lam * D / s[:, None]])
 
         with np.errstate(all="ignore"):
-            sol = scipy.optimize.least_squares(residual, x, jac=jacobian, bounds=(lo, hi), method="trf",
-                                               xtol=1e-14, ftol=1e-14, gtol=1e-14, max_nfev=2000, x_scale="jac")
+            sol = scipy.optimize.least_squares(
+                residual,
+                x,
+                jac=jacobian,
+                bounds=(lo, hi),
+                method="trf",
+                xtol=1e-14,
+                ftol=1e-14,
+                gtol=1e-14,
+                max_nfev=2000,
+                x_scale="jac",
+            )
         if np.all(np.isfinite(sol.x)):
             x = sol.x
     return unpack(x)[0]
@@ -511,6 +576,19 @@ def _consistent_completion(robot: Robot, base: BaseParameters, est: Array, prior
 
 from liescrew.tools.identify_data import Data, differentiate, excitation, read_csv, simulate, write_csv, write_urdf  # noqa: E402
 
-__all__ = ["BaseParameters", "Data", "Fit", "base_parameters", "differentiate", "excitation", "fit",
-           "parameter_names", "physical_problem", "read_csv", "simulate", "triangle_problem", "write_csv",
-           "write_urdf"]
+__all__ = [
+    "BaseParameters",
+    "Data",
+    "Fit",
+    "base_parameters",
+    "differentiate",
+    "excitation",
+    "fit",
+    "parameter_names",
+    "physical_problem",
+    "read_csv",
+    "simulate",
+    "triangle_problem",
+    "write_csv",
+    "write_urdf",
+]

@@ -66,8 +66,10 @@ def _uniform_step(t: Array) -> float:
         raise ValueError(f"the time column t must increase strictly (row {k + 1}: {t[k + 1]} after {t[k]})")
     if np.abs(d - dt).max() > 1e-6 * dt + 1e-12:
         k = int(np.argmax(np.abs(d - dt)))
-        raise ValueError(f"the time column t must be uniformly spaced to differentiate q (step {dt:g} s, but "
-                         f"{d[k]:g} s between rows {k} and {k + 1}); resample it or give qd_ and qdd_ columns")
+        raise ValueError(
+            f"the time column t must be uniformly spaced to differentiate q (step {dt:g} s, but "
+            f"{d[k]:g} s between rows {k} and {k + 1}); resample it or give qd_ and qdd_ columns"
+        )
     return dt
 
 
@@ -105,9 +107,11 @@ def read_csv(robot: Robot, path: str | Path, window: int = 11, order: int = 3) -
     expected = {f"{k}_{j}": (k, i) for k in kinds for i, j in enumerate(joints)}
     unknown = [c for c in header if c not in expected and c != "t"]
     if unknown:
-        raise ValueError(f"{path}: unknown column(s) {', '.join(map(repr, unknown[:6]))}; expected t and "
-                         f"q_<joint>, qd_<joint>, qdd_<joint>, tau_<joint> for the joints of {robot.name!r}: "
-                         f"{', '.join(joints)}")
+        raise ValueError(
+            f"{path}: unknown column(s) {', '.join(map(repr, unknown[:6]))}; expected t and "
+            f"q_<joint>, qd_<joint>, qdd_<joint>, tau_<joint> for the joints of {robot.name!r}: "
+            f"{', '.join(joints)}"
+        )
     dup = sorted({c for c in header if header.count(c) > 1})
     if dup:
         raise ValueError(f"{path}: column(s) {', '.join(dup)} appear more than once")
@@ -119,8 +123,9 @@ def read_csv(robot: Robot, path: str | Path, window: int = 11, order: int = 3) -
     for k in ("qd", "qdd"):
         if any(present[k]) and not all(present[k]):
             missing = [f"{k}_{j}" for j, ok in zip(joints, present[k]) if not ok]
-            raise ValueError(f"{path}: {k}_ columns are given for some joints but not for {', '.join(missing)} "
-                             "(give all or none)")
+            raise ValueError(
+                f"{path}: {k}_ columns are given for some joints but not for {', '.join(missing)} (give all or none)"
+            )
     data = np.empty((len(rows) - 1, len(header)))
     for r, row in enumerate(rows[1:]):
         if len(row) != len(header):
@@ -133,8 +138,10 @@ def read_csv(robot: Robot, path: str | Path, window: int = 11, order: int = 3) -
     bad = ~np.all(np.isfinite(data), axis=1)
     if bad.any():
         lines = np.nonzero(bad)[0] + 2
-        raise ValueError(f"{path}: {len(lines)} row(s) hold empty, NaN or inf values (lines "
-                         f"{', '.join(map(str, lines[:10]))}{' …' if len(lines) > 10 else ''}): drop or repair them")
+        raise ValueError(
+            f"{path}: {len(lines)} row(s) hold empty, NaN or inf values (lines "
+            f"{', '.join(map(str, lines[:10]))}{' …' if len(lines) > 10 else ''}): drop or repair them"
+        )
     col = {c: k for k, c in enumerate(header)}
     get = lambda k: data[:, [col[f"{k}_{j}"] for j in joints]]  # noqa: E731
     t = data[:, col["t"]] if "t" in col else None
@@ -142,8 +149,10 @@ def read_csv(robot: Robot, path: str | Path, window: int = 11, order: int = 3) -
     derived = tuple(k for k in ("qd", "qdd") if not all(present[k]))
     if derived:
         if t is None:
-            raise ValueError(f"{path}: without {' and '.join(k + '_' for k in derived)} columns a time column t is "
-                             "needed to differentiate q")
+            raise ValueError(
+                f"{path}: without {' and '.join(k + '_' for k in derived)} columns a time column t is "
+                "needed to differentiate q"
+            )
         try:
             qd_f, qdd_f = differentiate(t, q, window, order)
         except ValueError as e:
@@ -153,8 +162,15 @@ def read_csv(robot: Robot, path: str | Path, window: int = 11, order: int = 3) -
     return Data(q=q, qd=qd, qdd=qdd, tau=tau, t=t, derived=derived)
 
 
-def write_csv(robot: Robot, path: str | Path, t: Array | None, q: Array, tau: Array, qd: Array | None = None,
-              qdd: Array | None = None) -> None:
+def write_csv(
+    robot: Robot,
+    path: str | Path,
+    t: Array | None,
+    q: Array,
+    tau: Array,
+    qd: Array | None = None,
+    qdd: Array | None = None,
+) -> None:
     """Writes samples in the format :func:`read_csv` reads."""
     robot._fixed_base_only("identify.write_csv")
     cols, names = [], []
@@ -168,8 +184,14 @@ def write_csv(robot: Robot, path: str | Path, t: Array | None, q: Array, tau: Ar
     np.savetxt(path, np.hstack(cols), delimiter=",", header=",".join(names), comments="", fmt="%.17g")
 
 
-def excitation(robot: Robot, duration: float = 20.0, rate: float = 100.0, harmonics: int = 5,
-               base_frequency: float = 0.1, seed: int = 0) -> tuple[Array, Array, Array, Array]:
+def excitation(
+    robot: Robot,
+    duration: float = 20.0,
+    rate: float = 100.0,
+    harmonics: int = 5,
+    base_frequency: float = 0.1,
+    seed: int = 0,
+) -> tuple[Array, Array, Array, Array]:
     """A periodic Fourier-series trajectory (Swevers et al. 1997) for every joint, ``(t, q, q̇, q̈)``:
     ``q_j(t) = q0_j + Σ_l (a_jl sin(l ω t) − b_jl cos(l ω t)) / (l ω)``, ``ω = 2π base_frequency``, random
     coefficients scaled so that ``q`` stays within 90 % of the joint's range (``±π`` when unlimited)."""
@@ -242,8 +264,16 @@ def write_urdf(robot: Robot, path: str | Path, source: str | Path | None = None)
         el = ET.SubElement(link, "inertial")
         ET.SubElement(el, "origin", xyz=fmt(c), rpy="0 0 0")
         ET.SubElement(el, "mass", value=f"{float(m):.17g}")
-        ET.SubElement(el, "inertia", ixx=f"{J[0, 0]:.17g}", ixy=f"{J[0, 1]:.17g}", ixz=f"{J[0, 2]:.17g}",
-                      iyy=f"{J[1, 1]:.17g}", iyz=f"{J[1, 2]:.17g}", izz=f"{J[2, 2]:.17g}")
+        ET.SubElement(
+            el,
+            "inertia",
+            ixx=f"{J[0, 0]:.17g}",
+            ixy=f"{J[0, 1]:.17g}",
+            ixz=f"{J[0, 2]:.17g}",
+            iyy=f"{J[1, 1]:.17g}",
+            iyz=f"{J[1, 2]:.17g}",
+            izz=f"{J[2, 2]:.17g}",
+        )
     index = {name: k for k, name in enumerate(robot.joint_names)}
     for joint in root.findall("joint"):
         k = index.get(joint.get("name"))

@@ -46,12 +46,24 @@ def partial_shapes(reduce: Sequence[str], n: int, nq: int | None = None) -> dict
     out: dict[str, tuple[tuple[int, ...], str]] = {}
     if "max_abs_tau" in reduce:
         out["max_abs_tau.skipped"] = ((), "i8")
-        out.update({"max_abs_tau.value": ((n,), "f8"), "max_abs_tau.tau": ((n,), "f8"),
-                    "max_abs_tau.index": ((n,), "i8"), "max_abs_tau.q": ((n, nq), "f8")})
+        out.update(
+            {
+                "max_abs_tau.value": ((n,), "f8"),
+                "max_abs_tau.tau": ((n,), "f8"),
+                "max_abs_tau.index": ((n,), "i8"),
+                "max_abs_tau.q": ((n, nq), "f8"),
+            }
+        )
         out.update({f"max_abs_tau.{s}": ((n, n), "f8") for s in ("qd", "qdd")})
     if "cond_M" in reduce:
-        out.update({"cond_M.value": ((), "f8"), "cond_M.index": ((), "i8"), "cond_M.q": ((nq,), "f8"),
-                    "cond_M.skipped": ((), "i8")})
+        out.update(
+            {
+                "cond_M.value": ((), "f8"),
+                "cond_M.index": ((), "i8"),
+                "cond_M.q": ((nq,), "f8"),
+                "cond_M.skipped": ((), "i8"),
+            }
+        )
     if "quantiles" in reduce:
         out["quantiles.counts"] = ((n, _BUCKETS), "i8")
         out["quantiles.skipped"] = ((), "i8")
@@ -163,13 +175,21 @@ def summary(reduce: Sequence[str], acc: dict | None, levels: Sequence[float], co
         none = m["index"] == _NO_INDEX  # every row skipped: no extreme
         m["value"] = np.where(none, np.nan, m["value"])
         m["index"] = np.where(none, -1, m["index"])
-        out["max_abs_tau"] = {"coordinates": list(coordinates), "joint_names": list(coordinates), **m,
-                              "skipped": int(acc.get("max_abs_tau.skipped", 0))}
+        out["max_abs_tau"] = {
+            "coordinates": list(coordinates),
+            "joint_names": list(coordinates),
+            **m,
+            "skipped": int(acc.get("max_abs_tau.skipped", 0)),
+        }
     if "quantiles" in reduce:
-        out["quantiles"] = {"coordinates": list(coordinates), "joint_names": list(coordinates), "levels": np.asarray(levels, dtype=float),
-                            "tau": _quantiles(acc["quantiles.counts"], levels),
-                            "relative_accuracy": QUANTILE_ACCURACY,
-                            "skipped": int(acc.get("quantiles.skipped", 0))}
+        out["quantiles"] = {
+            "coordinates": list(coordinates),
+            "joint_names": list(coordinates),
+            "levels": np.asarray(levels, dtype=float),
+            "tau": _quantiles(acc["quantiles.counts"], levels),
+            "relative_accuracy": QUANTILE_ACCURACY,
+            "skipped": int(acc.get("quantiles.skipped", 0)),
+        }
     if "cond_M" in reduce:
         out["cond_M"] = {k: acc[f"cond_M.{k}"][()] if k != "q" else acc["cond_M.q"] for k in ("value", "index", "q")}
         none = int(out["cond_M"]["index"]) == _NO_INDEX

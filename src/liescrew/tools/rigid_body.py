@@ -78,8 +78,15 @@ def _dexpinv(theta: Array, xi: Array) -> Array:
     return xi + 0.5 * b + se3.bracket(theta, b) / 12.0
 
 
-def simulate(body: RigidBody, H0: ArrayLike, T0: ArrayLike, t_final: float, dt: float,
-             wrench: Callable[[float, Array, Array], ArrayLike] | None = None, progress: bool = False) -> BodyTrajectory:
+def simulate(
+    body: RigidBody,
+    H0: ArrayLike,
+    T0: ArrayLike,
+    t_final: float,
+    dt: float,
+    wrench: Callable[[float, Array, Array], ArrayLike] | None = None,
+    progress: bool = False,
+) -> BodyTrajectory:
     """Integrates ``Ḣ = H T̂``, ``Ṗ = ad_Tᵀ P + W(t, H, T)`` (``W`` in body coordinates, moment first) by RKMK4."""
     steps = int(round(t_final / dt))
     h = float(dt)

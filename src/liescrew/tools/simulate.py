@@ -76,8 +76,14 @@ class _Progress:
         if enabled and total > 0 and sys.stderr.isatty():
             from tqdm import tqdm
 
-            self.bar = tqdm(total=total, desc=label, file=sys.stderr, mininterval=0.2, leave=True,
-                            bar_format="{desc} [{bar:25}] {percentage:3.0f}% {elapsed}<{remaining}")
+            self.bar = tqdm(
+                total=total,
+                desc=label,
+                file=sys.stderr,
+                mininterval=0.2,
+                leave=True,
+                bar_format="{desc} [{bar:25}] {percentage:3.0f}% {elapsed}<{remaining}",
+            )
         self.done = 0
 
     def __call__(self, k: int) -> None:
@@ -89,13 +95,19 @@ class _Progress:
             self.bar.close()
 
 
-def integrate(acceleration: Callable[[float, Array, Array], Array], q0: ArrayLike, qd0: ArrayLike, t_final: float,
-              dt: float, method: str = "rk4", progress: bool = False,
-              retract: Callable[[Array, Array], Array] | None = None,
-              dexpinv: Callable[[Array, Array], Array] | None = None,
-              names: tuple[tuple[str, ...], tuple[str, ...]] | None = None,
-              after_step: Callable[[float, Array, Array], tuple[Array, Array]] | None = None
-              ) -> tuple[Array, Array, Array]:
+def integrate(
+    acceleration: Callable[[float, Array, Array], Array],
+    q0: ArrayLike,
+    qd0: ArrayLike,
+    t_final: float,
+    dt: float,
+    method: str = "rk4",
+    progress: bool = False,
+    retract: Callable[[Array, Array], Array] | None = None,
+    dexpinv: Callable[[Array, Array], Array] | None = None,
+    names: tuple[tuple[str, ...], tuple[str, ...]] | None = None,
+    after_step: Callable[[float, Array, Array], tuple[Array, Array]] | None = None,
+) -> tuple[Array, Array, Array]:
     """Integrates ``q̈ = acceleration(t, q, q̇)`` from ``(q0, q̇0)``; returns ``t`` (T,), ``q``, ``q̇`` (T, ..., n).
 
     ``method="rk4"``: classical Runge–Kutta 4 on ``(q, q̇)``. ``"symplectic_euler"``: semi-implicit Euler,
@@ -158,8 +170,10 @@ def _non_finite(t: float, q: Array, qd: Array, names) -> None:
             k = idx[-1]
             label = labels[k] if labels else str(k)
             where = f" (initial state {idx[:-1] if len(idx) > 2 else idx[0]} of the batch)" if len(idx) > 1 else ""
-            raise NonFiniteState(f"the simulated state stopped being finite at t = {t:.6g} s: {what}[{label}] = "
-                                 f"{x[idx]}{where}; the run is stopped (an unstable controller or a too large dt?)")
+            raise NonFiniteState(
+                f"the simulated state stopped being finite at t = {t:.6g} s: {what}[{label}] = "
+                f"{x[idx]}{where}; the run is stopped (an unstable controller or a too large dt?)"
+            )
 
 
 def _base_dexpinv(theta: Array, xi: Array) -> Array:
@@ -200,27 +214,44 @@ def _limit_guard(robot, mode: str) -> Callable[[float, Array, Array], tuple[Arra
             return q, qd
         j = int(joints[0])
         value = float(x.reshape(-1, robot.dof)[out.reshape(-1, robot.dof)[:, j], j][0])
-        text = (f"joint {robot.joint_names[j]!r} left its URDF limits [{lo[j]:g}, {hi[j]:g}] at t = {t:.6g} s "
-                f"(q = {value:.6g})")
+        text = (
+            f"joint {robot.joint_names[j]!r} left its URDF limits [{lo[j]:g}, {hi[j]:g}] at t = {t:.6g} s "
+            f"(q = {value:.6g})"
+        )
         if mode == "error":
-            raise JointLimitError(text + "; simulate(..., limits='clamp') stops joints at their limits, "
-                                  "limits='ignore' lets them pass")
+            raise JointLimitError(
+                text + "; simulate(..., limits='clamp') stops joints at their limits, limits='ignore' lets them pass"
+            )
         for j in joints:
             if int(j) not in warned:
                 warned.add(int(j))
                 value = float(x.reshape(-1, robot.dof)[out.reshape(-1, robot.dof)[:, j], j][0])
-                warnings.warn(f"joint {robot.joint_names[j]!r} left its URDF limits [{lo[j]:g}, {hi[j]:g}] at "
-                              f"t = {t:.6g} s (q = {value:.6g}); limits='clamp' or 'error' to stop it, 'ignore' to "
-                              "silence this", JointLimitWarning, stacklevel=4)
+                warnings.warn(
+                    f"joint {robot.joint_names[j]!r} left its URDF limits [{lo[j]:g}, {hi[j]:g}] at "
+                    f"t = {t:.6g} s (q = {value:.6g}); limits='clamp' or 'error' to stop it, 'ignore' to "
+                    "silence this",
+                    JointLimitWarning,
+                    stacklevel=4,
+                )
         return q, qd
 
     return guard
 
 
-def simulate(robot, q0: ArrayLike, qd0: ArrayLike, t_final: float, dt: float,
-             torque: ArrayLike | Callable[[float, Array, Array], ArrayLike] | None = None, method: str = "rk4",
-             progress: bool = False, contacts=None, baumgarte: tuple[float, float] = BAUMGARTE,
-             limits: str = "warn", **parts) -> Trajectory:
+def simulate(
+    robot,
+    q0: ArrayLike,
+    qd0: ArrayLike,
+    t_final: float,
+    dt: float,
+    torque: ArrayLike | Callable[[float, Array, Array], ArrayLike] | None = None,
+    method: str = "rk4",
+    progress: bool = False,
+    contacts=None,
+    baumgarte: tuple[float, float] = BAUMGARTE,
+    limits: str = "warn",
+    **parts,
+) -> Trajectory:
     """Simulates ``robot`` from ``(q0, q̇0)`` for ``t_final`` seconds with step ``dt``. A floating robot's base
     moves on SE(3) (:func:`integrate` with its group step); ``q`` is then ``(T, ..., 7 + n)``, the rest ``6 + n``.
 
@@ -258,8 +289,14 @@ def simulate(robot, q0: ArrayLike, qd0: ArrayLike, t_final: float, dt: float,
             reps = B // max(1, q0f.shape[0])
             cr = [c._replace(reference=np.concatenate([c.reference] * reps)) if reps > 1 else c for c in cs]
             a, lam = _contacts.constrained_forward_dynamics(
-                robot, q.reshape(B, -1), qd.reshape(B, -1), np.broadcast_to(tau, qd.shape).reshape(B, -1), cr,
-                (kp, kd), _contacts.RTOL)
+                robot,
+                q.reshape(B, -1),
+                qd.reshape(B, -1),
+                np.broadcast_to(tau, qd.shape).reshape(B, -1),
+                cr,
+                (kp, kd),
+                _contacts.RTOL,
+            )
             return a.reshape(qd.shape), lam.reshape(qd.shape[:-1] + (m,))
 
         def acceleration(t, q, qd):
@@ -268,9 +305,13 @@ def simulate(robot, q0: ArrayLike, qd0: ArrayLike, t_final: float, dt: float,
                 tau = tau + robot.external_torque(q, qd, t=t, **parts)
             return constrained(t, q, qd, tau)[0]
     else:
+
         def acceleration(t, q, qd):
-            return robot.forward_dynamics(q, qd, actuation(t, q, qd), t=t, **parts) if parts else \
-                robot.forward_dynamics(q, qd, actuation(t, q, qd))
+            return (
+                robot.forward_dynamics(q, qd, actuation(t, q, qd), t=t, **parts)
+                if parts
+                else robot.forward_dynamics(q, qd, actuation(t, q, qd))
+            )
 
     group = {}
     if robot.floating:  # the base on SE(3): RKMK4 / a group Euler step, never a sum of quaternions
@@ -279,18 +320,33 @@ def simulate(robot, q0: ArrayLike, qd0: ArrayLike, t_final: float, dt: float,
         group = dict(retract=lambda q, th: floating.integrate(q, th), dexpinv=_base_dexpinv)
     from liescrew.multibody.floating import configuration_names, velocity_names
 
-    t, Q, QD = integrate(acceleration, q0, qd0, t_final, dt, method, progress,
-                         names=(configuration_names(robot), velocity_names(robot)), after_step=guard, **group)
+    t, Q, QD = integrate(
+        acceleration,
+        q0,
+        qd0,
+        t_final,
+        dt,
+        method,
+        progress,
+        names=(configuration_names(robot), velocity_names(robot)),
+        after_step=guard,
+        **group,
+    )
     # the recorded terms, batched over all samples at once
-    tau = np.stack([actuation(tk, Q[k], QD[k]) for k, tk in enumerate(t)]) if callable(torque) else \
-        np.broadcast_to(actuation(0.0, Q, QD), QD.shape).copy()
+    tau = (
+        np.stack([actuation(tk, Q[k], QD[k]) for k, tk in enumerate(t)])
+        if callable(torque)
+        else np.broadcast_to(actuation(0.0, Q, QD), QD.shape).copy()
+    )
     forces = error = None
     if cs is not None:
         if parts.get("torque_other") is None:  # every sample at once
             qdd, forces = constrained(0.0, Q, QD, tau + robot.external_torque(Q, QD, **parts) if parts else tau)
         else:
-            pairs = [constrained(tk, Q[k], QD[k], tau[k] + robot.external_torque(Q[k], QD[k], t=tk, **parts))
-                     for k, tk in enumerate(t)]
+            pairs = [
+                constrained(tk, Q[k], QD[k], tau[k] + robot.external_torque(Q[k], QD[k], t=tk, **parts))
+                for k, tk in enumerate(t)
+            ]
             qdd, forces = np.stack([p[0] for p in pairs]), np.stack([p[1] for p in pairs])
         from liescrew.algorithms.taskspace import tree
 

@@ -44,8 +44,15 @@ STATES = ("q", "qd", "qdd", "tau")
 REDUCTIONS = ("max_abs_tau", "quantiles", "cond_M")
 RANGES = STATES + ("base_position",)  # what ranges= may set ("base_position": floating robots only)
 # the states each term reads
-NEEDS = {"M": ("q",), "C": ("q", "qd"), "N": ("q",), "ID": ("q", "qd", "qdd"), "FD": ("q", "qd", "tau"),
-         "K": ("q", "qd"), "P": ("q",)}
+NEEDS = {
+    "M": ("q",),
+    "C": ("q", "qd"),
+    "N": ("q",),
+    "ID": ("q", "qd", "qdd"),
+    "FD": ("q", "qd", "tau"),
+    "K": ("q", "qd"),
+    "P": ("q",),
+}
 # the term each reduction reads
 REDUCTION_NEEDS = {"max_abs_tau": "ID", "quantiles": "ID", "cond_M": "M"}
 DEFAULT_CHUNK = 10_000
@@ -63,7 +70,6 @@ FORMAT = 2  # version of the store layout (2: the reductions' shares count the n
 # alone costs a few kB per task in this process) or when one chunk task would hold more than the memory bound of
 # liescrew.multibody.checks.max_bytes() (8 GiB unless $LIESCREW_MAX_BYTES) divided by the local cores: see estimate().
 MAX_TASKS = 100_000
-
 
 
 class SweepError(ValueError):
@@ -88,8 +94,19 @@ def robot_hash(robot: Robot) -> str:
     text(*robot.joint_names)
     text(*robot.joint_types)
     text(*robot.body_names)
-    names = ["parent", "screw", "origin", "inertia", "gravity", "lower", "upper", "velocity_limit",
-             "effort_limit", "damping", "friction"]
+    names = [
+        "parent",
+        "screw",
+        "origin",
+        "inertia",
+        "gravity",
+        "lower",
+        "upper",
+        "velocity_limit",
+        "effort_limit",
+        "damping",
+        "friction",
+    ]
     if robot.floating:  # a fixed robot's hash is what it was before floating robots could sweep
         text("floating")
         names.append("base_inertia")
@@ -231,8 +248,18 @@ class SweepResult(Mapping):
     ``None``; ``chunks``, ``computed``, ``skipped``: chunks in all, computed by this call, found finished in
     the store; ``seconds``: wall time of this call; ``attrs``: the store's attributes (or what they would be)."""
 
-    def __init__(self, arrays: dict, reductions: dict, store: str | None, chunks: int, computed: int, skipped: int,
-                 seconds: float, attrs: dict, scheduler: Any) -> None:
+    def __init__(
+        self,
+        arrays: dict,
+        reductions: dict,
+        store: str | None,
+        chunks: int,
+        computed: int,
+        skipped: int,
+        seconds: float,
+        attrs: dict,
+        scheduler: Any,
+    ) -> None:
         self._arrays = arrays
         self.reductions, self.store, self.chunks = reductions, store, chunks
         self.computed, self.skipped, self.seconds, self.attrs = computed, skipped, seconds, attrs
@@ -261,8 +288,10 @@ class SweepResult(Mapping):
 
     def __repr__(self) -> str:
         where = f"store {self.store!r}" if self.store else "in memory"
-        return (f"SweepResult({', '.join(f'{k}{tuple(v.shape)}' for k, v in self._arrays.items())}; {where}; "
-                f"reductions: {', '.join(self.reductions) or 'none'})")
+        return (
+            f"SweepResult({', '.join(f'{k}{tuple(v.shape)}' for k, v in self._arrays.items())}; {where}; "
+            f"reductions: {', '.join(self.reductions) or 'none'})"
+        )
 
 
 # ---------------------------------------------------------------------------------------------- checks
@@ -272,14 +301,16 @@ def _check_args(robot: Robot, terms, chunk, reduce, quantiles) -> tuple[tuple, t
     terms = (terms,) if isinstance(terms, str) else tuple(terms)
     bad = [t for t in terms if t not in TERMS]
     if bad or not terms:
-        raise SweepError(f"terms: unknown term(s) {', '.join(map(repr, bad)) or '(none given)'}: choose from "
-                         f"{', '.join(TERMS)}")
+        raise SweepError(
+            f"terms: unknown term(s) {', '.join(map(repr, bad)) or '(none given)'}: choose from {', '.join(TERMS)}"
+        )
     terms = tuple(t for t in TERMS if t in terms)  # canonical order, no duplicates
     reduce = (reduce,) if isinstance(reduce, str) else tuple(reduce or ())
     bad = [r for r in reduce if r not in REDUCTIONS]
     if bad:
-        raise SweepError(f"reduce: unknown reduction(s) {', '.join(map(repr, bad))}: choose from "
-                         f"{', '.join(REDUCTIONS)}")
+        raise SweepError(
+            f"reduce: unknown reduction(s) {', '.join(map(repr, bad))}: choose from {', '.join(REDUCTIONS)}"
+        )
     reduce = tuple(r for r in REDUCTIONS if r in reduce)
     for r in reduce:
         if REDUCTION_NEEDS[r] not in terms:
@@ -311,8 +342,9 @@ def _ranges(robot: Robot, ranges: Mapping | None) -> tuple[dict, dict]:
     eff = np.where(np.isfinite(eff) & (eff > 0), eff, TAU_RANGE)
     acc = np.full(n, QDD_RANGE)
     if robot.floating:  # the base's twist, its rate and its wrench first
-        vel, acc, eff = (np.concatenate([np.full(6, b), x])
-                         for b, x in ((QD_RANGE, vel), (QDD_RANGE, acc), (TAU_RANGE, eff)))
+        vel, acc, eff = (
+            np.concatenate([np.full(6, b), x]) for b, x in ((QD_RANGE, vel), (QDD_RANGE, acc), (TAU_RANGE, eff))
+        )
     low = {"q": np.where(limited, lo, -np.pi), "qd": -vel, "qdd": -acc, "tau": -eff}
     high = {"q": np.where(limited, hi, np.pi), "qd": vel, "qdd": acc, "tau": eff}
     if robot.floating:
@@ -320,13 +352,15 @@ def _ranges(robot: Robot, ranges: Mapping | None) -> tuple[dict, dict]:
     for name, value in (ranges or {}).items():
         if name not in RANGES or (name == "base_position" and not robot.floating):
             extra = "" if robot.floating else " (base_position: for a floating robot only)"
-            raise SweepError(f"ranges: unknown state {name!r}: choose from "
-                             f"{', '.join(RANGES if robot.floating else STATES)}{extra}")
+            raise SweepError(
+                f"ranges: unknown state {name!r}: choose from {', '.join(RANGES if robot.floating else STATES)}{extra}"
+            )
         n = len(low[name])
-        what = {"q": "one per joint: the base's orientation is always uniformly random"
-                     + (", its position is ranges['base_position']" if robot.floating else ""),
-                "base_position": "x, y, z"}.get(name, "one per joint" if not robot.floating
-                                                 else "6 for the base (ω, v) then one per joint")
+        what = {
+            "q": "one per joint: the base's orientation is always uniformly random"
+            + (", its position is ranges['base_position']" if robot.floating else ""),
+            "base_position": "x, y, z",
+        }.get(name, "one per joint" if not robot.floating else "6 for the base (ω, v) then one per joint")
         try:
             if np.ndim(value) == 0 or (np.ndim(value) == 1 and len(value) == n and not isinstance(value, tuple)):
                 a = np.abs(np.broadcast_to(np.asarray(value, float), (n,)))
@@ -335,8 +369,10 @@ def _ranges(robot: Robot, ranges: Mapping | None) -> tuple[dict, dict]:
                 a, b = value
                 pair = (np.broadcast_to(np.asarray(a, float), (n,)), np.broadcast_to(np.asarray(b, float), (n,)))
         except (TypeError, ValueError):
-            raise SweepError(f"ranges[{name!r}] must be a bound a (for [-a, a]) or a pair (low, high), each a number "
-                             f"or {n} values ({what}), got {value!r}") from None
+            raise SweepError(
+                f"ranges[{name!r}] must be a bound a (for [-a, a]) or a pair (low, high), each a number "
+                f"or {n} values ({what}), got {value!r}"
+            ) from None
         if not (np.all(np.isfinite(pair[0])) and np.all(np.isfinite(pair[1])) and np.all(pair[0] <= pair[1])):
             raise SweepError(f"ranges[{name!r}] must be finite with low <= high, got {value!r}")
         low[name], high[name] = np.array(pair[0]), np.array(pair[1])
@@ -359,8 +395,10 @@ def _given_states(samples, robot: Robot, need: Sequence[str], chunk: int):
     if hasattr(samples, "array_keys"):  # a Zarr group
         samples = {name: samples[name] for name in samples.array_keys() if name in STATES}
     if not isinstance(samples, Mapping):
-        raise SweepError(f"samples must be a positive count, a mapping of arrays named {', '.join(STATES)}, or a "
-                         f"Zarr store holding them; got {type(samples).__name__}")
+        raise SweepError(
+            f"samples must be a positive count, a mapping of arrays named {', '.join(STATES)}, or a "
+            f"Zarr store holding them; got {type(samples).__name__}"
+        )
     bad = [k for k in samples if k not in STATES]
     if bad:
         raise SweepError(f"samples: unknown state(s) {', '.join(map(repr, bad))}: the names are {', '.join(STATES)}")
@@ -376,16 +414,19 @@ def _given_states(samples, robot: Robot, need: Sequence[str], chunk: int):
             except (TypeError, ValueError) as e:
                 raise SweepError(f"samples[{name!r}] must be an array of numbers (B, {n}): {e}") from None
         if len(x.shape) != 2 or x.shape[1] != n:
-            raise SweepError(f"samples[{name!r}] must have shape (B, {n}) ({robot._describe(name, n)}), "
-                             f"got {tuple(x.shape)}")
+            raise SweepError(
+                f"samples[{name!r}] must have shape (B, {n}) ({robot._describe(name, n)}), got {tuple(x.shape)}"
+            )
         if name == "q" and robot.floating and isinstance(x, np.ndarray):
             _check_quaternions(x, "samples['q']")
         x = x if isinstance(x, da.Array) else da.from_array(x, chunks=(chunk, n))
         arrays[name] = x.astype(float).rechunk((chunk, n))
     sizes = {x.shape[0] for x in arrays.values()}
     if len(sizes) != 1:
-        raise SweepError(f"samples: the states have different lengths: "
-                         f"{', '.join(f'{k}{tuple(v.shape)}' for k, v in arrays.items())}")
+        raise SweepError(
+            f"samples: the states have different lengths: "
+            f"{', '.join(f'{k}{tuple(v.shape)}' for k, v in arrays.items())}"
+        )
     total = sizes.pop()
     if total < 1:
         raise SweepError("samples: the given states are empty (0 rows)")
@@ -406,17 +447,30 @@ def _fingerprint(arrays: Mapping) -> str:
 def _attrs(robot: Robot, plan: _Plan, levels: Sequence[float], given_print: str | None) -> dict:
     from liescrew._version import __version__
 
-    sweep = {"format": FORMAT, "samples": plan.total, "chunk": plan.chunk, "terms": list(plan.terms),
-             "states": list(plan.states), "reduce": list(plan.reduce), "quantiles": list(levels),
-             "quantile_accuracy": reductions.QUANTILE_ACCURACY}
+    sweep = {
+        "format": FORMAT,
+        "samples": plan.total,
+        "chunk": plan.chunk,
+        "terms": list(plan.terms),
+        "states": list(plan.states),
+        "reduce": list(plan.reduce),
+        "quantiles": list(levels),
+        "quantile_accuracy": reductions.QUANTILE_ACCURACY,
+    }
     if given_print is None:
         sweep.update(seed=plan.seed, ranges={s: [plan.low[s].tolist(), plan.high[s].tolist()] for s in plan.low})
     else:
         sweep.update(given_states=given_print)
-    return {"robot": robot.name, "floating": bool(robot.floating), "joint_names": list(robot.joint_names),
-            "q_names": list(floating.configuration_names(robot)),
-            "coordinate_names": list(floating.velocity_names(robot)), "robot_hash": robot_hash(robot),
-            "liescrew_version": __version__, "liescrew_sweep": sweep}
+    return {
+        "robot": robot.name,
+        "floating": bool(robot.floating),
+        "joint_names": list(robot.joint_names),
+        "q_names": list(floating.configuration_names(robot)),
+        "coordinate_names": list(floating.velocity_names(robot)),
+        "robot_hash": robot_hash(robot),
+        "liescrew_version": __version__,
+        "liescrew_sweep": sweep,
+    }
 
 
 def _base(floating_base: bool) -> str:
@@ -444,27 +498,41 @@ def _open_store(out, robot: Robot, plan: _Plan, attrs: dict) -> np.ndarray:
             g: Any = zarr.open_group(str(path), mode="r+")
             have: dict[str, Any] = dict(g.attrs)
         except Exception:  # noqa: BLE001
-            raise SweepError(f"out={str(out)!r} exists and is not a Zarr store: choose another path or remove it") from None
+            raise SweepError(
+                f"out={str(out)!r} exists and is not a Zarr store: choose another path or remove it"
+            ) from None
         if "liescrew_sweep" not in have:
-            raise SweepError(f"out={str(out)!r} is a Zarr store that no liescrew sweep wrote: refusing to write into "
-                             "it; choose another path or remove it")
+            raise SweepError(
+                f"out={str(out)!r} is a Zarr store that no liescrew sweep wrote: refusing to write into "
+                "it; choose another path or remove it"
+            )
         if have.get("robot_hash") != attrs["robot_hash"]:
             old_base = bool(have.get("floating", False))  # stores from before floating sweeps: fixed robots
             there = len(have.get("q_names", have.get("joint_names", [])))
-            why = (f" (a {_base(old_base)} there, a {_base(robot.floating)} here: q has {plan.nq} values here, "
-                   f"{there} there)" if old_base != robot.floating else "")
-            raise SweepError(f"out={str(out)!r} holds a sweep of another robot ({have.get('robot')!r}, "
-                             f"{_base(old_base)}, hash {str(have.get('robot_hash'))[:12]}…) than {robot.name!r} "
-                             f"({_base(robot.floating)}, hash {attrs['robot_hash'][:12]}…){why}: refusing to mix "
-                             "them; choose another out or remove it")
+            why = (
+                f" (a {_base(old_base)} there, a {_base(robot.floating)} here: q has {plan.nq} values here, "
+                f"{there} there)"
+                if old_base != robot.floating
+                else ""
+            )
+            raise SweepError(
+                f"out={str(out)!r} holds a sweep of another robot ({have.get('robot')!r}, "
+                f"{_base(old_base)}, hash {str(have.get('robot_hash'))[:12]}…) than {robot.name!r} "
+                f"({_base(robot.floating)}, hash {attrs['robot_hash'][:12]}…){why}: refusing to mix "
+                "them; choose another out or remove it"
+            )
         if have.get("liescrew_version") != attrs["liescrew_version"]:
-            raise SweepError(f"out={str(out)!r} was written by liescrew {have.get('liescrew_version')}, this is "
-                             f"{attrs['liescrew_version']}: refusing to mix them; choose another out or remove it")
+            raise SweepError(
+                f"out={str(out)!r} was written by liescrew {have.get('liescrew_version')}, this is "
+                f"{attrs['liescrew_version']}: refusing to mix them; choose another out or remove it"
+            )
         old, new = have["liescrew_sweep"], attrs["liescrew_sweep"]
         diff = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))
         if diff:
-            raise SweepError(f"out={str(out)!r} holds a sweep with other arguments ({', '.join(diff)} differ): a "
-                             "resumed sweep must be started with the same ones; choose another out or remove it")
+            raise SweepError(
+                f"out={str(out)!r} holds a sweep with other arguments ({', '.join(diff)} differ): a "
+                "resumed sweep must be started with the same ones; choose another out or remove it"
+            )
         if "_sweep" in g and "done" in g["_sweep"]:
             return np.asarray(g["_sweep"]["done"][:], dtype=bool)
         # the store's creation was interrupted: lay it out again (no chunk can be finished)
@@ -541,14 +609,18 @@ def _probe(address: str, timeout: float) -> None:
                 if len(head) >= 8 and struct.unpack("=Q", head[:8])[0] > 2**32:
                     break  # not a frame length: no need to wait for more
     except OSError as e:
-        raise ConnectionError(f"cannot reach the Dask scheduler at {address} within {timeout:g} s "
-                              f"({type(e).__name__}: {e}); is it running, and is the address right?") from None
+        raise ConnectionError(
+            f"cannot reach the Dask scheduler at {address} within {timeout:g} s "
+            f"({type(e).__name__}: {e}); is it running, and is the address right?"
+        ) from None
     nbytes, frames = struct.unpack("=QQ", head) if len(head) == 16 else (None, None)
     if nbytes is None or not (8 <= nbytes <= 2**32 and 1 <= frames <= 2**16 and 8 * (1 + frames) <= nbytes):
         said = "said nothing" if not head else f"sent {head[:16]!r}"
-        raise ConnectionError(f"the peer at {address} is not a Dask scheduler: it accepted the connection but "
-                              f"{said} within {timeout:g} s where a scheduler sends its handshake; is the address "
-                              "right (the scheduler's port, often 8786)?")
+        raise ConnectionError(
+            f"the peer at {address} is not a Dask scheduler: it accepted the connection but "
+            f"{said} within {timeout:g} s where a scheduler sends its handshake; is the address "
+            "right (the scheduler's port, often 8786)?"
+        )
 
 
 class _scheduler:
@@ -576,13 +648,17 @@ class _scheduler:
             try:
                 self.own = Client(address, timeout=self.timeout, set_as_default=False)
             except (OSError, TimeoutError, MemoryError, ValueError) as e:
-                raise ConnectionError(f"cannot reach the Dask scheduler at {address} within {self.timeout:g} s "
-                                      f"({type(e).__name__}: {e}); is it running, and is the address right?") from None
+                raise ConnectionError(
+                    f"cannot reach the Dask scheduler at {address} within {self.timeout:g} s "
+                    f"({type(e).__name__}: {e}); is it running, and is the address right?"
+                ) from None
             return self.own, None
         if hasattr(spec, "submit") and hasattr(spec, "compute"):  # a distributed.Client
             return spec, None
-        raise SweepError(f"scheduler must be None, one of {', '.join(self.LOCAL)}, an address such as "
-                         f"'tcp://host:8786', or a distributed.Client; got {spec!r}")
+        raise SweepError(
+            f"scheduler must be None, one of {', '.join(self.LOCAL)}, an address such as "
+            f"'tcp://host:8786', or a distributed.Client; got {spec!r}"
+        )
 
     def __exit__(self, *exc) -> None:
         if self.own is not None:
@@ -608,8 +684,7 @@ def _progress_callable(progress, label: str = "sweeping") -> Callable[[int, int]
     raise SweepError(f"progress must be True, False or a callable (done, total), got {progress!r}")
 
 
-def _run(tasks: list, client, local: str | None, on_share: Callable[[dict], None],
-         tick: Callable[[], None]) -> None:
+def _run(tasks: list, client, local: str | None, on_share: Callable[[dict], None], tick: Callable[[], None]) -> None:
     """Computes the chunk tasks (Dask delayed), handing each result to ``on_share`` as it arrives."""
     import dask
 
@@ -663,12 +738,14 @@ def _require_dask() -> None:
         try:
             __import__(name)
         except ImportError:
-            raise ImportError(f'liescrew.tools.sweep needs dask, distributed and zarr ({name} is missing): '
-                              'pip install -e ".[sweep]"') from None
+            raise ImportError(
+                f'liescrew.tools.sweep needs dask, distributed and zarr ({name} is missing): pip install -e ".[sweep]"'
+            ) from None
 
 
-def estimate(plan_or_robot, samples: int | None = None, terms: Sequence[str] = ("M", "C", "N", "ID"),
-             chunk: int = DEFAULT_CHUNK) -> dict:
+def estimate(
+    plan_or_robot, samples: int | None = None, terms: Sequence[str] = ("M", "C", "N", "ID"), chunk: int = DEFAULT_CHUNK
+) -> dict:
     """What a sweep would take, before it starts: ``tasks`` (chunks), ``task_bytes`` (memory one chunk task holds:
     its four drawn states and its terms, 8 bytes a number, twice over for the batched kernels' temporaries) and
     ``total_bytes`` (the arrays of every state: what a store holds or ``compute()`` returns). Give a plan, or a
@@ -692,14 +769,18 @@ def _refuse_oversized(plan: _Plan) -> None:
     e = estimate(plan)
     if e["tasks"] > MAX_TASKS:
         need = -(-plan.total // MAX_TASKS)
-        raise SweepError(f"samples={plan.total:.6g} in chunks of {plan.chunk} is {e['tasks']:.3g} tasks (more than "
-                         f"{MAX_TASKS:,}): use chunk ≥ {need:,} or fewer samples")
+        raise SweepError(
+            f"samples={plan.total:.6g} in chunks of {plan.chunk} is {e['tasks']:.3g} tasks (more than "
+            f"{MAX_TASKS:,}): use chunk ≥ {need:,} or fewer samples"
+        )
     workers = os.cpu_count() or 1
     bound = checks.max_bytes()
     if bound and e["task_bytes"] * workers > bound:
-        raise SweepError(f"chunk={plan.chunk}: one task would hold about {checks._human(e['task_bytes'])} "
-                         f"({workers} at once on this machine: more than {checks._human(bound)}); use a smaller "
-                         "chunk (or raise LIESCREW_MAX_BYTES)")
+        raise SweepError(
+            f"chunk={plan.chunk}: one task would hold about {checks._human(e['task_bytes'])} "
+            f"({workers} at once on this machine: more than {checks._human(bound)}); use a smaller "
+            "chunk (or raise LIESCREW_MAX_BYTES)"
+        )
 
 
 def _prepare(robot: Robot, samples, terms, chunk, out, seed, reduce, ranges, quantiles):
@@ -724,19 +805,41 @@ def _prepare(robot: Robot, samples, terms, chunk, out, seed, reduce, ranges, qua
             raise SweepError("ranges applies to drawn states only, not to given samples")
         total, given = _given_states(samples, robot, need, chunk)
         low = high = {}
-    plan = _Plan(nq=robot.nq, nv=robot.nv, floating=bool(robot.floating), total=total, chunk=chunk, seed=int(seed),
-                 terms=terms, states=need, reduce=reduce, low=low, high=high, given=given is not None,
-                 out=None if out is None else str(out))
+    plan = _Plan(
+        nq=robot.nq,
+        nv=robot.nv,
+        floating=bool(robot.floating),
+        total=total,
+        chunk=chunk,
+        seed=int(seed),
+        terms=terms,
+        states=need,
+        reduce=reduce,
+        low=low,
+        high=high,
+        given=given is not None,
+        out=None if out is None else str(out),
+    )
     _refuse_oversized(plan)
     attrs = _attrs(robot, plan, levels, None if given is None else _fingerprint(given))
     return plan, given, attrs, levels
 
 
-def sweep(robot: Robot, samples, terms: Sequence[str] = ("M", "C", "N", "ID"), chunk: int = DEFAULT_CHUNK,
-          out: str | os.PathLike | None = None, scheduler: Any = None, seed: int = 0,
-          reduce: Sequence[str] = (), *, ranges: Mapping | None = None,
-          quantiles: Sequence[float] = DEFAULT_QUANTILES, progress: bool | Callable[[int, int], None] = False,
-          connect_timeout: float = 5.0) -> SweepResult:
+def sweep(
+    robot: Robot,
+    samples,
+    terms: Sequence[str] = ("M", "C", "N", "ID"),
+    chunk: int = DEFAULT_CHUNK,
+    out: str | os.PathLike | None = None,
+    scheduler: Any = None,
+    seed: int = 0,
+    reduce: Sequence[str] = (),
+    *,
+    ranges: Mapping | None = None,
+    quantiles: Sequence[float] = DEFAULT_QUANTILES,
+    progress: bool | Callable[[int, int], None] = False,
+    connect_timeout: float = 5.0,
+) -> SweepResult:
     """Evaluates ``terms`` of ``robot`` over many states, in chunks of ``chunk`` states, on Dask.
 
     Sizes: ``n = robot.dof`` joints; ``nq = robot.nq``, ``nv = robot.nv`` (both ``n`` for a fixed robot;
@@ -850,6 +953,14 @@ def sweep(robot: Robot, samples, terms: Sequence[str] = ("M", "C", "N", "ID"), c
                     blocks.append(da.from_delayed(p[name], shape=(end - start,) + tail, dtype=float))
                 arrays[name] = da.concatenate(blocks, axis=0) if len(blocks) > 1 else blocks[0]
     merged = reductions.summary(plan.reduce, acc, levels, floating.velocity_names(robot))
-    return SweepResult(arrays, merged, None if out is None else str(out), plan.chunks,
-                       computed=len(todo) if (out is not None or reduce) else 0, skipped=int(done.sum()),
-                       seconds=time.perf_counter() - t0, attrs=attrs, scheduler=scheduler)
+    return SweepResult(
+        arrays,
+        merged,
+        None if out is None else str(out),
+        plan.chunks,
+        computed=len(todo) if (out is not None or reduce) else 0,
+        skipped=int(done.sum()),
+        seconds=time.perf_counter() - t0,
+        attrs=attrs,
+        scheduler=scheduler,
+    )

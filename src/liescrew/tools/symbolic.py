@@ -65,8 +65,21 @@ class _Model:
         self.robot, self.p, self.kinds = robot, p, kinds
         self.params: list[tuple[int, sp.Symbol, float, str]] = []
         self.columns: dict = {}  # a symbol of the ten-parameter form -> its column of Robot.regressor
-        for a in ("name", "joint_names", "joint_types", "parent", "screw", "floating", "ancestor", "ancestors",
-                  "dof", "nq", "nv", "has_prismatic", "armature"):
+        for a in (
+            "name",
+            "joint_names",
+            "joint_types",
+            "parent",
+            "screw",
+            "floating",
+            "ancestor",
+            "ancestors",
+            "dof",
+            "nq",
+            "nv",
+            "has_prismatic",
+            "armature",
+        ):
             setattr(self, a, getattr(robot, a))
         ten = "parameters" in kinds
         bodies = ([robot.base_inertia] if robot.floating else []) + list(robot.inertia)
@@ -104,8 +117,10 @@ class _Model:
         :meth:`~liescrew.Robot.regressor`)."""
         if ten:
             pi = parameters_of(I6)
-            x = [self._param(f"m_{i}" if k == 0 else n.format(i), v, "parameters", column + k)
-                 for k, (n, v) in enumerate(zip(_TEN, pi))]
+            x = [
+                self._param(f"m_{i}" if k == 0 else n.format(i), v, "parameters", column + k)
+                for k, (n, v) in enumerate(zip(_TEN, pi))
+            ]
             J = np.array([[x[4], x[5], x[7]], [x[5], x[6], x[8]], [x[7], x[8], x[9]]], dtype=object)
             return soa.inertia_matrix(x[0], np.array(x[1:4], dtype=object)[:, None], J[..., None])[..., 0]
         if not set(self.kinds) & {"mass", "com", "inertia"}:
@@ -148,9 +163,13 @@ class _Trace:
         self.exact = exact
         self.q, self.qd = _coordinates(robot)
         nv = robot.nv
-        self.inputs = {"q": self.q, "qd": self.qd, "qdd": tuple(sp.symbols(f"qdd1:{nv + 1}", real=True)),
-                       "tau": tuple(sp.symbols(f"tau1:{nv + 1}", real=True)),
-                       "theta": tuple(s for _, s, _, _ in self.model.params)}
+        self.inputs = {
+            "q": self.q,
+            "qd": self.qd,
+            "qdd": tuple(sp.symbols(f"qdd1:{nv + 1}", real=True)),
+            "tau": tuple(sp.symbols(f"tau1:{nv + 1}", real=True)),
+            "theta": tuple(s for _, s, _, _ in self.model.params),
+        }
         self.value: dict[int, object] = {}
 
     def outputs(self, name: str, model: "_Model | None" = None) -> list:
@@ -173,8 +192,9 @@ class _Trace:
         with distribute(False):  # c (a + b) stays a product: no term is copied into every sum it multiplies
             for i in sorted(self.p._live(outs) - val.keys()):
                 key = self.p.ops[i]
-                val[i] = self.inputs[key[1]][key[2]] if key[0] == "in" else \
-                    _UNEVALUATED[key[0]](*self._operands(key, val))
+                val[i] = (
+                    self.inputs[key[1]][key[2]] if key[0] == "in" else _UNEVALUATED[key[0]](*self._operands(key, val))
+                )
         return [val[o.i] if isinstance(o, tracer.Sym) else _number(o, self.exact) for o in outs]
 
     def expanded(self, outs: list, canonical: "_Canonical") -> list:
@@ -221,9 +241,13 @@ class _Trace:
                 raise ValueError(f"robot {self.model.name!r}: its terms take a square root; use simplify=False")
             else:
                 val[i] = _RING_OPS[op](*args)
-        back = {**{S: sp.sin(s) for s, S in zip(self.q, canonical.S)}, **{C: sp.cos(s) for s, C in zip(self.q, canonical.C)}}
-        return [val[o.i].as_expr().xreplace(back) if isinstance(o, tracer.Sym) else _number(o, self.exact)
-                for o in outs]
+        back = {
+            **{S: sp.sin(s) for s, S in zip(self.q, canonical.S)},
+            **{C: sp.cos(s) for s, C in zip(self.q, canonical.C)},
+        }
+        return [
+            val[o.i].as_expr().xreplace(back) if isinstance(o, tracer.Sym) else _number(o, self.exact) for o in outs
+        ]
 
     def cse(self, outs: list) -> tuple[list, list]:
         """``(replacements, reduced)`` as ``sympy.cse`` gives them, read off the program: a node used more than
@@ -245,13 +269,28 @@ class _Trace:
         return reps, [val[o.i] if isinstance(o, tracer.Sym) else _number(o, self.exact) for o in outs]
 
 
-_OPS = {"add": lambda a, b: a + b, "sub": lambda a, b: a - b, "mul": lambda a, b: a * b, "div": lambda a, b: a / b,
-        "neg": lambda a: -a, "sin": sp.sin, "cos": sp.cos, "sqrt": sp.sqrt}
+_OPS = {
+    "add": lambda a, b: a + b,
+    "sub": lambda a, b: a - b,
+    "mul": lambda a, b: a * b,
+    "div": lambda a, b: a / b,
+    "neg": lambda a: -a,
+    "sin": sp.sin,
+    "cos": sp.cos,
+    "sqrt": sp.sqrt,
+}
 
 
-_UNEVALUATED = {"add": lambda a, b: sp.Add(a, b, evaluate=False), "sub": lambda a, b: sp.Add(a, -b, evaluate=False),
-                "mul": lambda a, b: sp.Mul(a, b, evaluate=False), "div": lambda a, b: sp.Mul(a, 1 / b, evaluate=False),
-                "neg": lambda a: sp.Mul(-1, a, evaluate=False), "sin": sp.sin, "cos": sp.cos, "sqrt": sp.sqrt}
+_UNEVALUATED = {
+    "add": lambda a, b: sp.Add(a, b, evaluate=False),
+    "sub": lambda a, b: sp.Add(a, -b, evaluate=False),
+    "mul": lambda a, b: sp.Mul(a, b, evaluate=False),
+    "div": lambda a, b: sp.Mul(a, 1 / b, evaluate=False),
+    "neg": lambda a: sp.Mul(-1, a, evaluate=False),
+    "sin": sp.sin,
+    "cos": sp.cos,
+    "sqrt": sp.sqrt,
+}
 _RING_OPS = {"add": lambda a, b: a + b, "sub": lambda a, b: a - b, "neg": lambda a: -a}
 
 
@@ -330,8 +369,21 @@ class Dynamics:
         reps, red = self.cse()
         with distribute(False):
             cse = ([(x, sub(e)) for x, e in reps], [sub(e) for e in red])
-            return Dynamics(self.robot_name, self.joint_names, self.q, self.qd, sub(self.M), sub(self.C),
-                            sub(self.N), sub(self.K), sub(self.P), {}, self.seconds, self.simplified, cse)
+            return Dynamics(
+                self.robot_name,
+                self.joint_names,
+                self.q,
+                self.qd,
+                sub(self.M),
+                sub(self.C),
+                sub(self.N),
+                sub(self.K),
+                sub(self.P),
+                {},
+                self.seconds,
+                self.simplified,
+                cse,
+            )
 
 
 def _check_kinds(robot, symbols) -> tuple[str, ...]:
@@ -340,8 +392,9 @@ def _check_kinds(robot, symbols) -> tuple[str, ...]:
     if unknown:
         raise ValueError(f"unknown symbols {sorted(unknown)}; choose from {', '.join(KINDS)}")
     if "parameters" in symbols and set(symbols) & {"mass", "com", "inertia"}:
-        raise ValueError('symbols: "parameters" (each body\'s ten numbers) replaces "mass", "com" and "inertia"; '
-                         "ask for one form")
+        raise ValueError(
+            'symbols: "parameters" (each body\'s ten numbers) replaces "mass", "com" and "inertia"; ask for one form'
+        )
     return symbols
 
 
@@ -365,8 +418,10 @@ def dynamics(robot, symbols: tuple[str, ...] = (), simplify: bool | None = None,
     if simplify is None:
         simplify = not robot.floating and robot.dof <= 4
     if simplify and robot.floating:
-        raise ValueError(f"robot {robot.name!r} has a floating base: its terms are rational in the quaternion and "
-                         f"are not simplified; use simplify=False (and Dynamics.cse())")
+        raise ValueError(
+            f"robot {robot.name!r} has a floating base: its terms are rational in the quaternion and "
+            f"are not simplified; use simplify=False (and Dynamics.cse())"
+        )
     t0 = time.perf_counter()
     n = robot.nv
     # with simplify and exact, every parameter is a symbol while deriving, so that what cancels cancels exactly;
@@ -377,8 +432,10 @@ def dynamics(robot, symbols: tuple[str, ...] = (), simplify: bool | None = None,
     outs = {k: tr.outputs(k) for k in ("crba", "coriolis", "gravity", "potential")}
     qdv = sp.Matrix(tr.qd)
     reps, red = tr.cse(outs["crba"] + outs["coriolis"] + outs["gravity"])  # the program: M, C, N's cse form
-    cse = (reps, [sp.Matrix(n, n, red[: n * n]), sp.Matrix(n, n, red[n * n: 2 * n * n]),
-                  sp.Matrix(n, 1, red[2 * n * n:])])
+    cse = (
+        reps,
+        [sp.Matrix(n, n, red[: n * n]), sp.Matrix(n, n, red[n * n : 2 * n * n]), sp.Matrix(n, 1, red[2 * n * n :])],
+    )
     if simplify:
         canonical = _Canonical(tr.q)
         full = {k: tr.expanded(o, canonical) for k, o in outs.items()}
@@ -392,9 +449,19 @@ def dynamics(robot, symbols: tuple[str, ...] = (), simplify: bool | None = None,
         N = sp.Matrix(n, 1, tr.full(outs["gravity"]))
         P = tr.full(outs["potential"])[0]
         # ½ q̇ᵀ M q̇ left unevaluated: SymPy's products of these unexpanded entries ask costly questions of them
-        K = sp.Mul(sp.Rational(1, 2), sp.Add(*(sp.Mul(tr.qd[i], M[i, j], tr.qd[j], evaluate=False)
-                                              for i in range(n) for j in range(n) if M[i, j] != 0), evaluate=False),
-                   evaluate=False)
+        K = sp.Mul(
+            sp.Rational(1, 2),
+            sp.Add(
+                *(
+                    sp.Mul(tr.qd[i], M[i, j], tr.qd[j], evaluate=False)
+                    for i in range(n)
+                    for j in range(n)
+                    if M[i, j] != 0
+                ),
+                evaluate=False,
+            ),
+            evaluate=False,
+        )
     params = {s: _number(v, True) for _, s, v, _ in tr.model.params}
     numbers = {s: params[s] for _, s, _, kind in tr.model.params if kind not in symbols}
     if numbers:  # the parameters not asked for as symbols become numbers again
@@ -433,13 +500,15 @@ def kernel(robot, name: str, symbols: tuple[str, ...] = ()) -> Kernel:
     tr = _Trace(robot, symbols, exact=False)
     outs = tr.outputs(name)
     shape = {"crba": (robot.nv, robot.nv), "coriolis": (robot.nv, robot.nv), "aba": (3, robot.nv)}.get(
-        name, (robot.nv, 1))
+        name, (robot.nv, 1)
+    )
     reps, red = tr.cse(outs)
     out = sp.Matrix(*shape, tr.full(outs))
     inputs = {a: tr.inputs[a] for a in compiled.KERNELS[name][1]}
     params = {s: _number(v, True) for _, s, v, _ in tr.model.params}
-    return Kernel(name, out, inputs, params, (reps, [sp.Matrix(*shape, red)]), time.perf_counter() - t0,
-                  tr.model.columns)
+    return Kernel(
+        name, out, inputs, params, (reps, [sp.Matrix(*shape, red)]), time.perf_counter() - t0, tr.model.columns
+    )
 
 
 def inverse_dynamics(robot, symbols: tuple[str, ...] = ()) -> Kernel:
@@ -486,7 +555,9 @@ def _rename_latex(text: str, dyn: Dynamics) -> str:
 def to_text(dyn: Dynamics) -> str:
     """``M``, ``C``, ``N`` entry by entry, as plain text (or, unsimplified, the common subexpressions first)."""
     n = len(dyn.qd)
-    lines = [f"# {dyn.robot_name}: q = ({', '.join(map(str, dyn.q))}) for joints {', '.join(dict.fromkeys(dyn.joint_names))}"]
+    lines = [
+        f"# {dyn.robot_name}: q = ({', '.join(map(str, dyn.q))}) for joints {', '.join(dict.fromkeys(dyn.joint_names))}"
+    ]
     if dyn.params:
         lines.append("# parameters: " + ", ".join(f"{s} = {v}" for s, v in sorted(dyn.params.items(), key=str)))
     M, C, N = dyn.M, dyn.C, dyn.N
@@ -559,9 +630,13 @@ def _function(name: str, args: list, reps: list, mat, doc: str) -> list[str]:
     entries = [(i, j, mat[i, j]) for i in range(mat.rows) for j in range(mat.cols)]
     needed = _needed(reps, set().union(*(e.free_symbols for _, _, e in entries)) if entries else set())
     first, n0 = args[0][0], len(args[0][1])
-    lines = [f"def {name}({', '.join(a for a, _ in args)}):", f'    """{doc}."""',
-             f"    {first} = np.asarray({first}, dtype=float)", f"    if {first}.shape[-1:] != ({n0},):",
-             f'        raise ValueError(f"{first} must have shape (..., {n0}), got {{{first}.shape}}")']
+    lines = [
+        f"def {name}({', '.join(a for a, _ in args)}):",
+        f'    """{doc}."""',
+        f"    {first} = np.asarray({first}, dtype=float)",
+        f"    if {first}.shape[-1:] != ({n0},):",
+        f'        raise ValueError(f"{first} must have shape (..., {n0}), got {{{first}.shape}}")',
+    ]
     for a, syms in args[1:]:
         lines.append(f"    {a} = np.broadcast_to(np.asarray({a}, dtype=float), {first}.shape[:-1] + ({len(syms)},))")
     for a, syms in args:

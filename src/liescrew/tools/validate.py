@@ -183,8 +183,14 @@ def to_pinocchio(robot: Robot, q, v=None, path: str | Path | None = None):
     maps as ``v``.) ``q`` must have ``robot.nq`` values on its last axis and ``v`` ``robot.nv``, else
     ``ValueError`` naming the argument, both sizes and Pinocchio's (a 1-value ``v`` is not broadcast)."""
     ref = PinocchioModel(robot, path)
-    q = _sized(q, robot.nq, "q", f"liescrew's q of {robot.name!r}: nq = {robot.nq}; Pinocchio's has "
-               f"nq = {ref.model.nq}", ref.model.nq, "that is Pinocchio's size: convert it with from_pinocchio")
+    q = _sized(
+        q,
+        robot.nq,
+        "q",
+        f"liescrew's q of {robot.name!r}: nq = {robot.nq}; Pinocchio's has nq = {ref.model.nq}",
+        ref.model.nq,
+        "that is Pinocchio's size: convert it with from_pinocchio",
+    )
     if v is not None:
         v = _sized(v, robot.nv, "v", f"liescrew's velocity of {robot.name!r}: nv = {robot.nv}")
     return ref.q(q), (None if v is None else ref.v(v))
@@ -195,9 +201,15 @@ def from_pinocchio(robot: Robot, q_pin, v_pin=None, path: str | Path | None = No
     Pinocchio's ``nq`` values (a continuous joint takes two: ``cos θ, sin θ``) and ``v_pin`` its ``nv``, else
     ``ValueError`` naming the argument and both sizes."""
     ref = PinocchioModel(robot, path)
-    q_pin = _sized(q_pin, ref.model.nq, "q_pin", f"Pinocchio's q of {robot.name!r}: nq = {ref.model.nq}, a "
-                   f"continuous joint as (cos θ, sin θ); liescrew's has nq = {robot.nq}", robot.nq,
-                   "that is liescrew's size: convert it with to_pinocchio")
+    q_pin = _sized(
+        q_pin,
+        ref.model.nq,
+        "q_pin",
+        f"Pinocchio's q of {robot.name!r}: nq = {ref.model.nq}, a "
+        f"continuous joint as (cos θ, sin θ); liescrew's has nq = {robot.nq}",
+        robot.nq,
+        "that is liescrew's size: convert it with to_pinocchio",
+    )
     if v_pin is not None:
         v_pin = _sized(v_pin, ref.model.nv, "v_pin", f"Pinocchio's velocity of {robot.name!r}: nv = {ref.model.nv}")
     return ref.q_back(q_pin), (None if v_pin is None else ref.back(v_pin))
@@ -253,9 +265,17 @@ class Report:
         return self.status == "PASS"
 
     def as_dict(self) -> dict:
-        d = {"name": self.name, "urdf": self.urdf, "dof": self.dof, "errors": self.errors,
-             "passed": self.passed, "status": self.status, "samples": self.samples, "tolerance": self.tolerance,
-             "seconds": round(self.seconds, 3)}
+        d = {
+            "name": self.name,
+            "urdf": self.urdf,
+            "dof": self.dof,
+            "errors": self.errors,
+            "passed": self.passed,
+            "status": self.status,
+            "samples": self.samples,
+            "tolerance": self.tolerance,
+            "seconds": round(self.seconds, 3),
+        }
         if self.reason is not None:
             d["reason"] = self.reason
         if self.note is not None:
@@ -269,10 +289,18 @@ class Report:
         return d
 
 
-def compare(path: str | Path, samples: int = 20, seed: int = 0, tolerance: float = TOLERANCE,
-            methods: tuple[str, ...] = METHODS, name: str | None = None,
-            gravity=(0.0, 0.0, -9.81), floating: bool = False, backend: str = "compiled",
-            lagrange_max_dof: int = LAGRANGE_MAX_DOF) -> Report:
+def compare(
+    path: str | Path,
+    samples: int = 20,
+    seed: int = 0,
+    tolerance: float = TOLERANCE,
+    methods: tuple[str, ...] = METHODS,
+    name: str | None = None,
+    gravity=(0.0, 0.0, -9.81),
+    floating: bool = False,
+    backend: str = "compiled",
+    lagrange_max_dof: int = LAGRANGE_MAX_DOF,
+) -> Report:
     """Compares every term of every method with Pinocchio on ``samples`` random states of a URDF.
 
     Keys of ``Report.errors``: ``"M"``, ``"C"``, ``"N"``, ``"K"``, ``"P"``, ``"tau"`` (RNEA), ``"qdd"`` (ABA) and
@@ -310,8 +338,9 @@ def compare(path: str | Path, samples: int = 20, seed: int = 0, tolerance: float
         if not issubclass(w.category, URDFWarning):
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     big_lagrange = "lagrange" in methods and not 0 < lagrange_max_dof < robot.nv
-    checks.memory(samples * state_bytes(robot.nv, big_lagrange), "samples", f"{samples} states of "
-                  f"{robot.name!r} ({robot.nv} dof)")
+    checks.memory(
+        samples * state_bytes(robot.nv, big_lagrange), "samples", f"{samples} states of {robot.name!r} ({robot.nv} dof)"
+    )
     ref = PinocchioModel(robot, path, gravity=gravity)
     q, qd, qdd = random_states(robot, samples, seed)
     # τ for the forward-dynamics check comes from Pinocchio, so q̈ has the size of real accelerations
@@ -324,8 +353,14 @@ def compare(path: str | Path, samples: int = 20, seed: int = 0, tolerance: float
         pins.append(ref.terms(q[s], qd[s], qdd[s], taus[s]))
         bias.append(pin_.rnea(model, data, pq, pv, np.zeros(model.nv))[ref.idx_v])  # C q̇ + N
         kappa = max(kappa, float(np.linalg.cond(pins[-1]["M"])) if robot.nv else 1.0)
-    report = Report(name or robot.name, str(path), robot.nv, samples, tolerance=tolerance,
-                    warnings=[str(w.message) for w in caught if issubclass(w.category, URDFWarning)])
+    report = Report(
+        name or robot.name,
+        str(path),
+        robot.nv,
+        samples,
+        tolerance=tolerance,
+        warnings=[str(w.message) for w in caught if issubclass(w.category, URDFWarning)],
+    )
     if robot.nv == 0:
         report.reason = "no moving joint: nothing to compare"
         report.seconds = time.perf_counter() - t0
@@ -336,8 +371,10 @@ def compare(path: str | Path, samples: int = 20, seed: int = 0, tolerance: float
         suffix = "" if method == "recursive" else f":{method}"
         big = method == "lagrange" and 0 < lagrange_max_dof < robot.nv
         if big:
-            notes.append(f"Lagrangian C, τ, q̈ not compared: {robot.nv} dof > {lagrange_max_dof} "
-                         f"(O(n³) memory; --lagrange-max-dof 0 compares them)")
+            notes.append(
+                f"Lagrangian C, τ, q̈ not compared: {robot.nv} dof > {lagrange_max_dof} "
+                f"(O(n³) memory; --lagrange-max-dof 0 compares them)"
+            )
 
         def terms(q, qd, qdd, taus, method=method, big=big):
             out = {
@@ -362,17 +399,24 @@ def compare(path: str | Path, samples: int = 20, seed: int = 0, tolerance: float
             for term in list(ours):
                 ours[term] = np.array(ours[term], dtype=float)
                 for s in range(samples):
-                    if term in one[s] and (relative_error(one[s][term], pins[s][term])
-                                           > relative_error(ours[term][s], pins[s][term])):
+                    if term in one[s] and (
+                        relative_error(one[s][term], pins[s][term]) > relative_error(ours[term][s], pins[s][term])
+                    ):
                         ours[term][s] = one[s][term]
         for term in TERMS:
-            if (term == "P" and suffix) or (term.startswith("qdd") and "qdd" not in ours) or term not in ours and \
-                    not term.startswith("qdd"):
+            if (
+                (term == "P" and suffix)
+                or (term.startswith("qdd") and "qdd" not in ours)
+                or term not in ours
+                and not term.startswith("qdd")
+            ):
                 continue
             if term == "qdd_residual":
                 res = [pins[s]["M"] @ ours["qdd"][s] + bias[s] - taus[s] for s in range(samples)]
-                err = max(float(np.abs(r).max(initial=0.0)) / max(1.0, float(np.abs(t).max(initial=0.0)))
-                          for r, t in zip(res, taus))
+                err = max(
+                    float(np.abs(r).max(initial=0.0)) / max(1.0, float(np.abs(t).max(initial=0.0)))
+                    for r, t in zip(res, taus)
+                )
             else:
                 err = max(relative_error(ours[term][s], pins[s][term]) for s in range(samples))
             report.errors[term + suffix] = err
@@ -383,24 +427,43 @@ def compare(path: str | Path, samples: int = 20, seed: int = 0, tolerance: float
     return report
 
 
-def check(name: str, path: str | Path, samples: int = 20, seed: int = 0, tolerance: float = TOLERANCE,
-          methods: tuple[str, ...] = METHODS, floating: bool = False, backend: str = "compiled",
-          lagrange_max_dof: int = LAGRANGE_MAX_DOF) -> Report:
+def check(
+    name: str,
+    path: str | Path,
+    samples: int = 20,
+    seed: int = 0,
+    tolerance: float = TOLERANCE,
+    methods: tuple[str, ...] = METHODS,
+    floating: bool = False,
+    backend: str = "compiled",
+    lagrange_max_dof: int = LAGRANGE_MAX_DOF,
+) -> Report:
     """:func:`compare`, but a robot that cannot be checked comes back with its ``reason`` instead of raising."""
     from liescrew.errors import URDFError
 
     t0 = time.perf_counter()
     error = reason = None
     try:
-        return compare(path, samples=samples, seed=seed, tolerance=tolerance, methods=methods, name=name,
-                       floating=floating, backend=backend, lagrange_max_dof=lagrange_max_dof)
+        return compare(
+            path,
+            samples=samples,
+            seed=seed,
+            tolerance=tolerance,
+            methods=methods,
+            name=name,
+            floating=floating,
+            backend=backend,
+            lagrange_max_dof=lagrange_max_dof,
+        )
     except PinocchioMissing:
         raise
     except (FileNotFoundError, URDFError, PinocchioRefused) as e:  # the file's defect, named: not checked
         reason = str(e)
     except MemoryError:  # could not run: never a verdict on the dynamics
-        error = (f"out of memory comparing {samples} states (MemoryError): use fewer samples "
-                 f"(an estimate: {state_bytes(0):,} bytes per state and more with the dof)")
+        error = (
+            f"out of memory comparing {samples} states (MemoryError): use fewer samples "
+            f"(an estimate: {state_bytes(0):,} bytes per state and more with the dof)"
+        )
     except Exception as e:  # could not run (the cache, a bug, …): an ERROR, never a FAIL nor "not checked"
         error = f"could not run: {type(e).__name__}: {e}"
     dof = 0
@@ -412,8 +475,9 @@ def check(name: str, path: str | Path, samples: int = 20, seed: int = 0, toleran
             dof = Robot.from_urdf(path, floating=floating).nv
     except Exception:
         pass
-    return Report(name, str(path), dof, 0, tolerance=tolerance, seconds=time.perf_counter() - t0, reason=reason,
-                  error=error)
+    return Report(
+        name, str(path), dof, 0, tolerance=tolerance, seconds=time.perf_counter() - t0, reason=reason, error=error
+    )
 
 
 def cpu_name() -> str:
@@ -440,9 +504,14 @@ def environment() -> dict:
         pin_version = import_pinocchio().__version__
     except PinocchioMissing:
         pin_version = "not installed"
-    return {"liescrew": __version__, "pinocchio": pin_version, "numpy": np.__version__,
-            "python": platform.python_version(), "machine": f"{platform.machine()} {platform.system()} "
-            f"{platform.release()}", "date": datetime.datetime.now().strftime("%Y-%m-%d %H:%M:%S")}
+    return {
+        "liescrew": __version__,
+        "pinocchio": pin_version,
+        "numpy": np.__version__,
+        "python": platform.python_version(),
+        "machine": f"{platform.machine()} {platform.system()} {platform.release()}",
+        "date": datetime.datetime.now().strftime("%Y-%m-%d %H:%M:%S"),
+    }
 
 
 def markdown(reports: list[Report], env: dict | None = None, title: str = "liescrew vs Pinocchio") -> str:
@@ -451,16 +520,24 @@ def markdown(reports: list[Report], env: dict | None = None, title: str = "liesc
     terms = []
     for r in reports:
         terms += [t for t in r.errors if t not in terms]
-    lines = [f"# {title}", "",
-             "Worst relative error `max|ours − pin| / max(1, max|pin|)` per term over random states; "
-             "`:lagrange` marks the text's path, the others are the default recursive algorithms.", "",
-             ", ".join(f"{k} {v}" for k, v in env.items()), "",
-             "| robot | dof | " + " | ".join(terms) + " | tolerance | states | time (s) | verdict |",
-             "|---|---|" + "---|" * len(terms) + "---|---|---|---|"]
+    lines = [
+        f"# {title}",
+        "",
+        "Worst relative error `max|ours − pin| / max(1, max|pin|)` per term over random states; "
+        "`:lagrange` marks the text's path, the others are the default recursive algorithms.",
+        "",
+        ", ".join(f"{k} {v}" for k, v in env.items()),
+        "",
+        "| robot | dof | " + " | ".join(terms) + " | tolerance | states | time (s) | verdict |",
+        "|---|---|" + "---|" * len(terms) + "---|---|---|---|",
+    ]
     for r in reports:
         if r.reason is not None:
-            lines.append(f"| {r.name} | {r.dof} | " + " | ".join("–" for _ in terms)
-                         + f" | {r.tolerance:g} | 0 | {r.seconds:.2f} | not checked: {r.reason.replace('|', '/')} |")
+            lines.append(
+                f"| {r.name} | {r.dof} | "
+                + " | ".join("–" for _ in terms)
+                + f" | {r.tolerance:g} | 0 | {r.seconds:.2f} | not checked: {r.reason.replace('|', '/')} |"
+            )
             continue
         cells = [f"{r.errors[t]:.1e}" if t in r.errors else "–" for t in terms]
         verdict = {"PASS": "pass", "FAIL": "FAIL", "ERROR": f"ERROR: {r.error}"}[r.status]
@@ -468,8 +545,10 @@ def markdown(reports: list[Report], env: dict | None = None, title: str = "liesc
             verdict += " (q̈ held to n κ(M) ε = " + ", ".join(f"{v:.1e}" for v in r.term_tolerance.values()) + ")"
         if r.note:
             verdict += f"; {r.note}"
-        lines.append(f"| {r.name} | {r.dof} | " + " | ".join(cells) + f" | {r.tolerance:g} | {r.samples} | "
-                     f"{r.seconds:.2f} | {verdict.replace('|', '/')} |")
+        lines.append(
+            f"| {r.name} | {r.dof} | " + " | ".join(cells) + f" | {r.tolerance:g} | {r.samples} | "
+            f"{r.seconds:.2f} | {verdict.replace('|', '/')} |"
+        )
     lines += ["", summary(reports) + "."]
     return "\n".join(lines) + "\n"
 
@@ -479,8 +558,9 @@ def summary(reports: list[Report]) -> str:
     compared)."""
     count = {s: sum(r.status == s for r in reports) for s in ("PASS", "FAIL", "ERROR", "NOT CHECKED")}
     error = f", {count['ERROR']} error" if count["ERROR"] else ""
-    return (f"{len(reports)} robots: {count['PASS']} pass, {count['FAIL']} fail{error}, {count['NOT CHECKED']} "
-            "not checked")
+    return (
+        f"{len(reports)} robots: {count['PASS']} pass, {count['FAIL']} fail{error}, {count['NOT CHECKED']} not checked"
+    )
 
 
 def figure(reports: list[Report], path: str | Path) -> None:
