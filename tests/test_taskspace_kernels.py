@@ -181,3 +181,28 @@ def test_default_numba_compiles_task_kernels_in_the_background(arm3r, monkeypatc
     k = r._compiled.task(r, "link", spec)
     assert k is not None and k.how == "numba"
     assert rel(r.frame_bias_acceleration(q, v, tip, LWA), first) <= 1e-12
+
+
+def test_a_moved_tool_frame_is_a_new_model_for_the_cache(tmp_path, monkeypatch):
+    """Two URDFs that differ only in where a massless welded link (a tool frame) sits have the same joints and
+    inertias but not the same task kernels: the cache must not hand the first one's to the second (each robot
+    loaded fresh, as a second process would, from one cache folder)."""
+    monkeypatch.setenv("LIESCREW_CACHE_DIR", str(tmp_path / "cache"))
+    text = robots.find("3r").read_text()
+    rng = np.random.default_rng(5)
+    q, qd = rng.normal(size=3), rng.normal(size=3)
+    got = []
+    for x in (0.1, 0.9):
+        sensor = (
+            f'<link name="sensor"/><joint name="sensor_joint" type="fixed"><parent link="link3"/>'
+            f'<child link="sensor"/><origin xyz="{x} 0 0" rpy="0 0 0"/></joint></robot>'
+        )
+        path = tmp_path / f"arm_{x}.urdf"
+        path.write_text(text.replace("</robot>", sensor))
+        fast, ref = (Robot.from_urdf(path, backend=b) for b in ("compiled", "generic"))
+        assert compiled.model_hash(fast) != (got[0][0] if got else None)
+        v = fast.frame_velocity(q, qd, "sensor", "local_world_aligned")
+        assert fast._compiled.task(fast, "link", ("velocity", "sensor", "local_world_aligned", "spatial"))
+        np.testing.assert_allclose(v, ref.frame_velocity(q, qd, "sensor", "local_world_aligned"), atol=1e-12)
+        got.append((compiled.model_hash(fast), v))
+    assert np.abs(got[0][1] - got[1][1]).max() > 1e-3  # the two frames do move differently

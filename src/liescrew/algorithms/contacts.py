@@ -393,7 +393,8 @@ class ContactMethods:
             a, lam = constrained_forward_dynamics(self, q, qd, tau, cs, (kp, kd), rtol)
             return np.concatenate([a, lam], axis=1)
 
-        out = self._over(kernel, (self.nv + m,), q=q, qd=qd, tau=tau)
+        spec = kernel_spec(cs, kp, kd)
+        out = self._over(kernel, (self.nv + m,), None if spec is None else "constrained", spec, q=q, qd=qd, tau=tau)
         return out[..., : self.nv], out[..., self.nv :]
 
     def impulse_dynamics(

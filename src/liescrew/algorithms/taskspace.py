@@ -515,19 +515,28 @@ class TaskSpaceMethods:
     """The task-space and contact methods of :class:`liescrew.Robot` (leading batch axes; see the module docs of
     :mod:`liescrew.algorithms.taskspace` and :mod:`liescrew.algorithms.contacts`)."""
 
-    def _task_chunk(self) -> int:
-        if getattr(self, "backend", "generic") != "generic":  # the generated kernels: rows or numba loops
-            return 4096
+    def _task_chunk(self, kind: str | None = None, spec: tuple | None = None) -> int:
+        """Configurations per chunk: 4096 where the robot has the generated kernel ``kind`` of key ``spec``
+        (rows or numba loops, whose memory is the outputs'), else the NumPy functions' chunk, which bounds their
+        ``(B, nv, nv)`` arrays."""
+        comp = getattr(self, "_compiled", None)
+        if kind is not None and getattr(self, "backend", "generic") != "generic" and hasattr(comp, "task"):
+            if comp.task(self, kind, spec) is not None:
+                return 4096
         return max(64, batch.chunk_for(self.nv, matrix=True))
 
-    def _over(self, f, tail: tuple[int, ...], **states: ArrayLike) -> Array:
-        """``f(*flat states (B, ·)) -> (B, *tail)`` over leading batch axes. One configuration (the policy has
-        made it an ordinary float array already) goes straight to ``f``, to the generated kernel's single call."""
+    def _over(
+        self, f, tail: tuple[int, ...], kind: str | None = None, spec: tuple | None = None, **states: ArrayLike
+    ) -> Array:
+        """``f(*flat states (B, ·)) -> (B, *tail)`` over leading batch axes, in chunks of :meth:`_task_chunk`
+        (``kind``, ``spec``: the generated kernel ``f`` runs where there is one). One configuration (the policy
+        has made it an ordinary float array already) goes straight to ``f``, to the generated kernel's single
+        call."""
         xs = list(states.values())
         if all(isinstance(x, np.ndarray) and x.ndim == 1 for x in xs):
             return f(*(np.asarray(x, dtype=float)[None] for x in xs))[0]
         lead, flat = self._states(**states)
-        return batch.run(f, lead, flat, tail, chunk=self._task_chunk())
+        return batch.run(f, lead, flat, tail, chunk=self._task_chunk(kind, spec))
 
     def _link_term(
         self, term: str, link: str, frame: str, kind: str, tail: tuple[int, ...], **states: ArrayLike
@@ -544,7 +553,7 @@ class TaskSpaceMethods:
                 rows = link_kernel(self, *(x.T for x in xs), spec=spec).T
             return rows.reshape((xs[0].shape[0],) + tail)
 
-        return self._over(f, tail, **states)
+        return self._over(f, tail, "link", spec, **states)
 
     def frame_velocity(self, q: ArrayLike, qd: ArrayLike, link: str, frame: str = "world") -> Array:
         """The twist ``(ω, v)`` of any URDF link in ``frame``, ``(..., 6)``: ``J q̇`` (see :meth:`jacobian`)."""
@@ -593,7 +602,9 @@ class TaskSpaceMethods:
             rows = kernel_rows(self, "operational", spec, xs)
             return operational_space(self, q, qd, links, frame, damping, what, rows=rows)
 
-        return self._over(f, tail, q=q) if qd is None else self._over(f, tail, q=q, qd=qd)
+        if qd is None:
+            return self._over(f, tail, "operational", spec, q=q)
+        return self._over(f, tail, "operational", spec, q=q, qd=qd)
 
     def operational_space_inertia(
         self, q: ArrayLike, links: str | Sequence[str], frame: str = "world", damping: float = 0.0

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import functools
 import inspect
+import weakref
 from collections.abc import Callable
 from typing import Any
 
@@ -166,17 +167,18 @@ class _BoundArguments(_Bound):
 
 
 _QTOL = 0.5 * QUATERNION_TOLERANCE  # a borderline quaternion takes the full rule below
-_SINGLE: dict[tuple[int, tuple[str, ...]], tuple[Any, Callable]] = {}  # (id(space), names) -> (space, its test)
+# space -> {names: its test}; weak, so that the spaces of a loop's robot copies (with_gravity, …) do not pile up
+_SINGLE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def _single_ordinary(space, names: tuple[str, ...]) -> Callable:
     """The space's ordinary-configuration rule on one configuration's Python floats
     (:func:`liescrew.multibody.space.ordinary_function`, the rule :meth:`~liescrew.multibody.space.FixedSpace.ordinary`
     writes for one configuration): a few µs where the array form costs tens."""
-    hit = _SINGLE.get((id(space), names))
-    if hit is None or hit[0] is not space:
-        hit = _SINGLE[(id(space), names)] = (space, ordinary_function(space, names))
-    return hit[1]
+    tests = _SINGLE.setdefault(space, {})
+    if names not in tests:
+        tests[names] = ordinary_function(space, names)
+    return tests[names]
 
 
 def apply(robot, fn: Callable, sig: inspect.Signature, names: tuple[str, ...], args: tuple, kwargs: dict):
@@ -189,8 +191,10 @@ def apply(robot, fn: Callable, sig: inspect.Signature, names: tuple[str, ...], a
         for n in names
         if n in bound.arguments and not (bound.arguments[n] is None and sig.parameters[n].default is None)
     }
-    if all(x.ndim == 1 for x in xs.values()) and _single_ordinary(space, tuple(xs))(
-        *(x.tolist() for x in xs.values()), _QTOL
+    if (
+        xs
+        and all(x.ndim == 1 for x in xs.values())
+        and _single_ordinary(space, tuple(xs))(*(x.tolist() for x in xs.values()), _QTOL)
     ):  # one ordinary configuration: nothing to do
         bound.arguments.update(xs)
         return _scalar(bound.call(fn, robot))

@@ -337,13 +337,17 @@ def _kernels_source() -> bytes:
 
 
 def model_hash(robot) -> str:
-    """A hash of everything the generated code depends on: the model's arrays and names, liescrew's version and
-    the source of the kernels it is traced from."""
+    """A hash of everything the generated code depends on: the model's arrays and names, every link's frame (its
+    body and fixed offset), liescrew's version and the source of the kernels it is traced from."""
     from liescrew._version import __version__
 
     h = hashlib.sha256(f"liescrew {__version__} format {FORMAT}\n".encode())
     h.update(_kernels_source())
     h.update(repr((robot.joint_names, robot.joint_types, robot.floating)).encode())
+    # every link's body and fixed offset: the task kernels (a link's frame, contacts) fold them in
+    for link, (body, H) in sorted(robot.frames.items()):
+        h.update(f"{link} {body}".encode())
+        h.update(np.ascontiguousarray(H, dtype=float).tobytes())
     for a in (
         robot.parent,
         robot.screw,
@@ -606,6 +610,8 @@ class Compiled:
             self._ready.notify_all()
         time.sleep(0.05)  # a call that read the old tier just before the switch may have stored its shortcut
         self.fast.pop(name, None)
+        if name in TASK_SPECS:  # ... or its task kernel
+            self.tasks.pop(TASK_SPECS[name], None)
         log.debug("%s of %s: now served by %s", name, robot.name, self.tier(name))
 
 

@@ -179,12 +179,12 @@ def inertia_from_com(m, c: Array, J_c: Array, R: Array | None = None) -> tuple[A
 def inertia_at_com(m, h: Array, J: Array) -> tuple[Array, Array]:
     """``(c, J_c)`` of a body ``(m, h, J)`` (``J`` about the frame's origin): ``c = h / m``, ``J_c = J + m c̃ c̃``
     (:func:`inertia_to_parent` to the centre of mass, ``p = −c``); a massless body (numbers) has ``c = 0``,
-    ``J_c = J``. Shapes as :func:`inertia_to_parent`'s."""
+    ``J_c = J`` (a negative mass, which only a defective URDF has, is divided by as any other). Shapes as :func:`inertia_to_parent`'s."""
     if _symbolic(h) or _symbolic(m):
         c = h / m
     else:
         m = np.asarray(m, dtype=float)
-        c = np.where(m > 0.0, h / np.where(m > 0.0, m, 1.0), 0.0)
+        c = np.where(m != 0.0, h / np.where(m != 0.0, m, 1.0), 0.0)  # a negative mass (a broken URDF) too
     return c, cast(Array, inertia_to_parent(eye(h), -c, m, h, J)[1])
 
 

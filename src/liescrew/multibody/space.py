@@ -244,7 +244,7 @@ def pivots_source(nv: int, out: str = "o", indent: str = "    ") -> list[str]:
 def ordinary_function(space: FixedSpace, args: Sequence[str]):
     """``ordinary(*args, qtol) -> bool`` on Python sequences, from :func:`ordinary_source` (``form="sum"``)."""
     src = "\n".join(
-        [f"def ordinary({', '.join(args)}, qtol):"] + ordinary_source(space, args, "sum") + ["    return True"]
+        [f"def ordinary({', '.join([*args, 'qtol'])}):"] + ordinary_source(space, args, "sum") + ["    return True"]
     )
     scope: dict = {}
     exec(
