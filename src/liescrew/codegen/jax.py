@@ -101,13 +101,11 @@ def _build(robot, armature: tuple[float, ...] | None) -> Functions:
     nv, nq, floating = robot.nv, robot.nq, robot.floating
 
     def kernel(name: str, tail: tuple[int, ...]):
-        # three jitted steps (inlined into one computation under a caller's jax.jit): the inputs as contiguous
-        # rows, the straight-line code on them (XLA fuses it into one multi-output loop), the outputs stacked;
-        # only the outputs the tail holds are kept (ABA: q̈ without the pivots, which XLA then never computes:
-        # UR5's forward dynamics at B = 10,000 took 21 µs per configuration instead of 45)
+        # three steps: the inputs as contiguous rows, the straight-line code on them (one computation or in
+        # stages, each its own compiled computation: jaxgen.compiled_rows), the outputs stacked; only the outputs
+        # the tail holds are kept (ABA: q̈ without the pivots). Under a caller's jax.jit they inline into one.
         code, _, _ = jaxgen.program(robot, name)
-        rows, k = jaxgen.on_rows(code, jnp), math.prod(tail)
-        core = jax.jit(lambda *xs: rows(*xs)[:k])
+        core = jaxgen.compiled_rows(code, name, jnp, jax.jit, math.prod(tail))
 
         def f(*xs):
             rows = _rows(*_floats(*xs))

@@ -19,6 +19,8 @@ This module imports JAX only in :func:`robot_kernel` (the ``"jax"`` backend of :
 
 from __future__ import annotations
 
+import ast
+import inspect
 import threading
 import types
 from collections.abc import Callable, Sequence
@@ -44,6 +46,7 @@ def potential(robot, q):
 
 _LOCK = threading.Lock()
 _POTENTIAL: dict[str, tuple[types.CodeType, int]] = {}  # model hash -> code (traced in memory: a few ms)
+_SOURCES: dict[types.CodeType, str] = {}  # the potential's code -> its source (no file: linecache has none)
 
 
 def program(robot, name: str) -> tuple[types.CodeType, tuple[str, ...], int]:
@@ -60,6 +63,7 @@ def program(robot, name: str) -> tuple[types.CodeType, tuple[str, ...], int]:
                 scope: dict = {}
                 exec(compile(src, f"<liescrew {robot.name} potential>", "exec"), scope)
                 _POTENTIAL[key] = (scope[f"{name}_tuple"].__code__, len(outs))
+                _SOURCES[_POTENTIAL[key][0]] = src
             code, n_out = _POTENTIAL[key]
         return code, ("q",), n_out
     args = compiled.KERNELS[name][1]
@@ -127,6 +131,97 @@ class _Components:
 
 
 # ---------------------------------------------------------------------------------------------------------
+# stages: the straight-line code cut into consecutive pieces, each its own jax.jit computation
+
+STAGE_OPS = 200  # arithmetic operations per stage (see staged)
+
+
+def staged(code: types.CodeType, xp, jit: Callable, k: int | None = None, stage_ops: int = STAGE_OPS) -> Callable:
+    """Kernel ``code`` component first as :func:`on_rows` (``xs[j]`` of shape ``(n_j, B)`` -> the tuple of its
+    first ``k`` outputs, each ``(B,)``), run as consecutive stages of about ``stage_ops`` operations, each
+    stage ``jit(stage)`` (``jax.jit``): the same lines in the same order, cut where the count is reached; a
+    stage takes the values earlier lines made that it reads and returns those later lines (or the outputs) read.
+
+    Why: XLA's CPU compiler gives every output of a computation its own loop and copies into it every cheap
+    value it depends on (UR5's ABA: 3,007 HLO lines became 18,415 after fusion, 6 outputs each recomputing
+    nearly all of it), so one computation per kernel costs compile time and run time in proportion to the
+    outputs. Stages materialise their results, so each loop recomputes at most one stage. Called directly, each
+    stage is its own compiled computation; inside a caller's ``jax.jit`` JAX inlines them into one again (the
+    same values, XLA's fusion as before)."""
+    tree = next(n for n in ast.parse(_source(code)).body if isinstance(n, ast.FunctionDef) and n.name == code.co_name)
+    args = [a.arg for a in tree.args.args]
+    body, ret = tree.body[:-1], tree.body[-1]
+    outs = list(ret.value.elts)[: len(ret.value.elts) if k is None else k]
+    defs = [st.targets[0].id for st in body]
+    reads = [{n.id for n in ast.walk(st.value) if isinstance(n, ast.Name)} - NAMES for st in body]
+    last: dict[str, int] = {}  # name -> the last line that reads it (len(body): an output)
+    for i, names in enumerate(reads):
+        for n in names:
+            last[n] = i
+    for o in outs:
+        if isinstance(o, ast.Name):
+            last[o.id] = len(body)
+    cuts, count = [0], 0
+    for i, st in enumerate(body):
+        count += sum(isinstance(n, (ast.BinOp, ast.UnaryOp, ast.Call)) for n in ast.walk(st.value))
+        if count >= stage_ops:
+            cuts.append(i + 1)
+            count = 0
+    cuts.append(len(body))
+    scope = {"sin": xp.sin, "cos": xp.cos, "sqrt": xp.sqrt, "__builtins__": {}}
+    stages = []
+    for a, b in zip(cuts[:-1], cuts[1:]):
+        if a == b:
+            continue
+        need = sorted(set().union(*reads[a:b]) - set(defs[a:b]))
+        made = [d for d in defs[a:b] if last.get(d, -1) >= b]
+        src = f"def stage({', '.join(need)}):\n" + "".join(f"    {ast.unparse(st)}\n" for st in body[a:b]) \
+            + f"    return ({''.join(m + ', ' for m in made)})\n"
+        env: dict = {}
+        exec(compile(src, f"<{code.co_name} stage {len(stages)}>", "exec"), scope, env)
+        stages.append((need, made, jit(env["stage"])))
+    names = [o.id for o in outs if isinstance(o, ast.Name)]
+    consts = [None if isinstance(o, ast.Name) else float(ast.literal_eval(o)) for o in outs]
+
+    def finish(xs, vals):  # the outputs in order, each (B,) in the inputs' dtype (a folded constant broadcast)
+        dtype, shape, it = xp.result_type(*xs), tuple(xs[0].shape[1:]), iter(vals)
+        return tuple(xp.broadcast_to(xp.asarray(next(it) if c is None else c, dtype=dtype), shape) for c in consts)
+
+    finish = jit(finish)
+
+    def run(*xs):
+        values = dict(zip(args, xs))
+        for need, made, f in stages:
+            values.update(zip(made, f(*(values[n] for n in need))))
+        return finish(xs, tuple(values[n] for n in names))
+
+    run.stages = len(stages)
+    return run
+
+
+WHOLE = frozenset({"rnea", "gravity", POTENTIAL})  # kernels run as one computation (see compiled_rows)
+
+
+def compiled_rows(code: types.CodeType, name: str, xp, jit: Callable, k: int | None = None) -> Callable:
+    """Kernel ``name`` component first (:func:`on_rows`' arguments, its first ``k`` outputs), compiled by ``jit``:
+    the kernels of :data:`WHOLE` as one computation, the others in :func:`staged` form. Measured on UR5, Panda and
+    Solo-12 (``benchmarks/JAX.md``, "one computation vs stages"): RNEA's few outputs share little, and one
+    fused loop ran it fastest; CRBA, C, ABA and the derivatives have many outputs, or outputs that each depend
+    on nearly all of the code, and ran several times faster (and compiled faster) in stages."""
+    if name in WHOLE:
+        whole = on_rows(code, xp)
+        return jit(lambda *xs: whole(*xs)[:k])
+    return staged(code, xp, jit, k)
+
+
+def _source(code: types.CodeType) -> str:
+    """The source of the generated function ``code`` (from its module file in the disk cache, or in memory)."""
+    if code in _SOURCES:
+        return _SOURCES[code]
+    return inspect.getsource(code)
+
+
+# ---------------------------------------------------------------------------------------------------------
 # the "jax" backend of Robot (liescrew.codegen.compiled.Compiled._build)
 
 BUCKET_MIN = 64  # a batch is padded to the next power of two from here: one XLA compile per size class
@@ -159,14 +254,14 @@ def robot_kernel(robot, name: str, path, ops: int, n_out: int) -> "compiled.Kern
     """Kernel ``name`` on ``jax.numpy``, ``jax.jit``-compiled, as a :class:`liescrew.codegen.compiled.Kernel`: ``single``
     ``(n,)`` and ``batch`` ``(B, n)`` take NumPy arrays (the Robot's methods convert JAX arrays) and give float64
     NumPy arrays, computed in float32 unless ``jax_enable_x64`` is on. The Robot's checks run before, outside the
-    compiled function; the batch is sent component first (:func:`on_rows`) and padded to :func:`bucket` sizes,
+    compiled function; the batch is sent component first (:func:`compiled_rows`) and padded to :func:`bucket` sizes,
     so one configuration is a batch of :data:`BUCKET_MIN` (one compiled shape for both)."""
     import jax
     import jax.numpy as jnp
     import numpy as np
 
     code, _, _ = program(robot, name)
-    f = jax.jit(on_rows(code, jnp))
+    f = compiled_rows(code, name, jnp, jax.jit)  # one computation or stages: see compiled_rows
 
     def batch(*xs):
         B = xs[0].shape[0]
