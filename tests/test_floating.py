@@ -97,6 +97,27 @@ def test_integrate_is_the_exponential_on_se3_and_difference_its_inverse(solo):
     np.testing.assert_allclose(solo.integrate(q0, solo.difference(q0, q1)), q1, atol=1e-12)  # both with w ≥ 0
 
 
+def test_integrate_agrees_with_the_matrix_exponential_from_zero_angle_to_past_pi():
+    """floating.integrate (componentwise: floating.integrate_on) against H_b exp(T̂ dt) on 4x4 matrices, by
+    se3.exp, for rotation angles 0, 1e-12 .. 1e-3 (series branches), moderate, π ± 1e-9 and 10 rad: the same
+    pose to rounding, the quaternion of norm 1 with w ≥ 0."""
+    rng = np.random.default_rng(7)
+    n = 64
+    q = np.concatenate([rng.normal(size=(n, 3)), rng.normal(size=(n, 4)), rng.normal(size=(n, 2))], axis=1)
+    q[:, 3:7] /= np.linalg.norm(q[:, 3:7], axis=1, keepdims=True)
+    axis = rng.normal(size=(n, 3))
+    axis /= np.linalg.norm(axis, axis=1, keepdims=True)
+    angle = np.concatenate([[0.0], np.logspace(-12, -3, 15), rng.uniform(0.0, 3.0, 16),
+                            np.pi + rng.uniform(-1e-9, 1e-9, 16), np.full(16, 10.0)])
+    v = np.concatenate([axis * angle[:, None], rng.normal(size=(n, 3)), rng.normal(size=(n, 2))], axis=1)
+    q1 = floating.integrate(q, v, 0.5)
+    H = floating.base_pose(q[:, :7]) @ se3.exp(0.5 * v[:, :6])
+    np.testing.assert_allclose(floating.base_pose(q1[:, :7]), H, rtol=0, atol=4e-15)
+    np.testing.assert_allclose(q1[:, 7:], q[:, 7:] + 0.5 * v[:, 6:], rtol=0, atol=4e-15)
+    np.testing.assert_allclose(np.linalg.norm(q1[:, 3:7], axis=-1), 1.0, rtol=0, atol=4e-16)
+    assert np.all(q1[:, 3] >= 0.0)
+
+
 def test_quaternion_round_trip():
     rng = np.random.default_rng(2)
     quat = floating.random_quaternions(rng, (200,))

@@ -317,6 +317,26 @@ def test_stages_compute_what_one_computation_does(floating_tree, kernel):
     assert first.stages == 1 and rel(jnp.stack(first(*xs)), jnp.stack(whole[:3])) <= F64
 
 
+def test_floating_integrate_is_one_definition_on_numpy_and_jax(floating_tree):
+    """floating.integrate_on is the group step of both: NumPy's floating.integrate and the JAX functions'
+    integrate agree to rounding, from angles of 1e-9 rad (the series) to 3 rad, with a batch of dt, and both equal
+    the step computed on the matrices, H_b exp(T̂ dt) by se3.exp (an independent route)."""
+    from liescrew.lie import se3
+    from liescrew.multibody import floating
+
+    f = ljax.functions(floating_tree)
+    rng = np.random.default_rng(5)
+    q = floating_tree.random_configuration(rng, (40,))
+    v = rng.normal(size=(40, floating_tree.nv)) * np.logspace(-9, 0.5, 40)[:, None]
+    dt = rng.uniform(0.1, 1.0, size=(3, 40))
+    ours = floating.integrate(q, v, dt)
+    assert ours.shape == (3, 40, floating_tree.nq)
+    assert rel(f.integrate(jnp.asarray(q), jnp.asarray(v), jnp.asarray(dt)), ours) <= F64
+    H = floating.base_pose(q[..., :7]) @ se3.exp(v[..., :6] * dt[..., None])
+    assert rel(ours[..., :7], floating.pose_coordinates(H)) <= F64
+    assert np.allclose(np.linalg.norm(ours[..., 3:7], axis=-1), 1.0, atol=1e-15) and np.all(ours[..., 3] >= 0.0)
+
+
 def test_functions_are_cached_per_robot():
     robot = load("double_pendulum")
     assert ljax.functions(robot) is ljax.functions(load("double_pendulum"))

@@ -30,9 +30,8 @@ import jax
 import jax.numpy as jnp
 
 from liescrew.codegen import compiled, jaxgen
-from liescrew.lie import so3
+from liescrew.multibody import floating
 
-_C_SERIES = tuple(so3._C_SERIES[::-1].tolist())  # (θ − sin θ)/θ³ in powers of θ², highest first (jnp.polyval)
 _LOCK = threading.Lock()
 _CACHE: dict[tuple, "Functions"] = {}  # (model hash, armature) -> the robot's functions, for the process
 
@@ -49,7 +48,8 @@ def functions(robot) -> "Functions":
       the analytic recursions, ``∂/∂q`` on the tangent as :meth:`liescrew.Robot.inverse_dynamics_derivatives`;
     - ``kinetic_energy(q, qd)`` and ``potential_energy(q)`` ``-> (...)``;
     - ``integrate(q, v, dt=1.0)`` ``-> (..., nq)``: ``q ⊕ v dt`` as :meth:`liescrew.Robot.integrate` (a floating
-      base on SE(3), ``H_b exp(T̂_b dt)``, its quaternion returned with norm 1 and ``w ≥ 0``).
+      base on SE(3), ``H_b exp(T̂_b dt)``, its quaternion returned with norm 1 and ``w ≥ 0``:
+      :func:`liescrew.multibody.floating.integrate_on` on ``jax.numpy``, the definition NumPy runs too).
 
     Twists ``(ω, v)``, wrenches ``(m, f)``; a floating base's ``q = (p, quaternion wxyz, joints)`` and its
     velocity the body twist. A robot's armature (:meth:`liescrew.Robot.with_armature`) is included as in the
@@ -98,7 +98,7 @@ def _stack(outs, tail):
 
 
 def _build(robot, armature: tuple[float, ...] | None) -> Functions:
-    nv, nq, floating = robot.nv, robot.nq, robot.floating
+    nv, nq, is_floating = robot.nv, robot.nq, robot.floating
 
     def kernel(name: str, tail: tuple[int, ...]):
         # three steps: the inputs as contiguous rows, the straight-line code on them (one computation or in
@@ -164,9 +164,9 @@ def _build(robot, armature: tuple[float, ...] | None) -> Functions:
     def integrate(q, v, dt=1.0):
         """``q ⊕ v dt``, ``(..., nq), (..., nv) -> (..., nq)``."""
         q, v, dt = _floats(q, v, dt)
-        if not floating:
+        if not is_floating:
             return q + v * dt[..., None]
-        return _integrate_floating(q, v, dt)
+        return floating.integrate_on(jnp, q, v, dt)  # the one definition, on jax.numpy
 
     fs = dict(mass_matrix=mass_matrix, coriolis_matrix=coriolis_matrix, gravity_vector=gravity_vector,
               inverse_dynamics=inverse_dynamics, forward_dynamics=forward_dynamics,
@@ -176,52 +176,5 @@ def _build(robot, armature: tuple[float, ...] | None) -> Functions:
     # the others are not wrapped in one more jax.jit: called directly, each kernel runs as its own compiled loop
     # (see _build.kernel); under a caller's jax.jit XLA fuses the stacking with it (slower: benchmarks/JAX.md)
     out = Functions(**fs)
-    out.nq, out.nv, out.floating, out.robot_name = nq, nv, floating, robot.name
+    out.nq, out.nv, out.floating, out.robot_name = nq, nv, is_floating, robot.name
     return out
-
-
-def _integrate_floating(q, v, dt):
-    """The base as :func:`liescrew.multibody.floating.integrate`, ``H_b exp(T̂_b dt)``, on the quaternion: with ``θ = ω dt``,
-    ``quat ⊗ (cos |θ|/2, sin(|θ|/2)/|θ| θ)`` and ``p + R (1 + B θ̃ + C θ̃²)(v dt)`` (the coefficients of
-    :func:`liescrew.lie.so3.exp_coefficients`, each from its series near 0 so that every derivative is exact there
-    too); the joints ``q + q̇ dt``."""
-    dt = dt[..., None]
-    w, u = v[..., :3] * dt, v[..., 3:6] * dt  # θ = ω dt and the translation's v dt
-    quat = q[..., 3:7] / jnp.linalg.norm(q[..., 3:7], axis=-1, keepdims=True)
-    t2 = jnp.sum(w * w, axis=-1)
-    small = t2 < so3._SMALL**2
-    t = jnp.sqrt(jnp.where(small, 1.0, t2))  # never sqrt(0): its derivative is infinite
-    half_cos = jnp.where(small, 1.0 - t2 / 8.0, jnp.cos(0.5 * t))  # cos(θ/2)
-    half_sin = jnp.where(small, 0.5 - t2 / 48.0, jnp.sin(0.5 * t) / t)  # sin(θ/2)/θ
-    B = 2.0 * half_sin * half_sin  # (1 − cos θ)/θ² = 2 (sin(θ/2)/θ)²
-    series = t2 < so3._SERIES**2
-    tl = jnp.where(series, 1.0, t)
-    C = jnp.where(series, jnp.polyval(jnp.asarray(_C_SERIES, dtype=t2.dtype), t2),
-                  (tl - jnp.sin(tl)) / tl**3)  # (θ − sin θ)/θ³
-    d = jnp.concatenate([half_cos[..., None], half_sin[..., None] * w], axis=-1)  # exp of θ as a quaternion
-    R = _rotation(quat)
-    wu = jnp.cross(w, u)
-    Vu = u + B[..., None] * wu + C[..., None] * jnp.cross(w, wu)  # V(θ) (v dt)
-    p = q[..., :3] + jnp.einsum("...ij,...j->...i", R, Vu)
-    new = _product(quat, d)
-    new = new / jnp.linalg.norm(new, axis=-1, keepdims=True)
-    new = jnp.where(new[..., :1] < 0.0, -new, new)  # w ≥ 0, as liescrew.multibody.floating.rotation_to_quaternion
-    joints = q[..., 7:] + v[..., 6:] * dt
-    lead = jnp.broadcast_shapes(p.shape[:-1], joints.shape[:-1])
-    return jnp.concatenate([jnp.broadcast_to(p, lead + (3,)), jnp.broadcast_to(new, lead + (4,)), joints], axis=-1)
-
-
-def _product(a, b):
-    """The Hamilton product of quaternions ``(w, x, y, z)``, ``(..., 4)``."""
-    aw, av, bw, bv = a[..., :1], a[..., 1:], b[..., :1], b[..., 1:]
-    return jnp.concatenate([aw * bw - jnp.sum(av * bv, axis=-1, keepdims=True),
-                            aw * bv + bw * av + jnp.cross(av, bv)], axis=-1)
-
-
-def _rotation(quat):
-    """The rotation of a unit quaternion ``(w, x, y, z)``, ``(..., 4) -> (..., 3, 3)``:
-    ``R u = u + 2 w (r × u) + 2 r × (r × u)`` with ``r = (x, y, z)``, applied to the unit axes."""
-    w, r = quat[..., :1], quat[..., 1:]
-    eye = jnp.eye(3, dtype=quat.dtype)
-    cols = [eye[k] + 2.0 * w * jnp.cross(r, eye[k]) + 2.0 * jnp.cross(r, jnp.cross(r, eye[k])) for k in range(3)]
-    return jnp.stack(cols, axis=-1)

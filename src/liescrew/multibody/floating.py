@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from liescrew.lie import se3
+from liescrew.lie import se3, so3
 
 Array = NDArray[np.float64]
 QUATERNION_TOLERANCE = 1e-6
@@ -105,13 +105,68 @@ def pose_coordinates(H: ArrayLike) -> Array:
 
 def integrate(q: ArrayLike, v: ArrayLike, dt: ArrayLike = 1.0) -> Array:
     """``q ⊕ v dt``: the base moves as ``H_b exp(T̂_b dt)`` (SE(3), body twist), the joints as ``q + q̇ dt``.
-    ``(..., 7 + n), (..., 6 + n) -> (..., 7 + n)``."""
-    q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
-    dt = np.asarray(dt, dtype=float)[..., None]
-    H = base_pose(q[..., :7]) @ se3.exp(v[..., :6] * dt)
-    lead = np.broadcast_shapes(q.shape[:-1], v.shape[:-1], dt.shape[:-1])
-    joints = np.broadcast_to(q[..., 7:] + v[..., 6:] * dt, lead + (q.shape[-1] - 7,))
-    return np.concatenate([np.broadcast_to(pose_coordinates(H), lead + (7,)), joints], axis=-1)
+    ``(..., 7 + n), (..., 6 + n) -> (..., 7 + n)``; the quaternion comes back with norm 1 and ``w ≥ 0``.
+    The formulas are :func:`integrate_on`'s, on NumPy."""
+    return integrate_on(np, np.asarray(q, dtype=float), np.asarray(v, dtype=float), np.asarray(dt, dtype=float))
+
+
+def integrate_on(xp, q, v, dt):
+    """:func:`integrate` on array namespace ``xp`` (NumPy, ``jax.numpy``: the one definition of both), on arrays
+    of its own, ``dt`` an array of shape ``(...)``. Written over components, with ``xp.sqrt``, ``xp.sin``,
+    ``xp.cos``, ``xp.where``, ``xp.stack``, ``xp.concatenate`` and ``xp.broadcast_to`` only, so that it traces
+    (``jax.jit``, ``jax.grad``: every branch is a ``where`` whose discarded side is finite).
+
+    With ``θ = ω dt`` and ``u = v dt`` (the body twist times ``dt``): ``exp(T̂ dt) = (exp θ̃, V(θ) u)``, so the
+    base's quaternion is ``quat ⊗ (cos |θ|/2, sin(|θ|/2)/|θ| θ)`` and its position ``p + R V(θ) u`` with
+    ``V = 1 + B θ̃ + C θ̃²``, ``B = (1 − cos |θ|)/|θ|²``, ``C = (|θ| − sin |θ|)/|θ|³`` (as
+    :func:`liescrew.lie.so3.exp_coefficients`: near 0 from their series, so that first derivatives are exact there
+    too); ``quat`` is used as ``quat / |quat|``, ``R`` its rotation as in :func:`base_pose`."""
+    w = [v[..., k] * dt for k in range(3)]  # θ = ω dt
+    u = [v[..., 3 + k] * dt for k in range(3)]  # v dt
+    n = xp.sqrt(q[..., 3] ** 2 + q[..., 4] ** 2 + q[..., 5] ** 2 + q[..., 6] ** 2)
+    qw, r = q[..., 3] / n, [q[..., 4 + k] / n for k in range(3)]  # the unit quaternion (qw, r)
+    t2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
+    small = t2 < so3._SMALL ** 2
+    t = xp.sqrt(xp.where(small, 1.0, t2))  # never sqrt(0): its derivative is infinite
+    half_cos = xp.where(small, 1.0 - t2 / 8.0, xp.cos(0.5 * t))  # cos(θ/2)
+    half_sin = xp.where(small, 0.5 - t2 / 48.0, xp.sin(0.5 * t) / t)  # sin(θ/2)/θ
+    B = 2.0 * half_sin * half_sin  # (1 − cos θ)/θ² = 2 (sin(θ/2)/θ)²
+    series = t2 < so3._SERIES ** 2
+    tl = xp.where(series, 1.0, t)
+    poly = 0.0
+    for c in so3._C_SERIES[::-1].tolist():  # Σ_k c_k θ^{2k}, Horner
+        poly = poly * t2 + c
+    C = xp.where(series, poly, (tl - xp.sin(tl)) / tl ** 3)  # (θ − sin θ)/θ³
+    wu = _cross(w, u)
+    Vu = [u[k] + B * wu[k] + C * c for k, c in enumerate(_cross(w, wu))]  # V(θ) u
+    p = [q[..., k] + (R[0] * Vu[0] + R[1] * Vu[1] + R[2] * Vu[2]) for k, R in enumerate(_rotation(q))]  # p + R V u
+    d = [half_sin * w[k] for k in range(3)]  # exp(θ) = (cos θ/2, sin(θ/2)/θ θ)
+    rd = _cross(r, d)
+    new = [qw * half_cos - (r[0] * d[0] + r[1] * d[1] + r[2] * d[2])] + \
+        [qw * d[k] + half_cos * r[k] + rd[k] for k in range(3)]  # quat ⊗ exp(θ)
+    m = xp.sqrt(new[0] ** 2 + new[1] ** 2 + new[2] ** 2 + new[3] ** 2)
+    s = xp.where(new[0] < 0.0, -1.0, 1.0) / m  # norm 1 and w ≥ 0, as rotation_to_quaternion
+    joints = q[..., 7:] + v[..., 6:] * dt[..., None]
+    lead = tuple(xp.broadcast_shapes(q.shape[:-1], v.shape[:-1], dt.shape))
+    base = xp.stack([xp.broadcast_to(x, lead) for x in p + [s * c for c in new]], axis=-1)
+    return xp.concatenate([base, xp.broadcast_to(joints, lead + joints.shape[-1:])], axis=-1)
+
+
+def _rotation(q):
+    """The rows of ``R`` of the base quaternion ``q[..., 3:7]``, each three components: the quadratic form of
+    :func:`liescrew.lie.so3.quaternion_rotation` (``2/|quat|²``: the rotation of ``quat / |quat|``), written
+    without item assignment so that it traces. (Applying ``R`` as ``x + 2 w r × x + 2 r × (r × x)`` rounded
+    positions ~25 % worse, in RMS against 40-digit arithmetic.)"""
+    w, x, y, z = q[..., 3], q[..., 4], q[..., 5], q[..., 6]
+    s = 2.0 / (w * w + x * x + y * y + z * z)
+    return [[1.0 - s * (y * y + z * z), s * (x * y - w * z), s * (x * z + w * y)],
+            [s * (x * y + w * z), 1.0 - s * (x * x + z * z), s * (y * z - w * x)],
+            [s * (x * z - w * y), s * (y * z + w * x), 1.0 - s * (x * x + y * y)]]
+
+
+def _cross(a, b):
+    """``a × b`` of vectors given as three components (arrays of any broadcastable shapes)."""
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 
 
 def difference(q0: ArrayLike, q1: ArrayLike) -> Array:
