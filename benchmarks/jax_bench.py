@@ -206,28 +206,69 @@ def run(args) -> str:
 
 
 def gradients(args) -> str:
-    """The cost of ∂τ/∂(q, q̇, q̈) by ``jax.jacfwd`` (q along the tangent) against one τ batch, liescrew on JAX, and
-    of the generated analytic derivatives kernel (``inverse_dynamics_derivatives``)."""
-    lines = ["", f"Gradients through inverse dynamics, B = {args.sizes[0]:,} (µs per configuration, medians):", "",
-             "| robot | τ batch | jacfwd of τ (q, q̇, q̈), jitted + vmapped | ratio | analytic kernel | ratio |",
-             "|---|---|---|---|---|---|"]
+    """The cost of differentiating τ, liescrew on JAX, against one τ batch (a direct call of
+    ``inverse_dynamics``): the gradient of a scalar ``Σ w · τ`` with respect to (q, q̇, q̈) by ``jax.grad``
+    (reverse mode, jitted: every configuration's gradient in one call), the full Jacobians ∂τ/∂(q ⊕ δ, q̇, q̈) by
+    ``jax.jacfwd`` (q along the tangent, jitted and vmapped), and the generated analytic derivatives kernel
+    (``inverse_dynamics_derivatives``: ∂τ/∂q and ∂τ/∂q̇)."""
+    lines = ["", f"Gradients through inverse dynamics, B = {args.sizes[0]:,} (µs per configuration, medians; "
+             "ratios to the τ batch):", "",
+             "| robot | τ batch | grad of Σ w·τ (q, q̇, q̈) | ratio | jacfwd of τ (q ⊕ δ, q̇, q̈) | ratio | "
+             "analytic kernel (∂τ/∂q, ∂τ/∂q̇) | ratio | compile s (CPU) grad / jacfwd |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for key in args.robots:
         name, fl = ROBOTS[key]
         robot = Robot.from_urdf(robots.find(name), floating=fl, backend="generic")
         f = ljax.functions(robot)
         q, v, a = (jnp.asarray(x) for x in states(robot, args.sizes[0]))
+        w = jnp.asarray(np.random.default_rng(1).normal(size=v.shape))
         B = args.sizes[0]
 
         def jac(q, v, a):
             dq = jax.jacfwd(lambda d: f.inverse_dynamics(f.integrate(q, d), v, a))(jnp.zeros(robot.nv))
             return dq, jax.jacfwd(f.inverse_dynamics, argnums=(1, 2))(q, v, a)
 
+        grad = jax.jit(jax.grad(lambda q, v, a: jnp.sum(w * f.inverse_dynamics(q, v, a)), argnums=(0, 1, 2)))
+        jacs = jax.jit(jax.vmap(jac))
         t_id = median_call(f.inverse_dynamics, q, v, a, repeats=args.repeats) / B
-        t_jac = median_call(jax.jit(jax.vmap(jac)), q, v, a, repeats=args.repeats) / B
+        c_grad = first_call(grad, q, v, a)[1]
+        t_grad = median_call(grad, q, v, a, repeats=args.repeats) / B
+        c_jac = first_call(jacs, q, v, a)[1]
+        t_jac = median_call(jacs, q, v, a, repeats=args.repeats) / B
         t_an = median_call(f.inverse_dynamics_derivatives, q, v, a, repeats=args.repeats) / B
-        lines.append(f"| {key} | {t_id * 1e6:.2f} | {t_jac * 1e6:.2f} | {t_jac / t_id:.1f} | {t_an * 1e6:.2f} | "
-                     f"{t_an / t_id:.1f} |")
+        lines.append(f"| {key} | {t_id * 1e6:.2f} | {t_grad * 1e6:.2f} | {t_grad / t_id:.1f} | {t_jac * 1e6:.2f} | "
+                     f"{t_jac / t_id:.1f} | {t_an * 1e6:.2f} | {t_an / t_id:.1f} | {c_grad:.1f} / {c_jac:.1f} |")
         print(lines[-1], flush=True)
+    return "\n".join(lines) + "\n"
+
+
+def compare_stages(args) -> str:
+    """One XLA computation per kernel (``jax.jit`` of :func:`liescrew.codegen.jaxgen.on_rows`, as before the
+    stages) against :func:`liescrew.codegen.jaxgen.staged`, same process, same inputs: compile (CPU seconds of
+    the first call, which traces, compiles and runs) and µs per configuration at each B."""
+    from liescrew.codegen import jaxgen
+
+    head = ["robot", "kernel", "form", "first call s (wall / CPU)"] + [f"µs / config, B = {B:,}" for B in args.sizes]
+    lines = ["", "One computation per kernel vs stages (`--compare-stages`):", "",
+             "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for key in args.robots:
+        name, fl = ROBOTS[key]
+        robot = Robot.from_urdf(robots.find(name), floating=fl, backend="generic")
+        q, v, a = states(robot, max(args.sizes))
+        for kernel in ("crba", "rnea", "aba"):
+            code, kargs, n_out = jaxgen.program(robot, kernel)
+            k = robot.nv if kernel == "aba" else n_out
+            whole = jaxgen.on_rows(code, jnp)
+            forms = {"one computation": jax.jit(lambda *xs: whole(*xs)[:k]),
+                     "stages": jaxgen.staged(code, jnp, jax.jit, k)}
+            xs = (q, v, a)[: len(kargs)]
+            for form, f in forms.items():
+                rows_ = [jnp.asarray(x.T) for x in xs]
+                wall, cpu = first_call(f, *(r[:, : args.sizes[0]] for r in rows_))
+                per = {B: median_call(f, *(r[:, :B] for r in rows_), repeats=args.repeats) / B for B in args.sizes}
+                lines.append(f"| {key} | {kernel} | {form} | {wall:.2f} / {cpu:.2f} | "
+                             + " | ".join(f"{per[B] * 1e6:.3f}" for B in args.sizes) + " |")
+                print(lines[-1], flush=True)
     return "\n".join(lines) + "\n"
 
 
@@ -257,8 +298,12 @@ def main() -> None:
     ap.add_argument("--no-peers", action="store_true", help="liescrew only (no adam, no jaxsim)")
     ap.add_argument("--out", default=None, help="write the table here (Markdown)")
     ap.add_argument("--gradients-only", action="store_true", help="only the gradient table")
+    ap.add_argument("--compare-stages", action="store_true", help="only one computation vs stages, per kernel")
     args = ap.parse_args()
-    text = gradients(args) if args.gradients_only else run(args) + gradients(args)
+    if args.compare_stages:
+        text = compare_stages(args)
+    else:
+        text = gradients(args) if args.gradients_only else run(args) + gradients(args)
     print(text)
     if args.out:
         Path(args.out).write_text(text)
