@@ -52,9 +52,6 @@ def batch_last(f, args: list[Array], tails: tuple[int, ...]):
     return tuple(back(y) for y in out) if isinstance(out, tuple) else back(out)
 
 
-_SMALL, _SERIES, _C_SERIES = soa._SMALL, soa._SERIES, soa._C_SERIES  # the coefficients' branches (read by codegen.jax)
-
-
 def hat(w: ArrayLike) -> Array:
     """``(..., 3) -> (..., 3, 3)``: the skew matrix ``w̃`` with ``w̃ y = w × y``."""
     return batch_last(soa.hat, [as_array(w, (3,), "so3.hat: w")], (1,))  # one definition, batch last

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from liescrew.lie import se3, so3
+from liescrew.lie import se3, soa
 
 Array = NDArray[np.float64]
 QUATERNION_TOLERANCE = 1e-6
@@ -119,22 +119,22 @@ def integrate_on(xp, q, v, dt):
     With ``θ = ω dt`` and ``u = v dt`` (the body twist times ``dt``): ``exp(T̂ dt) = (exp θ̃, V(θ) u)``, so the
     base's quaternion is ``quat ⊗ (cos |θ|/2, sin(|θ|/2)/|θ| θ)`` and its position ``p + R V(θ) u`` with
     ``V = 1 + B θ̃ + C θ̃²``, ``B = (1 − cos |θ|)/|θ|²``, ``C = (|θ| − sin |θ|)/|θ|³`` (as
-    :func:`liescrew.lie.so3.exp_coefficients`: near 0 from their series, so that first derivatives are exact there
+    :func:`liescrew.lie.soa.exp_coefficients`: near 0 from their series, so that first derivatives are exact there
     too); ``quat`` is used as ``quat / |quat|``, ``R`` its rotation as in :func:`base_pose`."""
     w = [v[..., k] * dt for k in range(3)]  # θ = ω dt
     u = [v[..., 3 + k] * dt for k in range(3)]  # v dt
     n = xp.sqrt(q[..., 3] ** 2 + q[..., 4] ** 2 + q[..., 5] ** 2 + q[..., 6] ** 2)
     qw, r = q[..., 3] / n, [q[..., 4 + k] / n for k in range(3)]  # the unit quaternion (qw, r)
     t2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
-    small = t2 < so3._SMALL ** 2
+    small = t2 < soa._SMALL ** 2
     t = xp.sqrt(xp.where(small, 1.0, t2))  # never sqrt(0): its derivative is infinite
     half_cos = xp.where(small, 1.0 - t2 / 8.0, xp.cos(0.5 * t))  # cos(θ/2)
     half_sin = xp.where(small, 0.5 - t2 / 48.0, xp.sin(0.5 * t) / t)  # sin(θ/2)/θ
     B = 2.0 * half_sin * half_sin  # (1 − cos θ)/θ² = 2 (sin(θ/2)/θ)²
-    series = t2 < so3._SERIES ** 2
+    series = t2 < soa._SERIES ** 2
     tl = xp.where(series, 1.0, t)
     poly = 0.0
-    for c in so3._C_SERIES[::-1].tolist():  # Σ_k c_k θ^{2k}, Horner
+    for c in soa._C_SERIES[::-1].tolist():  # Σ_k c_k θ^{2k}, Horner
         poly = poly * t2 + c
     C = xp.where(series, poly, (tl - xp.sin(tl)) / tl ** 3)  # (θ − sin θ)/θ³
     wu = _cross(w, u)
