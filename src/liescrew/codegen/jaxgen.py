@@ -204,10 +204,11 @@ WHOLE = frozenset({"rnea", "gravity", POTENTIAL})  # kernels run as one computat
 
 def compiled_rows(code: types.CodeType, name: str, xp, jit: Callable, k: int | None = None) -> Callable:
     """Kernel ``name`` component first (:func:`on_rows`' arguments, its first ``k`` outputs), compiled by ``jit``:
-    the kernels of :data:`WHOLE` as one computation, the others in :func:`staged` form. Measured on UR5, Panda and
-    Solo-12 (``benchmarks/JAX.md``, "one computation vs stages"): RNEA's few outputs share little, and one
-    fused loop ran it fastest; CRBA, C, ABA and the derivatives have many outputs, or outputs that each depend
-    on nearly all of the code, and ran several times faster (and compiled faster) in stages."""
+    the kernels of :data:`WHOLE` as one computation, the others in :func:`staged` form. Measured on UR5 and Panda
+    at B = 10,000 (``benchmarks/JAX.md``, "one computation vs stages"): RNEA, whose few outputs share little, ran
+    fastest as one fused loop; ABA, whose every q̈ depends on nearly all of the code, ran 2.8x (UR5) and 5.2x
+    (Panda) faster in stages; CRBA's many outputs 1.7x faster on Panda, 1.4x slower on UR5. C and the derivatives
+    (many outputs, as CRBA) follow CRBA, not measured in both forms."""
     if name in WHOLE:
         whole = on_rows(code, xp)
         return jit(lambda *xs: whole(*xs)[:k])
