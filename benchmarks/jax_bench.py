@@ -6,7 +6,13 @@
 adam and jaxsim are not liescrew dependencies: install them for the benchmark only (e.g. ``pip install --target
 DIR "adam-robotics[jax]" jaxsim`` and put DIR first on PYTHONPATH; jaxsim 0.9 pins jax 0.6, so every JAX
 library here, liescrew's included, then runs on that JAX). float64 throughout (jaxsim turns on
-``jax_enable_x64`` when imported; this script sets it too).
+``jax_enable_x64`` when imported; this script sets it too). jaxsim reads a URDF through rod, which converts it
+with Gazebo's ``gz sdf -p``; without Gazebo, ``benchmarks/gz_sdf.cc`` is a stand-in on libsdformat (build it as
+its header says, put its directory first on PATH, and set ``ROD_SKIP_SDFORMAT_CHECK=1``: Debian's libsdformat
+12 writes SDF 1.9, rod asks for 1.10 but reads these models).
+
+Other modes: ``--gradients-only`` (the gradient table), ``--compare-stages`` (one XLA computation per kernel
+against :func:`liescrew.codegen.jaxgen.staged`), ``--compile-times`` (the first call of every kernel).
 
 For each robot and term (M, ID = τ, FD = q̈): the first call at batch size ``B = sizes[0]`` (trace + XLA compile +
 run; wall and CPU seconds), one jitted call on one configuration, and the median time per configuration of a
@@ -272,6 +278,36 @@ def compare_stages(args) -> str:
     return "\n".join(lines) + "\n"
 
 
+def compile_times(args) -> str:
+    """The first call of every kernel of ``liescrew.codegen.jax.functions`` at ``B = sizes[0]``, one robot per
+    run of this function, in a process that has compiled nothing of that robot yet (trace, XLA compile, one run:
+    wall and CPU seconds), with the number of stages XLA compiles for it (:func:`liescrew.codegen.jaxgen.compiled_rows`)."""
+    from liescrew.codegen import jaxgen
+
+    kernels = {"mass_matrix (crba)": ("crba", lambda f, q, v, a: f.mass_matrix(q)),
+               "coriolis_matrix (coriolis)": ("coriolis", lambda f, q, v, a: f.coriolis_matrix(q, v)),
+               "gravity_vector (gravity)": ("gravity", lambda f, q, v, a: f.gravity_vector(q)),
+               "inverse_dynamics (rnea)": ("rnea", lambda f, q, v, a: f.inverse_dynamics(q, v, a)),
+               "forward_dynamics (aba)": ("aba", lambda f, q, v, a: f.forward_dynamics(q, v, a)),
+               "inverse_dynamics_derivatives (rnea_derivatives)":
+                   ("rnea_derivatives", lambda f, q, v, a: f.inverse_dynamics_derivatives(q, v, a)),
+               "potential_energy (potential)": (jaxgen.POTENTIAL, lambda f, q, v, a: f.potential_energy(q))}
+    lines = ["", f"First call of each kernel, B = {args.sizes[0]:,} (`--compile-times`):", "",
+             "| robot | function (kernel) | stages | first call s (wall / CPU) |", "|---|---|---|---|"]
+    for key in args.robots:
+        name, fl = ROBOTS[key]
+        robot = Robot.from_urdf(robots.find(name), floating=fl, backend="generic")
+        f = ljax.functions(robot)
+        q, v, a = (jnp.asarray(x) for x in states(robot, args.sizes[0]))
+        for label, (kernel, call) in kernels.items():
+            code, _, _ = jaxgen.program(robot, kernel)
+            staged = getattr(jaxgen.compiled_rows(code, kernel, jnp, lambda g: g), "stages", 1)
+            wall, cpu = first_call(lambda: call(f, q, v, a))
+            lines.append(f"| {key} | {label} | {staged} | {wall:.2f} / {cpu:.2f} |")
+            print(lines[-1], flush=True)
+    return "\n".join(lines) + "\n"
+
+
 def report(rows, notes, args) -> str:
     head = ["robot", "term", "library", "first call s (wall / CPU)", "one call µs"] + \
         [f"µs / config, B = {B:,}" for B in args.sizes]
@@ -299,9 +335,12 @@ def main() -> None:
     ap.add_argument("--out", default=None, help="write the table here (Markdown)")
     ap.add_argument("--gradients-only", action="store_true", help="only the gradient table")
     ap.add_argument("--compare-stages", action="store_true", help="only one computation vs stages, per kernel")
+    ap.add_argument("--compile-times", action="store_true", help="only the first call of every kernel")
     args = ap.parse_args()
     if args.compare_stages:
         text = compare_stages(args)
+    elif args.compile_times:
+        text = compile_times(args)
     else:
         text = gradients(args) if args.gradients_only else run(args) + gradients(args)
     print(text)
