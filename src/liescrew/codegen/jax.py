@@ -173,8 +173,9 @@ def _build(robot, armature: tuple[float, ...] | None) -> Functions:
               inverse_dynamics_derivatives=inverse_dynamics_derivatives, kinetic_energy=kinetic_energy,
               potential_energy=potential_energy, integrate=integrate)
     fs["integrate"] = jax.jit(integrate)
-    # the others are not wrapped in one more jax.jit: called directly, each kernel runs as its own compiled loop
-    # (see _build.kernel); under a caller's jax.jit XLA fuses the stacking with it (slower: benchmarks/JAX.md)
+    # the others are not wrapped in one more jax.jit: called directly, each kernel runs as its own compiled
+    # computations (one, or its stages: see _build.kernel); under a caller's jax.jit XLA fuses them and the
+    # stacking into one (slower on CPU: benchmarks/JAX.md, "one computation vs stages")
     out = Functions(**fs)
     out.nq, out.nv, out.floating, out.robot_name = nq, nv, is_floating, robot.name
     return out
