@@ -6,7 +6,13 @@
 adam and jaxsim are not liescrew dependencies: install them for the benchmark only (e.g. ``pip install --target
 DIR "adam-robotics[jax]" jaxsim`` and put DIR first on PYTHONPATH; jaxsim 0.9 pins jax 0.6, so every JAX
 library here, liescrew's included, then runs on that JAX). float64 throughout (jaxsim turns on
-``jax_enable_x64`` when imported; this script sets it too).
+``jax_enable_x64`` when imported; this script sets it too). jaxsim reads a URDF through rod, which converts it
+with Gazebo's ``gz sdf -p``; without Gazebo, ``benchmarks/gz_sdf.cc`` is a stand-in on libsdformat (build it as
+its header says, put its directory first on PATH, and set ``ROD_SKIP_SDFORMAT_CHECK=1``: Debian's libsdformat
+12 writes SDF 1.9, rod asks for 1.10 but reads these models).
+
+Other modes: ``--gradients-only`` (the gradient table), ``--compare-stages`` (one XLA computation per kernel
+against :func:`liescrew.codegen.jaxgen.staged`), ``--compile-times`` (the first call of every kernel).
 
 For each robot and term (M, ID = τ, FD = q̈): the first call at batch size ``B = sizes[0]`` (trace + XLA compile +
 run; wall and CPU seconds), one jitted call on one configuration, and the median time per configuration of a
@@ -206,28 +212,99 @@ def run(args) -> str:
 
 
 def gradients(args) -> str:
-    """The cost of ∂τ/∂(q, q̇, q̈) by ``jax.jacfwd`` (q along the tangent) against one τ batch, liescrew on JAX, and
-    of the generated analytic derivatives kernel (``inverse_dynamics_derivatives``)."""
-    lines = ["", f"Gradients through inverse dynamics, B = {args.sizes[0]:,} (µs per configuration, medians):", "",
-             "| robot | τ batch | jacfwd of τ (q, q̇, q̈), jitted + vmapped | ratio | analytic kernel | ratio |",
-             "|---|---|---|---|---|---|"]
+    """The cost of differentiating τ, liescrew on JAX, against one τ batch (a direct call of
+    ``inverse_dynamics``): the gradient of a scalar ``Σ w · τ`` with respect to (q, q̇, q̈) by ``jax.grad``
+    (reverse mode, jitted: every configuration's gradient in one call), the full Jacobians ∂τ/∂(q ⊕ δ, q̇, q̈) by
+    ``jax.jacfwd`` (q along the tangent, jitted and vmapped), and the generated analytic derivatives kernel
+    (``inverse_dynamics_derivatives``: ∂τ/∂q and ∂τ/∂q̇)."""
+    lines = ["", f"Gradients through inverse dynamics, B = {args.sizes[0]:,} (µs per configuration, medians; "
+             "ratios to the τ batch):", "",
+             "| robot | τ batch | grad of Σ w·τ (q, q̇, q̈) | ratio | jacfwd of τ (q ⊕ δ, q̇, q̈) | ratio | "
+             "analytic kernel (∂τ/∂q, ∂τ/∂q̇) | ratio | compile s (CPU) grad / jacfwd |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for key in args.robots:
         name, fl = ROBOTS[key]
         robot = Robot.from_urdf(robots.find(name), floating=fl, backend="generic")
         f = ljax.functions(robot)
         q, v, a = (jnp.asarray(x) for x in states(robot, args.sizes[0]))
+        w = jnp.asarray(np.random.default_rng(1).normal(size=v.shape))
         B = args.sizes[0]
 
         def jac(q, v, a):
             dq = jax.jacfwd(lambda d: f.inverse_dynamics(f.integrate(q, d), v, a))(jnp.zeros(robot.nv))
             return dq, jax.jacfwd(f.inverse_dynamics, argnums=(1, 2))(q, v, a)
 
+        grad = jax.jit(jax.grad(lambda q, v, a: jnp.sum(w * f.inverse_dynamics(q, v, a)), argnums=(0, 1, 2)))
+        jacs = jax.jit(jax.vmap(jac))
         t_id = median_call(f.inverse_dynamics, q, v, a, repeats=args.repeats) / B
-        t_jac = median_call(jax.jit(jax.vmap(jac)), q, v, a, repeats=args.repeats) / B
+        c_grad = first_call(grad, q, v, a)[1]
+        t_grad = median_call(grad, q, v, a, repeats=args.repeats) / B
+        c_jac = first_call(jacs, q, v, a)[1]
+        t_jac = median_call(jacs, q, v, a, repeats=args.repeats) / B
         t_an = median_call(f.inverse_dynamics_derivatives, q, v, a, repeats=args.repeats) / B
-        lines.append(f"| {key} | {t_id * 1e6:.2f} | {t_jac * 1e6:.2f} | {t_jac / t_id:.1f} | {t_an * 1e6:.2f} | "
-                     f"{t_an / t_id:.1f} |")
+        lines.append(f"| {key} | {t_id * 1e6:.2f} | {t_grad * 1e6:.2f} | {t_grad / t_id:.1f} | {t_jac * 1e6:.2f} | "
+                     f"{t_jac / t_id:.1f} | {t_an * 1e6:.2f} | {t_an / t_id:.1f} | {c_grad:.1f} / {c_jac:.1f} |")
         print(lines[-1], flush=True)
+    return "\n".join(lines) + "\n"
+
+
+def compare_stages(args) -> str:
+    """One XLA computation per kernel (``jax.jit`` of :func:`liescrew.codegen.jaxgen.on_rows`, as before the
+    stages) against :func:`liescrew.codegen.jaxgen.staged`, same process, same inputs: compile (CPU seconds of
+    the first call, which traces, compiles and runs) and µs per configuration at each B."""
+    from liescrew.codegen import jaxgen
+
+    head = ["robot", "kernel", "form", "first call s (wall / CPU)"] + [f"µs / config, B = {B:,}" for B in args.sizes]
+    lines = ["", "One computation per kernel vs stages (`--compare-stages`):", "",
+             "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for key in args.robots:
+        name, fl = ROBOTS[key]
+        robot = Robot.from_urdf(robots.find(name), floating=fl, backend="generic")
+        q, v, a = states(robot, max(args.sizes))
+        for kernel in ("crba", "rnea", "aba"):
+            code, kargs, n_out = jaxgen.program(robot, kernel)
+            k = robot.nv if kernel == "aba" else n_out
+            whole = jaxgen.on_rows(code, jnp)
+            forms = {"one computation": jax.jit(lambda *xs: whole(*xs)[:k]),
+                     "stages": jaxgen.staged(code, jnp, jax.jit, k)}
+            xs = (q, v, a)[: len(kargs)]
+            for form, f in forms.items():
+                rows_ = [jnp.asarray(x.T) for x in xs]
+                wall, cpu = first_call(f, *(r[:, : args.sizes[0]] for r in rows_))
+                per = {B: median_call(f, *(r[:, :B] for r in rows_), repeats=args.repeats) / B for B in args.sizes}
+                lines.append(f"| {key} | {kernel} | {form} | {wall:.2f} / {cpu:.2f} | "
+                             + " | ".join(f"{per[B] * 1e6:.3f}" for B in args.sizes) + " |")
+                print(lines[-1], flush=True)
+    return "\n".join(lines) + "\n"
+
+
+def compile_times(args) -> str:
+    """The first call of every kernel of ``liescrew.codegen.jax.functions`` at ``B = sizes[0]``, one robot per
+    run of this function, in a process that has compiled nothing of that robot yet (trace, XLA compile, one run:
+    wall and CPU seconds), with the number of stages XLA compiles for it (:func:`liescrew.codegen.jaxgen.compiled_rows`)."""
+    from liescrew.codegen import jaxgen
+
+    kernels = {"mass_matrix (crba)": ("crba", lambda f, q, v, a: f.mass_matrix(q)),
+               "coriolis_matrix (coriolis)": ("coriolis", lambda f, q, v, a: f.coriolis_matrix(q, v)),
+               "gravity_vector (gravity)": ("gravity", lambda f, q, v, a: f.gravity_vector(q)),
+               "inverse_dynamics (rnea)": ("rnea", lambda f, q, v, a: f.inverse_dynamics(q, v, a)),
+               "forward_dynamics (aba)": ("aba", lambda f, q, v, a: f.forward_dynamics(q, v, a)),
+               "inverse_dynamics_derivatives (rnea_derivatives)":
+                   ("rnea_derivatives", lambda f, q, v, a: f.inverse_dynamics_derivatives(q, v, a)),
+               "potential_energy (potential)": (jaxgen.POTENTIAL, lambda f, q, v, a: f.potential_energy(q))}
+    lines = ["", f"First call of each kernel, B = {args.sizes[0]:,} (`--compile-times`):", "",
+             "| robot | function (kernel) | stages | first call s (wall / CPU) |", "|---|---|---|---|"]
+    for key in args.robots:
+        name, fl = ROBOTS[key]
+        robot = Robot.from_urdf(robots.find(name), floating=fl, backend="generic")
+        f = ljax.functions(robot)
+        q, v, a = (jnp.asarray(x) for x in states(robot, args.sizes[0]))
+        for label, (kernel, call) in kernels.items():
+            code, _, _ = jaxgen.program(robot, kernel)
+            staged = getattr(jaxgen.compiled_rows(code, kernel, jnp, lambda g: g), "stages", 1)
+            wall, cpu = first_call(lambda: call(f, q, v, a))
+            lines.append(f"| {key} | {label} | {staged} | {wall:.2f} / {cpu:.2f} |")
+            print(lines[-1], flush=True)
     return "\n".join(lines) + "\n"
 
 
@@ -257,8 +334,15 @@ def main() -> None:
     ap.add_argument("--no-peers", action="store_true", help="liescrew only (no adam, no jaxsim)")
     ap.add_argument("--out", default=None, help="write the table here (Markdown)")
     ap.add_argument("--gradients-only", action="store_true", help="only the gradient table")
+    ap.add_argument("--compare-stages", action="store_true", help="only one computation vs stages, per kernel")
+    ap.add_argument("--compile-times", action="store_true", help="only the first call of every kernel")
     args = ap.parse_args()
-    text = gradients(args) if args.gradients_only else run(args) + gradients(args)
+    if args.compare_stages:
+        text = compare_stages(args)
+    elif args.compile_times:
+        text = compile_times(args)
+    else:
+        text = gradients(args) if args.gradients_only else run(args) + gradients(args)
     print(text)
     if args.out:
         Path(args.out).write_text(text)
