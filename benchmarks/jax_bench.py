@@ -47,8 +47,10 @@ TERMS = ("M", "ID", "FD")
 
 def cpu_name() -> str:
     out = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
-    return next((line.split(":", 1)[1].strip() for line in out.splitlines() if line.startswith("Model name")),
-                platform.processor() or "unknown")
+    return next(
+        (line.split(":", 1)[1].strip() for line in out.splitlines() if line.startswith("Model name")),
+        platform.processor() or "unknown",
+    )
 
 
 def block(x):
@@ -80,8 +82,11 @@ def states(robot: Robot, B: int, seed: int = 0):
 # ------------------------------------------------------------------------------------------- the libraries
 def liescrew_jax(robot: Robot):
     f = ljax.functions(robot)
-    return {"M": lambda q, v, a: f.mass_matrix(q), "ID": f.inverse_dynamics, "FD": f.forward_dynamics}, \
-        lambda q, v, a: (jnp.asarray(q), jnp.asarray(v), jnp.asarray(a))
+    return {
+        "M": lambda q, v, a: f.mass_matrix(q),
+        "ID": f.inverse_dynamics,
+        "FD": f.forward_dynamics,
+    }, lambda q, v, a: (jnp.asarray(q), jnp.asarray(v), jnp.asarray(a))
 
 
 def adam_jax(robot: Robot):
@@ -99,8 +104,10 @@ def adam_jax(robot: Robot):
         else:
             H = np.broadcast_to(np.eye(4), np.shape(q)[:-1] + (4, 4))
             vb = np.zeros(np.shape(v)[:-1] + (6,))
-        return tuple(jnp.asarray(x) for x in (H, np.asarray(q)[..., robot.nq - robot.dof:], vb,
-                                              np.asarray(v)[..., o:], np.asarray(a)))
+        return tuple(
+            jnp.asarray(x)
+            for x in (H, np.asarray(q)[..., robot.nq - robot.dof :], vb, np.asarray(v)[..., o:], np.asarray(a))
+        )
 
     def M(H, s, vb, sd, a):
         return kd.mass_matrix(H, s)
@@ -119,28 +126,38 @@ def jaxsim_(robot: Robot):
     import jaxsim.api as js
     from jaxsim import VelRepr
 
-    model = js.model.JaxSimModel.build_from_model_description(robot.urdf_path, is_urdf=True,
-                                                             considered_joints=list(robot.joint_names))
+    model = js.model.JaxSimModel.build_from_model_description(
+        robot.urdf_path, is_urdf=True, considered_joints=list(robot.joint_names)
+    )
     o = 6 if robot.floating else 0
 
     def data(qb, s, vb, sd):
-        return js.data.JaxSimModelData.build(model, base_position=qb[:3], base_quaternion=qb[3:7], joint_positions=s,
-                                             base_angular_velocity=vb[:3], base_linear_velocity=vb[3:6],
-                                             joint_velocities=sd, velocity_representation=VelRepr.Body)
+        return js.data.JaxSimModelData.build(
+            model,
+            base_position=qb[:3],
+            base_quaternion=qb[3:7],
+            joint_positions=s,
+            base_angular_velocity=vb[:3],
+            base_linear_velocity=vb[3:6],
+            joint_velocities=sd,
+            velocity_representation=VelRepr.Body,
+        )
 
     def split(q, v, a):
         q, v, a = np.asarray(q), np.asarray(v), np.asarray(a)
         lead = q.shape[:-1]
         qb = q[..., :7] if robot.floating else np.broadcast_to(np.array([0, 0, 0, 1.0, 0, 0, 0]), lead + (7,))
         vb = v[..., :6] if robot.floating else np.zeros(lead + (6,))
-        return tuple(jnp.asarray(x) for x in (qb, q[..., robot.nq - robot.dof:], vb, v[..., o:], a))
+        return tuple(jnp.asarray(x) for x in (qb, q[..., robot.nq - robot.dof :], vb, v[..., o:], a))
 
     def M(qb, s, vb, sd, a):
         return js.model.free_floating_mass_matrix(model, data(qb, s, vb, sd))
 
     def ID(qb, s, vb, sd, a):
         base = a[:6] if robot.floating else jnp.zeros(6)
-        fb, tj = js.model.inverse_dynamics(model, data(qb, s, vb, sd), joint_accelerations=a[o:], base_acceleration=base)
+        fb, tj = js.model.inverse_dynamics(
+            model, data(qb, s, vb, sd), joint_accelerations=a[o:], base_acceleration=base
+        )
         return jnp.concatenate([fb, tj])
 
     def FD(qb, s, vb, sd, tau):
@@ -175,8 +192,10 @@ def run(args) -> str:
                     x0 = split(*(x[:B0] for x in big))
                     wall, cpu = first_call(batched, *x0)
                     one = median_call(single, *split(*(x[0] for x in big)), repeats=args.repeats)
-                    per = {B: median_call(batched, *split(*(x[:B] for x in big)), repeats=args.repeats) / B
-                           for B in args.sizes}
+                    per = {
+                        B: median_call(batched, *split(*(x[:B] for x in big)), repeats=args.repeats) / B
+                        for B in args.sizes
+                    }
                 except Exception as e:
                     notes.append(f"{lib} {key} {term}: {type(e).__name__}: {str(e)[:160]}")
                     continue
@@ -191,7 +210,9 @@ def run(args) -> str:
             meth[term](q[:B0], v[:B0], a[:B0])
             wall, cpu = time.perf_counter() - w, time.process_time() - c
             one = median_call(lambda: meth[term](q[0], v[0], a[0]), repeats=args.repeats)
-            per = {B: median_call(lambda: meth[term](q[:B], v[:B], a[:B]), repeats=args.repeats) / B for B in args.sizes}
+            per = {
+                B: median_call(lambda: meth[term](q[:B], v[:B], a[:B]), repeats=args.repeats) / B for B in args.sizes
+            }
             rows.append((key, term, "liescrew-numba", wall, cpu, one, per))
             print(rows[-1], flush=True)
         ref = validate.PinocchioModel(robot)
@@ -202,9 +223,11 @@ def run(args) -> str:
         pq = [ref.q(x) for x in q[:n]]
         pv = [ref.v(x) for x in v[:n]]
         pa = [ref.v(x) for x in a[:n]]
-        loops = {"M": lambda: [pin.crba(m, d, x) for x in pq],
-                 "ID": lambda: [pin.rnea(m, d, x, y, z) for x, y, z in zip(pq, pv, pa)],
-                 "FD": lambda: [pin.aba(m, d, x, y, z) for x, y, z in zip(pq, pv, pa)]}
+        loops = {
+            "M": lambda: [pin.crba(m, d, x) for x in pq],
+            "ID": lambda: [pin.rnea(m, d, x, y, z) for x, y, z in zip(pq, pv, pa)],
+            "FD": lambda: [pin.aba(m, d, x, y, z) for x, y, z in zip(pq, pv, pa)],
+        }
         for term in TERMS:
             t = median_call(loops[term], repeats=args.repeats) / n
             rows.append((key, term, "pinocchio (loop)", 0.0, 0.0, t, {B: t for B in args.sizes}))
@@ -217,11 +240,15 @@ def gradients(args) -> str:
     (reverse mode, jitted: every configuration's gradient in one call), the full Jacobians ∂τ/∂(q ⊕ δ, q̇, q̈) by
     ``jax.jacfwd`` (q along the tangent, jitted and vmapped), and the generated analytic derivatives kernel
     (``inverse_dynamics_derivatives``: ∂τ/∂q and ∂τ/∂q̇)."""
-    lines = ["", f"Gradients through inverse dynamics, B = {args.sizes[0]:,} (µs per configuration, medians; "
-             "ratios to the τ batch):", "",
-             "| robot | τ batch | grad of Σ w·τ (q, q̇, q̈) | ratio | jacfwd of τ (q ⊕ δ, q̇, q̈) | ratio | "
-             "analytic kernel (∂τ/∂q, ∂τ/∂q̇) | ratio | compile s (CPU) grad / jacfwd |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "",
+        f"Gradients through inverse dynamics, B = {args.sizes[0]:,} (µs per configuration, medians; "
+        "ratios to the τ batch):",
+        "",
+        "| robot | τ batch | grad of Σ w·τ (q, q̇, q̈) | ratio | jacfwd of τ (q ⊕ δ, q̇, q̈) | ratio | "
+        "analytic kernel (∂τ/∂q, ∂τ/∂q̇) | ratio | compile s (CPU) grad / jacfwd |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for key in args.robots:
         name, fl = ROBOTS[key]
         robot = Robot.from_urdf(robots.find(name), floating=fl, backend="generic")
@@ -242,8 +269,10 @@ def gradients(args) -> str:
         c_jac = first_call(jacs, q, v, a)[1]
         t_jac = median_call(jacs, q, v, a, repeats=args.repeats) / B
         t_an = median_call(f.inverse_dynamics_derivatives, q, v, a, repeats=args.repeats) / B
-        lines.append(f"| {key} | {t_id * 1e6:.2f} | {t_grad * 1e6:.2f} | {t_grad / t_id:.1f} | {t_jac * 1e6:.2f} | "
-                     f"{t_jac / t_id:.1f} | {t_an * 1e6:.2f} | {t_an / t_id:.1f} | {c_grad:.1f} / {c_jac:.1f} |")
+        lines.append(
+            f"| {key} | {t_id * 1e6:.2f} | {t_grad * 1e6:.2f} | {t_grad / t_id:.1f} | {t_jac * 1e6:.2f} | "
+            f"{t_jac / t_id:.1f} | {t_an * 1e6:.2f} | {t_an / t_id:.1f} | {c_grad:.1f} / {c_jac:.1f} |"
+        )
         print(lines[-1], flush=True)
     return "\n".join(lines) + "\n"
 
@@ -255,8 +284,13 @@ def compare_stages(args) -> str:
     from liescrew.codegen import jaxgen
 
     head = ["robot", "kernel", "form", "first call s (wall / CPU)"] + [f"µs / config, B = {B:,}" for B in args.sizes]
-    lines = ["", "One computation per kernel vs stages (`--compare-stages`):", "",
-             "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines = [
+        "",
+        "One computation per kernel vs stages (`--compare-stages`):",
+        "",
+        "| " + " | ".join(head) + " |",
+        "|" + "---|" * len(head),
+    ]
     for key in args.robots:
         name, fl = ROBOTS[key]
         robot = Robot.from_urdf(robots.find(name), floating=fl, backend="generic")
@@ -265,15 +299,20 @@ def compare_stages(args) -> str:
             code, kargs, n_out = jaxgen.program(robot, kernel)
             k = robot.nv if kernel == "aba" else n_out
             whole = jaxgen.on_rows(code, jnp)
-            forms = {"one computation": jax.jit(lambda *xs: whole(*xs)[:k]),
-                     "stages": jaxgen.staged(code, jnp, jax.jit, k)}
+            forms = {
+                "one computation": jax.jit(lambda *xs: whole(*xs)[:k]),
+                "stages": jaxgen.staged(code, jnp, jax.jit, k),
+            }
             xs = (q, v, a)[: len(kargs)]
             for form, f in forms.items():
                 rows_ = [jnp.asarray(x.T) for x in xs]
                 wall, cpu = first_call(f, *(r[:, : args.sizes[0]] for r in rows_))
                 per = {B: median_call(f, *(r[:, :B] for r in rows_), repeats=args.repeats) / B for B in args.sizes}
-                lines.append(f"| {key} | {kernel} | {form} | {wall:.2f} / {cpu:.2f} | "
-                             + " | ".join(f"{per[B] * 1e6:.3f}" for B in args.sizes) + " |")
+                lines.append(
+                    f"| {key} | {kernel} | {form} | {wall:.2f} / {cpu:.2f} | "
+                    + " | ".join(f"{per[B] * 1e6:.3f}" for B in args.sizes)
+                    + " |"
+                )
                 print(lines[-1], flush=True)
     return "\n".join(lines) + "\n"
 
@@ -284,16 +323,25 @@ def compile_times(args) -> str:
     wall and CPU seconds), with the number of stages XLA compiles for it (:func:`liescrew.codegen.jaxgen.compiled_rows`)."""
     from liescrew.codegen import jaxgen
 
-    kernels = {"mass_matrix (crba)": ("crba", lambda f, q, v, a: f.mass_matrix(q)),
-               "coriolis_matrix (coriolis)": ("coriolis", lambda f, q, v, a: f.coriolis_matrix(q, v)),
-               "gravity_vector (gravity)": ("gravity", lambda f, q, v, a: f.gravity_vector(q)),
-               "inverse_dynamics (rnea)": ("rnea", lambda f, q, v, a: f.inverse_dynamics(q, v, a)),
-               "forward_dynamics (aba)": ("aba", lambda f, q, v, a: f.forward_dynamics(q, v, a)),
-               "inverse_dynamics_derivatives (rnea_derivatives)":
-                   ("rnea_derivatives", lambda f, q, v, a: f.inverse_dynamics_derivatives(q, v, a)),
-               "potential_energy (potential)": (jaxgen.POTENTIAL, lambda f, q, v, a: f.potential_energy(q))}
-    lines = ["", f"First call of each kernel, B = {args.sizes[0]:,} (`--compile-times`):", "",
-             "| robot | function (kernel) | stages | first call s (wall / CPU) |", "|---|---|---|---|"]
+    kernels = {
+        "mass_matrix (crba)": ("crba", lambda f, q, v, a: f.mass_matrix(q)),
+        "coriolis_matrix (coriolis)": ("coriolis", lambda f, q, v, a: f.coriolis_matrix(q, v)),
+        "gravity_vector (gravity)": ("gravity", lambda f, q, v, a: f.gravity_vector(q)),
+        "inverse_dynamics (rnea)": ("rnea", lambda f, q, v, a: f.inverse_dynamics(q, v, a)),
+        "forward_dynamics (aba)": ("aba", lambda f, q, v, a: f.forward_dynamics(q, v, a)),
+        "inverse_dynamics_derivatives (rnea_derivatives)": (
+            "rnea_derivatives",
+            lambda f, q, v, a: f.inverse_dynamics_derivatives(q, v, a),
+        ),
+        "potential_energy (potential)": (jaxgen.POTENTIAL, lambda f, q, v, a: f.potential_energy(q)),
+    }
+    lines = [
+        "",
+        f"First call of each kernel, B = {args.sizes[0]:,} (`--compile-times`):",
+        "",
+        "| robot | function (kernel) | stages | first call s (wall / CPU) |",
+        "|---|---|---|---|",
+    ]
     for key in args.robots:
         name, fl = ROBOTS[key]
         robot = Robot.from_urdf(robots.find(name), floating=fl, backend="generic")
@@ -309,18 +357,27 @@ def compile_times(args) -> str:
 
 
 def report(rows, notes, args) -> str:
-    head = ["robot", "term", "library", "first call s (wall / CPU)", "one call µs"] + \
-        [f"µs / config, B = {B:,}" for B in args.sizes]
-    lines = [f"# liescrew on JAX: benchmark ({datetime.date.today()})", "",
-             f"CPU: {cpu_name()} ({platform.machine()}), JAX {jax.__version__}, liescrew {liescrew.__version__}, "
-             "float64. Medians of "
-             f"{args.repeats} runs. The machine was shared (2 cores, other jobs running): wall times are upper "
-             "bounds; the CPU seconds of a first call are this process's own.", "",
-             "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    head = ["robot", "term", "library", "first call s (wall / CPU)", "one call µs"] + [
+        f"µs / config, B = {B:,}" for B in args.sizes
+    ]
+    lines = [
+        f"# liescrew on JAX: benchmark ({datetime.date.today()})",
+        "",
+        f"CPU: {cpu_name()} ({platform.machine()}), JAX {jax.__version__}, liescrew {liescrew.__version__}, "
+        "float64. Medians of "
+        f"{args.repeats} runs. The machine was shared (2 cores, other jobs running): wall times are upper "
+        "bounds; the CPU seconds of a first call are this process's own.",
+        "",
+        "| " + " | ".join(head) + " |",
+        "|" + "---|" * len(head),
+    ]
     for key, term, lib, wall, cpu, one, per in rows:
         first = "—" if lib.startswith("pinocchio") else f"{wall:.2f} / {cpu:.2f}"
-        lines.append(f"| {key} | {term} | {lib} | {first} | {one * 1e6:.1f} | "
-                     + " | ".join(f"{per[B] * 1e6:.3f}" for B in args.sizes) + " |")
+        lines.append(
+            f"| {key} | {term} | {lib} | {first} | {one * 1e6:.1f} | "
+            + " | ".join(f"{per[B] * 1e6:.3f}" for B in args.sizes)
+            + " |"
+        )
     if notes:
         lines += ["", "Not measured:", ""] + [f"- {n}" for n in notes]
     return "\n".join(lines) + "\n"

@@ -15,8 +15,16 @@ from liescrew.multibody import floating
 from liescrew.tools import validate
 
 TOL = validate.TOLERANCE
-LEGGED = ["solo12", "anymal", "go2", "talos_full_v2", "g1_29dof_with_hand_rev_1_0", "icub", "romeo_small",
-          "quadrotor_base"]
+LEGGED = [
+    "solo12",
+    "anymal",
+    "go2",
+    "talos_full_v2",
+    "g1_29dof_with_hand_rev_1_0",
+    "icub",
+    "romeo_small",
+    "quadrotor_base",
+]
 
 
 def check(report: validate.Report, log: list) -> None:
@@ -24,8 +32,9 @@ def check(report: validate.Report, log: list) -> None:
     itself may be held to ``n κ(M) ε`` where M is that ill-conditioned (icub: κ ≈ 10¹⁰, tiny eye links) — no
     double-precision solver can do better there, Pinocchio's included."""
     log.append(report)
-    bad = {k: v for k, v in report.errors.items()
-           if not v <= (report.tolerance_of(k) if k.split(":")[0] == "qdd" else TOL)}
+    bad = {
+        k: v for k, v in report.errors.items() if not v <= (report.tolerance_of(k) if k.split(":")[0] == "qdd" else TOL)
+    }
     assert not bad, f"{report.name}: terms off against Pinocchio's free flyer: {bad}"
     assert len(report.errors) == 15  # M, C, N, K, P, τ, q̈, q̈ residual, both methods (P once)
     assert report.passed
@@ -34,15 +43,21 @@ def check(report: validate.Report, log: list) -> None:
 @pytest.mark.parametrize("name", LEGGED)
 def test_legged_robots_and_humanoids_against_the_free_flyer(name, validation_log):
     samples = 2 if name in ("talos_full_v2", "g1_29dof_with_hand_rev_1_0") else 3
-    check(validate.compare(robots.find(name), samples=samples, seed=3, name=f"{name} (floating)", floating=True),
-          validation_log)
+    check(
+        validate.compare(robots.find(name), samples=samples, seed=3, name=f"{name} (floating)", floating=True),
+        validation_log,
+    )
 
 
 @pytest.mark.parametrize("n, seed", [(1, 0), (7, 1), (18, 2), (40, 3)])
 def test_random_floating_trees(random_files, n, seed, validation_log):
     path = random_files(n, 700 + seed, tree=True, base_inertial=True)
-    check(validate.compare(path, samples=2 if n > 20 else 3, seed=seed, name=f"random_tree_{n} (floating)",
-                           floating=True), validation_log)
+    check(
+        validate.compare(
+            path, samples=2 if n > 20 else 3, seed=seed, name=f"random_tree_{n} (floating)", floating=True
+        ),
+        validation_log,
+    )
 
 
 def test_a_fixed_arm_loads_floating_too(validation_log):
@@ -107,8 +122,15 @@ def test_integrate_agrees_with_the_matrix_exponential_from_zero_angle_to_past_pi
     q[:, 3:7] /= np.linalg.norm(q[:, 3:7], axis=1, keepdims=True)
     axis = rng.normal(size=(n, 3))
     axis /= np.linalg.norm(axis, axis=1, keepdims=True)
-    angle = np.concatenate([[0.0], np.logspace(-12, -3, 15), rng.uniform(0.0, 3.0, 16),
-                            np.pi + rng.uniform(-1e-9, 1e-9, 16), np.full(16, 10.0)])
+    angle = np.concatenate(
+        [
+            [0.0],
+            np.logspace(-12, -3, 15),
+            rng.uniform(0.0, 3.0, 16),
+            np.pi + rng.uniform(-1e-9, 1e-9, 16),
+            np.full(16, 10.0),
+        ]
+    )
     v = np.concatenate([axis * angle[:, None], rng.normal(size=(n, 3)), rng.normal(size=(n, 2))], axis=1)
     q1 = floating.integrate(q, v, 0.5)
     H = floating.base_pose(q[:, :7]) @ se3.exp(0.5 * v[:, :6])
@@ -128,8 +150,7 @@ def test_quaternion_round_trip():
     # near the four branches of Shepperd's method
     for axis in np.eye(3):
         Rp = se3.so3.exp(np.pi * axis * (1 - 1e-12))
-        np.testing.assert_allclose(floating.quaternion_to_rotation(floating.rotation_to_quaternion(Rp)), Rp,
-                                   atol=1e-12)
+        np.testing.assert_allclose(floating.quaternion_to_rotation(floating.rotation_to_quaternion(Rp)), Rp, atol=1e-12)
 
 
 def test_a_non_unit_quaternion_is_rejected(solo):
@@ -142,14 +163,20 @@ def test_a_non_unit_quaternion_is_rejected(solo):
 
 
 def test_wrong_sizes_name_both_and_the_base(solo):
-    with pytest.raises(ValueError, match=r"q must have shape \(\.\.\., 19\) \(7 base coordinates .* \+ 12 joints, "
-                                         r"floating base\), got \(12,\)"):
+    with pytest.raises(
+        ValueError,
+        match=r"q must have shape \(\.\.\., 19\) \(7 base coordinates .* \+ 12 joints, "
+        r"floating base\), got \(12,\)",
+    ):
         solo.mass_matrix(np.zeros(12))
     with pytest.raises(ValueError, match=r"qd must have shape \(\.\.\., 18\) \(6 base .* floating base\)"):
         solo.coriolis_matrix(solo.neutral(), np.zeros(12))
     fixed = Robot.from_urdf(robots.find("solo12"))
-    with pytest.raises(ValueError, match=r"\(\.\.\., 12\) \(one value per joint: 12 joints, fixed base; a floating "
-                                         r"base would make it 7 \+ 12 = 19"):
+    with pytest.raises(
+        ValueError,
+        match=r"\(\.\.\., 12\) \(one value per joint: 12 joints, fixed base; a floating "
+        r"base would make it 7 \+ 12 = 19",
+    ):
         fixed.mass_matrix(np.zeros(19))
 
 
@@ -200,7 +227,9 @@ def test_gravity_is_the_gradient_of_the_potential_on_the_group(random_files):
     for k in range(robot.nv):
         e = np.zeros(robot.nv)
         e[k] = h
-        N[k] = (robot.potential_energy(robot.integrate(q, e)) - robot.potential_energy(robot.integrate(q, -e))) / (2 * h)
+        N[k] = (robot.potential_energy(robot.integrate(q, e)) - robot.potential_energy(robot.integrate(q, -e))) / (
+            2 * h
+        )
     np.testing.assert_allclose(robot.gravity_vector(q), N, atol=1e-7)
 
 
@@ -216,7 +245,11 @@ def test_batches_and_a_fixed_robot_unchanged(random_files):
     path = random_files(6, 780, tree=True)
     robot = Robot.from_urdf(path, floating=True)
     rng = np.random.default_rng(7)
-    q, v, a = robot.random_configuration(rng, (2, 3)), rng.normal(size=(2, 3, robot.nv)), rng.normal(size=(2, 3, robot.nv))
+    q, v, a = (
+        robot.random_configuration(rng, (2, 3)),
+        rng.normal(size=(2, 3, robot.nv)),
+        rng.normal(size=(2, 3, robot.nv)),
+    )
     tau = robot.inverse_dynamics(q, v, a)
     assert tau.shape == (2, 3, robot.nv)
     np.testing.assert_allclose(robot.forward_dynamics(q, v, tau), a, atol=1e-9)
@@ -229,8 +262,10 @@ def test_batches_and_a_fixed_robot_unchanged(random_files):
 def test_a_root_floating_joint_from_world_is_the_free_base(tmp_path):
     text = robots.find("solo12").read_text()
     i = text.index("<link")
-    world = ('<link name="world"/><joint name="root_joint" type="floating"><parent link="world"/>'
-             '<child link="base_link"/></joint>\n')
+    world = (
+        '<link name="world"/><joint name="root_joint" type="floating"><parent link="world"/>'
+        '<child link="base_link"/></joint>\n'
+    )
     path = tmp_path / "solo_world.urdf"
     path.write_text(text[:i] + world + text[i:])
     robot = Robot.from_urdf(path, floating=True)
@@ -238,16 +273,21 @@ def test_a_root_floating_joint_from_world_is_the_free_base(tmp_path):
     ref = Robot.from_urdf(robots.find("solo12"), floating=True)
     q = ref.random_configuration(0)
     np.testing.assert_allclose(robot.mass_matrix(q), ref.mass_matrix(q), atol=1e-14)
-    with pytest.raises(URDFError, match=r"'root_joint' is a floating joint from the root link 'world': load the "
-                                        r"robot with floating=True"):
+    with pytest.raises(
+        URDFError,
+        match=r"'root_joint' is a floating joint from the root link 'world': load the "
+        r"robot with floating=True",
+    ):
         Robot.from_urdf(path)
 
 
 def test_a_planar_root_joint_is_still_an_error(tmp_path):
     path = tmp_path / "planar.urdf"
-    path.write_text('<robot name="p"><link name="world"/><link name="b"><inertial><mass value="1"/>'
-                    '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>'
-                    '<joint name="j" type="planar"><parent link="world"/><child link="b"/></joint></robot>')
+    path.write_text(
+        '<robot name="p"><link name="world"/><link name="b"><inertial><mass value="1"/>'
+        '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>'
+        '<joint name="j" type="planar"><parent link="world"/><child link="b"/></joint></robot>'
+    )
     with pytest.raises(URDFError, match=r"joint 'j' has unsupported type 'planar'"):
         Robot.from_urdf(path, floating=True)
 
@@ -418,11 +458,13 @@ def test_a_defective_base_inertia_is_part_of_the_free_base(tmp_path):
     """The loader's warning says where a defective inertia goes: on a floating robot the root link is the free
     base, which enters every term (on a fixed one it never does)."""
     path = tmp_path / "flat_base.urdf"
-    path.write_text('<robot name="f"><link name="base"><inertial><mass value="1"/>'
-                    '<inertia ixx="1" iyy="1" izz="3" ixy="0" ixz="0" iyz="0"/></inertial></link>'
-                    '<link name="a"><inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" '
-                    'iyz="0"/></inertial></link><joint name="j" type="continuous"><parent link="base"/>'
-                    '<child link="a"/><axis xyz="0 0 1"/></joint></robot>')
+    path.write_text(
+        '<robot name="f"><link name="base"><inertial><mass value="1"/>'
+        '<inertia ixx="1" iyy="1" izz="3" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+        '<link name="a"><inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" '
+        'iyz="0"/></inertial></link><joint name="j" type="continuous"><parent link="base"/>'
+        '<child link="a"/><axis xyz="0 0 1"/></joint></robot>'
+    )
     with pytest.warns(UserWarning, match="triangle inequality.*part of the free base; used as written"):
         Robot.from_urdf(path, floating=True)
     with pytest.warns(UserWarning, match="welded to the fixed base, it never enters M, C or N"):

@@ -56,8 +56,9 @@ def tree(random_files):
 def floating_tree(random_files):
     """A free base (with its own inertia) and one revolute joint: a floating robot's kernels are large (the base's
     quaternion), and XLA's compile time grows with them."""
-    return Robot.from_urdf(random_files(1, 2, base_inertial=True, kinds=("revolute",)), floating=True,
-                           backend="generic")
+    return Robot.from_urdf(
+        random_files(1, 2, base_inertial=True, kinds=("revolute",)), floating=True, backend="generic"
+    )
 
 
 @pytest.fixture(scope="module")
@@ -68,12 +69,23 @@ def free_body():
 
 def state(robot: Robot, shape=(), seed=0):
     rng = np.random.default_rng(seed)
-    return (robot.random_configuration(rng, shape), rng.normal(size=shape + (robot.nv,)),
-            rng.normal(size=shape + (robot.nv,)))
+    return (
+        robot.random_configuration(rng, shape),
+        rng.normal(size=shape + (robot.nv,)),
+        rng.normal(size=shape + (robot.nv,)),
+    )
 
 
-ALL = ("mass_matrix", "coriolis_matrix", "gravity_vector", "inverse_dynamics", "forward_dynamics",
-       "kinetic_energy", "potential_energy", "integrate")
+ALL = (
+    "mass_matrix",
+    "coriolis_matrix",
+    "gravity_vector",
+    "inverse_dynamics",
+    "forward_dynamics",
+    "kinetic_energy",
+    "potential_energy",
+    "integrate",
+)
 ARGS = {"mass_matrix": 1, "gravity_vector": 1, "potential_energy": 1, "coriolis_matrix": 2, "kinetic_energy": 2}
 
 
@@ -103,8 +115,9 @@ def test_every_term_random_trees(tree, floating_tree):
 
 
 def test_ur5_panda():
-    check_terms(load("ur5_robot"), ("mass_matrix", "gravity_vector", "inverse_dynamics", "potential_energy"),
-                [(), (3,)])
+    check_terms(
+        load("ur5_robot"), ("mass_matrix", "gravity_vector", "inverse_dynamics", "potential_energy"), [(), (3,)]
+    )
     check_terms(load("panda"), ("mass_matrix", "inverse_dynamics"), [(3,)])
 
 
@@ -114,8 +127,12 @@ def test_solo12_floating(solo):
 
 def test_float32_without_x64():
     with jax.enable_x64(False):
-        check_terms(load("3r"), ("mass_matrix", "gravity_vector", "inverse_dynamics", "forward_dynamics",
-                                 "potential_energy"), [(4,)], tol=F32)
+        check_terms(
+            load("3r"),
+            ("mass_matrix", "gravity_vector", "inverse_dynamics", "forward_dynamics", "potential_energy"),
+            [(4,)],
+            tol=F32,
+        )
 
 
 # ---------------------------------------------------------------------------------- derivatives
@@ -128,8 +145,9 @@ def tangent_jacobians(f, fun, q, x, y):
     return dq, dx, dy
 
 
-@pytest.mark.parametrize("term, which", [("ID", "3r"), ("ID", "floating_tree"), ("FD", "double_pendulum"),
-                                         ("FD", "free_body")])
+@pytest.mark.parametrize(
+    "term, which", [("ID", "3r"), ("ID", "floating_tree"), ("FD", "double_pendulum"), ("FD", "free_body")]
+)
 def test_jacfwd_is_the_analytic_derivative(term, which, request):
     """jax.jacfwd of τ (of q̈) along (q ⊕ δ, q̇, q̈) (along (q ⊕ δ, q̇, τ)) equals Robot.inverse_dynamics_derivatives
     and M (Robot.forward_dynamics_derivatives), the analytic recursions."""
@@ -169,6 +187,7 @@ def test_jit_vmap_equals_the_batch():
 
 def rk4_rollout(f, q, qd, tau, h, steps):
     """Classical RK4 on (q, q̇) in jax.lax.scan: the stages of liescrew.tools.simulate.integrate (fixed base)."""
+
     def step(carry, _):
         q, qd = carry
         a1 = f.forward_dynamics(q, qd, tau)
@@ -231,9 +250,14 @@ def test_gradient_through_a_rollout_matches_central_differences():
 
     g = jax.jit(jax.grad(final))(jnp.asarray(tau))
     e = 1e-6
-    fd = [(simulate(robot, q0, qd0, 0.2, h, torque=tau + e * u, method="symplectic_euler").q[-1].sum()
-           - simulate(robot, q0, qd0, 0.2, h, torque=tau - e * u, method="symplectic_euler").q[-1].sum()) / (2 * e)
-          for u in np.eye(2)]
+    fd = [
+        (
+            simulate(robot, q0, qd0, 0.2, h, torque=tau + e * u, method="symplectic_euler").q[-1].sum()
+            - simulate(robot, q0, qd0, 0.2, h, torque=tau - e * u, method="symplectic_euler").q[-1].sum()
+        )
+        / (2 * e)
+        for u in np.eye(2)
+    ]
     assert rel(g, fd) <= 1e-6
 
 
@@ -243,8 +267,13 @@ def test_robot_backend_jax():
     rj = robot.with_backend("jax")
     assert "jax" in compiled.BACKENDS and rj.backend == "jax"
     q, v, a = state(robot, (5,), seed=9)
-    for name, args in (("mass_matrix", (q,)), ("coriolis_matrix", (q, v)), ("gravity_vector", (q,)),
-                       ("inverse_dynamics", (q, v, a)), ("forward_dynamics", (q, v, a))):
+    for name, args in (
+        ("mass_matrix", (q,)),
+        ("coriolis_matrix", (q, v)),
+        ("gravity_vector", (q,)),
+        ("inverse_dynamics", (q, v, a)),
+        ("forward_dynamics", (q, v, a)),
+    ):
         for xs in (args, tuple(x[0] for x in args), tuple(jnp.asarray(x) for x in args)):
             out = getattr(rj, name)(*xs)
             assert isinstance(out, np.ndarray) and out.dtype == np.float64
@@ -304,8 +333,9 @@ def test_stages_compute_what_one_computation_does(floating_tree, kernel):
     in order and with the folded constants, as one jitted computation of the whole code does."""
     code, args, n_out = jaxgen.program(floating_tree, kernel)
     rng = np.random.default_rng(4)
-    xs = [jnp.asarray(floating_tree.random_configuration(rng, (5,)).T)] + \
-        [jnp.asarray(rng.normal(size=(floating_tree.nv, 5))) for _ in args[1:]]
+    xs = [jnp.asarray(floating_tree.random_configuration(rng, (5,)).T)] + [
+        jnp.asarray(rng.normal(size=(floating_tree.nv, 5))) for _ in args[1:]
+    ]
     whole = jax.jit(jaxgen.on_rows(code, jnp))(*xs)
     staged = jaxgen.staged(code, jnp, jax.jit, stage_ops=20)
     assert staged.stages > 5
@@ -350,9 +380,12 @@ def test_array_api_strict():
 
     robot = load("double_pendulum")
     q, v, a = state(robot, (4,), seed=2)
-    for name, kernel, args, tail in (("mass_matrix", "crba", (q,), (2, 2)), ("gravity_vector", "gravity", (q,), (2,)),
-                                     ("coriolis_matrix", "coriolis", (q, v), (2, 2)),
-                                     ("inverse_dynamics", "rnea", (q, v, a), (2,))):
+    for name, kernel, args, tail in (
+        ("mass_matrix", "crba", (q,), (2, 2)),
+        ("gravity_vector", "gravity", (q,), (2,)),
+        ("coriolis_matrix", "coriolis", (q, v), (2, 2)),
+        ("inverse_dynamics", "rnea", (q, v, a), (2,)),
+    ):
         code, _, _ = jaxgen.program(robot, kernel)
         out = jaxgen.on_arrays(code, xp, tail)(*(xp.asarray(x) for x in args))
         assert rel(np.asarray(out), getattr(robot, name)(*args)) <= F64, name

@@ -168,10 +168,17 @@ def _build(robot, armature: tuple[float, ...] | None) -> Functions:
             return q + v * dt[..., None]
         return floating.integrate_on(jnp, q, v, dt)  # the one definition, on jax.numpy
 
-    fs = dict(mass_matrix=mass_matrix, coriolis_matrix=coriolis_matrix, gravity_vector=gravity_vector,
-              inverse_dynamics=inverse_dynamics, forward_dynamics=forward_dynamics,
-              inverse_dynamics_derivatives=inverse_dynamics_derivatives, kinetic_energy=kinetic_energy,
-              potential_energy=potential_energy, integrate=integrate)
+    fs = dict(
+        mass_matrix=mass_matrix,
+        coriolis_matrix=coriolis_matrix,
+        gravity_vector=gravity_vector,
+        inverse_dynamics=inverse_dynamics,
+        forward_dynamics=forward_dynamics,
+        inverse_dynamics_derivatives=inverse_dynamics_derivatives,
+        kinetic_energy=kinetic_energy,
+        potential_energy=potential_energy,
+        integrate=integrate,
+    )
     fs["integrate"] = jax.jit(integrate)
     # the others are not wrapped in one more jax.jit: called directly, each kernel runs as its own compiled
     # computations (one, or its stages: see _build.kernel); under a caller's jax.jit XLA fuses them and the

@@ -70,11 +70,15 @@ def program(robot, name: str) -> tuple[types.CodeType, tuple[str, ...], int]:
     try:
         mod, path, ops, n_out, _ = compiled.load_module(robot, name, compiled.MAX_OPS)
     except ArithmeticError:
-        raise ValueError(f"{robot.name}: kernel {name} divides by a zero constant (a body that moves no mass); "
-                         "the generic backend names it") from None
+        raise ValueError(
+            f"{robot.name}: kernel {name} divides by a zero constant (a body that moves no mass); "
+            "the generic backend names it"
+        ) from None
     if mod is None:
-        raise ValueError(f"{robot.name}: kernel {name} has {ops} operations or more, above "
-                         f"liescrew.codegen.compiled.MAX_OPS = {compiled.MAX_OPS}: too large to generate")
+        raise ValueError(
+            f"{robot.name}: kernel {name} has {ops} operations or more, above "
+            f"liescrew.codegen.compiled.MAX_OPS = {compiled.MAX_OPS}: too large to generate"
+        )
     code = getattr(mod, f"{name}_tuple").__code__
     extra = set(code.co_names) - NAMES
     if extra:  # the contract above: the generated code reads nothing but its inputs and sin, cos, sqrt
@@ -175,8 +179,11 @@ def staged(code: types.CodeType, xp, jit: Callable, k: int | None = None, stage_
             continue
         need = sorted(set().union(*reads[a:b]) - set(defs[a:b]))
         made = [d for d in defs[a:b] if last.get(d, -1) >= b]
-        src = f"def stage({', '.join(need)}):\n" + "".join(f"    {ast.unparse(st)}\n" for st in body[a:b]) \
+        src = (
+            f"def stage({', '.join(need)}):\n"
+            + "".join(f"    {ast.unparse(st)}\n" for st in body[a:b])
             + f"    return ({''.join(m + ', ' for m in made)})\n"
+        )
         env: dict = {}
         exec(compile(src, f"<{code.co_name} stage {len(stages)}>", "exec"), scope, env)
         stages.append((need, made, jit(env["stage"])))
@@ -279,8 +286,9 @@ def robot_kernel(robot, name: str, path, ops: int, n_out: int) -> "compiled.Kern
     def single(*xs):
         return batch(*(x[None] for x in xs))[0]
 
-    return compiled.Kernel(name, n_out, single, batch, path, ops, "jax", None, compiled.ROWS_CHUNK,
-                           robot.dof + robot.floating)
+    return compiled.Kernel(
+        name, n_out, single, batch, path, ops, "jax", None, compiled.ROWS_CHUNK, robot.dof + robot.floating
+    )
 
 
 compiled.BUILDERS["jax"] = robot_kernel  # backend="jax" (liescrew/__init__ imports this module)

@@ -15,12 +15,13 @@ from liescrew.lie import soa  # the component formulas, batch last: the function
 
 Array = NDArray[np.float64]
 
+
 def as_array(x: ArrayLike, tail: tuple[int, ...], where: str) -> Array:
     """``x`` as a float array whose last axes are ``tail``, else a ``ValueError`` naming ``where`` and the shape.
     An object array (entries that are symbols: tracer nodes, SymPy expressions) stays one."""
     a = np.asarray(x)
     a = a if a.dtype == object else np.asarray(a, dtype=float)
-    if a.shape[a.ndim - len(tail):] != tail or a.ndim < len(tail):
+    if a.shape[a.ndim - len(tail) :] != tail or a.ndim < len(tail):
         want = ", ".join(map(str, tail))
         raise ValueError(f"{where} must have shape (..., {want}), got {a.shape}")
     return a
@@ -35,7 +36,7 @@ def batch_last(f, args: list[Array], tails: tuple[int, ...]):
     n = math.prod(lead)
     xs = []
     for a, t, own in zip(args, tails, leads):
-        tail = a.shape[a.ndim - t:]
+        tail = a.shape[a.ndim - t :]
         if n == 1:  # one configuration: a trailing axis of 1 (a view)
             xs.append(a.reshape(tail + (1,)))
             continue

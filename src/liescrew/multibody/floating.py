@@ -60,12 +60,15 @@ def rotation_to_quaternion(R: ArrayLike) -> Array:
     b = R[..., 0, 2] - R[..., 2, 0]
     c = R[..., 1, 0] - R[..., 0, 1]
     xy, xz, yz = R[..., 0, 1] + R[..., 1, 0], R[..., 0, 2] + R[..., 2, 0], R[..., 1, 2] + R[..., 2, 1]
-    cands = np.stack([
-        np.stack([s / 4, a / s, b / s, c / s], -1),
-        np.stack([a / s, s / 4, xy / s, xz / s], -1),
-        np.stack([b / s, xy / s, s / 4, yz / s], -1),
-        np.stack([c / s, xz / s, yz / s, s / 4], -1),
-    ], -2)
+    cands = np.stack(
+        [
+            np.stack([s / 4, a / s, b / s, c / s], -1),
+            np.stack([a / s, s / 4, xy / s, xz / s], -1),
+            np.stack([b / s, xy / s, s / 4, yz / s], -1),
+            np.stack([c / s, xz / s, yz / s, s / 4], -1),
+        ],
+        -2,
+    )
     q = np.take_along_axis(cands, k[..., None, None], -2)[..., 0, :]
     q = q * np.where(q[..., :1] < 0.0, -1.0, 1.0)
     return q / np.linalg.norm(q, axis=-1, keepdims=True)
@@ -86,9 +89,11 @@ def check_quaternions(q: Array, name: str = "q") -> None:
     if np.any(bad):
         norm = np.linalg.norm(q[..., 3:7], axis=-1)
         worst = float(np.asarray(norm)[bad].flat[0])
-        raise ValueError(f"{name}[..., 3:7] is the base quaternion (w, x, y, z) and must have norm 1 "
-                         f"(to {QUATERNION_TOLERANCE:g}); got norm {worst:.6g}. Normalise it, or build q with "
-                         f"Robot.integrate / Robot.neutral / Robot.random_configuration")
+        raise ValueError(
+            f"{name}[..., 3:7] is the base quaternion (w, x, y, z) and must have norm 1 "
+            f"(to {QUATERNION_TOLERANCE:g}); got norm {worst:.6g}. Normalise it, or build q with "
+            f"Robot.integrate / Robot.neutral / Robot.random_configuration"
+        )
 
 
 def base_pose(qb: ArrayLike) -> Array:
@@ -126,24 +131,25 @@ def integrate_on(xp, q, v, dt):
     n = xp.sqrt(q[..., 3] ** 2 + q[..., 4] ** 2 + q[..., 5] ** 2 + q[..., 6] ** 2)
     qw, r = q[..., 3] / n, [q[..., 4 + k] / n for k in range(3)]  # the unit quaternion (qw, r)
     t2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
-    small = t2 < soa._SMALL ** 2
+    small = t2 < soa._SMALL**2
     t = xp.sqrt(xp.where(small, 1.0, t2))  # never sqrt(0): its derivative is infinite
     half_cos = xp.where(small, 1.0 - t2 / 8.0, xp.cos(0.5 * t))  # cos(θ/2)
     half_sin = xp.where(small, 0.5 - t2 / 48.0, xp.sin(0.5 * t) / t)  # sin(θ/2)/θ
     B = 2.0 * half_sin * half_sin  # (1 − cos θ)/θ² = 2 (sin(θ/2)/θ)²
-    series = t2 < soa._SERIES ** 2
+    series = t2 < soa._SERIES**2
     tl = xp.where(series, 1.0, t)
     poly = 0.0
     for c in soa._C_SERIES[::-1].tolist():  # Σ_k c_k θ^{2k}, Horner
         poly = poly * t2 + c
-    C = xp.where(series, poly, (tl - xp.sin(tl)) / tl ** 3)  # (θ − sin θ)/θ³
+    C = xp.where(series, poly, (tl - xp.sin(tl)) / tl**3)  # (θ − sin θ)/θ³
     wu = _cross(w, u)
     Vu = [u[k] + B * wu[k] + C * c for k, c in enumerate(_cross(w, wu))]  # V(θ) u
     p = [q[..., k] + (R[0] * Vu[0] + R[1] * Vu[1] + R[2] * Vu[2]) for k, R in enumerate(_rotation(q))]  # p + R V u
     d = [half_sin * w[k] for k in range(3)]  # exp(θ) = (cos θ/2, sin(θ/2)/θ θ)
     rd = _cross(r, d)
-    new = [qw * half_cos - (r[0] * d[0] + r[1] * d[1] + r[2] * d[2])] + \
-        [qw * d[k] + half_cos * r[k] + rd[k] for k in range(3)]  # quat ⊗ exp(θ)
+    new = [qw * half_cos - (r[0] * d[0] + r[1] * d[1] + r[2] * d[2])] + [
+        qw * d[k] + half_cos * r[k] + rd[k] for k in range(3)
+    ]  # quat ⊗ exp(θ)
     m = xp.sqrt(new[0] ** 2 + new[1] ** 2 + new[2] ** 2 + new[3] ** 2)
     s = xp.where(new[0] < 0.0, -1.0, 1.0) / m  # norm 1 and w ≥ 0, as rotation_to_quaternion
     joints = q[..., 7:] + v[..., 6:] * dt[..., None]
@@ -159,9 +165,11 @@ def _rotation(q):
     positions ~25 % worse, in RMS against 40-digit arithmetic.)"""
     w, x, y, z = q[..., 3], q[..., 4], q[..., 5], q[..., 6]
     s = 2.0 / (w * w + x * x + y * y + z * z)
-    return [[1.0 - s * (y * y + z * z), s * (x * y - w * z), s * (x * z + w * y)],
-            [s * (x * y + w * z), 1.0 - s * (x * x + z * z), s * (y * z - w * x)],
-            [s * (x * z - w * y), s * (y * z + w * x), 1.0 - s * (x * x + y * y)]]
+    return [
+        [1.0 - s * (y * y + z * z), s * (x * y - w * z), s * (x * z + w * y)],
+        [s * (x * y + w * z), 1.0 - s * (x * x + z * z), s * (y * z - w * x)],
+        [s * (x * z - w * y), s * (y * z + w * x), 1.0 - s * (x * x + y * y)],
+    ]
 
 
 def _cross(a, b):
