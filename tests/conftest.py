@@ -152,7 +152,10 @@ def pytest_sessionfinish(session, exitstatus):
 
     reports = getattr(session.config, "_liescrew_reports", [])
     if hasattr(session.config, "workeroutput"):  # a pytest-xdist worker: its controller writes the report
-        session.config.workeroutput["liescrew_reports"] = [dataclasses.asdict(r) for r in reports]
+        # plain Python values only (execnet cannot send a NumPy scalar): through JSON, NumPy's .tolist() for the rest
+        session.config.workeroutput["liescrew_reports"] = [
+            json.loads(json.dumps(dataclasses.asdict(r), default=lambda x: x.tolist())) for r in reports
+        ]
         return
     if not reports:
         return
