@@ -54,6 +54,7 @@ def _wrap(name: str, fn: Callable, names: tuple[str, ...], shortcut: bool) -> Ca
     from liescrew.codegen.compiled import KERNELS, METHODS
 
     sig = inspect.signature(fn)
+    plain = _plain(sig)
     kernel = METHODS.get(name) if shortcut else None
     n_args = len(KERNELS[kernel][1]) if kernel else -1
 
@@ -66,7 +67,7 @@ def _wrap(name: str, fn: Callable, names: tuple[str, ...], shortcut: bool) -> Ca
             out = fast(*args)
             if out is not None:
                 return out
-        return apply(self, fn, sig, names, args, kwargs)
+        return apply(self, fn, sig, names, args, kwargs, plain)
 
     run.__states__ = names  # type: ignore[attr-defined]
     return run
@@ -114,20 +115,13 @@ class _Bound:
         return fn(robot, **self.arguments)
 
 
-_PLAIN: dict[int, tuple[inspect.Signature, Any]] = {}  # id(signature) -> (it, _plain's answer): hashing one is slow
+Plain = tuple[tuple[str, ...], frozenset, frozenset]
 
 
-def _plain(sig: inspect.Signature) -> tuple[tuple[str, ...], frozenset, frozenset] | None:
+def _plain(sig: inspect.Signature) -> Plain | None:
     """``(positional names, every name, required names)`` of a signature whose parameters after ``self`` can all be
-    given by name (no ``*args``, ``**kwargs`` or positional-only ones), else ``None``."""
-    hit = _PLAIN.get(id(sig))
-    if hit is not None and hit[0] is sig:
-        return hit[1]
-    _PLAIN[id(sig)] = (sig, _plain_of(sig))
-    return _PLAIN[id(sig)][1]
-
-
-def _plain_of(sig: inspect.Signature) -> tuple[tuple[str, ...], frozenset, frozenset] | None:
+    given by name (no ``*args``, ``**kwargs`` or positional-only ones), else ``None``; worked out once per method
+    (:func:`_wrap`)."""
     params = list(sig.parameters.values())[1:]
     P = inspect.Parameter
     if any(p.kind not in (P.POSITIONAL_OR_KEYWORD, P.KEYWORD_ONLY) for p in params):
@@ -136,10 +130,10 @@ def _plain_of(sig: inspect.Signature) -> tuple[tuple[str, ...], frozenset, froze
     return positional, frozenset(p.name for p in params), frozenset(p.name for p in params if p.default is P.empty)
 
 
-def _bind(sig: inspect.Signature, robot, args: tuple, kwargs: dict):
-    """The call's arguments by name: a plain signature's by zipping (``Signature.bind`` costs tens of µs a
-    call), any other's, and every call that does not fit (its ``TypeError``), by ``Signature.bind``."""
-    plain = _plain(sig)
+def _bind(sig: inspect.Signature, plain: Plain | None, robot, args: tuple, kwargs: dict):
+    """The call's arguments by name: a plain signature's (``plain``: :func:`_plain` of ``sig``) by zipping
+    (``Signature.bind`` costs tens of µs a call), any other's, and every call that does not fit (its
+    ``TypeError``), by ``Signature.bind``."""
     if plain is not None:
         positional, every, required = plain
         if len(args) <= len(positional):
@@ -181,9 +175,18 @@ def _single_ordinary(space, names: tuple[str, ...]) -> Callable:
     return tests[names]
 
 
-def apply(robot, fn: Callable, sig: inspect.Signature, names: tuple[str, ...], args: tuple, kwargs: dict):
-    """Runs ``fn(robot, *args, **kwargs)`` under the state policy (module docstring)."""
-    bound = _bind(sig, robot, args, kwargs)
+def apply(
+    robot,
+    fn: Callable,
+    sig: inspect.Signature,
+    names: tuple[str, ...],
+    args: tuple,
+    kwargs: dict,
+    plain: Plain | None = None,
+):
+    """Runs ``fn(robot, *args, **kwargs)`` under the state policy (module docstring); ``plain`` is
+    :func:`_plain` of ``sig`` where the caller has it (every call binds through ``Signature.bind`` without)."""
+    bound = _bind(sig, plain, robot, args, kwargs)
     space = robot.space
     # a state given None is absent only where None is its default (an optional state); else it is refused
     xs = {

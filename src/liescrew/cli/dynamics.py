@@ -76,25 +76,14 @@ def command(args: argparse.Namespace) -> int:
         M = robot.mass_matrix(q)
         C = robot.coriolis_matrix(q, qd)
         N = robot.gravity_vector(q)
-        if tau is None:
-            tau = robot.inverse_dynamics(q, qd, qdd)
-            result = {
-                "joint_names": list(names),
-                "M": M.tolist(),
-                "C": C.tolist(),
-                "N": N.tolist(),
-                "tau": tau.tolist(),
-            }
-        else:
+        given_tau = tau is not None
+        if given_tau:
             qdd = robot.forward_dynamics(q, qd, tau)
-            result = {
-                "joint_names": list(names),
-                "M": M.tolist(),
-                "C": C.tolist(),
-                "N": N.tolist(),
-                "tau": tau.tolist(),
-                "qdd": qdd.tolist(),
-            }
+        else:
+            tau = robot.inverse_dynamics(q, qd, qdd)
+        result = {"joint_names": list(names), "M": M.tolist(), "C": C.tolist(), "N": N.tolist(), "tau": tau.tolist()}
+        if given_tau:
+            result["qdd"] = qdd.tolist()
         task = None
         if args.link is not None:
             task = result["task"] = _task(robot, args, q, qd, qdd)
