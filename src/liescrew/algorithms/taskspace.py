@@ -480,15 +480,22 @@ def operational_kernel(robot, q: Array, qd: Array | None = None, *, spec) -> Arr
     return np.concatenate([o.reshape(o.shape[0], -1) for o in out], axis=1).T
 
 
+def task_kernel(robot, kind: str, spec: tuple):
+    """The robot's generated kernel ``kind`` (``"link"``, ``"operational"``, ``"constrained"``) of key ``spec``
+    (a :class:`liescrew.codegen.compiled.Kernel`), or ``None``: the generic backend, or a program too large. The
+    kernels live on the robot (``robot._compiled``, :mod:`liescrew.codegen.compiled`)."""
+    comp = getattr(robot, "_compiled", None)
+    if comp is None or getattr(robot, "backend", "generic") == "generic" or not hasattr(comp, "task"):
+        return None
+    return comp.task(robot, kind, spec)
+
+
 def kernel_rows(robot, kind: str, spec: tuple, xs: Sequence[Array]) -> Array | None:
     """The robot's generated kernel ``kind`` (``"link"``, ``"operational"``, ``"constrained"``) of key ``spec`` on
     the flat states ``xs`` (``(B, ·)`` each): its output ``(B, n_out)``, or ``None`` where the robot has none (the
     generic backend, a program too large, a batch the NumPy functions run faster) and the caller runs the
-    functions above. The kernels live on the robot (``robot._compiled``, :mod:`liescrew.codegen.compiled`)."""
-    comp = getattr(robot, "_compiled", None)
-    if comp is None or getattr(robot, "backend", "generic") == "generic" or not hasattr(comp, "task"):
-        return None
-    k = comp.task(robot, kind, spec)
+    functions above (:func:`task_kernel`)."""
+    k = task_kernel(robot, kind, spec)
     if k is None:
         return None
     B = xs[0].shape[0]
@@ -519,10 +526,8 @@ class TaskSpaceMethods:
         """Configurations per chunk: 4096 where the robot has the generated kernel ``kind`` of key ``spec``
         (rows or numba loops, whose memory is the outputs'), else the NumPy functions' chunk, which bounds their
         ``(B, nv, nv)`` arrays."""
-        comp = getattr(self, "_compiled", None)
-        if kind is not None and getattr(self, "backend", "generic") != "generic" and hasattr(comp, "task"):
-            if comp.task(self, kind, spec) is not None:
-                return 4096
+        if kind is not None and task_kernel(self, kind, spec) is not None:
+            return 4096
         return max(64, batch.chunk_for(self.nv, matrix=True))
 
     def _over(
