@@ -14,9 +14,9 @@ base, the foot ``FL_FOOT`` for the task terms, four point feet for the contact):
 - constrained forward dynamics vs Pinocchio's ``constraintDynamics`` (``RigidConstraintModel`` CONTACT_6D / 3D,
   initialised once).
 
-Single: one configuration per call (liescrew's default backend), µs per call: through the public method (the state
-policy's checks included, liescrew.api.policy.apply) and, in its own column, the method's body without them (what a
-one-configuration shortcut of the policy for these methods would give; the methods of M, C, N, ID and FD have one).
+Single: one configuration per call (liescrew's default backend), µs per call: through the public method (which takes
+the policy's one-configuration shortcut, liescrew.api.policy._task_single, for an ordinary configuration) and, in
+its own column, the method's body alone (the full path without the policy: neither its checks nor the shortcut).
 B = 10,000: one batched liescrew call against Pinocchio called once per configuration from a Python loop, µs per
 configuration. The calls of a round run back to back; ratios are medians of per-round ratios (below 1: liescrew
 faster). Every term runs a kernel generated for the robot and the link or contact set (liescrew.codegen.compiled's

@@ -42,6 +42,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from liescrew.algorithms.jacobian import link_frame
 from liescrew.algorithms.taskspace import (
+    Shortcut,
     Tree,
     acceleration_at,
     at_link,
@@ -54,7 +55,9 @@ from liescrew.algorithms.taskspace import (
     ltdl,
     ltdl_solve,
     mass_matrix,
+    pivots_source,
     psd_inverse,
+    shortcut,
     spd_solve,
     tree,
     velocity_at,
@@ -326,6 +329,36 @@ def kernel_inputs(contacts: Sequence[Contact], kp: float, q: Array) -> list[Arra
     return [np.concatenate([np.broadcast_to(c.reference, (q.shape[0], 3)) for c in contacts], axis=1)]
 
 
+def constrained_checks_source(nv: int, spec: tuple, o: str = "o", indent: str = "    ") -> list[str]:
+    """Source lines that ``return False`` unless :func:`checked` takes the flat output ``o`` of
+    :func:`constrained_kernel` (``q̈``, ``λ``, ``D``, diag ``M``, ``d``, diag ``G``) as it is: ``M``'s pivots
+    regular (:func:`liescrew.algorithms.taskspace.check_pivots`) and every pivot ``d_j`` of ``G = J M⁻¹ Jᵀ`` above
+    ``rtol · max_k G_kk`` (the tolerance read from a variable ``rtol``; written ``d_j > rtol · G_kk`` for every
+    ``k``, which is the same test, a NaN failing it as NumPy's ``max`` does). Where it fails (redundant contacts,
+    a singular ``M``) the full path solves or raises."""
+    m = sum(3 if kind == "point" else 6 for _, kind, _ in spec[0])
+    d, g = 3 * nv + m, 3 * nv + 2 * m
+    return pivots_source(nv, nv + m, o, indent) + [
+        f"{indent}for j in range({m}):",
+        f"{indent}    for k in range({m}):",
+        f"{indent}        if not {o}[{d} + j] > rtol * {o}[{g} + k]:",
+        f"{indent}            return False",
+    ]
+
+
+def _constrained_single(robot, contacts, baumgarte=(0.0, 0.0), rtol=None) -> Shortcut | None:
+    """The shortcut of :meth:`ContactMethods.constrained_forward_dynamics`: the generated kernel of the contact set,
+    its checks at ``rtol``; none with a position term (``kp > 0``: the references are an input of the kernel)."""
+    cs = parse(robot, contacts)
+    kp, kd = check_baumgarte(baumgarte, cs)
+    r = check_rtol(rtol)
+    spec = kernel_spec(cs, kp, kd)
+    if spec is None or kp:
+        return None
+    nv, m = robot.nv, rows(cs)
+    return Shortcut("constrained", spec, r, lambda o: (o[:nv], o[nv : nv + m]))
+
+
 def constrained_forward_dynamics(
     robot,
     q: Array,
@@ -372,6 +405,7 @@ class ContactMethods:
     """The contact methods of :class:`liescrew.Robot` (a mixin, as :class:`liescrew.algorithms.taskspace.TaskSpaceMethods`):
     each checks its arguments here and runs the functions above over the batch."""
 
+    @shortcut(_constrained_single)
     def constrained_forward_dynamics(
         self,
         q: ArrayLike,

@@ -43,8 +43,10 @@ the ``compiled`` and ``numba`` backends are traced from these very functions, on
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import NamedTuple
+import inspect
+import math
+from collections.abc import Callable, Sequence
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -58,6 +60,8 @@ Array = NDArray[np.float64]
 KINDS = ("spatial", "classical")
 # an eigenvalue of J M⁻¹ Jᵀ at or below this fraction of the largest is a direction the task cannot move
 SINGULAR_RTOL = 1e-12
+# an LᵀDL pivot D_k of M at or below this fraction of M_kk: a coordinate that moves no mass (check_pivots)
+MASS_PIVOT_RTOL = 1e-12
 
 
 def check_frame(frame: str) -> str:
@@ -250,8 +254,8 @@ def bias_forces(robot, q: Array, qd: Array | None) -> tuple[Array, Array | None]
 
 def check_pivots(robot, D: Array, M_diag: Array) -> None:
     """Raises ``LinAlgError`` naming the configuration and the coordinate where an ``LᵀDL`` pivot ``D_k`` is not
-    above ``1e-12 M_kk`` (``D``, ``M_diag`` ``(B, nv)``)."""
-    bad = ~(D > 1e-12 * M_diag)
+    above ``MASS_PIVOT_RTOL · M_kk`` (``D``, ``M_diag`` ``(B, nv)``)."""
+    bad = ~(D > MASS_PIVOT_RTOL * M_diag)
     if bad.any():
         b, k = (int(x) for x in np.argwhere(bad)[0])
         from liescrew.multibody.floating import velocity_names
@@ -480,6 +484,141 @@ def operational_kernel(robot, q: Array, qd: Array | None = None, *, spec) -> Arr
     return np.concatenate([o.reshape(o.shape[0], -1) for o in out], axis=1).T
 
 
+# ------------------------------------------------------------------------------------ one configuration
+# A task method's one-configuration shortcut (tried first by liescrew.api.policy): the generated kernel's single
+# call (liescrew.codegen.compiled's ``{name}_single``) with the checks that decide whether its answer stands written
+# into the same compiled function: where the inputs are an ordinary configuration and every check passes, that one
+# call is the answer; anything else declines and takes the method's full path (its NaN rows, errors and robust
+# solves). The checks are those of the full path, from these source lines (``checks_source`` of each kind).
+
+
+def pivots_source(nv: int, at: int, o: str = "o", indent: str = "    ") -> list[str]:
+    """Source lines that ``return False`` unless every pivot ``D_k = o[at + k]`` of ``M = Lᵀ D L`` is above
+    ``MASS_PIVOT_RTOL · M_kk`` (``M_kk = o[at + nv + k]``): :func:`check_pivots` on one configuration's flat output."""
+    return [
+        f"{indent}for k in range({nv}):",
+        f"{indent}    if not {o}[{at} + k] > {MASS_PIVOT_RTOL!r} * {o}[{at + nv} + k]:",
+        f"{indent}        return False",
+    ]
+
+
+def link_checks_source(nv: int, spec: tuple, o: str = "o", indent: str = "    ") -> list[str]:
+    """A frame term (:func:`link_kernel`) has nothing to check."""
+    return []
+
+
+def operational_checks_source(nv: int, spec: tuple, o: str = "o", indent: str = "    ") -> list[str]:
+    """Source lines that ``return False`` unless :func:`operational_space` takes the flat output ``o`` of
+    :func:`operational_kernel` (term, ``D``, diag ``M``, ``d``, tr ``G``, tr ``Λ``) as it is: ``M``'s pivots regular
+    (:func:`check_pivots`) and ``G`` surely regular (:func:`regular`: every ``d_j > 0``, ``|tr G · tr Λ| <
+    1 / SINGULAR_RTOL``)."""
+    what, links, _, _ = spec
+    m = 6 * len(links)
+    at = math.prod(TAIL[what](nv, m))
+    d, trg = at + 2 * nv, at + 2 * nv + m
+    return pivots_source(nv, at, o, indent) + [
+        f"{indent}for j in range({m}):",
+        f"{indent}    if not {o}[{d} + j] > 0.0:",
+        f"{indent}        return False",
+        f"{indent}if not abs({o}[{trg}] * {o}[{trg + 1}]) < {1.0 / SINGULAR_RTOL!r}:",
+        f"{indent}    return False",
+    ]
+
+
+class Shortcut(NamedTuple):
+    """A task method's one-configuration shortcut for its non-state arguments: the generated kernel ``kind`` of key
+    ``spec``, the tolerance ``rtol`` its checks read (a contact set's redundancy test; else unused), and ``unpack``,
+    which makes the method's result from the kernel's flat output ``(n_out,)``."""
+
+    kind: str
+    spec: tuple
+    rtol: float
+    unpack: Callable[[Array], Any]
+
+
+def shortcut(recipe: Callable[..., Shortcut | None]) -> Callable:
+    """Decorator: the method has a one-configuration shortcut (:mod:`liescrew.api.policy` tries it first), made by
+    ``recipe(robot, *args, **kwargs)`` from the method's arguments after its states — the same parameters, names and
+    defaults (checked here, when the class is made) — checking them as the method does (raising what it raises):
+    a :class:`Shortcut`, or ``None`` where these arguments have none."""
+    P = inspect.Parameter
+
+    def params(f: Callable, skip: int) -> list[tuple]:
+        return [(p.name, p.default, p.kind) for p in list(inspect.signature(f).parameters.values())[skip:]]
+
+    def mark(fn: Callable) -> Callable:
+        from liescrew.multibody.space import STATES
+
+        mine = [p for p in params(fn, 1) if p[0] not in STATES]
+        if params(recipe, 1) != mine or any(p[2] is not P.POSITIONAL_OR_KEYWORD for p in mine):
+            raise TypeError(f"the shortcut of {fn.__name__} must take its arguments after the states, {mine}")
+        fn.__shortcut__ = recipe  # type: ignore[attr-defined]
+        return fn
+
+    return mark
+
+
+def _same(o: Array) -> Array:
+    return o
+
+
+def unpacker(tail: tuple[int, ...], whole: bool = True) -> Callable[[Array], Array]:
+    """The method's result of shape ``tail`` from a kernel's flat output: all of it (``whole``), else its first
+    entries (the term before the checks' numbers)."""
+    if whole and len(tail) == 1:
+        return _same
+    n = math.prod(tail)
+    return (lambda o: o.reshape(tail)) if whole else (lambda o: o[:n].reshape(tail))
+
+
+def link_spec(robot, term: str, link: str, frame: str, kind: str) -> tuple:
+    """The key of :func:`link_kernel` for the frame term ``term``, once ``link`` and ``frame`` are checked."""
+    check_frame(frame)
+    link_frame(robot, link)
+    return (term, link, frame, kind)
+
+
+def check_kind(kind: str) -> str:
+    if kind not in KINDS:
+        raise ValueError(f"kind must be one of {', '.join(map(repr, KINDS))}, got {kind!r}")
+    return kind
+
+
+def _velocity_single(robot, link: str, frame: str = "world") -> Shortcut:
+    return Shortcut("link", link_spec(robot, "velocity", link, frame, "spatial"), 0.0, _same)
+
+
+def _acceleration_single(robot, link: str, frame: str = "world", kind: str = "spatial") -> Shortcut:
+    return Shortcut("link", link_spec(robot, "acceleration", link, frame, check_kind(kind)), 0.0, _same)
+
+
+def _derivative_single(robot, link: str, frame: str = "world") -> Shortcut:
+    spec = link_spec(robot, "jacobian_derivative", link, frame, "spatial")
+    return Shortcut("link", spec, 0.0, unpacker((6, robot.nv)))
+
+
+def _bias_single(robot, link: str, frame: str = "world") -> Shortcut:
+    return Shortcut("link", link_spec(robot, "bias", link, frame, "spatial"), 0.0, _same)
+
+
+def operational_spec(robot, what: str, links, frame: str, damping) -> tuple:
+    """The key of :func:`operational_kernel` for the term ``what``, once its arguments are checked."""
+    links = as_links(links)
+    check_frame(frame)
+    for link in links:
+        link_frame(robot, link)
+    return (what, tuple(links), frame, _damping(damping))
+
+
+def _operational_single(what: str) -> Callable[..., Shortcut]:
+    def recipe(robot, links, frame: str = "world", damping: float = 0.0) -> Shortcut:
+        spec = operational_spec(robot, what, links, frame, damping)
+        m = 6 * len(spec[1])
+        return Shortcut("operational", spec, 0.0, unpacker(TAIL[what](robot.nv, m), whole=False))
+
+    return recipe
+
+
 def task_kernel(robot, kind: str, spec: tuple):
     """The robot's generated kernel ``kind`` (``"link"``, ``"operational"``, ``"constrained"``) of key ``spec``
     (a :class:`liescrew.codegen.compiled.Kernel`), or ``None``: the generic backend, or a program too large. The
@@ -548,9 +687,7 @@ class TaskSpaceMethods:
     ) -> Array:
         """The frame term ``term`` of :func:`link_kernel` over leading batch axes, after checking ``link`` and
         ``frame``: on the robot's generated kernel of ``(term, link, frame, kind)`` where it has one."""
-        check_frame(frame)
-        link_frame(self, link)
-        spec = (term, link, frame, kind)
+        spec = link_spec(self, term, link, frame, kind)
 
         def f(*xs):
             rows = kernel_rows(self, "link", spec, xs)
@@ -560,24 +697,26 @@ class TaskSpaceMethods:
 
         return self._over(f, tail, "link", spec, **states)
 
+    @shortcut(_velocity_single)
     def frame_velocity(self, q: ArrayLike, qd: ArrayLike, link: str, frame: str = "world") -> Array:
         """The twist ``(ω, v)`` of any URDF link in ``frame``, ``(..., 6)``: ``J q̇`` (see :meth:`jacobian`)."""
         return self._link_term("velocity", link, frame, "spatial", (6,), q=q, qd=qd)
 
+    @shortcut(_acceleration_single)
     def frame_acceleration(
         self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, link: str, frame: str = "world", kind: str = "spatial"
     ) -> Array:
         """The link's acceleration in ``frame``, ``(..., 6)``, ``(ω̇, ·)``: ``kind="spatial"`` the rate of the space
         twist expressed in ``frame`` (Pinocchio's ``getFrameAcceleration``), ``"classical"`` the ordinary
         acceleration of the frame's origin point, ``ω × v`` included (``getFrameClassicalAcceleration``)."""
-        if kind not in KINDS:
-            raise ValueError(f"kind must be one of {', '.join(map(repr, KINDS))}, got {kind!r}")
-        return self._link_term("acceleration", link, frame, kind, (6,), q=q, qd=qd, qdd=qdd)
+        return self._link_term("acceleration", link, frame, check_kind(kind), (6,), q=q, qd=qd, qdd=qdd)
 
+    @shortcut(_derivative_single)
     def jacobian_derivative(self, q: ArrayLike, qd: ArrayLike, link: str, frame: str = "world") -> Array:
         """``J̇``, the time derivative of :meth:`jacobian` in ``frame``, ``(..., 6, nv)``, from Lie brackets."""
         return self._link_term("jacobian_derivative", link, frame, "spatial", (6, self.nv), q=q, qd=qd)
 
+    @shortcut(_bias_single)
     def frame_bias_acceleration(self, q: ArrayLike, qd: ArrayLike, link: str, frame: str = "world") -> Array:
         """``J̇ q̇`` in ``frame``, ``(..., 6)``, by the twist recursion at ``q̈ = 0`` (``J̇`` is never formed)."""
         return self._link_term("bias", link, frame, "spatial", (6,), q=q, qd=qd)
@@ -594,13 +733,9 @@ class TaskSpaceMethods:
         )
 
     def _operational(self, what, q, qd, links, frame, damping, tail):
-        links = as_links(links)
-        check_frame(frame)
-        for link in links:
-            link_frame(self, link)
-        damping = _damping(damping)
+        spec = operational_spec(self, what, links, frame, damping)
+        links, damping = list(spec[1]), spec[3]
         tail = tail(6 * len(links))
-        spec = (what, tuple(links), frame, damping)
 
         def f(q, qd=None):
             xs = [q] if qd is None else [q, qd]
@@ -611,6 +746,7 @@ class TaskSpaceMethods:
             return self._over(f, tail, "operational", spec, q=q)
         return self._over(f, tail, "operational", spec, q=q, qd=qd)
 
+    @shortcut(_operational_single("inertia"))
     def operational_space_inertia(
         self, q: ArrayLike, links: str | Sequence[str], frame: str = "world", damping: float = 0.0
     ) -> Array:
@@ -620,18 +756,21 @@ class TaskSpaceMethods:
         ``(J M⁻¹ Jᵀ + ε 1)⁻¹`` instead (finite everywhere, off by ``O(ε)`` relative to the smallest eigenvalue)."""
         return self._operational("inertia", q, None, links, frame, damping, lambda m: (m, m))
 
+    @shortcut(_operational_single("inverse"))
     def dynamically_consistent_inverse(
         self, q: ArrayLike, links: str | Sequence[str], frame: str = "world", damping: float = 0.0
     ) -> Array:
         """``J̄ = M⁻¹ Jᵀ Λ``, ``(..., nv, 6k)`` (``damping`` as :meth:`operational_space_inertia`)."""
         return self._operational("inverse", q, None, links, frame, damping, lambda m: (self.nv, m))
 
+    @shortcut(_operational_single("bias"))
     def operational_space_bias(
         self, q: ArrayLike, qd: ArrayLike, links: str | Sequence[str], frame: str = "world", damping: float = 0.0
     ) -> Array:
         """``μ = J̄ᵀ C q̇ − Λ J̇ q̇``, ``(..., 6k)``: the task's velocity-product force in ``Λ ẍ + μ + p = F``."""
         return self._operational("bias", q, qd, links, frame, damping, lambda m: (m,))
 
+    @shortcut(_operational_single("gravity"))
     def operational_space_gravity(
         self, q: ArrayLike, links: str | Sequence[str], frame: str = "world", damping: float = 0.0
     ) -> Array:

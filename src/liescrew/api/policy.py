@@ -17,7 +17,11 @@ listed anywhere. The rules, for every such method:
   (``ValueError`` for a quaternion of norm ≠ 1); one with a NaN entry gives NaN.
 
 The one-configuration shortcut of the methods that run a generated kernel (:data:`liescrew.codegen.compiled.METHODS`)
-goes first: it answers one ordinary float64 configuration given positionally and declines everything else.
+goes first: it answers one ordinary float64 configuration given positionally and declines everything else. So does
+that of the task-space and contact methods marked by :func:`liescrew.algorithms.taskspace.shortcut` (:func:`_task_single`):
+their states given positionally go straight into the generated kernel of their other arguments, whose checks (the
+pivots of ``M``, a task or contact set that is surely regular) are compiled with it; it declines where any check
+fails, where an argument is bad or unhashable, and on the generic backend, and the full path below then decides.
 """
 
 from __future__ import annotations
@@ -57,6 +61,11 @@ def _wrap(name: str, fn: Callable, names: tuple[str, ...], shortcut: bool) -> Ca
     plain = _plain(sig)
     kernel = METHODS.get(name) if shortcut else None
     n_args = len(KERNELS[kernel][1]) if kernel else -1
+    # a task method's shortcut (liescrew.algorithms.taskspace.shortcut), where its states come first
+    recipe = getattr(fn, "__shortcut__", None) if shortcut else None
+    if recipe is not None and tuple(list(sig.parameters)[1 : 1 + len(names)]) != names:
+        recipe = None
+    n_states = len(names)
 
     @functools.wraps(fn)
     def run(self, *args, **kwargs):
@@ -67,10 +76,66 @@ def _wrap(name: str, fn: Callable, names: tuple[str, ...], shortcut: bool) -> Ca
             out = fast(*args)
             if out is not None:
                 return out
+        elif recipe is not None and len(args) >= n_states:
+            out = _task_single(self, name, recipe, n_states, args, kwargs)
+            if out is not None:
+                return out
         return apply(self, fn, sig, names, args, kwargs, plain)
 
     run.__states__ = names  # type: ignore[attr-defined]
     return run
+
+
+SHORTCUTS = 256  # the (method, arguments) keys a robot keeps; past this many, it starts again
+
+
+def _key(values) -> tuple:
+    """The arguments ``values`` as a key: a list becomes ``(list, its items)`` (a list and a tuple of the same items
+    can mean different things: a contact set, one contact); the key is hashable where the items of the lists
+    are (strings, numbers, tuples of them), else looking it up raises ``TypeError`` (an array: no shortcut). Values
+    that compare equal key alike, which every task method treats alike (numbers are converted by ``float``)."""
+    return tuple([(list, tuple(v)) if type(v) is list else v for v in values])
+
+
+def _task_single(robot, method: str, recipe: Callable, n: int, args: tuple, kwargs: dict):
+    """The one-configuration shortcut of task method ``method`` (``recipe``: its
+    :func:`liescrew.algorithms.taskspace.shortcut`): the states ``args[:n]`` straight into the generated kernel of
+    the other arguments (worked out and checked once per robot and arguments), or ``None``: the full path."""
+    key = (method, _key(args[n:]), (tuple(kwargs), _key(kwargs.values())) if kwargs else ())
+    comp = robot._compiled
+    try:
+        got = comp.shortcuts.get(key, _NONE)
+    except TypeError:  # an unhashable argument
+        return None
+    if got is _NONE:
+        from liescrew.codegen.compiled import task_name
+
+        try:
+            sc = recipe(robot, *args[n:], **kwargs)
+        except Exception:  # noqa: BLE001  (bad arguments: the full path raises the method's own error)
+            return None
+        got = None if sc is None else (task_name(sc.kind, sc.spec), sc)
+        if len(comp.shortcuts) >= SHORTCUTS:
+            comp.shortcuts.clear()
+        comp.shortcuts[key] = got
+    if got is None:
+        return None
+    name, sc = got
+    fast = comp.fast.get(name)
+    if fast is None:  # the tier serving the kernel now (dropped when it changes: Compiled._finish)
+        from liescrew.algorithms.taskspace import task_kernel
+
+        k = task_kernel(robot, sc.kind, sc.spec)
+        fast = comp.fast[name] = k.fast if k is not None and k.fast is not None else _declines
+    out = fast(sc.rtol, *args[:n])
+    return None if out is None else sc.unpack(out)
+
+
+_NONE = object()
+
+
+def _declines(*args) -> None:
+    return None
 
 
 def as_state(x: Any, name: str, space) -> np.ndarray:

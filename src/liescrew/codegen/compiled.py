@@ -62,7 +62,7 @@ from liescrew.multibody import space
 log = logging.getLogger("liescrew")
 
 BACKENDS = ("generic", "compiled", "numba", "jax")
-FORMAT = 4  # bump when the generated code changes shape: old cache entries are then never read
+FORMAT = 5  # bump when the generated code changes shape: old cache entries are then never read
 MAX_OPS = 400_000  # above this, tracing and Python's compiler take longer than the generic path saves
 # numba compiles 1.3-2 ms per generated line here (Panda's derivatives, 8,028 lines: 9-12 s; Solo-12's ABA, 7,864:
 # 10.4 s; Solo-12's derivatives, 15,004: 32 s), once per robot and kernel: above this the first call waits too long
@@ -133,20 +133,29 @@ KERNELS: dict[str, tuple[Callable, tuple[str, ...]]] = {
 # The task-space and contact kernels: one per robot and per key (a link and frame, a stacked task, a contact set),
 # traced from the functions of liescrew.algorithms.taskspace / contacts that the generic path runs. A kind is
 # (kernel function (robot, *batch-last arrays, spec=...) -> (n_out, B), its arguments for a key, the size of
-# each extra argument, a lower estimate of the program's assignments per body).
-TASK_KINDS: dict[str, tuple[Callable, Callable, Callable, int]] = {
+# each extra argument, a lower estimate of the program's assignments per body, the source lines of the checks of
+# its one-configuration shortcut (nv, spec) -> lines, read by _single_source).
+TASK_KINDS: dict[str, tuple[Callable, Callable, Callable | None, int, Callable]] = {
     "link": (
         taskspace.link_kernel,
         lambda spec: ("q", "qd", "qdd") if spec[0] == "acceleration" else ("q", "qd"),
         None,
         20,
+        taskspace.link_checks_source,
     ),
-    "operational": (taskspace.operational_kernel, lambda spec: ("q", "qd") if spec[0] == "bias" else ("q",), None, 60),
+    "operational": (
+        taskspace.operational_kernel,
+        lambda spec: ("q", "qd") if spec[0] == "bias" else ("q",),
+        None,
+        60,
+        taskspace.operational_checks_source,
+    ),
     "constrained": (
         contacts.constrained_kernel,
         lambda spec: ("q", "qd", "tau", "ref") if spec[1] else ("q", "qd", "tau"),
         lambda spec: 3 * len(spec[0]),
         150,
+        contacts.constrained_checks_source,
     ),
 }
 # kernel name -> (kind, spec), and name -> (function, arguments) as KERNELS: filled by task_name
@@ -160,10 +169,16 @@ def task_name(kind: str, spec: tuple) -> str:
     registered in :data:`TASK_KERNELS`."""
     name = f"{kind}_{hashlib.sha256(repr((kind, spec)).encode()).hexdigest()[:16]}"
     if name not in TASK_KERNELS:
-        fn, args, _, _ = TASK_KINDS[kind]
+        fn, args = TASK_KINDS[kind][:2]
         TASK_SPECS[name] = (kind, spec)
         TASK_KERNELS[name] = (functools.partial(fn, spec=spec), tuple(args(spec)))
     return name
+
+
+def has_single(name: str) -> bool:
+    """Whether kernel ``name`` has a one-configuration shortcut (``{name}_single``): the core kernels of
+    :data:`METHODS`, and the task kernels whose inputs are all states (not a contact set's references)."""
+    return name in FAST or (name in TASK_SPECS and all(a in space.STATES for a in TASK_KERNELS[name][1]))
 
 
 def definition(name: str) -> tuple[Callable, tuple[str, ...]]:
@@ -427,6 +442,8 @@ class Compiled:
     def __init__(self) -> None:
         self._kernels: dict[tuple[str, str], Kernel | None] = {}
         self.fast: dict[str, Callable] = {}  # kernel name -> the robot's one-configuration shortcut (Robot._fast)
+        # (method, its non-state arguments) -> (task kernel name, Shortcut) or None (liescrew.api.policy)
+        self.shortcuts: dict[tuple, tuple | None] = {}
         self._lock = threading.RLock()
         self._ready = threading.Condition(self._lock)
         self._pending: set[str] = set()  # kernels whose numba is being made in the background
@@ -893,7 +910,7 @@ def module_source(robot, name: str, limit: int | None = None) -> tuple[str, int,
         + "\n\n"
         + rows
         + loops
-        + ("\n\n" + _single_source(robot, name, len(outs)) if name in KERNELS else "")
+        + ("\n\n" + _single_source(robot, name, len(outs)) if has_single(name) else "")
     )
     return src, ops, len(outs)
 
@@ -908,14 +925,24 @@ ROWS_IMPORTS = (
 def _single_source(robot, name: str, n_out: int) -> str:
     """``{name}_single(*args, out, qtol, rtol)`` (numba): the one-configuration shortcut's kernel. Whether the
     configuration is an ordinary one — every input finite (else ``out`` is not written), a floating base's
-    quaternion within ``qtol`` of norm 1, and for ``aba`` every pivot ``D_i`` above ``rtol`` times its scale —
-    and, where the inputs are finite, ``{name}_out`` into ``out`` (any shape of ``n_out`` entries)."""
-    args = KERNELS[name][1]
+    quaternion within ``qtol`` of norm 1, and the checks of the kernel's output (:func:`_checks_source`: for
+    ``aba`` every pivot ``D_i`` above ``rtol`` times its scale, for a task kernel those of its kind) — and, where
+    the inputs are finite, ``{name}_out`` into ``out`` (any shape of ``n_out`` entries)."""
+    args = definition(name)[1]
     lines = [f"def {name}_single({', '.join(args)}, out, qtol, rtol):"] + space.ordinary_source(robot.space, args)
     lines += ["    o = out.reshape(%d)" % n_out, f"    {name}_out({', '.join(args)}, o)"]
+    return "\n".join(lines + _checks_source(robot, name) + ["    return True"]) + "\n"
+
+
+def _checks_source(robot, name: str) -> list[str]:
+    """The lines of ``{name}_single`` (and of the compiled tier's shortcut) that ``return False`` unless the
+    output ``o`` stands as the method's answer: ``aba``'s pivots, a task kernel's checks (``TASK_KINDS``)."""
     if name == "aba":  # rows (q̈, D, scale) of liescrew.algorithms.aba.articulated
-        lines += space.pivots_source(robot.nv)
-    return "\n".join(lines + ["    return True"]) + "\n"
+        return space.pivots_source(robot.nv)
+    if name in TASK_SPECS:
+        kind, spec = TASK_SPECS[name]
+        return TASK_KINDS[kind][4](robot.nv, spec)
+    return []
 
 
 def module_file(robot, name: str) -> tuple[Path | None, int, int]:
@@ -1188,10 +1215,12 @@ def _python(mod, name: str, n_out: int, robot, chunk: int):
         except (ZeroDivisionError, ValueError):  # Python floats raise where NumPy gives inf or NaN: let NumPy say
             return batch(*(x[None] for x in xs))[0]
 
-    if name not in FAST:
+    if not has_single(name):
         return single, batch, None
     from liescrew.multibody import floating
 
+    if name in TASK_SPECS:
+        return single, batch, _fast(robot, name, _python_task_run(robot, name, n_out, f_tuple))
     shape, nv = out_shape(robot, name), robot.nv
     pivots = name == "aba"
     pack = struct.Struct(f"{nv if pivots else n_out}d").pack_into  # the floats straight into the array's memory
@@ -1222,6 +1251,37 @@ def _python(mod, name: str, n_out: int, robot, chunk: int):
     return single, batch, _fast(robot, name, run)
 
 
+def _python_task_run(robot, name: str, n_out: int, f_tuple: Callable) -> Callable:
+    """The compiled tier's one-configuration run of task kernel ``name``: ``run(rtol, *xs)``, the output
+    ``(n_out,)`` where the configuration is ordinary and the kernel's checks (:func:`_checks_source`) pass, else
+    ``None``."""
+    from liescrew.multibody import floating
+
+    ordinary = space.ordinary_function(robot.space, definition(name)[1])
+    scope: dict = {}
+    src = "\n".join(["def checks(o, rtol):", *_checks_source(robot, name), "    return True"])
+    exec(compile(src, f"<liescrew: checks of {name}>", "exec"), {}, scope)
+    checks = scope["checks"]
+    pack, empty = struct.Struct(f"{n_out}d").pack_into, np.empty
+    qtol = 0.5 * floating.QUATERNION_TOLERANCE
+
+    def run(rtol: float, *xs: np.ndarray) -> np.ndarray | None:
+        ls = [x.tolist() for x in xs]
+        if not ordinary(*ls, qtol):
+            return None
+        try:
+            t = f_tuple(*ls)
+        except (ArithmeticError, ValueError):  # a zero pivot (redundant contacts), say: the full path decides
+            return None
+        if not checks(t, rtol):
+            return None
+        out = empty(n_out)
+        pack(out, 0, *t)
+        return out
+
+    return run
+
+
 def _numba(mod, name: str, n_out: int, robot, path: Path | None, eager: bool = False):
     """The module's functions compiled by numba, into its cache beside ``path`` (``None``: in memory). The
     batch loops compile at their first call unless ``eager`` (the background process compiles everything)."""
@@ -1229,7 +1289,7 @@ def _numba(mod, name: str, n_out: int, robot, path: Path | None, eager: bool = F
     jit = dict(cache=path is not None, error_model="numpy")
     py = mod.__dict__.setdefault("_python_functions", {})  # the plain functions, kept for a second compile
     for kind in ("out", "loop", "ploop", "single"):
-        if kind != "single" or name in FAST:  # a task kernel has no single shortcut
+        if kind != "single" or has_single(name):
             py.setdefault(kind, getattr(mod, f"{name}_{kind}"))
     mod.prange = numba.prange  # the parallel loop's (the module does not import numba: the compiled tier runs without)
     f_out = numba.njit(**jit)(py["out"])
@@ -1258,11 +1318,12 @@ def _numba(mod, name: str, n_out: int, robot, path: Path | None, eager: bool = F
         return out
 
     compiled_now = lambda: any(sum(f._cache_misses.values()) for f in dispatchers)  # noqa: E731
-    if name not in FAST:
+    if not has_single(name):
         return single, batch, None, compiled_now()
     from liescrew.multibody import floating
 
-    shape, pivots, empty = out_shape(robot, name), name == "aba", np.empty
+    task = name in TASK_SPECS
+    shape, pivots, empty = (n_out,) if task else out_shape(robot, name), name == "aba", np.empty
     sig = (vec,) * nargs + (numba.types.Array(numba.float64, len(shape), "C"), numba.float64, numba.float64)
     f_single = numba.njit(**jit)(py["single"])
     f_single.compile(sig)  # from numba's cache where it has one
@@ -1277,7 +1338,13 @@ def _numba(mod, name: str, n_out: int, robot, path: Path | None, eager: bool = F
             return out[0] if pivots else out  # aba: the row q̈
         return None
 
-    return single, batch, _fast(robot, name, run), compiled_now()
+    qtol = 0.5 * floating.QUATERNION_TOLERANCE
+
+    def task_run(rtol: float, *xs: np.ndarray) -> np.ndarray | None:  # a task kernel's checks read rtol
+        out = empty(n_out)
+        return out if entry(*xs, out, qtol, rtol) else None
+
+    return single, batch, _fast(robot, name, task_run if task else run), compiled_now()
 
 
 def _healing(dispatcher, path: Path | None) -> Callable:
@@ -1317,8 +1384,10 @@ def _fast(robot, name: str, run: Callable) -> Callable:
     float64 C-contiguous array of its size (``(nq,)`` or ``(nv,)``), else ``None``. ``run`` gives the output
     (``aba``: ``q̈`` alone) where the configuration is an ordinary one — finite, a unit base quaternion (with a
     margin: a borderline one takes the full path), regular pivots — else ``None``: the caller then takes the
-    full path, whose checks and errors are the methods' own."""
-    shapes = tuple((robot.nq,) if a == "q" else (robot.nv,) for a in KERNELS[name][1])
+    full path, whose checks and errors are the methods' own. A task kernel's is ``fast(rtol, *xs)`` (a strided
+    ``x`` is copied, not declined), its output the flat ``(n_out,)`` (the method unpacks it: :class:`liescrew.algorithms.taskspace.Shortcut`), ``rtol`` read
+    by its checks."""
+    shapes = tuple((arg_size(robot, name, a),) for a in definition(name)[1])
     nd, f64 = np.ndarray, np.dtype(np.float64)
 
     def fast(*xs) -> np.ndarray | None:
@@ -1327,7 +1396,21 @@ def _fast(robot, name: str, run: Callable) -> Callable:
                 return None
         return run(*xs)
 
-    return fast
+    if name not in TASK_SPECS:
+        return fast
+    n = len(shapes)
+
+    contiguous = np.ascontiguousarray
+
+    def task_fast(rtol: float, *xs) -> np.ndarray | None:  # a strided row of a batch (a column's slice) is copied
+        if len(xs) != n:
+            return None
+        for x, s in zip(xs, shapes):
+            if type(x) is not nd or x.shape != s or x.dtype is not f64:
+                return None
+        return run(rtol, *[x if x.flags.c_contiguous else contiguous(x) for x in xs])
+
+    return task_fast
 
 
 def standalone_module(robot) -> str:
