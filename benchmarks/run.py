@@ -95,7 +95,7 @@ def bench_robots(cases, batches, repeats, single_inner, out):
         "µs per call (one configuration) and per configuration (a batch of B, liescrew per batch / B), for "
         "every backend, and Pinocchio called per configuration from a Python loop on the same "
         "configurations. Ratio = liescrew / Pinocchio (below 1: liescrew is faster). `numba` batches of at least "
-        "`compiled.PARALLEL_MIN` use both cores (`prange`); a kernel above `compiled.MAX_NUMBA_OPS` runs the "
+        "`compiled.PARALLEL_MIN` use both cores (slices in threads); a kernel above `compiled.MAX_NUMBA_OPS` runs the "
         "`compiled` code instead (marked *), and a kernel above `compiled.MAX_ROWS_OPS` runs "
         "its batches on the generic kernels (marked †).\n"
     )

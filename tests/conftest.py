@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 # The suite runs the "compiled" backend unless told otherwise (LIESCREW_BACKEND): numba compiles each robot's
-# kernels at 1-3 ms per generated line, so the numba tests name it explicitly, on small robots. Generated code
+# kernels at 0.2-1 ms per generated line, so the numba tests name it explicitly, on small robots. Generated code
 # goes to a cache inside the checkout (never the user's), kept between runs like pytest's own.
 os.environ.setdefault("LIESCREW_BACKEND", "compiled")
 os.environ.setdefault("LIESCREW_CACHE_DIR", str(Path(__file__).resolve().parents[1] / ".pytest_cache" / "liescrew"))
@@ -32,7 +32,7 @@ settings.register_profile("liescrew", deadline=None, suppress_health_check=[Heal
 settings.load_profile("liescrew")
 
 # `pytest -m "not slow"` is the inner loop. Slow, besides the tests marked so by hand: what compiles with numba
-# (a test or parameter named for it: 1-3 ms per generated line, a minute for a small robot's kernels on a loaded
+# (a test or parameter named for it: 0.2-1 ms per generated line, seconds for a small robot's kernels on a loaded
 # machine), what starts a Dask cluster (the fixtures below), and `validate --all` (every robot of
 # example-robot-data in a subprocess).
 SLOW_FIXTURES = {"client1", "client2"}

@@ -109,7 +109,7 @@ def test_forward_dynamics_with_armature_is_aba_on_every_backend(backend, monkeyp
     from liescrew.api import _kernels, _solve
     from liescrew.codegen import compiled
 
-    # numba compiles 1-3 ms per generated line: it takes the 3R arm, with the armature test_compiled.py compiles too
+    # numba compiles 0.2-1 ms per generated line: it takes the 3R arm, with the armature test_compiled.py compiles too
     path = robots.find("3r" if backend == "numba" else "ur5_robot")
     arm = np.array([0.1, 0.2, 0.3]) if backend == "numba" else np.random.default_rng(7).uniform(0.01, 0.5, 6)
     r = Robot.from_urdf(path, backend=backend).with_armature(arm)

@@ -58,7 +58,7 @@ def expected() -> dict:
 
 
 ALL = ("M", "C", "N", "ID", "FD", "Mb")
-MASS = ("M", "Mb")  # numba's cases: one kernel, single and batched (numba compiles 1-3 ms per generated line)
+MASS = ("M", "Mb")  # numba's cases: one kernel, single and batched (numba compiles 0.2-1 ms per generated line)
 
 
 def code_of(backend: str | None, setup: str = "", after: str = "", only=ALL) -> str:

@@ -99,6 +99,35 @@ def test_the_rows_order_is_topological_and_the_tightest_tried(random_files, name
     assert rel(got, want) < 1e-12
 
 
+def test_the_llvm_form_computes_what_the_python_form_does():
+    """Every operation of the tracer, written as LLVM IR and run from numba, gives the Python form's numbers; a
+    constant output and a repeated output are written too; a division by zero gives IEEE's inf, as NumPy does."""
+    from liescrew.codegen import llvm
+
+    p = codegen.Program()
+    x, y = p.input("q", 0), p.input("qd", 1)
+    outs = [x + y, x - y, x * y, x / y, -x, x.sin(), y.cos(), (x * x + 1.0).sqrt(), 0.25, x + y, 1.0 / (x - x + y)]
+    ns: dict = {}
+    exec("from math import sin, cos, sqrt\n" + p.source("k", ["q", "qd"], outs, "tuple"), ns)
+    run = llvm.kernel(llvm.ir_source(p, "liescrew_test_kernel", ["q", "qd"], outs), "liescrew_test_kernel", 2)
+
+    @numba.njit
+    def loop(q, qd, out):
+        for b in range(q.shape[0]):
+            run(q[b], qd[b], out[b])
+        return out
+
+    rng = np.random.default_rng(5)
+    q, qd = rng.normal(size=(2, 50, 2))
+    got = loop(q, qd, np.empty((50, len(outs))))
+    want = np.array([ns["k"](a.tolist(), b.tolist()) for a, b in zip(q, qd)])
+    assert rel(got, want) < 1e-15 and (got[:, 8] == 0.25).all()
+    qd[:, 1] = 0.0
+    zero = loop(q, qd, np.empty((50, len(outs))))
+    with np.errstate(divide="ignore"):
+        assert np.array_equal(zero[:, 3], q[:, 0] / 0.0) and np.isinf(zero[:, 10]).all()
+
+
 def test_generated_source_is_plain_python(arm3r):
     src, ops, n_out = compiled.module_source(arm3r, "crba")
     assert n_out == 9 and ops > 0
@@ -111,7 +140,7 @@ def test_generated_source_is_plain_python(arm3r):
 
 
 # ------------------------------------------------------------------ every backend gives the generic numbers
-# numba compiles 1-3 ms per generated line: it takes the tree (branches, and every joint kind), "compiled" both
+# numba compiles 0.2-1 ms per generated line: it takes the tree (branches, and every joint kind), "compiled" both
 @pytest.mark.parametrize("backend,kind", [("compiled", "chain"), ("compiled", "tree"), ("numba", "tree")])
 def test_backends_agree_with_generic(random_files, backend, kind, monkeypatch):
     path = random_files(5, 39 if kind == "chain" else 30, tree=kind == "tree", massless_fraction=0.25)
@@ -119,6 +148,10 @@ def test_backends_agree_with_generic(random_files, backend, kind, monkeypatch):
     if backend == "compiled":  # batches on the NumPy rows whatever their size, in chunks of 7 (the last one short)
         monkeypatch.setattr(compiled, "ROWS_LINES_PER_BODY", dict.fromkeys(compiled.KERNELS, np.inf))
         monkeypatch.setattr(compiled, "ROWS_CHUNK", 7)
+    if backend == "numba":  # the batches of six split over three threads, two slices in the pool's
+        monkeypatch.setattr(compiled, "PARALLEL_MIN", 5)
+        monkeypatch.setattr(numba, "get_num_threads", lambda: 3)
+        monkeypatch.setattr(compiled, "_POOL", [])
     robot = Robot.from_urdf(path, backend=backend)
     assert {"prismatic", "continuous", "revolute"} <= set(robot.joint_types) and "fixed" in open(path).read()
     rng = np.random.default_rng(4)
@@ -133,6 +166,8 @@ def test_backends_agree_with_generic(random_files, backend, kind, monkeypatch):
     for k in want:
         assert got[k].shape == want[k].shape, k
         assert rel(got[k], want[k]) < 1e-12, k
+    if backend == "numba":
+        assert compiled._POOL and compiled._POOL[0]._max_workers == 2
     one = terms(robot, q[1, 2], qd[1, 2], qdd[1, 2])  # one configuration: the single path
     one["dtau"] = np.stack(robot.inverse_dynamics_derivatives(q[1, 2], qd[1, 2], qdd[1, 2]))
     want["dtau"] = want["dtau"][:, :, :, None]  # (2, 2, 3, n, n): put the state axes where the others have them

@@ -48,7 +48,7 @@ def test_the_generated_code_agrees(robot):
 
 
 def test_numba_agrees(random_files):
-    """numba compiles 1–3 ms per generated line: a small floating tree keeps the suite quick."""
+    """numba compiles 0.2–1 ms per generated line: a small floating tree keeps the suite quick."""
     small = Robot.from_urdf(random_files(1, 803, tree=True, base_inertial=True), floating=True)  # one prismatic joint
     assert small.with_backend("numba")._kernel("rnea_derivatives").how == "numba"
     agree_on_every_backend(small, ("numba",))

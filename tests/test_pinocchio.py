@@ -16,7 +16,7 @@ from liescrew.tools import validate
 
 TOL = validate.TOLERANCE
 # The comparisons run on each backend. numba (installed by the test extra) compiles each robot's kernels at
-# 1-3 ms per generated line (a minute for Kinova's five kernels on a loaded 2-core machine), so it takes the two
+# 0.2-1 ms per generated line (seconds per robot and kernel on a loaded 2-core machine), so it takes the two
 # smallest standard robots here; it runs the very source that "compiled" runs, which every robot below checks,
 # and test_compiled.py holds it to the generic kernels on random chains and trees, single and batched.
 BACKENDS = ["generic", "compiled"]

@@ -4,8 +4,8 @@ and run three ways from that one source.
 - ``"compiled"``: one configuration runs the straight-line code on Python floats with :mod:`math` (no NumPy
   call inside); a batch runs the same code on one NumPy array of shape ``(B,)`` per component, in chunks.
 - ``"numba"``: the same code compiled by numba (an optional extra, ``pip install -e ".[fast]"``), for one
-  configuration and for a parallel loop over the configurations of a batch (``prange``), with numba's
-  on-disk cache.
+  configuration and for a loop over the configurations of a batch (a large batch split over threads), with
+  numba's on-disk cache; the straight-line kernel reaches numba as LLVM IR (:mod:`liescrew.codegen.llvm`).
 - ``"jax"``: the same code on ``jax.numpy``, ``jax.jit``-compiled (:mod:`liescrew.codegen.jaxgen`; ``pip install -e ".[jax]"``).
 - ``"generic"``: no generated code; the kernels run eagerly on NumPy arrays (:mod:`liescrew.api.robot`).
 
@@ -55,17 +55,18 @@ from pathlib import Path
 import numpy as np
 
 from liescrew.algorithms import aba, contacts, coriolis, crba, derivatives, jacobian, rnea, taskspace
-from liescrew.codegen import tracer
+from liescrew.codegen import llvm, tracer
 from liescrew.errors import BackendError, BackendWarning, CacheWarning
 from liescrew.multibody import space
 
 log = logging.getLogger("liescrew")
 
 BACKENDS = ("generic", "compiled", "numba", "jax")
-FORMAT = 4  # bump when the generated code changes shape: old cache entries are then never read
+FORMAT = 5  # bump when the generated code changes shape: old cache entries are then never read
 MAX_OPS = 400_000  # above this, tracing and Python's compiler take longer than the generic path saves
-# numba compiles 1.3-2 ms per generated line here (Panda's derivatives, 8,028 lines: 9-12 s; Solo-12's ABA, 7,864:
-# 10.4 s; Solo-12's derivatives, 15,004: 32 s), once per robot and kernel: above this the first call waits too long
+# numba compiles a kernel (its LLVM IR and the loops around it) in 0.2-0.9 ms per generated line on a shared
+# 2-core machine (benchmarks/NUMBA_COMPILE.md: Panda's six kernels, 18,786 lines, 9 s), once per robot and kernel,
+# in the background; above this the generated module itself (Python's compiler, the tracing) grows slow
 MAX_NUMBA_OPS = 10_000
 # ... except the task kernels (TASK_KINDS): Solo-12's constrained dynamics on four point feet is 14,045 lines, which
 # numba compiles once per robot and contact set, in the background (a call never waits for it on the default backend)
@@ -862,8 +863,9 @@ def trace(robot, name: str, limit: int | None = None) -> tuple[tracer.Program, l
 
 def module_source(robot, name: str, limit: int | None = None) -> tuple[str, int, int]:
     """The generated module of kernel ``name``: ``(source, assignments, outputs)``. It defines
-    ``{name}_tuple(*args)`` (one configuration, Python floats), ``{name}_out(*args, out)`` (the same with an
-    output array, for numba), ``{name}_rows(*args, out, regs)`` (NumPy rows ``(B,)`` per component, one ufunc
+    ``{name}_tuple(*args)`` (one configuration, Python floats), ``{NAME}_LLVM`` (the same as LLVM IR, numba's
+    ``{name}_out(*args, out)``: :mod:`liescrew.codegen.llvm`) and ``{name}_loop`` over a batch around it,
+    ``{name}_rows(*args, out, regs)`` (NumPy rows ``(B,)`` per component, one ufunc
     into a preallocated row a line: :meth:`liescrew.codegen.tracer.Program.rows_source`) and, for numba, ``{name}_single`` (:func:`_single_source`); ``sin``, ``cos``, ``sqrt``
     come from :mod:`math` and ``np_*`` from NumPy."""
     p, outs = trace(robot, name, limit)
@@ -879,21 +881,24 @@ def module_source(robot, name: str, limit: int | None = None) -> tuple[str, int,
     rows, _ = p.rows_source(f"{name}_rows", args, outs)
     xs = ", ".join(args)
     each = ", ".join(f"{a}[b]" for a in args)
-    loops = "".join(  # for numba: a loop over the configurations, one call of the straight-line kernel each
-        f"\n\ndef {name}_{kind}({xs}, out):\n    for b in {rng}({args[0]}.shape[0]):\n"
+    symbol = f"liescrew_{model_hash(robot)}_{name}"  # the kernel as LLVM IR (numba's loops call it: codegen.llvm)
+    ir = (
+        f"{name.upper()}_SYMBOL = {symbol!r}\n{name.upper()}_LLVM = '''\\\n{llvm.ir_source(p, symbol, args, outs)}'''\n"
+    )
+    loop = (  # for numba: a loop over the configurations, one call of the straight-line kernel (its LLVM IR) each
+        f"\n\ndef {name}_loop({xs}, out):\n    for b in range({args[0]}.shape[0]):\n"
         f"        {name}_out({each}, out[b])\n    return out\n"
-        for kind, rng in (("loop", "range"), ("ploop", "prange"))
     )
     src = (
         head
-        + "prange = range  # numba.prange where numba compiles the loops (liescrew.codegen.compiled._numba)\n\n\n"
+        + f"{name}_out = None  # the kernel's LLVM IR ({name.upper()}_LLVM), where numba compiles (compiled._numba)\n\n\n"
         + p.source(f"{name}_tuple", args, outs, "tuple")
         + "\n\n"
-        + p.source(f"{name}_out", args + ["out"], outs, "out")
-        + "\n\n"
         + rows
-        + loops
+        + loop
         + ("\n\n" + _single_source(robot, name, len(outs)) if name in KERNELS else "")
+        + "\n\n"
+        + ir
     )
     return src, ops, len(outs)
 
@@ -909,10 +914,10 @@ def _single_source(robot, name: str, n_out: int) -> str:
     """``{name}_single(*args, out, qtol, rtol)`` (numba): the one-configuration shortcut's kernel. Whether the
     configuration is an ordinary one — every input finite (else ``out`` is not written), a floating base's
     quaternion within ``qtol`` of norm 1, and for ``aba`` every pivot ``D_i`` above ``rtol`` times its scale —
-    and, where the inputs are finite, ``{name}_out`` into ``out`` (any shape of ``n_out`` entries)."""
+    and, where the inputs are finite, ``{name}_out`` into ``out`` (C-contiguous, any shape of ``n_out`` entries)."""
     args = KERNELS[name][1]
     lines = [f"def {name}_single({', '.join(args)}, out, qtol, rtol):"] + space.ordinary_source(robot.space, args)
-    lines += ["    o = out.reshape(%d)" % n_out, f"    {name}_out({', '.join(args)}, o)"]
+    lines += [f"    {name}_out({', '.join(args)}, out)"]  # the LLVM kernel writes out's data flat
     if name == "aba":  # rows (q̈, D, scale) of liescrew.algorithms.aba.articulated
         lines += space.pivots_source(robot.nv)
     return "\n".join(lines + ["    return True"]) + "\n"
@@ -1224,37 +1229,43 @@ def _python(mod, name: str, n_out: int, robot, chunk: int):
 
 def _numba(mod, name: str, n_out: int, robot, path: Path | None, eager: bool = False):
     """The module's functions compiled by numba, into its cache beside ``path`` (``None``: in memory). The
-    batch loops compile at their first call unless ``eager`` (the background process compiles everything)."""
+    straight-line kernel itself is the module's LLVM IR (:mod:`liescrew.codegen.llvm`), which numba links into
+    the batch loop and the single shortcut around it; a large batch runs the loop on slices in threads (the
+    loop releases the GIL). ``eager`` is the background process's compile; nothing here is compiled lazily."""
     numba = import_numba()
-    jit = dict(cache=path is not None, error_model="numpy")
+    jit = dict(cache=path is not None, error_model="numpy", nogil=True)
     py = mod.__dict__.setdefault("_python_functions", {})  # the plain functions, kept for a second compile
-    for kind in ("out", "loop", "ploop", "single"):
+    for kind in ("loop", "single"):
         if kind != "single" or name in FAST:  # a task kernel has no single shortcut
             py.setdefault(kind, getattr(mod, f"{name}_{kind}"))
-    mod.prange = numba.prange  # the parallel loop's (the module does not import numba: the compiled tier runs without)
-    f_out = numba.njit(**jit)(py["out"])
-    setattr(mod, f"{name}_out", f_out)  # the loops call the compiled kernel
-    loop = numba.njit(**jit)(py["loop"])
-    ploop = numba.njit(parallel=True, **jit)(py["ploop"])
-    vec, mat = numba.types.Array(numba.float64, 1, "C"), numba.types.Array(numba.float64, 2, "C")
     nargs = len(definition(name)[1])
-    f_out.compile((vec,) * (nargs + 1))  # from numba's cache where it has it
-    dispatchers = [f_out]
-    if eager:
-        for f in (loop, ploop):
-            f.compile((mat,) * (nargs + 1))
-        dispatchers += [loop, ploop]
+    upper = name.upper()
+    # the loops call the kernel: the LLVM IR of the module, linked in by numba
+    setattr(mod, f"{name}_out", llvm.kernel(getattr(mod, f"{upper}_LLVM"), getattr(mod, f"{upper}_SYMBOL"), nargs))
+    loop = numba.njit(**jit)(py["loop"])
+    vec, mat = numba.types.Array(numba.float64, 1, "C"), numba.types.Array(numba.float64, 2, "C")
+    loop.compile((mat,) * (nargs + 1))  # from numba's cache where it has it
+    dispatchers = [loop]
+    run_loop = _healing(loop, path)
 
     def single(*xs: np.ndarray) -> np.ndarray:
-        return f_out(*xs, np.empty(n_out))
-
-    loops = [_healing(loop, path), _healing(ploop, path)]
+        out = np.empty((1, n_out))
+        run_loop(*(np.ascontiguousarray(x)[None] for x in xs), out)
+        return out[0]
 
     def batch(*xs: np.ndarray) -> np.ndarray:
         B = xs[0].shape[0]
         out = np.empty((B, n_out))
-        # threads pay off only for large batches (and a loaded machine stalls them at every barrier)
-        loops[B >= PARALLEL_MIN](*(np.ascontiguousarray(x) for x in xs), out)
+        xs = tuple(np.ascontiguousarray(x) for x in xs)
+        threads = numba.get_num_threads() if B >= PARALLEL_MIN else 1  # threads pay off only for large batches
+        if threads == 1:
+            run_loop(*xs, out)
+            return out
+        cuts = np.linspace(0, B, threads + 1).astype(int)  # contiguous slices, the first one in this thread
+        work = [_threads().submit(loop, *(x[s:e] for x in xs), out[s:e]) for s, e in zip(cuts[1:-1], cuts[2:])]
+        run_loop(*(x[: cuts[1]] for x in xs), out[: cuts[1]])
+        for w in work:
+            w.result()
         return out
 
     compiled_now = lambda: any(sum(f._cache_misses.values()) for f in dispatchers)  # noqa: E731
@@ -1278,6 +1289,21 @@ def _numba(mod, name: str, n_out: int, robot, path: Path | None, eager: bool = F
         return None
 
     return single, batch, _fast(robot, name, run), compiled_now()
+
+
+_POOL: list = []  # the thread pool of numba's large batches, made at its first use
+_POOL_LOCK = threading.Lock()
+
+
+def _threads():
+    """The thread pool of numba's large batches: ``numba.get_num_threads() - 1`` threads beside the caller's."""
+    with _POOL_LOCK:
+        if not _POOL:
+            from concurrent.futures import ThreadPoolExecutor
+
+            n = max(1, import_numba().get_num_threads() - 1)
+            _POOL.append(ThreadPoolExecutor(n, thread_name_prefix="liescrew-batch"))
+    return _POOL[0]
 
 
 def _healing(dispatcher, path: Path | None) -> Callable:

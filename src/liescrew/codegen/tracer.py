@@ -70,9 +70,11 @@ class Program:
         a line (a node used once is written into its use). Input ``(a, i)`` is read as ``a[i]``; ``sin``,
         ``cos``, ``sqrt`` are the module's globals.
 
-        ``mode="tuple"``: returns the outputs as a tuple (one configuration, Python floats).
-        ``mode="out"``: the last argument is a ``(k,)`` output array whose ``out[k]`` receives output k (numba).
+        ``mode="tuple"``: returns the outputs as a tuple (one configuration, Python floats); numba's form of a
+        program is its LLVM IR (:func:`liescrew.codegen.llvm.ir_source`).
         """
+        if mode != "tuple":
+            raise ValueError(f"mode must be 'tuple', got {mode!r}")
         outs = list(outputs)
         need = sorted(self._live(outs))
         uses = self._uses(set(need), outs)
@@ -97,15 +99,8 @@ class Program:
             names[i] = f"t{i}"
             lines.append(f"    {names[i]} = {expr}")
         ref = lambda o: names[o.i] if isinstance(o, Sym) else repr(float(o))  # noqa: E731
-        if mode == "tuple":
-            body = ", ".join(ref(o) for o in outs)
-            lines.append(f"    return ({body},)" if outs else "    return ()")
-        elif mode == "out":
-            out = args[-1]
-            lines += [f"    {out}[{k}] = {ref(o)}" for k, o in enumerate(outs)]
-            lines.append(f"    return {out}")
-        else:
-            raise ValueError(f"mode must be 'tuple' or 'out', got {mode!r}")
+        body = ", ".join(ref(o) for o in outs)
+        lines.append(f"    return ({body},)" if outs else "    return ()")
         return "\n".join(lines) + "\n"
 
     def rows_source(self, name: str, args: Sequence[str], outputs: Iterable) -> tuple[str, int]:

@@ -231,12 +231,13 @@ def ordinary_source(space: FixedSpace, args: Sequence[str], form: str = "loop", 
     return lines
 
 
-def pivots_source(nv: int, out: str = "o", indent: str = "    ") -> list[str]:
-    """Source lines that ``return False`` unless every pivot of ABA's rows ``(q̈, D, scale)`` in ``out`` is
-    regular: ``D_i > PIVOT_RTOL · scale_i``, the tolerance read from a variable ``rtol``."""
+def pivots_source(nv: int, out: str = "out", indent: str = "    ") -> list[str]:
+    """Source lines that ``return False`` unless every pivot of ABA's rows ``(q̈, D, scale)``, the array
+    ``out`` of shape ``(3, nv)``, is regular: ``D_i > PIVOT_RTOL · scale_i``, the tolerance read from a variable
+    ``rtol``."""
     return [
         f"{indent}for i in range({nv}):",
-        f"{indent}    if not {out}[{nv} + i] > rtol * {out}[{2 * nv} + i]:",
+        f"{indent}    if not {out}[1, i] > rtol * {out}[2, i]:",
         f"{indent}        return False",
     ]
 
