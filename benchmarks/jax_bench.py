@@ -301,7 +301,7 @@ def compare_stages(args) -> str:
             whole = jaxgen.on_rows(code, jnp)
             forms = {
                 "one computation": jax.jit(lambda *xs: whole(*xs)[:k]),
-                "stages": jaxgen.staged(code, jnp, jax.jit, k),
+                "stages": jaxgen.staged(code, jnp, lambda g, src: jax.jit(g), k),
             }
             xs = (q, v, a)[: len(kargs)]
             for form, f in forms.items():
@@ -349,7 +349,7 @@ def compile_times(args) -> str:
         q, v, a = (jnp.asarray(x) for x in states(robot, args.sizes[0]))
         for label, (kernel, call) in kernels.items():
             code, _, _ = jaxgen.program(robot, kernel)
-            staged = getattr(jaxgen.compiled_rows(code, kernel, jnp, lambda g: g), "stages", 1)
+            staged = getattr(jaxgen.compiled_rows(code, kernel, jnp, lambda g, src: g), "stages", 1)
             wall, cpu = first_call(lambda: call(f, q, v, a))
             lines.append(f"| {key} | {label} | {staged} | {wall:.2f} / {cpu:.2f} |")
             print(lines[-1], flush=True)

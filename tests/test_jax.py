@@ -25,6 +25,11 @@ from liescrew.tools.simulate import simulate
 F64, F32 = 1e-12, 1e-4
 
 
+def plain_jit(f, source):
+    """jaxgen's ``jit(f, source)`` as plain ``jax.jit`` (no disk cache)."""
+    return jax.jit(f)
+
+
 def rel(a, b) -> float:
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     assert a.shape == b.shape, (a.shape, b.shape)
@@ -337,13 +342,13 @@ def test_stages_compute_what_one_computation_does(floating_tree, kernel):
         jnp.asarray(rng.normal(size=(floating_tree.nv, 5))) for _ in args[1:]
     ]
     whole = jax.jit(jaxgen.on_rows(code, jnp))(*xs)
-    staged = jaxgen.staged(code, jnp, jax.jit, stage_ops=20)
+    staged = jaxgen.staged(code, jnp, plain_jit, stage_ops=20)
     assert staged.stages > 5
     out = staged(*xs)
     assert len(out) == n_out == len(whole)
     assert all(o.shape == (5,) and o.dtype == jnp.float64 for o in out)
     assert rel(jnp.stack(out), jnp.stack(whole)) <= F64
-    first = jaxgen.staged(code, jnp, jax.jit, k=3, stage_ops=10**9)  # one stage, the first three outputs
+    first = jaxgen.staged(code, jnp, plain_jit, k=3, stage_ops=10**9)  # one stage, the first three outputs
     assert first.stages == 1 and rel(jnp.stack(first(*xs)), jnp.stack(whole[:3])) <= F64
 
 
@@ -405,3 +410,58 @@ def test_docs_page_runs():
     assert found
     for b in found:
         test_readme.run_python(b)
+
+
+def test_executables_are_cached_on_disk_and_not_traced_again(tmp_path, monkeypatch):
+    """jaxcache.jit writes each executable to liescrew's cache; a new wrapper (as in a new process) with the same
+    source and signature loads it: the function is not traced again, and the result is the same."""
+    from liescrew.codegen import jaxcache
+
+    monkeypatch.setenv("LIESCREW_CACHE_DIR", str(tmp_path))
+    traced = []
+
+    def make():  # a new function object each time, as in a new process (JAX's in-memory caches do not know it)
+        def f(x, y):
+            traced.append(1)  # runs only while JAX traces f
+            return (jnp.sin(x) * y + 1.0, x - y)
+
+        return f
+
+    x, y = jnp.linspace(0.0, 1.0, 7), jnp.linspace(1.0, 2.0, 7)
+    first = jaxcache.jit(make(), "test source 1")(x, y)
+    assert len(traced) == 1
+    assert len(list((tmp_path / jaxcache.FOLDER).glob("*.xla"))) == 1
+    again = jaxcache.jit(make(), "test source 1")(x, y)
+    assert len(traced) == 1  # loaded, not traced
+    assert all(bool(jnp.all(a == b)) for a, b in zip(first, again))
+    jaxcache.jit(make(), "test source 2")(x, y)  # another source: another executable
+    jaxcache.jit(make(), "test source 1")(x[:3], y[:3])  # another shape: another executable
+    assert len(traced) == 3 and len(list((tmp_path / jaxcache.FOLDER).glob("*.xla"))) == 3
+    # under a caller's jit the function is traced into the caller's computation (no executable of its own)
+    g = jaxcache.jit(make(), "test source 1")
+    assert float(jax.jit(lambda x, y: g(x, y)[0].sum())(x, y)) == pytest.approx(float(first[0].sum()), rel=1e-15)
+    assert len(traced) == 4
+
+
+def test_a_damaged_executable_is_discarded_with_a_warning(tmp_path, monkeypatch):
+    from liescrew.codegen import jaxcache
+    from liescrew.errors import CacheWarning
+
+    monkeypatch.setenv("LIESCREW_CACHE_DIR", str(tmp_path))
+    traced = []
+
+    def make():
+        def f(x):
+            traced.append(1)
+            return (2.0 * x,)
+
+        return f
+
+    x = jnp.arange(4.0)
+    jaxcache.jit(make(), "damaged")(x)
+    (path,) = (tmp_path / jaxcache.FOLDER).glob("*.xla")
+    path.write_bytes(path.read_bytes()[:-10] + b"0123456789")
+    with pytest.warns(CacheWarning, match="damaged"):
+        out = jaxcache.jit(make(), "damaged")(x)
+    assert len(traced) == 2 and bool(jnp.all(out[0] == 2.0 * x))
+    assert path.exists()  # compiled again and written again

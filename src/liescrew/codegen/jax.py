@@ -29,7 +29,7 @@ from types import SimpleNamespace
 import jax
 import jax.numpy as jnp
 
-from liescrew.codegen import compiled, jaxgen
+from liescrew.codegen import compiled, jaxcache, jaxgen
 from liescrew.multibody import floating
 
 _LOCK = threading.Lock()
@@ -105,7 +105,7 @@ def _build(robot, armature: tuple[float, ...] | None) -> Functions:
         # stages, each its own compiled computation: jaxgen.compiled_rows), the outputs stacked; only the outputs
         # the tail holds are kept (ABA: q̈ without the pivots). Under a caller's jax.jit they inline into one.
         code, _, _ = jaxgen.program(robot, name)
-        core = jaxgen.compiled_rows(code, name, jnp, jax.jit, math.prod(tail))
+        core = jaxgen.compiled_rows(code, name, jnp, jaxcache.jit, math.prod(tail))
 
         def f(*xs):
             rows = _rows(*_floats(*xs))

@@ -143,7 +143,8 @@ STAGE_OPS = 200  # arithmetic operations per stage (see staged)
 def staged(code: types.CodeType, xp, jit: Callable, k: int | None = None, stage_ops: int = STAGE_OPS) -> Callable:
     """Kernel ``code`` component first as :func:`on_rows` (``xs[j]`` of shape ``(n_j, B)`` -> the tuple of its
     first ``k`` outputs, each ``(B,)``), run as consecutive stages of about ``stage_ops`` operations, each
-    stage ``jit(stage)`` (``jax.jit``): the same lines in the same order, cut where the count is reached; a
+    stage ``jit(stage, source)`` (:func:`liescrew.codegen.jaxcache.jit`, or ``lambda f, s: jax.jit(f)``;
+    ``source`` is the stage's own source, which determines it): the same lines in the same order, cut where the count is reached; a
     stage takes the values earlier lines made that it reads and returns those later lines (or the outputs) read.
 
     Why: XLA's CPU compiler gives every output of a computation its own loop and copies into it every cheap
@@ -186,7 +187,7 @@ def staged(code: types.CodeType, xp, jit: Callable, k: int | None = None, stage_
         )
         env: dict = {}
         exec(compile(src, f"<{code.co_name} stage {len(stages)}>", "exec"), scope, env)
-        stages.append((need, made, jit(env["stage"])))
+        stages.append((need, made, jit(env["stage"], src)))
     names = [o.id for o in outs if isinstance(o, ast.Name)]
     consts = [None if isinstance(o, ast.Name) else float(ast.literal_eval(o)) for o in outs]
 
@@ -194,7 +195,7 @@ def staged(code: types.CodeType, xp, jit: Callable, k: int | None = None, stage_
         dtype, shape, it = xp.result_type(*xs), tuple(xs[0].shape[1:]), iter(vals)
         return tuple(xp.broadcast_to(xp.asarray(next(it) if c is None else c, dtype=dtype), shape) for c in consts)
 
-    finish = jit(finish)
+    finish = jit(finish, f"finish {consts!r}")
 
     def run(*xs):
         values = dict(zip(args, xs))
@@ -210,7 +211,8 @@ WHOLE = frozenset({"rnea", "gravity", POTENTIAL})  # kernels run as one computat
 
 
 def compiled_rows(code: types.CodeType, name: str, xp, jit: Callable, k: int | None = None) -> Callable:
-    """Kernel ``name`` component first (:func:`on_rows`' arguments, its first ``k`` outputs), compiled by ``jit``:
+    """Kernel ``name`` component first (:func:`on_rows`' arguments, its first ``k`` outputs), compiled by
+    ``jit(f, source)`` (as in :func:`staged`):
     the kernels of :data:`WHOLE` as one computation, the others in :func:`staged` form. Measured on UR5 and Panda
     at B = 10,000 (``benchmarks/JAX.md``, "one computation vs stages"): RNEA, whose few outputs share little, ran
     fastest as one fused loop; ABA, whose every q̈ depends on nearly all of the code, ran 2.8x (UR5) and 5.2x
@@ -218,7 +220,7 @@ def compiled_rows(code: types.CodeType, name: str, xp, jit: Callable, k: int | N
     (many outputs, as CRBA) follow CRBA, not measured in both forms."""
     if name in WHOLE:
         whole = on_rows(code, xp)
-        return jit(lambda *xs: whole(*xs)[:k])
+        return jit(lambda *xs: whole(*xs)[:k], f"{_source(code)}\nfirst {k}")
     return staged(code, xp, jit, k)
 
 
@@ -264,12 +266,13 @@ def robot_kernel(robot, name: str, path, ops: int, n_out: int) -> "compiled.Kern
     NumPy arrays, computed in float32 unless ``jax_enable_x64`` is on. The Robot's checks run before, outside the
     compiled function; the batch is sent component first (:func:`compiled_rows`) and padded to :func:`bucket` sizes,
     so one configuration is a batch of :data:`BUCKET_MIN` (one compiled shape for both)."""
-    import jax
     import jax.numpy as jnp
     import numpy as np
 
+    from liescrew.codegen import jaxcache
+
     code, _, _ = program(robot, name)
-    f = compiled_rows(code, name, jnp, jax.jit)  # one computation or stages: see compiled_rows
+    f = compiled_rows(code, name, jnp, jaxcache.jit)  # one computation or stages: see compiled_rows
 
     def batch(*xs):
         B = xs[0].shape[0]
