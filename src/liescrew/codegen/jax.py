@@ -38,7 +38,8 @@ _CACHE: dict[tuple, "Functions"] = {}  # (model hash, armature) -> the robot's f
 
 def functions(robot) -> "Functions":
     """The robot's pure JAX functions (cached per robot model in this process; a new process reads the
-    generated code from liescrew's disk cache and pays JAX's compilation again, at the first call):
+    generated code from liescrew's disk cache, and the XLA executables of the shapes it was called with before,
+    :mod:`liescrew.codegen.jaxcache`):
 
     - ``mass_matrix(q)`` ``(..., nq) -> (..., nv, nv)``, ``coriolis_matrix(q, qd)`` ``-> (..., nv, nv)``,
       ``gravity_vector(q)`` ``-> (..., nv)``;

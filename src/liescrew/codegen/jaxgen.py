@@ -10,9 +10,11 @@ traceable function (no NumPy call, no host transfer), so ``jax.jit`` compiles it
 ``jax.grad``, ``jax.jacfwd`` and ``jax.lax.scan`` go through it.
 
 The code object comes from the robot's module in liescrew's disk cache (:func:`liescrew.codegen.compiled.load_module`): a
-second process reads it there and traces nothing; it pays Python's import of the module and JAX's own tracing
-and XLA compilation of each kernel it calls (``benchmarks/JAX.md`` has the times; JAX's persistent compilation
-cache, ``jax_compilation_cache_dir``, is the user's choice and is never set here).
+second process reads it there and traces nothing of liescrew's. The Robot backend and :mod:`liescrew.codegen.jax`
+compile through :func:`liescrew.codegen.jaxcache.jit`, which keeps each computation's XLA executable in the same
+cache: a second process calling a kernel at a shape it has run before loads the executable and neither traces
+nor compiles it (``benchmarks/JAX.md`` has the times). JAX's own settings (``jax_compilation_cache_dir``) are
+the user's and never set here.
 
 This module imports JAX only in :func:`robot_kernel` (the ``"jax"`` backend of :class:`liescrew.Robot`).
 """
