@@ -45,7 +45,10 @@ def case(request, random_files):
         if name is None
         else robots.find(name)
     )
-    robot = Robot.from_urdf(path, floating=floating)
+    # Talos on the generic kernels: its generated task kernels (a few per link set and frame, 44 joints) took
+    # 13-20 s per test to trace; the generated task code is held to the generic kernels on Panda and Solo-12
+    # (test_taskspace_kernels.py) and runs Talos' contacts in test_contacts.py
+    robot = Robot.from_urdf(path, floating=floating, **({"backend": "generic"} if name == "talos_full_v2" else {}))
     return robot, validate.PinocchioModel(robot, path)
 
 
