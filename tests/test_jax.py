@@ -332,18 +332,19 @@ def test_the_generated_code_reads_only_its_inputs_and_three_functions(floating_t
     assert {"sin", "cos", "mul", "add", "div"} <= seen
 
 
-@pytest.mark.parametrize("kernel", ["crba", "aba", "rnea_derivatives"])
-def test_stages_compute_what_one_computation_does(floating_tree, kernel):
-    """jaxgen.staged cuts the straight-line code into stages (here of ~20 operations: many) and gives every output,
-    in order and with the folded constants, as one jitted computation of the whole code does."""
+@pytest.mark.parametrize("kernel,ops", [("crba", 20), ("aba", 150), ("rnea_derivatives", 300)])
+def test_stages_compute_what_one_computation_does(floating_tree, kernel, ops):
+    """jaxgen.staged cuts the straight-line code into stages (here of ``ops`` operations: many — each stage is
+    an XLA compile, so the larger kernels take larger ones) and gives every output, in order and with the folded
+    constants, as one jitted computation of the whole code does."""
     code, args, n_out = jaxgen.program(floating_tree, kernel)
     rng = np.random.default_rng(4)
     xs = [jnp.asarray(floating_tree.random_configuration(rng, (5,)).T)] + [
         jnp.asarray(rng.normal(size=(floating_tree.nv, 5))) for _ in args[1:]
     ]
     whole = jax.jit(jaxgen.on_rows(code, jnp))(*xs)
-    staged = jaxgen.staged(code, jnp, plain_jit, stage_ops=20)
-    assert staged.stages > 5
+    staged = jaxgen.staged(code, jnp, plain_jit, stage_ops=ops)
+    assert staged.stages > 5, staged.stages
     out = staged(*xs)
     assert len(out) == n_out == len(whole)
     assert all(o.shape == (5,) and o.dtype == jnp.float64 for o in out)
