@@ -126,6 +126,10 @@ def test_the_llvm_form_computes_what_the_python_form_does():
     zero = loop(q, qd, np.empty((50, len(outs))))
     with np.errstate(divide="ignore"):
         assert np.array_equal(zero[:, 3], q[:, 0] / 0.0) and np.isinf(zero[:, 10]).all()
+    # a kernel's symbol names its IR: the same program the same name, another program another name
+    a, ir_a = llvm.named_ir(p, "k", ["q", "qd"], outs)
+    assert llvm.named_ir(p, "k", ["q", "qd"], outs) == (a, ir_a) and f"@{a}(" in ir_a
+    assert llvm.named_ir(p, "k", ["q", "qd"], outs[:-1])[0] != a
 
 
 def test_generated_source_is_plain_python(arm3r):

@@ -898,10 +898,8 @@ def module_source(robot, name: str, limit: int | None = None) -> tuple[str, int,
     rows, _ = p.rows_source(f"{name}_rows", args, outs)
     xs = ", ".join(args)
     each = ", ".join(f"{a}[b]" for a in args)
-    symbol = f"liescrew_{model_hash(robot)}_{name}"  # the kernel as LLVM IR (numba's loops call it: codegen.llvm)
-    ir = (
-        f"{name.upper()}_SYMBOL = {symbol!r}\n{name.upper()}_LLVM = '''\\\n{llvm.ir_source(p, symbol, args, outs)}'''\n"
-    )
+    symbol, source = llvm.named_ir(p, f"liescrew_{name}", args, outs)  # the kernel as LLVM IR, for numba's loops
+    ir = f"{name.upper()}_SYMBOL = {symbol!r}\n{name.upper()}_LLVM = '''\\\n{source}'''\n"
     loop = (  # for numba: a loop over the configurations, one call of the straight-line kernel (its LLVM IR) each
         f"\n\ndef {name}_loop({xs}, out):\n    for b in range({args[0]}.shape[0]):\n"
         f"        {name}_out({each}, out[b])\n    return out\n"

@@ -9,14 +9,15 @@ program as the Python forms (one definition: the tracer's), and the numba-compil
 module (``{name}_loop``, ``{name}_single``) call it through :func:`kernel`, an intrinsic that
 links the IR into whatever numba compiles (and caches) around it.
 
-The function is ``void @symbol(double* a_0, …, double* a_k, double* out)``: the kernel's argument arrays (the
-data of C-contiguous 1-D float64 arrays, read from index 0 on) and the output array, written at indices
-``0 … n_out − 1``. Arithmetic is IEEE with no fast-math flags: the same operations in the same order as the
+The function is ``void @symbol(double* a_0, …, double* a_k, double* out)``, its symbol named by a hash of its
+IR (:func:`named_ir`): the kernel's argument arrays (the data of C-contiguous 1-D float64 arrays, read from
+index 0 on) and the output array, written at indices ``0 … n_out − 1``. Arithmetic is IEEE with no fast-math flags: the same operations in the same order as the
 Python forms, so the same numbers.
 """
 
 from __future__ import annotations
 
+import hashlib
 import struct
 import threading
 from collections.abc import Callable, Iterable, Sequence
@@ -73,6 +74,18 @@ def ir_source(p: tracer.Program, symbol: str, args: Sequence[str], outputs: Iter
     params = ", ".join([f"{ptr} noalias %{a}" for a in args] + [f"{ptr} noalias %out"])
     head = "".join(f"declare double @llvm.{u}.f64(double)\n" for u in _UNARY)
     return head + f"define void @{symbol}({params}) nounwind {{\nentry:\n  " + "\n  ".join(body) + "\n  ret void\n}\n"
+
+
+def named_ir(p: tracer.Program, prefix: str, args: Sequence[str], outputs: Iterable) -> tuple[str, str]:
+    """``(symbol, source)``: :func:`ir_source` under the name ``{prefix}_{hash of the IR}``. A symbol is defined
+    once in numba's JIT per process (:func:`kernel`), so two different kernels must never share a name, and the
+    same kernel keeps its name in every process (numba's cached loops hold it)."""
+    body = ir_source(p, _PLACEHOLDER, args, outputs)
+    symbol = f"{prefix}_{hashlib.sha256(body.encode()).hexdigest()[:20]}"
+    return symbol, body.replace(f"@{_PLACEHOLDER}(", f"@{symbol}(", 1)
+
+
+_PLACEHOLDER = "liescrew.kernel"
 
 
 _LIBRARIES: dict[str, object] = {}  # symbol -> numba's code library holding it (once per process: a symbol is
