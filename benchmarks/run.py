@@ -24,6 +24,7 @@ import pinocchio as pin
 
 import liescrew
 from liescrew import Robot, robots
+from liescrew.codegen import compiled
 from liescrew.multibody import batch, random_robot
 from liescrew.tools import validate
 
@@ -148,8 +149,6 @@ KERNEL = {"M": "crba", "C": "coriolis", "N": "gravity", "ID": "rnea", "FD": "aba
 def bench_first_call(cases, out, kernels=None):
     """Generation (tracing, writing, Python's compiler) plus the first call, from an empty cache; ``kernels``
     (default: every one) which kernels."""
-    from liescrew.codegen import compiled
-
     out.append("## Generation and first call, from an empty cache\n")
     out.append(
         "Seconds from an empty cache to the first result of each kernel (`compiled`: tracing, writing "
@@ -195,6 +194,7 @@ def bench_simulate(out):
         robot = Robot.from_urdf(robots.find(name))
         q0 = np.full(robot.dof, 0.3)
         simulate.simulate(robot, q0, np.zeros(robot.dof), 0.01, 1e-3)  # compile
+        compiled.wait_for_numba(robot)  # the default backend compiles numba in the background: wait for it
         t = time.perf_counter()
         simulate.simulate(robot, q0, np.zeros(robot.dof), 10.0, 1e-3)
         res[label] = time.perf_counter() - t
