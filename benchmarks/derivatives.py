@@ -28,6 +28,7 @@ import pinocchio as pin
 
 import liescrew
 from liescrew import Robot, robots
+from liescrew.codegen import compiled
 from liescrew.tools import validate
 
 CASES = (("UR5", "ur5_robot", False), ("Panda", "panda", False), ("Solo-12 (floating)", "solo12", True))
@@ -98,6 +99,10 @@ def main(argv=None) -> int:
         ref = validate.PinocchioModel(robot)
         q, qd, qdd = validate.random_states(robot, B, seed=0)
         tau = robot.inverse_dynamics(q, qd, qdd)
+        robot.inverse_dynamics_derivatives(q[:2], qd[:2], qdd[:2])  # the first calls start numba's compiles
+        robot.forward_dynamics(q[:2], qd[:2], tau[:2])
+        robot.forward_dynamics_derivatives(q[:2], qd[:2], tau[:2])
+        compiled.wait_for_numba(robot)  # the default backend compiles in the background: time it once ready
         pq = [ref.q(x) for x in q]
         pv, pa, pt = [ref.v(x) for x in qd], [ref.v(x) for x in qdd], [ref.v(x) for x in tau]
         m, d = ref.model, ref.data

@@ -65,17 +65,16 @@ BACKENDS = ("generic", "compiled", "numba", "jax")
 FORMAT = 6  # bump when the generated code changes shape: old cache entries are then never read
 MAX_OPS = 400_000  # above this, tracing and Python's compiler take longer than the generic path saves
 # numba compiles a kernel (its LLVM IR and the loops around it) in 0.2-0.9 ms per generated line on a shared
-# 2-core machine (benchmarks/NUMBA_COMPILE.md: Panda's six kernels, 18,786 lines, 9 s), once per robot and kernel,
-# in the background; above this the generated module itself (Python's compiler, the tracing) grows slow
-MAX_NUMBA_OPS = 10_000
-# ... except the task kernels (TASK_KINDS): Solo-12's constrained dynamics on four point feet is 14,045 lines, which
-# numba compiles once per robot and contact set, in the background (a call never waits for it on the default backend)
-MAX_NUMBA_TASK_OPS = 20_000
+# 2-core machine (benchmarks/NUMBA_COMPILE.md: Panda's six kernels, 18,786 lines, 9 s; Talos' C, 28,922 lines,
+# 14 s and 350 MB), once per robot and kernel, in the background. Above this its memory and time grow past what
+# a background compile should take (Talos' derivatives, 49,433 lines, run the compiled code); the task kernels
+# (TASK_KINDS: Solo-12's constrained dynamics on four point feet is 14,045 lines) have the same bound.
+MAX_NUMBA_OPS = 30_000
 
 
 def numba_limit(name: str) -> int:
     """The most assignments kernel ``name`` is compiled by numba with (:data:`MAX_NUMBA_OPS`)."""
-    return MAX_NUMBA_TASK_OPS if name in TASK_SPECS else MAX_NUMBA_OPS
+    return MAX_NUMBA_OPS
 
 
 # The derivatives on NumPy rows lose to the generic kernels, which are vectorised over the joints, once their
