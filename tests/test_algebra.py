@@ -35,7 +35,7 @@ def run_traced(f, *xs: np.ndarray) -> np.ndarray:
     outs = codegen.flatten(out)
     ns: dict = {}
     exec(
-        p.source("g", [f"a{k}" for k in range(len(xs))], outs, "tuple"),
+        p.source("g", [f"a{k}" for k in range(len(xs))], outs),
         {"sin": np.sin, "cos": np.cos, "sqrt": np.sqrt},
         ns,
     )

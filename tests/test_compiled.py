@@ -89,7 +89,7 @@ def test_the_rows_order_is_topological_and_the_tightest_tried(random_files, name
     rows, _ = p.rows_source("k_rows", args, outs)
     ns: dict = {}
     exec(
-        "from math import sin, cos, sqrt\n" + compiled.ROWS_IMPORTS + p.source("k_tuple", args, outs, "tuple") + rows,
+        "from math import sin, cos, sqrt\n" + compiled.ROWS_IMPORTS + p.source("k_tuple", args, outs) + rows,
         ns,
     )
     rng = np.random.default_rng(3)
@@ -108,7 +108,7 @@ def test_the_llvm_form_computes_what_the_python_form_does():
     x, y = p.input("q", 0), p.input("qd", 1)
     outs = [x + y, x - y, x * y, x / y, -x, x.sin(), y.cos(), (x * x + 1.0).sqrt(), 0.25, x + y, 1.0 / (x - x + y)]
     ns: dict = {}
-    exec("from math import sin, cos, sqrt\n" + p.source("k", ["q", "qd"], outs, "tuple"), ns)
+    exec("from math import sin, cos, sqrt\n" + p.source("k", ["q", "qd"], outs), ns)
     run = llvm.kernel(llvm.ir_source(p, "liescrew_test_kernel", ["q", "qd"], outs), "liescrew_test_kernel", 2)
 
     @numba.njit

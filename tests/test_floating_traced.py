@@ -18,7 +18,7 @@ def traced(robot, kernel, sizes, args):
     ins = [p.inputs_array(name, (size,)) for name, size in zip(names, sizes)]
     out = codegen.flatten(kernel(robot, *ins))
     env = {"sqrt": np.sqrt, "sin": np.sin, "cos": np.cos}
-    exec(p.source("f", names, out, mode="tuple"), env)
+    exec(p.source("f", names, out), env)
     return np.array(env["f"](*[list(a) for a in args]), dtype=float)
 
 

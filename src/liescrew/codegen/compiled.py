@@ -906,11 +906,11 @@ def module_source(robot, name: str, limit: int | None = None) -> tuple[str, int,
     src = (
         head
         + f"{name}_out = None  # the kernel's LLVM IR ({name.upper()}_LLVM), where numba compiles (compiled._numba)\n\n\n"
-        + p.source(f"{name}_tuple", args, outs, "tuple")
+        + p.source(f"{name}_tuple", args, outs)
         + "\n\n"
         + rows
         + loop
-        + ("\n\n" + _single_source(robot, name, len(outs)) if has_single(name) else "")
+        + ("\n\n" + _single_source(robot, name) if has_single(name) else "")
         + "\n\n"
         + ir
     )
@@ -924,7 +924,7 @@ ROWS_IMPORTS = (
 )
 
 
-def _single_source(robot, name: str, n_out: int) -> str:
+def _single_source(robot, name: str) -> str:
     """``{name}_single(*args, out, qtol, rtol)`` (numba): the one-configuration shortcut's kernel. Whether the
     configuration is an ordinary one — every input finite (else ``out`` is not written), a floating base's
     quaternion within ``qtol`` of norm 1, and the checks of the kernel's output (:func:`_checks_source`: for
@@ -933,19 +933,19 @@ def _single_source(robot, name: str, n_out: int) -> str:
     task kernel, any shape of ``n_out`` entries otherwise)."""
     args = definition(name)[1]
     lines = [f"def {name}_single({', '.join(args)}, out, qtol, rtol):"] + space.ordinary_source(robot.space, args)
-    lines += [f"    {name}_out({', '.join(args)}, out)", "    o = out"]  # the LLVM kernel writes out's data flat
-    return "\n".join(lines + _checks_source(robot, name) + ["    return True"]) + "\n"
+    lines += [f"    {name}_out({', '.join(args)}, out)"]  # the LLVM kernel writes out's data flat
+    return "\n".join(lines + _checks_source(robot, name, "out") + ["    return True"]) + "\n"
 
 
-def _checks_source(robot, name: str) -> list[str]:
+def _checks_source(robot, name: str, out: str) -> list[str]:
     """The lines of ``{name}_single`` (and of the compiled tier's shortcut) that ``return False`` unless the
-    output stands as the method's answer: ``aba``'s pivots (``out``, ``(3, nv)``), a task kernel's checks
-    (``TASK_KINDS``, on the flat output ``o``)."""
+    output, the variable ``out``, stands as the method's answer: ``aba``'s pivots (``out`` of shape ``(3, nv)``),
+    a task kernel's checks (``TASK_KINDS``, ``out`` flat)."""
     if name == "aba":  # rows (q̈, D, scale) of liescrew.algorithms.aba.articulated
-        return space.pivots_source(robot.nv)
+        return space.pivots_source(robot.nv, out)
     if name in TASK_SPECS:
         kind, spec = TASK_SPECS[name]
-        return TASK_KINDS[kind][4](robot.nv, spec)
+        return TASK_KINDS[kind][4](robot.nv, spec, out)
     return []
 
 
@@ -1263,7 +1263,7 @@ def _python_task_run(robot, name: str, n_out: int, f_tuple: Callable) -> Callabl
 
     ordinary = space.ordinary_function(robot.space, definition(name)[1])
     scope: dict = {}
-    src = "\n".join(["def checks(o, rtol):", *_checks_source(robot, name), "    return True"])
+    src = "\n".join(["def checks(o, rtol):", *_checks_source(robot, name, "o"), "    return True"])
     exec(compile(src, f"<liescrew: checks of {name}>", "exec"), {}, scope)
     checks = scope["checks"]
     pack, empty = struct.Struct(f"{n_out}d").pack_into, np.empty
@@ -1342,13 +1342,13 @@ def _numba(mod, name: str, n_out: int, robot, path: Path | None, eager: bool = F
     # checked by _fast: float64 C-contiguous arrays of the right sizes)
     entry = getattr(f_single.overloads.get(f_single.signatures[0]), "entry_point", f_single)
 
+    qtol = 0.5 * floating.QUATERNION_TOLERANCE  # a borderline quaternion takes the full path
+
     def run(*xs: np.ndarray) -> np.ndarray | None:
         out = empty(shape)
-        if entry(*xs, out, 0.5 * floating.QUATERNION_TOLERANCE, space.PIVOT_RTOL):
+        if entry(*xs, out, qtol, space.PIVOT_RTOL):
             return out[0] if pivots else out  # aba: the row q̈
         return None
-
-    qtol = 0.5 * floating.QUATERNION_TOLERANCE
 
     def task_run(rtol: float, *xs: np.ndarray) -> np.ndarray | None:  # a task kernel's checks read rtol
         out = empty(n_out)

@@ -80,9 +80,7 @@ def _load(path: Path):
     """The executable in ``path``, or ``None`` (missing; damaged or not loadable: removed, with a warning)."""
     try:
         data = path.read_bytes()
-    except FileNotFoundError:
-        return None
-    except OSError:
+    except OSError:  # missing, or not readable: compiled again
         return None
     digest, body = data[:32], data[32:]
     try:

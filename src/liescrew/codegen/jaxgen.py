@@ -61,7 +61,7 @@ def program(robot, name: str) -> tuple[types.CodeType, tuple[str, ...], int]:
             if key not in _POTENTIAL:
                 p = tracer.Program()
                 outs = tracer.flatten(potential(robot, p.inputs_array("q", (robot.nq,))))
-                src = p.source(f"{name}_tuple", ["q"], outs, "tuple")
+                src = p.source(f"{name}_tuple", ["q"], outs)
                 scope: dict = {}
                 exec(compile(src, f"<liescrew {robot.name} potential>", "exec"), scope)
                 _POTENTIAL[key] = (scope[f"{name}_tuple"].__code__, len(outs))

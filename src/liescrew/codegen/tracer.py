@@ -65,16 +65,14 @@ class Program:
     def op(self, op: str, *args) -> "Sym | float":
         return _FOLD[op](self, *args)
 
-    def source(self, name: str, args: Sequence[str], outputs: Iterable, mode: str) -> str:
+    def source(self, name: str, args: Sequence[str], outputs: Iterable) -> str:
         """Python source of ``def name(*args)`` computing ``outputs`` (Syms or floats, flattened), one expression
         a line (a node used once is written into its use). Input ``(a, i)`` is read as ``a[i]``; ``sin``,
         ``cos``, ``sqrt`` are the module's globals.
 
-        ``mode="tuple"``: returns the outputs as a tuple (one configuration, Python floats); numba's form of a
-        program is its LLVM IR (:func:`liescrew.codegen.llvm.ir_source`).
+        The function returns the outputs as a tuple (one configuration, Python floats); numba's form of a program
+        is its LLVM IR (:func:`liescrew.codegen.llvm.ir_source`).
         """
-        if mode != "tuple":
-            raise ValueError(f"mode must be 'tuple', got {mode!r}")
         outs = list(outputs)
         need = sorted(self._live(outs))
         uses = self._uses(set(need), outs)
