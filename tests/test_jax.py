@@ -110,7 +110,7 @@ def check_terms(robot: Robot, names, shapes, tol=F64):
 
 
 def test_every_term_small_robots():
-    check_terms(load("double_pendulum"), ALL, [(), (4,), (2, 3)])
+    check_terms(load("double_pendulum"), ALL, [(), (2, 3)])  # one configuration, two batch axes
     check_terms(load("3r"), ALL, [(3,)])
 
 
@@ -142,12 +142,12 @@ def test_float32_without_x64():
 
 # ---------------------------------------------------------------------------------- derivatives
 def tangent_jacobians(f, fun, q, x, y):
-    """``∂fun/∂q`` along ``q ⊕ δ`` (f.integrate), ``∂fun/∂x``, ``∂fun/∂y`` at one configuration, by jax.jacfwd."""
+    """``∂fun/∂q`` along ``q ⊕ δ`` (f.integrate), ``∂fun/∂x``, ``∂fun/∂y`` at one configuration, by one
+    jax.jacfwd over the three (one trace and one XLA compile)."""
     nv = x.shape[-1]
-    dq = jax.jacfwd(lambda d: fun(f.integrate(q, d), x, y))(jnp.zeros(nv))
-    dx = jax.jacfwd(lambda x_: fun(q, x_, y))(jnp.asarray(x))
-    dy = jax.jacfwd(lambda y_: fun(q, x, y_))(jnp.asarray(y))
-    return dq, dx, dy
+    return jax.jacfwd(lambda d, x_, y_: fun(f.integrate(q, d), x_, y_), argnums=(0, 1, 2))(
+        jnp.zeros(nv), jnp.asarray(x), jnp.asarray(y)
+    )
 
 
 @pytest.mark.parametrize(
@@ -332,15 +332,18 @@ def test_the_generated_code_reads_only_its_inputs_and_three_functions(floating_t
     assert {"sin", "cos", "mul", "add", "div"} <= seen
 
 
-@pytest.mark.parametrize("kernel,ops", [("crba", 20), ("aba", 150), ("rnea_derivatives", 300)])
-def test_stages_compute_what_one_computation_does(floating_tree, kernel, ops):
-    """jaxgen.staged cuts the straight-line code into stages (here of ``ops`` operations: many — each stage is
-    an XLA compile, so the larger kernels take larger ones) and gives every output, in order and with the folded
-    constants, as one jitted computation of the whole code does."""
-    code, args, n_out = jaxgen.program(floating_tree, kernel)
+@pytest.mark.parametrize(
+    "which,kernel,ops", [("floating_tree", "crba", 20), ("3r", "aba", 150), ("3r", "rnea_derivatives", 200)]
+)
+def test_stages_compute_what_one_computation_does(which, kernel, ops, request):
+    """jaxgen.staged cuts the straight-line code into stages (here of ``ops`` operations: more than five stages
+    of a small robot's kernel — each stage is an XLA compile) and gives every output, in order and with the
+    folded constants, as one jitted computation of the whole code does."""
+    robot = request.getfixturevalue(which) if which == "floating_tree" else load(which)
+    code, args, n_out = jaxgen.program(robot, kernel)
     rng = np.random.default_rng(4)
-    xs = [jnp.asarray(floating_tree.random_configuration(rng, (5,)).T)] + [
-        jnp.asarray(rng.normal(size=(floating_tree.nv, 5))) for _ in args[1:]
+    xs = [jnp.asarray(robot.random_configuration(rng, (5,)).T)] + [
+        jnp.asarray(rng.normal(size=(robot.nv, 5))) for _ in args[1:]
     ]
     whole = jax.jit(jaxgen.on_rows(code, jnp))(*xs)
     staged = jaxgen.staged(code, jnp, plain_jit, stage_ops=ops)

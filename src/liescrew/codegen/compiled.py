@@ -62,7 +62,7 @@ from liescrew.multibody import space
 log = logging.getLogger("liescrew")
 
 BACKENDS = ("generic", "compiled", "numba", "jax")
-FORMAT = 6  # bump when the generated code changes shape: old cache entries are then never read
+FORMAT = 7  # bump when the generated code changes shape: old cache entries are then never read
 MAX_OPS = 400_000  # above this, tracing and Python's compiler take longer than the generic path saves
 # numba compiles a kernel (its LLVM IR and the loops around it) in 0.2-0.9 ms per generated line on a shared
 # 2-core machine (benchmarks/NUMBA_COMPILE.md: Panda's six kernels, 18,786 lines, 9 s; Talos' C, 28,922 lines,
@@ -545,8 +545,11 @@ class Compiled:
             how, chunk = "numba", NUMBA_CHUNK
             made = made or compiled_now
         else:
-            chunk = rows_chunk(getattr(mod, f"{name.upper()}_ROWS_REGISTERS"))
-            single, batch, fast = _python(mod, name, n_out, robot, chunk)
+            # the rows module (and so its registers) is made at the first batch: until then the chunk is its
+            # upper bound, which gives runs_batch the same choice wherever the true chunk is 2 ROWS_MIN_CHUNK or
+            # more (every program of up to 16,777 registers)
+            chunk = ROWS_CHUNK
+            single, batch, fast = _python(mod, name, n_out, robot)
             how = "python"
             if ops > MAX_ROWS_OPS.get(name, MAX_OPS):
                 batch = None  # batches: the generic kernels are faster
@@ -880,21 +883,19 @@ def trace(robot, name: str, limit: int | None = None) -> tuple[tracer.Program, l
 def module_source(robot, name: str, limit: int | None = None) -> tuple[str, int, int]:
     """The generated module of kernel ``name``: ``(source, assignments, outputs)``. It defines
     ``{name}_tuple(*args)`` (one configuration, Python floats), ``{NAME}_LLVM`` (the same as LLVM IR, numba's
-    ``{name}_out(*args, out)``: :mod:`liescrew.codegen.llvm`) and ``{name}_loop`` over a batch around it,
-    ``{name}_rows(*args, out, regs)`` (NumPy rows ``(B,)`` per component, one ufunc
-    into a preallocated row a line: :meth:`liescrew.codegen.tracer.Program.rows_source`) and, for numba, ``{name}_single`` (:func:`_single_source`); ``sin``, ``cos``, ``sqrt``
-    come from :mod:`math` and ``np_*`` from NumPy."""
+    ``{name}_out(*args, out)``: :mod:`liescrew.codegen.llvm`) and ``{name}_loop`` over a batch around it, and,
+    for numba, ``{name}_single`` (:func:`_single_source`); ``sin``, ``cos``, ``sqrt`` come from :mod:`math`.
+    The batches of the compiled code are another module, made at their first use (:func:`rows_module_source`)."""
     p, outs = trace(robot, name, limit)
     args = list(definition(name)[1])
     ops = p.count(outs)
     head = (
         f"# liescrew generated code: kernel {name!r} of robot {robot.name!r} ({robot.dof} dof), "
         f"{ops} assignments. Regenerated from the model; do not edit.\n"
-        "from math import sin, cos, sqrt, isfinite\n" + ROWS_IMPORTS + "\n"
+        "from math import sin, cos, sqrt, isfinite\n\n"
     )
     if ops > MAX_OPS:
         return head + f"TOO_LARGE = {ops}\n", ops, len(outs)
-    rows, _ = p.rows_source(f"{name}_rows", args, outs)
     xs = ", ".join(args)
     each = ", ".join(f"{a}[b]" for a in args)
     symbol, source = llvm.named_ir(p, f"liescrew_{name}", args, outs)  # the kernel as LLVM IR, for numba's loops
@@ -907,8 +908,6 @@ def module_source(robot, name: str, limit: int | None = None) -> tuple[str, int,
         head
         + f"{name}_out = None  # the kernel's LLVM IR ({name.upper()}_LLVM), where numba compiles (compiled._numba)\n\n\n"
         + p.source(f"{name}_tuple", args, outs)
-        + "\n\n"
-        + rows
         + loop
         + ("\n\n" + _single_source(robot, name) if has_single(name) else "")
         + "\n\n"
@@ -917,7 +916,44 @@ def module_source(robot, name: str, limit: int | None = None) -> tuple[str, int,
     return src, ops, len(outs)
 
 
-# the ufuncs of the rows form (tracer.Program.rows_source), imported by every generated module
+def rows_module_source(robot, name: str) -> tuple[str, int, int]:
+    """The compiled code's batch form of kernel ``name``: ``(source, assignments, outputs)``, a module defining
+    ``{name}_rows(*args, out, regs)`` (NumPy rows ``(B,)`` per component, one ufunc into a preallocated row a
+    line: :meth:`liescrew.codegen.tracer.Program.rows_source`) and ``{NAME}_ROWS_REGISTERS``. A module of its
+    own, made at the first batch that runs it: it is the larger half of the code to generate and for Python
+    to compile, and single configurations and numba never read it."""
+    p, outs = trace(robot, name)
+    ops = p.count(outs)
+    rows, _ = p.rows_source(f"{name}_rows", list(definition(name)[1]), outs)
+    head = (
+        f"# liescrew generated code: NumPy rows of kernel {name!r} of robot {robot.name!r} ({robot.dof} dof), "
+        f"{ops} assignments. Regenerated from the model; do not edit.\n" + ROWS_IMPORTS + "\n"
+    )
+    return head + rows, ops, len(outs)
+
+
+def load_rows(robot, name: str):
+    """Kernel ``name``'s rows module (:func:`rows_module_source`), imported: read from the cache beside the
+    kernel's module, else generated and written (in memory only where the cache cannot be written); a damaged
+    file is discarded and rebuilt, with a warning, as :func:`load_module` does."""
+    path = robot_folder(robot) / f"{name}_rows.py"
+    body = _read(path)
+    if body is not None and _header_numbers(body)[0] is not None:
+        try:
+            return _import(path)
+        except Exception as e:  # noqa: BLE001  (a damaged .pyc, say: the source is regenerated below)
+            _damaged(path, e)
+            _purge(path.parent / "__pycache__", f"{path.stem}.*.pyc")
+    src, ops, n_out = rows_module_source(robot, name)
+    if _write(path, src, f"# ops={ops} outputs={n_out}\n"):
+        try:
+            return _import(path)
+        except OSError as e:  # written, yet not readable back
+            _unusable(path.parent, e)
+    return _import_source(robot, f"{name}_rows", src)
+
+
+# the ufuncs of the rows form (tracer.Program.rows_source), imported by every rows module
 ROWS_IMPORTS = (
     "from numpy import array as np_array, empty as np_empty, add as np_add, subtract as np_sub, multiply as np_mul, "
     "true_divide as np_div, negative as np_neg, sin as np_sin, cos as np_cos, sqrt as np_sqrt\n"
@@ -1198,11 +1234,19 @@ def _numba_kernel(mod, name: str, n_out: int, robot, path: Path | None, eager: b
 # the two ways to run a module
 
 
-def _python(mod, name: str, n_out: int, robot, chunk: int):
-    f_tuple, f_rows = getattr(mod, f"{name}_tuple"), getattr(mod, f"{name}_rows")
-    nreg = getattr(mod, f"{name.upper()}_ROWS_REGISTERS")
+def _python(mod, name: str, n_out: int, robot):
+    f_tuple = getattr(mod, f"{name}_tuple")
+    rows: list = []  # (f_rows, registers, chunk): the rows module, loaded at the first batch (load_rows)
+    lock = threading.Lock()
 
     def batch(*xs: np.ndarray) -> np.ndarray:  # (B, n) each -> (B, n_out), in chunks of at most `chunk`
+        if not rows:
+            with lock:
+                if not rows:
+                    m = load_rows(robot, name)
+                    n = getattr(m, f"{name.upper()}_ROWS_REGISTERS")
+                    rows.append((getattr(m, f"{name}_rows"), n, rows_chunk(n)))
+        f_rows, nreg, chunk = rows[0]
         B = xs[0].shape[0]
         b = equal_chunk(B, chunk)
         regs, out, res = np.empty((nreg, b)), np.empty((n_out, b)), np.empty((B, n_out))
@@ -1455,6 +1499,7 @@ def standalone_module(robot) -> str:
         if ops > MAX_OPS:
             raise ValueError(f"{robot.name}: kernel {name} has {ops} operations, above the limit {MAX_OPS}")
         parts.append(src.split("\n\n", 1)[1] + "\n")
+        parts.append(rows_module_source(robot, name)[0].split("\n\n", 1)[1] + "\n")
     parts.append(f"""
 def mass_matrix(q):
     return np.array(crba_tuple(q)).reshape({n}, {n})
