@@ -298,6 +298,30 @@ def test_a_corrupt_cache_file_is_rebuilt(tmp_path, monkeypatch):
         assert rel(Robot.from_urdf(robots.find("3r"), backend="compiled").mass_matrix(q), want) < 1e-12
 
 
+def test_the_rows_module_is_made_at_the_first_batch_and_kept(tmp_path, monkeypatch):
+    """One configuration reads the kernel's module alone; the first batch makes the rows module beside it
+    (``crba_rows.py``), which later robots read from the cache, and a damaged one is rebuilt with a warning."""
+    monkeypatch.setenv("LIESCREW_CACHE_DIR", str(tmp_path))
+    q = np.random.default_rng(0).normal(size=(4, 3))
+    want = Robot.from_urdf(robots.find("3r"), backend="generic").mass_matrix(q)
+    r = Robot.from_urdf(robots.find("3r"), backend="compiled")
+    r.mass_matrix(q[0])
+    assert [f.name for f in tmp_path.rglob("crba*.py")] == ["crba.py"]
+    assert rel(r.mass_matrix(q), want) < 1e-12
+    (rows,) = tmp_path.rglob("crba_rows.py")
+    good = rows.read_text()
+    assert "def crba_rows(q, out, regs=None):" in good and "def crba_tuple" not in good
+    monkeypatch.setattr(compiled, "rows_module_source", lambda *a: pytest.fail("regenerated"))
+    assert rel(Robot.from_urdf(robots.find("3r"), backend="compiled").mass_matrix(q), want) < 1e-12
+    monkeypatch.undo()
+    monkeypatch.setenv("LIESCREW_CACHE_DIR", str(tmp_path))
+    rows.write_text(good.replace("mul(", "add(", 3))  # its hash no longer matches
+    monkeypatch.setattr(compiled, "_WARNED", set())
+    with pytest.warns(CacheWarning, match="discarded a damaged cache file"):
+        assert rel(Robot.from_urdf(robots.find("3r"), backend="compiled").mass_matrix(q), want) < 1e-12
+    assert rows.read_text() == good
+
+
 def test_a_changed_robot_gets_new_code(tmp_path, monkeypatch):
     monkeypatch.setenv("LIESCREW_CACHE_DIR", str(tmp_path / "cache"))
     text = open(robots.find("3r")).read()
@@ -588,6 +612,8 @@ def test_compile_shows_each_kernel_and_takes_floating_and_mimic(tmp_path):
     assert lines[0] == "3r: 3 dof, floating base, backend 'compiled', 6 kernels"
     assert [ln.split()[:2] for ln in lines[1:]] == [[f"[{i}/6]", k] for i, k in enumerate(compiled.KERNELS, 1)]
     assert all("operations, python" in ln for ln in lines[1:])
+    made = {f.name for f in tmp_path.rglob("*.py")}  # ahead of time: the batches' modules too
+    assert {f"{k}.py" for k in compiled.KERNELS} | {f"{k}_rows.py" for k in compiled.KERNELS} <= made, made
     res = subprocess.run(
         [sys.executable, "-m", "liescrew", "compile", str(robots.find("3r")), "--backend", "compiled", "--mimic"],
         env=env,
