@@ -181,6 +181,19 @@ def test_a_damaged_bytecode_file_is_discarded(tmp_path):
     assert warned(err, "CacheWarning", "discarded a damaged cache file") == 1, err
 
 
+def test_the_bytecode_is_kept_where_python_would_not_write_it(tmp_path):
+    """Under ``PYTHONDONTWRITEBYTECODE`` (Docker images set it) the cache still keeps each generated module's
+    bytecode, checked by the source's hash, so that a later process does not compile the module again."""
+    got, err = run(tmp_path, env={"PYTHONDONTWRITEBYTECODE": "1"})
+    assert_right(got)
+    (pyc,) = tmp_path.rglob("__pycache__/crba.*.pyc")
+    assert int.from_bytes(pyc.read_bytes()[4:8], "little") == 0b11  # checked against the source's hash
+    stamp = pyc.stat().st_mtime_ns
+    got, err = run(tmp_path, env={"PYTHONDONTWRITEBYTECODE": "1"})
+    assert_right(got)
+    assert pyc.stat().st_mtime_ns == stamp and "Warning" not in err, err
+
+
 # ------------------------------------------------------------------ numba's files
 @pytest.fixture(scope="module")
 def numba_cache(tmp_path_factory):

@@ -42,6 +42,7 @@ import hashlib
 import importlib.util
 import logging
 import os
+import py_compile
 import struct
 import sys
 import tempfile
@@ -1180,6 +1181,8 @@ def _module_name(path: Path) -> str:
 
 
 def _import(path: Path):
+    if sys.dont_write_bytecode:  # PYTHONDONTWRITEBYTECODE (Docker images set it): the cache keeps the bytecode
+        _keep_bytecode(path)
     name = _module_name(path)
     spec = importlib.util.spec_from_file_location(name, path)
     mod = importlib.util.module_from_spec(spec)
@@ -1190,6 +1193,25 @@ def _import(path: Path):
         sys.modules.pop(name, None)
         raise
     return mod
+
+
+def _keep_bytecode(path: Path) -> None:
+    """Writes the generated module's bytecode beside it, in ``__pycache__`` as Python does, where Python itself
+    will not (``PYTHONDONTWRITEBYTECODE``): otherwise every process compiles the module again (Talos' C, ~1 s)
+    even though the module is cached. Checked by the source's hash, not its time stamp: the import reads it only
+    while it matches the source. Where it cannot be written, the import compiles the source."""
+    pyc = Path(importlib.util.cache_from_source(str(path)))
+    try:
+        if pyc.stat().st_mtime_ns >= path.stat().st_mtime_ns:  # written after the source (a newer source: again)
+            return
+    except OSError:
+        pass
+    try:
+        py_compile.compile(
+            str(path), cfile=str(pyc), doraise=True, invalidation_mode=py_compile.PycInvalidationMode.CHECKED_HASH
+        )
+    except (OSError, py_compile.PyCompileError) as e:  # the import compiles it (and says what is wrong)
+        log.debug("bytecode of %s not written: %s", path, e)
 
 
 def _import_source(robot, name: str, src: str):
