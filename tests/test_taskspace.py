@@ -1,4 +1,5 @@
-"""Task space against Pinocchio 4.1: frame velocities and accelerations (spatial, classical), ``J̇`` and ``J̇ q̇``,
+"""Task space against Pinocchio 4.1 (the generic kernels; the generated ones are held to them in
+test_taskspace_kernels.py): frame velocities and accelerations (spatial, classical), ``J̇`` and ``J̇ q̇``,
 ``M⁻¹``, and the operational-space terms ``Λ``, ``J̄``, ``μ``, ``p`` (built from Pinocchio's own ``M``, ``J``,
 ``J̇``, ``C q̇`` and ``N``), in the three frames, fixed and floating base; central differences on the group as an
 independent check of ``J̇`` and the bias."""
@@ -45,10 +46,11 @@ def case(request, random_files):
         if name is None
         else robots.find(name)
     )
-    # Talos on the generic kernels: its generated task kernels (a few per link set and frame, 44 joints) took
-    # 13-20 s per test to trace; the generated task code is held to the generic kernels on Panda and Solo-12
-    # (test_taskspace_kernels.py) and runs Talos' contacts in test_contacts.py
-    robot = Robot.from_urdf(path, floating=floating, **({"backend": "generic"} if name == "talos_full_v2" else {}))
+    # The generic kernels, the definition the generated task code is traced from: here they are held to
+    # Pinocchio; the generated kernels are held to them, term by term, single and batch, on Panda and Solo-12
+    # (test_taskspace_kernels.py), and run Talos' contacts in test_contacts.py. On the compiled backend this file
+    # traced a kernel per link, frame and term (five links, three frames: 35 s of its 36 s, from an empty cache)
+    robot = Robot.from_urdf(path, floating=floating, backend="generic")
     return robot, validate.PinocchioModel(robot, path)
 
 
