@@ -110,8 +110,8 @@ def check_terms(robot: Robot, names, shapes, tol=F64):
 
 
 def test_every_term_small_robots():
-    check_terms(load("double_pendulum"), ALL, [(), (2, 3)])  # one configuration, two batch axes
-    check_terms(load("3r"), ALL, [(3,)])
+    check_terms(load("double_pendulum"), ALL, [(2, 3)])  # two batch axes
+    check_terms(load("3r"), ALL, [()])  # one configuration
 
 
 def test_every_term_random_trees(tree, floating_tree):
@@ -121,7 +121,7 @@ def test_every_term_random_trees(tree, floating_tree):
 
 def test_ur5_panda():
     check_terms(
-        load("ur5_robot"), ("mass_matrix", "gravity_vector", "inverse_dynamics", "potential_energy"), [(), (3,)]
+        load("ur5_robot"), ("mass_matrix", "gravity_vector", "inverse_dynamics", "potential_energy"), [(3,)]
     )
     check_terms(load("panda"), ("mass_matrix", "inverse_dynamics"), [(3,)])
 
