@@ -203,7 +203,7 @@ def numba_cache(tmp_path_factory):
     folder = tmp_path_factory.mktemp("numba-cache")
     for d in shared.glob("3r-*"):
         shutil.copytree(d, folder / d.name)
-    assert list(folder.rglob("crba.*.nbi")) and list(folder.rglob("crba.*.nbc"))
+    assert list(folder.rglob("crba.*.nbi")) and list(folder.rglob("crba.*.nbc")) and list(folder.rglob("crba_llvm.py"))
     return folder
 
 

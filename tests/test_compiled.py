@@ -311,6 +311,7 @@ def test_the_rows_module_is_made_at_the_first_batch_and_kept(tmp_path, monkeypat
     (rows,) = tmp_path.rglob("crba_rows.py")
     good = rows.read_text()
     assert "def crba_rows(q, out, regs=None):" in good and "def crba_tuple" not in good
+    assert not list(tmp_path.rglob("crba_llvm.py"))  # numba's LLVM IR: made by numba's first compile alone
     monkeypatch.setattr(compiled, "rows_module_source", lambda *a: pytest.fail("regenerated"))
     assert rel(Robot.from_urdf(robots.find("3r"), backend="compiled").mass_matrix(q), want) < 1e-12
     monkeypatch.undo()

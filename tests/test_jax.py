@@ -120,9 +120,7 @@ def test_every_term_random_trees(tree, floating_tree):
 
 
 def test_ur5_panda():
-    check_terms(
-        load("ur5_robot"), ("mass_matrix", "gravity_vector", "inverse_dynamics", "potential_energy"), [(3,)]
-    )
+    check_terms(load("ur5_robot"), ("mass_matrix", "gravity_vector", "inverse_dynamics", "potential_energy"), [(3,)])
     check_terms(load("panda"), ("mass_matrix", "inverse_dynamics"), [(3,)])
 
 

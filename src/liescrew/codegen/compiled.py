@@ -874,19 +874,34 @@ def _warn_backend(reason: str) -> None:
 
 def trace(robot, name: str, limit: int | None = None) -> tuple[tracer.Program, list]:
     """Runs kernel ``name`` on tracer scalars: the program and its flattened outputs (:class:`tracer.TooLarge`
-    once it records more than ``limit`` nodes)."""
+    once it records more than ``limit`` nodes). The last program traced is kept (one): the module parts made
+    right after the kernel's module (:func:`load_part`) read it instead of tracing again."""
+    key = (robot_folder(robot), name)
+    with _TRACE_LOCK:
+        last = _LAST_TRACE.get(key)
+    if last is not None and (limit is None or len(last[0].ops) <= limit):
+        return last
     kernel, args = definition(name)
     p = tracer.Program(limit)
     arrays = [p.inputs_array(a, (arg_size(robot, name, a),)) for a in args]
-    return p, tracer.flatten(kernel(robot, *arrays))
+    got = p, tracer.flatten(kernel(robot, *arrays))
+    with _TRACE_LOCK:
+        _LAST_TRACE.clear()
+        _LAST_TRACE[key] = got
+    return got
+
+
+_LAST_TRACE: dict[tuple, tuple] = {}  # (robot folder, kernel) -> (program, outputs): the last trace
+_TRACE_LOCK = threading.Lock()
 
 
 def module_source(robot, name: str, limit: int | None = None) -> tuple[str, int, int]:
     """The generated module of kernel ``name``: ``(source, assignments, outputs)``. It defines
-    ``{name}_tuple(*args)`` (one configuration, Python floats), ``{NAME}_LLVM`` (the same as LLVM IR, numba's
-    ``{name}_out(*args, out)``: :mod:`liescrew.codegen.llvm`) and ``{name}_loop`` over a batch around it, and,
-    for numba, ``{name}_single`` (:func:`_single_source`); ``sin``, ``cos``, ``sqrt`` come from :mod:`math`.
-    The batches of the compiled code are another module, made at their first use (:func:`rows_module_source`)."""
+    ``{name}_tuple(*args)`` (one configuration, Python floats), and, for numba, ``{name}_loop`` over a batch
+    around the straight-line kernel ``{name}_out(*args, out)`` and ``{name}_single`` (:func:`_single_source`);
+    ``sin``, ``cos``, ``sqrt`` come from :mod:`math`. Two more parts are modules of their own, made at their
+    first use (:func:`load_part`): the compiled code's batches (:func:`rows_module_source`) and numba's
+    ``{name}_out`` as LLVM IR (:func:`llvm_module_source`)."""
     p, outs = trace(robot, name, limit)
     args = list(definition(name)[1])
     ops = p.count(outs)
@@ -899,20 +914,16 @@ def module_source(robot, name: str, limit: int | None = None) -> tuple[str, int,
         return head + f"TOO_LARGE = {ops}\n", ops, len(outs)
     xs = ", ".join(args)
     each = ", ".join(f"{a}[b]" for a in args)
-    symbol, source = llvm.named_ir(p, f"liescrew_{name}", args, outs)  # the kernel as LLVM IR, for numba's loops
-    ir = f"{name.upper()}_SYMBOL = {symbol!r}\n{name.upper()}_LLVM = '''\\\n{source}'''\n"
     loop = (  # for numba: a loop over the configurations, one call of the straight-line kernel (its LLVM IR) each
         f"\n\ndef {name}_loop({xs}, out):\n    for b in range({args[0]}.shape[0]):\n"
         f"        {name}_out({each}, out[b])\n    return out\n"
     )
     src = (
         head
-        + f"{name}_out = None  # the kernel's LLVM IR ({name.upper()}_LLVM), where numba compiles (compiled._numba)\n\n\n"
+        + f"{name}_out = None  # the kernel as LLVM IR ({name}_llvm.py), linked in where numba compiles (compiled._numba)\n\n\n"
         + p.source(f"{name}_tuple", args, outs)
         + loop
         + ("\n\n" + _single_source(robot, name) if has_single(name) else "")
-        + "\n\n"
-        + ir
     )
     return src, ops, len(outs)
 
@@ -933,11 +944,34 @@ def rows_module_source(robot, name: str) -> tuple[str, int, int]:
     return head + rows, ops, len(outs)
 
 
+def llvm_module_source(robot, name: str) -> tuple[str, int, int]:
+    """numba's form of kernel ``name``: ``(source, assignments, outputs)``, a module defining ``{NAME}_LLVM``, the
+    straight-line kernel as LLVM IR (:mod:`liescrew.codegen.llvm`), and ``{NAME}_SYMBOL``, its function's name.
+    Made for numba alone, at its first compile."""
+    p, outs = trace(robot, name)
+    ops = p.count(outs)
+    symbol, source = llvm.named_ir(p, f"liescrew_{name}", list(definition(name)[1]), outs)
+    head = (
+        f"# liescrew generated code: LLVM IR of kernel {name!r} of robot {robot.name!r} ({robot.dof} dof), "
+        f"{ops} assignments. Regenerated from the model; do not edit.\n\n"
+    )
+    return head + f"{name.upper()}_SYMBOL = {symbol!r}\n{name.upper()}_LLVM = '''\\\n{source}'''\n", ops, len(outs)
+
+
 def load_rows(robot, name: str):
-    """Kernel ``name``'s rows module (:func:`rows_module_source`), imported: read from the cache beside the
-    kernel's module, else generated and written (in memory only where the cache cannot be written); a damaged
-    file is discarded and rebuilt, with a warning, as :func:`load_module` does."""
-    path = robot_folder(robot) / f"{name}_rows.py"
+    """Kernel ``name``'s rows module (:func:`rows_module_source`), imported (:func:`load_part`)."""
+    return load_part(robot, name, "rows")
+
+
+# the parts of a kernel made at their first use, beside its module ({name}_{part}.py): part -> its source
+PARTS: dict[str, Callable] = {"rows": rows_module_source, "llvm": llvm_module_source}
+
+
+def load_part(robot, name: str, part: str):
+    """Part ``part`` of kernel ``name`` (:data:`PARTS`), imported: read from the cache beside the kernel's
+    module, else generated and written (in memory only where the cache cannot be written); a damaged file is
+    discarded and rebuilt, with a warning, as :func:`load_module` does."""
+    path = robot_folder(robot) / f"{name}_{part}.py"
     body = _read(path)
     if body is not None and _header_numbers(body)[0] is not None:
         try:
@@ -945,13 +979,13 @@ def load_rows(robot, name: str):
         except Exception as e:  # noqa: BLE001  (a damaged .pyc, say: the source is regenerated below)
             _damaged(path, e)
             _purge(path.parent / "__pycache__", f"{path.stem}.*.pyc")
-    src, ops, n_out = rows_module_source(robot, name)
+    src, ops, n_out = PARTS[part](robot, name)
     if _write(path, src, f"# ops={ops} outputs={n_out}\n"):
         try:
             return _import(path)
         except OSError as e:  # written, yet not readable back
             _unusable(path.parent, e)
-    return _import_source(robot, f"{name}_rows", src)
+    return _import_source(robot, f"{name}_{part}", src)
 
 
 # the ufuncs of the rows form (tracer.Program.rows_source), imported by every rows module
@@ -1365,8 +1399,9 @@ def _numba(mod, name: str, n_out: int, robot, path: Path | None, eager: bool = F
             py.setdefault(kind, getattr(mod, f"{name}_{kind}"))
     nargs = len(definition(name)[1])
     upper = name.upper()
-    # the loops call the kernel: the LLVM IR of the module, linked in by numba
-    setattr(mod, f"{name}_out", llvm.kernel(getattr(mod, f"{upper}_LLVM"), getattr(mod, f"{upper}_SYMBOL"), nargs))
+    # the loops call the kernel: its LLVM IR (the kernel's llvm part), linked in by numba
+    ir = load_part(robot, name, "llvm")
+    setattr(mod, f"{name}_out", llvm.kernel(getattr(ir, f"{upper}_LLVM"), getattr(ir, f"{upper}_SYMBOL"), nargs))
     loop = numba.njit(**jit)(py["loop"])
     vec, mat = numba.types.Array(numba.float64, 1, "C"), numba.types.Array(numba.float64, 2, "C")
     loop.compile((mat,) * (nargs + 1))  # from numba's cache where it has it
