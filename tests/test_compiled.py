@@ -323,6 +323,30 @@ def test_the_rows_module_is_made_at_the_first_batch_and_kept(tmp_path, monkeypat
     assert rows.read_text() == good
 
 
+def test_generated_modules_have_no_file_but_their_functions_do(tmp_path, monkeypatch):
+    """A generated module is a cache entry, not a module of the program: no ``__file__`` (tools that scan
+    ``sys.modules`` for the program's files, as hypothesis does for constants, leave it alone); its functions
+    keep their file for tracebacks and ``inspect``."""
+    import inspect
+    import sys
+
+    monkeypatch.setenv("LIESCREW_CACHE_DIR", str(tmp_path))
+    r = Robot.from_urdf(robots.find("3r"), backend="compiled")
+    r.mass_matrix(np.zeros((4, 3)))
+    (path,) = tmp_path.rglob("crba.py")
+    mods = [
+        m
+        for k, m in list(sys.modules.items())
+        if k.startswith("liescrew_generated_") and path.parent.name.replace("-", "_") in k
+    ]
+    assert {m.__name__.rsplit("_", 1)[-1] for m in mods} >= {"crba", "rows"}, [m.__name__ for m in mods]
+    assert all(getattr(m, "__file__", None) is None for m in mods)
+    crba = next(m for m in mods if m.__name__.endswith("_crba"))
+    assert inspect.getsourcefile(crba.crba_tuple) == str(path) and "def crba_tuple" in inspect.getsource(
+        crba.crba_tuple
+    )
+
+
 def test_a_changed_robot_gets_new_code(tmp_path, monkeypatch):
     monkeypatch.setenv("LIESCREW_CACHE_DIR", str(tmp_path / "cache"))
     text = open(robots.find("3r")).read()

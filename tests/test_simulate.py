@@ -224,7 +224,7 @@ def test_a_four_bar_linkage_is_a_tree_plus_a_loop_constraint():
     contacts = [("pin", "point", "local_world_aligned")]
     v, _ = robot.impulse_dynamics(q0, np.array([3.0, 0.0, 0.0]), contacts)
     assert np.abs(v).max() > 0.5  # the linkage moves
-    traj = simulate(robot, q0, v, 1.0, 1e-3, contacts=contacts)
+    traj = simulate(robot, q0, v, 1.0, 2e-3, contacts=contacts)  # drift ~7e-11, energy ~1e-9 (1e-3: 4e-12, 7e-11)
     assert np.ptp(traj.q[:, 0]) > 0.1
     assert traj.drift.max() <= 1e-7
     E = traj.energy

@@ -1215,6 +1215,11 @@ def _module_name(path: Path) -> str:
 
 
 def _import(path: Path):
+    """The generated module at ``path``, imported (registered in ``sys.modules``: numba's cache finds a
+    function's module by name). It has no ``__file__``: it is an entry of liescrew's cache, not a module of the
+    program, and tools that scan ``sys.modules`` for the program's own files leave it alone (hypothesis parses
+    every such file of up to 512 kB for constants to draw, at the next draw after it is imported: 11 s in one
+    test of this suite); its functions keep their file (``co_filename``) for tracebacks, ``inspect`` and numba."""
     if sys.dont_write_bytecode:  # PYTHONDONTWRITEBYTECODE (Docker images set it): the cache keeps the bytecode
         _keep_bytecode(path)
     name = _module_name(path)
@@ -1226,6 +1231,7 @@ def _import(path: Path):
     except BaseException:
         sys.modules.pop(name, None)
         raise
+    mod.__dict__.pop("__file__", None)
     return mod
 
 
