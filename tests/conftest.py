@@ -59,7 +59,15 @@ SLOW_IDS = {
 }
 
 
+# The modules whose tests take longest (pytest --durations, 2026-12-24, from an empty cache), run first: with
+# work stealing (-n 2 --dist worksteal) a run then ends on short tests, not on one long test while the other
+# worker idles. Within a module the order is the file's (its module-scoped fixtures are made once).
+FIRST = ("test_queries.py", "test_jax.py", "test_readme.py", "test_floating.py", "test_identify.py")
+
+
 def pytest_collection_modifyitems(config, items):
+    rank = {name: k for k, name in enumerate(FIRST)}
+    items.sort(key=lambda item: rank.get(Path(str(item.fspath)).name, len(FIRST)))  # stable: the rest as collected
     for item in items:
         name = item.name.split("[")[0]
         if (
