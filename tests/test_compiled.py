@@ -347,6 +347,30 @@ def test_generated_modules_have_no_file_but_their_functions_do(tmp_path, monkeyp
     )
 
 
+def test_a_part_made_right_after_its_module_is_not_traced_again(arm3r, monkeypatch):
+    """The last program traced is kept (one): numba's LLVM IR made right after the kernel's module reads it; a
+    program above KEEP_TRACE nodes is not kept, and another kernel's trace replaces it."""
+    made = []
+    real = compiled.tracer.Program
+
+    class Counted(real):
+        def __init__(self, *a, **k):
+            made.append(1)
+            super().__init__(*a, **k)
+
+    monkeypatch.setattr(compiled.tracer, "Program", Counted)
+    monkeypatch.setattr(compiled, "_LAST_TRACE", {})
+    compiled.module_source(arm3r, "crba")
+    compiled.llvm_module_source(arm3r, "crba")
+    assert len(made) == 1
+    compiled.module_source(arm3r, "gravity")
+    compiled.llvm_module_source(arm3r, "crba")
+    assert len(made) == 3
+    monkeypatch.setattr(compiled, "KEEP_TRACE", 10)
+    compiled.module_source(arm3r, "rnea")
+    assert not compiled._LAST_TRACE
+
+
 def test_a_changed_robot_gets_new_code(tmp_path, monkeypatch):
     monkeypatch.setenv("LIESCREW_CACHE_DIR", str(tmp_path / "cache"))
     text = open(robots.find("3r")).read()

@@ -874,8 +874,9 @@ def _warn_backend(reason: str) -> None:
 
 def trace(robot, name: str, limit: int | None = None) -> tuple[tracer.Program, list]:
     """Runs kernel ``name`` on tracer scalars: the program and its flattened outputs (:class:`tracer.TooLarge`
-    once it records more than ``limit`` nodes). The last program traced is kept (one): the module parts made
-    right after the kernel's module (:func:`load_part`) read it instead of tracing again."""
+    once it records more than ``limit`` nodes). The last program traced is kept (one, of at most
+    :data:`KEEP_TRACE` nodes, ~210 bytes each): the module parts made right after the kernel's module
+    (:func:`load_part`: numba's LLVM IR in its background compile) read it instead of tracing again."""
     key = (robot_folder(robot), name)
     with _TRACE_LOCK:
         last = _LAST_TRACE.get(key)
@@ -887,10 +888,12 @@ def trace(robot, name: str, limit: int | None = None) -> tuple[tracer.Program, l
     got = p, tracer.flatten(kernel(robot, *arrays))
     with _TRACE_LOCK:
         _LAST_TRACE.clear()
-        _LAST_TRACE[key] = got
+        if len(p.ops) <= KEEP_TRACE:
+            _LAST_TRACE[key] = got
     return got
 
 
+KEEP_TRACE = 2 * MAX_NUMBA_OPS  # nodes: the programs numba compiles (a larger one is not kept)
 _LAST_TRACE: dict[tuple, tuple] = {}  # (robot folder, kernel) -> (program, outputs): the last trace
 _TRACE_LOCK = threading.Lock()
 
