@@ -61,7 +61,7 @@ def command(args: argparse.Namespace) -> int:
             if k is None and robot.backend == "numba":
                 k = robot._compiled.get(robot, name, "compiled")
             if k is not None and k.how == "python" and k.batch is not None:
-                compiled.load_rows(robot, name)  # the batches' module too, made otherwise at the first batch
+                compiled.load_part(robot, name, "rows")  # the batches' module too, made otherwise at the first batch
         dt = time.perf_counter() - t0
         what = "generic kernels (too large to generate)" if k is None else f"{k.ops} operations, {k.how}"
         print(f"{what:<36} {dt:6.2f} s  {'' if k is None or k.path is None else k.path}", flush=True)

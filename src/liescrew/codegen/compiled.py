@@ -961,11 +961,6 @@ def llvm_module_source(robot, name: str) -> tuple[str, int, int]:
     return head + f"{name.upper()}_SYMBOL = {symbol!r}\n{name.upper()}_LLVM = '''\\\n{source}'''\n", ops, len(outs)
 
 
-def load_rows(robot, name: str):
-    """Kernel ``name``'s rows module (:func:`rows_module_source`), imported (:func:`load_part`)."""
-    return load_part(robot, name, "rows")
-
-
 # the parts of a kernel made at their first use, beside its module ({name}_{part}.py): part -> its source
 PARTS: dict[str, Callable] = {"rows": rows_module_source, "llvm": llvm_module_source}
 
@@ -977,18 +972,12 @@ def load_part(robot, name: str, part: str):
     path = robot_folder(robot) / f"{name}_{part}.py"
     body = _read(path)
     if body is not None and _header_numbers(body)[0] is not None:
-        try:
-            return _import(path)
-        except Exception as e:  # noqa: BLE001  (a damaged .pyc, say: the source is regenerated below)
-            _damaged(path, e)
-            _purge(path.parent / "__pycache__", f"{path.stem}.*.pyc")
+        mod = _import_cached(path)
+        if mod is not None:
+            return mod
     src, ops, n_out = PARTS[part](robot, name)
-    if _write(path, src, f"# ops={ops} outputs={n_out}\n"):
-        try:
-            return _import(path)
-        except OSError as e:  # written, yet not readable back
-            _unusable(path.parent, e)
-    return _import_source(robot, f"{name}_{part}", src)
+    written = _write(path, src, f"# ops={ops} outputs={n_out}\n")
+    return _import_written(robot, f"{name}_{part}", path, src, written)[0]
 
 
 # the ufuncs of the rows form (tracer.Program.rows_source), imported by every rows module
@@ -1042,11 +1031,9 @@ def load_module(robot, name: str, limit: int, load: bool = True) -> tuple[object
         if ops is not None:
             if ops > limit or not load:
                 return None, path, ops, n_out, False
-            try:
-                return _import(path), path, ops, n_out, False
-            except Exception as e:  # noqa: BLE001  (a damaged .pyc, say: the source is regenerated below)
-                _damaged(path, e)
-                _purge(path.parent / "__pycache__", f"{path.stem}.*.pyc")
+            mod = _import_cached(path)
+            if mod is not None:
+                return mod, path, ops, n_out, False
     estimate = estimate_ops(robot, name)
     if estimate > limit:  # not traced at all
         log.debug("%s of %s: at least %d operations estimated, above the limit %d", name, robot.name, estimate, limit)
@@ -1063,12 +1050,30 @@ def load_module(robot, name: str, limit: int, load: bool = True) -> tuple[object
     written = _write(path, src, f"# ops={ops} outputs={n_out}\n")
     if ops > limit or not load:
         return None, path if written else None, ops, n_out, True
+    mod, at = _import_written(robot, name, path, src, written)
+    return mod, at, ops, n_out, True
+
+
+def _import_cached(path: Path):
+    """The cached module at ``path``, imported; ``None`` where it cannot be (a damaged ``.pyc``, say): the file
+    is then discarded, with a warning, and the caller generates it again."""
+    try:
+        return _import(path)
+    except Exception as e:  # noqa: BLE001
+        _damaged(path, e)
+        _purge(path.parent / "__pycache__", f"{path.stem}.*.pyc")
+        return None
+
+
+def _import_written(robot, name: str, path: Path, src: str, written: bool) -> tuple[object, Path | None]:
+    """The module just generated as ``src``, imported: ``(module, path)`` from the file where it was ``written``,
+    else ``(module, None)`` in memory (also where the file cannot be read back)."""
     if written:
         try:
-            return _import(path), path, ops, n_out, True
+            return _import(path), path
         except OSError as e:  # written, yet not readable back
             _unusable(path.parent, e)
-    return _import_source(robot, name, src), None, ops, n_out, True
+    return _import_source(robot, name, src), None
 
 
 # the estimate of a kernel's assignments from the tree, before tracing: ``per body · bodies + per pair · pairs``
@@ -1301,16 +1306,16 @@ def _numba_kernel(mod, name: str, n_out: int, robot, path: Path | None, eager: b
 
 def _python(mod, name: str, n_out: int, robot):
     f_tuple = getattr(mod, f"{name}_tuple")
-    rows: list = []  # (f_rows, registers, chunk): the rows module, loaded at the first batch (load_rows)
+    rows: list = []  # (f_rows, registers, chunk): the rows module, loaded at the first batch (load_part)
     lock = threading.Lock()
 
     def batch(*xs: np.ndarray) -> np.ndarray:  # (B, n) each -> (B, n_out), in chunks of at most `chunk`
         if not rows:
             with lock:
                 if not rows:
-                    m = load_rows(robot, name)
-                    n = getattr(m, f"{name.upper()}_ROWS_REGISTERS")
-                    rows.append((getattr(m, f"{name}_rows"), n, rows_chunk(n)))
+                    m = load_part(robot, name, "rows")
+                    nreg = getattr(m, f"{name.upper()}_ROWS_REGISTERS")
+                    rows.append((getattr(m, f"{name}_rows"), nreg, rows_chunk(nreg)))
         f_rows, nreg, chunk = rows[0]
         B = xs[0].shape[0]
         b = equal_chunk(B, chunk)
