@@ -414,11 +414,59 @@ def test_duplicate_link_and_joint_names(tmp_path):
     refused(tmp_path, text.replace('joint name="jb"', 'joint name="ja"'), "joint 'ja' is defined twice")
 
 
-def test_inertial_without_mass_or_inertia(tmp_path):
-    refused(tmp_path, urdf(INERTIAL.replace('<mass value="1.0"/>', "")), "link 'b'", "no <mass>")
-    no_inertia = INERTIAL.split("<inertia ")[0] + "</inertial>"
-    refused(tmp_path, urdf(no_inertia), "link 'b'", "no <inertia>")
-
-
 def test_mass_missing_its_value(tmp_path):
     refused(tmp_path, urdf(INERTIAL.replace('<mass value="1.0"/>', "<mass/>")), "link 'b'", "<mass>", "'value'")
+
+
+# ---------------------------------------------------------------------------- issue 30: URDFs from the field
+def strict_refused(tmp_path, text: str, *fragments: str) -> str:
+    """``refused`` for what loads with a warning and ``strict=True`` refuses."""
+    path = tmp_path / "odd.urdf"
+    path.write_text(text)
+    with pytest.raises(URDFError) as info:
+        Robot.from_urdf(path, strict=True)
+    msg = str(info.value)
+    for f in ("odd.urdf",) + fragments:
+        assert f in msg, f"{f!r} not in {msg!r}"
+    return msg
+
+
+def test_inertial_without_mass_or_inertia_warns_naming_the_link_then_strict_refuses(tmp_path):
+    # as Pinocchio (urdfdom) reads them: no <inertia> is a point mass, no <mass> a massless link
+    no_mass = INERTIAL.replace('<mass value="1.0"/>', "")
+    no_inertia = INERTIAL.split("<inertia ")[0] + "</inertial>"
+    for inertial, what, meaning in ((no_mass, "<mass>", "massless"), (no_inertia, "<inertia>", "point mass")):
+        with pytest.warns(URDFWarning, match=f"'odd'.*link 'b' has an <inertial> without {what}: .*{meaning}"):
+            r = Robot.from_urdf_string(urdf(inertial), name="odd")
+        assert r.link_inertias["b"][0] == (0.0 if what == "<mass>" else 1.0)
+        strict_refused(tmp_path, urdf(inertial), "link 'b'", f"without {what}", "strict=True")
+    # what stays refused: a <mass> without its value, a partly written <inertia> (a typo, not a point mass)
+    refused(tmp_path, urdf(INERTIAL.replace('ixy="0" ', "")), "link 'b'", "<inertia>", "'ixy'")
+
+
+def test_an_undeclared_prefix_is_named_with_the_declaration_to_add(tmp_path):
+    text = urdf(joint_b="<mycad:color value='red'/>")
+    with pytest.warns(URDFWarning, match=r"prefix 'mycad:' \(on 1 element, first <mycad:color> at line 10\).*ignored"):
+        Robot.from_urdf_string(text)
+    strict_refused(tmp_path, text, "'mycad:'", 'xmlns:mycad="<any URI>"', "line 10")
+    # a declaration holds inside its element only: used outside it, the prefix is still undeclared
+    scoped = text.replace('<link name="a">', '<link name="a" xmlns:mycad="urn:cad">')
+    with pytest.warns(URDFWarning, match="'mycad:'"):
+        Robot.from_urdf_string(scoped)
+    declared = text.replace('<robot name="two">', '<robot name="two" xmlns:mycad="urn:cad">')
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        Robot.from_urdf_string(declared, strict=True)
+
+
+def test_an_undeclared_prefix_does_not_hide_what_else_is_malformed(tmp_path):
+    # the file's other defect is named (its line), not the prefix
+    text = urdf(joint_b="<drake:x/>").replace("</joint>\n</robot>", "</jointt>\n</robot>")
+    msg = refused(tmp_path, text, "malformed XML", "mismatched tag", "line 10")
+    assert "prefix" not in msg.split("broken.urdf")[1]
+
+
+def test_an_undeclared_xacro_prefix_is_a_xacro_file():
+    text = urdf().replace("</robot>", '<xacro:property name="l" value="0.3"/></robot>')
+    with pytest.raises(URDFError, match="uses xacro macros"):
+        Robot.from_urdf_string(text)

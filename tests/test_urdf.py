@@ -240,3 +240,160 @@ def test_unknown_robot_name_lists_known_ones():
     with pytest.raises(FileNotFoundError) as info:
         robots.find("no_such_robot")
     assert "3r" in str(info.value) and "ur5_robot" in str(info.value)
+
+
+# ---------------------------------------------------------------------------- issue 30: URDFs from the field
+# Each form that other robot packages write and Pinocchio reads: loads with one URDFWarning naming what it is
+# (and what was done), agrees with Pinocchio on every term, and strict=True refuses it naming what to write.
+FIELD_LINK = """<inertial><origin xyz="{c}" rpy="0.1 0.2 0.3"/><mass value="{m}"/>
+      <inertia ixx="0.02" ixy="0.001" ixz="0" iyy="0.03" iyz="0.002" izz="0.04"/></inertial>"""
+DRAKE = {  # where Drake's files put their own elements and attributes
+    "collision": """<collision><geometry><mesh filename="b.obj" drake:declare_convex=""/></geometry>
+      <drake:proximity_properties><drake:mu_dynamic value="0.5"/></drake:proximity_properties></collision>""",
+    "robot": """<drake:collision_filter_group name="fingers"><drake:member link="b"/>
+      <drake:ignored_collision_filter_group name="fingers"/></drake:collision_filter_group>
+      <drake:joint name="extra" type="planar"><parent link="base"/><child link="c"/></drake:joint>
+      <gazebo reference="b"><gazebo:plugin filename="x.so"/></gazebo>""",
+}
+
+
+def field_robot(form: str = "", declare: str = "") -> str:
+    """A three-joint tree (a revolute chain and a prismatic branch, a welded tool) with one of the field forms:
+    ``"prefix"`` (Drake's and Gazebo's undeclared prefixes), ``"point_mass"`` (link b: no <inertia>),
+    ``"no_mass"`` (the welded tool: no <mass>), ``"placeholder_limits"`` (ja and jb: [0, 0])."""
+    b = FIELD_LINK.format(c="0.1 0.05 0.2", m=1.5)
+    tool = FIELD_LINK.format(c="0.02 0 0.05", m=0.3)
+    lim_a = lim_b = 'lower="-1.5" upper="1.5"'
+    if form == "point_mass":
+        b = b.split("<inertia ")[0] + "</inertial>"
+    if form == "no_mass":
+        tool = tool.replace('<mass value="0.3"/>', "")
+    if form == "placeholder_limits":
+        lim_a, lim_b = 'lower="0" upper="0"', 'lower="-0.0" upper="0.0"'
+    drake = DRAKE if form == "prefix" else {"collision": "", "robot": ""}
+    return f"""<?xml version="1.0"?>
+<robot name="field"{declare}>
+  <link name="base"/>
+  <link name="a">{FIELD_LINK.format(c="0 0 0.15", m=2.0)}</link>
+  <link name="b">{b}{drake["collision"]}</link>
+  <link name="c">{FIELD_LINK.format(c="0.05 0 0", m=0.7)}</link>
+  <link name="tool">{tool}</link>
+  <joint name="ja" type="revolute"><parent link="base"/><child link="a"/><origin xyz="0 0 0.1"/>
+    <axis xyz="0 0 1"/><limit {lim_a} effort="10" velocity="2"/></joint>
+  <joint name="jb" type="revolute"><parent link="a"/><child link="b"/><origin xyz="0 0 0.3" rpy="0.2 0 0"/>
+    <axis xyz="0 1 0"/><limit {lim_b} effort="10" velocity="2"/></joint>
+  <joint name="jc" type="prismatic"><parent link="a"/><child link="c"/><origin xyz="0.1 0 0.2"/>
+    <axis xyz="1 0 0"/><limit lower="-0.2" upper="0.2" effort="10" velocity="1"/></joint>
+  <joint name="weld" type="fixed"><parent link="b"/><child link="tool"/><origin xyz="0 0.1 0.25"/></joint>
+  {drake["robot"]}
+</robot>
+"""
+
+
+FIELD_FORMS = {  # form: (what the warning names, what it says was done, what strict=True's error names)
+    "prefix": (["'drake:'", "'gazebo:'"], "ignored", ['xmlns:drake="http://drake.mit.edu"', "xmlns:gazebo="]),
+    "point_mass": (["link 'b'", "without <inertia>"], "point mass", ["link 'b'", "write the <inertia>"]),
+    "no_mass": (["link 'tool'", "without <mass>"], "massless", ["link 'tool'", '<mass value="...">']),
+    "placeholder_limits": (["joints 'ja', 'jb'", 'lower="0" upper="0"'], "no position limit", ["joints 'ja', 'jb'"]),
+}
+
+
+def _urdf_warnings(load) -> tuple[Robot, list[str]]:
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        robot = load()
+    return robot, [str(w.message) for w in caught if issubclass(w.category, URDFWarning)]
+
+
+@pytest.mark.parametrize("form", list(FIELD_FORMS))
+def test_a_field_form_loads_with_one_warning_and_strict_refuses_it(tmp_path, form):
+    names, done, fix = FIELD_FORMS[form]
+    path = tmp_path / f"{form}.urdf"
+    path.write_text(field_robot(form))
+    robot, said = _urdf_warnings(lambda: Robot.from_urdf(path))
+    assert len(said) == 1, said
+    assert f"{form}.urdf" in said[0] and done in said[0] and "strict=True refuses" in said[0], said[0]
+    for name in names:
+        assert name in said[0], (name, said[0])
+    assert robot.dof == 3
+    with pytest.raises(URDFError) as info:
+        Robot.from_urdf(path, strict=True)
+    for name in [f"{form}.urdf"] + fix:
+        assert name in str(info.value), (name, str(info.value))
+    # from a string: the same robot and the same warning, labelled as a string
+    again, said = _urdf_warnings(lambda: Robot.from_urdf_string(path.read_text()))
+    assert len(said) == 1 and "URDF string" in said[0] and done in said[0]
+    np.testing.assert_array_equal(again.inertia, robot.inertia)
+
+
+@pytest.mark.parametrize("form", list(FIELD_FORMS))
+def test_a_field_form_agrees_with_pinocchio(tmp_path, form):
+    """Pinocchio (urdfdom) reads each form as it is: the same text, every term compared."""
+    import pinocchio as pin
+
+    from liescrew.tools import validate
+
+    path = tmp_path / f"{form}.urdf"
+    path.write_text(field_robot(form))
+    pin.buildModelFromXML(path.read_text())  # Pinocchio reads the very text (no namespace declared)
+    report = validate.compare(path, samples=4, seed=3, backend="generic", name=form)
+    bad = {k: v for k, v in report.errors.items() if not v <= validate.TOLERANCE}
+    assert not bad and report.passed, bad
+    assert "qdd" in report.errors and len(report.warnings) == 1, (report.errors, report.warnings)
+
+
+def test_what_each_field_form_means(tmp_path):
+    plain = Robot.from_urdf_string(field_robot())
+    # undeclared prefixes: their elements are ignored, so the robot is the one with them declared
+    declared = Robot.from_urdf_string(
+        field_robot("prefix", ' xmlns:drake="http://drake.mit.edu" xmlns:gazebo="urn:gazebo"')
+    )
+    undeclared, _ = _urdf_warnings(lambda: Robot.from_urdf_string(field_robot("prefix")))
+    for r in (declared, undeclared):
+        assert r.joint_names == plain.joint_names
+        np.testing.assert_array_equal(r.inertia, plain.inertia)
+    # no <inertia>: the mass at the <inertial> origin, zero rotational inertia
+    point, _ = _urdf_warnings(lambda: Robot.from_urdf_string(field_robot("point_mass")))
+    m, c, J = point.link_inertias["b"]
+    assert m == 1.5 and np.allclose(c, [0.1, 0.05, 0.2]) and not J.any()
+    zero = '<inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/>'
+    written = (
+        field_robot()
+        .replace(FIELD_LINK.format(c="0.1 0.05 0.2", m=1.5), "")
+        .replace(
+            '<link name="b">',
+            f'<link name="b"><inertial><origin xyz="0.1 0.05 0.2"/><mass value="1.5"/>{zero}</inertial>',
+        )
+    )
+    np.testing.assert_allclose(point.inertia, Robot.from_urdf_string(written).inertia, rtol=0, atol=1e-15)
+    # no <mass>: a massless link, its <inertia> ignored (the tool is welded to b: b's inertia is its own)
+    light, _ = _urdf_warnings(lambda: Robot.from_urdf_string(field_robot("no_mass")))
+    assert light.link_inertias["tool"][0] == 0.0 and not light.link_inertias["tool"][2].any()
+    assert light.total_mass == pytest.approx(plain.total_mass - 0.3)
+    # [0, 0] limits: no position limit, for every consumer of the model
+    free, _ = _urdf_warnings(lambda: Robot.from_urdf_string(field_robot("placeholder_limits")))
+    assert np.isnan(free.lower[:2]).all() and np.isnan(free.upper[:2]).all()
+    assert free.lower[2] == -0.2 and free.upper[2] == 0.2
+    assert [(j["lower"], j["upper"]) for j in free.urdf_joints if j["name"] in ("ja", "jb")] == [(None, None)] * 2
+
+
+def test_placeholder_limits_are_said_at_load_not_in_simulation():
+    """example-robot-data's double pendulum writes <limit lower="0" upper="0"> on both joints: one warning at
+    load naming them, and the simulation (which stops or warns at URDF limits) sees joints without limits."""
+    from liescrew.tools.simulate import JointLimitWarning, simulate
+
+    robot, said = _urdf_warnings(lambda: Robot.from_urdf(robots.find("double_pendulum")))
+    assert len(said) == 1 and "joints 'joint1', 'joint2'" in said[0] and "no position limit" in said[0], said
+    assert np.isnan(robot.lower).all() and np.isnan(robot.upper).all()
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        traj = simulate(robot, np.array([0.5, -0.3]), np.zeros(2), 0.05, 1e-3)
+    assert np.abs(traj.q).max() > 0.1  # the joints are away from 0 throughout
+    assert not [w for w in caught if issubclass(w.category, JointLimitWarning)]
+    simulate(robot, np.array([0.5, -0.3]), np.zeros(2), 0.05, 1e-3, limits="error")  # nothing to leave
+    with pytest.raises(URDFError, match=r"double_pendulum\.urdf.*joints 'joint1', 'joint2'.*real limits"):
+        Robot.from_urdf(robots.find("double_pendulum"), strict=True)

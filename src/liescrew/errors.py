@@ -6,7 +6,9 @@ class URDFError(ValueError):
 
 
 class URDFWarning(UserWarning):
-    """A URDF loads, but something in it is physically impossible (the values are used as written).
+    """A URDF loads, but something in it is physically impossible (the values are used as written), or is an
+    incomplete form read as Pinocchio reads it (an undeclared namespace prefix, an ``<inertial>`` without
+    ``<inertia>`` or ``<mass>``, placeholder limits ``[0, 0]``: see docs/urdf.md).
 
     ``Robot.from_urdf(path, strict=True)`` raises :class:`URDFError` instead."""
 

@@ -2,7 +2,9 @@
 
 The file is first read strictly with the standard library's XML parser (yourdfpy's parser silently recovers
 from malformed XML and fills a missing ``ixx``/``iyy``/``izz`` with 1.0): the raw attributes are checked here,
-then yourdfpy parses the same text for the joint and inertial data. Meshes are never loaded.
+then the incomplete forms liescrew accepts are completed in the tree (:func:`_xml`, :func:`_complete`: what they
+mean is decided there, once), and yourdfpy parses the same tree for the joint and inertial data. Meshes are never
+loaded.
 """
 
 from __future__ import annotations
@@ -162,16 +164,14 @@ def _check_raw(path: str, root: ET.Element) -> None:
             continue
         _check_origin(path, inertial, f"link '{name}': <inertial>")
         mass = inertial.find("mass")
-        if mass is None:
-            raise _fail(path, f"link '{name}': <inertial> has no <mass>")
-        m = _float(path, mass, "value", f"link '{name}': <mass>")
-        if m < 0.0:
-            raise _fail(path, f"link '{name}' has a negative mass {m}")
+        if mass is not None:  # an <inertial> without <mass> or <inertia>: see _complete
+            m = _float(path, mass, "value", f"link '{name}': <mass>")
+            if m < 0.0:
+                raise _fail(path, f"link '{name}' has a negative mass {m}")
         tensor = inertial.find("inertia")
-        if tensor is None:
-            raise _fail(path, f"link '{name}': <inertial> has no <inertia>")
-        for attr in _INERTIA_ATTRS:
-            _float(path, tensor, attr, f"link '{name}': <inertia>")
+        if tensor is not None:
+            for attr in _INERTIA_ATTRS:
+                _float(path, tensor, attr, f"link '{name}': <inertia>")
     joints: set[str] = set()
     for joint in root.findall("joint"):
         name = joint.get("name")
@@ -239,7 +239,7 @@ def _expand_xacro(path: str) -> str:
         raise _fail(path, f"xacro could not expand it ({type(e).__name__}: {e})") from None
 
 
-def _read(path: str) -> tuple[yourdfpy.URDF, str]:
+def _read(path: str, strict: bool = False) -> tuple[yourdfpy.URDF, str, list[str]]:
     if not os.path.isfile(path):
         if os.path.isdir(path):
             raise URDFError(f"{path}: is a folder, not a URDF file")
@@ -248,31 +248,32 @@ def _read(path: str) -> tuple[yourdfpy.URDF, str]:
                 f"this looks like URDF text, not a file path ({path.lstrip()[:40]!r}…): use Robot.from_urdf_string(xml)"
             )
         raise FileNotFoundError(f"URDF file not found: {path}")
+    stem = os.path.splitext(os.path.basename(path))[0]
     if path.endswith(".xacro"):
-        return _parse(_expand_xacro(path), path, os.path.splitext(os.path.basename(path))[0], path)
+        return _parse(_expand_xacro(path), path, stem, path, strict=strict)
     try:
         with open(path, "rb") as f:
             data = f.read()
     except OSError as e:
         raise _fail(path, f"cannot be read ({e.strerror})") from None
-    return _parse(data, path, os.path.splitext(os.path.basename(path))[0], path)
+    return _parse(data, path, stem, path, strict=strict)
 
 
 def _parse(
-    data: str | bytes, label: str, default_name: str, xacro_path: str | None = None
-) -> tuple[yourdfpy.URDF, str]:
-    """Strict XML parse, raw checks, then yourdfpy on the same text. ``label`` names the source in errors."""
-    try:
-        root = ET.fromstring(data)
-    except ET.ParseError as e:
-        raise _fail(label, f"malformed XML: {e}") from None
+    data: str | bytes, label: str, default_name: str, xacro_path: str | None = None, strict: bool = False
+) -> tuple[yourdfpy.URDF, str, list[str]]:
+    """Strict XML parse, raw checks, the accepted incomplete forms completed (:func:`_complete`), then yourdfpy
+    on the same text. ``label`` names the source in errors. Returns ``(urdf, name, warnings)``: the messages of
+    the :class:`URDFWarning` s that the caller gives once the robot is built (a refused file does not warn)."""
+    root, notes = _xml(data, label, strict)
     if _is_xacro(root):
         if xacro_path is None:
             raise _fail(label, "uses xacro macros (not a URDF): " + _XACRO_HOWTO.format(f="file.xacro", stem="file"))
-        return _parse(_expand_xacro(xacro_path), label, default_name)
+        return _parse(_expand_xacro(xacro_path), label, default_name, strict=strict)
     if root.tag != "robot":
         raise _fail(label, f"the root element is <{root.tag}>, expected <robot>")
     _check_raw(label, root)
+    notes += _complete(label, root, strict)
     name = root.get("name") or default_name
     root.set("name", name)  # a nameless <robot> is named after its file
     data = ET.tostring(root)
@@ -282,7 +283,189 @@ def _parse(
         )
     except Exception as e:  # yourdfpy raises many kinds; name the file instead of a deep traceback
         raise _fail(label, f"could not be parsed ({type(e).__name__}: {e})") from None
-    return urdf, name
+    return urdf, name, notes
+
+
+# ------------------------------------------------------------------ XML namespace prefixes nobody declared
+# Drake's URDFs write `drake:` elements and attributes (<drake:collision_filter_group>, drake:declare_convex, …),
+# often without declaring the prefix; urdfdom (Pinocchio's parser) does not process namespaces and ignores them.
+# Such a prefix is bound to UNDECLARED + prefix; like every element of another namespace, they are then ignored.
+UNDECLARED = "urn:liescrew:undeclared-prefix:"
+KNOWN_NAMESPACES = {"drake": "http://drake.mit.edu", "xacro": "http://www.ros.org/wiki/xacro"}
+
+
+@dataclass
+class _Prefix:
+    """A namespace prefix used where no ``xmlns:prefix`` is in scope: where first, and how often."""
+
+    name: str
+    first: str  # the first element or attribute using it, as written
+    line: int
+    elements: int = 0
+    attributes: int = 0
+
+    def declaration(self) -> str:
+        return f'xmlns:{self.name}="{KNOWN_NAMESPACES.get(self.name, "<any URI>")}"'
+
+    def where(self) -> str:
+        counts = [
+            f"{k} {w}{'s' if k != 1 else ''}"
+            for k, w in ((self.elements, "element"), (self.attributes, "attribute"))
+            if k
+        ]
+        return f"{' and '.join(counts)}, first {self.first} at line {self.line}"
+
+
+def _undeclared(data: bytes) -> tuple[list[_Prefix], int] | str:
+    """The prefixes ``data`` uses without declaring them (a scan without namespace processing, each element's
+    declarations in scope for it and its descendants) and the byte offset just after the root element's name;
+    or, if the text is malformed in another way too, the parser's message for that (line and column)."""
+    from xml.parsers import expat
+
+    parser = expat.ParserCreate()
+    scopes: list[frozenset[str]] = [frozenset({"xml", "xmlns"})]
+    found: dict[str, _Prefix] = {}
+    root_end: list[int] = []
+
+    def start(tag: str, attrs: dict[str, str]) -> None:
+        declared = scopes[-1] | {a[6:] for a in attrs if a.startswith("xmlns:")}
+        scopes.append(declared)
+        if not root_end:
+            at = parser.CurrentByteIndex + 1
+            name = tag.encode()
+            root_end.append(at + len(name) if data[at : at + len(name)] == name else -1)
+        for written, is_element in [(tag, True)] + [(a, False) for a in attrs]:
+            prefix, colon, _ = written.partition(":")
+            if colon and prefix not in declared:
+                first = f"<{written}>" if is_element else f"{written}=... on <{tag}>"
+                p = found.setdefault(prefix, _Prefix(prefix, first, parser.CurrentLineNumber))
+                p.elements += is_element
+                p.attributes += not is_element
+
+    parser.StartElementHandler = start
+    parser.EndElementHandler = lambda tag: scopes.pop()
+    try:
+        parser.Parse(data, True)
+    except expat.ExpatError as e:
+        return str(e)
+    if not found or not root_end or root_end[0] < 0:
+        return "unbound prefix"  # not one this scan finds (a text in an encoding it cannot edit)
+    return list(found.values()), root_end[0]
+
+
+def _xml(data: str | bytes, label: str, strict: bool) -> tuple[ET.Element, list[str]]:
+    """The XML tree of ``data`` and the warnings of reading it. A namespace prefix used without its ``xmlns:``
+    declaration is bound to a placeholder namespace (:data:`UNDECLARED`), so its elements and attributes are
+    ignored, with one warning naming the prefixes; ``strict=True`` refuses the file naming the declaration to add.
+    Anything else malformed is refused with the parser's message (line and column)."""
+    try:
+        return ET.fromstring(data), []
+    except ET.ParseError as e:
+        error = e
+    raw = data.encode() if isinstance(data, str) else data
+    scan = _undeclared(raw) if error.code == ET_UNBOUND_PREFIX else str(error)
+    if isinstance(scan, str):
+        raise _fail(label, f"malformed XML: {scan}") from None
+    prefixes, at = scan
+    plural = len(prefixes) > 1
+    named = f"prefix{'es' if plural else ''} " + ", ".join(f"'{p.name}:' (on {p.where()})" for p in prefixes)
+    declare = " ".join(p.declaration() for p in prefixes)
+    if strict:
+        them = "them" if plural else "it"
+        raise _fail(
+            label,
+            f"uses the XML namespace {named} without declaring {them}: declare {them} on the root element, "
+            f"<robot {declare} ...> (strict=True refuses an undeclared prefix; without it, the prefixed elements "
+            "and attributes are ignored with a warning)",
+        )
+    binding = "".join(f' xmlns:{p.name}="{UNDECLARED}{p.name}"' for p in prefixes).encode()
+    fixed = raw[:at] + binding + raw[at:]
+    try:
+        root = ET.fromstring(fixed.decode() if isinstance(data, str) else fixed)
+    except ET.ParseError as e:
+        raise _fail(label, f"malformed XML: {e}") from None
+    return root, [
+        f"{label}: undeclared XML namespace {named}: bound to a placeholder namespace, so these elements and "
+        f"attributes are ignored (as Pinocchio's parser ignores them); declare {declare} on <robot> to silence "
+        "this (strict=True refuses the file)"
+    ]
+
+
+ET_UNBOUND_PREFIX = 27  # expat's XML_ERROR_UNBOUND_PREFIX: ElementTree's ParseError.code for an undeclared prefix
+
+
+# ------------------------------------------------------------------ what incomplete URDFs mean
+def _named(kind: str, names: list[str]) -> str:
+    """``link 'a'`` or ``links 'a', 'b'``."""
+    return f"{kind}{'s' if len(names) > 1 else ''} " + ", ".join(f"'{n}'" for n in names)
+
+
+def _complete(label: str, root: ET.Element, strict: bool) -> list[str]:
+    """Rewrites, in place, the incomplete forms liescrew accepts into what they mean, and returns one warning per
+    form naming every link or joint that has it (``strict=True`` refuses the first form found instead):
+
+    - an ``<inertial>`` with a ``<mass>`` but no ``<inertia>``: a point mass at the ``<inertial>`` origin (zero
+      rotational inertia), as Pinocchio (urdfdom) reads it — a zero ``<inertia>`` is added;
+    - an ``<inertial>`` without ``<mass>``: a massless link (its ``<inertia>`` and ``<origin>`` ignored), as
+      Pinocchio reads it — the ``<inertial>`` is removed;
+    - ``<limit lower="0" upper="0">`` on a revolute or prismatic joint: the placeholder the URDF's required
+      ``<limit>`` leaves when the joint has no position limit (the values are the spec's defaults) — read as no
+      position limit (``lower``/``upper`` removed, as when neither is written), so every consumer of the model
+      (simulation, sampling, ``info``) sees a joint without limits.
+
+    The raw numbers were checked by :func:`_check_raw` first."""
+    point, massless, placeholder = [], [], []
+    for link in root.findall("link"):
+        inertial = link.find("inertial")
+        if inertial is None:
+            continue
+        if inertial.find("mass") is None:
+            massless.append(link.get("name"))
+            link.remove(inertial)
+        elif inertial.find("inertia") is None:
+            point.append(link.get("name"))
+            ET.SubElement(inertial, "inertia", {a: "0" for a in _INERTIA_ATTRS})
+    for joint in root.findall("joint"):
+        limit = joint.find("limit")
+        if joint.get("type") in ("revolute", "prismatic") and limit is not None:
+            lo, hi = limit.get("lower"), limit.get("upper")
+            if lo is not None and hi is not None and float(lo) == 0.0 == float(hi):
+                placeholder.append(joint.get("name"))
+                del limit.attrib["lower"], limit.attrib["upper"]
+    found = [
+        (
+            point,
+            "link",
+            "an <inertial> without <inertia>",
+            "loaded as a point mass (its <mass> at the <inertial> origin, zero rotational inertia), as Pinocchio "
+            "reads it",
+            "write the <inertia> (six zeros for a point mass)",
+        ),
+        (
+            massless,
+            "link",
+            "an <inertial> without <mass>",
+            "loaded as massless (its <inertia> and <origin> ignored), as Pinocchio reads it",
+            'write the <mass value="...">, or remove the <inertial> of a massless link',
+        ),
+        (
+            placeholder,
+            "joint",
+            'the placeholder limits <limit lower="0" upper="0">',
+            "read as no position limit, as if lower and upper were not written (see docs/urdf.md)",
+            'write the real limits (a revolute joint that turns freely is type="continuous", one that never moves '
+            '"fixed")',
+        ),
+    ]
+    notes = []
+    for names, kind, what, meaning, fix in found:
+        if not names:
+            continue
+        has = f"{_named(kind, names)} {'have' if len(names) > 1 else 'has'} {what}"
+        if strict:
+            raise _fail(label, f"{has}: {fix} (strict=True refuses it)")
+        notes.append(f"{label}: {has}: {meaning}; strict=True refuses it")
+    return notes
 
 
 # A rotation entry this close to 0 or ±1 is taken as exactly that: rpy="1.5707963267948966 0 0" (π/2 to double
@@ -352,8 +535,11 @@ def load(path: str | os.PathLike, strict: bool = False, floating: bool = False) 
 
     Raises ``FileNotFoundError`` or :class:`URDFError`. Physically impossible inertias (see
     :func:`inertia_defects`) give a :class:`URDFWarning` naming the link and its numbers and are used as
-    written — except a non-PSD inertia on a body that moves, which is an error; ``strict=True`` makes every
-    such warning an error.
+    written — except a non-PSD inertia on a body that moves, which is an error. The incomplete forms other
+    tools write and Pinocchio reads — XML namespace prefixes without their declaration (:func:`_xml`), an
+    ``<inertial>`` without ``<inertia>`` or ``<mass>``, placeholder limits ``[0, 0]`` (:func:`_complete`) — load
+    with one :class:`URDFWarning` per form, given once the robot is built. ``strict=True`` makes every such
+    warning an error that names what to write instead.
 
     ``floating``: the caller makes the root link a free body; a root ``floating`` joint from a ``world`` link is
     then accepted and dropped (its child is the root), see :func:`_free_root`.
@@ -361,7 +547,10 @@ def load(path: str | os.PathLike, strict: bool = False, floating: bool = False) 
     if not isinstance(path, (str, os.PathLike)):
         raise TypeError(f"path must be a str or os.PathLike, got {type(path).__name__}")
     path = os.fspath(path)
-    return _build(*_read(path), label=path, source=os.path.abspath(path), strict=strict, floating=floating)
+    urdf, name, notes = _read(path, strict)
+    parsed = _build(urdf, name, label=path, source=os.path.abspath(path), strict=strict, floating=floating)
+    _warn(notes)
+    return parsed
 
 
 def load_string(xml: str | bytes, name: str | None = None, strict: bool = False, floating: bool = False) -> ParsedURDF:
@@ -374,10 +563,18 @@ def load_string(xml: str | bytes, name: str | None = None, strict: bool = False,
         raise URDFError(f"{label}: the text is empty")
     if len(data) < 4096 and b"<" not in data and os.path.exists(data.decode(errors="replace").strip()):
         raise URDFError(f"{label}: this is a file path, not URDF text: use Robot.from_urdf(path)")
-    urdf, parsed_name = _parse(data, label, name or "robot")
+    urdf, parsed_name, notes = _parse(data, label, name or "robot", strict=strict)
     if name is not None:
         parsed_name = name
-    return _build(urdf, parsed_name, label=label, source=None, strict=strict, floating=floating)
+    parsed = _build(urdf, parsed_name, label=label, source=None, strict=strict, floating=floating)
+    _warn(notes)
+    return parsed
+
+
+def _warn(notes: list[str]) -> None:
+    """The reading's warnings (:func:`_xml`, :func:`_complete`), pointing at the caller of ``Robot.from_urdf``."""
+    for note in notes:
+        warnings.warn(note, URDFWarning, stacklevel=4)
 
 
 def _build(
