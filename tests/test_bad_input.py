@@ -470,3 +470,10 @@ def test_an_undeclared_xacro_prefix_is_a_xacro_file():
     text = urdf().replace("</robot>", '<xacro:property name="l" value="0.3"/></robot>')
     with pytest.raises(URDFError, match="uses xacro macros"):
         Robot.from_urdf_string(text)
+
+
+def test_an_undeclared_prefix_liescrew_cannot_declare_is_refused_naming_it():
+    # UTF-16 text: the declaration cannot be added in place, so the fix is named instead
+    text = '<?xml version="1.0" encoding="UTF-16"?>\n<robot name="t"><link name="base"/><drake:x/></robot>'
+    with pytest.raises(URDFError, match=r"URDF string.*prefix 'drake:'.*<robot xmlns:drake=\"http://drake\.mit\.edu\""):
+        Robot.from_urdf_string(text.encode("utf-16"))

@@ -397,3 +397,14 @@ def test_placeholder_limits_are_said_at_load_not_in_simulation():
     simulate(robot, np.array([0.5, -0.3]), np.zeros(2), 0.05, 1e-3, limits="error")  # nothing to leave
     with pytest.raises(URDFError, match=r"double_pendulum\.urdf.*joints 'joint1', 'joint2'.*real limits"):
         Robot.from_urdf(robots.find("double_pendulum"), strict=True)
+
+
+def test_simulate_on_the_command_line_says_the_placeholder_limits_once_at_load(capsys):
+    from liescrew import cli
+
+    assert cli.main(["simulate", "double_pendulum", "--t", "0.05", "--quiet"]) == 0
+    err = [x for x in capsys.readouterr().err.splitlines() if x.strip()]
+    assert len(err) == 1 and "joints 'joint1', 'joint2'" in err[0] and "placeholder limits" in err[0], err
+    assert not any("left its URDF limits" in x for x in err)
+    assert cli.main(["simulate", "double_pendulum", "--t", "0.05", "--quiet", "--strict"]) == 2
+    assert "real limits" in capsys.readouterr().err

@@ -348,9 +348,9 @@ def _undeclared(data: bytes) -> tuple[list[_Prefix], int] | str:
         parser.Parse(data, True)
     except expat.ExpatError as e:
         return str(e)
-    if not found or not root_end or root_end[0] < 0:
-        return "unbound prefix"  # not one this scan finds (a text in an encoding it cannot edit)
-    return list(found.values()), root_end[0]
+    if not found or not root_end:
+        return "unbound prefix"
+    return list(found.values()), root_end[0]  # -1: the root's name is not where UTF-8 puts it (UTF-16 text)
 
 
 def _xml(data: str | bytes, label: str, strict: bool) -> tuple[ET.Element, list[str]]:
@@ -370,13 +370,18 @@ def _xml(data: str | bytes, label: str, strict: bool) -> tuple[ET.Element, list[
     plural = len(prefixes) > 1
     named = f"prefix{'es' if plural else ''} " + ", ".join(f"'{p.name}:' (on {p.where()})" for p in prefixes)
     declare = " ".join(p.declaration() for p in prefixes)
-    if strict:
+    if strict or at < 0:
         them = "them" if plural else "it"
+        why = (
+            "strict=True refuses an undeclared prefix; without it, the prefixed elements and attributes are ignored "
+            "with a warning"
+            if strict
+            else "this text's encoding is not one liescrew can add the declaration to"
+        )
         raise _fail(
             label,
             f"uses the XML namespace {named} without declaring {them}: declare {them} on the root element, "
-            f"<robot {declare} ...> (strict=True refuses an undeclared prefix; without it, the prefixed elements "
-            "and attributes are ignored with a warning)",
+            f"<robot {declare} ...> ({why})",
         )
     binding = "".join(f' xmlns:{p.name}="{UNDECLARED}{p.name}"' for p in prefixes).encode()
     fixed = raw[:at] + binding + raw[at:]
