@@ -140,8 +140,8 @@ def command(args: argparse.Namespace) -> int:
             print(f"  note: {rep.note}")
         if rep.warnings:
             print(
-                f"  the URDF warns {len(rep.warnings)}× (physically impossible inertias, used as written; --json "
-                "lists them)"
+                f"  the URDF warns {len(rep.warnings)}× (physically impossible inertias used as written, or "
+                "incomplete forms read as Pinocchio reads them: docs/urdf.md; --json lists them)"
             )
     failed = [r for r in reports if r.status == "FAIL"]
     errors = [r for r in reports if r.status == "ERROR"]
