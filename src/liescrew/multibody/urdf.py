@@ -362,8 +362,11 @@ def _xml(data: str | bytes, label: str, strict: bool) -> tuple[ET.Element, list[
         return ET.fromstring(data), []
     except ET.ParseError as e:
         error = e
+    from xml.parsers import expat
+
     raw = data.encode() if isinstance(data, str) else data
-    scan = _undeclared(raw) if error.code == ET_UNBOUND_PREFIX else str(error)
+    unbound = error.code == expat.errors.codes[expat.errors.XML_ERROR_UNBOUND_PREFIX]
+    scan = _undeclared(raw) if unbound else str(error)
     if isinstance(scan, str):
         raise _fail(label, f"malformed XML: {scan}") from None
     prefixes, at = scan
@@ -396,13 +399,33 @@ def _xml(data: str | bytes, label: str, strict: bool) -> tuple[ET.Element, list[
     ]
 
 
-ET_UNBOUND_PREFIX = 27  # expat's XML_ERROR_UNBOUND_PREFIX: ElementTree's ParseError.code for an undeclared prefix
-
-
 # ------------------------------------------------------------------ what incomplete URDFs mean
 def _named(kind: str, names: list[str]) -> str:
     """``link 'a'`` or ``links 'a', 'b'``."""
     return f"{kind}{'s' if len(names) > 1 else ''} " + ", ".join(f"'{n}'" for n in names)
+
+
+# each form _complete accepts: (what has it, what it is, what it is read as, what strict=True asks to write)
+_FORMS = {
+    "point mass": (
+        "link",
+        "an <inertial> without <inertia>",
+        "loaded as a point mass (its <mass> at the <inertial> origin, zero rotational inertia), as Pinocchio reads it",
+        "write the <inertia> (six zeros for a point mass)",
+    ),
+    "no mass": (
+        "link",
+        "an <inertial> without <mass>",
+        "loaded as massless (its <inertia> and <origin> ignored), as Pinocchio reads it",
+        'write the <mass value="...">, or remove the <inertial> of a massless link',
+    ),
+    "placeholder limits": (
+        "joint",
+        'the placeholder limits <limit lower="0" upper="0">',
+        "read as no position limit, as if lower and upper were not written (see docs/urdf.md)",
+        'write the real limits (a revolute joint that turns freely is type="continuous", one that never moves "fixed")',
+    ),
+}
 
 
 def _complete(label: str, root: ET.Element, strict: bool) -> list[str]:
@@ -437,35 +460,12 @@ def _complete(label: str, root: ET.Element, strict: bool) -> list[str]:
             if lo is not None and hi is not None and float(lo) == 0.0 == float(hi):
                 placeholder.append(joint.get("name"))
                 del limit.attrib["lower"], limit.attrib["upper"]
-    found = [
-        (
-            point,
-            "link",
-            "an <inertial> without <inertia>",
-            "loaded as a point mass (its <mass> at the <inertial> origin, zero rotational inertia), as Pinocchio "
-            "reads it",
-            "write the <inertia> (six zeros for a point mass)",
-        ),
-        (
-            massless,
-            "link",
-            "an <inertial> without <mass>",
-            "loaded as massless (its <inertia> and <origin> ignored), as Pinocchio reads it",
-            'write the <mass value="...">, or remove the <inertial> of a massless link',
-        ),
-        (
-            placeholder,
-            "joint",
-            'the placeholder limits <limit lower="0" upper="0">',
-            "read as no position limit, as if lower and upper were not written (see docs/urdf.md)",
-            'write the real limits (a revolute joint that turns freely is type="continuous", one that never moves '
-            '"fixed")',
-        ),
-    ]
+    found = {"point mass": point, "no mass": massless, "placeholder limits": placeholder}
     notes = []
-    for names, kind, what, meaning, fix in found:
+    for form, names in found.items():
         if not names:
             continue
+        kind, what, meaning, fix = _FORMS[form]
         has = f"{_named(kind, names)} {'have' if len(names) > 1 else 'has'} {what}"
         if strict:
             raise _fail(label, f"{has}: {fix} (strict=True refuses it)")
