@@ -213,3 +213,76 @@ def test_solo12_stands_on_four_feet_with_the_drift_bound_per_second():
     assert float(traj.drift.max()) <= 1e-9
     weight = traj.contact_forces[:, 2::3].sum(axis=1)  # the feet carry the robot: Σ f_z = m g
     assert np.allclose(weight, solo.total_mass * 9.81, rtol=1e-6)
+
+
+def test_each_contact_form_means_its_contact_and_a_mapping_is_refused():
+    """docs/contacts.md's forms: a tuple or list ``(link[, kind[, frame[, reference]]])``, a ``Contact``, a link's
+    name alone (a point in world axes), one of them or a sequence; each gives the same (q̈, λ) as the ``Contact``
+    it means. A mapping (``{link: kind}`` iterates over its links only: the kind was dropped, a point contact
+    made) and a set (no order for λ's rows) are refused, naming the form to write."""
+    robot = Robot.from_urdf(robots.find("3r"), backend="generic")
+    q, qd, tau = validate.random_states(robot, 1, seed=27)
+    q, qd, tau = q[0], qd[0], tau[0]
+    ref = robot.link_pose(q, "tool")[:3, 3] + 0.01
+    forms = [  # (the contact, the forms that mean it)
+        (
+            Contact("tool", "point", "local"),
+            [
+                ("tool", "point", "local"),
+                [("tool", "point", "local")],
+                [["tool", "point", "local"]],
+                [Contact("tool", "point", "local")],
+            ],
+        ),
+        (Contact("tool", "frame", "world"), [("tool", "frame", "world"), [("tool", "frame", "world")]]),
+        (
+            Contact("tool"),
+            ["tool", ["tool"], [("tool",)], ("tool", "point"), [("tool", "point", "local_world_aligned")]],
+        ),
+        (Contact("tool", "point", "local", ref), [("tool", "point", "local", ref), [["tool", "point", "local", ref]]]),
+    ]
+    for contact, given in forms:
+        gains = (10.0, 2.0) if contact.reference is not None else (0.0, 2.0)
+        want = robot.constrained_forward_dynamics(q, qd, tau, [contact], baumgarte=gains)
+        assert want[1].shape == (3 if contact.kind == "point" else 6,)
+        for c in given:
+            got = robot.constrained_forward_dynamics(q, qd, tau, c, baumgarte=gains)
+            for a, b in zip(got, want):
+                np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12, err_msg=repr(c))
+        np.testing.assert_allclose(
+            robot.impulse_dynamics(q, qd, given[0])[0], robot.impulse_dynamics(q, qd, contact)[0]
+        )
+    for bad, what in [
+        ({"tool": "frame"}, r"got a dict: a mapping gives its keys only.*\[\(link, kind, frame\), \.\.\.\]"),
+        ({"tool": ("frame", "local")}, "got a dict"),
+        ({("tool", "point", "local")}, "got a set: a set has no order"),
+        ([{"link": "tool", "kind": "frame"}], r"contacts\[0\] must be .*got a dict.*Contact\(\*\*contact\)"),
+    ]:
+        with pytest.raises(TypeError, match=what):
+            robot.constrained_forward_dynamics(q, qd, tau, bad)
+        with pytest.raises(TypeError, match=what):
+            robot.impulse_dynamics(q, qd, bad)
+
+
+def test_a_local_point_contact_measures_its_position_error_in_link_axes():
+    """Baumgarte's ``e(q)`` is in the rows' coordinates: for a ``"local"`` point contact ``Rᵀ (p − p_ref)``. The
+    same physical constraint, ``p̈ = −kd ṗ − kp (p − p_ref)``, then holds whichever axes the rows use: ``q̈`` the
+    same in ``"local"`` and ``"local_world_aligned"``, ``λ_local = Rᵀ λ_world``, and ``p̈`` (world axes) as the
+    formula says, at a configuration where the tool's axes are far from the world's."""
+    robot = Robot.from_urdf(robots.find("ur5_robot"), backend="generic")
+    q, qd, tau = (x[0] for x in validate.random_states(robot, 1, seed=28))
+    H = robot.link_pose(q, "tool0")
+    R, p = H[:3, :3], H[:3, 3]
+    assert np.abs(R - np.eye(3)).max() > 0.5
+    ref = p + np.array([0.02, -0.01, 0.03])
+    kp, kd = 100.0, 10.0
+    out = {}
+    for frame in ("local", "local_world_aligned"):
+        c = Contact("tool0", "point", frame, ref)
+        out[frame] = robot.constrained_forward_dynamics(q, qd, tau, [c], baumgarte=(kp, kd))
+    (a_l, lam_l), (a_w, lam_w) = out["local"], out["local_world_aligned"]
+    np.testing.assert_allclose(a_l, a_w, rtol=1e-10, atol=1e-10 * max(1.0, np.abs(a_w).max()))
+    np.testing.assert_allclose(lam_l, R.T @ lam_w, rtol=1e-10, atol=1e-10 * max(1.0, np.abs(lam_w).max()))
+    pdot = robot.frame_velocity(q, qd, "tool0", "local_world_aligned")[3:]
+    pdd = robot.frame_acceleration(q, qd, a_l, "tool0", "local_world_aligned", "classical")[3:]
+    np.testing.assert_allclose(pdd, -kd * pdot - kp * (p - ref), rtol=1e-9, atol=1e-9 * max(1.0, np.abs(pdd).max()))

@@ -269,3 +269,74 @@ def test_docs_block(block):
 
     assert "# ->" in block.text or "# (" in block.text  # every example shows something that is checked
     run_python(block)
+
+
+# ------------------------------------------------------------------------------ edges of the batch (issue 30)
+FRAME_TERMS = {  # name: (call, shape of one configuration's output)
+    "frame_velocity": (lambda r, q: r.frame_velocity(q, q, "tool"), (6,)),
+    "frame_acceleration": (lambda r, q: r.frame_acceleration(q, q, q, "tool", "local", "classical"), (6,)),
+    "jacobian_derivative": (lambda r, q: r.jacobian_derivative(q, q, "tool", "local_world_aligned"), (6, 3)),
+    "frame_bias_acceleration": (lambda r, q: r.frame_bias_acceleration(q, q, "tool"), (6,)),
+}
+
+
+@pytest.mark.parametrize("term", list(FRAME_TERMS))
+@pytest.mark.parametrize("lead", [(0,), (2, 0), (0, 3)])
+def test_an_empty_batch_gives_empty_frame_terms(term, lead):
+    """B = 0 (any leading axis of length 0): an empty array of the right shape, as every other method returns."""
+    robot = Robot.from_urdf(robots.find("3r"), backend="generic")
+    call, tail = FRAME_TERMS[term]
+    out = call(robot, np.zeros(lead + (3,)))
+    assert out.shape == lead + tail and out.dtype == float
+
+
+def test_a_singular_configuration_is_named_by_its_index_in_the_whole_batch(monkeypatch):
+    """UR5's tool frame (6-D) is singular with the elbow straight: one such configuration among regular ones is
+    named by its index in the batch the caller gave, in a batch run in chunks (here of 4) and through the
+    eigen-decomposition that takes the chunk's doubtful configurations again; on leading axes, by ``(i, j)``."""
+    from liescrew.algorithms.taskspace import TaskSpaceMethods
+
+    robot = Robot.from_urdf(robots.find("ur5_robot"), backend="generic")
+    q = validate.random_states(robot, 12, seed=31)[0]
+    q[:, 2] = 0.7  # the elbow bent: regular
+    q[9, 2] = 0.0  # straight: the tool cannot move along the arm
+    monkeypatch.setattr(TaskSpaceMethods, "_task_chunk", lambda self, kind=None, spec=None: 4)
+    with pytest.raises(np.linalg.LinAlgError, match=r"singular at configuration 9 of the batch"):
+        robot.operational_space_inertia(q, "tool0")
+    with pytest.raises(np.linalg.LinAlgError, match=r"singular at configuration \(2, 1\) of the batch"):
+        robot.operational_space_inertia(q.reshape(3, 4, 6), "tool0")
+    assert robot.operational_space_inertia(q, "tool0", damping=1e-6).shape == (12, 6, 6)
+
+
+def test_a_massless_last_body_is_named_not_its_ancestors():
+    """``M = Lᵀ D L`` runs from the leaves: a body that moves no mass makes its own pivot 0 and its ancestors'
+    NaN; the joint named is the one that moves no mass, with its pivot (as forward_dynamics names it)."""
+    base = Robot.from_urdf(robots.find("3r"), backend="generic")
+    inertia = np.array(base.inertia)
+    inertia[-1] = 0.0
+    robot = base.inertia_with(inertia)
+    last = robot.joint_names[-1]
+    with pytest.raises(np.linalg.LinAlgError, match=rf"joint '{last}' moves no mass"):
+        robot.forward_dynamics(np.zeros(3), np.zeros(3), np.zeros(3))
+    for q in (np.zeros(3), np.zeros((5, 3))):
+        with pytest.raises(
+            np.linalg.LinAlgError,
+            match=rf"configuration 0 of the batch: coordinate '{last}' moves no "
+            r"mass \(pivot 0\)",
+        ):
+            robot.inverse_mass_matrix(q)
+
+
+@pytest.mark.parametrize("eps", [1e-11, 1e-12])
+def test_a_tiny_damping_is_still_the_damped_inverse(eps):
+    """``damping = ε > 0`` is ``(J M⁻¹ Jᵀ + ε 1)⁻¹`` for every ε, never the pseudo-inverse: the 3R arm's 6-D task
+    has three directions it cannot move, where Λ is ``1/ε`` (the pseudo-inverse has 0 there)."""
+    robot = Robot.from_urdf(robots.find("3r"), backend="generic")
+    q = np.array([0.3, -0.4, 0.8])
+    Lam = robot.operational_space_inertia(q, "tool", damping=eps)
+    J = robot.jacobian(q, "tool")
+    G = J @ np.linalg.inv(robot.mass_matrix(q)) @ J.T
+    assert abs(np.linalg.eigvalsh(Lam).max() * eps - 1.0) <= 1e-2
+    assert np.abs((G + eps * np.eye(6)) @ Lam - np.eye(6)).max() <= 1e-2  # rounding of G times 1/ε
+    batch = robot.operational_space_inertia(np.stack([q, q]), "tool", damping=eps)
+    np.testing.assert_allclose(batch, np.stack([Lam, Lam]), rtol=1e-9)

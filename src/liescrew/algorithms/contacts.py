@@ -34,7 +34,8 @@ restitution), in the same way.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import math
+from collections.abc import Mapping, Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -57,13 +58,13 @@ from liescrew.algorithms.taskspace import (
     mass_matrix,
     pivots_source,
     psd_inverse,
+    run,
     shortcut,
     spd_solve,
     tree,
     velocity_at,
 )
 from liescrew.lie import se3
-from liescrew.multibody import batch
 
 Array = NDArray[np.float64]
 KINDS = ("point", "frame")
@@ -79,24 +80,45 @@ class Contact(NamedTuple):
     reference: np.ndarray | None = None
 
 
+FORMS = "(link, 'point' | 'frame', frame[, reference]) or a Contact"
+
+
 def parse(robot, contacts) -> tuple[Contact, ...]:
-    """Checks ``contacts`` (a sequence of tuples or :class:`Contact`) and names what is wrong."""
+    """Checks ``contacts`` and names what is wrong. The forms (docs/contacts.md): one contact or a sequence of
+    them, each a tuple (or list) ``(link[, kind[, frame[, reference]]])`` (:class:`Contact`'s fields, in order,
+    with its defaults), a :class:`Contact`, or a link's name alone (a point contact in world axes). A mapping is
+    refused (``TypeError``): iterating it gives its keys only, so ``{link: kind}`` would lose the kind, and
+    ``λ``'s rows follow the contacts' order; a set has no order either."""
     if isinstance(contacts, (str, Contact)) or (
         isinstance(contacts, tuple) and contacts and isinstance(contacts[0], str)
     ):
         contacts = [contacts]
+    if isinstance(contacts, (Mapping, set, frozenset)):
+        why = (
+            "a mapping gives its keys only (its values, the kinds, would be lost): write [(link, kind, frame), ...]"
+            if isinstance(contacts, Mapping)
+            else "a set has no order, and λ's rows follow the contacts' order: give a list"
+        )
+        raise TypeError(
+            f"contacts must be a sequence of contacts, each {FORMS}; got a {type(contacts).__name__}: {why}"
+        )
     try:
         items = list(contacts)
     except TypeError:
         raise TypeError(
-            f"contacts must be a sequence of (link, 'point' | 'frame', frame) tuples, got {type(contacts).__name__}"
+            f"contacts must be a sequence of contacts, each {FORMS}, got {type(contacts).__name__}"
         ) from None
     out = []
     for k, c in enumerate(items):
         if isinstance(c, str):
             c = (c,)
+        if isinstance(c, Mapping):
+            raise TypeError(
+                f"contacts[{k}] must be {FORMS}, got a {type(c).__name__} {c!r}: write Contact(**contact) "
+                "or a tuple (link, kind, frame)"
+            )
         if not isinstance(c, (tuple, list)) or not 1 <= len(c) <= 4:
-            raise TypeError(f"contacts[{k}] must be (link, 'point' | 'frame', frame[, reference]), got {c!r}")
+            raise TypeError(f"contacts[{k}] must be {FORMS}, got {c!r}")
         c = Contact(*c)
         link_frame(robot, c.link)
         if c.kind not in KINDS:
@@ -319,7 +341,7 @@ def constrained_kernel(robot, q: Array, qd: Array, tau: Array, ref: Array | None
     if ref is not None:
         contacts = [c._replace(reference=ref[3 * k : 3 * k + 3].T) for k, c in enumerate(contacts)]
     out = constrained_rows(robot, q.T, qd.T, tau.T, contacts, kp, kd)
-    return np.concatenate([o.reshape(o.shape[0], -1) for o in out], axis=1).T
+    return np.concatenate([o.reshape(o.shape[0], math.prod(o.shape[1:])) for o in out], axis=1).T
 
 
 def kernel_inputs(contacts: Sequence[Contact], kp: float, q: Array) -> list[Array]:
@@ -446,5 +468,5 @@ class ContactMethods:
             v, imp = impulse_dynamics(self, q, qd, cs, e, rtol)
             return np.concatenate([v, imp], axis=1)
 
-        out = batch.run(kernel, lead, flat, (self.nv + m,), chunk=self._task_chunk())
+        out = run(kernel, lead, flat, (self.nv + m,), chunk=self._task_chunk())
         return out[..., : self.nv], out[..., self.nv :]

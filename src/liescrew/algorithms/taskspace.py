@@ -220,16 +220,17 @@ def ltdl(robot, M: Array) -> tuple[Array, Array]:
     triangular with ``L_kj ≠ 0`` only for ``j`` an ancestor of ``k``, ``D`` ``(B, nv)``. ``M`` ``(B, nv, nv)``."""
     lam = coordinate_parents(robot)
     H = M.copy()
-    for k in reversed(range(H.shape[-1])):
-        i = lam[k]
-        while i >= 0:
-            a = H[:, k, i] / H[:, k, k]  # L_ki = H_ki / D_k
-            j = i
-            while j >= 0:  # H_ij −= L_ki H_kj over the ancestors j ⪯ i
-                H[:, i, j] -= a * H[:, k, j]
-                j = lam[j]
-            H[:, k, i] = a
-            i = lam[i]
+    with np.errstate(divide="ignore", invalid="ignore"):  # a zero pivot is named by check_pivots
+        for k in reversed(range(H.shape[-1])):
+            i = lam[k]
+            while i >= 0:
+                a = H[:, k, i] / H[:, k, k]  # L_ki = H_ki / D_k
+                j = i
+                while j >= 0:  # H_ij −= L_ki H_kj over the ancestors j ⪯ i
+                    H[:, i, j] -= a * H[:, k, j]
+                    j = lam[j]
+                H[:, k, i] = a
+                i = lam[i]
     D = np.einsum("bkk->bk", H).copy()
     L = np.tril(H, -1)
     idx = np.arange(H.shape[-1])
@@ -252,17 +253,57 @@ def bias_forces(robot, q: Array, qd: Array | None) -> tuple[Array, Array | None]
     return N, rnea.rnea(robot, qT, np.ascontiguousarray(qd.T), np.zeros_like(qd.T)).T  # RNEA(q, q̇, 0) = C q̇ + N
 
 
+class SingularConfiguration(np.linalg.LinAlgError):
+    """A ``LinAlgError`` about one configuration of a batch: ``index`` (flat) into the arrays the check was given,
+    ``text`` the message with ``{at}`` where the configuration goes. A check runs on a chunk of a batch, or on the
+    configurations a fallback takes again (``q[bad]``): :meth:`moved` names the same configuration in the arrays
+    those rows came from, so that the error names it in the whole batch the caller gave (:func:`run`)."""
+
+    def __init__(self, text: str, index: int, at: int | tuple[int, ...] | None = None):
+        self.text, self.index = text, int(index)
+        self.at = self.index if at is None else at
+        super().__init__(text.format(at=self.at))
+
+    def __reduce__(self):
+        return type(self), (self.text, self.index, self.at)
+
+    def moved(self, rows: np.ndarray, lead: tuple[int, ...] | None = None) -> "SingularConfiguration":
+        """The same error for configuration ``rows[index]`` (``rows``: the flat indices of the rows checked);
+        with ``lead`` (the batch's leading shape) it is named by its index on those axes, ``(i, j)``."""
+        i = int(rows[self.index])
+        at = tuple(int(x) for x in np.unravel_index(i, lead)) if lead is not None and len(lead) > 1 else i
+        return SingularConfiguration(self.text, i, at)
+
+
+def run(kernel: Callable[..., Array], lead: tuple[int, ...], flat: Sequence[Array], tail: tuple[int, ...], chunk: int):
+    """:func:`liescrew.multibody.batch.run`, except that a :class:`SingularConfiguration` raised on a chunk names
+    its configuration in the whole batch (``lead``): the rows' flat indices ride along as one more state."""
+    rows = np.arange(flat[0].shape[0], dtype=float)[:, None]
+
+    def indexed(at: Array, *xs: Array) -> Array:
+        try:
+            return kernel(*xs)
+        except SingularConfiguration as e:
+            raise e.moved(at[:, 0].astype(np.int64), lead) from None
+
+    return batch.run(indexed, lead, [rows, *flat], tail, chunk=chunk)
+
+
 def check_pivots(robot, D: Array, M_diag: Array) -> None:
-    """Raises ``LinAlgError`` naming the configuration and the coordinate where an ``LᵀDL`` pivot ``D_k`` is not
-    above ``MASS_PIVOT_RTOL · M_kk`` (``D``, ``M_diag`` ``(B, nv)``)."""
+    """Raises :class:`SingularConfiguration` (a ``LinAlgError``) naming the configuration and the coordinate where
+    an ``LᵀDL`` pivot ``D_k`` is not above ``MASS_PIVOT_RTOL · M_kk`` (``D``, ``M_diag`` ``(B, nv)``). The
+    factorisation runs from the leaves (:func:`ltdl`), so the first pivot that fails is the deepest one; those of
+    its ancestors follow from it (a zero pivot makes theirs NaN) and are not named."""
     bad = ~(D > MASS_PIVOT_RTOL * M_diag)
     if bad.any():
-        b, k = (int(x) for x in np.argwhere(bad)[0])
+        b = int(np.argwhere(bad.any(axis=-1))[0, 0])
+        k = int(np.nonzero(bad[b])[0].max())
         from liescrew.multibody.floating import velocity_names
 
-        raise np.linalg.LinAlgError(
-            f"M(q) is singular at configuration {b} of the batch: coordinate "
-            f"{velocity_names(robot)[k]!r} moves no mass (pivot {D[b, k]:.3g})"
+        raise SingularConfiguration(
+            "M(q) is singular at configuration {at} of the batch: coordinate "
+            f"{velocity_names(robot)[k]!r} moves no mass (pivot {D[b, k]:.3g})",
+            b,
         )
 
 
@@ -337,18 +378,25 @@ def task_bias(robot, tr: Tree, links: Sequence[str], frame: str) -> Array:
 
 
 def psd_inverse(G: Array, damping: float = 0.0, rtol: float | None = None, what: str = "J M⁻¹ Jᵀ") -> Array:
-    """``(G + ε 1)⁻¹`` of symmetric PSD matrices ``(B, m, m)`` by eigen-decomposition. With ``rtol``: the pseudo-
-    inverse (eigenvalues at or below ``rtol·max`` dropped); without it and ``ε = 0``, a singular ``G`` raises
-    ``LinAlgError`` naming the configuration (use ``damping``)."""
-    w, U = np.linalg.eigh(0.5 * (G + np.swapaxes(G, -1, -2)) + damping * np.eye(G.shape[-1]))
+    """``(G + ε 1)⁻¹`` of symmetric PSD matrices ``(B, m, m)`` by eigen-decomposition ``G = U diag(w) Uᵀ``. With
+    ``rtol``: the pseudo-inverse (eigenvalues at or below ``rtol·max`` dropped). With ``ε > 0``: the damped inverse
+    ``U diag(1 / (max(w, 0) + ε)) Uᵀ``, for any ``ε`` however small (no eigenvalue is dropped: a direction the task
+    cannot move gets ``1/ε``; ``w < 0`` is rounding of a PSD matrix). With neither, a singular ``G`` (an
+    eigenvalue at or below ``SINGULAR_RTOL·max``) raises :class:`SingularConfiguration` naming the configuration
+    (use ``damping``)."""
+    w, U = np.linalg.eigh(0.5 * (G + np.swapaxes(G, -1, -2)))
+    if damping > 0.0 and rtol is None:
+        inv = 1.0 / (np.maximum(w, 0.0) + damping)
+        return (U * inv[:, None, :]) @ np.swapaxes(U, 1, 2)
     top = np.max(np.abs(w), axis=-1, keepdims=True)
     small = w <= SINGULAR_RTOL * top if rtol is None else w <= rtol * top
-    if rtol is None and damping == 0.0 and small.any():
+    if rtol is None and small.any():
         b = int(np.argwhere(small.any(axis=-1))[0, 0])
-        raise np.linalg.LinAlgError(
-            f"{what} is singular at configuration {b} of the batch (smallest eigenvalue {w[b, 0]:.3g}, largest "
+        raise SingularConfiguration(
+            f"{what} is singular at configuration {{at}} of the batch (smallest eigenvalue {w[b, 0]:.3g}, largest "
             f"{top[b, 0]:.3g}): the task's Jacobian has dependent rows there; pass damping=ε (> 0) for the damped "
-            f"inverse (J M⁻¹ Jᵀ + ε 1)⁻¹"
+            "inverse (J M⁻¹ Jᵀ + ε 1)⁻¹",
+            b,
         )
     inv = np.where(small, 0.0, 1.0 / np.where(small, 1.0, w))
     return (U * inv[:, None, :]) @ np.swapaxes(U, 1, 2)
@@ -440,9 +488,12 @@ def operational_space(
     if not ok.all():
         bad = ~ok
         term = np.array(term)
-        term[bad] = operational_rows(
-            robot, q[bad], None if qd is None else qd[bad], links, frame, damping, what, eigen=True
-        )[0]
+        try:
+            term[bad] = operational_rows(
+                robot, q[bad], None if qd is None else qd[bad], links, frame, damping, what, eigen=True
+            )[0]
+        except SingularConfiguration as e:  # named among the configurations given, not among q[bad]
+            raise e.moved(np.flatnonzero(bad)) from None
     return term
 
 
@@ -473,7 +524,7 @@ def link_kernel(robot, q: Array, qd: Array, qdd: Array | None = None, *, spec) -
         out = jacobian_derivative(robot, q, qd, link, frame)
     else:
         out = frame_bias_acceleration(robot, q, qd, link, frame)
-    return out.reshape(out.shape[0], -1).T
+    return out.reshape(out.shape[0], math.prod(out.shape[1:])).T  # not -1: an empty batch has B = 0
 
 
 def operational_kernel(robot, q: Array, qd: Array | None = None, *, spec) -> Array:
@@ -481,7 +532,7 @@ def operational_kernel(robot, q: Array, qd: Array | None = None, *, spec) -> Arr
     its checks, ``(n_out, B)``."""
     what, links, frame, damping = spec
     out = operational_rows(robot, q.T, None if qd is None else qd.T, list(links), frame, damping, what)
-    return np.concatenate([o.reshape(o.shape[0], -1) for o in out], axis=1).T
+    return np.concatenate([o.reshape(o.shape[0], math.prod(o.shape[1:])) for o in out], axis=1).T
 
 
 # ------------------------------------------------------------------------------------ one configuration
@@ -680,7 +731,7 @@ class TaskSpaceMethods:
         if all(isinstance(x, np.ndarray) and x.ndim == 1 for x in xs):
             return f(*(np.asarray(x, dtype=float)[None] for x in xs))[0]
         lead, flat = self._states(**states)
-        return batch.run(f, lead, flat, tail, chunk=self._task_chunk(kind, spec))
+        return run(f, lead, flat, tail, chunk=self._task_chunk(kind, spec))
 
     def _link_term(
         self, term: str, link: str, frame: str, kind: str, tail: tuple[int, ...], **states: ArrayLike
@@ -724,7 +775,7 @@ class TaskSpaceMethods:
     def inverse_mass_matrix(self, q: ArrayLike) -> Array:
         """``M(q)⁻¹``, ``(..., nv, nv)``, from the tree-sparse factorisation ``M = Lᵀ D L`` (no dense inversion)."""
         lead, flat = self._states(q=q)
-        return batch.run(
+        return run(
             lambda q: inverse_mass_matrix(self, q),
             lead,
             flat,
