@@ -157,3 +157,190 @@ def test_mimic_multiplier_offset_and_states_policy():
         tr = simulate(r, np.array([0.3, 0.05]), np.array([1.0, -0.5]), 0.2, 1e-3)
     E = tr.energy
     assert np.abs(E - E[0]).max() / max(1.0, abs(E[0])) < 1e-9
+
+
+# ------------------------------------------------------------------------------ task space in mimic coordinates
+PIN_FRAMES = {"world": pin.WORLD, "local": pin.LOCAL, "local_world_aligned": pin.LOCAL_WORLD_ALIGNED}
+
+
+def motion(m):
+    return np.concatenate([m.angular, m.linear])
+
+
+def swap_rows(x):
+    return np.concatenate([x[3:], x[:3]])
+
+
+@pytest.fixture(scope="module")
+def panda_mimic():
+    """Panda with its second finger following the first (generic kernels: the projection is the point), the
+    tree's Pinocchio model without mimic, and ``G``, ``b`` read from the URDF here."""
+    path = robots.find("panda")
+    r = Robot.from_urdf(path, mimic=True, backend="generic")
+    full = Robot.from_urdf(path, backend="generic")
+    G, b = mimic_map(path, full.joint_names, list(r.joint_names))
+    return r, validate.PinocchioModel(full, path), G, b
+
+
+@pytest.mark.parametrize("frame", list(PIN_FRAMES))
+def test_mimic_task_space_against_pinocchio_full_model_projected(panda_mimic, frame):
+    """Frame velocity and accelerations, ``J̇`` and ``J̇ q̇`` of the hand and the right finger (moved by the mimic
+    joint), ``M⁻¹``, and ``Λ``, ``J̄``, ``μ``, ``p`` of the finger's 6-D task and of both stacked (12 rows for 8
+    coordinates: damped) against Pinocchio's tree at ``(G q + b, G q̇, G q̈)`` projected: ``J_r = J G``,
+    ``M_r = Gᵀ M G``, ``J̇_r = J̇ G``, ``Λ = (J_r M_r⁻¹ J_rᵀ + ε 1)⁻¹`` …"""
+    r, ref, G, b = panda_mimic
+    model, data = ref.model, ref.data
+    q, qd, qdd = validate.random_states(r, 2, seed=13)
+    links = ["panda_rightfinger", "panda_hand"]
+    tasks = [(links[:1], 0.0), (links, 1e-3)]
+    rf = PIN_FRAMES[frame]
+    iv = ref.idx_v
+    Minv = r.inverse_mass_matrix(q)
+    terms = {
+        (tuple(k), eps): (
+            r.operational_space_inertia(q, k, frame, damping=eps),
+            r.dynamically_consistent_inverse(q, k, frame, damping=eps),
+            r.operational_space_bias(q, qd, k, frame, damping=eps),
+            r.operational_space_gravity(q, k, frame, damping=eps),
+        )
+        for k, eps in tasks
+    }
+    for s in range(2):
+        pq, pv, pa = ref.q(G @ q[s] + b), ref.v(G @ qd[s]), ref.v(G @ qdd[s])
+        pin.forwardKinematics(model, data, pq, pv, pa)
+        pin.computeJointJacobians(model, data, pq)
+        pin.computeJointJacobiansTimeVariation(model, data, pq, pv)
+        pin.updateFramePlacements(model, data)
+        Js, dJs = [], []
+        for link in links:
+            fid = model.getFrameId(link)
+            V = motion(pin.getFrameVelocity(model, data, fid, rf))
+            A = motion(pin.getFrameAcceleration(model, data, fid, rf))
+            Ac = motion(pin.getFrameClassicalAcceleration(model, data, fid, rf))
+            J = swap_rows(pin.getFrameJacobian(model, data, fid, rf))[:, iv] @ G
+            dJ = swap_rows(pin.getFrameJacobianTimeVariation(model, data, fid, rf))[:, iv] @ G
+            assert validate.relative_error(r.frame_velocity(q[s], qd[s], link, frame), V) <= TOL
+            assert validate.relative_error(r.frame_acceleration(q[s], qd[s], qdd[s], link, frame), A) <= TOL
+            Acl = r.frame_acceleration(q[s], qd[s], qdd[s], link, frame, kind="classical")
+            assert validate.relative_error(Acl, Ac) <= TOL
+            assert validate.relative_error(r.jacobian_derivative(q[s], qd[s], link, frame), dJ) <= TOL
+            assert validate.relative_error(r.frame_bias_acceleration(q[s], qd[s], link, frame), dJ @ qd[s]) <= TOL
+            Js.append(J), dJs.append(dJ)
+        M = pin.crba(model, data, pq)
+        M = G.T @ (np.triu(M) + np.triu(M, 1).T)[np.ix_(iv, iv)] @ G
+        N = G.T @ pin.computeGeneralizedGravity(model, data, pq)[iv]
+        Cv = G.T @ pin.nonLinearEffects(model, data, pq, pv)[iv] - N
+        Mi = np.linalg.inv(M)
+        assert validate.relative_error(Minv[s], Mi) <= TOL
+        for k, eps in tasks:
+            J, dJ = np.concatenate(Js[: len(k)]), np.concatenate(dJs[: len(k)])
+            Lp = np.linalg.inv(J @ Mi @ J.T + eps * np.eye(len(J)))
+            Jbp = Mi @ J.T @ Lp
+            Lam, Jbar, mu, p = (x[s] for x in terms[tuple(k), eps])
+            assert validate.relative_error(Lam, Lp) <= TOL, (k, frame)
+            assert validate.relative_error(Jbar, Jbp) <= TOL
+            assert validate.relative_error(mu, Jbp.T @ Cv - Lp @ dJ @ qd[s]) <= TOL
+            assert validate.relative_error(p, Jbp.T @ N) <= TOL
+
+
+def test_mimic_operational_space_control_step_and_its_edges(panda_mimic):
+    """In mimic coordinates ``τ = J_rᵀ (Λ ẍ* + μ + p)`` gives ``J_r q̈ + J̇_r q̇ = ẍ*`` under the mimic robot's own
+    forward dynamics; ``M_r⁻¹ M_r = 1``; an empty batch gives empty terms; a singular task is named by its
+    configuration in the batch, and damping gives the damped inverse."""
+    r, _, _, _ = panda_mimic
+    q, qd, _ = validate.random_states(r, 3, seed=17)
+    link, frame = "panda_rightfinger", "local_world_aligned"
+    xdd = np.random.default_rng(5).normal(size=(3, 6))
+    J = r.jacobian(q, link, frame)
+    F = np.einsum("bij,bj->bi", r.operational_space_inertia(q, link, frame), xdd)
+    F += r.operational_space_bias(q, qd, link, frame) + r.operational_space_gravity(q, link, frame)
+    qdd = r.forward_dynamics(q, qd, np.einsum("bji,bj->bi", J, F))
+    got = np.einsum("bij,bj->bi", J, qdd) + r.frame_bias_acceleration(q, qd, link, frame)
+    assert np.abs(got - xdd).max() <= 1e-8
+    np.testing.assert_allclose(
+        r.inverse_mass_matrix(q) @ r.mass_matrix(q), np.broadcast_to(np.eye(8), (3, 8, 8)), atol=1e-9
+    )
+    empty = np.zeros((0, 8))
+    assert r.inverse_mass_matrix(empty).shape == (0, 8, 8)
+    assert r.frame_velocity(empty, empty, link).shape == (0, 6)
+    assert r.jacobian_derivative(empty, empty, link).shape == (0, 6, 8)
+    assert r.operational_space_bias(empty, empty, [link, "panda_hand"]).shape == (0, 12)
+    # the hand's and the finger's 12 rows: at most 8 independent directions
+    qs = np.stack([q[0]] * 5)
+    with pytest.raises(np.linalg.LinAlgError, match=r"singular at configuration \(0, 0\) of the batch"):
+        r.operational_space_inertia(qs.reshape(1, 5, 8), ["panda_hand", "panda_link5"])
+    Lam = r.operational_space_inertia(q[0], ["panda_hand", "panda_link5"], damping=1e-3)
+    Jt = np.concatenate([r.jacobian(q[0], k) for k in ("panda_hand", "panda_link5")])
+    Gt = Jt @ np.linalg.inv(r.mass_matrix(q[0])) @ Jt.T
+    np.testing.assert_allclose(Lam, np.linalg.inv(Gt + 1e-3 * np.eye(12)), rtol=1e-8, atol=1e-8 * np.abs(Lam).max())
+
+
+@pytest.mark.parametrize(
+    "contacts",
+    [[("panda_rightfinger", "point", "local")], [("panda_hand", "frame", "world")]],
+    ids=["finger_point_local", "hand_weld_world"],
+)
+def test_mimic_contacts_against_the_kkt_system_from_pinocchio(panda_mimic, contacts):
+    """Constrained forward dynamics and impacts in mimic coordinates: the KKT systems
+    ``[M_r J_rᵀ; J_r 0][q̈; −λ] = [τ − Gᵀ h; −J̇ q̇ − kd J q̇]`` and ``[M_r J_rᵀ; J_r 0][q̇⁺; −Π] = [M_r q̇⁻; −e J_r q̇⁻]``
+    built from Pinocchio's tree (``M``, ``h``, the contact rows ``J`` and drift at ``(G q + b, G q̇)``) and solved
+    by NumPy."""
+    r, ref, G, b = panda_mimic
+    model, data = ref.model, ref.data
+    q, qd, tau = validate.random_states(r, 2, seed=19)
+    kd, e = 4.0, 0.3
+    qdd, lam = r.constrained_forward_dynamics(q, qd, tau, contacts, baumgarte=(0.0, kd))
+    vp, imp = r.impulse_dynamics(q, qd, contacts, restitution=e)
+    link, kind, frame = contacts[0]
+    rf = PIN_FRAMES[frame]
+    iv = ref.idx_v
+    for s in range(2):
+        pq, pv = ref.q(G @ q[s] + b), ref.v(G @ qd[s])
+        pin.forwardKinematics(model, data, pq, pv, np.zeros(model.nv))
+        pin.computeJointJacobians(model, data, pq)
+        pin.computeJointJacobiansTimeVariation(model, data, pq, pv)
+        pin.updateFramePlacements(model, data)
+        fid = model.getFrameId(link)
+        J = swap_rows(pin.getFrameJacobian(model, data, fid, rf))[:, iv] @ G
+        if kind == "point":
+            J, gamma = J[3:], pin.getFrameClassicalAcceleration(model, data, fid, rf).linear
+        else:
+            gamma = swap_rows(pin.getFrameJacobianTimeVariation(model, data, fid, rf))[:, iv] @ G @ qd[s]
+        M = pin.crba(model, data, pq)
+        M = G.T @ (np.triu(M) + np.triu(M, 1).T)[np.ix_(iv, iv)] @ G
+        h = G.T @ pin.nonLinearEffects(model, data, pq, pv)[iv]
+        m = len(J)
+        K = np.block([[M, J.T], [J, np.zeros((m, m))]])
+        x = np.linalg.solve(K, np.concatenate([tau[s] - h, -gamma - kd * J @ qd[s]]))
+        assert validate.relative_error(qdd[s], x[:8]) <= 1e-9
+        assert validate.relative_error(lam[s], -x[8:]) <= 1e-9
+        y = np.linalg.solve(K, np.concatenate([M @ qd[s], -e * J @ qd[s]]))
+        assert validate.relative_error(vp[s], y[:8]) <= 1e-9
+        assert validate.relative_error(imp[s], -y[8:]) <= 1e-9
+
+
+def test_mimic_task_space_with_a_multiplier_and_an_offset():
+    """``q_jb = −2 q_ja + 0.1``: the frame terms are the tree's at ``(G q + b, G q̇, G q̈)``, ``J̇_r = J̇ G`` and the
+    time derivative of ``J_r`` along the motion, ``M_r⁻¹ = (Gᵀ M G)⁻¹``, ``Λ = (J_r M_r⁻¹ J_rᵀ + ε 1)⁻¹``."""
+    urdf = urdf_with_mimic('<mimic joint="ja" multiplier="-2" offset="0.1"/>')
+    r = Robot.from_urdf_string(urdf, mimic=True, backend="generic")
+    full = r.full
+    G, b = r.G, r.offset
+    np.testing.assert_array_equal(G, [[1, 0], [-2, 0], [0, 1]])
+    q, qd, qdd = validate.random_states(r, 3, seed=23)
+    qf, vf, af = q @ G.T + b, qd @ G.T, qdd @ G.T
+    for frame in ("world", "local", "local_world_aligned"):
+        np.testing.assert_allclose(r.frame_velocity(q, qd, "c", frame), full.frame_velocity(qf, vf, "c", frame))
+        A = r.frame_acceleration(q, qd, qdd, "c", frame, "classical")
+        np.testing.assert_allclose(A, full.frame_acceleration(qf, vf, af, "c", frame, "classical"))
+        dJ = r.jacobian_derivative(q, qd, "c", frame)
+        np.testing.assert_allclose(dJ, full.jacobian_derivative(qf, vf, "c", frame) @ G, atol=1e-14)
+        h = 1e-6  # J_r along q + t q̇
+        dJ_fd = (r.jacobian(q[0] + h * qd[0], "c", frame) - r.jacobian(q[0] - h * qd[0], "c", frame)) / (2 * h)
+        assert np.abs(dJ[0] - dJ_fd).max() <= 1e-7 * max(1.0, np.abs(dJ).max())
+    M = G.T @ full.mass_matrix(qf) @ G
+    Minv = r.inverse_mass_matrix(q)
+    np.testing.assert_allclose(Minv, np.linalg.inv(M), rtol=1e-10)
+    Lam = r.operational_space_inertia(q, "c", "local", damping=1e-2)
+    Jc = r.jacobian(q, "c", "local")
+    np.testing.assert_allclose(Lam, np.linalg.inv(Jc @ Minv @ np.swapaxes(Jc, 1, 2) + 1e-2 * np.eye(6)), rtol=1e-9)

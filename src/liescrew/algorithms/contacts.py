@@ -35,7 +35,7 @@ restitution), in the same way.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -253,64 +253,98 @@ def references(robot, q: Array, contacts: Sequence[Contact]) -> tuple[Contact, .
     return tuple(out)
 
 
+def _solve_m(robot, M: Array, X: Array, G: Array | None) -> tuple[Array, Array]:
+    """``(M⁻¹ X, pivots)``: by the tree-sparse ``M = Lᵀ D L`` (:func:`liescrew.algorithms.taskspace.ltdl`), or,
+    in a mimic robot's coordinates (``G`` given, ``M`` that of the coordinates, not tree-sparse), by a dense
+    ``L D Lᵀ`` (:func:`liescrew.algorithms.taskspace.spd_solve`)."""
+    if G is None:
+        L, D = ltdl(robot, M)
+        return ltdl_solve(robot, L, D, X), D
+    return spd_solve(M, X)
+
+
 def constrained_rows(
-    robot, q: Array, qd: Array, tau: Array, contacts: Sequence[Contact], kp: float, kd: float, rtol: float | None = None
+    robot,
+    q: Array,
+    qd: Array,
+    tau: Array,
+    contacts: Sequence[Contact],
+    kp: float,
+    kd: float,
+    rtol: float | None = None,
+    G: Array | None = None,
 ) -> tuple[Array, ...]:
     """The KKT solve of the module doc by its Schur complement, with what decides whether it holds:
     ``(q̈ (B, nv), λ (B, m), D, diag M (B, nv), d, diag G (B, m))``, ``D`` the pivots of ``M = Lᵀ D L``
     (:func:`liescrew.algorithms.taskspace.ltdl`: ``M⁻¹`` is never formed) and ``d`` those of the ``LDLᵀ`` solve
     with ``G = J M⁻¹ Jᵀ`` (:func:`liescrew.algorithms.taskspace.spd_solve`). Straight-line: the generated kernels
     are traced from this function. With ``rtol``: ``G`` is solved by its eigen-decomposition instead,
-    rank-revealing (eigenvalues at or below ``rtol`` times the largest dropped: the minimum-norm ``λ``)."""
+    rank-revealing (eigenvalues at or below ``rtol`` times the largest dropped: the minimum-norm ``λ``). With
+    ``G`` (a mimic robot's map, ``(nv, n)``): ``q``, ``qd`` are the tree's (``G q + b``, ``G q̇``), ``tau`` and
+    ``q̈`` the ``n`` coordinates', solved with ``Gᵀ M G``, ``Gᵀ (C q̇ + N)`` and the rows ``J G``."""
     tr = tree(robot, q, qd)
     M = mass_matrix(robot, q)
     _, h = bias_forces(robot, q, qd)  # C q̇ + N
-    L, D = ltdl(robot, M)
     J = constraint_jacobian(robot, tr, contacts)
+    if G is not None:  # the mimic robot's coordinates (J̇ q̇, J q̇ and e(q) are the tree's as they are)
+        M, h, J = np.swapaxes(G, 0, 1) @ M @ G, h @ G, J @ G
     # M⁻¹ (τ − C q̇ − N) and M⁻¹ Jᵀ, by one factorisation
-    X = ltdl_solve(robot, L, D, np.concatenate([(tau - h)[:, :, None], np.swapaxes(J, 1, 2)], axis=2))
+    X, D = _solve_m(robot, M, np.concatenate([(tau - h)[:, :, None], np.swapaxes(J, 1, 2)], axis=2), G)
     a0, MJ = X[:, :, 0], X[:, :, 1:]
     rhs = -constraint_bias(robot, tr, contacts) - np.einsum("bij,bj->bi", J, a0)  # −J̇ q̇ − J q̈₀
     if kd:
         rhs = rhs - kd * constraint_velocity(robot, tr, contacts)  # − kd J q̇
     if kp:
         rhs = rhs - kp * constraint_error(robot, tr, contacts)  # − kp e(q)
-    G = J @ MJ  # J M⁻¹ Jᵀ
+    Gs = J @ MJ  # J M⁻¹ Jᵀ
     if rtol is None:
-        lam, d = spd_solve(G, rhs[:, :, None])  # (J M⁻¹ Jᵀ) λ = rhs
+        lam, d = spd_solve(Gs, rhs[:, :, None])  # (J M⁻¹ Jᵀ) λ = rhs
         lam = lam[:, :, 0]
     else:
-        lam, d = (psd_inverse(G, rtol=rtol) @ rhs[:, :, None])[:, :, 0], np.ones(rhs.shape)
+        lam, d = (psd_inverse(Gs, rtol=rtol) @ rhs[:, :, None])[:, :, 0], np.ones(rhs.shape)
     qdd = a0 + np.einsum("bij,bj->bi", MJ, lam)  # q̈ = q̈₀ + M⁻¹ Jᵀ λ
-    return qdd, lam, D, np.einsum("bkk->bk", M), d, np.einsum("bkk->bk", G)
+    return qdd, lam, D, np.einsum("bkk->bk", M), d, np.einsum("bkk->bk", Gs)
 
 
 def impulse_rows(
-    robot, q: Array, qd: Array, contacts: Sequence[Contact], restitution: float, rtol: float | None = None
+    robot,
+    q: Array,
+    qd: Array,
+    contacts: Sequence[Contact],
+    restitution: float,
+    rtol: float | None = None,
+    G: Array | None = None,
+    qd_r: Array | None = None,
 ) -> tuple[Array, ...]:
     """``(q̇⁺, Π, D, diag M, d, diag G)`` of an impact, as :func:`constrained_rows`: ``M (q̇⁺ − q̇⁻) = Jᵀ Π``,
-    ``(J M⁻¹ Jᵀ) Π = −(1 + e) J q̇⁻``."""
+    ``(J M⁻¹ Jᵀ) Π = −(1 + e) J q̇⁻``. With ``G`` (a mimic robot's map): ``q``, ``qd`` the tree's, ``qd_r`` the
+    coordinates' ``q̇⁻`` (``qd = G qd_r``) and ``q̇⁺`` theirs."""
     M = mass_matrix(robot, q)
-    L, D = ltdl(robot, M)
     J = constraint_jacobian(robot, tree(robot, q, qd), contacts)
-    MJ = ltdl_solve(robot, L, D, np.swapaxes(J, 1, 2))  # M⁻¹ Jᵀ
-    rhs = -(1.0 + restitution) * np.einsum("bij,bj->bi", J, qd)
-    G = J @ MJ
+    rhs = -(1.0 + restitution) * np.einsum("bij,bj->bi", J, qd)  # J q̇ = (J G) q̇_r
+    if G is not None:
+        M, J, qd = np.swapaxes(G, 0, 1) @ M @ G, J @ G, qd_r
+    MJ, D = _solve_m(robot, M, np.swapaxes(J, 1, 2), G)  # M⁻¹ Jᵀ
+    Gs = J @ MJ
     if rtol is None:
-        imp, d = spd_solve(G, rhs[:, :, None])
+        imp, d = spd_solve(Gs, rhs[:, :, None])
         imp = imp[:, :, 0]
     else:
-        imp, d = (psd_inverse(G, rtol=rtol) @ rhs[:, :, None])[:, :, 0], np.ones(rhs.shape)
-    return qd + np.einsum("bij,bj->bi", MJ, imp), imp, D, np.einsum("bkk->bk", M), d, np.einsum("bkk->bk", G)
+        imp, d = (psd_inverse(Gs, rtol=rtol) @ rhs[:, :, None])[:, :, 0], np.ones(rhs.shape)
+    return qd + np.einsum("bij,bj->bi", MJ, imp), imp, D, np.einsum("bkk->bk", M), d, np.einsum("bkk->bk", Gs)
 
 
-def checked(robot, out: tuple[Array, ...], rtol: float, again) -> tuple[Array, Array]:
+def checked(robot, out: tuple[Array, ...], rtol: float, again, pivots=None) -> tuple[Array, Array]:
     """``(x, λ)`` of :func:`constrained_rows` or :func:`impulse_rows` once ``M``'s pivots are checked
-    (``LinAlgError`` naming the coordinate); the configurations whose pivots of ``G`` are not all above
+    (``LinAlgError`` naming the coordinate; ``pivots(D, diag M)`` where the caller checks them, else
+    :func:`liescrew.algorithms.taskspace.check_pivots`); the configurations whose pivots of ``G`` are not all above
     ``rtol · max_j G_jj`` (redundant or near-redundant contacts) are solved again by ``again(bad)``, the
     rank-revealing eigen-decomposition."""
     x, lam, D, Md, d, Gd = out
-    check_pivots(robot, D, Md)
+    if pivots is None:
+        check_pivots(robot, D, Md)
+    else:
+        pivots(D, Md)
     with np.errstate(invalid="ignore"):
         ok = (d > rtol * Gd.max(axis=-1, keepdims=True)).all(axis=-1)
     if not ok.all():
@@ -389,19 +423,23 @@ def constrained_forward_dynamics(
     contacts: Sequence[Contact],
     baumgarte: tuple[float, float] = (0.0, 0.0),
     rtol: float = RTOL,
+    G: Array | None = None,
+    pivots: Callable[[Array, Array], None] | None = None,
 ) -> tuple[Array, Array]:
     """``(q̈ (B, nv), λ (B, m))`` under the contacts (module doc), for ``q`` ``(B, nq)``, ``qd``, ``tau`` ``(B, nv)``:
     on the robot's generated kernel where it has one (:func:`liescrew.algorithms.taskspace.kernel_rows`), else
-    :func:`constrained_rows` on NumPy arrays; then :func:`checked`."""
+    :func:`constrained_rows` on NumPy arrays; then :func:`checked`. With ``G`` (a mimic robot's map, whose tree
+    ``robot`` is): ``tau`` and ``q̈`` in its coordinates (:func:`constrained_rows`), on NumPy arrays, ``M``'s pivots
+    checked by ``pivots``."""
     kp, kd = baumgarte
-    spec = kernel_spec(contacts, kp, kd)
+    spec = kernel_spec(contacts, kp, kd) if G is None else None
     flat = (
         None if spec is None else kernel_rows(robot, "constrained", spec, [q, qd, tau] + kernel_inputs(contacts, kp, q))
     )
     if flat is not None:
         out = split_rows(flat, robot.nv, rows(contacts))
     else:
-        out = constrained_rows(robot, q, qd, tau, contacts, kp, kd)
+        out = constrained_rows(robot, q, qd, tau, contacts, kp, kd, G=G)
 
     def again(bad):
         cs = [
@@ -410,17 +448,33 @@ def constrained_forward_dynamics(
             else c._replace(reference=c.reference[bad])
             for c in contacts
         ]
-        return constrained_rows(robot, q[bad], qd[bad], tau[bad], cs, kp, kd, rtol)
+        return constrained_rows(robot, q[bad], qd[bad], tau[bad], cs, kp, kd, rtol, G=G)
 
-    return checked(robot, out, rtol, again)
+    return checked(robot, out, rtol, again, pivots)
 
 
 def impulse_dynamics(
-    robot, q: Array, qd: Array, contacts: Sequence[Contact], restitution: float = 0.0, rtol: float = RTOL
+    robot,
+    q: Array,
+    qd: Array,
+    contacts: Sequence[Contact],
+    restitution: float = 0.0,
+    rtol: float = RTOL,
+    G: Array | None = None,
+    pivots: Callable[[Array, Array], None] | None = None,
+    qd_r: Array | None = None,
 ) -> tuple[Array, Array]:
-    """``(q̇⁺ (B, nv), Π (B, m))``: ``M (q̇⁺ − q̇⁻) = Jᵀ Π``, ``J q̇⁺ = −e J q̇⁻`` (:func:`impulse_rows`, checked)."""
-    out = impulse_rows(robot, q, qd, contacts, restitution)
-    return checked(robot, out, rtol, lambda bad: impulse_rows(robot, q[bad], qd[bad], contacts, restitution, rtol))
+    """``(q̇⁺ (B, nv), Π (B, m))``: ``M (q̇⁺ − q̇⁻) = Jᵀ Π``, ``J q̇⁺ = −e J q̇⁻`` (:func:`impulse_rows`, checked);
+    ``G``, ``qd_r``: a mimic robot's map and its ``q̇⁻`` (:func:`impulse_rows`), ``pivots`` as in
+    :func:`constrained_forward_dynamics`."""
+    out = impulse_rows(robot, q, qd, contacts, restitution, G=G, qd_r=qd_r)
+
+    def again(bad):
+        return impulse_rows(
+            robot, q[bad], qd[bad], contacts, restitution, rtol, G=G, qd_r=None if qd_r is None else qd_r[bad]
+        )
+
+    return checked(robot, out, rtol, again, pivots)
 
 
 class ContactMethods:

@@ -427,39 +427,92 @@ def regular(d: Array, tr_G: Array, tr_inv: Array) -> Array:
         return (d > 0).all(axis=-1) & (np.abs(tr_G * tr_inv) < 1.0 / SINGULAR_RTOL)
 
 
-def operational_rows(
-    robot, q: Array, qd: Array | None, links: Sequence[str], frame: str, damping: float, what: str, eigen: bool = False
-) -> tuple[Array, ...]:
-    """The operational-space term ``what`` of a stacked task (``"inertia"`` ``Λ`` ``(B, m, m)``, ``"inverse"``
-    ``J̄`` ``(B, nv, m)``, ``"bias"`` ``μ`` ``(B, m)``, ``"gravity"`` ``p`` ``(B, m)``), from
-    ``Λ = (J M⁻¹ Jᵀ + ε 1)⁻¹``, ``J̄ = M⁻¹ Jᵀ Λ``, ``μ = J̄ᵀ C q̇ − Λ J̇ q̇``, ``p = J̄ᵀ N`` (the task's equation
-    ``Λ ẍ + μ + p = F`` with ``τ = Jᵀ F``), with what decides whether it holds: ``(term, D, diag M, d, tr G,
-    tr Λ)``, ``D`` the pivots of ``M = Lᵀ D L`` and ``d`` those of ``G = J M⁻¹ Jᵀ + ε 1``
-    (:func:`check_pivots`, :func:`regular`). ``Λ`` is the ``LDLᵀ`` inverse (:func:`spd_solve`; straight-line,
-    so this function is also what the generated kernels are traced from), or with ``eigen`` the
-    eigen-decomposition's (:func:`psd_inverse`, which raises for a singular ``G`` without damping)."""
+class TaskInputs(NamedTuple):
+    """What the operational-space terms are made of, per configuration: the stacked task Jacobian ``J``
+    ``(B, m, nv)``, ``M⁻¹`` ``(B, nv, nv)`` and the pivots ``D`` of its factorisation with ``diag M`` they are judged
+    against ``(B, nv)``; for ``μ`` and ``p`` also ``N`` and ``h = C q̇ + N`` ``(B, nv)`` and ``J̇ q̇`` ``(B, m)``
+    (``None`` where the term does not need them). A robot's own (:func:`task_inputs`) or a mimic robot's, in its
+    coordinates (:mod:`liescrew.api.mimic`)."""
+
+    J: Array
+    Minv: Array
+    D: Array
+    Md: Array
+    N: Array | None = None
+    h: Array | None = None
+    bias: Array | None = None
+
+    def rows(self, bad: Array) -> "TaskInputs":
+        """The configurations ``bad`` (a mask or indices) only."""
+        return TaskInputs(*(None if x is None else x[bad] for x in self))
+
+
+def task_inputs(robot, q: Array, qd: Array | None, links: Sequence[str], frame: str, what: str) -> TaskInputs:
+    """:class:`TaskInputs` of a tree (fixed or floating base): ``M⁻¹`` from the tree-sparse ``M = Lᵀ D L``
+    (:func:`minv_factors`), ``N`` and ``C q̇ + N`` by RNEA, ``J`` and ``J̇ q̇`` from one twist recursion."""
     tr = tree(robot, q, np.zeros((q.shape[0], robot.nv), dtype=q.dtype) if qd is None else qd)
     J = task_jacobian(robot, tr, links, frame)
     M = mass_matrix(robot, q)
     Minv, D = minv_factors(robot, M)
+    if what in ("inertia", "inverse"):
+        return TaskInputs(J, Minv, D, np.einsum("bkk->bk", M))
+    N, h = bias_forces(robot, q, qd)
+    return TaskInputs(
+        J, Minv, D, np.einsum("bkk->bk", M), N, h, None if h is None else task_bias(robot, tr, links, frame)
+    )
+
+
+def operational_terms(x: TaskInputs, damping: float, what: str, eigen: bool = False) -> tuple[Array, ...]:
+    """The operational-space term ``what`` of a stacked task (``"inertia"`` ``Λ`` ``(B, m, m)``, ``"inverse"``
+    ``J̄`` ``(B, nv, m)``, ``"bias"`` ``μ`` ``(B, m)``, ``"gravity"`` ``p`` ``(B, m)``), from
+    ``Λ = (J M⁻¹ Jᵀ + ε 1)⁻¹``, ``J̄ = M⁻¹ Jᵀ Λ``, ``μ = J̄ᵀ C q̇ − Λ J̇ q̇``, ``p = J̄ᵀ N`` (the task's equation
+    ``Λ ẍ + μ + p = F`` with ``τ = Jᵀ F``), with what decides whether it holds: ``(term, D, diag M, d, tr G,
+    tr Λ)``, ``D`` the pivots of ``M``'s factorisation and ``d`` those of ``G = J M⁻¹ Jᵀ + ε 1``
+    (:func:`check_pivots`, :func:`regular`). ``Λ`` is the ``LDLᵀ`` inverse (:func:`spd_solve`; straight-line,
+    so this function is also what the generated kernels are traced from), or with ``eigen`` the
+    eigen-decomposition's (:func:`psd_inverse`, which raises for a singular ``G`` without damping)."""
+    J, Minv = x.J, x.Minv
     G0 = J @ Minv @ np.swapaxes(J, 1, 2)
     G = G0 + damping * np.eye(J.shape[1])  # J M⁻¹ Jᵀ + ε 1
     if eigen:
         Lam, d = psd_inverse(G0, damping), np.ones(G.shape[:2])
     else:
         Lam, d = spd_solve(G, np.broadcast_to(np.eye(G.shape[-1]), G.shape))  # Λ = G⁻¹
-    checks = (D, np.einsum("bkk->bk", M), d, trace(G), trace(Lam))
+    checks = (x.D, x.Md, d, trace(G), trace(Lam))
     if what == "inertia":
         return (Lam,) + checks
     Jbar = Minv @ np.swapaxes(J, 1, 2) @ Lam  # J̄ = M⁻¹ Jᵀ Λ
     if what == "inverse":
         return (Jbar,) + checks
-    N, h = bias_forces(robot, q, qd)
     if what == "gravity":
-        return (np.einsum("bnm,bn->bm", Jbar, N),) + checks  # p = J̄ᵀ N
+        return (np.einsum("bnm,bn->bm", Jbar, x.N),) + checks  # p = J̄ᵀ N
     # μ = J̄ᵀ C q̇ − Λ J̇ q̇,  C q̇ = RNEA(q, q̇, 0) − N
-    mu = np.einsum("bnm,bn->bm", Jbar, h - N) - np.einsum("bij,bj->bi", Lam, task_bias(robot, tr, links, frame))
+    mu = np.einsum("bnm,bn->bm", Jbar, x.h - x.N) - np.einsum("bij,bj->bi", Lam, x.bias)
     return (mu,) + checks
+
+
+def operational_rows(
+    robot, q: Array, qd: Array | None, links: Sequence[str], frame: str, damping: float, what: str, eigen: bool = False
+) -> tuple[Array, ...]:
+    """:func:`operational_terms` of the robot's task (:func:`task_inputs`): the term and its checks."""
+    return operational_terms(task_inputs(robot, q, qd, links, frame, what), damping, what, eigen)
+
+
+def decided(out: tuple[Array, ...], again: Callable[[Array], Array], pivots: Callable[[Array, Array], None]) -> Array:
+    """The term of :func:`operational_terms`' ``out``, checked: ``pivots(D, diag M)`` raises for a singular ``M``;
+    where ``G`` is not surely regular (:func:`regular`), the term is ``again(bad)``, the eigen-decomposition's
+    answer for those configurations (or its :class:`SingularConfiguration`, named among all of ``out``'s)."""
+    term, D, Md, d, trG, trL = out
+    pivots(D, Md)
+    ok = regular(d, trG, trL)
+    if not ok.all():
+        bad = ~ok
+        term = np.array(term)
+        try:
+            term[bad] = again(bad)
+        except SingularConfiguration as e:  # named among the configurations given, not among the bad ones
+            raise e.moved(np.flatnonzero(bad)) from None
+    return term
 
 
 def operational_space(
@@ -472,9 +525,10 @@ def operational_space(
     what: str,
     rows: Array | None = None,
 ) -> Array:
-    """:func:`operational_rows`' term ``(B, ...)``, checked: ``LinAlgError`` for a singular ``M``; where ``G`` is
-    not surely regular (:func:`regular`), the eigen-decomposition's answer (or its ``LinAlgError``). ``rows``: the
-    flattened output ``(B, n_out)`` of a generated kernel of :func:`operational_rows`, else it runs here."""
+    """:func:`operational_rows`' term ``(B, ...)``, checked (:func:`decided`): ``LinAlgError`` for a singular
+    ``M``; where ``G`` is not surely regular (:func:`regular`), the eigen-decomposition's answer (or its
+    ``LinAlgError``). ``rows``: the flattened output ``(B, n_out)`` of a generated kernel of
+    :func:`operational_rows`, else it runs here."""
     B, nv, m = q.shape[0], robot.nv, 6 * len(links)
     if rows is None:
         out = operational_rows(robot, q, qd, links, frame, damping, what)
@@ -482,19 +536,13 @@ def operational_space(
         sizes = np.cumsum([rows.shape[1] - 2 * nv - m - 2, nv, nv, m, 1])  # term, D, diag M, d, tr G | tr Λ
         term, D, Md, d, trG, trL = np.split(rows, sizes, axis=1)
         out = (term.reshape((B,) + TAIL[what](nv, m)), D, Md, d, trG[:, 0], trL[:, 0])
-    term, D, Md, d, trG, trL = out
-    check_pivots(robot, D, Md)
-    ok = regular(d, trG, trL)
-    if not ok.all():
-        bad = ~ok
-        term = np.array(term)
-        try:
-            term[bad] = operational_rows(
-                robot, q[bad], None if qd is None else qd[bad], links, frame, damping, what, eigen=True
-            )[0]
-        except SingularConfiguration as e:  # named among the configurations given, not among q[bad]
-            raise e.moved(np.flatnonzero(bad)) from None
-    return term
+
+    def again(bad: Array) -> Array:
+        return operational_rows(
+            robot, q[bad], None if qd is None else qd[bad], links, frame, damping, what, eigen=True
+        )[0]
+
+    return decided(out, again, lambda D, Md: check_pivots(robot, D, Md))
 
 
 # the shape of one configuration's operational-space term, from (nv, m)

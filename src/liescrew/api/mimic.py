@@ -10,6 +10,12 @@ then holds the independent coordinates only, ``q_full = G q + b`` with the const
 ``C_r`` keeps ``Ṁ_r − 2 C_r`` skew-symmetric (``G`` is constant). Forward dynamics solves ``M_r q̈ = τ − Gᵀ b``
 by Cholesky (``b = C q̇ + N`` of the full tree, from RNEA at ``q̈ = 0``).
 
+Task space: a frame's twist, acceleration and ``J̇ q̇`` are the tree's at the mapped states, ``J̇_r = J̇ G``;
+``M_r⁻¹`` is the inverse of ``M_r`` (by ``L D Lᵀ``: ``M_r`` couples a mimic joint's branch to its joint's, so it
+has not the tree's sparsity), and the operational-space terms are those of the task in these coordinates,
+``Λ = (J_r M_r⁻¹ J_rᵀ + ε 1)⁻¹``, ``J̄ = M_r⁻¹ J_rᵀ Λ``, ``μ = J̄ᵀ C_r q̇ − Λ J̇_r q̇``, ``p = J̄ᵀ N_r``, by the same
+function and checks as a tree's (:func:`liescrew.algorithms.taskspace.operational_terms`).
+
 A :class:`MimicRobot` has every public method of :class:`~liescrew.api.robot.Robot`, in its own coordinates: each
 either maps its states to the full tree and its outputs back by the rule of :data:`RULES` (a force by ``Gᵀ``, a
 matrix by ``Gᵀ · G``, Jacobian columns by ``· G``), is written here in the reduced coordinates (forward dynamics,
@@ -22,12 +28,14 @@ from __future__ import annotations
 
 import functools
 import inspect
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from liescrew.algorithms import contacts as contact
+from liescrew.algorithms import taskspace
 from liescrew.api._parts import check_torque_other, other_torque
 from liescrew.api._solve import check_pivots, cholesky_solve
 from liescrew.api.policy import governed
@@ -98,6 +106,12 @@ RULES: dict[str, object] = {
     "mass_matrix_derivative": "cube",
     "regressor": "rows",
     "inverse_dynamics_derivatives": ("matrix", "matrix"),
+    # task space: q̇_full = G q̇ and q̈_full = G q̈ (G constant), so a frame's twist, acceleration and J̇ q̇ are the
+    # tree's at the mapped states, and J̇_r = J̇ G
+    "frame_velocity": "same",
+    "frame_acceleration": "same",
+    "frame_bias_acceleration": "same",
+    "jacobian_derivative": "columns",
 }
 # Robot methods whose own definition holds in the reduced coordinates as written (they call other public methods)
 SAME_DEFINITION = (
@@ -278,6 +292,128 @@ class MimicRobot:
     def inertia_with(self, inertia: ArrayLike, base_inertia: ArrayLike | None = None) -> "MimicRobot":
         """As :meth:`Robot.inertia_with`."""
         return self._again(self.full.inertia_with(inertia, base_inertia))
+
+    # ------------------------------------------------------------------ task space in the reduced coordinates
+    def _inverse_mass(self, q: Array) -> tuple[Array, Array, Array]:
+        """``(M_r⁻¹ (B, n, n), its L D Lᵀ pivots (B, n), diag M_r (B, n))`` at flat ``q`` ``(B, n)``."""
+        M = self.mass_matrix(q)
+        Minv, D = taskspace.spd_solve(M, np.broadcast_to(np.eye(self.dof), M.shape))
+        return 0.5 * (Minv + np.swapaxes(Minv, -1, -2)), D, np.einsum("bkk->bk", M)
+
+    def _pivots(self, lead: tuple[int, ...]) -> Callable[[Array, Array], None]:
+        n = self.dof
+        return lambda D, Md: check_pivots(self, D.reshape(lead + (n,)), Md.reshape(lead + (n,)), "LDLᵀ pivot", False)
+
+    def inverse_mass_matrix(self, q: ArrayLike) -> Array:
+        """``M_r(q)⁻¹ = (Gᵀ M G)⁻¹``, ``(..., n, n)``; a singular ``M_r`` raises ``LinAlgError`` naming the
+        independent joint and the configuration's batch index."""
+        lead, (qf,) = batch.as_states(self.dof, q=q)
+        Minv, D, Md = self._inverse_mass(qf)
+        self._pivots(lead)(D, Md)
+        return Minv.reshape(lead + (self.dof, self.dof))
+
+    def _operational(self, what: str, q, qd, links, frame: str, damping) -> Array:
+        """The operational-space term ``what`` of :func:`liescrew.algorithms.taskspace.operational_terms` from
+        the task's :class:`~liescrew.algorithms.taskspace.TaskInputs` in the reduced coordinates."""
+        spec = taskspace.operational_spec(self.full, what, links, frame, damping)
+        links, damping = list(spec[1]), spec[3]
+        states = {"q": q} if qd is None else {"q": q, "qd": qd}
+        lead, flat = batch.as_states(self.dof, **states)
+        qf = flat[0]
+        J = np.concatenate([self.jacobian(qf, link, frame) for link in links], axis=1)  # J_r = J G
+        x = taskspace.TaskInputs(J, *self._inverse_mass(qf))
+        if what in ("bias", "gravity"):
+            N = self.gravity_vector(qf)
+            h = bias = None
+            if qd is not None:
+                qdf = flat[1]
+                h = self.inverse_dynamics(qf, qdf, np.zeros_like(qdf))  # Gᵀ (C q̇ + N) = C_r q̇ + N_r
+                bias = np.concatenate([self.frame_bias_acceleration(qf, qdf, k, frame) for k in links], axis=1)
+            x = x._replace(N=N, h=h, bias=bias)
+        out = taskspace.operational_terms(x, damping, what)
+        term = self._named(
+            lead,
+            lambda: taskspace.decided(
+                out,
+                lambda bad: taskspace.operational_terms(x.rows(bad), damping, what, eigen=True)[0],
+                self._pivots(lead),
+            ),
+        )
+        return term.reshape(lead + term.shape[1:])
+
+    def operational_space_inertia(
+        self, q: ArrayLike, links: str | Sequence[str], frame: str = "world", damping: float = 0.0
+    ) -> Array:
+        """As :meth:`Robot.operational_space_inertia`: ``Λ = (J_r M_r⁻¹ J_rᵀ)⁻¹`` (``+ ε 1`` damped)."""
+        return self._operational("inertia", q, None, links, frame, damping)
+
+    def dynamically_consistent_inverse(
+        self, q: ArrayLike, links: str | Sequence[str], frame: str = "world", damping: float = 0.0
+    ) -> Array:
+        """As :meth:`Robot.dynamically_consistent_inverse`: ``J̄ = M_r⁻¹ J_rᵀ Λ``, ``(..., n, 6k)``."""
+        return self._operational("inverse", q, None, links, frame, damping)
+
+    def operational_space_bias(
+        self, q: ArrayLike, qd: ArrayLike, links: str | Sequence[str], frame: str = "world", damping: float = 0.0
+    ) -> Array:
+        """As :meth:`Robot.operational_space_bias`: ``μ = J̄ᵀ C_r q̇ − Λ J̇_r q̇``."""
+        return self._operational("bias", q, qd, links, frame, damping)
+
+    def operational_space_gravity(
+        self, q: ArrayLike, links: str | Sequence[str], frame: str = "world", damping: float = 0.0
+    ) -> Array:
+        """As :meth:`Robot.operational_space_gravity`: ``p = J̄ᵀ N_r``."""
+        return self._operational("gravity", q, None, links, frame, damping)
+
+    def constrained_forward_dynamics(
+        self,
+        q: ArrayLike,
+        qd: ArrayLike,
+        tau: ArrayLike,
+        contacts,
+        baumgarte: tuple[float, float] = (0.0, 0.0),
+        rtol: float | None = None,
+    ) -> tuple[Array, Array]:
+        """As :meth:`Robot.constrained_forward_dynamics`, in the independent coordinates: the KKT system with
+        ``M_r``, ``C_r q̇ + N_r`` and the rows ``J G`` (the drift ``J̇ q̇``, ``J q̇`` and the error ``e`` are the
+        tree's at the mapped states); ``λ`` the same contact forces."""
+        cs = contact.parse(self, contacts)
+        kp, kd = contact.check_baumgarte(baumgarte, cs)
+        r = contact.check_rtol(rtol)
+        lead, (qf, qdf, tf) = batch.as_states(self.dof, q=q, qd=qd, tau=tau)
+        sp, m = self.space, contact.rows(cs)
+        a, lam = self._named(
+            lead,
+            lambda: contact.constrained_forward_dynamics(
+                self.full, sp.to_full(qf), sp.rate_to_full(qdf), tf, cs, (kp, kd), r, self.G, self._pivots(lead)
+            ),
+        )
+        return a.reshape(lead + (self.dof,)), lam.reshape(lead + (m,))
+
+    def impulse_dynamics(
+        self, q: ArrayLike, qd: ArrayLike, contacts, restitution: float = 0.0, rtol: float | None = None
+    ) -> tuple[Array, Array]:
+        """As :meth:`Robot.impulse_dynamics`, in the independent coordinates (``M_r``, ``J G``)."""
+        cs = contact.parse(self, contacts)
+        e = contact.check_restitution(restitution)
+        r = contact.check_rtol(rtol)
+        lead, (qf, qdf) = batch.as_states(self.dof, q=q, qd=qd)
+        sp, m = self.space, contact.rows(cs)
+        v, imp = self._named(
+            lead,
+            lambda: contact.impulse_dynamics(
+                self.full, sp.to_full(qf), sp.rate_to_full(qdf), cs, e, r, self.G, self._pivots(lead), qdf
+            ),
+        )
+        return v.reshape(lead + (self.dof,)), imp.reshape(lead + (m,))
+
+    @staticmethod
+    def _named(lead: tuple[int, ...], f: Callable):
+        """``f()``, a :class:`~liescrew.algorithms.taskspace.SingularConfiguration` named on the axes ``lead``."""
+        try:
+            return f()
+        except taskspace.SingularConfiguration as e:
+            raise e.moved(np.arange(int(np.prod(lead, dtype=np.int64))), lead) from None
 
     # ------------------------------------------------------------------ the terms written in the reduced coordinates
     def external_torque(
