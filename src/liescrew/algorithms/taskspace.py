@@ -220,16 +220,17 @@ def ltdl(robot, M: Array) -> tuple[Array, Array]:
     triangular with ``L_kj ≠ 0`` only for ``j`` an ancestor of ``k``, ``D`` ``(B, nv)``. ``M`` ``(B, nv, nv)``."""
     lam = coordinate_parents(robot)
     H = M.copy()
-    for k in reversed(range(H.shape[-1])):
-        i = lam[k]
-        while i >= 0:
-            a = H[:, k, i] / H[:, k, k]  # L_ki = H_ki / D_k
-            j = i
-            while j >= 0:  # H_ij −= L_ki H_kj over the ancestors j ⪯ i
-                H[:, i, j] -= a * H[:, k, j]
-                j = lam[j]
-            H[:, k, i] = a
-            i = lam[i]
+    with np.errstate(divide="ignore", invalid="ignore"):  # a zero pivot is named by check_pivots
+        for k in reversed(range(H.shape[-1])):
+            i = lam[k]
+            while i >= 0:
+                a = H[:, k, i] / H[:, k, k]  # L_ki = H_ki / D_k
+                j = i
+                while j >= 0:  # H_ij −= L_ki H_kj over the ancestors j ⪯ i
+                    H[:, i, j] -= a * H[:, k, j]
+                    j = lam[j]
+                H[:, k, i] = a
+                i = lam[i]
     D = np.einsum("bkk->bk", H).copy()
     L = np.tril(H, -1)
     idx = np.arange(H.shape[-1])
@@ -252,17 +253,57 @@ def bias_forces(robot, q: Array, qd: Array | None) -> tuple[Array, Array | None]
     return N, rnea.rnea(robot, qT, np.ascontiguousarray(qd.T), np.zeros_like(qd.T)).T  # RNEA(q, q̇, 0) = C q̇ + N
 
 
+class SingularConfiguration(np.linalg.LinAlgError):
+    """A ``LinAlgError`` about one configuration of a batch: ``index`` (flat) into the arrays the check was given,
+    ``text`` the message with ``{at}`` where the configuration goes. A check runs on a chunk of a batch, or on the
+    configurations a fallback takes again (``q[bad]``): :meth:`moved` names the same configuration in the arrays
+    those rows came from, so that the error names it in the whole batch the caller gave (:func:`run`)."""
+
+    def __init__(self, text: str, index: int, at: int | tuple[int, ...] | None = None):
+        self.text, self.index = text, int(index)
+        self.at = self.index if at is None else at
+        super().__init__(text.format(at=self.at))
+
+    def __reduce__(self):
+        return type(self), (self.text, self.index, self.at)
+
+    def moved(self, rows: np.ndarray, lead: tuple[int, ...] | None = None) -> "SingularConfiguration":
+        """The same error for configuration ``rows[index]`` (``rows``: the flat indices of the rows checked);
+        with ``lead`` (the batch's leading shape) it is named by its index on those axes, ``(i, j)``."""
+        i = int(rows[self.index])
+        at = tuple(int(x) for x in np.unravel_index(i, lead)) if lead is not None and len(lead) > 1 else i
+        return SingularConfiguration(self.text, i, at)
+
+
+def run(kernel: Callable[..., Array], lead: tuple[int, ...], flat: Sequence[Array], tail: tuple[int, ...], chunk: int):
+    """:func:`liescrew.multibody.batch.run`, except that a :class:`SingularConfiguration` raised on a chunk names
+    its configuration in the whole batch (``lead``): the rows' flat indices ride along as one more state."""
+    rows = np.arange(flat[0].shape[0], dtype=float)[:, None]
+
+    def indexed(at: Array, *xs: Array) -> Array:
+        try:
+            return kernel(*xs)
+        except SingularConfiguration as e:
+            raise e.moved(at[:, 0].astype(np.int64), lead) from None
+
+    return batch.run(indexed, lead, [rows, *flat], tail, chunk=chunk)
+
+
 def check_pivots(robot, D: Array, M_diag: Array) -> None:
-    """Raises ``LinAlgError`` naming the configuration and the coordinate where an ``LᵀDL`` pivot ``D_k`` is not
-    above ``MASS_PIVOT_RTOL · M_kk`` (``D``, ``M_diag`` ``(B, nv)``)."""
+    """Raises :class:`SingularConfiguration` (a ``LinAlgError``) naming the configuration and the coordinate where
+    an ``LᵀDL`` pivot ``D_k`` is not above ``MASS_PIVOT_RTOL · M_kk`` (``D``, ``M_diag`` ``(B, nv)``). The
+    factorisation runs from the leaves (:func:`ltdl`), so the first pivot that fails is the deepest one; those of
+    its ancestors follow from it (a zero pivot makes theirs NaN) and are not named."""
     bad = ~(D > MASS_PIVOT_RTOL * M_diag)
     if bad.any():
-        b, k = (int(x) for x in np.argwhere(bad)[0])
+        b = int(np.argwhere(bad.any(axis=-1))[0, 0])
+        k = int(np.nonzero(bad[b])[0].max())
         from liescrew.multibody.floating import velocity_names
 
-        raise np.linalg.LinAlgError(
-            f"M(q) is singular at configuration {b} of the batch: coordinate "
-            f"{velocity_names(robot)[k]!r} moves no mass (pivot {D[b, k]:.3g})"
+        raise SingularConfiguration(
+            "M(q) is singular at configuration {at} of the batch: coordinate "
+            f"{velocity_names(robot)[k]!r} moves no mass (pivot {D[b, k]:.3g})",
+            b,
         )
 
 
@@ -337,18 +378,25 @@ def task_bias(robot, tr: Tree, links: Sequence[str], frame: str) -> Array:
 
 
 def psd_inverse(G: Array, damping: float = 0.0, rtol: float | None = None, what: str = "J M⁻¹ Jᵀ") -> Array:
-    """``(G + ε 1)⁻¹`` of symmetric PSD matrices ``(B, m, m)`` by eigen-decomposition. With ``rtol``: the pseudo-
-    inverse (eigenvalues at or below ``rtol·max`` dropped); without it and ``ε = 0``, a singular ``G`` raises
-    ``LinAlgError`` naming the configuration (use ``damping``)."""
-    w, U = np.linalg.eigh(0.5 * (G + np.swapaxes(G, -1, -2)) + damping * np.eye(G.shape[-1]))
+    """``(G + ε 1)⁻¹`` of symmetric PSD matrices ``(B, m, m)`` by eigen-decomposition ``G = U diag(w) Uᵀ``. With
+    ``rtol``: the pseudo-inverse (eigenvalues at or below ``rtol·max`` dropped). With ``ε > 0``: the damped inverse
+    ``U diag(1 / (max(w, 0) + ε)) Uᵀ``, for any ``ε`` however small (no eigenvalue is dropped: a direction the task
+    cannot move gets ``1/ε``; ``w < 0`` is rounding of a PSD matrix). With neither, a singular ``G`` (an
+    eigenvalue at or below ``SINGULAR_RTOL·max``) raises :class:`SingularConfiguration` naming the configuration
+    (use ``damping``)."""
+    w, U = np.linalg.eigh(0.5 * (G + np.swapaxes(G, -1, -2)))
+    if damping > 0.0 and rtol is None:
+        inv = 1.0 / (np.maximum(w, 0.0) + damping)
+        return (U * inv[:, None, :]) @ np.swapaxes(U, 1, 2)
     top = np.max(np.abs(w), axis=-1, keepdims=True)
     small = w <= SINGULAR_RTOL * top if rtol is None else w <= rtol * top
-    if rtol is None and damping == 0.0 and small.any():
+    if rtol is None and small.any():
         b = int(np.argwhere(small.any(axis=-1))[0, 0])
-        raise np.linalg.LinAlgError(
-            f"{what} is singular at configuration {b} of the batch (smallest eigenvalue {w[b, 0]:.3g}, largest "
+        raise SingularConfiguration(
+            f"{what} is singular at configuration {{at}} of the batch (smallest eigenvalue {w[b, 0]:.3g}, largest "
             f"{top[b, 0]:.3g}): the task's Jacobian has dependent rows there; pass damping=ε (> 0) for the damped "
-            f"inverse (J M⁻¹ Jᵀ + ε 1)⁻¹"
+            "inverse (J M⁻¹ Jᵀ + ε 1)⁻¹",
+            b,
         )
     inv = np.where(small, 0.0, 1.0 / np.where(small, 1.0, w))
     return (U * inv[:, None, :]) @ np.swapaxes(U, 1, 2)
@@ -379,39 +427,92 @@ def regular(d: Array, tr_G: Array, tr_inv: Array) -> Array:
         return (d > 0).all(axis=-1) & (np.abs(tr_G * tr_inv) < 1.0 / SINGULAR_RTOL)
 
 
-def operational_rows(
-    robot, q: Array, qd: Array | None, links: Sequence[str], frame: str, damping: float, what: str, eigen: bool = False
-) -> tuple[Array, ...]:
-    """The operational-space term ``what`` of a stacked task (``"inertia"`` ``Λ`` ``(B, m, m)``, ``"inverse"``
-    ``J̄`` ``(B, nv, m)``, ``"bias"`` ``μ`` ``(B, m)``, ``"gravity"`` ``p`` ``(B, m)``), from
-    ``Λ = (J M⁻¹ Jᵀ + ε 1)⁻¹``, ``J̄ = M⁻¹ Jᵀ Λ``, ``μ = J̄ᵀ C q̇ − Λ J̇ q̇``, ``p = J̄ᵀ N`` (the task's equation
-    ``Λ ẍ + μ + p = F`` with ``τ = Jᵀ F``), with what decides whether it holds: ``(term, D, diag M, d, tr G,
-    tr Λ)``, ``D`` the pivots of ``M = Lᵀ D L`` and ``d`` those of ``G = J M⁻¹ Jᵀ + ε 1``
-    (:func:`check_pivots`, :func:`regular`). ``Λ`` is the ``LDLᵀ`` inverse (:func:`spd_solve`; straight-line,
-    so this function is also what the generated kernels are traced from), or with ``eigen`` the
-    eigen-decomposition's (:func:`psd_inverse`, which raises for a singular ``G`` without damping)."""
+class TaskInputs(NamedTuple):
+    """What the operational-space terms are made of, per configuration: the stacked task Jacobian ``J``
+    ``(B, m, nv)``, ``M⁻¹`` ``(B, nv, nv)`` and the pivots ``D`` of its factorisation with ``diag M`` they are judged
+    against ``(B, nv)``; for ``μ`` and ``p`` also ``N`` and ``h = C q̇ + N`` ``(B, nv)`` and ``J̇ q̇`` ``(B, m)``
+    (``None`` where the term does not need them). A robot's own (:func:`task_inputs`) or a mimic robot's, in its
+    coordinates (:mod:`liescrew.api.mimic`)."""
+
+    J: Array
+    Minv: Array
+    D: Array
+    Md: Array
+    N: Array | None = None
+    h: Array | None = None
+    bias: Array | None = None
+
+    def rows(self, bad: Array) -> "TaskInputs":
+        """The configurations ``bad`` (a mask or indices) only."""
+        return TaskInputs(*(None if x is None else x[bad] for x in self))
+
+
+def task_inputs(robot, q: Array, qd: Array | None, links: Sequence[str], frame: str, what: str) -> TaskInputs:
+    """:class:`TaskInputs` of a tree (fixed or floating base): ``M⁻¹`` from the tree-sparse ``M = Lᵀ D L``
+    (:func:`minv_factors`), ``N`` and ``C q̇ + N`` by RNEA, ``J`` and ``J̇ q̇`` from one twist recursion."""
     tr = tree(robot, q, np.zeros((q.shape[0], robot.nv), dtype=q.dtype) if qd is None else qd)
     J = task_jacobian(robot, tr, links, frame)
     M = mass_matrix(robot, q)
     Minv, D = minv_factors(robot, M)
+    if what in ("inertia", "inverse"):
+        return TaskInputs(J, Minv, D, np.einsum("bkk->bk", M))
+    N, h = bias_forces(robot, q, qd)
+    return TaskInputs(
+        J, Minv, D, np.einsum("bkk->bk", M), N, h, None if h is None else task_bias(robot, tr, links, frame)
+    )
+
+
+def operational_terms(x: TaskInputs, damping: float, what: str, eigen: bool = False) -> tuple[Array, ...]:
+    """The operational-space term ``what`` of a stacked task (``"inertia"`` ``Λ`` ``(B, m, m)``, ``"inverse"``
+    ``J̄`` ``(B, nv, m)``, ``"bias"`` ``μ`` ``(B, m)``, ``"gravity"`` ``p`` ``(B, m)``), from
+    ``Λ = (J M⁻¹ Jᵀ + ε 1)⁻¹``, ``J̄ = M⁻¹ Jᵀ Λ``, ``μ = J̄ᵀ C q̇ − Λ J̇ q̇``, ``p = J̄ᵀ N`` (the task's equation
+    ``Λ ẍ + μ + p = F`` with ``τ = Jᵀ F``), with what decides whether it holds: ``(term, D, diag M, d, tr G,
+    tr Λ)``, ``D`` the pivots of ``M``'s factorisation and ``d`` those of ``G = J M⁻¹ Jᵀ + ε 1``
+    (:func:`check_pivots`, :func:`regular`). ``Λ`` is the ``LDLᵀ`` inverse (:func:`spd_solve`; straight-line,
+    so this function is also what the generated kernels are traced from), or with ``eigen`` the
+    eigen-decomposition's (:func:`psd_inverse`, which raises for a singular ``G`` without damping)."""
+    J, Minv = x.J, x.Minv
     G0 = J @ Minv @ np.swapaxes(J, 1, 2)
     G = G0 + damping * np.eye(J.shape[1])  # J M⁻¹ Jᵀ + ε 1
     if eigen:
         Lam, d = psd_inverse(G0, damping), np.ones(G.shape[:2])
     else:
         Lam, d = spd_solve(G, np.broadcast_to(np.eye(G.shape[-1]), G.shape))  # Λ = G⁻¹
-    checks = (D, np.einsum("bkk->bk", M), d, trace(G), trace(Lam))
+    checks = (x.D, x.Md, d, trace(G), trace(Lam))
     if what == "inertia":
         return (Lam,) + checks
     Jbar = Minv @ np.swapaxes(J, 1, 2) @ Lam  # J̄ = M⁻¹ Jᵀ Λ
     if what == "inverse":
         return (Jbar,) + checks
-    N, h = bias_forces(robot, q, qd)
     if what == "gravity":
-        return (np.einsum("bnm,bn->bm", Jbar, N),) + checks  # p = J̄ᵀ N
+        return (np.einsum("bnm,bn->bm", Jbar, x.N),) + checks  # p = J̄ᵀ N
     # μ = J̄ᵀ C q̇ − Λ J̇ q̇,  C q̇ = RNEA(q, q̇, 0) − N
-    mu = np.einsum("bnm,bn->bm", Jbar, h - N) - np.einsum("bij,bj->bi", Lam, task_bias(robot, tr, links, frame))
+    mu = np.einsum("bnm,bn->bm", Jbar, x.h - x.N) - np.einsum("bij,bj->bi", Lam, x.bias)
     return (mu,) + checks
+
+
+def operational_rows(
+    robot, q: Array, qd: Array | None, links: Sequence[str], frame: str, damping: float, what: str, eigen: bool = False
+) -> tuple[Array, ...]:
+    """:func:`operational_terms` of the robot's task (:func:`task_inputs`): the term and its checks."""
+    return operational_terms(task_inputs(robot, q, qd, links, frame, what), damping, what, eigen)
+
+
+def decided(out: tuple[Array, ...], again: Callable[[Array], Array], pivots: Callable[[Array, Array], None]) -> Array:
+    """The term of :func:`operational_terms`' ``out``, checked: ``pivots(D, diag M)`` raises for a singular ``M``;
+    where ``G`` is not surely regular (:func:`regular`), the term is ``again(bad)``, the eigen-decomposition's
+    answer for those configurations (or its :class:`SingularConfiguration`, named among all of ``out``'s)."""
+    term, D, Md, d, trG, trL = out
+    pivots(D, Md)
+    ok = regular(d, trG, trL)
+    if not ok.all():
+        bad = ~ok
+        term = np.array(term)
+        try:
+            term[bad] = again(bad)
+        except SingularConfiguration as e:  # named among the configurations given, not among the bad ones
+            raise e.moved(np.flatnonzero(bad)) from None
+    return term
 
 
 def operational_space(
@@ -424,9 +525,10 @@ def operational_space(
     what: str,
     rows: Array | None = None,
 ) -> Array:
-    """:func:`operational_rows`' term ``(B, ...)``, checked: ``LinAlgError`` for a singular ``M``; where ``G`` is
-    not surely regular (:func:`regular`), the eigen-decomposition's answer (or its ``LinAlgError``). ``rows``: the
-    flattened output ``(B, n_out)`` of a generated kernel of :func:`operational_rows`, else it runs here."""
+    """:func:`operational_rows`' term ``(B, ...)``, checked (:func:`decided`): ``LinAlgError`` for a singular
+    ``M``; where ``G`` is not surely regular (:func:`regular`), the eigen-decomposition's answer (or its
+    ``LinAlgError``). ``rows``: the flattened output ``(B, n_out)`` of a generated kernel of
+    :func:`operational_rows`, else it runs here."""
     B, nv, m = q.shape[0], robot.nv, 6 * len(links)
     if rows is None:
         out = operational_rows(robot, q, qd, links, frame, damping, what)
@@ -434,16 +536,13 @@ def operational_space(
         sizes = np.cumsum([rows.shape[1] - 2 * nv - m - 2, nv, nv, m, 1])  # term, D, diag M, d, tr G | tr Λ
         term, D, Md, d, trG, trL = np.split(rows, sizes, axis=1)
         out = (term.reshape((B,) + TAIL[what](nv, m)), D, Md, d, trG[:, 0], trL[:, 0])
-    term, D, Md, d, trG, trL = out
-    check_pivots(robot, D, Md)
-    ok = regular(d, trG, trL)
-    if not ok.all():
-        bad = ~ok
-        term = np.array(term)
-        term[bad] = operational_rows(
+
+    def again(bad: Array) -> Array:
+        return operational_rows(
             robot, q[bad], None if qd is None else qd[bad], links, frame, damping, what, eigen=True
         )[0]
-    return term
+
+    return decided(out, again, lambda D, Md: check_pivots(robot, D, Md))
 
 
 # the shape of one configuration's operational-space term, from (nv, m)
@@ -473,7 +572,7 @@ def link_kernel(robot, q: Array, qd: Array, qdd: Array | None = None, *, spec) -
         out = jacobian_derivative(robot, q, qd, link, frame)
     else:
         out = frame_bias_acceleration(robot, q, qd, link, frame)
-    return out.reshape(out.shape[0], -1).T
+    return out.reshape(out.shape[0], math.prod(out.shape[1:])).T  # not -1: an empty batch has B = 0
 
 
 def operational_kernel(robot, q: Array, qd: Array | None = None, *, spec) -> Array:
@@ -481,7 +580,7 @@ def operational_kernel(robot, q: Array, qd: Array | None = None, *, spec) -> Arr
     its checks, ``(n_out, B)``."""
     what, links, frame, damping = spec
     out = operational_rows(robot, q.T, None if qd is None else qd.T, list(links), frame, damping, what)
-    return np.concatenate([o.reshape(o.shape[0], -1) for o in out], axis=1).T
+    return np.concatenate([o.reshape(o.shape[0], math.prod(o.shape[1:])) for o in out], axis=1).T
 
 
 # ------------------------------------------------------------------------------------ one configuration
@@ -680,7 +779,7 @@ class TaskSpaceMethods:
         if all(isinstance(x, np.ndarray) and x.ndim == 1 for x in xs):
             return f(*(np.asarray(x, dtype=float)[None] for x in xs))[0]
         lead, flat = self._states(**states)
-        return batch.run(f, lead, flat, tail, chunk=self._task_chunk(kind, spec))
+        return run(f, lead, flat, tail, chunk=self._task_chunk(kind, spec))
 
     def _link_term(
         self, term: str, link: str, frame: str, kind: str, tail: tuple[int, ...], **states: ArrayLike
@@ -724,7 +823,7 @@ class TaskSpaceMethods:
     def inverse_mass_matrix(self, q: ArrayLike) -> Array:
         """``M(q)⁻¹``, ``(..., nv, nv)``, from the tree-sparse factorisation ``M = Lᵀ D L`` (no dense inversion)."""
         lead, flat = self._states(q=q)
-        return batch.run(
+        return run(
             lambda q: inverse_mass_matrix(self, q),
             lead,
             flat,
