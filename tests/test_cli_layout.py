@@ -326,3 +326,29 @@ def test_info_aligns_every_joint_kind_with_a_floating_joint(tmp_path, capsys):
         end = header.index(col) + len(col)
         for row in rows:
             assert row[end - 1] != " " and (end == len(row) or row[end] == " "), (col, header, row)
+
+
+# ------------------------------------------------------------------------------------------------- package data
+def test_the_shipped_robots_are_package_data_and_the_checkout_links_to_them(monkeypatch):
+    """A wheel has the robots `liescrew validate` and `robots.find("3r")` need (issue 30): they live inside the
+    package, are listed as package data, and the checkout's robots/3r.urdf is the same file (a link, no copy
+    that could drift), so `Robot.from_urdf("robots/3r.urdf")` keeps working from a checkout."""
+    import fnmatch
+    from pathlib import Path
+
+    import liescrew
+    from liescrew import Robot
+
+    root = Path(__file__).resolve().parents[1]
+    package = Path(liescrew.__file__).resolve().parent
+    shipped = robots.find("3r").resolve()
+    assert package in shipped.parents, f"{shipped} is outside the package {package}: a wheel would not have it"
+    text = (root / "pyproject.toml").read_text()
+    section = text.split("[tool.setuptools.package-data]", 1)[1].split("\n[", 1)[0]
+    patterns = re.findall(r'"([^"]+)"', section.split("liescrew =", 1)[1].split("]", 1)[0])
+    relative = shipped.relative_to(package).as_posix()
+    assert any(fnmatch.fnmatch(relative, p) for p in patterns), (relative, patterns)
+    checkout = root / "robots" / "3r.urdf"
+    assert checkout.resolve() == shipped and checkout.is_symlink()
+    monkeypatch.chdir(root)
+    assert Robot.from_urdf("robots/3r.urdf").nq == 3

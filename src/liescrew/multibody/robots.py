@@ -1,4 +1,5 @@
-"""Where robots live: the URDFs this project ships (``robots/``) and those of ``example-robot-data``.
+"""Where robots live: the URDFs liescrew ships (package data, ``liescrew/data/robots/``: in a wheel as in a
+checkout, whose ``robots/`` folder links to them) and those of ``example-robot-data``.
 
 ``example-robot-data`` 6.x ships URDFs only (no Python module), under
 ``<site-packages>/cmeel.prefix/share/example-robot-data/robots/``.
@@ -10,19 +11,23 @@ import glob
 import os
 import sys
 import sysconfig
+from collections.abc import Sequence
 from pathlib import Path
 
-_REPO_ROBOTS = Path(__file__).resolve().parents[3] / "robots"
+from liescrew.multibody import checks
+
+# package data (pyproject.toml's [tool.setuptools.package-data]); the checkout's robots/3r.urdf is a link to it
+_SHIPPED = Path(__file__).resolve().parents[1] / "data" / "robots"
 
 # the standard set that `liescrew validate` checks when given no file: (label, lookup name)
 STANDARD = (("3r", "3r"), ("ur5", "ur5_robot"), ("kinova", "kinova"), ("double_pendulum", "double_pendulum"))
 
 
 def shipped_dir() -> Path:
-    """The ``robots/`` folder of this checkout."""
-    if not _REPO_ROBOTS.is_dir():
-        raise FileNotFoundError(f"the shipped robots folder is missing: {_REPO_ROBOTS} (install with pip -e)")
-    return _REPO_ROBOTS
+    """The folder of the URDFs liescrew ships (``3r.urdf``), inside the installed package."""
+    if not _SHIPPED.is_dir():
+        raise FileNotFoundError(f"the shipped robots folder is missing from the installed package: {_SHIPPED}")
+    return _SHIPPED
 
 
 def example_robot_data_dir() -> Path:
@@ -54,7 +59,7 @@ def example_robots() -> dict[str, Path]:
 def find(name: str) -> Path:
     """The URDF for a robot name: a shipped robot (``3r``) or an ``example-robot-data`` file stem.
 
-    Raises ``FileNotFoundError`` listing the robots there are when the name is unknown.
+    Raises ``FileNotFoundError`` naming the closest few robot names when the name is unknown.
     """
     shipped = {p.stem: p for p in sorted(shipped_dir().glob("*.urdf"))}
     if name in shipped:
@@ -65,5 +70,19 @@ def find(name: str) -> Path:
         known = {}
     if name in known:
         return known[name]
-    have = sorted(shipped) + sorted(known)
-    raise FileNotFoundError(f"no robot named {name!r}; known robots: {', '.join(have)}")
+    raise FileNotFoundError(unknown(name))
+
+
+def unknown(name: str, also: Sequence[str] = (), what: str = "robot") -> str:
+    """``"no robot named 'pandaa'; did you mean 'panda', …? (71 robots known: …)"``: the closest few of the
+    shipped names, example-robot-data's and ``also`` (difflib), never the whole list."""
+    shipped = sorted(p.stem for p in shipped_dir().glob("*.urdf"))
+    try:
+        known, absent = sorted(example_robots()), ""
+    except FileNotFoundError as e:
+        known, absent = [], f"; {e}"
+    names = [*shipped, *known, *also]
+    return (
+        f"no {what} named {name!r}{checks.closest(name, names)}{absent} ({len(set(shipped + known))} robots known: the shipped "
+        f"{', '.join(shipped)} and example-robot-data's file stems, listed by liescrew.robots.example_robots())"
+    )
