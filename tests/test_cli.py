@@ -41,10 +41,10 @@ def test_validate_fails_on_a_bad_file_without_traceback(tmp_path):
         "<robot name='x'><link name='a'/><joint name='j' type='planar'><parent link='a'/>"
         "<child link='b'/></joint><link name='b'/></robot>"
     )
-    p = run("validate", str(bad), str(tmp_path / "missing.urdf"), check_rc=1)
+    p = run("validate", str(bad), check_rc=1)
     assert "Traceback" not in p.stdout + p.stderr
-    assert "'j'" in p.stdout and "planar" in p.stdout and "missing.urdf" in p.stdout
-    assert "2 robots: 0 pass, 0 fail, 2 not checked" in p.stdout
+    assert "'j'" in p.stdout and "planar" in p.stdout
+    assert "1 robots: 0 pass, 0 fail, 1 not checked" in p.stdout
 
 
 def test_validate_fails_when_a_term_is_off(random_files):
@@ -54,12 +54,22 @@ def test_validate_fails_when_a_term_is_off(random_files):
 
 
 def test_console_script_is_installed():
-    import shutil
+    """The installed package's ``liescrew`` entry point is ``liescrew.cli:main``, and the script pip wrote for it
+    in this interpreter's scripts folder runs: found through sysconfig, never through ``PATH`` (emptied here)."""
+    import os
+    import sysconfig
+    from importlib.metadata import entry_points
+    from pathlib import Path
 
-    exe = shutil.which("liescrew")
-    assert exe, "the liescrew console script is not on PATH"
-    p = subprocess.run([exe, "--help"], capture_output=True, text=True, timeout=60)
-    assert p.returncode == 0 and "validate" in p.stdout
+    from liescrew import cli
+
+    (entry,) = entry_points(group="console_scripts", name="liescrew")
+    assert entry.value == "liescrew.cli:main" and entry.load() is cli.main
+    scripts = Path(sysconfig.get_path("scripts"))
+    exe = next((scripts / n for n in ("liescrew", "liescrew.exe") if (scripts / n).is_file()), None)
+    assert exe is not None, f"no liescrew script in {scripts} (is the package installed? pip install -e .)"
+    p = subprocess.run([str(exe), "--help"], capture_output=True, text=True, timeout=60, env={**os.environ, "PATH": ""})
+    assert p.returncode == 0 and "validate" in p.stdout, p.stderr
 
 
 def test_simulate_prints_energy_and_plots(tmp_path):

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import subprocess
 import sys
 
@@ -426,3 +427,58 @@ def test_a_memory_error_is_one_line_never_a_verdict(monkeypatch, capsys):
     assert cli.main(["info", R3]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "out of memory" in err and "internal error" not in err
+
+
+# ------------------------------------------------------------------------------------------------- issue 30
+def _commands_taking_a_urdf() -> list[str]:
+    from liescrew import cli
+
+    subs = next(a for a in cli.build_parser()._subparsers._group_actions).choices
+    return sorted(name for name, sub in subs.items() if any(a.dest == "urdf" for a in sub._actions))
+
+
+@pytest.mark.parametrize("command", _commands_taking_a_urdf())
+@pytest.mark.parametrize("name", ["missing.urdf", "missing.urdf.xacro", "no_such_folder/robot"])
+def test_a_missing_file_exits_2_in_every_command(command, name, tmp_path, capsys):
+    """validate included: a file that is not there is a user error (exit 2, one line naming it), before any run."""
+    from liescrew import cli
+
+    path = str(tmp_path / name)
+    extra = {"sweep": ["--samples", "1"]}.get(command, [])
+    rc = cli.main([command, path, *extra])
+    out = capsys.readouterr()
+    lines = [x for x in out.err.splitlines() if x.strip()]
+    assert rc == 2 and len(lines) == 1, (rc, out.out, out.err)
+    assert lines[0].startswith(f"liescrew {command}: ") and "not found" in lines[0] and path in lines[0], lines[0]
+    assert "Traceback" not in out.err and "pass" not in out.out
+
+
+@pytest.mark.parametrize("command", ["info", "validate", "sweep"])
+def test_an_unknown_robot_name_lists_the_closest_few_not_all(command, capsys):
+    from liescrew import cli
+
+    known = {*robots.example_robots(), "3r"}
+    assert len(known) > 20  # else the test cannot tell a few from all
+    for name, close in (("pandaa", "panda"), ("ur5_robo", "ur5_robot"), ("qqqzzz", None)):
+        rc = cli.main([command, name, *(["--samples", "1"] if command == "sweep" else [])])
+        err = capsys.readouterr().err
+        named = set(re.findall(r"[\w.]+", err)) & known
+        assert rc == 2 and f"{name!r}" in err and len(named) <= 5, (len(named), err)
+        assert close is None or f"{close!r}" in err, err
+    with pytest.raises(FileNotFoundError) as e:  # the library's own lookup says the same
+        robots.find("pandaa")
+    assert "'panda'" in str(e.value) and len(set(re.findall(r"[\w.]+", str(e.value))) & known) <= 5
+
+
+def test_no_hint_installs_liescrew_from_a_package_index():
+    """liescrew is not on PyPI (a package of that name there could be anyone's): every how-to names the extra from
+    the checkout (pip install -e ".[xacro]") or the package itself (pip install xacro)."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    files = [*(root / "src").rglob("*.py"), *(root / "docs").rglob("*.md"), root / "README.md"]
+    pypi = re.compile(r"""pip install\s+(?:-U\s+|--upgrade\s+)?["']?liescrew\b""")
+    found = [f"{f.relative_to(root)}: {m.group(0)}" for f in files for m in pypi.finditer(f.read_text())]
+    assert found == []
+    assert pypi.search('pip install "liescrew[xacro]"') and pypi.search("pip install 'liescrew[plot]'")
+    assert not pypi.search('pip install -e ".[xacro]"')

@@ -122,27 +122,20 @@ def robot_options(p: argparse.ArgumentParser, command: str) -> None:
         )
 
 
-def known_names() -> list[str]:
-    """Every robot name a URDF argument takes (for the "did you mean" of an unknown one)."""
-    try:
-        known = [p.stem for p in robot_files.shipped_dir().glob("*.urdf")] + list(robot_files.example_robots())
-    except FileNotFoundError:
-        known = []
-    return known + list(ALIASES)
-
-
 def urdf_path(text: str) -> str:
     """A URDF argument: an existing file, else a robot name (``3r``, ``ur5``, ``ur5_robot``, ``panda``, … the
-    names :func:`liescrew.multibody.robots.find` knows, and ``validate``'s standard ones), else the path as given
-    (its loader says it is not found)."""
+    names :func:`liescrew.multibody.robots.find` knows, and ``validate``'s standard ones). A path (a ``.urdf`` or
+    ``.xacro`` name, or one with a folder) that does not exist, or an unknown name, is ``FileNotFoundError``
+    (exit status 2 in every command), an unknown name with the closest few names."""
     path = Path(text)
-    if path.exists() or path.suffix in (".urdf", ".xacro") or "/" in text or "\\" in text:
+    if path.exists():
         return text
+    if path.suffix in (".urdf", ".xacro") or "/" in text or "\\" in text:
+        raise FileNotFoundError(f"URDF file not found: {text}")
     try:
         return str(robot_files.find(ALIASES.get(text, text)))
-    except FileNotFoundError as e:
-        hint = checks.closest(text, known_names())
-        raise FileNotFoundError(f"no URDF file or robot named {text!r}{hint} ({e})" if hint else str(e)) from None
+    except FileNotFoundError:
+        raise FileNotFoundError(robot_files.unknown(text, also=list(ALIASES), what="URDF file or robot")) from None
 
 
 def robot(args: argparse.Namespace, **kw):
