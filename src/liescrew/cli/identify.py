@@ -56,7 +56,7 @@ def plot(fit_: Fit, tau: Array, t: Array | None, path: str | Path, joint_names: 
     try:
         import matplotlib
     except ImportError:
-        raise ImportError("the figure needs matplotlib: pip install 'liescrew[plot]'") from None
+        raise ImportError('the figure needs matplotlib: pip install -e ".[plot]"') from None
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 

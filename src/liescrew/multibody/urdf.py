@@ -218,7 +218,7 @@ def _check_raw(path: str, root: ET.Element) -> None:
 
 
 _XACRO_HOWTO = (
-    'expand it to a URDF first: `pip install xacro` (or liescrew\'s extra: pip install "liescrew[xacro]"), '
+    'expand it to a URDF first: `pip install xacro` (or liescrew\'s extra, from its checkout: pip install -e ".[xacro]"), '
     "then `xacro {f} > {stem}.urdf`, or load it directly with xacro installed"
 )
 

@@ -642,7 +642,7 @@ class _scheduler:
             try:
                 from distributed import Client
             except ImportError:
-                raise SweepError('a scheduler address needs distributed: pip install "liescrew[sweep]"') from None
+                raise SweepError('a scheduler address needs distributed: pip install -e ".[sweep]"') from None
             address = spec if "://" in spec else f"tcp://{spec}"
             _probe(address, self.timeout)
             try:
