@@ -1,6 +1,6 @@
 """Generates the straight-line code of RNEA, N, CRBA, C and ABA for a URDF into the cache ($LIESCREW_CACHE_DIR, default
-~/.cache/liescrew) and, with the numba backend, compiles it, so that the first call does not wait. --python writes
-one standalone module instead (NumPy and math only). Example: liescrew compile robots/3r.urdf --python arm.py"""
+~/.cache/liescrew) and, with the numba backend, compiles it, so that the first call does not wait. --python OUT.py
+writes one standalone module instead (NumPy and math only)."""
 
 from __future__ import annotations
 

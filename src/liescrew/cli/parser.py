@@ -14,18 +14,20 @@ from liescrew.cli.options import VECTOR_OPTIONS
 # in the order `liescrew --help` lists them
 COMMANDS = (validate, info, compile_command, dynamics, simulate, dzhanibekov, symbolic, identify, sweep)
 
+# each command's `--help` example, run as shown (robots by name: they work from any folder) by
+# tests/test_examples_run.py
 EXAMPLES = {
-    "validate": "liescrew validate robots/3r.urdf --samples 20\n  liescrew validate --all --json > report.json",
-    "info": "liescrew info robots/3r.urdf\n  liescrew info panda --strict",
-    "dynamics": "liescrew dynamics robots/3r.urdf --q 0.3,-0.5,0.8 --qd 0.5,-1,2\n"
-    "  liescrew dynamics robots/3r.urdf --q joint2=-30 --deg --tau 0,0,0 --json",
-    "simulate": "liescrew simulate robots/double_pendulum.urdf --t 2 --dt 1e-3 --q0 0.5,-0.3 --plot run.png",
+    "validate": "liescrew validate 3r --samples 20\n  liescrew validate ur5 panda --json > report.json",
+    "info": "liescrew info 3r\n  liescrew info panda --strict",
+    "dynamics": "liescrew dynamics 3r --q 0.3,-0.5,0.8 --qd 0.5,-1,2\n"
+    "  liescrew dynamics 3r --q joint2=-30 --deg --tau 0,0,0 --json",
+    "simulate": "liescrew simulate 3r --t 2 --dt 1e-3 --q0 joint2=0.5,joint3=-0.3 --plot run.png",
     "dzhanibekov": "liescrew dzhanibekov --t 30 --spin 5 --plot flip.png",
-    "symbolic": "liescrew symbolic robots/3r.urdf --latex\n  liescrew symbolic robots/3r.urdf --python three_r.py",
-    "compile": "liescrew compile robots/3r.urdf\n  liescrew compile robots/3r.urdf --python arm3r.py",
-    "identify": "liescrew identify robots/3r.urdf --simulate --noise 0.01\n  liescrew identify robots/3r.urdf data.csv "
-    "--write-urdf identified.urdf",
-    "sweep": "liescrew sweep robots/3r.urdf --samples 100000 --terms ID,M --out data.zarr --reduce max_abs_tau,cond_M\n"
+    "symbolic": "liescrew symbolic 3r --latex\n  liescrew symbolic 3r --python three_r.py",
+    "compile": "liescrew compile 3r\n  liescrew compile 3r --python arm3r.py",
+    "identify": "liescrew identify 3r --simulate --noise 0.01 --write-csv data.csv\n"
+    "  liescrew identify 3r data.csv --physical --write-urdf identified.urdf",
+    "sweep": "liescrew sweep 3r --samples 100000 --terms ID,M --out data.zarr --reduce max_abs_tau,cond_M\n"
     "  liescrew sweep solo12 --floating --samples 10000 --reduce max_abs_tau --range base_position=-2:2",
 }
 UNITS = (
@@ -47,7 +49,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = Parser(
         prog="liescrew",
         description="Rigid-body dynamics in screw theory, checked against Pinocchio.",
-        epilog="example: liescrew validate robots/3r.urdf; liescrew <COMMAND> --help for each command.",
+        epilog="example: liescrew validate 3r; liescrew <COMMAND> --help for each command.",
     )
     parser.add_argument("--version", action="version", version=f"liescrew {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
