@@ -31,6 +31,7 @@ import os
 import re
 import subprocess
 import sys
+import sysconfig
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -210,8 +211,10 @@ def scratches(tmp_path_factory):
 
 def shell_env() -> dict:
     env = dict(os.environ)
-    bindir = str(Path(sys.executable).parent)
-    env["PATH"] = bindir + os.pathsep + env.get("PATH", "")
+    # the `liescrew` script of this interpreter's installation first (its scripts folder, from sysconfig), whatever
+    # the caller's PATH holds
+    bindir = sysconfig.get_path("scripts")
+    env["PATH"] = bindir + os.pathsep + str(Path(sys.executable).parent) + os.pathsep + env.get("PATH", "")
     src = str(ROOT / "src")
     env["PYTHONPATH"] = src + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     env["MPLBACKEND"] = "Agg"
