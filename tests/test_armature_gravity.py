@@ -135,3 +135,84 @@ def test_forward_dynamics_with_armature_is_aba_on_every_backend(backend, monkeyp
         assert r._kernel("aba") is not None and r._fast("aba") is not _kernels.declines  # the generated ABA
         assert r._compiled.fast["aba"](q[0], qd[0], tau[0]) is not None  # and its shortcut answers
         assert not calls  # single calls ran the generated code, not the generic kernel
+
+
+# ------------------------------------------------------------------ every term with armature, fixed and floating
+@pytest.fixture(scope="module", params=["fixed", "floating"])
+def rotor_robot(request, random_files):
+    """A random tree (revolute, continuous, prismatic, fixed joints) with a rotor on every second joint, fixed and
+    floating; the armature array is handed to Pinocchio by the test itself (not read back from the robot)."""
+    path = random_files(5, 1207, tree=True, base_inertial=True)
+    r = Robot.from_urdf(path, floating=request.param == "floating")
+    arm = np.where(np.arange(r.dof) % 2 == 0, np.random.default_rng(3).uniform(0.05, 0.5, r.dof), 0.0)
+    return r, r.with_armature(arm), arm
+
+
+def test_every_term_with_armature_against_pinocchio(rotor_robot):
+    """M, C, N, τ, q̈, K, P, both derivatives and the regressor of a robot with rotors, against Pinocchio with
+    ``model.armature`` set on the joints only (a floating base's six coordinates have none)."""
+    plain, r, arm = rotor_robot
+    ref = validate.PinocchioModel(plain)  # the robot without armature: Pinocchio gets ours from the test alone
+    ref.model.armature[:] = 0.0
+    ref.model.armature[ref.idx_v[r.nv - r.dof :]] = arm
+    ref.data = ref.model.createData()
+    pin, iv = ref.pin, ref.idx_v
+    q, qd, qdd = validate.random_states(r, 3, seed=12)
+    tau = r.inverse_dynamics(q, qd, qdd)
+    dq, dv = r.inverse_dynamics_derivatives(q, qd, qdd)
+    ddq, ddv, Minv = r.forward_dynamics_derivatives(q, qd, tau)
+    Y, pi = r.regressor(q, qd, qdd), r.inertial_parameters()
+    assert pi.shape == (10 * len(r.parameter_bodies) + int(np.count_nonzero(arm)),)
+    np.testing.assert_array_equal(pi[10 * len(r.parameter_bodies) :], arm[arm > 0])  # the rotors, joint order
+    for s in range(len(q)):
+        want = ref.terms(q[s], qd[s], qdd[s], tau[s])
+        for method in ("recursive", "lagrange"):
+            assert validate.relative_error(r.mass_matrix(q[s], method=method), want["M"]) <= TOL, method
+            assert validate.relative_error(r.inverse_dynamics(q[s], qd[s], qdd[s], method=method), want["tau"]) <= TOL
+            assert validate.relative_error(r.forward_dynamics(q[s], qd[s], tau[s], method=method), qdd[s]) <= 1e-8
+        assert validate.relative_error(r.coriolis_matrix(q[s], qd[s]), want["C"]) <= TOL
+        assert validate.relative_error(r.gravity_vector(q[s]), want["N"]) <= TOL
+        # Pinocchio's computeKineticEnergy sums the links' energies (no rotors): K = ½ q̇ᵀ M q̇ with its M
+        assert validate.relative_error(r.kinetic_energy(q[s], qd[s]), 0.5 * qd[s] @ want["M"] @ qd[s]) <= TOL
+        assert validate.relative_error(r.potential_energy(q[s]), want["P"]) <= TOL
+        assert validate.relative_error(Y[s] @ pi, want["tau"]) <= TOL  # τ = Y π with the rotors' columns
+        pin.computeRNEADerivatives(ref.model, ref.data, ref.q(q[s]), ref.v(qd[s]), ref.v(qdd[s]))
+        assert validate.relative_error(dq[s], ref.data.dtau_dq[np.ix_(iv, iv)]) <= TOL
+        assert validate.relative_error(dv[s], ref.data.dtau_dv[np.ix_(iv, iv)]) <= TOL
+        pin.computeABADerivatives(ref.model, ref.data, ref.q(q[s]), ref.v(qd[s]), ref.v(tau[s]))
+        Mp = np.triu(ref.data.Minv)
+        Mp = (Mp + np.triu(Mp, 1).T)[np.ix_(iv, iv)]
+        tol = max(1e-9, r.nv * np.linalg.cond(Mp) * np.finfo(float).eps)
+        assert validate.relative_error(Minv[s], Mp) <= tol
+        assert validate.relative_error(ddq[s], ref.data.ddq_dq[np.ix_(iv, iv)]) <= tol
+        assert validate.relative_error(ddv[s], ref.data.ddq_dv[np.ix_(iv, iv)]) <= tol
+    # the rotors change M's joint diagonal only: a floating base's 6x6 block and every off-diagonal entry stay
+    dM = r.mass_matrix(q) - plain.mass_matrix(q)
+    np.testing.assert_allclose(dM, np.broadcast_to(np.diag(r._armature_v), dM.shape), atol=1e-12)
+    if r.floating:
+        assert np.abs(dM[:, :6, :]).max() <= 1e-12 and np.abs(dM[:, :, :6]).max() <= 1e-12
+
+
+def test_the_regressor_of_a_rotor_is_its_joint_acceleration(rotor_robot):
+    """One column per joint with armature: ``q̈_j`` on joint ``j``'s row, nothing on another row (a floating base's
+    rows included); ``with_inertial_parameters`` reads the rotors back (and refuses a negative one by name)."""
+    plain, r, arm = rotor_robot
+    q, qd, qdd = validate.random_states(r, 4, seed=13)
+    Y, Y0 = r.regressor(q, qd, qdd), plain.regressor(q, qd, qdd)
+    p0, joints = Y0.shape[-1], np.flatnonzero(arm)
+    assert Y.shape == Y0.shape[:-1] + (p0 + len(joints),)
+    np.testing.assert_array_equal(Y[..., :p0], Y0)
+    o = r.nv - r.dof
+    want = np.zeros(Y.shape[:-1] + (len(joints),))
+    for c, j in enumerate(joints):
+        want[:, o + j, c] = qdd[:, o + j]
+    np.testing.assert_array_equal(Y[..., p0:], want)
+    pi = r.inertial_parameters(friction=True)
+    new = pi.copy()
+    new[p0 : p0 + len(joints)] *= 2.0
+    np.testing.assert_allclose(r.with_inertial_parameters(new).armature, 2.0 * arm)
+    new[p0] = -1.0
+    with pytest.raises(ValueError, match=rf"armature\['{r.joint_names[joints[0]]}'\] must be ≥ 0"):
+        r.with_inertial_parameters(new)
+    with pytest.raises(ValueError, match=r"then the armature of"):
+        r.with_inertial_parameters(pi[: p0 - 10])

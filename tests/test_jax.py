@@ -128,6 +128,23 @@ def test_solo12_floating(solo):
     check_terms(solo, ("mass_matrix", "gravity_vector", "inverse_dynamics", "integrate"), [(3,)])
 
 
+def test_the_armature_is_counted_once(floating_tree):
+    """A robot with rotors: every JAX term equals the NumPy methods (the armature is in the generated kernels, so
+    adding it again would put it twice on M's diagonal, in τ, q̈ and K); fixed (every term, the derivatives too)
+    and floating (the terms it changes: M, τ, q̈, K; its base coordinates have no rotor)."""
+    arm3r = load("3r").with_armature([0.4, 0.0, 0.25])
+    check_terms(arm3r, ALL, [(2,)])
+    f = ljax.functions(arm3r)
+    q, v, a = state(arm3r, (2,), seed=5)
+    for got, want in zip(f.inverse_dynamics_derivatives(q, v, a), arm3r.inverse_dynamics_derivatives(q, v, a)):
+        assert rel(got, want) <= F64
+    heavy = floating_tree.with_armature([0.3])
+    check_terms(heavy, ("mass_matrix", "inverse_dynamics", "forward_dynamics", "kinetic_energy"), [(2,)])
+    q, v, _ = state(heavy, (2,), seed=6)
+    dM = np.asarray(ljax.functions(heavy).mass_matrix(q)) - floating_tree.mass_matrix(q)
+    np.testing.assert_allclose(dM, np.broadcast_to(np.diag([0.0] * 6 + [0.3]), dM.shape), atol=1e-12)
+
+
 def test_float32_without_x64():
     with jax.enable_x64(False):
         check_terms(

@@ -14,6 +14,11 @@ i.e. the 6x3 block ``[−ã ; ω̇̃ + ω̃ ω̃]`` (from ``ω̃ ũ − ũ ω̃ 
 Joint ``j`` carries the wrenches of its subtree, so ``τ_j = Σ_{i ⪰ j} S_jᵀ Ad_{H_j^i}ᵀ f_i``. In world coordinates
 (``A_i⁰ = Ad_{H_0^i}ᵀ A_i``, ``S_j⁰`` the joint twists of eq. 6.8) this is ``Y[j, block i] = S_j⁰ᵀ A_i⁰`` for every
 ancestor ``j ⪯ i`` and zero across branches — the regressor's block structure is the one of ``M`` in crba.py.
+
+A joint's armature (its rotor's inertia, :meth:`liescrew.Robot.with_armature`) adds ``armature_j q̈_j`` to ``τ_j``
+(rnea.py): one more parameter per joint that has one (the rotor parameter ``Ia_j`` of the identification literature,
+Pinocchio's ``model.armature``), whose column is ``q̈_j`` on joint ``j``'s row and zero elsewhere — never on a floating
+base's rows, which have no rotor. These columns follow the bodies', in joint order (:func:`armature_joints`).
 """
 
 from __future__ import annotations
@@ -45,10 +50,17 @@ def _sym_apply(w: Array) -> Array:
     )
 
 
+def armature_joints(robot) -> tuple[int, ...]:
+    """The joints (indices into ``robot.joint_names``) whose armature is non-zero, in order: one regressor column
+    and one entry of ``π`` each (a joint without a rotor has neither)."""
+    return tuple(int(j) for j in np.flatnonzero(robot.armature))
+
+
 def regressor(robot, q: Array, qd: Array, qdd: Array) -> Array:
-    """``Y`` with ``τ = Y π``: ``q`` ``(nq, B)``, ``qd``, ``qdd`` ``(nv, B)`` → ``(nv, 10 b, B)``, ``b`` bodies of ten
-    columns each in the order of :data:`PARAMETER_NAMES`: a floating robot's base first, then body ``i`` of joint
-    ``i``. The base's rows are ``S_bᵀ A⁰`` with its six world screws, as any joint's."""
+    """``Y`` with ``τ = Y π``: ``q`` ``(nq, B)``, ``qd``, ``qdd`` ``(nv, B)`` → ``(nv, 10 b + a, B)``, ``b`` bodies of
+    ten columns each in the order of :data:`PARAMETER_NAMES`: a floating robot's base first, then body ``i`` of
+    joint ``i``; then one column per joint with armature (:func:`armature_joints`, ``a`` of them): ``q̈_j`` on its
+    row. The base's rows are ``S_bᵀ A⁰`` with its six world screws, as any joint's."""
     qb, qj = kinematics.split(robot, q)
     (vb, qd), (ab, qdd) = kinematics.split(robot, qd, True), kinematics.split(robot, qdd, True)
     n, B = qd.shape
@@ -70,15 +82,18 @@ def regressor(robot, q: Array, qd: Array, qdd: Array) -> Array:
     kin = kinematics.world(robot, q, inertia=False)
     A0 = _to_world(kin.R, kin.p, _wrench_columns(v, a))  # (n, 10, 6, B)
     o, ob = (0, 0) if qb is None else (6, 10)  # the base's rows and its ten columns
-    Y = np.zeros((o + n, ob + 10 * n, B), dtype=q.dtype)
+    rotors = armature_joints(robot)
+    Y = np.zeros((o + n, ob + 10 * n + len(rotors), B), dtype=q.dtype)
     if o:
         Ab0 = _to_world(kin.base.R[None], kin.base.p[None], _wrench_columns(v0[None], a0[None]))[0]
         Y[:6, :10] = np.einsum("lxb,cxb->lcb", kin.base.S, Ab0)  # = A_b itself (base coordinates)
         # the base's rows for every body: S_blᵀ A_i⁰ (it carries the whole robot)
-        Y[:6, 10:] = np.einsum("lxb,icxb->licb", kin.base.S, A0).reshape(6, 10 * n, B)
+        Y[:6, 10 : 10 + 10 * n] = np.einsum("lxb,icxb->licb", kin.base.S, A0).reshape(6, 10 * n, B)
     for i in range(n):  # Y[j, block i] = S_jᵀ A_i⁰ for j ⪯ i
         j = robot.ancestors[i]
         Y[o + j, ob + 10 * i : ob + 10 * i + 10] = np.einsum("jxb,cxb->jcb", kin.S[j], A0[i])
+    for c, j in enumerate(rotors):  # τ_j += armature_j q̈_j: the joint's own row (a free base's rows have no rotor)
+        Y[o + j, ob + 10 * n + c] = qdd[j]
     return Y
 
 

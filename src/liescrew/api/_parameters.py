@@ -1,5 +1,5 @@
 """A :class:`~liescrew.api.robot.Robot`'s inertial parameters: ``π`` (ten per body, Pinocchio's order, from
-:mod:`liescrew.algorithms.regressor`), a copy of the robot with other ones (checked as the URDF loader checks
+:mod:`liescrew.algorithms.regressor`, then the armature of each joint that has one), a copy of the robot with other ones (checked as the URDF loader checks
 them), a copy with other 6x6 inertias (its URDF links' inertias kept in step), and the regressor
 ``Y(q, q̇, q̈)`` with ``τ = Y π`` over leading batch axes.
 """
@@ -23,27 +23,45 @@ def bodies(robot) -> tuple[str, ...]:
     return ((robot.root,) if robot.floating else ()) + tuple(robot.body_names)
 
 
+def _tree(robot):
+    """The robot whose joints carry the parameters: a mimic robot's full tree (its bodies and rotors are the tree's)."""
+    return getattr(robot, "full", robot)
+
+
+def rotors(robot) -> tuple[str, ...]:
+    """The joints with an armature, in order: one entry of :func:`inertial_parameters` after the bodies' each."""
+    from liescrew.algorithms.regressor import armature_joints
+
+    tree = _tree(robot)
+    return tuple(tree.joint_names[j] for j in armature_joints(tree))
+
+
 def inertial_parameters(robot, friction: bool) -> Array:
-    """``π`` ``(10 b,)`` (a floating robot's base first), and with ``friction`` ``(b_1 … b_n, f_1 … f_n)``."""
-    from liescrew.algorithms.regressor import parameters_of
+    """``π`` ``(10 b + a,)``: ten per body (a floating robot's base first), then the armature of the ``a`` joints
+    that have one (:func:`rotors`); with ``friction`` ``(b_1 … b_n, f_1 … f_n)`` follow."""
+    from liescrew.algorithms.regressor import armature_joints, parameters_of
 
     I = np.concatenate([robot.base_inertia[None], robot.inertia]) if robot.floating else robot.inertia
-    pi = parameters_of(I).reshape(-1)
+    tree = _tree(robot)
+    pi = np.concatenate([parameters_of(I).reshape(-1), tree.armature[list(armature_joints(tree))]])
     return np.concatenate([pi, robot.damping, robot.friction]) if friction else pi
 
 
 def with_inertial_parameters(robot, pi: ArrayLike):
-    """A copy of ``robot`` with the parameters ``π`` (``(10 b,)`` or ``(10 b + 2 n,)``), each body's checked."""
+    """A copy of ``robot`` with the parameters ``π`` (``(10 b + a,)`` or ``(10 b + a + 2 n,)``, as
+    :func:`inertial_parameters`), each body's checked, each armature and friction coefficient ≥ 0."""
     from liescrew.algorithms.regressor import inertia_of, physical_problem
 
-    n, names = robot.dof, robot.parameter_bodies
-    nb = len(names)
+    n, names, arm = len(robot.damping), robot.parameter_bodies, rotors(robot)
+    nb, na = len(names), len(arm)
+    p = 10 * nb + na
     x = np.asarray(pi, dtype=float)
-    if x.shape not in ((10 * nb,), (10 * nb + 2 * n,)):
+    if x.shape not in ((p,), (p + 2 * n,)):
         base = " (the floating base first)" if robot.floating else ""
+        rotor = f", then the armature of {', '.join(map(repr, arm))}" if arm else ""
         raise ValueError(
-            f"the inertial parameters of {robot.name!r} must have shape ({10 * nb},) (10 per body"
-            f"{base}) or ({10 * nb + 2 * n},) (with friction), got {x.shape}"
+            f"the inertial parameters of {robot.name!r} must have shape ({p},) (10 per body{base}{rotor}) or "
+            f"({p + 2 * n},) (with friction), got {x.shape}"
         )
     if not np.all(np.isfinite(x)):
         raise ValueError("the inertial parameters must be finite, got NaN or inf")
@@ -55,10 +73,12 @@ def with_inertial_parameters(robot, pi: ArrayLike):
             raise ValueError(f"body {names[i]!r} ({what}): {problem}")
     I = inertia_of(body)
     new = robot.inertia_with(I[nb - n :], I[0] if robot.floating else None)
-    if x.shape == (10 * nb + 2 * n,):
-        if np.any(x[10 * nb :] < 0):
+    if na:  # by name: a mimic robot's rotors are its tree's joints
+        new = new.with_armature(dict(zip(arm, x[10 * nb : p].tolist())))
+    if x.shape == (p + 2 * n,):
+        if np.any(x[p:] < 0):
             raise ValueError("friction coefficients (damping, Coulomb) must be non-negative")
-        new = new.with_friction(damping=x[10 * nb : 10 * nb + n], friction=x[10 * nb + n :])
+        new = new.with_friction(damping=x[p : p + n], friction=x[p + n :])
     return new
 
 
@@ -87,11 +107,12 @@ def inertia_with(robot, inertia: ArrayLike, base_inertia: ArrayLike | None):
 
 
 def regressor(robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, friction: bool) -> Array:
-    """``Y``, ``(..., nv, 10 b)``, with friction's ``2 n`` columns ``diag(q̇)``, ``diag(sign q̇)`` on the joints'
+    """``Y``, ``(..., nv, 10 b + a)`` (the ``a`` columns of the joints with an armature after the bodies'), with
+    friction's ``2 n`` columns ``diag(q̇)``, ``diag(sign q̇)`` on the joints'
     rows when ``friction``."""
     from liescrew.algorithms import regressor as _regressor
 
-    n, nv, p = robot.dof, robot.nv, 10 * len(robot.parameter_bodies)
+    n, nv, p = robot.dof, robot.nv, 10 * len(robot.parameter_bodies) + len(rotors(robot))
     chunk = max(64, batch.MATRIX_WORK // max(p * nv, 1))
     Y = batched(robot, batch_last(_regressor.regressor, robot), (nv, p), chunk, q=q, qd=qd, qdd=qdd)
     if not friction:

@@ -33,7 +33,7 @@ from liescrew.codegen import compiled, jaxcache, jaxgen
 from liescrew.multibody import floating
 
 _LOCK = threading.Lock()
-_CACHE: dict[tuple, "Functions"] = {}  # (model hash, armature) -> the robot's functions, for the process
+_CACHE: dict[str, "Functions"] = {}  # model hash (the armature included) -> the robot's functions, for the process
 
 
 def functions(robot) -> "Functions":
@@ -53,16 +53,14 @@ def functions(robot) -> "Functions":
       :func:`liescrew.multibody.floating.integrate_on` on ``jax.numpy``, the definition NumPy runs too).
 
     Twists ``(ω, v)``, wrenches ``(m, f)``; a floating base's ``q = (p, quaternion wxyz, joints)`` and its
-    velocity the body twist. A robot's armature (:meth:`liescrew.Robot.with_armature`) is included as in the
-    Robot methods (``M + diag(armature)``; forward dynamics then by a Cholesky solve). No checks: see the module.
+    velocity the body twist. A robot's armature (:meth:`liescrew.Robot.with_armature`) is counted once, where the
+    Robot methods count it: in the generated kernels themselves (CRBA's diagonal, RNEA's ``+ armature · q̈``, ABA's
+    pivots), so ``M``, ``τ``, ``q̈`` and ``K`` include it and ``C``, ``N`` do not. No checks: see the module.
     """
-    import numpy as np  # host side, once per robot: the armature constant (never inside the functions)
-
-    arm = np.asarray(robot._armature_v, dtype=float) if robot.has_armature else None
-    key = (compiled.model_hash(robot), None if arm is None else arm.tobytes())
+    key = compiled.model_hash(robot)  # the armature is part of the model (and of the generated code)
     with _LOCK:
         if key not in _CACHE:
-            _CACHE[key] = _build(robot, None if arm is None else tuple(arm.tolist()))
+            _CACHE[key] = _build(robot)
         return _CACHE[key]
 
 
@@ -98,7 +96,7 @@ def _stack(outs, tail):
     return jnp.reshape(jnp.stack(outs, axis=-1), outs[0].shape + tail)
 
 
-def _build(robot, armature: tuple[float, ...] | None) -> Functions:
+def _build(robot) -> Functions:
     nv, nq, is_floating = robot.nv, robot.nq, robot.floating
 
     def kernel(name: str, tail: tuple[int, ...]):
@@ -117,12 +115,10 @@ def _build(robot, armature: tuple[float, ...] | None) -> Functions:
     crba, coriolis, gravity = kernel("crba", (nv, nv)), kernel("coriolis", (nv, nv)), kernel("gravity", (nv,))
     rnea, aba = kernel("rnea", (nv,)), kernel("aba", (nv,))  # ABA's rows (q̈, D, scale): q̈ alone
     derivs, potential = kernel("rnea_derivatives", (2, nv, nv)), kernel(jaxgen.POTENTIAL, (1,))
-    A = None if armature is None else jnp.asarray(armature)
 
     def mass_matrix(q):
-        """``M(q)``, ``(..., nq) -> (..., nv, nv)`` (CRBA's generated code)."""
-        M = crba(q)
-        return M if A is None else M + jnp.diag(A.astype(M.dtype))
+        """``M(q)``, ``(..., nq) -> (..., nv, nv)`` (CRBA's generated code, the armature on its diagonal)."""
+        return crba(q)
 
     def coriolis_matrix(q, qd):
         """``C(q, q̇)`` with ``C q̇`` the Coriolis and centrifugal torques, ``-> (..., nv, nv)``."""
@@ -133,19 +129,12 @@ def _build(robot, armature: tuple[float, ...] | None) -> Functions:
         return gravity(q)
 
     def inverse_dynamics(q, qd, qdd):
-        """``τ = M q̈ + C q̇ + N``, ``-> (..., nv)`` (RNEA's generated code)."""
-        tau = rnea(q, qd, qdd)
-        return tau if A is None else tau + A.astype(tau.dtype) * qdd
+        """``τ = M q̈ + C q̇ + N``, ``-> (..., nv)`` (RNEA's generated code, ``+ armature · q̈`` in it)."""
+        return rnea(q, qd, qdd)
 
     def forward_dynamics(q, qd, tau):
-        """``q̈ = M⁻¹(τ − C q̇ − N)``, ``-> (..., nv)`` (ABA's generated code; with an armature a Cholesky solve)."""
-        if A is None:
-            return aba(q, qd, tau)
-        M = mass_matrix(q)
-        bias = rnea(q, qd, jnp.zeros_like(jnp.asarray(qd, dtype=M.dtype)))
-        rhs = jnp.asarray(tau, dtype=M.dtype) - bias
-        L = jnp.linalg.cholesky(M)
-        return jax.scipy.linalg.cho_solve((L, True), rhs[..., None])[..., 0]
+        """``q̈ = M⁻¹(τ − C q̇ − N)``, ``-> (..., nv)`` (ABA's generated code, the armature in its pivots)."""
+        return aba(q, qd, tau)
 
     def inverse_dynamics_derivatives(q, qd, qdd):
         """``(∂τ/∂q, ∂τ/∂q̇)``, each ``(..., nv, nv)``: the analytic recursions' generated code (∂/∂q on the tangent)."""
