@@ -129,7 +129,7 @@ def test_bad_data(arm3r):
     q[[5, 17]] = np.nan
     with pytest.raises(ValueError, match=r"2 sample\(s\) hold NaN or inf \(rows 5, 17"):
         identify.fit(arm3r, q, d.qd, d.qdd, d.tau)
-    with pytest.raises(ValueError, match=r"tau must have shape \(samples, 3\)"):
+    with pytest.raises(ValueError, match=r"tau must have shape \(\.\.\., 3\)"):
         identify.fit(arm3r, d.q, d.qd, d.qdd, d.tau[:, :2])
     with pytest.raises(ValueError, match="same number of samples"):
         identify.fit(arm3r, d.q, d.qd, d.qdd, d.tau[:-1])
@@ -289,3 +289,81 @@ def test_cli_friction(capsys):
     assert "21 base parameters of 36" in text and "with friction" in text
     assert " fv_1 " in text and " fc_3 " in text
     assert float(text.split("error against the truth: worst ")[1].split()[0]) < 1e-8
+
+
+# ------------------------------------------------------------------------------------------ rotors, mimic, arguments
+def test_identification_estimates_the_armature(arm3r):
+    """Data of the 3R arm with rotors: the rotor parameters ``Ia_j`` are base parameters of their own or in a
+    combination (never attributed to the links), the fit from a prior with other rotors recovers the truth's base
+    parameters exactly, and the fitted robot predicts the torques of fresh states."""
+    truth = arm3r.with_armature([0.2, 0.1, 0.05])
+    bp = identify.base_parameters(truth)
+    assert bp.parameter_names[-3:] == ("Ia_1", "Ia_2", "Ia_3") and "Ia_3" in bp.names
+    assert all(any(f"Ia_{j}" in name for name in bp.names) for j in (1, 2, 3))
+    d = identify.simulate(truth, noise=0.0, duration=8.0, rate=50.0)
+    prior = arm3r.with_armature([0.5, 0.5, 0.5])  # the same model, other rotors: the column layout is the same
+    f = identify.fit(prior, d.q, d.qd, d.qdd, d.tau, base=bp)
+    np.testing.assert_allclose(f.estimate, bp.of(truth.inertial_parameters()), rtol=1e-8, atol=1e-10)
+    assert f.relative_error < 1e-10
+    assert abs(f.robot().armature[2] - 0.05) < 1e-8  # Ia_3 is a base parameter alone: recovered as it is
+    q, qd, qdd = random_states(truth, 20, seed=31)
+    assert relative_error(f.robot().inverse_dynamics(q, qd, qdd), truth.inverse_dynamics(q, qd, qdd)) < 1e-8
+    # the model hash sees which joints have a rotor (the columns), not their values (what is estimated)
+    assert identify.model_hash(prior) == identify.model_hash(truth) != identify.model_hash(arm3r)
+    with pytest.raises(ValueError, match="other joints, kinematics, gravity or rotors"):
+        bp.check(arm3r)
+
+
+def test_a_physically_consistent_fit_keeps_the_rotors_non_negative(arm3r):
+    truth = arm3r.with_armature([0.2, 0.1, 0.05])
+    d = identify.simulate(truth, noise=0.01, duration=8.0, rate=50.0, seed=4)
+    f = identify.fit(truth.with_armature([0.01, 0.01, 0.01]), d.q, d.qd, d.qdd, d.tau, physical=True)
+    assert f.physical and np.all(f.pi[30:33] >= 0) and np.all(f.robot().armature >= 0)
+    assert identify._problems(truth, np.concatenate([truth.inertial_parameters()[:32], [-1.0]])) == [
+        "joint 3 ('joint3'): negative armature -1"
+    ]
+
+
+def test_a_mimic_robot_is_identified_in_its_own_coordinates():
+    """A mimic robot: its regressor is the tree's projected, so its base parameters are those of ``Gᵀ Y`` over the
+    tree's bodies, and noise-free data give them exactly (today's main: AttributeError)."""
+    m = Robot.from_urdf(robots.find("panda"), mimic=True, backend="generic")
+    bp = identify.base_parameters(m, samples=40)
+    assert len(bp.parameter_names) == 10 * len(m.full.body_names) == bp.matrix.shape[1]
+    q, qd, qdd = random_states(m, 10, seed=5)
+    Y = m.regressor(q, qd, qdd)
+    pi = np.random.default_rng(2).normal(size=Y.shape[-1])
+    assert relative_error(bp.regressor(Y) @ bp.of(pi), Y @ pi) < 1e-10
+    d = identify.simulate(m, noise=0.0, duration=4.0, rate=50.0)
+    f = identify.fit(m, d.q, d.qd, d.qdd, d.tau, base=bp)
+    np.testing.assert_allclose(f.estimate, bp.of(m.inertial_parameters()), rtol=1e-7, atol=1e-9)
+    with pytest.raises(ValueError, match="computed for another robot"):
+        bp.check(m.full)  # the tree without its mimic map is another model
+
+
+def test_the_tolerance_decides_the_rank(arm3r):
+    """``tolerance=`` is the relative pivot that separates independent columns: one between two pivots of the
+    stacked regressor keeps exactly the columns above it, and the result says so."""
+    bp = identify.base_parameters(arm3r)
+    kept = bp.pivots[: bp.count]
+    assert kept[-1] > identify.TOLERANCE
+    between = float(np.sqrt(kept[-1] * kept[-2]))  # above the last kept pivot, below the one before
+    fewer = identify.base_parameters(arm3r, tolerance=between)
+    assert fewer.tolerance == between and fewer.count == bp.count - 1
+    assert fewer.matrix.shape == (bp.count - 1, bp.matrix.shape[1])
+    assert set(fewer.independent) < set(bp.independent)  # the column of the smallest kept pivot became dependent
+
+
+def test_identify_checks_its_arguments_as_the_methods_do(arm3r):
+    with pytest.raises(TypeError, match="identify.base_parameters: robot must be a liescrew.Robot, got str"):
+        identify.base_parameters(str(robots.find("3r")))
+    with pytest.raises(TypeError, match="friction must be True or False, got 'yes'"):
+        identify.base_parameters(arm3r, friction="yes")
+    q, qd, qdd = random_states(arm3r, 12, seed=3)
+    tau = arm3r.inverse_dynamics(q, qd, qdd)
+    with pytest.raises(TypeError, match="physical must be True or False"):
+        identify.fit(arm3r, q, qd, qdd, tau, physical=1)
+    with pytest.raises(ValueError, match=r"qd must have shape \(\.\.\., 3\)"):
+        identify.fit(arm3r, q, qd[:, :2], qdd, tau)
+    with pytest.raises(TypeError, match="tau must be"):
+        identify.fit(arm3r, q, qd, qdd, "tau.csv")

@@ -353,28 +353,15 @@ def _kernels_source() -> bytes:
 
 
 def model_hash(robot) -> str:
-    """A hash of everything the generated code depends on: the model's arrays and names, every link's frame (its
-    body and fixed offset), liescrew's version and the source of the kernels it is traced from."""
+    """A hash of everything the generated code depends on: the robot's ``"codegen"`` fields
+    (:func:`liescrew.multibody.fingerprint.fingerprint`: the joints, every link's frame, the kinematic and inertial
+    arrays, gravity, the armature), liescrew's version and the source of the kernels it is traced from."""
     from liescrew._version import __version__
+    from liescrew.multibody.fingerprint import fingerprint
 
     h = hashlib.sha256(f"liescrew {__version__} format {FORMAT}\n".encode())
     h.update(_kernels_source())
-    h.update(repr((robot.joint_names, robot.joint_types, robot.floating)).encode())
-    # every link's body and fixed offset: the task kernels (a link's frame, contacts) fold them in
-    for link, (body, H) in sorted(robot.frames.items()):
-        h.update(f"{link} {body}".encode())
-        h.update(np.ascontiguousarray(H, dtype=float).tobytes())
-    for a in (
-        robot.parent,
-        robot.screw,
-        robot.origin,
-        robot.inertia,
-        robot.gravity,
-        robot.base_inertia,
-        robot.armature,
-    ):
-        if a is not None:
-            h.update(np.ascontiguousarray(a).tobytes())
+    h.update(fingerprint(robot, "codegen").encode())
     return h.hexdigest()[:24]
 
 

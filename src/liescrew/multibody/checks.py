@@ -287,3 +287,12 @@ def _human(nbytes: float) -> str:
         if nbytes >= k:
             return f"{nbytes / k:.3g} {unit}"
     return f"{nbytes:.0f} B"
+
+
+# ------------------------------------------------------------------ added for identify and sweep (helper "armature")
+def flag(value: Any, name: str) -> bool:
+    """A yes/no argument: ``True`` or ``False`` (NumPy's booleans too); anything else (``1``, ``"yes"``, ``None``)
+    is a ``TypeError`` naming the argument, never silently taken for its truth value."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise TypeError(f"{name} must be True or False, got {value!r}")
+    return bool(value)

@@ -10,7 +10,11 @@ determine are the **base parameters** ``π_b = K π``, with ``Y π = Y_b π_b`` 
   given) depend on the ones before: ``π_b = π_1 + R_11⁻¹ R_12 π_2`` (independent ``π_1``, dependent ``π_2``), and
   ``Y_b`` is ``Y``'s independent columns. Coefficients below ``1e-10`` are zero; each base parameter is named by
   its combination (``"Izz_2 + 0.425 m_3"``), parameters ``m_i, mx_i, my_i, mz_i, Ixx_i, Ixy_i, Iyy_i, Ixz_i, Iyz_i,
-  Izz_i`` of body ``i`` (the child link of joint ``i``, 1-based), ``fv_j`` (viscous) and ``fc_j`` (Coulomb).
+  Izz_i`` of body ``i`` (the child link of joint ``i``, 1-based), ``Ia_j`` (the rotor inertia of a joint with an
+  armature, :meth:`Robot.with_armature`: ``τ_j += Ia_j q̈_j``, a column of the regressor of its own), ``fv_j``
+  (viscous) and ``fc_j`` (Coulomb). A joint's rotor is estimated when the prior robot has one there (give it a
+  guess with ``robot.with_armature``); its column ``q̈_j`` may combine with a body's (``Izz`` of the first joint's
+  body about a vertical axis moves with ``q̈_1`` alone: ``"Izz_1 + Ia_1"``).
 - :func:`fit` solves the (weighted) least-squares problem ``min Σ w (τ − Y_b π_b)²`` and gives standard errors
   ``σ √diag((Y_bᵀ W Y_b)⁻¹)``, ``σ² = weighted residual² / (equations − base parameters)``. A full ``π`` with
   ``K π = π̂_b`` is made by keeping every *dependent* parameter at its prior (the URDF's) value and solving for the
@@ -21,9 +25,14 @@ determine are the **base parameters** ``π_b = K π``, with ``Y π = Y_b π_b`` 
   pseudo-inertia ``[[Σ, h], [hᵀ, m]] = U Uᵀ`` (``Σ = ½ tr(Ī) 1 − Ī``; ``U`` upper triangular with ``exp`` on its
   diagonal; Rucker & Wensing 2022, "Smooth parameterization of rigid-body inertia", after Wensing, Kim & Slotine
   2017): positive definite, hence physically realisable, by construction. A small pull towards the prior
-  (``prior_weight``) fixes what the data cannot see. Friction coefficients are squares ``φ²``, non-negative. It
+  (``prior_weight``) fixes what the data cannot see. Armature and friction coefficients are squares ``φ²``,
+  non-negative. It
   starts from the unconstrained estimate projected onto the consistent set and is solved by Levenberg–Marquardt
   (``scipy.optimize.least_squares``, ``method="lm"``) with the exact Jacobian ``Y ∂π/∂θ`` (no finite differences).
+
+A mimic robot (``Robot.from_urdf(path, mimic=True)``) is identified in its independent coordinates: its
+regressor is the tree's projected (``Gᵀ Y``), its parameters those of the tree's bodies, rotors and joints.
+A floating robot is refused so far.
 
 Measured data, their filter, excitation trajectories and the URDF writer: :mod:`liescrew.tools.identify_data`
 (re-exported here); the ``liescrew identify`` command: :mod:`liescrew.cli.identify`.
@@ -46,14 +55,41 @@ TOLERANCE = 1e-9
 BODY_PARAMETERS = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
 
 
+def check_robot(robot, what: str) -> None:
+    """Identification takes a fixed-base :class:`Robot` or a mimic robot (``Robot.from_urdf(path, mimic=True)``:
+    its regressor is the tree's projected, ``Gᵀ Y``, its parameters the tree's bodies); anything else is a
+    ``TypeError``, a floating robot a ``ValueError`` naming ``what``."""
+    from liescrew.api.mimic import MimicRobot
+
+    if not isinstance(robot, (Robot, MimicRobot)):
+        raise TypeError(f"{what}: robot must be a liescrew.Robot, got {type(robot).__name__}")
+    if robot.floating:
+        raise ValueError(
+            f"{what} is for fixed-base robots so far; {robot.name!r} was loaded with floating=True "
+            "(its regressor, Robot.regressor, is not: it has the base's rows and ten columns)"
+        )
+
+
+def _layout(robot) -> tuple[int, tuple[str, ...], tuple[str, ...]]:
+    """``(bodies, rotors, joints)`` of ``π``: the number of bodies (ten numbers each), the joints with an armature
+    (one each, after the bodies), the joints with friction coefficients — a mimic robot's are its tree's."""
+    from liescrew.api import _parameters
+
+    tree = _parameters._tree(robot)
+    return len(robot.parameter_bodies), _parameters.rotors(robot), tuple(tree.joint_names)
+
+
 def parameter_names(robot: Robot, friction: bool = False) -> tuple[str, ...]:
-    """The names of ``π`` (:meth:`Robot.inertial_parameters`): ``m_1 … Izz_n`` and, with ``friction``,
-    ``fv_1 … fv_n, fc_1 … fc_n``; body ``i`` is ``robot.body_names[i − 1]``."""
-    robot._fixed_base_only("identify.parameter_names")
-    n = robot.dof
-    names = [f"{p}_{i + 1}" for i in range(n) for p in BODY_PARAMETERS]
+    """The names of ``π`` (:meth:`Robot.inertial_parameters`): ``m_1 … Izz_b`` (body ``i`` is
+    ``robot.parameter_bodies[i − 1]``: a mimic robot's are its tree's), then ``Ia_j`` for each joint ``j`` with an
+    armature (its rotor inertia; ``j`` 1-based in the tree's ``joint_names``), and with ``friction``
+    ``fv_1 … fv_n, fc_1 … fc_n``."""
+    check_robot(robot, "identify.parameter_names")
+    nb, rotors, joints = _layout(robot)
+    names = [f"{p}_{i + 1}" for i in range(nb) for p in BODY_PARAMETERS]
+    names += [f"Ia_{joints.index(j) + 1}" for j in rotors]
     if friction:
-        names += [f"fv_{j + 1}" for j in range(n)] + [f"fc_{j + 1}" for j in range(n)]
+        names += [f"fv_{j + 1}" for j in range(len(joints))] + [f"fc_{j + 1}" for j in range(len(joints))]
     return tuple(names)
 
 
@@ -99,33 +135,22 @@ class BaseParameters:
 
 
 def model_hash(robot: Robot, friction: bool = False) -> str:
-    """A SHA-256 of what the regressor's columns depend on: the robot's name, joint names and types, the arrays
-    ``parent, screw, origin, gravity`` and ``friction`` (whether friction columns are included) — not the
-    inertias, damping or friction values, which identification estimates. A :class:`BaseParameters` or a
-    :class:`Fit` carries the hash of its robot and is refused for another."""
-    import hashlib
+    """A SHA-256 of what the regressor's columns depend on: the robot's ``"identification"`` fields
+    (:func:`liescrew.multibody.fingerprint.fingerprint`: its name, joint names and types, the arrays ``parent,
+    screw, origin, gravity``, a floating base, which joints have a rotor, a mimic robot's map) and ``friction``
+    (whether friction columns are included) — not the inertias, armature, damping or friction values, which
+    identification estimates. A :class:`BaseParameters` or a :class:`Fit` carries the hash of its robot and is
+    refused for another."""
+    from liescrew.multibody.fingerprint import fingerprint
 
-    h = hashlib.sha256(b"liescrew-regressor-1\0")
-    for text in (
-        robot.name,
-        *robot.joint_names,
-        *robot.joint_types,
-        f"friction={bool(friction)}",
-        f"floating={bool(robot.floating)}",
-    ):
-        h.update(text.encode("utf-8") + b"\0")
-    for name in ("parent", "screw", "origin", "gravity"):
-        a = np.asarray(getattr(robot, name))
-        a = a.astype("<i8") if a.dtype.kind in "iub" else a.astype("<f8")
-        h.update(name.encode() + repr(a.shape).encode() + np.ascontiguousarray(a).tobytes())
-    return h.hexdigest()
+    return fingerprint(robot, "identification", f"friction={bool(friction)}")
 
 
 def _same_model(have: str, robot: Robot, friction: bool, what: str) -> None:
     if have and have != model_hash(robot, friction):
         raise ValueError(
             f"{what} were computed for another robot (model hash {have[:12]}…) than {robot.name!r} "
-            f"(hash {model_hash(robot, friction)[:12]}…: other joints, kinematics or gravity): compute "
+            f"(hash {model_hash(robot, friction)[:12]}…: other joints, kinematics, gravity or rotors): compute "
             f"them for this robot (identify.base_parameters(robot))"
         )
 
@@ -143,13 +168,15 @@ def base_parameters(
 ) -> BaseParameters:
     """The base parameters of ``robot``: QR with column pivoting of the regressor stacked over ``samples``
     random states (``q`` within the joint limits, else ±π; ``q̇``, ``q̈`` standard normal; default enough for
-    about ten equations per parameter). See the module docstring."""
+    about ten equations per parameter). ``tolerance``: the relative pivot below which a column is taken as
+    dependent (a larger one finds fewer base parameters). See the module docstring."""
     import scipy.linalg
 
     from liescrew.multibody import checks
 
-    robot._fixed_base_only("identify.base_parameters")
-    n = robot.dof
+    check_robot(robot, "identify.base_parameters")
+    n = robot.nv  # equations per state: one per (independent) joint
+    friction = checks.flag(friction, "friction")
     names = parameter_names(robot, friction)
     p = len(names)
     seed = checks.seed(seed)
@@ -263,13 +290,18 @@ class Fit:
 
 
 def _check_states(robot: Robot, **arrays: ArrayLike) -> dict[str, Array]:
-    n = robot.dof
+    """The samples ``(N, n)`` each through the state policy (:func:`liescrew.api.policy.as_state`: numbers, the
+    robot's size), then one row per sample, the same ``N`` for all, no NaN row."""
+    from liescrew.api.policy import as_state
+
+    n = robot.nv
     out = {}
     for name, a in arrays.items():
-        x = np.asarray(a, dtype=float)
-        if x.ndim != 2 or x.shape[1] != n:
+        x = as_state(a, name, robot.space)
+        if x.ndim != 2:
             raise ValueError(
-                f"{name} must have shape (samples, {n}) (one column per joint of {robot.name!r}), got {x.shape}"
+                f"{name} must have shape (samples, {n}) (one row per sample, one column per joint of "
+                f"{robot.name!r}), got {x.shape}"
             )
         out[name] = x
     N = {x.shape[0] for x in out.values()}
@@ -312,7 +344,8 @@ def fit(
     """
     from liescrew.multibody import checks
 
-    robot._fixed_base_only("identify.fit")
+    check_robot(robot, "identify.fit")
+    friction, physical = checks.flag(friction, "friction"), checks.flag(physical, "physical")
     prior_weight = checks.number(prior_weight, "prior_weight", positive=True)
     if base is not None and not isinstance(base, BaseParameters):
         raise TypeError(
@@ -409,18 +442,27 @@ def _distribute(base: BaseParameters, est: Array, prior: Array) -> Array:
 
 
 def _problems(robot: Robot, pi: Array) -> list[str]:
-    n = robot.dof
+    """What is not physical in ``π``: a body (:func:`physical_problem`, :func:`triangle_problem`), a negative
+    armature or friction coefficient."""
+    nb, rotors, joints = _layout(robot)
+    bodies = robot.parameter_bodies
     out = []
-    for i in range(n):
+    for i in range(nb):
         for check in (physical_problem, triangle_problem):
             msg = check(pi[10 * i : 10 * i + 10])
             if msg:
-                out.append(f"body {i + 1} ({robot.body_names[i]!r}): {msg}")
+                out.append(f"body {i + 1} ({bodies[i]!r}): {msg}")
                 break
-    if pi.size > 10 * n:
-        for kind, k0 in (("viscous", 10 * n), ("Coulomb", 11 * n)):
-            for j in np.nonzero(pi[k0 : k0 + n] < 0)[0]:
-                out.append(f"joint {j + 1} ({robot.joint_names[j]!r}): negative {kind} friction {pi[k0 + j]:.4g}")
+    k0 = 10 * nb
+    for c, joint in enumerate(rotors):
+        if pi[k0 + c] < 0:
+            out.append(f"joint {joints.index(joint) + 1} ({joint!r}): negative armature {pi[k0 + c]:.4g}")
+    k0 += len(rotors)
+    n = len(joints)
+    if pi.size > k0:
+        for kind, k in (("viscous", k0), ("Coulomb", k0 + n)):
+            for j in np.nonzero(pi[k : k + n] < 0)[0]:
+                out.append(f"joint {j + 1} ({joints[j]!r}): negative {kind} friction {pi[k + j]:.4g}")
     return out
 
 
@@ -508,7 +550,7 @@ def _physical_fit(robot: Robot, A: Array, b: Array, prior: Array, prior_weight: 
     ``±_THETA_BOUND``, so no step overflows."""
     import scipy.optimize
 
-    n = robot.dof
+    n = _layout(robot)[0]  # bodies; the armature and friction coefficients after them are squares φ²
     p = prior.size
     nb = 10 * n
     scale_b = max(float(np.linalg.norm(b)), 1e-300)

@@ -90,7 +90,7 @@ def read_csv(robot: Robot, path: str | Path, window: int = 11, order: int = 3) -
     """Reads a CSV with a header row: ``q_<joint>`` and ``tau_<joint>`` for every joint, optionally ``qd_<joint>``,
     ``qdd_<joint>`` (all joints or none) and ``t``. Missing ``qd``/``qdd`` come from :func:`differentiate`.
     Raises ``ValueError`` naming the file and the problem (missing/unknown columns, non-numbers, NaN rows)."""
-    robot._fixed_base_only("identify.read_csv")
+    _check_robot(robot, "identify.read_csv")
     window, order = _filter(window, order)
     path = Path(path)
     try:
@@ -172,7 +172,7 @@ def write_csv(
     qdd: Array | None = None,
 ) -> None:
     """Writes samples in the format :func:`read_csv` reads."""
-    robot._fixed_base_only("identify.write_csv")
+    _check_robot(robot, "identify.write_csv")
     cols, names = [], []
     if t is not None:
         cols.append(np.asarray(t)[:, None])
@@ -197,7 +197,7 @@ def excitation(
     coefficients scaled so that ``q`` stays within 90 % of the joint's range (``±π`` when unlimited)."""
     from liescrew.multibody import checks
 
-    robot._fixed_base_only("identify.excitation")
+    _check_robot(robot, "identify.excitation")
     duration = checks.number(duration, "duration", positive=True)
     rate = checks.rate(rate, "rate")
     harmonics = checks.count(harmonics, "harmonics", maximum=1000)
@@ -287,3 +287,9 @@ def write_urdf(robot: Robot, path: str | Path, source: str | Path | None = None)
         dyn.set("damping", f"{robot.damping[k]:.17g}")
         dyn.set("friction", f"{robot.friction[k]:.17g}")
     tree.write(path, encoding="utf-8", xml_declaration=True)
+
+
+def _check_robot(robot, what: str) -> None:
+    from liescrew.tools.identify import check_robot
+
+    check_robot(robot, what)

@@ -24,7 +24,6 @@ base position in the box :data:`BASE_POSITION_RANGE`, then a uniformly random or
 
 from __future__ import annotations
 
-import hashlib
 import math
 import os
 import time
@@ -78,44 +77,14 @@ class SweepError(ValueError):
 
 # ---------------------------------------------------------------------------------------------- the robot's hash
 def robot_hash(robot: Robot) -> str:
-    """A stable SHA-256 of what the dynamics of ``robot`` depend on: its name, joint and body names, joint types,
-    root, and the arrays ``parent, screw, origin, inertia, gravity, lower, upper, velocity_limit, effort_limit,
-    damping, friction`` (as little-endian float64 / int64 bytes with their shapes), and for a floating robot the
-    word ``floating`` and its ``base_inertia``: the same URDF fixed and floating hashes differently. The URDF's
-    path is not part of it: the same model loaded from another folder hashes the same."""
-    h = hashlib.sha256(b"liescrew-robot-1\0")
+    """A stable SHA-256 of what a sweep's states and terms depend on: the robot's ``"sweep"`` fields
+    (:func:`liescrew.multibody.fingerprint.fingerprint`: every field — names, joints, kinematics, inertias, the
+    armature, gravity, limits, friction, a floating base and its inertia — but the URDF's path and the backend).
+    The same URDF fixed and floating hashes differently, and so does ``robot.with_armature(…)``; the same model
+    loaded from another folder hashes the same."""
+    from liescrew.multibody.fingerprint import fingerprint
 
-    def text(*items: str) -> None:
-        for s in items:
-            h.update(s.encode("utf-8") + b"\0")
-        h.update(b"\1")
-
-    text(robot.name, robot.root)
-    text(*robot.joint_names)
-    text(*robot.joint_types)
-    text(*robot.body_names)
-    names = [
-        "parent",
-        "screw",
-        "origin",
-        "inertia",
-        "gravity",
-        "lower",
-        "upper",
-        "velocity_limit",
-        "effort_limit",
-        "damping",
-        "friction",
-    ]
-    if robot.floating:  # a fixed robot's hash is what it was before floating robots could sweep
-        text("floating")
-        names.append("base_inertia")
-    for name in names:
-        a = np.asarray(getattr(robot, name))
-        a = a.astype("<i8") if a.dtype.kind in "iub" else a.astype("<f8")
-        text(name, repr(a.shape))
-        h.update(np.ascontiguousarray(a).tobytes())
-    return h.hexdigest()
+    return fingerprint(robot, "sweep")
 
 
 # ---------------------------------------------------------------------------------------------- the plan
@@ -433,8 +402,10 @@ def _given_states(samples, robot: Robot, need: Sequence[str], chunk: int):
     return total, arrays
 
 
-def _fingerprint(arrays: Mapping) -> str:
+def _given_print(arrays: Mapping) -> str:
     """A hash of the given states' first and last rows (for a resumed sweep: the same inputs, cheaply)."""
+    import hashlib
+
     h = hashlib.sha256()
     for name in sorted(arrays):
         x = arrays[name]
@@ -821,7 +792,7 @@ def _prepare(robot: Robot, samples, terms, chunk, out, seed, reduce, ranges, qua
         out=None if out is None else str(out),
     )
     _refuse_oversized(plan)
-    attrs = _attrs(robot, plan, levels, None if given is None else _fingerprint(given))
+    attrs = _attrs(robot, plan, levels, None if given is None else _given_print(given))
     return plan, given, attrs, levels
 
 
