@@ -45,6 +45,47 @@ def test_tau_is_Y_pi(robot):
     assert relative_error(Y @ robot.inertial_parameters(), tau) < 1e-12
 
 
+def test_tau_is_Y_pi_with_armature(robot):
+    """With rotors on every other joint (``τ_j += armature_j q̈_j``): one column per rotor after the bodies', and
+    ``Y π = inverse_dynamics`` again, with friction too (the docstring's promise; main left the rotors out)."""
+    arm = np.where(np.arange(robot.dof) % 2 == 1, np.linspace(0.05, 0.4, robot.dof), 0.0)
+    r = robot.with_armature(arm)
+    q, qd, qdd = random_states(r, 8, seed=6)
+    a = int(np.count_nonzero(arm))
+    Y, pi = r.regressor(q, qd, qdd), r.inertial_parameters()
+    assert Y.shape == (8, r.dof, 10 * r.dof + a) and pi.shape == (10 * r.dof + a,)
+    assert relative_error(Y @ pi, r.inverse_dynamics(q, qd, qdd)) < 1e-12
+    assert relative_error(Y @ pi, robot.inverse_dynamics(q, qd, qdd)) > 1e-6  # the rotors matter here
+    Yf, pif = r.regressor(q, qd, qdd, friction=True), r.inertial_parameters(friction=True)
+    assert relative_error(Yf @ pif, r.inverse_dynamics(q, qd, qdd, friction=True)) < 1e-12
+
+
+@pytest.mark.parametrize("kind", ["floating", "mimic"])
+def test_tau_is_Y_pi_with_armature_floating_and_mimic(kind):
+    """A floating robot: the rotors' columns sit on the joints' rows only (the base's six rows carry none) and
+    ``Y π = τ``; a mimic robot: a rotor on the mimic joint (its tree's joint) is projected as every column,
+    ``Gᵀ Y``, and ``Y π = τ`` in the independent coordinates."""
+    if kind == "floating":
+        r = Robot.from_urdf(robots.find("solo12"), floating=True)
+        r = r.with_armature(np.linspace(0.01, 0.12, r.dof))
+        o = 6
+    else:
+        m = Robot.from_urdf(robots.find("panda"), mimic=True)
+        r = m.with_armature({m.mimic_joints[0]: 0.3, "panda_joint2": 0.1})
+        o = 0
+    q, qd, qdd = random_states(r, 6, seed=8)
+    Y, pi = r.regressor(q, qd, qdd), r.inertial_parameters()
+    p0 = 10 * len(r.parameter_bodies)
+    a = int(np.count_nonzero(r.armature))
+    assert Y.shape == (6, r.nv, p0 + a) and pi.shape == (p0 + a,)
+    assert relative_error(Y @ pi, r.inverse_dynamics(q, qd, qdd)) < 1e-12
+    assert np.all(Y[:, :o, p0:] == 0)  # no rotor on a floating base's coordinates
+    if kind == "mimic":
+        full = r.full
+        qf, qdf, qddf = r.full_q(q), r.full_rate(qd), r.full_rate(qdd)
+        np.testing.assert_allclose(Y, r.G.T @ full.regressor(qf, qdf, qddf), atol=1e-12)
+
+
 def test_friction_columns(robot):
     r = robot.with_friction(damping=np.linspace(0.1, 0.5, robot.dof), friction=np.linspace(0.3, 0.05, robot.dof))
     q, qd, qdd = random_states(r, 10, seed=4)

@@ -132,12 +132,51 @@ def test_robot_hash_is_stable_and_sees_the_model():
     assert robot_hash(a) == robot_hash(b) and len(robot_hash(a)) == 64
     assert robot_hash(a.with_gravity((0, 0, -9.8))) != robot_hash(a)
     assert robot_hash(a.with_friction(damping=[0.1, 0, 0])) != robot_hash(a)
+    # every inertial field and the armature: each changes the terms, so each changes the hash
+    I = np.array(a.inertia)
+    I[2, 5, 5] *= 1.01
+    for other in (a.with_armature({"joint2": 0.1}), a.inertia_with(I), a.with_inertial_parameters(1.1 * a.inertial_parameters())):
+        assert robot_hash(other) != robot_hash(a)
+    f = Robot.from_urdf(path, floating=True)
+    Ib = np.array(f.base_inertia)
+    Ib[5, 5] += 0.5
+    assert robot_hash(f.inertia_with(f.inertia, Ib)) != robot_hash(f) != robot_hash(a)
+    assert robot_hash(a.with_backend("generic")) == robot_hash(a)  # the same numbers from another backend
     import pickle
 
     c = pickle.loads(pickle.dumps(a))
     assert robot_hash(c) == robot_hash(a)
     q = np.random.default_rng(0).uniform(-1, 1, (5, 3))
     assert np.array_equal(c.mass_matrix(q), a.mass_matrix(q))
+
+
+def test_one_fingerprint_of_every_field_behind_every_robot_hash():
+    """:mod:`liescrew.multibody.fingerprint`: "all" is every field of Robot, each named set leaves out only fields
+    that exist (with a reason), and the sweep's, the generated code's and identification's hashes are its sets:
+    the armature is in the first two, which joints have one in the third."""
+    import dataclasses
+
+    from liescrew.codegen import compiled
+    from liescrew.multibody import fingerprint as fp
+    from liescrew.tools import identify
+
+    a = Robot.from_urdf(robots.find("3r"))
+    every = tuple(f.name for f in dataclasses.fields(Robot) if f.init)
+    assert fp.members(a, "all") == every and "armature" in every and "base_inertia" in every
+    for which in fp.SETS:
+        assert set(fp.EXCLUDED[which]) <= set(every), which  # no stale name: a renamed field is not left out
+        assert set(fp.members(a, which)) | set(fp.EXCLUDED[which]) >= set(every)
+    assert robot_hash(a) == fp.fingerprint(a, "sweep")
+    rotor = a.with_armature({"joint3": 0.2})
+    assert len({fp.fingerprint(rotor, w) for w in fp.SETS} | {fp.fingerprint(a, w) for w in fp.SETS}) == 8
+    assert compiled.model_hash(rotor) != compiled.model_hash(a)
+    assert identify.model_hash(rotor) != identify.model_hash(a)  # a new column
+    assert identify.model_hash(rotor) == identify.model_hash(rotor.with_armature({"joint3": 0.4}))  # its value
+    panda = robots.find("panda")
+    m = Robot.from_urdf(panda, mimic=True)
+    assert fp.fingerprint(m, "identification") != fp.fingerprint(m.full, "identification")
+    with pytest.raises(ValueError, match="unknown field set 'sweeps'"):
+        fp.fingerprint(a, "sweeps")
 
 
 def test_given_states_that_differ_inside_are_not_taken_for_each_other(client1):
@@ -204,6 +243,9 @@ def test_a_worker_killed_mid_sweep_still_completes(tmp_path):
 
 
 def test_an_interrupted_sweep_resumes_only_the_missing_chunks(client1, tmp_path):
+    """Interrupted after its third chunk (the synchronous scheduler runs one chunk at a time, so exactly three are
+    finished: no timing), then resumed on a cluster: only the seven missing chunks are computed, the finished ones
+    are not written again, and the store equals a sweep that was never interrupted."""
     robot = Robot.from_urdf(robots.find("3r"))
     out = tmp_path / "r.zarr"
     kw = dict(terms=("M", "ID"), chunk=200, seed=1, reduce=("max_abs_tau", "quantiles"), out=out)
@@ -216,23 +258,17 @@ def test_an_interrupted_sweep_resumes_only_the_missing_chunks(client1, tmp_path)
             raise Stop
 
     with pytest.raises(Stop):
-        sweep(robot, 2000, scheduler=client1, progress=stop_after_3, **kw)
-    flags = zarr.open_group(str(out), mode="r")["_sweep"]["done"]
-    while True:  # the chunk that was running when the sweep stopped may still finish
-        before = flags[:].copy()
-        time.sleep(0.3)
-        if np.array_equal(before, flags[:]):
-            break
-    finished = np.nonzero(before)[0]
-    missing = np.nonzero(before == 0)[0]
-    assert 3 <= len(finished) < 10
+        sweep(robot, 2000, scheduler="synchronous", progress=stop_after_3, **kw)
+    before = zarr.open_group(str(out), mode="r")["_sweep"]["done"][:]
+    finished, missing = np.nonzero(before)[0], np.nonzero(before == 0)[0]
+    assert len(finished) == 3 and len(missing) == 7
     # a chunk half written (its data, not its flag) is not taken for a finished one
     g = zarr.open_group(str(out), mode="r+")
     half = missing[0]
     g["M"][half * 200 : half * 200 + 50] = 123.0
     stamps = {k: os.stat(out / "M" / "c" / str(k) / "0" / "0").st_mtime_ns for k in finished}
     res = sweep(robot, 2000, scheduler=client1, **kw)
-    assert res.skipped == len(finished) and res.computed == len(missing) == 10 - len(finished)
+    assert (res.skipped, res.computed) == (3, 7)
     for k in finished:  # finished chunks were not written again
         assert os.stat(out / "M" / "c" / str(k) / "0" / "0").st_mtime_ns == stamps[k]
     fresh = sweep(
@@ -247,6 +283,60 @@ def test_an_interrupted_sweep_resumes_only_the_missing_chunks(client1, tmp_path)
     # and a third run has nothing left to do
     again = sweep(robot, 2000, scheduler=client1, **kw)
     assert again.computed == 0 and again.skipped == 10
+
+
+def test_a_chunk_whose_write_fails_is_not_flagged_done(tmp_path, monkeypatch):
+    """The completion flag is written after the chunk's data: a write of chunk 2's ``ID`` that fails (a full disk)
+    leaves chunk 2 unflagged, and the resumed sweep computes it again (and only the chunks not finished)."""
+    robot = Robot.from_urdf(robots.find("3r"))
+    out = tmp_path / "w.zarr"
+    kw = dict(terms=("M", "ID"), chunk=100, seed=3, reduce=("max_abs_tau",), out=out, scheduler="synchronous")
+    write = zarr.Array.__setitem__
+
+    def full_disk(self, key, value):
+        if self.path.endswith("ID") and isinstance(key, slice) and key.start == 200:
+            raise OSError(28, "No space left on device")
+        return write(self, key, value)
+
+    monkeypatch.setattr(zarr.Array, "__setitem__", full_disk)
+    with pytest.raises(OSError, match="No space left"):
+        sweep(robot, 500, **kw)
+    monkeypatch.undo()
+    done = zarr.open_group(str(out), mode="r")["_sweep"]["done"][:]
+    assert done[2] == 0  # its ID never reached the store: not finished
+    assert np.all(np.isnan(read(out)["ID"][200:300]))
+    res = sweep(robot, 500, **kw)
+    assert res.computed == 5 - int(done.sum()) and res.skipped == int(done.sum())
+    fresh = sweep(robot, 500, terms=("M", "ID"), chunk=100, seed=3, scheduler="synchronous").compute()
+    v = read(out)
+    for name in ("q", "M", "ID"):
+        assert np.array_equal(v[name], fresh[name]), name
+
+
+def test_a_chunk_larger_than_the_sweep_allocates_the_sweep_only(tmp_path):
+    """``chunk=10**12`` for 100 states is one chunk of 100 states (in memory and in the store's layout: no
+    buffer of 10¹² rows); a chunk whose task would need more memory than the bound is refused before anything is
+    laid out, with the estimate and what to change."""
+    robot = Robot.from_urdf(robots.find("3r"))
+    out = tmp_path / "big.zarr"
+    res = sweep(robot, 100, terms=("M",), chunk=10**12, out=out, scheduler="synchronous")
+    assert res.chunks == 1 and res.attrs["liescrew_sweep"]["chunk"] == 100
+    g = zarr.open_group(str(out), mode="r")
+    assert g["M"].chunks == (100, 3, 3) and g["q"].chunks == (100, 3)
+    np.testing.assert_allclose(g["M"][:], robot.mass_matrix(g["q"][:]), rtol=1e-13)
+    given = sweep(robot, {"q": g["q"][:]}, terms=("M",), chunk=10**12, scheduler="synchronous")
+    assert given.chunks == 1 and np.array_equal(given.compute()["M"], g["M"][:])
+    with pytest.raises(SweepError, match=r"chunk=1000000000: one task would hold about .*GB.*smaller chunk"):
+        sweep(robot, 10**9, terms=("M",), chunk=10**9, out=tmp_path / "never.zarr", scheduler="synchronous")
+    assert not (tmp_path / "never.zarr").exists()
+
+
+def test_a_store_of_a_robot_is_refused_for_it_with_rotors(tmp_path):
+    robot = Robot.from_urdf(robots.find("3r"))
+    out = tmp_path / "a.zarr"
+    sweep(robot, 200, terms=("M",), chunk=100, out=out, scheduler="synchronous")
+    with pytest.raises(SweepError, match="another robot.*refusing to mix"):
+        sweep(robot.with_armature([0.1, 0.2, 0.3]), 200, terms=("M",), chunk=100, out=out, scheduler="synchronous")
 
 
 def test_bad_input_is_refused_with_a_message(tmp_path, monkeypatch):

@@ -15,7 +15,7 @@ named set of :data:`SETS`:
   armature, friction) (:func:`liescrew.tools.identify.model_hash`).
 
 :data:`EXCLUDED` gives, per set, the fields left out and why; every field of ``Robot`` is in each set or in its
-exclusions (``tests/test_regressor.py`` checks it), so a new field is never silently left out. A mimic robot
+exclusions (``tests/test_sweep.py`` checks it), so a new field is never silently left out. A mimic robot
 (:class:`liescrew.api.mimic.MimicRobot`) is fingerprinted as its tree's fields plus its map ``q_full = G q + b``.
 
 Values are encoded with their type, shape and dtype (arrays as little-endian int64 / float64 bytes, mappings
