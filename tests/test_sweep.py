@@ -135,7 +135,11 @@ def test_robot_hash_is_stable_and_sees_the_model():
     # every inertial field and the armature: each changes the terms, so each changes the hash
     I = np.array(a.inertia)
     I[2, 5, 5] *= 1.01
-    for other in (a.with_armature({"joint2": 0.1}), a.inertia_with(I), a.with_inertial_parameters(1.1 * a.inertial_parameters())):
+    for other in (
+        a.with_armature({"joint2": 0.1}),
+        a.inertia_with(I),
+        a.with_inertial_parameters(1.1 * a.inertial_parameters()),
+    ):
         assert robot_hash(other) != robot_hash(a)
     f = Robot.from_urdf(path, floating=True)
     Ib = np.array(f.base_inertia)

@@ -465,10 +465,11 @@ class Robot(TaskSpaceMethods, ContactMethods):
 
     # ------------------------------------------------------------------ inertial parameters and the regressor
     def inertial_parameters(self, friction: bool = False) -> Array:
-        """``π``, ``(10 b,)``: ten numbers per body ``(m, m c_x, m c_y, m c_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz)``
+        """``π``, ``(10 b + a,)``: ten numbers per body ``(m, m c_x, m c_y, m c_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz)``
         (Pinocchio's order), the rotational inertia about the body frame's origin in body axes; the bodies are a
         floating robot's free base first (:attr:`root` with every link welded to it), then each moving joint's
-        child link with every link welded to it (see :attr:`body_names`), so ``b = n`` or ``1 + n``. With
+        child link with every link welded to it (see :attr:`body_names`), so ``b = n`` or ``1 + n``; then the
+        armature of each joint that has one (:meth:`with_armature`), in joint order: ``(10 b + a,)``. With
         ``friction=True`` the joints' viscous and Coulomb coefficients follow, ``(b_1 … b_n, f_1 … f_n)``."""
         return _parameters.inertial_parameters(self, friction)
 
@@ -493,8 +494,9 @@ class Robot(TaskSpaceMethods, ContactMethods):
 
     def regressor(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, friction: bool = False) -> Array:
         """``Y(q, q̇, q̈)`` with ``inverse_dynamics(q, qd, qdd) = Y @ inertial_parameters()``: ``(..., nv) ->
-        (..., nv, 10 b)``, body ``k``'s columns ``10 k … 10 k + 9`` (bodies as :meth:`inertial_parameters`: a
-        floating robot's base first). With ``friction=True`` ``2 n`` columns follow, ``diag(q̇)`` and
+        (..., nv, 10 b + a)``, body ``k``'s columns ``10 k … 10 k + 9`` (bodies as :meth:`inertial_parameters`: a
+        floating robot's base first), then one column per joint with an armature, ``q̈_j`` on its row. With
+        ``friction=True`` ``2 n`` columns follow, ``diag(q̇)`` and
         ``diag(sign q̇)`` on the joints' rows, so that ``Y @ inertial_parameters(friction=True)`` is
         ``inverse_dynamics(q, qd, qdd, friction=True)``."""
         return _parameters.regressor(self, q, qd, qdd, friction)

@@ -48,26 +48,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from liescrew.algorithms.regressor import physical_problem, triangle_problem
 from liescrew.api.robot import Robot
+from liescrew.tools.identify_data import check_robot
 
 Array = NDArray[np.float64]
 
 TOLERANCE = 1e-9
 BODY_PARAMETERS = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
-
-
-def check_robot(robot, what: str) -> None:
-    """Identification takes a fixed-base :class:`Robot` or a mimic robot (``Robot.from_urdf(path, mimic=True)``:
-    its regressor is the tree's projected, ``Gᵀ Y``, its parameters the tree's bodies); anything else is a
-    ``TypeError``, a floating robot a ``ValueError`` naming ``what``."""
-    from liescrew.api.mimic import MimicRobot
-
-    if not isinstance(robot, (Robot, MimicRobot)):
-        raise TypeError(f"{what}: robot must be a liescrew.Robot, got {type(robot).__name__}")
-    if robot.floating:
-        raise ValueError(
-            f"{what} is for fixed-base robots so far; {robot.name!r} was loaded with floating=True "
-            "(its regressor, Robot.regressor, is not: it has the base's rows and ten columns)"
-        )
 
 
 def _layout(robot) -> tuple[int, tuple[str, ...], tuple[str, ...]]:

@@ -86,11 +86,26 @@ class Data:
     derived: tuple[str, ...]
 
 
+def check_robot(robot, what: str) -> None:
+    """Identification takes a fixed-base :class:`Robot` or a mimic robot (``Robot.from_urdf(path, mimic=True)``:
+    its regressor is the tree's projected, ``Gᵀ Y``, its parameters the tree's bodies); anything else is a
+    ``TypeError``, a floating robot a ``ValueError`` naming ``what``."""
+    from liescrew.api.mimic import MimicRobot
+
+    if not isinstance(robot, (Robot, MimicRobot)):
+        raise TypeError(f"{what}: robot must be a liescrew.Robot, got {type(robot).__name__}")
+    if robot.floating:
+        raise ValueError(
+            f"{what} is for fixed-base robots so far; {robot.name!r} was loaded with floating=True "
+            "(its regressor, Robot.regressor, is not: it has the base's rows and ten columns)"
+        )
+
+
 def read_csv(robot: Robot, path: str | Path, window: int = 11, order: int = 3) -> Data:
     """Reads a CSV with a header row: ``q_<joint>`` and ``tau_<joint>`` for every joint, optionally ``qd_<joint>``,
     ``qdd_<joint>`` (all joints or none) and ``t``. Missing ``qd``/``qdd`` come from :func:`differentiate`.
     Raises ``ValueError`` naming the file and the problem (missing/unknown columns, non-numbers, NaN rows)."""
-    _check_robot(robot, "identify.read_csv")
+    check_robot(robot, "identify.read_csv")
     window, order = _filter(window, order)
     path = Path(path)
     try:
@@ -172,7 +187,7 @@ def write_csv(
     qdd: Array | None = None,
 ) -> None:
     """Writes samples in the format :func:`read_csv` reads."""
-    _check_robot(robot, "identify.write_csv")
+    check_robot(robot, "identify.write_csv")
     cols, names = [], []
     if t is not None:
         cols.append(np.asarray(t)[:, None])
@@ -197,7 +212,7 @@ def excitation(
     coefficients scaled so that ``q`` stays within 90 % of the joint's range (``±π`` when unlimited)."""
     from liescrew.multibody import checks
 
-    _check_robot(robot, "identify.excitation")
+    check_robot(robot, "identify.excitation")
     duration = checks.number(duration, "duration", positive=True)
     rate = checks.rate(rate, "rate")
     harmonics = checks.count(harmonics, "harmonics", maximum=1000)
@@ -287,9 +302,3 @@ def write_urdf(robot: Robot, path: str | Path, source: str | Path | None = None)
         dyn.set("damping", f"{robot.damping[k]:.17g}")
         dyn.set("friction", f"{robot.friction[k]:.17g}")
     tree.write(path, encoding="utf-8", xml_declaration=True)
-
-
-def _check_robot(robot, what: str) -> None:
-    from liescrew.tools.identify import check_robot
-
-    check_robot(robot, what)
