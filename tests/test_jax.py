@@ -467,3 +467,34 @@ def test_a_damaged_executable_is_discarded_with_a_warning(tmp_path, monkeypatch)
         out = jaxcache.jit(make(), "damaged")(x)
     assert len(traced) == 2 and bool(jnp.all(out[0] == 2.0 * x))
     assert path.exists()  # compiled again and written again
+
+
+def test_an_executable_is_served_only_for_its_dtypes(tmp_path, monkeypatch):
+    """The cache key holds each input's dtype and JAX's x64 flag: an executable compiled for float64 inputs is not
+    served for float32 ones of the same shape (in this process nor from disk), and without x64 — where JAX turns a
+    float64 array into float32 — the float32 executable compiled under x64 is not served either."""
+    from liescrew.codegen import jaxcache
+
+    monkeypatch.setenv("LIESCREW_CACHE_DIR", str(tmp_path))
+    traced = []
+
+    def make():
+        def f(x):
+            traced.append(x.dtype)
+            return (jnp.sin(x) * 2.0,)
+
+        return f
+
+    x64 = np.linspace(0.0, 1.0, 5)
+    g = jaxcache.jit(make(), "dtypes")
+    assert g(jnp.asarray(x64))[0].dtype == jnp.float64
+    out = g(jnp.asarray(x64, dtype=jnp.float32))[0]  # the same wrapper: its in-memory executables
+    assert out.dtype == jnp.float32 and traced == [jnp.float64, jnp.float32]
+    out = jaxcache.jit(make(), "dtypes")(jnp.asarray(x64, dtype=jnp.float32))[0]  # a new wrapper: from disk
+    assert out.dtype == jnp.float32 and len(traced) == 2  # loaded, not traced
+    assert len(list((tmp_path / jaxcache.FOLDER).glob("*.xla"))) == 2
+    with jax.enable_x64(False):
+        out = jaxcache.jit(make(), "dtypes")(x64)[0]  # a NumPy float64 array: float32 without x64
+    assert out.dtype == jnp.float32 and len(traced) == 3
+    assert np.allclose(np.asarray(out), 2.0 * np.sin(x64), rtol=1e-6)
+    assert len(list((tmp_path / jaxcache.FOLDER).glob("*.xla"))) == 3
