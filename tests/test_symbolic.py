@@ -277,3 +277,144 @@ def test_cli(tmp_path, capsys):
     assert "x0 = " in cse and "M[3,3] = " in cse
     free = run(urdf, "--floating").out  # a free base: not simplified, its coordinates first
     assert "q = (px, py, pz, qw, qx, qy, qz, q1, q2, q3)" in free and "M[9,9] = " in free
+
+
+# ------------------------------------------------------------------ long work: a refusal up front, or progress
+def test_a_program_above_max_ops_is_refused_before_sympy_runs(monkeypatch, random_files):
+    """The size is estimated from the tree before tracing (a 120-joint chain: refused at once, whatever SymPy would
+    do), and the trace itself stops at max_ops; each refusal names the bound and the way to go ahead anyway."""
+    big = Robot.from_urdf(random_files(120, 1))
+
+    def evaluated(self, outs):
+        raise AssertionError("SymPy ran on a program above max_ops")
+
+    monkeypatch.setattr(symbolic._Trace, "full", evaluated)
+    monkeypatch.setattr(symbolic._Trace, "cse", evaluated)
+    for call in (
+        lambda: symbolic.dynamics(big),
+        lambda: symbolic.kernel(big, "coriolis"),
+        lambda: symbolic.regressor(big),  # 10 RNEAs a body
+    ):
+        with pytest.raises(
+            ValueError, match=r"(at least|more than) [\d,]+ nodes, above max_ops=100,000.*max_ops=None.*--force"
+        ):
+            call()
+    arm = Robot.from_urdf(robots.find("3r"))  # its estimate passes 400, its program does not
+    assert symbolic.compiled.estimate_ops(arm, "crba") + symbolic.compiled.estimate_ops(arm, "coriolis") < 400
+    with pytest.raises(ValueError, match="more than [\\d,]+ nodes, above max_ops=400"):
+        symbolic.dynamics(arm, max_ops=400, simplify=False)
+
+
+def test_a_simplification_past_max_terms_stops_with_what_to_do(arm3r):
+    with pytest.raises(
+        ValueError, match="simplify=True stopped past max_terms=100 terms.*simplify=False.*max_terms=None"
+    ):
+        symbolic.dynamics(arm3r, symbols=ALL, simplify=True, max_terms=100)
+    assert symbolic.dynamics(arm3r, simplify=True, max_terms=None).simplified  # no bound: done
+
+
+def test_long_work_logs_its_progress(monkeypatch, caplog):
+    """Work above PROGRESS_OPS nodes logs each quarter (counted in nodes: the same lines every run); the command
+    line shows the liescrew logger."""
+    import logging
+
+    from liescrew import cli
+
+    monkeypatch.setattr(symbolic, "PROGRESS_OPS", 100)
+    with caplog.at_level(logging.INFO, logger="liescrew"):
+        symbolic.dynamics(Robot.from_urdf(robots.find("3r")), simplify=False)
+    lines = [r.getMessage() for r in caplog.records if r.getMessage().startswith("symbolic '3r'")]
+    assert any("nodes of the traced program to evaluate" in m for m in lines)
+    assert any("25% (" in m for m in lines) and any("75% (" in m for m in lines)
+    caplog.clear()
+    with caplog.at_level(logging.INFO, logger="liescrew"):
+        assert cli.main(["symbolic", str(robots.find("3r")), "--cse"]) == 0
+    assert any(r.getMessage().startswith("symbolic '3r': the common subexpressions: ") for r in caplog.records)
+    shown = [h for h in logging.getLogger("liescrew").handlers if getattr(h, "_liescrew_cli", False)]
+    assert shown and shown[0].level <= logging.INFO  # the command shows them (on stderr)
+
+
+@pytest.fixture(scope="module")
+def dyn3r():
+    return symbolic.dynamics(Robot.from_urdf(robots.find("3r")), simplify=False)
+
+
+def test_latex_of_unsimplified_terms_is_their_common_subexpression_form(dyn3r):
+    """Written out in full, unsimplified entries repeat every shared value at each use (a 6-joint arm: minutes);
+    their LaTeX is the cse form, one equation per shared value, and the matrices in terms of them."""
+    dyn = dyn3r
+    latex = symbolic.to_latex(dyn)
+    reps, _ = dyn.cse()
+    assert latex.startswith("x_{0} = ") and f"x_{{{len(reps) - 1}}} = " in latex
+    assert "M(q) = " in latex and "N(q) = " in latex
+    assert len(latex) < 100 * len(reps) + 100_000  # linear in the program
+
+
+# ------------------------------------------------------------------ arguments of each kind
+def test_a_urdf_path_is_loaded_and_a_non_robot_refused(arm3r):
+    path = robots.find("3r")
+    for robot in (str(path), path):
+        dyn = symbolic.dynamics(robot, symbols=("mass",))
+        assert dyn.robot_name == arm3r.name and set(map(str, dyn.params)) == {"m_1", "m_2", "m_3"}
+    assert symbolic.kernel(str(path), "gravity").out.shape == (3, 1)
+    for f in (symbolic.dynamics, symbolic.regressor, symbolic.inverse_dynamics, lambda r: symbolic.kernel(r, "rnea")):
+        with pytest.raises(TypeError, match="robot must be a liescrew Robot or a URDF path, got int"):
+            f(3)
+    with pytest.raises(FileNotFoundError):
+        symbolic.dynamics("no/such/robot.urdf")
+
+
+def test_a_mimic_robot_is_refused_naming_why():
+    robot = Robot.from_urdf(robots.find("panda"), mimic=True)
+    for f in (symbolic.dynamics, symbolic.regressor, lambda r: symbolic.kernel(r, "rnea")):
+        with pytest.raises(ValueError, match=r"mimic joints \(panda_finger_joint2\).*Gᵀ M G.*robot\.full"):
+            f(robot)
+
+
+def test_symbols_as_one_name_or_a_list_and_wrong_kinds(arm3r):
+    one = symbolic.dynamics(arm3r, symbols="mass")
+    assert set(map(str, one.params)) == {"m_1", "m_2", "m_3"}
+    assert set(symbolic.dynamics(arm3r, symbols="mass, gravity").params) == set(one.params) | {
+        sp.Symbol("g", real=True)
+    }
+    for bad, match in ((5, "symbols must be a tuple of names"), (("mass", 1), "symbols must be names")):
+        for f in (symbolic.dynamics, symbolic.inverse_dynamics):
+            with pytest.raises(TypeError, match=match):
+                f(arm3r, symbols=bad)
+
+
+@pytest.mark.parametrize(
+    "kwargs, error, match",
+    [
+        (dict(simplify="yes"), TypeError, "simplify must be True or False or None"),
+        (dict(exact=None), TypeError, "exact must be True or False"),
+        (dict(max_ops=0), ValueError, "max_ops must be a positive whole number"),
+        (dict(max_ops="many"), TypeError, "max_ops must be a whole number"),
+        (dict(max_terms=-1), ValueError, "max_terms must be a positive whole number"),
+    ],
+)
+def test_flags_and_bounds_of_the_wrong_kind(arm3r, kwargs, error, match):
+    with pytest.raises(error, match=match):
+        symbolic.dynamics(arm3r, **kwargs)
+
+
+def test_functions_of_dynamics_refuse_anything_else(arm3r):
+    for f in (symbolic.to_latex, symbolic.to_text, symbolic.lambdify, symbolic.python_module):
+        with pytest.raises(TypeError, match=f"{f.__name__} takes the Dynamics of symbolic.dynamics"):
+            f(arm3r)
+    with pytest.raises(ValueError, match="kernel must be one of"):
+        symbolic.kernel(arm3r, 3)
+
+
+def test_numpy_function_names_what_is_wrong(arm3r):
+    k = symbolic.kernel(arm3r, "gravity")
+    f = symbolic.numpy_function([("q", k.inputs["q"])], k.cse)
+    q = np.zeros((2, 3))
+    assert validate.relative_error(f(q), arm3r.gravity_vector(q)) <= 1e-12
+    with pytest.raises(TypeError, match="args must be a list of \\(name, symbols\\) pairs"):
+        symbolic.numpy_function(k.inputs["q"], k.cse)
+    with pytest.raises(TypeError, match="cse must be \\(replacements, \\[matrix\\]\\)"):
+        symbolic.numpy_function([("q", k.inputs["q"])], k.out)
+    rnea = symbolic.kernel(arm3r, "rnea")
+    with pytest.raises(ValueError, match="symbols .*qd1.* are in no argument of args \\(q\\)"):
+        symbolic.numpy_function([("q", rnea.inputs["q"])], rnea.cse)

@@ -1,6 +1,7 @@
 """Runs the robot's own kernels (CRBA, the Coriolis recursion, N) on SymPy symbols and prints M(q), C(q, q̇), N(q)
 (entries of M's upper triangle, C, N; unsimplified, the common subexpressions first), as LaTeX, or writes a
-standalone NumPy module."""
+standalone NumPy module. Work that would take minutes (a large robot, or simplifying a 6-joint arm) is refused
+with what to do instead (--cse, --fast, --force); long work shows its progress."""
 
 from __future__ import annotations
 
@@ -35,6 +36,12 @@ def add_options(p) -> None:
         "common subexpressions of the traced kernels, then the entries",
     )
     p.add_argument("--floating", action="store_true", help="the root link is a free body (implies --cse)")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="go ahead with work estimated to take minutes (a traced program above max_ops nodes, a "
+        "simplification past max_terms), which is otherwise refused; its progress is shown either way",
+    )
     O.robot_options(p, "symbolic")
     p.set_defaults(func=command)
 
@@ -51,7 +58,8 @@ def command(args: argparse.Namespace) -> int:
         if names == ("all",):
             names = symbolic.SYMBOLS
         simplify = False if args.cse else None  # None: simplified for fixed-base robots of up to 4 joints
-        dyn = symbolic.dynamics(robot, symbols=names, simplify=simplify, exact=not args.fast)
+        bounds = dict(max_ops=None, max_terms=None) if args.force else {}
+        dyn = symbolic.dynamics(robot, symbols=names, simplify=simplify, exact=not args.fast, **bounds)
     except (FileNotFoundError, URDFError, ValueError) as e:
         return O.fail("symbolic", e)
     if args.python:

@@ -18,8 +18,11 @@ Needs SymPy (the ``symbolic`` extra); the generated module (:func:`python_module
 
 from __future__ import annotations
 
+import logging
+import os
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -30,14 +33,31 @@ except ImportError as e:  # pragma: no cover - exercised by the install, not the
     raise ImportError('liescrew.tools.symbolic needs SymPy: pip install -e ".[symbolic]"') from e
 
 from liescrew.algorithms.regressor import inertia_of, parameters_of, rotational_inertia_at_com
+from liescrew.api.mimic import MimicRobot
+from liescrew.api.robot import Robot
 from liescrew.codegen import compiled, tracer
 from liescrew.lie import inertia, soa
-from liescrew.multibody import kinematics
+from liescrew.multibody import checks, kinematics
+
+log = logging.getLogger("liescrew")
 
 SYMBOLS = ("mass", "com", "inertia", "lengths", "gravity")  # the text's parameters (``--symbols all``)
 KINDS = SYMBOLS + ("parameters",)  # "parameters": each body's ten numbers π_i (Robot.inertial_parameters)
 _TEN = ("m", "h_{}x", "h_{}y", "h_{}z", "J_{}xx", "J_{}xy", "J_{}yy", "J_{}xz", "J_{}yz", "J_{}zz")
 _ZERO = 1e-15  # a parameter this small is the number 0 (no symbol)
+# The cost is the traced program's: measured on a shared 2-core machine, SymPy evaluates it at ~300 µs a
+# node and the text, LaTeX or module of the result takes as long again (a 40-joint chain, 71,000 nodes: 24 s
+# for dynamics() and 20 s for to_text; an 80-joint chain, 274,000 nodes: 74 s and more; UR5 2,700 nodes 0.3 s).
+# Above MAX_OPS nodes (minutes of work) the functions refuse before SymPy starts, unless max_ops=None.
+MAX_OPS = 100_000
+# simplify=True expands every node in a polynomial ring, at a cost that grows far faster than the program and
+# is not known before: a 6-joint random chain 0.7-1.5 s, an 8-joint one 24-37 s, UR5 (6 joints, every parameter a
+# symbol) half done after 145 s. Its work is counted as it goes, in terms of the expanded products formed (the
+# 3R arm with every parameter a symbol: 8,800; the 8-joint chain 67,500; UR5 past 70,000 at 40 s). Past
+# MAX_TERMS it stops with a refusal (measured: UR5 after 7 s, Panda after 21 s), unless max_terms=None.
+MAX_TERMS = 30_000
+PROGRESS_OPS = 20_000  # evaluating this many nodes or more is logged (INFO, logger "liescrew") at each quarter
+SIMPLIFY_PROGRESS_OPS = 1_000  # simplifying costs far more a node
 
 
 def _number(x: float, exact: bool):
@@ -157,8 +177,9 @@ def _coordinates(robot) -> tuple[tuple, tuple]:
 class _Trace:
     """The kernels of one robot traced into one program, and its nodes evaluated on SymPy scalars."""
 
-    def __init__(self, robot, kinds: tuple[str, ...], exact: bool):
-        self.p = tracer.Program()
+    def __init__(self, robot, kinds: tuple[str, ...], exact: bool, max_ops: int | None = MAX_OPS):
+        self.p = tracer.Program(limit=max_ops)
+        self.max_ops = max_ops
         self.model = _Model(robot, self.p, kinds)
         self.exact = exact
         self.q, self.qd = _coordinates(robot)
@@ -178,8 +199,11 @@ class _Trace:
         ``model`` (default: the trace's own; another one on the same program shares its nodes)."""
         fn, args = (kinematics.potential, ("q",)) if name == "potential" else compiled.KERNELS[name]
         m = self.model if model is None else model
-        arrays = [self.p.inputs_array(a, (m.nq if a == "q" else m.nv,)) for a in args]
-        return tracer.flatten(fn(m, *arrays))
+        try:
+            arrays = [self.p.inputs_array(a, (m.nq if a == "q" else m.nv,)) for a in args]
+            return tracer.flatten(fn(m, *arrays))
+        except tracer.TooLarge:
+            raise _too_large(m, len(self.p.ops), False, self.max_ops) from None
 
     def _operands(self, key: tuple, val: dict) -> list:
         return [val[a] if type(a) is int else _number(a[1], self.exact) for a in key[1:]]
@@ -189,20 +213,24 @@ class _Trace:
         (subexpressions shared in memory, nothing expanded: SymPy's evaluation of products asks costly questions
         of large operands)."""
         val = self.value
+        todo = sorted(self.p._live(outs) - val.keys())
+        progress = _Progress(f"{self.model.name!r}: the expressions", len(todo))
         with distribute(False):  # c (a + b) stays a product: no term is copied into every sum it multiplies
-            for i in sorted(self.p._live(outs) - val.keys()):
+            for k, i in enumerate(todo):
+                progress(k)
                 key = self.p.ops[i]
                 val[i] = (
                     self.inputs[key[1]][key[2]] if key[0] == "in" else _UNEVALUATED[key[0]](*self._operands(key, val))
                 )
         return [val[o.i] if isinstance(o, tracer.Sym) else _number(o, self.exact) for o in outs]
 
-    def expanded(self, outs: list, canonical: "_Canonical") -> list:
+    def expanded(self, outs: list, canonical: "_Canonical", max_terms: int | None = MAX_TERMS) -> list:
         """The outputs in canonical form (:class:`_Canonical`): the program evaluated in a polynomial ring over the
         rationals (exact coefficients; floats with ``exact=False``) in ``sin q_i``, ``cos q_i``, ``q_i``, ``q̇_i`` and the parameter symbols,
         each product reduced modulo ``sin² q_i + cos² q_i − 1`` as it is made. Every node is expanded once, so a
         shared subexpression is not expanded again at each use. Programs that divide by a symbol (a floating
-        base's quaternion) have no such form: ``ValueError``."""
+        base's quaternion) have no such form: ``ValueError``; so are those whose expansion would form more than
+        ``max_terms`` (:data:`MAX_TERMS`; ``None``: no bound), refused as soon as it passes it."""
         from sympy.polys.domains import QQ, RR
         from sympy.polys.orderings import lex
         from sympy.polys.rings import ring
@@ -219,7 +247,10 @@ class _Trace:
         number = lambda x: K.convert(sp.Rational(_number(x, True)) if self.exact else _number(x, False))  # noqa: E731
         const = lambda x: Rg(number(x))  # noqa: E731
         val: dict = {}
-        for i in live:
+        progress = _Progress(f"{self.model.name!r}: simplifying", len(live), SIMPLIFY_PROGRESS_OPS)
+        work = 0  # the terms of the products formed (see MAX_TERMS)
+        for k, i in enumerate(live):
+            progress(k, f"work {work:,} of max_terms={max_terms:,}" if max_terms else "")
             key = self.p.ops[i]
             op = key[0]
             if op == "in":
@@ -237,6 +268,9 @@ class _Trace:
                 val[i] = args[0] * (1 / number(key[2][1]))
             elif op == "mul":
                 val[i] = (args[0] * args[1]).rem(ideal)
+                work += len(val[i])
+                if max_terms is not None and work > max_terms:
+                    raise _too_long(self.model, k, len(live), max_terms)
             elif op == "sqrt":
                 raise ValueError(f"robot {self.model.name!r}: its terms take a square root; use simplify=False")
             else:
@@ -257,8 +291,10 @@ class _Trace:
         val: dict[int, object] = {}
         reps: list = []
         xs = sp.numbered_symbols("x")
+        progress = _Progress(f"{self.model.name!r}: the common subexpressions", len(live))
         with distribute(False):
-            for i in sorted(live):
+            for k, i in enumerate(sorted(live)):
+                progress(k)
                 key = self.p.ops[i]
                 e = self.inputs[key[1]][key[2]] if key[0] == "in" else _OPS[key[0]](*self._operands(key, val))
                 if key[0] != "in" and uses.get(i, 0) > 1 and not e.is_Atom:
@@ -386,8 +422,117 @@ class Dynamics:
             )
 
 
+# ------------------------------------------------------------------ the arguments, the cost, the progress
+class _Progress:
+    """INFO lines (logger ``liescrew``) at each quarter of ``total`` nodes, for work of at least ``least`` nodes
+    (default :data:`PROGRESS_OPS`):
+    counted in nodes, not seconds, so the same work logs the same lines."""
+
+    def __init__(self, what: str, total: int, least: int | None = None):
+        self.what, self.total = what, total
+        self.on = total >= (PROGRESS_OPS if least is None else least)
+        self.step = max(1, total // 4)
+        self.next = self.step
+        if self.on:
+            log.info("symbolic %s: %s nodes of the traced program to evaluate on SymPy", what, f"{total:,}")
+
+    def __call__(self, k: int, more: str = "") -> None:
+        if self.on and k >= self.next:
+            self.next += self.step
+            extra = f", {more}" if more else ""
+            log.info(
+                "symbolic %s: %d%% (%s of %s nodes%s)",
+                self.what,
+                100 * k // self.total,
+                f"{k:,}",
+                f"{self.total:,}",
+                extra,
+            )
+
+
+def _too_large(robot, nodes: int, lower: bool, max_ops: int | None) -> ValueError:
+    """The refusal of a program above ``max_ops`` nodes (see :data:`MAX_OPS`); ``lower``: ``nodes`` is a lower
+    estimate (else the trace stopped there)."""
+    minutes = nodes * 3e-4 / 60
+    return ValueError(
+        f"robot {robot.name!r} ({robot.nv} coordinates): its traced program has "
+        f"{'at least' if lower else 'more than'} {nodes:,} nodes, above max_ops={max_ops:,}: at ~300 µs a node "
+        f"SymPy would take {'at least' if lower else 'over'} {minutes:.1f} min, and printing the result as long again. "
+        "Ask for less (one kernel: symbolic.kernel(robot, 'gravity'), a smaller robot or sub-chain), "
+        "or pass max_ops=None (liescrew symbolic --force) to go ahead anyway"
+    )
+
+
+def _too_long(robot, k: int, n: int, max_terms: int) -> ValueError:
+    """The refusal of a simplification past ``max_terms`` units of work (see :data:`MAX_TERMS`)."""
+    return ValueError(
+        f"robot {robot.name!r} ({robot.nv} joints): simplify=True stopped past max_terms={max_terms:,} terms "
+        f"(of the expanded products formed), at node {k:,} of {n:,}: its closed forms are too large to expand in "
+        "reasonable time. Use simplify=False (the common-subexpression form, Dynamics.cse(); liescrew symbolic "
+        "--cse), a smaller robot, or max_terms=None (liescrew symbolic --force) to go ahead anyway"
+    )
+
+
+def _bounded(robot, kernels: list[str], max_ops: int | None) -> None:
+    """Refuses before tracing where the kernels' programs are larger than ``max_ops`` nodes even by
+    :func:`liescrew.codegen.compiled.estimate_ops` (a lower estimate from the tree; the trace itself stops at
+    ``max_ops``)."""
+    if max_ops is None:
+        return
+    estimate = sum(compiled.estimate_ops(robot, k) for k in kernels)
+    if estimate > max_ops:
+        raise _too_large(robot, estimate, True, max_ops)
+
+
+def _robot(robot) -> Robot:
+    """``robot`` as a :class:`~liescrew.Robot`: a URDF path or robot file is loaded (``Robot.from_urdf``, fixed
+    base); a mimic robot is refused, naming why and what to do instead."""
+    if isinstance(robot, (str, os.PathLike)):
+        return Robot.from_urdf(Path(robot))
+    if isinstance(robot, MimicRobot):
+        raise ValueError(
+            f"robot {robot.full.name!r} has mimic joints ({', '.join(robot.mimics)}), whose terms are the full "
+            "tree's projected by G (M_r = Gᵀ M G, C_r = Gᵀ C G, N_r = Gᵀ N with q_full = G q + b): the symbolic "
+            "forms are not made in the reduced coordinates. Use symbolic.dynamics(robot.full) (every joint "
+            "independent) and project with robot.G, or load the URDF with mimic=False"
+        )
+    if not isinstance(robot, Robot):
+        raise TypeError(f"robot must be a liescrew Robot or a URDF path, got {type(robot).__name__}: {robot!r:.80}")
+    return robot
+
+
+def _flag(value, name: str, none: bool = False) -> bool | None:
+    """A ``True``/``False`` argument (``none``: ``None`` too)."""
+    if (value is None and none) or isinstance(value, (bool, np.bool_)):
+        return None if value is None else bool(value)
+    raise TypeError(f"{name} must be True or False{' or None' if none else ''}, got {value!r}")
+
+
+def _limit(value, name: str) -> int | None:
+    """A bound on the work (``max_ops``, ``max_terms``): a positive whole number, or ``None`` for no bound."""
+    return None if value is None else checks.integer(value, name, minimum=1)
+
+
+def _dynamics_arg(dyn, fn: str) -> "Dynamics":
+    if not isinstance(dyn, Dynamics):
+        raise TypeError(f"{fn} takes the Dynamics of symbolic.dynamics(robot), got {type(dyn).__name__}")
+    return dyn
+
+
 def _check_kinds(robot, symbols) -> tuple[str, ...]:
-    symbols = tuple(symbols)
+    """``symbols`` as a tuple of :data:`KINDS`: a sequence of names, or one string (one name, or names separated
+    by commas; ``"all"``: :data:`SYMBOLS`)."""
+    if isinstance(symbols, str):
+        symbols = SYMBOLS if symbols.strip() == "all" else tuple(x.strip() for x in symbols.split(",") if x.strip())
+    try:
+        symbols = tuple(symbols)
+    except TypeError:
+        raise TypeError(
+            f"symbols must be a tuple of names from {', '.join(KINDS)} (or one name), got {symbols!r}"
+        ) from None
+    bad = [x for x in symbols if not isinstance(x, str)]
+    if bad:
+        raise TypeError(f"symbols must be names (strings) from {', '.join(KINDS)}, got {bad[0]!r}")
     unknown = set(symbols) - set(KINDS)
     if unknown:
         raise ValueError(f"unknown symbols {sorted(unknown)}; choose from {', '.join(KINDS)}")
@@ -398,7 +543,14 @@ def _check_kinds(robot, symbols) -> tuple[str, ...]:
     return symbols
 
 
-def dynamics(robot, symbols: tuple[str, ...] = (), simplify: bool | None = None, exact: bool = True) -> Dynamics:
+def dynamics(
+    robot,
+    symbols: tuple[str, ...] = (),
+    simplify: bool | None = None,
+    exact: bool = True,
+    max_ops: int | None = MAX_OPS,
+    max_terms: int | None = MAX_TERMS,
+) -> Dynamics:
     """``M, C, N, K, P`` of a :class:`~liescrew.Robot` by running its kernels on symbols.
 
     ``symbols`` may name ``"mass"`` (``m_i``), ``"com"`` (``c_i = (c_ix, c_iy, c_iz)`` in body i's frame),
@@ -413,8 +565,18 @@ def dynamics(robot, symbols: tuple[str, ...] = (), simplify: bool | None = None,
     and :meth:`Dynamics.cse` is the program itself. ``exact`` (with ``simplify``) traces with every parameter a
     symbol and puts the numbers back after simplifying, so that terms cancel exactly (the readable closed forms);
     ``exact=False`` folds the numbers in while tracing (faster; exact up to rounding in the coefficients).
+
+    ``robot`` may be a URDF path (loaded with a fixed base). Work that would take minutes is refused with a
+    ``ValueError`` saying what to do: a traced program above ``max_ops`` nodes (:data:`MAX_OPS`; estimated from
+    the tree before tracing, and the trace stops there), a simplification past ``max_terms`` products of terms
+    (:data:`MAX_TERMS`); ``None`` lifts a bound. Work of more than :data:`PROGRESS_OPS` nodes logs its progress
+    (INFO, logger ``liescrew``; the command line shows it).
     """
+    robot = _robot(robot)
     symbols = _check_kinds(robot, symbols)
+    simplify = _flag(simplify, "simplify", none=True)
+    exact = bool(_flag(exact, "exact"))
+    max_ops, max_terms = _limit(max_ops, "max_ops"), _limit(max_terms, "max_terms")
     if simplify is None:
         simplify = not robot.floating and robot.dof <= 4
     if simplify and robot.floating:
@@ -428,7 +590,8 @@ def dynamics(robot, symbols: tuple[str, ...] = (), simplify: bool | None = None,
     # the numbers of the kinds not asked for go back in at the end
     every = ("parameters", "lengths", "gravity") if "parameters" in symbols else SYMBOLS
     kinds = every if simplify and exact else symbols
-    tr = _Trace(robot, kinds, exact=simplify and exact)
+    _bounded(robot, ["crba", "coriolis", "gravity"], max_ops)
+    tr = _Trace(robot, kinds, exact=simplify and exact, max_ops=max_ops)
     outs = {k: tr.outputs(k) for k in ("crba", "coriolis", "gravity", "potential")}
     qdv = sp.Matrix(tr.qd)
     reps, red = tr.cse(outs["crba"] + outs["coriolis"] + outs["gravity"])  # the program: M, C, N's cse form
@@ -438,7 +601,7 @@ def dynamics(robot, symbols: tuple[str, ...] = (), simplify: bool | None = None,
     )
     if simplify:
         canonical = _Canonical(tr.q)
-        full = {k: tr.expanded(o, canonical) for k, o in outs.items()}
+        full = {k: tr.expanded(o, canonical, max_terms) for k, o in outs.items()}
         M, C, N = sp.Matrix(n, n, full["crba"]), sp.Matrix(n, n, full["coriolis"]), sp.Matrix(n, 1, full["gravity"])
         M = (M + M.T) / 2  # CRBA fills the lower triangle from the upper one: equal entries, the same forms
         P = full["potential"][0]
@@ -489,15 +652,18 @@ class Kernel:
     columns: dict = field(default_factory=dict)
 
 
-def kernel(robot, name: str, symbols: tuple[str, ...] = ()) -> Kernel:
+def kernel(robot, name: str, symbols: tuple[str, ...] = (), max_ops: int | None = MAX_OPS) -> Kernel:
     """Kernel ``name`` of :data:`liescrew.codegen.compiled.KERNELS` (``"rnea"``: ``τ``; ``"aba"``: ``q̈`` with its pivots,
-    rows ``(q̈, D, scale)``; ``"crba"``, ``"coriolis"``, ``"gravity"``) on symbols, unexpanded; ``symbols`` as
-    :func:`dynamics`."""
-    if name not in compiled.KERNELS or name == "rnea_derivatives":
+    rows ``(q̈, D, scale)``; ``"crba"``, ``"coriolis"``, ``"gravity"``) on symbols, unexpanded; ``robot``,
+    ``symbols`` and ``max_ops`` as :func:`dynamics`."""
+    robot = _robot(robot)
+    if not isinstance(name, str) or name not in compiled.KERNELS or name == "rnea_derivatives":
         raise ValueError(f"kernel must be one of rnea, gravity, crba, coriolis, aba; got {name!r}")
     symbols = _check_kinds(robot, symbols)
+    max_ops = _limit(max_ops, "max_ops")
     t0 = time.perf_counter()
-    tr = _Trace(robot, symbols, exact=False)
+    _bounded(robot, [name], max_ops)
+    tr = _Trace(robot, symbols, exact=False, max_ops=max_ops)
     outs = tr.outputs(name)
     shape = {"crba": (robot.nv, robot.nv), "coriolis": (robot.nv, robot.nv), "aba": (3, robot.nv)}.get(
         name, (robot.nv, 1)
@@ -511,26 +677,31 @@ def kernel(robot, name: str, symbols: tuple[str, ...] = ()) -> Kernel:
     )
 
 
-def inverse_dynamics(robot, symbols: tuple[str, ...] = ()) -> Kernel:
+def inverse_dynamics(robot, symbols: tuple[str, ...] = (), max_ops: int | None = MAX_OPS) -> Kernel:
     """``τ(q, q̇, q̈)`` by RNEA on symbols (:func:`kernel`)."""
-    return kernel(robot, "rnea", symbols)
+    return kernel(robot, "rnea", symbols, max_ops)
 
 
-def regressor(robot) -> tuple["sp.Matrix", tuple, Kernel, tuple]:
+def regressor(robot, max_ops: int | None = MAX_OPS) -> tuple["sp.Matrix", tuple, Kernel, tuple]:
     """``(Y, π, τ, cse)``: the regressor with ``τ = Y π``, ``Y`` ``(nv, 10 b)`` in the columns of
     :meth:`~liescrew.Robot.regressor`, ``π`` its ``10 b`` symbols (``m_i``, ``h_ix`` …, ``J_izz``; body 0 a
     floating base; every one a symbol, zeros of the model included), ``τ`` RNEA on those symbols
     (:func:`inverse_dynamics`: linear in ``π``), and ``cse`` the program of ``Y`` as ``(replacements, [Y])``.
     Column ``k`` is RNEA itself, traced with ``π = e_k`` (τ is linear and homogeneous in ``π``): a coefficient
-    read off, no derivative taken."""
-    tau = inverse_dynamics(robot, ("parameters",))
-    pi = tuple(sorted(tau.columns, key=tau.columns.get))
-    tr = _Trace(robot, (), exact=False)
+    read off, no derivative taken. ``robot`` and ``max_ops`` (the bound on the program of all the columns) as
+    :func:`dynamics`."""
+    robot = _robot(robot)
+    max_ops = _limit(max_ops, "max_ops")
+    _bounded(robot, ["rnea"], max_ops)  # the columns (RNEA at π = e_k) fold most of it away: the trace is bounded
+    tr = _Trace(robot, (), exact=False, max_ops=max_ops)  # the columns first: their trace stops at max_ops
     outs = []
-    for k in range(len(pi)):
-        e = np.zeros(len(pi))
+    n_pi = 10 * len(robot.parameter_bodies)
+    for k in range(n_pi):
+        e = np.zeros(n_pi)
         e[k] = 1.0
         outs.append(tr.outputs("rnea", _Model(robot, tr.p, (), pi=e)))
+    tau = inverse_dynamics(robot, ("parameters",), max_ops)
+    pi = tuple(sorted(tau.columns, key=tau.columns.get))
     flat = [x for i in range(robot.nv) for x in (col[i] for col in outs)]  # row-major (nv, 10 b)
     reps, red = tr.cse(flat)
     Y = sp.Matrix(robot.nv, len(pi), tr.full(flat))
@@ -539,9 +710,16 @@ def regressor(robot) -> tuple["sp.Matrix", tuple, Kernel, tuple]:
 
 # ------------------------------------------------------------------ output
 def to_latex(dyn: Dynamics) -> str:
-    """``M``, ``C``, ``N`` as LaTeX equations."""
+    """``M``, ``C``, ``N`` as LaTeX equations; unsimplified, in their common-subexpression form (:meth:`Dynamics.cse`:
+    one equation ``x_k = …`` per shared value, then the matrices in terms of them — the entries written out in
+    full would repeat each shared value at every use, exponentially many times)."""
+    dyn = _dynamics_arg(dyn, "to_latex")
+    M, C, N = dyn.M, dyn.C, dyn.N
     out = []
-    for name, mat in (("M(q)", dyn.M), ("C(q, \\dot q)", dyn.C), ("N(q)", dyn.N)):
+    if not dyn.simplified:
+        reps, (M, C, N) = dyn.cse()
+        out += [f"{sp.latex(x)} = {sp.latex(e)}" for x, e in reps]
+    for name, mat in (("M(q)", M), ("C(q, \\dot q)", C), ("N(q)", N)):
         out.append(f"{name} = {sp.latex(mat, mat_delim='(')}")
     return "\n\n".join(_rename_latex(s, dyn) for s in out)
 
@@ -554,6 +732,7 @@ def _rename_latex(text: str, dyn: Dynamics) -> str:
 
 def to_text(dyn: Dynamics) -> str:
     """``M``, ``C``, ``N`` entry by entry, as plain text (or, unsimplified, the common subexpressions first)."""
+    dyn = _dynamics_arg(dyn, "to_text")
     n = len(dyn.qd)
     lines = [
         f"# {dyn.robot_name}: q = ({', '.join(map(str, dyn.q))}) for joints {', '.join(dict.fromkeys(dyn.joint_names))}"
@@ -577,6 +756,7 @@ def to_text(dyn: Dynamics) -> str:
 def lambdify(dyn: Dynamics):
     """NumPy functions ``(mass_matrix, coriolis_matrix, gravity_vector)`` of the numeric equations, batched like
     :class:`~liescrew.Robot`: ``q`` of shape ``(..., nq)``."""
+    dyn = _dynamics_arg(dyn, "lambdify")
     namespace: dict = {}
     exec(compile(python_module(dyn), "<liescrew.tools.symbolic>", "exec"), namespace)
     return namespace["mass_matrix"], namespace["coriolis_matrix"], namespace["gravity_vector"]
@@ -586,7 +766,7 @@ def python_module(dyn: Dynamics) -> str:
     """Source of a standalone Python module (NumPy only) defining ``mass_matrix(q)``, ``coriolis_matrix(q, qd)``
     and ``gravity_vector(q)`` in the robot's coordinate order, batched over leading axes, with common
     subexpressions (:meth:`Dynamics.cse`) computed once."""
-    num = dyn.numeric()
+    num = _dynamics_arg(dyn, "python_module").numeric()
     reps, (M, C, N) = num.cse()
     q, qd = ("q", num.q), ("qd", num.qd)
     src = [
@@ -613,12 +793,41 @@ def numpy_function(args: list, cse: tuple):
     """A NumPy function of arrays ``args = [(name, symbols), …]`` (each ``(..., len(symbols))``, leading batch
     axes broadcast) computing the one matrix of ``cse = (replacements, [matrix])``, e.g. a :class:`Kernel`'s
     ``cse`` with its ``inputs``, or :func:`regressor`'s. Every symbol left in it must be one of ``args``'."""
-    reps, (mat,) = cse
+    args, reps, mat = _function_args(args, cse)
     src = ["import numpy as np", "from numpy import cos, sin, sqrt  # noqa: F401", ""]
     src += _function("f", args, reps, mat, "generated by liescrew.tools.symbolic.numpy_function")
     namespace: dict = {}
     exec(compile("\n".join(src), "<liescrew.tools.symbolic>", "exec"), namespace)
     return namespace["f"]
+
+
+def _function_args(args, cse) -> tuple[list, list, "sp.Matrix"]:
+    """:func:`numpy_function`'s arguments checked: ``args`` pairs of a name and its symbols, ``cse`` a pair of
+    replacements and a one-matrix list; every free symbol of the matrix one of ``args``' (else named)."""
+    form = "a list of (name, symbols) pairs, e.g. [(a, kernel.inputs[a]) for a in ('q', 'qd', 'qdd')]"
+    try:
+        args = [(a, tuple(syms)) for a, syms in args]
+    except (TypeError, ValueError):
+        raise TypeError(f"numpy_function: args must be {form}, got {args!r:.80}") from None
+    if not args or not all(isinstance(a, str) and a.isidentifier() for a, _ in args):
+        raise TypeError(f"numpy_function: args must be {form} with names that are identifiers, got {args!r:.80}")
+    try:
+        reps, (mat,) = cse
+        reps = list(reps)
+    except (TypeError, ValueError):
+        raise TypeError(
+            "numpy_function: cse must be (replacements, [matrix]), as a Kernel's cse or regressor()'s fourth item"
+        ) from None
+    if not isinstance(mat, sp.MatrixBase):
+        raise TypeError(f"numpy_function: cse must be (replacements, [matrix]); its matrix is a {type(mat).__name__}")
+    known = {s for _, syms in args for s in syms} | {x for x, _ in reps}
+    free = set().union(mat.free_symbols, *(e.free_symbols for _, e in reps)) - known
+    if free:
+        raise ValueError(
+            f"numpy_function: symbols {', '.join(sorted(map(str, free))[:8])} are in no argument of args "
+            f"({', '.join(a for a, _ in args)})"
+        )
+    return args, reps, mat
 
 
 def _function(name: str, args: list, reps: list, mat, doc: str) -> list[str]:
