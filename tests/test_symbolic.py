@@ -418,3 +418,21 @@ def test_numpy_function_names_what_is_wrong(arm3r):
     rnea = symbolic.kernel(arm3r, "rnea")
     with pytest.raises(ValueError, match="symbols .*qd1.* are in no argument of args \\(q\\)"):
         symbolic.numpy_function([("q", rnea.inputs["q"])], rnea.cse)
+
+
+def test_cli_refuses_long_work_and_force_lifts_the_bounds(monkeypatch, capsys, random_files):
+    from liescrew import cli
+
+    assert cli.main(["symbolic", random_files(120, 1)]) == 2
+    err = capsys.readouterr().err
+    assert "above max_ops=100,000" in err and "--force" in err and "Traceback" not in err
+    seen = {}
+    real = symbolic.dynamics
+
+    def spy(robot, **kw):
+        seen.update(kw)
+        return real(robot, **kw)
+
+    monkeypatch.setattr(symbolic, "dynamics", spy)
+    assert cli.main(["symbolic", str(robots.find("3r")), "--cse", "--force"]) == 0
+    assert seen["max_ops"] is None and seen["max_terms"] is None
