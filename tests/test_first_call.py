@@ -11,7 +11,6 @@ import os
 import subprocess
 import sys
 import textwrap
-import time
 from pathlib import Path
 
 import numpy as np
@@ -114,44 +113,13 @@ def test_the_robot_switches_to_numba_once_it_is_ready(tmp_path):
     assert got["tiers"] == ["generic", "numba"]  # nothing was cached: the generic kernels, then numba
     assert np.abs(np.array(got["first"]) - want).max() < 1e-12 and np.abs(np.array(got["later"]) - want).max() < 1e-12
     assert [f.name for f in tmp_path.rglob("*.numba")] == ["crba.numba"]  # marked whole in numba's cache
-    # a second process finds it all cached: the compiled code serves the first call, numba (loaded in the
-    # background, no process of its own) the later ones, and no notice says anything was compiled
+    # a second process finds numba's cache whole: numba (loaded, nothing compiled) serves its first call, and
+    # no notice says anything was compiled (a process that ends first: tests/test_first_use.py)
     res = fresh(SWITCH.format(path=ARM), tmp_path)
     got = json.loads(res.stdout.strip().splitlines()[-1])
-    assert got["tiers"] == ["compiled", "numba"]
+    assert got["tiers"] == ["numba", "numba"]
     assert np.abs(np.array(got["later"]) - want).max() < 1e-12
     assert "compiled crba" not in res.stderr and "in the background in" not in res.stderr, res.stderr
-
-
-def test_a_process_that_ends_first_stops_its_background_compile(tmp_path):
-    code = f"""
-        import time
-        import numpy as np
-        from liescrew import Robot
-        from liescrew.codegen import compiled
-        compiled.BACKGROUND_DELAY = 0.0
-        r = Robot.from_urdf({UR5!r})
-        r.mass_matrix(r.neutral())
-        while not compiled._CHILDREN:  # the background process has started
-            time.sleep(0.05)
-        print(next(iter(compiled._CHILDREN)).pid)
-    """
-    pid = int(fresh(code, tmp_path).stdout.split()[-1])
-    for _ in range(1200):  # killed at exit: it is gone (or a zombie of init) within moments
-        try:
-            os.kill(pid, 0)
-            state = Path(f"/proc/{pid}/stat").read_text().split()[2] if Path(f"/proc/{pid}/stat").exists() else "Z"
-        except ProcessLookupError:
-            break
-        if state == "Z":
-            break
-        time.sleep(0.1)
-    else:
-        pytest.fail(f"the background process {pid} outlived its parent")
-    assert not list(tmp_path.rglob("*.numba"))  # not marked ready: a later process compiles it again
-    res = fresh(FIVE.format(path=UR5, after=""), tmp_path, env={"LIESCREW_BACKEND": "compiled"})
-    check_five(UR5, json.loads(res.stdout.strip().splitlines()[-1])["out"])
-    assert "Warning" not in res.stderr, res.stderr
 
 
 BOX = """<robot name="box"><link name="base"><visual><geometry><box size="1 2 3"/></geometry></visual>

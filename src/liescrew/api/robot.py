@@ -168,6 +168,15 @@ class Robot(TaskSpaceMethods, ContactMethods):
         """The same robot on another backend (``"generic"``, ``"compiled"``, ``"numba"``)."""
         return replace(self, backend=_compiled.check_backend(backend))
 
+    def backend_status(self) -> dict:
+        """Which tier serves each term now and what is being built, as a plain dict: ``backend``; ``terms``
+        ``{"M", "C", "N", "ID", "FD", "dID": "numba" | "compiled" | "generic" | "unused"}``; ``building`` (the
+        terms made in the background now); ``cache`` (this robot's folder), ``cache_writable``; ``cached``
+        ``{term: "numba" | "compiled" | "failed" | "none"}`` (what the folder holds); ``failed`` ``{term: why}``
+        (a numba build that failed, not tried again); ``build_running`` (a detached numba build holds the
+        folder now). See :func:`liescrew.codegen.compiled.backend_status` and ``liescrew cache``."""
+        return _compiled.backend_status(self)
+
     def functions(self, backend: str = "jax"):
         """Pure functions of this robot's dynamics, for composition in a user's program (``backend="jax"``:
         :func:`liescrew.codegen.jax.functions` — ``mass_matrix(q)``, ``inverse_dynamics(q, qd, qdd)``, … under

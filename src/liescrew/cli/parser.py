@@ -7,12 +7,12 @@ from __future__ import annotations
 import argparse
 import re
 
+from liescrew.cli import cache, dynamics, dzhanibekov, identify, info, simulate, sweep, symbolic, validate
 from liescrew.cli import compile as compile_command
-from liescrew.cli import dynamics, dzhanibekov, identify, info, simulate, sweep, symbolic, validate
 from liescrew.cli.options import VECTOR_OPTIONS
 
 # in the order `liescrew --help` lists them
-COMMANDS = (validate, info, compile_command, dynamics, simulate, dzhanibekov, symbolic, identify, sweep)
+COMMANDS = (validate, info, compile_command, cache, dynamics, simulate, dzhanibekov, symbolic, identify, sweep)
 
 EXAMPLES = {
     "validate": "liescrew validate robots/3r.urdf --samples 20\n  liescrew validate --all --json > report.json",
@@ -23,6 +23,7 @@ EXAMPLES = {
     "dzhanibekov": "liescrew dzhanibekov --t 30 --spin 5 --plot flip.png",
     "symbolic": "liescrew symbolic robots/3r.urdf --latex\n  liescrew symbolic robots/3r.urdf --python three_r.py",
     "compile": "liescrew compile robots/3r.urdf\n  liescrew compile robots/3r.urdf --python arm3r.py",
+    "cache": "liescrew cache robots/3r.urdf\n  liescrew cache robots/3r.urdf --clear",
     "identify": "liescrew identify robots/3r.urdf --simulate --noise 0.01\n  liescrew identify robots/3r.urdf data.csv "
     "--write-urdf identified.urdf",
     "sweep": "liescrew sweep robots/3r.urdf --samples 100000 --terms ID,M --out data.zarr --reduce max_abs_tau,cond_M\n"

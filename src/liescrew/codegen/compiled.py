@@ -56,7 +56,7 @@ from pathlib import Path
 import numpy as np
 
 from liescrew.algorithms import aba, contacts, coriolis, crba, derivatives, jacobian, rnea, taskspace
-from liescrew.codegen import llvm, tracer
+from liescrew.codegen import _detached, llvm, tracer
 from liescrew.errors import BackendError, BackendWarning, CacheWarning
 from liescrew.multibody import space
 
@@ -118,8 +118,8 @@ def equal_chunk(B: int, chunk: int) -> int:
 NUMBA_CHUNK = 1 << 16  # configurations per call of a numba batch (its output stays a few MB)
 PARALLEL_MIN = 4096  # numba batches of at least this many configurations use every core
 SLOW_COMPILE = 2.0  # seconds: a generation or numba compile that takes longer says so once (logging, INFO)
-BACKGROUND_DELAY = 1.0  # seconds after a kernel's first use before its background compile starts (a short
-# script that ends sooner never starts one)
+BACKGROUND_DELAY = 0.2  # seconds after a kernel's first use before the background makes it: the kernels a
+# script asks for together are made together, one detached numba build for them
 
 # kernel name -> (batch-last kernel, its arguments, what it returns)
 KERNELS: dict[str, tuple[Callable, tuple[str, ...]]] = {
@@ -572,7 +572,9 @@ class Compiled:
 
     # ----------------------------------------------------------------- tiers (the default numba)
     def _start_tiers(self, robot, name: str) -> Kernel | None:
-        """The kernel's first tier, and its numba queued in the background. Called under the lock."""
+        """The kernel's first tier (numba where its cache has it whole, loaded now; else the compiled code where
+        its module is cached, else the generic kernels), the rest made in the background: the module by this
+        process's background thread, at once, then numba by a detached build. Called under the lock."""
         if _numba_broken() is not None:
             return None  # the warning was given: the robot runs on "compiled"
         folder = robot_folder(robot)
@@ -584,29 +586,64 @@ class Compiled:
         if size > MAX_OPS:
             self._kernels[(name, "compiled")] = None
             return None  # the generic kernels, for good
-        first = None
-        if ops is not None:  # the module is on disk: the compiled code is at hand (Python reads its .pyc)
-            first = self._build(robot, name, "compiled")
+        if ops is not None and ops <= numba_limit(name) and _marked(folder, name):
+            k = self._load_numba(robot, name)  # numba's cache has it whole: loaded, nothing compiled
+            if k is not None:
+                _told_tier(robot, name, "numba", None)
+                return k
+        first = self._build(robot, name, "compiled") if ops is not None else None  # Python reads its .pyc
         self._kernels[(name, "compiled")] = first  # until the background is done: None means generic
-        if ops is not None and (ops > numba_limit(name) or _marked(folder, name)):
-            if ops > numba_limit(name):
-                return None  # the compiled code, for good
-            kind = "load"  # numba's cache has it whole: loaded by the background thread, no process
-        else:
-            kind = "make"
+        if ops is not None and ops > numba_limit(name):
+            return None  # the compiled code, for good
+        failed = _failed(folder, name) if ops is not None else None
+        if failed is not None:  # an earlier build failed: not tried again (`liescrew cache --clear` retries)
+            _warn_backend(
+                f"numba could not build kernel {name} of {robot.name} in an earlier run ({failed}; recorded in "
+                f"{folder / (name + FAILED)}, remove it or run `liescrew cache {robot.name} --clear` to try again)"
+            )
+            return None
+        _told_tier(robot, name, "compiled" if first is not None else "generic", None)
         self._pending.add(name)
-        _enqueue(self, robot, name, kind)
-        log.debug(
-            "%s of %s: served by the %s tier while numba is made in the background (%s)",
-            name,
-            robot.name,
-            "compiled" if first is not None else "generic",
-            kind,
-        )
+        _enqueue(self, robot, name, "make" if ops is not None else "generate")
         return None
+
+    def _load_numba(self, robot, name: str) -> Kernel | None:
+        """Kernel ``name`` on numba from its cache (marked whole), or ``None`` where that fails (said once)."""
+        try:
+            return self._build(robot, name, "numba")
+        except Exception as e:  # noqa: BLE001  (the compiled code serves; say why)
+            _warn_backend(f"numba kernel {name} of {robot.name} could not be loaded ({type(e).__name__}: {e})")
+            return None
+
+    def _generated(self, robot, name: str) -> bool:
+        """The background thread made kernel ``name``'s module: the compiled code serves it from now. Whether
+        numba is still to come (``False``: the module is above numba's limit, or could not be made)."""
+        try:
+            k = self._build(robot, name, "compiled")
+        except Exception as e:  # noqa: BLE001  (the generic kernels keep serving; the numba build says more)
+            log.debug("%s of %s: the compiled code could not be made (%s)", name, robot.name, e)
+            return True
+        with self._lock:
+            self._kernels[(name, "compiled")] = k
+            self._forget(name)
+        if k is not None:
+            _told_tier(robot, name, "compiled", "generic")
+        if k is None or k.ops > numba_limit(name):
+            with self._lock:
+                self._pending.discard(name)
+                self._ready.notify_all()
+            return False
+        return True
+
+    def _forget(self, name: str) -> None:
+        """Drops the robot's shortcut and task kernel of ``name``: rebuilt from the new tier at their next call."""
+        self.fast.pop(name, None)
+        if name in TASK_SPECS:
+            self.tasks.pop(TASK_SPECS[name], None)
 
     def _finish(self, robot, name: str, error: str | None) -> None:
         """The background is done with kernel ``name`` (``error``: why numba could not): switch tiers."""
+        before = self.tier(name)
         k = kc = None
         try:
             if error is None:
@@ -624,16 +661,27 @@ class Compiled:
         with self._lock:
             self._kernels[(name, "numba")] = k
             self._kernels[(name, "compiled")] = kc
-            self.fast.pop(name, None)  # the robot's shortcut is rebuilt from the new tier at its next call
-            if name in TASK_SPECS:
-                self.tasks.pop(TASK_SPECS[name], None)
+            self._forget(name)
+            after = self.tier(name)
+            if after != before:  # said before a waiter is woken
+                _told_tier(robot, name, after, before)
+        time.sleep(0.05)  # a call that read the old tier just before the switch may have stored its shortcut
+        with self._lock:
+            self._forget(name)  # ... or its task kernel
             self._pending.discard(name)
             self._ready.notify_all()
-        time.sleep(0.05)  # a call that read the old tier just before the switch may have stored its shortcut
-        self.fast.pop(name, None)
-        if name in TASK_SPECS:  # ... or its task kernel
-            self.tasks.pop(TASK_SPECS[name], None)
-        log.debug("%s of %s: now served by %s", name, robot.name, self.tier(name))
+
+
+FAILED = ".numba-failed"  # beside a kernel's module: why its detached numba build failed (not tried again)
+
+
+def _told_tier(robot, name: str, tier: str, was: str | None) -> None:
+    """The one INFO line of a term's tier (its first, and each change)."""
+    term = next((t for t, k in TERM_KERNELS.items() if k == name), name)
+    if was is None:
+        log.debug("%s of %s: served by %s", term, robot.name, tier)
+    else:
+        log.info("%s of %s: now served by %s (was %s)", term, robot.name, tier, was)
 
 
 TERM_KERNELS = {"M": "crba", "C": "coriolis", "N": "gravity", "ID": "rnea", "FD": "aba", "dID": "rnea_derivatives"}
@@ -652,6 +700,51 @@ def served_by(robot, term: str) -> str:
     return robot._compiled.tier(name)
 
 
+def on_disk(robot, name: str) -> str:
+    """What the cache holds of kernel ``name``: ``"numba"`` (numba's cache has it whole), ``"failed"`` (its
+    numba build failed, recorded: it runs the compiled code), ``"compiled"`` (the generated module), ``"none"``."""
+    folder = robot_folder(robot)
+    body = _read(folder / f"{name}.py", quiet=True)
+    if body is None or _header_numbers(body)[0] is None:
+        return "none"
+    if _marked(folder, name, check=False):
+        return "numba"
+    return "failed" if _failed(folder, name) is not None else "compiled"
+
+
+def backend_status(robot) -> dict:
+    """The robot's backends now, as plain data (:meth:`liescrew.Robot.backend_status`): ``backend`` (the robot's),
+    ``terms`` ``{term: tier}`` (:func:`served_by` of each term of :data:`TERM_KERNELS`), ``building`` (the terms
+    made in the background now: their module by this process, their numba by a detached build), ``cache`` (the
+    robot's folder), ``cache_writable``, ``cached`` ``{term: what the cache holds}`` (:func:`on_disk`),
+    ``failed`` ``{term: why its numba build failed}`` (recorded, not tried again) and ``build_running``
+    (whether a detached build, of this process or another, holds the folder's lock)."""
+    folder = robot_folder(robot)
+    pending = set(robot._compiled._pending)
+    failed = {}
+    for term, name in TERM_KERNELS.items():
+        why = _failed(folder, name) if folder.is_dir() else None
+        if why is not None:
+            failed[term] = why
+    writable = os.access(folder if folder.is_dir() else _existing_parent(folder), os.W_OK)
+    return {
+        "backend": str(robot.backend),
+        "terms": {term: served_by(robot, term) for term in TERM_KERNELS},
+        "building": [term for term, name in TERM_KERNELS.items() if name in pending],
+        "cache": str(folder),
+        "cache_writable": writable,
+        "cached": {term: on_disk(robot, name) for term, name in TERM_KERNELS.items()},
+        "failed": failed,
+        "build_running": folder.is_dir() and _detached.locked(folder),
+    }
+
+
+def _existing_parent(path: Path) -> Path:
+    while not path.exists() and path != path.parent:
+        path = path.parent
+    return path
+
+
 def wait_for_numba(robot, timeout: float | None = None) -> bool:
     """Waits until the robot's kernels compiled in the background (the default backend's first use) are
     ready and in use; ``False`` if ``timeout`` seconds passed first. ``$LIESCREW_WAIT_FOR_NUMBA=1`` makes
@@ -660,15 +753,27 @@ def wait_for_numba(robot, timeout: float | None = None) -> bool:
 
 
 # ---------------------------------------------------------------------------------------------------------
-# the background: one thread per process runs the jobs, one process at a time
+# the background: one thread per process makes the modules (the compiled tier, at once) and starts the detached
+# numba builds; one waiter thread per build switches the kernels it made to numba when it ends
 
 
-_JOBS: list = []  # (compiled, robot, name, kind, queued at)
+_JOBS: list = []  # (compiled, robot, name, kind, queued at): kind "generate" (the module, then numba) or "make"
 _JOBS_READY = threading.Condition()
 _WORKER: list = []
-_CHILDREN: set = set()
 _EXITING: list = []
-_CHILD = (
+_WANTED: dict = {}  # (robot folder, kernel) -> robot: numba wanted, no build started yet (started at exit)
+_LAUNCHED: set = set()  # (robot folder, kernel): a detached build was started by this process
+_LAUNCH_LOCK = threading.Lock()
+_BUILDS: list = []  # the detached builds this process started (subprocess.Popen)
+# the supervisor of a detached build: reads its job, then compiled._supervise (which runs the builder, _child)
+_SUPERVISOR = (
+    "import pickle, sys\n"
+    "path, blob = pickle.loads(sys.stdin.buffer.read())\n"
+    "sys.path[:] = path\n"
+    "from liescrew.codegen.compiled import _supervise\n"
+    "_supervise(blob)\n"
+)
+_BUILDER = (
     "import pickle, sys\n"
     "path, blob = pickle.loads(sys.stdin.buffer.read())\n"
     "sys.path[:] = path\n"
@@ -680,6 +785,7 @@ _CHILD = (
 def _enqueue(owner: Compiled, robot, name: str, kind: str) -> None:
     with _JOBS_READY:
         _JOBS.append((owner, robot, name, kind, time.monotonic()))
+        _WANTED[(robot_folder(robot), name)] = (owner, robot)
         if not _WORKER:
             t = threading.Thread(target=_work, name="liescrew-numba", daemon=True)
             _WORKER.append(t)
@@ -693,7 +799,7 @@ def _work() -> None:
             while not _JOBS:
                 _JOBS_READY.wait()
             first = _JOBS[0][4]
-        time.sleep(max(0.0, first + BACKGROUND_DELAY - time.monotonic()))
+        time.sleep(max(0.0, first + BACKGROUND_DELAY - time.monotonic()))  # the kernels asked for together
         with _JOBS_READY:
             jobs, _JOBS[:] = list(_JOBS), []
         groups: dict[int, list] = {}
@@ -701,71 +807,127 @@ def _work() -> None:
             groups.setdefault(id(job[0]), []).append(job)
         for group in groups.values():
             owner, robot = group[0][0], group[0][1]
-            make = [name for _, _, name, kind, _ in group if kind == "make"]
-            errors = _run_child(robot, make) if make else {}
-            if _EXITING:
-                return
-            for _, _, name, _, _ in group:
-                owner._finish(robot, name, errors.get(name))
+            make = []
+            for _, _, name, kind, _ in group:
+                if _EXITING:
+                    return
+                if kind == "make" or owner._generated(robot, name):
+                    make.append(name)
+                else:
+                    _WANTED.pop((robot_folder(robot), name), None)
+            if make and not _EXITING:
+                _launch(owner, robot, make)
 
 
-def _run_child(robot, names: list[str]) -> dict[str, str | None]:
-    """Generates and compiles ``names`` in a separate process (the GIL stays free): ``{name: error or None}``."""
-    import pickle
-    import subprocess
+def _launch(owner: Compiled, robot, names: list[str]) -> None:
+    """Starts the detached numba build of ``names`` (those no build of this process has started), and its waiter."""
+    folder = robot_folder(robot)
+    with _LAUNCH_LOCK:
+        names = [n for n in names if (folder, n) not in _LAUNCHED]
+        if not names:
+            return
+        _LAUNCHED.update((folder, n) for n in names)
+        for n in names:
+            _WANTED.pop((folder, n), None)
+        try:
+            import pickle
 
+            specs = {n: TASK_SPECS[n] for n in names if n in TASK_SPECS}  # the builder registers the task kernels
+            job = pickle.dumps((robot, names, str(cache_dir()), specs))
+            proc = _detached.spawn(_SUPERVISOR, pickle.dumps((list(sys.path), job)))
+        except Exception as e:  # noqa: BLE001
+            why = f"the background compile could not start ({type(e).__name__}: {e})"
+            for n in names:
+                owner._finish(robot, n, why)
+            return
+        _BUILDS.append(proc)
+    if not _EXITING:
+        threading.Thread(
+            target=_wait_build, args=(owner, robot, names, proc), name="liescrew-numba-wait", daemon=True
+        ).start()
+
+
+def _wait_build(owner: Compiled, robot, names: list[str], proc) -> None:
+    """Waits for a detached build, then switches each kernel it made to numba (what it could not: the compiled
+    code, with the warning it recorded)."""
     t0 = time.perf_counter()
-    try:
-        specs = {n: TASK_SPECS[n] for n in names if n in TASK_SPECS}  # the child registers the task kernels
-        payload = pickle.dumps((list(sys.path), pickle.dumps((robot, names, str(cache_dir()), specs))))
-        proc = subprocess.Popen(
-            [sys.executable, "-c", _CHILD], stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE
-        )
-    except Exception as e:  # noqa: BLE001
-        return {n: f"the background compile could not start ({type(e).__name__}: {e})" for n in names}
-    _CHILDREN.add(proc)
-    try:
-        out, err = proc.communicate(payload)
-    finally:
-        _CHILDREN.discard(proc)
-    if _EXITING:
-        return {}
-    import json
+    proc.wait()
+    folder = robot_folder(robot)
+    for name in names:
+        error = None
+        if not _marked(folder, name):
+            error = _failed(folder, name, what=True) or (
+                f"the background compile of {name} for {robot.name} ended without it (exit status {proc.returncode})"
+            )
+        owner._finish(robot, name, error)
+    log.debug(
+        "numba built %s for %s in a detached process in %.1f s", ", ".join(names), robot.name, time.perf_counter() - t0
+    )
 
-    got: dict[str, str | None] = {}
-    for line in out.decode(errors="replace").splitlines():
+
+def _at_exit() -> None:
+    """The process ends: the builds it wanted and has not started yet are started (they outlive it)."""
+    _EXITING.append(True)
+    wanted: dict = {}
+    for (_, name), (owner, robot) in list(_WANTED.items()):
+        wanted.setdefault(id(owner), (owner, robot, []))[2].append(name)
+    for owner, robot, names in wanted.values():
+        try:
+            _launch(owner, robot, names)
+        except Exception:  # noqa: BLE001  (at exit nothing is left to tell)
+            pass
+
+
+def _supervise(blob: bytes) -> None:
+    """The detached build (a process of its own session, at a low priority): holds the robot folder's lock, runs
+    the builder (:func:`_child`) bounded in time and memory (:mod:`liescrew.codegen._detached`), and where a
+    kernel was not built records why (``{name}.numba-failed``: not tried again) and removes what the builder left
+    half-made: temporary files, numba's files of that kernel."""
+    import json
+    import pickle
+
+    _detached.lower_priority()
+    robot, names, folder_name, specs = pickle.loads(blob)
+    for kind, spec in specs.values():
+        task_name(kind, spec)
+    os.environ["LIESCREW_CACHE_DIR"] = folder_name
+    folder = robot_folder(robot)
+    held = _detached.lock(folder)  # noqa: F841  (one build of a robot folder at a time; released at exit)
+    names = [n for n in names if not _marked(folder, n, check=False)]  # another build made them meanwhile
+    if not names:
+        return
+    since = time.time()
+    out, err, stopped = _detached.run_bounded(_BUILDER, pickle.dumps((list(sys.path), blob)))
+    got: dict = {}
+    for line in out.splitlines():
         try:
             rec = json.loads(line)
         except ValueError:
             continue
-        got[rec["name"]] = rec.get("error")
-        if rec.get("import") and not _NUMBA:  # numba cannot be imported here either: new robots run "compiled"
-            _NUMBA.append(rec["import"])
-    for n in names:
-        if n not in got:
-            tail = err.decode(errors="replace").strip().splitlines()[-1:] or [f"exit status {proc.returncode}"]
-            got[n] = f"the background compile of {n} for {robot.name} ended without it ({tail[0]})"
-    log.info(
-        "numba compiled %s for %s in the background in %.1f s", ", ".join(names), robot.name, time.perf_counter() - t0
-    )
-    return got
+        got[rec["name"]] = rec
+    failed = []
+    for name in names:
+        rec = got.get(name)
+        if rec is not None and rec.get("error") is None:
+            continue
+        why = (rec or {}).get("error") or stopped or "the builder ended without it"
+        failed.append(name)
+        _purge(folder / "__pycache__", f"{name}.*.nb[ic]")
+        _record_failure(folder, name, why, (rec or {}).get("import"))
+    if failed or stopped:
+        _detached.clean(folder, since)
 
 
 def _child(blob: bytes) -> None:
-    """The background process: builds each kernel on numba (everything compiled into its cache) and marks it
-    ready; one JSON line per kernel on stdout."""
+    """The builder: builds each kernel on numba (everything compiled into its cache) and marks it ready; one
+    JSON line per kernel on stdout (to its supervisor, :func:`_supervise`)."""
     import json
     import pickle
 
-    try:
-        os.nice(10)  # the process that asked keeps the machine first
-    except (AttributeError, OSError):
-        pass
     robot, names, folder, specs = pickle.loads(blob)
     for kind, spec in specs.values():
         task_name(kind, spec)
     os.environ["LIESCREW_CACHE_DIR"] = folder
-    held = _lock_folder(robot_folder(robot))  # noqa: F841  (one background compile of a robot at a time)
     try:
         import_numba()
     except BackendError as e:
@@ -780,41 +942,61 @@ def _child(blob: bytes) -> None:
                 _mark(k.path.parent, name)
         except Exception as e:  # noqa: BLE001  (said by the process that asked, as a warning)
             error = str(e) if isinstance(e, BackendError) else f"{type(e).__name__}: {e}"
-        os.write(1, (json.dumps({"name": name, "error": error}) + "\n").encode())  # to the process that asked
+        os.write(1, (json.dumps({"name": name, "error": error}) + "\n").encode())
 
 
-def _lock_folder(folder: Path):
-    """Holds an exclusive lock on the robot's folder until this process ends: the background processes of
-    Dask workers or of several programs compiling one robot take turns (the later ones find it in numba's
-    cache). Where locks are not to be had, they do not wait."""
+def _numba_version() -> str:
+    """numba's version as installed (without importing it) and Python's: what a recorded failure holds for."""
+    from importlib import metadata
+
     try:
-        import fcntl
+        version = metadata.version("numba")
+    except metadata.PackageNotFoundError:
+        version = "none"
+    return f"numba {version} python {sys.version_info[0]}.{sys.version_info[1]}"
 
-        f = open(folder / ".compiling.lock", "a")
-        fcntl.flock(f, fcntl.LOCK_EX)
-        return f
-    except (ImportError, OSError):
+
+def _record_failure(folder: Path, name: str, why: str, import_error: str | None = None) -> None:
+    import json
+
+    rec = {"for": _numba_version(), "error": why, "import": import_error}
+    _write(folder / f"{name}{FAILED}", json.dumps(rec) + "\n", "")
+
+
+def _failed(folder: Path, name: str, what: bool = False) -> str | None:
+    """Why the detached build of kernel ``name`` failed, where one did for this numba and Python (recorded
+    beside the module), else ``None``. ``what``: as the warning's text; a numba that could not be imported is
+    also noted for the process (new robots then run ``compiled``)."""
+    import json
+
+    body = _read(folder / f"{name}{FAILED}", quiet=True)
+    if body is None:
         return None
+    try:
+        rec = json.loads(body)
+    except ValueError:
+        return None
+    if rec.get("for") != _numba_version():
+        return None  # another numba or Python: tried again
+    if rec.get("import"):
+        if not _NUMBA:
+            _NUMBA.append(rec["import"])
+        return rec["error"]
+    if what:
+        return f"numba failed to build kernel {name} of {folder.name.rsplit('-', 1)[0]} ({rec['error']})"
+    return rec["error"]
 
 
-def _stop_children() -> None:
-    _EXITING.append(True)
-    for proc in list(_CHILDREN):
-        try:
-            proc.kill()  # numba writes whole files only, and the entry is not marked: nothing half-written
-        except OSError:
-            pass
-
-
-def _after_fork() -> None:  # a forked child has no worker thread and no background processes of its own
+def _after_fork() -> None:  # a forked child has no worker thread and no builds of its own
     _WORKER.clear()
-    _CHILDREN.clear()
     _JOBS.clear()
+    _WANTED.clear()
+    _BUILDS.clear()
 
 
 import atexit  # noqa: E402
 
-atexit.register(_stop_children)
+atexit.register(_at_exit)
 if hasattr(os, "register_at_fork"):
     os.register_at_fork(after_in_child=_after_fork)
 
@@ -824,12 +1006,14 @@ def _numba_stamp() -> str:
     return f"numba {numba.__version__} python {sys.version_info[0]}.{sys.version_info[1]}\n"
 
 
-def _marked(folder: Path, name: str) -> bool:
+def _marked(folder: Path, name: str, check: bool = True) -> bool:
     """Whether numba's cache holds every function of kernel ``name`` (marked by the process that compiled
-    it, for this numba and Python)."""
+    it, for this numba and Python; ``check=False``: marked at all, without importing numba to check)."""
     body = _read(folder / f"{name}.numba", quiet=True)
     if body is None:
         return False
+    if not check:
+        return True
     try:
         return body == _numba_stamp()
     except BackendError:
