@@ -79,7 +79,17 @@ def test_every_command_that_takes_a_urdf_takes_a_name(capsys, monkeypatch):
     monkeypatch.setattr(cli, "build_parser", patched)
     extra = {"sweep": ["--samples", "1"]}
     commands = [n for n, s in subcommands().items() if takes_urdf(s)]
-    assert set(commands) == {"validate", "info", "compile", "dynamics", "simulate", "symbolic", "identify", "sweep"}
+    assert set(commands) == {
+        "validate",
+        "info",
+        "compile",
+        "cache",
+        "dynamics",
+        "simulate",
+        "symbolic",
+        "identify",
+        "sweep",
+    }
     for name in commands:
         assert cli.main([name, "ur5", *extra.get(name, [])]) == 0
     want = str(robots.find("ur5_robot"))

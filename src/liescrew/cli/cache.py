@@ -23,7 +23,7 @@ ROBOT_FOLDER = re.compile(r".+-[0-9a-f]{24}$")
 def add_options(p) -> None:
     """The options of ``liescrew cache`` (its description: this module's docstring)."""
     O.urdf_argument(p, help="a URDF file or a robot name (optional: without one, the whole cache)", nargs="?")
-    O.group(p, O.ROBOT).add_argument("--floating", action="store_true", help="the root link is a free body")
+    O.robot_options(p, "cache")
     p.add_argument("--clear", action="store_true", help="remove the robot's folder (without a robot: every one)")
     p.set_defaults(func=command)
 
@@ -63,7 +63,7 @@ def command(args: argparse.Namespace) -> int:
     files, total = size(Path(status["cache"]))
     print(f"{robot.name}: {status['cache']} ({files} files, {human(total)})")
     print(f"backend {status['backend']!r}; a numba build is {'running' if status['build_running'] else 'not running'}")
-    print("term  cached     (a new process serves it by: numba if cached whole, else the compiled code at once)")
+    print("term  cached     (numba: a new process runs numba from the first call; compiled: the compiled code)")
     for term, held in status["cached"].items():
         why = status["failed"].get(term)
         print(f"{term:<5} {held:<10}" + (f" numba failed: {why}" if why else ""))

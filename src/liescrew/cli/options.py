@@ -76,6 +76,7 @@ ROBOT_OPTIONS = {
     "identify": ("backend", "strict"),
     "sweep": ("floating", "backend", "strict"),
     "validate": ("backend",),
+    "cache": ("floating",),
 }
 
 
