@@ -72,7 +72,8 @@ def check_five(path: str, got: dict) -> None:
 
 
 def test_the_first_calls_do_not_wait_for_numba(tmp_path):
-    res = fresh(FIVE.format(path=UR5, after=""), tmp_path)
+    after = "from liescrew.codegen import compiled\ncompiled._start_no_builds()  # no build left behind"
+    res = fresh(FIVE.format(path=UR5, after=after), tmp_path)
     got = json.loads(res.stdout.strip().splitlines()[-1])
     assert got["backend"] == "numba"  # the default backend, with numba installed
     tiers = {term: v["tier"] for term, v in got["out"].items()}

@@ -213,8 +213,7 @@ def test_backend_status_of_a_default_robot_names_the_term_being_built(tmp_path):
         r = Robot.from_urdf({ARM!r})
         r.gravity_vector(np.zeros(3))
         print(json.dumps(r.backend_status()))
-        compiled._EXITING.append(True)  # and starts nothing at exit
-        compiled._WANTED.clear()
+        compiled._start_no_builds()  # and starts nothing at exit
     """
     status = json.loads(fresh(code, tmp_path).stdout.strip().splitlines()[-1])
     assert status["backend"] == "numba" and status["terms"]["N"] == "generic" and status["building"] == ["N"]

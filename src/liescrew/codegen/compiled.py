@@ -24,15 +24,19 @@ The cache is never needed for a correct answer: a folder that cannot be written 
 worked around in memory, with one :class:`~liescrew.errors.CacheWarning` naming it; a damaged file — liescrew's
 own or numba's (``*.nbi``, ``*.nbc``) — is discarded and rebuilt, with a warning.
 
-First use (the default backend, numba, asked for by nobody in particular): a call never waits for numba. The
-first calls are served by the generic kernels (or by the ``compiled`` code where its module is cached) while a
-background process, one at a time and at a lower priority, generates the kernel and compiles it into numba's
-cache; the robot then switches to numba (:meth:`Compiled.tier` says what serves a kernel now). A process that
-ends first stops its background process: numba writes each cache file whole (a temporary name, then a rename),
-and the entry is marked ready only once every function of the kernel is in it. ``LIESCREW_WAIT_FOR_NUMBA=1``
-(or :func:`wait_for_numba`) waits for numba instead; ``backend="numba"`` asked for by name always waits, and
-raises :class:`~liescrew.errors.BackendError` where numba cannot run, where the default degrades to
-``compiled`` with one :class:`~liescrew.errors.BackendWarning`.
+First use (the default backend, numba, asked for by nobody in particular): a call never waits for a compile. A
+kernel is served in tiers: numba from its first call where numba's cache holds it whole (loaded, not compiled);
+else the ``compiled`` code, at once where its module is cached, else as soon as the process's background thread
+has generated it (a fraction of a second for a small robot); the generic kernels until then. numba itself is
+built by a detached process (:func:`_supervise`, :mod:`liescrew.codegen._detached`): in a session of its own, it
+outlives the script that asked, one per robot folder at a time (its lock), at a lower priority, bounded in time
+and memory; it marks a kernel ready only once every function of it is in numba's cache, and where it fails it
+removes what it left half-made and records why (``{name}.numba-failed``: not tried again). A process still
+running when it ends switches to numba (:meth:`Compiled.tier`, :func:`backend_status` say what serves a kernel
+now; each change is one INFO line). ``LIESCREW_WAIT_FOR_NUMBA=1`` (or :func:`wait_for_numba`) waits for numba
+instead; ``backend="numba"`` asked for by name always waits, and raises :class:`~liescrew.errors.BackendError`
+where numba cannot run, where the default degrades to ``compiled`` with one
+:class:`~liescrew.errors.BackendWarning`.
 """
 
 from __future__ import annotations
@@ -863,6 +867,13 @@ def _wait_build(owner: Compiled, robot, names: list[str], proc) -> None:
     log.debug(
         "numba built %s for %s in a detached process in %.1f s", ", ".join(names), robot.name, time.perf_counter() - t0
     )
+
+
+def _start_no_builds() -> None:
+    """This process starts no more detached builds, now or at its exit (those started go on): for tests that
+    look at what is queued and would leave a build behind."""
+    _EXITING.append(True)
+    _WANTED.clear()
 
 
 def _at_exit() -> None:
