@@ -33,7 +33,9 @@ import numpy as np
 from liescrew import Robot
 arm = Robot.from_urdf("robots/3r.urdf")
 q, qd, qdd = np.array([0.3, -0.5, 0.8]), np.array([0.5, -1.0, 2.0]), np.array([1.0, 0.0, -1.0])
+t = time.perf_counter()
 arm.mass_matrix(q)
+first_call = time.perf_counter() - t
 first = arm.backend_status()["terms"]["M"]
 tau = arm.inverse_dynamics(q, qd, qdd)
 arm.forward_dynamics(q, qd, tau)
@@ -45,7 +47,7 @@ t = time.perf_counter()
 for _ in range(n):
     arm.mass_matrix(q)
 per_call = (time.perf_counter() - t) / n
-print(json.dumps(dict(script=t1 - t0, first=first, last=last, M_us=per_call * 1e6)))
+print(json.dumps(dict(script=t1 - t0, first=first, last=last, M_us=per_call * 1e6, first_call=first_call)))
 """
 
 SIMULATE = """
@@ -113,13 +115,14 @@ def main() -> None:
         f"CPU: {cpu()} ({os.cpu_count()} cores), load average {load:.1f} at the end (the machine was shared with "
         f"other work); medians of {args.repeat} rounds, each from an empty cache.",
         "",
-        "| README's ten lines | script (s) | M's first call served by | M at the end | M per call (µs) |",
-        "|---|---|---|---|---|",
+        "| README's ten lines | script (s) | M's first call (s) | served by | M at the end | M per call after (µs) |",
+        "|---|---|---|---|---|---|",
     ]
     for label, key in (("first run (empty cache)", "first"), ("second run", "second")):
         rows = runs[key]
         lines.append(
-            f"| {label} | {med(rows, 'script'):.2f} | {tiers(rows, 'first')} | {tiers(rows, 'last')} | "
+            f"| {label} | {med(rows, 'script'):.2f} | {med(rows, 'first_call'):.3f} | {tiers(rows, 'first')} | "
+            f"{tiers(rows, 'last')} | "
             f"{med(rows, 'M_us'):.1f} |"
         )
     lines += [

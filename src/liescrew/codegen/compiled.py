@@ -122,8 +122,8 @@ def equal_chunk(B: int, chunk: int) -> int:
 NUMBA_CHUNK = 1 << 16  # configurations per call of a numba batch (its output stays a few MB)
 PARALLEL_MIN = 4096  # numba batches of at least this many configurations use every core
 SLOW_COMPILE = 2.0  # seconds: a generation or numba compile that takes longer says so once (logging, INFO)
-BACKGROUND_DELAY = 0.2  # seconds after a kernel's first use before the background makes it: the kernels a
-# script asks for together are made together, one detached numba build for them
+BACKGROUND_DELAY = 0.02  # seconds after a kernel's first use before the background makes it (the kernels
+# asked for in the same moment are made together, one detached numba build for them)
 
 # kernel name -> (batch-last kernel, its arguments, what it returns)
 KERNELS: dict[str, tuple[Callable, tuple[str, ...]]] = {
@@ -803,24 +803,26 @@ def _work() -> None:
             while not _JOBS:
                 _JOBS_READY.wait()
             first = _JOBS[0][4]
-        time.sleep(max(0.0, first + BACKGROUND_DELAY - time.monotonic()))  # the kernels asked for together
-        with _JOBS_READY:
-            jobs, _JOBS[:] = list(_JOBS), []
-        groups: dict[int, list] = {}
-        for job in jobs:
-            groups.setdefault(id(job[0]), []).append(job)
-        for group in groups.values():
-            owner, robot = group[0][0], group[0][1]
-            make = []
-            for _, _, name, kind, _ in group:
+        time.sleep(max(0.0, first + BACKGROUND_DELAY - time.monotonic()))
+        # the modules first, one after the other (each serves the compiled code as soon as it is made), with
+        # the kernels asked for meanwhile; then one detached numba build per robot for all of them
+        make: dict[int, tuple] = {}
+        while True:
+            with _JOBS_READY:
+                jobs, _JOBS[:] = list(_JOBS), []
+            if not jobs:
+                break
+            for owner, robot, name, kind, _ in jobs:
                 if _EXITING:
                     return
                 if kind == "make" or owner._generated(robot, name):
-                    make.append(name)
+                    make.setdefault(id(owner), (owner, robot, []))[2].append(name)
                 else:
                     _WANTED.pop((robot_folder(robot), name), None)
-            if make and not _EXITING:
-                _launch(owner, robot, make)
+        for owner, robot, names in make.values():
+            if _EXITING:
+                return
+            _launch(owner, robot, names)
 
 
 def _launch(owner: Compiled, robot, names: list[str]) -> None:
