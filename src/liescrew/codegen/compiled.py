@@ -950,9 +950,7 @@ def _child(blob: bytes) -> None:
     for name in names:
         error = None
         try:
-            k = Compiled()._build(robot, name, "numba", eager=True)
-            if k is not None and k.path is not None:
-                _mark(k.path.parent, name)
+            Compiled()._build(robot, name, "numba", eager=True)  # marked whole by _numba_kernel
         except Exception as e:  # noqa: BLE001  (said by the process that asked, as a warning)
             error = str(e) if isinstance(e, BackendError) else f"{type(e).__name__}: {e}"
         os.write(1, (json.dumps({"name": name, "error": error}) + "\n").encode())
@@ -1492,6 +1490,8 @@ def _numba_kernel(mod, name: str, n_out: int, robot, path: Path | None, eager: b
             )
         elif attempt == "memory" and path is not None:
             _unusable(path.parent / "__pycache__", OSError(f"numba: {type(first).__name__}: {first}"))
+        if attempt != "memory" and not _marked(path.parent, name):  # every function is in numba's cache now
+            _mark(path.parent, name)
         return got
     reason = str(first).strip().splitlines()[0] if str(first).strip() else ""
     raise BackendError(f"numba failed to compile kernel {name} of {robot.name} ({type(first).__name__}: {reason})")
