@@ -198,6 +198,7 @@ def test_backend_status_says_what_serves_each_term(tmp_path):
     assert status["terms"]["M"] == "compiled" and status["terms"]["C"] == "unused"
     assert status["cached"]["M"] in ("compiled", "numba") and status["building"] == []
     assert json.loads(json.dumps(status)) == status  # plain data
+    assert status["cache_writable"] is True
     g = r.with_backend("generic")
     g.mass_matrix(np.zeros(3))
     assert set(g.backend_status()["terms"].values()) == {"generic"}
@@ -244,5 +245,8 @@ def test_the_cache_command_shows_and_clears_a_robot_s_cache(tmp_path):
     assert res.returncode == 0 and f"removed {folder}" in res.stdout, res.stdout
     assert not folder.exists()
     assert "0 robot folders" in cli(tmp_path).stdout
+    (tmp_path / "a-file").write_text("not a folder")
+    res = cli(tmp_path / "a-file", ARM)
+    assert res.returncode == 0 and "cannot be written: generated code lives in memory only" in res.stdout, res.stdout
     res = cli(tmp_path, "no_such_robot_here")
     assert res.returncode == 2 and res.stderr.startswith("liescrew cache: no "), res.stderr

@@ -61,7 +61,8 @@ def command(args: argparse.Namespace) -> int:
         return clear([compiled.robot_folder(robot)], _detached)
     status = robot.backend_status()
     files, total = size(Path(status["cache"]))
-    print(f"{robot.name}: {status['cache']} ({files} files, {human(total)})")
+    note = "" if status["cache_writable"] else "; it cannot be written: generated code lives in memory only"
+    print(f"{robot.name}: {status['cache']} ({files} files, {human(total)}{note})")
     print(f"backend {status['backend']!r}; a numba build is {'running' if status['build_running'] else 'not running'}")
     print("term  cached     (numba: a new process runs numba from the first call; compiled: the compiled code)")
     for term, held in status["cached"].items():

@@ -730,7 +730,8 @@ def backend_status(robot) -> dict:
         why = _failed(folder, name) if folder.is_dir() else None
         if why is not None:
             failed[term] = why
-    writable = os.access(folder if folder.is_dir() else _existing_parent(folder), os.W_OK)
+    existing = _existing_parent(folder)
+    writable = existing.is_dir() and os.access(existing, os.W_OK | os.X_OK)
     return {
         "backend": str(robot.backend),
         "terms": {term: served_by(robot, term) for term in TERM_KERNELS},
@@ -768,7 +769,6 @@ _EXITING: list = []
 _WANTED: dict = {}  # (robot folder, kernel) -> robot: numba wanted, no build started yet (started at exit)
 _LAUNCHED: set = set()  # (robot folder, kernel): a detached build was started by this process
 _LAUNCH_LOCK = threading.Lock()
-_BUILDS: list = []  # the detached builds this process started (subprocess.Popen)
 # the supervisor of a detached build: reads its job, then compiled._supervise (which runs the builder, _child)
 _SUPERVISOR = (
     "import pickle, sys\n"
@@ -846,7 +846,6 @@ def _launch(owner: Compiled, robot, names: list[str]) -> None:
             for n in names:
                 owner._finish(robot, n, why)
             return
-        _BUILDS.append(proc)
     if not _EXITING:
         threading.Thread(
             target=_wait_build, args=(owner, robot, names, proc), name="liescrew-numba-wait", daemon=True
@@ -1002,7 +1001,6 @@ def _after_fork() -> None:  # a forked child has no worker thread and no builds 
     _WORKER.clear()
     _JOBS.clear()
     _WANTED.clear()
-    _BUILDS.clear()
 
 
 import atexit  # noqa: E402
