@@ -250,3 +250,27 @@ def test_the_cache_command_shows_and_clears_a_robot_s_cache(tmp_path):
     assert res.returncode == 0 and "cannot be written: generated code lives in memory only" in res.stdout, res.stdout
     res = cli(tmp_path, "no_such_robot_here")
     assert res.returncode == 2 and res.stderr.startswith("liescrew cache: no "), res.stderr
+
+
+@pytest.mark.slow
+def test_a_script_with_two_robots_leaves_numba_for_both(tmp_path, monkeypatch):
+    """The builds a script wanted and had not started at its exit (here: all of them) are one detached build
+    for every robot, each robot's folder under its own lock."""
+    code = f"""
+        import numpy as np
+        from liescrew import Robot
+        from liescrew.codegen import compiled
+        compiled.BACKGROUND_DELAY = 3600.0  # nothing starts before the exit
+        a = Robot.from_urdf({ARM!r})
+        b = a.with_gravity([0.0, -9.81, 0.0])
+        a.gravity_vector(np.zeros(3)), b.gravity_vector(np.zeros(3))
+    """
+    fresh(code, tmp_path)
+    folders = sorted(d for d in tmp_path.iterdir() if d.is_dir())
+    assert len(folders) == 2, folders  # two models, two folders
+    for folder in folders:
+        wait_for_the_detached_build(folder, names=("gravity",))
+    monkeypatch.setenv("LIESCREW_CACHE_DIR", str(tmp_path))
+    for g in ([0.0, 0.0, -9.81], [0.0, -9.81, 0.0]):
+        r = Robot.from_urdf(ARM).with_gravity(g)
+        assert compiled.on_disk(r, "gravity") == "numba"

@@ -99,14 +99,15 @@ def run_bounded(code: str, payload: bytes) -> tuple[str, str, str | None]:
     return out.decode(errors="replace"), err.decode(errors="replace"), why
 
 
-def lock(folder: Path):
-    """The exclusive lock of the robot's folder (``.compiling.lock``), held until it is closed or the process
-    ends (the system releases it however the process ends); ``None`` where locks are not to be had (it does not
-    wait then) or after :data:`LOCK_SECONDS` of waiting."""
+def lock(folder: Path, name: str = ".compiling.lock"):
+    """The exclusive lock ``name`` of ``folder`` (a robot's: ``.compiling.lock``), held until it is closed or the
+    process ends (the system releases it however the process ends); ``None`` where locks are not to be had (it
+    does not wait then) or after :data:`LOCK_SECONDS` of waiting."""
     try:
         import fcntl
 
-        f = open(folder / ".compiling.lock", "a")
+        folder.mkdir(parents=True, exist_ok=True)
+        f = open(folder / name, "a")
     except (ImportError, OSError):
         return None
     end = time.monotonic() + LOCK_SECONDS

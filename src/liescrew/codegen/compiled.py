@@ -819,55 +819,58 @@ def _work() -> None:
                     make.setdefault(id(owner), (owner, robot, []))[2].append(name)
                 else:
                     _WANTED.pop((robot_folder(robot), name), None)
-        for owner, robot, names in make.values():
-            if _EXITING:
-                return
-            _launch(owner, robot, names)
+        if make and not _EXITING:
+            _launch(list(make.values()))
 
 
-def _launch(owner: Compiled, robot, names: list[str]) -> None:
-    """Starts the detached numba build of ``names`` (those no build of this process has started), and its waiter."""
-    folder = robot_folder(robot)
+def _launch(groups: list[tuple]) -> None:
+    """Starts one detached build for ``groups`` (``(owner, robot, kernel names)`` each; the names no build of this
+    process has started), and the thread that waits for it."""
+    import pickle
+
     with _LAUNCH_LOCK:
-        names = [n for n in names if (folder, n) not in _LAUNCHED]
-        if not names:
+        todo = []
+        for owner, robot, names in groups:
+            folder = robot_folder(robot)
+            names = [n for n in names if (folder, n) not in _LAUNCHED]
+            _LAUNCHED.update((folder, n) for n in names)
+            for n in names:
+                _WANTED.pop((folder, n), None)
+            if names:
+                todo.append((owner, robot, names))
+        if not todo:
             return
-        _LAUNCHED.update((folder, n) for n in names)
-        for n in names:
-            _WANTED.pop((folder, n), None)
         try:
-            import pickle
-
-            specs = {n: TASK_SPECS[n] for n in names if n in TASK_SPECS}  # the builder registers the task kernels
-            job = pickle.dumps((robot, names, str(cache_dir()), specs))
+            # the builder registers the task kernels by their keys
+            jobs = [(robot, names, {n: TASK_SPECS[n] for n in names if n in TASK_SPECS}) for _, robot, names in todo]
+            job = pickle.dumps((str(cache_dir()), jobs))
             proc = _detached.spawn(_SUPERVISOR, pickle.dumps((list(sys.path), job)))
         except Exception as e:  # noqa: BLE001
             why = f"the background compile could not start ({type(e).__name__}: {e})"
-            for n in names:
-                owner._finish(robot, n, why)
+            for owner, robot, names in todo:
+                for n in names:
+                    owner._finish(robot, n, why)
             return
     if not _EXITING:
-        threading.Thread(
-            target=_wait_build, args=(owner, robot, names, proc), name="liescrew-numba-wait", daemon=True
-        ).start()
+        threading.Thread(target=_wait_build, args=(todo, proc), name="liescrew-numba-wait", daemon=True).start()
 
 
-def _wait_build(owner: Compiled, robot, names: list[str], proc) -> None:
+def _wait_build(todo: list[tuple], proc) -> None:
     """Waits for a detached build, then switches each kernel it made to numba (what it could not: the compiled
     code, with the warning it recorded)."""
     t0 = time.perf_counter()
     proc.wait()
-    folder = robot_folder(robot)
-    for name in names:
-        error = None
-        if not _marked(folder, name):
-            error = _failed(folder, name, what=True) or (
-                f"the background compile of {name} for {robot.name} ended without it (exit status {proc.returncode})"
-            )
-        owner._finish(robot, name, error)
-    log.debug(
-        "numba built %s for %s in a detached process in %.1f s", ", ".join(names), robot.name, time.perf_counter() - t0
-    )
+    for owner, robot, names in todo:
+        folder = robot_folder(robot)
+        for name in names:
+            error = None
+            if not _marked(folder, name):
+                error = _failed(folder, name, what=True) or (
+                    f"the background compile of {name} for {robot.name} ended without it (exit status "
+                    f"{proc.returncode})"
+                )
+            owner._finish(robot, name, error)
+    log.debug("the detached numba build of %d robots ended in %.1f s", len(todo), time.perf_counter() - t0)
 
 
 def _start_no_builds() -> None:
@@ -883,33 +886,46 @@ def _at_exit() -> None:
     wanted: dict = {}
     for (_, name), (owner, robot) in list(_WANTED.items()):
         wanted.setdefault(id(owner), (owner, robot, []))[2].append(name)
-    for owner, robot, names in wanted.values():
-        try:
-            _launch(owner, robot, names)
-        except Exception:  # noqa: BLE001  (at exit nothing is left to tell)
-            pass
+    try:
+        _launch(list(wanted.values()))  # one build for them all
+    except Exception:  # noqa: BLE001  (at exit nothing is left to tell)
+        pass
 
 
 def _supervise(blob: bytes) -> None:
-    """The detached build (a process of its own session, at a low priority): holds the robot folder's lock, runs
-    the builder (:func:`_child`) bounded in time and memory (:mod:`liescrew.codegen._detached`), and where a
-    kernel was not built records why (``{name}.numba-failed``: not tried again) and removes what the builder left
-    half-made: temporary files, numba's files of that kernel."""
-    import json
+    """The detached build (a process of its own session, at a low priority): one at a time per cache (its
+    ``.numba-build.lock``), each robot under its folder's lock, runs the builder (:func:`_child`) bounded in time
+    and memory (:mod:`liescrew.codegen._detached`), and where a kernel was not built records why
+    (``{name}.numba-failed``: not tried again) and removes what the builder left half-made: temporary files,
+    numba's files of that kernel."""
     import pickle
 
     _detached.lower_priority()
-    robot, names, folder_name, specs = pickle.loads(blob)
-    for kind, spec in specs.values():
-        task_name(kind, spec)
+    folder_name, jobs = pickle.loads(blob)
     os.environ["LIESCREW_CACHE_DIR"] = folder_name
-    folder = robot_folder(robot)
-    held = _detached.lock(folder)  # noqa: F841  (one build of a robot folder at a time; released at exit)
-    names = [n for n in names if not _marked(folder, n, check=False)]  # another build made them meanwhile
-    if not names:
-        return
+    held = _detached.lock(cache_dir(), ".numba-build.lock")  # noqa: F841  (one builder per cache at a time)
+    for robot, names, specs in jobs:
+        for kind, spec in specs.values():
+            task_name(kind, spec)
+        folder = robot_folder(robot)
+        lock = _detached.lock(folder)  # one build of a robot folder at a time
+        try:
+            names = [n for n in names if not _marked(folder, n, check=False)]  # another build made them meanwhile
+            if names:
+                _build_detached(robot, names, specs, folder)
+        finally:
+            if lock is not None:
+                lock.close()
+
+
+def _build_detached(robot, names: list[str], specs: dict, folder: Path) -> None:
+    """Runs the builder of ``names`` (bounded); records each failure and cleans up after it."""
+    import json
+    import pickle
+
     since = time.time()
-    out, err, stopped = _detached.run_bounded(_BUILDER, pickle.dumps((list(sys.path), blob)))
+    job = pickle.dumps((robot, names, str(cache_dir()), specs))
+    out, err, stopped = _detached.run_bounded(_BUILDER, pickle.dumps((list(sys.path), job)))
     got: dict = {}
     for line in out.splitlines():
         try:
