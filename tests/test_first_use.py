@@ -274,3 +274,26 @@ def test_a_script_with_two_robots_leaves_numba_for_both(tmp_path, monkeypatch):
     for g in ([0.0, 0.0, -9.81], [0.0, -9.81, 0.0]):
         r = Robot.from_urdf(ARM).with_gravity(g)
         assert compiled.on_disk(r, "gravity") == "numba"
+
+
+def test_a_builder_is_stopped_at_its_time_bound_and_its_temporary_files_removed(tmp_path, monkeypatch):
+    """The bounds and the clean-up of :mod:`liescrew.codegen._detached` on their own: a builder past its time
+    is killed and said to be; the temporary files written since it started (liescrew's and numba's names) go,
+    older ones and whole files stay."""
+    monkeypatch.setenv("LIESCREW_BUILD_SECONDS", "1")
+    out, err, why = _detached.run_bounded("import sys, time; sys.stdin.read(); time.sleep(120)", b"")
+    assert why == "stopped after 1 s (LIESCREW_BUILD_SECONDS)"
+    out, err, why = _detached.run_bounded("import sys; sys.stdin.read(); sys.exit('no (simulated)')", b"")
+    assert why.startswith("no (simulated) (the build is bounded to 1 s and ") and "LIESCREW_BUILD_MEMORY" in why
+    (tmp_path / "__pycache__").mkdir()
+    old = tmp_path / ".crba-old.tmp"
+    old.write_text("left by a build long ago")
+    os.utime(old, (1.0, 1.0))
+    since = time.time()
+    new = [tmp_path / ".crba-x1y2.tmp", tmp_path / "__pycache__" / "crba.crba_loop-1.py311.nbi.tmp.0a1b2c"]
+    for f in new:
+        f.write_text("half")
+    whole = tmp_path / "crba.py"
+    whole.write_text("whole")
+    gone = _detached.clean(tmp_path, since, settle=0.0)
+    assert sorted(gone) == sorted(new) and old.exists() and whole.exists()
