@@ -57,6 +57,8 @@ warnings.simplefilter("ignore")
 from liescrew import Robot
 from liescrew.tools.simulate import simulate
 arm = Robot.from_urdf("robots/3r.urdf")
+if {warm}:  # the loop alone: numba (or the compiled code) loaded by one call before the clock starts
+    arm.forward_dynamics([0.3, -0.5, 0.8], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
 t1 = time.perf_counter()
 simulate(arm, [0.3, -0.5, 0.8], [0.0, 0.0, 0.0], 10.0, 1e-3, method="rk4")
 t2 = time.perf_counter()
@@ -99,15 +101,20 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--write", type=Path, default=None, help="write the tables (markdown) to this file")
     args = ap.parse_args()
-    runs: dict[str, list] = {"first": [], "second": [], "build": [], "sim": [], "sim_compiled": []}
+    runs: dict[str, list] = {
+        k: [] for k in ("first", "second", "build", "sim", "sim_compiled", "loop", "loop_compiled")
+    }
     for _ in range(args.repeat):
         with tempfile.TemporaryDirectory() as d:
             cache = Path(d)
             runs["first"].append(fresh(README, cache))
             runs["build"].append(wait_for_build(cache))
             runs["second"].append(fresh(README, cache))
-            runs["sim"].append(fresh(SIMULATE, cache))
-            runs["sim_compiled"].append(fresh(SIMULATE, cache, {"LIESCREW_BACKEND": "compiled"}))
+            compiled = {"LIESCREW_BACKEND": "compiled"}
+            runs["sim"].append(fresh(SIMULATE.format(warm=False), cache))
+            runs["sim_compiled"].append(fresh(SIMULATE.format(warm=False), cache, compiled))
+            runs["loop"].append(fresh(SIMULATE.format(warm=True), cache))
+            runs["loop_compiled"].append(fresh(SIMULATE.format(warm=True), cache, compiled))
     med = lambda rows, key: statistics.median(r[key] for r in rows)  # noqa: E731
     tiers = lambda rows, key: "/".join(sorted({r[key] for r in rows}))  # noqa: E731
     load = os.getloadavg()[0]
@@ -133,7 +140,12 @@ def main() -> None:
         "| simulate, 3R arm, 10 s, RK4, dt = 1e-3, warm cache | simulate (s) | whole process (s) | FD served by |",
         "|---|---|---|---|",
     ]
-    for label, key in (("default backend", "sim"), ("LIESCREW_BACKEND=compiled", "sim_compiled")):
+    for label, key in (
+        ("default backend", "sim"),
+        ("LIESCREW_BACKEND=compiled", "sim_compiled"),
+        ("default backend, FD called once before (the loop alone)", "loop"),
+        ("LIESCREW_BACKEND=compiled, FD called once before", "loop_compiled"),
+    ):
         rows = runs[key]
         lines.append(f"| {label} | {med(rows, 'simulate'):.2f} | {med(rows, 'process'):.2f} | {tiers(rows, 'FD')} |")
     text = "\n".join(lines) + "\n"
