@@ -7,12 +7,12 @@ from __future__ import annotations
 import argparse
 import re
 
+from liescrew.cli import cache, dynamics, dzhanibekov, identify, info, simulate, sweep, symbolic, validate
 from liescrew.cli import compile as compile_command
-from liescrew.cli import dynamics, dzhanibekov, identify, info, simulate, sweep, symbolic, validate
 from liescrew.cli.options import VECTOR_OPTIONS
 
 # in the order `liescrew --help` lists them
-COMMANDS = (validate, info, compile_command, dynamics, simulate, dzhanibekov, symbolic, identify, sweep)
+COMMANDS = (validate, info, compile_command, cache, dynamics, simulate, dzhanibekov, symbolic, identify, sweep)
 
 # each command's `--help` example, run as shown (robots by name: they work from any folder) by
 # tests/test_examples_run.py
@@ -25,6 +25,7 @@ EXAMPLES = {
     "dzhanibekov": "liescrew dzhanibekov --t 30 --spin 5 --plot flip.png",
     "symbolic": "liescrew symbolic 3r --latex\n  liescrew symbolic 3r --python three_r.py",
     "compile": "liescrew compile 3r\n  liescrew compile 3r --python arm3r.py",
+    "cache": "liescrew cache 3r\n  liescrew cache 3r --clear",
     "identify": "liescrew identify 3r --simulate --noise 0.01 --write-csv data.csv\n"
     "  liescrew identify 3r data.csv --physical --write-urdf identified.urdf",
     "sweep": "liescrew sweep 3r --samples 100000 --terms ID,M --out data.zarr --reduce max_abs_tau,cond_M\n"
