@@ -85,6 +85,8 @@ def test_every_command_shows_an_example():
 def test_the_help_examples_run(command, lines, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # outside the checkout: no robots/ folder here
     monkeypatch.setenv("MPLBACKEND", "Agg")
+    if command == "cache":  # `--clear` removes a robot's folder: never the one the suite's other worker reads
+        monkeypatch.setenv("LIESCREW_CACHE_DIR", str(tmp_path / "cache"))
     for line in lines:
         rc, err = run(line, tmp_path)
         assert rc == 0, f"`{line}` (from `liescrew {command} --help`) exits {rc}: {err}"
