@@ -12,7 +12,7 @@ import pytest
 import sympy as sp
 
 from liescrew import Robot, robots
-from liescrew.tools import symbolic, validate
+from liescrew.tools import identify, symbolic, validate
 
 ALL = symbolic.SYMBOLS
 
@@ -240,6 +240,37 @@ def test_the_symbolic_regressor_is_the_numeric_one(name, robots_by_name):
         expanded = [sp.expand(e) for e in tau.out]
         assert all(sp.Poly(e, *pi).total_degree() <= 1 for e in expanded)
         assert all(not (Y[i, k].free_symbols & set(pi)) for i in range(Y.rows) for k in range(Y.cols))
+
+
+@pytest.mark.parametrize("floating", [False, True], ids=["fixed", "floating"])
+def test_the_symbolic_regressor_has_a_rotor_column_per_joint_with_armature(floating):
+    """With armature on joints 1 and 3 (not 2), Y is Robot.regressor's (nv, 10 b + 2): the bodies' columns without
+    the armature, then one column q̈_j per rotor on joint j's row (never a floating base's), and π ends with the
+    rotors Ia_1, Ia_3 (identification's names), so that τ = Y π is inverse_dynamics at the robot's own π."""
+    robot = Robot.from_urdf(robots.find("3r"), floating=floating).with_armature({"joint1": 0.03, "joint3": 0.01})
+    Y, pi, tau, cse = symbolic.regressor(robot)
+    nb, o = 10 * len(robot.parameter_bodies), 6 * floating
+    assert Y.shape == (robot.nv, nb + 2) == (robot.nv, len(pi)) == (robot.nv, len(robot.inertial_parameters()))
+    assert [str(s) for s in pi[nb:]] == ["Ia_1", "Ia_3"]
+    if not floating:  # identification's names (it is for fixed-base robots)
+        assert [str(s) for s in pi[nb:]] == list(identify.parameter_names(robot)[nb:])
+    qdd_s = tau.inputs["qdd"]
+    rotor_columns = [[Y[i, nb + c] for i in range(robot.nv)] for c in range(2)]
+    assert rotor_columns == [[qdd_s[r] if i == r else 0 for i in range(robot.nv)] for r in (o, o + 2)]
+    args = [(a, tau.inputs[a]) for a in ("q", "qd", "qdd")]
+    q, qd, qdd = validate.random_states(robot, 6, seed=31)
+    Yn = symbolic.numpy_function(args, cse)(q, qd, qdd)
+    assert validate.relative_error(Yn, robot.regressor(q, qd, qdd)) <= 1e-12
+    tau_f = symbolic.numpy_function(args + [("pi", pi)], tau.cse)  # τ(q, q̇, q̈, π), the rotors in π
+    own = robot.inertial_parameters()
+    assert validate.relative_error(tau_f(q, qd, qdd, own), robot.inverse_dynamics(q, qd, qdd)) <= 1e-12
+    assert validate.relative_error(np.einsum("...ik,k->...i", Yn, own), robot.inverse_dynamics(q, qd, qdd)) <= 1e-12
+    other = np.random.default_rng(32).normal(size=len(pi))
+    assert validate.relative_error(tau_f(q, qd, qdd, other), np.einsum("...ik,k->...i", Yn, other)) <= 1e-12
+    if not floating:  # symbolically: τ − Y π expands to zero; M has the rotor's symbol on its diagonal alone
+        assert [sp.expand(tau.out[i] - (Y[i, :] * sp.Matrix(pi))[0]) for i in range(robot.nv)] == [0] * robot.nv
+        M = symbolic.kernel(robot, "crba", ("parameters",)).out
+        assert [[sp.expand(M[i, j]).coeff(pi[nb]) for j in range(3)] for i in range(3)] == [[1, 0, 0], [0] * 3, [0] * 3]
 
 
 def test_floating_and_simplify_are_refused_clearly(robots_by_name):

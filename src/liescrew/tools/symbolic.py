@@ -32,7 +32,7 @@ try:
 except ImportError as e:  # pragma: no cover - exercised by the install, not the tests
     raise ImportError('liescrew.tools.symbolic needs SymPy: pip install -e ".[symbolic]"') from e
 
-from liescrew.algorithms.regressor import inertia_of, parameters_of, rotational_inertia_at_com
+from liescrew.algorithms.regressor import armature_joints, inertia_of, parameters_of, rotational_inertia_at_com
 from liescrew.api.mimic import MimicRobot
 from liescrew.api.robot import Robot
 from liescrew.codegen import compiled, tracer
@@ -42,7 +42,7 @@ from liescrew.multibody import checks, kinematics
 log = logging.getLogger("liescrew")
 
 SYMBOLS = ("mass", "com", "inertia", "lengths", "gravity")  # the text's parameters (``--symbols all``)
-KINDS = SYMBOLS + ("parameters",)  # "parameters": each body's ten numbers π_i (Robot.inertial_parameters)
+KINDS = SYMBOLS + ("parameters",)  # "parameters": π of Robot.inertial_parameters (ten a body, then the rotors)
 _TEN = ("m", "h_{}x", "h_{}y", "h_{}z", "J_{}xx", "J_{}xy", "J_{}yy", "J_{}xz", "J_{}yz", "J_{}zz")
 _ZERO = 1e-15  # a parameter this small is the number 0 (no symbol)
 # The cost is the traced program's: measured on a shared 2-core machine, SymPy evaluates it at ~300 µs a
@@ -79,12 +79,14 @@ class _Model:
     """What the kernels read of a :class:`~liescrew.Robot`, with the parameters of ``kinds`` as inputs of program
     ``p`` (tracer scalars, :class:`liescrew.codegen.tracer.Sym`) and the others as numbers; ``params`` lists
     ``(input index, SymPy symbol, value, kind)``. The constants derived from them are the robot's own
-    (:func:`liescrew.multibody.kinematics.joint_constants`)."""
+    (:func:`liescrew.multibody.kinematics.joint_constants`). With ``"parameters"`` the rotors' armature are
+    symbols too (``Ia_j``, :class:`_Rotor`); ``pi`` (``(10 b + a,)``, :meth:`~liescrew.Robot.inertial_parameters`'
+    order) replaces the bodies' inertias and the rotors' armature by other numbers."""
 
     def __init__(self, robot, p: tracer.Program, kinds: tuple[str, ...], pi: np.ndarray | None = None):
         self.robot, self.p, self.kinds = robot, p, kinds
         self.params: list[tuple[int, sp.Symbol, float, str]] = []
-        self.columns: dict = {}  # a symbol of the ten-parameter form -> its column of Robot.regressor
+        self.columns: dict = {}  # a symbol of π (a body's ten, a rotor's Ia_j) -> its column of Robot.regressor
         for a in (
             "name",
             "joint_names",
@@ -98,16 +100,26 @@ class _Model:
             "nq",
             "nv",
             "has_prismatic",
-            "armature",
         ):
             setattr(self, a, getattr(robot, a))
         ten = "parameters" in kinds
         bodies = ([robot.base_inertia] if robot.floating else []) + list(robot.inertia)
-        if pi is not None:  # other inertial parameters, numbers (Robot.inertial_parameters' order)
-            bodies = list(inertia_of(np.asarray(pi, dtype=float).reshape(len(bodies), 10)))
+        rotors = armature_joints(robot)
+        armature = np.array(robot.armature, dtype=float)
+        if pi is not None:  # other inertial parameters, numbers (Robot.inertial_parameters' order: the rotors last)
+            pi = np.asarray(pi, dtype=float)
+            bodies = list(inertia_of(pi[: 10 * len(bodies)].reshape(len(bodies), 10)))
+            armature[list(rotors)] = pi[10 * len(bodies) :]
+        nb = 10 * len(bodies)
         bodies = [self._body(I6, i + (not robot.floating), ten, 10 * i) for i, I6 in enumerate(bodies)]
         I = _plain(np.array(bodies, dtype=object).reshape(len(bodies), 6, 6))
         self.base_inertia, self.inertia = (I[0], I[1:]) if robot.floating else (None, I)
+        # a rotor's inertia is one of the parameters too (Robot.inertial_parameters: Ia_j after the bodies)
+        arm = armature.astype(object)
+        for c, j in enumerate(rotors):
+            x = self._param(f"Ia_{j + 1}", armature[j], "parameters", nb + c)
+            arm[j] = _Rotor(self.p, x.i) if isinstance(x, tracer.Sym) else x
+        self.armature = _plain(arm)
         origin = np.array(robot.origin, dtype=object)
         for i in range(robot.dof):
             nonzero = [k for k in range(3) if abs(robot.origin[i, k, 3]) > _ZERO]
@@ -155,6 +167,47 @@ class _Model:
             for b in range(a, 3):
                 Jc[a, b] = Jc[b, a] = self._param(f"I_{i}{'xyz'[a]}{'xyz'[b]}", Jc_val[a, b], "inertia")
         return inertia.spatial(np.array(m, dtype=object), c, Jc)
+
+
+class _Rotor(tracer.Sym):
+    """The symbol ``Ia_j`` of a joint's armature. The kernels ask which joints have a rotor
+    (``np.flatnonzero(robot.armature)``, ``if robot.armature[i]``): a joint whose armature is a symbol has one
+    (it is one only where the robot's armature is not zero, :func:`liescrew.algorithms.regressor.armature_joints`).
+    The kernels combine it with arrays (``armature_i * qdd[i]``, ``M[j, j] + armature_j``: a batch of one), entry
+    by entry as a float would be; what is computed from it is a plain :class:`~liescrew.codegen.tracer.Sym`."""
+
+    __slots__ = ()
+
+    def __bool__(self) -> bool:
+        return True
+
+    def _each(self, o, op):
+        s = tracer.Sym(self.p, self.i)
+        return np.frompyfunc(lambda x: op(s, x), 1, 1)(o) if isinstance(o, np.ndarray) else op(s, o)
+
+    def __add__(self, o):
+        return self._each(o, lambda s, x: s + x)
+
+    def __radd__(self, o):
+        return self._each(o, lambda s, x: x + s)
+
+    def __sub__(self, o):
+        return self._each(o, lambda s, x: s - x)
+
+    def __rsub__(self, o):
+        return self._each(o, lambda s, x: x - s)
+
+    def __mul__(self, o):
+        return self._each(o, lambda s, x: s * x)
+
+    def __rmul__(self, o):
+        return self._each(o, lambda s, x: x * s)
+
+    def __truediv__(self, o):
+        return self._each(o, lambda s, x: s / x)
+
+    def __rtruediv__(self, o):
+        return self._each(o, lambda s, x: x / s)
 
 
 def _plain(a: np.ndarray) -> np.ndarray:
@@ -556,9 +609,10 @@ def dynamics(
     ``symbols`` may name ``"mass"`` (``m_i``), ``"com"`` (``c_i = (c_ix, c_iy, c_iz)`` in body i's frame),
     ``"inertia"`` (``I_i``: the rotational inertia at the centre of mass, body axes; its non-zero entries),
     ``"lengths"`` (the non-zero components of each joint's offset ``l_i``) and ``"gravity"`` (``g``, along the
-    robot's gravity direction), or ``"parameters"``: each body's ten numbers of
-    :meth:`~liescrew.Robot.inertial_parameters` (``m_i``, ``h_i = m_i c_i``, ``J_i`` about the body's origin),
-    in which ``τ`` is linear. Body 0 is a floating robot's base. The rest stay numbers.
+    robot's gravity direction), or ``"parameters"``: the numbers of :meth:`~liescrew.Robot.inertial_parameters`,
+    each body's ten (``m_i``, ``h_i = m_i c_i``, ``J_i`` about the body's origin) and the armature ``Ia_j`` of each
+    joint ``j`` that has one (:meth:`~liescrew.Robot.with_armature`), in which ``τ`` is linear. Body 0 is a
+    floating robot's base. The rest stay numbers (the armature too, without ``"parameters"``).
 
     ``simplify`` (default: for fixed-base robots of at most 4 joints) expands every entry and reduces it to its
     canonical form (see :class:`_Canonical`). Without it the entries are the kernels' expressions, unexpanded,
@@ -683,26 +737,29 @@ def inverse_dynamics(robot, symbols: tuple[str, ...] = (), max_ops: int | None =
 
 
 def regressor(robot, max_ops: int | None = MAX_OPS) -> tuple["sp.Matrix", tuple, Kernel, tuple]:
-    """``(Y, π, τ, cse)``: the regressor with ``τ = Y π``, ``Y`` ``(nv, 10 b)`` in the columns of
-    :meth:`~liescrew.Robot.regressor`, ``π`` its ``10 b`` symbols (``m_i``, ``h_ix`` …, ``J_izz``; body 0 a
-    floating base; every one a symbol, zeros of the model included), ``τ`` RNEA on those symbols
-    (:func:`inverse_dynamics`: linear in ``π``), and ``cse`` the program of ``Y`` as ``(replacements, [Y])``.
-    Column ``k`` is RNEA itself, traced with ``π = e_k`` (τ is linear and homogeneous in ``π``): a coefficient
-    read off, no derivative taken. ``robot`` and ``max_ops`` (the bound on the program of all the columns) as
-    :func:`dynamics`."""
+    """``(Y, π, τ, cse)``: the regressor with ``τ = Y π``, ``Y`` ``(nv, 10 b + a)`` in the columns of
+    :meth:`~liescrew.Robot.regressor`, ``π`` its ``10 b + a`` symbols as :meth:`~liescrew.Robot.inertial_parameters`
+    orders them (``m_i``, ``h_ix`` …, ``J_izz`` of each of the ``b`` bodies, body 0 a floating base, every one a
+    symbol, zeros of the model included; then ``Ia_j``, the armature of each of the ``a`` joints that have one,
+    ``j`` 1-based as in :func:`liescrew.tools.identify.parameter_names`), ``τ`` RNEA on those symbols
+    (:func:`inverse_dynamics` with ``("parameters",)``: linear in ``π``, the rotors included), and ``cse`` the
+    program of ``Y`` as ``(replacements, [Y])``. Column ``k`` is RNEA itself, traced with ``π = e_k`` (τ is
+    linear and homogeneous in ``π``; the other parameters, the armature included, zero): a coefficient read off,
+    no derivative taken — a rotor's column is ``q̈_j`` on joint ``j``'s row (never a floating base's). ``robot``
+    and ``max_ops`` (the bound on the program of all the columns) as :func:`dynamics`."""
     robot = _robot(robot)
     max_ops = _limit(max_ops, "max_ops")
     _bounded(robot, ["rnea"], max_ops)  # the columns (RNEA at π = e_k) fold most of it away: the trace is bounded
     tr = _Trace(robot, (), exact=False, max_ops=max_ops)  # the columns first: their trace stops at max_ops
     outs = []
-    n_pi = 10 * len(robot.parameter_bodies)
+    n_pi = 10 * len(robot.parameter_bodies) + len(armature_joints(robot))
     for k in range(n_pi):
         e = np.zeros(n_pi)
         e[k] = 1.0
         outs.append(tr.outputs("rnea", _Model(robot, tr.p, (), pi=e)))
     tau = inverse_dynamics(robot, ("parameters",), max_ops)
     pi = tuple(sorted(tau.columns, key=tau.columns.get))
-    flat = [x for i in range(robot.nv) for x in (col[i] for col in outs)]  # row-major (nv, 10 b)
+    flat = [x for i in range(robot.nv) for x in (col[i] for col in outs)]  # row-major (nv, 10 b + a)
     reps, red = tr.cse(flat)
     Y = sp.Matrix(robot.nv, len(pi), tr.full(flat))
     return Y, pi, tau, (reps, [sp.Matrix(robot.nv, len(pi), red)])
