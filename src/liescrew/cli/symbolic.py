@@ -22,7 +22,7 @@ def add_options(p) -> None:
     p.add_argument(
         "--symbols",
         help="parameters kept as symbols: any of mass,com,inertia,lengths,gravity, or all; "
-        "or parameters (each body's ten inertial parameters) with lengths,gravity",
+        "or parameters (each body's ten inertial parameters and each rotor's Ia_j) with lengths,gravity",
     )
     p.add_argument(
         "--fast",
