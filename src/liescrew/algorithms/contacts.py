@@ -65,6 +65,7 @@ from liescrew.algorithms.taskspace import (
     velocity_at,
 )
 from liescrew.lie import se3
+from liescrew.multibody import checks
 
 Array = NDArray[np.float64]
 KINDS = ("point", "frame")
@@ -161,19 +162,18 @@ def check_baumgarte(baumgarte, contacts: Sequence[Contact]) -> tuple[float, floa
 
 
 def check_rtol(rtol) -> float:
+    """``rtol``: ``None`` (:data:`RTOL`) or a number in ``(0, 1)`` (:func:`liescrew.multibody.checks.number`)."""
     if rtol is None:
         return RTOL
-    r = float(rtol)
-    if not (np.isfinite(r) and 0.0 < r < 1.0):
-        raise ValueError(f"rtol must be in (0, 1), got {rtol!r}")
+    r = checks.number(rtol, "rtol", positive=True)
+    if not r < 1.0:
+        raise ValueError(f"rtol must be in (0, 1), got {r:g}")
     return r
 
 
 def check_restitution(e) -> float:
-    e = float(e)
-    if not (np.isfinite(e) and 0.0 <= e <= 1.0):
-        raise ValueError(f"restitution must be in [0, 1], got {e!r}")
-    return e
+    """``restitution``: a number in ``[0, 1]`` (:func:`liescrew.multibody.checks.number`)."""
+    return checks.number(e, "restitution", low=0.0, high=1.0)
 
 
 def _point_frame(c: Contact) -> str:

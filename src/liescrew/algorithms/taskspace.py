@@ -54,7 +54,8 @@ from numpy.typing import ArrayLike, NDArray
 from liescrew.algorithms import crba, rnea
 from liescrew.algorithms.jacobian import FRAMES, link_frame
 from liescrew.lie import se3, so3, soa
-from liescrew.multibody import batch, kinematics
+from liescrew.multibody import batch, checks, kinematics, space
+from liescrew.multibody.batch import SingularConfiguration
 
 Array = NDArray[np.float64]
 KINDS = ("spatial", "classical")
@@ -253,28 +254,6 @@ def bias_forces(robot, q: Array, qd: Array | None) -> tuple[Array, Array | None]
     return N, rnea.rnea(robot, qT, np.ascontiguousarray(qd.T), np.zeros_like(qd.T)).T  # RNEA(q, q̇, 0) = C q̇ + N
 
 
-class SingularConfiguration(np.linalg.LinAlgError):
-    """A ``LinAlgError`` about one configuration of a batch: ``index`` (flat) into the arrays the check was given,
-    ``text`` the message with ``{at}`` where the configuration goes. A check runs on a chunk of a batch, or on the
-    configurations a fallback takes again (``q[bad]``): :meth:`moved` names the same configuration in the arrays
-    those rows came from, so that the error names it in the whole batch the caller gave (:func:`run`)."""
-
-    def __init__(self, text: str, index: int, at: int | tuple[int, ...] | None = None):
-        self.text, self.index = text, int(index)
-        self.at = self.index if at is None else at
-        super().__init__(text.format(at=self.at))
-
-    def __reduce__(self):
-        return type(self), (self.text, self.index, self.at)
-
-    def moved(self, rows: np.ndarray, lead: tuple[int, ...] | None = None) -> "SingularConfiguration":
-        """The same error for configuration ``rows[index]`` (``rows``: the flat indices of the rows checked);
-        with ``lead`` (the batch's leading shape) it is named by its index on those axes, ``(i, j)``."""
-        i = int(rows[self.index])
-        at = tuple(int(x) for x in np.unravel_index(i, lead)) if lead is not None and len(lead) > 1 else i
-        return SingularConfiguration(self.text, i, at)
-
-
 def run(kernel: Callable[..., Array], lead: tuple[int, ...], flat: Sequence[Array], tail: tuple[int, ...], chunk: int):
     """:func:`liescrew.multibody.batch.run`, except that a :class:`SingularConfiguration` raised on a chunk names
     its configuration in the whole batch (``lead``): the rows' flat indices ride along as one more state."""
@@ -293,18 +272,10 @@ def check_pivots(robot, D: Array, M_diag: Array) -> None:
     """Raises :class:`SingularConfiguration` (a ``LinAlgError``) naming the configuration and the coordinate where
     an ``LᵀDL`` pivot ``D_k`` is not above ``MASS_PIVOT_RTOL · M_kk`` (``D``, ``M_diag`` ``(B, nv)``). The
     factorisation runs from the leaves (:func:`ltdl`), so the first pivot that fails is the deepest one; those of
-    its ancestors follow from it (a zero pivot makes theirs NaN) and are not named."""
-    bad = ~(D > MASS_PIVOT_RTOL * M_diag)
-    if bad.any():
-        b = int(np.argwhere(bad.any(axis=-1))[0, 0])
-        k = int(np.nonzero(bad[b])[0].max())
-        from liescrew.multibody.floating import velocity_names
-
-        raise SingularConfiguration(
-            "M(q) is singular at configuration {at} of the batch: coordinate "
-            f"{velocity_names(robot)[k]!r} moves no mass (pivot {D[b, k]:.3g})",
-            b,
-        )
+    its ancestors follow from it (a zero pivot makes theirs NaN) and are not named: the one check of every
+    factorisation of ``M``, :func:`liescrew.multibody.space.check_pivots` (on a chunk: :func:`run` names the
+    configuration in the whole batch)."""
+    space.check_pivots(robot, D, M_diag, "LᵀDL pivot", True, MASS_PIVOT_RTOL, count=False)
 
 
 def ltdl_solve(robot, L: Array, D: Array, X: Array) -> Array:
@@ -746,13 +717,7 @@ def kernel_rows(robot, kind: str, spec: tuple, xs: Sequence[Array]) -> Array | N
 
 
 def _damping(damping) -> float:
-    try:
-        d = float(damping)
-    except (TypeError, ValueError):
-        raise TypeError(f"damping must be a number ≥ 0, got {damping!r}") from None
-    if not (np.isfinite(d) and d >= 0.0):
-        raise ValueError(f"damping must be finite and ≥ 0, got {damping!r}")
-    return d
+    return checks.number(damping, "damping", nonnegative=True)
 
 
 # ------------------------------------------------------------------------------------ the Robot methods

@@ -19,30 +19,9 @@ Array = NDArray[np.float64]
 def check_pivots(robot, pivot: Array, scale: Array, what: str, deepest: bool) -> None:
     """``pivot``, ``scale``: ``(..., n)``. Raises ``LinAlgError`` naming the first singular configuration's batch
     index and its joint: ABA's deepest (the one the others inherit from, ``deepest``) or the first Cholesky
-    pivot that fails (the later ones follow from it); rows of non-finite input are skipped."""
-    rtol = space.PIVOT_RTOL
-    if pivot.ndim == 1 and all(d > rtol * c for d, c in zip(pivot.tolist(), scale.tolist())):
-        return  # one configuration, regular: decided on Python floats (cheaper than NumPy for a few numbers)
-    with np.errstate(invalid="ignore"):
-        bad = ~(pivot > rtol * scale) & np.isfinite(scale)
-    if not bad.any():
-        return
-    rows = np.argwhere(bad.any(axis=-1))
-    idx = tuple(int(x) for x in rows[0])
-    i = int(np.nonzero(bad[idx])[0].max() if deepest else np.nonzero(bad[idx])[0].min())
-    where = f" at configuration {idx if len(idx) != 1 else idx[0]} of the batch" if bad.ndim > 1 else ""
-    more = f" (and {len(rows) - 1} other configuration{'s' if len(rows) > 2 else ''})" if len(rows) > 1 else ""
-    o = 6 if robot.floating else 0
-    if i < o:
-        raise np.linalg.LinAlgError(
-            f"M(q) is singular{where}{more}: the floating base of {robot.name!r} has a singular {what} "
-            f"({pivot[idx][i]:.3g} in its 6x6 block): the robot has no mass or no rotational inertia"
-        )
-    raise np.linalg.LinAlgError(
-        f"M(q) is singular{where}{more}: joint '{robot.joint_names[i - o]}' moves no mass ({what} "
-        f"{pivot[idx][i]:.3g} along its axis, {pivot[idx][i] / scale[idx][i] if scale[idx][i] else 0.0:.1e} of its "
-        f"scale {scale[idx][i]:.3g})"
-    )
+    pivot that fails (the later ones follow from it); rows of non-finite input are skipped
+    (:func:`liescrew.multibody.space.check_pivots`, the one check of every factorisation of ``M``)."""
+    space.check_pivots(robot, pivot, scale, what, deepest)
 
 
 def cholesky_solve(M: Array, rhs: Array) -> tuple[Array, Array, Array]:

@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from liescrew.multibody import batch, checks
 from liescrew.multibody.floating import QUATERNION_TOLERANCE
 from liescrew.multibody.space import CONFIGURATIONS, STATES, ordinary_function
 
@@ -141,31 +142,42 @@ def _declines(*args) -> None:
 def as_state(x: Any, name: str, space) -> np.ndarray:
     """``x`` as a float array of shape ``(..., size)`` of state ``name``, else ``TypeError``/``ValueError``."""
     size = space.size(name)
-    if x is None or isinstance(x, (str, bytes)) or np.iscomplexobj(x):
+    if x is None or isinstance(x, (str, bytes)):
         raise TypeError(f"{name} must be real numbers of shape (..., {size}), got {type(x).__name__}")
-    try:
-        a = np.asarray(x, dtype=float)
-    except (TypeError, ValueError):
-        raise TypeError(
-            f"{name} must be numbers of shape (..., {size}) ({space.describe(name)}), got {type(x).__name__}"
-        ) from None
+    a = checks.real_array(x, name, f"real numbers of shape (..., {size}) ({space.describe(name)})")
     if a.ndim == 0 or a.shape[-1] != size:
         raise ValueError(f"{name} must have shape (..., {size}) ({space.describe(name)}), got {a.shape}")
     return a
 
 
-def flat_states(robot, **arrays: Any) -> tuple[tuple[int, ...], list[np.ndarray]]:
+def flat_states(robot, finite: bool = False, **arrays: Any) -> tuple[tuple[int, ...], list[np.ndarray]]:
     """Checks states by name (:func:`as_state`, their leading axes broadcast, the space's own check of a finite
     configuration) and flattens them: ``(lead, [(B, size) arrays])``. For code that takes a robot's states
-    outside its methods (:func:`liescrew.tools.simulate.simulate`); any robot with a ``space``."""
-    from liescrew.multibody import batch
-
+    outside its methods (:func:`liescrew.tools.simulate.simulate`, whose ``q0``, ``qd0`` are named so: a name
+    in :data:`CONFIGURATIONS` has size ``nq``, any other ``nv``); any robot with a ``space``. ``finite``: a NaN or
+    inf entry is refused (``ValueError`` naming the argument, the batch index and the coordinate) rather than
+    left to make its row NaN."""
     space = robot.space
     xs = {n: as_state(x, n, space) for n, x in arrays.items()}
-    lead, flat = batch.as_states({n: space.size(n) for n in xs}, **xs)
+    lead, flat = batch.as_states({n: space.size(n) for n in xs}, describe=lambda n, size: space.describe(n), **xs)
     for n, x in zip(xs, flat):
-        space.check(n, x[np.isfinite(x).all(axis=-1)])
+        ok = np.isfinite(x).all(axis=-1)
+        if finite and not ok.all():
+            _refuse_non_finite(n, x, lead, space)
+        space.check(n, x[ok])
     return lead, flat
+
+
+def _refuse_non_finite(name: str, x: np.ndarray, lead: tuple[int, ...], space) -> None:
+    """``ValueError`` naming state ``name``'s first non-finite entry of ``x`` ``(B, size)``: its batch index in
+    ``lead`` and its coordinate."""
+    b, k = (int(i) for i in np.argwhere(~np.isfinite(x))[0])
+    labels = space.configuration_names if name in CONFIGURATIONS else space.velocity_names
+    where = ""
+    if lead:
+        idx = tuple(int(i) for i in np.unravel_index(b, lead))
+        where = f" at index {idx if len(idx) > 1 else idx[0]} of the batch"
+    raise ValueError(f"{name} must be finite: {name}[{labels[k]}] = {x[b, k]}{where}")
 
 
 class _Bound:
@@ -266,11 +278,7 @@ def apply(
     ):  # one ordinary configuration: nothing to do
         bound.arguments.update(xs)
         return _scalar(bound.call(fn, robot))
-    try:
-        lead = np.broadcast_shapes(*(x.shape[:-1] for x in xs.values()))
-    except ValueError:
-        shapes = ", ".join(f"{k}{v.shape}" for k, v in xs.items())
-        raise ValueError(f"leading batch axes disagree: {shapes}; expected the same leading axes") from None
+    lead = batch.lead_shape(xs)  # refuses a batch that would not fit in memory before anything of its size exists
     ok = np.ones(lead, dtype=bool)
     for n, x in xs.items():
         ok &= space.ordinary(n, x)

@@ -272,7 +272,7 @@ class Robot(TaskSpaceMethods, ContactMethods):
         ``H_b exp(T̂_b dt)`` (quaternions are never added)."""
         q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
         lead = np.broadcast_shapes(q.shape[:-1], v.shape[:-1])
-        dt = np.broadcast_to(checks.floats(dt, "dt", "numbers"), lead)
+        dt = checks.broadcast(dt, lead, "dt", "the leading axes of q and v")
         if not np.all(np.isfinite(dt)):
             raise ValueError(f"dt must be finite, got {dt.tolist()}")
         return self.space.integrate(

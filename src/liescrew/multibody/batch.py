@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from liescrew.multibody import checks
 
 Array = NDArray[np.float64]
 
@@ -18,10 +21,53 @@ MIN_CHUNK = 2048
 MATRIX_WORK = 2**19
 
 
+class SingularConfiguration(np.linalg.LinAlgError):
+    """A ``LinAlgError`` about one configuration of a batch: ``index`` (flat) into the arrays the check was given,
+    ``text`` the message with ``{at}`` where the configuration goes (a text without it names none: a single
+    configuration). A check runs on a chunk of a batch, or on the configurations a fallback takes again
+    (``q[bad]``): :meth:`moved` names the same configuration in the arrays those rows came from, so that the error
+    names it in the whole batch the caller gave (:func:`liescrew.algorithms.taskspace.run`)."""
+
+    def __init__(self, text: str, index: int, at: int | tuple[int, ...] | None = None):
+        self.text, self.index = text, int(index)
+        self.at = self.index if at is None else at
+        super().__init__(text.format(at=self.at))
+
+    def __reduce__(self):
+        return type(self), (self.text, self.index, self.at)
+
+    def moved(self, rows: np.ndarray, lead: tuple[int, ...] | None = None) -> SingularConfiguration:
+        """The same error for configuration ``rows[index]`` (``rows``: the flat indices of the rows checked);
+        with ``lead`` (the batch's leading shape) it is named by its index on those axes, ``(i, j)``."""
+        i = int(rows[self.index])
+        at = tuple(int(x) for x in np.unravel_index(i, lead)) if lead is not None and len(lead) > 1 else i
+        return SingularConfiguration(self.text, i, at)
+
+
 def chunk_for(n: int, matrix: bool = False) -> int:
     """Configurations per chunk for a robot with ``n`` joints (``matrix``: the kernel returns ``(n, n)``)."""
     chunk = max(MIN_CHUNK, WORK // max(n, 1))
     return min(chunk, max(64, MATRIX_WORK // max(n * n, 1))) if matrix else chunk
+
+
+def lead_shape(arrays: Mapping[str, np.ndarray], extra: int = 0) -> tuple[int, ...]:
+    """The leading batch axes of states ``arrays`` by name, each ``(..., size)``, broadcast together; ``ValueError``
+    naming every shape where they do not broadcast, or where the batch they make would not fit in memory
+    (:func:`liescrew.multibody.checks.memory`, estimated before anything of that size is allocated: the states
+    broadcast to the batch, ``extra`` more numbers a row for the caller's output)."""
+    shapes = [x.shape[:-1] for x in arrays.values()]
+    try:
+        lead = np.broadcast_shapes(*shapes)
+    except ValueError:
+        given = ", ".join(f"{k}{v.shape}" for k, v in arrays.items())
+        raise ValueError(f"leading batch axes disagree: {given}; expected the same leading axes") from None
+    rows = math.prod(lead)  # Python ints: no overflow
+    # what flattening allocates: a copy of each state that is broadcast (fewer rows, or a stride-0 view)
+    width = extra + sum(x.shape[-1] for x in arrays.values() if x.size < rows * x.shape[-1] or 0 in x.strides)
+    if rows > 1 and width:
+        given = ", ".join(f"{k}{v.shape}" for k, v in arrays.items())
+        checks.memory(8.0 * rows * width, given, f"a batch of {rows:.6g} configurations (leading axes {lead})")
+    return lead
 
 
 def as_states(
@@ -34,17 +80,13 @@ def as_states(
     """
     out = {}
     for name, a in arrays.items():
-        x = np.asarray(a, dtype=float)
         size = n[name] if isinstance(n, Mapping) else n
+        what = describe(name, size) if describe else "one value per joint"
+        x = checks.real_array(a, name, f"numbers of shape (..., {size}) ({what})")
         if x.ndim == 0 or x.shape[-1] != size:
-            what = describe(name, size) if describe else "one value per joint"
             raise ValueError(f"{name} must have shape (..., {size}) ({what}), got {x.shape}")
         out[name] = x
-    try:
-        lead = np.broadcast_shapes(*(x.shape[:-1] for x in out.values()))
-    except ValueError:
-        shapes = ", ".join(f"{k}{v.shape}" for k, v in out.items())
-        raise ValueError(f"leading batch axes disagree: {shapes}; expected the same leading axes") from None
+    lead = lead_shape(out)
     B = int(np.prod(lead, dtype=np.int64))
     flat = [np.ascontiguousarray(np.broadcast_to(x, lead + x.shape[-1:]).reshape(B, x.shape[-1])) for x in out.values()]
     return lead, flat

@@ -63,6 +63,8 @@ def number(
     """A finite real number as ``float``: ``TypeError`` for anything but an int or float (``bool``, ``None``,
     strings refused), ``ValueError`` for NaN/inf, ``positive`` (> 0), ``nonnegative`` (≥ 0), or outside
     ``[low, high]``."""
+    if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf":
+        value = value.item()  # a 0-d array of a number is that number
     if not _is_number(value):
         raise TypeError(f"{name} must be a number, got {value!r}")
     x = float(value)
@@ -121,6 +123,38 @@ def seed(value: Any, name: str = "seed") -> int:
     return integer(value, name, minimum=0, maximum=MAX_SEED)
 
 
+def generator(value: Any, name: str = "rng") -> np.random.Generator:
+    """A random generator: a ``numpy.random.Generator`` as it is, a seed (:func:`seed`) or ``None`` (fresh
+    entropy) made into one."""
+    if isinstance(value, np.random.Generator) or value is None:
+        return np.random.default_rng(value)
+    try:
+        return np.random.default_rng(seed(value, name))
+    except (TypeError, ValueError) as e:
+        raise type(e)(
+            f"{name} must be a numpy.random.Generator, a seed (a whole number in [0, 2⁶³ − 1]) or None, got {value!r}"
+        ) from None
+
+
+def shape(value: Any, name: str = "shape") -> tuple[int, ...]:
+    """A batch shape: a tuple of non-negative whole numbers (one whole number ``k`` means ``(k,)``)."""
+    if isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_)):
+        value = (value,)
+    if isinstance(value, (str, bytes)) or not isinstance(value, (tuple, list)):
+        raise TypeError(f"{name} must be a tuple of whole numbers (a batch shape), got {value!r}")
+    return tuple(integer(k, f"{name}[{i}]", minimum=0) for i, k in enumerate(value))
+
+
+def broadcast(value: Any, target: tuple[int, ...], name: str, against: str) -> np.ndarray:
+    """``value`` as a float array broadcast to ``target`` (a read-only view), else ``ValueError`` naming ``name``,
+    its shape and what it must broadcast to (``against``: whose shape ``target`` is)."""
+    x = real_array(value, name, f"a number or numbers broadcasting to {target} ({against})")
+    try:
+        return np.broadcast_to(x, target)
+    except ValueError:
+        raise ValueError(f"{name} must be a number or broadcast to {target} ({against}), got shape {x.shape}") from None
+
+
 def tolerance(value: Any, name: str = "tolerance", *, high: float = 1.0) -> float:
     """A relative tolerance: finite, ``> 0`` and ``≤ high`` (default 1: a tolerance above 100 % accepts
     anything)."""
@@ -140,15 +174,38 @@ def order(value: Any, name: str = "order", *, minimum: int = 0, maximum: int | N
     return integer(value, name, minimum=minimum, maximum=maximum)
 
 
-def floats(value: Any, name: str, expect: str) -> np.ndarray:
-    """``value`` as a float array (a copy), or ``TypeError`` naming ``name`` and what was ``expect``-ed (``None``,
-    strings and what NumPy cannot convert are refused with the argument's name, not NumPy's message)."""
+def real_array(value: Any, name: str, expect: str) -> np.ndarray:
+    """``value`` as a float array (no copy where it already is one), refused with the argument's name and what was
+    ``expect``-ed, never NumPy's words: ``TypeError`` for ``None``, strings, complex numbers, an object array or
+    list holding anything but real numbers (``None`` would silently become NaN: its index is named); ``ValueError``
+    for a ragged list (rows of different lengths)."""
     if value is None or isinstance(value, (str, bytes)):
         raise TypeError(f"{name} must be {expect}, got {value!r}")
+    if isinstance(value, np.ndarray) and value.dtype == np.float64:
+        return value
     try:
-        return np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise TypeError(f"{name} must be {expect}, got {value!r}") from None
+        a = np.asarray(value)
+    except ValueError:  # NumPy's "inhomogeneous shape"
+        raise ValueError(f"{name} must be {expect}: a ragged sequence (its rows have different lengths)") from None
+    except TypeError:
+        raise TypeError(f"{name} must be {expect}, got {type(value).__name__}") from None
+    if a.dtype == object:
+        flat = a.reshape(-1)
+        for k, x in enumerate(flat.tolist()):
+            if not _is_number(x):
+                where = tuple(int(i) for i in np.unravel_index(k, a.shape)) if a.ndim > 1 else k
+                raise TypeError(f"{name} must be {expect}: entry {where} is {x!r}")
+    elif a.dtype.kind not in "biuf":
+        kind = "complex numbers" if a.dtype.kind == "c" else f"{a.dtype} values"
+        raise TypeError(f"{name} must be {expect} (real numbers), got {kind}")
+    return a.astype(float, copy=False)
+
+
+def floats(value: Any, name: str, expect: str) -> np.ndarray:
+    """``value`` as a float array (a copy), or ``TypeError``/``ValueError`` naming ``name`` and what was
+    ``expect``-ed (:func:`real_array`: ``None``, strings, object arrays and ragged lists are refused with the
+    argument's name, not NumPy's message)."""
+    return np.array(real_array(value, name, expect), dtype=float)
 
 
 def vector(value: Any, shape: tuple[int, ...], name: str) -> np.ndarray:

@@ -24,7 +24,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from liescrew.multibody import floating
+from liescrew.multibody import checks, floating
 
 Array = NDArray[np.float64]
 Mask = NDArray[np.bool_]  # one flag a row
@@ -104,11 +104,21 @@ class FixedSpace:
         hi = np.where(np.isfinite(self.upper), self.upper, np.pi)
         return rng.uniform(lo, hi, size=tuple(shape) + (self.dof,))
 
+    def _random_arguments(self, rng, shape, position_range) -> tuple[np.random.Generator, tuple[int, ...], float]:
+        """The checked arguments of :meth:`random_configuration` (each refused naming it; the batch's memory is
+        estimated before it is drawn)."""
+        shape = checks.shape(shape, "shape")
+        position_range = checks.number(position_range, "position_range", nonnegative=True)
+        checks.memory(8.0 * math.prod(shape) * self.nq, "shape", f"{math.prod(shape):.6g} configurations {shape}")
+        return checks.generator(rng, "rng"), shape, position_range
+
     def random_configuration(
         self, rng: np.random.Generator | int | None = None, shape: tuple[int, ...] = (), position_range: float = 1.0
     ) -> Array:
-        """``shape + (nq,)``: joints uniform within finite limits (else ±π)."""
-        return self._joints(np.random.default_rng(rng), tuple(shape))
+        """``shape + (nq,)``: joints uniform within finite limits (else ±π). ``rng``: a generator, a seed in
+        ``[0, 2⁶³ − 1]`` or ``None``; ``shape``: a tuple of whole numbers (or one)."""
+        rng, shape, _ = self._random_arguments(rng, shape, position_range)
+        return self._joints(rng, shape)
 
     def integrate(self, q: Array, v: Array, dt: Array) -> Array:
         """``q ⊕ v dt`` on broadcast arrays ``(..., nq), (..., nv), (...)``: ``q + v dt``."""
@@ -149,7 +159,7 @@ class FloatingSpace(FixedSpace):
     ) -> Array:
         """``shape + (nq,)``: the joints as :meth:`FixedSpace.random_configuration`, the base uniform in
         ``[−position_range, position_range]³`` with a uniformly random orientation."""
-        rng, shape = np.random.default_rng(rng), tuple(shape)
+        rng, shape, position_range = self._random_arguments(rng, shape, position_range)
         q = self._joints(rng, shape)
         p = rng.uniform(-position_range, position_range, size=shape + (3,))
         return np.concatenate([p, floating.random_quaternions(rng, shape), q], axis=-1)
@@ -240,6 +250,50 @@ def pivots_source(nv: int, out: str = "out", indent: str = "    ") -> list[str]:
         f"{indent}    if not {out}[1, i] > rtol * {out}[2, i]:",
         f"{indent}        return False",
     ]
+
+
+def check_pivots(
+    robot, pivot: Array, scale: Array, what: str, deepest: bool, rtol: float = PIVOT_RTOL, count: bool = True
+) -> None:
+    """The one check of the pivots of a factorisation of ``M``: ``pivot``, ``scale`` ``(..., nv)``; a pivot at or
+    below ``rtol · scale`` is a coordinate that moves no mass. Raises
+    :class:`liescrew.multibody.batch.SingularConfiguration` (a ``LinAlgError``) naming the first singular
+    configuration's batch index and the coordinate the failure starts at: the deepest bad pivot (``deepest``: a
+    factorisation from the leaves, ABA's or ``M = Lᵀ D L``, whose ancestors' pivots follow from it: ``nan``) or
+    the first (Cholesky's, from the root). Rows whose scale is not finite (a non-finite input, made NaN by the state
+    policy) are skipped. ``count``: say how many other configurations fail (``False`` where the arrays are a chunk
+    of the batch). ``robot``: anything with a ``space`` and a ``name``."""
+    if pivot.ndim == 1 and all(d > rtol * c for d, c in zip(pivot.tolist(), scale.tolist())):
+        return  # one configuration, regular: decided on Python floats (cheaper than NumPy for a few numbers)
+    with np.errstate(invalid="ignore"):
+        bad = ~(pivot > rtol * scale) & np.isfinite(scale)
+    if not bad.any():
+        return
+    n = bad.shape[-1]
+    rows = np.flatnonzero(bad.reshape(-1, n).any(axis=-1))
+    row = int(rows[0])
+    cols = np.nonzero(bad.reshape(-1, n)[row])[0]
+    i = int(cols.max() if deepest else cols.min())
+    d, c = float(pivot.reshape(-1, n)[row, i]), float(scale.reshape(-1, n)[row, i])
+    if i < len(robot.space.base_velocity):
+        detail = (
+            f"the floating base of {robot.name!r} has a singular {what} ({d:.3g} in its 6x6 block): the robot has "
+            "no mass or no rotational inertia"
+        )
+    else:
+        detail = (
+            f"{robot.space.coordinate_name(i)} moves no mass ({what} {d:.3g} along its axis, "
+            f"{d / c if c else 0.0:.1e} of its scale {c:.3g})"
+        )
+    from liescrew.multibody.batch import SingularConfiguration
+
+    lead = bad.shape[:-1]
+    if not lead:
+        raise SingularConfiguration("M(q) is singular: " + detail, 0)
+    k = len(rows) - 1
+    more = f" (and {k} other configuration{'s' if k > 1 else ''})" if count and k else ""
+    at = tuple(int(x) for x in np.unravel_index(row, lead)) if len(lead) > 1 else row
+    raise SingularConfiguration("M(q) is singular at configuration {at} of the batch" + more + ": " + detail, row, at)
 
 
 def ordinary_function(space: FixedSpace, args: Sequence[str]):
