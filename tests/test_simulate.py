@@ -326,3 +326,171 @@ def test_talos_stands_on_two_soles():
     f = traj.contact_forces[-1].reshape(2, 6)[:, 5]  # the vertical forces (m, f): f_z last
     np.testing.assert_allclose(f.sum(), talos.total_mass * 9.81, rtol=1e-9)
     np.testing.assert_allclose(f, talos.total_mass * 9.81 / 2, rtol=1e-4)  # Talos is not exactly symmetric
+
+
+# ------------------------------------------------------------------------------ the arguments, checked up front
+def test_a_contact_with_its_own_reference_is_pulled_to_it(arm3r):
+    """A point contact given its own reference (the docstring allows it) a few mm from where the tool starts: the
+    stabilisation makes the error obey ë + kd ė + kp e = 0 (kp = 100, kd = 20, critically damped at 10 rad/s),
+    so e(t) = e0 (1 + 10 t) e^(−10 t) from rest, and the tool ends at the reference; one reference serves a batch."""
+    q0 = np.array([0.3, 0.8, -0.5])
+    p0 = arm3r.link_pose(q0, "tool")[:3, 3]
+    ref = p0 + np.array([1e-3, -2e-3, 5e-4])
+    contacts = [("tool", "point", "world", ref)]
+    traj = simulate(arm3r, q0, np.zeros(3), 1.0, 1e-3, contacts=contacts, limits="ignore")
+    e0 = p0 - ref
+    closed = e0 * ((1 + 10 * traj.t) * np.exp(-10 * traj.t))[:, None]
+    np.testing.assert_array_equal(traj.constraint_error[0], e0)
+    assert np.abs(traj.constraint_error - closed).max() <= 1e-9  # measured 2e-13 (RK4, dt = 1e-3)
+    np.testing.assert_allclose(arm3r.link_pose(traj.q[-1], "tool")[:3, 3], ref + closed[-1], atol=1e-12)
+    both = simulate(arm3r, np.stack([q0, q0]), np.zeros(3), 0.1, 1e-3, contacts=contacts, limits="ignore")
+    assert both.constraint_error.shape == (101, 2, 3)
+    np.testing.assert_allclose(both.constraint_error[:, 1], traj.constraint_error[:101], atol=1e-15)
+
+
+@pytest.mark.parametrize(
+    "t_final, dt, kind, fragment",
+    [
+        (np.inf, 1e-3, ValueError, "t_final must be finite"),
+        (np.nan, 1e-3, ValueError, "t_final must be finite"),
+        (-1.0, 1e-3, ValueError, "t_final must be ≥ 0"),
+        ("1", 1e-3, TypeError, "t_final must be a number"),
+        (1.0, np.inf, ValueError, "dt must be finite"),
+        (1.0, -1e-3, ValueError, "dt must be > 0"),
+        (1.0, 0.0, ValueError, "dt must be > 0"),
+        (1.0, None, TypeError, "dt must be a number"),
+        (1e9, 1e-9, ValueError, r"t_final / dt must be at most 1e\+12 steps"),
+    ],
+)
+def test_times_are_checked_by_name_before_the_run(arm3r, t_final, dt, kind, fragment):
+    with pytest.raises(kind, match=fragment):
+        simulate(arm3r, Q0, QD0, t_final, dt)
+    with pytest.raises(kind, match=fragment):
+        integrate(lambda t, q, qd: 0 * q, Q0, QD0, t_final, dt)
+
+
+def test_a_trajectory_that_would_not_fit_in_memory_is_refused_before_it_is_allocated(arm3r, monkeypatch):
+    monkeypatch.setenv("LIESCREW_MAX_BYTES", str(10**5))
+    with pytest.raises(ValueError, match=r"t_final / dt: a trajectory of 10001 samples would need about 1.07 MB"):
+        simulate(arm3r, Q0, QD0, 10.0, 1e-3, limits="ignore")  # 10⁴ samples of 3 + 3·3 + 2 numbers
+    assert simulate(arm3r, Q0, QD0, 0.01, 1e-3).q.shape == (11, 3)  # a short one still runs
+
+
+def test_a_constant_or_returned_torque_of_the_wrong_shape_is_named(arm3r):
+    with pytest.raises(
+        ValueError, match=r"torque must have shape \(nv,\) = \(3,\) \(joint1, joint2, joint3\), got \(2,\)"
+    ):
+        simulate(arm3r, Q0, QD0, 0.01, 1e-3, torque=[1.0, 2.0])
+    with pytest.raises(ValueError, match=r"torque must have shape .* or \(2, 3\), got \(3, 3\)"):
+        simulate(arm3r, np.stack([Q0, -Q0]), QD0, 0.01, 1e-3, torque=np.zeros((3, 3)))
+    with pytest.raises(ValueError, match=r"torque must be finite"):
+        simulate(arm3r, Q0, QD0, 0.01, 1e-3, torque=[0.0, np.nan, 0.0])
+    with pytest.raises(TypeError, match=r"torque must be a callable, None or numbers"):
+        simulate(arm3r, Q0, QD0, 0.01, 1e-3, torque="zero")
+    with pytest.raises(ValueError, match=r"torque\(t, q, qd\) must return shape \(3,\) .*got \(2,\) at t = 0 s"):
+        simulate(arm3r, Q0, QD0, 0.01, 1e-3, torque=lambda t, q, qd: np.zeros(2))
+    # one torque row per initial state is a constant too
+    per_state = simulate(arm3r, np.stack([Q0, -Q0]), QD0, 0.01, 1e-3, torque=np.array([[0.0] * 3, [1.0] * 3]))
+    np.testing.assert_array_equal(per_state.tau[:, 1], np.ones((11, 3)))
+
+
+def test_one_initial_rate_serves_a_batch_of_configurations_and_the_other_way_round(arm3r):
+    """q0 and qd0 follow the state policy: their leading axes broadcast together (docs/simulation.md)."""
+    q0 = np.stack([Q0, -Q0])
+    both = simulate(arm3r, q0, QD0, 0.05, 1e-3)
+    for i in range(2):
+        one = simulate(arm3r, q0[i], QD0, 0.05, 1e-3)
+        np.testing.assert_allclose(both.q[:, i], one.q, atol=1e-13)
+    qd0 = np.stack([QD0, 0 * QD0])
+    other = simulate(arm3r, Q0, qd0, 0.05, 1e-3)
+    np.testing.assert_allclose(other.qd[:, 1], simulate(arm3r, Q0, 0 * QD0, 0.05, 1e-3).qd, atol=1e-13)
+    with pytest.raises(ValueError, match=r"leading batch axes disagree: q0\(2, 3\), qd0\(3, 3\)"):
+        simulate(arm3r, q0, np.zeros((3, 3)), 0.05, 1e-3)
+    with pytest.raises(ValueError, match=r"qd0 must have shape \(\.\.\., 3\)"):
+        simulate(arm3r, Q0, np.zeros(2), 0.05, 1e-3)
+
+
+@pytest.mark.parametrize("contacts", [None, [("tool", "point", "world")]])
+def test_a_non_finite_initial_state_is_refused_naming_the_argument_and_the_row(arm3r, contacts):
+    with pytest.raises(ValueError, match=r"qd0 must be finite: qd0\[joint1\] = nan"):
+        simulate(arm3r, Q0, [np.nan, 0.0, 0.0], 0.01, 1e-3, contacts=contacts)
+    q0 = np.stack([Q0, Q0, Q0])
+    q0[2, 1] = np.inf
+    with pytest.raises(ValueError, match=r"q0 must be finite: q0\[joint2\] = inf at index 2 of the batch"):
+        simulate(arm3r, q0, np.zeros(3), 0.01, 1e-3, contacts=contacts)
+    with pytest.raises(TypeError, match=r"q0 must be real numbers .*entry 1 is None"):
+        simulate(arm3r, [0.1, None, 0.2], np.zeros(3), 0.01, 1e-3, contacts=contacts)
+
+
+MIMIC = """<robot name="mimic_arm"><link name="base"/>
+  <link name="a"><inertial><origin xyz="0.1 0 0"/><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01"
+    iyz="0" izz="0.01"/></inertial></link>
+  <link name="b"><inertial><origin xyz="0.1 0 0"/><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01"
+    iyz="0" izz="0.01"/></inertial></link>
+  <joint name="ja" type="revolute"><parent link="base"/><child link="a"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <joint name="jb" type="revolute"><parent link="a"/><child link="b"/><origin xyz="0.3 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/><mimic joint="ja" multiplier="2" offset="0"/></joint>
+</robot>"""
+
+
+def test_mimic_joints_are_held_to_their_own_limits():
+    """jb = 2 ja leaves its limits [−1, 1] when ja passes 0.5, long before ja reaches its own: the mimic joint's
+    position, computed from ja, is what the limits check (named jb), clamped through ja."""
+    from liescrew import Robot
+    from liescrew.tools.simulate import JointLimitError, JointLimitWarning
+
+    r = Robot.from_urdf_string(MIMIC, mimic=True)
+    assert r.joint_names == ("ja",)
+    # the arm turns about the vertical (no gravity torque) at about 2 rad/s: ja passes 0.5 near t = 0.1 s
+    with pytest.raises(JointLimitError, match=r"joint 'jb' left its URDF limits \[-1, 1\] at t = 0\.0\d+ s"):
+        simulate(r, [0.3], [2.0], 0.5, 1e-3, limits="error")
+    with pytest.warns(JointLimitWarning, match=r"joint 'jb' left its URDF limits \[-1, 1\] at t = 0\.0\d+ s"):
+        simulate(r, [0.3], [2.0], 0.5, 1e-3)
+    clamped = simulate(r, [0.3], [2.0], 0.5, 1e-3, limits="clamp")
+    jb = 2 * clamped.q[:, 0]
+    assert jb.max() == 1.0 and np.isclose(clamped.q[-1, 0], 0.5)  # stopped where jb meets its limit
+    assert clamped.qd[-1, 0] == 0.0
+
+
+def test_clamp_zeroes_the_outward_rate_of_the_clamped_joint_and_nothing_else(arm3r):
+    """limits="clamp": at the first sample where joint2 (limits ±2) is clamped, its rate is exactly 0 and the
+    other joints' rates are those of the unclamped run (the same history up to there); on a batch, a joint past
+    its limit but moving back keeps its rate, and every row within its limits is untouched."""
+    free = simulate(arm3r, Q0, QD0, 1.0, 1e-3, limits="ignore")
+    clamped = simulate(arm3r, Q0, QD0, 1.0, 1e-3, limits="clamp")
+    k = int(np.argmax(np.abs(free.q[:, 1]) > 2.0))  # the first sample past the limit
+    assert k > 0 and np.sign(free.q[k, 1]) * free.qd[k, 1] > 0  # it crossed moving outwards
+    np.testing.assert_array_equal(clamped.q[:k], free.q[:k])
+    assert np.abs(clamped.q[k, 1]) == 2.0 and clamped.qd[k, 1] == 0.0
+    np.testing.assert_array_equal(clamped.qd[k, [0, 2]], free.qd[k, [0, 2]])
+    np.testing.assert_array_equal(clamped.q[k, [0, 2]], free.q[k, [0, 2]])
+
+    from liescrew.tools.simulate import _limit_guard
+
+    guard = _limit_guard(arm3r, "clamp")
+    q = np.array([[0.1, 2.5, 0.2], [0.1, 2.5, 0.2], [0.1, -2.5, 0.2], [0.1, 1.0, 0.2]])
+    qd = np.array([[0.3, 1.0, -0.4], [0.3, -1.0, -0.4], [0.3, -1.0, -0.4], [0.3, 1.0, -0.4]])
+    q2, qd2 = guard(0.0, q, qd)
+    np.testing.assert_array_equal(q2[:, 1], [2.0, 2.0, -2.0, 1.0])
+    np.testing.assert_array_equal(qd2[:, 1], [0.0, -1.0, 0.0, 1.0])  # outwards zeroed, inwards kept, in range kept
+    np.testing.assert_array_equal(qd2[:, [0, 2]], qd[:, [0, 2]])
+    np.testing.assert_array_equal(q2[:, [0, 2]], q[:, [0, 2]])
+
+
+def test_clamp_on_a_floating_base_zeroes_the_joints_rate_not_a_base_component():
+    """A floating robot's q has 7 base entries and q̇ 6: the clamped joint's rate is q̇[6 + j], and the base's
+    twist is untouched."""
+    from liescrew import Robot
+    from liescrew.tools.simulate import _limit_guard
+
+    r = Robot.from_urdf(robots.find("3r"), floating=True)
+    q = r.neutral()
+    q[7:] = [0.1, 2.5, -0.2]  # joint2 past +2
+    qd = np.arange(1.0, 10.0)  # every rate positive: joint2's points outwards
+    q2, qd2 = _limit_guard(r, "clamp")(0.0, q, qd)
+    np.testing.assert_array_equal(q2[7:], [0.1, 2.0, -0.2])
+    np.testing.assert_array_equal(q2[:7], q[:7])
+    expected = qd.copy()
+    expected[6 + 1] = 0.0
+    np.testing.assert_array_equal(qd2, expected)

@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from liescrew.api.policy import flat_states
+from liescrew.multibody import checks
 
 Array = NDArray[np.float64]
 METHODS = ("rk4", "symplectic_euler")
@@ -121,19 +122,15 @@ def integrate(
     coordinate (``names``: the labels of ``q``'s and ``q̇``'s entries); ``after_step(t, q, q̇) -> (q, q̇)`` may then
     change it (joint limits).
     """
-    if method not in METHODS:
-        raise ValueError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
-    if not dt > 0 or not t_final >= 0:
-        raise ValueError(f"need dt > 0 and t_final >= 0, got dt={dt}, t_final={t_final}")
+    checks.choice(method, METHODS, "method")
+    steps, h = steps_of(t_final, dt)
     plus = retract if retract is not None else (lambda q, th: q + th)
     dinv = dexpinv if dexpinv is not None else (lambda th, xi: xi)
-    steps = int(round(t_final / dt))
-    q = np.array(q0, dtype=float)
-    qd = np.array(qd0, dtype=float)
+    q, qd = _initial(q0, qd0)
+    check_memory(steps, q.size + qd.size)
     Q = np.empty((steps + 1,) + q.shape)
     QD = np.empty((steps + 1,) + qd.shape)
     Q[0], QD[0] = q, qd
-    h = float(dt)
     bar = _Progress(steps, progress)
     for k in range(steps):
         t = k * h
@@ -162,6 +159,42 @@ def integrate(
     return h * np.arange(steps + 1), Q, QD
 
 
+def steps_of(t_final: float, dt: float) -> tuple[int, float]:
+    """``(steps, dt)`` of a run of ``t_final`` seconds (finite, ≥ 0: 0 records the initial state only) at step
+    ``dt`` (finite, > 0): ``round(t_final / dt)`` steps, at most :data:`liescrew.multibody.checks.MAX_SAMPLES`."""
+    h = checks.number(dt, "dt", positive=True)
+    T = checks.number(t_final, "t_final", nonnegative=True)
+    n = T / h
+    if not n <= checks.MAX_SAMPLES:
+        raise ValueError(
+            f"t_final / dt must be at most {checks.MAX_SAMPLES:.0e} steps, got {n:.3g} (t_final={T:g}, dt={h:g})"
+        )
+    return int(round(n)), h
+
+
+def check_memory(steps: int, numbers: int) -> None:
+    """Refuses a trajectory of ``steps + 1`` samples of ``numbers`` floats each that would not fit in memory
+    (:func:`liescrew.multibody.checks.memory`), before it is allocated."""
+    checks.memory(8.0 * (steps + 1) * numbers, "t_final / dt", f"a trajectory of {steps + 1:.6g} samples")
+
+
+def _initial(q0: ArrayLike, qd0: ArrayLike) -> tuple[Array, Array]:
+    """``(q0, q̇0)`` as float arrays whose leading axes are broadcast together (one ``q̇0`` for a batch of ``q0``,
+    or the other way round), ``(..., nq)`` and ``(..., nv)``."""
+    q = checks.real_array(q0, "q0", "numbers of shape (..., nq)")
+    qd = checks.real_array(qd0, "qd0", "numbers of shape (..., nv)")
+    if q.ndim == 0 or qd.ndim == 0:
+        raise ValueError(f"q0 and qd0 must be arrays (..., n), got shapes {q.shape} and {qd.shape}")
+    try:
+        lead = np.broadcast_shapes(q.shape[:-1], qd.shape[:-1])
+    except ValueError:
+        raise ValueError(
+            f"the leading batch axes of q0{q.shape} and qd0{qd.shape} disagree; expected the same leading axes "
+            "(or one of them a single state)"
+        ) from None
+    return np.array(np.broadcast_to(q, lead + q.shape[-1:])), np.array(np.broadcast_to(qd, lead + qd.shape[-1:]))
+
+
 def _non_finite(t: float, q: Array, qd: Array, names) -> None:
     for what, x, labels in (("q", q, names[0] if names else None), ("qd", qd, names[1] if names else None)):
         bad = ~np.isfinite(x)
@@ -186,50 +219,78 @@ def _base_dexpinv(theta: Array, xi: Array) -> Array:
     return np.concatenate([base, xi[..., 6:]], axis=-1)
 
 
+def _limited_joints(robot) -> tuple[tuple[str, ...], Array, Array, Array, Array]:
+    """``(names, G, b, lower, upper)`` of every joint with a URDF limit, its position an affine function of the
+    robot's joint coordinates ``x``: ``G x + b``, ``G`` ``(k, dof)``. A mimic robot's mimic joints are among them
+    (their positions computed from the joints they follow, :class:`liescrew.multibody.space.MimicSpace`); every
+    other robot's joints are its coordinates (``G = 1``, ``b = 0``)."""
+    sp = robot.space
+    if sp.kind == "mimic":
+        names, G, b, lo, hi = sp.full.joint_names, sp.G, sp.offset, sp.full.lower, sp.full.upper
+    else:
+        names, G, b, lo, hi = robot.joint_names, np.eye(robot.dof), np.zeros(robot.dof), robot.lower, robot.upper
+    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    keep = np.isfinite(lo) | np.isfinite(hi)
+    lo, hi = np.where(np.isfinite(lo), lo, -np.inf), np.where(np.isfinite(hi), hi, np.inf)
+    return tuple(n for n, k in zip(names, keep) if k), np.asarray(G)[keep], np.asarray(b)[keep], lo[keep], hi[keep]
+
+
+def _clamp(x: Array, v: Array, G: Array, b: Array, below: Array, above: Array, lo: Array, hi: Array) -> None:
+    """Stops each joint that left its limits at the limit, in place on the joint coordinates ``x`` and rates ``v``
+    ``(B, dof)``: the coordinate that moves it (``G``'s one non-zero entry in its row: itself, or the joint a mimic
+    joint follows) is set where the joint is at its limit, and that coordinate's rate is zeroed where it points the
+    joint outwards (its sign through the multiplier)."""
+    for j in np.nonzero((below | above).any(axis=0))[0]:
+        k = int(np.argmax(np.abs(G[j])))
+        g = G[j, k]
+        for rows, limit, outwards in ((below[:, j], lo[j], -1.0), (above[:, j], hi[j], 1.0)):
+            if rows.any():
+                x[rows, k] = (limit - b[j]) / g
+                going = rows & (outwards * g * v[:, k] > 0)
+                v[going, k] = 0.0  # stopped at the limit
+
+
 def _limit_guard(robot, mode: str) -> Callable[[float, Array, Array], tuple[Array, Array]] | None:
     """The ``after_step`` of :func:`integrate` for the joints' URDF limits (``mode`` in :data:`LIMITS`): warn once
-    per joint, clamp (the joint stops at its limit: its rate is zeroed if it points outwards), or raise."""
+    per joint, clamp (the joint stops at its limit: its rate is zeroed if it points outwards), or raise. A mimic
+    robot's mimic joints are held to their own limits too (:func:`_limited_joints`)."""
     if mode not in LIMITS:
         raise ValueError(f"limits must be one of {', '.join(map(repr, LIMITS))}, got {mode!r}")
-    lo, hi = np.asarray(robot.lower, dtype=float), np.asarray(robot.upper, dtype=float)
-    bounded = np.isfinite(lo) | np.isfinite(hi)
-    if mode == "ignore" or not bounded.any():
+    names, G, b, lo, hi = _limited_joints(robot)
+    if mode == "ignore" or not names:
         return None
-    lo, hi = np.where(np.isfinite(lo), lo, -np.inf), np.where(np.isfinite(hi), hi, np.inf)
-    oq, ov = robot.nq - robot.dof, robot.nv - robot.dof
+    oq, ov, n = robot.nq - robot.dof, robot.nv - robot.dof, robot.dof
     warned: set = set()
 
     def guard(t: float, q: Array, qd: Array) -> tuple[Array, Array]:
-        x = q[..., oq:]
-        below, above = x < lo - LIMIT_TOLERANCE, x > hi + LIMIT_TOLERANCE  # rounding at a limit is not leaving it
+        x = q[..., oq:].reshape(-1, n)
+        pos = x @ G.T + b
+        below, above = pos < lo - LIMIT_TOLERANCE, pos > hi + LIMIT_TOLERANCE  # rounding at a limit is not leaving it
         out = below | above
         if not out.any():
             return q, qd
-        joints = np.nonzero(out.reshape(-1, robot.dof).any(axis=0))[0]
         if mode == "clamp":
             q, qd = q.copy(), qd.copy()
-            q[..., oq:] = np.clip(x, lo, hi)
-            v = qd[..., ov:]
-            v[(below & (v < 0)) | (above & (v > 0))] = 0.0  # stopped at the limit
+            xs, vs = q[..., oq:].reshape(-1, n), qd[..., ov:].reshape(-1, n)
+            _clamp(xs, vs, G, b, below, above, lo, hi)
+            q[..., oq:], qd[..., ov:] = xs.reshape(q[..., oq:].shape), vs.reshape(qd[..., ov:].shape)
             return q, qd
-        j = int(joints[0])
-        value = float(x.reshape(-1, robot.dof)[out.reshape(-1, robot.dof)[:, j], j][0])
-        text = (
-            f"joint {robot.joint_names[j]!r} left its URDF limits [{lo[j]:g}, {hi[j]:g}] at t = {t:.6g} s "
-            f"(q = {value:.6g})"
-        )
+
+        def text(j: int) -> str:
+            value = float(pos[out[:, j], j][0])
+            return f"joint {names[j]!r} left its URDF limits [{lo[j]:g}, {hi[j]:g}] at t = {t:.6g} s (q = {value:.6g})"
+
+        joints = [int(j) for j in np.nonzero(out.any(axis=0))[0]]
         if mode == "error":
             raise JointLimitError(
-                text + "; simulate(..., limits='clamp') stops joints at their limits, limits='ignore' lets them pass"
+                text(joints[0])
+                + "; simulate(..., limits='clamp') stops joints at their limits, limits='ignore' lets them pass"
             )
         for j in joints:
-            if int(j) not in warned:
-                warned.add(int(j))
-                value = float(x.reshape(-1, robot.dof)[out.reshape(-1, robot.dof)[:, j], j][0])
+            if j not in warned:
+                warned.add(j)
                 warnings.warn(
-                    f"joint {robot.joint_names[j]!r} left its URDF limits [{lo[j]:g}, {hi[j]:g}] at "
-                    f"t = {t:.6g} s (q = {value:.6g}); limits='clamp' or 'error' to stop it, 'ignore' to "
-                    "silence this",
+                    text(j) + "; limits='clamp' or 'error' to stop it, 'ignore' to silence this",
                     JointLimitWarning,
                     stacklevel=4,
                 )
@@ -267,33 +328,33 @@ def simulate(
     ``limits``: ``"warn"`` (default: once per joint that leaves its URDF limits by more than
     :data:`LIMIT_TOLERANCE`), ``"clamp"``, ``"error"`` or ``"ignore"``. A state that stops being finite raises :class:`NonFiniteState`.
     """
-    n = robot.nv
-    if callable(torque):
-        actuation = lambda t, q, qd: np.asarray(torque(t, q, qd), dtype=float)  # noqa: E731
-    else:
-        const = np.zeros(n) if torque is None else np.asarray(torque, dtype=float)
-        actuation = lambda t, q, qd: np.broadcast_to(const, qd.shape)  # noqa: E731
+    steps, dt = steps_of(t_final, dt)
+    checks.choice(method, METHODS, "method")
     guard = _limit_guard(robot, limits)
-    lead, (q0f, qd0f) = flat_states(robot, q=q0, qd=qd0)  # checks sizes (and a floating base's quaternion) once
+    # sizes, broadcasting (one qd0 for a batch of q0, or the other way), finite rows, a floating base's quaternion
+    lead, (q0f, qd0f) = flat_states(robot, finite=True, q0=q0, qd0=qd0)
+    actuation = _actuation(robot, torque, lead)
+    B0 = q0f.shape[0]
     cs = None
+    m = 0
     if contacts is not None:
         from liescrew.algorithms import contacts as _contacts
 
-        cs = _contacts.references(robot, q0f, _contacts.parse(robot, contacts))
+        cs = _per_state(_contacts.references(robot, q0f, _contacts.parse(robot, contacts)), B0)
         kp, kd = _contacts.check_baumgarte(baumgarte, cs)
         m = _contacts.rows(cs)
+    check_memory(steps, B0 * (robot.nq + 3 * robot.nv + 2 + 2 * m))  # q, q̇, q̈, τ, K, P (λ, e)
+    if cs is not None:
 
         def constrained(t, q, qd, tau):
-            """``(q̈, λ)`` at states of shape ``lead + (·,)`` (the references are per initial state)."""
+            """``(q̈, λ)`` at states of shape ``(...) + lead + (·,)`` (the references are per initial state)."""
             B = int(np.prod(q.shape[:-1], dtype=np.int64))
-            reps = B // max(1, q0f.shape[0])
-            cr = [c._replace(reference=np.concatenate([c.reference] * reps)) if reps > 1 else c for c in cs]
             a, lam = _contacts.constrained_forward_dynamics(
                 robot,
                 q.reshape(B, -1),
                 qd.reshape(B, -1),
                 np.broadcast_to(tau, qd.shape).reshape(B, -1),
-                cr,
+                _tiled(cs, B),
                 (kp, kd),
                 _contacts.RTOL,
             )
@@ -322,8 +383,8 @@ def simulate(
 
     t, Q, QD = integrate(
         acceleration,
-        q0,
-        qd0,
+        q0f.reshape(lead + (robot.nq,)),
+        qd0f.reshape(lead + (robot.nv,)),
         t_final,
         dt,
         method,
@@ -351,13 +412,63 @@ def simulate(
         from liescrew.algorithms.taskspace import tree
 
         B = int(np.prod(Q.shape[:-1], dtype=np.int64))
-        reps = B // max(1, q0f.shape[0])
-        cr = [c._replace(reference=np.concatenate([c.reference] * reps)) for c in cs]
         flatQ = Q.reshape(B, -1)
-        error = _contacts.constraint_error(robot, tree(robot, flatQ, np.zeros((B, robot.nv))), cr)
+        error = _contacts.constraint_error(robot, tree(robot, flatQ, np.zeros((B, robot.nv))), _tiled(cs, B))
         error = error.reshape(Q.shape[:-1] + (m,))
     elif parts and parts.get("torque_other") is None:
         qdd = robot.forward_dynamics(Q, QD, tau, **parts)
     else:
         qdd = np.stack([acceleration(tk, Q[k], QD[k]) for k, tk in enumerate(t)])
     return Trajectory(t, Q, QD, qdd, tau, robot.kinetic_energy(Q, QD), robot.potential_energy(Q), forces, error)
+
+
+def _actuation(robot, torque, lead: tuple[int, ...]) -> Callable[[float, Array, Array], Array]:
+    """``τ_q(t, q, q̇)`` from simulate's ``torque``: zero for ``None``, a constant (one value per coordinate,
+    ``(nv,)``, or one row per initial state, ``lead + (nv,)``: finite) or a callable, whose every answer must
+    broadcast to ``q̇``'s shape; each refused naming ``torque`` and the shape expected."""
+    nv = robot.nv
+    expect = f"(nv,) = ({nv},) ({', '.join(robot.velocity_names)})" + (f" or {lead + (nv,)}" if lead else "")
+    if callable(torque):
+
+        def actuation(t: float, q: Array, qd: Array) -> Array:
+            out = checks.real_array(torque(t, q, qd), "torque(t, q, qd)", f"numbers of shape {qd.shape}")
+            if out.shape == qd.shape:
+                return out
+            try:
+                return np.broadcast_to(out, qd.shape)
+            except ValueError:
+                raise ValueError(
+                    f"torque(t, q, qd) must return shape {qd.shape} (one value per coordinate: {expect}), "
+                    f"got {out.shape} at t = {t:.6g} s"
+                ) from None
+
+        return actuation
+    const = np.zeros(nv) if torque is None else checks.floats(torque, "torque", f"a callable, None or numbers {expect}")
+    if const.ndim == 0 or const.shape[-1] != nv or not _broadcasts(const.shape[:-1], lead):
+        raise ValueError(f"torque must have shape {expect}, got {const.shape}")
+    if not np.isfinite(const).all():
+        raise ValueError(f"torque must be finite, got {const.tolist()}")
+    return lambda t, q, qd: np.broadcast_to(const, qd.shape)
+
+
+def _broadcasts(shape: tuple[int, ...], lead: tuple[int, ...]) -> bool:
+    """Whether ``shape`` broadcasts to ``lead`` (and not beyond it)."""
+    try:
+        return np.broadcast_shapes(shape, lead) == lead
+    except ValueError:
+        return False
+
+
+def _per_state(contacts: tuple, B0: int) -> tuple:
+    """The contacts with each reference broadcast to one per initial state, ``(B0, 3)`` or ``(B0, 4, 4)`` (a
+    reference given with the contact is the same for every initial state)."""
+    return tuple(
+        c._replace(reference=np.broadcast_to(c.reference, (B0,) + ((3,) if c.kind == "point" else (4, 4))))
+        for c in contacts
+    )
+
+
+def _tiled(contacts: tuple, B: int) -> list:
+    """The contacts with references repeated for ``B`` states that are ``B // B0`` copies of the initial states'
+    batch (the samples of a trajectory, ``(T, *lead)`` flattened)."""
+    return [c._replace(reference=np.concatenate([c.reference] * (B // c.reference.shape[0]))) for c in contacts]
