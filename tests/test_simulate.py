@@ -446,7 +446,7 @@ def test_mimic_joints_are_held_to_their_own_limits():
     with pytest.raises(JointLimitError, match=r"joint 'jb' left its URDF limits \[-1, 1\] at t = 0\.0\d+ s"):
         simulate(r, [0.3], [2.0], 0.5, 1e-3, limits="error")
     with pytest.warns(JointLimitWarning, match=r"joint 'jb' left its URDF limits \[-1, 1\] at t = 0\.0\d+ s"):
-        simulate(r, [0.3], [2.0], 0.5, 1e-3)
+        simulate(r, [0.3], [2.0], 0.2, 1e-3)  # (ja reaches its own limit later, near 0.3 s)
     clamped = simulate(r, [0.3], [2.0], 0.5, 1e-3, limits="clamp")
     jb = 2 * clamped.q[:, 0]
     assert jb.max() == 1.0 and np.isclose(clamped.q[-1, 0], 0.5)  # stopped where jb meets its limit

@@ -185,3 +185,60 @@ def test_every_array_reachable_from_a_robot_is_read_only(arm3r):
 
     for r in (arm3r, arm3r.with_armature([0.1, 0.0, 0.0]), arm3r.with_gravity((0, 0, -1))):
         walk(r, "robot", set())
+
+
+# a chain whose last body is massless: its joint moves no mass at every configuration
+MASSLESS_TIP = """<robot name="tip"><link name="base"/>
+  <link name="a"><inertial><origin xyz="0.1 0 0"/><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01"
+    iyz="0" izz="0.01"/></inertial></link>
+  <link name="b"><inertial><origin xyz="0.1 0 0"/><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01"
+    iyz="0" izz="0.01"/></inertial></link>
+  <link name="c"/>
+  <joint name="ja" type="continuous"><parent link="base"/><child link="a"/><axis xyz="0 0 1"/></joint>
+  <joint name="jb" type="continuous"><parent link="a"/><child link="b"/><origin xyz="0.3 0 0"/><axis xyz="0 1 0"/></joint>
+  <joint name="jc" type="continuous"><parent link="b"/><child link="c"/><origin xyz="0.3 0 0"/><axis xyz="1 0 0"/></joint>
+</robot>"""
+
+
+def test_every_factorisation_of_M_names_the_joint_that_moves_no_mass():
+    """ABA, Cholesky and the tree-sparse LᵀDL (M⁻¹, contacts) fail at the same joint — the massless tip 'jc', with
+    its pivot 0 — never at the root, whose pivot is only the NaN the failure spreads to."""
+    import warnings as w
+
+    r = Robot.from_urdf_string(MASSLESS_TIP)
+    q = np.zeros((4, 3))
+    z = np.zeros_like(q)
+    calls = {
+        "forward_dynamics": lambda x, v: r.forward_dynamics(x, v, v),
+        "forward_dynamics lagrange": lambda x, v: r.forward_dynamics(x, v, v, method="lagrange"),
+        "inverse_mass_matrix": lambda x, v: r.inverse_mass_matrix(x),
+        "constrained_forward_dynamics": lambda x, v: r.constrained_forward_dynamics(x, v, v, [("b", "point", "world")]),
+    }
+    with w.catch_warnings():
+        w.simplefilter("ignore", RuntimeWarning)
+        for what, f in calls.items():
+            with pytest.raises(
+                np.linalg.LinAlgError,
+                match=r"at configuration 0 of the batch .*joint 'jc' moves no mass \(\S+ pivot 0 |articulated inertia 0 ",
+            ):
+                f(q, z)
+            with pytest.raises(np.linalg.LinAlgError, match=r"M\(q\) is singular: joint 'jc' moves no mass") as e:
+                f(q[0], z[0])
+            assert "nan" not in str(e.value), what
+
+
+def test_a_chunked_solve_names_the_configuration_in_the_whole_batch():
+    """inverse_mass_matrix runs in chunks of 16384 configurations for a 2-joint robot: a singular one at row 18000
+    (the second chunk) is named 18000, and in a 2-D batch by its index there; forward_dynamics says the same."""
+    r = Robot.from_urdf_string(ROD)
+    q = np.full((20000, 2), 0.5)
+    q[18000, 1] = 0.0  # j1 moves no mass where j2 = 0
+    z = np.zeros_like(q)
+    for f in (r.inverse_mass_matrix, lambda x: r.forward_dynamics(x, z.reshape(x.shape), z.reshape(x.shape))):
+        with pytest.raises(np.linalg.LinAlgError, match=r"at configuration 18000 of the batch: joint 'j1'"):
+            f(q)
+        with pytest.raises(np.linalg.LinAlgError, match=r"at configuration \(90, 0\) of the batch: joint 'j1'"):
+            f(q.reshape(100, 200, 2))
+    q[19999, 1] = 0.0
+    with pytest.raises(np.linalg.LinAlgError, match=r"at configuration 18000 of the batch \(and at least 1 other"):
+        r.inverse_mass_matrix(q)
