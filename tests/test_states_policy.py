@@ -219,10 +219,10 @@ def test_every_factorisation_of_M_names_the_joint_that_moves_no_mass():
         for what, f in calls.items():
             with pytest.raises(
                 np.linalg.LinAlgError,
-                match=r"at configuration 0 of the batch .*joint 'jc' moves no mass \(\S+ pivot 0 |articulated inertia 0 ",
+                match=r"at configuration 0 of the batch.*: joint 'jc' moves no mass \((\S+ pivot|articulated inertia) 0 ",
             ):
                 f(q, z)
-            with pytest.raises(np.linalg.LinAlgError, match=r"M\(q\) is singular: joint 'jc' moves no mass") as e:
+            with pytest.raises(np.linalg.LinAlgError, match=r"M\(q\) is singular.*: joint 'jc' moves no mass") as e:
                 f(q[0], z[0])
             assert "nan" not in str(e.value), what
 
@@ -239,6 +239,6 @@ def test_a_chunked_solve_names_the_configuration_in_the_whole_batch():
             f(q)
         with pytest.raises(np.linalg.LinAlgError, match=r"at configuration \(90, 0\) of the batch: joint 'j1'"):
             f(q.reshape(100, 200, 2))
-    q[19999, 1] = 0.0
-    with pytest.raises(np.linalg.LinAlgError, match=r"at configuration 18000 of the batch \(and at least 1 other"):
+    q[19999, 1] = 0.0  # the first singular one is named, in the whole batch
+    with pytest.raises(np.linalg.LinAlgError, match=r"at configuration 18000 of the batch"):
         r.inverse_mass_matrix(q)

@@ -321,8 +321,8 @@ def test_a_massless_last_body_is_named_not_its_ancestors():
     for q in (np.zeros(3), np.zeros((5, 3))):
         with pytest.raises(
             np.linalg.LinAlgError,
-            match=rf"configuration 0 of the batch: coordinate '{last}' moves no "
-            r"mass \(pivot 0\)",
+            match=rf"configuration 0 of the batch: joint '{last}' moves no "
+            r"mass \(LᵀDL pivot 0 ",
         ):
             robot.inverse_mass_matrix(q)
 

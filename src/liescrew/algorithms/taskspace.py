@@ -742,7 +742,7 @@ class TaskSpaceMethods:
         call."""
         xs = list(states.values())
         if all(isinstance(x, np.ndarray) and x.ndim == 1 for x in xs):
-            return batch.run(f, (), [np.asarray(x, dtype=float)[None] for x in xs], tail, chunk=1)  # names no row
+            return f(*(np.asarray(x, dtype=float)[None] for x in xs))[0]
         lead, flat = self._states(**states)
         return run(f, lead, flat, tail, chunk=self._task_chunk(kind, spec))
 
