@@ -544,3 +544,104 @@ def test_docs_errors_page_has_its_blocks():
 
     found = TR.BLOCKS["docs/errors.md"]
     assert sum(b.lang == "python" for b in found) >= 4 and sum(b.lang == "bash" for b in found) >= 2
+
+
+# ------------------------------------------------------------------- arrays, seeds, shapes and numbers (issue 30)
+@pytest.mark.parametrize(
+    "value, kind, fragment",
+    [
+        (np.array([0.1, None, 0.2], dtype=object), TypeError, r"x must be numbers: entry 1 is None"),
+        ([[0.1, 0.2], [0.3, None]], TypeError, r"x must be numbers: entry \(1, 1\) is None"),
+        ([0.1, "a"], TypeError, r"x must be numbers \(real numbers\), got <U32 values"),
+        ([[0.1, 0.2], [0.3]], ValueError, r"x must be numbers: a ragged sequence"),
+        ([1 + 2j], TypeError, r"x must be numbers \(real numbers\), got complex numbers"),
+        (None, TypeError, r"x must be numbers, got None"),
+    ],
+)
+def test_real_array_refuses_what_numpy_would_take_its_own_way(value, kind, fragment):
+    with pytest.raises(kind, match=fragment):
+        checks.real_array(value, "x", "numbers")
+    with pytest.raises(kind, match=fragment):
+        checks.floats(value, "x", "numbers")
+    # numbers in an object array are numbers
+    np.testing.assert_array_equal(checks.real_array(np.array([1, 2.5], dtype=object), "x", "numbers"), [1.0, 2.5])
+
+
+@pytest.mark.parametrize(
+    "kwargs, kind, fragment",
+    [
+        (dict(rng="a"), TypeError, r"rng must be a numpy.random.Generator, a seed .* got 'a'"),
+        (dict(rng=-1), ValueError, r"rng must be a numpy.random.Generator, a seed .* got -1"),
+        (dict(rng=2.5), ValueError, r"rng must be .* got 2.5"),
+        (dict(rng=0, shape=-1), ValueError, r"shape\[0\] must be a non-negative whole number, got -1"),
+        (dict(rng=0, shape="ab"), TypeError, r"shape must be a tuple of whole numbers"),
+        (dict(rng=0, shape=(2, None)), TypeError, r"shape\[1\] must be a whole number, got None"),
+        (dict(rng=0, shape=(10**6, 10**6)), ValueError, r"shape: 1e\+12 configurations .* would need about"),
+        (dict(rng=0, position_range="x"), TypeError, r"position_range must be a number, got 'x'"),
+        (dict(rng=0, position_range=-1.0), ValueError, r"position_range must be ≥ 0"),
+        (dict(rng=0, position_range=np.inf), ValueError, r"position_range must be finite"),
+    ],
+)
+def test_random_configuration_names_its_bad_argument(arm3r, kwargs, kind, fragment):
+    floating = Robot.from_urdf(R3, floating=True)
+    for r in (arm3r, floating):
+        with pytest.raises(kind, match=fragment):
+            r.random_configuration(**kwargs)
+
+
+def test_random_configuration_takes_a_generator_a_seed_none_and_a_count(arm3r):
+    a = arm3r.random_configuration(np.random.default_rng(4), (2,))
+    np.testing.assert_array_equal(a, arm3r.random_configuration(4, 2))  # one whole number k is the shape (k,)
+    assert arm3r.random_configuration(None).shape == (3,) and arm3r.random_configuration(0, (0,)).shape == (0, 3)
+
+
+def test_integrate_refuses_a_dt_that_does_not_fit_the_states(arm3r):
+    q, v = np.zeros((4, 3)), np.ones((4, 3))
+    with pytest.raises(
+        ValueError,
+        match=r"dt must be a number or broadcast to \(4,\) \(the leading axes of q and v\), got shape \(3,\)",
+    ):
+        arm3r.integrate(q, v, np.ones(3))
+    with pytest.raises(TypeError, match=r"dt must be .*entry 1 is None"):
+        arm3r.integrate(q, v, np.array([0.1, None, 0.1, 0.1], dtype=object))
+    np.testing.assert_allclose(arm3r.integrate(q, v, np.arange(4.0)), np.arange(4.0)[:, None] * v)
+
+
+@pytest.mark.parametrize(
+    "call, kind, fragment",
+    [
+        (
+            lambda r, q: r.impulse_dynamics(q, q, [("tool", "point", "world")], restitution="a"),
+            TypeError,
+            r"restitution must be a number, got 'a'",
+        ),
+        (
+            lambda r, q: r.impulse_dynamics(q, q, [("tool", "point", "world")], restitution=[0.5]),
+            TypeError,
+            r"restitution must be a number",
+        ),
+        (
+            lambda r, q: r.constrained_forward_dynamics(q, q, q, [("tool", "point", "world")], rtol="1e-3"),
+            TypeError,
+            r"rtol must be a number, got '1e-3'",
+        ),
+        (
+            lambda r, q: r.constrained_forward_dynamics(q, q, q, [("tool", "point", "world")], rtol=np.zeros(2)),
+            TypeError,
+            r"rtol must be a number",
+        ),
+        (
+            lambda r, q: r.operational_space_inertia(q, "tool", damping="0.1"),
+            TypeError,
+            r"damping must be a number, got '0.1'",
+        ),
+    ],
+)
+def test_restitution_rtol_and_damping_of_the_wrong_type_are_named(arm3r, call, kind, fragment):
+    """A string or an array where a number belongs: named (NumPy's or Python's words before, and a damping given
+    as the string "0.1" was taken)."""
+    q = np.array([0.3, 0.8, -0.5])
+    with pytest.raises(kind, match=fragment):
+        call(arm3r, q)
+    with pytest.raises(kind, match=fragment):
+        call(arm3r, np.stack([q, q]))

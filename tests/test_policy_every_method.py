@@ -89,7 +89,7 @@ def states(r, lead: tuple[int, ...], seed: int = 0) -> dict[str, np.ndarray]:
 
 def call(r, name: str, sig: inspect.Signature, xs: dict[str, np.ndarray]):
     kw = {}
-    lead = np.shape(xs["qd"])[:-1]
+    lead = getattr(xs["qd"], "shape", (0,))[:-1]  # (a ragged list has no shape)
     for a, p in list(sig.parameters.items())[1:]:
         if a in STATES:
             kw[a] = xs[a]
@@ -317,3 +317,38 @@ def test_derivatives_run_the_checks_of_what_they_differentiate(fixed):
             f(q, qd, qdd, wrenches={link + "x": np.zeros(6)})
         with pytest.raises(ValueError, match="wrench_frame"):
             f(q, qd, qdd, wrenches={link: np.zeros(6)}, wrench_frame="wrold")
+
+
+def test_every_method_refuses_each_kind_of_bad_array_naming_the_argument(fixed, floating, mimic):
+    """Kinds of input NumPy would take its own way (an object array with None became NaN with no error; a ragged list
+    and a batch too large to broadcast gave NumPy's words or ran for minutes before a MemoryError): refused by the
+    policy for every state-taking method, naming the argument."""
+    for r in (fixed, floating, mimic):
+        for name, sig in state_methods(type(r)).items():
+            xs = states(r, (2,))
+            try:
+                call(r, name, sig, xs)
+            except ValueError as e:
+                assert isinstance(r, MimicRobot) and "mimic" in str(e)
+                continue
+            names = [a for a in sig.parameters if a in STATES]
+            first, size = names[0], r.space.size(names[0])
+            holed = xs[first].astype(object)
+            holed[1, 0] = None
+            with pytest.raises(TypeError, match=rf"{first} must be real numbers .*entry \(1, 0\) is None"):
+                call(r, name, sig, dict(xs, **{first: holed}))
+            ragged = [list(xs[first][0]), list(xs[first][1][:-1])]
+            with pytest.raises(ValueError, match=rf"{first} must be real numbers .*a ragged sequence"):
+                call(r, name, sig, dict(xs, **{first: ragged}))
+            with pytest.raises(TypeError, match=rf"{first} must be real numbers"):
+                call(r, name, sig, dict(xs, **{first: xs[first] + 1j}))
+            huge = np.broadcast_to(xs[first][0], (10**10, size))  # a view: 80 GB once broadcast
+            with pytest.raises(ValueError, match=rf"{first}\(10000000000, {size}\).*a batch of 1e\+10 configurations"):
+                call(r, name, sig, dict({k: v[0] for k, v in xs.items()}, **{first: huge}))
+            if len(names) > 1:  # two states of 10⁵ rows each whose leading axes broadcast to 10¹⁰
+                a, b = names[:2]
+                big = {k: v[0] for k, v in xs.items()}
+                big[a] = np.broadcast_to(xs[a][0], (10**5, 1, r.space.size(a)))
+                big[b] = np.broadcast_to(xs[b][0], (1, 10**5, r.space.size(b)))
+                with pytest.raises(ValueError, match=r"a batch of 1e\+10 configurations .*would need about"):
+                    call(r, name, sig, big)
