@@ -316,7 +316,14 @@ def simulate(
     """Simulates ``robot`` from ``(q0, q̇0)`` for ``t_final`` seconds with step ``dt``. A floating robot's base
     moves on SE(3) (:func:`integrate` with its group step); ``q`` is then ``(T, ..., 7 + n)``, the rest ``6 + n``.
 
-    ``torque`` is the actuation τ_q: ``None`` (zero), a constant ``(n,)`` array, or ``torque(t, q, q̇)``.
+    ``q0`` ``(..., nq)`` and ``qd0`` ``(..., nv)`` go through the state policy (:func:`liescrew.api.policy.flat_states`):
+    their leading axes broadcast together (one ``qd0`` for a batch of ``q0``, or the other way round) and they must
+    be finite (``ValueError`` naming the argument, the coordinate and the batch index). ``t_final`` (finite, ≥ 0)
+    and ``dt`` (finite, > 0) are checked before anything runs, and the trajectory's memory is estimated before it
+    is allocated (:func:`liescrew.multibody.checks.memory`).
+
+    ``torque`` is the actuation τ_q: ``None`` (zero), a constant ``(nv,)`` array (or one row per initial state),
+    or ``torque(t, q, q̇)`` returning ``q̇``'s shape; another shape is refused naming ``torque``.
     Keyword ``parts`` as :meth:`Robot.external_torque` (``friction=True``, ``friction_smoothing``,
     ``wrenches``, ``wrench_frame``, ``torque_other``) add τ_f, τ_i, τ_o.
 
@@ -325,8 +332,9 @@ def simulate(
     (default :data:`BAUMGARTE`); ``q̇0`` should satisfy them (``Robot.impulse_dynamics`` projects it). The
     trajectory then has ``contact_forces``, ``constraint_error`` and ``drift``.
 
-    ``limits``: ``"warn"`` (default: once per joint that leaves its URDF limits by more than
-    :data:`LIMIT_TOLERANCE`), ``"clamp"``, ``"error"`` or ``"ignore"``. A state that stops being finite raises :class:`NonFiniteState`.
+    ``limits`` (a mimic robot's mimic joints are held to their own limits too): ``"warn"`` (default: once per joint
+    that leaves its URDF limits by more than :data:`LIMIT_TOLERANCE`), ``"clamp"``, ``"error"`` or ``"ignore"``.
+    A state that stops being finite raises :class:`NonFiniteState`.
     """
     steps, dt = steps_of(t_final, dt)
     checks.choice(method, METHODS, "method")
