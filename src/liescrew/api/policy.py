@@ -144,7 +144,10 @@ def as_state(x: Any, name: str, space) -> np.ndarray:
     size = space.size(name)
     if x is None or isinstance(x, (str, bytes)):
         raise TypeError(f"{name} must be real numbers of shape (..., {size}), got {type(x).__name__}")
-    a = checks.real_array(x, name, f"real numbers of shape (..., {size}) ({space.describe(name)})")
+    if isinstance(x, np.ndarray) and x.dtype == np.float64:
+        a = x  # the common case: nothing to convert (and no message to write)
+    else:
+        a = checks.real_array(x, name, f"real numbers of shape (..., {size}) ({space.describe(name)})")
     if a.ndim == 0 or a.shape[-1] != size:
         raise ValueError(f"{name} must have shape (..., {size}) ({space.describe(name)}), got {a.shape}")
     return a

@@ -57,7 +57,7 @@ def lead_shape(arrays: Mapping[str, np.ndarray], extra: int = 0) -> tuple[int, .
     broadcast to the batch, ``extra`` more numbers a row for the caller's output)."""
     shapes = [x.shape[:-1] for x in arrays.values()]
     try:
-        lead = np.broadcast_shapes(*shapes)
+        lead = shapes[0] if all(s == shapes[0] for s in shapes) else np.broadcast_shapes(*shapes)
     except ValueError:
         given = ", ".join(f"{k}{v.shape}" for k, v in arrays.items())
         raise ValueError(f"leading batch axes disagree: {given}; expected the same leading axes") from None
@@ -81,10 +81,12 @@ def as_states(
     out = {}
     for name, a in arrays.items():
         size = n[name] if isinstance(n, Mapping) else n
-        what = describe(name, size) if describe else "one value per joint"
-        x = checks.real_array(a, name, f"numbers of shape (..., {size}) ({what})")
-        if x.ndim == 0 or x.shape[-1] != size:
-            raise ValueError(f"{name} must have shape (..., {size}) ({what}), got {x.shape}")
+        x = a if isinstance(a, np.ndarray) and a.dtype == np.float64 else None  # the common case: nothing to check
+        if x is None or x.ndim == 0 or x.shape[-1] != size:
+            what = describe(name, size) if describe else "one value per joint"
+            x = checks.real_array(a, name, f"numbers of shape (..., {size}) ({what})")
+            if x.ndim == 0 or x.shape[-1] != size:
+                raise ValueError(f"{name} must have shape (..., {size}) ({what}), got {x.shape}")
         out[name] = x
     lead = lead_shape(out)
     B = int(np.prod(lead, dtype=np.int64))
