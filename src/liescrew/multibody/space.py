@@ -253,7 +253,7 @@ def pivots_source(nv: int, out: str = "out", indent: str = "    ") -> list[str]:
 
 
 def check_pivots(
-    robot, pivot: Array, scale: Array, what: str, deepest: bool, rtol: float = PIVOT_RTOL, count: bool = True
+    robot, pivot: Array, scale: Array, what: str, deepest: bool, rtol: float | None = None, count: bool = True
 ) -> None:
     """The one check of the pivots of a factorisation of ``M``: ``pivot``, ``scale`` ``(..., nv)``; a pivot at or
     below ``rtol · scale`` is a coordinate that moves no mass. Raises
@@ -262,7 +262,9 @@ def check_pivots(
     factorisation from the leaves, ABA's or ``M = Lᵀ D L``, whose ancestors' pivots follow from it: ``nan``) or
     the first (Cholesky's, from the root). Rows whose scale is not finite (a non-finite input, made NaN by the state
     policy) are skipped. ``count``: say how many other configurations fail (``False`` where the arrays are a chunk
-    of the batch). ``robot``: anything with a ``space`` and a ``name``."""
+    of the batch). ``robot``: anything with a ``space`` and a ``name``. ``rtol``: default :data:`PIVOT_RTOL`, read
+    at the call."""
+    rtol = PIVOT_RTOL if rtol is None else rtol
     if pivot.ndim == 1 and all(d > rtol * c for d, c in zip(pivot.tolist(), scale.tolist())):
         return  # one configuration, regular: decided on Python floats (cheaper than NumPy for a few numbers)
     with np.errstate(invalid="ignore"):
