@@ -494,3 +494,12 @@ def test_clamp_on_a_floating_base_zeroes_the_joints_rate_not_a_base_component():
     expected = qd.copy()
     expected[6 + 1] = 0.0
     np.testing.assert_array_equal(qd2, expected)
+
+
+@pytest.mark.parametrize("contacts", [None, [("tool", "point", "world")]])
+def test_an_empty_batch_of_initial_states_gives_an_empty_trajectory(arm3r, contacts):
+    traj = simulate(arm3r, np.zeros((0, 3)), np.zeros(3), 0.01, 1e-3, contacts=contacts)
+    assert traj.q.shape == traj.qd.shape == traj.qdd.shape == traj.tau.shape == (11, 0, 3)
+    assert traj.energy.shape == (11, 0)
+    if contacts:
+        assert traj.contact_forces.shape == traj.constraint_error.shape == (11, 0, 3) and traj.drift.shape == (11, 0)

@@ -359,9 +359,9 @@ def simulate(
             B = int(np.prod(q.shape[:-1], dtype=np.int64))
             a, lam = _contacts.constrained_forward_dynamics(
                 robot,
-                q.reshape(B, -1),
-                qd.reshape(B, -1),
-                np.broadcast_to(tau, qd.shape).reshape(B, -1),
+                q.reshape(B, robot.nq),
+                qd.reshape(B, robot.nv),
+                np.broadcast_to(tau, qd.shape).reshape(B, robot.nv),
                 _tiled(cs, B),
                 (kp, kd),
                 _contacts.RTOL,
@@ -420,7 +420,7 @@ def simulate(
         from liescrew.algorithms.taskspace import tree
 
         B = int(np.prod(Q.shape[:-1], dtype=np.int64))
-        flatQ = Q.reshape(B, -1)
+        flatQ = Q.reshape(B, robot.nq)
         error = _contacts.constraint_error(robot, tree(robot, flatQ, np.zeros((B, robot.nv))), _tiled(cs, B))
         error = error.reshape(Q.shape[:-1] + (m,))
     elif parts and parts.get("torque_other") is None:
@@ -479,4 +479,7 @@ def _per_state(contacts: tuple, B0: int) -> tuple:
 def _tiled(contacts: tuple, B: int) -> list:
     """The contacts with references repeated for ``B`` states that are ``B // B0`` copies of the initial states'
     batch (the samples of a trajectory, ``(T, *lead)`` flattened)."""
-    return [c._replace(reference=np.concatenate([c.reference] * (B // c.reference.shape[0]))) for c in contacts]
+    return [
+        c._replace(reference=np.tile(c.reference, (B // max(1, len(c.reference)),) + (1,) * (c.reference.ndim - 1)))
+        for c in contacts
+    ]
