@@ -260,11 +260,12 @@ def _limit_guard(robot, mode: str) -> Callable[[float, Array, Array], tuple[Arra
     if mode == "ignore" or not names:
         return None
     oq, ov, n = robot.nq - robot.dof, robot.nv - robot.dof, robot.dof
+    plain = G.shape == (n, n) and np.array_equal(G, np.eye(n)) and not b.any()  # the joints are their coordinates
     warned: set = set()
 
     def guard(t: float, q: Array, qd: Array) -> tuple[Array, Array]:
         x = q[..., oq:].reshape(-1, n)
-        pos = x @ G.T + b
+        pos = x if plain else x @ G.T + b
         below, above = pos < lo - LIMIT_TOLERANCE, pos > hi + LIMIT_TOLERANCE  # rounding at a limit is not leaving it
         out = below | above
         if not out.any():
