@@ -344,3 +344,52 @@ def test_mimic_task_space_with_a_multiplier_and_an_offset():
     Lam = r.operational_space_inertia(q, "c", "local", damping=1e-2)
     Jc = r.jacobian(q, "c", "local")
     np.testing.assert_allclose(Lam, np.linalg.inv(Jc @ Minv @ np.swapaxes(Jc, 1, 2) + 1e-2 * np.eye(6)), rtol=1e-9)
+
+
+@pytest.mark.parametrize(
+    "contacts",
+    [[("panda_hand", "frame", "world")], [("panda_rightfinger", "point", "local")]],
+    ids=["hand_weld_world", "finger_point_local"],
+)
+def test_simulate_a_mimic_robot_holding_a_contact(panda_mimic, contacts):
+    """``simulate(..., contacts=...)`` on Panda with its mimic finger: the contacts are solved on the tree at
+    ``(G q + b, G q̇)`` in the independent coordinates. Two initial states (a velocity projected on the contact by
+    the mimic robot's inelastic impact), 100 RK4 steps under gravity: the contact link stays where it started in
+    the full tree's configuration (whose mimic finger follows its leader), the drift is small, and ``q̈``, ``λ`` of
+    the trajectory are the mimic robot's own ``constrained_forward_dynamics`` at its states."""
+    from liescrew.tools.simulate import BAUMGARTE, simulate
+
+    r = panda_mimic[0]
+    link, kind, frame = contacts[0]
+    rng = np.random.default_rng(29)
+    q0 = np.array([0.0, -0.4, 0.0, -2.0, 0.0, 1.6, 0.8, 0.02]) + rng.uniform(-0.2, 0.2, (2, 8)) * (np.arange(8) < 7)
+    v0, _ = r.impulse_dynamics(q0, rng.normal(size=(2, 8)), contacts)
+    rows = slice(0, 6) if kind == "frame" else slice(3, 6)
+    assert np.abs(np.einsum("bij,bj->bi", r.jacobian(q0, link, frame)[:, rows], v0)).max() <= 1e-12
+    traj = simulate(r, q0, v0, 0.1, 1e-3, contacts=contacts, limits="ignore")
+    m = 6 if kind == "frame" else 3
+    assert traj.q.shape == (101, 2, 8)
+    assert traj.contact_forces.shape == traj.constraint_error.shape == (101, 2, m)
+    assert np.abs(traj.qd).max() > 1e-2  # the robot moves
+    assert traj.drift.max() <= 1e-8
+    # the full tree's configuration: the mimic finger follows its leader, the contact link stays put
+    full = r.full
+    Qf = r.full_q(traj.q)
+    f1, f2 = full.joint_names.index("panda_finger_joint1"), full.joint_names.index("panda_finger_joint2")
+    np.testing.assert_array_equal(Qf[..., f2], Qf[..., f1])
+    assert np.abs(traj.q[..., 7] - traj.q[0, :, 7]).max() > 1e-6  # the fingers move
+    H = full.link_pose(Qf, link)
+    moved = H - H[0] if kind == "frame" else H[..., :3, 3] - H[0, :, :3, 3]
+    assert np.abs(moved).max() <= 1e-8
+    if kind == "point":  # a "local" point's error: Rᵀ (p − p_ref), from the tree's pose
+        e = np.einsum("...ji,...j->...i", H[..., :3, :3], H[..., :3, 3] - H[0, :, :3, 3])
+        np.testing.assert_allclose(traj.constraint_error, e, rtol=0, atol=1e-14)
+    # the trajectory's q̈ and λ are the mimic robot's constrained dynamics at its states (held at the start)
+    for k in (0, 60):
+        for s in range(2):
+            ref = H[0, s] if kind == "frame" else H[0, s, :3, 3]
+            a, lam = r.constrained_forward_dynamics(
+                traj.q[k, s], traj.qd[k, s], traj.tau[k, s], [(link, kind, frame, ref)], baumgarte=BAUMGARTE
+            )
+            np.testing.assert_allclose(traj.qdd[k, s], a, rtol=1e-9, atol=1e-9)
+            np.testing.assert_allclose(traj.contact_forces[k, s], lam, rtol=1e-9, atol=1e-9)

@@ -17,6 +17,7 @@ import sys
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -331,7 +332,8 @@ def simulate(
     ``contacts``: rigid contacts as for :meth:`Robot.constrained_forward_dynamics`, ``(link, "point" | "frame",
     frame)``, held where they are at ``q0`` (unless given a reference), stabilised by ``baumgarte = (kp, kd)``
     (default :data:`BAUMGARTE`); ``q̇0`` should satisfy them (``Robot.impulse_dynamics`` projects it). The
-    trajectory then has ``contact_forces``, ``constraint_error`` and ``drift``.
+    trajectory then has ``contact_forces``, ``constraint_error`` and ``drift``. A mimic robot's contacts are
+    solved on its full tree at the mapped states, in its independent coordinates (:func:`_contact_tree`).
 
     ``limits`` (a mimic robot's mimic joints are held to their own limits too): ``"warn"`` (default: once per joint
     that leaves its URDF limits by more than :data:`LIMIT_TOLERANCE`), ``"clamp"``, ``"error"`` or ``"ignore"``.
@@ -349,7 +351,8 @@ def simulate(
     if contacts is not None:
         from liescrew.algorithms import contacts as _contacts
 
-        cs = _per_state(_contacts.references(robot, q0f, _contacts.parse(robot, contacts)), B0)
+        on = _contact_tree(robot)
+        cs = _per_state(_contacts.references(on.robot, on.q(q0f), _contacts.parse(robot, contacts)), B0)
         kp, kd = _contacts.check_baumgarte(baumgarte, cs)
         m = _contacts.rows(cs)
     check_memory(steps, B0 * (robot.nq + 3 * robot.nv + 2 + 2 * m))  # q, q̇, q̈, τ, K, P (λ, e)
@@ -359,13 +362,15 @@ def simulate(
             """``(q̈, λ)`` at states of shape ``(...) + lead + (·,)`` (the references are per initial state)."""
             B = int(np.prod(q.shape[:-1], dtype=np.int64))
             a, lam = _contacts.constrained_forward_dynamics(
-                robot,
-                q.reshape(B, robot.nq),
-                qd.reshape(B, robot.nv),
+                on.robot,
+                on.q(q.reshape(B, robot.nq)),
+                on.v(qd.reshape(B, robot.nv)),
                 np.broadcast_to(tau, qd.shape).reshape(B, robot.nv),
                 _tiled(cs, B),
                 (kp, kd),
                 _contacts.RTOL,
+                on.G,
+                on.pivots(B),
             )
             return a.reshape(qd.shape), lam.reshape(qd.shape[:-1] + (m,))
 
@@ -421,8 +426,8 @@ def simulate(
         from liescrew.algorithms.taskspace import tree
 
         B = int(np.prod(Q.shape[:-1], dtype=np.int64))
-        flatQ = Q.reshape(B, robot.nq)
-        error = _contacts.constraint_error(robot, tree(robot, flatQ, np.zeros((B, robot.nv))), _tiled(cs, B))
+        flatQ = on.q(Q.reshape(B, robot.nq))
+        error = _contacts.constraint_error(on.robot, tree(on.robot, flatQ, np.zeros((B, on.robot.nv))), _tiled(cs, B))
         error = error.reshape(Q.shape[:-1] + (m,))
     elif parts and parts.get("torque_other") is None:
         qdd = robot.forward_dynamics(Q, QD, tau, **parts)
@@ -466,6 +471,34 @@ def _broadcasts(shape: tuple[int, ...], lead: tuple[int, ...]) -> bool:
         return np.broadcast_shapes(shape, lead) == lead
     except ValueError:
         return False
+
+
+class _ContactTree(NamedTuple):
+    """What the contact functions (:mod:`liescrew.algorithms.contacts`) are given for a robot: the tree they run
+    on, the map of the robot's states to the tree's (``q`` ``(B, nq) -> (B, nq_tree)``, ``v`` for ``q̇``), ``G``
+    (a mimic robot's projection, else ``None``) and ``pivots(B)``, the check of ``M``'s pivots for a batch of
+    ``B`` states (``None``: the contact functions' own)."""
+
+    robot: object
+    q: Callable[[Array], Array]
+    v: Callable[[Array], Array]
+    G: Array | None
+    pivots: Callable[[int], Callable[[Array, Array], None] | None]
+
+
+def _contact_tree(robot) -> _ContactTree:
+    """A mimic robot's contacts are solved on its full tree at the mapped states, ``q_full = G q + b``,
+    ``q̇_full = G q̇`` (its own map, :class:`liescrew.multibody.space.MimicSpace`), in its independent
+    coordinates (``G``: ``Gᵀ M G``, ``Gᵀ h``, rows ``J G``; ``M_r``'s pivots named by its independent joints);
+    every other robot's on itself, its states as they are."""
+    sp = robot.space
+    if sp.kind == "mimic":
+        return _ContactTree(robot.full, sp.to_full, sp.rate_to_full, sp.G, lambda B: robot._pivots((B,)))
+    return _ContactTree(robot, _same, _same, None, lambda B: None)
+
+
+def _same(x: Array) -> Array:
+    return x
 
 
 def _per_state(contacts: tuple, B0: int) -> tuple:
