@@ -262,15 +262,15 @@ def _limit_guard(robot, mode: str) -> Callable[[float, Array, Array], tuple[Arra
         return None
     oq, ov, n = robot.nq - robot.dof, robot.nv - robot.dof, robot.dof
     plain = G.shape == (n, n) and np.array_equal(G, np.eye(n)) and not b.any()  # the joints are their coordinates
-    warned: set = set()
+    fresh = np.ones(len(names), dtype=bool)  # the joints not warned of yet ("warn": once per joint)
 
     def guard(t: float, q: Array, qd: Array) -> tuple[Array, Array]:
         x = q[..., oq:].reshape(-1, n)
         pos = x if plain else x @ G.T + b
         below, above = pos < lo - LIMIT_TOLERANCE, pos > hi + LIMIT_TOLERANCE  # rounding at a limit is not leaving it
         out = below | above
-        if not out.any():
-            return q, qd
+        if not out.any() or (mode == "warn" and not (out.any(axis=0) & fresh).any()):
+            return q, qd  # inside the limits, or only joints already warned of
         if mode == "clamp":
             q, qd = q.copy(), qd.copy()
             xs, vs = q[..., oq:].reshape(-1, n), qd[..., ov:].reshape(-1, n)
@@ -289,8 +289,8 @@ def _limit_guard(robot, mode: str) -> Callable[[float, Array, Array], tuple[Arra
                 + "; simulate(..., limits='clamp') stops joints at their limits, limits='ignore' lets them pass"
             )
         for j in joints:
-            if j not in warned:
-                warned.add(j)
+            if fresh[j]:
+                fresh[j] = False
                 warnings.warn(
                     text(j) + "; limits='clamp' or 'error' to stop it, 'ignore' to silence this",
                     JointLimitWarning,
@@ -462,7 +462,15 @@ def _actuation(robot, torque, lead: tuple[int, ...]) -> Callable[[float, Array, 
         raise ValueError(f"torque must have shape {expect}, got {const.shape}")
     if not np.isfinite(const).all():
         raise ValueError(f"torque must be finite, got {const.tolist()}")
-    return lambda t, q, qd: np.broadcast_to(const, qd.shape)
+    shaped: dict[tuple[int, ...], Array] = {}  # the constant at each state shape, broadcast once (not every stage)
+
+    def constant(t: float, q: Array, qd: Array) -> Array:
+        out = shaped.get(qd.shape)
+        if out is None:
+            out = shaped[qd.shape] = np.broadcast_to(const, qd.shape)
+        return out
+
+    return constant
 
 
 def _broadcasts(shape: tuple[int, ...], lead: tuple[int, ...]) -> bool:
