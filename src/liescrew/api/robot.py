@@ -453,13 +453,6 @@ class Robot(TaskSpaceMethods, ContactMethods):
         _solve.check_pivots(self, out[..., 1, :], out[..., 2, :], "articulated inertia", True)
         return out[..., 0, :]
 
-    def _fixed_base_only(self, what: str) -> None:
-        if self.floating:
-            raise ValueError(
-                f"{what} is for fixed-base robots so far; {self.name!r} was loaded with floating=True "
-                "(its regressor, Robot.regressor, is not: it has the base's rows and ten columns)"
-            )
-
     # ------------------------------------------------------------------ the recursive kernels, on every backend
     def _kernel(self, name: str) -> Kernel | None:
         """The generated kernel for this robot's backend, or ``None`` for the generic path (also where the robot
