@@ -32,7 +32,11 @@ CHILD = r"""
 import json, sys, time
 import numpy as np
 import pinocchio as pin
-from liescrew import Robot, robots, validate  # the flat name: it imports in the trees before the layers too
+from liescrew import Robot, robots
+try:
+    from liescrew.tools import validate
+except ImportError:  # a tree before the layers (liescrew/validate.py)
+    from liescrew import validate
 
 def timed(f, repeats, inner):
     f()

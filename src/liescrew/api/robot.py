@@ -548,5 +548,6 @@ class Robot(TaskSpaceMethods, ContactMethods):
 
 
 def _rebuild(cls, kw: dict):
-    """A pickled Robot (:meth:`Robot.__reduce__`); old pickles name it here (``liescrew.model._rebuild`` too)."""
+    """A pickled Robot (:meth:`Robot.__reduce__`); 0.1.0's pickles name it ``liescrew.model._rebuild`` (a
+    deprecated alias of this module, :data:`liescrew.MOVED`)."""
     return cls(**kw)
