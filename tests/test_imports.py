@@ -339,11 +339,14 @@ OLD_USE = r"import liescrew\.({all})\b|from liescrew\.({all}) import|\bliescrew\
 
 def old_uses(text: str, all_old: set[str], aliases: set[str]) -> list[str]:
     """The uses of an old name in a piece of code: ``import liescrew.X`` or ``from liescrew.X import`` for any X of
-    MOVED, ``liescrew.X`` or ``from liescrew import X`` for the X that are no names of the package's own."""
+    MOVED, ``liescrew.X`` or ``from liescrew import X`` for the X that are no names of the package's own (the
+    whole ``from`` import: ``from liescrew import Robot, validate``)."""
     pattern = OLD_USE.format(all="|".join(sorted(all_old)), aliases="|".join(sorted(aliases)))
     found = [m.group(0) for m in re.finditer(pattern, text)]
-    for m in re.finditer(r"from liescrew import \(?([\w\s,]+)", text):
-        found += [f"from liescrew import {n}" for n in re.split(r"[\s,]+", m.group(1)) if n in aliases]
+    for m in re.finditer(r"from liescrew import (?:\(([^)]*)\)|([\w ,]+))", text):
+        names = [n for n in re.split(r"[\s,]+", m.group(1) or m.group(2)) if n]
+        if set(names) & aliases:
+            found.append(f"from liescrew import {', '.join(names)}")
     return found
 
 
@@ -384,7 +387,16 @@ def test_the_sources_tests_docs_and_benchmarks_use_no_old_name():
 
     all_old = set(liescrew.MOVED)
     aliases = all_old - set(liescrew.__all__)
-    assert old_uses("import liescrew.so3\nfrom liescrew import Robot, compiled\nliescrew.model.Robot", all_old, aliases)
+    assert old_uses(
+        "import liescrew.so3\nfrom liescrew import (Robot,\n    compiled)\nliescrew.model.Robot", all_old, aliases
+    ) == [
+        "import liescrew.so3",
+        "liescrew.model",
+        "from liescrew import Robot, compiled",
+    ]
+    assert not old_uses(
+        "from liescrew import Robot, so3, sweep\nimport liescrew.lie.so3\nliescrew.sweep(", all_old, aliases
+    )
     this = Path(__file__).resolve()
     files = [p for d in ("src", "tests", "benchmarks") for p in sorted((ROOT / d).rglob("*.py"))]
     files += [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
