@@ -13,7 +13,8 @@ import io
 import os
 import warnings
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -583,13 +584,28 @@ def _warn(notes: list[str]) -> None:
 
 
 def _build(
-    urdf: yourdfpy.URDF, name: str, label: str, source: str | None, strict: bool, floating: bool = False
+    urdf: yourdfpy.URDF, name: str, label: str, source: str | None, *, strict: bool, floating: bool = False
 ) -> ParsedURDF:
-    path = label
-    robot = urdf.robot
-    links = {l.name: l for l in robot.links}
-    joints, floating_joint = _free_root(path, links, list(robot.joints), floating)
-    # --- the tree: every joint's links exist, one parent per link, one root, no loop
+    """The checked tree of a parsed URDF as a :class:`ParsedURDF`: the joints in depth-first order, each moving
+    joint a body, fixed joints folding their child link into the body it is welded to. ``label`` names the file
+    in errors; ``source`` is the absolute path (``None`` for text). Raises :class:`URDFError`."""
+    links = {l.name: l for l in urdf.robot.links}
+    joints, floating_joint = _free_root(label, links, list(urdf.robot.joints), floating)
+    root, children = _tree(label, links, joints)
+    walk = _Walk(label, links, strict, floating, frames={root: (-1, np.eye(4))})
+    walk.add_inertia(root)
+    order = _depth_first(label, links, joints, root, children)
+    records = []
+    for j in order:
+        records.append(_joint_record(j))
+        walk.add_joint(j)
+        walk.add_inertia(j.child)
+    return walk.parsed(name, source, root, tuple(records), floating_joint, walk.indefinite())
+
+
+def _tree(path: str, links: dict, joints: list) -> tuple[str, dict[str, list]]:
+    """``(root link, each link's child joints)``, once every joint's links exist, each link has one parent joint,
+    every joint's type is supported and exactly one link is the root; else a :class:`URDFError` naming them."""
     parent_joint: dict[str, object] = {}
     children: dict[str, list] = {l: [] for l in links}
     for j in joints:
@@ -610,39 +626,13 @@ def _build(
         raise _fail(path, f"more than one root link: {', '.join(roots)}")
     if not roots:
         raise _fail(path, f"no root link: the joints form a loop through '{joints[0].child}'")
-    root = roots[0]
-    # --- depth-first walk; fixed joints fold their child into the body it is welded to
-    names, types, bodies, parents, screws, origins, inertias = [], [], [], [], [], [], []
-    lower, upper, vel, eff, damp, fric = [], [], [], [], [], []
-    frames: dict[str, tuple[int, np.ndarray]] = {root: (-1, np.eye(4))}
-    link_inertias = {}
-    mimic = []
+    return roots[0], children
 
-    def add_inertia(link_name: str) -> None:
-        m, c, J, I_link = _link_inertia(path, links[link_name])
-        link_inertias[link_name] = (m, c, J)
-        body, H = frames[link_name]
-        defects, not_psd = inertia_defects(m, J)
-        for what in defects:
-            msg = f"link '{link_name}' (mass {m:.6g} kg) has {what}"
-            if strict:
-                raise _fail(path, msg)
-            where = (
-                "part of the free base; "
-                if body < 0 and floating
-                else "welded to the fixed base, it never enters M, C or N; "
-                if body < 0
-                else f"merged into body '{bodies[body]}'; "
-                if links[link_name].name != bodies[body]
-                else ""
-            )
-            warnings.warn(f"{path}: {msg} ({where}used as written; strict=True refuses it)", URDFWarning, stacklevel=5)
-        if body >= 0:  # I^body = Ad_{H_body^link}ᵀ I^link Ad_{H_body^link}
-            inertias[body] = inertias[body] + spatial_inertia.transform(I_link, se3.inv(H))
 
-    add_inertia(root)
-    # depth-first order of the joints, a link's children in the order of their joint names: urdfdom keeps
-    # joints in a name-sorted map, so this is Pinocchio's order too (no recursion: deep chains are fine)
+def _depth_first(path: str, links: dict, joints: list, root: str, children: dict[str, list]) -> list:
+    """The joints in depth-first order from ``root``, a link's children in the order of their joint names
+    (urdfdom keeps joints in a name-sorted map, so this is Pinocchio's order too). Iterative, so deep chains are
+    fine; a joint not reached means links cut off from the root (a loop), a :class:`URDFError`."""
     for kids in children.values():
         kids.sort(key=lambda j: j.name)
     order: list = []
@@ -654,107 +644,191 @@ def _build(
     if len(order) != len(joints):
         loose = sorted(set(links) - {root} - {j.child for j in order})
         raise _fail(path, f"links {', '.join(loose)} are not connected to the root '{root}' (a loop)")
-    records = []
-    for j in order:
-        lim, dyn = j.limit, j.dynamics
-        axis = (
-            None if j.type == "fixed" else (np.array([1.0, 0.0, 0.0]) if j.axis is None else np.asarray(j.axis, float))
-        )
-        records.append(
-            {
-                "name": j.name,
-                "type": j.type,
-                "parent": j.parent,
-                "child": j.child,
-                "axis": None if axis is None else (axis / max(float(np.linalg.norm(axis)), 1e-300)).tolist(),
-                "lower": None if lim is None or lim.lower is None or j.type == "continuous" else float(lim.lower),
-                "upper": None if lim is None or lim.upper is None or j.type == "continuous" else float(lim.upper),
-                "velocity": None if lim is None or lim.velocity is None else float(lim.velocity),
-                "effort": None if lim is None or lim.effort is None else float(lim.effort),
-                "damping": float(dyn.damping) if dyn is not None and dyn.damping is not None else 0.0,
-                "friction": float(dyn.friction) if dyn is not None and dyn.friction is not None else 0.0,
-                "mimic": j.mimic is not None,
-                "mimic_joint": None if j.mimic is None else j.mimic.joint,
-                "mimic_multiplier": None
-                if j.mimic is None
-                else float(1.0 if j.mimic.multiplier is None else j.mimic.multiplier),
-                "mimic_offset": None if j.mimic is None else float(0.0 if j.mimic.offset is None else j.mimic.offset),
-            }
-        )
-        body, H_parent = frames[j.parent]
-        X = _pose(j.origin)
-        H = H_parent @ X  # joint frame seen from the parent body frame
-        if j.type == "fixed":
-            frames[j.child] = (body, H)
-        else:
-            axis = np.array([1.0, 0.0, 0.0]) if j.axis is None else np.asarray(j.axis, dtype=float)
-            norm = float(np.linalg.norm(axis))
-            if not np.isfinite(norm) or norm < 1e-12:
-                raise _fail(path, f"joint '{j.name}' has a zero axis")
-            a = axis / norm
-            s = np.concatenate([a, np.zeros(3)]) if j.type != "prismatic" else np.concatenate([np.zeros(3), a])
-            names.append(j.name)
-            types.append(j.type)
-            bodies.append(j.child)
-            parents.append(body)
-            screws.append(s)
-            origins.append(H)
-            inertias.append(np.zeros((6, 6)))
-            lim = j.limit
-            bounded = j.type != "continuous" and lim is not None
-            lower.append(float(lim.lower) if bounded and lim.lower is not None else np.nan)
-            upper.append(float(lim.upper) if bounded and lim.upper is not None else np.nan)
-            vel.append(float(lim.velocity) if lim is not None and lim.velocity is not None else np.nan)
-            eff.append(float(lim.effort) if lim is not None and lim.effort is not None else np.nan)
-            dyn = j.dynamics
-            damp.append(float(dyn.damping) if dyn is not None and dyn.damping is not None else 0.0)
-            fric.append(float(dyn.friction) if dyn is not None and dyn.friction is not None else 0.0)
-            if j.mimic is not None:
-                mimic.append(j.name)
-            frames[j.child] = (len(names) - 1, np.eye(4))
-        add_inertia(j.child)
-    n = len(names)
-    indefinite = []
-    for i, I in enumerate(inertias):  # what enters M: each moving body with its welded children merged
-        e = np.linalg.eigvalsh(0.5 * (I + I.T))
-        if consistency.not_psd(e):
-            merged = [l for l, (b, _) in frames.items() if b == i]
-            msg = (
-                f"body '{bodies[i]}' (moved by joint '{names[i]}'; links {', '.join(merged)}) has a 6x6 inertia "
-                f"that is not positive semidefinite (smallest eigenvalue {e[0]:.6g})"
-            )
-            if strict:
-                raise _fail(path, msg)
-            indefinite.append((bodies[i], msg))
+    return order
 
-    def arr(x, shape):
-        a = np.array(x, dtype=float).reshape(shape)
-        a.setflags(write=False)
-        return a
 
-    par = np.array(parents, dtype=np.int64).reshape(n)
-    par.setflags(write=False)
-    return ParsedURDF(
-        name=name,
-        path=source,
-        root=root,
-        joint_names=tuple(names),
-        joint_types=tuple(types),
-        body_names=tuple(bodies),
-        parent=par,
-        screw=arr(screws, (n, 6)),
-        origin=arr(origins, (n, 4, 4)),
-        inertia=arr(inertias, (n, 6, 6)),
-        lower=arr(lower, (n,)),
-        upper=arr(upper, (n,)),
-        velocity_limit=arr(vel, (n,)),
-        effort_limit=arr(eff, (n,)),
-        damping=arr(damp, (n,)),
-        friction=arr(fric, (n,)),
-        frames=frames,
-        mimic_joints=tuple(mimic),
-        link_inertias=link_inertias,
-        joints=tuple(records),
-        floating_joint=floating_joint,
-        indefinite=tuple(indefinite),
+def _joint_record(j) -> dict:
+    """One URDF joint (fixed ones too) as :attr:`ParsedURDF.joints` lists it: plain values, ``None`` where the
+    file gives none (position limits of a continuous joint, a fixed joint's axis), the axis made unit."""
+    lim, dyn = j.limit, j.dynamics
+    axis = None if j.type == "fixed" else (np.array([1.0, 0.0, 0.0]) if j.axis is None else np.asarray(j.axis, float))
+    return {
+        "name": j.name,
+        "type": j.type,
+        "parent": j.parent,
+        "child": j.child,
+        "axis": None if axis is None else (axis / max(float(np.linalg.norm(axis)), 1e-300)).tolist(),
+        "lower": None if lim is None or lim.lower is None or j.type == "continuous" else float(lim.lower),
+        "upper": None if lim is None or lim.upper is None or j.type == "continuous" else float(lim.upper),
+        "velocity": None if lim is None or lim.velocity is None else float(lim.velocity),
+        "effort": None if lim is None or lim.effort is None else float(lim.effort),
+        "damping": float(dyn.damping) if dyn is not None and dyn.damping is not None else 0.0,
+        "friction": float(dyn.friction) if dyn is not None and dyn.friction is not None else 0.0,
+        "mimic": j.mimic is not None,
+        "mimic_joint": None if j.mimic is None else j.mimic.joint,
+        "mimic_multiplier": None
+        if j.mimic is None
+        else float(1.0 if j.mimic.multiplier is None else j.mimic.multiplier),
+        "mimic_offset": None if j.mimic is None else float(0.0 if j.mimic.offset is None else j.mimic.offset),
+    }
+
+
+class _Moving(NamedTuple):
+    """One moving joint and the body it moves, as :func:`_build`'s walk finds them (limits ``nan`` if none)."""
+
+    name: str
+    type: str
+    body: str  # the joint's child link
+    parent: int  # parent body index, -1 = fixed base
+    screw: np.ndarray  # (6,) unit screw in the joint frame
+    origin: np.ndarray  # (4, 4) joint frame seen from the parent body frame
+    lower: float
+    upper: float
+    velocity: float
+    effort: float
+    damping: float
+    friction: float
+    mimic: bool
+
+
+def _moving(path: str, j, parent: int, H: np.ndarray) -> _Moving:
+    """The body that the moving joint ``j`` adds, its frame ``H`` seen from body ``parent``; a zero or non-finite
+    axis is a :class:`URDFError`."""
+    axis = np.array([1.0, 0.0, 0.0]) if j.axis is None else np.asarray(j.axis, dtype=float)
+    norm = float(np.linalg.norm(axis))
+    if not np.isfinite(norm) or norm < 1e-12:
+        raise _fail(path, f"joint '{j.name}' has a zero axis")
+    a = axis / norm
+    s = np.concatenate([a, np.zeros(3)]) if j.type != "prismatic" else np.concatenate([np.zeros(3), a])
+    lim, dyn = j.limit, j.dynamics
+    bounded = j.type != "continuous" and lim is not None
+    return _Moving(
+        name=j.name,
+        type=j.type,
+        body=j.child,
+        parent=parent,
+        screw=s,
+        origin=H,
+        lower=float(lim.lower) if bounded and lim.lower is not None else np.nan,
+        upper=float(lim.upper) if bounded and lim.upper is not None else np.nan,
+        velocity=float(lim.velocity) if lim is not None and lim.velocity is not None else np.nan,
+        effort=float(lim.effort) if lim is not None and lim.effort is not None else np.nan,
+        damping=float(dyn.damping) if dyn is not None and dyn.damping is not None else 0.0,
+        friction=float(dyn.friction) if dyn is not None and dyn.friction is not None else 0.0,
+        mimic=j.mimic is not None,
     )
+
+
+def _frozen(x, shape: tuple[int, ...]) -> np.ndarray:
+    """``x`` as a read-only float array of ``shape``."""
+    a = np.array(x, dtype=float).reshape(shape)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass
+class _Walk:
+    """What :func:`_build`'s depth-first walk has found so far: the moving bodies, their inertias (welded links
+    merged in) and every link's frame ``(body index or -1, H_link^body)``."""
+
+    path: str
+    links: dict
+    strict: bool
+    floating: bool
+    frames: dict[str, tuple[int, np.ndarray]]
+    bodies: list[_Moving] = field(default_factory=list)
+    inertias: list[np.ndarray] = field(default_factory=list)  # (6, 6) each, in the body frame
+    link_inertias: dict[str, tuple[float, np.ndarray, np.ndarray]] = field(default_factory=dict)
+
+    def add_joint(self, j) -> None:
+        """Places joint ``j``'s child link: a fixed joint welds it to its parent's body, a moving one adds a body."""
+        body, H_parent = self.frames[j.parent]
+        H = H_parent @ _pose(j.origin)  # joint frame seen from the parent body frame
+        if j.type == "fixed":
+            self.frames[j.child] = (body, H)
+            return
+        self.bodies.append(_moving(self.path, j, body, H))
+        self.inertias.append(np.zeros((6, 6)))
+        self.frames[j.child] = (len(self.bodies) - 1, np.eye(4))
+
+    def add_inertia(self, link_name: str) -> None:
+        """Adds a placed link's inertia to its body's. Physically impossible numbers are an error with ``strict``,
+        else a :class:`URDFWarning` at the caller of ``Robot.from_urdf`` saying where they end up (called from
+        :func:`_build` itself, so that the warning's ``stacklevel`` holds)."""
+        m, c, J, I_link = _link_inertia(self.path, self.links[link_name])
+        self.link_inertias[link_name] = (m, c, J)
+        body, H = self.frames[link_name]
+        defects, not_psd = inertia_defects(m, J)
+        for what in defects:
+            msg = f"link '{link_name}' (mass {m:.6g} kg) has {what}"
+            if self.strict:
+                raise _fail(self.path, msg)
+            where = (
+                "part of the free base; "
+                if body < 0 and self.floating
+                else "welded to the fixed base, it never enters M, C or N; "
+                if body < 0
+                else f"merged into body '{self.bodies[body].body}'; "
+                if self.links[link_name].name != self.bodies[body].body
+                else ""
+            )
+            msg = f"{self.path}: {msg} ({where}used as written; strict=True refuses it)"
+            warnings.warn(msg, URDFWarning, stacklevel=5)
+        if body >= 0:  # I^body = Ad_{H_body^link}ᵀ I^link Ad_{H_body^link}
+            self.inertias[body] = self.inertias[body] + spatial_inertia.transform(I_link, se3.inv(H))
+
+    def indefinite(self) -> tuple[tuple[str, str], ...]:
+        """``(body, message)`` for each moving body whose merged 6x6 inertia (what enters M) is not positive
+        semidefinite; with ``strict`` the first is a :class:`URDFError`."""
+        found = []
+        for i, I in enumerate(self.inertias):
+            e = np.linalg.eigvalsh(0.5 * (I + I.T))
+            if consistency.not_psd(e):
+                merged = [l for l, (b, _) in self.frames.items() if b == i]
+                b = self.bodies[i]
+                msg = (
+                    f"body '{b.body}' (moved by joint '{b.name}'; links {', '.join(merged)}) has a 6x6 inertia "
+                    f"that is not positive semidefinite (smallest eigenvalue {e[0]:.6g})"
+                )
+                if self.strict:
+                    raise _fail(self.path, msg)
+                found.append((b.body, msg))
+        return tuple(found)
+
+    def parsed(
+        self,
+        name: str,
+        source: str | None,
+        root: str,
+        records: tuple[dict, ...],
+        floating_joint: str | None,
+        indefinite,
+    ) -> ParsedURDF:
+        """The walk's result as the loader's read-only :class:`ParsedURDF`."""
+        n, rows = len(self.bodies), self.bodies
+        par = np.array([b.parent for b in rows], dtype=np.int64).reshape(n)
+        par.setflags(write=False)
+        return ParsedURDF(
+            name=name,
+            path=source,
+            root=root,
+            joint_names=tuple(b.name for b in rows),
+            joint_types=tuple(b.type for b in rows),
+            body_names=tuple(b.body for b in rows),
+            parent=par,
+            screw=_frozen([b.screw for b in rows], (n, 6)),
+            origin=_frozen([b.origin for b in rows], (n, 4, 4)),
+            inertia=_frozen(self.inertias, (n, 6, 6)),
+            lower=_frozen([b.lower for b in rows], (n,)),
+            upper=_frozen([b.upper for b in rows], (n,)),
+            velocity_limit=_frozen([b.velocity for b in rows], (n,)),
+            effort_limit=_frozen([b.effort for b in rows], (n,)),
+            damping=_frozen([b.damping for b in rows], (n,)),
+            friction=_frozen([b.friction for b in rows], (n,)),
+            frames=self.frames,
+            mimic_joints=tuple(b.name for b in rows if b.mimic),
+            link_inertias=self.link_inertias,
+            joints=records,
+            floating_joint=floating_joint,
+            indefinite=indefinite,
+        )
