@@ -29,7 +29,7 @@ MIN_STATE_BYTES = 2048
 EXIT_ERROR = 3
 
 
-def state_bytes(nv: int, lagrange: bool = True) -> int:
+def state_bytes(nv: int, *, lagrange: bool = True) -> int:
     """The memory :func:`compare` holds per state (bytes), the estimate it refuses ``samples`` against before
     allocating (:func:`liescrew.multibody.checks.memory`): ``2048 + 8 (6 nv² + 16 nv)`` (M and C from Pinocchio, the batch
     and the single-configuration paths; the vectors), plus ``8 · 2 nv³`` with the Lagrangian C (its ``(nv, nv,
@@ -219,7 +219,7 @@ def random_states(robot: Robot, samples: int, seed: int = 0) -> tuple[np.ndarray
     """``samples`` random ``(q, q̇, q̈)``, ``(samples, nq)``, ``(samples, nv)`` twice: joints within finite limits
     (else ±π), a floating base anywhere in the unit cube, any orientation (``Robot.random_configuration``)."""
     rng = np.random.default_rng(seed)
-    if not robot.floating:  # as before, so that fixed-base reports keep their states
+    if not robot.floating:  # fixed base: uniform within the limits, the draw the recorded reports were made with
         n = robot.dof
         lo = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)
         hi = np.where(np.isfinite(robot.upper), robot.upper, np.pi)
@@ -297,6 +297,7 @@ def compare(
     methods: tuple[str, ...] = METHODS,
     name: str | None = None,
     gravity=(0.0, 0.0, -9.81),
+    *,
     floating: bool = False,
     backend: str = "compiled",
     lagrange_max_dof: int = LAGRANGE_MAX_DOF,
@@ -321,110 +322,141 @@ def compare(
     batch of states at once and one configuration at a time (the two paths of every backend), and the worse
     of the two errors is reported.
     """
-    import warnings
-
-    from liescrew.errors import URDFWarning
     from liescrew.multibody import checks
 
-    samples = checks.count(samples, "samples", what="states")
-    seed = checks.seed(seed)
-    tolerance = checks.tolerance(tolerance)
-    checks.memory(samples * MIN_STATE_BYTES, "samples", f"{samples} states")
+    samples, seed, tolerance = _arguments(samples, seed, tolerance)
     t0 = time.perf_counter()
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", URDFWarning)
-        robot = Robot.from_urdf(path, gravity=gravity, floating=floating, backend=backend)
-    for w in caught:
-        if not issubclass(w.category, URDFWarning):
-            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    robot, urdf_warnings = _load(path, gravity=gravity, floating=floating, backend=backend)
     big_lagrange = "lagrange" in methods and not 0 < lagrange_max_dof < robot.nv
-    checks.memory(
-        samples * state_bytes(robot.nv, big_lagrange), "samples", f"{samples} states of {robot.name!r} ({robot.nv} dof)"
-    )
+    need = samples * state_bytes(robot.nv, lagrange=big_lagrange)
+    checks.memory(need, "samples", f"{samples} states of {robot.name!r} ({robot.nv} dof)")
     ref = PinocchioModel(robot, path, gravity=gravity)
-    q, qd, qdd = random_states(robot, samples, seed)
-    # τ for the forward-dynamics check comes from Pinocchio, so q̈ has the size of real accelerations
-    pin_, model, data = ref.pin, ref.model, ref.data
-    pins, bias, kappa = [], [], 0.0
-    taus = np.empty_like(qd)
-    for s in range(samples):
-        pq, pv = ref.q(q[s]), ref.v(qd[s])
-        taus[s] = pin_.rnea(model, data, pq, pv, ref.v(qdd[s]))[ref.idx_v]
-        pins.append(ref.terms(q[s], qd[s], qdd[s], taus[s]))
-        bias.append(pin_.rnea(model, data, pq, pv, np.zeros(model.nv))[ref.idx_v])  # C q̇ + N
-        kappa = max(kappa, float(np.linalg.cond(pins[-1]["M"])) if robot.nv else 1.0)
-    report = Report(
-        name or robot.name,
-        str(path),
-        robot.nv,
-        samples,
-        tolerance=tolerance,
-        warnings=[str(w.message) for w in caught if issubclass(w.category, URDFWarning)],
-    )
+    states = random_states(robot, samples, seed)
+    pins, bias, taus, kappa = _reference(ref, *states)
+    report = Report(name or robot.name, str(path), robot.nv, samples, tolerance=tolerance, warnings=urdf_warnings)
     if robot.nv == 0:
         report.reason = "no moving joint: nothing to compare"
         report.seconds = time.perf_counter() - t0
         return report
     bound = robot.nv * kappa * np.finfo(float).eps
-    notes = []
+    notes: list[str] = []
     for method in methods:
-        suffix = "" if method == "recursive" else f":{method}"
         big = method == "lagrange" and 0 < lagrange_max_dof < robot.nv
         if big:
             notes.append(
                 f"Lagrangian C, τ, q̈ not compared: {robot.nv} dof > {lagrange_max_dof} "
                 f"(O(n³) memory; --lagrange-max-dof 0 compares them)"
             )
-
-        def terms(q, qd, qdd, taus, method=method, big=big):
-            out = {
-                "M": robot.mass_matrix(q, method=method),
-                "N": robot.gravity_vector(q, method=method),
-                "K": robot.kinetic_energy(q, qd, method=method),
-                "P": robot.potential_energy(q),
-            }
-            if not big:
-                out["C"] = robot.coriolis_matrix(q, qd, method=method)
-                out["tau"] = robot.inverse_dynamics(q, qd, qdd, method=method)
-                try:
-                    out["qdd"] = robot.forward_dynamics(q, qd, taus, method=method)
-                except np.linalg.LinAlgError as e:
-                    if not any(n.startswith("q̈ not compared") for n in notes):
-                        notes.append(f"q̈ not compared: {e}")
-            return out
-
-        ours = terms(q, qd, qdd, taus)
-        if method == "recursive":  # the single-configuration path: keep, per state, the entry further from Pinocchio
-            one = [terms(q[s], qd[s], qdd[s], taus[s]) for s in range(samples)]
-            for term in list(ours):
-                ours[term] = np.array(ours[term], dtype=float)
-                for s in range(samples):
-                    if term in one[s] and (
-                        relative_error(one[s][term], pins[s][term]) > relative_error(ours[term][s], pins[s][term])
-                    ):
-                        ours[term][s] = one[s][term]
-        for term in TERMS:
-            if (
-                (term == "P" and suffix)
-                or (term.startswith("qdd") and "qdd" not in ours)
-                or term not in ours
-                and not term.startswith("qdd")
-            ):
-                continue
-            if term == "qdd_residual":
-                res = [pins[s]["M"] @ ours["qdd"][s] + bias[s] - taus[s] for s in range(samples)]
-                err = max(
-                    float(np.abs(r).max(initial=0.0)) / max(1.0, float(np.abs(t).max(initial=0.0)))
-                    for r, t in zip(res, taus)
-                )
-            else:
-                err = max(relative_error(ours[term][s], pins[s][term]) for s in range(samples))
-            report.errors[term + suffix] = err
-            if term == "qdd" and bound > tolerance:
-                report.term_tolerance[term + suffix] = bound
+        ours = _ours(robot, method, big, *states, taus, pins, notes)
+        _score(report, ours, pins, bias, taus, "" if method == "recursive" else f":{method}", bound)
     report.note = "; ".join(notes) or None
     report.seconds = time.perf_counter() - t0
     return report
+
+
+def _arguments(samples: int, seed: int, tolerance: float) -> tuple[int, int, float]:
+    """:func:`compare`'s ``samples``, ``seed`` and ``tolerance`` checked, and the states' memory at the least
+    (:data:`MIN_STATE_BYTES` each) refused before the robot is loaded."""
+    from liescrew.multibody import checks
+
+    samples = checks.count(samples, "samples", what="states")
+    seed = checks.seed(seed)
+    tolerance = checks.tolerance(tolerance)
+    checks.memory(samples * MIN_STATE_BYTES, "samples", f"{samples} states")
+    return samples, seed, tolerance
+
+
+def _load(path: str | Path, *, gravity, floating: bool, backend: str) -> tuple[Robot, list[str]]:
+    """The robot of a URDF and the texts of its :class:`~liescrew.errors.URDFWarning`\\ s, caught for the report
+    (every other warning is given again as it came)."""
+    import warnings
+
+    from liescrew.errors import URDFWarning
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", URDFWarning)
+        robot = Robot.from_urdf(path, gravity=gravity, floating=floating, backend=backend)
+    for w in caught:
+        if not issubclass(w.category, URDFWarning):
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    return robot, [str(w.message) for w in caught if issubclass(w.category, URDFWarning)]
+
+
+def _reference(
+    ref: PinocchioModel, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray
+) -> tuple[list[dict], list[np.ndarray], np.ndarray, float]:
+    """Pinocchio's side, state by state: ``(its terms, its bias C q̇ + N (nv,), τ (samples, nv), the largest
+    condition number of M)``. τ comes from Pinocchio's RNEA at ``(q, q̇, q̈)``, so that the forward-dynamics check
+    solves for accelerations of a real size."""
+    pin_, model, data = ref.pin, ref.model, ref.data
+    pins, bias, kappa = [], [], 0.0
+    taus = np.empty_like(qd)
+    for s in range(len(q)):
+        pq, pv = ref.q(q[s]), ref.v(qd[s])
+        taus[s] = pin_.rnea(model, data, pq, pv, ref.v(qdd[s]))[ref.idx_v]
+        pins.append(ref.terms(q[s], qd[s], qdd[s], taus[s]))
+        bias.append(pin_.rnea(model, data, pq, pv, np.zeros(model.nv))[ref.idx_v])  # C q̇ + N
+        kappa = max(kappa, float(np.linalg.cond(pins[-1]["M"])) if qd.shape[1] else 1.0)
+    return pins, bias, taus, kappa
+
+
+def _terms(robot: Robot, method: str, big: bool, q, qd, qdd, taus, notes: list[str]) -> dict[str, np.ndarray]:
+    """Our terms by ``method`` at one configuration or a batch; ``big``: without the Lagrangian C, τ and q̈. A
+    singular M leaves q̈ out, with one note in ``notes``."""
+    out = {
+        "M": robot.mass_matrix(q, method=method),
+        "N": robot.gravity_vector(q, method=method),
+        "K": robot.kinetic_energy(q, qd, method=method),
+        "P": robot.potential_energy(q),
+    }
+    if not big:
+        out["C"] = robot.coriolis_matrix(q, qd, method=method)
+        out["tau"] = robot.inverse_dynamics(q, qd, qdd, method=method)
+        try:
+            out["qdd"] = robot.forward_dynamics(q, qd, taus, method=method)
+        except np.linalg.LinAlgError as e:
+            if not any(n.startswith("q̈ not compared") for n in notes):
+                notes.append(f"q̈ not compared: {e}")
+    return out
+
+
+def _ours(robot: Robot, method: str, big: bool, q, qd, qdd, taus, pins: list[dict], notes: list[str]) -> dict:
+    """Our terms by ``method`` for the batch of states. The recursive method also runs one configuration at a time
+    (the other path of every backend), and each state keeps the entry further from Pinocchio."""
+    ours = _terms(robot, method, big, q, qd, qdd, taus, notes)
+    if method != "recursive":
+        return ours
+    one = [_terms(robot, method, big, q[s], qd[s], qdd[s], taus[s], notes) for s in range(len(q))]
+    for term in list(ours):
+        ours[term] = np.array(ours[term], dtype=float)
+        for s in range(len(q)):
+            if term in one[s] and relative_error(one[s][term], pins[s][term]) > relative_error(
+                ours[term][s], pins[s][term]
+            ):
+                ours[term][s] = one[s][term]
+    return ours
+
+
+def _score(
+    report: Report, ours: dict, pins: list[dict], bias: list[np.ndarray], taus: np.ndarray, suffix: str, bound: float
+) -> None:
+    """Writes one method's worst errors into ``report.errors`` (keys ``term + suffix``): P for the recursive
+    method only, q̈ and its residual where q̈ was computed; q̈'s bound ``n κ(M) ε`` into ``report.term_tolerance``
+    where it is wider than the tolerance."""
+    for term in TERMS:
+        if (term == "P" and suffix) or ("qdd" if term.startswith("qdd") else term) not in ours:
+            continue
+        if term == "qdd_residual":
+            res = [pins[s]["M"] @ ours["qdd"][s] + bias[s] - taus[s] for s in range(len(taus))]
+            err = max(
+                float(np.abs(r).max(initial=0.0)) / max(1.0, float(np.abs(t).max(initial=0.0)))
+                for r, t in zip(res, taus)
+            )
+        else:
+            err = max(relative_error(ours[term][s], pins[s][term]) for s in range(len(taus)))
+        report.errors[term + suffix] = err
+        if term == "qdd" and bound > report.tolerance:
+            report.term_tolerance[term + suffix] = bound
 
 
 def check(
