@@ -313,6 +313,7 @@ def fit(
     qdd: ArrayLike,
     tau: ArrayLike,
     weights: ArrayLike | None = None,
+    *,
     friction: bool = False,
     physical: bool = False,
     base: BaseParameters | None = None,
@@ -328,76 +329,23 @@ def fit(
     Raises ``ValueError`` for NaN rows, wrong shapes, too few samples or data that leave a base parameter
     undetermined (not exciting enough), naming the problem.
     """
-    from liescrew.multibody import checks
-
-    check_robot(robot, "identify.fit")
-    friction, physical = checks.flag(friction, "friction"), checks.flag(physical, "physical")
-    prior_weight = checks.number(prior_weight, "prior_weight", positive=True)
-    if base is not None and not isinstance(base, BaseParameters):
-        raise TypeError(
-            f"base must be identify.BaseParameters (from base_parameters(robot)), got {type(base).__name__}"
-        )
-    if base is not None:
-        base.check(robot)
+    friction, physical, prior_weight = _fit_arguments(robot, friction, physical, base, prior_weight)
     arrays = _check_states(robot, q=q, qd=qd, qdd=qdd, tau=tau)
     q, qd, qdd, tau = arrays["q"], arrays["qd"], arrays["qdd"], arrays["tau"]
     N, n = q.shape
     base = base_parameters(robot, friction=friction) if base is None else base
-    if base.friction != friction:
-        raise ValueError(
-            f"the base parameters were computed with friction={base.friction}, the fit asks friction={friction}"
-        )
-    r = base.count
-    if N * n < r:
-        raise ValueError(
-            f"too few samples: {N} samples × {n} joints = {N * n} equations for {r} base parameters "
-            f"(need at least {math.ceil(r / n)} samples, many more for a useful estimate)"
-        )
-    if weights is None:
-        w = np.ones((N, n))
-    else:
-        try:
-            w = np.broadcast_to(np.asarray(weights, dtype=float), (N, n))
-        except ValueError:
-            w = None
-        if w is None or not np.all(np.isfinite(w)) or np.any(w <= 0):
-            raise ValueError(f"weights must be positive and finite, of shape ({n},) or ({N}, {n})")
+    _check_equations(base, friction, N, n)
+    sw = _root_weights(weights, N, n)
     Y = robot.regressor(q, qd, qdd, friction=friction)  # (N, n, p)
-    sw = np.sqrt(w).reshape(-1)
-    A = base.regressor(Y).reshape(N * n, r) * sw[:, None]
+    A = base.regressor(Y).reshape(N * n, base.count) * sw[:, None]
     b = tau.reshape(-1) * sw
-    U, s, Vt = np.linalg.svd(A, full_matrices=False)
-    if s.size == 0 or s[-1] <= 1e-10 * s[0]:
-        import scipy.linalg
-
-        _, R, P = scipy.linalg.qr(A, mode="economic", pivoting=True)
-        d = np.abs(np.diag(R))
-        missing = [base.names[P[k]] for k in range(r) if d[k] <= 1e-10 * d[0]]
-        raise ValueError(
-            f"the data do not excite every base parameter: {len(missing)} of {r} are not determined "
-            f"(e.g. {', '.join(missing[:4])}); use a richer trajectory (more joints moving, larger "
-            "velocities and accelerations)"
-        )
-    est = Vt.T @ ((U.T @ b) / s)
-    res = b - A @ est
-    dof = N * n - r
-    sigma2 = float(res @ res) / dof if dof > 0 else float("nan")
-    stderr = np.sqrt(sigma2 * np.sum((Vt.T / s) ** 2, axis=1))
+    est, stderr, s = _least_squares(base, A, b)
     prior_pi = robot.inertial_parameters(friction=friction)
-    pi = _distribute(base, est, prior_pi)
-    problems = tuple(_problems(robot, pi))
+    pi, problems, completed = _full_parameters(robot, base, est, prior_pi, look_further=not physical)
     method = "least squares"
-    completed = False
-    if problems and not physical:  # the dependent parameters at the prior's values are not physical: look for
-        better = _consistent_completion(robot, base, est, prior_pi)  # a consistent π with the same K π
-        if better is not None:
-            pi, problems, completed = better, (), True
     if physical:
-        pi = _physical_fit(robot, Y.reshape(N * n, -1) * sw[:, None], b, prior_pi, prior_weight, pi)
+        pi = _physical_estimate(robot, Y.reshape(N * n, -1) * sw[:, None], b, prior_pi, prior_weight, pi)
         method = "physically consistent (log-Cholesky)"
-        still = _problems(robot, pi)
-        if still:  # the parametrisation makes this impossible unless the optimiser failed
-            raise RuntimeError("the physically consistent fit returned unphysical parameters: " + "; ".join(still))
         est = base.of(pi)
     pred = (Y @ pi) if physical else base.regressor(Y) @ est
     err = tau - pred
@@ -417,6 +365,104 @@ def fit(
         completed=completed,
         robot_hash=model_hash(robot, friction),
     )
+
+
+def _fit_arguments(
+    robot: Robot, friction: bool, physical: bool, base: BaseParameters | None, prior_weight: float
+) -> tuple[bool, bool, float]:
+    """:func:`fit`'s robot, flags, ``prior_weight`` and ``base`` checked (``base`` computed for this robot's
+    model); returns ``(friction, physical, prior_weight)``."""
+    from liescrew.multibody import checks
+
+    check_robot(robot, "identify.fit")
+    friction, physical = checks.flag(friction, "friction"), checks.flag(physical, "physical")
+    prior_weight = checks.number(prior_weight, "prior_weight", positive=True)
+    if base is not None and not isinstance(base, BaseParameters):
+        raise TypeError(
+            f"base must be identify.BaseParameters (from base_parameters(robot)), got {type(base).__name__}"
+        )
+    if base is not None:
+        base.check(robot)
+    return friction, physical, prior_weight
+
+
+def _check_equations(base: BaseParameters, friction: bool, N: int, n: int) -> None:
+    """``ValueError`` unless ``base`` has the fit's friction columns and ``N`` samples of ``n`` joints give at
+    least as many equations as there are base parameters."""
+    if base.friction != friction:
+        raise ValueError(
+            f"the base parameters were computed with friction={base.friction}, the fit asks friction={friction}"
+        )
+    r = base.count
+    if N * n < r:
+        raise ValueError(
+            f"too few samples: {N} samples × {n} joints = {N * n} equations for {r} base parameters "
+            f"(need at least {math.ceil(r / n)} samples, many more for a useful estimate)"
+        )
+
+
+def _root_weights(weights: ArrayLike | None, N: int, n: int) -> Array:
+    """``√w`` of every equation, ``(N n,)`` in the samples' row order, from ``weights`` ``(n,)``, ``(N, n)`` or
+    ``None`` (uniform); ``ValueError`` unless positive, finite and of one of those shapes."""
+    if weights is None:
+        w = np.ones((N, n))
+    else:
+        try:
+            w = np.broadcast_to(np.asarray(weights, dtype=float), (N, n))
+        except ValueError:
+            w = None
+        if w is None or not np.all(np.isfinite(w)) or np.any(w <= 0):
+            raise ValueError(f"weights must be positive and finite, of shape ({n},) or ({N}, {n})")
+    return np.sqrt(w).reshape(-1)
+
+
+def _least_squares(base: BaseParameters, A: Array, b: Array) -> tuple[Array, Array, Array]:
+    """``min ‖A π_b − b‖`` by SVD: ``(π̂_b (r,), standard errors (r,), singular values of A)``. Data whose
+    ``A`` is rank-deficient are a ``ValueError`` naming base parameters they leave undetermined (pivoted QR)."""
+    r = base.count
+    U, s, Vt = np.linalg.svd(A, full_matrices=False)
+    if s.size == 0 or s[-1] <= 1e-10 * s[0]:
+        import scipy.linalg
+
+        _, R, P = scipy.linalg.qr(A, mode="economic", pivoting=True)
+        d = np.abs(np.diag(R))
+        missing = [base.names[P[k]] for k in range(r) if d[k] <= 1e-10 * d[0]]
+        raise ValueError(
+            f"the data do not excite every base parameter: {len(missing)} of {r} are not determined "
+            f"(e.g. {', '.join(missing[:4])}); use a richer trajectory (more joints moving, larger "
+            "velocities and accelerations)"
+        )
+    est = Vt.T @ ((U.T @ b) / s)
+    res = b - A @ est
+    dof = A.shape[0] - r
+    sigma2 = float(res @ res) / dof if dof > 0 else float("nan")
+    return est, np.sqrt(sigma2 * np.sum((Vt.T / s) ** 2, axis=1)), s
+
+
+def _full_parameters(
+    robot: Robot, base: BaseParameters, est: Array, prior: Array, *, look_further: bool
+) -> tuple[Array, tuple[str, ...], bool]:
+    """``(π, its problems, completed)``: a full ``π`` with ``K π = est``, the dependent parameters at the prior's
+    values (:func:`_distribute`). If that ``π`` is not physical and ``look_further``, a consistent ``π`` with the
+    same ``K π`` where there is one (:func:`_consistent_completion`; ``completed`` true)."""
+    pi = _distribute(base, est, prior)
+    problems = tuple(_problems(robot, pi))
+    if problems and look_further:
+        better = _consistent_completion(robot, base, est, prior)
+        if better is not None:
+            return better, (), True
+    return pi, problems, False
+
+
+def _physical_estimate(robot: Robot, A: Array, b: Array, prior: Array, prior_weight: float, start: Array) -> Array:
+    """The physically consistent ``π`` (:func:`_physical_fit` of the weighted full regressor ``A`` and torques
+    ``b``); a ``RuntimeError`` should the optimiser return one that is not physical (the parametrisation makes
+    that impossible unless it failed)."""
+    pi = _physical_fit(robot, A, b, prior, prior_weight, start)
+    still = _problems(robot, pi)
+    if still:
+        raise RuntimeError("the physically consistent fit returned unphysical parameters: " + "; ".join(still))
+    return pi
 
 
 def _distribute(base: BaseParameters, est: Array, prior: Array) -> Array:
