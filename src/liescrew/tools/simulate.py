@@ -104,6 +104,7 @@ def integrate(
     t_final: float,
     dt: float,
     method: str = "rk4",
+    *,
     progress: bool = False,
     retract: Callable[[Array, Array], Array] | None = None,
     dexpinv: Callable[[Array, Array], Array] | None = None,
@@ -307,6 +308,7 @@ def simulate(
     qd0: ArrayLike,
     t_final: float,
     dt: float,
+    *,
     torque: ArrayLike | Callable[[float, Array, Array], ArrayLike] | None = None,
     method: str = "rk4",
     progress: bool = False,
@@ -339,101 +341,139 @@ def simulate(
     that leaves its URDF limits by more than :data:`LIMIT_TOLERANCE`), ``"clamp"``, ``"error"`` or ``"ignore"``.
     A state that stops being finite raises :class:`NonFiniteState`.
     """
+    from liescrew.multibody.floating import configuration_names, velocity_names
+
     steps, dt = steps_of(t_final, dt)
     checks.choice(method, METHODS, "method")
     guard = _limit_guard(robot, limits)
     # sizes, broadcasting (one qd0 for a batch of q0, or the other way), finite rows, a floating base's quaternion
     lead, (q0f, qd0f) = flat_states(robot, finite=True, q0=q0, qd0=qd0)
     actuation = _actuation(robot, torque, lead)
-    B0 = q0f.shape[0]
-    cs = None
-    m = 0
-    if contacts is not None:
+    held = None if contacts is None else _Held.at(robot, contacts, q0f, baumgarte)
+    m = 0 if held is None else held.rows
+    check_memory(steps, q0f.shape[0] * (robot.nq + 3 * robot.nv + 2 + 2 * m))  # q, q̇, q̈, τ, K, P (λ, e)
+    acceleration = _acceleration(robot, actuation, parts, held)
+    start = q0f.reshape(lead + (robot.nq,)), qd0f.reshape(lead + (robot.nv,))
+    names, group = (configuration_names(robot), velocity_names(robot)), _group_step(robot)
+    t, Q, QD = integrate(
+        acceleration, *start, t_final, dt, method, progress=progress, names=names, after_step=guard, **group
+    )
+    tau, qdd, forces, error = _recorded(robot, actuation, torque, acceleration, parts, held, t, Q, QD)
+    return Trajectory(t, Q, QD, qdd, tau, robot.kinetic_energy(Q, QD), robot.potential_energy(Q), forces, error)
+
+
+@dataclass(frozen=True)
+class _Held:
+    """:func:`simulate`'s contacts: where they are held (a reference per initial state), the Baumgarte gains, the
+    tree they are solved on (:func:`_contact_tree`) and their number of rows ``m``."""
+
+    robot: object
+    on: _ContactTree
+    contacts: tuple
+    gains: tuple[float, float]
+    rows: int
+
+    @classmethod
+    def at(cls, robot, contacts, q0f: Array, baumgarte) -> _Held:
+        """The contacts parsed for ``robot`` and held where they are at the initial states ``q0f`` ``(B0, nq)``
+        (unless given a reference); ``baumgarte`` checked."""
         from liescrew.algorithms import contacts as _contacts
 
         on = _contact_tree(robot)
-        cs = _per_state(_contacts.references(on.robot, on.q(q0f), _contacts.parse(robot, contacts)), B0)
+        cs = _per_state(_contacts.references(on.robot, on.q(q0f), _contacts.parse(robot, contacts)), q0f.shape[0])
         kp, kd = _contacts.check_baumgarte(baumgarte, cs)
-        m = _contacts.rows(cs)
-    check_memory(steps, B0 * (robot.nq + 3 * robot.nv + 2 + 2 * m))  # q, q̇, q̈, τ, K, P (λ, e)
-    if cs is not None:
+        return cls(robot, on, cs, (kp, kd), _contacts.rows(cs))
 
-        def constrained(t, q, qd, tau):
-            """``(q̈, λ)`` at states of shape ``(...) + lead + (·,)`` (the references are per initial state)."""
-            B = int(np.prod(q.shape[:-1], dtype=np.int64))
-            a, lam = _contacts.constrained_forward_dynamics(
-                on.robot,
-                on.q(q.reshape(B, robot.nq)),
-                on.v(qd.reshape(B, robot.nv)),
-                np.broadcast_to(tau, qd.shape).reshape(B, robot.nv),
-                _tiled(cs, B),
-                (kp, kd),
-                _contacts.RTOL,
-                on.G,
-                on.pivots(B),
-            )
-            return a.reshape(qd.shape), lam.reshape(qd.shape[:-1] + (m,))
+    def solve(self, q: Array, qd: Array, tau: Array) -> tuple[Array, Array]:
+        """``(q̈, λ)`` at states of shape ``(...) + lead + (·,)`` (the references are per initial state), ``λ``
+        ``(..., m)``."""
+        from liescrew.algorithms import contacts as _contacts
 
-        def acceleration(t, q, qd):
+        robot, on = self.robot, self.on
+        B = int(np.prod(q.shape[:-1], dtype=np.int64))
+        a, lam = _contacts.constrained_forward_dynamics(
+            on.robot,
+            on.q(q.reshape(B, robot.nq)),
+            on.v(qd.reshape(B, robot.nv)),
+            np.broadcast_to(tau, qd.shape).reshape(B, robot.nv),
+            _tiled(self.contacts, B),
+            self.gains,
+            _contacts.RTOL,
+            on.G,
+            on.pivots(B),
+        )
+        return a.reshape(qd.shape), lam.reshape(qd.shape[:-1] + (self.rows,))
+
+    def error(self, Q: Array) -> Array:
+        """The contacts' position errors ``e(q)`` along a trajectory ``(T, ..., nq) -> (T, ..., m)``."""
+        from liescrew.algorithms import contacts as _contacts
+        from liescrew.algorithms.taskspace import tree
+
+        on = self.on
+        B = int(np.prod(Q.shape[:-1], dtype=np.int64))
+        flatQ = on.q(Q.reshape(B, self.robot.nq))
+        error = _contacts.constraint_error(
+            on.robot, tree(on.robot, flatQ, np.zeros((B, on.robot.nv))), _tiled(self.contacts, B)
+        )
+        return error.reshape(Q.shape[:-1] + (self.rows,))
+
+
+def _acceleration(robot, actuation, parts: dict, held: _Held | None) -> Callable[[float, Array, Array], Array]:
+    """``q̈(t, q, q̇)`` that :func:`simulate` integrates: forward dynamics under the actuation and the ``parts`` of
+    :meth:`Robot.external_torque`, constrained by the contacts where there are some."""
+    if held is not None:
+
+        def constrained(t, q, qd):
             tau = actuation(t, q, qd)
             if parts:
                 tau = tau + robot.external_torque(q, qd, t=t, **parts)
-            return constrained(t, q, qd, tau)[0]
-    else:
+            return held.solve(q, qd, tau)[0]
 
-        def acceleration(t, q, qd):
-            return (
-                robot.forward_dynamics(q, qd, actuation(t, q, qd), t=t, **parts)
-                if parts
-                else robot.forward_dynamics(q, qd, actuation(t, q, qd))
-            )
+        return constrained
 
-    group = {}
-    if robot.floating:  # the base on SE(3): RKMK4 / a group Euler step, never a sum of quaternions
-        from liescrew.multibody import floating
+    def free(t, q, qd):
+        return (
+            robot.forward_dynamics(q, qd, actuation(t, q, qd), t=t, **parts)
+            if parts
+            else robot.forward_dynamics(q, qd, actuation(t, q, qd))
+        )
 
-        group = dict(retract=lambda q, th: floating.integrate(q, th), dexpinv=_base_dexpinv)
-    from liescrew.multibody.floating import configuration_names, velocity_names
+    return free
 
-    t, Q, QD = integrate(
-        acceleration,
-        q0f.reshape(lead + (robot.nq,)),
-        qd0f.reshape(lead + (robot.nv,)),
-        t_final,
-        dt,
-        method,
-        progress,
-        names=(configuration_names(robot), velocity_names(robot)),
-        after_step=guard,
-        **group,
-    )
-    # the recorded terms, batched over all samples at once
+
+def _group_step(robot) -> dict:
+    """:func:`integrate`'s ``retract`` and ``dexpinv`` for a floating robot (its base on SE(3): RKMK4 / a group
+    Euler step, never a sum of quaternions); none for another robot."""
+    if not robot.floating:
+        return {}
+    from liescrew.multibody import floating
+
+    return dict(retract=lambda q, th: floating.integrate(q, th), dexpinv=_base_dexpinv)
+
+
+def _recorded(
+    robot, actuation, torque, acceleration, parts: dict, held: _Held | None, t: Array, Q: Array, QD: Array
+) -> tuple[Array, Array, Array | None, Array | None]:
+    """The trajectory's ``(τ_q, q̈, contact forces, constraint errors)`` (the last two ``None`` without contacts),
+    batched over all samples at once unless the torque or ``torque_other`` is a function of time."""
     tau = (
         np.stack([actuation(tk, Q[k], QD[k]) for k, tk in enumerate(t)])
         if callable(torque)
         else np.broadcast_to(actuation(0.0, Q, QD), QD.shape).copy()
     )
-    forces = error = None
-    if cs is not None:
-        if parts.get("torque_other") is None:  # every sample at once
-            qdd, forces = constrained(0.0, Q, QD, tau + robot.external_torque(Q, QD, **parts) if parts else tau)
-        else:
-            pairs = [
-                constrained(tk, Q[k], QD[k], tau[k] + robot.external_torque(Q[k], QD[k], t=tk, **parts))
-                for k, tk in enumerate(t)
-            ]
-            qdd, forces = np.stack([p[0] for p in pairs]), np.stack([p[1] for p in pairs])
-        from liescrew.algorithms.taskspace import tree
-
-        B = int(np.prod(Q.shape[:-1], dtype=np.int64))
-        flatQ = on.q(Q.reshape(B, robot.nq))
-        error = _contacts.constraint_error(on.robot, tree(on.robot, flatQ, np.zeros((B, on.robot.nv))), _tiled(cs, B))
-        error = error.reshape(Q.shape[:-1] + (m,))
-    elif parts and parts.get("torque_other") is None:
-        qdd = robot.forward_dynamics(Q, QD, tau, **parts)
+    if held is None:
+        if parts and parts.get("torque_other") is None:
+            return tau, robot.forward_dynamics(Q, QD, tau, **parts), None, None
+        return tau, np.stack([acceleration(tk, Q[k], QD[k]) for k, tk in enumerate(t)]), None, None
+    if parts.get("torque_other") is None:  # every sample at once
+        qdd, forces = held.solve(Q, QD, tau + robot.external_torque(Q, QD, **parts) if parts else tau)
     else:
-        qdd = np.stack([acceleration(tk, Q[k], QD[k]) for k, tk in enumerate(t)])
-    return Trajectory(t, Q, QD, qdd, tau, robot.kinetic_energy(Q, QD), robot.potential_energy(Q), forces, error)
+        pairs = [
+            held.solve(Q[k], QD[k], tau[k] + robot.external_torque(Q[k], QD[k], t=tk, **parts))
+            for k, tk in enumerate(t)
+        ]
+        qdd, forces = np.stack([p[0] for p in pairs]), np.stack([p[1] for p in pairs])
+    return tau, qdd, forces, held.error(Q)
 
 
 def _actuation(robot, torque, lead: tuple[int, ...]) -> Callable[[float, Array, Array], Array]:
