@@ -66,7 +66,7 @@ BASE_POSITION_RANGE = 1.0
 LOCAL_SCHEDULER = "threads"
 FORMAT = 2  # version of the store layout (2: the reductions' shares count the non-finite rows they skipped)
 # A sweep is refused before anything is submitted when it would build more than MAX_TASKS chunk tasks (the graph
-# alone costs a few kB per task in this process) or when one chunk task would hold more than the memory bound of
+# is held in this process, a node per task) or when one chunk task would hold more than the memory bound of
 # liescrew.multibody.checks.max_bytes() (8 GiB unless $LIESCREW_MAX_BYTES) divided by the local cores: see estimate().
 MAX_TASKS = 100_000
 
@@ -478,7 +478,7 @@ def _open_store(out, robot: Robot, plan: _Plan, attrs: dict) -> np.ndarray:
                 "it; choose another path or remove it"
             )
         if have.get("robot_hash") != attrs["robot_hash"]:
-            old_base = bool(have.get("floating", False))  # stores from before floating sweeps: fixed robots
+            old_base = bool(have.get("floating", False))  # a store that does not say holds a fixed robot
             there = len(have.get("q_names", have.get("joint_names", [])))
             why = (
                 f" (a {_base(old_base)} there, a {_base(robot.floating)} here: q has {plan.nq} values here, "
@@ -868,72 +868,101 @@ def sweep(
     except (TypeError, ValueError) as e:
         raise SweepError(str(e)) from None
     plan, given, attrs, levels = _prepare(robot, samples, terms, chunk, out, seed, reduce, ranges, quantiles)
-    terms, reduce, n, need = plan.terms, plan.reduce, plan.nv, plan.states
     tick_cb = _progress_callable(progress, f"sweeping {robot.name}" + (" (floating base)" if robot.floating else ""))
-
-    import dask
-    import dask.array as da
-
-    given_blocks = None
-    if given is not None:
-        delayed = {name: x.to_delayed().ravel() for name, x in given.items()}
-        given_blocks = [{name: b[k] for name, b in delayed.items()} for k in range(plan.chunks)]
-    # task keys name the sweep: its arguments, the store and the given arrays (Dask names them by content)
-    names = sorted(x.name for x in given.values()) if given is not None else []
-    token = attrs["robot_hash"][:16] + "-" + dask.base.tokenize(attrs["liescrew_sweep"], str(out), names)
-    robot_d = dask.delayed(robot, name=f"liescrew-robot-{attrs['robot_hash'][:16]}", traverse=False)
-
-    def task(fn, k, kind):
-        arg = None if given_blocks is None else given_blocks[k]
-        return dask.delayed(fn, pure=True)(robot_d, plan, k, arg, dask_key_name=f"liescrew-{kind}-{token}-{k}")
-
-    acc: dict | None = None
-    counter = {"done": 0}
-
-    def on_share(share: dict) -> None:
-        nonlocal acc
-        acc = reductions.merge(acc, share) if reduce else None
-
-    def tick() -> None:
-        counter["done"] += 1
-        if tick_cb is not None:
-            tick_cb(counter["done"], plan.chunks)
-
+    task = _task_maker(robot, plan, given, attrs, out)
+    shares = _Shares(plan, tick_cb)
     with _scheduler(scheduler, connect_timeout) as (client, local):  # connected first: no store for a dead address
         done = np.zeros(plan.chunks, dtype=bool) if out is None else _open_store(out, robot, plan, attrs)
         todo = [k for k in range(plan.chunks) if not done[k]]
-        counter["done"] = int(done.sum())
-        if tick_cb is not None and counter["done"]:
-            tick_cb(counter["done"], plan.chunks)
+        shares.resume(int(done.sum()))
         if out is not None:
-            if reduce:
-                acc = _stored_shares(str(out), plan, done, acc)
-            _run([task(_chunk_store, k, "store") for k in todo], client, local, on_share, tick)
-            import zarr
-
-            stored: Any = zarr.open_group(str(out), mode="r")
-            arrays: dict[str, Any] = {name: da.from_zarr(stored[name]) for name in need + terms}
+            if plan.reduce:
+                shares.acc = _stored_shares(str(out), plan, done, shares.acc)
+            _run([task(_chunk_store, k, "store") for k in todo], client, local, shares.add, shares.tick)
+            arrays = _stored_arrays(str(out), plan)
         else:
-            if reduce:
-                _run([task(_chunk_shares, k, "reduce") for k in todo], client, local, on_share, tick)
-            parts = [task(_chunk_arrays, k, "chunk") for k in range(plan.chunks)]
-            arrays = {}
-            for name in need + terms:
-                tail = (plan.width(name),) if name in STATES else _tail(name, n)
-                blocks = []
-                for k, p in enumerate(parts):
-                    start, end = plan.bounds(k)
-                    blocks.append(da.from_delayed(p[name], shape=(end - start,) + tail, dtype=float))
-                arrays[name] = da.concatenate(blocks, axis=0) if len(blocks) > 1 else blocks[0]
-    merged = reductions.summary(plan.reduce, acc, levels, floating.velocity_names(robot))
+            if plan.reduce:
+                _run([task(_chunk_shares, k, "reduce") for k in todo], client, local, shares.add, shares.tick)
+            arrays = _lazy_arrays(plan, [task(_chunk_arrays, k, "chunk") for k in range(plan.chunks)])
+    merged = reductions.summary(plan.reduce, shares.acc, levels, floating.velocity_names(robot))
     return SweepResult(
         arrays,
         merged,
         None if out is None else str(out),
         plan.chunks,
-        computed=len(todo) if (out is not None or reduce) else 0,
+        computed=len(todo) if (out is not None or plan.reduce) else 0,
         skipped=int(done.sum()),
         seconds=time.perf_counter() - t0,
         attrs=attrs,
         scheduler=scheduler,
     )
+
+
+def _task_maker(robot: Robot, plan: _Plan, given, attrs: dict, out) -> Callable[[Callable, int, str], Any]:
+    """``task(fn, k, kind)``: the Dask delayed call ``fn(robot, plan, k, given chunk k or None)``. The robot is
+    one key of the graph (shipped once); task keys name the sweep: its arguments, the store and the given
+    arrays (Dask names them by content), so that two sweeps never share a key."""
+    import dask
+
+    given_blocks = None
+    if given is not None:
+        delayed = {name: x.to_delayed().ravel() for name, x in given.items()}
+        given_blocks = [{name: b[k] for name, b in delayed.items()} for k in range(plan.chunks)]
+    names = sorted(x.name for x in given.values()) if given is not None else []
+    token = attrs["robot_hash"][:16] + "-" + dask.base.tokenize(attrs["liescrew_sweep"], str(out), names)
+    robot_d = dask.delayed(robot, name=f"liescrew-robot-{attrs['robot_hash'][:16]}", traverse=False)
+
+    def task(fn: Callable, k: int, kind: str) -> Any:
+        arg = None if given_blocks is None else given_blocks[k]
+        return dask.delayed(fn, pure=True)(robot_d, plan, k, arg, dask_key_name=f"liescrew-{kind}-{token}-{k}")
+
+    return task
+
+
+class _Shares:
+    """The reductions' shares merged as the chunks finish (``acc``, ``None`` without reductions), and the count of
+    finished chunks reported to the progress callable."""
+
+    def __init__(self, plan: _Plan, tick_cb: Callable[[int, int], None] | None) -> None:
+        self.plan, self.tick_cb, self.done = plan, tick_cb, 0
+        self.acc: dict | None = None
+
+    def resume(self, done: int) -> None:
+        """Starts the count at the ``done`` chunks a store already holds (reported when there are some)."""
+        self.done = done
+        if self.tick_cb is not None and done:
+            self.tick_cb(done, self.plan.chunks)
+
+    def add(self, share: dict) -> None:
+        """Merges one chunk's share (:func:`liescrew.tools.reductions.merge`)."""
+        self.acc = reductions.merge(self.acc, share) if self.plan.reduce else None
+
+    def tick(self) -> None:
+        """Counts one more finished chunk."""
+        self.done += 1
+        if self.tick_cb is not None:
+            self.tick_cb(self.done, self.plan.chunks)
+
+
+def _stored_arrays(out: str, plan: _Plan) -> dict[str, Any]:
+    """The store's states and terms as Dask arrays read from it."""
+    import dask.array as da
+    import zarr
+
+    stored: Any = zarr.open_group(out, mode="r")
+    return {name: da.from_zarr(stored[name]) for name in plan.states + plan.terms}
+
+
+def _lazy_arrays(plan: _Plan, parts: list) -> dict[str, Any]:
+    """The states and terms as lazy Dask arrays ``(total, …)``, one block per chunk task of ``parts``."""
+    import dask.array as da
+
+    arrays = {}
+    for name in plan.states + plan.terms:
+        tail = (plan.width(name),) if name in STATES else _tail(name, plan.nv)
+        blocks = []
+        for k, p in enumerate(parts):
+            start, end = plan.bounds(k)
+            blocks.append(da.from_delayed(p[name], shape=(end - start,) + tail, dtype=float))
+        arrays[name] = da.concatenate(blocks, axis=0) if len(blocks) > 1 else blocks[0]
+    return arrays
