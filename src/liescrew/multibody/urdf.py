@@ -26,11 +26,12 @@ from liescrew.lie import inertia as spatial_inertia
 def _import_yourdfpy():
     """yourdfpy, without paying for trimesh's import where nothing has imported it yet.
 
-    ``yourdfpy.urdf`` imports trimesh at its top (2 s of CPU here, most of it scipy.optimize and networkx)
-    for meshes and scene graphs, which liescrew never builds. While yourdfpy is imported, ``trimesh`` is a
-    stand-in (:class:`_TrimeshOnDemand`) whose submodules are trimesh's own (``trimesh.transformations`` is
-    loaded for real); afterwards yourdfpy's name ``trimesh`` imports the real package at its first use, and
-    ``import trimesh`` anywhere gets the real one. Should the stand-in not do, yourdfpy is imported plainly."""
+    ``yourdfpy.urdf`` imports trimesh at its top (a slow import, most of it scipy.optimize and networkx; the
+    figures are in benchmarks/FIRST_USE.md) for meshes and scene graphs, which liescrew never builds. While
+    yourdfpy is imported, ``trimesh`` is a stand-in (:class:`_TrimeshOnDemand`) whose submodules are trimesh's
+    own (``trimesh.transformations`` is loaded for real); afterwards yourdfpy's name ``trimesh`` imports the real
+    package at its first use, and ``import trimesh`` anywhere gets the real one. Should the stand-in not do,
+    yourdfpy is imported plainly."""
     import importlib.util
     import sys
 
