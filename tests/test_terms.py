@@ -270,10 +270,10 @@ def test_sweep_terms_and_needs():
 def test_validate_terms():
     rows = [t for t in TERMS if t.validate]
     assert {t.validate for t in rows} == set(validate.TERMS) - {"qdd_residual"}, "validate.TERMS"
-    src = inspect.getsource(validate.compare)
+    src = inspect.getsource(validate._terms)  # the terms validate.compare computes with liescrew
     called = dict(re.findall(r'"(\w+)"\]? ?[:=] robot\.(\w+)\(', src))
     for t in rows:
-        assert called.get(t.validate) == t.method, f"validate.compare: the method of {t.validate!r}"
+        assert called.get(t.validate) == t.method, f"validate._terms: the method of {t.validate!r}"
 
 
 def test_jax_functions():
