@@ -119,6 +119,22 @@ def test_gravity_is_gradient_of_potential(any_robot):
         assert rel(any_robot.gravity_vector(q, method=method), N_fd) < 1e-7
 
 
+def test_the_potential_has_one_definition(monkeypatch, arm3r):
+    """``P`` is kinematics.potential alone: the robot's value is its value, and it is what the JAX kernel and the
+    symbolic forms trace (``jaxgen.potential`` calls it), so no second formula can drift from it."""
+    from liescrew.codegen import jaxgen
+
+    q, _, _ = states(arm3r, (3,), seed=9)
+    calls = []
+    one = kinematics.potential
+    monkeypatch.setattr(kinematics, "potential", lambda robot, q: calls.append(q.shape) or one(robot, q))
+    P = arm3r.potential_energy(q)
+    assert calls == [(arm3r.nq, 3)], "Robot.potential_energy computes P by kinematics.potential"
+    np.testing.assert_array_equal(P, one(arm3r, q.T))
+    np.testing.assert_array_equal(jaxgen.potential(arm3r, q.T)[0], P)
+    assert len(calls) == 2, "jaxgen.potential (the JAX kernel's P) is kinematics.potential"
+
+
 def test_any_gravity_vector(arm3r):
     q, _, _ = states(arm3r, (4,), seed=8)
     sideways = arm3r.with_gravity((3.0, -1.0, 0.5))

@@ -1,5 +1,5 @@
 """The text's own (Lagrangian) path, sections 6.2 and 6.3: ``M`` by eq. 6.9, ``∂M/∂q`` by Lie brackets,
-Christoffel symbols (6.11), the potential ``P`` and ``N = ∂P/∂q``.
+Christoffel symbols (6.11) and ``N = ∂P/∂q`` (``P`` itself: :func:`liescrew.multibody.kinematics.potential`).
 
 All functions take ``q``, ``qd`` of shape ``(B, n)``; twists ``(ω, v)`` in world coordinates. Nothing here
 differentiates numerically: the derivative of a joint twist is a bracket, ``∂T_j/∂q_k = ad_{T_k} T_j`` for
@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from liescrew.lie import inertia, se3, soa
+from liescrew.lie import inertia, se3
 from liescrew.multibody import kinematics
 
 Array = NDArray[np.float64]
@@ -128,21 +128,6 @@ def _first_moments(robot, kin: kinematics.Kinematics) -> tuple[Array, Array]:
             m[:, p] += m[:, i]
             mc[:, p] += mc[:, i]
     return m, mc
-
-
-def potential_energy(robot, q: Array) -> Array:
-    """``P(q) = −Σ_i m_i g⃗ · p_{c_i}^0(q)`` (eq. 6.10 for any gravity vector), ``(B,)``.
-
-    The fixed base and what is welded to it do not move: their constant share is left out (as Pinocchio).
-    """
-    kin = kinematics.forward(robot, q)
-    mc = inertia.first_moment_of(kin.I)
-    P = -np.einsum("zni,i->z", mc, robot.gravity)
-    if robot.floating:  # the free base moves too: its own m_b c_b = R_b h_b + m_b p_b
-        Hb, k = kinematics.base_pose(robot, q)[..., None], robot.constants.base
-        mcb = soa.inertia_to_parent(Hb[:, :3, :3], Hb[:, :3, 3], k.m, k.h[:, None], None)[0][..., 0]
-        P = P - mcb @ robot.gravity
-    return P
 
 
 def gravity_vector(robot, q: Array) -> Array:

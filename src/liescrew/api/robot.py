@@ -21,13 +21,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from liescrew.algorithms import jacobian as _jacobian
-from liescrew.algorithms import lagrange
 from liescrew.algorithms.contacts import ContactMethods
 from liescrew.algorithms.taskspace import TaskSpaceMethods
 from liescrew.api import _build, _kernels, _lagrangian, _parameters, _parts, _solve
 from liescrew.api.policy import governed
 from liescrew.codegen import compiled as _compiled
-from liescrew.multibody import batch, checks
+from liescrew.multibody import batch, checks, kinematics
 from liescrew.multibody.checks import per_joint as _per_joint
 from liescrew.multibody.checks import vector as _finite_vector
 from liescrew.multibody.space import PIVOT_RTOL, FixedSpace, FloatingSpace  # noqa: F401 (PIVOT_RTOL: liescrew.api.robot's name for it)
@@ -346,7 +345,7 @@ class Robot(TaskSpaceMethods, ContactMethods):
 
     def potential_energy(self, q: ArrayLike) -> Array:
         """``P(q) = −Σ_i m_i g⃗ · p_{c_i}^0(q)`` (the fixed base's constant share left out), ``(..., n) -> (...)``."""
-        return _kernels.batched(self, lambda q: lagrange.potential_energy(self, q), (), q=q)
+        return _kernels.batched(self, lambda q: kinematics.potential(self, q.T), (), q=q)
 
     # ------------------------------------------------------------------ Jacobians and the parts of τ
     def link_pose(self, q: ArrayLike, link: str) -> Array:

@@ -35,15 +35,9 @@ POTENTIAL = "potential"  # the extra kernel of P(q) (not in compiled.KERNELS: no
 
 
 def potential(robot, q):
-    """``P(q) = −g⃗ · Σ_i h_i``, ``(nq, B) -> (1, B)``: the first moments ``h_i = m_i c_i`` of the moving bodies
-    (a free base included) about the world origin, from :func:`liescrew.multibody.kinematics.world`; the value of
-    :meth:`liescrew.Robot.potential_energy` (the fixed base's constant share left out)."""
-    kin = kinematics.world(robot, q, inertia=False)
-    g = robot.gravity
-    P = -sum(kin.h[:, j].sum(axis=0) * g[j] for j in range(3) if g[j] != 0.0)  # −Σ_i g⃗ · h_i
-    if kin.base is not None:
-        P = P - sum(kin.base.h[j] * g[j] for j in range(3) if g[j] != 0.0)
-    return P[None] if hasattr(P, "shape") else P
+    """P's kernel, ``(nq, B) -> (1, B)``: :func:`liescrew.multibody.kinematics.potential` (its one definition),
+    the value of :meth:`liescrew.Robot.potential_energy`."""
+    return kinematics.potential(robot, q)[None]
 
 
 _LOCK = threading.Lock()

@@ -323,8 +323,14 @@ def world(robot, q: Array, inertia: bool = True) -> WorldKinematics:
 
 
 def potential(robot, q: Array) -> Array:
-    """``P(q) = −Σ_i m_i g⃗ · p_{c_i}^0 = −g⃗ · Σ_i h_i^0`` (the bodies' first moments about the world origin, a free
-    base's included), ``(nq, B) -> (B,)`` (batch last)."""
+    """``P(q) = −Σ_i m_i g⃗ · p_{c_i}^0 = −g⃗ · Σ_i h_i^0`` (eq. 6.10 for any gravity vector: the bodies' first
+    moments about the world origin, a free base's included), ``(nq, B) -> (B,)`` (batch last).
+
+    The one definition of ``P``: :meth:`liescrew.Robot.potential_energy` runs it on arrays, the JAX kernel and the
+    symbolic forms trace it. The fixed base and what is welded to it do not move: their constant share is left out
+    (as Pinocchio). Gravity's zero components add no terms (nor operations to a traced program)."""
     kin = world(robot, q, inertia=False)
-    hT = kin.h.sum(axis=0) if kin.base is None else kin.h.sum(axis=0) + kin.base.h
-    return -np.einsum("j,jb->b", robot.gravity, hT)
+    hT = kin.h.sum(axis=0) if kin.base is None else kin.h.sum(axis=0) + kin.base.h  # (3, B)
+    g = np.asarray(robot.gravity)
+    j = [i for i, gi in enumerate(g) if not (isinstance(gi, (int, float)) and gi == 0.0)]  # a symbol stays
+    return -np.einsum("j,jb->b", g[j], hT[j])
