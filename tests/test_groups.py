@@ -132,6 +132,32 @@ def test_adjoint_identities():
     np.testing.assert_allclose(se3.hat(AdT), A @ se3.hat(T) @ se3.inv(A), atol=1e-12)
 
 
+def _body_twist_of_moving_exponent(theta, eta):
+    """``ξ`` with ``ξ̂ = exp(−θ̂) d/dt exp(θ̂ + t η̂)`` at ``t = 0`` (the body twist of ``H_0 exp(θ̂(t))``, ``θ̇ = η``),
+    exactly: the derivative of the exponential is the corner of ``expm([[θ̂, η̂], [0, θ̂]])``."""
+    A, E = se3.hat(theta), se3.hat(eta)
+    D = scipy.linalg.expm(np.block([[A, E], [np.zeros((4, 4)), A]]))[:4, 4:]
+    return se3.vee(scipy.linalg.expm(-A) @ D)
+
+
+@pytest.mark.parametrize("scale", [0.4, 0.1, 0.02])
+def test_dexpinv_inverts_the_derivative_of_exp_to_its_order(scale):
+    """``se3.dexpinv(θ, ξ)`` gives back ``θ̇ = η`` from the body twist ``ξ`` of ``exp(θ̂(t))``, and what it leaves
+    out is the series' next term, ``−1/720 ad_θ⁴ ξ``, up to ``O(|θ|⁶)``: the order RKMK4 needs (checked against
+    SciPy's ``expm``, not against the series itself)."""
+    theta, eta = random_twists((8,), 11, scale), random_twists((8,), 12)
+    xi = np.stack([_body_twist_of_moving_exponent(a, e) for a, e in zip(theta, eta)])
+    got = se3.dexpinv(theta, xi)
+    assert got.shape == (8, 6)
+    ad = se3.ad(theta)
+    left_out = np.einsum("bij,bj->bi", np.linalg.matrix_power(ad, 4), xi) / 720.0
+    a = np.linalg.norm(ad, 2, axis=(1, 2))
+    bound = 2.0 * a**6 * np.linalg.norm(xi, axis=1) / 30240.0 + 1e-13  # the term after: B_6/6! ad_θ⁶ ξ
+    assert (np.linalg.norm(got - eta - left_out, axis=1) <= bound).all()  # got = η + (what it leaves out)
+    assert (np.linalg.norm(got - eta, axis=1) <= 2.0 * a**4 * np.linalg.norm(xi, axis=1) / 720.0 + 1e-13).all()
+    np.testing.assert_allclose(se3.dexpinv(theta[0], xi[0]), got[0], rtol=0, atol=1e-15)  # one twist: (6,)
+
+
 def test_against_pinocchio_exp6_log6_action():
     for t in random_twists((15,), 11):
         H = se3.exp(t)

@@ -99,3 +99,12 @@ def bracket_dual(T: ArrayLike, W: ArrayLike) -> Array:
     T = so3.as_array(T, (6,), "se3.bracket_dual: T")
     W = so3.as_array(W, (6,), "se3.bracket_dual: W")
     return so3.batch_last(soa.bracket_dual, [T, W], (1, 1))
+
+
+def dexpinv(theta: ArrayLike, xi: ArrayLike) -> Array:
+    """``(..., 6), (..., 6) -> (..., 6)``: ``dexp_{−θ}⁻¹ ξ = ξ + ½[θ, ξ] + 1/12 [θ, [θ, ξ]]``, the rate ``θ̇``
+    of ``H(t) = H_0 exp(θ̂(t))`` whose body twist is ``ξ``, to ``O(|θ|⁴ |ξ|)``: the step of RKMK4
+    (:func:`liescrew.lie.soa.dexpinv`)."""
+    theta = so3.as_array(theta, (6,), "se3.dexpinv: theta")
+    xi = so3.as_array(xi, (6,), "se3.dexpinv: xi")
+    return so3.batch_last(soa.dexpinv, [theta, xi], (1, 1))

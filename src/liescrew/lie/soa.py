@@ -394,6 +394,15 @@ def ad(T: Array) -> Array:
     return X
 
 
+def dexpinv(theta: Array, xi: Array) -> Array:
+    """``dexp_{−θ}⁻¹ ξ = ξ + ½[θ, ξ] + 1/12 [θ, [θ, ξ]]`` for twists ``(..., 6, B)``: the rate ``θ̇`` of
+    ``H(t) = H_0 exp(θ(t))`` whose body twist is ``ξ`` (Bernoulli numbers: the series
+    ``Σ_k B_k/k! ad_{−θ}^k ξ``), cut before its next term ``−1/720 ad_θ⁴ ξ``: exact to ``O(|θ|⁴ |ξ|)``, the
+    order a Runge–Kutta–Munthe-Kaas method of order 4 needs (its increments ``θ`` are ``O(h)``)."""
+    b = bracket(theta, xi)
+    return xi + 0.5 * b + bracket(theta, b) / 12.0
+
+
 def solve_spd(A: Array, b: Array) -> tuple[Array, Array]:
     """``x`` with ``A x = b`` for a small symmetric positive-definite ``A`` ``(k, k, B)``, ``b`` ``(k, B)``, by an
     unrolled ``L D Lᵀ`` factorisation (no square root, no pivoting: straight-line, so traceable). Returns

@@ -72,12 +72,6 @@ class BodyTrajectory:
     momentum_world: Array
 
 
-def _dexpinv(theta: Array, xi: Array) -> Array:
-    """``dexp_{−θ}⁻¹ ξ = ξ + ½[θ, ξ] + 1/12 [θ, [θ, ξ]] + O(θ⁴)``: enough for a method of order 4."""
-    b = se3.bracket(theta, xi)
-    return xi + 0.5 * b + se3.bracket(theta, b) / 12.0
-
-
 def simulate(
     body: RigidBody,
     H0: ArrayLike,
@@ -113,13 +107,13 @@ def simulate(
         k1 = T1
         th2 = 0.5 * h * k1
         T2, dP2 = rates(t + 0.5 * h, lambda: H @ se3.exp(th2), P + 0.5 * h * dP1)
-        k2 = _dexpinv(th2, T2)
+        k2 = se3.dexpinv(th2, T2)
         th3 = 0.5 * h * k2
         T3, dP3 = rates(t + 0.5 * h, lambda: H @ se3.exp(th3), P + 0.5 * h * dP2)
-        k3 = _dexpinv(th3, T3)
+        k3 = se3.dexpinv(th3, T3)
         th4 = h * k3
         T4, dP4 = rates(t + h, lambda: H @ se3.exp(th4), P + h * dP3)
-        k4 = _dexpinv(th4, T4)
+        k4 = se3.dexpinv(th4, T4)
         H = H @ se3.exp((h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4))
         P = P + (h / 6.0) * (dP1 + 2.0 * dP2 + 2.0 * dP3 + dP4)
         Hs[k + 1], Ps[k + 1] = H, P

@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from liescrew.api.policy import flat_states
+from liescrew.lie import se3
 from liescrew.multibody import checks
 
 Array = NDArray[np.float64]
@@ -212,13 +213,9 @@ def _non_finite(t: float, q: Array, qd: Array, names) -> None:
 
 
 def _base_dexpinv(theta: Array, xi: Array) -> Array:
-    """``dexp_{−θ}⁻¹ ξ = ξ + ½[θ, ξ] + 1/12 [θ, [θ, ξ]]`` on the base block of ``(…, 6 + n)`` (the joints'
-    part is Euclidean: identity)."""
-    from liescrew.lie import se3
-
-    b = se3.bracket(theta[..., :6], xi[..., :6])
-    base = xi[..., :6] + 0.5 * b + se3.bracket(theta[..., :6], b) / 12.0
-    return np.concatenate([base, xi[..., 6:]], axis=-1)
+    """:func:`liescrew.lie.se3.dexpinv` on the base block of ``(…, 6 + n)`` (the joints' part is Euclidean:
+    identity)."""
+    return np.concatenate([se3.dexpinv(theta[..., :6], xi[..., :6]), xi[..., 6:]], axis=-1)
 
 
 def _limited_joints(robot) -> tuple[tuple[str, ...], Array, Array, Array, Array]:
