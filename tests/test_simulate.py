@@ -9,10 +9,30 @@ import scipy.integrate
 
 from liescrew import robots
 from liescrew.tools import validate
-from liescrew.tools.simulate import integrate, simulate
+from liescrew.tools.simulate import _rkmk4_step, integrate, simulate
 
 Q0 = np.array([0.3, 0.8, -0.5])
 QD0 = np.array([0.5, -0.5, 1.0])
+
+
+def test_the_rkmk4_step_is_fourth_order_on_se3():
+    """The one RKMK4 step (of ``integrate`` on a free base and of the free rigid body): on SE(3) with the exact
+    solution ``g(t) = exp(t Â) exp(t B̂)`` (body twist ``ξ(t) = Ad_{exp(−t B̂)} A + B``) one step's error is
+    ``O(h⁵)``: halving ``h`` divides it by about 32, and the vector part ``ẋ = cos t`` is RK4's."""
+    from liescrew import se3
+
+    A, B = np.array([0.3, -1.1, 0.7, 0.2, 0.5, -0.4]), np.array([-0.6, 0.4, 0.9, 1.0, -0.3, 0.2])
+
+    def rates(t, g, x):
+        return se3.Ad(se3.exp(-t * B)) @ A + B, np.cos([t])
+
+    def error(h):
+        g, x = _rkmk4_step(rates, 0.0, np.eye(4), np.zeros(1), h, lambda g, th: g @ se3.exp(th), se3.dexpinv)
+        return np.abs(g - se3.exp(h * A) @ se3.exp(h * B)).max(), abs(x[0] - np.sin(h))
+
+    (e1, x1), (e2, x2) = error(0.2), error(0.1)
+    assert 0 < e1 < 1e-4 and 24.0 < e1 / e2 < 40.0, (e1, e2)
+    assert 24.0 < x1 / x2 < 40.0, (x1, x2)
 
 
 def test_rk4_conserves_energy_over_ten_seconds(arm3r):

@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from liescrew.lie import inertia as _inertia
 from liescrew.lie import se3
-from liescrew.tools.simulate import _Progress
+from liescrew.tools.simulate import _Progress, _rkmk4_step
 
 Array = NDArray[np.float64]
 
@@ -101,21 +101,8 @@ def simulate(
         return T, se3.bracket_dual(T, Pk) + W  # Ṗ = ad_Tᵀ P + W
 
     for k in range(steps):
-        t = k * h
-        # RKMK4: θ is the Lie-algebra increment, H(t) = H_k exp(θ(t)), θ̇ = dexp_{−θ}⁻¹(T)
-        T1, dP1 = rates(t, lambda: H, P)
-        k1 = T1
-        th2 = 0.5 * h * k1
-        T2, dP2 = rates(t + 0.5 * h, lambda: H @ se3.exp(th2), P + 0.5 * h * dP1)
-        k2 = se3.dexpinv(th2, T2)
-        th3 = 0.5 * h * k2
-        T3, dP3 = rates(t + 0.5 * h, lambda: H @ se3.exp(th3), P + 0.5 * h * dP2)
-        k3 = se3.dexpinv(th3, T3)
-        th4 = h * k3
-        T4, dP4 = rates(t + h, lambda: H @ se3.exp(th4), P + h * dP3)
-        k4 = se3.dexpinv(th4, T4)
-        H = H @ se3.exp((h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4))
-        P = P + (h / 6.0) * (dP1 + 2.0 * dP2 + 2.0 * dP3 + dP4)
+        # RKMK4: H(t) = H_k exp(θ(t)), θ̇ = dexp_{−θ}⁻¹(T)
+        H, P = _rkmk4_step(rates, k * h, H, P, h, lambda H, th: H @ se3.exp(th), se3.dexpinv)
         Hs[k + 1], Ps[k + 1] = H, P
         bar(k + 1)
     Ts = body.twist(Ps)

@@ -137,19 +137,8 @@ def integrate(
     bar = _Progress(steps, progress)
     for k in range(steps):
         t = k * h
-        if method == "rk4":
-            a1 = acceleration(t, q, qd)
-            th2, v2 = 0.5 * h * qd, qd + 0.5 * h * a1
-            a2 = acceleration(t + 0.5 * h, plus(q, th2), v2)
-            k2 = dinv(th2, v2)
-            th3, v3 = 0.5 * h * k2, qd + 0.5 * h * a2
-            a3 = acceleration(t + 0.5 * h, plus(q, th3), v3)
-            k3 = dinv(th3, v3)
-            th4, v4 = h * k3, qd + h * a3
-            a4 = acceleration(t + h, plus(q, th4), v4)
-            k4 = dinv(th4, v4)
-            q = plus(q, (h / 6.0) * (qd + 2.0 * k2 + 2.0 * k3 + k4))
-            qd = qd + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        if method == "rk4":  # the velocity is the state's second half: ξ = q̇, ẋ = q̈
+            q, qd = _rkmk4_step(lambda t, q, v: (v, acceleration(t, q(), v)), t, q, qd, h, plus, dinv)
         else:
             qd = qd + h * acceleration(t, q, qd)
             q = plus(q, h * qd)
@@ -160,6 +149,33 @@ def integrate(
         Q[k + 1], QD[k + 1] = q, qd
         bar(k + 1)
     return h * np.arange(steps + 1), Q, QD
+
+
+def _rkmk4_step(
+    rates: Callable[[float, Callable[[], Array], Array], tuple[Array, Array]],
+    t: float,
+    g: Array,
+    x: Array,
+    h: float,
+    retract: Callable[[Array, Array], Array],
+    dexpinv: Callable[[Array, Array], Array],
+) -> tuple[Array, Array]:
+    """One Runge–Kutta–Munthe-Kaas 4 step of ``ġ = g ξ̂``, ``ẋ = f`` from ``(g, x)`` at ``t``: ``rates(t, g, x) ->
+    (ξ, f)``, its ``g`` a callable giving the stage's group element (computed only if asked). The stages live in
+    the Lie algebra, ``g ⊕ θ = retract(g, θ)`` with ``θ̇ = dexpinv(θ, ξ)`` (:func:`liescrew.lie.se3.dexpinv` on
+    SE(3); ``q + θ`` and the identity make it the classical RK4); ``x`` is a vector. Returns ``(g, x)`` at
+    ``t + h``. The one copy of the method: :func:`integrate` and :func:`liescrew.tools.rigid_body.simulate`."""
+    xi1, f1 = rates(t, lambda: g, x)
+    th2 = 0.5 * h * xi1
+    xi2, f2 = rates(t + 0.5 * h, lambda: retract(g, th2), x + 0.5 * h * f1)
+    k2 = dexpinv(th2, xi2)
+    th3 = 0.5 * h * k2
+    xi3, f3 = rates(t + 0.5 * h, lambda: retract(g, th3), x + 0.5 * h * f2)
+    k3 = dexpinv(th3, xi3)
+    th4 = h * k3
+    xi4, f4 = rates(t + h, lambda: retract(g, th4), x + h * f3)
+    k4 = dexpinv(th4, xi4)
+    return retract(g, (h / 6.0) * (xi1 + 2.0 * k2 + 2.0 * k3 + k4)), x + (h / 6.0) * (f1 + 2.0 * f2 + 2.0 * f3 + f4)
 
 
 def steps_of(t_final: float, dt: float) -> tuple[int, float]:
