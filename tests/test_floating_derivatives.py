@@ -134,9 +134,9 @@ def test_friction_columns_and_new_parameters(robot):
 
 def test_bad_parameters_name_the_base(solo):
     with pytest.raises(ValueError, match=r"base_inertia must have shape \(6, 6\), got \(3, 3\)"):
-        solo.inertia_with(solo.inertia, base_inertia=np.eye(3))
+        solo.with_inertia(solo.inertia, base_inertia=np.eye(3))
     with pytest.raises(ValueError, match="has a fixed base: it has no base_inertia"):
-        Robot.from_urdf(robots.find("3r")).inertia_with(np.zeros((3, 6, 6)), base_inertia=np.eye(6))
+        Robot.from_urdf(robots.find("3r")).with_inertia(np.zeros((3, 6, 6)), base_inertia=np.eye(6))
     pi = solo.inertial_parameters()
     with pytest.raises(ValueError, match=r"shape \(130,\) \(10 per body \(the floating base first\)\)"):
         solo.with_inertial_parameters(pi[10:])

@@ -393,3 +393,19 @@ def test_simulate_a_mimic_robot_holding_a_contact(panda_mimic, contacts):
             )
             np.testing.assert_allclose(traj.qdd[k, s], a, rtol=1e-9, atol=1e-9)
             np.testing.assert_allclose(traj.contact_forces[k, s], lam, rtol=1e-9, atol=1e-9)
+
+
+def test_with_inertia_is_named_like_the_other_copies_and_the_old_name_warns():
+    """``with_inertia`` (as ``with_gravity``, ``with_armature`` …) on a robot and on its mimic form; the old name
+    ``inertia_with`` still works this release, with a ``DeprecationWarning`` at the caller's line naming the new one."""
+    path = robots.find("panda")
+    for robot, owner in ((Robot.from_urdf(path), "Robot"), (Robot.from_urdf(path, mimic=True), "MimicRobot")):
+        heavier = robot.with_inertia(2.0 * robot.inertia)
+        assert type(heavier) is type(robot)
+        np.testing.assert_allclose(heavier.inertial_parameters(), 2.0 * robot.inertial_parameters(), rtol=1e-12)
+        with pytest.warns(
+            DeprecationWarning, match=rf"{owner}\.inertia_with is deprecated .* {owner}\.with_inertia"
+        ) as w:
+            old = robot.inertia_with(2.0 * robot.inertia)
+        assert len(w) == 1 and w[0].filename == __file__
+        np.testing.assert_array_equal(old.inertia, heavier.inertia)

@@ -137,14 +137,14 @@ def test_robot_hash_is_stable_and_sees_the_model():
     I[2, 5, 5] *= 1.01
     for other in (
         a.with_armature({"joint2": 0.1}),
-        a.inertia_with(I),
+        a.with_inertia(I),
         a.with_inertial_parameters(1.1 * a.inertial_parameters()),
     ):
         assert robot_hash(other) != robot_hash(a)
     f = Robot.from_urdf(path, floating=True)
     Ib = np.array(f.base_inertia)
     Ib[5, 5] += 0.5
-    assert robot_hash(f.inertia_with(f.inertia, Ib)) != robot_hash(f) != robot_hash(a)
+    assert robot_hash(f.with_inertia(f.inertia, Ib)) != robot_hash(f) != robot_hash(a)
     assert robot_hash(a.with_backend("generic")) == robot_hash(a)  # the same numbers from another backend
     import pickle
 

@@ -314,7 +314,7 @@ def test_a_massless_last_body_is_named_not_its_ancestors():
     base = Robot.from_urdf(robots.find("3r"), backend="generic")
     inertia = np.array(base.inertia)
     inertia[-1] = 0.0
-    robot = base.inertia_with(inertia)
+    robot = base.with_inertia(inertia)
     last = robot.joint_names[-1]
     with pytest.raises(np.linalg.LinAlgError, match=rf"joint '{last}' moves no mass"):
         robot.forward_dynamics(np.zeros(3), np.zeros(3), np.zeros(3))

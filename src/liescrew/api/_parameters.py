@@ -6,6 +6,7 @@ them), a copy with other 6x6 inertias (its URDF links' inertias kept in step), a
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import replace
 
 import numpy as np
@@ -72,7 +73,7 @@ def with_inertial_parameters(robot, pi: ArrayLike):
             what = "the floating base" if robot.floating and i == 0 else f"joint {robot.joint_names[i - nb + n]!r}"
             raise ValueError(f"body {names[i]!r} ({what}): {problem}")
     I = inertia_of(body)
-    new = robot.inertia_with(I[nb - n :], I[0] if robot.floating else None)
+    new = robot.with_inertia(I[nb - n :], I[0] if robot.floating else None)
     if na:  # by name: a mimic robot's rotors are its tree's joints
         new = new.with_armature(dict(zip(arm, x[10 * nb : p].tolist())))
     if x.shape == (p + 2 * n,):
@@ -82,7 +83,18 @@ def with_inertial_parameters(robot, pi: ArrayLike):
     return new
 
 
-def inertia_with(robot, inertia: ArrayLike, base_inertia: ArrayLike | None):
+def warn_inertia_with(owner: str) -> None:
+    """The ``DeprecationWarning`` of ``<owner>.inertia_with``, this release's old name of ``with_inertia`` (named
+    like the other copies since issue 31; removed in the next release). At the line that called it."""
+    warnings.warn(
+        f"{owner}.inertia_with is deprecated and is removed in the next release: use {owner}.with_inertia (the same "
+        "arguments), named like the other copies (with_gravity, with_armature, with_inertial_parameters)",
+        DeprecationWarning,
+        stacklevel=3,
+    )
+
+
+def with_inertia(robot, inertia: ArrayLike, base_inertia: ArrayLike | None):
     """A copy of ``robot`` with the bodies' inertias ``(n, 6, 6)`` (and a floating base's ``(6, 6)``); each on
     its own link as ``(m, c, J_c)``, the links welded to it emptied."""
     I = np.asarray(inertia, dtype=float)

@@ -36,6 +36,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from liescrew.algorithms import contacts as contact
 from liescrew.algorithms import taskspace
+from liescrew.api import _parameters
 from liescrew.api._parts import check_torque_other, other_torque
 from liescrew.api._solve import check_pivots, cholesky_solve
 from liescrew.api.policy import governed
@@ -289,9 +290,14 @@ class MimicRobot:
         """As :meth:`Robot.with_inertial_parameters` (the bodies are the tree's: :meth:`inertial_parameters`)."""
         return self._again(self.full.with_inertial_parameters(pi))
 
+    def with_inertia(self, inertia: ArrayLike, base_inertia: ArrayLike | None = None) -> "MimicRobot":
+        """As :meth:`Robot.with_inertia`."""
+        return self._again(self.full.with_inertia(inertia, base_inertia))
+
     def inertia_with(self, inertia: ArrayLike, base_inertia: ArrayLike | None = None) -> "MimicRobot":
-        """As :meth:`Robot.inertia_with`."""
-        return self._again(self.full.inertia_with(inertia, base_inertia))
+        """Deprecated (a ``DeprecationWarning``; removed in the next release): :meth:`with_inertia`."""
+        _parameters.warn_inertia_with("MimicRobot")
+        return self.with_inertia(inertia, base_inertia)
 
     # ------------------------------------------------------------------ task space in the reduced coordinates
     def _inverse_mass(self, q: Array) -> tuple[Array, Array, Array]:

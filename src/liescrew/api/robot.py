@@ -486,12 +486,17 @@ class Robot(TaskSpaceMethods, ContactMethods):
         semidefinite, a first moment on a massless body), as the URDF loader does."""
         return _parameters.with_inertial_parameters(self, pi)
 
-    def inertia_with(self, inertia: ArrayLike, base_inertia: ArrayLike | None = None) -> "Robot":
+    def with_inertia(self, inertia: ArrayLike, base_inertia: ArrayLike | None = None) -> "Robot":
         """The same robot with the bodies' 6x6 inertias ``(n, 6, 6)`` (body frames) replaced, and a floating
         robot's ``base_inertia`` ``(6, 6)`` (base frame) if given. Each body's inertia is put on its own link
         (the base's on :attr:`root`); links welded to it (merged at loading) get none, so that
         :attr:`link_inertias` describes the same robot (for writing it back as URDF)."""
-        return _parameters.inertia_with(self, inertia, base_inertia)
+        return _parameters.with_inertia(self, inertia, base_inertia)
+
+    def inertia_with(self, inertia: ArrayLike, base_inertia: ArrayLike | None = None) -> "Robot":
+        """Deprecated (a ``DeprecationWarning``; removed in the next release): :meth:`with_inertia`."""
+        _parameters.warn_inertia_with("Robot")
+        return self.with_inertia(inertia, base_inertia)
 
     def regressor(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, friction: bool = False) -> Array:
         """``Y(q, q̇, q̈)`` with ``inverse_dynamics(q, qd, qdd) = Y @ inertial_parameters()``: ``(..., nv) ->

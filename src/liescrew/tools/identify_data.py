@@ -257,7 +257,7 @@ def simulate(robot: Robot, noise: float = 0.01, friction: bool = False, seed: in
 # ------------------------------------------------------------------------------------------ URDF out
 def write_urdf(robot: Robot, path: str | Path, source: str | Path | None = None) -> None:
     """Writes the URDF ``source`` (default ``robot.urdf_path``) with the inertial elements of ``robot``'s links
-    (:attr:`Robot.link_inertias`; see :meth:`Robot.inertia_with`) and its joints' damping and friction."""
+    (:attr:`Robot.link_inertias`; see :meth:`Robot.with_inertia`) and its joints' damping and friction."""
     import xml.etree.ElementTree as ET
 
     src = Path(source or robot.urdf_path or "")
