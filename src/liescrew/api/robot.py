@@ -21,13 +21,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from liescrew.algorithms import jacobian as _jacobian
-from liescrew.algorithms import lagrange
 from liescrew.algorithms.contacts import ContactMethods
 from liescrew.algorithms.taskspace import TaskSpaceMethods
 from liescrew.api import _build, _kernels, _lagrangian, _parameters, _parts, _solve
 from liescrew.api.policy import governed
 from liescrew.codegen import compiled as _compiled
-from liescrew.multibody import batch, checks
+from liescrew.multibody import batch, checks, kinematics
 from liescrew.multibody.checks import per_joint as _per_joint
 from liescrew.multibody.checks import vector as _finite_vector
 from liescrew.multibody.space import PIVOT_RTOL, FixedSpace, FloatingSpace  # noqa: F401 (PIVOT_RTOL: liescrew.api.robot's name for it)
@@ -346,7 +345,7 @@ class Robot(TaskSpaceMethods, ContactMethods):
 
     def potential_energy(self, q: ArrayLike) -> Array:
         """``P(q) = −Σ_i m_i g⃗ · p_{c_i}^0(q)`` (the fixed base's constant share left out), ``(..., n) -> (...)``."""
-        return _kernels.batched(self, lambda q: lagrange.potential_energy(self, q), (), q=q)
+        return _kernels.batched(self, lambda q: kinematics.potential(self, q.T), (), q=q)
 
     # ------------------------------------------------------------------ Jacobians and the parts of τ
     def link_pose(self, q: ArrayLike, link: str) -> Array:
@@ -487,12 +486,17 @@ class Robot(TaskSpaceMethods, ContactMethods):
         semidefinite, a first moment on a massless body), as the URDF loader does."""
         return _parameters.with_inertial_parameters(self, pi)
 
-    def inertia_with(self, inertia: ArrayLike, base_inertia: ArrayLike | None = None) -> "Robot":
+    def with_inertia(self, inertia: ArrayLike, base_inertia: ArrayLike | None = None) -> "Robot":
         """The same robot with the bodies' 6x6 inertias ``(n, 6, 6)`` (body frames) replaced, and a floating
         robot's ``base_inertia`` ``(6, 6)`` (base frame) if given. Each body's inertia is put on its own link
         (the base's on :attr:`root`); links welded to it (merged at loading) get none, so that
         :attr:`link_inertias` describes the same robot (for writing it back as URDF)."""
-        return _parameters.inertia_with(self, inertia, base_inertia)
+        return _parameters.with_inertia(self, inertia, base_inertia)
+
+    def inertia_with(self, inertia: ArrayLike, base_inertia: ArrayLike | None = None) -> "Robot":
+        """Deprecated (a ``DeprecationWarning``; removed in the next release): :meth:`with_inertia`."""
+        _parameters.warn_inertia_with("Robot")
+        return self.with_inertia(inertia, base_inertia)
 
     def regressor(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, friction: bool = False) -> Array:
         """``Y(q, q̇, q̈)`` with ``inverse_dynamics(q, qd, qdd) = Y @ inertial_parameters()``: ``(..., nv) ->
