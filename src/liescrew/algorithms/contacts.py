@@ -53,10 +53,10 @@ from liescrew.algorithms.taskspace import (
     check_pivots,
     jacobian_at,
     kernel_rows,
+    ldl_pivots_source,
     ltdl,
     ltdl_solve,
     mass_matrix,
-    pivots_source,
     psd_inverse,
     run,
     shortcut,
@@ -394,7 +394,7 @@ def constrained_checks_source(nv: int, spec: tuple, o: str = "o", indent: str = 
     a singular ``M``) the full path solves or raises."""
     m = sum(3 if kind == "point" else 6 for _, kind, _ in spec[0])
     d, g = 3 * nv + m, 3 * nv + 2 * m
-    return pivots_source(nv, nv + m, o, indent) + [
+    return ldl_pivots_source(nv, nv + m, o, indent) + [
         f"{indent}for j in range({m}):",
         f"{indent}    for k in range({m}):",
         f"{indent}        if not {o}[{d} + j] > rtol * {o}[{g} + k]:",

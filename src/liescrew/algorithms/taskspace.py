@@ -562,7 +562,7 @@ def operational_kernel(robot, q: Array, qd: Array | None = None, *, spec) -> Arr
 # solves). The checks are those of the full path, from these source lines (``checks_source`` of each kind).
 
 
-def pivots_source(nv: int, at: int, o: str = "o", indent: str = "    ") -> list[str]:
+def ldl_pivots_source(nv: int, at: int, o: str = "o", indent: str = "    ") -> list[str]:
     """Source lines that ``return False`` unless every pivot ``D_k = o[at + k]`` of ``M = Lᵀ D L`` is above
     ``MASS_PIVOT_RTOL · M_kk`` (``M_kk = o[at + nv + k]``): :func:`check_pivots` on one configuration's flat output."""
     return [
@@ -586,7 +586,7 @@ def operational_checks_source(nv: int, spec: tuple, o: str = "o", indent: str = 
     m = 6 * len(links)
     at = math.prod(TAIL[what](nv, m))
     d, trg = at + 2 * nv, at + 2 * nv + m
-    return pivots_source(nv, at, o, indent) + [
+    return ldl_pivots_source(nv, at, o, indent) + [
         f"{indent}for j in range({m}):",
         f"{indent}    if not {o}[{d} + j] > 0.0:",
         f"{indent}        return False",
