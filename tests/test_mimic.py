@@ -393,3 +393,24 @@ def test_simulate_a_mimic_robot_holding_a_contact(panda_mimic, contacts):
             )
             np.testing.assert_allclose(traj.qdd[k, s], a, rtol=1e-9, atol=1e-9)
             np.testing.assert_allclose(traj.contact_forces[k, s], lam, rtol=1e-9, atol=1e-9)
+
+
+def test_the_inverse_mass_matrix_is_one_factorisation(panda_mimic, monkeypatch):
+    """``M⁻¹`` is formed one way, the ``Lᵀ D L`` of :func:`liescrew.algorithms.taskspace.minv_factors` (never a
+    dense inverse): ``forward_dynamics_derivatives``' ``M⁻¹`` is ``inverse_mass_matrix``'s, on a tree robot and a
+    mimic robot (dense ``M_r``), and a coordinate that moves no mass is named alike by both."""
+    r = panda_mimic[0]
+    tree = Robot.from_urdf(robots.find("panda"), backend="generic")
+
+    def dense(*args, **kw):
+        raise AssertionError("np.linalg.inv called: M⁻¹ has one home, taskspace.minv_factors")
+
+    monkeypatch.setattr(np.linalg, "inv", dense)
+    inertia = np.array(tree.inertia)
+    inertia[-2:] = 0.0  # both fingers: no mass
+    for robot in (tree, r):
+        q, qd, tau = validate.random_states(robot, 3, seed=2)
+        Minv = robot.forward_dynamics_derivatives(q, qd, tau)[2]
+        assert np.array_equal(Minv, robot.inverse_mass_matrix(q)), type(robot).__name__
+        with pytest.raises(np.linalg.LinAlgError, match=r"joint 'panda_finger_joint\d' moves no mass \(LᵀDL pivot 0 "):
+            robot.inertia_with(inertia).inverse_mass_matrix(q)

@@ -49,6 +49,7 @@ from liescrew.algorithms.taskspace import (
     at_link,
     bias_at,
     bias_forces,
+    chain_parents,
     check_frame,
     check_pivots,
     jacobian_at,
@@ -255,12 +256,11 @@ def references(robot, q: Array, contacts: Sequence[Contact]) -> tuple[Contact, .
 
 def _solve_m(robot, M: Array, X: Array, G: Array | None) -> tuple[Array, Array]:
     """``(M⁻¹ X, pivots)``: by the tree-sparse ``M = Lᵀ D L`` (:func:`liescrew.algorithms.taskspace.ltdl`), or,
-    in a mimic robot's coordinates (``G`` given, ``M`` that of the coordinates, not tree-sparse), by a dense
-    ``L D Lᵀ`` (:func:`liescrew.algorithms.taskspace.spd_solve`)."""
-    if G is None:
-        L, D = ltdl(robot, M)
-        return ltdl_solve(robot, L, D, X), D
-    return spd_solve(M, X)
+    in a mimic robot's coordinates (``G`` given, ``M`` that of the coordinates, not tree-sparse), by the same
+    factorisation, dense (:func:`liescrew.algorithms.taskspace.chain_parents`)."""
+    lam = None if G is None else chain_parents(M.shape[-1])
+    L, D = ltdl(robot, M, lam)
+    return ltdl_solve(robot, L, D, X, lam), D
 
 
 def constrained_rows(

@@ -216,10 +216,18 @@ def coordinate_parents(robot) -> np.ndarray:
     return np.asarray(par, dtype=np.int64)
 
 
-def ltdl(robot, M: Array) -> tuple[Array, Array]:
+def chain_parents(n: int) -> np.ndarray:
+    """``(n,)``: the coordinates as a chain (each an ancestor of the next), for a dense ``M`` with no tree's
+    sparsity (a mimic robot's ``Gᵀ M G``): :func:`ltdl` on it is the dense ``Lᵀ D L``."""
+    return np.arange(-1, n - 1, dtype=np.int64)
+
+
+def ltdl(robot, M: Array, lam: np.ndarray | None = None) -> tuple[Array, Array]:
     """``M = Lᵀ D L`` exploiting the tree's sparsity (RBDA Table 6.3): ``(L, D)``, ``L`` ``(B, nv, nv)`` unit lower
-    triangular with ``L_kj ≠ 0`` only for ``j`` an ancestor of ``k``, ``D`` ``(B, nv)``. ``M`` ``(B, nv, nv)``."""
-    lam = coordinate_parents(robot)
+    triangular with ``L_kj ≠ 0`` only for ``j`` an ancestor of ``k``, ``D`` ``(B, nv)``. ``M`` ``(B, nv, nv)``;
+    ``lam`` the coordinates' parents, default the robot's tree (:func:`coordinate_parents`; :func:`chain_parents`
+    for a dense ``M``)."""
+    lam = coordinate_parents(robot) if lam is None else lam
     H = M.copy()
     with np.errstate(divide="ignore", invalid="ignore"):  # a zero pivot is named by check_pivots
         for k in reversed(range(H.shape[-1])):
@@ -268,21 +276,21 @@ def run(kernel: Callable[..., Array], lead: tuple[int, ...], flat: Sequence[Arra
     return batch.run(indexed, lead, [rows, *flat], tail, chunk=chunk)
 
 
-def check_pivots(robot, D: Array, M_diag: Array) -> None:
+def check_pivots(robot, D: Array, M_diag: Array, count: bool = False) -> None:
     """Raises :class:`SingularConfiguration` (a ``LinAlgError``) naming the configuration and the coordinate where
     an ``LᵀDL`` pivot ``D_k`` is not above ``MASS_PIVOT_RTOL · M_kk`` (``D``, ``M_diag`` ``(B, nv)``). The
     factorisation runs from the leaves (:func:`ltdl`), so the first pivot that fails is the deepest one; those of
     its ancestors follow from it (a zero pivot makes theirs NaN) and are not named: the one check of every
     factorisation of ``M``, :func:`liescrew.multibody.space.check_pivots` (on a chunk: :func:`run` names the
-    configuration in the whole batch)."""
-    space.check_pivots(robot, D, M_diag, "LᵀDL pivot", True, MASS_PIVOT_RTOL, count=False)
+    configuration in the whole batch; ``count``: say how many others fail, where the arrays are the whole batch)."""
+    space.check_pivots(robot, D, M_diag, "LᵀDL pivot", True, MASS_PIVOT_RTOL, count=count)
 
 
-def ltdl_solve(robot, L: Array, D: Array, X: Array) -> Array:
-    """``M⁻¹ X`` ``(B, nv, k)`` from the factors of :func:`ltdl` (``M = Lᵀ D L``) by the tree-sparse back- and
-    forward substitutions of RBDA §6.5, ``O(n d)`` per column: ``Lᵀ y = X`` from the leaves, ``z = D⁻¹ y``, then
-    ``L x = z`` from the root. Straight-line (traceable)."""
-    lam = coordinate_parents(robot)
+def ltdl_solve(robot, L: Array, D: Array, X: Array, lam: np.ndarray | None = None) -> Array:
+    """``M⁻¹ X`` ``(B, nv, k)`` from the factors of :func:`ltdl` (``M = Lᵀ D L``, parents ``lam`` as there) by the
+    tree-sparse back- and forward substitutions of RBDA §6.5, ``O(n d)`` per column: ``Lᵀ y = X`` from the leaves,
+    ``z = D⁻¹ y``, then ``L x = z`` from the root. Straight-line (traceable)."""
+    lam = coordinate_parents(robot) if lam is None else lam
     Y = np.array(X)
     for k in reversed(range(Y.shape[1])):  # Lᵀ y = x: y_k is final once its descendants are subtracted
         i = lam[k]
@@ -299,11 +307,11 @@ def ltdl_solve(robot, L: Array, D: Array, X: Array) -> Array:
     return Y
 
 
-def minv_factors(robot, M: Array) -> tuple[Array, Array]:
-    """``(M⁻¹ (B, nv, nv), D (B, nv))``: ``M⁻¹ = L⁻¹ D⁻¹ L⁻ᵀ`` from :func:`ltdl` and its pivots (checked by the
-    caller, :func:`check_pivots`). Straight-line (traceable)."""
-    L, D = ltdl(robot, M)
-    lam = coordinate_parents(robot)
+def minv_factors(robot, M: Array, lam: np.ndarray | None = None) -> tuple[Array, Array]:
+    """``(M⁻¹ (B, nv, nv), D (B, nv))``: ``M⁻¹ = L⁻¹ D⁻¹ L⁻ᵀ`` from :func:`ltdl` (parents ``lam`` as there) and its
+    pivots (checked by the caller, :func:`check_pivots`): the one way ``M⁻¹`` is formed. Straight-line (traceable)."""
+    lam = coordinate_parents(robot) if lam is None else lam
+    L, D = ltdl(robot, M, lam)
     n = M.shape[-1]
     X = np.zeros_like(M)  # X = L⁻¹, same sparsity: X_k = e_k − Σ_{j ≺ k} L_kj X_j
     for k in range(n):

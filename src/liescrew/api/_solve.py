@@ -74,7 +74,5 @@ def forward_dynamics_derivatives(
         wrenches=wrenches,
         wrench_frame=wrench_frame,
     )
-    M = robot.mass_matrix(np.broadcast_to(np.asarray(q, dtype=float), qdd.shape[:-1] + (robot.nq,)))
-    Minv = np.linalg.inv(M)
-    Minv = 0.5 * (Minv + np.swapaxes(Minv, -1, -2))
+    Minv = robot.inverse_mass_matrix(np.broadcast_to(np.asarray(q, dtype=float), qdd.shape[:-1] + (robot.nq,)))
     return -Minv @ dq, -Minv @ dv, Minv

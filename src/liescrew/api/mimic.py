@@ -295,14 +295,18 @@ class MimicRobot:
 
     # ------------------------------------------------------------------ task space in the reduced coordinates
     def _inverse_mass(self, q: Array) -> tuple[Array, Array, Array]:
-        """``(M_r⁻¹ (B, n, n), its L D Lᵀ pivots (B, n), diag M_r (B, n))`` at flat ``q`` ``(B, n)``."""
+        """``(M_r⁻¹ (B, n, n), its Lᵀ D L pivots (B, n), diag M_r (B, n))`` at flat ``q`` ``(B, n)``: the robot's
+        one way of forming ``M⁻¹`` (:func:`liescrew.algorithms.taskspace.minv_factors`), dense (``M_r`` has no
+        tree's sparsity: :func:`liescrew.algorithms.taskspace.chain_parents`)."""
         M = self.mass_matrix(q)
-        Minv, D = taskspace.spd_solve(M, np.broadcast_to(np.eye(self.dof), M.shape))
-        return 0.5 * (Minv + np.swapaxes(Minv, -1, -2)), D, np.einsum("bkk->bk", M)
+        Minv, D = taskspace.minv_factors(self.full, M, taskspace.chain_parents(self.dof))
+        return Minv, D, np.einsum("bkk->bk", M)
 
     def _pivots(self, lead: tuple[int, ...]) -> Callable[[Array, Array], None]:
+        """The check of ``M_r``'s ``Lᵀ D L`` pivots, the robot's (:func:`liescrew.algorithms.taskspace.check_pivots`),
+        on the whole batch ``lead``."""
         n = self.dof
-        return lambda D, Md: check_pivots(self, D.reshape(lead + (n,)), Md.reshape(lead + (n,)), "LDLᵀ pivot", False)
+        return lambda D, Md: taskspace.check_pivots(self, D.reshape(lead + (n,)), Md.reshape(lead + (n,)), count=True)
 
     def inverse_mass_matrix(self, q: ArrayLike) -> Array:
         """``M_r(q)⁻¹ = (Gᵀ M G)⁻¹``, ``(..., n, n)``; a singular ``M_r`` raises ``LinAlgError`` naming the
