@@ -6,6 +6,7 @@ with Pinocchio on every backend are in test_pinocchio.py.
 
 from __future__ import annotations
 
+import math
 import os
 import pickle
 import subprocess
@@ -130,6 +131,67 @@ def test_the_llvm_form_computes_what_the_python_form_does():
     a, ir_a = llvm.named_ir(p, "k", ["q", "qd"], outs)
     assert llvm.named_ir(p, "k", ["q", "qd"], outs) == (a, ir_a) and f"@{a}(" in ir_a
     assert llvm.named_ir(p, "k", ["q", "qd"], outs[:-1])[0] != a
+
+
+# what each operation of a program computes, written here by hand: the reference of every emitter
+OPERATION_VALUES = {
+    "add": lambda x, y: x + y,
+    "sub": lambda x, y: x - y,
+    "mul": lambda x, y: x * y,
+    "div": lambda x, y: x / y,
+    "neg": lambda x: -x,
+    "sin": math.sin,
+    "cos": math.cos,
+    "sqrt": math.sqrt,
+}
+
+
+def test_every_emitter_covers_every_operation_of_the_table():
+    """Each operation of the one table, :data:`liescrew.codegen.tracer.OPERATIONS`, with its arity, in every
+    emitter that reads it: the Python form (on math's floats), the rows form (NumPy's ufuncs), the LLVM IR (run
+    from numba), the array-namespace form of :mod:`liescrew.codegen.jaxgen` (on NumPy here: no JAX compile) and
+    the SymPy forms of :mod:`liescrew.tools.symbolic`, each giving the operation's value; an operation the table lists and an emitter cannot spell fails here."""
+    from liescrew.codegen import jaxgen, llvm
+
+    assert set(codegen.OPERATIONS) == set(OPERATION_VALUES), "an operation of the table without its reference"
+    p = codegen.Program()
+    x, y = p.input("q", 0), p.input("q", 1)
+    outs = [p._new((name, *(s.i for s in (x, y)[: o.arity]))) for name, o in codegen.OPERATIONS.items()]
+    assert [p.ops[o.i][0] for o in outs] == list(codegen.OPERATIONS)  # each its own node, none folded
+    q = np.random.default_rng(7).uniform(0.2, 2.0, size=(2, 6))  # in every operation's domain
+    want = np.array([[OPERATION_VALUES[n](*q[: o.arity, b]) for b in range(6)] for n, o in codegen.OPERATIONS.items()])
+    ns: dict = {}
+    exec(
+        compiled.MATH_IMPORTS
+        + compiled.ROWS_IMPORTS
+        + p.source("k", ["q"], outs)
+        + p.rows_source("k_rows", ["q"], outs)[0],
+        ns,
+    )
+    assert rel(np.array([ns["k"](q[:, b].tolist()) for b in range(6)]).T, want) < 1e-15, "Python form"
+    assert rel(ns["k_rows"](q, np.empty((len(outs), 6))), want) < 1e-15, "rows form"
+    code = ns["k"].__code__
+    assert set(code.co_names) <= jaxgen.NAMES, "a global the array-namespace form does not bind"
+    assert rel(np.array(jaxgen.bind(code, np)(q)), want) < 1e-15, "array-namespace (JAX) form"
+    run = llvm.kernel(llvm.ir_source(p, "liescrew_test_ops", ["q"], outs), "liescrew_test_ops", 1)
+
+    @numba.njit
+    def loop(q, out):
+        for b in range(q.shape[0]):
+            run(q[b], out[b])
+        return out
+
+    assert rel(loop(np.ascontiguousarray(q.T), np.empty((6, len(outs)))).T, want) < 1e-15, "LLVM form"
+    import sympy as sp
+
+    from liescrew.tools import symbolic
+
+    for form in ("_OPS", "_UNEVALUATED"):  # the SymPy forms (liescrew.tools.symbolic), evaluated exactly
+        ops = getattr(symbolic, form)
+        got = [
+            [float(ops[n](*map(sp.Float, q[: o.arity, b]))) for b in range(6)] for n, o in codegen.OPERATIONS.items()
+        ]
+        assert rel(np.array(got), want) < 1e-15, f"symbolic.{form}"
 
 
 def test_generated_source_is_plain_python(arm3r):

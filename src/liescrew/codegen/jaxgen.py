@@ -30,7 +30,7 @@ from collections.abc import Callable, Sequence
 from liescrew.codegen import compiled, tracer
 from liescrew.multibody import kinematics
 
-NAMES = frozenset({"sin", "cos", "sqrt"})  # every global the generated straight-line code may read
+NAMES = frozenset(tracer.FUNCTIONS)  # every global the generated straight-line code may read
 POTENTIAL = "potential"  # the extra kernel of P(q) (not in compiled.KERNELS: no other backend needs it)
 
 
@@ -88,11 +88,17 @@ def program(robot, name: str) -> tuple[types.CodeType, tuple[str, ...], int]:
     return code, args, n_out
 
 
+def _scope(xp) -> dict:
+    """The generated code's globals: each function of the program's operations (:data:`tracer.FUNCTIONS`) from
+    namespace ``xp``, and no builtins."""
+    return {**{f: getattr(xp, f) for f in tracer.FUNCTIONS}, "__builtins__": {}}
+
+
 def bind(code: types.CodeType, xp) -> Callable:
     """The straight-line code with ``sin``, ``cos``, ``sqrt`` from namespace ``xp`` and no builtins: a function
     of one indexable per argument (``a[k]``: component ``k``) returning the outputs as a tuple (an output the
     program folded to a constant is a Python float)."""
-    return types.FunctionType(code, {"sin": xp.sin, "cos": xp.cos, "sqrt": xp.sqrt, "__builtins__": {}})
+    return types.FunctionType(code, _scope(xp))
 
 
 def _broadcast(shapes: Sequence[tuple[int, ...]]) -> tuple[int, ...]:
@@ -175,7 +181,7 @@ def staged(code: types.CodeType, xp, jit: Callable, k: int | None = None, stage_
             cuts.append(i + 1)
             count = 0
     cuts.append(len(body))
-    scope = {"sin": xp.sin, "cos": xp.cos, "sqrt": xp.sqrt, "__builtins__": {}}
+    scope = _scope(xp)
     stages = []
     for a, b in zip(cuts[:-1], cuts[1:]):
         if a == b:

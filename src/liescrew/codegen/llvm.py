@@ -18,14 +18,17 @@ Python forms, so the same numbers.
 from __future__ import annotations
 
 import hashlib
+import re
 import struct
 import threading
 from collections.abc import Callable, Iterable, Sequence
 
 from liescrew.codegen import tracer
 
-_BINARY = {"add": "fadd", "sub": "fsub", "mul": "fmul", "div": "fdiv"}
-_UNARY = ("sin", "cos", "sqrt")  # the llvm.<op>.f64 intrinsics (libm's sin and cos, the sqrt instruction)
+# the intrinsics the instructions of tracer.OPERATIONS call, declared once at the top of every module
+_DECLARE = "".join(
+    f"declare double @{f}(double)\n" for o in tracer.OPERATIONS.values() for f in re.findall(r"@([\w.]+)\(", o.llvm)
+)
 
 
 def _double(x: float) -> str:
@@ -59,21 +62,15 @@ def ir_source(p: tracer.Program, symbol: str, args: Sequence[str], outputs: Iter
             ]
         else:
             r = [names[a] if type(a) is int else _double(a[1]) for a in key[1:]]
-            if op in _BINARY:
-                body.append(f"%t{i} = {_BINARY[op]} double {r[0]}, {r[1]}")
-            elif op == "neg":
-                body.append(f"%t{i} = fneg double {r[0]}")
-            elif op in _UNARY:
-                body.append(f"%t{i} = call double @llvm.{op}.f64(double {r[0]})")
-            else:
-                raise ValueError(f"operation {op!r} has no LLVM form")
+            body.append(f"%t{i} = " + tracer.OPERATIONS[op].llvm.format(*r))
         names[i] = f"%t{i}"
     for k, o in enumerate(outs):
         value = names[o.i] if isinstance(o, tracer.Sym) else _double(o)
         body += [f"%o{k} = getelementptr inbounds double, {ptr} %out, i64 {k}", f"store double {value}, {ptr} %o{k}"]
     params = ", ".join([f"{ptr} noalias %{a}" for a in args] + [f"{ptr} noalias %out"])
-    head = "".join(f"declare double @llvm.{u}.f64(double)\n" for u in _UNARY)
-    return head + f"define void @{symbol}({params}) nounwind {{\nentry:\n  " + "\n  ".join(body) + "\n  ret void\n}\n"
+    return (
+        _DECLARE + f"define void @{symbol}({params}) nounwind {{\nentry:\n  " + "\n  ".join(body) + "\n  ret void\n}\n"
+    )
 
 
 def named_ir(p: tracer.Program, prefix: str, args: Sequence[str], outputs: Iterable) -> tuple[str, str]:

@@ -16,7 +16,9 @@ This module knows nothing of robots: it records and prints programs.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+import operator
+from collections.abc import Callable, Iterable, Sequence
+from typing import NamedTuple
 
 import numpy as np
 
@@ -262,12 +264,7 @@ class Program:
     @staticmethod
     def _expr(key: tuple, names: dict[int, str]) -> str:
         op, *args = key
-        r = [names[a] if type(a) is int else repr(a[1]) for a in args]
-        if op in _INFIX:
-            return f"{r[0]} {_INFIX[op]} {r[1]}"
-        if op == "neg":
-            return f"-{r[0]}"
-        return f"{op}({r[0]})"
+        return OPERATIONS[op].python.format(*(names[a] if type(a) is int else repr(a[1]) for a in args))
 
     def count(self, outputs: Iterable) -> int:
         """Number of assignments the generated code has for these outputs."""
@@ -275,10 +272,41 @@ class Program:
 
 
 INLINE_DEPTH = 16  # a node used once is written into its use, up to this depth of nesting
-_INFIX = {"add": "+", "sub": "-", "mul": "*", "div": "/"}
-# the operations of a program; rows_source calls each as the ufunc np_<op>, which the generated module imports
-# (np_add = numpy.add, np_sub = numpy.subtract, …: see liescrew.codegen.compiled.ROWS_IMPORTS)
-OPS = ("add", "sub", "mul", "div", "neg", "sin", "cos", "sqrt")
+
+
+class Operation(NamedTuple):
+    """One operation of a program as every emitter spells it (``{0}``, ``{1}``: its operands).
+
+    ``python``: the expression of the straight-line source (:meth:`Program.source`), which the scalar, numba and
+    JAX forms run; ``function`` the global it calls there, bound to :mod:`math`'s (scalar, numba) or an array
+    namespace's (:mod:`liescrew.codegen.jaxgen`: ``jax.numpy.<function>``), ``None`` for an operator. ``ufunc``:
+    NumPy's ufunc of the rows form (:meth:`Program.rows_source` calls it as ``np_<op>``, imported by
+    :data:`liescrew.codegen.compiled.ROWS_IMPORTS`). ``llvm``: the instruction of :mod:`liescrew.codegen.llvm`.
+    ``apply``: an operator's Python callable, on any numbers (floats, SymPy's: :mod:`liescrew.tools.symbolic`),
+    ``None`` for a function (each namespace has its own, by the name ``function``)."""
+
+    arity: int
+    python: str
+    ufunc: str
+    llvm: str
+    function: str | None = None
+    apply: Callable | None = None
+
+
+# the operations of a program, the one list every emitter reads (tests/test_compiled.py: each covers each)
+OPERATIONS = {
+    "add": Operation(2, "{0} + {1}", "add", "fadd double {0}, {1}", apply=operator.add),
+    "sub": Operation(2, "{0} - {1}", "subtract", "fsub double {0}, {1}", apply=operator.sub),
+    "mul": Operation(2, "{0} * {1}", "multiply", "fmul double {0}, {1}", apply=operator.mul),
+    "div": Operation(2, "{0} / {1}", "true_divide", "fdiv double {0}, {1}", apply=operator.truediv),
+    "neg": Operation(1, "-{0}", "negative", "fneg double {0}", apply=operator.neg),
+    # the llvm.<op>.f64 intrinsics: libm's sin and cos, the sqrt instruction
+    "sin": Operation(1, "sin({0})", "sin", "call double @llvm.sin.f64(double {0})", "sin"),
+    "cos": Operation(1, "cos({0})", "cos", "call double @llvm.cos.f64(double {0})", "cos"),
+    "sqrt": Operation(1, "sqrt({0})", "sqrt", "call double @llvm.sqrt.f64(double {0})", "sqrt"),
+}
+OPS = tuple(OPERATIONS)
+FUNCTIONS = tuple(o.function for o in OPERATIONS.values() if o.function)  # the globals the Python form reads
 
 
 def _c(x) -> tuple:
@@ -412,9 +440,7 @@ _FOLD = {
     "mul": _mul,
     "div": _div,
     "neg": _neg,
-    "sin": _unary("sin", math.sin),
-    "cos": _unary("cos", math.cos),
-    "sqrt": _unary("sqrt", math.sqrt),
+    **{name: _unary(name, getattr(math, o.function)) for name, o in OPERATIONS.items() if o.function},
 }
 
 

@@ -358,16 +358,8 @@ class _Trace:
         return reps, [val[o.i] if isinstance(o, tracer.Sym) else _number(o, self.exact) for o in outs]
 
 
-_OPS = {
-    "add": lambda a, b: a + b,
-    "sub": lambda a, b: a - b,
-    "mul": lambda a, b: a * b,
-    "div": lambda a, b: a / b,
-    "neg": lambda a: -a,
-    "sin": sp.sin,
-    "cos": sp.cos,
-    "sqrt": sp.sqrt,
-}
+# the program's operations (tracer.OPERATIONS) on SymPy's expressions: an operator as Python's, a function SymPy's
+_OPS = {name: o.apply or getattr(sp, o.function) for name, o in tracer.OPERATIONS.items()}
 
 
 _UNEVALUATED = {
@@ -380,7 +372,7 @@ _UNEVALUATED = {
     "cos": sp.cos,
     "sqrt": sp.sqrt,
 }
-_RING_OPS = {"add": lambda a, b: a + b, "sub": lambda a, b: a - b, "neg": lambda a: -a}
+_RING_OPS = {name: _OPS[name] for name in ("add", "sub", "neg")}
 
 
 class _Canonical:
