@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from liescrew import se3
 from liescrew.tools import rigid_body
@@ -83,3 +84,14 @@ def test_rkmk_step_is_fourth_order():
     errs = [np.abs(rigid_body.simulate(BODY, np.eye(4), T0, 1.0, h).H[-1] - ref).max() for h in (0.04, 0.02)]
     assert 12.0 < errs[0] / errs[1] < 20.0  # halving h divides the error by ~2⁴
     assert isinstance(se3.log(ref), np.ndarray)
+
+
+@pytest.mark.parametrize(
+    "mass, moments", [(0.0, MOMENTS), (0.2, np.zeros(3)), (0.2, [0.01, 0.02, 0.0])], ids=["massless", "point", "rod"]
+)
+def test_a_singular_inertia_is_named_as_a_robot_s_singular_mass_matrix(mass, moments):
+    """``I⁻¹`` is formed as a robot's ``M⁻¹`` is (the ``Lᵀ D L`` and its one pivot check): a body with no mass or
+    no rotational inertia about an axis raises ``LinAlgError`` saying so, never NumPy's ``Singular matrix``
+    (nor a quiet inverse of a matrix singular to rounding)."""
+    with pytest.raises(np.linalg.LinAlgError, match=r"'rigid body' has a singular LᵀDL pivot .*no mass or no rotation"):
+        rigid_body.RigidBody.from_principal(mass, moments)

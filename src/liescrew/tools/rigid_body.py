@@ -16,8 +16,10 @@ import numpy as np
 import scipy.special
 from numpy.typing import ArrayLike, NDArray
 
+from liescrew.algorithms import taskspace
 from liescrew.lie import inertia as _inertia
 from liescrew.lie import se3
+from liescrew.multibody.space import FloatingSpace
 from liescrew.tools.simulate import _Progress
 
 Array = NDArray[np.float64]
@@ -25,16 +27,22 @@ Array = NDArray[np.float64]
 
 @dataclass(frozen=True)
 class RigidBody:
-    """A rigid body by its 6x6 inertia ``I`` in the body frame (angular block first)."""
+    """A rigid body by its 6x6 inertia ``I`` in the body frame (angular block first): a free base alone, whose mass
+    matrix ``I`` is inverted as every robot's ``M`` is (:func:`liescrew.algorithms.taskspace.minv_factors`, its one
+    pivot check: a singular ``I`` raises ``LinAlgError`` saying the body has no mass or no rotational inertia)."""
 
     inertia: Array
+    name = "rigid body"  # what the pivot check names, with its coordinates: a free base's six
+    space = FloatingSpace((), (), ())
 
     def __post_init__(self) -> None:
         I = np.array(self.inertia, dtype=float)
         if I.shape != (6, 6):
             raise ValueError(f"inertia must have shape (6, 6), got {I.shape}")
         object.__setattr__(self, "inertia", I)
-        object.__setattr__(self, "_inverse", np.linalg.inv(I))
+        Iinv, D = taskspace.minv_factors(self, I[None], taskspace.chain_parents(6))
+        taskspace.check_pivots(self, D[0], np.diag(I))
+        object.__setattr__(self, "_inverse", Iinv[0])
 
     @classmethod
     def from_principal(cls, mass: float, moments: ArrayLike, com: ArrayLike = (0.0, 0.0, 0.0)) -> "RigidBody":
