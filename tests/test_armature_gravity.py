@@ -106,7 +106,8 @@ def test_from_urdf_gravity_against_pinocchio_with_its_own_gravity(g):
 def test_forward_dynamics_with_armature_is_aba_on_every_backend(backend, monkeypatch):
     """The armature is part of ABA's pivots (as Pinocchio's): forward dynamics stays ABA, single and batched,
     with the single-call shortcut, and equals Pinocchio's ``aba`` with ``model.armature`` set."""
-    from liescrew.api import _kernels, _solve
+    from liescrew.algorithms import taskspace
+    from liescrew.api import _kernels
     from liescrew.codegen import compiled
 
     # numba compiles 0.2-1 ms per generated line: it takes the 3R arm, with the armature test_compiled.py compiles too
@@ -120,9 +121,9 @@ def test_forward_dynamics_with_armature_is_aba_on_every_backend(backend, monkeyp
     monkeypatch.setitem(compiled.KERNELS, "aba", (lambda *a: calls.append(1) or aba[0](*a), aba[1]))
 
     def no_cholesky(*a):
-        raise AssertionError("forward dynamics with an armature left ABA for a Cholesky solve")
+        raise AssertionError("forward dynamics with an armature left ABA for the Lagrangian terms' Lᵀ D L solve")
 
-    monkeypatch.setattr(_solve, "cholesky_solve", no_cholesky)
+    monkeypatch.setattr(taskspace, "mass_solve", no_cholesky)
     assert (
         validate.relative_error(r.forward_dynamics(q, qd, tau), qdd_pin) <= 1e-9
     )  # batched: ABA, generic or generated

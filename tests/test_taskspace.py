@@ -327,6 +327,27 @@ def test_a_massless_last_body_is_named_not_its_ancestors():
             robot.inverse_mass_matrix(q)
 
 
+def test_every_factorisation_of_m_names_the_same_joint():
+    """Two bodies that move no mass, the elbow's and the tip's: every solve and inverse of ``M`` (ABA, the
+    Lagrangian terms' ``Lᵀ D L``, ``inverse_mass_matrix``, the derivatives' ``M⁻¹``) names the deepest joint, the
+    tip's, whose pivot the elbow's inherits, never the elbow's (a factorisation from the root would)."""
+    base = Robot.from_urdf(robots.find("3r"), backend="generic")
+    inertia = np.array(base.inertia)
+    inertia[1:] = 0.0
+    robot = base.inertia_with(inertia)
+    z = np.zeros((2, 3))
+    calls = {
+        "recursive": lambda: robot.forward_dynamics(z, z, z),
+        "lagrange": lambda: robot.forward_dynamics(z, z, z, method="lagrange"),
+        "inverse": lambda: robot.inverse_mass_matrix(z),
+        "derivatives": lambda: robot.forward_dynamics_derivatives(z, z, z),
+    }
+    for what, call in calls.items():
+        with pytest.raises(np.linalg.LinAlgError, match=rf"joint '{robot.joint_names[-1]}' moves no mass") as e:
+            call()
+        assert str(e.value).startswith("M(q) is singular at configuration 0 of the batch"), what
+
+
 @pytest.mark.parametrize("eps", [1e-11, 1e-12])
 def test_a_tiny_damping_is_still_the_damped_inverse(eps):
     """``damping = ε > 0`` is ``(J M⁻¹ Jᵀ + ε 1)⁻¹`` for every ε, never the pseudo-inverse: the 3R arm's 6-D task

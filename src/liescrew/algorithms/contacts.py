@@ -55,9 +55,8 @@ from liescrew.algorithms.taskspace import (
     jacobian_at,
     kernel_rows,
     ldl_pivots_source,
-    ltdl,
-    ltdl_solve,
     mass_matrix,
+    mass_solve,
     psd_inverse,
     run,
     shortcut,
@@ -258,9 +257,7 @@ def _solve_m(robot, M: Array, X: Array, G: Array | None) -> tuple[Array, Array]:
     """``(M⁻¹ X, pivots)``: by the tree-sparse ``M = Lᵀ D L`` (:func:`liescrew.algorithms.taskspace.ltdl`), or,
     in a mimic robot's coordinates (``G`` given, ``M`` that of the coordinates, not tree-sparse), by the same
     factorisation, dense (:func:`liescrew.algorithms.taskspace.chain_parents`)."""
-    lam = None if G is None else chain_parents(M.shape[-1])
-    L, D = ltdl(robot, M, lam)
-    return ltdl_solve(robot, L, D, X, lam), D
+    return mass_solve(robot, M, X, None if G is None else chain_parents(M.shape[-1]))
 
 
 def constrained_rows(

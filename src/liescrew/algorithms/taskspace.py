@@ -307,6 +307,15 @@ def ltdl_solve(robot, L: Array, D: Array, X: Array, lam: np.ndarray | None = Non
     return Y
 
 
+def mass_solve(robot, M: Array, X: Array, lam: np.ndarray | None = None) -> tuple[Array, Array]:
+    """``(M⁻¹ X (B, nv, k), D (B, nv))``: ``M x = X`` by :func:`ltdl` and :func:`ltdl_solve` (``M⁻¹`` never formed;
+    parents ``lam`` as there), its pivots ``D`` checked by the caller (:func:`check_pivots`): the one solve with
+    ``M``. Straight-line (traceable)."""
+    lam = coordinate_parents(robot) if lam is None else lam
+    L, D = ltdl(robot, M, lam)
+    return ltdl_solve(robot, L, D, X, lam), D
+
+
 def minv_factors(robot, M: Array, lam: np.ndarray | None = None) -> tuple[Array, Array]:
     """``(M⁻¹ (B, nv, nv), D (B, nv))``: ``M⁻¹ = L⁻¹ D⁻¹ L⁻ᵀ`` from :func:`ltdl` (parents ``lam`` as there) and its
     pivots (checked by the caller, :func:`check_pivots`): the one way ``M⁻¹`` is formed. Straight-line (traceable)."""

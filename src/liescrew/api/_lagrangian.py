@@ -1,7 +1,7 @@
 """The ``method="lagrange"`` path of :class:`~liescrew.api.robot.Robot`'s terms: eq. 6.9's ``M``, ``C``, ``N``
 from :mod:`liescrew.algorithms.lagrange` (the text's independent derivation, the cross-check of the recursive
 kernels) over leading batch axes, with the armature added as the recursive kernels add it (on ``M``'s diagonal),
-and forward dynamics as a Cholesky solve of ``M q̈ = τ − C q̇ − N``.
+and forward dynamics as a solve of ``M q̈ = τ − C q̇ − N`` by ``M = Lᵀ D L``.
 """
 
 from __future__ import annotations
@@ -9,8 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from liescrew.algorithms import lagrange
-from liescrew.api import _solve
+from liescrew.algorithms import lagrange, taskspace
 from liescrew.api._kernels import batched
 
 Array = NDArray[np.float64]
@@ -61,16 +60,17 @@ def inverse_dynamics(robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> Arra
 
 
 def forward_dynamics(robot, q: ArrayLike, qd: ArrayLike, tau: ArrayLike) -> Array:
-    """``q̈`` solving ``(M + diag(armature)) q̈ = τ − C q̇ − N`` by Cholesky, ``(..., nv)``; a singular ``M``
-    raises ``LinAlgError`` naming the joint (:func:`liescrew.api._solve.check_pivots`)."""
+    """``q̈`` solving ``(M + diag(armature)) q̈ = τ − C q̇ − N`` by ``M = Lᵀ D L``, ``(..., nv)``; a singular ``M``
+    raises ``LinAlgError`` naming the joint (:func:`liescrew.algorithms.taskspace.check_pivots`)."""
 
     def kernel(q, qd, tau):
         M = lagrange.mass_matrix(robot, q) + np.diag(robot._armature_v)  # (M + diag(armature)) q̈ = …
         rhs = tau - np.einsum("bij,bj->bi", lagrange.coriolis_matrix(robot, q, qd), qd)
         rhs = rhs - lagrange.gravity_vector(robot, q)
-        return np.stack(_solve.cholesky_solve(M, rhs), axis=-1)
+        x, D = taskspace.mass_solve(robot, M, rhs[:, :, None])  # M's one factorisation, M = Lᵀ D L
+        return np.stack([x[:, :, 0], D, np.einsum("bii->bi", M)], axis=-1)
 
     with np.errstate(divide="ignore", invalid="ignore"):  # a zero pivot is named just below
         out = batched(robot, kernel, (robot.nv, 3), CHUNK, q=q, qd=qd, tau=tau)
-    _solve.check_pivots(robot, out[..., 1], out[..., 2], "Cholesky pivot", False)
+    taskspace.check_pivots(robot, out[..., 1], out[..., 2], count=True)
     return out[..., 0]

@@ -1,7 +1,7 @@
 """Solving ``M(q) q̈ = rhs``, shared by :class:`~liescrew.api.robot.Robot` and the mimic robot
-(:mod:`liescrew.api.mimic`): a batched Cholesky solve (:func:`cholesky_solve`), the check that names the joint
-of a singular ``M`` from ABA's or Cholesky's pivots (:func:`check_pivots`), and forward dynamics' derivatives
-``∂q̈/∂x = −M⁻¹ ∂τ/∂x`` (:func:`forward_dynamics_derivatives`).
+(:mod:`liescrew.api.mimic`): the check that names the joint of a singular ``M`` from ABA's pivots
+(:func:`check_pivots`; the other solves are ``M = Lᵀ D L``'s, :func:`liescrew.algorithms.taskspace.mass_solve`), and
+forward dynamics' derivatives ``∂q̈/∂x = −M⁻¹ ∂τ/∂x`` (:func:`forward_dynamics_derivatives`).
 """
 
 from __future__ import annotations
@@ -18,34 +18,10 @@ Array = NDArray[np.float64]
 
 def check_pivots(robot, pivot: Array, scale: Array, what: str, deepest: bool) -> None:
     """``pivot``, ``scale``: ``(..., n)``. Raises ``LinAlgError`` naming the first singular configuration's batch
-    index and its joint: ABA's deepest (the one the others inherit from, ``deepest``) or the first Cholesky
-    pivot that fails (the later ones follow from it); rows of non-finite input are skipped
+    index and its joint: ABA's deepest (the one the others inherit from, ``deepest``) or the first pivot that
+    fails (a factorisation from the root: the later ones follow from it); rows of non-finite input are skipped
     (:func:`liescrew.multibody.space.check_pivots`, the one check of every factorisation of ``M``)."""
     space.check_pivots(robot, pivot, scale, what, deepest)
-
-
-def cholesky_solve(M: Array, rhs: Array) -> tuple[Array, Array, Array]:
-    """Solves ``M x = rhs`` by a batched Cholesky factorisation ``M = L Lᵀ``, ``(B, n, n), (B, n)``; returns
-    ``(x, pivots, diag)``, each ``(B, n)``: the pivots ``d_j`` (``L_jj²``) and ``M_jj`` they are judged against
-    (:func:`check_pivots`). A non-positive pivot gives ``nan`` in its configuration's row."""
-    B, n = rhs.shape
-    L = np.zeros_like(M)
-    pivots = np.empty_like(rhs)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        for j in range(n):
-            d = M[:, j, j] - np.einsum("bk,bk->b", L[:, j, :j], L[:, j, :j])
-            pivots[:, j] = d
-            L[:, j, j] = np.sqrt(np.where(d > 0, d, np.nan))
-            L[:, j + 1 :, j] = (M[:, j + 1 :, j] - np.einsum("bik,bk->bi", L[:, j + 1 :, :j], L[:, j, :j])) / L[
-                :, j, j, None
-            ]
-        y = np.empty_like(rhs)
-        for i in range(n):  # L y = rhs
-            y[:, i] = (rhs[:, i] - np.einsum("bk,bk->b", L[:, i, :i], y[:, :i])) / L[:, i, i]
-        x = np.empty_like(rhs)
-        for i in reversed(range(n)):  # Lᵀ x = y
-            x[:, i] = (y[:, i] - np.einsum("bk,bk->b", L[:, i + 1 :, i], x[:, i + 1 :])) / L[:, i, i]
-    return x, pivots, np.einsum("bii->bi", M)
 
 
 def forward_dynamics_derivatives(

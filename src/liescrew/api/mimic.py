@@ -8,10 +8,10 @@ then holds the independent coordinates only, ``q_full = G q + b`` with the const
     M_r = Gᵀ M G,   C_r = Gᵀ C G,   N_r = Gᵀ N,   τ_r = Gᵀ τ_full,   J_r = J G.
 
 ``C_r`` keeps ``Ṁ_r − 2 C_r`` skew-symmetric (``G`` is constant). Forward dynamics solves ``M_r q̈ = τ − Gᵀ b``
-by Cholesky (``b = C q̇ + N`` of the full tree, from RNEA at ``q̈ = 0``).
+by ``M_r = Lᵀ D L`` (``b = C q̇ + N`` of the full tree, from RNEA at ``q̈ = 0``).
 
 Task space: a frame's twist, acceleration and ``J̇ q̇`` are the tree's at the mapped states, ``J̇_r = J̇ G``;
-``M_r⁻¹`` is the inverse of ``M_r`` (by ``L D Lᵀ``: ``M_r`` couples a mimic joint's branch to its joint's, so it
+``M_r⁻¹`` is the inverse of ``M_r`` (by a dense ``Lᵀ D L``: ``M_r`` couples a mimic joint's branch to its joint's, so it
 has not the tree's sparsity), and the operational-space terms are those of the task in these coordinates,
 ``Λ = (J_r M_r⁻¹ J_rᵀ + ε 1)⁻¹``, ``J̄ = M_r⁻¹ J_rᵀ Λ``, ``μ = J̄ᵀ C_r q̇ − Λ J̇_r q̇``, ``p = J̄ᵀ N_r``, by the same
 function and checks as a tree's (:func:`liescrew.algorithms.taskspace.operational_terms`).
@@ -37,7 +37,6 @@ from numpy.typing import ArrayLike, NDArray
 from liescrew.algorithms import contacts as contact
 from liescrew.algorithms import taskspace
 from liescrew.api._parts import check_torque_other, other_torque
-from liescrew.api._solve import check_pivots, cholesky_solve
 from liescrew.api.policy import governed
 from liescrew.api.robot import Robot
 from liescrew.errors import URDFError
@@ -452,10 +451,10 @@ class MimicRobot:
         lead, (qf, qdf, tf) = batch.as_states(self.dof, q=q, qd=qd, tau=tau)
         M = self.mass_matrix(qf, method=method)
         bias = self.inverse_dynamics(qf, qdf, np.zeros_like(qf), method=method)  # Gᵀ (C q̇ + N)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            x, piv, diag = cholesky_solve(M, tf - bias)
-        check_pivots(self, piv.reshape(lead + (self.dof,)), diag.reshape(lead + (self.dof,)), "Cholesky pivot", False)
-        return x.reshape(lead + (self.dof,))
+        with np.errstate(divide="ignore", invalid="ignore"):  # a zero pivot is named just below
+            x, D = taskspace.mass_solve(self.full, M, (tf - bias)[:, :, None], taskspace.chain_parents(self.dof))
+        self._pivots(lead)(D, np.einsum("bkk->bk", M))
+        return x[:, :, 0].reshape(lead + (self.dof,))
 
 
 Robot._mimic_robot = MimicRobot.of  # Robot.from_urdf(..., mimic=True)

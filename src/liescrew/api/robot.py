@@ -42,8 +42,8 @@ Method = Literal["recursive", "lagrange"]
 # state policy, liescrew.api.policy, and to a kernel):
 #   _build        construction from a parsed URDF, the derived fields, pickling's arguments
 #   _kernels      the recursive kernels on every backend, the one-configuration shortcut, batching
-#   _lagrangian   the method="lagrange" path (eq. 6.9) and forward dynamics by Cholesky
-#   _solve        M q̈ = rhs: the Cholesky solve, the singular-M check, forward dynamics' derivatives
+#   _lagrangian   the method="lagrange" path (eq. 6.9) and forward dynamics by M = Lᵀ D L
+#   _solve        M q̈ = rhs: ABA's singular-M check, forward dynamics' derivatives
 #   _parts        friction, external wrenches, torque_other, and their derivatives
 #   _parameters   the inertial parameters, the copies with other ones, the regressor
 
@@ -438,11 +438,11 @@ class Robot(TaskSpaceMethods, ContactMethods):
     def forward_dynamics(
         self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, method: Method = "recursive", **parts
     ) -> Array:
-        """``q̈ = M⁻¹(τ_q + τ_f + τ_i + τ_o − C q̇ − N)``, ``(..., n) -> (..., n)``: ABA, or a Cholesky solve of the
+        """``q̈ = M⁻¹(τ_q + τ_f + τ_i + τ_o − C q̇ − N)``, ``(..., n) -> (..., n)``: ABA, or an ``Lᵀ D L`` solve of the
         Lagrangian terms. ``tau`` is the actuation; keyword ``parts`` as :meth:`external_torque` add the rest.
 
         Raises ``numpy.linalg.LinAlgError`` naming the joint and the configuration's batch index when ``M`` is
-        singular there: a pivot (ABA's ``D_i = S_iᵀ IA_i S_i``, or Cholesky's) at or below ``PIVOT_RTOL`` of its
+        singular there: a pivot (ABA's ``D_i = S_iᵀ IA_i S_i``, or ``M = Lᵀ D L``'s) at or below ``PIVOT_RTOL`` of its
         own scale (``trace IA_i``, or ``M_jj``), so the decision does not depend on the robot's units or size.
         """
         if parts:

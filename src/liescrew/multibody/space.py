@@ -33,7 +33,7 @@ Mask = NDArray[np.bool_]  # one flag a row
 # velocity-like vector — a rate, an acceleration, a generalized force — (``nv``)
 CONFIGURATIONS = ("q", "q0", "q1")
 # the third part of the ordinary-configuration rule, for forward dynamics: a pivot (ABA's ``D_i = S_iᵀ IA_i S_i``,
-# or Cholesky's) at or below this fraction of its own scale is a joint that moves no mass (M is singular there)
+# or M = Lᵀ D L's) at or below this fraction of its own scale is a joint that moves no mass (M is singular there)
 PIVOT_RTOL = 1e-12
 VELOCITIES = ("qd", "v", "qdd", "tau")
 STATES = CONFIGURATIONS + VELOCITIES
@@ -260,7 +260,7 @@ def check_pivots(
     :class:`liescrew.multibody.batch.SingularConfiguration` (a ``LinAlgError``) naming the first singular
     configuration's batch index and the coordinate the failure starts at: the deepest bad pivot (``deepest``: a
     factorisation from the leaves, ABA's or ``M = Lᵀ D L``, whose ancestors' pivots follow from it: ``nan``) or
-    the first (Cholesky's, from the root). Rows whose scale is not finite (a non-finite input, made NaN by the state
+    the first (a factorisation from the root). Rows whose scale is not finite (a non-finite input, made NaN by the state
     policy) are skipped. ``count``: say how many other configurations fail (``False`` where the arrays are a chunk
     of the batch). ``robot``: anything with a ``space`` and a ``name``. ``rtol``: default :data:`PIVOT_RTOL`, read
     at the call."""
