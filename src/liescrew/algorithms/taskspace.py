@@ -283,7 +283,7 @@ def check_pivots(robot, D: Array, M_diag: Array, count: bool = False) -> None:
     its ancestors follow from it (a zero pivot makes theirs NaN) and are not named: the one check of every
     factorisation of ``M``, :func:`liescrew.multibody.space.check_pivots` (on a chunk: :func:`run` names the
     configuration in the whole batch; ``count``: say how many others fail, where the arrays are the whole batch)."""
-    space.check_pivots(robot, D, M_diag, "LᵀDL pivot", True, MASS_PIVOT_RTOL, count=count)
+    space.check_pivots(robot, D, M_diag, "LᵀDL pivot", MASS_PIVOT_RTOL, count=count)
 
 
 def ltdl_solve(robot, L: Array, D: Array, X: Array, lam: np.ndarray | None = None) -> Array:

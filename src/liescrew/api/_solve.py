@@ -1,7 +1,8 @@
-"""Solving ``M(q) q̈ = rhs``, shared by :class:`~liescrew.api.robot.Robot` and the mimic robot
-(:mod:`liescrew.api.mimic`): the check that names the joint of a singular ``M`` from ABA's pivots
-(:func:`check_pivots`; the other solves are ``M = Lᵀ D L``'s, :func:`liescrew.algorithms.taskspace.mass_solve`), and
-forward dynamics' derivatives ``∂q̈/∂x = −M⁻¹ ∂τ/∂x`` (:func:`forward_dynamics_derivatives`).
+"""Forward dynamics' derivatives, shared by :class:`~liescrew.api.robot.Robot` and the mimic robot
+(:mod:`liescrew.api.mimic`): ``∂q̈/∂x = −M⁻¹ ∂τ/∂x``
+(:func:`forward_dynamics_derivatives`, ``M⁻¹`` that of ``inverse_mass_matrix``). The solves themselves are ABA's and
+``M = Lᵀ D L``'s (:func:`liescrew.algorithms.taskspace.mass_solve`), their pivots checked by
+:func:`liescrew.multibody.space.check_pivots`.
 """
 
 from __future__ import annotations
@@ -11,17 +12,7 @@ from collections.abc import Mapping
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from liescrew.multibody import space
-
 Array = NDArray[np.float64]
-
-
-def check_pivots(robot, pivot: Array, scale: Array, what: str, deepest: bool) -> None:
-    """``pivot``, ``scale``: ``(..., n)``. Raises ``LinAlgError`` naming the first singular configuration's batch
-    index and its joint: ABA's deepest (the one the others inherit from, ``deepest``) or the first pivot that
-    fails (a factorisation from the root: the later ones follow from it); rows of non-finite input are skipped
-    (:func:`liescrew.multibody.space.check_pivots`, the one check of every factorisation of ``M``)."""
-    space.check_pivots(robot, pivot, scale, what, deepest)
 
 
 def forward_dynamics_derivatives(

@@ -31,6 +31,7 @@ from liescrew.multibody import batch, checks
 from liescrew.multibody.checks import per_joint as _per_joint
 from liescrew.multibody.checks import vector as _finite_vector
 from liescrew.multibody.space import PIVOT_RTOL, FixedSpace, FloatingSpace  # noqa: F401 (PIVOT_RTOL: liescrew.api.robot's name for it)
+from liescrew.multibody.space import check_pivots as _check_pivots
 
 if TYPE_CHECKING:
     from liescrew.codegen.compiled import Kernel
@@ -43,7 +44,7 @@ Method = Literal["recursive", "lagrange"]
 #   _build        construction from a parsed URDF, the derived fields, pickling's arguments
 #   _kernels      the recursive kernels on every backend, the one-configuration shortcut, batching
 #   _lagrangian   the method="lagrange" path (eq. 6.9) and forward dynamics by M = Lᵀ D L
-#   _solve        M q̈ = rhs: ABA's singular-M check, forward dynamics' derivatives
+#   _solve        forward dynamics' derivatives (M⁻¹ ∂τ/∂x)
 #   _parts        friction, external wrenches, torque_other, and their derivatives
 #   _parameters   the inertial parameters, the copies with other ones, the regressor
 
@@ -450,7 +451,7 @@ class Robot(TaskSpaceMethods, ContactMethods):
         if not _kernels.recursive(method):
             return _lagrangian.forward_dynamics(self, q, qd, tau)
         out = _kernels.run(self, "aba", (3, self.nv), False, q=q, qd=qd, tau=tau)  # (q̈, D, scale); armature in D
-        _solve.check_pivots(self, out[..., 1, :], out[..., 2, :], "articulated inertia", True)
+        _check_pivots(self, out[..., 1, :], out[..., 2, :], "articulated inertia")
         return out[..., 0, :]
 
     # ------------------------------------------------------------------ the recursive kernels, on every backend

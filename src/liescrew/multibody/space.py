@@ -252,15 +252,13 @@ def pivots_source(nv: int, out: str = "out", indent: str = "    ") -> list[str]:
     ]
 
 
-def check_pivots(
-    robot, pivot: Array, scale: Array, what: str, deepest: bool, rtol: float | None = None, count: bool = True
-) -> None:
+def check_pivots(robot, pivot: Array, scale: Array, what: str, rtol: float | None = None, count: bool = True) -> None:
     """The one check of the pivots of a factorisation of ``M``: ``pivot``, ``scale`` ``(..., nv)``; a pivot at or
     below ``rtol · scale`` is a coordinate that moves no mass. Raises
     :class:`liescrew.multibody.batch.SingularConfiguration` (a ``LinAlgError``) naming the first singular
-    configuration's batch index and the coordinate the failure starts at: the deepest bad pivot (``deepest``: a
-    factorisation from the leaves, ABA's or ``M = Lᵀ D L``, whose ancestors' pivots follow from it: ``nan``) or
-    the first (a factorisation from the root). Rows whose scale is not finite (a non-finite input, made NaN by the state
+    configuration's batch index and the coordinate the failure starts at: the deepest bad pivot (every
+    factorisation of ``M`` runs from the leaves, ABA's and ``M = Lᵀ D L``: the ancestors' pivots follow from it,
+    ``nan``). Rows whose scale is not finite (a non-finite input, made NaN by the state
     policy) are skipped. ``count``: say how many other configurations fail (``False`` where the arrays are a chunk
     of the batch). ``robot``: anything with a ``space`` and a ``name``. ``rtol``: default :data:`PIVOT_RTOL`, read
     at the call."""
@@ -275,7 +273,7 @@ def check_pivots(
     rows = np.flatnonzero(bad.reshape(-1, n).any(axis=-1))
     row = int(rows[0])
     cols = np.nonzero(bad.reshape(-1, n)[row])[0]
-    i = int(cols.max() if deepest else cols.min())
+    i = int(cols.max())
     d, c = float(pivot.reshape(-1, n)[row, i]), float(scale.reshape(-1, n)[row, i])
     if i < len(robot.space.base_velocity):
         detail = (
