@@ -49,14 +49,14 @@ from liescrew.algorithms.taskspace import (
     at_link,
     bias_at,
     bias_forces,
+    chain_parents,
     check_frame,
     check_pivots,
     jacobian_at,
     kernel_rows,
-    ltdl,
-    ltdl_solve,
+    ldl_pivots_source,
     mass_matrix,
-    pivots_source,
+    mass_solve,
     psd_inverse,
     run,
     shortcut,
@@ -255,12 +255,9 @@ def references(robot, q: Array, contacts: Sequence[Contact]) -> tuple[Contact, .
 
 def _solve_m(robot, M: Array, X: Array, G: Array | None) -> tuple[Array, Array]:
     """``(M⁻¹ X, pivots)``: by the tree-sparse ``M = Lᵀ D L`` (:func:`liescrew.algorithms.taskspace.ltdl`), or,
-    in a mimic robot's coordinates (``G`` given, ``M`` that of the coordinates, not tree-sparse), by a dense
-    ``L D Lᵀ`` (:func:`liescrew.algorithms.taskspace.spd_solve`)."""
-    if G is None:
-        L, D = ltdl(robot, M)
-        return ltdl_solve(robot, L, D, X), D
-    return spd_solve(M, X)
+    in a mimic robot's coordinates (``G`` given, ``M`` that of the coordinates, not tree-sparse), by the same
+    factorisation, dense (:func:`liescrew.algorithms.taskspace.chain_parents`)."""
+    return mass_solve(robot, M, X, None if G is None else chain_parents(M.shape[-1]))
 
 
 def constrained_rows(
@@ -394,7 +391,7 @@ def constrained_checks_source(nv: int, spec: tuple, o: str = "o", indent: str = 
     a singular ``M``) the full path solves or raises."""
     m = sum(3 if kind == "point" else 6 for _, kind, _ in spec[0])
     d, g = 3 * nv + m, 3 * nv + 2 * m
-    return pivots_source(nv, nv + m, o, indent) + [
+    return ldl_pivots_source(nv, nv + m, o, indent) + [
         f"{indent}for j in range({m}):",
         f"{indent}    for k in range({m}):",
         f"{indent}        if not {o}[{d} + j] > rtol * {o}[{g} + k]:",

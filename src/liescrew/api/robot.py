@@ -30,6 +30,7 @@ from liescrew.multibody import batch, checks, kinematics
 from liescrew.multibody.checks import per_joint as _per_joint
 from liescrew.multibody.checks import vector as _finite_vector
 from liescrew.multibody.space import PIVOT_RTOL, FixedSpace, FloatingSpace  # noqa: F401 (PIVOT_RTOL: liescrew.api.robot's name for it)
+from liescrew.multibody.space import check_pivots as _check_pivots
 
 if TYPE_CHECKING:
     from liescrew.codegen.compiled import Kernel
@@ -41,8 +42,8 @@ Method = Literal["recursive", "lagrange"]
 # state policy, liescrew.api.policy, and to a kernel):
 #   _build        construction from a parsed URDF, the derived fields, pickling's arguments
 #   _kernels      the recursive kernels on every backend, the one-configuration shortcut, batching
-#   _lagrangian   the method="lagrange" path (eq. 6.9) and forward dynamics by Cholesky
-#   _solve        M q̈ = rhs: the Cholesky solve, the singular-M check, forward dynamics' derivatives
+#   _lagrangian   the method="lagrange" path (eq. 6.9) and forward dynamics by M = Lᵀ D L
+#   _solve        forward dynamics' derivatives (M⁻¹ ∂τ/∂x)
 #   _parts        friction, external wrenches, torque_other, and their derivatives
 #   _parameters   the inertial parameters, the copies with other ones, the regressor
 
@@ -437,11 +438,11 @@ class Robot(TaskSpaceMethods, ContactMethods):
     def forward_dynamics(
         self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, method: Method = "recursive", **parts
     ) -> Array:
-        """``q̈ = M⁻¹(τ_q + τ_f + τ_i + τ_o − C q̇ − N)``, ``(..., n) -> (..., n)``: ABA, or a Cholesky solve of the
+        """``q̈ = M⁻¹(τ_q + τ_f + τ_i + τ_o − C q̇ − N)``, ``(..., n) -> (..., n)``: ABA, or an ``Lᵀ D L`` solve of the
         Lagrangian terms. ``tau`` is the actuation; keyword ``parts`` as :meth:`external_torque` add the rest.
 
         Raises ``numpy.linalg.LinAlgError`` naming the joint and the configuration's batch index when ``M`` is
-        singular there: a pivot (ABA's ``D_i = S_iᵀ IA_i S_i``, or Cholesky's) at or below ``PIVOT_RTOL`` of its
+        singular there: a pivot (ABA's ``D_i = S_iᵀ IA_i S_i``, or ``M = Lᵀ D L``'s) at or below ``PIVOT_RTOL`` of its
         own scale (``trace IA_i``, or ``M_jj``), so the decision does not depend on the robot's units or size.
         """
         if parts:
@@ -449,7 +450,7 @@ class Robot(TaskSpaceMethods, ContactMethods):
         if not _kernels.recursive(method):
             return _lagrangian.forward_dynamics(self, q, qd, tau)
         out = _kernels.run(self, "aba", (3, self.nv), False, q=q, qd=qd, tau=tau)  # (q̈, D, scale); armature in D
-        _solve.check_pivots(self, out[..., 1, :], out[..., 2, :], "articulated inertia", True)
+        _check_pivots(self, out[..., 1, :], out[..., 2, :], "articulated inertia")
         return out[..., 0, :]
 
     # ------------------------------------------------------------------ the recursive kernels, on every backend
