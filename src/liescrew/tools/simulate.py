@@ -135,10 +135,11 @@ def integrate(
     QD = np.empty((steps + 1,) + qd.shape)
     Q[0], QD[0] = q, qd
     bar = _Progress(steps, progress)
+    rates = lambda t, q, v: (v, acceleration(t, q(), v))  # noqa: E731  (the velocity is the state's second half: ξ = q̇, ẋ = q̈)
     for k in range(steps):
         t = k * h
-        if method == "rk4":  # the velocity is the state's second half: ξ = q̇, ẋ = q̈
-            q, qd = _rkmk4_step(lambda t, q, v: (v, acceleration(t, q(), v)), t, q, qd, h, plus, dinv)
+        if method == "rk4":
+            q, qd = _rkmk4_step(rates, t, q, qd, h, plus, dinv)
         else:
             qd = qd + h * acceleration(t, q, qd)
             q = plus(q, h * qd)
@@ -235,19 +236,19 @@ def _base_dexpinv(theta: Array, xi: Array) -> Array:
 
 
 def _limited_joints(robot) -> tuple[tuple[str, ...], Array, Array, Array, Array]:
-    """``(names, G, b, lower, upper)`` of every joint with a URDF limit, its position an affine function of the
-    robot's joint coordinates ``x``: ``G x + b``, ``G`` ``(k, dof)``. A mimic robot's mimic joints are among them
-    (their positions computed from the joints they follow, :class:`liescrew.multibody.space.MimicSpace`); every
-    other robot's joints are its coordinates (``G = 1``, ``b = 0``)."""
+    """``(names, G, b, lower, upper)`` of every joint, its position an affine function of the robot's joint
+    coordinates ``x``: ``G x + b``, ``G`` ``(k, dof)``, and its URDF limits (±inf where it has none, so that it never
+    leaves them). A mimic robot's mimic joints are among them (their positions computed from the joints they follow,
+    :class:`liescrew.multibody.space.MimicSpace`); every other robot's joints are its coordinates (``G = 1``,
+    ``b = 0``)."""
     sp = robot.space
     if sp.kind == "mimic":
         names, G, b, lo, hi = sp.full.joint_names, sp.G, sp.offset, sp.full.lower, sp.full.upper
     else:
         names, G, b, lo, hi = robot.joint_names, np.eye(robot.dof), np.zeros(robot.dof), robot.lower, robot.upper
     lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
-    keep = np.isfinite(lo) | np.isfinite(hi)
     lo, hi = np.where(np.isfinite(lo), lo, -np.inf), np.where(np.isfinite(hi), hi, np.inf)
-    return tuple(n for n, k in zip(names, keep) if k), np.asarray(G)[keep], np.asarray(b)[keep], lo[keep], hi[keep]
+    return tuple(names), np.asarray(G), np.asarray(b), lo, hi
 
 
 def _clamp(x: Array, v: Array, G: Array, b: Array, below: Array, above: Array, lo: Array, hi: Array) -> None:
@@ -272,10 +273,10 @@ def _limit_guard(robot, mode: str) -> Callable[[float, Array, Array], tuple[Arra
     if mode not in LIMITS:
         raise ValueError(f"limits must be one of {', '.join(map(repr, LIMITS))}, got {mode!r}")
     names, G, b, lo, hi = _limited_joints(robot)
-    if mode == "ignore" or not names:
+    if mode == "ignore" or not (np.isfinite(lo) | np.isfinite(hi)).any():
         return None
     oq, ov, n = robot.nq - robot.dof, robot.nv - robot.dof, robot.dof
-    plain = G.shape == (n, n) and np.array_equal(G, np.eye(n)) and not b.any()  # the joints are their coordinates
+    plain = robot.space.kind != "mimic"  # the joints are their coordinates: no product G x + b at each step
     fresh = np.ones(len(names), dtype=bool)  # the joints not warned of yet ("warn": once per joint)
 
     def guard(t: float, q: Array, qd: Array) -> tuple[Array, Array]:
@@ -566,14 +567,17 @@ def _per_state(contacts: tuple, B0: int) -> tuple:
     """The contacts with each reference broadcast to one per initial state, ``(B0, 3)`` or ``(B0, 4, 4)`` (a
     reference given with the contact is the same for every initial state)."""
     return tuple(
-        c._replace(reference=np.broadcast_to(c.reference, (B0,) + ((3,) if c.kind == "point" else (4, 4))))
+        c._replace(reference=np.array(np.broadcast_to(c.reference, (B0,) + ((3,) if c.kind == "point" else (4, 4)))))
         for c in contacts
     )
 
 
 def _tiled(contacts: tuple, B: int) -> list:
     """The contacts with references repeated for ``B`` states that are ``B // B0`` copies of the initial states'
-    batch (the samples of a trajectory, ``(T, *lead)`` flattened)."""
+    batch (the samples of a trajectory, ``(T, *lead)`` flattened); as they are where ``B`` is that batch (each
+    stage of a step)."""
+    if all(len(c.reference) == B for c in contacts):
+        return list(contacts)
     return [
         c._replace(reference=np.tile(c.reference, (B // max(1, len(c.reference)),) + (1,) * (c.reference.ndim - 1)))
         for c in contacts
