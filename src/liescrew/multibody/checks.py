@@ -347,9 +347,12 @@ def _human(nbytes: float) -> str:
 
 
 # ------------------------------------------------------------------ added for identify and sweep (helper "armature")
-def flag(value: Any, name: str) -> bool:
-    """A yes/no argument: ``True`` or ``False`` (NumPy's booleans too); anything else (``1``, ``"yes"``, ``None``)
-    is a ``TypeError`` naming the argument, never silently taken for its truth value."""
+def flag(value: Any, name: str, none: bool = False) -> bool | None:
+    """A yes/no argument: ``True`` or ``False`` (NumPy's booleans too; ``none``: ``None`` as well, kept); anything
+    else (``1``, ``"yes"``, ``None``) is a ``TypeError`` naming the argument, never silently taken for its truth
+    value."""
+    if value is None and none:
+        return None
     if not isinstance(value, (bool, np.bool_)):
-        raise TypeError(f"{name} must be True or False, got {value!r}")
+        raise TypeError(f"{name} must be True or False{' or None' if none else ''}, got {value!r}")
     return bool(value)

@@ -546,13 +546,6 @@ def _robot(robot) -> Robot:
     return robot
 
 
-def _flag(value, name: str, none: bool = False) -> bool | None:
-    """A ``True``/``False`` argument (``none``: ``None`` too)."""
-    if (value is None and none) or isinstance(value, (bool, np.bool_)):
-        return None if value is None else bool(value)
-    raise TypeError(f"{name} must be True or False{' or None' if none else ''}, got {value!r}")
-
-
 def _limit(value, name: str) -> int | None:
     """A bound on the work (``max_ops``, ``max_terms``): a positive whole number, or ``None`` for no bound."""
     return None if value is None else checks.integer(value, name, minimum=1)
@@ -620,8 +613,8 @@ def dynamics(
     """
     robot = _robot(robot)
     symbols = _check_kinds(robot, symbols)
-    simplify = _flag(simplify, "simplify", none=True)
-    exact = bool(_flag(exact, "exact"))
+    simplify = checks.flag(simplify, "simplify", none=True)
+    exact = bool(checks.flag(exact, "exact"))
     max_ops, max_terms = _limit(max_ops, "max_ops"), _limit(max_terms, "max_terms")
     if simplify is None:
         simplify = not robot.floating and robot.dof <= 4
