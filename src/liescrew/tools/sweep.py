@@ -770,14 +770,13 @@ def _prepare(robot: Robot, samples, terms, chunk, out, seed, reduce, ranges, qua
         raise SweepError(str(e)) from None
     if isinstance(samples, (int, np.integer)):
         total = int(samples)
-        chunk = min(chunk, total)  # a chunk larger than the sweep is the whole sweep (the store's chunks too)
         low, high = _ranges(robot, ranges)
     else:
         if ranges:
             raise SweepError("ranges applies to drawn states only, not to given samples")
         total, given = _given_states(samples, robot, need, chunk)
-        chunk = min(chunk, total)
         low = high = {}
+    chunk = min(chunk, total)  # a chunk larger than the sweep is the whole sweep (the store's chunks too)
     plan = _Plan(
         nq=robot.nq,
         nv=robot.nv,
