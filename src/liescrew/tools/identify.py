@@ -56,13 +56,15 @@ TOLERANCE = 1e-9
 BODY_PARAMETERS = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
 
 
-def _layout(robot) -> tuple[int, tuple[str, ...], tuple[str, ...]]:
+def _layout(robot) -> tuple[int, tuple[int, ...], tuple[str, ...]]:
     """``(bodies, rotors, joints)`` of ``π``: the number of bodies (ten numbers each), the joints with an armature
-    (one each, after the bodies), the joints with friction coefficients — a mimic robot's are its tree's."""
+    (indices into ``joints``: one parameter each, after the bodies), the joints with friction coefficients — a
+    mimic robot's are its tree's."""
+    from liescrew.algorithms.regressor import armature_joints
     from liescrew.api import _parameters
 
     tree = _parameters._tree(robot)
-    return len(robot.parameter_bodies), _parameters.rotors(robot), tuple(tree.joint_names)
+    return len(robot.parameter_bodies), armature_joints(tree), tuple(tree.joint_names)
 
 
 def parameter_names(robot: Robot, friction: bool = False) -> tuple[str, ...]:
@@ -73,7 +75,7 @@ def parameter_names(robot: Robot, friction: bool = False) -> tuple[str, ...]:
     check_robot(robot, "identify.parameter_names")
     nb, rotors, joints = _layout(robot)
     names = [f"{p}_{i + 1}" for i in range(nb) for p in BODY_PARAMETERS]
-    names += [f"Ia_{joints.index(j) + 1}" for j in rotors]
+    names += [f"Ia_{j + 1}" for j in rotors]
     if friction:
         names += [f"fv_{j + 1}" for j in range(len(joints))] + [f"fc_{j + 1}" for j in range(len(joints))]
     return tuple(names)
@@ -488,7 +490,7 @@ def _problems(robot: Robot, pi: Array) -> list[str]:
     k0 = 10 * nb
     for c, joint in enumerate(rotors):
         if pi[k0 + c] < 0:
-            out.append(f"joint {joints.index(joint) + 1} ({joint!r}): negative armature {pi[k0 + c]:.4g}")
+            out.append(f"joint {joint + 1} ({joints[joint]!r}): negative armature {pi[k0 + c]:.4g}")
     k0 += len(rotors)
     n = len(joints)
     if pi.size > k0:
