@@ -34,7 +34,6 @@ restitution), in the same way.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Mapping, Sequence
 from typing import NamedTuple
 
@@ -52,6 +51,7 @@ from liescrew.algorithms.taskspace import (
     chain_parents,
     check_frame,
     check_pivots,
+    flat_kernel,
     jacobian_at,
     kernel_rows,
     ldl_pivots_source,
@@ -372,7 +372,7 @@ def constrained_kernel(robot, q: Array, qd: Array, tau: Array, ref: Array | None
     if ref is not None:
         contacts = [c._replace(reference=ref[3 * k : 3 * k + 3].T) for k, c in enumerate(contacts)]
     out = constrained_rows(robot, q.T, qd.T, tau.T, contacts, kp, kd)
-    return np.concatenate([o.reshape(o.shape[0], math.prod(o.shape[1:])) for o in out], axis=1).T
+    return flat_kernel(out)
 
 
 def kernel_inputs(contacts: Sequence[Contact], kp: float, q: Array) -> list[Array]:

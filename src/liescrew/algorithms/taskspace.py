@@ -560,7 +560,17 @@ def link_kernel(robot, q: Array, qd: Array, qdd: Array | None = None, *, spec) -
         out = jacobian_derivative(robot, q, qd, link, frame)
     else:
         out = frame_bias_acceleration(robot, q, qd, link, frame)
-    return out.reshape(out.shape[0], math.prod(out.shape[1:])).T  # not -1: an empty batch has B = 0
+    return flat_rows(out).T
+
+
+def flat_rows(out: Array) -> Array:
+    """``(B, …)`` as ``(B, prod …)`` (not ``reshape(B, -1)``: an empty batch has ``B = 0``)."""
+    return out.reshape(out.shape[0], math.prod(out.shape[1:]))
+
+
+def flat_kernel(outs) -> Array:
+    """The outputs ``(B, …)`` each of a task kernel, flattened and stacked batch last: ``(n_out, B)``."""
+    return np.concatenate([flat_rows(o) for o in outs], axis=1).T
 
 
 def operational_kernel(robot, q: Array, qd: Array | None = None, *, spec) -> Array:
@@ -568,7 +578,7 @@ def operational_kernel(robot, q: Array, qd: Array | None = None, *, spec) -> Arr
     its checks, ``(n_out, B)``."""
     what, links, frame, damping = spec
     out = operational_rows(robot, q.T, None if qd is None else qd.T, list(links), frame, damping, what)
-    return np.concatenate([o.reshape(o.shape[0], math.prod(o.shape[1:])) for o in out], axis=1).T
+    return flat_kernel(out)
 
 
 # ------------------------------------------------------------------------------------ one configuration
