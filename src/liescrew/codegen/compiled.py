@@ -360,13 +360,22 @@ def model_hash(robot) -> str:
     """A hash of everything the generated code depends on: the robot's ``"codegen"`` fields
     (:func:`liescrew.multibody.fingerprint.fingerprint`: the joints, every link's frame, the kinematic and inertial
     arrays, gravity, the armature), liescrew's version and the source of the kernels it is traced from."""
-    from liescrew._version import __version__
     from liescrew.multibody.fingerprint import fingerprint
+
+    h = _source_hash().copy()
+    h.update(fingerprint(robot, "codegen").encode())
+    return h.hexdigest()[:24]
+
+
+@functools.cache
+def _source_hash():
+    """The SHA-256 state after liescrew's version and the kernels' source (:func:`_kernels_source`, ~285 kB): made
+    once per process, copied by every :func:`model_hash`."""
+    from liescrew._version import __version__
 
     h = hashlib.sha256(f"liescrew {__version__} format {FORMAT}\n".encode())
     h.update(_kernels_source())
-    h.update(fingerprint(robot, "codegen").encode())
-    return h.hexdigest()[:24]
+    return h
 
 
 def robot_folder(robot) -> Path:
@@ -641,8 +650,8 @@ class Compiled:
                 k = self._build(robot, name, "numba")
             else:
                 _warn_backend(error)
-            if k is None:
-                kc = self._build(robot, name, "compiled")
+            if k is None:  # the compiled code this process made at the first call, else made now
+                kc = self._kernels.get((name, "compiled")) or self._build(robot, name, "compiled")
         except Exception as e:  # noqa: BLE001  (the tier in use keeps serving; say why it stays)
             _warn_backend(f"numba kernel {name} of {robot.name} could not be loaded ({type(e).__name__}: {e})")
             with self._lock:
@@ -691,10 +700,11 @@ def served_by(robot, term: str) -> str:
     return robot._compiled.tier(name)
 
 
-def on_disk(robot, name: str) -> str:
+def on_disk(robot, name: str, folder: Path | None = None) -> str:
     """What the cache holds of kernel ``name``: ``"numba"`` (numba's cache has it whole), ``"failed"`` (its
-    numba build failed, recorded: it runs the compiled code), ``"compiled"`` (the generated module), ``"none"``."""
-    folder = robot_folder(robot)
+    numba build failed, recorded: it runs the compiled code), ``"compiled"`` (the generated module), ``"none"``.
+    ``folder``: the robot's (:func:`robot_folder`), where the caller has it."""
+    folder = robot_folder(robot) if folder is None else folder
     body = _read(folder / f"{name}.py", quiet=True)
     if body is None or _header_numbers(body)[0] is None:
         return "none"
@@ -725,7 +735,7 @@ def backend_status(robot) -> dict:
         "building": [term for term, name in TERM_KERNELS.items() if name in pending],
         "cache": str(folder),
         "cache_writable": writable,
-        "cached": {term: on_disk(robot, name) for term, name in TERM_KERNELS.items()},
+        "cached": {term: on_disk(robot, name, folder) for term, name in TERM_KERNELS.items()},
         "failed": failed,
         "build_running": folder.is_dir() and _detached.locked(folder),
     }
@@ -958,8 +968,10 @@ def _child(blob: bytes) -> None:
         os.write(1, (json.dumps({"name": name, "error": error}) + "\n").encode())
 
 
+@functools.cache
 def _numba_version() -> str:
-    """numba's version as installed (without importing it) and Python's: what a recorded failure holds for."""
+    """numba's version as installed (without importing it) and Python's: what a recorded failure holds for (read
+    from the package's metadata once per process)."""
     from importlib import metadata
 
     try:
